@@ -1,0 +1,423 @@
+/* libfacemuscle: pseudo-muscle facial animation for polygon meshes.
+ *
+ * The one public header. C99, also valid C++; includes only <stddef.h> and <stdint.h>.
+ * Everything it declares is API; nothing else is exported from the library.
+ *
+ * Conventions used by every function below:
+ *  - Results are fm_result: FM_OK (0) or a negative FM_ERR_* code. Codes are pinned and never reused.
+ *  - Functions that create an object take an optional fm_error *err (may be NULL); on failure it
+ *    receives the code and a message that says what and where ("path:line:column: ..." for files).
+ *    A failed create or load returns no object (*out is set to NULL) and leaks nothing.
+ *  - fm_X_destroy(NULL) is a no-op.
+ *  - Descriptors carry their size in their first field; fill them with fm_X_desc_default() first.
+ *  - Coordinates: +Y up, +Z towards the viewer, so the subject's left is +X. Units are the mesh's.
+ *  - Output buffers belong to the caller and take a byte stride: vertex i's x, y, z floats are
+ *    written at (char *)out + i * stride, so positions can go straight into an interleaved
+ *    vertex buffer. The stride must be >= 12 and a multiple of 4.
+ *  - Meshes and muscle layers are immutable once created: any number of threads may use one at
+ *    once. Evaluation never allocates, locks or touches global state. */
+#ifndef FACEMUSCLE_H
+#define FACEMUSCLE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#define FM_VERSION_MAJOR 0
+#define FM_VERSION_MINOR 1
+#define FM_VERSION_PATCH 0
+/* major * 10000 + minor * 100 + patch */
+#define FM_VERSION_NUMBER (FM_VERSION_MAJOR * 10000 + FM_VERSION_MINOR * 100 + FM_VERSION_PATCH)
+#define FM_VERSION_STRING "0.1.0"
+
+#if defined(_WIN32) && defined(FM_SHARED_BUILD)
+#define FM_API __declspec(dllexport)
+#elif defined(_WIN32) && defined(FM_SHARED)
+#define FM_API __declspec(dllimport)
+#elif defined(__GNUC__) && defined(FM_SHARED_BUILD)
+#define FM_API __attribute__((visibility("default")))
+#else
+#define FM_API
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---------------------------------------------------------------------------------------------
+ * Results, errors, version */
+
+typedef int32_t fm_result;
+
+#define FM_OK 0
+#define FM_ERR_INVALID_ARG (-1)       /* NULL pointer, bad enum, bad count, bad name */
+#define FM_ERR_OUT_OF_MEMORY (-2)     /* the allocator returned NULL */
+#define FM_ERR_IO (-3)                /* a file could not be opened, read or written */
+#define FM_ERR_PARSE (-4)             /* a file's text is not of the expected form */
+#define FM_ERR_NO_VERTICES (-5)       /* a mesh with zero vertices */
+#define FM_ERR_INDEX_RANGE (-6)       /* a vertex index >= the vertex count */
+#define FM_ERR_DEGENERATE (-7)        /* a polygon with fewer than 3 distinct vertices */
+#define FM_ERR_NOT_FINITE (-8)        /* NaN or infinity in geometry, parameters or activations */
+#define FM_ERR_BAD_STRIDE (-9)        /* a byte stride under 12 or not a multiple of 4 */
+#define FM_ERR_NOT_FOUND (-10)        /* no item of that name */
+#define FM_ERR_DUPLICATE_NAME (-11)   /* two items of one kind share a name */
+#define FM_ERR_RANGE (-12)            /* a parameter outside its allowed range */
+#define FM_ERR_TOO_LARGE (-13)        /* a count or size beyond what the library supports */
+
+/* A short, static English description of a result code ("invalid argument"); never NULL. */
+FM_API const char *fm_result_string(fm_result result);
+
+#define FM_ERROR_MESSAGE_SIZE 512
+
+/* Where a creating function reports why it failed. Caller-owned; may live on the stack.
+ * On success the function sets code to FM_OK and message to "". line and column are 1-based
+ * positions in the input for parse errors, 0 otherwise. */
+typedef struct fm_error {
+    fm_result code;
+    uint32_t line;
+    uint32_t column;
+    char message[FM_ERROR_MESSAGE_SIZE];
+} fm_error;
+
+/* FM_VERSION_NUMBER and FM_VERSION_STRING of the library actually linked. Thread-safe. */
+FM_API uint32_t fm_version_number(void);
+FM_API const char *fm_version_string(void);
+
+/* ---------------------------------------------------------------------------------------------
+ * Allocation hooks: every object is allocated through the allocator given when it is created,
+ * or through malloc/free when none is given. alloc must return memory aligned to `alignment`
+ * (a power of two, at most 64) or NULL; free receives the size that was asked for. The hooks
+ * must stay callable until the object is destroyed and, for objects shared by threads, be
+ * thread-safe. The library never calls them during evaluation. */
+typedef struct fm_allocator {
+    void *user;
+    void *(*alloc)(void *user, size_t size, size_t alignment);
+    void (*free)(void *user, void *ptr, size_t size);
+} fm_allocator;
+
+/* ---------------------------------------------------------------------------------------------
+ * Mesh: rest positions, polygons, optional per-corner UVs, named vertex groups and landmarks.
+ * Everything is copied in at creation; the mesh never changes afterwards. */
+
+typedef struct fm_mesh fm_mesh;
+
+/* A named set of vertices, optionally weighted (weights in [0, 1]; NULL means all 1).
+ * Vertices may be given in any order; a vertex listed twice is an error. */
+typedef struct fm_vertex_group_desc {
+    const char *name;
+    const uint32_t *vertices;
+    const float *weights;
+    uint32_t count;
+} fm_vertex_group_desc;
+
+/* A named vertex: a point of the face that later layers can rely on (mouth_corner_l, ...). */
+typedef struct fm_landmark_desc {
+    const char *name;
+    uint32_t vertex;
+} fm_landmark_desc;
+
+typedef struct fm_mesh_desc {
+    uint32_t struct_size;            /* sizeof(fm_mesh_desc) */
+    uint32_t vertex_count;
+    const float *positions;          /* x, y, z of vertex i at (char *)positions + i * stride */
+    uint32_t position_stride;        /* bytes; >= 12, multiple of 4 */
+    uint32_t polygon_count;
+    const uint32_t *polygon_sizes;   /* corners per polygon (>= 3); NULL: all triangles */
+    const uint32_t *indices;         /* the polygons' vertex indices, one polygon after another */
+    uint32_t index_count;            /* sum of polygon_sizes (3 * polygon_count for triangles) */
+    const float *corner_uvs;         /* optional: u, v per corner (index_count pairs) */
+    const fm_vertex_group_desc *groups;
+    uint32_t group_count;
+    const fm_landmark_desc *landmarks;
+    uint32_t landmark_count;
+    const fm_allocator *allocator;   /* optional; copied */
+} fm_mesh_desc;
+
+/* Fills *desc with an empty descriptor (struct_size set, everything else zero/NULL,
+ * position_stride 12). Thread-safe. */
+FM_API void fm_mesh_desc_default(fm_mesh_desc *desc);
+
+/* Creates a mesh from caller arrays, which are copied.
+ * Returns FM_OK, or: FM_ERR_INVALID_ARG (NULL pointers, struct_size, no polygons, index_count
+ * not matching polygon_sizes, bad group or landmark), FM_ERR_NO_VERTICES, FM_ERR_BAD_STRIDE,
+ * FM_ERR_NOT_FINITE (coordinate or UV), FM_ERR_INDEX_RANGE, FM_ERR_DEGENERATE (a polygon with
+ * fewer than 3 distinct vertices), FM_ERR_DUPLICATE_NAME (groups or landmarks),
+ * FM_ERR_TOO_LARGE, FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL and err says which
+ * element is at fault. Thread-safe. Allocates: the mesh. */
+FM_API fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error *err);
+
+/* Destroys the mesh. Any muscle layer built over it must be destroyed first. */
+FM_API void fm_mesh_destroy(fm_mesh *mesh);
+
+/* Counts; 0 for a NULL mesh. Thread-safe. */
+FM_API uint32_t fm_mesh_vertex_count(const fm_mesh *mesh);
+FM_API uint32_t fm_mesh_polygon_count(const fm_mesh *mesh);
+FM_API uint32_t fm_mesh_index_count(const fm_mesh *mesh);
+FM_API uint32_t fm_mesh_group_count(const fm_mesh *mesh);
+FM_API uint32_t fm_mesh_landmark_count(const fm_mesh *mesh);
+/* 1 when the mesh carries per-corner UVs, else 0. */
+FM_API int32_t fm_mesh_has_uvs(const fm_mesh *mesh);
+
+/* Copies rest positions into out (x, y, z at out + i * stride) for every vertex.
+ * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_BAD_STRIDE (nothing written). Thread-safe. */
+FM_API fm_result fm_mesh_get_positions(const fm_mesh *mesh, float *out, uint32_t stride);
+
+/* Polygon p's corners: *out_first is the position of its first index in the index array,
+ * *out_size its corner count. Returns FM_OK or FM_ERR_INVALID_ARG / FM_ERR_INDEX_RANGE. */
+FM_API fm_result fm_mesh_get_polygon(const fm_mesh *mesh, uint32_t polygon, uint32_t *out_first,
+                                     uint32_t *out_size);
+/* The whole index array (fm_mesh_index_count() entries) and per-corner UVs (2 per corner, or
+ * NULL when the mesh has none). Valid until the mesh is destroyed. */
+FM_API const uint32_t *fm_mesh_indices(const fm_mesh *mesh);
+FM_API const float *fm_mesh_corner_uvs(const fm_mesh *mesh);
+
+/* Axis-aligned box of the rest positions. Returns FM_OK or FM_ERR_INVALID_ARG. */
+FM_API fm_result fm_mesh_get_bounds(const fm_mesh *mesh, float out_min[3], float out_max[3]);
+
+/* Area-weighted vertex normals of the mesh posed at `positions` (x, y, z at
+ * positions + i * position_stride; NULL means the rest pose), written as unit x, y, z floats at
+ * out + i * out_stride. Each polygon adds its Newell normal (length = twice its area) to its
+ * corners; a vertex whose sum is zero gets (0, 0, 0). out may be the same buffer as positions
+ * only if the normals sit at a different offset in it.
+ * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_BAD_STRIDE (nothing written).
+ * Thread-safe. Allocates: never. */
+FM_API fm_result fm_mesh_compute_normals(const fm_mesh *mesh, const float *positions,
+                                         uint32_t position_stride, float *out, uint32_t out_stride);
+
+/* Vertex groups, by index (0 .. fm_mesh_group_count() - 1) or name. A group's vertices are
+ * sorted ascending; weights are parallel to them (1.0 where none were given).
+ * fm_mesh_find_group returns FM_OK and the index, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG.
+ * The pointers stay valid until the mesh is destroyed; NULL for a bad index. Thread-safe. */
+FM_API fm_result fm_mesh_find_group(const fm_mesh *mesh, const char *name, uint32_t *out_index);
+FM_API const char *fm_mesh_group_name(const fm_mesh *mesh, uint32_t group);
+FM_API uint32_t fm_mesh_group_size(const fm_mesh *mesh, uint32_t group);
+FM_API const uint32_t *fm_mesh_group_vertices(const fm_mesh *mesh, uint32_t group);
+FM_API const float *fm_mesh_group_weights(const fm_mesh *mesh, uint32_t group);
+
+/* Landmarks, by index or name. fm_mesh_find_landmark gives the landmark's vertex index.
+ * Returns FM_OK, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG. Thread-safe. */
+FM_API fm_result fm_mesh_find_landmark(const fm_mesh *mesh, const char *name, uint32_t *out_vertex);
+FM_API const char *fm_mesh_landmark_name(const fm_mesh *mesh, uint32_t landmark);
+FM_API uint32_t fm_mesh_landmark_vertex(const fm_mesh *mesh, uint32_t landmark);
+
+/* ---------------------------------------------------------------------------------------------
+ * Wavefront OBJ.
+ * Reads v (x y z, an optional w is ignored), vt, vn and f in the forms v, v/vt, v//vn and
+ * v/vt/vn, with negative (relative) indices; polygons of any size; comments and blank lines.
+ * o and g lines name vertex groups: every vertex used by a face after them belongs to the named
+ * group(s). s, usemtl, mtllib, l and p lines are accepted and ignored, as are vn normals (the
+ * library computes its own). UVs are kept per corner when every face gives them.
+ * Vertices that no face uses are kept. */
+
+typedef struct fm_obj_read_desc {
+    uint32_t struct_size;            /* sizeof(fm_obj_read_desc) */
+    const fm_allocator *allocator;   /* optional; becomes the mesh's allocator */
+} fm_obj_read_desc;
+
+FM_API void fm_obj_read_desc_default(fm_obj_read_desc *desc);
+
+/* Loads an OBJ file. desc may be NULL for defaults.
+ * Returns FM_OK, FM_ERR_IO, FM_ERR_PARSE ("path:line:column: expected ..., found ..."), any
+ * error of fm_mesh_create (with the line of the face at fault), FM_ERR_OUT_OF_MEMORY.
+ * On failure *out_mesh is NULL. Thread-safe. */
+FM_API fm_result fm_obj_load(const char *path, const fm_obj_read_desc *desc, fm_mesh **out_mesh,
+                             fm_error *err);
+
+/* The same from memory: `size` bytes of text (no terminator needed). `name` is used in
+ * messages in place of a path (NULL: "<memory>"). */
+FM_API fm_result fm_obj_parse(const char *text, size_t size, const char *name,
+                              const fm_obj_read_desc *desc, fm_mesh **out_mesh, fm_error *err);
+
+/* A sink for written text: returns 0 on success, non-zero to stop the writer with FM_ERR_IO. */
+typedef int32_t (*fm_write_fn)(void *user, const void *data, size_t size);
+
+/* Writes the mesh as OBJ with the given positions (NULL: the rest pose) and the mesh's own
+ * polygons and UVs. Numbers are written with 9 significant digits, so reading the file back
+ * gives the same floats bit for bit. Vertex groups and landmarks are not written.
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_BAD_STRIDE, FM_ERR_NOT_FINITE (a position) or
+ * FM_ERR_IO. Thread-safe. Allocates: never. */
+FM_API fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t stride,
+                              fm_write_fn write, void *user, fm_error *err);
+/* The same into a file at `path` (created or truncated). */
+FM_API fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stride,
+                             const char *path, fm_error *err);
+
+/* ---------------------------------------------------------------------------------------------
+ * Muscle layer: muscles bound to a mesh. Built once, immutable afterwards. Each muscle is one
+ * activation channel. */
+
+typedef struct fm_muscles fm_muscles;
+
+typedef enum fm_muscle_kind {
+    FM_MUSCLE_NONE = 0,
+    /* Formula 2 of the 1995 design: P' = P + w(d) (Pd - Po) t, d = |Po - P|,
+     * w(d) = (1 + cos(pi d / R)) / 2 for d < R, 0 for d >= R. */
+    FM_MUSCLE_LINEAR = 1,
+    /* Formula 1: P' = P + (Pd - P) t / (|Po - P| + 1), for d < R (hard cut at R). */
+    FM_MUSCLE_PINCH = 2,
+    /* Formula 3: P' = P + w(d) K * (Pd - P) t, K per axis; positive K contracts toward Pd. */
+    FM_MUSCLE_SPHINCTER = 3,
+    /* Waters' linear muscle as geoface implements it: head = origin, tail = target,
+     * fall_start, fall_end, zone_degrees. */
+    FM_MUSCLE_WATERS = 4,
+    /* Rotation of weighted vertices about an axis through a pivot: angle = weight * t *
+     * angle_per_unit. Weights come from a vertex group or a cosine falloff about origin. */
+    FM_MUSCLE_ROTATION = 5
+} fm_muscle_kind;
+
+typedef enum fm_side {
+    FM_SIDE_BOTH = 0,   /* no restriction */
+    FM_SIDE_LEFT = 1,   /* only vertices with rest x >= side_plane_x (the subject's left) */
+    FM_SIDE_RIGHT = 2   /* only vertices with rest x <= side_plane_x */
+} fm_side;
+
+#define FM_MUSCLE_HAS_BOX 1u   /* box_min/box_max are given; else the box of the influence */
+
+typedef struct fm_muscle_desc {
+    uint32_t struct_size;      /* sizeof(fm_muscle_desc) */
+    int32_t kind;              /* fm_muscle_kind */
+    const char *name;          /* unique within the layer; copied */
+    uint32_t flags;            /* FM_MUSCLE_HAS_BOX */
+    float origin[3];           /* Po: point of force application (Waters: head; rotation: falloff
+                                  centre) */
+    float target[3];           /* Pd: point of attraction (Waters: tail) */
+    float radius;              /* R, > 0: linear, pinch, sphincter, rotation falloff */
+    float gain[3];             /* K per axis: sphincter */
+    float fall_start;          /* Waters: fall-off start distance from the tail, >= 0 */
+    float fall_end;            /* Waters: fall-off end, > fall_start */
+    float zone_degrees;        /* Waters: half angle of the zone of influence, in (0, 90) */
+    float pivot[3];            /* rotation: a point on the axis */
+    float axis[3];             /* rotation: axis direction (normalised when built) */
+    float angle_per_unit;      /* rotation: radians at activation 1 and weight 1 */
+    const char *weight_group;  /* rotation: vertex group giving per-vertex weights; NULL: falloff */
+    float box_min[3];          /* with FM_MUSCLE_HAS_BOX: only vertices whose rest position is */
+    float box_max[3];          /*   inside [box_min, box_max] (inclusive) may move */
+    float min_activation;      /* activations are clamped to [min, max]; default [0, 1] */
+    float max_activation;
+    int32_t side;              /* fm_side */
+    float side_plane_x;        /* the plane x = side_plane_x splits left from right */
+} fm_muscle_desc;
+
+/* Fills *desc with defaults for the kind: struct_size set, activation range [0, 1], radius 1,
+ * gain (1, 1, 1), axis (1, 0, 0), fall_end 1, zone_degrees 45, everything else zero/NULL.
+ * Thread-safe. */
+FM_API void fm_muscle_desc_default(fm_muscle_desc *desc, fm_muscle_kind kind);
+
+typedef enum fm_combine_mode {
+    FM_COMBINE_NONE = 0,
+    /* Each muscle's displacement is computed from the rest pose and the displacements are summed,
+     * in an order fixed by the muscles' names: results are bit-identical for any definition
+     * order. Displacement muscles are then exactly sparse blend shapes. */
+    FM_COMBINE_ADDITIVE = 1,
+    /* Muscles apply one after another in definition order, each to the previous one's output,
+     * as geoface does. */
+    FM_COMBINE_SEQUENTIAL = 2
+} fm_combine_mode;
+
+typedef struct fm_muscles_desc {
+    uint32_t struct_size;          /* sizeof(fm_muscles_desc) */
+    int32_t mode;                  /* fm_combine_mode; default FM_COMBINE_ADDITIVE */
+    const fm_muscle_desc *muscles;
+    uint32_t muscle_count;
+    const fm_allocator *allocator; /* optional; copied */
+} fm_muscles_desc;
+
+FM_API void fm_muscles_desc_default(fm_muscles_desc *desc);
+
+/* Builds a muscle layer over `mesh`, which it references (no copy): the mesh must outlive the
+ * layer. Precomputes, for every muscle, the vertices it can move (inside its box, on its side,
+ * within its reach) and their rest weights, so a frame touches only those.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, bad kind, mode or side, missing or
+ * empty name), FM_ERR_NOT_FINITE, FM_ERR_RANGE (radius <= 0, fall_end <= fall_start, zone
+ * outside (0, 90), zero axis, min_activation > max_activation, box_min > box_max, zero-length
+ * Waters muscle), FM_ERR_NOT_FOUND (weight_group), FM_ERR_DUPLICATE_NAME, FM_ERR_OUT_OF_MEMORY.
+ * The message names the muscle ("muscles[3] 'jaw': radius must be > 0 (got -1)").
+ * On failure *out is NULL. Thread-safe. Allocates: the layer. */
+FM_API fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc,
+                                   fm_muscles **out, fm_error *err);
+
+FM_API void fm_muscles_destroy(fm_muscles *muscles);
+
+/* Queries; all thread-safe. Counts are 0 and pointers NULL for bad arguments. */
+FM_API uint32_t fm_muscles_count(const fm_muscles *muscles);
+FM_API const fm_mesh *fm_muscles_mesh(const fm_muscles *muscles);
+FM_API int32_t fm_muscles_mode(const fm_muscles *muscles);
+FM_API const char *fm_muscles_name(const fm_muscles *muscles, uint32_t muscle);
+FM_API fm_result fm_muscles_find(const fm_muscles *muscles, const char *name, uint32_t *out_index);
+/* The descriptor the muscle was built from, with its box filled in and FM_MUSCLE_HAS_BOX set,
+ * its axis normalised, and name pointing at the layer's copy (weight_group likewise). */
+FM_API fm_result fm_muscles_get_desc(const fm_muscles *muscles, uint32_t muscle,
+                                     fm_muscle_desc *out);
+/* How many vertices the muscle can move; the sum over all muscles is the number of
+ * (muscle, vertex) pairs a frame with every muscle active touches. */
+FM_API uint32_t fm_muscles_influence_count(const fm_muscles *muscles, uint32_t muscle);
+FM_API uint64_t fm_muscles_pair_count(const fm_muscles *muscles);
+
+/* Evaluates one frame: positions of every vertex for the given activations.
+ *
+ * activations: activation_count (= fm_muscles_count()) values, in definition order; each is
+ *   clamped to its muscle's range. activations may be NULL only when the count is 0.
+ * out, stride: out receives x, y, z floats of vertex i at (char *)out + i * stride.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL pointer, wrong count), FM_ERR_BAD_STRIDE or
+ * FM_ERR_NOT_FINITE (a NaN or infinite activation), with nothing written.
+ * Thread-safe: any number of threads may evaluate one layer at once with their own buffers.
+ * Allocates: never. */
+FM_API fm_result fm_muscles_evaluate(const fm_muscles *muscles, const float *activations,
+                                     uint32_t activation_count, float *out, uint32_t stride);
+
+/* The same for the vertices [begin, end) only, so a job system can split one face over
+ * threads. out still points at vertex 0's slot; only the slots of [begin, end) are written.
+ * Evaluating disjoint ranges that cover the mesh gives exactly fm_muscles_evaluate's result.
+ * Errors as above, plus FM_ERR_INDEX_RANGE (begin > end or end > vertex count). */
+FM_API fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const float *activations,
+                                           uint32_t activation_count, uint32_t begin,
+                                           uint32_t end, float *out, uint32_t stride);
+
+/* ---------------------------------------------------------------------------------------------
+ * Waters' geoface data (Parke & Waters 1994). */
+
+/* Loads the geoface face: faceline.dat (count, then x y z per line: a half face, x <= 0) and
+ * index.dat (count, then 4 one-based indices per line; a first index of 1000 marks the
+ * triangle of the other three, otherwise the quad splits into (1 2 3) and (1 3 4)).
+ * The half is mirrored as geoface does: each triangle is followed by its image under x -> -x
+ * with its first two corners swapped; vertices are welded by exact position and numbered in
+ * order of first use. Returns as fm_obj_load. Thread-safe. */
+FM_API fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
+                                     const fm_allocator *allocator, fm_mesh **out_mesh,
+                                     fm_error *err);
+
+/* Loads muscle.dat (count, then per muscle: name; head x y z; tail x y z; fall_start fall_end
+ * zone clamp) and builds FM_MUSCLE_WATERS muscles over `mesh`, in the file's order, with the
+ * activation range [-10, 10] (geoface itself sets none; its data uses 0 to 3.9).
+ * `mode` is an fm_combine_mode; FM_COMBINE_SEQUENTIAL reproduces geoface.
+ * Returns as fm_obj_load, plus the errors of fm_muscles_create. Thread-safe. */
+FM_API fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t mode,
+                                        const fm_allocator *allocator, fm_muscles **out,
+                                        fm_error *err);
+
+/* ---------------------------------------------------------------------------------------------
+ * Activation tables: named rows of one activation per muscle (geoface's expression macros). */
+
+typedef struct fm_activation_table fm_activation_table;
+
+/* Loads expression-macros.dat: count, then per row a name line and `Name value` pairs, as many
+ * values as `width` (the muscle count; names are matched by order, not spelling).
+ * Returns as fm_obj_load. Thread-safe. */
+FM_API fm_result fm_waters_load_expressions(const char *path, uint32_t width,
+                                            const fm_allocator *allocator,
+                                            fm_activation_table **out, fm_error *err);
+
+FM_API void fm_activation_table_destroy(fm_activation_table *table);
+/* Rows, values per row; 0 for NULL. Thread-safe. */
+FM_API uint32_t fm_activation_table_count(const fm_activation_table *table);
+FM_API uint32_t fm_activation_table_width(const fm_activation_table *table);
+/* Row r's name and its `width` values; NULL for a bad row. Valid until destroyed. */
+FM_API const char *fm_activation_table_name(const fm_activation_table *table, uint32_t row);
+FM_API const float *fm_activation_table_row(const fm_activation_table *table, uint32_t row);
+FM_API fm_result fm_activation_table_find(const fm_activation_table *table, const char *name,
+                                          uint32_t *out_row);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* FACEMUSCLE_H */

@@ -1,0 +1,26 @@
+/* Filling the caller's fm_error. */
+#ifndef FM_ERROR_H
+#define FM_ERROR_H
+
+#include "facemuscle/facemuscle.h"
+
+#if defined(__GNUC__)
+#define FM_PRINTF(f, a) __attribute__((format(printf, f, a)))
+#else
+#define FM_PRINTF(f, a)
+#endif
+
+/* Sets err (may be NULL) to `code` with a formatted message and returns code. */
+fm_result fm__fail(fm_error *err, fm_result code, const char *fmt, ...) FM_PRINTF(3, 4);
+
+/* The same for a position in a file: the message reads "name:line:column: <formatted>". */
+fm_result fm__fail_at(fm_error *err, fm_result code, const char *name, uint32_t line,
+                      uint32_t column, const char *fmt, ...) FM_PRINTF(6, 7);
+
+/* Marks err (may be NULL) as success. */
+void fm__ok(fm_error *err);
+
+/* 0 when the stride can address x, y, z floats, else FM_ERR_BAD_STRIDE. */
+fm_result fm__check_stride(uint32_t stride);
+
+#endif

@@ -1,0 +1,95 @@
+/* The deformation formulas, one per muscle kind, for one point. The build step calls them at
+ * rest with t = 1 to precompute additive displacements; the sequential kernel calls them on the
+ * current positions every frame. Keeping one copy of each formula keeps both modes in step. */
+#ifndef FM_FORMULA_H
+#define FM_FORMULA_H
+
+#include <math.h>
+
+#include "muscle.h"
+
+#define FM_PI_F 3.14159265358979323846f
+
+/* The seed's smooth falloff (1 + cos(pi d / R)) / 2, clamped to 0 at and beyond R, where the
+ * literal cosine would rise again. */
+static inline float fm__falloff(float d, float radius)
+{
+    return d < radius ? 0.5f * (1.0f + cosf(FM_PI_F * d / radius)) : 0.0f;
+}
+
+static inline float fm__distance(const float a[3], float x, float y, float z)
+{
+    float dx = x - a[0], dy = y - a[1], dz = z - a[2];
+    return sqrtf(dx * dx + dy * dy + dz * dz);
+}
+
+/* Displacement of the point (x, y, z) under muscle m at activation t, for every kind but
+ * rotation. Writes 0 where the muscle does not reach. */
+static inline void fm__displacement(const fm__muscle *m, float x, float y, float z, float t,
+                                    float out[3])
+{
+    out[0] = out[1] = out[2] = 0.0f;
+    switch (m->kind) {
+    case FM_MUSCLE_LINEAR: { /* formula 2: parallel to Pd - Po */
+        float w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius) * t;
+        out[0] = w * m->dir[0];
+        out[1] = w * m->dir[1];
+        out[2] = w * m->dir[2];
+        break;
+    }
+    case FM_MUSCLE_PINCH: { /* formula 1, with |Po - P| as the prose means */
+        float d = fm__distance(m->origin, x, y, z);
+        if (d < m->radius) {
+            float w = t / (d + 1.0f);
+            out[0] = w * (m->target[0] - x);
+            out[1] = w * (m->target[1] - y);
+            out[2] = w * (m->target[2] - z);
+        }
+        break;
+    }
+    case FM_MUSCLE_SPHINCTER: { /* formula 3, sign as the prose says: K > 0 contracts */
+        float w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius) * t;
+        out[0] = w * m->gain[0] * (m->target[0] - x);
+        out[1] = w * m->gain[1] * (m->target[1] - y);
+        out[2] = w * m->gain[2] * (m->target[2] - z);
+        break;
+    }
+    case FM_MUSCLE_WATERS: { /* geoface's activate_muscle, head = origin, tail = target */
+        float vb[3] = {x - m->target[0], y - m->target[1], z - m->target[2]};
+        float dist = sqrtf(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
+        if (dist <= 0.0f || dist > m->fall_end)
+            break;
+        float cosa = (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) /
+                     (m->dir_length * dist);
+        if (cosa < m->cos_zone)
+            break;
+        float cosv = t * (1.0f - cosa / m->cos_zone);
+        float fall = dist < m->fall_start
+                         ? 1.0f
+                         : cosf((dist - m->fall_start) / (m->fall_end - m->fall_start) *
+                                (FM_PI_F / 2.0f));
+        out[0] = vb[0] * cosv * fall;
+        out[1] = vb[1] * cosv * fall;
+        out[2] = vb[2] * cosv * fall;
+        break;
+    }
+    default:
+        break;
+    }
+}
+
+/* Rotates the point p about the muscle's axis through its pivot by `angle` radians
+ * (Rodrigues' formula), in place. */
+static inline void fm__rotate(const fm__muscle *m, float angle, float p[3])
+{
+    float c = cosf(angle), s = sinf(angle);
+    const float *k = m->axis;
+    float v[3] = {p[0] - m->pivot[0], p[1] - m->pivot[1], p[2] - m->pivot[2]};
+    float kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+    float cross[3] = {k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2],
+                      k[0] * v[1] - k[1] * v[0]};
+    for (int i = 0; i < 3; i++)
+        p[i] = m->pivot[i] + v[i] * c + cross[i] * s + k[i] * kv * (1.0f - c);
+}
+
+#endif

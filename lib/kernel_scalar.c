@@ -1,0 +1,94 @@
+/* The scalar reference kernels: plain loops over structure-of-arrays data that compilers
+ * auto-vectorise where the access pattern allows (the rest copy); the oracle for any SIMD path. */
+#include "formula.h"
+#include "muscle.h"
+
+/* First position k in the ascending list with list[k] >= v. */
+static uint32_t lower_bound(const uint32_t *list, uint32_t count, uint32_t v)
+{
+    uint32_t lo = 0, hi = count;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (list[mid] < v)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
+                     uint32_t stride)
+{
+    const float *x = mesh->x, *y = mesh->y, *z = mesh->z;
+    if (stride == 12) {
+        /* Packed xyz: a contiguous store the compiler can vectorise. */
+        float *o = out + (size_t)begin * 3;
+        for (uint32_t i = begin; i < end; i++, o += 3) {
+            o[0] = x[i];
+            o[1] = y[i];
+            o[2] = z[i];
+        }
+        return;
+    }
+    for (uint32_t i = begin; i < end; i++) {
+        float *p = fm__at_mut(out, stride, i);
+        p[0] = x[i];
+        p[1] = y[i];
+        p[2] = z[i];
+    }
+}
+
+void fm__kernel_additive(const fm_mesh *mesh, const fm__muscle *m, float t, uint32_t begin,
+                         uint32_t end, float *out, uint32_t stride)
+{
+    uint32_t k0 = lower_bound(m->vertices, m->count, begin);
+    uint32_t k1 = lower_bound(m->vertices, m->count, end);
+    const uint32_t *vs = m->vertices;
+    if (m->kind == FM_MUSCLE_ROTATION) {
+        /* A rotation is not linear in its angle: rotate the rest position and add the offset. */
+        for (uint32_t k = k0; k < k1; k++) {
+            uint32_t v = vs[k];
+            float p[3] = {mesh->x[v], mesh->y[v], mesh->z[v]};
+            fm__rotate(m, m->dx[k] * t * m->angle_per_unit, p);
+            float *o = fm__at_mut(out, stride, v);
+            o[0] += p[0] - mesh->x[v];
+            o[1] += p[1] - mesh->y[v];
+            o[2] += p[2] - mesh->z[v];
+        }
+        return;
+    }
+    /* Every other kind is linear in t: a sparse blend shape. */
+    const float *dx = m->dx, *dy = m->dy, *dz = m->dz;
+    for (uint32_t k = k0; k < k1; k++) {
+        float *o = fm__at_mut(out, stride, vs[k]);
+        o[0] += t * dx[k];
+        o[1] += t * dy[k];
+        o[2] += t * dz[k];
+    }
+}
+
+void fm__kernel_sequential(const fm_mesh *mesh, const fm__muscle *m, float t, uint32_t begin,
+                           uint32_t end, float *out, uint32_t stride)
+{
+    (void)mesh;
+    uint32_t k0 = lower_bound(m->vertices, m->count, begin);
+    uint32_t k1 = lower_bound(m->vertices, m->count, end);
+    for (uint32_t k = k0; k < k1; k++) {
+        float *o = fm__at_mut(out, stride, m->vertices[k]);
+        /* The formula sees the previous muscles' output, as in geoface; the box still bounds
+         * what may move. */
+        if (!(o[0] >= m->box_min[0] && o[0] <= m->box_max[0] && o[1] >= m->box_min[1] &&
+              o[1] <= m->box_max[1] && o[2] >= m->box_min[2] && o[2] <= m->box_max[2]))
+            continue;
+        if (m->kind == FM_MUSCLE_ROTATION) {
+            fm__rotate(m, m->dx[k] * t * m->angle_per_unit, o);
+            continue;
+        }
+        float d[3];
+        fm__displacement(m, o[0], o[1], o[2], t, d);
+        o[0] += d[0];
+        o[1] += d[1];
+        o[2] += d[2];
+    }
+}

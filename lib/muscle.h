@@ -1,0 +1,51 @@
+/* The muscle layer's private layout, shared by the build step (muscle.c) and the evaluation
+ * kernels (kernel_scalar.c). */
+#ifndef FM_MUSCLE_H
+#define FM_MUSCLE_H
+
+#include "mesh.h"
+
+typedef struct fm__muscle {
+    int32_t kind;
+    char *name;
+    char *weight_group;        /* rotation: the group's name, or NULL */
+    fm_muscle_desc desc;       /* as built: box filled in, axis normalised, names the copies */
+    float origin[3], target[3];
+    float radius;
+    float gain[3];
+    float dir[3];              /* linear: Pd - Po; Waters: head - tail */
+    float dir_length;          /* Waters: |head - tail| */
+    float cos_zone;            /* Waters: cos(zone) */
+    float fall_start, fall_end;
+    float pivot[3], axis[3];   /* rotation; axis has unit length */
+    float angle_per_unit;
+    float box_min[3], box_max[3];
+    float min_activation, max_activation;
+    /* Influence: the vertices whose rest position this muscle can move, ascending, with the
+     * displacement each gets at activation 1 from rest (additive mode) or, for rotation, its
+     * weight in dx. */
+    uint32_t count;
+    uint32_t *vertices;
+    float *dx, *dy, *dz;
+} fm__muscle;
+
+struct fm_muscles {
+    fm_allocator allocator;
+    size_t block_size;
+    const fm_mesh *mesh;
+    int32_t mode;
+    uint32_t count;
+    fm__muscle *muscles;       /* definition order */
+    uint32_t *order;           /* evaluation order: by name (additive) or definition (sequential) */
+    uint64_t pairs;
+};
+
+/* Kernels: each writes only the slots of vertices [begin, end). */
+void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
+                     uint32_t stride);
+void fm__kernel_additive(const fm_mesh *mesh, const fm__muscle *m, float t, uint32_t begin,
+                         uint32_t end, float *out, uint32_t stride);
+void fm__kernel_sequential(const fm_mesh *mesh, const fm__muscle *m, float t, uint32_t begin,
+                           uint32_t end, float *out, uint32_t stride);
+
+#endif

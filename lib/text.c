@@ -1,0 +1,229 @@
+#include "text.h"
+
+#include <errno.h>
+#include <locale.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "error.h"
+
+fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out,
+                             size_t *out_size, fm_error *err)
+{
+    *out = NULL;
+    *out_size = 0;
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return fm__fail(err, FM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+    size_t cap = 0, len = 0;
+    char *buf = NULL;
+    fm_result r = FM_OK;
+    for (;;) {
+        if (len + 1 >= cap) {
+            size_t ncap = cap ? cap * 2 : 65536;
+            if (ncap < cap) {
+                r = fm__fail(err, FM_ERR_TOO_LARGE, "%s: file too large", path);
+                break;
+            }
+            char *nbuf = fm__alloc(a, ncap);
+            if (!nbuf) {
+                r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory reading the file", path);
+                break;
+            }
+            if (buf)
+                memcpy(nbuf, buf, len);
+            fm__free(a, buf, cap);
+            buf = nbuf;
+            cap = ncap;
+        }
+        size_t got = fread(buf + len, 1, cap - 1 - len, f);
+        len += got;
+        if (got == 0) {
+            if (ferror(f))
+                r = fm__fail(err, FM_ERR_IO, "%s: read error", path);
+            break;
+        }
+    }
+    fclose(f);
+    if (r != FM_OK) {
+        fm__free(a, buf, cap);
+        return r;
+    }
+    /* Shrink to exactly len + 1 so the caller can free with the size it knows. */
+    char *exact = fm__alloc(a, len + 1);
+    if (!exact) {
+        fm__free(a, buf, cap);
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory reading the file", path);
+    }
+    memcpy(exact, buf, len);
+    exact[len] = '\0';
+    fm__free(a, buf, cap);
+    *out = exact;
+    *out_size = len;
+    return FM_OK;
+}
+
+void fm__text_init(fm__text *t, const char *data, size_t size, const char *name)
+{
+    t->data = data;
+    t->size = size;
+    t->pos = 0;
+    t->line_start = 0;
+    t->line = 1;
+    t->name = name ? name : "<memory>";
+}
+
+uint32_t fm__text_column(const fm__text *t) { return (uint32_t)(t->pos - t->line_start + 1); }
+
+static int is_blank(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
+static int is_eol(char c) { return c == '\n' || c == '\r'; }
+
+void fm__text_skip_blanks(fm__text *t)
+{
+    while (t->pos < t->size && is_blank(t->data[t->pos]))
+        t->pos++;
+}
+
+int fm__text_at_end(const fm__text *t) { return t->pos >= t->size; }
+
+int fm__text_at_eol(const fm__text *t) { return t->pos >= t->size || is_eol(t->data[t->pos]); }
+
+void fm__text_next_line(fm__text *t)
+{
+    while (t->pos < t->size && !is_eol(t->data[t->pos]))
+        t->pos++;
+    if (t->pos < t->size) {
+        if (t->data[t->pos] == '\r' && t->pos + 1 < t->size && t->data[t->pos + 1] == '\n')
+            t->pos++;
+        t->pos++;
+        t->line++;
+        t->line_start = t->pos;
+    }
+}
+
+size_t fm__text_token(fm__text *t, const char **out_start)
+{
+    fm__text_skip_blanks(t);
+    size_t start = t->pos;
+    while (t->pos < t->size && !is_blank(t->data[t->pos]) && !is_eol(t->data[t->pos]))
+        t->pos++;
+    *out_start = t->data + start;
+    return t->pos - start;
+}
+
+static int is_digit(char c) { return c >= '0' && c <= '9'; }
+
+/* Length of a well-formed number at p (at most n bytes), or 0. */
+static size_t number_length(const char *p, size_t n, int allow_fraction)
+{
+    size_t k = 0, digits = 0;
+    if (k < n && (p[k] == '+' || p[k] == '-'))
+        k++;
+    while (k < n && is_digit(p[k]))
+        k++, digits++;
+    if (allow_fraction && k < n && p[k] == '.') {
+        k++;
+        while (k < n && is_digit(p[k]))
+            k++, digits++;
+    }
+    if (digits == 0)
+        return 0;
+    if (allow_fraction && k < n && (p[k] == 'e' || p[k] == 'E')) {
+        size_t e = k + 1, edigits = 0;
+        if (e < n && (p[e] == '+' || p[e] == '-'))
+            e++;
+        while (e < n && is_digit(p[e]))
+            e++, edigits++;
+        if (edigits == 0)
+            return 0;
+        k = e;
+    }
+    /* The number must end at a blank, a line end, the end, or a '/' (OBJ face corners). */
+    if (k < n && !is_blank(p[k]) && !is_eol(p[k]) && p[k] != '/')
+        return 0;
+    return k;
+}
+
+int fm__text_float(fm__text *t, float *out)
+{
+    fm__text_skip_blanks(t);
+    const char *p = t->data + t->pos;
+    size_t len = number_length(p, t->size - t->pos, 1);
+    char buf[128];
+    if (len == 0 || len >= sizeof buf)
+        return 0;
+    memcpy(buf, p, len);
+    buf[len] = '\0';
+    /* strtof follows the C locale's decimal point: put that character where the text has '.'. */
+    const char *point = localeconv()->decimal_point;
+    if (point && point[0] != '.' && point[0] != '\0' && point[1] == '\0') {
+        char *dot = strchr(buf, '.');
+        if (dot)
+            *dot = point[0];
+    }
+    errno = 0;
+    char *end;
+    float v = strtof(buf, &end);
+    if ((size_t)(end - buf) != len || !isfinite(v))
+        return 0;
+    *out = v;
+    t->pos += len;
+    return 1;
+}
+
+int fm__text_int(fm__text *t, long long *out)
+{
+    fm__text_skip_blanks(t);
+    const char *p = t->data + t->pos;
+    size_t len = number_length(p, t->size - t->pos, 0);
+    if (len == 0 || len > 19)
+        return 0;
+    long long v = 0;
+    size_t k = 0;
+    int negative = 0;
+    if (p[k] == '+' || p[k] == '-')
+        negative = p[k++] == '-';
+    for (; k < len; k++)
+        v = v * 10 + (p[k] - '0');
+    *out = negative ? -v : v;
+    t->pos += len;
+    return 1;
+}
+
+void fm__text_describe(const fm__text *t, char *buf, size_t size)
+{
+    fm__text c = *t;
+    fm__text_skip_blanks(&c);
+    if (fm__text_at_end(&c)) {
+        snprintf(buf, size, "end of file");
+        return;
+    }
+    if (fm__text_at_eol(&c)) {
+        snprintf(buf, size, "end of line");
+        return;
+    }
+    const char *start;
+    size_t len = fm__text_token(&c, &start);
+    if (len > 24)
+        snprintf(buf, size, "\"%.24s...\"", start);
+    else
+        snprintf(buf, size, "\"%.*s\"", (int)len, start);
+    /* Bytes that are not printable ASCII are shown as '?', so messages stay plain text. */
+    for (char *q = buf; *q; q++)
+        if ((unsigned char)*q < 0x20 || (unsigned char)*q > 0x7e)
+            *q = '?';
+}
+
+int fm__format_float(char *buf, size_t size, float value)
+{
+    int n = snprintf(buf, size, "%.9g", (double)value);
+    const char *point = localeconv()->decimal_point;
+    if (n > 0 && point && point[0] != '.' && point[0] != '\0' && point[1] == '\0') {
+        char *dot = strchr(buf, point[0]);
+        if (dot)
+            *dot = '.';
+    }
+    return n;
+}

@@ -1,0 +1,60 @@
+/* A cursor over a text file for the loaders: tokens, numbers and 1-based line:column positions,
+ * independent of the C locale. */
+#ifndef FM_TEXT_H
+#define FM_TEXT_H
+
+#include <stddef.h>
+
+#include "alloc.h"
+
+typedef struct fm__text {
+    const char *data;
+    size_t size;
+    size_t pos;
+    size_t line_start;   /* offset of the current line's first byte */
+    uint32_t line;       /* 1-based */
+    const char *name;    /* the path, for messages */
+} fm__text;
+
+/* Reads the whole file into a new NUL-terminated buffer of *out_size + 1 bytes (free it with
+ * fm__free(a, buffer, *out_size + 1)). Returns FM_OK, FM_ERR_IO or FM_ERR_OUT_OF_MEMORY with err
+ * filled in. */
+fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out,
+                             size_t *out_size, fm_error *err);
+
+void fm__text_init(fm__text *t, const char *data, size_t size, const char *name);
+
+/* 1-based column of the cursor. */
+uint32_t fm__text_column(const fm__text *t);
+
+/* Skips spaces, tabs and other blanks on the current line (not the line break). */
+void fm__text_skip_blanks(fm__text *t);
+
+/* 1 at a line break or at the end of the text (after fm__text_skip_blanks). */
+int fm__text_at_eol(const fm__text *t);
+int fm__text_at_end(const fm__text *t);
+
+/* Moves to the start of the next line (past "\n", "\r\n" or "\r"). */
+void fm__text_next_line(fm__text *t);
+
+/* The run of non-blank bytes at the cursor, which moves past it; its length is returned
+ * (0 at a line end). */
+size_t fm__text_token(fm__text *t, const char **out_start);
+
+/* A decimal floating-point number ([sign] digits [. digits] [e [sign] digits]) at the cursor,
+ * after blanks. On success returns 1 and moves past it; a number that does not fit a finite
+ * float also returns 0. On failure the cursor is left at the start of the offending token. */
+int fm__text_float(fm__text *t, float *out);
+
+/* A decimal integer ([sign] digits) that fits int64; as fm__text_float. */
+int fm__text_int(fm__text *t, long long *out);
+
+/* Writes a short quoted description of what is at the cursor, for "found ..." in messages:
+ * "\"abc\"", "end of line" or "end of file". */
+void fm__text_describe(const fm__text *t, char *buf, size_t size);
+
+/* Formats a float with 9 significant digits and '.' as the decimal point whatever the locale,
+ * so that fm__text_float reads back the same float. Returns the length written. */
+int fm__format_float(char *buf, size_t size, float value);
+
+#endif

@@ -1,0 +1,53 @@
+find_path(CMOCKA_INCLUDE_DIR cmocka.h)
+find_library(CMOCKA_LIBRARY cmocka)
+if(NOT CMOCKA_INCLUDE_DIR OR NOT CMOCKA_LIBRARY)
+  message(FATAL_ERROR "cmocka not found: install libcmocka-dev, or configure with -DFM_BUILD_TESTS=OFF")
+endif()
+
+# Reference face data lives beside the project, never inside it; tests skip when it is absent.
+get_filename_component(FM_FACEDATA_DIR "${PROJECT_SOURCE_DIR}/../shared/facedata" ABSOLUTE)
+set(FM_FACEDATA_DIR "${FM_FACEDATA_DIR}" CACHE PATH "Folder of the reference face data")
+
+# One cmocka suite per library module, each run by ctest. Linked statically, so that suites can
+# also reach the library's private helpers.
+function(fm_add_test name)
+  add_executable(${name} ${name}.c fm_test.c)
+  target_link_libraries(${name} PRIVATE facemuscle_static)
+  target_include_directories(${name} PRIVATE ${CMOCKA_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/lib
+    ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${CMOCKA_LIBRARY} m Threads::Threads)
+  target_compile_options(${name} PRIVATE ${FM_WARNINGS})
+  target_compile_definitions(${name} PRIVATE
+    FM_FACEDATA_DIR="${FM_FACEDATA_DIR}" FM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    FM_TEST_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}" _POSIX_C_SOURCE=200809L)
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+find_package(Threads REQUIRED)
+foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.c)
+    fm_add_test(${t})
+  endif()
+endforeach()
+
+# The public header must also be valid C++.
+enable_language(CXX)
+add_executable(test_cxx test_cxx.cpp)
+set_target_properties(test_cxx PROPERTIES CXX_STANDARD 11 CXX_STANDARD_REQUIRED ON CXX_EXTENSIONS OFF)
+target_compile_options(test_cxx PRIVATE ${FM_CXX_WARNINGS})
+target_link_libraries(test_cxx PRIVATE facemuscle)
+add_test(NAME test_cxx COMMAND test_cxx)
+
+# Only the header's fm_ functions may be exported by the shared library.
+add_test(NAME exported_symbols
+  COMMAND ${CMAKE_COMMAND} -DLIBRARY=$<TARGET_FILE:facemuscle>
+          -DHEADER=${PROJECT_SOURCE_DIR}/include/facemuscle/facemuscle.h
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
+
+if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_evaluate.c)
+  add_executable(bench_evaluate bench/bench_evaluate.c)
+  target_link_libraries(bench_evaluate PRIVATE facemuscle_static m)
+  target_compile_options(bench_evaluate PRIVATE ${FM_WARNINGS})
+  target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}"
+    _POSIX_C_SOURCE=200809L)
+endif()

@@ -1,0 +1,572 @@
+/* Muscle layer (lib/muscle.c, lib/formula.h): each formula against values computed by hand
+ * or in double from the formula's text, and every rejected descriptor. */
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fm_test.h"
+
+/* float evaluation of cos and sums against double expectations: a few ulps of values ~1. */
+#define TOL 1e-6
+#define PI 3.14159265358979323846
+
+/* A mesh of loose points (no polygons): the formulas act on vertices, not on faces. */
+static fm_mesh *points(const float *xyz, uint32_t n)
+{
+    fm_mesh_desc d;
+    fm_mesh_desc_default(&d);
+    d.vertex_count = n;
+    d.positions = xyz;
+    fm_mesh *m = NULL;
+    assert_int_equal(fm_mesh_create(&d, &m, NULL), FM_OK);
+    return m;
+}
+
+static fm_muscles *layer_of(const fm_mesh *mesh, const fm_muscle_desc *muscles, uint32_t n,
+                            int32_t mode)
+{
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.mode = mode;
+    d.muscles = muscles;
+    d.muscle_count = n;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+    if (r != FM_OK)
+        print_message("fm_muscles_create: %s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    return layer;
+}
+
+/* Evaluates one muscle at activation t over the points, in both modes, and checks that the
+ * two agree (a single muscle from rest is the same in either). */
+static void evaluate_one(const float *xyz, uint32_t n, const fm_muscle_desc *md, float t,
+                         float *out)
+{
+    fm_mesh *mesh = points(xyz, n);
+    fm_muscles *add = layer_of(mesh, md, 1, FM_COMBINE_ADDITIVE);
+    fm_muscles *seq = layer_of(mesh, md, 1, FM_COMBINE_SEQUENTIAL);
+    float *other = malloc(sizeof(float) * 3 * n);
+    assert_int_equal(fm_muscles_evaluate(add, &t, 1, out, 12), FM_OK);
+    assert_int_equal(fm_muscles_evaluate(seq, &t, 1, other, 12), FM_OK);
+    for (uint32_t i = 0; i < 3 * n; i++)
+        assert_float_equal(out[i], other[i], TOL);
+    free(other);
+    fm_muscles_destroy(add);
+    fm_muscles_destroy(seq);
+    fm_mesh_destroy(mesh);
+}
+
+static fm_muscle_desc linear(float radius)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_LINEAR);
+    d.name = "linear";
+    d.target[1] = 2.0f; /* Pd - Po = (0, 2, 0) */
+    d.radius = radius;
+    return d;
+}
+
+static void linear_muscle_moves_half_at_half_radius(void **state)
+{
+    (void)state;
+    /* d = R / 2: w = (1 + cos(pi / 2)) / 2 = 1/2, so P moves by (Pd - Po) t / 2 = (0, 0.5, 0). */
+    const float p[] = {2, 0, 0};
+    fm_muscle_desc d = linear(4.0f);
+    float out[3];
+    evaluate_one(p, 1, &d, 0.5f, out);
+    assert_float_equal(out[0], 2.0, TOL);
+    assert_float_equal(out[1], 0.5, TOL);
+    assert_float_equal(out[2], 0.0, TOL);
+}
+
+static void linear_muscle_moves_fully_at_force_point(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0};
+    fm_muscle_desc d = linear(4.0f);
+    float out[3];
+    evaluate_one(p, 1, &d, 0.75f, out);
+    assert_true(out[0] == 0.0f && out[1] == 1.5f && out[2] == 0.0f); /* w(0) = 1 exactly */
+}
+
+static void linear_muscle_weight_follows_the_cosine(void **state)
+{
+    (void)state;
+    /* d = R / 4 and d = 3R / 4, off-axis, with t = 1. */
+    const float p[] = {0, 0, 1, 3, 0, 0};
+    fm_muscle_desc d = linear(4.0f);
+    float out[6];
+    evaluate_one(p, 2, &d, 1.0f, out);
+    double w1 = (1.0 + cos(PI * 0.25)) / 2.0, w3 = (1.0 + cos(PI * 0.75)) / 2.0;
+    assert_float_equal(out[1], 2.0 * w1, TOL);
+    assert_float_equal(out[4], 2.0 * w3, TOL);
+    /* All motion is parallel to Pd - Po: x and z do not change. */
+    assert_true(out[0] == 0.0f && out[2] == 1.0f && out[3] == 3.0f && out[5] == 0.0f);
+}
+
+static void linear_muscle_does_not_move_at_or_beyond_radius(void **state)
+{
+    (void)state;
+    /* The literal cosine would give w(1.5 R) = 1/2 again; the clamp keeps it 0. */
+    const float p[] = {4, 0, 0, 0, 6, 0, 0, 0, 8};
+    fm_muscle_desc d = linear(4.0f);
+    d.flags = FM_MUSCLE_HAS_BOX; /* a box large enough to hold every point */
+    for (int i = 0; i < 3; i++) {
+        d.box_min[i] = -10.0f;
+        d.box_max[i] = 10.0f;
+    }
+    float out[9];
+    evaluate_one(p, 3, &d, 1.0f, out);
+    assert_memory_equal(out, p, sizeof p);
+}
+
+static void linear_muscle_does_not_move_outside_its_box(void **state)
+{
+    (void)state;
+    /* Both points are within R; the box holds only the first. */
+    const float p[] = {0.5f, 0, 0, -0.5f, 0, 0};
+    fm_muscle_desc d = linear(4.0f);
+    d.flags = FM_MUSCLE_HAS_BOX;
+    d.box_min[0] = 0.0f, d.box_min[1] = -1.0f, d.box_min[2] = -1.0f;
+    d.box_max[0] = 1.0f, d.box_max[1] = 1.0f, d.box_max[2] = 1.0f;
+    float out[6];
+    evaluate_one(p, 2, &d, 1.0f, out);
+    assert_true(out[1] > 1.0f);
+    assert_memory_equal(out + 3, p + 3, 3 * sizeof(float));
+}
+
+static void pinch_muscle_moves_toward_target_by_inverse_distance(void **state)
+{
+    (void)state;
+    /* Po = 0, Pd = (0, 3, 0), P = (1, 0, 0): |Po - P| = 1, so P' = P + (Pd - P) t / 2. */
+    const float p[] = {1, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_PINCH);
+    d.name = "pinch";
+    d.target[1] = 3.0f;
+    d.radius = 10.0f;
+    float out[3];
+    evaluate_one(p, 1, &d, 0.5f, out);
+    assert_float_equal(out[0], 0.75, TOL);
+    assert_float_equal(out[1], 0.75, TOL);
+    assert_float_equal(out[2], 0.0, TOL);
+}
+
+static fm_muscle_desc sphincter(float kx, float ky, float kz)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_SPHINCTER);
+    d.name = "sphincter";
+    d.radius = 4.0f; /* Po = Pd = origin */
+    d.gain[0] = kx, d.gain[1] = ky, d.gain[2] = kz;
+    return d;
+}
+
+static void sphincter_positive_gain_contracts_toward_target(void **state)
+{
+    (void)state;
+    /* d = R / 2, w = 1/2, K = 1, t = 1: P' = P + (Pd - P) / 2 = (1, 0, 0). */
+    const float p[] = {2, 0, 0};
+    fm_muscle_desc d = sphincter(1, 1, 1);
+    float out[3];
+    evaluate_one(p, 1, &d, 1.0f, out);
+    assert_float_equal(out[0], 1.0, TOL);
+    assert_float_equal(out[1], 0.0, TOL);
+}
+
+static void sphincter_negative_gain_expands_away_from_target(void **state)
+{
+    (void)state;
+    const float p[] = {2, 0, 0};
+    fm_muscle_desc d = sphincter(-1, -1, -1);
+    float out[3];
+    evaluate_one(p, 1, &d, 1.0f, out);
+    assert_float_equal(out[0], 3.0, TOL);
+}
+
+static void sphincter_mixed_gain_contracts_one_axis_and_expands_another(void **state)
+{
+    (void)state;
+    /* P = (1, 1, 1), d = sqrt 3; K = (1, -1, 0): x toward Pd, y away, z unchanged. */
+    const float p[] = {1, 1, 1};
+    fm_muscle_desc d = sphincter(1, -1, 0);
+    float out[3];
+    evaluate_one(p, 1, &d, 1.0f, out);
+    double w = (1.0 + cos(PI * sqrt(3.0) / 4.0)) / 2.0;
+    assert_float_equal(out[0], 1.0 - w, TOL);
+    assert_float_equal(out[1], 1.0 + w, TOL);
+    assert_true(out[2] == 1.0f);
+}
+
+/* geoface's activate_muscle, written out in double from facedata/README.md. */
+static void waters_expected(const double head[3], const double tail[3], double fs, double fe,
+                            double zone_deg, double val, const double p[3], double out[3])
+{
+    double va[3], vb[3];
+    for (int i = 0; i < 3; i++) {
+        va[i] = head[i] - tail[i];
+        vb[i] = p[i] - tail[i];
+        out[i] = p[i];
+    }
+    double la = sqrt(va[0] * va[0] + va[1] * va[1] + va[2] * va[2]);
+    double dist = sqrt(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
+    double cosa = (va[0] * vb[0] + va[1] * vb[1] + va[2] * vb[2]) / (la * dist);
+    double thet = cos(zone_deg * PI / 180.0);
+    if (cosa >= thet && dist <= fe) {
+        double cosv = val * (1.0 - cosa / thet);
+        double r = dist < fs ? 1.0 : cos((dist - fs) / (fe - fs) * PI / 2.0);
+        for (int i = 0; i < 3; i++)
+            out[i] = p[i] + vb[i] * cosv * r;
+    }
+}
+
+static void waters_muscle_matches_geoface_formula(void **state)
+{
+    (void)state;
+    const double head[3] = {0, 0, 1}, tail[3] = {0, 0, -1};
+    /* In the zone before fall start, in the fall, outside the zone, beyond fall end. */
+    const float p[] = {0.1f, 0, 0, 0.3f, 0.2f, 1.5f, 2.0f, 0, -0.5f, 0, 0, 3.5f};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_WATERS);
+    d.name = "waters";
+    d.origin[2] = 1.0f;
+    d.target[2] = -1.0f;
+    d.fall_start = 1.2f;
+    d.fall_end = 4.0f;
+    d.zone_degrees = 40.0f;
+    d.max_activation = 2.0f;
+    float out[12];
+    evaluate_one(p, 4, &d, 1.5f, out);
+    for (int v = 0; v < 4; v++) {
+        double pp[3] = {p[3 * v], p[3 * v + 1], p[3 * v + 2]}, e[3];
+        waters_expected(head, tail, 1.2, 4.0, 40.0, 1.5, pp, e);
+        for (int i = 0; i < 3; i++)
+            assert_float_equal(out[3 * v + i], e[i], TOL * 4);
+    }
+    /* The first two points move, the last two do not. */
+    assert_true(out[2] != p[2] && out[5] != p[5]);
+    assert_memory_equal(out + 6, p + 6, 6 * sizeof(float));
+}
+
+static void rotation_turns_group_vertices_by_their_weight(void **state)
+{
+    (void)state;
+    /* About the x axis through the origin, pi/2 per unit: weight 1 turns (0,1,0) to (0,0,1);
+     * weight 1/2 turns (0,0,2) by pi/4 to (0, -sqrt 2, sqrt 2); the third is not in the group. */
+    const float p[] = {0, 1, 0, 0, 0, 2, 0, 1, 1};
+    const uint32_t members[] = {1, 0};
+    const float weights[] = {0.5f, 1.0f};
+    fm_vertex_group_desc g = {"jaw", members, weights, 2};
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = 3;
+    md.positions = p;
+    md.groups = &g;
+    md.group_count = 1;
+    fm_mesh *mesh = NULL;
+    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    d.name = "jaw_open";
+    d.weight_group = "jaw";
+    d.angle_per_unit = (float)(PI / 2.0);
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = layer_of(mesh, &d, 1, mode);
+        float out[9], t = 1.0f;
+        assert_int_equal(fm_muscles_evaluate(layer, &t, 1, out, 12), FM_OK);
+        assert_float_equal(out[0], 0.0, TOL);
+        assert_float_equal(out[1], 0.0, TOL);
+        assert_float_equal(out[2], 1.0, TOL);
+        assert_float_equal(out[4], -sqrt(2.0), TOL);
+        assert_float_equal(out[5], sqrt(2.0), TOL);
+        assert_memory_equal(out + 6, p + 6, 3 * sizeof(float));
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void rotation_falloff_weights_by_distance_from_origin(void **state)
+{
+    (void)state;
+    /* Falloff centre (0, 0, 1), R = 2: the vertex at the centre turns fully, one at distance 1
+     * turns by w = 1/2 of the angle. */
+    const float p[] = {0, 0, 1, 0, 1, 1};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    d.name = "lid";
+    d.origin[2] = 1.0f;
+    d.radius = 2.0f;
+    d.angle_per_unit = (float)PI;
+    float out[6];
+    evaluate_one(p, 2, &d, 0.5f, out);
+    /* (0,0,1) by pi/2 about x: (0,-1,0). (0,1,1) by pi/4: (0, cos - sin, sin + cos). */
+    assert_float_equal(out[1], -1.0, TOL);
+    assert_float_equal(out[2], 0.0, TOL);
+    double c = cos(PI / 4.0), s = sin(PI / 4.0);
+    assert_float_equal(out[4], c - s, TOL);
+    assert_float_equal(out[5], s + c, TOL);
+}
+
+static void one_sided_muscle_moves_only_its_side(void **state)
+{
+    (void)state;
+    const float p[] = {0.5f, 0, 0, -0.5f, 0, 0, 0, 0, 0};
+    fm_muscle_desc d = linear(4.0f);
+    d.side = FM_SIDE_LEFT; /* x >= 0 */
+    float out[9];
+    evaluate_one(p, 3, &d, 1.0f, out);
+    assert_true(out[1] > 0.0f);                              /* left */
+    assert_memory_equal(out + 3, p + 3, 3 * sizeof(float)); /* right */
+    assert_true(out[7] == 2.0f);                             /* on the plane: included */
+    d.side = FM_SIDE_RIGHT;
+    evaluate_one(p, 3, &d, 1.0f, out);
+    assert_memory_equal(out, p, 3 * sizeof(float));
+    assert_true(out[4] > 0.0f);
+}
+
+static void activation_is_clamped_to_its_range(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0};
+    fm_muscle_desc d = linear(4.0f);
+    d.min_activation = -0.5f;
+    d.max_activation = 0.25f;
+    float out[3];
+    evaluate_one(p, 1, &d, 7.0f, out);
+    assert_true(out[1] == 0.5f); /* 0.25 * 2 */
+    evaluate_one(p, 1, &d, -3.0f, out);
+    assert_true(out[1] == -1.0f); /* -0.5 * 2 */
+}
+
+static void layer_reports_names_influence_and_built_desc(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0, 1, 0, 0, 9, 0, 0};
+    fm_mesh *mesh = points(p, 3);
+    fm_muscle_desc ms[2];
+    ms[0] = linear(2.0f);
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_ROTATION);
+    ms[1].name = "turn";
+    ms[1].axis[0] = 0.0f, ms[1].axis[1] = 3.0f, ms[1].axis[2] = 4.0f;
+    ms[1].radius = 20.0f;
+    fm_muscles *layer = layer_of(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_count(layer), 2);
+    assert_ptr_equal(fm_muscles_mesh(layer), mesh);
+    assert_int_equal(fm_muscles_mode(layer), FM_COMBINE_ADDITIVE);
+    assert_string_equal(fm_muscles_name(layer, 1), "turn");
+    assert_null(fm_muscles_name(layer, 2));
+    uint32_t idx = 99;
+    assert_int_equal(fm_muscles_find(layer, "turn", &idx), FM_OK);
+    assert_int_equal(idx, 1);
+    assert_int_equal(fm_muscles_find(layer, "nope", &idx), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_muscles_influence_count(layer, 0), 2); /* d = 0 and 1 < R = 2 */
+    assert_int_equal(fm_muscles_influence_count(layer, 1), 3);
+    assert_int_equal(fm_muscles_pair_count(layer), 5);
+    fm_muscle_desc got;
+    assert_int_equal(fm_muscles_get_desc(layer, 0, &got), FM_OK);
+    assert_true(got.flags & FM_MUSCLE_HAS_BOX);
+    assert_true(got.box_min[0] == -2.0f && got.box_max[2] == 2.0f); /* the sphere's box */
+    assert_string_equal(got.name, "linear");
+    assert_int_equal(fm_muscles_get_desc(layer, 1, &got), FM_OK);
+    assert_float_equal(got.axis[1], 0.6, TOL);
+    assert_float_equal(got.axis[2], 0.8, TOL);
+    assert_int_equal(fm_muscles_get_desc(layer, 2, &got), FM_ERR_INDEX_RANGE);
+    fm_muscles_destroy(layer);
+    fm_muscles_destroy(NULL);
+    fm_mesh_destroy(mesh);
+}
+
+/* ---- rejections ------------------------------------------------------------------------- */
+
+typedef void (*breaker)(fm_muscle_desc *d);
+
+static void bad_radius(fm_muscle_desc *d) { d->radius = 0.0f; }
+static void bad_nan_origin(fm_muscle_desc *d) { d->origin[1] = NAN; }
+static void bad_inf_gain(fm_muscle_desc *d) { d->gain[2] = INFINITY; }
+static void bad_kind(fm_muscle_desc *d) { d->kind = 17; }
+static void bad_side(fm_muscle_desc *d) { d->side = 5; }
+static void bad_flags(fm_muscle_desc *d) { d->flags = 0x80; }
+static void bad_size(fm_muscle_desc *d) { d->struct_size = 4; }
+static void bad_name(fm_muscle_desc *d) { d->name = ""; }
+static void bad_range(fm_muscle_desc *d) { d->min_activation = 2.0f; }
+static void bad_box(fm_muscle_desc *d)
+{
+    d->flags = FM_MUSCLE_HAS_BOX;
+    d->box_min[1] = 1.0f;
+    d->box_max[1] = -1.0f;
+}
+static void bad_fall(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_WATERS;
+    d->fall_start = 2.0f;
+    d->fall_end = 1.0f;
+}
+static void bad_zone(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_WATERS;
+    d->zone_degrees = 90.0f;
+}
+static void bad_waters_length(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_WATERS;
+    memcpy(d->target, d->origin, sizeof d->target);
+}
+static void bad_axis(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_ROTATION;
+    d->axis[0] = d->axis[1] = d->axis[2] = 0.0f;
+}
+static void bad_group(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_ROTATION;
+    d->weight_group = "no_such_group";
+}
+
+static void layer_rejects_each_bad_muscle_with_its_code(void **state)
+{
+    (void)state;
+    static const struct {
+        breaker fn;
+        fm_result code;
+        const char *says;
+    } cases[] = {
+        {bad_radius, FM_ERR_RANGE, "radius"},
+        {bad_nan_origin, FM_ERR_NOT_FINITE, "origin"},
+        {bad_inf_gain, FM_ERR_NOT_FINITE, "gain"},
+        {bad_kind, FM_ERR_INVALID_ARG, "kind"},
+        {bad_side, FM_ERR_INVALID_ARG, "side"},
+        {bad_flags, FM_ERR_INVALID_ARG, "flags"},
+        {bad_size, FM_ERR_INVALID_ARG, "struct_size"},
+        {bad_name, FM_ERR_INVALID_ARG, "name"},
+        {bad_range, FM_ERR_RANGE, "min_activation"},
+        {bad_box, FM_ERR_RANGE, "box_min.y"},
+        {bad_fall, FM_ERR_RANGE, "fall_end"},
+        {bad_zone, FM_ERR_RANGE, "zone_degrees"},
+        {bad_waters_length, FM_ERR_RANGE, "coincide"},
+        {bad_axis, FM_ERR_RANGE, "axis"},
+        {bad_group, FM_ERR_NOT_FOUND, "no_such_group"},
+    };
+    const float p[] = {0, 0, 0, 1, 0, 0};
+    fm_mesh *mesh = points(p, 2);
+    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+        fm_muscle_desc ms[2];
+        ms[0] = linear(2.0f);
+        ms[0].name = "good";
+        ms[1] = linear(2.0f);
+        ms[1].name = "second";
+        cases[c].fn(&ms[1]);
+        fm_muscles_desc d;
+        fm_muscles_desc_default(&d);
+        d.muscles = ms;
+        d.muscle_count = 2;
+        fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
+        fm_error err;
+        fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+        if (r != cases[c].code || !strstr(err.message, cases[c].says) ||
+            !strstr(err.message, "muscles[1]"))
+            print_message("case %zu: got %d '%s'\n", c, (int)r, err.message);
+        assert_int_equal(r, cases[c].code);
+        assert_int_equal(err.code, cases[c].code);
+        assert_null(layer);
+        assert_non_null(strstr(err.message, cases[c].says));
+        assert_non_null(strstr(err.message, "muscles[1]"));
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void layer_rejects_duplicate_names_and_bad_layer_desc(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0};
+    fm_mesh *mesh = points(p, 1);
+    fm_muscle_desc ms[3] = {linear(1.0f), linear(2.0f), linear(3.0f)};
+    ms[0].name = "a";
+    ms[1].name = "b";
+    ms[2].name = "a";
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.muscles = ms;
+    d.muscle_count = 3;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_DUPLICATE_NAME);
+    assert_non_null(strstr(err.message, "muscles[0] and muscles[2]"));
+    assert_null(layer);
+    d.muscle_count = 2;
+    d.mode = 9;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    d.mode = FM_COMBINE_ADDITIVE;
+    d.muscles = NULL;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    d.muscles = ms;
+    d.struct_size = 3;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    fm_muscles_desc_default(&d);
+    assert_int_equal(fm_muscles_create(NULL, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_create(mesh, NULL, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_create(mesh, &d, NULL, NULL), FM_ERR_INVALID_ARG);
+    /* An empty layer is valid: every frame is the rest pose. */
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_OK);
+    float out[3];
+    assert_int_equal(fm_muscles_evaluate(layer, NULL, 0, out, 12), FM_OK);
+    assert_memory_equal(out, p, sizeof p);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void layer_create_fails_cleanly_when_allocation_fails(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(8, 0.5f);
+    fm_muscle_desc ms[2] = {linear(1.5f), linear(1.0f)};
+    ms[1].name = "other";
+    fm_test_alloc ta;
+    fm_muscles *layer = NULL;
+    for (long n = 1;; n++) {
+        fm_test_alloc_init(&ta, n);
+        fm_muscles_desc d;
+        fm_muscles_desc_default(&d);
+        d.muscles = ms;
+        d.muscle_count = 2;
+        d.allocator = &ta.hooks;
+        fm_error err;
+        fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+        if (r == FM_OK)
+            break;
+        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+        assert_null(layer);
+        assert_int_equal(ta.live_blocks, 0);
+        assert_true(n < 100);
+    }
+    fm_muscles_destroy(layer);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_int_equal(ta.live_bytes, 0);
+    fm_mesh_destroy(mesh);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(linear_muscle_moves_half_at_half_radius),
+        cmocka_unit_test(linear_muscle_moves_fully_at_force_point),
+        cmocka_unit_test(linear_muscle_weight_follows_the_cosine),
+        cmocka_unit_test(linear_muscle_does_not_move_at_or_beyond_radius),
+        cmocka_unit_test(linear_muscle_does_not_move_outside_its_box),
+        cmocka_unit_test(pinch_muscle_moves_toward_target_by_inverse_distance),
+        cmocka_unit_test(sphincter_positive_gain_contracts_toward_target),
+        cmocka_unit_test(sphincter_negative_gain_expands_away_from_target),
+        cmocka_unit_test(sphincter_mixed_gain_contracts_one_axis_and_expands_another),
+        cmocka_unit_test(waters_muscle_matches_geoface_formula),
+        cmocka_unit_test(rotation_turns_group_vertices_by_their_weight),
+        cmocka_unit_test(rotation_falloff_weights_by_distance_from_origin),
+        cmocka_unit_test(one_sided_muscle_moves_only_its_side),
+        cmocka_unit_test(activation_is_clamped_to_its_range),
+        cmocka_unit_test(layer_reports_names_influence_and_built_desc),
+        cmocka_unit_test(layer_rejects_each_bad_muscle_with_its_code),
+        cmocka_unit_test(layer_rejects_duplicate_names_and_bad_layer_desc),
+        cmocka_unit_test(layer_create_fails_cleanly_when_allocation_fails),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
