@@ -1,0 +1,332 @@
+/* Evaluation (lib/evaluate.c, lib/kernel_scalar.c): properties of the two combine modes, the
+ * range form, strides, concurrency and argument checks. */
+#include <math.h>
+#include <pthread.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fm_test.h"
+
+#define GRID 24        /* 25 x 25 vertices, spaced 0.25: a 6 x 6 patch */
+#define VERTICES ((GRID + 1) * (GRID + 1))
+#define MUSCLES 6
+
+/* Six overlapping muscles of every displacement kind plus a rotation, on the grid. */
+static void rig(fm_muscle_desc ms[MUSCLES])
+{
+    static const char *names[MUSCLES] = {"zeta", "alpha", "mid", "ring", "pinch", "turn"};
+    for (int i = 0; i < MUSCLES; i++) {
+        fm_muscle_desc_default(&ms[i], FM_MUSCLE_LINEAR);
+        ms[i].name = names[i];
+        ms[i].min_activation = -1.0f;
+        ms[i].max_activation = 2.0f;
+    }
+    ms[0].origin[0] = -1.0f, ms[0].target[0] = -0.2f, ms[0].target[1] = 0.7f, ms[0].radius = 2.5f;
+    ms[1].origin[0] = 1.0f, ms[1].target[0] = 0.4f, ms[1].target[2] = 0.5f, ms[1].radius = 2.0f;
+    ms[2].origin[1] = 0.5f, ms[2].target[1] = -0.5f, ms[2].radius = 1.5f;
+    ms[3].kind = FM_MUSCLE_SPHINCTER;
+    ms[3].radius = 2.0f, ms[3].gain[0] = 0.8f, ms[3].gain[1] = -0.4f, ms[3].gain[2] = 0.3f;
+    ms[3].target[2] = 0.5f;
+    ms[4].kind = FM_MUSCLE_WATERS;
+    ms[4].origin[0] = 0.5f, ms[4].origin[2] = 1.0f, ms[4].target[0] = 1.5f, ms[4].target[2] = -1.0f;
+    ms[4].fall_start = 0.5f, ms[4].fall_end = 3.0f, ms[4].zone_degrees = 60.0f;
+    ms[5].kind = FM_MUSCLE_ROTATION;
+    ms[5].origin[1] = -1.5f, ms[5].radius = 2.0f, ms[5].pivot[1] = 1.0f, ms[5].pivot[2] = -1.0f;
+    ms[5].angle_per_unit = 0.4f;
+}
+
+static fm_muscles *build(const fm_mesh *mesh, const fm_muscle_desc *ms, uint32_t n, int32_t mode)
+{
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.mode = mode;
+    d.muscles = ms;
+    d.muscle_count = n;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    return layer;
+}
+
+static const float acts[MUSCLES] = {0.9f, -0.6f, 1.3f, 0.7f, 0.8f, 1.0f};
+
+static void zero_activation_gives_rest_pose_bit_exactly(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    static float rest[VERTICES * 3], out[VERTICES * 3];
+    assert_int_equal(fm_mesh_get_positions(mesh, rest, 12), FM_OK);
+    const float zeros[MUSCLES] = {0, -0.0f, 0, 0, 0, 0};
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = build(mesh, ms, MUSCLES, mode);
+        memset(out, 0xab, sizeof out);
+        assert_int_equal(fm_muscles_evaluate(layer, zeros, MUSCLES, out, 12), FM_OK);
+        assert_memory_equal(out, rest, sizeof rest);
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void additive_result_is_bit_identical_for_any_muscle_order(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES], shuffled[MUSCLES];
+    rig(ms);
+    static float first[VERTICES * 3], other[VERTICES * 3];
+    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, first, 12), FM_OK);
+    fm_muscles_destroy(layer);
+    /* Every rotation of the definition order, and a reversal, with activations to match. */
+    for (int shift = 1; shift <= MUSCLES; shift++) {
+        float a[MUSCLES];
+        for (int i = 0; i < MUSCLES; i++) {
+            int from = shift == MUSCLES ? MUSCLES - 1 - i : (i + shift) % MUSCLES;
+            shuffled[i] = ms[from];
+            a[i] = acts[from];
+        }
+        layer = build(mesh, shuffled, MUSCLES, FM_COMBINE_ADDITIVE);
+        assert_int_equal(fm_muscles_evaluate(layer, a, MUSCLES, other, 12), FM_OK);
+        assert_memory_equal(first, other, sizeof first);
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void additive_displacement_is_the_sum_of_single_muscles(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    static float rest[VERTICES * 3], all[VERTICES * 3], one[VERTICES * 3], sum[VERTICES * 3];
+    fm_mesh_get_positions(mesh, rest, 12);
+    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, all, 12), FM_OK);
+    memcpy(sum, rest, sizeof rest);
+    for (int m = 0; m < MUSCLES; m++) {
+        float a[MUSCLES] = {0};
+        a[m] = acts[m];
+        assert_int_equal(fm_muscles_evaluate(layer, a, MUSCLES, one, 12), FM_OK);
+        for (int i = 0; i < VERTICES * 3; i++)
+            sum[i] += one[i] - rest[i];
+    }
+    /* Equal up to float rounding of the sums (|positions| < 4, six terms). */
+    for (int i = 0; i < VERTICES * 3; i++)
+        assert_float_equal(all[i], sum[i], 1e-5);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void additive_displacement_muscles_are_linear_in_activation(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    static float rest[VERTICES * 3], once[VERTICES * 3], twice[VERTICES * 3];
+    fm_mesh_get_positions(mesh, rest, 12);
+    fm_muscles *layer = build(mesh, ms, MUSCLES - 1, FM_COMBINE_ADDITIVE); /* no rotation */
+    float a[MUSCLES], b[MUSCLES];
+    for (int i = 0; i < MUSCLES - 1; i++) {
+        a[i] = acts[i] * 0.5f;
+        b[i] = acts[i];
+    }
+    fm_muscles_evaluate(layer, a, MUSCLES - 1, once, 12);
+    fm_muscles_evaluate(layer, b, MUSCLES - 1, twice, 12);
+    for (int i = 0; i < VERTICES * 3; i++)
+        assert_float_equal(twice[i] - rest[i], 2.0f * (once[i] - rest[i]), 1e-5);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void sequential_muscle_acts_on_previous_output(void **state)
+{
+    (void)state;
+    /* Two linear muscles on one point. The first moves P from (1, 0, 0) to (1, 1, 0)
+     * (w(0) = 1 since Po = P). The second, with Po = (1, 1, 0), sees the moved point at its
+     * force point (w = 1) and moves it by (0, 0, 1); additively it would see the rest point at
+     * distance 1 = R/2 and move it by only half of that. */
+    const float p[] = {1, 0, 0};
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = 1;
+    md.positions = p;
+    fm_mesh *mesh = NULL;
+    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_muscle_desc ms[2];
+    fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+    ms[0].name = "up";
+    ms[0].origin[0] = 1.0f, ms[0].target[0] = 1.0f, ms[0].target[1] = 1.0f, ms[0].radius = 2.0f;
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_LINEAR);
+    ms[1].name = "out";
+    ms[1].origin[0] = 1.0f, ms[1].origin[1] = 1.0f;
+    ms[1].target[0] = 1.0f, ms[1].target[1] = 1.0f, ms[1].target[2] = 1.0f, ms[1].radius = 2.0f;
+    const float a[2] = {1.0f, 1.0f};
+    float out[3];
+    fm_muscles *seq = build(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
+    assert_float_equal(out[0], 1.0, 1e-6);
+    assert_float_equal(out[1], 1.0, 1e-6);
+    assert_float_equal(out[2], 1.0, 1e-6);
+    fm_muscles *add = build(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_evaluate(add, a, 2, out, 12), FM_OK);
+    assert_float_equal(out[2], 0.5, 1e-6);
+    fm_muscles_destroy(seq);
+    fm_muscles_destroy(add);
+    fm_mesh_destroy(mesh);
+}
+
+static void range_evaluations_compose_to_the_full_frame(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    static float full[VERTICES * 3], parts[VERTICES * 3];
+    const uint32_t cuts[] = {0, 1, 97, 98, 300, 301, 550, VERTICES};
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = build(mesh, ms, MUSCLES, mode);
+        assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, full, 12), FM_OK);
+        memset(parts, 0x7f, sizeof parts);
+        for (size_t c = 0; c + 1 < sizeof cuts / sizeof cuts[0]; c++) {
+            assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, cuts[c], cuts[c + 1],
+                                                       parts, 12),
+                             FM_OK);
+            /* Nothing past the range was written yet. */
+            if (cuts[c + 1] < VERTICES) {
+                uint32_t probe;
+                memcpy(&probe, parts + 3 * cuts[c + 1], sizeof probe);
+                assert_int_equal(probe, 0x7f7f7f7fu);
+            }
+        }
+        assert_memory_equal(full, parts, sizeof full);
+        /* An empty range writes nothing. */
+        assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, 5, 5, parts, 12), FM_OK);
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void interleaved_stride_writes_only_positions(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    static float packed[VERTICES * 3], wide[VERTICES * 8];
+    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, packed, 12), FM_OK);
+    memset(wide, 0x5a, sizeof wide);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, wide, 32), FM_OK);
+    for (int v = 0; v < VERTICES; v++) {
+        assert_memory_equal(wide + 8 * v, packed + 3 * v, 3 * sizeof(float));
+        for (int k = 3; k < 8; k++) {
+            uint32_t bits;
+            memcpy(&bits, wide + 8 * v + k, sizeof bits);
+            assert_int_equal(bits, 0x5a5a5a5au);
+        }
+    }
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+typedef struct job {
+    const fm_muscles *layer;
+    float acts[MUSCLES];
+    float out[VERTICES * 3];
+    fm_result result;
+} job;
+
+static void *run_job(void *arg)
+{
+    job *j = arg;
+    for (int round = 0; round < 200 && j->result == FM_OK; round++)
+        j->result = fm_muscles_evaluate(j->layer, j->acts, MUSCLES, j->out, 12);
+    return NULL;
+}
+
+static void one_layer_evaluates_from_many_threads_at_once(void **state)
+{
+    (void)state;
+    enum { THREADS = 4 };
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = build(mesh, ms, MUSCLES, mode);
+        static job jobs[THREADS];
+        static float expected[THREADS][VERTICES * 3];
+        pthread_t threads[THREADS];
+        for (int t = 0; t < THREADS; t++) {
+            jobs[t].layer = layer;
+            jobs[t].result = FM_OK;
+            for (int i = 0; i < MUSCLES; i++)
+                jobs[t].acts[i] = acts[i] * (float)(t + 1) / THREADS;
+            assert_int_equal(fm_muscles_evaluate(layer, jobs[t].acts, MUSCLES, expected[t], 12),
+                             FM_OK);
+        }
+        for (int t = 0; t < THREADS; t++)
+            assert_int_equal(pthread_create(&threads[t], NULL, run_job, &jobs[t]), 0);
+        for (int t = 0; t < THREADS; t++) {
+            pthread_join(threads[t], NULL);
+            assert_int_equal(jobs[t].result, FM_OK);
+            assert_memory_equal(jobs[t].out, expected[t], sizeof expected[t]);
+        }
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void bad_evaluation_arguments_write_nothing(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    static float out[VERTICES * 3], untouched[VERTICES * 3];
+    memset(out, 0x33, sizeof out);
+    memcpy(untouched, out, sizeof out);
+    float nan_acts[MUSCLES], inf_acts[MUSCLES];
+    memcpy(nan_acts, acts, sizeof acts);
+    memcpy(inf_acts, acts, sizeof acts);
+    nan_acts[MUSCLES - 1] = NAN;
+    inf_acts[2] = -INFINITY;
+    assert_int_equal(fm_muscles_evaluate(layer, nan_acts, MUSCLES, out, 12), FM_ERR_NOT_FINITE);
+    assert_int_equal(fm_muscles_evaluate(layer, inf_acts, MUSCLES, out, 12), FM_ERR_NOT_FINITE);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES - 1, out, 12), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_evaluate(layer, NULL, MUSCLES, out, 12), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, NULL, 12), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_evaluate(NULL, acts, MUSCLES, out, 12), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, out, 8), FM_ERR_BAD_STRIDE);
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, out, 14), FM_ERR_BAD_STRIDE);
+    assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, 10, 9, out, 12),
+                     FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, 0, VERTICES + 1, out, 12),
+                     FM_ERR_INDEX_RANGE);
+    assert_memory_equal(out, untouched, sizeof out);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(zero_activation_gives_rest_pose_bit_exactly),
+        cmocka_unit_test(additive_result_is_bit_identical_for_any_muscle_order),
+        cmocka_unit_test(additive_displacement_is_the_sum_of_single_muscles),
+        cmocka_unit_test(additive_displacement_muscles_are_linear_in_activation),
+        cmocka_unit_test(sequential_muscle_acts_on_previous_output),
+        cmocka_unit_test(range_evaluations_compose_to_the_full_frame),
+        cmocka_unit_test(interleaved_stride_writes_only_positions),
+        cmocka_unit_test(one_layer_evaluates_from_many_threads_at_once),
+        cmocka_unit_test(bad_evaluation_arguments_write_nothing),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
