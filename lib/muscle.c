@@ -215,25 +215,69 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
     }
 }
 
-static int in_box(const fm__muscle *m, float x, float y, float z)
+static int in_box(const fm__muscle *m, float margin, float x, float y, float z)
 {
-    return x >= m->box_min[0] && x <= m->box_max[0] && y >= m->box_min[1] && y <= m->box_max[1] &&
-           z >= m->box_min[2] && z <= m->box_max[2];
+    return x >= m->box_min[0] - margin && x <= m->box_max[0] + margin &&
+           y >= m->box_min[1] - margin && y <= m->box_max[1] + margin &&
+           z >= m->box_min[2] - margin && z <= m->box_max[2] + margin;
 }
 
-/* The rest-pose weight (rotation) or displacement at activation 1 (other kinds) of vertex v;
- * returns 1 when the muscle can move the vertex at all. */
+static float largest_magnitude(float a, float b) { return fmaxf(fabsf(a), fabsf(b)); }
+
+/* An upper bound on how far one application of muscle m can move any point that lies in its
+ * box, at any activation in its range. Sequential mode adds up these bounds over the muscles
+ * before m to know how far from its box a vertex may start and still be pushed into it. */
+static double move_bound(const fm__muscle *m)
+{
+    double t = largest_magnitude(m->min_activation, m->max_activation);
+    double dir = sqrt((double)m->dir[0] * m->dir[0] + (double)m->dir[1] * m->dir[1] +
+                      (double)m->dir[2] * m->dir[2]);
+    switch (m->kind) {
+    case FM_MUSCLE_LINEAR: /* w <= 1 */
+        return dir * t;
+    case FM_MUSCLE_PINCH: /* |Pd - P| < |Pd - Po| + R and 1 / (d + 1) <= 1 */
+        return (dir + m->radius) * t;
+    case FM_MUSCLE_SPHINCTER: {
+        double k = fmax(fabs(m->gain[0]), fmax(fabs(m->gain[1]), fabs(m->gain[2])));
+        return k * (dir + m->radius) * t;
+    }
+    case FM_MUSCLE_WATERS: /* |vb| <= fall_end, |1 - cosa / cos(zone)| <= 1 / cos(zone) - 1 */
+        return m->fall_end * t * (1.0 / m->cos_zone - 1.0);
+    case FM_MUSCLE_ROTATION: { /* a chord: |P' - P| <= |P - pivot| min(angle, 2) */
+        double far = 0.0;
+        for (int corner = 0; corner < 8; corner++) {
+            double d2 = 0.0;
+            for (int i = 0; i < 3; i++) {
+                double c = (corner >> i) & 1 ? m->box_max[i] : m->box_min[i];
+                d2 += (c - m->pivot[i]) * (c - m->pivot[i]);
+            }
+            far = fmax(far, sqrt(d2));
+        }
+        return far * fmin(t * fabs(m->angle_per_unit), 2.0);
+    }
+    default:
+        return 0.0;
+    }
+}
+
+/* Whether muscle m may move vertex v, and with what: its rest-pose weight (rotation) or its
+ * displacement at activation 1 from rest (other kinds) go to out.
+ * margin is 0 in additive mode, where every muscle sees the rest pose. In sequential mode it is
+ * how far the muscles before m can have moved a vertex, and the reach is widened by it, so that
+ * every vertex that can be inside m's reach when m applies is visited. */
 static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *group,
-                     uint32_t v, float out[3])
+                     float margin, uint32_t v, float out[3])
 {
     float x = mesh->x[v], y = mesh->y[v], z = mesh->z[v];
-    if (!in_box(m, x, y, z))
-        return 0;
+    out[0] = out[1] = out[2] = 0.0f;
     if (m->desc.side == FM_SIDE_LEFT && !(x >= m->desc.side_plane_x))
         return 0;
     if (m->desc.side == FM_SIDE_RIGHT && !(x <= m->desc.side_plane_x))
         return 0;
     if (m->kind == FM_MUSCLE_ROTATION) {
+        /* Rotation weights belong to the vertex and are fixed at rest; only the box widens. */
+        if (!in_box(m, margin, x, y, z))
+            return 0;
         float w = 0.0f;
         if (group) {
             /* Group vertices are sorted: binary search. */
@@ -251,21 +295,24 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
             w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius);
         }
         out[0] = w;
-        out[1] = out[2] = 0.0f;
         return w > 0.0f;
     }
+    if (!in_box(m, margin, x, y, z))
+        return 0;
     /* The kind's own reach, tested directly rather than through the displacement, so that a
      * vertex whose displacement happens to be zero at rest (a vertex at Pd) still counts. */
     if (m->kind == FM_MUSCLE_WATERS) {
         float vb[3] = {x - m->target[0], y - m->target[1], z - m->target[2]};
         float dist = sqrtf(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
-        if (!(dist > 0.0f && dist <= m->fall_end))
+        if (!(dist <= m->fall_end + margin))
             return 0;
-        float cosa = (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) /
-                     (m->dir_length * dist);
-        if (cosa < m->cos_zone)
-            return 0;
-    } else if (!(fm__distance(m->origin, x, y, z) < m->radius)) {
+        if (margin == 0.0f) {
+            float cosa = (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) /
+                         (m->dir_length * dist);
+            if (!(dist > 0.0f && cosa >= m->cos_zone))
+                return 0;
+        }
+    } else if (!(fm__distance(m->origin, x, y, z) < m->radius + margin)) {
         return 0;
     }
     fm__displacement(m, x, y, z, 1.0f, out);
@@ -326,7 +373,8 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
     fm__allocator_resolve(desc->allocator, &a);
     uint32_t n = desc->muscle_count;
     fm_result r = FM_OK;
-    size_t scratch_size = ((size_t)n + 1) * (sizeof(name_ref) + sizeof(fm__muscle) + sizeof(uint32_t));
+    size_t scratch_size =
+        ((size_t)n + 1) * (sizeof(name_ref) + sizeof(fm__muscle) + sizeof(uint32_t) + sizeof(float));
     unsigned char *scratch = fm__alloc(&a, scratch_size);
     unsigned char *block = NULL;
     fm__layout l = {0, 0};
@@ -335,6 +383,7 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
     name_ref *names = (name_ref *)(void *)scratch;
     fm__muscle *proto = (fm__muscle *)(void *)(scratch + ((size_t)n + 1) * sizeof(name_ref));
     uint32_t *counts = (uint32_t *)(void *)((unsigned char *)proto + ((size_t)n + 1) * sizeof(fm__muscle));
+    float *margins = (float *)(void *)(counts + n + 1);
 
     /* Names must be unique; the sorted order is also the additive evaluation order. */
     for (uint32_t i = 0; i < n; i++) {
@@ -352,15 +401,23 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
             goto cleanup;
         }
 
-    /* Pass 1: influence counts, to size the block. */
+    /* Pass 1: margins and influence counts, to size the block. */
     uint64_t pairs = 0;
+    double moved = 0.0;
     for (uint32_t i = 0; i < n; i++) {
         prepare(mesh, &desc->muscles[i], &proto[i]);
+        if (desc->mode == FM_COMBINE_SEQUENTIAL) {
+            /* Rounded up a little, so float rounding cannot shrink the margin below the bound. */
+            margins[i] = moved > 0.0 ? (float)(moved * (1.0 + 1e-5)) + 1e-6f : 0.0f;
+            moved += move_bound(&proto[i]);
+        } else {
+            margins[i] = 0.0f;
+        }
         const fm__group *g = group_of(mesh, &proto[i]);
         uint32_t count = 0;
         float unused[3];
         for (uint32_t v = 0; v < mesh->vertex_count; v++)
-            count += (uint32_t)influence(mesh, &proto[i], g, v, unused);
+            count += (uint32_t)influence(mesh, &proto[i], g, margins[i], v, unused);
         counts[i] = count;
         pairs += count;
     }
@@ -420,7 +477,7 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
         uint32_t k = 0;
         for (uint32_t v = 0; v < mesh->vertex_count; v++) {
             float d[3];
-            if (influence(mesh, m, g, v, d)) {
+            if (influence(mesh, m, g, margins[i], v, d)) {
                 m->vertices[k] = v;
                 m->dx[k] = d[0];
                 m->dy[k] = d[1];

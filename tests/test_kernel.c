@@ -182,6 +182,38 @@ static void sequential_muscle_acts_on_previous_output(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void sequential_muscle_moves_vertices_pushed_into_its_reach(void **state)
+{
+    (void)state;
+    /* The point starts 3 units from the second muscle's force point (R = 1), out of its reach;
+     * the first muscle carries it exactly there, so the second must then move it fully. */
+    const float p[] = {0, 0, 0};
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = 1;
+    md.positions = p;
+    fm_mesh *mesh = NULL;
+    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_muscle_desc ms[2];
+    fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+    ms[0].name = "carry";
+    ms[0].target[0] = 3.0f;
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_LINEAR);
+    ms[1].name = "lift";
+    ms[1].origin[0] = 3.0f, ms[1].target[0] = 3.0f, ms[1].target[1] = 1.0f;
+    const float a[2] = {1.0f, 1.0f};
+    float out[3];
+    fm_muscles *seq = build(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    assert_int_equal(fm_muscles_influence_count(seq, 1), 1);
+    assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
+    assert_true(out[0] == 3.0f && out[1] == 1.0f && out[2] == 0.0f); /* w(0) = 1 both times */
+    fm_muscles *add = build(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_influence_count(add, 1), 0);
+    fm_muscles_destroy(seq);
+    fm_muscles_destroy(add);
+    fm_mesh_destroy(mesh);
+}
+
 static void range_evaluations_compose_to_the_full_frame(void **state)
 {
     (void)state;
@@ -323,6 +355,7 @@ int main(void)
         cmocka_unit_test(additive_displacement_is_the_sum_of_single_muscles),
         cmocka_unit_test(additive_displacement_muscles_are_linear_in_activation),
         cmocka_unit_test(sequential_muscle_acts_on_previous_output),
+        cmocka_unit_test(sequential_muscle_moves_vertices_pushed_into_its_reach),
         cmocka_unit_test(range_evaluations_compose_to_the_full_frame),
         cmocka_unit_test(interleaved_stride_writes_only_positions),
         cmocka_unit_test(one_layer_evaluates_from_many_threads_at_once),
