@@ -260,6 +260,41 @@ static double move_bound(const fm__muscle *m)
     }
 }
 
+/* Distance between the boxes of two muscles (0 when they overlap). */
+static double box_gap(const fm__muscle *a, const fm__muscle *b)
+{
+    double d2 = 0.0;
+    for (int i = 0; i < 3; i++) {
+        double gap = fmax((double)a->box_min[i] - b->box_max[i], (double)b->box_min[i] - a->box_max[i]);
+        if (gap > 0.0)
+            d2 += gap * gap;
+    }
+    return sqrt(d2);
+}
+
+/* How far from its rest position a vertex can be when muscle j applies in sequential mode.
+ * Only the muscles that actually moved it count, and each of them had it inside its box, no
+ * farther from j's box than the total movement S. So S is at most the sum of the bounds of the
+ * earlier muscles within distance S of j's box; starting from the sum over all of them and
+ * shrinking to that fixed point keeps every step an upper bound of S. */
+static float sequential_margin(const fm__muscle *muscles, const double *bounds, uint32_t j)
+{
+    double margin = 0.0;
+    for (uint32_t i = 0; i < j; i++)
+        margin += bounds[i];
+    for (int round = 0; round < 64 && margin > 0.0; round++) {
+        double next = 0.0;
+        for (uint32_t i = 0; i < j; i++)
+            if (box_gap(&muscles[i], &muscles[j]) <= margin)
+                next += bounds[i];
+        if (next >= margin)
+            break;
+        margin = next;
+    }
+    /* Rounded up a little, so float rounding cannot shrink the margin below the bound. */
+    return margin > 0.0 ? (float)(margin * (1.0 + 1e-5)) + 1e-6f : 0.0f;
+}
+
 /* Whether muscle m may move vertex v, and with what: its rest-pose weight (rotation) or its
  * displacement at activation 1 from rest (other kinds) go to out.
  * margin is 0 in additive mode, where every muscle sees the rest pose. In sequential mode it is
@@ -374,7 +409,8 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
     uint32_t n = desc->muscle_count;
     fm_result r = FM_OK;
     size_t scratch_size =
-        ((size_t)n + 1) * (sizeof(name_ref) + sizeof(fm__muscle) + sizeof(uint32_t) + sizeof(float));
+        ((size_t)n + 1) * (sizeof(name_ref) + sizeof(fm__muscle) + sizeof(uint32_t) + sizeof(float) +
+                                    sizeof(double));
     unsigned char *scratch = fm__alloc(&a, scratch_size);
     unsigned char *block = NULL;
     fm__layout l = {0, 0};
@@ -384,6 +420,7 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
     fm__muscle *proto = (fm__muscle *)(void *)(scratch + ((size_t)n + 1) * sizeof(name_ref));
     uint32_t *counts = (uint32_t *)(void *)((unsigned char *)proto + ((size_t)n + 1) * sizeof(fm__muscle));
     float *margins = (float *)(void *)(counts + n + 1);
+    double *bounds = (double *)(void *)(margins + n + 1);
 
     /* Names must be unique; the sorted order is also the additive evaluation order. */
     for (uint32_t i = 0; i < n; i++) {
@@ -403,16 +440,12 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
 
     /* Pass 1: margins and influence counts, to size the block. */
     uint64_t pairs = 0;
-    double moved = 0.0;
     for (uint32_t i = 0; i < n; i++) {
         prepare(mesh, &desc->muscles[i], &proto[i]);
-        if (desc->mode == FM_COMBINE_SEQUENTIAL) {
-            /* Rounded up a little, so float rounding cannot shrink the margin below the bound. */
-            margins[i] = moved > 0.0 ? (float)(moved * (1.0 + 1e-5)) + 1e-6f : 0.0f;
-            moved += move_bound(&proto[i]);
-        } else {
-            margins[i] = 0.0f;
-        }
+        bounds[i] = move_bound(&proto[i]);
+    }
+    for (uint32_t i = 0; i < n; i++) {
+        margins[i] = desc->mode == FM_COMBINE_SEQUENTIAL ? sequential_margin(proto, bounds, i) : 0.0f;
         const fm__group *g = group_of(mesh, &proto[i]);
         uint32_t count = 0;
         float unused[3];
