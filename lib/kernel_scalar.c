@@ -20,10 +20,11 @@ static uint32_t lower_bound(const uint32_t *list, uint32_t count, uint32_t v)
 void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
                      uint32_t stride)
 {
-    const float *x = mesh->x, *y = mesh->y, *z = mesh->z;
+    /* The caller's buffer never overlaps the mesh's own arrays. */
+    const float *restrict x = mesh->x, *restrict y = mesh->y, *restrict z = mesh->z;
     if (stride == 12) {
         /* Packed xyz: a contiguous store the compiler can vectorise. */
-        float *o = out + (size_t)begin * 3;
+        float *restrict o = out + (size_t)begin * 3;
         for (uint32_t i = begin; i < end; i++, o += 3) {
             o[0] = x[i];
             o[1] = y[i];
