@@ -1,0 +1,743 @@
+/* bench_evaluate: how long fm_muscles_evaluate takes for one frame.
+ *
+ * Two cases, each in both combine modes:
+ *  - waters: Keith Waters' geoface face (478 vertices once mirrored) with its 18 muscles at the
+ *    Happiness row of expression-macros.dat, when the reference data folder is present;
+ *  - synthetic: a 250 x 200 grid (exactly 50,000 vertices) under 64 muscles of mixed kinds,
+ *    at fixed non-zero activations, with output strides 12 (packed xyz) and 32 (xyz in an
+ *    interleaved position/normal/uv vertex).
+ * Every figure is the median (and minimum) over --runs timed calls of one frame each, after a
+ * warm-up, with the output buffer hot in cache. Beside each frame it times, in the same loop, a
+ * baseline: the same call with every activation 0, which only copies the rest pose out, so the
+ * cost per (muscle, vertex) pair can be read net of that copy (and of the timer's own cost,
+ * which both figures include).
+ *
+ * A program that prints figures, not a test: it never fails on timing. It uses only the public
+ * header, so it doubles as an example of building meshes and muscle layers by hand. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "facemuscle/facemuscle.h"
+
+#define DEFAULT_RUNS 201u
+#define DEFAULT_WARMUP 20u
+
+/* The synthetic face: a grid of GRID_W x GRID_H vertices one unit apart, under MUSCLES_W x
+ * MUSCLES_H muscles, one centred in each cell of a coarser grid. */
+#define GRID_W 250u
+#define GRID_H 200u
+#define MUSCLES_W 8u
+#define MUSCLES_H 8u
+#define SYNTH_MUSCLES (MUSCLES_W * MUSCLES_H)
+
+#define MAX_ROWS 4u
+#define PATH_SIZE 4096
+
+typedef struct options {
+    uint32_t runs;
+    uint32_t warmup;
+    int json;
+    const char *facedata; /* NULL: no data folder known */
+} options;
+
+/* One timed configuration: a layer (one combine mode) and an output stride. */
+typedef struct result_row {
+    const char *mode;
+    uint32_t stride;
+    double frame_median_ns, frame_min_ns;
+    double rest_median_ns, rest_min_ns;
+    double checksum;  /* sum of every output coordinate of the last frame */
+    double max_move;  /* largest distance a vertex moved from rest in that frame */
+    /* The layer's own counts: a sequential layer visits more vertices than an additive one,
+     * since a muscle must also reach the vertices that earlier muscles can push toward it. */
+    uint64_t pairs_active, pairs_all;
+    uint32_t reach_min, reach_max;
+} result_row;
+
+typedef struct bench_case {
+    const char *name;
+    const char *what;
+    int skipped;
+    char reason[PATH_SIZE + 128];
+    uint32_t vertices;
+    uint32_t muscles;
+    uint32_t active;       /* muscles whose clamped activation is non-zero */
+    uint64_t pairs_active; /* (muscle, vertex) pairs of those muscles: the pairs a frame touches */
+    uint64_t pairs_all;    /* fm_muscles_pair_count: the pairs with every muscle active */
+    uint32_t reach_min, reach_max; /* fewest and most vertices one active muscle can move */
+    /* (the four above describe the layer measured last; each row keeps its own copy) */
+    uint32_t row_count;
+    result_row rows[MAX_ROWS];
+} bench_case;
+
+static volatile double sink; /* where each timed frame leaves a trace, so none can be skipped */
+
+/* ---- small helpers ------------------------------------------------------------------------ */
+
+static uint64_t now_ns(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
+}
+
+static int compare_doubles(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y ? 1 : 0;
+}
+
+/* Sorts v in place and returns its median. */
+static double median(double *v, uint32_t n)
+{
+    qsort(v, n, sizeof *v, compare_doubles);
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/* Median cost of one pair of back-to-back clock readings: every timed figure includes it. */
+static double timer_overhead_ns(void)
+{
+    enum { N = 1001 };
+    double d[N];
+    for (int i = 0; i < N; i++) {
+        uint64_t t0 = now_ns();
+        uint64_t t1 = now_ns();
+        d[i] = (double)(t1 - t0);
+    }
+    return median(d, N);
+}
+
+static const char *mode_name(int32_t mode)
+{
+    return mode == FM_COMBINE_ADDITIVE ? "additive" : "sequential";
+}
+
+static void print_error(const char *what, const fm_error *err)
+{
+    fprintf(stderr, "bench_evaluate: %s: %s\n", what,
+            err->message[0] ? err->message : fm_result_string(err->code));
+}
+
+/* The activation a frame actually uses: clamped to the muscle's range, as evaluation does. */
+static float effective_activation(const fm_muscles *layer, uint32_t muscle, float a)
+{
+    fm_muscle_desc d;
+    if (fm_muscles_get_desc(layer, muscle, &d) != FM_OK)
+        return 0.0f;
+    return a < d.min_activation ? d.min_activation : a > d.max_activation ? d.max_activation : a;
+}
+
+/* Copies the counts of the layer just measured into its result row. */
+static void keep_counts(const bench_case *c, result_row *r)
+{
+    r->pairs_active = c->pairs_active;
+    r->pairs_all = c->pairs_all;
+    r->reach_min = c->reach_min;
+    r->reach_max = c->reach_max;
+}
+
+/* Fills the case's muscle and pair counts from a layer and the activations it will run. */
+static void count_active(bench_case *c, const fm_muscles *layer, const float *activations)
+{
+    c->muscles = fm_muscles_count(layer);
+    c->vertices = fm_mesh_vertex_count(fm_muscles_mesh(layer));
+    c->pairs_all = fm_muscles_pair_count(layer);
+    c->active = 0;
+    c->pairs_active = 0;
+    c->reach_min = UINT32_MAX;
+    c->reach_max = 0;
+    for (uint32_t i = 0; i < c->muscles; i++)
+        if (effective_activation(layer, i, activations[i]) != 0.0f) {
+            uint32_t reach = fm_muscles_influence_count(layer, i);
+            c->active++;
+            c->pairs_active += reach;
+            c->reach_min = reach < c->reach_min ? reach : c->reach_min;
+            c->reach_max = reach > c->reach_max ? reach : c->reach_max;
+        }
+    if (c->active == 0)
+        c->reach_min = 0;
+}
+
+/* ---- measuring ---------------------------------------------------------------------------- */
+
+/* Times `runs` frames of the layer at `activations` into a buffer of the given stride, each
+ * preceded by a baseline frame at all-zero activations, after `warmup` untimed pairs.
+ * rest: the rest pose, packed xyz, for the distance moved. Returns 0, or 1 after printing
+ * an error. */
+static int measure(const fm_muscles *layer, const float *activations, const float *zeros,
+                         const float *rest, uint32_t stride, const options *opt, result_row *row)
+{
+    uint32_t n = fm_muscles_count(layer);
+    uint32_t vertices = fm_mesh_vertex_count(fm_muscles_mesh(layer));
+    size_t floats = (size_t)vertices * (stride / 4);
+    float *out = calloc(floats > 0 ? floats : 1, sizeof *out);
+    double *frame = malloc(opt->runs * sizeof *frame);
+    double *base = malloc(opt->runs * sizeof *base);
+    fm_result r = FM_OK;
+    int status = 1;
+    if (!out || !frame || !base) {
+        fprintf(stderr, "bench_evaluate: out of memory\n");
+        goto cleanup;
+    }
+    /* A vertex whose coordinates each frame leaves in `sink`: the middle one. */
+    const float *probe = out + (size_t)(vertices / 2) * (stride / 4);
+
+    for (uint32_t k = 0; k < opt->warmup + opt->runs; k++) {
+        uint64_t t0 = now_ns();
+        r = fm_muscles_evaluate(layer, zeros, n, out, stride);
+        uint64_t t1 = now_ns();
+        if (r != FM_OK)
+            goto fail;
+        sink += probe[0];
+        uint64_t t2 = now_ns();
+        r = fm_muscles_evaluate(layer, activations, n, out, stride);
+        uint64_t t3 = now_ns();
+        if (r != FM_OK)
+            goto fail;
+        sink += probe[0] + probe[1] + probe[2];
+        if (k >= opt->warmup) {
+            base[k - opt->warmup] = (double)(t1 - t0);
+            frame[k - opt->warmup] = (double)(t3 - t2);
+        }
+    }
+
+    /* out now holds the last frame. */
+    double sum = 0.0, max_move2 = 0.0;
+    for (uint32_t i = 0; i < vertices; i++) {
+        const float *p = out + (size_t)i * (stride / 4);
+        const float *q = rest + (size_t)i * 3;
+        double dx = (double)p[0] - q[0], dy = (double)p[1] - q[1], dz = (double)p[2] - q[2];
+        double d2 = dx * dx + dy * dy + dz * dz;
+        sum += (double)p[0] + (double)p[1] + (double)p[2];
+        if (d2 > max_move2)
+            max_move2 = d2;
+    }
+    row->mode = mode_name(fm_muscles_mode(layer));
+    row->stride = stride;
+    row->checksum = sum;
+    row->max_move = sqrt(max_move2);
+    row->frame_median_ns = median(frame, opt->runs);
+    row->frame_min_ns = frame[0];
+    row->rest_median_ns = median(base, opt->runs);
+    row->rest_min_ns = base[0];
+    status = 0;
+    goto cleanup;
+
+fail:
+    fprintf(stderr, "bench_evaluate: fm_muscles_evaluate: %s\n", fm_result_string(r));
+cleanup:
+    free(out);
+    free(frame);
+    free(base);
+    return status;
+}
+
+/* ---- the Waters face ---------------------------------------------------------------------- */
+
+/* 1 when path names a readable file; else 0 with the reason in `why`. */
+static int readable(const char *path, char *why, size_t why_size)
+{
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        if (snprintf(why, why_size, "%s: %s", path, strerror(errno)) < 0)
+            why[0] = '\0';
+        return 0;
+    }
+    fclose(f);
+    return 1;
+}
+
+/* Returns 0 on success or skip (c->skipped says which), 1 after printing an error. */
+static int bench_waters(const options *opt, bench_case *c)
+{
+    static const char *const files[] = {"faceline.dat", "index.dat", "muscle.dat",
+                                        "expression-macros.dat"};
+    static const int32_t modes[] = {FM_COMBINE_ADDITIVE, FM_COMBINE_SEQUENTIAL};
+    char paths[4][PATH_SIZE];
+    fm_error err;
+    fm_mesh *mesh = NULL;
+    fm_activation_table *table = NULL;
+    fm_muscles *layer = NULL;
+    float *rest = NULL, *zeros = NULL;
+    int status = 1;
+
+    memset(c, 0, sizeof *c);
+    c->name = "waters";
+    c->what = "geoface face, Happiness";
+    if (!opt->facedata) {
+        c->skipped = 1;
+        snprintf(c->reason, sizeof c->reason,
+                 "no data folder: built without FM_FACEDATA_DIR and no --facedata given");
+        return 0;
+    }
+    for (int i = 0; i < 4; i++) {
+        int len = snprintf(paths[i], PATH_SIZE, "%s/waters/%s", opt->facedata, files[i]);
+        if (len < 0 || len >= PATH_SIZE) {
+            c->skipped = 1;
+            snprintf(c->reason, sizeof c->reason, "the data folder's path is too long");
+            return 0;
+        }
+        if (!readable(paths[i], c->reason, sizeof c->reason)) {
+            c->skipped = 1;
+            return 0;
+        }
+    }
+
+    if (fm_waters_load_face(paths[0], paths[1], NULL, &mesh, &err) != FM_OK) {
+        print_error("fm_waters_load_face", &err);
+        goto cleanup;
+    }
+    if (fm_waters_load_expressions(paths[3], 18, NULL, &table, &err) != FM_OK) {
+        print_error("fm_waters_load_expressions", &err);
+        goto cleanup;
+    }
+    uint32_t row;
+    if (fm_activation_table_find(table, "Happiness", &row) != FM_OK) {
+        fprintf(stderr, "bench_evaluate: %s has no row named Happiness\n", paths[3]);
+        goto cleanup;
+    }
+    const float *happiness = fm_activation_table_row(table, row);
+    uint32_t vertices = fm_mesh_vertex_count(mesh);
+    rest = malloc((size_t)vertices * 3 * sizeof *rest);
+    zeros = calloc(fm_activation_table_width(table), sizeof *zeros);
+    if (!rest || !zeros) {
+        fprintf(stderr, "bench_evaluate: out of memory\n");
+        goto cleanup;
+    }
+    fm_mesh_get_positions(mesh, rest, 12);
+
+    for (int m = 0; m < 2; m++) {
+        if (fm_waters_load_muscles(mesh, paths[2], modes[m], NULL, &layer, &err) != FM_OK) {
+            print_error("fm_waters_load_muscles", &err);
+            goto cleanup;
+        }
+        if (fm_muscles_count(layer) != fm_activation_table_width(table)) {
+            fprintf(stderr, "bench_evaluate: %s has %u muscles but %s rows have %u values\n",
+                    paths[2], (unsigned)fm_muscles_count(layer), paths[3],
+                    (unsigned)fm_activation_table_width(table));
+            goto cleanup;
+        }
+        count_active(c, layer, happiness);
+        if (measure(layer, happiness, zeros, rest, 12, opt, &c->rows[c->row_count]) != 0)
+            goto cleanup;
+        keep_counts(c, &c->rows[c->row_count++]);
+        fm_muscles_destroy(layer);
+        layer = NULL;
+    }
+    status = 0;
+
+cleanup:
+    fm_muscles_destroy(layer);
+    fm_activation_table_destroy(table);
+    fm_mesh_destroy(mesh);
+    free(rest);
+    free(zeros);
+    return status;
+}
+
+/* ---- the synthetic face ------------------------------------------------------------------- */
+
+/* A gentle dome, bulging towards the viewer (+Z), so that every muscle sees a curved surface. */
+static float surface_z(float x, float y)
+{
+    return -0.0015f * (x * x + y * y);
+}
+
+/* Rest position of grid vertex (i, j), centred on the origin. */
+static void grid_point(float i, float j, float p[3])
+{
+    p[0] = i - 0.5f * (float)(GRID_W - 1);
+    p[1] = j - 0.5f * (float)(GRID_H - 1);
+    p[2] = surface_z(p[0], p[1]);
+}
+
+static fm_result build_grid(fm_mesh **out, fm_error *err)
+{
+    uint32_t vertex_count = GRID_W * GRID_H;
+    uint32_t triangle_count = 2 * (GRID_W - 1) * (GRID_H - 1);
+    float *positions = malloc((size_t)vertex_count * 3 * sizeof *positions);
+    uint32_t *indices = malloc((size_t)triangle_count * 3 * sizeof *indices);
+    fm_result r;
+    *out = NULL;
+    if (!positions || !indices) {
+        r = FM_ERR_OUT_OF_MEMORY;
+        snprintf(err->message, sizeof err->message, "out of memory");
+        err->code = r;
+        goto cleanup;
+    }
+    for (uint32_t j = 0; j < GRID_H; j++)
+        for (uint32_t i = 0; i < GRID_W; i++)
+            grid_point((float)i, (float)j, positions + ((size_t)j * GRID_W + i) * 3);
+    uint32_t *t = indices;
+    for (uint32_t j = 0; j + 1 < GRID_H; j++)
+        for (uint32_t i = 0; i + 1 < GRID_W; i++) {
+            uint32_t a = j * GRID_W + i, b = a + 1, c = a + GRID_W, d = c + 1;
+            const uint32_t two[6] = {a, b, d, a, d, c}; /* counter-clockwise seen from +Z */
+            memcpy(t, two, sizeof two);
+            t += 6;
+        }
+
+    fm_mesh_desc desc;
+    fm_mesh_desc_default(&desc);
+    desc.vertex_count = vertex_count;
+    desc.positions = positions;
+    desc.position_stride = 12;
+    desc.polygon_count = triangle_count;
+    desc.indices = indices;
+    desc.index_count = triangle_count * 3;
+    r = fm_mesh_create(&desc, out, err);
+
+cleanup:
+    free(positions);
+    free(indices);
+    return r;
+}
+
+/* Muscle k of the synthetic set: kinds mixed by index (44 linear, 12 sphincter, 4 Waters,
+ * 4 rotation), one per cell of an 8 x 8 layout, radii from 10 to 30 grid units (a few hundred
+ * to a few thousand vertices each), directions turning by the golden angle. */
+static void synthetic_muscle(uint32_t k, char *name, size_t name_size, fm_muscle_desc *d,
+                             float *activation)
+{
+    uint32_t col = k % MUSCLES_W, row = k / MUSCLES_W;
+    float ci = ((float)col + 0.5f) * (float)(GRID_W - 1) / (float)MUSCLES_W;
+    float cj = ((float)row + 0.5f) * (float)(GRID_H - 1) / (float)MUSCLES_H;
+    float radius = 10.0f + 20.0f * (float)((k * 5u) % 16u) / 15.0f;
+    float angle = 2.39996323f * (float)k;
+    float ux = cosf(angle), uy = sinf(angle);
+    float centre[3];
+    grid_point(ci, cj, centre);
+
+    fm_muscle_kind kind;
+    switch (k % 16u) {
+    case 3: case 7: case 11: kind = FM_MUSCLE_SPHINCTER; break;
+    case 13: kind = FM_MUSCLE_WATERS; break;
+    case 15: kind = FM_MUSCLE_ROTATION; break;
+    default: kind = FM_MUSCLE_LINEAR; break;
+    }
+    fm_muscle_desc_default(d, kind);
+    static const char *const kind_names[] = {"", "linear", "pinch", "sphincter", "waters",
+                                             "rotation"};
+    snprintf(name, name_size, "%s_%02u", kind_names[kind], (unsigned)k);
+    d->name = name;
+    for (int i = 0; i < 3; i++)
+        d->origin[i] = d->target[i] = centre[i];
+    d->radius = radius;
+
+    switch (kind) {
+    case FM_MUSCLE_LINEAR: /* pulls its patch 2.5 units along the surface, a little outwards */
+        d->target[0] += 2.5f * ux;
+        d->target[1] += 2.5f * uy;
+        d->target[2] += 0.5f;
+        break;
+    case FM_MUSCLE_SPHINCTER: /* contracts towards its centre, mostly in the surface's plane */
+        d->gain[0] = d->gain[1] = 0.25f;
+        d->gain[2] = 0.05f;
+        break;
+    case FM_MUSCLE_WATERS: { /* head at the centre, tail one radius back, zone 40 degrees */
+        float tail[3];
+        grid_point(ci - radius * ux, cj - radius * uy, tail);
+        for (int i = 0; i < 3; i++)
+            d->target[i] = tail[i];
+        d->target[2] -= 1.0f;
+        d->fall_start = radius;
+        d->fall_end = 2.0f * radius;
+        d->zone_degrees = 40.0f;
+        break;
+    }
+    case FM_MUSCLE_ROTATION: /* a jaw-like hinge behind the surface, about the x axis */
+        d->pivot[0] = centre[0];
+        d->pivot[1] = centre[1] + radius;
+        d->pivot[2] = centre[2] - 10.0f;
+        d->axis[0] = 1.0f;
+        d->axis[1] = d->axis[2] = 0.0f;
+        d->angle_per_unit = 0.15f;
+        break;
+    default:
+        break;
+    }
+    *activation = 0.25f + 0.75f * (float)((k * 11u) % 64u) / 63.0f; /* in [0.25, 1] */
+}
+
+/* Returns 0 on success, 1 after printing an error. */
+static int bench_synthetic(const options *opt, bench_case *c)
+{
+    static const int32_t modes[] = {FM_COMBINE_ADDITIVE, FM_COMBINE_SEQUENTIAL};
+    static const uint32_t strides[] = {12, 32};
+    char names[SYNTH_MUSCLES][24];
+    fm_muscle_desc descs[SYNTH_MUSCLES];
+    float activations[SYNTH_MUSCLES], zeros[SYNTH_MUSCLES] = {0};
+    fm_error err;
+    fm_mesh *mesh = NULL;
+    fm_muscles *layer = NULL;
+    float *rest = NULL;
+    int status = 1;
+
+    memset(c, 0, sizeof *c);
+    c->name = "synthetic";
+    c->what = "250 x 200 grid, 64 mixed muscles";
+    if (build_grid(&mesh, &err) != FM_OK) {
+        print_error("fm_mesh_create", &err);
+        goto cleanup;
+    }
+    for (uint32_t k = 0; k < SYNTH_MUSCLES; k++)
+        synthetic_muscle(k, names[k], sizeof names[k], &descs[k], &activations[k]);
+    rest = malloc((size_t)fm_mesh_vertex_count(mesh) * 3 * sizeof *rest);
+    if (!rest) {
+        fprintf(stderr, "bench_evaluate: out of memory\n");
+        goto cleanup;
+    }
+    fm_mesh_get_positions(mesh, rest, 12);
+
+    for (int m = 0; m < 2; m++) {
+        fm_muscles_desc desc;
+        fm_muscles_desc_default(&desc);
+        desc.mode = modes[m];
+        desc.muscles = descs;
+        desc.muscle_count = SYNTH_MUSCLES;
+        if (fm_muscles_create(mesh, &desc, &layer, &err) != FM_OK) {
+            print_error("fm_muscles_create", &err);
+            goto cleanup;
+        }
+        count_active(c, layer, activations);
+        if (c->active != c->muscles) {
+            fprintf(stderr, "bench_evaluate: only %u of the %u synthetic muscles are active\n",
+                    (unsigned)c->active, (unsigned)c->muscles);
+            goto cleanup;
+        }
+        for (int s = 0; s < 2; s++) {
+            if (measure(layer, activations, zeros, rest, strides[s], opt,
+                        &c->rows[c->row_count]) != 0)
+                goto cleanup;
+            keep_counts(c, &c->rows[c->row_count++]);
+        }
+        fm_muscles_destroy(layer);
+        layer = NULL;
+    }
+    status = 0;
+
+cleanup:
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+    free(rest);
+    return status;
+}
+
+/* ---- output ------------------------------------------------------------------------------- */
+
+static double per_pair(double ns, uint64_t pairs)
+{
+    return pairs > 0 ? ns / (double)pairs : NAN;
+}
+
+static void print_table(const bench_case *cases, int count, const options *opt, double overhead)
+{
+    printf("libfacemuscle %s: fm_muscles_evaluate, one frame per timed call, "
+           "%u runs after %u warm-up\n",
+           fm_version_string(), (unsigned)opt->runs, (unsigned)opt->warmup);
+    printf("clock: CLOCK_MONOTONIC; a pair of readings costs ~%.0f ns, included in every time;\n"
+           "rest = the same call with all activations 0 (rest-pose copy only);\n"
+           "net ns/pair = (frame - rest) / active pairs\n",
+           overhead);
+    for (int i = 0; i < count; i++) {
+        const bench_case *c = &cases[i];
+        printf("\n");
+        if (c->skipped) {
+            printf("%s: skipped (%s)\n", c->name, c->reason);
+            continue;
+        }
+        printf("%s (%s): %u vertices, %u muscles, %u active\n", c->name, c->what,
+               (unsigned)c->vertices, (unsigned)c->muscles, (unsigned)c->active);
+        printf("  %-10s %6s %9s %12s %10s %10s %10s %8s %8s %9s %16s\n", "mode", "stride",
+               "pairs", "frame us", "(min)", "rest us", "(min)", "ns/pair", "net", "max move",
+               "checksum");
+        for (uint32_t k = 0; k < c->row_count; k++) {
+            const result_row *r = &c->rows[k];
+            printf("  %-10s %6u %9llu %12.3f %10.3f %10.3f %10.3f %8.2f %8.2f %9.4f %16.6f\n",
+                   r->mode, (unsigned)r->stride, (unsigned long long)r->pairs_active,
+                   r->frame_median_ns / 1e3, r->frame_min_ns / 1e3,
+                   r->rest_median_ns / 1e3, r->rest_min_ns / 1e3,
+                   per_pair(r->frame_median_ns, r->pairs_active),
+                   per_pair(r->frame_median_ns - r->rest_median_ns, r->pairs_active),
+                   r->max_move, r->checksum);
+        }
+        printf("  pairs: (muscle, vertex) pairs of the active muscles, which a frame visits\n");
+    }
+    printf("\ncontrol sum of every timed frame: %.6g\n", sink);
+}
+
+/* A JSON number, or null for what JSON cannot hold. */
+static void json_number(const char *key, double v, const char *after)
+{
+    if (isfinite(v))
+        printf("\"%s\":%.17g%s", key, v, after);
+    else
+        printf("\"%s\":null%s", key, after);
+}
+
+static void json_string(const char *s)
+{
+    putchar('"');
+    for (; *s; s++) {
+        unsigned char ch = (unsigned char)*s;
+        if (ch == '"' || ch == '\\')
+            printf("\\%c", ch);
+        else if (ch < 0x20)
+            printf("\\u%04x", ch);
+        else
+            putchar(ch);
+    }
+    putchar('"');
+}
+
+static void print_json(const bench_case *cases, int count, const options *opt, double overhead)
+{
+    printf("{\"library\":");
+    json_string(fm_version_string());
+    printf(",\"clock\":\"CLOCK_MONOTONIC\",\"runs\":%u,\"warmup\":%u,", (unsigned)opt->runs,
+           (unsigned)opt->warmup);
+    json_number("timer_overhead_ns", overhead, ",");
+    printf("\"cases\":[");
+    for (int i = 0; i < count; i++) {
+        const bench_case *c = &cases[i];
+        printf("%s{\"name\":", i ? "," : "");
+        json_string(c->name);
+        if (c->skipped) {
+            printf(",\"skipped\":true,\"reason\":");
+            json_string(c->reason);
+            printf("}");
+            continue;
+        }
+        printf(",\"skipped\":false,\"description\":");
+        json_string(c->what);
+        printf(",\"vertices\":%u,\"muscles\":%u,\"active_muscles\":%u,\"results\":[",
+               (unsigned)c->vertices, (unsigned)c->muscles, (unsigned)c->active);
+        for (uint32_t k = 0; k < c->row_count; k++) {
+            const result_row *r = &c->rows[k];
+            printf("%s{\"mode\":\"%s\",\"stride\":%u,\"pairs_active\":%llu,\"pairs_all\":%llu,"
+                   "\"pairs_per_muscle_min\":%u,\"pairs_per_muscle_max\":%u,",
+                   k ? "," : "", r->mode, (unsigned)r->stride,
+                   (unsigned long long)r->pairs_active, (unsigned long long)r->pairs_all,
+                   (unsigned)r->reach_min, (unsigned)r->reach_max);
+            json_number("frame_ns_median", r->frame_median_ns, ",");
+            json_number("frame_ns_min", r->frame_min_ns, ",");
+            json_number("rest_ns_median", r->rest_median_ns, ",");
+            json_number("rest_ns_min", r->rest_min_ns, ",");
+            json_number("ns_per_pair", per_pair(r->frame_median_ns, r->pairs_active), ",");
+            json_number("net_ns_per_pair",
+                        per_pair(r->frame_median_ns - r->rest_median_ns, r->pairs_active), ",");
+            json_number("max_move", r->max_move, ",");
+            json_number("checksum", r->checksum, "}");
+        }
+        printf("]}");
+    }
+    printf("],");
+    json_number("control_sum", sink, "}\n");
+}
+
+/* ---- command line ------------------------------------------------------------------------- */
+
+static void usage(FILE *f)
+{
+    fprintf(f,
+            "usage: bench_evaluate [--runs N] [--warmup N] [--facedata DIR] [--json] [--help]\n"
+            "Times fm_muscles_evaluate for one frame: the Waters face (from DIR/waters) and a\n"
+            "50,000-vertex grid with 64 muscles, in both combine modes.\n"
+            "  --runs N       timed frames per figure (default %u); the median and min are shown\n"
+            "  --warmup N     untimed frames first (default %u)\n"
+            "  --facedata DIR the reference data folder (default: %s)\n"
+            "  --json         print the figures as one JSON object instead of a table\n"
+            "  --help         print this and exit\n",
+            (unsigned)DEFAULT_RUNS, (unsigned)DEFAULT_WARMUP,
+#ifdef FM_FACEDATA_DIR
+            FM_FACEDATA_DIR
+#else
+            "none"
+#endif
+    );
+}
+
+static int parse_count(const char *flag, const char *text, uint32_t min, uint32_t *out)
+{
+    char *end;
+    errno = 0;
+    unsigned long v = text ? strtoul(text, &end, 10) : 0;
+    if (!text || errno || end == text || *end || text[0] == '-' || v < min || v > 10000000ul) {
+        fprintf(stderr, "bench_evaluate: %s expects a whole number from %u to 10000000, got '%s'\n",
+                flag, (unsigned)min, text ? text : "");
+        return 0;
+    }
+    *out = (uint32_t)v;
+    return 1;
+}
+
+/* Returns -1 to go on, else the exit status. */
+static int parse_args(int argc, char **argv, options *opt)
+{
+    opt->runs = DEFAULT_RUNS;
+    opt->warmup = DEFAULT_WARMUP;
+    opt->json = 0;
+#ifdef FM_FACEDATA_DIR
+    opt->facedata = FM_FACEDATA_DIR;
+#else
+    opt->facedata = NULL;
+#endif
+    for (int i = 1; i < argc; i++) {
+        const char *a = argv[i];
+        const char *value = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--help") == 0 || strcmp(a, "-h") == 0) {
+            usage(stdout);
+            return 0;
+        } else if (strcmp(a, "--json") == 0) {
+            opt->json = 1;
+        } else if (strcmp(a, "--runs") == 0) {
+            if (!parse_count(a, value, 1, &opt->runs))
+                return 2;
+            i++;
+        } else if (strcmp(a, "--warmup") == 0) {
+            if (!parse_count(a, value, 0, &opt->warmup))
+                return 2;
+            i++;
+        } else if (strcmp(a, "--facedata") == 0) {
+            if (!value) {
+                fprintf(stderr, "bench_evaluate: --facedata expects a folder\n");
+                return 2;
+            }
+            opt->facedata = value;
+            i++;
+        } else {
+            fprintf(stderr, "bench_evaluate: unknown argument '%s'\n", a);
+            usage(stderr);
+            return 2;
+        }
+    }
+    return -1;
+}
+
+int main(int argc, char **argv)
+{
+    options opt;
+    int status = parse_args(argc, argv, &opt);
+    if (status >= 0)
+        return status;
+
+    struct timespec ts;
+    if (clock_gettime(CLOCK_MONOTONIC, &ts) != 0) {
+        fprintf(stderr, "bench_evaluate: clock_gettime(CLOCK_MONOTONIC): %s\n", strerror(errno));
+        return 1;
+    }
+    double overhead = timer_overhead_ns();
+
+    bench_case cases[2];
+    if (bench_waters(&opt, &cases[0]) != 0 || bench_synthetic(&opt, &cases[1]) != 0)
+        return 1;
+    if (opt.json)
+        print_json(cases, 2, &opt, overhead);
+    else
+        print_table(cases, 2, &opt, overhead);
+    return 0;
+}
