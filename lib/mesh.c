@@ -183,7 +183,8 @@ static fm_result copy_group(fm_mesh *m, const fm_vertex_group_desc *gd, vertex_w
         scratch[k].vertex = gd->vertices[k];
         scratch[k].weight = gd->weights ? gd->weights[k] : 1.0f;
     }
-    qsort(scratch, gd->count, sizeof *scratch, by_vertex);
+    if (gd->count > 1)
+        qsort(scratch, gd->count, sizeof *scratch, by_vertex);
     for (uint32_t k = 0; k < gd->count; k++) {
         if (k > 0 && scratch[k].vertex == scratch[k - 1].vertex)
             return fm__fail(err, FM_ERR_INVALID_ARG,

@@ -178,16 +178,21 @@ int fm__text_int(fm__text *t, long long *out)
     fm__text_skip_blanks(t);
     const char *p = t->data + t->pos;
     size_t len = number_length(p, t->size - t->pos, 0);
-    if (len == 0 || len > 19)
+    if (len == 0)
         return 0;
-    long long v = 0;
     size_t k = 0;
     int negative = 0;
     if (p[k] == '+' || p[k] == '-')
         negative = p[k++] == '-';
-    for (; k < len; k++)
-        v = v * 10 + (p[k] - '0');
-    *out = negative ? -v : v;
+    /* The magnitude, unsigned, refused as soon as it would pass what int64 holds. */
+    uint64_t limit = negative ? (uint64_t)INT64_MAX + 1u : (uint64_t)INT64_MAX, v = 0;
+    for (; k < len; k++) {
+        uint64_t digit = (uint64_t)(p[k] - '0');
+        if (v > (limit - digit) / 10u)
+            return 0;
+        v = v * 10u + digit;
+    }
+    *out = negative && v > 0 ? -(long long)(v - 1u) - 1 : (long long)v;
     t->pos += len;
     return 1;
 }
