@@ -1,0 +1,1126 @@
+/* Wavefront OBJ: a reader that builds an fm_mesh and a streaming writer.
+ *
+ * Reader decisions beyond the header's summary:
+ *  - '#' starts a comment wherever it appears, so a trailing comment may follow data and a
+ *    group name cannot contain '#'.
+ *  - UVs are all or nothing: a mesh stores one (u, v) per corner, so as soon as one face corner
+ *    comes without a vt index the mesh gets no UVs at all. vt indices are still range-checked.
+ *  - Groups have two levels, as objects contain groups in OBJ: an `o` line names the current
+ *    object (the whole rest of the line is its name) and clears the current `g` names; a `g`
+ *    line replaces the current group names (one per blank-separated word). Vertices used by a
+ *    face belong to the current object and to every current group. A bare `o` or `g` clears its
+ *    level. Objects and groups share one namespace: a name seen again adds to the same group.
+ *    Groups that end up with no vertex are dropped.
+ *  - "nan" and "inf" spelled out, and decimal numbers beyond the float range, are rejected with
+ *    FM_ERR_NOT_FINITE; anything else that is not a number is FM_ERR_PARSE.
+ *  - Indices, counts and checks are done while reading, so every error can name its
+ *    line:column; fm_mesh_create then only copies what is already known to be valid. */
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "error.h"
+#include "mesh.h"
+#include "text.h"
+
+/* ---------------------------------------------------------------------------------------------
+ * A growable array whose memory comes from the fm_allocator (which has no realloc). */
+
+typedef struct obj_array {
+    void *data;
+    size_t count;     /* elements in use */
+    size_t capacity;  /* elements allocated */
+    size_t elem;      /* bytes per element */
+} obj_array;
+
+static void array_init(obj_array *arr, size_t elem)
+{
+    arr->data = NULL;
+    arr->count = 0;
+    arr->capacity = 0;
+    arr->elem = elem;
+}
+
+/* Appends n elements and returns a pointer to the first, or NULL (array unchanged) when the
+ * size overflows or the allocator fails. */
+static void *array_push(obj_array *arr, const fm_allocator *a, size_t n)
+{
+    if (n > SIZE_MAX - arr->count)
+        return NULL;
+    size_t need = arr->count + n;
+    if (need > arr->capacity) {
+        size_t cap = arr->capacity ? arr->capacity : 16;
+        while (cap < need)
+            cap = cap > SIZE_MAX / 2 ? need : cap * 2;
+        size_t bytes;
+        if (fm__mul_size(cap, arr->elem, &bytes) != 0)
+            return NULL;
+        void *grown = fm__alloc(a, bytes);
+        if (!grown)
+            return NULL;
+        if (arr->count)
+            memcpy(grown, arr->data, arr->count * arr->elem);
+        fm__free(a, arr->data, arr->capacity * arr->elem);
+        arr->data = grown;
+        arr->capacity = cap;
+    }
+    void *slot = (unsigned char *)arr->data + arr->count * arr->elem;
+    arr->count = need;
+    return slot;
+}
+
+static void array_free(obj_array *arr, const fm_allocator *a)
+{
+    fm__free(a, arr->data, arr->capacity * arr->elem);
+    array_init(arr, arr->elem);
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Reader state */
+
+#define OBJ_NO_GROUP UINT32_MAX
+
+typedef struct obj_group {
+    size_t name;            /* offset of the NUL-terminated name in the parser's name pool */
+    size_t length;
+    uint32_t hash;
+    uint32_t active_stamp;  /* == parser stamp while the group is in the current g list */
+} obj_group;
+
+typedef struct obj_parser {
+    fm_allocator alloc;
+    fm_error *err;
+    fm__text t;                 /* the whole text; lines are read through bounded copies */
+    uint32_t keyword_column;    /* where the current line's keyword starts */
+
+    obj_array positions;        /* float, 3 per v */
+    obj_array texcoords;        /* float, 2 per vt */
+    uint32_t normal_count;      /* vn are only counted, so that v//vn indices can be checked */
+    obj_array sizes;            /* uint32_t per face */
+    obj_array indices;          /* uint32_t per corner */
+    obj_array corner_uvs;       /* float, 2 per corner, while every corner so far had a vt */
+    int uvs_complete;
+
+    obj_array names;            /* char: group names, each NUL-terminated */
+    obj_array groups;           /* obj_group */
+    uint32_t *slots;            /* open-addressing table of group id + 1 (0 = empty) */
+    size_t slot_count;          /* a power of two, or 0 */
+    uint32_t object;            /* current `o` group, or OBJ_NO_GROUP */
+    obj_array active;           /* uint32_t: current `g` groups */
+    uint32_t stamp;             /* changes at every o/g line */
+    obj_array vertex_stamps;    /* uint32_t per vertex: stamp when its memberships were noted */
+    obj_array members;          /* uint64_t: group id << 32 | vertex */
+} obj_parser;
+
+static void parser_init(obj_parser *p, const char *text, size_t size, const char *name,
+                        const fm_allocator *a, fm_error *err)
+{
+    p->alloc = *a;
+    p->err = err;
+    fm__text_init(&p->t, text, size, name);
+    p->keyword_column = 1;
+    array_init(&p->positions, sizeof(float));
+    array_init(&p->texcoords, sizeof(float));
+    p->normal_count = 0;
+    array_init(&p->sizes, sizeof(uint32_t));
+    array_init(&p->indices, sizeof(uint32_t));
+    array_init(&p->corner_uvs, sizeof(float));
+    p->uvs_complete = 1;
+    array_init(&p->names, 1);
+    array_init(&p->groups, sizeof(obj_group));
+    p->slots = NULL;
+    p->slot_count = 0;
+    p->object = OBJ_NO_GROUP;
+    array_init(&p->active, sizeof(uint32_t));
+    p->stamp = 1;
+    array_init(&p->vertex_stamps, sizeof(uint32_t));
+    array_init(&p->members, sizeof(uint64_t));
+}
+
+static void parser_free(obj_parser *p)
+{
+    const fm_allocator *a = &p->alloc;
+    array_free(&p->positions, a);
+    array_free(&p->texcoords, a);
+    array_free(&p->sizes, a);
+    array_free(&p->indices, a);
+    array_free(&p->corner_uvs, a);
+    array_free(&p->names, a);
+    array_free(&p->groups, a);
+    fm__free(a, p->slots, p->slot_count * sizeof *p->slots);
+    p->slots = NULL;
+    p->slot_count = 0;
+    array_free(&p->active, a);
+    array_free(&p->vertex_stamps, a);
+    array_free(&p->members, a);
+}
+
+static uint32_t vertex_count(const obj_parser *p) { return (uint32_t)(p->positions.count / 3); }
+static uint32_t texcoord_count(const obj_parser *p) { return (uint32_t)(p->texcoords.count / 2); }
+
+static fm_result fail_memory(const obj_parser *p)
+{
+    return fm__fail_at(p->err, FM_ERR_OUT_OF_MEMORY, p->t.name, p->t.line, p->keyword_column,
+                       "out of memory");
+}
+
+static fm_result fail_too_many(const obj_parser *p, const char *what)
+{
+    return fm__fail_at(p->err, FM_ERR_TOO_LARGE, p->t.name, p->t.line, p->keyword_column,
+                       "expected at most %lu %s, found more", (unsigned long)UINT32_MAX, what);
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Lexical helpers on a cursor bounded to one line's content (up to '#' or the line break) */
+
+static int is_blank_char(char c) { return c == ' ' || c == '\t' || c == '\v' || c == '\f'; }
+static int is_digit_char(char c) { return c >= '0' && c <= '9'; }
+
+/* Offset where the current line's content ends: its line break, a '#', or the end. */
+static size_t content_end(const fm__text *t)
+{
+    size_t k = t->pos;
+    while (k < t->size && t->data[k] != '\n' && t->data[k] != '\r' && t->data[k] != '#')
+        k++;
+    return k;
+}
+
+/* The byte at the cursor, or -1 at the end of the line. */
+static int peek(const fm__text *line)
+{
+    return line->pos < line->size ? (unsigned char)line->data[line->pos] : -1;
+}
+
+/* "found ..." text. The line cursor ends at a comment or line break, which fm__text_describe
+ * would take for the end of the file; and it formats with "%.*s", which would stop at a NUL
+ * byte, so it is given a copy of the token's start with NUL bytes made visible. */
+static void describe(const obj_parser *p, const fm__text *line, char *buf, size_t size)
+{
+    fm__text c = *line;
+    fm__text_skip_blanks(&c);
+    if (c.pos >= c.size) {
+        snprintf(buf, size, "%s", c.pos >= p->t.size ? "end of file" : "end of line");
+        return;
+    }
+    char head[32];   /* more than fm__text_describe shows, so it still adds "..." */
+    size_t n = c.size - c.pos < sizeof head ? c.size - c.pos : sizeof head;
+    for (size_t k = 0; k < n; k++)
+        head[k] = c.data[c.pos + k] == '\0' ? '?' : c.data[c.pos + k];
+    fm__text copy;
+    fm__text_init(&copy, head, n, NULL);
+    fm__text_describe(&copy, buf, size);
+}
+
+/* As describe, but says so when the cursor is on a blank, which is where a face corner that
+ * was split by a space stops. */
+static void describe_here(const obj_parser *p, const fm__text *line, char *buf, size_t size)
+{
+    if (line->pos < line->size && is_blank_char(line->data[line->pos]))
+        snprintf(buf, size, "a blank");
+    else
+        describe(p, line, buf, size);
+}
+
+static int is_word(const char *s, size_t n, const char *word)
+{
+    return strlen(word) == n && memcmp(s, word, n) == 0;
+}
+
+static int lower_equal(const char *s, size_t n, const char *word)
+{
+    if (strlen(word) != n)
+        return 0;
+    for (size_t k = 0; k < n; k++) {
+        char c = s[k];
+        if (c >= 'A' && c <= 'Z')
+            c = (char)(c - 'A' + 'a');
+        if (c != word[k])
+            return 0;
+    }
+    return 1;
+}
+
+/* "nan", "inf", "infinity" (any case, optional sign) or "nan(...)": what strtof would turn
+ * into a non-finite value. */
+static int is_non_finite_word(const char *s, size_t n)
+{
+    if (n > 0 && (s[0] == '+' || s[0] == '-'))
+        s++, n--;
+    if (n >= 5 && lower_equal(s, 4, "nan(") && s[n - 1] == ')')
+        return 1;
+    return lower_equal(s, n, "nan") || lower_equal(s, n, "inf") || lower_equal(s, n, "infinity");
+}
+
+/* 1 when all n bytes form a decimal number: [sign] digits [. digits] [e [sign] digits]. */
+static int is_decimal(const char *s, size_t n)
+{
+    size_t k = 0, digits = 0;
+    if (k < n && (s[k] == '+' || s[k] == '-'))
+        k++;
+    while (k < n && is_digit_char(s[k]))
+        k++, digits++;
+    if (k < n && s[k] == '.') {
+        k++;
+        while (k < n && is_digit_char(s[k]))
+            k++, digits++;
+    }
+    if (digits == 0)
+        return 0;
+    if (k < n && (s[k] == 'e' || s[k] == 'E')) {
+        size_t exp_digits = 0;
+        k++;
+        if (k < n && (s[k] == '+' || s[k] == '-'))
+            k++;
+        while (k < n && is_digit_char(s[k]))
+            k++, exp_digits++;
+        if (exp_digits == 0)
+            return 0;
+    }
+    return k == n;
+}
+
+/* Reads one number of a `keyword` line; `what` names it in messages. */
+static fm_result read_number(const obj_parser *p, fm__text *line, const char *keyword,
+                             const char *what, float *out)
+{
+    fm__text_skip_blanks(line);
+    uint32_t column = fm__text_column(line);
+    if (fm__text_float(line, out))
+        return FM_OK;
+    char found[48];
+    describe(p, line, found, sizeof found);
+    fm__text probe = *line;
+    const char *token;
+    size_t n = fm__text_token(&probe, &token);
+    fm_result code = FM_ERR_PARSE;
+    const char *expected = "a number";
+    if (is_non_finite_word(token, n)) {
+        code = FM_ERR_NOT_FINITE;
+        expected = "a finite number";
+    } else if (is_decimal(token, n) && n < 128) {
+        /* Well formed, so fm__text_float failed because the value is beyond the float range. */
+        code = FM_ERR_NOT_FINITE;
+        expected = "a number within the float range";
+    } else if (is_decimal(token, n)) {
+        expected = "a number of at most 127 characters";
+    }
+    return fm__fail_at(p->err, code, p->t.name, line->line, column,
+                       "expected %s for the %s of '%s', found %s", expected, what, keyword, found);
+}
+
+static fm_result expect_line_end(const obj_parser *p, fm__text *line, const char *keyword)
+{
+    fm__text_skip_blanks(line);
+    if (fm__text_at_eol(line))
+        return FM_OK;
+    char found[48];
+    describe(p, line, found, sizeof found);
+    return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, fm__text_column(line),
+                       "expected end of line after the '%s' data, found %s", keyword, found);
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * v, vt, vn */
+
+static fm_result parse_vertex(obj_parser *p, fm__text *line)
+{
+    static const char *const axis[3] = {"x", "y", "z"};
+    float xyz[3], w;
+    fm_result r = FM_OK;
+    for (int c = 0; c < 3 && r == FM_OK; c++)
+        r = read_number(p, line, "v", axis[c], &xyz[c]);
+    fm__text_skip_blanks(line);
+    if (r == FM_OK && !fm__text_at_eol(line))
+        r = read_number(p, line, "v", "w", &w);
+    if (r == FM_OK)
+        r = expect_line_end(p, line, "v");
+    if (r != FM_OK)
+        return r;
+    if (vertex_count(p) == UINT32_MAX)
+        return fail_too_many(p, "vertices");
+    float *dst = array_push(&p->positions, &p->alloc, 3);
+    uint32_t *stamp = dst ? array_push(&p->vertex_stamps, &p->alloc, 1) : NULL;
+    if (!stamp)
+        return fail_memory(p);
+    memcpy(dst, xyz, sizeof xyz);
+    *stamp = 0;
+    return FM_OK;
+}
+
+static fm_result parse_texcoord(obj_parser *p, fm__text *line)
+{
+    float uv[2], w;
+    fm_result r = read_number(p, line, "vt", "u", &uv[0]);
+    if (r == FM_OK)
+        r = read_number(p, line, "vt", "v", &uv[1]);
+    fm__text_skip_blanks(line);
+    if (r == FM_OK && !fm__text_at_eol(line))
+        r = read_number(p, line, "vt", "w", &w);
+    if (r == FM_OK)
+        r = expect_line_end(p, line, "vt");
+    if (r != FM_OK)
+        return r;
+    if (texcoord_count(p) == UINT32_MAX)
+        return fail_too_many(p, "texture coordinates");
+    float *dst = array_push(&p->texcoords, &p->alloc, 2);
+    if (!dst)
+        return fail_memory(p);
+    memcpy(dst, uv, sizeof uv);
+    return FM_OK;
+}
+
+/* Normals are ignored, but a malformed one still means a broken file. */
+static fm_result parse_normal(obj_parser *p, fm__text *line)
+{
+    static const char *const axis[3] = {"x", "y", "z"};
+    float n;
+    fm_result r = FM_OK;
+    for (int c = 0; c < 3 && r == FM_OK; c++)
+        r = read_number(p, line, "vn", axis[c], &n);
+    if (r == FM_OK)
+        r = expect_line_end(p, line, "vn");
+    if (r == FM_OK && p->normal_count == UINT32_MAX)
+        r = fail_too_many(p, "normals");
+    if (r == FM_OK)
+        p->normal_count++;
+    return r;
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * f */
+
+/* What an index refers to, for messages. */
+typedef struct obj_kind {
+    const char *one;
+    const char *many;
+} obj_kind;
+
+static const obj_kind kind_vertex = {"vertex", "vertices"};
+static const obj_kind kind_texcoord = {"texture coordinate", "texture coordinates"};
+static const obj_kind kind_normal = {"normal", "normals"};
+
+/* A signed index right at the cursor (no blanks: the parts of a corner are glued by '/').
+ * Digit runs too long for fm__text_int are clamped to +-10^18, out of range anyway.
+ * Returns 0 when no well-formed integer is there; *text, *length span it for messages. */
+static int read_index(fm__text *line, long long *out, const char **text, size_t *length)
+{
+    const char *d = line->data;
+    size_t k = line->pos, n = line->size;
+    if (k < n && (d[k] == '+' || d[k] == '-'))
+        k++;
+    size_t digits_start = k;
+    while (k < n && is_digit_char(d[k]))
+        k++;
+    if (k == digits_start || (k < n && !is_blank_char(d[k]) && d[k] != '/'))
+        return 0;
+    *text = d + line->pos;
+    *length = k - line->pos;
+    if (k - digits_start > 18) {
+        *out = d[line->pos] == '-' ? -1000000000000000000LL : 1000000000000000000LL;
+        line->pos = k;
+        return 1;
+    }
+    return fm__text_int(line, out);
+}
+
+/* Turns a 1-based or negative (relative) OBJ index into a 0-based one below `count`. */
+static fm_result resolve_index(const obj_parser *p, uint32_t line_no, uint32_t column,
+                               uint32_t corner, const obj_kind *kind, long long value,
+                               const char *text, size_t length, uint32_t count, uint32_t *out)
+{
+    long long index = value > 0 ? value - 1 : (long long)count + value;
+    if (value != 0 && index >= 0 && index < (long long)count) {
+        *out = (uint32_t)index;
+        return FM_OK;
+    }
+    int shown = length > 24 ? 24 : (int)length;
+    if (value == 0)
+        return fm__fail_at(p->err, FM_ERR_INDEX_RANGE, p->t.name, line_no, column,
+                           "face corner %u refers to %s 0, but OBJ indices start at 1",
+                           (unsigned)corner, kind->one);
+    if (count == 0)
+        return fm__fail_at(p->err, FM_ERR_INDEX_RANGE, p->t.name, line_no, column,
+                           "face corner %u refers to %s %.*s, but no %s are defined so far",
+                           (unsigned)corner, kind->one, shown, text, kind->many);
+    return fm__fail_at(p->err, FM_ERR_INDEX_RANGE, p->t.name, line_no, column,
+                       "face corner %u refers to %s %.*s, but only %u %s %s defined so far",
+                       (unsigned)corner, kind->one, shown, text, (unsigned)count,
+                       count == 1 ? kind->one : kind->many, count == 1 ? "is" : "are");
+}
+
+/* Records that vertex v belongs to the current object and groups. The vertex's stamp makes
+ * this once per vertex per o/g line, however many faces use it. */
+static fm_result note_membership(obj_parser *p, uint32_t v)
+{
+    size_t n = p->active.count + (p->object != OBJ_NO_GROUP ? 1u : 0u);
+    uint32_t *stamps = p->vertex_stamps.data;
+    if (n == 0 || stamps[v] == p->stamp)
+        return FM_OK;
+    uint64_t *dst = array_push(&p->members, &p->alloc, n);
+    if (!dst)
+        return fail_memory(p);
+    stamps[v] = p->stamp;
+    const uint32_t *active = p->active.data;
+    for (size_t k = 0; k < p->active.count; k++)
+        *dst++ = (uint64_t)active[k] << 32 | v;
+    if (p->object != OBJ_NO_GROUP)
+        *dst = (uint64_t)p->object << 32 | v;
+    return FM_OK;
+}
+
+/* One corner: v, v/vt, v//vn or v/vt/vn. `corner` is 1-based, for messages. */
+static fm_result parse_corner(obj_parser *p, fm__text *line, uint32_t corner)
+{
+    char found[48];
+    long long value;
+    const char *text;
+    size_t length;
+    uint32_t v, vt = 0, vn;
+    int has_vt = 0;
+    uint32_t column = fm__text_column(line);
+    fm_result r;
+
+    if (!read_index(line, &value, &text, &length)) {
+        describe(p, line, found, sizeof found);
+        return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, column,
+                           "expected a vertex index for face corner %u, found %s",
+                           (unsigned)corner, found);
+    }
+    r = resolve_index(p, line->line, column, corner, &kind_vertex, value, text, length,
+                      vertex_count(p), &v);
+    if (r != FM_OK)
+        return r;
+    if (peek(line) == '/') {
+        line->pos++;
+        if (peek(line) != '/') {
+            column = fm__text_column(line);
+            if (!read_index(line, &value, &text, &length)) {
+                describe_here(p, line, found, sizeof found);
+                return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, column,
+                                   "expected a texture coordinate index for face corner %u, "
+                                   "found %s", (unsigned)corner, found);
+            }
+            r = resolve_index(p, line->line, column, corner, &kind_texcoord, value, text,
+                              length, texcoord_count(p), &vt);
+            if (r != FM_OK)
+                return r;
+            has_vt = 1;
+        }
+        if (peek(line) == '/') {
+            line->pos++;
+            column = fm__text_column(line);
+            if (!read_index(line, &value, &text, &length)) {
+                describe_here(p, line, found, sizeof found);
+                return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, column,
+                                   "expected a normal index for face corner %u, found %s",
+                                   (unsigned)corner, found);
+            }
+            r = resolve_index(p, line->line, column, corner, &kind_normal, value, text, length,
+                              p->normal_count, &vn);
+            if (r != FM_OK)
+                return r;
+        }
+    }
+    if (peek(line) != -1 && !is_blank_char((char)peek(line))) {
+        describe(p, line, found, sizeof found);
+        return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, fm__text_column(line),
+                           "expected a blank or end of line after face corner %u, found %s",
+                           (unsigned)corner, found);
+    }
+
+    if (p->indices.count == UINT32_MAX)
+        return fail_too_many(p, "face corners");
+    uint32_t *index = array_push(&p->indices, &p->alloc, 1);
+    if (!index)
+        return fail_memory(p);
+    *index = v;
+    if (!has_vt && p->uvs_complete) {
+        p->uvs_complete = 0;
+        array_free(&p->corner_uvs, &p->alloc);
+    }
+    if (p->uvs_complete) {
+        float *uv = array_push(&p->corner_uvs, &p->alloc, 2);
+        if (!uv)
+            return fail_memory(p);
+        memcpy(uv, (const float *)p->texcoords.data + 2 * (size_t)vt, 2 * sizeof(float));
+    }
+    return note_membership(p, v);
+}
+
+static fm_result parse_face(obj_parser *p, fm__text *line)
+{
+    size_t first = p->indices.count;
+    uint32_t corners = 0;
+    fm_result r = FM_OK;
+    for (;;) {
+        fm__text_skip_blanks(line);
+        if (fm__text_at_eol(line))
+            break;
+        r = parse_corner(p, line, corners + 1);
+        if (r != FM_OK)
+            return r;
+        corners++;
+    }
+    if (corners == 0) {
+        char found[48];
+        describe(p, line, found, sizeof found);
+        return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, fm__text_column(line),
+                           "expected a vertex index after 'f', found %s", found);
+    }
+    const uint32_t *face = (const uint32_t *)p->indices.data + first;
+    if (fm__polygon_is_degenerate(face, corners)) {
+        /* Degenerate means one or two distinct vertices: tell which. */
+        unsigned distinct = 1;
+        for (uint32_t k = 1; k < corners && distinct == 1; k++)
+            distinct += face[k] != face[0];
+        return fm__fail_at(p->err, FM_ERR_DEGENERATE, p->t.name, line->line, p->keyword_column,
+                           "expected a face with at least 3 distinct vertices, found %u "
+                           "corner%s naming %u", (unsigned)corners, corners == 1 ? "" : "s",
+                           distinct);
+    }
+    if (p->sizes.count == UINT32_MAX)
+        return fail_too_many(p, "faces");
+    uint32_t *size = array_push(&p->sizes, &p->alloc, 1);
+    if (!size)
+        return fail_memory(p);
+    *size = corners;
+    return FM_OK;
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * o, g: named vertex groups, looked up through a hash table so that files with many groups stay
+ * linear. */
+
+static uint32_t hash_name(const char *s, size_t n)
+{
+    uint32_t h = 2166136261u;   /* FNV-1a */
+    for (size_t k = 0; k < n; k++)
+        h = (h ^ (unsigned char)s[k]) * 16777619u;
+    return h;
+}
+
+static void insert_slot(uint32_t *slots, size_t slot_count, uint32_t hash, uint32_t id)
+{
+    size_t mask = slot_count - 1, k = hash & mask;
+    while (slots[k] != 0)
+        k = (k + 1) & mask;
+    slots[k] = id + 1;
+}
+
+/* Doubles the table; the old one stays in place when allocation fails. */
+static int grow_slots(obj_parser *p)
+{
+    size_t count = p->slot_count ? p->slot_count * 2 : 64;
+    if (count > SIZE_MAX / sizeof *p->slots / 2)
+        return -1;
+    uint32_t *slots = fm__calloc(&p->alloc, count, sizeof *slots);
+    if (!slots)
+        return -1;
+    const obj_group *groups = p->groups.data;
+    for (size_t g = 0; g < p->groups.count; g++)
+        insert_slot(slots, count, groups[g].hash, (uint32_t)g);
+    fm__free(&p->alloc, p->slots, p->slot_count * sizeof *p->slots);
+    p->slots = slots;
+    p->slot_count = count;
+    return 0;
+}
+
+/* The id of the group called name[0..n), created if new. `at` is the name's position. */
+static fm_result find_or_add_group(obj_parser *p, const fm__text *at, const char *name, size_t n,
+                                   uint32_t *out_id)
+{
+    if (memchr(name, '\0', n)) {
+        char found[48];
+        describe(p, at, found, sizeof found);
+        return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at->line, fm__text_column(at),
+                           "expected a group name without NUL bytes, found %s", found);
+    }
+    uint32_t hash = hash_name(name, n);
+    obj_group *groups = p->groups.data;
+    if (p->slot_count) {
+        size_t mask = p->slot_count - 1;
+        for (size_t k = hash & mask; p->slots[k] != 0; k = (k + 1) & mask) {
+            const obj_group *g = &groups[p->slots[k] - 1];
+            if (g->hash == hash && g->length == n &&
+                memcmp((const char *)p->names.data + g->name, name, n) == 0) {
+                *out_id = p->slots[k] - 1;
+                return FM_OK;
+            }
+        }
+    }
+    if (p->groups.count >= UINT32_MAX - 1)
+        return fail_too_many(p, "groups");
+    /* Keep the table at most half full so probes stay short. */
+    if ((p->groups.count + 1) * 2 > p->slot_count && grow_slots(p) != 0)
+        return fail_memory(p);
+    size_t offset = p->names.count;
+    char *copy = n < SIZE_MAX ? array_push(&p->names, &p->alloc, n + 1) : NULL;
+    if (!copy)
+        return fail_memory(p);
+    obj_group *g = array_push(&p->groups, &p->alloc, 1);
+    if (!g) {
+        p->names.count = offset;
+        return fail_memory(p);
+    }
+    memcpy(copy, name, n);
+    copy[n] = '\0';
+    g->name = offset;
+    g->length = n;
+    g->hash = hash;
+    g->active_stamp = 0;
+    *out_id = (uint32_t)(p->groups.count - 1);
+    insert_slot(p->slots, p->slot_count, hash, *out_id);
+    return FM_OK;
+}
+
+/* A new stamp makes every vertex note its memberships again on its next use. */
+static void next_stamp(obj_parser *p)
+{
+    if (++p->stamp == 0) {
+        uint32_t *stamps = p->vertex_stamps.data;
+        obj_group *groups = p->groups.data;
+        for (size_t k = 0; k < p->vertex_stamps.count; k++)
+            stamps[k] = 0;
+        for (size_t g = 0; g < p->groups.count; g++)
+            groups[g].active_stamp = 0;
+        p->stamp = 1;
+    }
+}
+
+static fm_result parse_group(obj_parser *p, fm__text *line)
+{
+    next_stamp(p);
+    p->active.count = 0;
+    for (;;) {
+        fm__text_skip_blanks(line);
+        fm__text at = *line;
+        const char *name;
+        size_t n = fm__text_token(line, &name);
+        if (n == 0)
+            return FM_OK;
+        uint32_t id;
+        fm_result r = find_or_add_group(p, &at, name, n, &id);
+        if (r != FM_OK)
+            return r;
+        obj_group *g = (obj_group *)p->groups.data + id;
+        if (g->active_stamp != p->stamp) {
+            uint32_t *slot = array_push(&p->active, &p->alloc, 1);
+            if (!slot)
+                return fail_memory(p);
+            *slot = id;
+            g->active_stamp = p->stamp;
+        }
+    }
+}
+
+static fm_result parse_object(obj_parser *p, fm__text *line)
+{
+    next_stamp(p);
+    p->active.count = 0;
+    p->object = OBJ_NO_GROUP;
+    fm__text_skip_blanks(line);
+    fm__text at = *line;
+    size_t start = line->pos, end = line->size;
+    while (end > start && is_blank_char(line->data[end - 1]))
+        end--;
+    line->pos = line->size;
+    if (end == start)
+        return FM_OK;
+    return find_or_add_group(p, &at, line->data + start, end - start, &p->object);
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Lines and the mesh */
+
+static fm_result parse_line(obj_parser *p, fm__text *line)
+{
+    fm__text_skip_blanks(line);
+    fm__text at = *line;
+    p->keyword_column = fm__text_column(line);
+    const char *kw;
+    size_t n = fm__text_token(line, &kw);
+    if (n == 0)
+        return FM_OK;
+    if (is_word(kw, n, "v"))
+        return parse_vertex(p, line);
+    if (is_word(kw, n, "vt"))
+        return parse_texcoord(p, line);
+    if (is_word(kw, n, "vn"))
+        return parse_normal(p, line);
+    if (is_word(kw, n, "f"))
+        return parse_face(p, line);
+    if (is_word(kw, n, "g"))
+        return parse_group(p, line);
+    if (is_word(kw, n, "o"))
+        return parse_object(p, line);
+    if (is_word(kw, n, "s") || is_word(kw, n, "usemtl") || is_word(kw, n, "mtllib") ||
+        is_word(kw, n, "l") || is_word(kw, n, "p")) {
+        line->pos = line->size;
+        return FM_OK;
+    }
+    char found[48];
+    describe(p, &at, found, sizeof found);
+    return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at.line, p->keyword_column,
+                       "expected a keyword (v, vt, vn, f, o, g, s, usemtl, mtllib, l or p), "
+                       "found %s", found);
+}
+
+static int compare_u64(const void *a, const void *b)
+{
+    uint64_t x = *(const uint64_t *)a, y = *(const uint64_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* Sorts the (group, vertex) pairs and removes repeats, which gives each group's vertices
+ * ascending, groups in order of first appearance, and no entry for groups nobody used.
+ * Returns the number of distinct pairs; *out_groups receives the number of groups. */
+static size_t sort_members(obj_parser *p, size_t *out_groups)
+{
+    uint64_t *members = p->members.data;
+    size_t unique = 0, groups = 0;
+    if (p->members.count)
+        qsort(members, p->members.count, sizeof *members, compare_u64);
+    for (size_t k = 0; k < p->members.count; k++) {
+        if (unique > 0 && members[unique - 1] == members[k])
+            continue;
+        if (unique == 0 || members[unique - 1] >> 32 != members[k] >> 32)
+            groups++;
+        members[unique++] = members[k];
+    }
+    *out_groups = groups;
+    return unique;
+}
+
+/* Fills the group descriptors from the first `unique` sorted pairs; `vertices` receives the
+ * vertex of every pair, each group pointing at its run. */
+static void fill_groups(const obj_parser *p, size_t unique, uint32_t *vertices,
+                        fm_vertex_group_desc *groups)
+{
+    const uint64_t *members = p->members.data;
+    const obj_group *named = p->groups.data;
+    size_t g = 0;
+    for (size_t k = 0; k < unique; k++) {
+        uint32_t id = (uint32_t)(members[k] >> 32);
+        vertices[k] = (uint32_t)members[k];
+        if (k == 0 || members[k - 1] >> 32 != id) {
+            groups[g].name = (const char *)p->names.data + named[id].name;
+            groups[g].vertices = vertices + k;
+            groups[g].weights = NULL;
+            groups[g].count = 0;
+            g++;
+        }
+        groups[g - 1].count++;
+    }
+}
+
+static fm_result create_mesh(obj_parser *p, const fm_vertex_group_desc *groups,
+                             size_t group_count, fm_mesh **out_mesh)
+{
+    fm_mesh_desc desc;
+    fm_mesh_desc_default(&desc);
+    desc.vertex_count = vertex_count(p);
+    desc.positions = p->positions.data;
+    desc.position_stride = 3 * sizeof(float);
+    desc.polygon_count = (uint32_t)p->sizes.count;
+    desc.polygon_sizes = p->sizes.data;
+    desc.indices = p->indices.data;
+    desc.index_count = (uint32_t)p->indices.count;
+    desc.corner_uvs = p->uvs_complete && p->indices.count ? p->corner_uvs.data : NULL;
+    desc.groups = groups;
+    desc.group_count = (uint32_t)group_count;
+    desc.allocator = &p->alloc;
+    fm_error inner;
+    fm_result r = fm_mesh_create(&desc, out_mesh, &inner);
+    if (r != FM_OK) {
+        /* Everything was checked while reading, so this is memory or size: say which file. */
+        const char *why = inner.message;
+        if (strncmp(why, "fm_mesh_create: ", 16) == 0)
+            why += 16;
+        fm__fail(p->err, r, "%s: %s", p->t.name, why);
+    }
+    return r;
+}
+
+static fm_result build_mesh(obj_parser *p, fm_mesh **out_mesh)
+{
+    if (vertex_count(p) == 0)
+        return fm__fail_at(p->err, FM_ERR_NO_VERTICES, p->t.name, p->t.line,
+                           fm__text_column(&p->t),
+                           "expected at least one 'v' line, found end of file");
+    size_t group_count;
+    size_t unique = sort_members(p, &group_count);
+    uint32_t *vertices = unique ? fm__calloc(&p->alloc, unique, sizeof *vertices) : NULL;
+    fm_vertex_group_desc *groups =
+        group_count ? fm__calloc(&p->alloc, group_count, sizeof *groups) : NULL;
+    fm_result r;
+    if ((unique && !vertices) || (group_count && !groups)) {
+        r = fail_memory(p);
+    } else {
+        fill_groups(p, unique, vertices, groups);
+        r = create_mesh(p, groups, group_count, out_mesh);
+    }
+    fm__free(&p->alloc, vertices, unique * sizeof *vertices);
+    fm__free(&p->alloc, groups, group_count * sizeof *groups);
+    return r;
+}
+
+static fm_result parse_text(const char *text, size_t size, const char *name,
+                            const fm_allocator *a, fm_mesh **out_mesh, fm_error *err)
+{
+    obj_parser p;
+    parser_init(&p, text, size, name, a, err);
+    fm_result r = FM_OK;
+    while (r == FM_OK && !fm__text_at_end(&p.t)) {
+        fm__text line = p.t;
+        line.size = content_end(&p.t);
+        r = parse_line(&p, &line);
+        p.t.pos = line.size;
+        fm__text_next_line(&p.t);
+    }
+    if (r == FM_OK)
+        r = build_mesh(&p, out_mesh);
+    parser_free(&p);
+    if (r == FM_OK)
+        fm__ok(err);
+    return r;
+}
+
+static fm_result check_read_desc(const char *fn, const fm_obj_read_desc *desc, fm_error *err)
+{
+    if (desc && desc->struct_size != sizeof *desc)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: desc->struct_size is %u, expected %u (call fm_obj_read_desc_default)",
+                        fn, (unsigned)desc->struct_size, (unsigned)sizeof *desc);
+    return FM_OK;
+}
+
+void fm_obj_read_desc_default(fm_obj_read_desc *desc)
+{
+    if (!desc)
+        return;
+    memset(desc, 0, sizeof *desc);
+    desc->struct_size = (uint32_t)sizeof *desc;
+}
+
+fm_result fm_obj_parse(const char *text, size_t size, const char *name,
+                       const fm_obj_read_desc *desc, fm_mesh **out_mesh, fm_error *err)
+{
+    if (out_mesh)
+        *out_mesh = NULL;
+    if (!out_mesh || (!text && size > 0))
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "fm_obj_parse: out_mesh must not be NULL, nor text when size > 0");
+    fm_result r = check_read_desc("fm_obj_parse", desc, err);
+    if (r != FM_OK)
+        return r;
+    fm_allocator a;
+    fm__allocator_resolve(desc ? desc->allocator : NULL, &a);
+    return parse_text(size ? text : "", size, name, &a, out_mesh, err);
+}
+
+fm_result fm_obj_load(const char *path, const fm_obj_read_desc *desc, fm_mesh **out_mesh,
+                      fm_error *err)
+{
+    if (out_mesh)
+        *out_mesh = NULL;
+    if (!path || !out_mesh)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_obj_load: path and out_mesh must not be NULL");
+    fm_result r = check_read_desc("fm_obj_load", desc, err);
+    if (r != FM_OK)
+        return r;
+    fm_allocator a;
+    fm__allocator_resolve(desc ? desc->allocator : NULL, &a);
+    char *text;
+    size_t size;
+    r = fm__text_read_file(&a, path, &text, &size, err);
+    if (r != FM_OK)
+        return r;
+    r = parse_text(text, size, path, &a, out_mesh, err);
+    fm__free(&a, text, size + 1);
+    return r;
+}
+
+/* ---------------------------------------------------------------------------------------------
+ * Writer: text is gathered in a fixed buffer on the stack and handed to the sink when full. */
+
+#define OBJ_OUT_SIZE 4096
+#define OBJ_OUT_PIECE 64   /* room guaranteed before appending one number */
+
+typedef struct obj_out {
+    fm_write_fn write;
+    void *user;
+    size_t used;
+    int failed;
+    char buf[OBJ_OUT_SIZE];
+} obj_out;
+
+static void out_flush(obj_out *o)
+{
+    if (!o->failed && o->used > 0 && o->write(o->user, o->buf, o->used) != 0)
+        o->failed = 1;
+    o->used = 0;
+}
+
+static void out_reserve(obj_out *o)
+{
+    if (OBJ_OUT_SIZE - o->used < OBJ_OUT_PIECE)
+        out_flush(o);
+}
+
+static void out_char(obj_out *o, char c)
+{
+    out_reserve(o);
+    o->buf[o->used++] = c;
+}
+
+static void out_float(obj_out *o, float value)
+{
+    out_reserve(o);
+    int n = fm__format_float(o->buf + o->used, OBJ_OUT_SIZE - o->used, value);
+    if (n > 0)
+        o->used += (size_t)n;
+}
+
+static void out_uint(obj_out *o, uint64_t value)
+{
+    char digits[24];
+    size_t n = 0;
+    do {
+        digits[n++] = (char)('0' + value % 10);
+        value /= 10;
+    } while (value);
+    out_reserve(o);
+    while (n > 0)
+        o->buf[o->used++] = digits[--n];
+}
+
+static void out_text(obj_out *o, const char *s)
+{
+    for (; *s; s++)
+        out_char(o, *s);
+}
+
+/* Checks everything fm_obj_write and fm_obj_save need before either writes a byte. */
+static fm_result check_write(const char *fn, const fm_mesh *mesh, const float *positions,
+                             uint32_t stride, fm_error *err)
+{
+    if (!mesh)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: mesh must not be NULL", fn);
+    if (!positions)
+        return FM_OK;
+    if (fm__check_stride(stride) != FM_OK)
+        return fm__fail(err, FM_ERR_BAD_STRIDE,
+                        "%s: stride must be >= 12 and a multiple of 4 (got %u)", fn,
+                        (unsigned)stride);
+    for (uint32_t i = 0; i < mesh->vertex_count; i++) {
+        const float *xyz = fm__at(positions, stride, i);
+        for (int c = 0; c < 3; c++)
+            if (!isfinite(xyz[c]))
+                return fm__fail(err, FM_ERR_NOT_FINITE,
+                                "%s: vertex %u has a non-finite coordinate %c", fn, (unsigned)i,
+                                "xyz"[c]);
+    }
+    return FM_OK;
+}
+
+static void write_body(const fm_mesh *mesh, const float *positions, uint32_t stride, obj_out *o)
+{
+    char header[128];
+    snprintf(header, sizeof header, "# libfacemuscle %s: %lu vertices, %lu polygons\n",
+             FM_VERSION_STRING, (unsigned long)mesh->vertex_count,
+             (unsigned long)mesh->polygon_count);
+    out_text(o, header);
+    for (uint32_t i = 0; i < mesh->vertex_count && !o->failed; i++) {
+        float xyz[3] = {mesh->x[i], mesh->y[i], mesh->z[i]};
+        if (positions)
+            memcpy(xyz, fm__at(positions, stride, i), sizeof xyz);
+        out_text(o, "v");
+        for (int c = 0; c < 3; c++) {
+            out_char(o, ' ');
+            out_float(o, xyz[c]);
+        }
+        out_char(o, '\n');
+    }
+    const float *uvs = mesh->corner_uvs;
+    for (uint32_t k = 0; uvs && k < mesh->index_count && !o->failed; k++) {
+        out_text(o, "vt ");
+        out_float(o, uvs[2 * (size_t)k]);
+        out_char(o, ' ');
+        out_float(o, uvs[2 * (size_t)k + 1]);
+        out_char(o, '\n');
+    }
+    for (uint32_t f = 0; f < mesh->polygon_count && !o->failed; f++) {
+        out_char(o, 'f');
+        for (uint32_t k = mesh->polygon_first[f]; k < mesh->polygon_first[f + 1]; k++) {
+            out_char(o, ' ');
+            out_uint(o, (uint64_t)mesh->indices[k] + 1);
+            if (uvs) {
+                /* One vt per corner, written in corner order. */
+                out_char(o, '/');
+                out_uint(o, (uint64_t)k + 1);
+            }
+        }
+        out_char(o, '\n');
+    }
+    out_flush(o);
+}
+
+fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t stride,
+                       fm_write_fn write, void *user, fm_error *err)
+{
+    if (!write)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_obj_write: write must not be NULL");
+    fm_result r = check_write("fm_obj_write", mesh, positions, stride, err);
+    if (r != FM_OK)
+        return r;
+    obj_out o;
+    o.write = write;
+    o.user = user;
+    o.used = 0;
+    o.failed = 0;
+    write_body(mesh, positions, stride, &o);
+    if (o.failed)
+        return fm__fail(err, FM_ERR_IO, "fm_obj_write: the write callback reported an error");
+    fm__ok(err);
+    return FM_OK;
+}
+
+typedef struct obj_file_sink {
+    FILE *file;
+    int error;   /* errno of the first failed write */
+} obj_file_sink;
+
+static int32_t write_to_file(void *user, const void *data, size_t size)
+{
+    obj_file_sink *sink = user;
+    errno = 0;
+    if (fwrite(data, 1, size, sink->file) == size)
+        return 0;
+    sink->error = errno;
+    return 1;
+}
+
+fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stride,
+                      const char *path, fm_error *err)
+{
+    if (!path)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_obj_save: path must not be NULL");
+    fm_result r = check_write("fm_obj_save", mesh, positions, stride, err);
+    if (r != FM_OK)
+        return r;
+    obj_file_sink sink = {NULL, 0};
+    sink.file = fopen(path, "wb");
+    if (!sink.file)
+        return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path, strerror(errno));
+    r = fm_obj_write(mesh, positions, stride, write_to_file, &sink, err);
+    errno = 0;
+    int closed = fclose(sink.file);
+    if (r == FM_OK && closed != 0)
+        sink.error = errno;
+    if (r == FM_ERR_IO || (r == FM_OK && closed != 0))
+        r = fm__fail(err, FM_ERR_IO, "%s: write failed: %s", path,
+                     sink.error ? strerror(sink.error) : "unknown error");
+    return r;
+}
