@@ -146,27 +146,40 @@ static size_t number_length(const char *p, size_t n, int allow_fraction)
     return k;
 }
 
+/* The C library's number functions follow the locale's decimal point, which may be ',' or
+ * even several bytes; the texts we read and write always use '.'. These two swap one for the
+ * other. localeconv() is read on each call: it is only unsafe against a concurrent setlocale,
+ * which would break strtof and snprintf themselves. */
+static const char *locale_point(void)
+{
+    const char *point = localeconv()->decimal_point;
+    return point && point[0] && strcmp(point, ".") != 0 ? point : NULL;
+}
+
 int fm__text_float(fm__text *t, float *out)
 {
     fm__text_skip_blanks(t);
     const char *p = t->data + t->pos;
     size_t len = number_length(p, t->size - t->pos, 1);
-    char buf[128];
-    if (len == 0 || len >= sizeof buf)
+    char buf[FM_TEXT_NUMBER_MAX + 16];
+    if (len == 0 || len > FM_TEXT_NUMBER_MAX)
         return 0;
-    memcpy(buf, p, len);
-    buf[len] = '\0';
-    /* strtof follows the C locale's decimal point: put that character where the text has '.'. */
-    const char *point = localeconv()->decimal_point;
-    if (point && point[0] != '.' && point[0] != '\0' && point[1] == '\0') {
-        char *dot = strchr(buf, '.');
-        if (dot)
-            *dot = point[0];
+    const char *point = locale_point();
+    size_t point_len = point ? strlen(point) : 1, n = 0;
+    if (point_len > 8)
+        return 0;
+    for (size_t k = 0; k < len; k++) {
+        if (p[k] == '.' && point) {
+            memcpy(buf + n, point, point_len);
+            n += point_len;
+        } else {
+            buf[n++] = p[k];
+        }
     }
-    errno = 0;
+    buf[n] = '\0';
     char *end;
     float v = strtof(buf, &end);
-    if ((size_t)(end - buf) != len || !isfinite(v))
+    if ((size_t)(end - buf) != n || !isfinite(v))
         return 0;
     *out = v;
     t->pos += len;
@@ -211,24 +224,28 @@ void fm__text_describe(const fm__text *t, char *buf, size_t size)
     }
     const char *start;
     size_t len = fm__text_token(&c, &start);
-    if (len > 24)
-        snprintf(buf, size, "\"%.24s...\"", start);
-    else
-        snprintf(buf, size, "\"%.*s\"", (int)len, start);
-    /* Bytes that are not printable ASCII are shown as '?', so messages stay plain text. */
-    for (char *q = buf; *q; q++)
-        if ((unsigned char)*q < 0x20 || (unsigned char)*q > 0x7e)
-            *q = '?';
+    /* Copied byte by byte: a NUL or any byte that is not printable ASCII is shown as '?', so
+     * messages stay plain text and show the whole token. */
+    char shown[32];
+    size_t k = 0;
+    for (; k < len && k < 24; k++)
+        shown[k] = (unsigned char)start[k] < 0x20 || (unsigned char)start[k] > 0x7e ? '?' : start[k];
+    shown[k] = '\0';
+    snprintf(buf, size, "\"%s%s\"", shown, len > 24 ? "..." : "");
 }
 
 int fm__format_float(char *buf, size_t size, float value)
 {
-    int n = snprintf(buf, size, "%.9g", (double)value);
-    const char *point = localeconv()->decimal_point;
-    if (n > 0 && point && point[0] != '.' && point[0] != '\0' && point[1] == '\0') {
-        char *dot = strchr(buf, point[0]);
-        if (dot)
-            *dot = '.';
+    char tmp[64];
+    int n = snprintf(tmp, sizeof tmp, "%.9g", (double)value);
+    if (n < 0 || (size_t)n >= sizeof tmp)
+        return snprintf(buf, size, "%s", "nan"); /* cannot happen for a float */
+    const char *point = locale_point();
+    char *at = point ? strstr(tmp, point) : NULL;
+    if (at) {
+        size_t point_len = strlen(point);
+        *at = '.';
+        memmove(at + 1, at + point_len, strlen(at + point_len) + 1);
     }
-    return n;
+    return snprintf(buf, size, "%s", tmp);
 }

@@ -41,6 +41,9 @@ void fm__text_next_line(fm__text *t);
  * (0 at a line end). */
 size_t fm__text_token(fm__text *t, const char **out_start);
 
+/* The longest number text fm__text_float accepts, in bytes. */
+#define FM_TEXT_NUMBER_MAX 400
+
 /* A decimal floating-point number ([sign] digits [. digits] [e [sign] digits]) at the cursor,
  * after blanks. On success returns 1 and moves past it; a number that does not fit a finite
  * float also returns 0. On failure the cursor is left at the start of the offending token. */
@@ -54,7 +57,8 @@ int fm__text_int(fm__text *t, long long *out);
 void fm__text_describe(const fm__text *t, char *buf, size_t size);
 
 /* Formats a float with 9 significant digits and '.' as the decimal point whatever the locale,
- * so that fm__text_float reads back the same float. Returns the length written. */
+ * so that fm__text_float reads back the same float. buf should hold 32 bytes; returns the
+ * length of the text, as snprintf does. */
 int fm__format_float(char *buf, size_t size, float value);
 
 #endif
