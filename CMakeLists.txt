@@ -42,6 +42,7 @@ set(FM_SOURCES
   lib/kernel_scalar.c
   lib/mesh.c
   lib/muscle.c
+  lib/names.c
   lib/text.c
   lib/version.c)
 

@@ -7,6 +7,7 @@
 
 #include "block.h"
 #include "error.h"
+#include "names.h"
 
 void fm_mesh_desc_default(fm_mesh_desc *desc)
 {
@@ -92,7 +93,7 @@ static fm_result check_geometry(const fm_mesh_desc *d, fm_error *err)
         first += n;
     }
     if (d->corner_uvs)
-        for (uint32_t i = 0; i < 2 * d->index_count; i++)
+        for (size_t i = 0; i < 2 * (size_t)d->index_count; i++)
             if (!isfinite(d->corner_uvs[i]))
                 return fm__fail(err, FM_ERR_NOT_FINITE,
                                 "fm_mesh_create: corner %u has a non-finite uv", (unsigned)(i / 2));
@@ -110,11 +111,6 @@ static fm_result check_groups(const fm_mesh_desc *d, fm_error *err)
         if (!name_ok(gd->name))
             return fm__fail(err, FM_ERR_INVALID_ARG, "fm_mesh_create: groups[%u] has no name",
                             (unsigned)g);
-        for (uint32_t h = 0; h < g; h++)
-            if (strcmp(d->groups[h].name, gd->name) == 0)
-                return fm__fail(err, FM_ERR_DUPLICATE_NAME,
-                                "fm_mesh_create: groups[%u] and groups[%u] are both named '%s'",
-                                (unsigned)h, (unsigned)g, gd->name);
         if (gd->count > 0 && !gd->vertices)
             return fm__fail(err, FM_ERR_INVALID_ARG,
                             "fm_mesh_create: group '%s' has %u vertices but vertices is NULL",
@@ -142,17 +138,40 @@ static fm_result check_groups(const fm_mesh_desc *d, fm_error *err)
         if (!name_ok(ld->name))
             return fm__fail(err, FM_ERR_INVALID_ARG, "fm_mesh_create: landmarks[%u] has no name",
                             (unsigned)l);
-        for (uint32_t h = 0; h < l; h++)
-            if (strcmp(d->landmarks[h].name, ld->name) == 0)
-                return fm__fail(err, FM_ERR_DUPLICATE_NAME,
-                                "fm_mesh_create: landmarks[%u] and landmarks[%u] are both named "
-                                "'%s'", (unsigned)h, (unsigned)l, ld->name);
         if (ld->vertex >= d->vertex_count)
             return fm__fail(err, FM_ERR_INDEX_RANGE,
                             "fm_mesh_create: landmark '%s' is vertex %u, but the mesh has %u "
                             "vertices", ld->name, (unsigned)ld->vertex, (unsigned)d->vertex_count);
     }
     return FM_OK;
+}
+
+/* Group names must differ, and so must landmark names. */
+static fm_result check_unique_names(const fm_allocator *a, const fm_mesh_desc *d, fm_error *err)
+{
+    uint32_t n = d->group_count > d->landmark_count ? d->group_count : d->landmark_count;
+    if (n < 2)
+        return FM_OK;
+    size_t size = (size_t)n * sizeof(fm__name_ref);
+    fm__name_ref *refs = fm__alloc(a, size);
+    if (!refs)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_mesh_create: out of memory");
+    fm_result r = FM_OK;
+    uint32_t first, second;
+    for (uint32_t g = 0; g < d->group_count; g++)
+        refs[g] = (fm__name_ref){d->groups[g].name, g};
+    if (fm__sort_names(refs, d->group_count, &first, &second))
+        r = fm__fail(err, FM_ERR_DUPLICATE_NAME,
+                     "fm_mesh_create: groups[%u] and groups[%u] are both named '%s'",
+                     (unsigned)first, (unsigned)second, d->groups[first].name);
+    for (uint32_t l = 0; l < d->landmark_count && r == FM_OK; l++)
+        refs[l] = (fm__name_ref){d->landmarks[l].name, l};
+    if (r == FM_OK && fm__sort_names(refs, d->landmark_count, &first, &second))
+        r = fm__fail(err, FM_ERR_DUPLICATE_NAME,
+                     "fm_mesh_create: landmarks[%u] and landmarks[%u] are both named '%s'",
+                     (unsigned)first, (unsigned)second, d->landmarks[first].name);
+    fm__free(a, refs, size);
+    return r;
 }
 
 /* Offsets of every array in the mesh's single block. */
@@ -248,6 +267,9 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
 
     fm_allocator a;
     fm__allocator_resolve(desc->allocator, &a);
+    r = check_unique_names(&a, desc, err);
+    if (r != FM_OK)
+        return r;
     uint32_t padded = (desc->vertex_count + FM_PAD_FLOATS - 1) / FM_PAD_FLOATS * FM_PAD_FLOATS;
 
     /* Layout: the struct first, then every array. */

@@ -11,6 +11,7 @@
 #include "block.h"
 #include "error.h"
 #include "formula.h"
+#include "names.h"
 
 void fm_muscle_desc_default(fm_muscle_desc *desc, fm_muscle_kind kind)
 {
@@ -365,16 +366,6 @@ static const fm__group *group_of(const fm_mesh *mesh, const fm__muscle *m)
 
 /* ---- build ------------------------------------------------------------------------------ */
 
-typedef struct name_ref {
-    const char *name;
-    uint32_t index;
-} name_ref;
-
-static int by_name(const void *a, const void *b)
-{
-    return strcmp(((const name_ref *)a)->name, ((const name_ref *)b)->name);
-}
-
 fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm_muscles **out,
                             fm_error *err)
 {
@@ -408,16 +399,15 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
     fm__allocator_resolve(desc->allocator, &a);
     uint32_t n = desc->muscle_count;
     fm_result r = FM_OK;
-    size_t scratch_size =
-        ((size_t)n + 1) * (sizeof(name_ref) + sizeof(fm__muscle) + sizeof(uint32_t) + sizeof(float) +
-                                    sizeof(double));
+    size_t scratch_size = ((size_t)n + 1) * (sizeof(fm__name_ref) + sizeof(fm__muscle) +
+                                             sizeof(uint32_t) + sizeof(float) + sizeof(double));
     unsigned char *scratch = fm__alloc(&a, scratch_size);
     unsigned char *block = NULL;
     fm__layout l = {0, 0};
     if (!scratch)
         return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_muscles_create: out of memory");
-    name_ref *names = (name_ref *)(void *)scratch;
-    fm__muscle *proto = (fm__muscle *)(void *)(scratch + ((size_t)n + 1) * sizeof(name_ref));
+    fm__name_ref *names = (fm__name_ref *)(void *)scratch;
+    fm__muscle *proto = (fm__muscle *)(void *)(scratch + ((size_t)n + 1) * sizeof(fm__name_ref));
     uint32_t *counts = (uint32_t *)(void *)((unsigned char *)proto + ((size_t)n + 1) * sizeof(fm__muscle));
     float *margins = (float *)(void *)(counts + n + 1);
     double *bounds = (double *)(void *)(margins + n + 1);
@@ -427,16 +417,13 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
         names[i].name = desc->muscles[i].name;
         names[i].index = i;
     }
-    qsort(names, n, sizeof *names, by_name);
-    for (uint32_t i = 1; i < n; i++)
-        if (strcmp(names[i - 1].name, names[i].name) == 0) {
-            uint32_t first = names[i - 1].index < names[i].index ? names[i - 1].index : names[i].index;
-            uint32_t second = names[i - 1].index ^ names[i].index ^ first;
-            r = fm__fail(err, FM_ERR_DUPLICATE_NAME,
-                         "fm_muscles_create: muscles[%u] and muscles[%u] are both named '%s'",
-                         (unsigned)first, (unsigned)second, names[i].name);
-            goto cleanup;
-        }
+    uint32_t first, second;
+    if (fm__sort_names(names, n, &first, &second)) {
+        r = fm__fail(err, FM_ERR_DUPLICATE_NAME,
+                     "fm_muscles_create: muscles[%u] and muscles[%u] are both named '%s'",
+                     (unsigned)first, (unsigned)second, desc->muscles[first].name);
+        goto cleanup;
+    }
 
     /* Pass 1: margins and influence counts, to size the block. */
     uint64_t pairs = 0;
