@@ -20,6 +20,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#if !defined(_WIN32)
+#include <sys/stat.h>
+#include <unistd.h>
+#endif
 
 #include "error.h"
 #include "mesh.h"
@@ -327,13 +331,19 @@ static fm_result expect_line_end(const obj_parser *p, fm__text *line, const char
 static fm_result parse_vertex(obj_parser *p, fm__text *line)
 {
     static const char *const axis[3] = {"x", "y", "z"};
-    float xyz[3], w;
+    static const char *const extra[4] = {"w or red", "green", "blue", "alpha"};
+    float xyz[3], ignored;
     fm_result r = FM_OK;
     for (int c = 0; c < 3 && r == FM_OK; c++)
         r = read_number(p, line, "v", axis[c], &xyz[c]);
-    fm__text_skip_blanks(line);
-    if (r == FM_OK && !fm__text_at_eol(line))
-        r = read_number(p, line, "v", "w", &w);
+    /* After x y z: w (the spec's), or r g b [a] vertex colours (a common extension). Both are
+     * read to check them, then dropped. */
+    int extras = 0;
+    for (fm__text_skip_blanks(line); r == FM_OK && !fm__text_at_eol(line) && extras < 4;
+         fm__text_skip_blanks(line))
+        r = read_number(p, line, "v", extra[extras++], &ignored);
+    if (r == FM_OK && extras == 2)
+        r = read_number(p, line, "v", extra[2], &ignored);
     if (r == FM_OK)
         r = expect_line_end(p, line, "v");
     if (r != FM_OK)
@@ -1102,6 +1112,40 @@ static int32_t write_to_file(void *user, const void *data, size_t size)
     return 1;
 }
 
+/* Opens where the text goes. A regular file (or a new one) is written beside its final name and
+ * renamed over it at the end, so a failed save leaves any earlier file as it was and no
+ * half-written one; anything else (a device, a pipe) is written in place. */
+static FILE *open_target(const char *path, char *temp, size_t temp_size)
+{
+    temp[0] = '\0';
+#if defined(_WIN32)
+    (void)temp_size;
+    return fopen(path, "wb");
+#else
+    struct stat st;
+    int exists = stat(path, &st) == 0;
+    if (exists && !S_ISREG(st.st_mode))
+        return fopen(path, "wb");
+    if ((size_t)snprintf(temp, temp_size, "%s.XXXXXX", path) >= temp_size) {
+        temp[0] = '\0';
+        return fopen(path, "wb");
+    }
+    int fd = mkstemp(temp);
+    if (fd < 0) {
+        temp[0] = '\0';
+        return NULL;
+    }
+    /* mkstemp makes the file private; give it the old file's mode, or the usual one. */
+    FILE *f = fchmod(fd, exists ? (st.st_mode & 0777) : 0644) == 0 ? fdopen(fd, "wb") : NULL;
+    if (!f) {
+        close(fd);
+        remove(temp);
+        temp[0] = '\0';
+    }
+    return f;
+#endif
+}
+
 fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stride,
                       const char *path, fm_error *err)
 {
@@ -1110,8 +1154,9 @@ fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stri
     fm_result r = check_write("fm_obj_save", mesh, positions, stride, err);
     if (r != FM_OK)
         return r;
+    char temp[4096];
     obj_file_sink sink = {NULL, 0};
-    sink.file = fopen(path, "wb");
+    sink.file = open_target(path, temp, sizeof temp);
     if (!sink.file)
         return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path, strerror(errno));
     r = fm_obj_write(mesh, positions, stride, write_to_file, &sink, err);
@@ -1119,8 +1164,14 @@ fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stri
     int closed = fclose(sink.file);
     if (r == FM_OK && closed != 0)
         sink.error = errno;
+    if (r == FM_OK && closed == 0 && temp[0] && rename(temp, path) != 0) {
+        sink.error = errno;
+        closed = -1;
+    }
     if (r == FM_ERR_IO || (r == FM_OK && closed != 0))
         r = fm__fail(err, FM_ERR_IO, "%s: write failed: %s", path,
                      sink.error ? strerror(sink.error) : "unknown error");
+    if (r != FM_OK && temp[0])
+        remove(temp);
     return r;
 }

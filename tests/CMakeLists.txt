@@ -25,9 +25,7 @@ endfunction()
 
 find_package(Threads REQUIRED)
 foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${t}.c)
-    fm_add_test(${t})
-  endif()
+  fm_add_test(${t})
 endforeach()
 
 # The public header must also be valid C++.
@@ -44,10 +42,9 @@ add_test(NAME exported_symbols
           -DHEADER=${PROJECT_SOURCE_DIR}/include/facemuscle/facemuscle.h
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
 
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/bench/bench_evaluate.c)
-  add_executable(bench_evaluate bench/bench_evaluate.c)
-  target_link_libraries(bench_evaluate PRIVATE facemuscle_static m)
-  target_compile_options(bench_evaluate PRIVATE ${FM_WARNINGS})
-  target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}"
-    _POSIX_C_SOURCE=200809L)
-endif()
+# The benchmark is a program that prints figures, not a test.
+add_executable(bench_evaluate bench/bench_evaluate.c)
+target_link_libraries(bench_evaluate PRIVATE facemuscle_static m)
+target_compile_options(bench_evaluate PRIVATE ${FM_WARNINGS})
+target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}"
+  _POSIX_C_SOURCE=200809L)

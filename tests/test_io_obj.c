@@ -197,6 +197,22 @@ static void positions_are_read_exactly_and_w_is_ignored(void **state)
     fm_mesh_destroy(m);
 }
 
+static void vertex_colours_after_xyz_are_accepted_and_dropped(void **state)
+{
+    (void)state;
+    fm_mesh *m = parse_ok("v 1 2 3 0.5 0.25 1\nv 4 5 6 0 0 0 1\nv 7 8 9\nf 1 2 3\n");
+    float p[9];
+    get_positions(m, p);
+    const float expected[9] = {1, 2, 3, 4, 5, 6, 7, 8, 9};
+    assert_memory_equal(p, expected, sizeof p);
+    fm_mesh_destroy(m);
+    /* Five numbers are neither x y z w nor a colour; eight are too many. */
+    expect_error_str("v 1 2 3 4 5\n", FM_ERR_PARSE, 1, 12,
+                     "t.obj:1:12: expected a number for the blue of 'v', found end of line");
+    expect_error_str("v 1 2 3 4 5 6 7 8\n", FM_ERR_PARSE, 1, 17,
+                     "t.obj:1:17: expected end of line after the 'v' data, found \"8\"");
+}
+
 static void corner_form_v_gives_indices_and_no_uvs(void **state)
 {
     (void)state;
@@ -478,8 +494,8 @@ static void a_bad_number_is_a_parse_error_at_its_column(void **state)
                      "t.obj:1:8: expected a number for the z of 'vn', found \"3e\"");
     expect_error_str("v 1,5 0 0\n", FM_ERR_PARSE, 1, 3,
                      "t.obj:1:3: expected a number for the x of 'v', found \"1,5\"");
-    expect_error_str("v 0 0 0 1 2\n", FM_ERR_PARSE, 1, 11,
-                     "t.obj:1:11: expected end of line after the 'v' data, found \"2\"");
+    expect_error_str("v 0 0 0 1 2\n", FM_ERR_PARSE, 1, 12,
+                     "t.obj:1:12: expected a number for the blue of 'v', found end of line");
 }
 
 static void a_missing_index_is_a_parse_error_at_its_column(void **state)
@@ -599,7 +615,7 @@ static void nan_and_inf_text_are_not_finite(void **state)
     expect_error_str("v 0 -INF 0\n", FM_ERR_NOT_FINITE, 1, 5,
                      "t.obj:1:5: expected a finite number for the y of 'v', found \"-INF\"");
     expect_error_str("v 0 0 0 NaN(1)\n", FM_ERR_NOT_FINITE, 1, 9,
-                     "t.obj:1:9: expected a finite number for the w of 'v', found \"NaN(1)\"");
+                     "t.obj:1:9: expected a finite number for the w or red of 'v', found \"NaN(1)\"");
 }
 
 static void nul_bytes_are_reported_not_read_as_an_end(void **state)
@@ -1053,6 +1069,51 @@ static void save_to_an_unwritable_path_is_an_io_error_naming_it(void **state)
     fm_mesh_destroy(m);
 }
 
+static void save_keeps_the_old_file_until_the_new_one_is_complete(void **state)
+{
+    (void)state;
+    fm_mesh *m = parse_ok(TRIANGLE "f 1 2 3\n");
+    const char *path = FM_TEST_OUT_DIR "/obj_replaced.obj";
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    fputs("old\n", f);
+    fclose(f);
+    /* A failed save (a non-finite position) leaves the old file exactly as it was. */
+    float bad[9] = {0, 0, 0, 1, 0, 0, 0, NAN, 0};
+    fm_error err;
+    assert_int_equal(fm_obj_save(m, bad, 12, path, &err), FM_ERR_NOT_FINITE);
+    char buf[16] = {0};
+    f = fopen(path, "rb");
+    assert_non_null(f);
+    assert_int_equal(fread(buf, 1, sizeof buf - 1, f), 4);
+    fclose(f);
+    assert_string_equal(buf, "old\n");
+    /* A good save replaces it whole. */
+    assert_int_equal(fm_obj_save(m, NULL, 0, path, &err), FM_OK);
+    fm_mesh *back = NULL;
+    assert_int_equal(fm_obj_load(path, NULL, &back, &err), FM_OK);
+    assert_same_geometry(m, back);
+    fm_mesh_destroy(back);
+    fm_mesh_destroy(m);
+}
+
+static void save_to_a_full_device_is_an_io_error(void **state)
+{
+    (void)state;
+    /* /dev/full takes the open and fails every write; it is written in place, not replaced. */
+    FILE *probe = fopen("/dev/full", "wb");
+    if (!probe) {
+        print_message("skipped: no /dev/full on this system\n");
+        skip();
+    }
+    fclose(probe);
+    fm_mesh *m = parse_ok(TRIANGLE "f 1 2 3\n");
+    fm_error err;
+    assert_int_equal(fm_obj_save(m, NULL, 0, "/dev/full", &err), FM_ERR_IO);
+    assert_non_null(strstr(err.message, "/dev/full: write failed"));
+    fm_mesh_destroy(m);
+}
+
 static void save_then_load_round_trips_the_cube(void **state)
 {
     (void)state;
@@ -1129,6 +1190,7 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(positions_are_read_exactly_and_w_is_ignored),
+        cmocka_unit_test(vertex_colours_after_xyz_are_accepted_and_dropped),
         cmocka_unit_test(corner_form_v_gives_indices_and_no_uvs),
         cmocka_unit_test(corner_form_v_vt_keeps_one_uv_per_corner),
         cmocka_unit_test(corner_form_v_vn_ignores_normals),
@@ -1173,6 +1235,8 @@ int main(void)
         cmocka_unit_test(write_rejects_bad_arguments),
         cmocka_unit_test(a_failing_sink_stops_the_writer_with_an_io_error),
         cmocka_unit_test(save_to_an_unwritable_path_is_an_io_error_naming_it),
+        cmocka_unit_test(save_keeps_the_old_file_until_the_new_one_is_complete),
+        cmocka_unit_test(save_to_a_full_device_is_an_io_error),
         cmocka_unit_test(save_then_load_round_trips_the_cube),
         cmocka_unit_test(mediapipe_face_loads_as_468_vertices_and_898_triangles),
         cmocka_unit_test(mediapipe_face_save_and_load_is_bit_exact),

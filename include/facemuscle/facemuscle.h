@@ -136,9 +136,10 @@ typedef struct fm_mesh_desc {
  * position_stride 12). Thread-safe. */
 FM_API void fm_mesh_desc_default(fm_mesh_desc *desc);
 
-/* Creates a mesh from caller arrays, which are copied.
- * Returns FM_OK, or: FM_ERR_INVALID_ARG (NULL pointers, struct_size, no polygons, index_count
- * not matching polygon_sizes, bad group or landmark), FM_ERR_NO_VERTICES, FM_ERR_BAD_STRIDE,
+/* Creates a mesh from caller arrays, which are copied. polygon_count may be 0 (loose points:
+ * muscles act on vertices, not on faces).
+ * Returns FM_OK, or: FM_ERR_INVALID_ARG (NULL pointers, struct_size, index_count not matching
+ * polygon_sizes, bad group or landmark), FM_ERR_NO_VERTICES, FM_ERR_BAD_STRIDE,
  * FM_ERR_NOT_FINITE (coordinate or UV), FM_ERR_INDEX_RANGE, FM_ERR_DEGENERATE (a polygon with
  * fewer than 3 distinct vertices), FM_ERR_DUPLICATE_NAME (groups or landmarks),
  * FM_ERR_TOO_LARGE, FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL and err says which
@@ -201,8 +202,9 @@ FM_API uint32_t fm_mesh_landmark_vertex(const fm_mesh *mesh, uint32_t landmark);
 
 /* ---------------------------------------------------------------------------------------------
  * Wavefront OBJ.
- * Reads v (x y z, an optional w is ignored), vt, vn and f in the forms v, v/vt, v//vn and
- * v/vt/vn, with negative (relative) indices; polygons of any size; comments and blank lines.
+ * Reads v (x y z, then an optional w or r g b [a] vertex colours, both ignored), vt, vn and f
+ * in the forms v, v/vt, v//vn and v/vt/vn, with negative (relative) indices; polygons of any
+ * size; comments and blank lines.
  * o and g lines name vertex groups: every vertex used by a face after them belongs to the named
  * group(s). s, usemtl, mtllib, l and p lines are accepted and ignored, as are vn normals (the
  * library computes its own). UVs are kept per corner when every face gives them.
@@ -237,7 +239,9 @@ typedef int32_t (*fm_write_fn)(void *user, const void *data, size_t size);
  * FM_ERR_IO. Thread-safe. Allocates: never. */
 FM_API fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t stride,
                               fm_write_fn write, void *user, fm_error *err);
-/* The same into a file at `path` (created or truncated). */
+/* The same into a file at `path`. A regular file is written under a temporary name beside it
+ * and renamed over `path` only once all of it is written, so a failed save leaves no partial
+ * file and any earlier file unchanged. */
 FM_API fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stride,
                              const char *path, fm_error *err);
 
