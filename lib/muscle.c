@@ -369,6 +369,14 @@ static const fm__group *group_of(const fm_mesh *mesh, const fm__muscle *m)
 fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm_muscles **out,
                             fm_error *err)
 {
+    uint32_t culprit;
+    return fm__muscles_create(mesh, desc, out, err, &culprit);
+}
+
+fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm_muscles **out,
+                             fm_error *err, uint32_t *culprit)
+{
+    *culprit = UINT32_MAX;
     if (out)
         *out = NULL;
     if (!mesh || !desc || !out)
@@ -391,8 +399,10 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
     for (uint32_t i = 0; i < desc->muscle_count; i++) {
         checker c = {err, i, desc->muscles[i].name};
         fm_result r = check_muscle(mesh, &desc->muscles[i], &c);
-        if (r != FM_OK)
+        if (r != FM_OK) {
+            *culprit = i;
             return r;
+        }
     }
 
     fm_allocator a;
@@ -419,6 +429,7 @@ fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm
     }
     uint32_t first, second;
     if (fm__sort_names(names, n, &first, &second)) {
+        *culprit = second;
         r = fm__fail(err, FM_ERR_DUPLICATE_NAME,
                      "fm_muscles_create: muscles[%u] and muscles[%u] are both named '%s'",
                      (unsigned)first, (unsigned)second, desc->muscles[first].name);

@@ -383,8 +383,12 @@ FM_API fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const floa
  * index.dat (count, then 4 one-based indices per line; a first index of 1000 marks the
  * triangle of the other three, otherwise the quad splits into (1 2 3) and (1 3 4)).
  * The half is mirrored as geoface does: each triangle is followed by its image under x -> -x
- * with its first two corners swapped; vertices are welded by exact position and numbered in
- * order of first use. Returns as fm_obj_load. Thread-safe. */
+ * with its first two corners swapped; vertices are welded by exact position (-0 and +0 are one
+ * position) and numbered in order of first use; half-face vertices no triangle uses are dropped.
+ * Returns FM_OK, FM_ERR_IO, FM_ERR_PARSE ("path:line:column: expected ..., found ..."),
+ * FM_ERR_INDEX_RANGE (an index of 0 or past the count), FM_ERR_DEGENERATE (with its index.dat
+ * line), FM_ERR_NO_VERTICES (a count of 0), FM_ERR_NOT_FINITE, FM_ERR_TOO_LARGE,
+ * FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL. Thread-safe. */
 FM_API fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
                                      const fm_allocator *allocator, fm_mesh **out_mesh,
                                      fm_error *err);
@@ -393,7 +397,8 @@ FM_API fm_result fm_waters_load_face(const char *faceline_path, const char *inde
  * zone clamp) and builds FM_MUSCLE_WATERS muscles over `mesh`, in the file's order, with the
  * activation range [-10, 10] (geoface itself sets none; its data uses 0 to 3.9).
  * `mode` is an fm_combine_mode; FM_COMBINE_SEQUENTIAL reproduces geoface.
- * Returns as fm_obj_load, plus the errors of fm_muscles_create. Thread-safe. */
+ * Returns as fm_waters_load_face, plus FM_ERR_INVALID_ARG (mode) and the errors of
+ * fm_muscles_create, whose message then carries the line of the muscle's name. Thread-safe. */
 FM_API fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t mode,
                                         const fm_allocator *allocator, fm_muscles **out,
                                         fm_error *err);
@@ -405,7 +410,9 @@ typedef struct fm_activation_table fm_activation_table;
 
 /* Loads expression-macros.dat: count, then per row a name line and `Name value` pairs, as many
  * values as `width` (the muscle count; names are matched by order, not spelling).
- * Returns as fm_obj_load. Thread-safe. */
+ * Returns FM_OK, FM_ERR_INVALID_ARG (width 0), FM_ERR_IO, FM_ERR_PARSE, FM_ERR_NOT_FINITE,
+ * FM_ERR_DUPLICATE_NAME (two rows of one name), FM_ERR_TOO_LARGE, FM_ERR_OUT_OF_MEMORY, with
+ * path:line:column in the message. On failure *out is NULL. Thread-safe. */
 FM_API fm_result fm_waters_load_expressions(const char *path, uint32_t width,
                                             const fm_allocator *allocator,
                                             fm_activation_table **out, fm_error *err);
