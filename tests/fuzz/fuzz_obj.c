@@ -1,0 +1,63 @@
+/* libFuzzer target for the OBJ reader: any bytes must either load or fail with a message, and
+ * whatever loads must write and read back to the same geometry. Build with
+ * -DFM_BUILD_FUZZERS=ON using clang, then run build/tests/fuzz/fuzz_obj [corpus folder]. */
+#include <facemuscle/facemuscle.h>
+
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct buffer {
+    char *data;
+    size_t size, cap;
+} buffer;
+
+static int32_t append(void *user, const void *data, size_t size)
+{
+    buffer *b = user;
+    if (b->size + size > b->cap) {
+        size_t cap = (b->size + size) * 2;
+        char *grown = realloc(b->data, cap);
+        if (!grown)
+            return 1;
+        b->data = grown;
+        b->cap = cap;
+    }
+    memcpy(b->data + b->size, data, size);
+    b->size += size;
+    return 0;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    fm_mesh *mesh = NULL, *again = NULL;
+    fm_error err;
+    if (fm_obj_parse((const char *)data, size, "fuzz.obj", NULL, &mesh, &err) != FM_OK) {
+        if (mesh || err.message[0] == '\0')
+            abort(); /* a failure must return no mesh and say why */
+        return 0;
+    }
+    buffer out = {NULL, 0, 0};
+    if (fm_obj_write(mesh, NULL, 12, append, &out, &err) != FM_OK ||
+        fm_obj_parse(out.data, out.size, "again.obj", NULL, &again, &err) != FM_OK)
+        abort();
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    if (fm_mesh_vertex_count(again) != n || fm_mesh_index_count(again) != fm_mesh_index_count(mesh) ||
+        memcmp(fm_mesh_indices(again), fm_mesh_indices(mesh),
+               sizeof(uint32_t) * fm_mesh_index_count(mesh)) != 0)
+        abort();
+    float *a = malloc(sizeof(float) * 3 * n), *b = malloc(sizeof(float) * 3 * n);
+    if (a && b) {
+        fm_mesh_get_positions(mesh, a, 12);
+        fm_mesh_get_positions(again, b, 12);
+        if (memcmp(a, b, sizeof(float) * 3 * n) != 0)
+            abort();
+    }
+    free(a);
+    free(b);
+    free(out.data);
+    fm_mesh_destroy(again);
+    fm_mesh_destroy(mesh);
+    return 0;
+}
