@@ -2,6 +2,7 @@
 
 #include <stdarg.h>
 #include <stdio.h>
+#include <string.h>
 
 const char *fm_result_string(fm_result result)
 {
@@ -76,4 +77,17 @@ void fm__ok(fm_error *err)
 fm_result fm__check_stride(uint32_t stride)
 {
     return (stride < 12 || stride % 4 != 0) ? FM_ERR_BAD_STRIDE : FM_OK;
+}
+
+const char *fm__errno_text(int e, char *buf, size_t size)
+{
+#if defined(_WIN32)
+    if (strerror_s(buf, size, e) != 0)
+        snprintf(buf, size, "error %d", e);
+#else
+    /* The POSIX strerror_r, which returns an int (the build does not ask for GNU's). */
+    if (strerror_r(e, buf, size) != 0)
+        snprintf(buf, size, "error %d", e);
+#endif
+    return buf;
 }

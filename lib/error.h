@@ -20,6 +20,9 @@ fm_result fm__fail_at(fm_error *err, fm_result code, const char *name, uint32_t 
 /* Marks err (may be NULL) as success. */
 void fm__ok(fm_error *err);
 
+/* The system's description of errno value e, in buf (strerror is not thread-safe). */
+const char *fm__errno_text(int e, char *buf, size_t size);
+
 /* 0 when the stride can address x, y, z floats, else FM_ERR_BAD_STRIDE. */
 fm_result fm__check_stride(uint32_t stride);
 

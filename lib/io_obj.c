@@ -303,12 +303,12 @@ static fm_result read_number(const obj_parser *p, fm__text *line, const char *ke
     if (is_non_finite_word(token, n)) {
         code = FM_ERR_NOT_FINITE;
         expected = "a finite number";
-    } else if (is_decimal(token, n) && n < 128) {
+    } else if (is_decimal(token, n) && n <= FM_TEXT_NUMBER_MAX) {
         /* Well formed, so fm__text_float failed because the value is beyond the float range. */
         code = FM_ERR_NOT_FINITE;
         expected = "a number within the float range";
     } else if (is_decimal(token, n)) {
-        expected = "a number of at most 127 characters";
+        expected = "a number of at most " FM_TEXT_NUMBER_MAX_TEXT " characters";
     }
     return fm__fail_at(p->err, code, p->t.name, line->line, column,
                        "expected %s for the %s of '%s', found %s", expected, what, keyword, found);
@@ -1154,11 +1154,11 @@ fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stri
     fm_result r = check_write("fm_obj_save", mesh, positions, stride, err);
     if (r != FM_OK)
         return r;
-    char temp[4096];
+    char temp[4096], reason[128];
     obj_file_sink sink = {NULL, 0};
     sink.file = open_target(path, temp, sizeof temp);
     if (!sink.file)
-        return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path, strerror(errno));
+        return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path, fm__errno_text(errno, reason, sizeof reason));
     r = fm_obj_write(mesh, positions, stride, write_to_file, &sink, err);
     errno = 0;
     int closed = fclose(sink.file);
@@ -1170,7 +1170,7 @@ fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stri
     }
     if (r == FM_ERR_IO || (r == FM_OK && closed != 0))
         r = fm__fail(err, FM_ERR_IO, "%s: write failed: %s", path,
-                     sink.error ? strerror(sink.error) : "unknown error");
+                     sink.error ? fm__errno_text(sink.error, reason, sizeof reason) : "unknown error");
     if (r != FM_OK && temp[0])
         remove(temp);
     return r;

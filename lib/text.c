@@ -15,8 +15,10 @@ fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out
     *out = NULL;
     *out_size = 0;
     FILE *f = fopen(path, "rb");
+    char reason[128];
     if (!f)
-        return fm__fail(err, FM_ERR_IO, "%s: cannot open: %s", path, strerror(errno));
+        return fm__fail(err, FM_ERR_IO, "%s: cannot open: %s", path,
+                        fm__errno_text(errno, reason, sizeof reason));
     size_t cap = 0, len = 0;
     char *buf = NULL;
     fm_result r = FM_OK;

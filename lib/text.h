@@ -43,6 +43,7 @@ size_t fm__text_token(fm__text *t, const char **out_start);
 
 /* The longest number text fm__text_float accepts, in bytes. */
 #define FM_TEXT_NUMBER_MAX 400
+#define FM_TEXT_NUMBER_MAX_TEXT "400"
 
 /* A decimal floating-point number ([sign] digits [. digits] [e [sign] digits]) at the cursor,
  * after blanks. On success returns 1 and moves past it; a number that does not fit a finite

@@ -699,7 +699,7 @@ static void megabyte_lines_are_survived(void **state)
     s = repeat("v 0 0 ", '1', mb, "\n", &size);
     assert_int_equal(parse_bytes(s, size, NULL, &m, &err), FM_ERR_PARSE);
     assert_int_equal(err.column, 7);
-    assert_non_null(strstr(err.message, "expected a number of at most 127 characters"));
+    assert_non_null(strstr(err.message, "expected a number of at most 400 characters"));
     free(s);
 
     s = repeat(TRIANGLE "g ", 'n', mb, "\nf 1 2 3\n", &size);

@@ -140,9 +140,10 @@ FM_API void fm_mesh_desc_default(fm_mesh_desc *desc);
  * muscles act on vertices, not on faces).
  * Returns FM_OK, or: FM_ERR_INVALID_ARG (NULL pointers, struct_size, index_count not matching
  * polygon_sizes, bad group or landmark), FM_ERR_NO_VERTICES, FM_ERR_BAD_STRIDE,
- * FM_ERR_NOT_FINITE (coordinate or UV), FM_ERR_INDEX_RANGE, FM_ERR_DEGENERATE (a polygon with
- * fewer than 3 distinct vertices), FM_ERR_DUPLICATE_NAME (groups or landmarks),
- * FM_ERR_TOO_LARGE, FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL and err says which
+ * FM_ERR_NOT_FINITE (coordinate, UV or group weight), FM_ERR_RANGE (a group weight outside
+ * [0, 1]), FM_ERR_INDEX_RANGE, FM_ERR_DEGENERATE (a polygon with fewer than 3 distinct
+ * vertices), FM_ERR_DUPLICATE_NAME (groups or landmarks), FM_ERR_TOO_LARGE,
+ * FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL and err says which
  * element is at fault. Thread-safe. Allocates: the mesh. */
 FM_API fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error *err);
 
@@ -328,10 +329,14 @@ typedef struct fm_muscles_desc {
 FM_API void fm_muscles_desc_default(fm_muscles_desc *desc);
 
 /* Builds a muscle layer over `mesh`, which it references (no copy): the mesh must outlive the
- * layer. Precomputes, for every muscle, the vertices it can move (inside its box, on its side,
- * within its reach) and their rest weights, so a frame touches only those.
- * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, bad kind, mode or side, missing or
- * empty name), FM_ERR_NOT_FINITE, FM_ERR_RANGE (radius <= 0, fall_end <= fall_start, zone
+ * layer. Precomputes, for every muscle, the vertices it can move and their rest weights, so a
+ * frame touches only those: in additive mode the vertices inside its box, on its side and
+ * within its reach at rest; in sequential mode also those that the muscles before it can push
+ * into its box (the reach widened by a bound on their movement at the ends of their activation
+ * ranges), so this set is larger there.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, bad kind, mode, side or flags,
+ * missing or empty name), FM_ERR_TOO_LARGE (over 2^24 muscles, or a layer over SIZE_MAX bytes),
+ * FM_ERR_NOT_FINITE, FM_ERR_RANGE (radius <= 0, fall_end <= fall_start, zone
  * outside (0, 90), zero axis, min_activation > max_activation, box_min > box_max, zero-length
  * Waters muscle), FM_ERR_NOT_FOUND (weight_group), FM_ERR_DUPLICATE_NAME, FM_ERR_OUT_OF_MEMORY.
  * The message names the muscle ("muscles[3] 'jaw': radius must be > 0 (got -1)").
@@ -348,7 +353,8 @@ FM_API int32_t fm_muscles_mode(const fm_muscles *muscles);
 FM_API const char *fm_muscles_name(const fm_muscles *muscles, uint32_t muscle);
 FM_API fm_result fm_muscles_find(const fm_muscles *muscles, const char *name, uint32_t *out_index);
 /* The descriptor the muscle was built from, with its box filled in and FM_MUSCLE_HAS_BOX set,
- * its axis normalised, and name pointing at the layer's copy (weight_group likewise). */
+ * a rotation's axis normalised, and name pointing at the layer's copy (weight_group likewise).
+ * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_INDEX_RANGE. */
 FM_API fm_result fm_muscles_get_desc(const fm_muscles *muscles, uint32_t muscle,
                                      fm_muscle_desc *out);
 /* How many vertices the muscle can move; the sum over all muscles is the number of
