@@ -51,10 +51,11 @@ target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA
 
 # Fuzz targets for the loaders: programs that run until stopped, never part of ctest.
 if(FM_BUILD_FUZZERS)
-  foreach(f fuzz_obj)
+  foreach(f fuzz_obj fuzz_waters)
     add_executable(${f} fuzz/${f}.c)
     target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined ${FM_WARNINGS})
     target_link_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)
     target_link_libraries(${f} PRIVATE facemuscle_static m)
+    target_compile_definitions(${f} PRIVATE _POSIX_C_SOURCE=200809L)
   endforeach()
 endif()
