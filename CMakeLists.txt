@@ -95,6 +95,14 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/facemuscleConfigVersion.c
 install(FILES ${PROJECT_BINARY_DIR}/facemuscleConfig.cmake
   ${PROJECT_BINARY_DIR}/facemuscleConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facemuscle)
+# The .pc file finds its prefix from where it is installed, so `cmake --install --prefix DIR`
+# gives a correct file whatever CMAKE_INSTALL_PREFIX was at configure time.
+if(IS_ABSOLUTE "${CMAKE_INSTALL_LIBDIR}")
+  set(FM_PC_PREFIX "${CMAKE_INSTALL_PREFIX}")
+else()
+  file(RELATIVE_PATH FM_PC_UP "/root/${CMAKE_INSTALL_LIBDIR}/pkgconfig" "/root")
+  set(FM_PC_PREFIX "\${pcfiledir}/${FM_PC_UP}")
+endif()
 configure_file(cmake/facemuscle.pc.in ${PROJECT_BINARY_DIR}/facemuscle.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/facemuscle.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
