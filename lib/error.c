@@ -84,8 +84,13 @@ const char *fm__errno_text(int e, char *buf, size_t size)
 #if defined(_WIN32)
     if (strerror_s(buf, size, e) != 0)
         snprintf(buf, size, "error %d", e);
+#elif defined(__GLIBC__) && defined(_GNU_SOURCE)
+    /* A parent build asked for GNU's strerror_r, which returns the text, maybe not in buf. */
+    const char *text = strerror_r(e, buf, size);
+    if (text != buf)
+        snprintf(buf, size, "%s", text);
 #else
-    /* The POSIX strerror_r, which returns an int (the build does not ask for GNU's). */
+    /* The POSIX strerror_r, which returns an int. */
     if (strerror_r(e, buf, size) != 0)
         snprintf(buf, size, "error %d", e);
 #endif

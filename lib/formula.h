@@ -11,10 +11,12 @@
 #define FM_PI_F 3.14159265358979323846f
 
 /* The seed's smooth falloff (1 + cos(pi d / R)) / 2, clamped to 0 at and beyond R, where the
- * literal cosine would rise again. */
+ * literal cosine would rise again. Computed as cos^2(pi d / 2R), the same value, which keeps
+ * its precision near R where 1 + cos(...) would cancel. */
 static inline float fm__falloff(float d, float radius)
 {
-    return d < radius ? 0.5f * (1.0f + cosf(FM_PI_F * d / radius)) : 0.0f;
+    float c = cosf(0.5f * FM_PI_F * d / radius);
+    return d < radius ? c * c : 0.0f;
 }
 
 static inline float fm__distance(const float a[3], float x, float y, float z)
@@ -61,7 +63,7 @@ static inline void fm__displacement(const fm__muscle *m, float x, float y, float
             break;
         float cosa = (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) /
                      (m->dir_length * dist);
-        if (cosa < m->cos_zone)
+        if (!(cosa >= m->cos_zone)) /* also stops a NaN */
             break;
         float cosv = t * (1.0f - cosa / m->cos_zone);
         float fall = dist < m->fall_start

@@ -361,9 +361,11 @@ static fm_result parse_vertex(obj_parser *p, fm__text *line)
 
 static fm_result parse_texcoord(obj_parser *p, fm__text *line)
 {
-    float uv[2], w;
+    float uv[2] = {0.0f, 0.0f}, w;
     fm_result r = read_number(p, line, "vt", "u", &uv[0]);
-    if (r == FM_OK)
+    /* v and w are optional (the format's defaults are 0); w is dropped. */
+    fm__text_skip_blanks(line);
+    if (r == FM_OK && !fm__text_at_eol(line))
         r = read_number(p, line, "vt", "v", &uv[1]);
     fm__text_skip_blanks(line);
     if (r == FM_OK && !fm__text_at_eol(line))
@@ -1123,17 +1125,17 @@ static FILE *open_target(const char *path, char *temp, size_t temp_size)
     return fopen(path, "wb");
 #else
     struct stat st;
-    int exists = stat(path, &st) == 0;
-    if (exists && !S_ISREG(st.st_mode))
+    int exists = lstat(path, &st) == 0;
+    if (exists && !S_ISREG(st.st_mode)) /* a device, pipe or symbolic link: write through it */
         return fopen(path, "wb");
     if ((size_t)snprintf(temp, temp_size, "%s.XXXXXX", path) >= temp_size) {
         temp[0] = '\0';
         return fopen(path, "wb");
     }
     int fd = mkstemp(temp);
-    if (fd < 0) {
+    if (fd < 0) { /* e.g. a folder we may not create files in, holding a file we may write */
         temp[0] = '\0';
-        return NULL;
+        return fopen(path, "wb");
     }
     /* mkstemp makes the file private; give it the old file's mode, or the usual one. */
     FILE *f = fchmod(fd, exists ? (st.st_mode & 0777) : 0644) == 0 ? fdopen(fd, "wb") : NULL;

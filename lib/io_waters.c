@@ -567,7 +567,7 @@ fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t 
     size_t cap = capacity(count, &t, MIN_MUSCLE_BYTES);
     size_t odescs = fm__layout_reserve(&l, cap, sizeof(fm_muscle_desc));
     size_t osrc = fm__layout_reserve(&l, cap, sizeof(muscle_source));
-    block = fm__alloc(&a, l.size);
+    block = l.overflow ? NULL : fm__alloc(&a, l.size);
     if (!block) {
         r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
         goto cleanup;
@@ -706,7 +706,7 @@ fm_result fm_waters_load_expressions(const char *path, uint32_t width,
     size_t orows = fm__layout_reserve(&l, row_cap, sizeof(row_source));
     size_t onames = fm__layout_reserve(&l, row_cap, sizeof(const char *));
     size_t orefs = fm__layout_reserve(&l, row_cap, sizeof(fm__name_ref));
-    block = fm__alloc(&a, l.size);
+    block = l.overflow ? NULL : fm__alloc(&a, l.size);
     if (!block) {
         r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
         goto cleanup;

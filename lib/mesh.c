@@ -323,7 +323,7 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
     m->index_count = desc->index_count;
     m->polygon_first = FM_CARVE(uint32_t, block, opf);
     m->indices = FM_CARVE(uint32_t, block, oidx);
-    m->corner_uvs = desc->corner_uvs ? FM_CARVE(float, block, ouv) : NULL;
+    m->corner_uvs = desc->corner_uvs && desc->index_count ? FM_CARVE(float, block, ouv) : NULL;
     m->groups = FM_CARVE(fm__group, block, ogroups);
     m->landmarks = FM_CARVE(fm__landmark, block, olandmarks);
     copy_geometry(m, desc);

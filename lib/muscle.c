@@ -2,6 +2,7 @@
  * and precomputes its per-vertex displacements, once; evaluation lives in kernel_scalar.c. */
 #include "muscle.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -126,9 +127,6 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, chec
         if (!(d->zone_degrees > 0.0f && d->zone_degrees < 90.0f))
             return CHECK_FAIL(c, FM_ERR_RANGE, "zone_degrees must be in (0, 90) (got %g)",
                               (double)d->zone_degrees);
-        if (d->origin[0] == d->target[0] && d->origin[1] == d->target[1] &&
-            d->origin[2] == d->target[2])
-            return CHECK_FAIL(c, FM_ERR_RANGE, "head (origin) and tail (target) coincide");
     }
     if (d->kind == FM_MUSCLE_ROTATION) {
         double len = sqrt((double)d->axis[0] * d->axis[0] + (double)d->axis[1] * d->axis[1] +
@@ -278,7 +276,8 @@ static double box_gap(const fm__muscle *a, const fm__muscle *b)
  * farther from j's box than the total movement S. So S is at most the sum of the bounds of the
  * earlier muscles within distance S of j's box; starting from the sum over all of them and
  * shrinking to that fixed point keeps every step an upper bound of S. */
-static float sequential_margin(const fm__muscle *muscles, const double *bounds, uint32_t j)
+static float sequential_margin(const fm_mesh *mesh, const fm__muscle *muscles,
+                               const double *bounds, uint32_t j)
 {
     double margin = 0.0;
     for (uint32_t i = 0; i < j; i++)
@@ -292,8 +291,38 @@ static float sequential_margin(const fm__muscle *muscles, const double *bounds, 
             break;
         margin = next;
     }
-    /* Rounded up a little, so float rounding cannot shrink the margin below the bound. */
-    return margin > 0.0 ? (float)(margin * (1.0 + 1e-5)) + 1e-6f : 0.0f;
+    if (margin <= 0.0)
+        return 0.0f;
+    /* Float arithmetic can move a point by more than the exact bound: each += rounds to the
+     * coordinate's grid (up to an ulp of the coordinate), and distance tests carry errors of
+     * the same size. So widen by a few ulps of the largest coordinate in play per earlier
+     * muscle, on top of a relative margin. */
+    double scale = margin + muscles[j].radius + muscles[j].fall_end;
+    for (int i = 0; i < 3; i++) {
+        scale = fmax(scale, fmax(fabs(mesh->bounds_min[i]), fabs(mesh->bounds_max[i])));
+        scale = fmax(scale, fmax(fabs(muscles[j].box_min[i]), fabs(muscles[j].box_max[i])));
+    }
+    margin = margin * (1.0 + 1e-5) + ((double)j + 3.0) * 4.0 * FLT_EPSILON * scale;
+    return margin < FLT_MAX ? (float)margin : FLT_MAX;
+}
+
+/* Checks that need the derived parameters: a Waters muscle must have a length a float can
+ * divide by, a rotation's largest angle must be finite, and no muscle may move a point beyond
+ * the float range. */
+static fm_result check_prepared(const fm__muscle *m, double bound, const checker *c)
+{
+    if (m->kind == FM_MUSCLE_WATERS && !(m->dir_length > 0.0f && isfinite(m->dir_length)))
+        return CHECK_FAIL(c, FM_ERR_RANGE,
+                          "head (origin) and tail (target) coincide or are too close");
+    double t = largest_magnitude(m->min_activation, m->max_activation);
+    if (m->kind == FM_MUSCLE_ROTATION && !(t * fabs(m->angle_per_unit) < FLT_MAX))
+        return CHECK_FAIL(c, FM_ERR_RANGE, "angle_per_unit %g times activation %g overflows",
+                          (double)m->angle_per_unit, t);
+    if (!(bound < FLT_MAX))
+        return CHECK_FAIL(c, FM_ERR_RANGE,
+                          "it can move a point farther than a float can hold (parameters or "
+                          "activation range too large)");
+    return FM_OK;
 }
 
 /* Whether muscle m may move vertex v, and with what: its rest-pose weight (rotation) or its
@@ -392,7 +421,7 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
                         "fm_muscles_create: mode %d is not an fm_combine_mode", (int)desc->mode);
     if (desc->muscle_count > 0 && !desc->muscles)
         return fm__fail(err, FM_ERR_INVALID_ARG, "fm_muscles_create: muscles is NULL");
-    if (desc->muscle_count > (1u << 24))
+    if (desc->muscle_count > FM__MUSCLES_MAX)
         return fm__fail(err, FM_ERR_TOO_LARGE, "fm_muscles_create: %u muscles is too many",
                         (unsigned)desc->muscle_count);
 
@@ -409,18 +438,24 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
     fm__allocator_resolve(desc->allocator, &a);
     uint32_t n = desc->muscle_count;
     fm_result r = FM_OK;
-    size_t scratch_size = ((size_t)n + 1) * (sizeof(fm__name_ref) + sizeof(fm__muscle) +
-                                             sizeof(uint32_t) + sizeof(float) + sizeof(double));
+    /* Scratch for the build: per-muscle names, derived parameters, counts, margins, bounds. */
+    fm__layout sl = {0, 0};
+    size_t onames = fm__layout_reserve(&sl, n, sizeof(fm__name_ref));
+    size_t oproto = fm__layout_reserve(&sl, n, sizeof(fm__muscle));
+    size_t ocounts = fm__layout_reserve(&sl, n, sizeof(uint32_t));
+    size_t omargins = fm__layout_reserve(&sl, n, sizeof(float));
+    size_t obounds = fm__layout_reserve(&sl, n, sizeof(double));
+    size_t scratch_size = sl.size;
     unsigned char *scratch = fm__alloc(&a, scratch_size);
     unsigned char *block = NULL;
     fm__layout l = {0, 0};
     if (!scratch)
         return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_muscles_create: out of memory");
-    fm__name_ref *names = (fm__name_ref *)(void *)scratch;
-    fm__muscle *proto = (fm__muscle *)(void *)(scratch + ((size_t)n + 1) * sizeof(fm__name_ref));
-    uint32_t *counts = (uint32_t *)(void *)((unsigned char *)proto + ((size_t)n + 1) * sizeof(fm__muscle));
-    float *margins = (float *)(void *)(counts + n + 1);
-    double *bounds = (double *)(void *)(margins + n + 1);
+    fm__name_ref *names = FM_CARVE(fm__name_ref, scratch, onames);
+    fm__muscle *proto = FM_CARVE(fm__muscle, scratch, oproto);
+    uint32_t *counts = FM_CARVE(uint32_t, scratch, ocounts);
+    float *margins = FM_CARVE(float, scratch, omargins);
+    double *bounds = FM_CARVE(double, scratch, obounds);
 
     /* Names must be unique; the sorted order is also the additive evaluation order. */
     for (uint32_t i = 0; i < n; i++) {
@@ -438,12 +473,30 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
 
     /* Pass 1: margins and influence counts, to size the block. */
     uint64_t pairs = 0;
+    double total = 0.0;
     for (uint32_t i = 0; i < n; i++) {
         prepare(mesh, &desc->muscles[i], &proto[i]);
         bounds[i] = move_bound(&proto[i]);
+        total += bounds[i];
+        checker c = {err, i, desc->muscles[i].name};
+        r = check_prepared(&proto[i], bounds[i], &c);
+        if (r != FM_OK) {
+            *culprit = i;
+            goto cleanup;
+        }
+    }
+    double largest = 0.0;
+    for (int i = 0; i < 3; i++)
+        largest = fmax(largest, fmax(fabs(mesh->bounds_min[i]), fabs(mesh->bounds_max[i])));
+    if (!(largest + total < FLT_MAX)) {
+        r = fm__fail(err, FM_ERR_RANGE,
+                     "fm_muscles_create: together the muscles can move vertices beyond the float "
+                     "range");
+        goto cleanup;
     }
     for (uint32_t i = 0; i < n; i++) {
-        margins[i] = desc->mode == FM_COMBINE_SEQUENTIAL ? sequential_margin(proto, bounds, i) : 0.0f;
+        margins[i] =
+            desc->mode == FM_COMBINE_SEQUENTIAL ? sequential_margin(mesh, proto, bounds, i) : 0.0f;
         const fm__group *g = group_of(mesh, &proto[i]);
         uint32_t count = 0;
         float unused[3];
@@ -508,7 +561,8 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
         uint32_t k = 0;
         for (uint32_t v = 0; v < mesh->vertex_count; v++) {
             float d[3];
-            if (influence(mesh, m, g, margins[i], v, d)) {
+            /* k < count guards against pass 2 ever disagreeing with pass 1's count. */
+            if (k < counts[i] && influence(mesh, m, g, margins[i], v, d)) {
                 m->vertices[k] = v;
                 m->dx[k] = d[0];
                 m->dy[k] = d[1];

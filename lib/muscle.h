@@ -5,6 +5,10 @@
 
 #include "mesh.h"
 
+/* The most muscles one layer takes: sequential layers take time quadratic in the count to
+ * build, and no face needs more. */
+#define FM__MUSCLES_MAX 4096u
+
 typedef struct fm__muscle {
     int32_t kind;
     char *name;

@@ -1,7 +1,6 @@
 #include "text.h"
 
 #include <errno.h>
-#include <locale.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -149,13 +148,19 @@ static size_t number_length(const char *p, size_t n, int allow_fraction)
 }
 
 /* The C library's number functions follow the locale's decimal point, which may be ',' or
- * even several bytes; the texts we read and write always use '.'. These two swap one for the
- * other. localeconv() is read on each call: it is only unsafe against a concurrent setlocale,
- * which would break strtof and snprintf themselves. */
-static const char *locale_point(void)
+ * even several bytes; the texts we read and write always use '.'. locale_point finds the
+ * current thread's decimal point by formatting 0.5, which, unlike localeconv(), is thread-safe
+ * and honours a per-thread locale. NULL means '.'. */
+static const char *locale_point(char buf[16])
 {
-    const char *point = localeconv()->decimal_point;
-    return point && point[0] && strcmp(point, ".") != 0 ? point : NULL;
+    char half[24];
+    int n = snprintf(half, sizeof half, "%.1f", 0.5);
+    /* "0<point>5" */
+    if (n < 3 || n > 15 || half[0] != '0' || half[n - 1] != '5')
+        return NULL;
+    memcpy(buf, half + 1, (size_t)(n - 2));
+    buf[n - 2] = '\0';
+    return strcmp(buf, ".") != 0 ? buf : NULL;
 }
 
 int fm__text_float(fm__text *t, float *out)
@@ -166,7 +171,8 @@ int fm__text_float(fm__text *t, float *out)
     char buf[FM_TEXT_NUMBER_MAX + 16];
     if (len == 0 || len > FM_TEXT_NUMBER_MAX)
         return 0;
-    const char *point = locale_point();
+    char point_buf[16];
+    const char *point = locale_point(point_buf);
     size_t point_len = point ? strlen(point) : 1, n = 0;
     if (point_len > 8)
         return 0;
@@ -242,7 +248,8 @@ int fm__format_float(char *buf, size_t size, float value)
     int n = snprintf(tmp, sizeof tmp, "%.9g", (double)value);
     if (n < 0 || (size_t)n >= sizeof tmp)
         return snprintf(buf, size, "%s", "nan"); /* cannot happen for a float */
-    const char *point = locale_point();
+    char point_buf[16];
+    const char *point = locale_point(point_buf);
     char *at = point ? strstr(tmp, point) : NULL;
     if (at) {
         size_t point_len = strlen(point);

@@ -213,6 +213,17 @@ static void vertex_colours_after_xyz_are_accepted_and_dropped(void **state)
                      "t.obj:1:17: expected end of line after the 'v' data, found \"8\"");
 }
 
+static void vt_with_only_u_takes_v_as_zero(void **state)
+{
+    (void)state;
+    fm_mesh *m = parse_ok("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.25\nvt 0.5 0.75 1\nf 1/1 2/2 3/1\n");
+    const float *uv = fm_mesh_corner_uvs(m);
+    assert_non_null(uv);
+    const float expected[6] = {0.25f, 0.0f, 0.5f, 0.75f, 0.25f, 0.0f};
+    assert_memory_equal(uv, expected, sizeof expected);
+    fm_mesh_destroy(m);
+}
+
 static void corner_form_v_gives_indices_and_no_uvs(void **state)
 {
     (void)state;
@@ -488,8 +499,8 @@ static void a_bad_number_is_a_parse_error_at_its_column(void **state)
                      "t.obj:1:6: expected a number for the z of 'v', found end of file");
     expect_error_str("v 0 0 # z\n", FM_ERR_PARSE, 1, 7,
                      "t.obj:1:7: expected a number for the z of 'v', found end of line");
-    expect_error_str("vt 0.5\n", FM_ERR_PARSE, 1, 7,
-                     "t.obj:1:7: expected a number for the v of 'vt', found end of line");
+    expect_error_str("vt 0.5 q\n", FM_ERR_PARSE, 1, 8,
+                     "t.obj:1:8: expected a number for the v of 'vt', found \"q\"");
     expect_error_str("vn 1 2 3e\n", FM_ERR_PARSE, 1, 8,
                      "t.obj:1:8: expected a number for the z of 'vn', found \"3e\"");
     expect_error_str("v 1,5 0 0\n", FM_ERR_PARSE, 1, 3,
@@ -1191,6 +1202,7 @@ int main(void)
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(positions_are_read_exactly_and_w_is_ignored),
         cmocka_unit_test(vertex_colours_after_xyz_are_accepted_and_dropped),
+        cmocka_unit_test(vt_with_only_u_takes_v_as_zero),
         cmocka_unit_test(corner_form_v_gives_indices_and_no_uvs),
         cmocka_unit_test(corner_form_v_vt_keeps_one_uv_per_corner),
         cmocka_unit_test(corner_form_v_vn_ignores_normals),

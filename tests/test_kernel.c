@@ -214,6 +214,42 @@ static void sequential_muscle_moves_vertices_pushed_into_its_reach(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void sequential_reach_allows_for_float_rounding_of_earlier_moves(void **state)
+{
+    (void)state;
+    /* The first muscle moves the point by 3.1e-5, which float rounds to one ulp at 1000
+     * (6.1e-5): just enough to bring it within R of the second muscle. The margin must cover the
+     * rounding, not only the exact bound. */
+    const float p[] = {1000.00006103515625f, 0, 0};
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = 1;
+    md.positions = p;
+    fm_mesh *mesh = NULL;
+    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_muscle_desc ms[2];
+    fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+    ms[0].name = "nudge";
+    ms[0].target[0] = 3.1e-5f;
+    ms[0].radius = 1e6f;
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_PINCH);
+    ms[1].name = "grab";
+    ms[1].origin[0] = ms[1].target[0] = 3000.0f;
+    ms[1].radius = 2000.0f;
+    const float a[2] = {1.0f, 1.0f};
+    fm_muscles *seq = build(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    float once[3], out[3];
+    const float first_only[2] = {1.0f, 0.0f};
+    assert_int_equal(fm_muscles_evaluate(seq, first_only, 2, once, 12), FM_OK);
+    assert_true(3000.0f - once[0] < 2000.0f); /* the nudge did bring it into reach */
+    assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
+    /* Pinch from there: x + (3000 - x) / (3000 - x + 1), about 0.9995 further. */
+    double x = once[0], expected = x + (3000.0 - x) / (3000.0 - x + 1.0);
+    assert_float_equal(out[0], expected, 1e-3);
+    fm_muscles_destroy(seq);
+    fm_mesh_destroy(mesh);
+}
+
 static void range_evaluations_compose_to_the_full_frame(void **state)
 {
     (void)state;
@@ -356,6 +392,7 @@ int main(void)
         cmocka_unit_test(additive_displacement_muscles_are_linear_in_activation),
         cmocka_unit_test(sequential_muscle_acts_on_previous_output),
         cmocka_unit_test(sequential_muscle_moves_vertices_pushed_into_its_reach),
+        cmocka_unit_test(sequential_reach_allows_for_float_rounding_of_earlier_moves),
         cmocka_unit_test(range_evaluations_compose_to_the_full_frame),
         cmocka_unit_test(interleaved_stride_writes_only_positions),
         cmocka_unit_test(one_layer_evaluates_from_many_threads_at_once),

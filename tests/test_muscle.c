@@ -413,6 +413,24 @@ static void bad_waters_length(fm_muscle_desc *d)
     d->kind = FM_MUSCLE_WATERS;
     memcpy(d->target, d->origin, sizeof d->target);
 }
+static void bad_waters_tiny(fm_muscle_desc *d)
+{
+    /* Distinct points, but |head - tail| underflows to 0 in float. */
+    d->kind = FM_MUSCLE_WATERS;
+    d->origin[0] = 1e-23f, d->origin[1] = d->origin[2] = 0.0f;
+    d->target[0] = d->target[1] = d->target[2] = 0.0f;
+}
+static void bad_huge_angle(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_ROTATION;
+    d->angle_per_unit = 1e30f;
+    d->max_activation = 1e10f;
+}
+static void bad_huge_move(fm_muscle_desc *d)
+{
+    d->target[1] = 3e38f; /* (Pd - Po) t with t up to 2 overflows */
+    d->max_activation = 2.0f;
+}
 static void bad_axis(fm_muscle_desc *d)
 {
     d->kind = FM_MUSCLE_ROTATION;
@@ -445,6 +463,9 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
         {bad_fall, FM_ERR_RANGE, "fall_end"},
         {bad_zone, FM_ERR_RANGE, "zone_degrees"},
         {bad_waters_length, FM_ERR_RANGE, "coincide"},
+        {bad_waters_tiny, FM_ERR_RANGE, "too close"},
+        {bad_huge_angle, FM_ERR_RANGE, "overflows"},
+        {bad_huge_move, FM_ERR_RANGE, "farther than a float"},
         {bad_axis, FM_ERR_RANGE, "axis"},
         {bad_group, FM_ERR_NOT_FOUND, "no_such_group"},
     };

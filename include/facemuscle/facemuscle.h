@@ -4,7 +4,8 @@
  * Everything it declares is API; nothing else is exported from the library.
  *
  * Conventions used by every function below:
- *  - Results are fm_result: FM_OK (0) or a negative FM_ERR_* code. Codes are pinned and never reused.
+ *  - Results are fm_result: FM_OK (0) or a negative FM_ERR_* code. Codes are pinned and never
+ *    reused.
  *  - Functions that create an object take an optional fm_error *err (may be NULL); on failure it
  *    receives the code and a message that says what and where ("path:line:column: ..." for files).
  *    A failed create or load returns no object (*out is set to NULL) and leaks nothing.
@@ -13,7 +14,7 @@
  *  - Coordinates: +Y up, +Z towards the viewer, so the subject's left is +X. Units are the mesh's.
  *  - Output buffers belong to the caller and take a byte stride: vertex i's x, y, z floats are
  *    written at (char *)out + i * stride, so positions can go straight into an interleaved
- *    vertex buffer. The stride must be >= 12 and a multiple of 4.
+ *    vertex buffer. The stride must be >= 12 and a multiple of 4, and the buffer 4-byte aligned.
  *  - Meshes and muscle layers are immutable once created: any number of threads may use one at
  *    once. Evaluation never allocates, locks or touches global state. */
 #ifndef FACEMUSCLE_H
@@ -85,7 +86,8 @@ FM_API const char *fm_version_string(void);
 /* ---------------------------------------------------------------------------------------------
  * Allocation hooks: every object is allocated through the allocator given when it is created,
  * or through malloc/free when none is given. alloc must return memory aligned to `alignment`
- * (a power of two, at most 64) or NULL; free receives the size that was asked for. The hooks
+ * (a power of two, at most 64) or NULL; free receives the size that was asked for. Both hooks
+ * must be set: an allocator with either one NULL counts as none (malloc/free). The hooks
  * must stay callable until the object is destroyed and, for objects shared by threads, be
  * thread-safe. The library never calls them during evaluation. */
 typedef struct fm_allocator {
@@ -205,7 +207,7 @@ FM_API uint32_t fm_mesh_landmark_vertex(const fm_mesh *mesh, uint32_t landmark);
  * Wavefront OBJ.
  * Reads v (x y z, then an optional w or r g b [a] vertex colours, both ignored), vt, vn and f
  * in the forms v, v/vt, v//vn and v/vt/vn, with negative (relative) indices; polygons of any
- * size; comments and blank lines.
+ * size; comments and blank lines. vt takes u [v [w]] (v defaults to 0, w is ignored).
  * o and g lines name vertex groups: every vertex used by a face after them belongs to the named
  * group(s). s, usemtl, mtllib, l and p lines are accepted and ignored, as are vn normals (the
  * library computes its own). UVs are kept per corner when every face gives them.
@@ -335,10 +337,11 @@ FM_API void fm_muscles_desc_default(fm_muscles_desc *desc);
  * into its box (the reach widened by a bound on their movement at the ends of their activation
  * ranges), so this set is larger there.
  * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, bad kind, mode, side or flags,
- * missing or empty name), FM_ERR_TOO_LARGE (over 2^24 muscles, or a layer over SIZE_MAX bytes),
+ * missing or empty name), FM_ERR_TOO_LARGE (over 4096 muscles, or a layer over SIZE_MAX bytes),
  * FM_ERR_NOT_FINITE, FM_ERR_RANGE (radius <= 0, fall_end <= fall_start, zone
- * outside (0, 90), zero axis, min_activation > max_activation, box_min > box_max, zero-length
- * Waters muscle), FM_ERR_NOT_FOUND (weight_group), FM_ERR_DUPLICATE_NAME, FM_ERR_OUT_OF_MEMORY.
+ * outside (0, 90), zero axis, min_activation > max_activation, box_min > box_max, a Waters
+ * muscle too short to divide by, a rotation angle or a displacement that overflows a float),
+ * FM_ERR_NOT_FOUND (weight_group), FM_ERR_DUPLICATE_NAME, FM_ERR_OUT_OF_MEMORY.
  * The message names the muscle ("muscles[3] 'jaw': radius must be > 0 (got -1)").
  * On failure *out is NULL. Thread-safe. Allocates: the layer. */
 FM_API fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc,
