@@ -232,59 +232,6 @@ static int is_word(const char *s, size_t n, const char *word)
     return strlen(word) == n && memcmp(s, word, n) == 0;
 }
 
-static int lower_equal(const char *s, size_t n, const char *word)
-{
-    if (strlen(word) != n)
-        return 0;
-    for (size_t k = 0; k < n; k++) {
-        char c = s[k];
-        if (c >= 'A' && c <= 'Z')
-            c = (char)(c - 'A' + 'a');
-        if (c != word[k])
-            return 0;
-    }
-    return 1;
-}
-
-/* "nan", "inf", "infinity" (any case, optional sign) or "nan(...)": what strtof would turn
- * into a non-finite value. */
-static int is_non_finite_word(const char *s, size_t n)
-{
-    if (n > 0 && (s[0] == '+' || s[0] == '-'))
-        s++, n--;
-    if (n >= 5 && lower_equal(s, 4, "nan(") && s[n - 1] == ')')
-        return 1;
-    return lower_equal(s, n, "nan") || lower_equal(s, n, "inf") || lower_equal(s, n, "infinity");
-}
-
-/* 1 when all n bytes form a decimal number: [sign] digits [. digits] [e [sign] digits]. */
-static int is_decimal(const char *s, size_t n)
-{
-    size_t k = 0, digits = 0;
-    if (k < n && (s[k] == '+' || s[k] == '-'))
-        k++;
-    while (k < n && is_digit_char(s[k]))
-        k++, digits++;
-    if (k < n && s[k] == '.') {
-        k++;
-        while (k < n && is_digit_char(s[k]))
-            k++, digits++;
-    }
-    if (digits == 0)
-        return 0;
-    if (k < n && (s[k] == 'e' || s[k] == 'E')) {
-        size_t exp_digits = 0;
-        k++;
-        if (k < n && (s[k] == '+' || s[k] == '-'))
-            k++;
-        while (k < n && is_digit_char(s[k]))
-            k++, exp_digits++;
-        if (exp_digits == 0)
-            return 0;
-    }
-    return k == n;
-}
-
 /* Reads one number of a `keyword` line; `what` names it in messages. */
 static fm_result read_number(const obj_parser *p, fm__text *line, const char *keyword,
                              const char *what, float *out)
@@ -300,14 +247,14 @@ static fm_result read_number(const obj_parser *p, fm__text *line, const char *ke
     size_t n = fm__text_token(&probe, &token);
     fm_result code = FM_ERR_PARSE;
     const char *expected = "a number";
-    if (is_non_finite_word(token, n)) {
+    if (fm__text_is_non_finite_word(token, n)) {
         code = FM_ERR_NOT_FINITE;
         expected = "a finite number";
-    } else if (is_decimal(token, n) && n <= FM_TEXT_NUMBER_MAX) {
+    } else if (fm__text_is_decimal(token, n) && n <= FM_TEXT_NUMBER_MAX) {
         /* Well formed, so fm__text_float failed because the value is beyond the float range. */
         code = FM_ERR_NOT_FINITE;
         expected = "a number within the float range";
-    } else if (is_decimal(token, n)) {
+    } else if (fm__text_is_decimal(token, n)) {
         expected = "a number of at most " FM_TEXT_NUMBER_MAX_TEXT " characters";
     }
     return fm__fail_at(p->err, code, p->t.name, line->line, column,

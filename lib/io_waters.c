@@ -83,42 +83,11 @@ static fm_result end_file(fm__text *t, fm_error *err, const char *records, uint3
     return FM_OK;
 }
 
-static int is_digit(char c) { return c >= '0' && c <= '9'; }
-
 /* 1 when the token spells a number that is not finite: "inf", "nan" and the like, or a
  * well-formed decimal too large for a float. Used only to choose the error code. */
 static int spells_non_finite(const char *s, size_t n)
 {
-    size_t k = 0, digits = 0;
-    if (k < n && (s[k] == '+' || s[k] == '-'))
-        k++;
-    const char *words[] = {"inf", "infinity", "nan"};
-    for (size_t w = 0; w < sizeof words / sizeof words[0]; w++) {
-        size_t len = strlen(words[w]), i = 0;
-        while (i < len && k + i < n && (s[k + i] | 0x20) == words[w][i])
-            i++;
-        if (i == len && k + len == n)
-            return 1;
-    }
-    while (k < n && is_digit(s[k]))
-        k++, digits++;
-    if (k < n && s[k] == '.')
-        for (k++; k < n && is_digit(s[k]); k++)
-            digits++;
-    if (digits == 0)
-        return 0;
-    if (k < n && (s[k] == 'e' || s[k] == 'E')) {
-        size_t edigits = 0;
-        k++;
-        if (k < n && (s[k] == '+' || s[k] == '-'))
-            k++;
-        while (k < n && is_digit(s[k]))
-            k++, edigits++;
-        if (edigits == 0)
-            return 0;
-    }
-    /* Shaped like a number, yet the float reader refused it: it overflowed. */
-    return k == n;
+    return fm__text_is_non_finite_word(s, n) || fm__text_is_decimal(s, n);
 }
 
 /* The text cursor accepts a number ended by '/', for OBJ corners; these files have none. */

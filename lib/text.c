@@ -147,6 +147,30 @@ static size_t number_length(const char *p, size_t n, int allow_fraction)
     return k;
 }
 
+int fm__text_is_decimal(const char *s, size_t n) { return n > 0 && number_length(s, n, 1) == n; }
+
+/* Compares n bytes with a lower-case word, ignoring ASCII case. */
+static int lower_equal(const char *s, size_t n, const char *word)
+{
+    if (strlen(word) != n)
+        return 0;
+    for (size_t k = 0; k < n; k++) {
+        char c = s[k] >= 'A' && s[k] <= 'Z' ? (char)(s[k] - 'A' + 'a') : s[k];
+        if (c != word[k])
+            return 0;
+    }
+    return 1;
+}
+
+int fm__text_is_non_finite_word(const char *s, size_t n)
+{
+    if (n > 0 && (s[0] == '+' || s[0] == '-'))
+        s++, n--;
+    if (n >= 5 && lower_equal(s, 4, "nan(") && s[n - 1] == ')')
+        return 1;
+    return lower_equal(s, n, "nan") || lower_equal(s, n, "inf") || lower_equal(s, n, "infinity");
+}
+
 /* The C library's number functions follow the locale's decimal point, which may be ',' or
  * even several bytes; the texts we read and write always use '.'. locale_point finds the
  * current thread's decimal point by formatting 0.5, which, unlike localeconv(), is thread-safe

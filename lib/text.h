@@ -50,6 +50,13 @@ size_t fm__text_token(fm__text *t, const char **out_start);
  * float also returns 0. On failure the cursor is left at the start of the offending token. */
 int fm__text_float(fm__text *t, float *out);
 
+/* For messages after fm__text_float refused a token of n bytes at s: 1 when all of it is a
+ * decimal number in the grammar above (then it was too long or beyond the float range), and 1
+ * when it spells a non-finite value strtof knows ("inf", "infinity", "nan", "nan(...)", any
+ * case, optional sign). */
+int fm__text_is_decimal(const char *s, size_t n);
+int fm__text_is_non_finite_word(const char *s, size_t n);
+
 /* A decimal integer ([sign] digits) that fits int64; as fm__text_float. */
 int fm__text_int(fm__text *t, long long *out);
 

@@ -89,3 +89,31 @@ fm_mesh *fm_test_grid(uint32_t n, float step)
     free(idx);
     return mesh;
 }
+
+fm_mesh *fm_test_points(const float *xyz, uint32_t n)
+{
+    fm_mesh_desc d;
+    fm_mesh_desc_default(&d);
+    d.vertex_count = n;
+    d.positions = xyz;
+    fm_mesh *m = NULL;
+    assert_int_equal(fm_mesh_create(&d, &m, NULL), FM_OK);
+    return m;
+}
+
+fm_muscles *fm_test_layer(const fm_mesh *mesh, const fm_muscle_desc *muscles, uint32_t n,
+                          int32_t mode)
+{
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.mode = mode;
+    d.muscles = muscles;
+    d.muscle_count = n;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+    if (r != FM_OK)
+        print_message("fm_muscles_create: %s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    return layer;
+}

@@ -42,4 +42,13 @@ void fm_test_alloc_init(fm_test_alloc *t, long fail_at);
  * apart, centred on the origin, 2 n n triangles. */
 fm_mesh *fm_test_grid(uint32_t n, float step);
 
+/* A mesh of n loose points (no polygons): the formulas act on vertices, not on faces.
+ * Fails the test if the mesh cannot be made. */
+fm_mesh *fm_test_points(const float *xyz, uint32_t n);
+
+/* A muscle layer over mesh in the given mode; fails the test (printing the message) if the
+ * layer cannot be built. */
+fm_muscles *fm_test_layer(const fm_mesh *mesh, const fm_muscle_desc *muscles, uint32_t n,
+                          int32_t mode);
+
 #endif

@@ -370,6 +370,52 @@ static void geoface_expressions_match_golden_in_sequential_mode(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void geoface_face_stays_symmetric_under_symmetric_activations(void **state)
+{
+    (void)state;
+    FM_REQUIRE_FACEDATA();
+    /* muscle.dat lists each muscle beside its mirror image (x negated), so equal activations
+     * for each pair must give a frame that is its own mirror image. Each vertex's mirror is
+     * found by exact rest position (the loader mirrors exactly). */
+    fm_mesh *mesh = load_geoface_face();
+    fm_muscles *add = load_geoface_muscles(mesh, FM_COMBINE_ADDITIVE);
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    float *rest = malloc(sizeof(float) * 3 * n), *out = malloc(sizeof(float) * 3 * n);
+    uint32_t *mirror = malloc(sizeof(uint32_t) * n);
+    assert_non_null(rest);
+    assert_non_null(out);
+    assert_non_null(mirror);
+    fm_mesh_get_positions(mesh, rest, 12);
+    for (uint32_t v = 0; v < n; v++) {
+        mirror[v] = UINT32_MAX;
+        for (uint32_t w = 0; w < n; w++)
+            if (rest[3 * w] == -rest[3 * v] && rest[3 * w + 1] == rest[3 * v + 1] &&
+                rest[3 * w + 2] == rest[3 * v + 2])
+                mirror[v] = w;
+        assert_int_not_equal(mirror[v], UINT32_MAX);
+    }
+    float a[18];
+    for (int m = 0; m < 18; m++)
+        a[m] = 0.4f + 0.1f * (float)(m / 2); /* pairs share a value */
+    assert_int_equal(fm_muscles_evaluate(add, a, 18, out, 12), FM_OK);
+    float worst = 0.0f, moved = 0.0f;
+    for (uint32_t v = 0; v < n; v++) {
+        const float *p = out + 3 * v, *q = out + 3 * mirror[v];
+        worst = fmaxf(worst, fmaxf(fabsf(p[0] + q[0]), fmaxf(fabsf(p[1] - q[1]), fabsf(p[2] - q[2]))));
+        moved = fmaxf(moved, fabsf(p[1] - rest[3 * v + 1]));
+    }
+    print_message("symmetric activations: mirror error %.3g, largest move %.3g\n", (double)worst,
+                  (double)moved);
+    assert_true(moved > 0.1f);
+    /* 1e-5 of the face's height (about 17 units); mirrored sums may round differently. */
+    assert_true(worst < 1.7e-4f);
+    free(mirror);
+    free(out);
+    free(rest);
+    fm_muscles_destroy(add);
+    fm_mesh_destroy(mesh);
+}
+
 /* ---- the expression table ------------------------------------------------------------------ */
 
 /* Values typed from the file's Happiness row; decimal-to-float rounding matches the
@@ -923,6 +969,7 @@ int main(void)
         cmocka_unit_test(muscle_names_are_trimmed_lines_and_crlf_is_accepted),
         cmocka_unit_test(geoface_single_muscles_match_golden_in_both_modes),
         cmocka_unit_test(geoface_expressions_match_golden_in_sequential_mode),
+        cmocka_unit_test(geoface_face_stays_symmetric_under_symmetric_activations),
         cmocka_unit_test(geoface_expression_table_has_six_rows_of_eighteen),
         cmocka_unit_test(activation_table_queries_reject_bad_arguments),
         cmocka_unit_test(expression_pairs_are_free_form_and_matched_by_order),

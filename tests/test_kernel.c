@@ -35,22 +35,6 @@ static void rig(fm_muscle_desc ms[MUSCLES])
     ms[5].angle_per_unit = 0.4f;
 }
 
-static fm_muscles *build(const fm_mesh *mesh, const fm_muscle_desc *ms, uint32_t n, int32_t mode)
-{
-    fm_muscles_desc d;
-    fm_muscles_desc_default(&d);
-    d.mode = mode;
-    d.muscles = ms;
-    d.muscle_count = n;
-    fm_muscles *layer = NULL;
-    fm_error err;
-    fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
-    if (r != FM_OK)
-        print_message("%s\n", err.message);
-    assert_int_equal(r, FM_OK);
-    return layer;
-}
-
 static const float acts[MUSCLES] = {0.9f, -0.6f, 1.3f, 0.7f, 0.8f, 1.0f};
 
 static void zero_activation_gives_rest_pose_bit_exactly(void **state)
@@ -63,7 +47,7 @@ static void zero_activation_gives_rest_pose_bit_exactly(void **state)
     assert_int_equal(fm_mesh_get_positions(mesh, rest, 12), FM_OK);
     const float zeros[MUSCLES] = {0, -0.0f, 0, 0, 0, 0};
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
-        fm_muscles *layer = build(mesh, ms, MUSCLES, mode);
+        fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, mode);
         memset(out, 0xab, sizeof out);
         assert_int_equal(fm_muscles_evaluate(layer, zeros, MUSCLES, out, 12), FM_OK);
         assert_memory_equal(out, rest, sizeof rest);
@@ -79,7 +63,7 @@ static void additive_result_is_bit_identical_for_any_muscle_order(void **state)
     fm_muscle_desc ms[MUSCLES], shuffled[MUSCLES];
     rig(ms);
     static float first[VERTICES * 3], other[VERTICES * 3];
-    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
     assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, first, 12), FM_OK);
     fm_muscles_destroy(layer);
     /* Every rotation of the definition order, and a reversal, with activations to match. */
@@ -90,7 +74,7 @@ static void additive_result_is_bit_identical_for_any_muscle_order(void **state)
             shuffled[i] = ms[from];
             a[i] = acts[from];
         }
-        layer = build(mesh, shuffled, MUSCLES, FM_COMBINE_ADDITIVE);
+        layer = fm_test_layer(mesh, shuffled, MUSCLES, FM_COMBINE_ADDITIVE);
         assert_int_equal(fm_muscles_evaluate(layer, a, MUSCLES, other, 12), FM_OK);
         assert_memory_equal(first, other, sizeof first);
         fm_muscles_destroy(layer);
@@ -106,7 +90,7 @@ static void additive_displacement_is_the_sum_of_single_muscles(void **state)
     rig(ms);
     static float rest[VERTICES * 3], all[VERTICES * 3], one[VERTICES * 3], sum[VERTICES * 3];
     fm_mesh_get_positions(mesh, rest, 12);
-    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
     assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, all, 12), FM_OK);
     memcpy(sum, rest, sizeof rest);
     for (int m = 0; m < MUSCLES; m++) {
@@ -131,7 +115,7 @@ static void additive_displacement_muscles_are_linear_in_activation(void **state)
     rig(ms);
     static float rest[VERTICES * 3], once[VERTICES * 3], twice[VERTICES * 3];
     fm_mesh_get_positions(mesh, rest, 12);
-    fm_muscles *layer = build(mesh, ms, MUSCLES - 1, FM_COMBINE_ADDITIVE); /* no rotation */
+    fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES - 1, FM_COMBINE_ADDITIVE); /* no rotation */
     float a[MUSCLES], b[MUSCLES];
     for (int i = 0; i < MUSCLES - 1; i++) {
         a[i] = acts[i] * 0.5f;
@@ -145,6 +129,68 @@ static void additive_displacement_muscles_are_linear_in_activation(void **state)
     fm_mesh_destroy(mesh);
 }
 
+/* Mirrors a descriptor in the plane x = 0. */
+static fm_muscle_desc mirrored(fm_muscle_desc d, const char *name)
+{
+    d.name = name;
+    d.origin[0] = -d.origin[0], d.target[0] = -d.target[0], d.pivot[0] = -d.pivot[0];
+    if (d.side != FM_SIDE_BOTH)
+        d.side = d.side == FM_SIDE_LEFT ? FM_SIDE_RIGHT : FM_SIDE_LEFT;
+    return d;
+}
+
+static void symmetric_rig_gives_mirror_symmetric_frames(void **state)
+{
+    (void)state;
+    /* The grid is symmetric about x = 0: vertex (i, j) mirrors to (GRID - i, j). Every muscle
+     * has its mirror image (or is its own: the sphincter on the midline, the rotation about an
+     * x axis), so with equal activations each frame must be its own mirror image. */
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[8];
+    fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+    ms[0].name = "zyg_l";
+    ms[0].origin[0] = 1.0f, ms[0].origin[1] = -0.5f;
+    ms[0].target[0] = 1.6f, ms[0].target[1] = 0.3f, ms[0].target[2] = 0.4f, ms[0].radius = 1.8f;
+    ms[1] = mirrored(ms[0], "zyg_r");
+    fm_muscle_desc_default(&ms[2], FM_MUSCLE_WATERS);
+    ms[2].name = "brow_l";
+    ms[2].origin[0] = 0.7f, ms[2].origin[1] = 1.5f, ms[2].origin[2] = 0.5f;
+    ms[2].target[0] = 1.2f, ms[2].target[1] = 2.5f, ms[2].target[2] = -0.8f;
+    ms[2].fall_start = 0.3f, ms[2].fall_end = 3.0f, ms[2].zone_degrees = 50.0f;
+    ms[3] = mirrored(ms[2], "brow_r");
+    fm_muscle_desc_default(&ms[4], FM_MUSCLE_LINEAR); /* one-sided, crossing the midline */
+    ms[4].name = "half_l";
+    ms[4].side = FM_SIDE_LEFT;
+    ms[4].origin[0] = 0.2f, ms[4].target[0] = 0.2f, ms[4].target[1] = -0.6f, ms[4].radius = 1.5f;
+    ms[5] = mirrored(ms[4], "half_r");
+    fm_muscle_desc_default(&ms[6], FM_MUSCLE_SPHINCTER);
+    ms[6].name = "mouth";
+    ms[6].origin[1] = -1.0f, ms[6].target[1] = -1.0f, ms[6].radius = 1.5f;
+    ms[6].gain[0] = 0.6f, ms[6].gain[1] = -0.3f, ms[6].gain[2] = 0.2f;
+    fm_muscle_desc_default(&ms[7], FM_MUSCLE_ROTATION);
+    ms[7].name = "jaw";
+    ms[7].origin[1] = -2.5f, ms[7].radius = 2.0f, ms[7].pivot[1] = 0.5f, ms[7].pivot[2] = -1.0f;
+    ms[7].angle_per_unit = 0.3f;
+    const float a[8] = {0.8f, 0.8f, 0.6f, 0.6f, 0.9f, 0.9f, 0.7f, 0.5f};
+    fm_muscles *layer = fm_test_layer(mesh, ms, 8, FM_COMBINE_ADDITIVE);
+    static float out[VERTICES * 3];
+    assert_int_equal(fm_muscles_evaluate(layer, a, 8, out, 12), FM_OK);
+    float worst = 0.0f, moved = 0.0f;
+    for (int j = 0; j <= GRID; j++)
+        for (int i = 0; i <= GRID; i++) {
+            const float *p = out + 3 * (j * (GRID + 1) + i);
+            const float *q = out + 3 * (j * (GRID + 1) + (GRID - i));
+            worst = fmaxf(worst, fabsf(p[0] + q[0]));
+            worst = fmaxf(worst, fmaxf(fabsf(p[1] - q[1]), fabsf(p[2] - q[2])));
+            moved = fmaxf(moved, fabsf(p[2]));
+        }
+    assert_true(moved > 0.1f); /* the frame is far from rest */
+    /* Mirrored sums may round differently: a few ulps of coordinates below 4. */
+    assert_true(worst < 2e-6f);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
 static void sequential_muscle_acts_on_previous_output(void **state)
 {
     (void)state;
@@ -153,12 +199,7 @@ static void sequential_muscle_acts_on_previous_output(void **state)
      * force point (w = 1) and moves it by (0, 0, 1); additively it would see the rest point at
      * distance 1 = R/2 and move it by only half of that. */
     const float p[] = {1, 0, 0};
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = 1;
-    md.positions = p;
-    fm_mesh *mesh = NULL;
-    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_mesh *mesh = fm_test_points(p, 1);
     fm_muscle_desc ms[2];
     fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
     ms[0].name = "up";
@@ -169,12 +210,12 @@ static void sequential_muscle_acts_on_previous_output(void **state)
     ms[1].target[0] = 1.0f, ms[1].target[1] = 1.0f, ms[1].target[2] = 1.0f, ms[1].radius = 2.0f;
     const float a[2] = {1.0f, 1.0f};
     float out[3];
-    fm_muscles *seq = build(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
     assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
     assert_float_equal(out[0], 1.0, 1e-6);
     assert_float_equal(out[1], 1.0, 1e-6);
     assert_float_equal(out[2], 1.0, 1e-6);
-    fm_muscles *add = build(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    fm_muscles *add = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
     assert_int_equal(fm_muscles_evaluate(add, a, 2, out, 12), FM_OK);
     assert_float_equal(out[2], 0.5, 1e-6);
     fm_muscles_destroy(seq);
@@ -188,12 +229,7 @@ static void sequential_muscle_moves_vertices_pushed_into_its_reach(void **state)
     /* The point starts 3 units from the second muscle's force point (R = 1), out of its reach;
      * the first muscle carries it exactly there, so the second must then move it fully. */
     const float p[] = {0, 0, 0};
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = 1;
-    md.positions = p;
-    fm_mesh *mesh = NULL;
-    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_mesh *mesh = fm_test_points(p, 1);
     fm_muscle_desc ms[2];
     fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
     ms[0].name = "carry";
@@ -203,11 +239,11 @@ static void sequential_muscle_moves_vertices_pushed_into_its_reach(void **state)
     ms[1].origin[0] = 3.0f, ms[1].target[0] = 3.0f, ms[1].target[1] = 1.0f;
     const float a[2] = {1.0f, 1.0f};
     float out[3];
-    fm_muscles *seq = build(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
     assert_int_equal(fm_muscles_influence_count(seq, 1), 1);
     assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
     assert_true(out[0] == 3.0f && out[1] == 1.0f && out[2] == 0.0f); /* w(0) = 1 both times */
-    fm_muscles *add = build(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    fm_muscles *add = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
     assert_int_equal(fm_muscles_influence_count(add, 1), 0);
     fm_muscles_destroy(seq);
     fm_muscles_destroy(add);
@@ -221,12 +257,7 @@ static void sequential_reach_allows_for_float_rounding_of_earlier_moves(void **s
      * (6.1e-5): just enough to bring it within R of the second muscle. The margin must cover the
      * rounding, not only the exact bound. */
     const float p[] = {1000.00006103515625f, 0, 0};
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = 1;
-    md.positions = p;
-    fm_mesh *mesh = NULL;
-    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_mesh *mesh = fm_test_points(p, 1);
     fm_muscle_desc ms[2];
     fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
     ms[0].name = "nudge";
@@ -237,7 +268,7 @@ static void sequential_reach_allows_for_float_rounding_of_earlier_moves(void **s
     ms[1].origin[0] = ms[1].target[0] = 3000.0f;
     ms[1].radius = 2000.0f;
     const float a[2] = {1.0f, 1.0f};
-    fm_muscles *seq = build(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
     float once[3], out[3];
     const float first_only[2] = {1.0f, 0.0f};
     assert_int_equal(fm_muscles_evaluate(seq, first_only, 2, once, 12), FM_OK);
@@ -259,7 +290,7 @@ static void range_evaluations_compose_to_the_full_frame(void **state)
     static float full[VERTICES * 3], parts[VERTICES * 3];
     const uint32_t cuts[] = {0, 1, 97, 98, 300, 301, 550, VERTICES};
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
-        fm_muscles *layer = build(mesh, ms, MUSCLES, mode);
+        fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, mode);
         assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, full, 12), FM_OK);
         memset(parts, 0x7f, sizeof parts);
         for (size_t c = 0; c + 1 < sizeof cuts / sizeof cuts[0]; c++) {
@@ -288,7 +319,7 @@ static void interleaved_stride_writes_only_positions(void **state)
     fm_muscle_desc ms[MUSCLES];
     rig(ms);
     static float packed[VERTICES * 3], wide[VERTICES * 8];
-    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
     assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, packed, 12), FM_OK);
     memset(wide, 0x5a, sizeof wide);
     assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, wide, 32), FM_OK);
@@ -327,7 +358,7 @@ static void one_layer_evaluates_from_many_threads_at_once(void **state)
     fm_muscle_desc ms[MUSCLES];
     rig(ms);
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
-        fm_muscles *layer = build(mesh, ms, MUSCLES, mode);
+        fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, mode);
         static job jobs[THREADS];
         static float expected[THREADS][VERTICES * 3];
         pthread_t threads[THREADS];
@@ -357,7 +388,7 @@ static void bad_evaluation_arguments_write_nothing(void **state)
     fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
     fm_muscle_desc ms[MUSCLES];
     rig(ms);
-    fm_muscles *layer = build(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
     static float out[VERTICES * 3], untouched[VERTICES * 3];
     memset(out, 0x33, sizeof out);
     memcpy(untouched, out, sizeof out);
@@ -390,6 +421,7 @@ int main(void)
         cmocka_unit_test(additive_result_is_bit_identical_for_any_muscle_order),
         cmocka_unit_test(additive_displacement_is_the_sum_of_single_muscles),
         cmocka_unit_test(additive_displacement_muscles_are_linear_in_activation),
+        cmocka_unit_test(symmetric_rig_gives_mirror_symmetric_frames),
         cmocka_unit_test(sequential_muscle_acts_on_previous_output),
         cmocka_unit_test(sequential_muscle_moves_vertices_pushed_into_its_reach),
         cmocka_unit_test(sequential_reach_allows_for_float_rounding_of_earlier_moves),

@@ -10,43 +10,14 @@
 #define TOL 1e-6
 #define PI 3.14159265358979323846
 
-/* A mesh of loose points (no polygons): the formulas act on vertices, not on faces. */
-static fm_mesh *points(const float *xyz, uint32_t n)
-{
-    fm_mesh_desc d;
-    fm_mesh_desc_default(&d);
-    d.vertex_count = n;
-    d.positions = xyz;
-    fm_mesh *m = NULL;
-    assert_int_equal(fm_mesh_create(&d, &m, NULL), FM_OK);
-    return m;
-}
-
-static fm_muscles *layer_of(const fm_mesh *mesh, const fm_muscle_desc *muscles, uint32_t n,
-                            int32_t mode)
-{
-    fm_muscles_desc d;
-    fm_muscles_desc_default(&d);
-    d.mode = mode;
-    d.muscles = muscles;
-    d.muscle_count = n;
-    fm_muscles *layer = NULL;
-    fm_error err;
-    fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
-    if (r != FM_OK)
-        print_message("fm_muscles_create: %s\n", err.message);
-    assert_int_equal(r, FM_OK);
-    return layer;
-}
-
 /* Evaluates one muscle at activation t over the points, in both modes, and checks that the
  * two agree (a single muscle from rest is the same in either). */
 static void evaluate_one(const float *xyz, uint32_t n, const fm_muscle_desc *md, float t,
                          float *out)
 {
-    fm_mesh *mesh = points(xyz, n);
-    fm_muscles *add = layer_of(mesh, md, 1, FM_COMBINE_ADDITIVE);
-    fm_muscles *seq = layer_of(mesh, md, 1, FM_COMBINE_SEQUENTIAL);
+    fm_mesh *mesh = fm_test_points(xyz, n);
+    fm_muscles *add = fm_test_layer(mesh, md, 1, FM_COMBINE_ADDITIVE);
+    fm_muscles *seq = fm_test_layer(mesh, md, 1, FM_COMBINE_SEQUENTIAL);
     float *other = malloc(sizeof(float) * 3 * n);
     assert_int_equal(fm_muscles_evaluate(add, &t, 1, out, 12), FM_OK);
     assert_int_equal(fm_muscles_evaluate(seq, &t, 1, other, 12), FM_OK);
@@ -273,7 +244,7 @@ static void rotation_turns_group_vertices_by_their_weight(void **state)
     d.weight_group = "jaw";
     d.angle_per_unit = (float)(PI / 2.0);
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
-        fm_muscles *layer = layer_of(mesh, &d, 1, mode);
+        fm_muscles *layer = fm_test_layer(mesh, &d, 1, mode);
         float out[9], t = 1.0f;
         assert_int_equal(fm_muscles_evaluate(layer, &t, 1, out, 12), FM_OK);
         assert_float_equal(out[0], 0.0, TOL);
@@ -344,14 +315,14 @@ static void layer_reports_names_influence_and_built_desc(void **state)
 {
     (void)state;
     const float p[] = {0, 0, 0, 1, 0, 0, 9, 0, 0};
-    fm_mesh *mesh = points(p, 3);
+    fm_mesh *mesh = fm_test_points(p, 3);
     fm_muscle_desc ms[2];
     ms[0] = linear(2.0f);
     fm_muscle_desc_default(&ms[1], FM_MUSCLE_ROTATION);
     ms[1].name = "turn";
     ms[1].axis[0] = 0.0f, ms[1].axis[1] = 3.0f, ms[1].axis[2] = 4.0f;
     ms[1].radius = 20.0f;
-    fm_muscles *layer = layer_of(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
     assert_int_equal(fm_muscles_count(layer), 2);
     assert_ptr_equal(fm_muscles_mesh(layer), mesh);
     assert_int_equal(fm_muscles_mode(layer), FM_COMBINE_ADDITIVE);
@@ -470,7 +441,7 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
         {bad_group, FM_ERR_NOT_FOUND, "no_such_group"},
     };
     const float p[] = {0, 0, 0, 1, 0, 0};
-    fm_mesh *mesh = points(p, 2);
+    fm_mesh *mesh = fm_test_points(p, 2);
     for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
         fm_muscle_desc ms[2];
         ms[0] = linear(2.0f);
@@ -501,7 +472,7 @@ static void layer_rejects_duplicate_names_and_bad_layer_desc(void **state)
 {
     (void)state;
     const float p[] = {0, 0, 0};
-    fm_mesh *mesh = points(p, 1);
+    fm_mesh *mesh = fm_test_points(p, 1);
     fm_muscle_desc ms[3] = {linear(1.0f), linear(2.0f), linear(3.0f)};
     ms[0].name = "a";
     ms[1].name = "b";
