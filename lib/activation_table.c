@@ -9,17 +9,16 @@
 
 struct fm_activation_table {
     fm_allocator allocator;
-    size_t block_size;     /* the single allocation holding this struct and its arrays */
+    size_t block_size; /* the single allocation holding this struct and its arrays */
     uint32_t count;
     uint32_t width;
-    char **names;          /* count NUL-terminated names, carved from the block */
-    float *values;         /* count * width values, row after row */
+    char **names;  /* count NUL-terminated names, carved from the block */
+    float *values; /* count * width values, row after row */
 };
 
-fm_result fm__activation_table_create(const fm_allocator *allocator, uint32_t count,
-                                      uint32_t width, const char *const *names,
-                                      const float *values, fm_activation_table **out,
-                                      fm_error *err)
+fm_result fm__activation_table_create(const fm_allocator *allocator, uint32_t count, uint32_t width,
+                                      const char *const *names, const float *values,
+                                      fm_activation_table **out, fm_error *err)
 {
     if (out)
         *out = NULL;

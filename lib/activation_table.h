@@ -12,9 +12,8 @@
  * from, for the message).
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL pointers, width 0, a bad name), FM_ERR_NOT_FINITE,
  * FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY; on failure *out is NULL. */
-fm_result fm__activation_table_create(const fm_allocator *allocator, uint32_t count,
-                                      uint32_t width, const char *const *names,
-                                      const float *values, fm_activation_table **out,
-                                      fm_error *err);
+fm_result fm__activation_table_create(const fm_allocator *allocator, uint32_t count, uint32_t width,
+                                      const char *const *names, const float *values,
+                                      fm_activation_table **out, fm_error *err);
 
 #endif

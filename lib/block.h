@@ -7,8 +7,8 @@
 #include "alloc.h"
 
 typedef struct fm__layout {
-    size_t size;      /* bytes reserved so far */
-    int overflow;     /* set when a reservation did not fit in size_t */
+    size_t size;  /* bytes reserved so far */
+    int overflow; /* set when a reservation did not fit in size_t */
 } fm__layout;
 
 /* Reserves count * elem bytes (may be 0) and returns their offset in the block. */

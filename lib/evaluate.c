@@ -7,7 +7,9 @@
 
 static float clamp(const fm__muscle *m, float a)
 {
-    return a < m->min_activation ? m->min_activation : a > m->max_activation ? m->max_activation : a;
+    return a < m->min_activation   ? m->min_activation
+           : a > m->max_activation ? m->max_activation
+                                   : a;
 }
 
 fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const float *activations,

@@ -61,22 +61,21 @@ static inline void fm__displacement(const fm__muscle *m, float x, float y, float
         float dist = sqrtf(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
         if (dist <= 0.0f || dist > m->fall_end)
             break;
-        float cosa = (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) /
-                     (m->dir_length * dist);
+        float cosa =
+            (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) / (m->dir_length * dist);
         if (!(cosa >= m->cos_zone)) /* also stops a NaN */
             break;
         float cosv = t * (1.0f - cosa / m->cos_zone);
-        float fall = dist < m->fall_start
-                         ? 1.0f
-                         : cosf((dist - m->fall_start) / (m->fall_end - m->fall_start) *
-                                (FM_PI_F / 2.0f));
+        float fall =
+            dist < m->fall_start
+                ? 1.0f
+                : cosf((dist - m->fall_start) / (m->fall_end - m->fall_start) * (FM_PI_F / 2.0f));
         out[0] = vb[0] * cosv * fall;
         out[1] = vb[1] * cosv * fall;
         out[2] = vb[2] * cosv * fall;
         break;
     }
-    default:
-        break;
+    default: break;
     }
 }
 

@@ -34,9 +34,9 @@
 
 typedef struct obj_array {
     void *data;
-    size_t count;     /* elements in use */
-    size_t capacity;  /* elements allocated */
-    size_t elem;      /* bytes per element */
+    size_t count;    /* elements in use */
+    size_t capacity; /* elements allocated */
+    size_t elem;     /* bytes per element */
 } obj_array;
 
 static void array_init(obj_array *arr, size_t elem)
@@ -87,35 +87,35 @@ static void array_free(obj_array *arr, const fm_allocator *a)
 #define OBJ_NO_GROUP UINT32_MAX
 
 typedef struct obj_group {
-    size_t name;            /* offset of the NUL-terminated name in the parser's name pool */
+    size_t name; /* offset of the NUL-terminated name in the parser's name pool */
     size_t length;
     uint32_t hash;
-    uint32_t active_stamp;  /* == parser stamp while the group is in the current g list */
+    uint32_t active_stamp; /* == parser stamp while the group is in the current g list */
 } obj_group;
 
 typedef struct obj_parser {
     fm_allocator alloc;
     fm_error *err;
-    fm__text t;                 /* the whole text; lines are read through bounded copies */
-    uint32_t keyword_column;    /* where the current line's keyword starts */
+    fm__text t;              /* the whole text; lines are read through bounded copies */
+    uint32_t keyword_column; /* where the current line's keyword starts */
 
-    obj_array positions;        /* float, 3 per v */
-    obj_array texcoords;        /* float, 2 per vt */
-    uint32_t normal_count;      /* vn are only counted, so that v//vn indices can be checked */
-    obj_array sizes;            /* uint32_t per face */
-    obj_array indices;          /* uint32_t per corner */
-    obj_array corner_uvs;       /* float, 2 per corner, while every corner so far had a vt */
+    obj_array positions;   /* float, 3 per v */
+    obj_array texcoords;   /* float, 2 per vt */
+    uint32_t normal_count; /* vn are only counted, so that v//vn indices can be checked */
+    obj_array sizes;       /* uint32_t per face */
+    obj_array indices;     /* uint32_t per corner */
+    obj_array corner_uvs;  /* float, 2 per corner, while every corner so far had a vt */
     int uvs_complete;
 
-    obj_array names;            /* char: group names, each NUL-terminated */
-    obj_array groups;           /* obj_group */
-    uint32_t *slots;            /* open-addressing table of group id + 1 (0 = empty) */
-    size_t slot_count;          /* a power of two, or 0 */
-    uint32_t object;            /* current `o` group, or OBJ_NO_GROUP */
-    obj_array active;           /* uint32_t: current `g` groups */
-    uint32_t stamp;             /* changes at every o/g line */
-    obj_array vertex_stamps;    /* uint32_t per vertex: stamp when its memberships were noted */
-    obj_array members;          /* uint64_t: group id << 32 | vertex */
+    obj_array names;         /* char: group names, each NUL-terminated */
+    obj_array groups;        /* obj_group */
+    uint32_t *slots;         /* open-addressing table of group id + 1 (0 = empty) */
+    size_t slot_count;       /* a power of two, or 0 */
+    uint32_t object;         /* current `o` group, or OBJ_NO_GROUP */
+    obj_array active;        /* uint32_t: current `g` groups */
+    uint32_t stamp;          /* changes at every o/g line */
+    obj_array vertex_stamps; /* uint32_t per vertex: stamp when its memberships were noted */
+    obj_array members;       /* uint64_t: group id << 32 | vertex */
 } obj_parser;
 
 static void parser_init(obj_parser *p, const char *text, size_t size, const char *name,
@@ -208,7 +208,7 @@ static void describe(const obj_parser *p, const fm__text *line, char *buf, size_
         snprintf(buf, size, "%s", c.pos >= p->t.size ? "end of file" : "end of line");
         return;
     }
-    char head[32];   /* more than fm__text_describe shows, so it still adds "..." */
+    char head[32]; /* more than fm__text_describe shows, so it still adds "..." */
     size_t n = c.size - c.pos < sizeof head ? c.size - c.pos : sizeof head;
     for (size_t k = 0; k < n; k++)
         head[k] = c.data[c.pos + k] == '\0' ? '?' : c.data[c.pos + k];
@@ -444,8 +444,8 @@ static fm_result parse_corner(obj_parser *p, fm__text *line, uint32_t corner)
     if (!read_index(line, &value, &text, &length)) {
         describe(p, line, found, sizeof found);
         return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, column,
-                           "expected a vertex index for face corner %u, found %s",
-                           (unsigned)corner, found);
+                           "expected a vertex index for face corner %u, found %s", (unsigned)corner,
+                           found);
     }
     r = resolve_index(p, line->line, column, corner, &kind_vertex, value, text, length,
                       vertex_count(p), &v);
@@ -459,10 +459,11 @@ static fm_result parse_corner(obj_parser *p, fm__text *line, uint32_t corner)
                 describe_here(p, line, found, sizeof found);
                 return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, line->line, column,
                                    "expected a texture coordinate index for face corner %u, "
-                                   "found %s", (unsigned)corner, found);
+                                   "found %s",
+                                   (unsigned)corner, found);
             }
-            r = resolve_index(p, line->line, column, corner, &kind_texcoord, value, text,
-                              length, texcoord_count(p), &vt);
+            r = resolve_index(p, line->line, column, corner, &kind_texcoord, value, text, length,
+                              texcoord_count(p), &vt);
             if (r != FM_OK)
                 return r;
             has_vt = 1;
@@ -536,8 +537,8 @@ static fm_result parse_face(obj_parser *p, fm__text *line)
             distinct += face[k] != face[0];
         return fm__fail_at(p->err, FM_ERR_DEGENERATE, p->t.name, line->line, p->keyword_column,
                            "expected a face with at least 3 distinct vertices, found %u "
-                           "corner%s naming %u", (unsigned)corners, corners == 1 ? "" : "s",
-                           distinct);
+                           "corner%s naming %u",
+                           (unsigned)corners, corners == 1 ? "" : "s", distinct);
     }
     if (p->sizes.count == UINT32_MAX)
         return fail_too_many(p, "faces");
@@ -554,7 +555,7 @@ static fm_result parse_face(obj_parser *p, fm__text *line)
 
 static uint32_t hash_name(const char *s, size_t n)
 {
-    uint32_t h = 2166136261u;   /* FNV-1a */
+    uint32_t h = 2166136261u; /* FNV-1a */
     for (size_t k = 0; k < n; k++)
         h = (h ^ (unsigned char)s[k]) * 16777619u;
     return h;
@@ -723,7 +724,8 @@ static fm_result parse_line(obj_parser *p, fm__text *line)
     describe(p, &at, found, sizeof found);
     return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at.line, p->keyword_column,
                        "expected a keyword (v, vt, vn, f, o, g, s, usemtl, mtllib, l or p), "
-                       "found %s", found);
+                       "found %s",
+                       found);
 }
 
 static int compare_u64(const void *a, const void *b)
@@ -774,8 +776,8 @@ static void fill_groups(const obj_parser *p, size_t unique, uint32_t *vertices,
     }
 }
 
-static fm_result create_mesh(obj_parser *p, const fm_vertex_group_desc *groups,
-                             size_t group_count, fm_mesh **out_mesh)
+static fm_result create_mesh(obj_parser *p, const fm_vertex_group_desc *groups, size_t group_count,
+                             fm_mesh **out_mesh)
 {
     fm_mesh_desc desc;
     fm_mesh_desc_default(&desc);
@@ -805,8 +807,7 @@ static fm_result create_mesh(obj_parser *p, const fm_vertex_group_desc *groups,
 static fm_result build_mesh(obj_parser *p, fm_mesh **out_mesh)
 {
     if (vertex_count(p) == 0)
-        return fm__fail_at(p->err, FM_ERR_NO_VERTICES, p->t.name, p->t.line,
-                           fm__text_column(&p->t),
+        return fm__fail_at(p->err, FM_ERR_NO_VERTICES, p->t.name, p->t.line, fm__text_column(&p->t),
                            "expected at least one 'v' line, found end of file");
     size_t group_count;
     size_t unique = sort_members(p, &group_count);
@@ -825,8 +826,8 @@ static fm_result build_mesh(obj_parser *p, fm_mesh **out_mesh)
     return r;
 }
 
-static fm_result parse_text(const char *text, size_t size, const char *name,
-                            const fm_allocator *a, fm_mesh **out_mesh, fm_error *err)
+static fm_result parse_text(const char *text, size_t size, const char *name, const fm_allocator *a,
+                            fm_mesh **out_mesh, fm_error *err)
 {
     obj_parser p;
     parser_init(&p, text, size, name, a, err);
@@ -905,7 +906,7 @@ fm_result fm_obj_load(const char *path, const fm_obj_read_desc *desc, fm_mesh **
  * Writer: text is gathered in a fixed buffer on the stack and handed to the sink when full. */
 
 #define OBJ_OUT_SIZE 4096
-#define OBJ_OUT_PIECE 64   /* room guaranteed before appending one number */
+#define OBJ_OUT_PIECE 64 /* room guaranteed before appending one number */
 
 typedef struct obj_out {
     fm_write_fn write;
@@ -1048,7 +1049,7 @@ fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t str
 
 typedef struct obj_file_sink {
     FILE *file;
-    int error;   /* errno of the first failed write */
+    int error; /* errno of the first failed write */
 } obj_file_sink;
 
 static int32_t write_to_file(void *user, const void *data, size_t size)
@@ -1107,7 +1108,8 @@ fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stri
     obj_file_sink sink = {NULL, 0};
     sink.file = open_target(path, temp, sizeof temp);
     if (!sink.file)
-        return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path, fm__errno_text(errno, reason, sizeof reason));
+        return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path,
+                        fm__errno_text(errno, reason, sizeof reason));
     r = fm_obj_write(mesh, positions, stride, write_to_file, &sink, err);
     errno = 0;
     int closed = fclose(sink.file);
@@ -1119,7 +1121,8 @@ fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stri
     }
     if (r == FM_ERR_IO || (r == FM_OK && closed != 0))
         r = fm__fail(err, FM_ERR_IO, "%s: write failed: %s", path,
-                     sink.error ? fm__errno_text(sink.error, reason, sizeof reason) : "unknown error");
+                     sink.error ? fm__errno_text(sink.error, reason, sizeof reason)
+                                : "unknown error");
     if (r != FM_OK && temp[0])
         remove(temp);
     return r;

@@ -19,10 +19,10 @@
 
 /* The fewest bytes one record can take in each file. They bound the arrays sized from a
  * file's count, so a lying count cannot make the loader allocate more than the file holds. */
-#define MIN_VERTEX_BYTES 5u    /* "0 0 0" */
-#define MIN_POLYGON_BYTES 7u   /* "1 2 3 4" */
-#define MIN_MUSCLE_BYTES 21u   /* "m\n0 0 0\n0 0 0\n0 0 0 0" */
-#define MIN_PAIR_BYTES 3u      /* "a 1" */
+#define MIN_VERTEX_BYTES 5u  /* "0 0 0" */
+#define MIN_POLYGON_BYTES 7u /* "1 2 3 4" */
+#define MIN_MUSCLE_BYTES 21u /* "m\n0 0 0\n0 0 0\n0 0 0 0" */
+#define MIN_PAIR_BYTES 3u    /* "a 1" */
 
 /* ---- text helpers ------------------------------------------------------------------------ */
 
@@ -78,8 +78,7 @@ static fm_result end_file(fm__text *t, fm_error *err, const char *records, uint3
 {
     skip_space(t);
     if (!fm__text_at_end(t))
-        return expected(t, err, FM_ERR_PARSE, "end of file after %u %s", (unsigned)count,
-                        records);
+        return expected(t, err, FM_ERR_PARSE, "end of file after %u %s", (unsigned)count, records);
     return FM_OK;
 }
 
@@ -91,10 +90,7 @@ static int spells_non_finite(const char *s, size_t n)
 }
 
 /* The text cursor accepts a number ended by '/', for OBJ corners; these files have none. */
-static int slash_follows(const fm__text *t)
-{
-    return t->pos < t->size && t->data[t->pos] == '/';
-}
+static int slash_follows(const fm__text *t) { return t->pos < t->size && t->data[t->pos] == '/'; }
 
 static fm_result read_float(fm__text *t, fm_error *err, float *out, const char *fmt, ...)
     FM_PRINTF(4, 5);
@@ -215,11 +211,11 @@ static const char *printable(char *buf, size_t size, const char *s, size_t n)
 /* ---- face: faceline.dat + index.dat ------------------------------------------------------- */
 
 typedef struct half_face {
-    float *xyz;                /* vertex_count positions of the half face */
+    float *xyz; /* vertex_count positions of the half face */
     size_t xyz_cap;
     uint32_t vertex_count;
-    uint32_t *corners;         /* 3 zero-based faceline indices per triangle, in file order */
-    uint32_t *lines;           /* 2 per triangle: the index.dat line and column it came from */
+    uint32_t *corners; /* 3 zero-based faceline indices per triangle, in file order */
+    uint32_t *lines;   /* 2 per triangle: the index.dat line and column it came from */
     size_t triangle_cap;
     uint32_t triangle_count;
 } half_face;
@@ -257,8 +253,8 @@ static fm_result parse_index(fm__text *t, const fm_allocator *a, half_face *h, f
 {
     uint32_t count;
     /* Each line becomes up to 4 triangles of 3 indices once mirrored. */
-    fm_result r = read_count(t, err, "the polygon count", 1, FM_ERR_NO_VERTICES,
-                             UINT32_MAX / 12, &count);
+    fm_result r =
+        read_count(t, err, "the polygon count", 1, FM_ERR_NO_VERTICES, UINT32_MAX / 12, &count);
     if (r != FM_OK)
         return r;
     h->triangle_cap = 2 * capacity(count, t, MIN_POLYGON_BYTES);
@@ -319,9 +315,9 @@ static uint32_t hash_position(const float p[3])
 }
 
 typedef struct welder {
-    uint32_t *slots;   /* open addressing; 0 is empty, else vertex id + 1 */
+    uint32_t *slots; /* open addressing; 0 is empty, else vertex id + 1 */
     size_t mask;
-    float *xyz;        /* welded positions, in order of first use */
+    float *xyz; /* welded positions, in order of first use */
     uint32_t count;
 } welder;
 
@@ -346,9 +342,8 @@ static uint32_t weld(welder *w, float x, float y, float z)
 }
 
 /* Mirrors and welds the half face, then builds the mesh from it. */
-static fm_result build_face(const half_face *h, const char *index_path,
-                            const fm_allocator *given, const fm_allocator *a, fm_mesh **out,
-                            fm_error *err)
+static fm_result build_face(const half_face *h, const char *index_path, const fm_allocator *given,
+                            const fm_allocator *a, fm_mesh **out, fm_error *err)
 {
     /* Distinct positions: at most two per faceline vertex and three per emitted triangle. */
     size_t max_vertices = 2 * (size_t)h->vertex_count;
@@ -387,8 +382,8 @@ static fm_result build_face(const half_face *h, const char *index_path,
             r = fm__fail_at(err, FM_ERR_DEGENERATE, index_path, h->lines[2 * (size_t)t],
                             h->lines[2 * (size_t)t + 1],
                             "expected a triangle of 3 distinct vertices, found vertices %u %u %u "
-                            "with fewer than 3 distinct positions", (unsigned)c[0] + 1,
-                            (unsigned)c[1] + 1, (unsigned)c[2] + 1);
+                            "with fewer than 3 distinct positions",
+                            (unsigned)c[0] + 1, (unsigned)c[1] + 1, (unsigned)c[2] + 1);
     }
     if (r == FM_OK) {
         fm_mesh_desc d;
@@ -448,12 +443,12 @@ fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
 /* ---- muscles: muscle.dat ------------------------------------------------------------------ */
 
 typedef struct muscle_source {
-    size_t name_at, name_length;   /* in the file's text */
-    uint32_t line, column;         /* of the name */
+    size_t name_at, name_length; /* in the file's text */
+    uint32_t line, column;       /* of the name */
 } muscle_source;
 
-static fm_result parse_muscles(fm__text *t, fm_muscle_desc *descs, muscle_source *src,
-                               size_t cap, uint32_t count, fm_error *err)
+static fm_result parse_muscles(fm__text *t, fm_muscle_desc *descs, muscle_source *src, size_t cap,
+                               uint32_t count, fm_error *err)
 {
     fm_result r = FM_OK;
     static const char axes[] = "xyz";
@@ -462,8 +457,7 @@ static fm_result parse_muscles(fm__text *t, fm_muscle_desc *descs, muscle_source
         skip_space(t);
         s.line = t->line;
         s.column = fm__text_column(t);
-        r = read_name(t, err, &s.name_at, &s.name_length, "the name of muscle %u",
-                      (unsigned)m + 1);
+        r = read_name(t, err, &s.name_at, &s.name_length, "the name of muscle %u", (unsigned)m + 1);
         if (r != FM_OK)
             return r;
         if (m >= cap) /* cannot happen: each muscle took MIN_MUSCLE_BYTES or more */
@@ -582,8 +576,8 @@ cleanup:
 /* ---- expressions: expression-macros.dat --------------------------------------------------- */
 
 typedef struct row_source {
-    size_t name_at, name_length;   /* in the file's text */
-    uint32_t line, column;         /* of the name */
+    size_t name_at, name_length; /* in the file's text */
+    uint32_t line, column;       /* of the name */
 } row_source;
 
 static fm_result parse_expressions(fm__text *t, uint32_t count, uint32_t width, float *values,
@@ -597,8 +591,7 @@ static fm_result parse_expressions(fm__text *t, uint32_t count, uint32_t width, 
         row_source s;
         s.line = t->line;
         s.column = fm__text_column(t);
-        r = read_name(t, err, &s.name_at, &s.name_length, "the name of row %u",
-                      (unsigned)row + 1);
+        r = read_name(t, err, &s.name_at, &s.name_length, "the name of row %u", (unsigned)row + 1);
         if (r != FM_OK)
             return r;
         if (row >= row_cap) /* cannot happen: each row took its name line and its pairs */
@@ -702,7 +695,8 @@ fm_result fm_waters_load_expressions(const char *path, uint32_t width,
         printable(name, sizeof name, names[second], rows[second].name_length);
         r = fm__fail_at(err, FM_ERR_DUPLICATE_NAME, path, rows[second].line, rows[second].column,
                         "expected a row name not used before, found \"%s\" (also the name of "
-                        "row %u)", name, (unsigned)first + 1);
+                        "row %u)",
+                        name, (unsigned)first + 1);
         goto cleanup;
     }
     r = fm__activation_table_create(allocator, count, width, names, values, out, err);

@@ -17,8 +17,7 @@ static uint32_t lower_bound(const uint32_t *list, uint32_t count, uint32_t v)
     return lo;
 }
 
-void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
-                     uint32_t stride)
+void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out, uint32_t stride)
 {
     /* The caller's buffer never overlaps the mesh's own arrays. */
     const float *restrict x = mesh->x, *restrict y = mesh->y, *restrict z = mesh->z;

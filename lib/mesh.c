@@ -51,7 +51,8 @@ static fm_result check_geometry(const fm_mesh_desc *d, fm_error *err)
     if (fm__check_stride(d->position_stride) != FM_OK)
         return fm__fail(err, FM_ERR_BAD_STRIDE,
                         "fm_mesh_create: position_stride must be >= 12 and a multiple of 4 "
-                        "(got %u)", (unsigned)d->position_stride);
+                        "(got %u)",
+                        (unsigned)d->position_stride);
     for (uint32_t i = 0; i < d->vertex_count; i++) {
         const float *p = fm__at(d->positions, d->position_stride, i);
         for (int c = 0; c < 3; c++)
@@ -84,8 +85,9 @@ static fm_result check_geometry(const fm_mesh_desc *d, fm_error *err)
             if (d->indices[first + k] >= d->vertex_count)
                 return fm__fail(err, FM_ERR_INDEX_RANGE,
                                 "fm_mesh_create: polygon %u corner %u is vertex %u, but the mesh "
-                                "has %u vertices", (unsigned)p, (unsigned)k,
-                                (unsigned)d->indices[first + k], (unsigned)d->vertex_count);
+                                "has %u vertices",
+                                (unsigned)p, (unsigned)k, (unsigned)d->indices[first + k],
+                                (unsigned)d->vertex_count);
         if (fm__polygon_is_degenerate(d->indices + first, n))
             return fm__fail(err, FM_ERR_DEGENERATE,
                             "fm_mesh_create: polygon %u has fewer than 3 distinct vertices",
@@ -119,8 +121,8 @@ static fm_result check_groups(const fm_mesh_desc *d, fm_error *err)
             if (gd->vertices[k] >= d->vertex_count)
                 return fm__fail(err, FM_ERR_INDEX_RANGE,
                                 "fm_mesh_create: group '%s' lists vertex %u, but the mesh has %u "
-                                "vertices", gd->name, (unsigned)gd->vertices[k],
-                                (unsigned)d->vertex_count);
+                                "vertices",
+                                gd->name, (unsigned)gd->vertices[k], (unsigned)d->vertex_count);
             if (gd->weights && !isfinite(gd->weights[k]))
                 return fm__fail(err, FM_ERR_NOT_FINITE,
                                 "fm_mesh_create: group '%s' weight %u is not finite", gd->name,
@@ -141,7 +143,8 @@ static fm_result check_groups(const fm_mesh_desc *d, fm_error *err)
         if (ld->vertex >= d->vertex_count)
             return fm__fail(err, FM_ERR_INDEX_RANGE,
                             "fm_mesh_create: landmark '%s' is vertex %u, but the mesh has %u "
-                            "vertices", ld->name, (unsigned)ld->vertex, (unsigned)d->vertex_count);
+                            "vertices",
+                            ld->name, (unsigned)ld->vertex, (unsigned)d->vertex_count);
     }
     return FM_OK;
 }
@@ -253,12 +256,13 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
     if (out_mesh)
         *out_mesh = NULL;
     if (!desc || !out_mesh)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_mesh_create: desc and out_mesh must not be NULL");
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "fm_mesh_create: desc and out_mesh must not be NULL");
     if (desc->struct_size != sizeof *desc)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_mesh_create: desc->struct_size is %u, expected %u (call "
-                        "fm_mesh_desc_default)", (unsigned)desc->struct_size,
-                        (unsigned)sizeof *desc);
+                        "fm_mesh_desc_default)",
+                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
     fm_result r = check_geometry(desc, err);
     if (r == FM_OK)
         r = check_groups(desc, err);
@@ -280,8 +284,8 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
     size_t oz = fm__layout_reserve(&l, padded, sizeof(float));
     size_t opf = fm__layout_reserve(&l, (size_t)desc->polygon_count + 1, sizeof(uint32_t));
     size_t oidx = fm__layout_reserve(&l, desc->index_count, sizeof(uint32_t));
-    size_t ouv = fm__layout_reserve(&l, desc->corner_uvs ? (size_t)desc->index_count * 2 : 0,
-                                    sizeof(float));
+    size_t ouv =
+        fm__layout_reserve(&l, desc->corner_uvs ? (size_t)desc->index_count * 2 : 0, sizeof(float));
     size_t ogroups = fm__layout_reserve(&l, desc->group_count, sizeof(fm__group));
     size_t olandmarks = fm__layout_reserve(&l, desc->landmark_count, sizeof(fm__landmark));
     size_t ostrings = fm__layout_reserve(&l, 0, 1);
@@ -332,12 +336,12 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
     r = FM_OK;
     for (uint32_t g = 0; g < desc->group_count && r == FM_OK; g++) {
         fm__group *grp = &m->groups[g];
-        grp->vertices = FM_CARVE(uint32_t, block,
-                                 fm__layout_reserve(&carve, desc->groups[g].count, sizeof(uint32_t)));
+        grp->vertices = FM_CARVE(
+            uint32_t, block, fm__layout_reserve(&carve, desc->groups[g].count, sizeof(uint32_t)));
         grp->weights = FM_CARVE(float, block,
                                 fm__layout_reserve(&carve, desc->groups[g].count, sizeof(float)));
-        grp->name = FM_CARVE(char, block,
-                             fm__layout_reserve(&carve, strlen(desc->groups[g].name) + 1, 1));
+        grp->name =
+            FM_CARVE(char, block, fm__layout_reserve(&carve, strlen(desc->groups[g].name) + 1, 1));
         r = copy_group(m, &desc->groups[g], scratch, err);
     }
     for (uint32_t k = 0; k < desc->landmark_count && r == FM_OK; k++) {

@@ -21,15 +21,15 @@ typedef struct fm__landmark {
 
 struct fm_mesh {
     fm_allocator allocator;
-    size_t block_size;        /* the single allocation holding this struct and its arrays */
+    size_t block_size; /* the single allocation holding this struct and its arrays */
     uint32_t vertex_count;
-    uint32_t padded_count;    /* vertex_count rounded up to FM_PAD_FLOATS */
-    float *x, *y, *z;         /* rest positions, structure of arrays, 64-byte aligned */
+    uint32_t padded_count; /* vertex_count rounded up to FM_PAD_FLOATS */
+    float *x, *y, *z;      /* rest positions, structure of arrays, 64-byte aligned */
     uint32_t polygon_count;
     uint32_t index_count;
-    uint32_t *polygon_first;  /* polygon_count + 1 offsets into indices */
+    uint32_t *polygon_first; /* polygon_count + 1 offsets into indices */
     uint32_t *indices;
-    float *corner_uvs;        /* 2 per corner, or NULL */
+    float *corner_uvs; /* 2 per corner, or NULL */
     uint32_t group_count;
     fm__group *groups;
     uint32_t landmark_count;

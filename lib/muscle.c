@@ -60,8 +60,8 @@ static fm_result fail_muscle(const checker *c, fm_result code, const char *fmt, 
         va_start(ap, fmt);
         vsnprintf(what, sizeof what, fmt, ap);
         va_end(ap);
-        return fm__fail(c->err, code, "fm_muscles_create: muscles[%u] '%s': %s",
-                        (unsigned)c->index, c->name ? c->name : "", what);
+        return fm__fail(c->err, code, "fm_muscles_create: muscles[%u] '%s': %s", (unsigned)c->index,
+                        c->name ? c->name : "", what);
     }
     return code;
 }
@@ -96,13 +96,25 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, chec
         return CHECK_FAIL(c, FM_ERR_INVALID_ARG, "side %d is not an fm_side", (int)d->side);
 
     fm_result r = FM_OK;
-    const struct { const char *name; const float *v; int n; } fields[] = {
-        {"origin", d->origin, 3}, {"target", d->target, 3}, {"radius", &d->radius, 1},
-        {"gain", d->gain, 3}, {"fall_start", &d->fall_start, 1}, {"fall_end", &d->fall_end, 1},
-        {"zone_degrees", &d->zone_degrees, 1}, {"pivot", d->pivot, 3}, {"axis", d->axis, 3},
-        {"angle_per_unit", &d->angle_per_unit, 1}, {"box_min", d->box_min, 3},
-        {"box_max", d->box_max, 3}, {"min_activation", &d->min_activation, 1},
-        {"max_activation", &d->max_activation, 1}, {"side_plane_x", &d->side_plane_x, 1}};
+    const struct {
+        const char *name;
+        const float *v;
+        int n;
+    } fields[] = {{"origin", d->origin, 3},
+                  {"target", d->target, 3},
+                  {"radius", &d->radius, 1},
+                  {"gain", d->gain, 3},
+                  {"fall_start", &d->fall_start, 1},
+                  {"fall_end", &d->fall_end, 1},
+                  {"zone_degrees", &d->zone_degrees, 1},
+                  {"pivot", d->pivot, 3},
+                  {"axis", d->axis, 3},
+                  {"angle_per_unit", &d->angle_per_unit, 1},
+                  {"box_min", d->box_min, 3},
+                  {"box_max", d->box_max, 3},
+                  {"min_activation", &d->min_activation, 1},
+                  {"max_activation", &d->max_activation, 1},
+                  {"side_plane_x", &d->side_plane_x, 1}};
     for (size_t f = 0; f < sizeof fields / sizeof fields[0] && r == FM_OK; f++)
         r = check_finite(c, fields[f].name, fields[f].v, fields[f].n);
     if (r != FM_OK)
@@ -116,14 +128,14 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, chec
     if (d->flags & FM_MUSCLE_HAS_BOX)
         for (int i = 0; i < 3; i++)
             if (d->box_min[i] > d->box_max[i])
-                return CHECK_FAIL(c, FM_ERR_RANGE, "box_min.%c %g is above box_max.%c %g",
-                                  "xyz"[i], (double)d->box_min[i], "xyz"[i],
-                                  (double)d->box_max[i]);
+                return CHECK_FAIL(c, FM_ERR_RANGE, "box_min.%c %g is above box_max.%c %g", "xyz"[i],
+                                  (double)d -> box_min[i], "xyz"[i], (double)d -> box_max[i]);
     if (d->kind == FM_MUSCLE_WATERS) {
         if (!(d->fall_start >= 0.0f && d->fall_end > d->fall_start))
-            return CHECK_FAIL(c, FM_ERR_RANGE,
-                              "fall_start and fall_end need 0 <= fall_start < fall_end (got %g, %g)",
-                              (double)d->fall_start, (double)d->fall_end);
+            return CHECK_FAIL(
+                c, FM_ERR_RANGE,
+                "fall_start and fall_end need 0 <= fall_start < fall_end (got %g, %g)",
+                (double)d->fall_start, (double)d->fall_end);
         if (!(d->zone_degrees > 0.0f && d->zone_degrees < 90.0f))
             return CHECK_FAIL(c, FM_ERR_RANGE, "zone_degrees must be in (0, 90) (got %g)",
                               (double)d->zone_degrees);
@@ -164,7 +176,8 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
     if (d->kind == FM_MUSCLE_WATERS) {
         for (int i = 0; i < 3; i++)
             m->dir[i] = d->origin[i] - d->target[i];
-        m->dir_length = sqrtf(m->dir[0] * m->dir[0] + m->dir[1] * m->dir[1] + m->dir[2] * m->dir[2]);
+        m->dir_length =
+            sqrtf(m->dir[0] * m->dir[0] + m->dir[1] * m->dir[1] + m->dir[2] * m->dir[2]);
         m->cos_zone = (float)cos((double)d->zone_degrees * 3.14159265358979323846 / 180.0);
     } else {
         for (int i = 0; i < 3; i++)
@@ -232,8 +245,7 @@ static double move_bound(const fm__muscle *m)
     double dir = sqrt((double)m->dir[0] * m->dir[0] + (double)m->dir[1] * m->dir[1] +
                       (double)m->dir[2] * m->dir[2]);
     switch (m->kind) {
-    case FM_MUSCLE_LINEAR: /* w <= 1 */
-        return dir * t;
+    case FM_MUSCLE_LINEAR: /* w <= 1 */ return dir * t;
     case FM_MUSCLE_PINCH: /* |Pd - P| < |Pd - Po| + R and 1 / (d + 1) <= 1 */
         return (dir + m->radius) * t;
     case FM_MUSCLE_SPHINCTER: {
@@ -254,8 +266,7 @@ static double move_bound(const fm__muscle *m)
         }
         return far * fmin(t * fabs(m->angle_per_unit), 2.0);
     }
-    default:
-        return 0.0;
+    default: return 0.0;
     }
 }
 
@@ -264,7 +275,8 @@ static double box_gap(const fm__muscle *a, const fm__muscle *b)
 {
     double d2 = 0.0;
     for (int i = 0; i < 3; i++) {
-        double gap = fmax((double)a->box_min[i] - b->box_max[i], (double)b->box_min[i] - a->box_max[i]);
+        double gap =
+            fmax((double)a->box_min[i] - b->box_max[i], (double)b->box_min[i] - a->box_max[i]);
         if (gap > 0.0)
             d2 += gap * gap;
     }
@@ -276,8 +288,8 @@ static double box_gap(const fm__muscle *a, const fm__muscle *b)
  * farther from j's box than the total movement S. So S is at most the sum of the bounds of the
  * earlier muscles within distance S of j's box; starting from the sum over all of them and
  * shrinking to that fixed point keeps every step an upper bound of S. */
-static float sequential_margin(const fm_mesh *mesh, const fm__muscle *muscles,
-                               const double *bounds, uint32_t j)
+static float sequential_margin(const fm_mesh *mesh, const fm__muscle *muscles, const double *bounds,
+                               uint32_t j)
 {
     double margin = 0.0;
     for (uint32_t i = 0; i < j; i++)
@@ -330,8 +342,8 @@ static fm_result check_prepared(const fm__muscle *m, double bound, const checker
  * margin is 0 in additive mode, where every muscle sees the rest pose. In sequential mode it is
  * how far the muscles before m can have moved a vertex, and the reach is widened by it, so that
  * every vertex that can be inside m's reach when m applies is visited. */
-static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *group,
-                     float margin, uint32_t v, float out[3])
+static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *group, float margin,
+                     uint32_t v, float out[3])
 {
     float x = mesh->x[v], y = mesh->y[v], z = mesh->z[v];
     out[0] = out[1] = out[2] = 0.0f;
@@ -414,8 +426,8 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
     if (desc->struct_size != sizeof *desc)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_muscles_create: desc->struct_size is %u, expected %u (call "
-                        "fm_muscles_desc_default)", (unsigned)desc->struct_size,
-                        (unsigned)sizeof *desc);
+                        "fm_muscles_desc_default)",
+                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
     if (desc->mode != FM_COMBINE_ADDITIVE && desc->mode != FM_COMBINE_SEQUENTIAL)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_muscles_create: mode %d is not an fm_combine_mode", (int)desc->mode);
@@ -543,17 +555,19 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
         fm__muscle *m = &layer->muscles[i];
         *m = proto[i];
         m->count = counts[i];
-        m->vertices = FM_CARVE(uint32_t, block, fm__layout_reserve(&carve, counts[i], sizeof(uint32_t)));
+        m->vertices =
+            FM_CARVE(uint32_t, block, fm__layout_reserve(&carve, counts[i], sizeof(uint32_t)));
         m->dx = FM_CARVE(float, block, fm__layout_reserve(&carve, counts[i], sizeof(float)));
         m->dy = FM_CARVE(float, block, fm__layout_reserve(&carve, counts[i], sizeof(float)));
         m->dz = FM_CARVE(float, block, fm__layout_reserve(&carve, counts[i], sizeof(float)));
-        m->name = FM_CARVE(char, block,
-                           fm__layout_reserve(&carve, strlen(desc->muscles[i].name) + 1, 1));
+        m->name =
+            FM_CARVE(char, block, fm__layout_reserve(&carve, strlen(desc->muscles[i].name) + 1, 1));
         strcpy(m->name, desc->muscles[i].name);
         m->desc.name = m->name;
         if (desc->muscles[i].weight_group) {
-            m->weight_group = FM_CARVE(
-                char, block, fm__layout_reserve(&carve, strlen(desc->muscles[i].weight_group) + 1, 1));
+            m->weight_group =
+                FM_CARVE(char, block,
+                         fm__layout_reserve(&carve, strlen(desc->muscles[i].weight_group) + 1, 1));
             strcpy(m->weight_group, desc->muscles[i].weight_group);
             m->desc.weight_group = m->weight_group;
         }
@@ -592,7 +606,10 @@ void fm_muscles_destroy(fm_muscles *muscles)
 
 uint32_t fm_muscles_count(const fm_muscles *muscles) { return muscles ? muscles->count : 0; }
 const fm_mesh *fm_muscles_mesh(const fm_muscles *muscles) { return muscles ? muscles->mesh : NULL; }
-int32_t fm_muscles_mode(const fm_muscles *muscles) { return muscles ? muscles->mode : FM_COMBINE_NONE; }
+int32_t fm_muscles_mode(const fm_muscles *muscles)
+{
+    return muscles ? muscles->mode : FM_COMBINE_NONE;
+}
 uint64_t fm_muscles_pair_count(const fm_muscles *muscles) { return muscles ? muscles->pairs : 0; }
 
 const char *fm_muscles_name(const fm_muscles *muscles, uint32_t muscle)

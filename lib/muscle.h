@@ -12,16 +12,16 @@
 typedef struct fm__muscle {
     int32_t kind;
     char *name;
-    char *weight_group;        /* rotation: the group's name, or NULL */
-    fm_muscle_desc desc;       /* as built: box filled in, axis normalised, names the copies */
+    char *weight_group;  /* rotation: the group's name, or NULL */
+    fm_muscle_desc desc; /* as built: box filled in, axis normalised, names the copies */
     float origin[3], target[3];
     float radius;
     float gain[3];
-    float dir[3];              /* linear: Pd - Po; Waters: head - tail */
-    float dir_length;          /* Waters: |head - tail| */
-    float cos_zone;            /* Waters: cos(zone) */
+    float dir[3];     /* linear: Pd - Po; Waters: head - tail */
+    float dir_length; /* Waters: |head - tail| */
+    float cos_zone;   /* Waters: cos(zone) */
     float fall_start, fall_end;
-    float pivot[3], axis[3];   /* rotation; axis has unit length */
+    float pivot[3], axis[3]; /* rotation; axis has unit length */
     float angle_per_unit;
     float box_min[3], box_max[3];
     float min_activation, max_activation;
@@ -39,8 +39,8 @@ struct fm_muscles {
     const fm_mesh *mesh;
     int32_t mode;
     uint32_t count;
-    fm__muscle *muscles;       /* definition order */
-    uint32_t *order;           /* evaluation order: by name (additive) or definition (sequential) */
+    fm__muscle *muscles; /* definition order */
+    uint32_t *order;     /* evaluation order: by name (additive) or definition (sequential) */
     uint64_t pairs;
 };
 

@@ -7,7 +7,7 @@
 
 typedef struct fm__name_ref {
     const char *name;
-    uint32_t index;   /* position in the caller's array */
+    uint32_t index; /* position in the caller's array */
 } fm__name_ref;
 
 /* Sorts refs by name (ties by index). Returns 1 and the two indices (*first < *second) of the

@@ -8,8 +8,8 @@
 
 #include "error.h"
 
-fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out,
-                             size_t *out_size, fm_error *err)
+fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out, size_t *out_size,
+                             fm_error *err)
 {
     *out = NULL;
     *out_size = 0;
@@ -261,7 +261,8 @@ void fm__text_describe(const fm__text *t, char *buf, size_t size)
     char shown[32];
     size_t k = 0;
     for (; k < len && k < 24; k++)
-        shown[k] = (unsigned char)start[k] < 0x20 || (unsigned char)start[k] > 0x7e ? '?' : start[k];
+        shown[k] =
+            (unsigned char)start[k] < 0x20 || (unsigned char)start[k] > 0x7e ? '?' : start[k];
     shown[k] = '\0';
     snprintf(buf, size, "\"%s%s\"", shown, len > 24 ? "..." : "");
 }

@@ -11,16 +11,16 @@ typedef struct fm__text {
     const char *data;
     size_t size;
     size_t pos;
-    size_t line_start;   /* offset of the current line's first byte */
-    uint32_t line;       /* 1-based */
-    const char *name;    /* the path, for messages */
+    size_t line_start; /* offset of the current line's first byte */
+    uint32_t line;     /* 1-based */
+    const char *name;  /* the path, for messages */
 } fm__text;
 
 /* Reads the whole file into a new NUL-terminated buffer of *out_size + 1 bytes (free it with
  * fm__free(a, buffer, *out_size + 1)). Returns FM_OK, FM_ERR_IO or FM_ERR_OUT_OF_MEMORY with err
  * filled in. */
-fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out,
-                             size_t *out_size, fm_error *err);
+fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out, size_t *out_size,
+                             fm_error *err);
 
 void fm__text_init(fm__text *t, const char *data, size_t size, const char *name);
 

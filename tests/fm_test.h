@@ -18,12 +18,12 @@ int fm_test_have_facedata(void);
 const char *fm_test_facedata(int slot, const char *relative);
 
 /* Skips the current test with a message saying which data is missing. */
-#define FM_REQUIRE_FACEDATA()                                                                     \
-    do {                                                                                          \
-        if (!fm_test_have_facedata()) {                                                           \
-            print_message("skipped: reference data not found at %s\n", FM_FACEDATA_DIR);          \
-            skip();                                                                               \
-        }                                                                                         \
+#define FM_REQUIRE_FACEDATA()                                                                      \
+    do {                                                                                           \
+        if (!fm_test_have_facedata()) {                                                            \
+            print_message("skipped: reference data not found at %s\n", FM_FACEDATA_DIR);           \
+            skip();                                                                                \
+        }                                                                                          \
     } while (0)
 
 /* An allocator that fails the n-th allocation (counting from 1; 0 never fails) and counts

@@ -6,8 +6,10 @@
 
 int main()
 {
-    if (fm_version_number() != FM_VERSION_NUMBER || std::strcmp(fm_version_string(), FM_VERSION_STRING) != 0) {
-        std::printf("version mismatch: header %s, library %s\n", FM_VERSION_STRING, fm_version_string());
+    if (fm_version_number() != FM_VERSION_NUMBER ||
+        std::strcmp(fm_version_string(), FM_VERSION_STRING) != 0) {
+        std::printf("version mismatch: header %s, library %s\n", FM_VERSION_STRING,
+                    fm_version_string());
         return 1;
     }
     const float positions[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};

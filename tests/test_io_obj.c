@@ -47,7 +47,7 @@ static void expect_error(const char *text, size_t size, fm_result code, uint32_t
                          uint32_t column, const char *message)
 {
     fm_error err;
-    fm_mesh *mesh = (fm_mesh *)(void *)&err;   /* must be reset to NULL */
+    fm_mesh *mesh = (fm_mesh *)(void *)&err; /* must be reset to NULL */
     fm_result r = parse_bytes(text, size, NULL, &mesh, &err);
     assert_int_equal(r, code);
     assert_null(mesh);
@@ -104,7 +104,7 @@ typedef struct membuf {
     size_t size;
     size_t cap;
     int calls;
-    int fail_at_call;   /* 0: never */
+    int fail_at_call; /* 0: never */
 } membuf;
 
 static int32_t membuf_write(void *user, const void *data, size_t size)
@@ -284,7 +284,7 @@ static void negative_indices_count_back_from_the_last_defined(void **state)
                           "f -1 -2 -3\n");
     const uint32_t idx[6] = {0, 1, 2, 4, 3, 2};
     assert_indices(m, idx, 6);
-    assert_int_equal(fm_mesh_has_uvs(m), 0);   /* the second face has no vt */
+    assert_int_equal(fm_mesh_has_uvs(m), 0); /* the second face has no vt */
     fm_mesh_destroy(m);
 
     m = parse_ok(TRIANGLE "f -3/-1 -2/-2 -1/-3\n");
@@ -454,7 +454,7 @@ static void text_is_read_only_up_to_size_without_terminator(void **state)
     (void)state;
     /* The bytes after `size` would be an error if they were read. */
     const char *text = "v 0 0 0\nv 1 0 0\nv 0 0 1\nf 1 2 3\nv 0 1 0.57\nf 4 2 3\nf 9 9 9\n";
-    size_t cut = (size_t)(strstr(text, "0.57") - text) + 3;   /* "...0.5" */
+    size_t cut = (size_t)(strstr(text, "0.57") - text) + 3; /* "...0.5" */
     fm_mesh *m = NULL;
     fm_error err;
     assert_int_equal(parse_bytes(text, cut, NULL, &m, &err), FM_OK);
@@ -463,7 +463,7 @@ static void text_is_read_only_up_to_size_without_terminator(void **state)
     assert_true(p[11] == 0.5f);
     assert_int_equal(fm_mesh_polygon_count(m), 1);
     fm_mesh_destroy(m);
-    cut = (size_t)(strstr(text, "f 9") - text) - 1;           /* up to "f 4 2 3" */
+    cut = (size_t)(strstr(text, "f 9") - text) - 1; /* up to "f 4 2 3" */
     assert_int_equal(parse_bytes(text, cut, NULL, &m, &err), FM_OK);
     assert_int_equal(fm_mesh_polygon_count(m), 2);
     fm_mesh_destroy(m);
@@ -479,7 +479,7 @@ static void the_mesh_lives_in_the_given_allocator_and_scratch_is_freed(void **st
     const char *text = TRIANGLE "g a b\nf 1/1 2/2 3/3\n";
     assert_int_equal(parse_bytes(text, strlen(text), &ta.hooks, &m, &err), FM_OK);
     assert_true(ta.calls > 1);
-    assert_int_equal(ta.live_blocks, 1);   /* the mesh is one block */
+    assert_int_equal(ta.live_blocks, 1); /* the mesh is one block */
     fm_mesh_destroy(m);
     assert_int_equal(ta.live_blocks, 0);
     assert_int_equal(ta.live_bytes, 0);
@@ -625,8 +625,9 @@ static void nan_and_inf_text_are_not_finite(void **state)
                      "t.obj:1:3: expected a finite number for the x of 'v', found \"nan\"");
     expect_error_str("v 0 -INF 0\n", FM_ERR_NOT_FINITE, 1, 5,
                      "t.obj:1:5: expected a finite number for the y of 'v', found \"-INF\"");
-    expect_error_str("v 0 0 0 NaN(1)\n", FM_ERR_NOT_FINITE, 1, 9,
-                     "t.obj:1:9: expected a finite number for the w or red of 'v', found \"NaN(1)\"");
+    expect_error_str(
+        "v 0 0 0 NaN(1)\n", FM_ERR_NOT_FINITE, 1, 9,
+        "t.obj:1:9: expected a finite number for the w or red of 'v', found \"NaN(1)\"");
 }
 
 static void nul_bytes_are_reported_not_read_as_an_end(void **state)
@@ -668,7 +669,7 @@ static void bad_arguments_are_rejected(void **state)
     assert_int_equal(fm_obj_load(FM_TEST_DATA_DIR "/obj_cube_groups.obj", &desc, &m, &err),
                      FM_ERR_INVALID_ARG);
     assert_int_equal(fm_obj_load(NULL, NULL, &m, &err), FM_ERR_INVALID_ARG);
-    fm_obj_read_desc_default(NULL);   /* no-op */
+    fm_obj_read_desc_default(NULL); /* no-op */
 }
 
 /* ---------------------------------------------------------------------------------------------
@@ -776,9 +777,7 @@ static void mutated_text_never_crashes_and_every_failure_explains_itself(void **
                     size++;
                 }
                 break;
-            case 4: /* truncate */
-                size = at;
-                break;
+            case 4: /* truncate */ size = at; break;
             default: /* delete a byte */
                 if (size) {
                     memmove(buf + at, buf + at + 1, size - at - 1);
@@ -830,7 +829,7 @@ static void check_every_allocation_failure(const char *text, const char *path)
         fm_obj_read_desc desc;
         fm_obj_read_desc_default(&desc);
         desc.allocator = &ta.hooks;
-        fm_mesh *m = (fm_mesh *)(void *)&ta;   /* must be reset to NULL */
+        fm_mesh *m = (fm_mesh *)(void *)&ta; /* must be reset to NULL */
         fm_error err;
         fm_result r = path ? fm_obj_load(path, &desc, &m, &err)
                            : fm_obj_parse(text, strlen(text), "t.obj", &desc, &m, &err);
@@ -909,7 +908,7 @@ static void load_of_a_missing_file_is_an_io_error(void **state)
 {
     (void)state;
     fm_error err;
-    fm_mesh *m = (fm_mesh *)(void *)&err;   /* must be reset to NULL */
+    fm_mesh *m = (fm_mesh *)(void *)&err; /* must be reset to NULL */
     const char *path = FM_TEST_DATA_DIR "/obj_no_such_file.obj";
     assert_int_equal(fm_obj_load(path, NULL, &m, &err), FM_ERR_IO);
     assert_null(m);
@@ -931,7 +930,8 @@ static void parse_errors_in_a_file_name_its_path(void **state)
     char expected[1024];
     snprintf(expected, sizeof expected,
              "%s:2:1: expected a keyword (v, vt, vn, f, o, g, s, usemtl, mtllib, l or p), found "
-             "\"bogus\"", path);
+             "\"bogus\"",
+             path);
     assert_string_equal(err.message, expected);
     remove(path);
 }
@@ -1028,7 +1028,7 @@ static void write_rejects_a_non_finite_position_before_writing_anything(void **s
     remove(path);
     assert_int_equal(fm_obj_save(m, posed, 12, path, &err), FM_ERR_NOT_FINITE);
     FILE *f = fopen(path, "rb");
-    assert_null(f);   /* not even created */
+    assert_null(f); /* not even created */
     fm_mesh_destroy(m);
 }
 
@@ -1137,7 +1137,7 @@ static void save_then_load_round_trips_the_cube(void **state)
     fm_mesh *again = NULL;
     assert_int_equal(fm_obj_load(path, NULL, &again, &err), FM_OK);
     assert_same_geometry(m, again);
-    assert_int_equal(fm_mesh_group_count(again), 0);   /* groups are not written */
+    assert_int_equal(fm_mesh_group_count(again), 0); /* groups are not written */
     fm_mesh_destroy(again);
     fm_mesh_destroy(m);
     remove(path);
@@ -1152,8 +1152,8 @@ static void mediapipe_face_loads_as_468_vertices_and_898_triangles(void **state)
     FM_REQUIRE_FACEDATA();
     fm_mesh *m = NULL;
     fm_error err;
-    fm_result r = fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL, &m,
-                              &err);
+    fm_result r =
+        fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL, &m, &err);
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
@@ -1181,8 +1181,9 @@ static void mediapipe_face_save_and_load_is_bit_exact(void **state)
     (void)state;
     FM_REQUIRE_FACEDATA();
     fm_mesh *m = NULL;
-    assert_int_equal(fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL,
-                                 &m, NULL), FM_OK);
+    assert_int_equal(
+        fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL, &m, NULL),
+        FM_OK);
     const char *path = FM_TEST_OUT_DIR "/obj_mediapipe_round_trip.obj";
     fm_error err;
     assert_int_equal(fm_obj_save(m, NULL, 0, path, &err), FM_OK);

@@ -50,8 +50,8 @@ static fm_muscles *load_geoface_muscles(const fm_mesh *mesh, int32_t mode)
 {
     fm_muscles *muscles = NULL;
     fm_error err;
-    fm_result r = fm_waters_load_muscles(mesh, fm_test_facedata(2, "waters/muscle.dat"), mode,
-                                         NULL, &muscles, &err);
+    fm_result r = fm_waters_load_muscles(mesh, fm_test_facedata(2, "waters/muscle.dat"), mode, NULL,
+                                         &muscles, &err);
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
@@ -154,8 +154,8 @@ static void geoface_face_alternates_triangles_and_their_mirror_images(void **sta
     const uint32_t *idx = fm_mesh_indices(mesh);
     for (uint32_t t = 0; t + 1 < fm_mesh_polygon_count(mesh); t += 2) {
         const uint32_t *orig = idx + 3 * t, *mirror = orig + 3;
-        const uint32_t pairs[3][2] = {{orig[1], mirror[0]}, {orig[0], mirror[1]},
-                                      {orig[2], mirror[2]}};
+        const uint32_t pairs[3][2] = {
+            {orig[1], mirror[0]}, {orig[0], mirror[1]}, {orig[2], mirror[2]}};
         for (int k = 0; k < 3; k++) {
             const float *o = p + 3 * pairs[k][0], *m = p + 3 * pairs[k][1];
             assert_true(o[0] == -m[0]);
@@ -177,19 +177,18 @@ static void small_face_welds_mirrored_centreline_and_numbers_by_first_use(void *
     (void)state;
     fm_mesh *mesh = NULL;
     fm_error err;
-    fm_result r = fm_waters_load_face(FM_TEST_DATA_DIR "/waters_small_faceline.dat",
-                                      FM_TEST_DATA_DIR "/waters_small_index.dat", NULL, &mesh,
-                                      &err);
+    fm_result r =
+        fm_waters_load_face(FM_TEST_DATA_DIR "/waters_small_faceline.dat",
+                            FM_TEST_DATA_DIR "/waters_small_index.dat", NULL, &mesh, &err);
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
     assert_int_equal(err.code, FM_OK);
     assert_string_equal(err.message, "");
-    static const float expect_xyz[8][3] = {{0, 0, 0},  {0, 1, 0},  {-1, 1, 0}, {1, 1, 0},
-                                           {-1, 0, 0}, {1, 0, 0},  {-2, 0, 0}, {2, 0, 0}};
+    static const float expect_xyz[8][3] = {{0, 0, 0},  {0, 1, 0}, {-1, 1, 0}, {1, 1, 0},
+                                           {-1, 0, 0}, {1, 0, 0}, {-2, 0, 0}, {2, 0, 0}};
     /* (1 2 3), its mirror, (1 3 4), its mirror, the marked triangle (4 3 5), its mirror. */
-    static const uint32_t expect_idx[18] = {0, 1, 2, 1, 0, 3, 0, 2, 4,
-                                            3, 0, 5, 4, 2, 6, 3, 5, 7};
+    static const uint32_t expect_idx[18] = {0, 1, 2, 1, 0, 3, 0, 2, 4, 3, 0, 5, 4, 2, 6, 3, 5, 7};
     assert_int_equal(fm_mesh_vertex_count(mesh), 8);
     assert_int_equal(fm_mesh_polygon_count(mesh), 6);
     float *p = positions_of(mesh);
@@ -331,8 +330,8 @@ static void geoface_single_muscles_match_golden_in_both_modes(void **state)
                  fm_muscles_name(seq, m));
         snprintf(cases[2 * m].label, sizeof cases[0].label, "sequential %02u %s", (unsigned)m,
                  fm_muscles_name(seq, m));
-        snprintf(cases[2 * m + 1].label, sizeof cases[0].label, "additive   %02u %s",
-                 (unsigned)m, fm_muscles_name(add, m));
+        snprintf(cases[2 * m + 1].label, sizeof cases[0].label, "additive   %02u %s", (unsigned)m,
+                 fm_muscles_name(add, m));
         measure(seq, act, rel, out, &cases[2 * m]);
         measure(add, act, rel, out, &cases[2 * m + 1]);
     }
@@ -401,7 +400,8 @@ static void geoface_face_stays_symmetric_under_symmetric_activations(void **stat
     float worst = 0.0f, moved = 0.0f;
     for (uint32_t v = 0; v < n; v++) {
         const float *p = out + 3 * v, *q = out + 3 * mirror[v];
-        worst = fmaxf(worst, fmaxf(fabsf(p[0] + q[0]), fmaxf(fabsf(p[1] - q[1]), fabsf(p[2] - q[2]))));
+        worst =
+            fmaxf(worst, fmaxf(fabsf(p[0] + q[0]), fmaxf(fabsf(p[1] - q[1]), fabsf(p[2] - q[2]))));
         moved = fmaxf(moved, fabsf(p[1] - rest[3 * v + 1]));
     }
     print_message("symmetric activations: mirror error %.3g, largest move %.3g\n", (double)worst,
@@ -436,7 +436,8 @@ static void geoface_expression_table_has_six_rows_of_eighteen(void **state)
         assert_int_equal(found, r);
     }
     static const float happiness[18] = {1.10f, 1.00f, 0.00f, 0.00f, 0.80f, 0.90f,
-                                        0.20f, 0.20f, 0.10f, 0.30f, 0, 0, 0, 0, 0, 0, 0, 0};
+                                        0.20f, 0.20f, 0.10f, 0.30f, 0,     0,
+                                        0,     0,     0,     0,     0,     0};
     const float *row = fm_activation_table_row(table, 0);
     assert_non_null(row);
     for (int k = 0; k < 18; k++)
@@ -501,18 +502,18 @@ static void expression_pairs_are_free_form_and_matched_by_order(void **state)
 
 typedef struct bad_file {
     const char *text;
-    size_t size;          /* 0: strlen(text) */
+    size_t size; /* 0: strlen(text) */
     fm_result code;
     uint32_t line, column;
-    const char *needle;   /* must appear in the message */
+    const char *needle; /* must appear in the message */
 } bad_file;
 
 static void check_error(const bad_file *b, const char *path, fm_result r, const fm_error *err)
 {
     if (r != b->code || err->line != b->line || err->column != b->column ||
         !strstr(err->message, b->needle))
-        print_message("input %s\n  got %d %u:%u \"%s\"\n  expected %d %u:%u with \"%s\"\n",
-                      b->text, (int)r, (unsigned)err->line, (unsigned)err->column, err->message,
+        print_message("input %s\n  got %d %u:%u \"%s\"\n  expected %d %u:%u with \"%s\"\n", b->text,
+                      (int)r, (unsigned)err->line, (unsigned)err->column, err->message,
                       (int)b->code, (unsigned)b->line, (unsigned)b->column, b->needle);
     assert_int_equal(r, b->code);
     assert_int_equal(err->code, b->code);
@@ -534,9 +535,11 @@ static void malformed_faceline_fails_with_code_and_position(void **state)
         {"3\n0 0 0\n-1 0 0\n", 0, FM_ERR_PARSE, 4, 1,
          "expected the x coordinate of vertex 3 (a number), found end of file"},
         {"2\n0 0 0 x\n-1 0 0\n", 0, FM_ERR_PARSE, 2, 7, "expected end of line, found \"x\""},
-        {"1\n0 0\n", 0, FM_ERR_PARSE, 2, 4, "the z coordinate of vertex 1 (a number), found end of line"},
+        {"1\n0 0\n", 0, FM_ERR_PARSE, 2, 4,
+         "the z coordinate of vertex 1 (a number), found end of line"},
         {"1\n0 0 0\n1 1 1\n", 0, FM_ERR_PARSE, 3, 1, "expected end of file after 1 vertices"},
-        {"abc\n", 0, FM_ERR_PARSE, 1, 1, "expected the vertex count (a whole number), found \"abc\""},
+        {"abc\n", 0, FM_ERR_PARSE, 1, 1,
+         "expected the vertex count (a whole number), found \"abc\""},
         {"-2\n", 0, FM_ERR_PARSE, 1, 1, "found \"-2\""},
         {"2 3\n", 0, FM_ERR_PARSE, 1, 3, "expected end of line"},
         {"0\n", 0, FM_ERR_NO_VERTICES, 1, 1, "at least 1"},
@@ -569,8 +572,10 @@ static void malformed_index_fails_with_code_and_position(void **state)
         {"1\n1 2 3 9\n", 0, FM_ERR_INDEX_RANGE, 2, 7, "from 1 to 6, found \"9\""},
         {"1\n1000 2 7 3\n", 0, FM_ERR_INDEX_RANGE, 2, 8, "found \"7\""},
         {"1\n1 2 -3 4\n", 0, FM_ERR_INDEX_RANGE, 2, 5, "found \"-3\""},
-        {"2\n1 2 3 4\n", 0, FM_ERR_PARSE, 3, 1, "expected index 1 of polygon 2 (a whole number), found end of file"},
-        {"1\n1 2 3\n", 0, FM_ERR_PARSE, 2, 6, "index 4 of polygon 1 (a whole number), found end of line"},
+        {"2\n1 2 3 4\n", 0, FM_ERR_PARSE, 3, 1,
+         "expected index 1 of polygon 2 (a whole number), found end of file"},
+        {"1\n1 2 3\n", 0, FM_ERR_PARSE, 2, 6,
+         "index 4 of polygon 1 (a whole number), found end of line"},
         {"1\n1 2 3 4 5\n", 0, FM_ERR_PARSE, 2, 9, "expected end of line, found \"5\""},
         {"1\n1 2.5 3 4\n", 0, FM_ERR_PARSE, 2, 3, "found \"2.5\""},
         {"1\n1 2 3 4\n1 2 3 4\n", 0, FM_ERR_PARSE, 3, 1, "end of file after 1 polygons"},
@@ -585,8 +590,8 @@ static void malformed_index_fails_with_code_and_position(void **state)
         const char *path = write_temp(0, "bad_index.dat", cases[i].text, size_of(&cases[i]));
         fm_mesh *mesh = NULL;
         fm_error err;
-        fm_result r = fm_waters_load_face(FM_TEST_DATA_DIR "/waters_small_faceline.dat", path,
-                                          NULL, &mesh, &err);
+        fm_result r = fm_waters_load_face(FM_TEST_DATA_DIR "/waters_small_faceline.dat", path, NULL,
+                                          &mesh, &err);
         assert_null(mesh);
         check_error(&cases[i], path, r, &err);
     }
@@ -634,8 +639,8 @@ static void malformed_muscles_fail_with_code_and_position(void **state)
         int sentinel;
         fm_muscles *muscles = (fm_muscles *)(void *)&sentinel;
         fm_error err;
-        fm_result r = fm_waters_load_muscles(grid, path, FM_COMBINE_SEQUENTIAL, NULL, &muscles,
-                                             &err);
+        fm_result r =
+            fm_waters_load_muscles(grid, path, FM_COMBINE_SEQUENTIAL, NULL, &muscles, &err);
         assert_null(muscles);
         check_error(&cases[i], path, r, &err);
     }
@@ -652,14 +657,17 @@ static void malformed_expressions_fail_with_code_and_position(void **state)
     (void)state;
     static const bad_table cases[] = {
         {{"1\nA\nx 1 y\n", 0, FM_ERR_PARSE, 4, 1,
-          "expected the value of y (value 2 of row 1, A) (a number), found end of file"}, 2},
+          "expected the value of y (value 2 of row 1, A) (a number), found end of file"},
+         2},
         {{"1\nA\nx inf\n", 0, FM_ERR_NOT_FINITE, 3, 3, "(a finite number), found \"inf\""}, 1},
         {{"1\nA\nx 1e40\n", 0, FM_ERR_NOT_FINITE, 3, 3, "found \"1e40\""}, 1},
         {{"1\nA\nx one\n", 0, FM_ERR_PARSE, 3, 3, "found \"one\""}, 1},
         {{"2\nA\nx 1\n\nA\nx 2\n", 0, FM_ERR_DUPLICATE_NAME, 5, 1,
-          "expected a row name not used before, found \"A\" (also the name of row 1)"}, 1},
+          "expected a row name not used before, found \"A\" (also the name of row 1)"},
+         1},
         {{"1\nA\nx 1 y 2\n", 0, FM_ERR_PARSE, 3, 5, "expected end of line, found \"y\""}, 1},
-        {{"2\nA\nx 1\n", 0, FM_ERR_PARSE, 4, 1, "expected the name of row 2, found end of file"}, 1},
+        {{"2\nA\nx 1\n", 0, FM_ERR_PARSE, 4, 1, "expected the name of row 2, found end of file"},
+         1},
         {{"1\nA\nx 1\nB\n", 0, FM_ERR_PARSE, 4, 1, "expected end of file after 1 rows"}, 1},
         {{"1\nA\n", 0, FM_ERR_PARSE, 3, 1, "the muscle name of value 1 of row 1 (A)"}, 1},
         {{"x\n", 0, FM_ERR_PARSE, 1, 1, "the row count (a whole number), found \"x\""}, 1},
@@ -726,11 +734,12 @@ static void loaders_reject_bad_arguments_and_missing_files(void **state)
     assert_non_null(strstr(err.message, missing));
     assert_int_equal(fm_waters_load_face(faceline, missing, NULL, &mesh, &err), FM_ERR_IO);
 
-    assert_int_equal(fm_waters_load_muscles(NULL, muscle, FM_COMBINE_ADDITIVE, NULL, &muscles,
-                                            &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(
+        fm_waters_load_muscles(NULL, muscle, FM_COMBINE_ADDITIVE, NULL, &muscles, &err),
+        FM_ERR_INVALID_ARG);
     assert_null(muscles);
-    assert_int_equal(fm_waters_load_muscles(grid, NULL, FM_COMBINE_ADDITIVE, NULL, &muscles,
-                                            &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_waters_load_muscles(grid, NULL, FM_COMBINE_ADDITIVE, NULL, &muscles, &err),
+                     FM_ERR_INVALID_ARG);
     assert_int_equal(fm_waters_load_muscles(grid, muscle, FM_COMBINE_ADDITIVE, NULL, NULL, &err),
                      FM_ERR_INVALID_ARG);
     muscles = (fm_muscles *)(void *)grid;
@@ -739,8 +748,9 @@ static void loaders_reject_bad_arguments_and_missing_files(void **state)
     assert_null(muscles);
     assert_int_equal(fm_waters_load_muscles(grid, muscle, 7, NULL, &muscles, &err),
                      FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_waters_load_muscles(grid, missing, FM_COMBINE_ADDITIVE, NULL, &muscles,
-                                            &err), FM_ERR_IO);
+    assert_int_equal(
+        fm_waters_load_muscles(grid, missing, FM_COMBINE_ADDITIVE, NULL, &muscles, &err),
+        FM_ERR_IO);
     assert_null(muscles);
 
     assert_int_equal(fm_waters_load_expressions(NULL, 1, NULL, &table, &err), FM_ERR_INVALID_ARG);
@@ -755,8 +765,8 @@ static void loaders_reject_bad_arguments_and_missing_files(void **state)
     assert_null(table);
 
     /* And the good files load, with err cleared. */
-    assert_int_equal(fm_waters_load_muscles(grid, muscle, FM_COMBINE_ADDITIVE, NULL, &muscles,
-                                            &err), FM_OK);
+    assert_int_equal(
+        fm_waters_load_muscles(grid, muscle, FM_COMBINE_ADDITIVE, NULL, &muscles, &err), FM_OK);
     assert_int_equal(err.code, FM_OK);
     assert_string_equal(err.message, "");
     assert_int_equal(fm_waters_load_expressions(table_path, 1, NULL, &table, NULL), FM_OK);
@@ -814,9 +824,9 @@ static fm_result load_face_with(const fm_allocator *a, void **out, void *ctx)
 static fm_result load_muscles_with(const fm_allocator *a, void **out, void *ctx)
 {
     fm_muscles *muscles = (fm_muscles *)*out;
-    fm_result r = fm_waters_load_muscles(((load_ctx *)ctx)->mesh,
-                                         fm_test_facedata(2, "waters/muscle.dat"),
-                                         FM_COMBINE_SEQUENTIAL, a, &muscles, NULL);
+    fm_result r =
+        fm_waters_load_muscles(((load_ctx *)ctx)->mesh, fm_test_facedata(2, "waters/muscle.dat"),
+                               FM_COMBINE_SEQUENTIAL, a, &muscles, NULL);
     *out = muscles;
     return r;
 }
@@ -925,8 +935,8 @@ static void loaders_survive_mutated_geoface_files(void **state)
             if (f < 2) {
                 fm_mesh *mesh = NULL;
                 r = fm_waters_load_face(f == 0 ? path : fm_test_facedata(0, names[0]),
-                                        f == 1 ? path : fm_test_facedata(1, names[1]),
-                                        &t.hooks, &mesh, &err);
+                                        f == 1 ? path : fm_test_facedata(1, names[1]), &t.hooks,
+                                        &mesh, &err);
                 object = mesh;
                 fm_mesh_destroy(mesh);
             } else if (f == 2) {

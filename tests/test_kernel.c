@@ -7,7 +7,7 @@
 
 #include "fm_test.h"
 
-#define GRID 24        /* 25 x 25 vertices, spaced 0.25: a 6 x 6 patch */
+#define GRID 24 /* 25 x 25 vertices, spaced 0.25: a 6 x 6 patch */
 #define VERTICES ((GRID + 1) * (GRID + 1))
 #define MUSCLES 6
 
@@ -294,9 +294,9 @@ static void range_evaluations_compose_to_the_full_frame(void **state)
         assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, full, 12), FM_OK);
         memset(parts, 0x7f, sizeof parts);
         for (size_t c = 0; c + 1 < sizeof cuts / sizeof cuts[0]; c++) {
-            assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, cuts[c], cuts[c + 1],
-                                                       parts, 12),
-                             FM_OK);
+            assert_int_equal(
+                fm_muscles_evaluate_range(layer, acts, MUSCLES, cuts[c], cuts[c + 1], parts, 12),
+                FM_OK);
             /* Nothing past the range was written yet. */
             if (cuts[c + 1] < VERTICES) {
                 uint32_t probe;

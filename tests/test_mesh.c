@@ -255,8 +255,8 @@ static void mesh_ngons_keep_their_first_and_size(void **state)
     (void)state;
     /* A regular-ish hexagon around vertex 0, then a triangle and a pentagon reusing its ring:
      * polygons start at 0, 6 and 9 and have 6, 3 and 5 corners. */
-    const float positions[8 * 3] = {0, 0, 0,  2, 0, 0,  1, 2, 0,  -1, 2, 0,
-                                    -2, 0, 0, -1, -2, 0, 1, -2, 0, 0, 0, 1};
+    const float positions[8 * 3] = {0,  0, 0, 2,  0,  0, 1, 2,  0, -1, 2, 0,
+                                    -2, 0, 0, -1, -2, 0, 1, -2, 0, 0,  0, 1};
     const uint32_t sizes[3] = {6, 3, 5};
     const uint32_t indices[14] = {1, 2, 3, 4, 5, 6, 0, 1, 7, 7, 2, 3, 4, 0};
     fm_mesh_desc d;
@@ -324,8 +324,8 @@ static void mesh_copies_caller_arrays(void **state)
 }
 
 /* Values chosen so that any conversion or reordering would show: a denormal, -0, the extremes. */
-static const float awkward[4 * 3] = {0.1f, -0.0f, 1e-40f, FLT_MAX, -FLT_MIN, 3.14159274f,
-                                     -1e30f, 7.5f, 16777215.0f, 1.0f / 3.0f, -2.0f, 0.0f};
+static const float awkward[4 * 3] = {0.1f,   -0.0f, 1e-40f,      FLT_MAX,     -FLT_MIN, 3.14159274f,
+                                     -1e30f, 7.5f,  16777215.0f, 1.0f / 3.0f, -2.0f,    0.0f};
 static const uint32_t awkward_indices[6] = {0, 1, 2, 0, 2, 3};
 
 static fm_mesh *awkward_mesh(const float *positions, uint32_t stride)
@@ -1088,7 +1088,7 @@ static void mesh_create_survives_every_allocation_failure(void **state)
         assert_int_equal(ta.live_blocks, 0);
         assert_int_equal(ta.live_bytes, 0);
     }
-    assert_true(n > 1);  /* at least one failure was injected */
+    assert_true(n > 1);   /* at least one failure was injected */
     assert_true(n < 100); /* and creation eventually succeeded */
 }
 

@@ -288,9 +288,9 @@ static void one_sided_muscle_moves_only_its_side(void **state)
     d.side = FM_SIDE_LEFT; /* x >= 0 */
     float out[9];
     evaluate_one(p, 3, &d, 1.0f, out);
-    assert_true(out[1] > 0.0f);                              /* left */
+    assert_true(out[1] > 0.0f);                             /* left */
     assert_memory_equal(out + 3, p + 3, 3 * sizeof(float)); /* right */
-    assert_true(out[7] == 2.0f);                             /* on the plane: included */
+    assert_true(out[7] == 2.0f);                            /* on the plane: included */
     d.side = FM_SIDE_RIGHT;
     evaluate_one(p, 3, &d, 1.0f, out);
     assert_memory_equal(out, p, 3 * sizeof(float));

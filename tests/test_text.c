@@ -224,9 +224,10 @@ static void text_float_accepts_decimal_forms(void **state)
 static void text_float_rejects_malformed_or_out_of_range(void **state)
 {
     (void)state;
-    const char *bad[] = {"1e", "e5", "--1", "1.2.3", "nan", "NaN", "inf", "-inf", "infinity",
-                         "0x10", "1e999", "-1e999", "3.5e38", ".", "+", "-", "+.", ".e1", "1e+",
-                         "1e-", "1,5", "1.5x", "1.5e3.0", "++1", "x", "1f", "1d", "1e5e5"};
+    const char *bad[] = {"1e",   "e5",       "--1",  "1.2.3", "nan",    "NaN",    "inf",
+                         "-inf", "infinity", "0x10", "1e999", "-1e999", "3.5e38", ".",
+                         "+",    "-",        "+.",   ".e1",   "1e+",    "1e-",    "1,5",
+                         "1.5x", "1.5e3.0",  "++1",  "x",     "1f",     "1d",     "1e5e5"};
     for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++)
         expect_float_rejected(bad[k]);
 
@@ -399,8 +400,19 @@ static void expect_round_trip(float v)
 static void text_format_then_parse_round_trips_edge_cases(void **state)
 {
     (void)state;
-    const float edges[] = {0.0f, -0.0f, 1.0f, -1.0f, 0.1f, FLT_MIN, -FLT_MIN, FLT_MAX, -FLT_MAX,
-                           FLT_EPSILON, 1.0f + FLT_EPSILON, 16777217.0f, 1.0f / 3.0f,
+    const float edges[] = {0.0f,
+                           -0.0f,
+                           1.0f,
+                           -1.0f,
+                           0.1f,
+                           FLT_MIN,
+                           -FLT_MIN,
+                           FLT_MAX,
+                           -FLT_MAX,
+                           FLT_EPSILON,
+                           1.0f + FLT_EPSILON,
+                           16777217.0f,
+                           1.0f / 3.0f,
                            float_of(0x00000001u),  /* the smallest denormal */
                            float_of(0x80000001u),  /* its negative */
                            float_of(0x007fffffu),  /* the largest denormal */
@@ -459,9 +471,9 @@ static int teardown_c_locale(void **state)
 static void text_numbers_ignore_a_comma_decimal_locale(void **state)
 {
     (void)state;
-    const char *candidates[] = {"de_DE.UTF-8", "de_DE.utf8", "de_DE", "fr_FR.UTF-8", "fr_FR.utf8",
-                                "fr_FR", "nl_NL.UTF-8", "es_ES.UTF-8", "it_IT.UTF-8",
-                                "ru_RU.UTF-8", "pt_BR.UTF-8", "de_AT.UTF-8"};
+    const char *candidates[] = {"de_DE.UTF-8", "de_DE.utf8",  "de_DE",       "fr_FR.UTF-8",
+                                "fr_FR.utf8",  "fr_FR",       "nl_NL.UTF-8", "es_ES.UTF-8",
+                                "it_IT.UTF-8", "ru_RU.UTF-8", "pt_BR.UTF-8", "de_AT.UTF-8"};
     const char *found = NULL;
     for (size_t k = 0; k < sizeof candidates / sizeof candidates[0] && !found; k++) {
         if (setlocale(LC_NUMERIC, candidates[k]) && strcmp(localeconv()->decimal_point, ",") == 0)
@@ -535,7 +547,8 @@ static void text_describe_replaces_unprintable_bytes(void **state)
 {
     (void)state;
     /* A control byte, DEL, and the two bytes of a UTF-8 e-acute. */
-    const char s[] = "a\x01" "b\x7f\xc3\xa9 z";
+    const char s[] = "a\x01"
+                     "b\x7f\xc3\xa9 z";
     expect_description(s, sizeof s - 1, 0, "\"a?b???\"");
     const char esc[] = "\x1b[31m";
     expect_description(esc, sizeof esc - 1, 0, "\"?[31m\"");

@@ -50,19 +50,19 @@ extern "C" {
 typedef int32_t fm_result;
 
 #define FM_OK 0
-#define FM_ERR_INVALID_ARG (-1)       /* NULL pointer, bad enum, bad count, bad name */
-#define FM_ERR_OUT_OF_MEMORY (-2)     /* the allocator returned NULL */
-#define FM_ERR_IO (-3)                /* a file could not be opened, read or written */
-#define FM_ERR_PARSE (-4)             /* a file's text is not of the expected form */
-#define FM_ERR_NO_VERTICES (-5)       /* a mesh with zero vertices */
-#define FM_ERR_INDEX_RANGE (-6)       /* a vertex index >= the vertex count */
-#define FM_ERR_DEGENERATE (-7)        /* a polygon with fewer than 3 distinct vertices */
-#define FM_ERR_NOT_FINITE (-8)        /* NaN or infinity in geometry, parameters or activations */
-#define FM_ERR_BAD_STRIDE (-9)        /* a byte stride under 12 or not a multiple of 4 */
-#define FM_ERR_NOT_FOUND (-10)        /* no item of that name */
-#define FM_ERR_DUPLICATE_NAME (-11)   /* two items of one kind share a name */
-#define FM_ERR_RANGE (-12)            /* a parameter outside its allowed range */
-#define FM_ERR_TOO_LARGE (-13)        /* a count or size beyond what the library supports */
+#define FM_ERR_INVALID_ARG (-1)     /* NULL pointer, bad enum, bad count, bad name */
+#define FM_ERR_OUT_OF_MEMORY (-2)   /* the allocator returned NULL */
+#define FM_ERR_IO (-3)              /* a file could not be opened, read or written */
+#define FM_ERR_PARSE (-4)           /* a file's text is not of the expected form */
+#define FM_ERR_NO_VERTICES (-5)     /* a mesh with zero vertices */
+#define FM_ERR_INDEX_RANGE (-6)     /* a vertex index >= the vertex count */
+#define FM_ERR_DEGENERATE (-7)      /* a polygon with fewer than 3 distinct vertices */
+#define FM_ERR_NOT_FINITE (-8)      /* NaN or infinity in geometry, parameters or activations */
+#define FM_ERR_BAD_STRIDE (-9)      /* a byte stride under 12 or not a multiple of 4 */
+#define FM_ERR_NOT_FOUND (-10)      /* no item of that name */
+#define FM_ERR_DUPLICATE_NAME (-11) /* two items of one kind share a name */
+#define FM_ERR_RANGE (-12)          /* a parameter outside its allowed range */
+#define FM_ERR_TOO_LARGE (-13)      /* a count or size beyond what the library supports */
 
 /* A short, static English description of a result code ("invalid argument"); never NULL. */
 FM_API const char *fm_result_string(fm_result result);
@@ -118,20 +118,20 @@ typedef struct fm_landmark_desc {
 } fm_landmark_desc;
 
 typedef struct fm_mesh_desc {
-    uint32_t struct_size;            /* sizeof(fm_mesh_desc) */
+    uint32_t struct_size; /* sizeof(fm_mesh_desc) */
     uint32_t vertex_count;
-    const float *positions;          /* x, y, z of vertex i at (char *)positions + i * stride */
-    uint32_t position_stride;        /* bytes; >= 12, multiple of 4 */
+    const float *positions;   /* x, y, z of vertex i at (char *)positions + i * stride */
+    uint32_t position_stride; /* bytes; >= 12, multiple of 4 */
     uint32_t polygon_count;
-    const uint32_t *polygon_sizes;   /* corners per polygon (>= 3); NULL: all triangles */
-    const uint32_t *indices;         /* the polygons' vertex indices, one polygon after another */
-    uint32_t index_count;            /* sum of polygon_sizes (3 * polygon_count for triangles) */
-    const float *corner_uvs;         /* optional: u, v per corner (index_count pairs) */
+    const uint32_t *polygon_sizes; /* corners per polygon (>= 3); NULL: all triangles */
+    const uint32_t *indices;       /* the polygons' vertex indices, one polygon after another */
+    uint32_t index_count;          /* sum of polygon_sizes (3 * polygon_count for triangles) */
+    const float *corner_uvs;       /* optional: u, v per corner (index_count pairs) */
     const fm_vertex_group_desc *groups;
     uint32_t group_count;
     const fm_landmark_desc *landmarks;
     uint32_t landmark_count;
-    const fm_allocator *allocator;   /* optional; copied */
+    const fm_allocator *allocator; /* optional; copied */
 } fm_mesh_desc;
 
 /* Fills *desc with an empty descriptor (struct_size set, everything else zero/NULL,
@@ -214,8 +214,8 @@ FM_API uint32_t fm_mesh_landmark_vertex(const fm_mesh *mesh, uint32_t landmark);
  * Vertices that no face uses are kept. */
 
 typedef struct fm_obj_read_desc {
-    uint32_t struct_size;            /* sizeof(fm_obj_read_desc) */
-    const fm_allocator *allocator;   /* optional; becomes the mesh's allocator */
+    uint32_t struct_size;          /* sizeof(fm_obj_read_desc) */
+    const fm_allocator *allocator; /* optional; becomes the mesh's allocator */
 } fm_obj_read_desc;
 
 FM_API void fm_obj_read_desc_default(fm_obj_read_desc *desc);
@@ -272,36 +272,36 @@ typedef enum fm_muscle_kind {
 } fm_muscle_kind;
 
 typedef enum fm_side {
-    FM_SIDE_BOTH = 0,   /* no restriction */
-    FM_SIDE_LEFT = 1,   /* only vertices with rest x >= side_plane_x (the subject's left) */
-    FM_SIDE_RIGHT = 2   /* only vertices with rest x <= side_plane_x */
+    FM_SIDE_BOTH = 0, /* no restriction */
+    FM_SIDE_LEFT = 1, /* only vertices with rest x >= side_plane_x (the subject's left) */
+    FM_SIDE_RIGHT = 2 /* only vertices with rest x <= side_plane_x */
 } fm_side;
 
-#define FM_MUSCLE_HAS_BOX 1u   /* box_min/box_max are given; else the box of the influence */
+#define FM_MUSCLE_HAS_BOX 1u /* box_min/box_max are given; else the box of the influence */
 
 typedef struct fm_muscle_desc {
-    uint32_t struct_size;      /* sizeof(fm_muscle_desc) */
-    int32_t kind;              /* fm_muscle_kind */
-    const char *name;          /* unique within the layer; copied */
-    uint32_t flags;            /* FM_MUSCLE_HAS_BOX */
-    float origin[3];           /* Po: point of force application (Waters: head; rotation: falloff
+    uint32_t struct_size;     /* sizeof(fm_muscle_desc) */
+    int32_t kind;             /* fm_muscle_kind */
+    const char *name;         /* unique within the layer; copied */
+    uint32_t flags;           /* FM_MUSCLE_HAS_BOX */
+    float origin[3];          /* Po: point of force application (Waters: head; rotation: falloff
                                   centre) */
-    float target[3];           /* Pd: point of attraction (Waters: tail) */
-    float radius;              /* R, > 0: linear, pinch, sphincter, rotation falloff */
-    float gain[3];             /* K per axis: sphincter */
-    float fall_start;          /* Waters: fall-off start distance from the tail, >= 0 */
-    float fall_end;            /* Waters: fall-off end, > fall_start */
-    float zone_degrees;        /* Waters: half angle of the zone of influence, in (0, 90) */
-    float pivot[3];            /* rotation: a point on the axis */
-    float axis[3];             /* rotation: axis direction (normalised when built) */
-    float angle_per_unit;      /* rotation: radians at activation 1 and weight 1 */
-    const char *weight_group;  /* rotation: vertex group giving per-vertex weights; NULL: falloff */
-    float box_min[3];          /* with FM_MUSCLE_HAS_BOX: only vertices whose rest position is */
-    float box_max[3];          /*   inside [box_min, box_max] (inclusive) may move */
-    float min_activation;      /* activations are clamped to [min, max]; default [0, 1] */
+    float target[3];          /* Pd: point of attraction (Waters: tail) */
+    float radius;             /* R, > 0: linear, pinch, sphincter, rotation falloff */
+    float gain[3];            /* K per axis: sphincter */
+    float fall_start;         /* Waters: fall-off start distance from the tail, >= 0 */
+    float fall_end;           /* Waters: fall-off end, > fall_start */
+    float zone_degrees;       /* Waters: half angle of the zone of influence, in (0, 90) */
+    float pivot[3];           /* rotation: a point on the axis */
+    float axis[3];            /* rotation: axis direction (normalised when built) */
+    float angle_per_unit;     /* rotation: radians at activation 1 and weight 1 */
+    const char *weight_group; /* rotation: vertex group giving per-vertex weights; NULL: falloff */
+    float box_min[3];         /* with FM_MUSCLE_HAS_BOX: only vertices whose rest position is */
+    float box_max[3];         /*   inside [box_min, box_max] (inclusive) may move */
+    float min_activation;     /* activations are clamped to [min, max]; default [0, 1] */
     float max_activation;
-    int32_t side;              /* fm_side */
-    float side_plane_x;        /* the plane x = side_plane_x splits left from right */
+    int32_t side;       /* fm_side */
+    float side_plane_x; /* the plane x = side_plane_x splits left from right */
 } fm_muscle_desc;
 
 /* Fills *desc with defaults for the kind: struct_size set, activation range [0, 1], radius 1,
@@ -321,8 +321,8 @@ typedef enum fm_combine_mode {
 } fm_combine_mode;
 
 typedef struct fm_muscles_desc {
-    uint32_t struct_size;          /* sizeof(fm_muscles_desc) */
-    int32_t mode;                  /* fm_combine_mode; default FM_COMBINE_ADDITIVE */
+    uint32_t struct_size; /* sizeof(fm_muscles_desc) */
+    int32_t mode;         /* fm_combine_mode; default FM_COMBINE_ADDITIVE */
     const fm_muscle_desc *muscles;
     uint32_t muscle_count;
     const fm_allocator *allocator; /* optional; copied */
@@ -382,8 +382,8 @@ FM_API fm_result fm_muscles_evaluate(const fm_muscles *muscles, const float *act
  * Evaluating disjoint ranges that cover the mesh gives exactly fm_muscles_evaluate's result.
  * Errors as above, plus FM_ERR_INDEX_RANGE (begin > end or end > vertex count). */
 FM_API fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const float *activations,
-                                           uint32_t activation_count, uint32_t begin,
-                                           uint32_t end, float *out, uint32_t stride);
+                                           uint32_t activation_count, uint32_t begin, uint32_t end,
+                                           float *out, uint32_t stride);
 
 /* ---------------------------------------------------------------------------------------------
  * Waters' geoface data (Parke & Waters 1994). */

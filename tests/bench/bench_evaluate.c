@@ -50,8 +50,8 @@ typedef struct result_row {
     uint32_t stride;
     double frame_median_ns, frame_min_ns;
     double rest_median_ns, rest_min_ns;
-    double checksum;  /* sum of every output coordinate of the last frame */
-    double max_move;  /* largest distance a vertex moved from rest in that frame */
+    double checksum; /* sum of every output coordinate of the last frame */
+    double max_move; /* largest distance a vertex moved from rest in that frame */
     /* The layer's own counts: a sequential layer visits more vertices than an additive one,
      * since a muscle must also reach the vertices that earlier muscles can push toward it. */
     uint64_t pairs_active, pairs_all;
@@ -169,7 +169,7 @@ static void count_active(bench_case *c, const fm_muscles *layer, const float *ac
  * rest: the rest pose, packed xyz, for the distance moved. Returns 0, or 1 after printing
  * an error. */
 static int measure(const fm_muscles *layer, const float *activations, const float *zeros,
-                         const float *rest, uint32_t stride, const options *opt, result_row *row)
+                   const float *rest, uint32_t stride, const options *opt, result_row *row)
 {
     uint32_t n = fm_muscles_count(layer);
     uint32_t vertices = fm_mesh_vertex_count(fm_muscles_mesh(layer));
@@ -342,10 +342,7 @@ cleanup:
 /* ---- the synthetic face ------------------------------------------------------------------- */
 
 /* A gentle dome, bulging towards the viewer (+Z), so that every muscle sees a curved surface. */
-static float surface_z(float x, float y)
-{
-    return -0.0015f * (x * x + y * y);
-}
+static float surface_z(float x, float y) { return -0.0015f * (x * x + y * y); }
 
 /* Rest position of grid vertex (i, j), centred on the origin. */
 static void grid_point(float i, float j, float p[3])
@@ -414,14 +411,16 @@ static void synthetic_muscle(uint32_t k, char *name, size_t name_size, fm_muscle
 
     fm_muscle_kind kind;
     switch (k % 16u) {
-    case 3: case 7: case 11: kind = FM_MUSCLE_SPHINCTER; break;
+    case 3:
+    case 7:
+    case 11: kind = FM_MUSCLE_SPHINCTER; break;
     case 13: kind = FM_MUSCLE_WATERS; break;
     case 15: kind = FM_MUSCLE_ROTATION; break;
     default: kind = FM_MUSCLE_LINEAR; break;
     }
     fm_muscle_desc_default(d, kind);
-    static const char *const kind_names[] = {"", "linear", "pinch", "sphincter", "waters",
-                                             "rotation"};
+    static const char *const kind_names[] = {"",          "linear", "pinch",
+                                             "sphincter", "waters", "rotation"};
     snprintf(name, name_size, "%s_%02u", kind_names[kind], (unsigned)k);
     d->name = name;
     for (int i = 0; i < 3; i++)
@@ -457,8 +456,7 @@ static void synthetic_muscle(uint32_t k, char *name, size_t name_size, fm_muscle
         d->axis[1] = d->axis[2] = 0.0f;
         d->angle_per_unit = 0.15f;
         break;
-    default:
-        break;
+    default: break;
     }
     *activation = 0.25f + 0.75f * (float)((k * 11u) % 64u) / 63.0f; /* in [0.25, 1] */
 }
@@ -510,8 +508,8 @@ static int bench_synthetic(const options *opt, bench_case *c)
             goto cleanup;
         }
         for (int s = 0; s < 2; s++) {
-            if (measure(layer, activations, zeros, rest, strides[s], opt,
-                        &c->rows[c->row_count]) != 0)
+            if (measure(layer, activations, zeros, rest, strides[s], opt, &c->rows[c->row_count]) !=
+                0)
                 goto cleanup;
             keep_counts(c, &c->rows[c->row_count++]);
         }
@@ -529,10 +527,7 @@ cleanup:
 
 /* ---- output ------------------------------------------------------------------------------- */
 
-static double per_pair(double ns, uint64_t pairs)
-{
-    return pairs > 0 ? ns / (double)pairs : NAN;
-}
+static double per_pair(double ns, uint64_t pairs) { return pairs > 0 ? ns / (double)pairs : NAN; }
 
 static void print_table(const bench_case *cases, int count, const options *opt, double overhead)
 {
@@ -552,18 +547,16 @@ static void print_table(const bench_case *cases, int count, const options *opt, 
         }
         printf("%s (%s): %u vertices, %u muscles, %u active\n", c->name, c->what,
                (unsigned)c->vertices, (unsigned)c->muscles, (unsigned)c->active);
-        printf("  %-10s %6s %9s %12s %10s %10s %10s %8s %8s %9s %16s\n", "mode", "stride",
-               "pairs", "frame us", "(min)", "rest us", "(min)", "ns/pair", "net", "max move",
-               "checksum");
+        printf("  %-10s %6s %9s %12s %10s %10s %10s %8s %8s %9s %16s\n", "mode", "stride", "pairs",
+               "frame us", "(min)", "rest us", "(min)", "ns/pair", "net", "max move", "checksum");
         for (uint32_t k = 0; k < c->row_count; k++) {
             const result_row *r = &c->rows[k];
             printf("  %-10s %6u %9llu %12.3f %10.3f %10.3f %10.3f %8.2f %8.2f %9.4f %16.6f\n",
                    r->mode, (unsigned)r->stride, (unsigned long long)r->pairs_active,
-                   r->frame_median_ns / 1e3, r->frame_min_ns / 1e3,
-                   r->rest_median_ns / 1e3, r->rest_min_ns / 1e3,
-                   per_pair(r->frame_median_ns, r->pairs_active),
-                   per_pair(r->frame_median_ns - r->rest_median_ns, r->pairs_active),
-                   r->max_move, r->checksum);
+                   r->frame_median_ns / 1e3, r->frame_min_ns / 1e3, r->rest_median_ns / 1e3,
+                   r->rest_min_ns / 1e3, per_pair(r->frame_median_ns, r->pairs_active),
+                   per_pair(r->frame_median_ns - r->rest_median_ns, r->pairs_active), r->max_move,
+                   r->checksum);
         }
         printf("  pairs: (muscle, vertex) pairs of the active muscles, which a frame visits\n");
     }
@@ -620,9 +613,9 @@ static void print_json(const bench_case *cases, int count, const options *opt, d
             const result_row *r = &c->rows[k];
             printf("%s{\"mode\":\"%s\",\"stride\":%u,\"pairs_active\":%llu,\"pairs_all\":%llu,"
                    "\"pairs_per_muscle_min\":%u,\"pairs_per_muscle_max\":%u,",
-                   k ? "," : "", r->mode, (unsigned)r->stride,
-                   (unsigned long long)r->pairs_active, (unsigned long long)r->pairs_all,
-                   (unsigned)r->reach_min, (unsigned)r->reach_max);
+                   k ? "," : "", r->mode, (unsigned)r->stride, (unsigned long long)r->pairs_active,
+                   (unsigned long long)r->pairs_all, (unsigned)r->reach_min,
+                   (unsigned)r->reach_max);
             json_number("frame_ns_median", r->frame_median_ns, ",");
             json_number("frame_ns_min", r->frame_min_ns, ",");
             json_number("rest_ns_median", r->rest_median_ns, ",");

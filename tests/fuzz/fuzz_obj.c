@@ -43,7 +43,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fm_obj_parse(out.data, out.size, "again.obj", NULL, &again, &err) != FM_OK)
         abort();
     uint32_t n = fm_mesh_vertex_count(mesh);
-    if (fm_mesh_vertex_count(again) != n || fm_mesh_index_count(again) != fm_mesh_index_count(mesh) ||
+    if (fm_mesh_vertex_count(again) != n ||
+        fm_mesh_index_count(again) != fm_mesh_index_count(mesh) ||
         memcmp(fm_mesh_indices(again), fm_mesh_indices(mesh),
                sizeof(uint32_t) * fm_mesh_index_count(mesh)) != 0)
         abort();
