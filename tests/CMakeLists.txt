@@ -5,8 +5,8 @@ if(NOT CMOCKA_INCLUDE_DIR OR NOT CMOCKA_LIBRARY)
 endif()
 
 # Reference face data lives beside the project, never inside it; tests skip when it is absent.
-get_filename_component(FM_FACEDATA_DIR "${PROJECT_SOURCE_DIR}/../shared/facedata" ABSOLUTE)
-set(FM_FACEDATA_DIR "${FM_FACEDATA_DIR}" CACHE PATH "Folder of the reference face data")
+get_filename_component(fm_facedata_default "${PROJECT_SOURCE_DIR}/../shared/facedata" ABSOLUTE)
+set(FM_FACEDATA_DIR "${fm_facedata_default}" CACHE PATH "Folder of the reference face data")
 
 # One cmocka suite per library module, each run by ctest. Linked statically, so that suites can
 # also reach the library's private helpers.
