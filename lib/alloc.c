@@ -10,12 +10,14 @@ static void *default_alloc(void *user, size_t size, size_t alignment)
     (void)user;
     if (size > SIZE_MAX - alignment - sizeof(void *))
         return NULL;
+    /* cppcheck-suppress pointerSize ; room for the block, the padding and one pointer */
     unsigned char *raw = malloc(size + alignment + sizeof(void *));
     if (!raw)
         return NULL;
     uintptr_t start = (uintptr_t)(raw + sizeof(void *));
     uintptr_t aligned = (start + alignment - 1) & ~(uintptr_t)(alignment - 1);
     memcpy((void *)(aligned - sizeof(void *)), &raw, sizeof raw);
+    /* cppcheck-suppress memleak ; raw is kept just before the block, default_free takes it */
     return (void *)aligned;
 }
 

@@ -660,7 +660,7 @@ static fm_result parse_group(obj_parser *p, fm__text *line)
         size_t n = fm__text_token(line, &name);
         if (n == 0)
             return FM_OK;
-        uint32_t id;
+        uint32_t id = 0;
         fm_result r = find_or_add_group(p, &at, name, n, &id);
         if (r != FM_OK)
             return r;

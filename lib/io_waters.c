@@ -251,7 +251,7 @@ static fm_result parse_faceline(fm__text *t, const fm_allocator *a, half_face *h
 
 static fm_result parse_index(fm__text *t, const fm_allocator *a, half_face *h, fm_error *err)
 {
-    uint32_t count;
+    uint32_t count = 0;
     /* Each line becomes up to 4 triangles of 3 indices once mirrored. */
     fm_result r =
         read_count(t, err, "the polygon count", 1, FM_ERR_NO_VERTICES, UINT32_MAX / 12, &count);
@@ -522,7 +522,7 @@ fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t 
         return r;
     fm__text t;
     fm__text_init(&t, text, size, path);
-    uint32_t count;
+    uint32_t count = 0;
     r = read_count(&t, err, "the muscle count", 0, FM_ERR_PARSE, UINT32_MAX, &count);
     if (r != FM_OK)
         goto cleanup;
@@ -649,7 +649,7 @@ fm_result fm_waters_load_expressions(const char *path, uint32_t width,
         return r;
     fm__text t;
     fm__text_init(&t, text, size, path);
-    uint32_t count;
+    uint32_t count = 0;
     r = read_count(&t, err, "the row count", 0, FM_ERR_PARSE, UINT32_MAX, &count);
     if (r != FM_OK)
         goto cleanup;
