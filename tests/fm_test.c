@@ -2,6 +2,7 @@
 
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 
 int fm_test_have_facedata(void)
 {
@@ -116,4 +117,18 @@ fm_muscles *fm_test_layer(const fm_mesh *mesh, const fm_muscle_desc *muscles, ui
         print_message("fm_muscles_create: %s\n", err.message);
     assert_int_equal(r, FM_OK);
     return layer;
+}
+
+uint32_t fm_test_bits(float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, sizeof u);
+    return u;
+}
+
+float fm_test_float(uint32_t bits)
+{
+    float f;
+    memcpy(&f, &bits, sizeof f);
+    return f;
 }

@@ -42,6 +42,10 @@ void fm_test_alloc_init(fm_test_alloc *t, long fail_at);
  * apart, centred on the origin, 2 n n triangles. */
 fm_mesh *fm_test_grid(uint32_t n, float step);
 
+/* The bits of a float, and the float of given bits. */
+uint32_t fm_test_bits(float f);
+float fm_test_float(uint32_t bits);
+
 /* A mesh of n loose points (no polygons): the formulas act on vertices, not on faces.
  * Fails the test if the mesh cannot be made. */
 fm_mesh *fm_test_points(const float *xyz, uint32_t n);

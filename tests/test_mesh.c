@@ -12,20 +12,6 @@
 /* A non-NULL value to preload *out_mesh with, so that a failed create visibly clears it. */
 static fm_mesh sentinel_mesh;
 
-static uint32_t bits_of(float f)
-{
-    uint32_t u;
-    memcpy(&u, &f, sizeof u);
-    return u;
-}
-
-static float float_of(uint32_t u)
-{
-    float f;
-    memcpy(&f, &u, sizeof f);
-    return f;
-}
-
 static fm_mesh *create_ok(const fm_mesh_desc *desc)
 {
     fm_error err;
@@ -353,7 +339,7 @@ static void check_positions_at_stride(const fm_mesh *mesh, const float *want, ui
         for (int c = 0; c < 3; c++) {
             float got;
             memcpy(&got, buf + (size_t)i * stride + 4 * (size_t)c, sizeof got);
-            assert_int_equal(bits_of(got), bits_of(want[3 * i + (uint32_t)c]));
+            assert_int_equal(fm_test_bits(got), fm_test_bits(want[3 * i + (uint32_t)c]));
         }
         assert_untouched(buf, (size_t)i * stride + 12, (size_t)(i + 1) * stride);
     }
@@ -1212,7 +1198,7 @@ static void mesh_round_trips_random_positions(void **state)
             s ^= s << 13;
             s ^= s >> 17;
             s ^= s << 5;
-            v = float_of(s);
+            v = fm_test_float(s);
         } while (!isfinite(v));
         pos[i] = v;
     }

@@ -12,20 +12,6 @@
 #include "error.h"
 #include "text.h"
 
-static uint32_t bits_of(float f)
-{
-    uint32_t u;
-    memcpy(&u, &f, sizeof u);
-    return u;
-}
-
-static float float_of(uint32_t u)
-{
-    float f;
-    memcpy(&f, &u, sizeof f);
-    return f;
-}
-
 /* A heap copy of the first n bytes of s with nothing after them, so that AddressSanitizer
  * reports any read past the cursor's size. Free with free(). */
 static char *exact_copy(const char *s, size_t n)
@@ -181,7 +167,7 @@ static void expect_float(const char *s, float want, size_t consumed)
     if (!ok)
         print_message("\"%s\" was rejected\n", s);
     assert_int_equal(ok, 1);
-    assert_int_equal(bits_of(got), bits_of(want));
+    assert_int_equal(fm_test_bits(got), fm_test_bits(want));
     assert_int_equal(t.pos, consumed);
 }
 
@@ -388,11 +374,11 @@ static void expect_round_trip(float v)
     fm__text_init(&t, exact, (size_t)n, NULL);
     float back = 12345.0f;
     int ok = fm__text_float(&t, &back);
-    if (!ok || bits_of(back) != bits_of(v))
+    if (!ok || fm_test_bits(back) != fm_test_bits(v))
         print_message("0x%08x formatted as \"%s\" read back as 0x%08x (ok %d)\n",
-                      (unsigned)bits_of(v), buf, (unsigned)bits_of(back), ok);
+                      (unsigned)fm_test_bits(v), buf, (unsigned)fm_test_bits(back), ok);
     assert_int_equal(ok, 1);
-    assert_int_equal(bits_of(back), bits_of(v));
+    assert_int_equal(fm_test_bits(back), fm_test_bits(v));
     assert_true(fm__text_at_end(&t));
     free(exact);
 }
@@ -413,12 +399,12 @@ static void text_format_then_parse_round_trips_edge_cases(void **state)
                            1.0f + FLT_EPSILON,
                            16777217.0f,
                            1.0f / 3.0f,
-                           float_of(0x00000001u),  /* the smallest denormal */
-                           float_of(0x80000001u),  /* its negative */
-                           float_of(0x007fffffu),  /* the largest denormal */
-                           float_of(0x00400000u),  /* a denormal of one bit */
-                           float_of(0x7f7ffffeu),  /* just below FLT_MAX */
-                           float_of(0x3f7fffffu)}; /* just below 1 */
+                           fm_test_float(0x00000001u),  /* the smallest denormal */
+                           fm_test_float(0x80000001u),  /* its negative */
+                           fm_test_float(0x007fffffu),  /* the largest denormal */
+                           fm_test_float(0x00400000u),  /* a denormal of one bit */
+                           fm_test_float(0x7f7ffffeu),  /* just below FLT_MAX */
+                           fm_test_float(0x3f7fffffu)}; /* just below 1 */
     for (size_t k = 0; k < sizeof edges / sizeof edges[0]; k++)
         expect_round_trip(edges[k]);
     /* -0 survives with its sign bit. */
@@ -446,7 +432,7 @@ static void text_format_then_parse_round_trips_random_bit_patterns(void **state)
     uint32_t s = 0x12345678u;
     int tested = 0;
     for (int k = 0; k < 5000; k++) {
-        float v = float_of(next_random(&s));
+        float v = fm_test_float(next_random(&s));
         if (!isfinite(v))
             continue;
         expect_round_trip(v);
@@ -505,7 +491,7 @@ static void text_numbers_ignore_a_comma_decimal_locale(void **state)
     expect_formatted(-1e-10f, "-1.00000001e-10");
     uint32_t s = 0xdeadbeefu;
     for (int k = 0; k < 500; k++) {
-        float v = float_of(next_random(&s));
+        float v = fm_test_float(next_random(&s));
         if (isfinite(v))
             expect_round_trip(v);
     }
