@@ -2,10 +2,13 @@
  * range form, strides, concurrency and argument checks. */
 #include <math.h>
 #include <pthread.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fm_test.h"
+#include "formula.h"
+#include "muscle.h"
 
 #define GRID 24 /* 25 x 25 vertices, spaced 0.25: a 6 x 6 patch */
 #define VERTICES ((GRID + 1) * (GRID + 1))
@@ -281,6 +284,112 @@ static void sequential_reach_allows_for_float_rounding_of_earlier_moves(void **s
     fm_mesh_destroy(mesh);
 }
 
+/* A small deterministic generator, so each run tests the same rigs. */
+static float uniform(uint32_t *seed, float lo, float hi)
+{
+    *seed = *seed * 1664525u + 1013904223u;
+    return lo + (hi - lo) * (float)(*seed >> 8) / 16777216.0f;
+}
+
+static void random_muscle(uint32_t *seed, fm_muscle_desc *d, char *name, int index)
+{
+    static const fm_muscle_kind kinds[] = {FM_MUSCLE_LINEAR, FM_MUSCLE_PINCH, FM_MUSCLE_SPHINCTER,
+                                           FM_MUSCLE_WATERS, FM_MUSCLE_ROTATION};
+    fm_muscle_kind kind = kinds[(*seed >> 16) % 5];
+    fm_muscle_desc_default(d, kind);
+    snprintf(name, 16, "m%02d", index);
+    d->name = name;
+    for (int i = 0; i < 3; i++) {
+        d->origin[i] = uniform(seed, -2.5f, 2.5f);
+        d->target[i] = d->origin[i] + uniform(seed, -1.0f, 1.0f);
+        d->gain[i] = uniform(seed, -1.0f, 1.0f);
+        d->pivot[i] = uniform(seed, -2.0f, 2.0f);
+        d->axis[i] = uniform(seed, -1.0f, 1.0f);
+    }
+    d->origin[2] = uniform(seed, -0.5f, 0.5f);
+    d->radius = uniform(seed, 0.5f, 2.5f);
+    d->fall_start = uniform(seed, 0.0f, 1.0f);
+    d->fall_end = d->fall_start + uniform(seed, 0.5f, 3.0f);
+    d->zone_degrees = uniform(seed, 20.0f, 80.0f);
+    d->angle_per_unit = uniform(seed, -0.6f, 0.6f);
+    d->min_activation = -2.0f;
+    d->max_activation = 2.0f;
+    d->side = (int32_t)((*seed >> 20) % 3);
+    if ((*seed >> 12) % 4 == 0) { /* sometimes a box tighter than the reach */
+        d->flags = FM_MUSCLE_HAS_BOX;
+        for (int i = 0; i < 3; i++) {
+            d->box_min[i] = d->origin[i] - uniform(seed, 0.2f, 1.5f);
+            d->box_max[i] = d->origin[i] + uniform(seed, 0.2f, 1.5f);
+        }
+    }
+}
+
+/* The sequential model applied literally: every muscle, in order, tested on every vertex at
+ * its current position. The library must give the same frame while visiting only its lists. */
+static void sequential_reference(const fm_muscles *layer, const float *activation, float *out)
+{
+    const fm_mesh *mesh = layer->mesh;
+    fm_mesh_get_positions(mesh, out, 12);
+    for (uint32_t i = 0; i < layer->count; i++) {
+        const fm__muscle *m = &layer->muscles[i];
+        float t = fminf(fmaxf(activation[i], m->min_activation), m->max_activation);
+        if (t == 0.0f)
+            continue;
+        for (uint32_t v = 0; v < mesh->vertex_count; v++) {
+            float *o = out + 3 * v, x = mesh->x[v];
+            if ((m->desc.side == FM_SIDE_LEFT && !(x >= m->desc.side_plane_x)) ||
+                (m->desc.side == FM_SIDE_RIGHT && !(x <= m->desc.side_plane_x)))
+                continue;
+            int inside = 1;
+            for (int c = 0; c < 3; c++)
+                inside &= o[c] >= m->box_min[c] && o[c] <= m->box_max[c];
+            if (!inside)
+                continue;
+            if (m->kind == FM_MUSCLE_ROTATION) {
+                float w =
+                    fm__falloff(fm__distance(m->origin, x, mesh->y[v], mesh->z[v]), m->radius);
+                if (w > 0.0f)
+                    fm__rotate(m, w * t * m->angle_per_unit, o);
+                continue;
+            }
+            float d[3];
+            fm__displacement(m, o[0], o[1], o[2], t, d);
+            for (int c = 0; c < 3; c++)
+                o[c] += d[c];
+        }
+    }
+}
+
+static void sequential_lists_miss_no_vertex_of_random_rigs(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    static float got[VERTICES * 3], want[VERTICES * 3];
+    uint32_t seed = 12345u;
+    float worst = 0.0f;
+    for (int rig_index = 0; rig_index < 60; rig_index++) {
+        enum { N = 8 };
+        fm_muscle_desc ms[N];
+        char names[N][16];
+        float a[N];
+        for (int i = 0; i < N; i++) {
+            random_muscle(&seed, &ms[i], names[i], i);
+            a[i] = uniform(&seed, -2.0f, 2.0f);
+        }
+        fm_muscles *layer = fm_test_layer(mesh, ms, N, FM_COMBINE_SEQUENTIAL);
+        assert_int_equal(fm_muscles_evaluate(layer, a, N, got, 12), FM_OK);
+        sequential_reference(layer, a, want);
+        for (int k = 0; k < VERTICES * 3; k++)
+            worst = fmaxf(worst, fabsf(got[k] - want[k]));
+        fm_muscles_destroy(layer);
+    }
+    /* The same float operations on the same vertices: only a vertex the lists missed would
+     * differ, by a visible amount. */
+    print_message("60 random rigs: worst |library - reference| = %g\n", (double)worst);
+    assert_true(worst < 1e-6f);
+    fm_mesh_destroy(mesh);
+}
+
 static void range_evaluations_compose_to_the_full_frame(void **state)
 {
     (void)state;
@@ -425,6 +534,7 @@ int main(void)
         cmocka_unit_test(sequential_muscle_acts_on_previous_output),
         cmocka_unit_test(sequential_muscle_moves_vertices_pushed_into_its_reach),
         cmocka_unit_test(sequential_reach_allows_for_float_rounding_of_earlier_moves),
+        cmocka_unit_test(sequential_lists_miss_no_vertex_of_random_rigs),
         cmocka_unit_test(range_evaluations_compose_to_the_full_frame),
         cmocka_unit_test(interleaved_stride_writes_only_positions),
         cmocka_unit_test(one_layer_evaluates_from_many_threads_at_once),
