@@ -323,9 +323,12 @@ static float sequential_margin(const fm_mesh *mesh, const fm__muscle *muscles, c
  * the float range. */
 static fm_result check_prepared(const fm__muscle *m, double bound, const checker *c)
 {
-    if (m->kind == FM_MUSCLE_WATERS && !(m->dir_length > 0.0f && isfinite(m->dir_length)))
+    if (m->kind == FM_MUSCLE_WATERS && !(m->dir_length > 0.0f))
         return CHECK_FAIL(c, FM_ERR_RANGE,
                           "head (origin) and tail (target) coincide or are too close");
+    if (m->kind == FM_MUSCLE_WATERS && !isfinite(m->dir_length))
+        return CHECK_FAIL(c, FM_ERR_RANGE,
+                          "head (origin) and tail (target) are too far apart for a float");
     double t = largest_magnitude(m->min_activation, m->max_activation);
     if (m->kind == FM_MUSCLE_ROTATION && !(t * fabs(m->angle_per_unit) < FLT_MAX))
         return CHECK_FAIL(c, FM_ERR_RANGE, "angle_per_unit %g times activation %g overflows",
