@@ -7,6 +7,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "text.h"
+
 #define GEOFACE_VERTICES 478u
 #define GEOFACE_TRIANGLES 882u
 #define GEOFACE_MUSCLES 18u
@@ -199,6 +201,32 @@ static void small_face_welds_mirrored_centreline_and_numbers_by_first_use(void *
     for (int k = 0; k < 18; k++)
         assert_int_equal(idx[k], expect_idx[k]);
     free(p);
+    fm_mesh_destroy(mesh);
+}
+
+/* 64 vertices on the line x = 1, y = 0 and their 64 mirror images at x = -1 differ only in z
+ * from their neighbours: however the welder's table collides, all 128 must stay apart. */
+static void face_weld_keeps_points_that_differ_only_in_z(void **state)
+{
+    (void)state;
+    enum { N = 64 };
+    static char faceline[N * 16 + 16], index[N * 24 + 16];
+    size_t a = (size_t)snprintf(faceline, sizeof faceline, "%d\n", N);
+    for (int i = 0; i < N; i++)
+        a += (size_t)snprintf(faceline + a, sizeof faceline - a, "1 0 %d\n", i);
+    size_t b = (size_t)snprintf(index, sizeof index, "%d\n", N - 2);
+    for (int i = 1; i + 2 <= N; i++)
+        b += (size_t)snprintf(index + b, sizeof index - b, "1000 %d %d %d\n", i, i + 1, i + 2);
+    assert_true(a < sizeof faceline && b < sizeof index);
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    fm_result r = fm_waters_load_face(write_text(0, "column_faceline.dat", faceline),
+                                      write_text(1, "column_index.dat", index), NULL, &mesh, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(fm_mesh_vertex_count(mesh), 2 * N);
+    assert_int_equal(fm_mesh_polygon_count(mesh), 2 * (N - 2));
     fm_mesh_destroy(mesh);
 }
 
@@ -561,6 +589,21 @@ static void malformed_faceline_fails_with_code_and_position(void **state)
         assert_null(mesh);
         check_error(&cases[i], path, r, &err);
     }
+    /* A well-formed finite number one byte longer than the text cursor takes is refused for
+     * its length: a parse error, not "not finite". */
+    char longer[FM_TEXT_NUMBER_MAX + 16];
+    memcpy(longer, "1\n0.", 4);
+    memset(longer + 4, '0', FM_TEXT_NUMBER_MAX - 2);
+    strcpy(longer + FM_TEXT_NUMBER_MAX + 2, "1 0 0\n"); /* "0.", zeros, "1": 401 bytes */
+    const char *needle = "the x coordinate of vertex 1 (a number), found \"0.000";
+    const bad_file overlong = {longer, 0, FM_ERR_PARSE, 2, 1, needle};
+    const char *path = write_text(0, "long_faceline.dat", longer);
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    fm_result r =
+        fm_waters_load_face(path, FM_TEST_DATA_DIR "/waters_small_index.dat", NULL, &mesh, &err);
+    assert_null(mesh);
+    check_error(&overlong, path, r, &err);
 }
 
 static void malformed_index_fails_with_code_and_position(void **state)
@@ -572,6 +615,8 @@ static void malformed_index_fails_with_code_and_position(void **state)
         {"1\n1 2 3 9\n", 0, FM_ERR_INDEX_RANGE, 2, 7, "from 1 to 6, found \"9\""},
         {"1\n1000 2 7 3\n", 0, FM_ERR_INDEX_RANGE, 2, 8, "found \"7\""},
         {"1\n1 2 -3 4\n", 0, FM_ERR_INDEX_RANGE, 2, 5, "found \"-3\""},
+        /* Only exactly 1000 marks a triangle; 1001 is a vertex index like any other. */
+        {"1\n1001 1 2 3\n", 0, FM_ERR_INDEX_RANGE, 2, 1, "from 1 to 6, found \"1001\""},
         {"2\n1 2 3 4\n", 0, FM_ERR_PARSE, 3, 1,
          "expected index 1 of polygon 2 (a whole number), found end of file"},
         {"1\n1 2 3\n", 0, FM_ERR_PARSE, 2, 6,
@@ -975,6 +1020,7 @@ int main(void)
         cmocka_unit_test(geoface_face_equals_golden_rest_obj),
         cmocka_unit_test(geoface_face_alternates_triangles_and_their_mirror_images),
         cmocka_unit_test(small_face_welds_mirrored_centreline_and_numbers_by_first_use),
+        cmocka_unit_test(face_weld_keeps_points_that_differ_only_in_z),
         cmocka_unit_test(geoface_muscles_take_head_tail_and_falloff_from_muscle_dat),
         cmocka_unit_test(muscle_names_are_trimmed_lines_and_crlf_is_accepted),
         cmocka_unit_test(geoface_single_muscles_match_golden_in_both_modes),

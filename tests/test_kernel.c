@@ -13,6 +13,7 @@
 #define GRID 24 /* 25 x 25 vertices, spaced 0.25: a 6 x 6 patch */
 #define VERTICES ((GRID + 1) * (GRID + 1))
 #define MUSCLES 6
+#define PI 3.14159265358979323846
 
 /* Six overlapping muscles of every displacement kind plus a rotation, on the grid. */
 static void rig(fm_muscle_desc ms[MUSCLES])
@@ -54,6 +55,37 @@ static void zero_activation_gives_rest_pose_bit_exactly(void **state)
         memset(out, 0xab, sizeof out);
         assert_int_equal(fm_muscles_evaluate(layer, zeros, MUSCLES, out, 12), FM_OK);
         assert_memory_equal(out, rest, sizeof rest);
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void zero_activation_keeps_negative_zeros_and_skips_rotations(void **state)
+{
+    (void)state;
+    /* A muscle at activation 0 must not be applied at all: adding its zero displacement would
+     * turn a -0 coordinate into +0, and turning by angle 0 about a pivot off the coordinates'
+     * float grid would round (p - pivot) + pivot. Both muscles reach every point. */
+    const float p[] = {0.7f, 0.2f, -0.0f, 0.1f, 0.3f, 0.35f, -0.0f, -0.0f, -0.0f};
+    fm_mesh *mesh = fm_test_points(p, 3);
+    fm_muscle_desc ms[2];
+    fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+    ms[0].name = "lin";
+    ms[0].origin[0] = 0.5f, ms[0].target[0] = 0.6f, ms[0].target[1] = 0.3f, ms[0].radius = 2.0f;
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_ROTATION);
+    ms[1].name = "rot";
+    ms[1].origin[0] = 0.3f, ms[1].radius = 3.0f;
+    ms[1].pivot[0] = 0.1f, ms[1].pivot[1] = 0.3f, ms[1].pivot[2] = 0.05f;
+    ms[1].axis[0] = 0.3f, ms[1].axis[1] = 0.4f, ms[1].axis[2] = 0.5f;
+    ms[1].angle_per_unit = 0.7f;
+    const float zeros[2] = {0.0f, -0.0f};
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = fm_test_layer(mesh, ms, 2, mode);
+        assert_int_equal(fm_muscles_influence_count(layer, 0), 3);
+        assert_int_equal(fm_muscles_influence_count(layer, 1), 3);
+        float out[9];
+        assert_int_equal(fm_muscles_evaluate(layer, zeros, 2, out, 12), FM_OK);
+        assert_memory_equal(out, p, sizeof p);
         fm_muscles_destroy(layer);
     }
     fm_mesh_destroy(mesh);
@@ -253,6 +285,37 @@ static void sequential_muscle_moves_vertices_pushed_into_its_reach(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void sequential_muscle_leaves_vertices_carried_out_of_its_box(void **state)
+{
+    (void)state;
+    /* The second muscle (R = 2, box [-1, 1]^3) lists the point, which rests at (0.5, 0, 0)
+     * inside its box. The first carries it by Pd - Po = (1, 0, 0) at w(0) = 1 to (1.5, 0, 0),
+     * still within R but out of the box, so the second must leave it there (its formula
+     * alone would lift it by w(1.5) = 0.15). Every step is exact in float. */
+    const float p[] = {0.5f, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc ms[2];
+    fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+    ms[0].name = "carry";
+    ms[0].origin[0] = 0.5f, ms[0].target[0] = 1.5f;
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_LINEAR);
+    ms[1].name = "boxed";
+    ms[1].target[2] = 1.0f, ms[1].radius = 2.0f;
+    ms[1].flags = FM_MUSCLE_HAS_BOX;
+    for (int i = 0; i < 3; i++) {
+        ms[1].box_min[i] = -1.0f;
+        ms[1].box_max[i] = 1.0f;
+    }
+    fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    assert_int_equal(fm_muscles_influence_count(seq, 1), 1);
+    const float a[2] = {1.0f, 1.0f};
+    float out[3];
+    assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
+    assert_true(out[0] == 1.5f && out[1] == 0.0f && out[2] == 0.0f);
+    fm_muscles_destroy(seq);
+    fm_mesh_destroy(mesh);
+}
+
 static void sequential_reach_allows_for_float_rounding_of_earlier_moves(void **state)
 {
     (void)state;
@@ -282,6 +345,124 @@ static void sequential_reach_allows_for_float_rounding_of_earlier_moves(void **s
     assert_float_equal(out[0], expected, 1e-3);
     fm_muscles_destroy(seq);
     fm_mesh_destroy(mesh);
+}
+
+/* The point starts at `start`, out of reach of a linear muscle of radius `reach` placed at
+ * `landing` to lift what it finds there by (0, 0, 1). `first`, at activation t, carries the
+ * point exactly onto that force point (each test works out where by hand), so in sequential
+ * mode the layer must list the point for the lift and then lift it fully: w(0) = 1. */
+static void expect_carried_into_reach(const float start[3], fm_muscle_desc first, float t,
+                                      const float landing[3], float reach)
+{
+    fm_mesh *mesh = fm_test_points(start, 1);
+    fm_muscle_desc ms[2];
+    ms[0] = first;
+    ms[0].name = "carry";
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_LINEAR);
+    ms[1].name = "lift";
+    for (int i = 0; i < 3; i++)
+        ms[1].origin[i] = ms[1].target[i] = landing[i];
+    ms[1].target[2] += 1.0f;
+    ms[1].radius = reach;
+    fm_muscles *add = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_influence_count(add, 1), 0); /* out of reach at rest */
+    fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    assert_int_equal(fm_muscles_influence_count(seq, 1), 1);
+    const float a[2] = {t, 1.0f};
+    float out[3];
+    assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
+    /* Most steps are exact in float; the sphincter's cos^2(pi/4) and the half turn's sin(pi)
+     * leave a few ulps of coordinates up to 2 (an ulp at 2 is 2.4e-7). */
+    assert_float_equal(out[0], landing[0], 1e-6);
+    assert_float_equal(out[1], landing[1], 1e-6);
+    assert_float_equal(out[2], landing[2] + 1.0, 1e-6);
+    fm_muscles_destroy(add);
+    fm_muscles_destroy(seq);
+    fm_mesh_destroy(mesh);
+}
+
+static void sequential_reach_covers_the_full_pull_of_a_pinch(void **state)
+{
+    (void)state;
+    /* Po = Pd = 0, R = 10: P = (3, 0, 0) has |Po - P| = 3 and moves by (Pd - P) / 4 to
+     * (2.25, 0, 0). The pull comes from |Pd - P|, up to |Pd - Po| + R, not from |Pd - Po| = 0;
+     * the lift there (R = 1/2) is 0.75 from the rest point. */
+    const float start[3] = {3, 0, 0}, landing[3] = {2.25f, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_PINCH);
+    d.radius = 10.0f;
+    expect_carried_into_reach(start, d, 1.0f, landing, 0.5f);
+}
+
+static void sequential_reach_covers_a_sphincter_scaled_by_its_gain(void **state)
+{
+    (void)state;
+    /* Po = Pd = 0, R = 1, K = 10: P = (0.5, 0, 0) has w = cos^2(pi/4) = 1/2 and moves by
+     * 10 w (Pd - P) = (-2.5, 0, 0) to (-2, 0, 0), 2.5 from where it rests; without the gain
+     * the bound would be 1. */
+    const float start[3] = {0.5f, 0, 0}, landing[3] = {-2, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_SPHINCTER);
+    d.gain[0] = d.gain[1] = d.gain[2] = 10.0f;
+    expect_carried_into_reach(start, d, 1.0f, landing, 0.5f);
+}
+
+static void sequential_reach_covers_the_full_pull_of_a_waters_muscle(void **state)
+{
+    (void)state;
+    /* Head (1, 0, 0), tail 0, zone 60 degrees: P = (1.9, 0, 0) lies on the axis (cos a = 1),
+     * before fall_start = 1.95, so it moves by vb (1 - 1 / cos 60) = -vb, onto the tail. */
+    const float start[3] = {1.9f, 0, 0}, landing[3] = {0, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_WATERS);
+    d.origin[0] = 1.0f;
+    d.fall_start = 1.95f;
+    d.fall_end = 2.0f;
+    d.zone_degrees = 60.0f;
+    expect_carried_into_reach(start, d, 1.0f, landing, 0.5f);
+}
+
+static void sequential_reach_covers_a_half_turn(void **state)
+{
+    (void)state;
+    /* pi per unit about z through the pivot 0, falloff centred on P = (1, 0, 0) (w = 1): P
+     * turns to (-1, 0, 0), a chord of 2 |P - pivot|, though its falloff reaches only 1/2. */
+    const float start[3] = {1, 0, 0}, landing[3] = {-1, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    d.origin[0] = 1.0f;
+    d.radius = 0.5f;
+    d.axis[0] = 0.0f, d.axis[2] = 1.0f;
+    d.angle_per_unit = (float)PI;
+    expect_carried_into_reach(start, d, 1.0f, landing, 0.25f);
+}
+
+static void sequential_reach_covers_negative_activations(void **state)
+{
+    (void)state;
+    /* Activations in [-1, 0.1]: at -1 the point at the force point moves by -(Pd - Po) =
+     * (-1, 0, 0); a bound from max_activation alone would be 0.1. */
+    const float start[3] = {0, 0, 0}, landing[3] = {-1, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_LINEAR);
+    d.target[0] = 1.0f;
+    d.radius = 10.0f;
+    d.min_activation = -1.0f;
+    d.max_activation = 0.1f;
+    expect_carried_into_reach(start, d, -1.0f, landing, 0.5f);
+}
+
+static void sequential_reach_covers_muscles_with_disjoint_boxes(void **state)
+{
+    (void)state;
+    /* R = 1/2 at the origin, Pd - Po = (2, 0, 0): the point moves to (2, 0, 0), though the
+     * carrying muscle's box [-0.5, 0.5] on x is 1 away from the lift's [1.5, 2.5]. */
+    const float start[3] = {0, 0, 0}, landing[3] = {2, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_LINEAR);
+    d.target[0] = 2.0f;
+    d.radius = 0.5f;
+    expect_carried_into_reach(start, d, 1.0f, landing, 0.5f);
 }
 
 /* A small deterministic generator, so each run tests the same rigs. */
@@ -421,6 +602,47 @@ static void range_evaluations_compose_to_the_full_frame(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void range_evaluation_writes_nothing_outside_its_range(void **state)
+{
+    (void)state;
+    /* The rig's muscles list vertices around each of these ranges, so a kernel that started or
+     * stopped at the wrong list entry would write outside the range; inside, it must match the
+     * full frame bit for bit. */
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    static float full[VERTICES * 3], out[VERTICES * 3];
+    enum { LAST = VERTICES - 1 };
+    static const uint32_t ranges[][2] = {{0, 10}, {300, 325},  {312, 313},
+                                         {5, 5},  {330, LAST}, {LAST, VERTICES}};
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, mode);
+        assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, full, 12), FM_OK);
+        for (size_t r = 0; r < sizeof ranges / sizeof ranges[0]; r++) {
+            uint32_t begin = ranges[r][0], end = ranges[r][1];
+            memset(out, 0xab, sizeof out);
+            assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, begin, end, out, 12),
+                             FM_OK);
+            for (uint32_t v = 0; v < VERTICES; v++) {
+                if (v >= begin && v < end) {
+                    assert_memory_equal(out + 3 * v, full + 3 * v, 3 * sizeof(float));
+                    continue;
+                }
+                for (int c = 0; c < 3; c++) {
+                    uint32_t bits;
+                    memcpy(&bits, out + 3 * v + c, sizeof bits);
+                    if (bits != 0xababababu)
+                        print_message("range [%u, %u): vertex %u was written\n", (unsigned)begin,
+                                      (unsigned)end, (unsigned)v);
+                    assert_int_equal(bits, 0xababababu);
+                }
+            }
+        }
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
 static void interleaved_stride_writes_only_positions(void **state)
 {
     (void)state;
@@ -527,15 +749,24 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(zero_activation_gives_rest_pose_bit_exactly),
+        cmocka_unit_test(zero_activation_keeps_negative_zeros_and_skips_rotations),
         cmocka_unit_test(additive_result_is_bit_identical_for_any_muscle_order),
         cmocka_unit_test(additive_displacement_is_the_sum_of_single_muscles),
         cmocka_unit_test(additive_displacement_muscles_are_linear_in_activation),
         cmocka_unit_test(symmetric_rig_gives_mirror_symmetric_frames),
         cmocka_unit_test(sequential_muscle_acts_on_previous_output),
         cmocka_unit_test(sequential_muscle_moves_vertices_pushed_into_its_reach),
+        cmocka_unit_test(sequential_muscle_leaves_vertices_carried_out_of_its_box),
         cmocka_unit_test(sequential_reach_allows_for_float_rounding_of_earlier_moves),
+        cmocka_unit_test(sequential_reach_covers_the_full_pull_of_a_pinch),
+        cmocka_unit_test(sequential_reach_covers_a_sphincter_scaled_by_its_gain),
+        cmocka_unit_test(sequential_reach_covers_the_full_pull_of_a_waters_muscle),
+        cmocka_unit_test(sequential_reach_covers_a_half_turn),
+        cmocka_unit_test(sequential_reach_covers_negative_activations),
+        cmocka_unit_test(sequential_reach_covers_muscles_with_disjoint_boxes),
         cmocka_unit_test(sequential_lists_miss_no_vertex_of_random_rigs),
         cmocka_unit_test(range_evaluations_compose_to_the_full_frame),
+        cmocka_unit_test(range_evaluation_writes_nothing_outside_its_range),
         cmocka_unit_test(interleaved_stride_writes_only_positions),
         cmocka_unit_test(one_layer_evaluates_from_many_threads_at_once),
         cmocka_unit_test(bad_evaluation_arguments_write_nothing),

@@ -419,6 +419,25 @@ static void mesh_bounds_are_the_box_of_every_vertex(void **state)
     fm_mesh_destroy(m2);
 }
 
+static void mesh_bounds_of_points_off_the_origin_do_not_reach_it(void **state)
+{
+    (void)state;
+    /* Every coordinate negative, then every one positive: no side of the box may stretch to
+     * 0. Exact, as above. */
+    const float below[6] = {-1, -2, -3, -4, -5, -6}, above[6] = {1, 2, 3, 4, 5, 6};
+    float lo[3], hi[3];
+    fm_mesh *mesh = fm_test_points(below, 2);
+    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
+    assert_true(lo[0] == -4.0f && lo[1] == -5.0f && lo[2] == -6.0f);
+    assert_true(hi[0] == -1.0f && hi[1] == -2.0f && hi[2] == -3.0f);
+    fm_mesh_destroy(mesh);
+    mesh = fm_test_points(above, 2);
+    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
+    assert_true(lo[0] == 1.0f && lo[1] == 2.0f && lo[2] == 3.0f);
+    assert_true(hi[0] == 4.0f && hi[1] == 5.0f && hi[2] == 6.0f);
+    fm_mesh_destroy(mesh);
+}
+
 /* ---------------------------------------------------------------------------------------------
  * Normals. Where every Newell term is a small integer the result is exact in float and is
  * compared exactly; elsewhere the tolerance is 1e-6, a few ulps of a unit component. */
@@ -563,6 +582,30 @@ static void mesh_normal_of_unused_or_zero_area_vertex_is_zero(void **state)
     assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, n, 12), FM_OK);
     for (int k = 0; k < 9; k++)
         assert_true(n[k] == 0.0f);
+    fm_mesh_destroy(mesh);
+}
+
+static void mesh_normals_stay_finite_when_the_newell_sum_overflows(void **state)
+{
+    (void)state;
+    /* Legs of 1e20: the Newell term (x1 - x2)(y1 + y2) = 1e40 overflows a float. The library
+     * promises finite normals, and a zero normal is allowed, so only finiteness is asserted;
+     * the buffer starts as NaNs so that an unwritten component fails too. */
+    const float big[9] = {0, 0, 0, 1e20f, 0, 0, 0, 1e20f, 0};
+    const uint32_t idx[3] = {0, 1, 2};
+    fm_mesh_desc d;
+    fm_mesh_desc_default(&d);
+    d.vertex_count = 3;
+    d.positions = big;
+    d.polygon_count = 1;
+    d.indices = idx;
+    d.index_count = 3;
+    fm_mesh *mesh = create_ok(&d);
+    float n[9];
+    memset(n, 0xff, sizeof n);
+    assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, n, 12), FM_OK);
+    for (int k = 0; k < 9; k++)
+        assert_true(isfinite(n[k]));
     fm_mesh_destroy(mesh);
 }
 
@@ -1230,11 +1273,13 @@ int main(void)
         cmocka_unit_test(mesh_reads_input_positions_at_stride_16),
         cmocka_unit_test(mesh_get_positions_rejects_bad_stride_and_null),
         cmocka_unit_test(mesh_bounds_are_the_box_of_every_vertex),
+        cmocka_unit_test(mesh_bounds_of_points_off_the_origin_do_not_reach_it),
         cmocka_unit_test(mesh_normals_of_unit_square_point_up_z),
         cmocka_unit_test(mesh_normals_flip_with_reversed_winding),
         cmocka_unit_test(mesh_normals_are_area_weighted_at_a_shared_vertex),
         cmocka_unit_test(mesh_normals_follow_posed_positions),
         cmocka_unit_test(mesh_normal_of_unused_or_zero_area_vertex_is_zero),
+        cmocka_unit_test(mesh_normals_stay_finite_when_the_newell_sum_overflows),
         cmocka_unit_test(mesh_normals_at_stride_32_leave_other_bytes_alone),
         cmocka_unit_test(mesh_normals_can_share_an_interleaved_buffer_with_positions),
         cmocka_unit_test(mesh_normals_reject_bad_arguments_writing_nothing),

@@ -93,6 +93,55 @@ static void linear_muscle_does_not_move_at_or_beyond_radius(void **state)
     assert_memory_equal(out, p, sizeof p);
 }
 
+static void linear_influence_excludes_vertices_at_exactly_the_radius(void **state)
+{
+    (void)state;
+    /* R = 1: the points at d = 1 (exact in float) are at the edge, not inside, so only the
+     * one at d = 1/2 is listed. */
+    const float p[] = {1, 0, 0, 0.5f, 0, 0, 0, -1, 0};
+    fm_mesh *mesh = fm_test_points(p, 3);
+    fm_muscle_desc d = linear(1.0f);
+    fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void sequential_formulas_leave_points_carried_beyond_their_radius(void **state)
+{
+    (void)state;
+    /* In sequential mode a muscle sees the point where the earlier ones left it. The point
+     * starts at d = 1/2 from the second muscle's centre (R = 1), so that muscle lists it; the
+     * first carries it by Pd - Po = (0.3, 0.8, 0) at w(0) = 1 to (0.8, 0.8, 0), d = 1.13 > R,
+     * still inside the second muscle's box [-1, 1]^3. There the linear and sphincter weights
+     * are 0 and the pinch does not reach, so the point stays where the first muscle put it:
+     * exactly (0.8f, 0.8f, 0), since 0.8f - 0.5f and 0.5f + that are exact in float. */
+    const float p[] = {0.5f, 0, 0};
+    const fm_muscle_kind kinds[] = {FM_MUSCLE_LINEAR, FM_MUSCLE_PINCH, FM_MUSCLE_SPHINCTER};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    for (size_t k = 0; k < sizeof kinds / sizeof kinds[0]; k++) {
+        fm_muscle_desc ms[2];
+        fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+        ms[0].name = "carry";
+        ms[0].origin[0] = 0.5f;
+        ms[0].target[0] = 0.8f, ms[0].target[1] = 0.8f;
+        fm_muscle_desc_default(&ms[1], kinds[k]);
+        ms[1].name = "beyond";
+        ms[1].target[0] = -0.5f, ms[1].target[1] = 0.5f;
+        fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+        assert_int_equal(fm_muscles_influence_count(layer, 1), 1);
+        const float a[2] = {1.0f, 1.0f};
+        float out[3];
+        assert_int_equal(fm_muscles_evaluate(layer, a, 2, out, 12), FM_OK);
+        if (!(out[0] == 0.8f && out[1] == 0.8f && out[2] == 0.0f))
+            print_message("kind %d moved the point to (%.9g, %.9g, %.9g)\n", (int)kinds[k],
+                          (double)out[0], (double)out[1], (double)out[2]);
+        assert_true(out[0] == 0.8f && out[1] == 0.8f && out[2] == 0.0f);
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
 static void linear_muscle_does_not_move_outside_its_box(void **state)
 {
     (void)state;
@@ -123,6 +172,25 @@ static void pinch_muscle_moves_toward_target_by_inverse_distance(void **state)
     assert_float_equal(out[0], 0.75, TOL);
     assert_float_equal(out[1], 0.75, TOL);
     assert_float_equal(out[2], 0.0, TOL);
+}
+
+static void pinch_muscle_moves_each_axis_toward_the_target(void **state)
+{
+    (void)state;
+    /* Every coordinate of P and Pd differs, so a mix-up of axes would show. |Po - P| =
+     * sqrt(0.25 + 0.0625 + 0.25) = 0.75, so at t = 1/2 the weight is 0.5 / 1.75 = 2/7, and
+     * P' = P + (Pd - P) 2/7 = (0.5 + 1/7, 0.25 - 4.5/7, -0.5 + 1) = (9/14, -11/28, 1/2). */
+    const float p[] = {0.5f, 0.25f, -0.5f};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_PINCH);
+    d.name = "pinch";
+    d.target[0] = 1.0f, d.target[1] = -2.0f, d.target[2] = 3.0f;
+    d.radius = 4.0f;
+    float out[3];
+    evaluate_one(p, 1, &d, 0.5f, out);
+    assert_float_equal(out[0], 9.0 / 14.0, TOL);
+    assert_float_equal(out[1], -11.0 / 28.0, TOL);
+    assert_float_equal(out[2], 0.5, TOL);
 }
 
 static fm_muscle_desc sphincter(float kx, float ky, float kz)
@@ -221,6 +289,22 @@ static void waters_muscle_matches_geoface_formula(void **state)
     assert_memory_equal(out + 6, p + 6, 6 * sizeof(float));
 }
 
+/* A mesh of n loose points with one vertex group (weights NULL: all 1). */
+static fm_mesh *grouped_points(const float *xyz, uint32_t n, const char *group,
+                               const uint32_t *members, const float *weights, uint32_t count)
+{
+    fm_vertex_group_desc g = {group, members, weights, count};
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = n;
+    md.positions = xyz;
+    md.groups = &g;
+    md.group_count = 1;
+    fm_mesh *mesh = NULL;
+    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    return mesh;
+}
+
 static void rotation_turns_group_vertices_by_their_weight(void **state)
 {
     (void)state;
@@ -229,15 +313,7 @@ static void rotation_turns_group_vertices_by_their_weight(void **state)
     const float p[] = {0, 1, 0, 0, 0, 2, 0, 1, 1};
     const uint32_t members[] = {1, 0};
     const float weights[] = {0.5f, 1.0f};
-    fm_vertex_group_desc g = {"jaw", members, weights, 2};
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = 3;
-    md.positions = p;
-    md.groups = &g;
-    md.group_count = 1;
-    fm_mesh *mesh = NULL;
-    assert_int_equal(fm_mesh_create(&md, &mesh, NULL), FM_OK);
+    fm_mesh *mesh = grouped_points(p, 3, "jaw", members, weights, 2);
     fm_muscle_desc d;
     fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
     d.name = "jaw_open";
@@ -253,6 +329,58 @@ static void rotation_turns_group_vertices_by_their_weight(void **state)
         assert_float_equal(out[4], -sqrt(2.0), TOL);
         assert_float_equal(out[5], sqrt(2.0), TOL);
         assert_memory_equal(out + 6, p + 6, 3 * sizeof(float));
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void rotation_lists_only_group_vertices_of_positive_weight(void **state)
+{
+    (void)state;
+    /* A vertex of weight 0 never turns, so of weights 1, 0 and 1/2 only two are listed. */
+    const float p[] = {1, 0, 0, 0, 1, 0, 0.3f, 0.7f, 0};
+    const uint32_t members[] = {0, 1, 2};
+    const float weights[] = {1.0f, 0.0f, 0.5f};
+    fm_mesh *mesh = grouped_points(p, 3, "jaw", members, weights, 3);
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    d.name = "jaw_open";
+    d.weight_group = "jaw";
+    d.axis[0] = 0.0f, d.axis[2] = 1.0f;
+    d.angle_per_unit = 1.0f;
+    fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_influence_count(layer, 0), 2);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void rotation_leaves_group_vertices_outside_its_box(void **state)
+{
+    (void)state;
+    /* About z through the origin, 1 radian per unit, both vertices of weight 1, box [-2, 2]^3:
+     * (1, 0, 0) turns to (cos 1, sin 1, 0); (3, 0, 0), in the group but not the box, stays. */
+    const float p[] = {1, 0, 0, 3, 0, 0};
+    const uint32_t members[] = {0, 1};
+    fm_mesh *mesh = grouped_points(p, 2, "jaw", members, NULL, 2);
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    d.name = "jaw_open";
+    d.weight_group = "jaw";
+    d.axis[0] = 0.0f, d.axis[2] = 1.0f;
+    d.angle_per_unit = 1.0f;
+    d.flags = FM_MUSCLE_HAS_BOX;
+    for (int i = 0; i < 3; i++) {
+        d.box_min[i] = -2.0f;
+        d.box_max[i] = 2.0f;
+    }
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = fm_test_layer(mesh, &d, 1, mode);
+        float out[6], t = 1.0f;
+        assert_int_equal(fm_muscles_evaluate(layer, &t, 1, out, 12), FM_OK);
+        assert_float_equal(out[0], cos(1.0), TOL);
+        assert_float_equal(out[1], sin(1.0), TOL);
+        assert_float_equal(out[2], 0.0, TOL);
+        assert_memory_equal(out + 3, p + 3, 3 * sizeof(float));
         fm_muscles_destroy(layer);
     }
     fm_mesh_destroy(mesh);
@@ -280,6 +408,50 @@ static void rotation_falloff_weights_by_distance_from_origin(void **state)
     assert_float_equal(out[5], s + c, TOL);
 }
 
+static void rotation_falloff_leaves_vertices_beyond_its_radius(void **state)
+{
+    (void)state;
+    /* About z through the origin, 1 radian per unit, R = 1 around the origin: (0.5, 0, 0) at
+     * d = R/2 turns by w = 1/2 radian; (0.8, 0.8, 0), at d = 1.13 > R but inside the box
+     * [-1, 1]^3, is neither turned nor listed (the literal cosine would give it w = 0.04). */
+    const float p[] = {0.5f, 0, 0, 0.8f, 0.8f, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    d.name = "turn";
+    d.axis[0] = 0.0f, d.axis[2] = 1.0f;
+    d.angle_per_unit = 1.0f;
+    float out[6];
+    evaluate_one(p, 2, &d, 1.0f, out);
+    assert_float_equal(out[0], 0.5 * cos(0.5), TOL);
+    assert_float_equal(out[1], 0.5 * sin(0.5), TOL);
+    assert_memory_equal(out + 3, p + 3, 3 * sizeof(float));
+    fm_mesh *mesh = fm_test_points(p, 2);
+    fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void rotation_keeps_the_component_along_its_axis(void **state)
+{
+    (void)state;
+    /* A quarter turn about z through the origin takes (1, 0, 2) to (0, 1, 2): z, the
+     * component along the axis, stays. The falloff is centred on the point, so w = 1. */
+    const float p[] = {1, 0, 2};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    d.name = "turn";
+    d.origin[0] = 1.0f, d.origin[2] = 2.0f;
+    d.radius = 10.0f;
+    d.axis[0] = 0.0f, d.axis[2] = 1.0f;
+    d.angle_per_unit = (float)(PI / 2.0);
+    float out[3];
+    evaluate_one(p, 1, &d, 1.0f, out);
+    assert_float_equal(out[0], 0.0, TOL);
+    assert_float_equal(out[1], 1.0, TOL);
+    assert_float_equal(out[2], 2.0, TOL);
+}
+
 static void one_sided_muscle_moves_only_its_side(void **state)
 {
     (void)state;
@@ -297,6 +469,31 @@ static void one_sided_muscle_moves_only_its_side(void **state)
     assert_true(out[4] > 0.0f);
 }
 
+static void one_sided_muscle_splits_at_its_side_plane_which_both_sides_include(void **state)
+{
+    (void)state;
+    /* The plane at x = 1/4: left (x >= 1/4) moves the points at 1/4 and 3/8, right (x <= 1/4)
+     * those at 1/8 and 1/4. R = 1 and Pd - Po = (0, 1, 0), so a moved point at d rises by
+     * w(d) = (1 + cos(pi d)) / 2; the others stay exactly. */
+    const float p[] = {0.125f, 0, 0, 0.25f, 0, 0, 0.375f, 0, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_LINEAR);
+    d.name = "half";
+    d.target[1] = 1.0f;
+    d.side_plane_x = 0.25f;
+    d.side = FM_SIDE_LEFT;
+    float out[9];
+    evaluate_one(p, 3, &d, 1.0f, out);
+    assert_memory_equal(out, p, 3 * sizeof(float));
+    assert_float_equal(out[4], (1.0 + cos(PI * 0.25)) / 2.0, TOL);
+    assert_float_equal(out[7], (1.0 + cos(PI * 0.375)) / 2.0, TOL);
+    d.side = FM_SIDE_RIGHT;
+    evaluate_one(p, 3, &d, 1.0f, out);
+    assert_float_equal(out[1], (1.0 + cos(PI * 0.125)) / 2.0, TOL);
+    assert_float_equal(out[4], (1.0 + cos(PI * 0.25)) / 2.0, TOL);
+    assert_memory_equal(out + 6, p + 6, 3 * sizeof(float));
+}
+
 static void activation_is_clamped_to_its_range(void **state)
 {
     (void)state;
@@ -309,6 +506,25 @@ static void activation_is_clamped_to_its_range(void **state)
     assert_true(out[1] == 0.5f); /* 0.25 * 2 */
     evaluate_one(p, 1, &d, -3.0f, out);
     assert_true(out[1] == -1.0f); /* -0.5 * 2 */
+}
+
+static void layer_accepts_a_fixed_activation_and_a_flat_box(void **state)
+{
+    (void)state;
+    /* min_activation == max_activation and box_min.z == box_max.z are the edges of the valid
+     * ranges, not errors. Any activation is then 0.5, and the point, inside the flat box and
+     * at the force point (w = 1), moves by (Pd - Po) 0.5 = (0, 1, 0), exactly. */
+    const float p[] = {0, 0, 0};
+    fm_muscle_desc d = linear(4.0f);
+    d.min_activation = d.max_activation = 0.5f;
+    d.flags = FM_MUSCLE_HAS_BOX;
+    d.box_min[0] = d.box_min[1] = -1.0f;
+    d.box_max[0] = d.box_max[1] = 1.0f; /* z: [0, 0] */
+    float out[3];
+    evaluate_one(p, 1, &d, 3.0f, out);
+    assert_true(out[0] == 0.0f && out[1] == 1.0f && out[2] == 0.0f);
+    evaluate_one(p, 1, &d, -3.0f, out);
+    assert_true(out[0] == 0.0f && out[1] == 1.0f && out[2] == 0.0f);
 }
 
 static void layer_reports_names_influence_and_built_desc(void **state)
@@ -346,6 +562,30 @@ static void layer_reports_names_influence_and_built_desc(void **state)
     assert_int_equal(fm_muscles_get_desc(layer, 2, &got), FM_ERR_INDEX_RANGE);
     fm_muscles_destroy(layer);
     fm_muscles_destroy(NULL);
+    fm_mesh_destroy(mesh);
+}
+
+static void waters_default_box_is_centred_on_the_tail(void **state)
+{
+    (void)state;
+    /* A Waters muscle reaches fall_end from its tail (target), not its head (origin): with the
+     * head at (3, 0, 0), the tail at 0 and fall_end 1 the box is [-1, 1]^3, exactly, and holds
+     * (0.5, 0.1, 0), 0.51 from the tail and 11 degrees off the axis (zone 45). */
+    const float p[] = {0.5f, 0.1f, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_WATERS);
+    d.name = "waters";
+    d.origin[0] = 3.0f;
+    d.fall_start = 0.5f;
+    d.fall_end = 1.0f;
+    fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
+    fm_muscle_desc got;
+    assert_int_equal(fm_muscles_get_desc(layer, 0, &got), FM_OK);
+    for (int i = 0; i < 3; i++)
+        assert_true(got.box_min[i] == -1.0f && got.box_max[i] == 1.0f);
+    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    fm_muscles_destroy(layer);
     fm_mesh_destroy(mesh);
 }
 
@@ -412,6 +652,34 @@ static void bad_group(fm_muscle_desc *d)
     d->kind = FM_MUSCLE_ROTATION;
     d->weight_group = "no_such_group";
 }
+/* Just past the edges of the valid ranges. */
+static void bad_kind_after_last(fm_muscle_desc *d) { d->kind = FM_MUSCLE_ROTATION + 1; }
+static void bad_side_before_first(fm_muscle_desc *d) { d->side = FM_SIDE_BOTH - 1; }
+static void bad_flags_next_bit(fm_muscle_desc *d) { d->flags = FM_MUSCLE_HAS_BOX << 1; }
+static void bad_nan_side_plane(fm_muscle_desc *d) { d->side_plane_x = NAN; }
+static void bad_rotation_radius(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_ROTATION; /* no weight group: the falloff needs R > 0 */
+    d->radius = 0.0f;
+}
+static void bad_box_by_one_ulp(fm_muscle_desc *d)
+{
+    d->flags = FM_MUSCLE_HAS_BOX;
+    d->box_max[0] = 0.0f;
+    d->box_min[0] = nextafterf(0.0f, 1.0f);
+}
+static void bad_negative_fall_start(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_WATERS;
+    d->fall_start = -0.5f;
+}
+static void bad_waters_huge(fm_muscle_desc *d)
+{
+    /* Finite points, but |head - tail| = 6e38 overflows in float. */
+    d->kind = FM_MUSCLE_WATERS;
+    d->origin[0] = 3e38f;
+    d->target[0] = -3e38f;
+}
 
 static void layer_rejects_each_bad_muscle_with_its_code(void **state)
 {
@@ -439,6 +707,14 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
         {bad_huge_move, FM_ERR_RANGE, "farther than a float"},
         {bad_axis, FM_ERR_RANGE, "axis"},
         {bad_group, FM_ERR_NOT_FOUND, "no_such_group"},
+        {bad_kind_after_last, FM_ERR_INVALID_ARG, "kind"},
+        {bad_side_before_first, FM_ERR_INVALID_ARG, "side"},
+        {bad_flags_next_bit, FM_ERR_INVALID_ARG, "flags"},
+        {bad_nan_side_plane, FM_ERR_NOT_FINITE, "side_plane_x"},
+        {bad_rotation_radius, FM_ERR_RANGE, "radius"},
+        {bad_box_by_one_ulp, FM_ERR_RANGE, "box_min.x"},
+        {bad_negative_fall_start, FM_ERR_RANGE, "fall_start"},
+        {bad_waters_huge, FM_ERR_RANGE, "too far apart"},
     };
     const float p[] = {0, 0, 0, 1, 0, 0};
     fm_mesh *mesh = fm_test_points(p, 2);
@@ -465,6 +741,32 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
         assert_non_null(strstr(err.message, cases[c].says));
         assert_non_null(strstr(err.message, "muscles[1]"));
     }
+    fm_mesh_destroy(mesh);
+}
+
+static void layer_rejects_muscles_that_together_could_leave_the_float_range(void **state)
+{
+    (void)state;
+    /* Each muscle alone can move a point by 2e38 < FLT_MAX (3.4e38) and is accepted; the two
+     * together could move one by 4e38, which no float holds. */
+    const float p[] = {0, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc ms[2] = {linear(1.0f), linear(1.0f)};
+    ms[0].name = "a";
+    ms[1].name = "b";
+    ms[0].target[1] = ms[1].target[1] = 2e38f;
+    fm_muscles_destroy(fm_test_layer(mesh, &ms[0], 1, FM_COMBINE_ADDITIVE));
+    fm_muscles_destroy(fm_test_layer(mesh, &ms[1], 1, FM_COMBINE_ADDITIVE));
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.muscles = ms;
+    d.muscle_count = 2;
+    fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
+    fm_error err;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_RANGE);
+    assert_int_equal(err.code, FM_ERR_RANGE);
+    assert_null(layer);
+    assert_non_null(strstr(err.message, "together"));
     fm_mesh_destroy(mesh);
 }
 
@@ -545,18 +847,29 @@ int main(void)
         cmocka_unit_test(linear_muscle_moves_fully_at_force_point),
         cmocka_unit_test(linear_muscle_weight_follows_the_cosine),
         cmocka_unit_test(linear_muscle_does_not_move_at_or_beyond_radius),
+        cmocka_unit_test(linear_influence_excludes_vertices_at_exactly_the_radius),
+        cmocka_unit_test(sequential_formulas_leave_points_carried_beyond_their_radius),
         cmocka_unit_test(linear_muscle_does_not_move_outside_its_box),
         cmocka_unit_test(pinch_muscle_moves_toward_target_by_inverse_distance),
+        cmocka_unit_test(pinch_muscle_moves_each_axis_toward_the_target),
         cmocka_unit_test(sphincter_positive_gain_contracts_toward_target),
         cmocka_unit_test(sphincter_negative_gain_expands_away_from_target),
         cmocka_unit_test(sphincter_mixed_gain_contracts_one_axis_and_expands_another),
         cmocka_unit_test(waters_muscle_matches_geoface_formula),
         cmocka_unit_test(rotation_turns_group_vertices_by_their_weight),
+        cmocka_unit_test(rotation_lists_only_group_vertices_of_positive_weight),
+        cmocka_unit_test(rotation_leaves_group_vertices_outside_its_box),
         cmocka_unit_test(rotation_falloff_weights_by_distance_from_origin),
+        cmocka_unit_test(rotation_falloff_leaves_vertices_beyond_its_radius),
+        cmocka_unit_test(rotation_keeps_the_component_along_its_axis),
         cmocka_unit_test(one_sided_muscle_moves_only_its_side),
+        cmocka_unit_test(one_sided_muscle_splits_at_its_side_plane_which_both_sides_include),
         cmocka_unit_test(activation_is_clamped_to_its_range),
+        cmocka_unit_test(layer_accepts_a_fixed_activation_and_a_flat_box),
         cmocka_unit_test(layer_reports_names_influence_and_built_desc),
+        cmocka_unit_test(waters_default_box_is_centred_on_the_tail),
         cmocka_unit_test(layer_rejects_each_bad_muscle_with_its_code),
+        cmocka_unit_test(layer_rejects_muscles_that_together_could_leave_the_float_range),
         cmocka_unit_test(layer_rejects_duplicate_names_and_bad_layer_desc),
         cmocka_unit_test(layer_create_fails_cleanly_when_allocation_fails),
     };

@@ -228,6 +228,48 @@ static void text_float_rejects_malformed_or_out_of_range(void **state)
     assert_true(got == 12345.0f);
 }
 
+static void text_float_accepts_numbers_up_to_the_longest_allowed(void **state)
+{
+    (void)state;
+    /* "1." and zeros, FM_TEXT_NUMBER_MAX bytes in all, reads as 1; one zero more is refused
+     * for its length, leaving the cursor and the value alone. */
+    char s[FM_TEXT_NUMBER_MAX + 2];
+    s[0] = '1', s[1] = '.';
+    memset(s + 2, '0', FM_TEXT_NUMBER_MAX - 1);
+    s[FM_TEXT_NUMBER_MAX] = '\0';
+    expect_float(s, 1.0f, FM_TEXT_NUMBER_MAX);
+    s[FM_TEXT_NUMBER_MAX] = '0';
+    s[FM_TEXT_NUMBER_MAX + 1] = '\0';
+    char *longer = exact_copy(s, FM_TEXT_NUMBER_MAX + 1);
+    fm__text t;
+    fm__text_init(&t, longer, FM_TEXT_NUMBER_MAX + 1, NULL);
+    float got = 12345.0f;
+    assert_int_equal(fm__text_float(&t, &got), 0);
+    assert_true(got == 12345.0f);
+    assert_int_equal(t.pos, 0);
+    free(longer);
+}
+
+static void text_non_finite_words_are_recognised_in_any_case_and_sign(void **state)
+{
+    (void)state;
+    /* What strtof reads as infinite or NaN: inf, infinity, nan and nan(...), in any case,
+     * with one optional sign. Messages use it to say "a finite number" was expected. */
+    const char *words[] = {"inf", "INF",  "+INF",  "infinity", "INFINITY", "-Infinity",
+                           "nan", "-NaN", "nan()", "NAN()",    "nan(0x1)", "+nan(abc)"};
+    const char *others[] = {"", "+", "nan(", "nan)", "nanx", "in", "infinit", "infinityy", "--inf"};
+    for (size_t k = 0; k < sizeof words / sizeof words[0]; k++) {
+        if (!fm__text_is_non_finite_word(words[k], strlen(words[k])))
+            print_message("\"%s\" was not recognised\n", words[k]);
+        assert_int_equal(fm__text_is_non_finite_word(words[k], strlen(words[k])), 1);
+    }
+    for (size_t k = 0; k < sizeof others / sizeof others[0]; k++) {
+        if (fm__text_is_non_finite_word(others[k], strlen(others[k])))
+            print_message("\"%s\" was taken for a non-finite word\n", others[k]);
+        assert_int_equal(fm__text_is_non_finite_word(others[k], strlen(others[k])), 0);
+    }
+}
+
 static void text_numbers_stop_at_a_slash_for_obj_corners(void **state)
 {
     (void)state;
@@ -786,6 +828,8 @@ int main(void)
         cmocka_unit_test(text_tokens_split_on_blanks_and_stop_at_line_end),
         cmocka_unit_test(text_float_accepts_decimal_forms),
         cmocka_unit_test(text_float_rejects_malformed_or_out_of_range),
+        cmocka_unit_test(text_float_accepts_numbers_up_to_the_longest_allowed),
+        cmocka_unit_test(text_non_finite_words_are_recognised_in_any_case_and_sign),
         cmocka_unit_test(text_numbers_stop_at_a_slash_for_obj_corners),
         cmocka_unit_test(text_float_reads_a_line_of_numbers),
         cmocka_unit_test(text_int_accepts_exactly_the_int64_range),
