@@ -25,6 +25,21 @@ static inline float fm__distance(const float a[3], float x, float y, float z)
     return sqrtf(dx * dx + dy * dy + dz * dz);
 }
 
+/* Whether (x, y, z) lies in m's box widened by margin on every side (bounds included). */
+static inline int fm__in_box(const fm__muscle *m, float margin, float x, float y, float z)
+{
+    return x >= m->box_min[0] - margin && x <= m->box_max[0] + margin &&
+           y >= m->box_min[1] - margin && y <= m->box_max[1] + margin &&
+           z >= m->box_min[2] - margin && z <= m->box_max[2] + margin;
+}
+
+/* Waters muscle: the cosine of the angle between vb = P - tail (of length dist > 0) and the
+ * muscle's head - tail. */
+static inline float fm__waters_cos(const fm__muscle *m, const float vb[3], float dist)
+{
+    return (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) / (m->dir_length * dist);
+}
+
 /* Displacement of the point (x, y, z) under muscle m at activation t, for every kind but
  * rotation. Writes 0 where the muscle does not reach. */
 static inline void fm__displacement(const fm__muscle *m, float x, float y, float z, float t,
@@ -61,8 +76,7 @@ static inline void fm__displacement(const fm__muscle *m, float x, float y, float
         float dist = sqrtf(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
         if (dist <= 0.0f || dist > m->fall_end)
             break;
-        float cosa =
-            (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) / (m->dir_length * dist);
+        float cosa = fm__waters_cos(m, vb, dist);
         if (!(cosa >= m->cos_zone)) /* also stops a NaN */
             break;
         float cosv = t * (1.0f - cosa / m->cos_zone);

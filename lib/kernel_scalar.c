@@ -3,20 +3,6 @@
 #include "formula.h"
 #include "muscle.h"
 
-/* First position k in the ascending list with list[k] >= v. */
-static uint32_t lower_bound(const uint32_t *list, uint32_t count, uint32_t v)
-{
-    uint32_t lo = 0, hi = count;
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (list[mid] < v)
-            lo = mid + 1;
-        else
-            hi = mid;
-    }
-    return lo;
-}
-
 void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out, uint32_t stride)
 {
     /* The caller's buffer never overlaps the mesh's own arrays. */
@@ -42,8 +28,8 @@ void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *o
 void fm__kernel_additive(const fm_mesh *mesh, const fm__muscle *m, float t, uint32_t begin,
                          uint32_t end, float *out, uint32_t stride)
 {
-    uint32_t k0 = lower_bound(m->vertices, m->count, begin);
-    uint32_t k1 = lower_bound(m->vertices, m->count, end);
+    uint32_t k0 = fm__lower_bound(m->vertices, m->count, begin);
+    uint32_t k1 = fm__lower_bound(m->vertices, m->count, end);
     const uint32_t *vs = m->vertices;
     if (m->kind == FM_MUSCLE_ROTATION) {
         /* A rotation is not linear in its angle: rotate the rest position and add the offset. */
@@ -72,14 +58,13 @@ void fm__kernel_sequential(const fm_mesh *mesh, const fm__muscle *m, float t, ui
                            uint32_t end, float *out, uint32_t stride)
 {
     (void)mesh;
-    uint32_t k0 = lower_bound(m->vertices, m->count, begin);
-    uint32_t k1 = lower_bound(m->vertices, m->count, end);
+    uint32_t k0 = fm__lower_bound(m->vertices, m->count, begin);
+    uint32_t k1 = fm__lower_bound(m->vertices, m->count, end);
     for (uint32_t k = k0; k < k1; k++) {
         float *o = fm__at_mut(out, stride, m->vertices[k]);
         /* The formula sees the previous muscles' output, as in geoface; the box still bounds
          * what may move. */
-        if (!(o[0] >= m->box_min[0] && o[0] <= m->box_max[0] && o[1] >= m->box_min[1] &&
-              o[1] <= m->box_max[1] && o[2] >= m->box_min[2] && o[2] <= m->box_max[2]))
+        if (!fm__in_box(m, 0.0f, o[0], o[1], o[2]))
             continue;
         if (m->kind == FM_MUSCLE_ROTATION) {
             fm__rotate(m, m->dx[k] * t * m->angle_per_unit, o);

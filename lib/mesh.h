@@ -41,6 +41,20 @@ struct fm_mesh {
 /* 1 when the n corners name fewer than 3 distinct vertices. */
 int fm__polygon_is_degenerate(const uint32_t *indices, uint32_t n);
 
+/* First position k in the ascending list with list[k] >= v (count when there is none). */
+static inline uint32_t fm__lower_bound(const uint32_t *list, uint32_t count, uint32_t v)
+{
+    uint32_t lo = 0, hi = count;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (list[mid] < v)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
 /* Position i of a strided float buffer. */
 static inline const float *fm__at(const float *base, uint32_t stride, uint32_t i)
 {

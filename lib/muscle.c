@@ -227,13 +227,6 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
     }
 }
 
-static int in_box(const fm__muscle *m, float margin, float x, float y, float z)
-{
-    return x >= m->box_min[0] - margin && x <= m->box_max[0] + margin &&
-           y >= m->box_min[1] - margin && y <= m->box_max[1] + margin &&
-           z >= m->box_min[2] - margin && z <= m->box_max[2] + margin;
-}
-
 static float largest_magnitude(float a, float b) { return fmaxf(fabsf(a), fabsf(b)); }
 
 /* An upper bound on how far one application of muscle m can move any point that lies in its
@@ -356,19 +349,11 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
         return 0;
     if (m->kind == FM_MUSCLE_ROTATION) {
         /* Rotation weights belong to the vertex and are fixed at rest; only the box widens. */
-        if (!in_box(m, margin, x, y, z))
+        if (!fm__in_box(m, margin, x, y, z))
             return 0;
         float w = 0.0f;
         if (group) {
-            /* Group vertices are sorted: binary search. */
-            uint32_t lo = 0, hi = group->count;
-            while (lo < hi) {
-                uint32_t mid = lo + (hi - lo) / 2;
-                if (group->vertices[mid] < v)
-                    lo = mid + 1;
-                else
-                    hi = mid;
-            }
+            uint32_t lo = fm__lower_bound(group->vertices, group->count, v); /* sorted */
             if (lo < group->count && group->vertices[lo] == v)
                 w = group->weights[lo];
         } else {
@@ -377,7 +362,7 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
         out[0] = w;
         return w > 0.0f;
     }
-    if (!in_box(m, margin, x, y, z))
+    if (!fm__in_box(m, margin, x, y, z))
         return 0;
     /* The kind's own reach, tested directly rather than through the displacement, so that a
      * vertex whose displacement happens to be zero at rest (a vertex at Pd) still counts. */
@@ -387,9 +372,7 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
         if (!(dist <= m->fall_end + margin))
             return 0;
         if (margin == 0.0f) {
-            float cosa = (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) /
-                         (m->dir_length * dist);
-            if (!(dist > 0.0f && cosa >= m->cos_zone))
+            if (!(dist > 0.0f && fm__waters_cos(m, vb, dist) >= m->cos_zone))
                 return 0;
         }
     } else if (!(fm__distance(m->origin, x, y, z) < m->radius + margin)) {
