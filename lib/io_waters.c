@@ -499,6 +499,20 @@ static fm_result parse_muscles(fm__text *t, fm_muscle_desc *descs, muscle_source
     return end_file(t, err, "muscles", count);
 }
 
+/* Reads the file at path and the record count on its first line, leaving the cursor t after
+ * it. *text is set (to be freed with size + 1 bytes) whenever the file could be read, also
+ * when the count then fails. */
+static fm_result open_counted(const fm_allocator *a, const char *path, const char *what,
+                              char **text, size_t *size, fm__text *t, uint32_t *count,
+                              fm_error *err)
+{
+    fm_result r = fm__text_read_file(a, path, text, size, err);
+    if (r != FM_OK)
+        return r;
+    fm__text_init(t, *text, *size, path);
+    return read_count(t, err, what, 0, FM_ERR_PARSE, UINT32_MAX, count);
+}
+
 fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t mode,
                                  const fm_allocator *allocator, fm_muscles **out, fm_error *err)
 {
@@ -517,13 +531,9 @@ fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t 
     unsigned char *block = NULL;
     fm__layout l = {0, 0};
 
-    fm_result r = fm__text_read_file(&a, path, &text, &size, err);
-    if (r != FM_OK)
-        return r;
     fm__text t;
-    fm__text_init(&t, text, size, path);
     uint32_t count = 0;
-    r = read_count(&t, err, "the muscle count", 0, FM_ERR_PARSE, UINT32_MAX, &count);
+    fm_result r = open_counted(&a, path, "the muscle count", &text, &size, &t, &count, err);
     if (r != FM_OK)
         goto cleanup;
 
@@ -644,13 +654,9 @@ fm_result fm_waters_load_expressions(const char *path, uint32_t width,
     unsigned char *block = NULL;
     fm__layout l = {0, 0};
 
-    fm_result r = fm__text_read_file(&a, path, &text, &size, err);
-    if (r != FM_OK)
-        return r;
     fm__text t;
-    fm__text_init(&t, text, size, path);
     uint32_t count = 0;
-    r = read_count(&t, err, "the row count", 0, FM_ERR_PARSE, UINT32_MAX, &count);
+    fm_result r = open_counted(&a, path, "the row count", &text, &size, &t, &count, err);
     if (r != FM_OK)
         goto cleanup;
 
