@@ -71,7 +71,7 @@ void fm__kernel_sequential(const fm_mesh *mesh, const fm__muscle *m, float t, ui
             continue;
         }
         float d[3];
-        fm__displacement(m, o[0], o[1], o[2], t, d);
+        fm__displacement(m, o[0], o[1], o[2], t * m->dx[k], d);
         o[0] += d[0];
         o[1] += d[1];
         o[2] += d[2];

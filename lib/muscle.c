@@ -227,6 +227,13 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
     }
 }
 
+/* The weight of vertex v in the group, 0 when v is not in it. */
+static float group_weight(const fm__group *group, uint32_t v)
+{
+    uint32_t lo = fm__lower_bound(group->vertices, group->count, v); /* sorted */
+    return lo < group->count && group->vertices[lo] == v ? group->weights[lo] : 0.0f;
+}
+
 static float largest_magnitude(float a, float b) { return fmaxf(fabsf(a), fabsf(b)); }
 
 /* An upper bound on how far one application of muscle m can move any point that lies in its
@@ -339,10 +346,11 @@ static fm_result check_prepared(const fm__muscle *m, double bound, const checker
  * how far the muscles before m can have moved a vertex, and the reach is widened by it, so that
  * every vertex that can be inside m's reach when m applies is visited. */
 static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *group, float margin,
-                     uint32_t v, float out[3])
+                     uint32_t v, float out[3], float *out_weight)
 {
     float x = mesh->x[v], y = mesh->y[v], z = mesh->z[v];
     out[0] = out[1] = out[2] = 0.0f;
+    *out_weight = 0.0f;
     if (m->desc.side == FM_SIDE_LEFT && !(x >= m->desc.side_plane_x))
         return 0;
     if (m->desc.side == FM_SIDE_RIGHT && !(x <= m->desc.side_plane_x))
@@ -351,18 +359,17 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
         /* Rotation weights belong to the vertex and are fixed at rest; only the box widens. */
         if (!fm__in_box(m, margin, x, y, z))
             return 0;
-        float w = 0.0f;
-        if (group) {
-            uint32_t lo = fm__lower_bound(group->vertices, group->count, v); /* sorted */
-            if (lo < group->count && group->vertices[lo] == v)
-                w = group->weights[lo];
-        } else {
-            w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius);
-        }
+        float w = group ? group_weight(group, v)
+                        : fm__falloff(fm__distance(m->origin, x, y, z), m->radius);
         out[0] = w;
+        *out_weight = w;
         return w > 0.0f;
     }
     if (!fm__in_box(m, margin, x, y, z))
+        return 0;
+    /* A weight group masks the other kinds: outside it nothing moves, inside it scales. */
+    float w = group ? group_weight(group, v) : 1.0f;
+    if (!(w > 0.0f))
         return 0;
     /* The kind's own reach, tested directly rather than through the displacement, so that a
      * vertex whose displacement happens to be zero at rest (a vertex at Pd) still counts. */
@@ -378,15 +385,15 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
     } else if (!(fm__distance(m->origin, x, y, z) < m->radius + margin)) {
         return 0;
     }
-    fm__displacement(m, x, y, z, 1.0f, out);
+    fm__displacement(m, x, y, z, w, out);
+    *out_weight = w;
     return 1;
 }
 
 static const fm__group *group_of(const fm_mesh *mesh, const fm__muscle *m)
 {
     uint32_t g;
-    if (m->kind != FM_MUSCLE_ROTATION || !m->desc.weight_group ||
-        fm_mesh_find_group(mesh, m->desc.weight_group, &g) != FM_OK)
+    if (!m->desc.weight_group || fm_mesh_find_group(mesh, m->desc.weight_group, &g) != FM_OK)
         return NULL;
     return &mesh->groups[g];
 }
@@ -497,9 +504,9 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
             desc->mode == FM_COMBINE_SEQUENTIAL ? sequential_margin(mesh, proto, bounds, i) : 0.0f;
         const fm__group *g = group_of(mesh, &proto[i]);
         uint32_t count = 0;
-        float unused[3];
+        float unused[3], unused_weight;
         for (uint32_t v = 0; v < mesh->vertex_count; v++)
-            count += (uint32_t)influence(mesh, &proto[i], g, margins[i], v, unused);
+            count += (uint32_t)influence(mesh, &proto[i], g, margins[i], v, unused, &unused_weight);
         counts[i] = count;
         pairs += count;
     }
@@ -560,10 +567,14 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
         const fm__group *g = group_of(mesh, m);
         uint32_t k = 0;
         for (uint32_t v = 0; v < mesh->vertex_count; v++) {
-            float d[3];
+            float d[3], w;
             /* k < count guards against pass 2 ever disagreeing with pass 1's count. */
-            if (k < counts[i] && influence(mesh, m, g, margins[i], v, d)) {
+            if (k < counts[i] && influence(mesh, m, g, margins[i], v, d, &w)) {
                 m->vertices[k] = v;
+                /* The sequential kernel computes displacements on the fly and needs only the
+                 * vertex's weight; rotations keep theirs in dx in both modes. */
+                if (desc->mode == FM_COMBINE_SEQUENTIAL)
+                    d[0] = w;
                 m->dx[k] = d[0];
                 m->dy[k] = d[1];
                 m->dz[k] = d[2];

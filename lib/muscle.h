@@ -26,8 +26,8 @@ typedef struct fm__muscle {
     float box_min[3], box_max[3];
     float min_activation, max_activation;
     /* Influence: the vertices whose rest position this muscle can move, ascending, with the
-     * displacement each gets at activation 1 from rest (additive mode) or, for rotation, its
-     * weight in dx. */
+     * displacement each gets at activation 1 from rest (additive mode), or its weight in dx
+     * (rotations in both modes, every kind in sequential mode). */
     uint32_t count;
     uint32_t *vertices;
     float *dx, *dy, *dz;

@@ -334,6 +334,31 @@ static void rotation_turns_group_vertices_by_their_weight(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void weight_group_masks_and_scales_a_linear_muscle(void **state)
+{
+    (void)state;
+    /* A linear muscle at the origin, radius 2, pulling by (0, 2, 0). Vertex 0 at the force point
+     * has weight 1/2: it moves by 1. Vertex 1 at distance 1 (falloff 1/2) has weight 1: by 1.
+     * Vertex 2 at the force point is not in the group: it stays, in both modes. */
+    const float p[] = {0, 0, 0, 1, 0, 0, 0, 0, 0};
+    const uint32_t members[] = {1, 0};
+    const float weights[] = {1.0f, 0.5f};
+    fm_mesh *mesh = grouped_points(p, 3, "skin", members, weights, 2);
+    fm_muscle_desc d = linear(2.0f);
+    d.weight_group = "skin";
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fm_muscles *layer = fm_test_layer(mesh, &d, 1, mode);
+        assert_int_equal(fm_muscles_influence_count(layer, 0), 2);
+        float out[9], t = 1.0f;
+        assert_int_equal(fm_muscles_evaluate(layer, &t, 1, out, 12), FM_OK);
+        assert_float_equal(out[1], 1.0, TOL);
+        assert_float_equal(out[4], 1.0, TOL);
+        assert_memory_equal(out + 6, p + 6, 3 * sizeof(float));
+        fm_muscles_destroy(layer);
+    }
+    fm_mesh_destroy(mesh);
+}
+
 static void rotation_lists_only_group_vertices_of_positive_weight(void **state)
 {
     (void)state;
@@ -857,6 +882,7 @@ int main(void)
         cmocka_unit_test(sphincter_mixed_gain_contracts_one_axis_and_expands_another),
         cmocka_unit_test(waters_muscle_matches_geoface_formula),
         cmocka_unit_test(rotation_turns_group_vertices_by_their_weight),
+        cmocka_unit_test(weight_group_masks_and_scales_a_linear_muscle),
         cmocka_unit_test(rotation_lists_only_group_vertices_of_positive_weight),
         cmocka_unit_test(rotation_leaves_group_vertices_outside_its_box),
         cmocka_unit_test(rotation_falloff_weights_by_distance_from_origin),

@@ -295,7 +295,9 @@ typedef struct fm_muscle_desc {
     float pivot[3];           /* rotation: a point on the axis */
     float axis[3];            /* rotation: axis direction (normalised when built) */
     float angle_per_unit;     /* rotation: radians at activation 1 and weight 1 */
-    const char *weight_group; /* rotation: vertex group giving per-vertex weights; NULL: falloff */
+    const char *weight_group; /* rotation: vertex group giving per-vertex weights (NULL: the
+                                  falloff); other kinds: a mask, only the group's vertices move,
+                                  their displacement scaled by their weight (NULL: all) */
     float box_min[3];         /* with FM_MUSCLE_HAS_BOX: only vertices whose rest position is */
     float box_max[3];         /*   inside [box_min, box_max] (inclusive) may move */
     float min_activation;     /* activations are clamped to [min, max]; default [0, 1] */
