@@ -39,14 +39,20 @@ set(FM_SOURCES
   lib/activation_table.c
   lib/alloc.c
   lib/block.c
+  lib/builtin_face.c
+  lib/default_expressions.c
+  lib/default_rig.c
   lib/error.c
   lib/evaluate.c
+  lib/expression.c
+  lib/face.c
   lib/io_obj.c
   lib/io_waters.c
   lib/kernel_scalar.c
   lib/mesh.c
   lib/muscle.c
   lib/names.c
+  lib/rig.c
   lib/text.c
   lib/version.c)
 

@@ -97,24 +97,45 @@ static void plot(canvas *c, int x, int y, double coverage, int ink)
         *p = (unsigned char)(1 + ink * CANVAS_LEVELS + level - 1);
 }
 
-/* Liang-Barsky step: narrows [*t0, *t1] to where p * t <= q. Returns 0 when nothing is left. */
-static int clip_edge(double p, double q, double *t0, double *t1)
+/* A segment being clipped (Liang-Barsky): the parameter range [t0, t1] still inside, and which
+ * box edge (0..3: left, right, top, bottom; -1 for none) cut each end. */
+typedef struct clip {
+    double t0, t1;
+    int edge0, edge1;
+} clip;
+
+/* Narrows the range to where p * t <= q, the inside of edge. Returns 0 when nothing is left. */
+static int clip_edge(clip *s, double p, double q, int edge)
 {
     if (p == 0.0)
         return q >= 0.0;
     double t = q / p;
     if (p < 0.0) {
-        if (t > *t1)
+        if (t > s->t1)
             return 0;
-        if (t > *t0)
-            *t0 = t;
+        if (t > s->t0)
+            s->t0 = t, s->edge0 = edge;
     } else {
-        if (t < *t0)
+        if (t < s->t0)
             return 0;
-        if (t < *t1)
-            *t1 = t;
+        if (t < s->t1)
+            s->t1 = t, s->edge1 = edge;
     }
     return 1;
+}
+
+/* The point at t on a..b, put exactly on the edge that cut it and clamped into the box: far-off
+ * ends lose precision, and the drawing loops rely on bounded coordinates. */
+static void clip_point(const double a[2], const double b[2], double t, int edge,
+                       const double box[4], double out[2])
+{
+    for (int k = 0; k < 2; k++) {
+        /* From the nearer end, so a short piece of a long segment keeps its precision. */
+        double v = t < 0.5 ? a[k] + t * (b[k] - a[k]) : b[k] - (1.0 - t) * (b[k] - a[k]);
+        if (edge >= 0 && edge / 2 == k)
+            v = box[edge];
+        out[k] = v < box[2 * k] ? box[2 * k] : v > box[2 * k + 1] ? box[2 * k + 1] : v;
+    }
 }
 
 /* Wu-style pass along the major axis u (minor axis v), u0 <= u1, in pixel-centre coordinates
@@ -149,32 +170,29 @@ void canvas_line(canvas *c, float x0, float y0, float x1, float y1, int ink)
     if (!isfinite(x0) || !isfinite(y0) || !isfinite(x1) || !isfinite(y1))
         return;
     /* Shift so pixel centres sit on integers, in double so the differences cannot overflow. */
-    double ax = (double)x0 - 0.5, ay = (double)y0 - 0.5, bx = (double)x1 - 0.5,
-           by = (double)y1 - 0.5;
-    double dx = bx - ax, dy = by - ay, t0 = 0.0, t1 = 1.0;
-    double xmin = -CLIP_MARGIN, ymin = -CLIP_MARGIN;
-    double xmax = c->width - 1 + CLIP_MARGIN, ymax = c->height - 1 + CLIP_MARGIN;
-    if (!clip_edge(-dx, ax - xmin, &t0, &t1) || !clip_edge(dx, xmax - ax, &t0, &t1) ||
-        !clip_edge(-dy, ay - ymin, &t0, &t1) || !clip_edge(dy, ymax - ay, &t0, &t1))
-        return;
-    if (!(t0 < t1))
-        return;
-    double cx0 = ax + t0 * dx, cy0 = ay + t0 * dy, cx1 = ax + t1 * dx, cy1 = ay + t1 * dy;
-    /* Rounding can put a clipped end a hair outside the box; the loops below rely on bounds. */
-    if (!(fabs(cx0) < 1e6 && fabs(cy0) < 1e6 && fabs(cx1) < 1e6 && fabs(cy1) < 1e6))
-        return;
-    if (fabs(cx1 - cx0) >= fabs(cy1 - cy0)) {
-        if (cx1 == cx0)
+    double a[2] = {(double)x0 - 0.5, (double)y0 - 0.5}, b[2] = {(double)x1 - 0.5, (double)y1 - 0.5};
+    double dx = b[0] - a[0], dy = b[1] - a[1], p[2], q[2];
+    double box[4] = {-CLIP_MARGIN, c->width - 1 + CLIP_MARGIN, -CLIP_MARGIN,
+                     c->height - 1 + CLIP_MARGIN};
+    clip s = {0.0, 1.0, -1, -1};
+    if (!clip_edge(&s, -dx, a[0] - box[0], 0) || !clip_edge(&s, dx, box[1] - a[0], 1) ||
+        !clip_edge(&s, -dy, a[1] - box[2], 2) || !clip_edge(&s, dy, box[3] - a[1], 3) ||
+        s.t0 > s.t1)
+        return; /* t0 == t1 may still be a long piece of a huge line: the ends decide below */
+    clip_point(a, b, s.t0, s.edge0, box, p);
+    clip_point(a, b, s.t1, s.edge1, box, q);
+    if (fabs(q[0] - p[0]) >= fabs(q[1] - p[1])) {
+        if (q[0] == p[0])
             return; /* a point: no length, no ink */
-        if (cx0 < cx1)
-            wu_pass(c, cx0, cy0, cx1, cy1, 0, ink);
+        if (p[0] < q[0])
+            wu_pass(c, p[0], p[1], q[0], q[1], 0, ink);
         else
-            wu_pass(c, cx1, cy1, cx0, cy0, 0, ink);
+            wu_pass(c, q[0], q[1], p[0], p[1], 0, ink);
     } else {
-        if (cy0 < cy1)
-            wu_pass(c, cy0, cx0, cy1, cx1, 1, ink);
+        if (p[1] < q[1])
+            wu_pass(c, p[1], p[0], q[1], q[0], 1, ink);
         else
-            wu_pass(c, cy1, cx1, cy0, cx0, 1, ink);
+            wu_pass(c, q[1], q[0], p[1], p[0], 1, ink);
     }
 }
 

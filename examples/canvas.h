@@ -2,7 +2,8 @@
  *
  * Pixels are palette indices: 0 is the background, and each of the CANVAS_INKS inks has a ramp
  * of CANVAS_LEVELS coverage levels from the background to the full ink colour, at index
- * 1 + ink * CANVAS_LEVELS + (level - 1). Indices 253..255 are spare (background colour).
+ * 1 + ink * CANVAS_LEVELS + (level - 1). Indices 253..255 are spare: background colour, and
+ * drawing treats them as empty.
  *
  * Coordinates are in pixels, +x right and +y down. Pixel (i, j) is the square
  * [i, i + 1] x [j, j + 1], so its centre is (i + 0.5, j + 0.5) and the whole canvas is
@@ -10,7 +11,9 @@
  *
  * Drawing keeps the stronger coverage where shapes overlap; on a tie the pixel keeps its ink.
  * Drawing functions accept any float (huge, infinite, NaN): what lies off the canvas is clipped,
- * non-finite input draws nothing, and a bad canvas or ink draws nothing. */
+ * non-finite input draws nothing, and a bad canvas or ink draws nothing. A line with both ends
+ * very far off (beyond ~1e12 pixels) may be drawn slightly off its true place: double precision.
+ */
 #ifndef CANVAS_H
 #define CANVAS_H
 

@@ -1,0 +1,638 @@
+/* The built-in face: a procedural human face generated from a few proportions, so that the
+ * library can animate something with no data files at all.
+ *
+ * Construction. The skin is a grid of quads, rows from the chin up and columns from the right
+ * ear to the left one. Each column has a parameter u in [-1, 1] and each row a height y; a vertex
+ * sits at x = u * W(y), where W is the face's half width at that height, and its depth is a
+ * smooth height field (a rounded head plus nose, brows, cheeks, lips and chin). Knot rows and
+ * columns are placed exactly on the eye line, the mouth line, the eye corners and the mouth
+ * corners, so that the openings are grid lines:
+ * - the mouth is a slit along its row: between the corners every vertex exists twice, once for
+ *   the upper lip (used by the quads above) and once for the lower lip (the quads below). At rest
+ *   the two copies coincide; the jaw and lip muscles move them apart.
+ * - each eye is a slit too, opened into an almond: near the eye the skin lies on a lid surface,
+ *   an ellipsoid of revolution about the x axis through the eye's centre. The upper margin sits at
+ *   latitude alpha(x) on it and the lower at -beta(x). A rotation about that axis keeps the
+ *   surface on itself, so turning the upper margin by alpha(x) + beta(x) lays it exactly on the
+ *   lower one: the lid weights are (alpha(x) + beta(x)) / (alpha0 + beta0), so one rotation by
+ *   alpha0 + beta0 closes the whole lid.
+ * Every value is computed from |x| and given the side's sign at the end, so the face is an exact
+ * mirror image of itself. */
+#include <math.h>
+#include <string.h>
+
+#include "alloc.h"
+#include "error.h"
+#include "facemuscle/facemuscle.h"
+
+/* ---- proportions (metres) ---------------------------------------------------------------- */
+
+/* Heights of the knot rows, bottom up. */
+#define Y_CHIN_BOTTOM (-0.122)
+#define Y_MOUTH (-0.072)
+#define Y_NOSE_BASE (-0.049)
+#define Y_EYE 0.0
+#define Y_BROW 0.024
+#define Y_TOP 0.088
+
+/* Eyes: centre, half width of the opening, lid surface (semi-axis a along x, radius b about
+ * it), the margins' latitudes at the middle of the eye, and how far the eyeball sits inside. */
+#define EYE_X 0.032
+#define EYE_HALF_WIDTH 0.015
+#define LID_A 0.0245
+#define LID_B 0.0125
+#define LID_ALPHA0 0.52 /* radians above the eye line: the upper margin */
+#define LID_BETA0 0.34  /* below: the lower margin */
+#define LID_TOP 1.05    /* latitude where the upper lid meets the brow */
+#define LID_BOTTOM (-0.95)
+#define EYEBALL_SCALE 0.955
+
+#define MOUTH_HALF_WIDTH 0.025
+
+/* Detail levels: intervals of the grid between knots. Rows: chin-mouth, mouth-nose base,
+ * nose base-eye, eye-brow, brow-top. Columns (each half): centre-eye inner corner, eye inner
+ * corner-mouth corner, mouth corner-eye outer corner, eye outer corner-ear. Lid rows: how many
+ * rows above and below the eye line lie fully on the lid surface. */
+typedef struct detail {
+    int rows[5];
+    int cols[4];
+    int lid_up, lid_down;
+    int eyeball_segments;
+} detail;
+
+static const detail DETAILS[3] = {
+    {{5, 3, 6, 4, 6}, {2, 1, 3, 4}, 2, 1, 12},
+    {{7, 4, 8, 5, 8}, {3, 2, 4, 5}, 2, 1, 16},
+    {{9, 5, 9, 6, 9}, {4, 2, 5, 6}, 3, 1, 20},
+};
+
+/* ---- small math -------------------------------------------------------------------------- */
+
+static double smooth01(double t)
+{
+    t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+static double bump(double x, double y, double cx, double cy, double sx, double sy)
+{
+    double dx = (x - cx) / sx, dy = (y - cy) / sy;
+    return exp(-0.5 * (dx * dx + dy * dy));
+}
+
+/* Catmull-Rom through the knots (t ascending), clamped at the ends. */
+static double spline(const double (*k)[2], int n, double t)
+{
+    if (t <= k[0][0])
+        return k[0][1];
+    if (t >= k[n - 1][0])
+        return k[n - 1][1];
+    int i = 0;
+    while (t > k[i + 1][0])
+        i++;
+    double p0 = k[i > 0 ? i - 1 : i][1], p1 = k[i][1], p2 = k[i + 1][1];
+    double p3 = k[i + 2 < n ? i + 2 : i + 1][1];
+    double s = (t - k[i][0]) / (k[i + 1][0] - k[i][0]);
+    return 0.5 * (2.0 * p1 + (p2 - p0) * s + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * s * s +
+                  (3.0 * p1 - p0 - 3.0 * p2 + p3) * s * s * s);
+}
+
+/* Half width of the face at height y: chin, jaw, cheeks, temples, forehead. */
+static double half_width(double y)
+{
+    static const double knots[][2] = {
+        {Y_CHIN_BOTTOM, 0.022}, {-0.110, 0.036}, {-0.092, 0.050}, {-0.065, 0.062}, {-0.035, 0.070},
+        {-0.010, 0.072},        {0.035, 0.071},  {0.065, 0.064},  {Y_TOP, 0.050},
+    };
+    return spline(knots, (int)(sizeof knots / sizeof knots[0]), y);
+}
+
+/* Depth of the skin at (|x|, y), u = |x| / W(y): a rounded head with the features on it. */
+static double skin_depth(double x, double y, double u)
+{
+    double z = 0.088 * (sqrt(1.0 - 0.85 * u * u) - 1.0); /* the head turning away at the sides */
+    if (y > 0.03)
+        z -= 7.0 * (y - 0.03) * (y - 0.03); /* forehead sloping back */
+    if (y < -0.095)
+        z -= 6.0 * (y + 0.095) * (y + 0.095); /* chin turning under */
+    /* Nose: a ridge from the bridge to the tip, then the wings and the drop to the lip. */
+    double ridge_t = smooth01((0.006 - y) / (0.006 + 0.041)); /* 0 at the bridge, 1 at the tip */
+    double ridge_h = 0.005 + 0.024 * ridge_t * ridge_t;
+    double ridge_w = 0.0050 + 0.0045 * ridge_t;
+    double below_tip = smooth01((-0.039 - y) / 0.009);
+    double nose = ridge_h * exp(-0.5 * (x / ridge_w) * (x / ridge_w)) * (1.0 - below_tip);
+    if (y > 0.006)
+        nose *= exp(-0.5 * ((y - 0.006) / 0.008) * ((y - 0.006) / 0.008));
+    z += nose;
+    z += 0.0080 * bump(x, y, 0.0120, -0.042, 0.0045, 0.0045); /* nostril wings */
+    z -= 0.0080 * bump(x, y, EYE_X, 0.001, 0.015, 0.011);     /* eye sockets */
+    z += 0.0050 * bump(x, y, 0.030, 0.021, 0.022, 0.0065);    /* brow ridge */
+    z += 0.0070 * bump(x, y, 0.045, -0.030, 0.015, 0.014);    /* cheekbones */
+    z += 0.0150 * bump(x, y, 0.0, -0.074, 0.028, 0.022);      /* muzzle over the teeth */
+    z += 0.0055 * bump(x, y, 0.0, -0.0670, 0.016, 0.0040);    /* upper lip */
+    z += 0.0060 * bump(x, y, 0.0, -0.0785, 0.015, 0.0042);    /* lower lip */
+    z -= 0.0040 * bump(x, y, 0.0, -0.0895, 0.018, 0.0045);    /* groove under the lower lip */
+    z += 0.0090 * bump(x, y, 0.0, -0.1040, 0.015, 0.0090);    /* chin */
+    z -= 0.0020 * bump(0.0, y, 0.0, Y_MOUTH, 1.0, 0.0016) * (1.0 - smooth01((x - 0.016) / 0.010));
+    /* ^ the line where the lips meet */
+    return z;
+}
+
+/* ---- the grid ---------------------------------------------------------------------------- */
+
+typedef struct face_grid {
+    int rows, cols, centre;           /* centre: the column at x = 0 */
+    int row_mouth, row_eye;           /* knot rows */
+    int col_mouth;                    /* offset of the mouth corners from the centre column */
+    int col_eye_inner, col_eye_outer; /* offsets of the eye corners */
+    double row_y[64];
+    double col_u[64]; /* u of the column offsets 0 .. half */
+    double lid_cz;    /* depth of the eyes' centres */
+} face_grid;
+
+/* Fills values[0 .. sum(counts)] by linear steps between the knots. */
+static void knot_steps(const double *knots, const int *counts, int segments, double *values)
+{
+    int at = 0;
+    for (int s = 0; s < segments; s++)
+        for (int i = 0; i < counts[s]; i++)
+            values[at++] = knots[s] + (knots[s + 1] - knots[s]) * i / counts[s];
+    values[at] = knots[segments];
+}
+
+static void grid_init(face_grid *g, const detail *d)
+{
+    const double ys[6] = {Y_CHIN_BOTTOM, Y_MOUTH, Y_NOSE_BASE, Y_EYE, Y_BROW, Y_TOP};
+    knot_steps(ys, d->rows, 5, g->row_y);
+    g->rows = d->rows[0] + d->rows[1] + d->rows[2] + d->rows[3] + d->rows[4] + 1;
+    g->row_mouth = d->rows[0];
+    g->row_eye = d->rows[0] + d->rows[1] + d->rows[2];
+    const double w_eye = half_width(Y_EYE), w_mouth = half_width(Y_MOUTH);
+    const double us[5] = {0.0, (EYE_X - EYE_HALF_WIDTH) / w_eye, MOUTH_HALF_WIDTH / w_mouth,
+                          (EYE_X + EYE_HALF_WIDTH) / w_eye, 1.0};
+    knot_steps(us, d->cols, 4, g->col_u);
+    int half = d->cols[0] + d->cols[1] + d->cols[2] + d->cols[3];
+    g->cols = 2 * half + 1;
+    g->centre = half;
+    g->col_eye_inner = d->cols[0];
+    g->col_mouth = d->cols[0] + d->cols[1];
+    g->col_eye_outer = d->cols[0] + d->cols[1] + d->cols[2];
+    /* The eye's centre lies as deep as makes its corners touch the skin (their mean depth). */
+    double inner = skin_depth(EYE_X - EYE_HALF_WIDTH, Y_EYE, us[1]);
+    double outer = skin_depth(EYE_X + EYE_HALF_WIDTH, Y_EYE, us[3]);
+    double rho = LID_B * sqrt(1.0 - (EYE_HALF_WIDTH / LID_A) * (EYE_HALF_WIDTH / LID_A));
+    g->lid_cz = 0.5 * (inner + outer) - rho;
+}
+
+/* Opening profile along the eye: 1 in the middle, 0 at the corners. */
+static double eye_profile(double dx)
+{
+    double t = dx / EYE_HALF_WIDTH;
+    return t >= 1.0 ? 0.0 : sqrt(1.0 - t * t);
+}
+
+/* The point of the lid surface at |x| and latitude lat (radians about the eye's axis). */
+static void lid_point(const face_grid *g, double x, double lat, double scale, double p[3])
+{
+    double dx = (x - EYE_X) / (LID_A * scale);
+    double rho = dx < 1.0 && dx > -1.0 ? LID_B * scale * sqrt(1.0 - dx * dx) : 0.0;
+    p[0] = x;
+    p[1] = Y_EYE + rho * sin(lat);
+    p[2] = g->lid_cz + rho * cos(lat);
+}
+
+/* Where on the lid a vertex of row offset k from the eye line lies, and how much (0 .. 1) the
+ * lid surface rather than the skin field decides its position. lower: the lower margin copy. */
+static double lid_latitude(const detail *d, double dx, int k, int lower)
+{
+    double p = eye_profile(dx);
+    if (k == 0)
+        return lower ? -LID_BETA0 * p : LID_ALPHA0 * p;
+    if (k > 0) {
+        double t = (double)k / d->lid_up, a = LID_ALPHA0 * p;
+        return fmin(a + t * (LID_TOP - a), 1.5);
+    }
+    double t = (double)-k / d->lid_down, b = -LID_BETA0 * p;
+    return fmax(b + t * (LID_BOTTOM - b), -1.5);
+}
+
+static double lid_share(const detail *d, double dx, int k)
+{
+    double across = 1.0 - smooth01((dx - EYE_HALF_WIDTH) / (LID_A - EYE_HALF_WIDTH));
+    double along;
+    if (k >= 0)
+        along = k <= d->lid_up ? 1.0 : 1.0 - smooth01((k - d->lid_up) / 2.5);
+    else
+        along = -k <= d->lid_down ? 1.0 : 1.0 - smooth01((-k - d->lid_down) / 2.0);
+    return across * along;
+}
+
+/* Position of grid vertex (row, column offset from the centre >= 0), for |x|. */
+static void skin_point(const face_grid *g, const detail *d, int row, int off, int lower,
+                       double p[3])
+{
+    double y = g->row_y[row], u = g->col_u[off];
+    double x = u * half_width(y);
+    p[0] = x;
+    p[1] = y;
+    p[2] = skin_depth(x, y, u);
+    double dx = fabs(x - EYE_X);
+    int k = row - g->row_eye;
+    double share = dx < LID_A ? lid_share(d, dx, k) : 0.0;
+    if (share > 0.0) {
+        double q[3];
+        lid_point(g, x, lid_latitude(d, dx, k, lower), 1.0, q);
+        for (int i = 1; i < 3; i++)
+            p[i] += share * (q[i] - p[i]);
+    }
+}
+
+/* ---- assembly ---------------------------------------------------------------------------- */
+
+enum {
+    G_SKIN,
+    G_LIPS_UPPER,
+    G_LIPS_LOWER,
+    G_JAW,
+    G_MAXILLA,
+    G_CHIN,
+    G_NOSE,
+    G_FOREHEAD,
+    G_EYELID_UPPER, /* _l, then _r at +1: every sided group is a pair */
+    G_EYELID_UPPER_R,
+    G_EYELID_LOWER,
+    G_EYELID_LOWER_R,
+    G_BROW,
+    G_BROW_R,
+    G_CHEEK,
+    G_CHEEK_R,
+    G_EYEBALL,
+    G_EYEBALL_R,
+    G_COUNT
+};
+
+static const char *const GROUP_NAMES[G_COUNT] = {
+    "skin",           "lips_upper",     "lips_lower",     "jaw",
+    "maxilla",        "chin",           "nose",           "forehead",
+    "eyelid_upper_l", "eyelid_upper_r", "eyelid_lower_l", "eyelid_lower_r",
+    "brow_l",         "brow_r",         "cheek_l",        "cheek_r",
+    "eyeball_l",      "eyeball_r",
+};
+
+enum {
+    L_MOUTH_CORNER, /* _l, then _r at +1 */
+    L_MOUTH_CORNER_R,
+    L_EYE_INNER,
+    L_EYE_INNER_R,
+    L_EYE_OUTER,
+    L_EYE_OUTER_R,
+    L_EYE_CENTRE,
+    L_EYE_CENTRE_R,
+    L_EYELID_UPPER_MID,
+    L_EYELID_UPPER_MID_R,
+    L_EYELID_LOWER_MID,
+    L_EYELID_LOWER_MID_R,
+    L_BROW_INNER,
+    L_BROW_INNER_R,
+    L_BROW_OUTER,
+    L_BROW_OUTER_R,
+    L_LIP_UPPER_MID,
+    L_LIP_LOWER_MID,
+    L_NOSE_TIP,
+    L_NOSE_BRIDGE,
+    L_CHIN,
+    L_FOREHEAD,
+    L_COUNT
+};
+
+static const char *const LANDMARK_NAMES[L_COUNT] = {
+    "mouth_corner_l",     "mouth_corner_r",     "eye_inner_l",
+    "eye_inner_r",        "eye_outer_l",        "eye_outer_r",
+    "eye_centre_l",       "eye_centre_r",       "eyelid_upper_mid_l",
+    "eyelid_upper_mid_r", "eyelid_lower_mid_l", "eyelid_lower_mid_r",
+    "brow_inner_l",       "brow_inner_r",       "brow_outer_l",
+    "brow_outer_r",       "lip_upper_mid",      "lip_lower_mid",
+    "nose_tip",           "nose_bridge",        "chin",
+    "forehead",
+};
+
+/* The generator's working arrays, one allocation. */
+typedef struct builder {
+    uint32_t vertex_count, capacity;
+    float *xyz;
+    uint32_t polygon_count, index_count;
+    uint32_t *sizes, *indices;
+    uint32_t *members[G_COUNT];
+    float *weights[G_COUNT];
+    uint32_t member_count[G_COUNT];
+    uint32_t landmark[L_COUNT];
+} builder;
+
+static uint32_t add_vertex(builder *b, double x, double y, double z)
+{
+    uint32_t v = b->vertex_count++;
+    b->xyz[3 * v + 0] = (float)x;
+    b->xyz[3 * v + 1] = (float)y;
+    b->xyz[3 * v + 2] = (float)z;
+    return v;
+}
+
+static void add_member(builder *b, int group, uint32_t v, double weight)
+{
+    if (weight <= 0.0)
+        return;
+    uint32_t k = b->member_count[group]++;
+    b->members[group][k] = v;
+    b->weights[group][k] = (float)(weight > 1.0 ? 1.0 : weight);
+}
+
+/* Adds a polygon, its corners counter-clockwise seen from the front, or clockwise when flip
+ * (the mirror image of a polygon built for the left side). */
+static void add_polygon(builder *b, uint32_t n, const uint32_t *corners, int flip)
+{
+    b->sizes[b->polygon_count++] = n;
+    for (uint32_t i = 0; i < n; i++)
+        b->indices[b->index_count++] = corners[flip ? (n - i) % n : i];
+}
+
+/* How much a skin vertex at (|x|, y) follows the jaw: the mandible below the mouth line and,
+ * beside the mouth, below a line from the mouth corner up toward the ear, with a margin that
+ * widens away from the corner so the cheek stretches rather than tears. */
+static double jaw_weight(double x, double y)
+{
+    if (x <= MOUTH_HALF_WIDTH)
+        return y < Y_MOUTH ? 1.0 : 0.0;
+    double sx = x - MOUTH_HALF_WIDTH;
+    double line_y = Y_MOUTH + 0.45 * sx;
+    double band = 0.005 + 0.45 * sx;
+    return smooth01(0.5 + (line_y - y) / band);
+}
+
+/* Lid rotation weight of an upper-lid vertex k rows above the eye line: exact on the margin,
+ * fading toward the brow so the lid folds under it. */
+static double lid_weight(const detail *d, double dx, int k)
+{
+    if (k < 0 || k > d->lid_up + 1)
+        return 0.0;
+    return eye_profile(dx) * (1.0 - k / (d->lid_up + 1.5));
+}
+
+/* Adds the eyeball cap of one eye: a pupil vertex, two round rings (pupil and iris edge) and two
+ * rings out to the rim, on the lid surface shrunk to EYEBALL_SCALE. Returns the pupil vertex. */
+static uint32_t add_eyeball(builder *b, const face_grid *g, double sign, int segments, int group)
+{
+    const double ae = LID_A * EYEBALL_SCALE, be = LID_B * EYEBALL_SCALE;
+    const double round_r[2] = {0.0020, 0.0060}, rim_angle[2] = {0.95, 1.30};
+    uint32_t centre = add_vertex(b, sign * EYE_X, Y_EYE, g->lid_cz + be);
+    add_member(b, group, centre, 1.0);
+    uint32_t first = b->vertex_count;
+    for (int ring = 0; ring < 4; ring++) {
+        for (int s = 0; s < segments; s++) {
+            double phi = 2.0 * 3.14159265358979323846 * s / segments;
+            double ex, ey, ez;
+            if (ring < 2) {
+                ex = round_r[ring] * cos(phi);
+                ey = round_r[ring] * sin(phi);
+                ez = sqrt(be * be * (1.0 - (ex / ae) * (ex / ae)) - ey * ey);
+            } else {
+                double th = rim_angle[ring - 2];
+                ex = ae * sin(th) * cos(phi);
+                ey = be * sin(th) * sin(phi);
+                ez = be * cos(th);
+            }
+            uint32_t v = add_vertex(b, sign * (EYE_X + ex), Y_EYE + ey, g->lid_cz + ez);
+            add_member(b, group, v, 1.0);
+        }
+    }
+    int flip = sign < 0.0;
+    for (int s = 0; s < segments; s++) {
+        uint32_t a = first + (uint32_t)s, c = first + (uint32_t)((s + 1) % segments);
+        const uint32_t fan[3] = {centre, a, c};
+        add_polygon(b, 3, fan, flip);
+        for (uint32_t ring = 0; ring < 3; ring++) {
+            uint32_t in0 = a + ring * (uint32_t)segments, in1 = c + ring * (uint32_t)segments;
+            const uint32_t quad[4] = {in0, in0 + (uint32_t)segments, in1 + (uint32_t)segments, in1};
+            add_polygon(b, 4, quad, flip);
+        }
+    }
+    return centre;
+}
+
+/* Which grid vertices exist twice: the interior of the mouth row and of each eye's row. */
+static int is_split(const face_grid *g, int row, int off)
+{
+    if (row == g->row_mouth)
+        return off < g->col_mouth;
+    if (row == g->row_eye)
+        return off > g->col_eye_inner && off < g->col_eye_outer;
+    return 0;
+}
+
+/* Puts one skin vertex (or one copy of a split one) into its groups. */
+static void classify(builder *b, const face_grid *g, const detail *d, uint32_t v, int row, int off,
+                     int copy, int side)
+{
+    double x = fabs(b->xyz[3 * v]), y = g->row_y[row];
+    double dx = fabs(x - EYE_X);
+    int k = row - g->row_eye, m = row - g->row_mouth;
+    int in_mouth = off <= g->col_mouth;
+    add_member(b, G_SKIN, v, 1.0);
+    double jaw;
+    if (m == 0 && in_mouth)
+        jaw = off == g->col_mouth ? 0.5 : (copy == 1 ? 1.0 : 0.0);
+    else
+        jaw = jaw_weight(x, y);
+    add_member(b, G_JAW, v, jaw);
+    add_member(b, G_MAXILLA, v, 1.0 - jaw);
+    if (in_mouth && ((m == 0 && copy != 1) || m == 1))
+        add_member(b, G_LIPS_UPPER, v, 1.0);
+    if (in_mouth && ((m == 0 && copy != 0) || m == -1))
+        add_member(b, G_LIPS_LOWER, v, 1.0);
+    if (y < -0.088 && x < 0.032)
+        add_member(b, G_CHIN, v, 1.0);
+    if (x < 0.021 && y > Y_NOSE_BASE - 0.004 && y < 0.008)
+        add_member(b, G_NOSE, v, 1.0);
+    if (y > Y_BROW + 0.012)
+        add_member(b, G_FOREHEAD, v, 1.0);
+    if (x > 0.0 || off > 0) {
+        if (dx < EYE_HALF_WIDTH && copy != 1)
+            add_member(b, G_EYELID_UPPER + side, v, lid_weight(d, dx, k));
+        if (dx < EYE_HALF_WIDTH && ((k == 0 && copy == 1) || (k < 0 && -k <= d->lid_down)))
+            add_member(b, G_EYELID_LOWER + side, v, 1.0);
+        if (y > Y_BROW - 0.007 && y < Y_BROW + 0.012 && x > 0.008 && x < 0.058)
+            add_member(b, G_BROW + side, v, 1.0);
+        if (x > 0.024 && x < 0.066 && y > -0.062 && y < -0.012)
+            add_member(b, G_CHEEK + side, v, 1.0);
+    }
+}
+
+/* The column offset (0 .. half) whose u * W(y) is nearest to |x| = target on the given row. */
+static int nearest_column(const face_grid *g, int row, double target, int lo, int hi)
+{
+    int best = lo;
+    for (int off = lo; off <= hi; off++)
+        if (fabs(g->col_u[off] * half_width(g->row_y[row]) - target) <
+            fabs(g->col_u[best] * half_width(g->row_y[row]) - target))
+            best = off;
+    return best;
+}
+
+static void build(builder *b, const face_grid *g, const detail *d, uint32_t *upper, uint32_t *lower)
+{
+    /* Vertices, row by row; a split vertex's lower copy right after its upper one. */
+    for (int row = 0; row < g->rows; row++) {
+        for (int col = 0; col < g->cols; col++) {
+            int off = col < g->centre ? g->centre - col : col - g->centre;
+            double sign = col < g->centre ? -1.0 : 1.0;
+            int side = col < g->centre ? 1 : 0;
+            int split = is_split(g, row, off);
+            for (int copy = 0; copy <= split; copy++) {
+                double p[3];
+                skin_point(g, d, row, off, copy, p);
+                uint32_t v = add_vertex(b, sign * p[0], p[1], p[2]);
+                classify(b, g, d, v, row, off, split ? copy : -1, side);
+                (copy ? lower : upper)[row * g->cols + col] = v;
+                if (!split)
+                    lower[row * g->cols + col] = v;
+            }
+        }
+    }
+    /* Quads: the bottom edge uses the upper copies of a split row, the top edge the lower ones,
+     * so nothing bridges a slit. */
+    for (int row = 0; row + 1 < g->rows; row++) {
+        for (int col = 0; col + 1 < g->cols; col++) {
+            int at = row * g->cols + col, above = at + g->cols;
+            const uint32_t q[4] = {upper[at], upper[at + 1], lower[above + 1], lower[above]};
+            add_polygon(b, 4, q, 0);
+        }
+    }
+    for (int side = 0; side < 2; side++) {
+        double sign = side ? -1.0 : 1.0;
+        int dir = side ? -1 : 1, c = g->centre;
+        b->landmark[L_EYE_CENTRE + side] =
+            add_eyeball(b, g, sign, d->eyeball_segments, G_EYEBALL + side);
+        int mouth = g->row_mouth * g->cols, eye = g->row_eye * g->cols;
+        b->landmark[L_MOUTH_CORNER + side] = upper[mouth + c + dir * g->col_mouth];
+        b->landmark[L_EYE_INNER + side] = upper[eye + c + dir * g->col_eye_inner];
+        b->landmark[L_EYE_OUTER + side] = upper[eye + c + dir * g->col_eye_outer];
+        int mid = nearest_column(g, g->row_eye, EYE_X, g->col_eye_inner + 1, g->col_eye_outer - 1);
+        b->landmark[L_EYELID_UPPER_MID + side] = upper[eye + c + dir * mid];
+        b->landmark[L_EYELID_LOWER_MID + side] = lower[eye + c + dir * mid];
+        int brow_row = g->row_eye + d->rows[3], half = g->centre;
+        int brow = brow_row * g->cols;
+        b->landmark[L_BROW_INNER + side] =
+            upper[brow + c + dir * nearest_column(g, brow_row, 0.016, 0, half)];
+        b->landmark[L_BROW_OUTER + side] =
+            upper[brow + c + dir * nearest_column(g, brow_row, 0.050, 0, half)];
+    }
+    int c = g->centre;
+    b->landmark[L_LIP_UPPER_MID] = upper[g->row_mouth * g->cols + c];
+    b->landmark[L_LIP_LOWER_MID] = lower[g->row_mouth * g->cols + c];
+    /* The nose tip and chin: the most forward vertex of the centre column in their stretch. */
+    int tip = g->row_mouth + 1, chin = 0, bridge = g->row_eye, top = g->row_eye;
+    for (int row = 0; row < g->rows; row++) {
+        uint32_t v = upper[row * g->cols + c];
+        double y = g->row_y[row], z = b->xyz[3 * v + 2];
+        if (y > Y_NOSE_BASE - 0.006 && y < Y_EYE && z > b->xyz[3 * upper[tip * g->cols + c] + 2])
+            tip = row;
+        if (y < -0.088 && z > b->xyz[3 * upper[chin * g->cols + c] + 2])
+            chin = row;
+        if (fabs(y - 0.006) < fabs(g->row_y[bridge] - 0.006))
+            bridge = row;
+        if (fabs(y - 0.060) < fabs(g->row_y[top] - 0.060))
+            top = row;
+    }
+    b->landmark[L_NOSE_TIP] = upper[tip * g->cols + c];
+    b->landmark[L_CHIN] = upper[chin * g->cols + c];
+    b->landmark[L_NOSE_BRIDGE] = upper[bridge * g->cols + c];
+    b->landmark[L_FOREHEAD] = upper[top * g->cols + c];
+}
+
+void fm_builtin_face_desc_default(fm_builtin_face_desc *desc)
+{
+    if (!desc)
+        return;
+    memset(desc, 0, sizeof *desc);
+    desc->struct_size = sizeof *desc;
+}
+
+fm_result fm_builtin_face_create(const fm_builtin_face_desc *desc, fm_mesh **out, fm_error *err)
+{
+    if (out)
+        *out = NULL;
+    if (!desc || !out)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "fm_builtin_face_create: desc and out must not be NULL");
+    if (desc->struct_size != sizeof *desc)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "fm_builtin_face_create: desc->struct_size is %u, expected %u (call "
+                        "fm_builtin_face_desc_default)",
+                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
+    if (desc->detail > 3)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "fm_builtin_face_create: detail must be 0 (default), 1, 2 or 3 (got %u)",
+                        (unsigned)desc->detail);
+    const detail *d = &DETAILS[desc->detail == 0 ? 1 : desc->detail - 1];
+    face_grid g;
+    grid_init(&g, d);
+    fm_allocator a;
+    fm__allocator_resolve(desc->allocator, &a);
+
+    /* Everything the generator writes, in one scratch allocation sized from the grid. */
+    size_t grid = (size_t)g.rows * (size_t)g.cols;
+    size_t eyeball = 1 + 4 * (size_t)d->eyeball_segments;
+    size_t nv = 2 * grid + 2 * eyeball; /* generous: every grid vertex could be split */
+    size_t np = grid + 2 * 4 * (size_t)d->eyeball_segments;
+    size_t floats = 3 * nv + G_COUNT * nv;
+    size_t uints = 2 * grid + np + 4 * np + G_COUNT * nv;
+    size_t size = floats * sizeof(float) + uints * sizeof(uint32_t);
+    unsigned char *scratch = fm__alloc(&a, size);
+    if (!scratch)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_builtin_face_create: out of memory");
+    builder b;
+    memset(&b, 0, sizeof b);
+    float *f = (float *)(void *)scratch;
+    uint32_t *u = (uint32_t *)(void *)(scratch + floats * sizeof(float));
+    b.xyz = f;
+    f += 3 * nv;
+    uint32_t *upper = u, *lower = u + grid;
+    u += 2 * grid;
+    b.sizes = u;
+    u += np;
+    b.indices = u;
+    u += 4 * np;
+    for (int i = 0; i < G_COUNT; i++) {
+        b.weights[i] = f + (size_t)i * nv;
+        b.members[i] = u + (size_t)i * nv;
+    }
+    build(&b, &g, d, upper, lower);
+
+    fm_vertex_group_desc groups[G_COUNT];
+    for (int i = 0; i < G_COUNT; i++) {
+        groups[i].name = GROUP_NAMES[i];
+        groups[i].vertices = b.members[i];
+        groups[i].weights = b.weights[i];
+        groups[i].count = b.member_count[i];
+    }
+    fm_landmark_desc landmarks[L_COUNT];
+    for (int i = 0; i < L_COUNT; i++) {
+        landmarks[i].name = LANDMARK_NAMES[i];
+        landmarks[i].vertex = b.landmark[i];
+    }
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = b.vertex_count;
+    md.positions = b.xyz;
+    md.polygon_count = b.polygon_count;
+    md.polygon_sizes = b.sizes;
+    md.indices = b.indices;
+    md.index_count = b.index_count;
+    md.groups = groups;
+    md.group_count = G_COUNT;
+    md.landmarks = landmarks;
+    md.landmark_count = L_COUNT;
+    md.allocator = desc->allocator;
+    fm_result r = fm_mesh_create(&md, out, err);
+    fm__free(&a, scratch, size);
+    return r;
+}

@@ -1,0 +1,312 @@
+/* Faces: one animated face over a rig. A face keeps its inputs (expression weights, action unit
+ * values, muscle values) and, after every change, the muscle activations they resolve to, so
+ * that evaluating is only the muscle layer's work and may run on several threads at once. */
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+#include "block.h"
+#include "error.h"
+#include "expression.h"
+#include "rig.h"
+
+struct fm_face {
+    fm_allocator allocator;
+    size_t block_size;
+    const fm_rig *rig;
+    const fm_expressions *expressions;
+    uint32_t muscle_count, unit_count;
+    float *muscle_values, *unit_values;
+    float *activations;       /* resolved and clamped */
+    float *unit_totals;       /* scratch for resolving */
+    float *min_act, *max_act; /* each muscle's range */
+    /* Expression weights live apart: the set may grow after the face was made. */
+    uint32_t weight_capacity;
+    float *expression_weights;
+};
+
+fm_result fm_face_create(const fm_rig *rig, const fm_expressions *expressions,
+                         const fm_allocator *allocator, fm_face **out, fm_error *err)
+{
+    if (out)
+        *out = NULL;
+    if (!rig || !out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_face_create: rig and out must not be NULL");
+    if (expressions && expressions->rig != rig)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "fm_face_create: the expressions belong to another rig");
+    fm_allocator a;
+    fm__allocator_resolve(allocator, &a);
+    uint32_t m = fm_muscles_count(rig->muscles), u = rig->action_unit_count;
+    uint32_t e = expressions ? expressions->count : 0;
+    fm__layout l = {0, 0};
+    fm__layout_reserve(&l, 1, sizeof(fm_face));
+    size_t omv = fm__layout_reserve(&l, m, sizeof(float));
+    size_t ouv = fm__layout_reserve(&l, u, sizeof(float));
+    size_t oact = fm__layout_reserve(&l, m, sizeof(float));
+    size_t otot = fm__layout_reserve(&l, u, sizeof(float));
+    size_t omin = fm__layout_reserve(&l, m, sizeof(float));
+    size_t omax = fm__layout_reserve(&l, m, sizeof(float));
+    unsigned char *block = fm__calloc(&a, 1, l.size);
+    float *weights = e ? fm__calloc(&a, e, sizeof(float)) : NULL;
+    if (!block || (e && !weights)) {
+        fm__free(&a, block, l.size);
+        fm__free(&a, weights, (size_t)e * sizeof(float));
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_face_create: out of memory");
+    }
+    fm_face *face = FM_CARVE(fm_face, block, 0);
+    face->allocator = a;
+    face->block_size = l.size;
+    face->rig = rig;
+    face->expressions = expressions;
+    face->muscle_count = m;
+    face->unit_count = u;
+    face->muscle_values = FM_CARVE(float, block, omv);
+    face->unit_values = FM_CARVE(float, block, ouv);
+    face->activations = FM_CARVE(float, block, oact);
+    face->unit_totals = FM_CARVE(float, block, otot);
+    face->min_act = FM_CARVE(float, block, omin);
+    face->max_act = FM_CARVE(float, block, omax);
+    face->weight_capacity = e;
+    face->expression_weights = weights;
+    for (uint32_t i = 0; i < m; i++) {
+        fm_muscle_desc d;
+        fm_muscles_get_desc(rig->muscles, i, &d);
+        face->min_act[i] = d.min_activation;
+        face->max_act[i] = d.max_activation;
+    }
+    fm_face_reset(face);
+    *out = face;
+    fm__ok(err);
+    return FM_OK;
+}
+
+void fm_face_destroy(fm_face *face)
+{
+    if (!face)
+        return;
+    fm_allocator a = face->allocator;
+    fm__free(&a, face->expression_weights, (size_t)face->weight_capacity * sizeof(float));
+    fm__free(&a, face, face->block_size);
+}
+
+const fm_rig *fm_face_rig(const fm_face *face) { return face ? face->rig : NULL; }
+
+static float clampf(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* Recomputes the activations from the inputs: the mixing rule of the header, in one place. */
+static void resolve(fm_face *face)
+{
+    memcpy(face->unit_totals, face->unit_values, face->unit_count * sizeof(float));
+    uint32_t e = face->expressions ? face->expressions->count : 0;
+    if (e > face->weight_capacity)
+        e = face->weight_capacity; /* the newer expressions are all at weight 0 */
+    for (uint32_t i = 0; i < e; i++) {
+        float w = face->expression_weights[i];
+        const fm__expression *x = face->expressions->items[i];
+        if (w != 0.0f)
+            for (uint32_t k = 0; k < x->count; k++)
+                face->unit_totals[x->units[k]] += w * x->values[k];
+    }
+    memcpy(face->activations, face->muscle_values, face->muscle_count * sizeof(float));
+    for (uint32_t a = 0; a < face->unit_count; a++) {
+        float v = face->unit_totals[a];
+        const fm__action_unit *u = &face->rig->action_units[a];
+        if (v != 0.0f)
+            for (uint32_t c = 0; c < u->channel_count; c++)
+                face->activations[u->muscles[c]] += v * u->weights[c];
+    }
+    for (uint32_t i = 0; i < face->muscle_count; i++)
+        face->activations[i] = clampf(face->activations[i], face->min_act[i], face->max_act[i]);
+}
+
+void fm_face_reset(fm_face *face)
+{
+    if (!face)
+        return;
+    memset(face->muscle_values, 0, face->muscle_count * sizeof(float));
+    memset(face->unit_values, 0, face->unit_count * sizeof(float));
+    if (face->weight_capacity)
+        memset(face->expression_weights, 0, face->weight_capacity * sizeof(float));
+    resolve(face);
+}
+
+/* Makes room for a weight per expression of the set, which may have grown. */
+static fm_result reserve_weights(fm_face *face, const char *fn, fm_error *err)
+{
+    uint32_t need = face->expressions ? face->expressions->count : 0;
+    if (need <= face->weight_capacity)
+        return FM_OK;
+    float *w = fm__calloc(&face->allocator, need, sizeof(float));
+    if (!w)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    if (face->weight_capacity)
+        memcpy(w, face->expression_weights, face->weight_capacity * sizeof(float));
+    fm__free(&face->allocator, face->expression_weights, face->weight_capacity * sizeof(float));
+    face->expression_weights = w;
+    face->weight_capacity = need;
+    return FM_OK;
+}
+
+/* Checks one value against [lo, hi]; what names it in the message. */
+static fm_result check_value(const char *fn, const char *what, float v, float lo, float hi,
+                             fm_error *err)
+{
+    if (!isfinite(v))
+        return fm__fail(err, FM_ERR_NOT_FINITE, "%s: %s is not finite", fn, what);
+    if (v < lo || v > hi)
+        return fm__fail(err, FM_ERR_RANGE, "%s: %s must be in [%g, %g] (got %g)", fn, what,
+                        (double)lo, (double)hi, (double)v);
+    return FM_OK;
+}
+
+static const char *expression_name(const void *set, uint32_t i)
+{
+    return ((const fm_expressions *)set)->items[i]->name;
+}
+
+fm_result fm_face_set_expression(fm_face *face, const char *name, float weight, fm_error *err)
+{
+    static const char fn[] = "fm_face_set_expression";
+    if (!face || !name)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face and name must not be NULL", fn);
+    uint32_t count = face->expressions ? face->expressions->count : 0;
+    uint32_t i = fm__find_name(name, count, expression_name, face->expressions);
+    if (i == UINT32_MAX)
+        return fm__fail(err, FM_ERR_NOT_FOUND, "%s: no expression named '%s'", fn, name);
+    char what[96];
+    snprintf(what, sizeof what, "the weight of '%s'", name);
+    fm_result r = check_value(fn, what, weight, 0.0f, 1.0f, err);
+    if (r == FM_OK)
+        r = reserve_weights(face, fn, err);
+    if (r != FM_OK)
+        return r;
+    face->expression_weights[i] = weight;
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
+}
+
+fm_result fm_face_set_action_unit(fm_face *face, const char *name, float value, fm_error *err)
+{
+    static const char fn[] = "fm_face_set_action_unit";
+    if (!face || !name)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face and name must not be NULL", fn);
+    uint32_t i;
+    if (fm_rig_find_action_unit(face->rig, name, &i) != FM_OK)
+        return fm__fail(err, FM_ERR_NOT_FOUND, "%s: the rig has no action unit '%s'", fn, name);
+    char what[96];
+    snprintf(what, sizeof what, "the value of '%s'", name);
+    fm_result r = check_value(fn, what, value, 0.0f, 1.0f, err);
+    if (r != FM_OK)
+        return r;
+    face->unit_values[i] = value;
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
+}
+
+fm_result fm_face_set_muscle(fm_face *face, const char *name, float value, fm_error *err)
+{
+    static const char fn[] = "fm_face_set_muscle";
+    if (!face || !name)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face and name must not be NULL", fn);
+    uint32_t i;
+    if (fm_muscles_find(face->rig->muscles, name, &i) != FM_OK)
+        return fm__fail(err, FM_ERR_NOT_FOUND, "%s: the rig has no muscle '%s'", fn, name);
+    char what[96];
+    snprintf(what, sizeof what, "the value of '%s'", name);
+    fm_result r = check_value(fn, what, value, face->min_act[i], face->max_act[i], err);
+    if (r != FM_OK)
+        return r;
+    face->muscle_values[i] = value;
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
+}
+
+/* The bulk setters: check every value, then copy. lo/hi NULL: the range [0, 1]. */
+static fm_result set_all(fm_face *face, const char *fn, const char *kind, float *dst,
+                         uint32_t expected, const float *values, uint32_t count, const float *lo,
+                         const float *hi, fm_error *err)
+{
+    if (count != expected)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: count is %u, the face has %u %s", fn,
+                        (unsigned)count, (unsigned)expected, kind);
+    if (count > 0 && !values)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: values must not be NULL", fn);
+    for (uint32_t i = 0; i < count; i++) {
+        char what[64];
+        snprintf(what, sizeof what, "values[%u]", (unsigned)i);
+        fm_result r = check_value(fn, what, values[i], lo ? lo[i] : 0.0f, hi ? hi[i] : 1.0f, err);
+        if (r != FM_OK)
+            return r;
+    }
+    if (count)
+        memcpy(dst, values, count * sizeof(float));
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
+}
+
+fm_result fm_face_set_expressions(fm_face *face, const float *weights, uint32_t count,
+                                  fm_error *err)
+{
+    static const char fn[] = "fm_face_set_expressions";
+    if (!face)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
+    uint32_t n = face->expressions ? face->expressions->count : 0;
+    if (count == n && n > 0) {
+        /* Room first: the values are checked by set_all before anything is copied. */
+        fm_result r = reserve_weights(face, fn, err);
+        if (r != FM_OK)
+            return r;
+    }
+    return set_all(face, fn, "expressions", face->expression_weights, n, weights, count, NULL, NULL,
+                   err);
+}
+
+fm_result fm_face_set_action_units(fm_face *face, const float *values, uint32_t count,
+                                   fm_error *err)
+{
+    static const char fn[] = "fm_face_set_action_units";
+    if (!face)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
+    return set_all(face, fn, "action units", face->unit_values, face->unit_count, values, count,
+                   NULL, NULL, err);
+}
+
+fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_t count, fm_error *err)
+{
+    static const char fn[] = "fm_face_set_muscles";
+    if (!face)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
+    return set_all(face, fn, "muscles", face->muscle_values, face->muscle_count, values, count,
+                   face->min_act, face->max_act, err);
+}
+
+fm_result fm_face_get_activations(const fm_face *face, float *out, uint32_t count)
+{
+    if (!face || (!out && count > 0) || count != face->muscle_count)
+        return FM_ERR_INVALID_ARG;
+    if (count)
+        memcpy(out, face->activations, count * sizeof(float));
+    return FM_OK;
+}
+
+fm_result fm_face_evaluate(const fm_face *face, float *out, uint32_t stride)
+{
+    if (!face)
+        return FM_ERR_INVALID_ARG;
+    return fm_muscles_evaluate(face->rig->muscles, face->activations, face->muscle_count, out,
+                               stride);
+}
+
+fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uint32_t end, float *out,
+                                 uint32_t stride)
+{
+    if (!face)
+        return FM_ERR_INVALID_ARG;
+    return fm_muscles_evaluate_range(face->rig->muscles, face->activations, face->muscle_count,
+                                     begin, end, out, stride);
+}

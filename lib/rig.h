@@ -1,0 +1,38 @@
+/* The rig's private layout, shared with the expression layer and the face instance. */
+#ifndef FM_RIG_H
+#define FM_RIG_H
+
+#include "alloc.h"
+
+typedef struct fm__action_unit {
+    char *name;
+    char *description; /* "" when none was given */
+    uint32_t number;
+    int32_t side;
+    uint32_t channel_count;
+    uint32_t *muscles;         /* indices into the layer */
+    const char **muscle_names; /* the layer's own copies, for fm_rig_get_action_unit */
+    float *weights;
+} fm__action_unit;
+
+struct fm_rig {
+    fm_allocator allocator;
+    size_t block_size;
+    const fm_muscles *muscles;
+    fm_muscles *owned_muscles; /* the default rig owns its layer and mesh */
+    fm_mesh *owned_mesh;
+    uint32_t action_unit_count;
+    fm__action_unit *action_units;
+};
+
+/* Builds the rig; on success it takes ownership of owned_mesh and owned_muscles (which may be
+ * NULL), on failure the caller keeps them. */
+fm_result fm__rig_create(const fm_rig_desc *desc, fm_mesh *owned_mesh, fm_muscles *owned_muscles,
+                         fm_rig **out, fm_error *err);
+
+/* Looks a name up in a list of `count` strings reached through get(i); returns the index or
+ * UINT32_MAX. Names are few (tens), so a linear scan is simplest. */
+uint32_t fm__find_name(const char *name, uint32_t count, const char *(*get)(const void *, uint32_t),
+                       const void *owner);
+
+#endif
