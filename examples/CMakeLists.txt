@@ -6,3 +6,9 @@ target_compile_options(fm-patch PRIVATE ${FM_WARNINGS})
 add_executable(fm-geoface geoface.c)
 target_link_libraries(fm-geoface PRIVATE facemuscle::facemuscle)
 target_compile_options(fm-geoface PRIVATE ${FM_WARNINGS})
+
+# The README's first command: the built-in face as a wire-frame animation (GIF and PNG key
+# frames, written by the dependency-free canvas and image writers beside it).
+add_executable(fm-demo demo.c canvas.c image_write.c)
+target_link_libraries(fm-demo PRIVATE facemuscle::facemuscle m)
+target_compile_options(fm-demo PRIVATE ${FM_WARNINGS})

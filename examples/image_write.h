@@ -25,9 +25,10 @@ gif_writer *gif_open(const char *path, int width, int height, const unsigned cha
 
 /* Appends the canvas (the animation's size) as a frame shown for delay_centiseconds (0..65535;
  * browsers show delays below 2 as 10). Frames after the first only store the rectangle that
- * changed, with unchanged pixels in it transparent over the previous frame. Returns 0, or -1: a
- * bad argument (wrong size, bad delay) changes nothing, while out of memory or an I/O error makes
- * the writer fail from then on. */
+ * changed, over the previous frame, its unchanged pixels transparent if that encodes smaller
+ * (each such frame is encoded both ways and the smaller kept). Returns 0, or -1: a bad argument
+ * (wrong size, bad delay) changes nothing, while out of memory or an I/O error makes the writer
+ * fail from then on. */
 int gif_add_frame(gif_writer *g, const canvas *c, int delay_centiseconds);
 
 /* Finishes the file and frees the writer. Returns 0 when every frame was written, or -1 (after an

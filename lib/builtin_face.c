@@ -48,6 +48,8 @@
 #define EYEBALL_SCALE 0.955
 
 #define MOUTH_HALF_WIDTH 0.025
+#define CHIN_ROUND 0.016  /* how far the outline rises at the sides of the chin */
+#define CROWN_ROUND 0.018 /* and falls at the sides of the forehead */
 
 /* Detail levels: intervals of the grid between knots. Rows: chin-mouth, mouth-nose base,
  * nose base-eye, eye-brow, brow-top. Columns (each half): centre-eye inner corner, eye inner
@@ -101,7 +103,7 @@ static double spline(const double (*k)[2], int n, double t)
 static double half_width(double y)
 {
     static const double knots[][2] = {
-        {Y_CHIN_BOTTOM, 0.022}, {-0.110, 0.036}, {-0.092, 0.050}, {-0.065, 0.062}, {-0.035, 0.070},
+        {Y_CHIN_BOTTOM, 0.026}, {-0.110, 0.038}, {-0.092, 0.050}, {-0.065, 0.062}, {-0.035, 0.070},
         {-0.010, 0.072},        {0.035, 0.071},  {0.065, 0.064},  {Y_TOP, 0.050},
     };
     return spline(knots, (int)(sizeof knots / sizeof knots[0]), y);
@@ -233,6 +235,16 @@ static void skin_point(const face_grid *g, const detail *d, int row, int off, in
 {
     double y = g->row_y[row], u = g->col_u[off];
     double x = u * half_width(y);
+    /* Round the outline: below the mouth and above the brows the rows bend toward the middle,
+     * so the chin and the crown are curves rather than straight cuts. */
+    if (y < Y_MOUTH) {
+        double t = (Y_MOUTH - y) / (Y_MOUTH - Y_CHIN_BOTTOM);
+        y += CHIN_ROUND * u * u * t * t;
+    }
+    if (y > Y_BROW) {
+        double t = (y - Y_BROW) / (Y_TOP - Y_BROW);
+        y -= CROWN_ROUND * u * u * t * t;
+    }
     p[0] = x;
     p[1] = y;
     p[2] = skin_depth(x, y, u);
@@ -357,11 +369,23 @@ static void add_polygon(builder *b, uint32_t n, const uint32_t *corners, int fli
 
 /* How much a skin vertex at (|x|, y) follows the jaw: the mandible below the mouth line and,
  * beside the mouth, below a line from the mouth corner up toward the ear, with a margin that
- * widens away from the corner so the cheek stretches rather than tears. */
+ * widens away from the corner so the cheek stretches rather than tears. The lower lip follows
+ * fully in the middle and by half at the corners. */
+static double lower_lip_jaw_weight(double x)
+{
+    double t = x / MOUTH_HALF_WIDTH;
+    return 0.5 + 0.5 * (t < 1.0 ? sqrt(1.0 - t * t) : 0.0);
+}
+
 static double jaw_weight(double x, double y)
 {
-    if (x <= MOUTH_HALF_WIDTH)
-        return y < Y_MOUTH ? 1.0 : 0.0;
+    if (x <= MOUTH_HALF_WIDTH) {
+        /* Less toward the corners, so the open mouth is an oval; fully 1 lower down. */
+        if (y >= Y_MOUTH)
+            return 0.0;
+        double lip = lower_lip_jaw_weight(x);
+        return lip + (1.0 - lip) * smooth01((Y_MOUTH - y) / 0.012);
+    }
     double sx = x - MOUTH_HALF_WIDTH;
     double line_y = Y_MOUTH + 0.45 * sx;
     double band = 0.005 + 0.45 * sx;
@@ -432,14 +456,14 @@ static int is_split(const face_grid *g, int row, int off)
 static void classify(builder *b, const face_grid *g, const detail *d, uint32_t v, int row, int off,
                      int copy, int side)
 {
-    double x = fabs(b->xyz[3 * v]), y = g->row_y[row];
+    double x = fabs(b->xyz[3 * v]), y = b->xyz[3 * v + 1];
     double dx = fabs(x - EYE_X);
     int k = row - g->row_eye, m = row - g->row_mouth;
     int in_mouth = off <= g->col_mouth;
     add_member(b, G_SKIN, v, 1.0);
     double jaw;
     if (m == 0 && in_mouth)
-        jaw = off == g->col_mouth ? 0.5 : (copy == 1 ? 1.0 : 0.0);
+        jaw = copy == 0 ? 0.0 : lower_lip_jaw_weight(x); /* the corners get 1/2 */
     else
         jaw = jaw_weight(x, y);
     add_member(b, G_JAW, v, jaw);
