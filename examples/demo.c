@@ -106,16 +106,15 @@ static int parse_options(int argc, char **argv, options *o)
     return 0;
 }
 
-/* Lips orange, eyeballs cyan, the rest white. */
+/* Lips orange, eyeballs cyan, brows red, the rest white. */
 static void colour_vertices(scene *s)
 {
     static const struct {
         const char *group;
         int ink;
-    } inks[] = {{"lips_upper", CANVAS_INK_ORANGE},
-                {"lips_lower", CANVAS_INK_ORANGE},
-                {"eyeball_l", CANVAS_INK_CYAN},
-                {"eyeball_r", CANVAS_INK_CYAN}};
+    } inks[] = {{"lips_upper", CANVAS_INK_ORANGE}, {"lips_lower", CANVAS_INK_ORANGE},
+                {"eyeball_l", CANVAS_INK_CYAN},    {"eyeball_r", CANVAS_INK_CYAN},
+                {"brow_l", CANVAS_INK_RED},        {"brow_r", CANVAS_INK_RED}};
     memset(s->vertex_ink, CANVAS_INK_WHITE, s->vertices);
     for (size_t i = 0; i < sizeof inks / sizeof inks[0]; i++) {
         uint32_t g;
