@@ -43,7 +43,7 @@
 #define LID_B 0.0125
 #define LID_ALPHA0 0.52 /* radians above the eye line: the upper margin */
 #define LID_BETA0 0.34  /* below: the lower margin */
-#define LID_TOP 1.05    /* latitude where the upper lid meets the brow */
+#define LID_TOP 0.85    /* latitude where the upper lid meets the brow */
 #define LID_BOTTOM (-0.95)
 #define EYEBALL_SCALE 0.955
 
@@ -63,9 +63,9 @@ typedef struct detail {
 } detail;
 
 static const detail DETAILS[3] = {
-    {{5, 3, 6, 4, 6}, {2, 1, 3, 4}, 2, 1, 12},
-    {{7, 4, 8, 5, 8}, {3, 2, 4, 5}, 2, 1, 16},
-    {{9, 5, 9, 6, 9}, {4, 2, 5, 6}, 3, 1, 20},
+    {{5, 3, 6, 4, 6}, {3, 1, 3, 3}, 2, 1, 12},
+    {{7, 4, 8, 5, 8}, {4, 2, 4, 4}, 2, 1, 16},
+    {{9, 5, 9, 6, 9}, {5, 2, 5, 5}, 3, 1, 20},
 };
 
 /* ---- small math -------------------------------------------------------------------------- */
@@ -121,7 +121,7 @@ static double skin_depth(double x, double y, double u)
     double ridge_t = smooth01((0.006 - y) / (0.006 + 0.041)); /* 0 at the bridge, 1 at the tip */
     double ridge_h = 0.005 + 0.024 * ridge_t * ridge_t;
     double ridge_w = 0.0050 + 0.0045 * ridge_t;
-    double below_tip = smooth01((-0.039 - y) / 0.009);
+    double below_tip = smooth01((-0.039 + 40.0 * x * x - y) / 0.009); /* rounder at the wings */
     double nose = ridge_h * exp(-0.5 * (x / ridge_w) * (x / ridge_w)) * (1.0 - below_tip);
     if (y > 0.006)
         nose *= exp(-0.5 * ((y - 0.006) / 0.008) * ((y - 0.006) / 0.008));
@@ -223,7 +223,7 @@ static double lid_share(const detail *d, double dx, int k)
     double across = 1.0 - smooth01((dx - EYE_HALF_WIDTH) / (LID_A - EYE_HALF_WIDTH));
     double along;
     if (k >= 0)
-        along = k <= d->lid_up ? 1.0 : 1.0 - smooth01((k - d->lid_up) / 2.5);
+        along = k <= d->lid_up ? 1.0 : 1.0 - smooth01((k - d->lid_up) / 3.0);
     else
         along = -k <= d->lid_down ? 1.0 : 1.0 - smooth01((-k - d->lid_down) / 2.0);
     return across * along;

@@ -456,7 +456,7 @@ FM_API fm_result fm_activation_table_find(const fm_activation_table *table, cons
 
 typedef struct fm_builtin_face_desc {
     uint32_t struct_size;          /* sizeof(fm_builtin_face_desc) */
-    uint32_t detail;               /* 1, 2 or 3 (634, 1106, 1550 vertices); 0: 2 */
+    uint32_t detail;               /* 1, 2 or 3 (636, 1108, 1552 vertices); 0: 2 */
     const fm_allocator *allocator; /* optional; copied */
 } fm_builtin_face_desc;
 
