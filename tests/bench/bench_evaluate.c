@@ -1,8 +1,10 @@
 /* bench_evaluate: how long fm_muscles_evaluate takes for one frame.
  *
- * Two cases, each in both combine modes:
+ * Three cases, each in both combine modes:
  *  - waters: Keith Waters' geoface face (478 vertices once mirrored) with its 18 muscles at the
  *    Happiness row of expression-macros.dat, when the reference data folder is present;
+ *  - builtin: the built-in face (1108 vertices) and its default rig of 27 muscles at the
+ *    happiness expression, strides 12 and 32;
  *  - synthetic: a 250 x 200 grid (exactly 50,000 vertices) under 64 muscles of mixed kinds,
  *    at fixed non-zero activations, with output strides 12 (packed xyz) and 32 (xyz in an
  *    interleaved position/normal/uv vertex).
@@ -525,6 +527,75 @@ cleanup:
     return status;
 }
 
+/* ---- the built-in face ---------------------------------------------------------------------- */
+
+/* The default rig at the happiness expression, through a face instance's resolved activations
+ * (fm_face_evaluate is fm_muscles_evaluate on exactly these). */
+static int bench_builtin(const options *opt, bench_case *c)
+{
+    static const int32_t modes[] = {FM_COMBINE_ADDITIVE, FM_COMBINE_SEQUENTIAL};
+    static const uint32_t strides[] = {12, 32};
+    fm_error err;
+    fm_rig *rig = NULL;
+    fm_expressions *expressions = NULL;
+    fm_face *face = NULL;
+    float *rest = NULL, *activations = NULL, *zeros = NULL;
+    int status = 1;
+
+    memset(c, 0, sizeof *c);
+    c->name = "builtin";
+    c->what = "the built-in face and default rig at happiness";
+    for (int m = 0; m < 2; m++) {
+        fm_default_rig_desc rd;
+        fm_default_rig_desc_default(&rd);
+        rd.mode = modes[m];
+        if (fm_rig_create_default(&rd, &rig, &err) != FM_OK ||
+            fm_expressions_create_default(rig, NULL, &expressions, &err) != FM_OK ||
+            fm_face_create(rig, expressions, NULL, &face, &err) != FM_OK ||
+            fm_face_set_expression(face, "happiness", 1.0f, &err) != FM_OK) {
+            print_error("the default rig", &err);
+            goto cleanup;
+        }
+        const fm_muscles *layer = fm_rig_muscles(rig);
+        uint32_t n = fm_muscles_count(layer), vertices = fm_mesh_vertex_count(fm_rig_mesh(rig));
+        free(rest);
+        free(activations);
+        free(zeros);
+        rest = malloc((size_t)vertices * 3 * sizeof *rest);
+        activations = malloc(n * sizeof *activations);
+        zeros = calloc(n, sizeof *zeros);
+        if (!rest || !activations || !zeros) {
+            fprintf(stderr, "bench_evaluate: out of memory\n");
+            goto cleanup;
+        }
+        fm_mesh_get_positions(fm_rig_mesh(rig), rest, 12);
+        fm_face_get_activations(face, activations, n);
+        count_active(c, layer, activations);
+        for (int s = 0; s < 2; s++) {
+            if (measure(layer, activations, zeros, rest, strides[s], opt, &c->rows[c->row_count]) !=
+                0)
+                goto cleanup;
+            keep_counts(c, &c->rows[c->row_count++]);
+        }
+        fm_face_destroy(face);
+        fm_expressions_destroy(expressions);
+        fm_rig_destroy(rig);
+        face = NULL;
+        expressions = NULL;
+        rig = NULL;
+    }
+    status = 0;
+
+cleanup:
+    fm_face_destroy(face);
+    fm_expressions_destroy(expressions);
+    fm_rig_destroy(rig);
+    free(rest);
+    free(activations);
+    free(zeros);
+    return status;
+}
+
 /* ---- output ------------------------------------------------------------------------------- */
 
 static double per_pair(double ns, uint64_t pairs) { return pairs > 0 ? ns / (double)pairs : NAN; }
@@ -725,12 +796,13 @@ int main(int argc, char **argv)
     }
     double overhead = timer_overhead_ns();
 
-    bench_case cases[2];
-    if (bench_waters(&opt, &cases[0]) != 0 || bench_synthetic(&opt, &cases[1]) != 0)
+    bench_case cases[3];
+    if (bench_waters(&opt, &cases[0]) != 0 || bench_builtin(&opt, &cases[1]) != 0 ||
+        bench_synthetic(&opt, &cases[2]) != 0)
         return 1;
     if (opt.json)
-        print_json(cases, 2, &opt, overhead);
+        print_json(cases, 3, &opt, overhead);
     else
-        print_table(cases, 2, &opt, overhead);
+        print_table(cases, 3, &opt, overhead);
     return 0;
 }
