@@ -48,6 +48,14 @@
 #define EYEBALL_SCALE 0.955
 
 #define MOUTH_HALF_WIDTH 0.025
+
+/* Texture coordinates: the skin grid fills [0, SKIN_UV_WIDTH] x [0, 1], the eyes are discs to
+ * its right. */
+#define SKIN_UV_WIDTH 0.8
+#define EYE_UV_U 0.9
+#define EYE_UV_V_LEFT 0.85
+#define EYE_UV_V_RIGHT 0.6
+#define EYE_UV_RADIUS 0.09
 #define CHIN_ROUND 0.016  /* how far the outline rises at the sides of the chin */
 #define CROWN_ROUND 0.018 /* and falls at the sides of the forehead */
 
@@ -332,6 +340,7 @@ static const char *const LANDMARK_NAMES[L_COUNT] = {
 typedef struct builder {
     uint32_t vertex_count, capacity;
     float *xyz;
+    float *uv; /* per vertex; every corner of a vertex shares it */
     uint32_t polygon_count, index_count;
     uint32_t *sizes, *indices;
     uint32_t *members[G_COUNT];
@@ -340,9 +349,11 @@ typedef struct builder {
     uint32_t landmark[L_COUNT];
 } builder;
 
-static uint32_t add_vertex(builder *b, double x, double y, double z)
+static uint32_t add_vertex(builder *b, double x, double y, double z, double u, double v_)
 {
     uint32_t v = b->vertex_count++;
+    b->uv[2 * v + 0] = (float)u;
+    b->uv[2 * v + 1] = (float)v_;
     b->xyz[3 * v + 0] = (float)x;
     b->xyz[3 * v + 1] = (float)y;
     b->xyz[3 * v + 2] = (float)z;
@@ -407,7 +418,9 @@ static uint32_t add_eyeball(builder *b, const face_grid *g, double sign, int seg
 {
     const double ae = LID_A * EYEBALL_SCALE, be = LID_B * EYEBALL_SCALE;
     const double round_r[2] = {0.0020, 0.0060}, rim_angle[2] = {0.95, 1.30};
-    uint32_t centre = add_vertex(b, sign * EYE_X, Y_EYE, g->lid_cz + be);
+    /* Texture space: each eye a disc beside the skin's rectangle, rings evenly spaced. */
+    const double uv_u = EYE_UV_U, uv_v = sign > 0.0 ? EYE_UV_V_LEFT : EYE_UV_V_RIGHT;
+    uint32_t centre = add_vertex(b, sign * EYE_X, Y_EYE, g->lid_cz + be, uv_u, uv_v);
     add_member(b, group, centre, 1.0);
     uint32_t first = b->vertex_count;
     for (int ring = 0; ring < 4; ring++) {
@@ -424,7 +437,9 @@ static uint32_t add_eyeball(builder *b, const face_grid *g, double sign, int seg
                 ey = be * sin(th) * sin(phi);
                 ez = be * cos(th);
             }
-            uint32_t v = add_vertex(b, sign * (EYE_X + ex), Y_EYE + ey, g->lid_cz + ez);
+            double r = EYE_UV_RADIUS * (ring + 1) / 4.0;
+            uint32_t v = add_vertex(b, sign * (EYE_X + ex), Y_EYE + ey, g->lid_cz + ez,
+                                    uv_u + sign * r * cos(phi), uv_v + r * sin(phi));
             add_member(b, group, v, 1.0);
         }
     }
@@ -513,7 +528,9 @@ static void build(builder *b, const face_grid *g, const detail *d, uint32_t *upp
             for (int copy = 0; copy <= split; copy++) {
                 double p[3];
                 skin_point(g, d, row, off, copy, p);
-                uint32_t v = add_vertex(b, sign * p[0], p[1], p[2]);
+                uint32_t v =
+                    add_vertex(b, sign * p[0], p[1], p[2], SKIN_UV_WIDTH * col / (g->cols - 1),
+                               (double)row / (g->rows - 1));
                 classify(b, g, d, v, row, off, split ? copy : -1, side);
                 (copy ? lower : upper)[row * g->cols + col] = v;
                 if (!split)
@@ -607,7 +624,7 @@ fm_result fm_builtin_face_create(const fm_builtin_face_desc *desc, fm_mesh **out
     size_t eyeball = 1 + 4 * (size_t)d->eyeball_segments;
     size_t nv = 2 * grid + 2 * eyeball; /* generous: every grid vertex could be split */
     size_t np = grid + 2 * 4 * (size_t)d->eyeball_segments;
-    size_t floats = 3 * nv + G_COUNT * nv;
+    size_t floats = 3 * nv + 2 * nv + 2 * 4 * np + G_COUNT * nv;
     size_t uints = 2 * grid + np + 4 * np + G_COUNT * nv;
     size_t size = floats * sizeof(float) + uints * sizeof(uint32_t);
     unsigned char *scratch = fm__alloc(&a, size);
@@ -619,6 +636,10 @@ fm_result fm_builtin_face_create(const fm_builtin_face_desc *desc, fm_mesh **out
     uint32_t *u = (uint32_t *)(void *)(scratch + floats * sizeof(float));
     b.xyz = f;
     f += 3 * nv;
+    b.uv = f;
+    f += 2 * nv;
+    float *corner_uvs = f;
+    f += 2 * 4 * np;
     uint32_t *upper = u, *lower = u + grid;
     u += 2 * grid;
     b.sizes = u;
@@ -651,6 +672,11 @@ fm_result fm_builtin_face_create(const fm_builtin_face_desc *desc, fm_mesh **out
     md.polygon_sizes = b.sizes;
     md.indices = b.indices;
     md.index_count = b.index_count;
+    for (uint32_t i = 0; i < b.index_count; i++) {
+        corner_uvs[2 * i + 0] = b.uv[2 * b.indices[i] + 0];
+        corner_uvs[2 * i + 1] = b.uv[2 * b.indices[i] + 1];
+    }
+    md.corner_uvs = corner_uvs;
     md.groups = groups;
     md.group_count = G_COUNT;
     md.landmarks = landmarks;
