@@ -226,12 +226,19 @@ static double lid_latitude(const detail *d, double dx, int k, int lower)
     return fmax(b + t * (LID_BOTTOM - b), -1.5);
 }
 
+/* 1 across the eye's opening, fading to 0 where the lid surface ends. */
+static double lid_across(double dx)
+{
+    return 1.0 - smooth01((dx - EYE_HALF_WIDTH) / (LID_A - EYE_HALF_WIDTH));
+}
+
 static double lid_share(const detail *d, double dx, int k)
 {
-    double across = 1.0 - smooth01((dx - EYE_HALF_WIDTH) / (LID_A - EYE_HALF_WIDTH));
-    double along;
+    double across = lid_across(dx);
+    double along; /* the brow row (k = rows[3]) and above keep the skin's own shape */
     if (k >= 0)
-        along = k <= d->lid_up ? 1.0 : 1.0 - smooth01((k - d->lid_up) / 3.0);
+        along = k <= d->lid_up ? 1.0
+                               : 1.0 - smooth01((double)(k - d->lid_up) / (d->rows[3] - d->lid_up));
     else
         along = -k <= d->lid_down ? 1.0 : 1.0 - smooth01((-k - d->lid_down) / 2.0);
     return across * along;
@@ -288,15 +295,30 @@ enum {
     G_CHEEK_R,
     G_EYEBALL,
     G_EYEBALL_R,
+    G_LID_FREE,
     G_COUNT
 };
 
 static const char *const GROUP_NAMES[G_COUNT] = {
-    "skin",           "lips_upper",     "lips_lower",     "jaw",
-    "maxilla",        "chin",           "nose",           "forehead",
-    "eyelid_upper_l", "eyelid_upper_r", "eyelid_lower_l", "eyelid_lower_r",
-    "brow_l",         "brow_r",         "cheek_l",        "cheek_r",
-    "eyeball_l",      "eyeball_r",
+    "skin",
+    "lips_upper",
+    "lips_lower",
+    "jaw",
+    "maxilla",
+    "chin",
+    "nose",
+    "forehead",
+    "eyelid_upper_l",
+    "eyelid_upper_r",
+    "eyelid_lower_l",
+    "eyelid_lower_r",
+    "brow_l",
+    "brow_r",
+    "cheek_l",
+    "cheek_r",
+    "eyeball_l",
+    "eyeball_r",
+    "skin_but_lid_margins",
 };
 
 enum {
@@ -403,6 +425,15 @@ static double jaw_weight(double x, double y)
     return smooth01(0.5 + (line_y - y) / band);
 }
 
+/* How much the brow and eye-ring muscles may move a vertex: 0 on both lid margins, the eye
+ * corners included, rising to 1 a few rows away. The lids belong to their rotations (and the
+ * corners to their ligaments), which keeps a closed lid exactly closed whatever the brows do. */
+static double lid_margin_freedom(const detail *d, double dx, int k)
+{
+    double t = k >= 0 ? k / (d->lid_up + 1.0) : -k / (d->lid_down + 1.0);
+    return 1.0 - lid_across(dx) * (1.0 - smooth01(t));
+}
+
 /* Lid rotation weight of an upper-lid vertex k rows above the eye line: exact on the margin,
  * fading toward the brow so the lid folds under it. */
 static double lid_weight(const detail *d, double dx, int k)
@@ -493,10 +524,13 @@ static void classify(builder *b, const face_grid *g, const detail *d, uint32_t v
         add_member(b, G_NOSE, v, 1.0);
     if (y > Y_BROW + 0.012)
         add_member(b, G_FOREHEAD, v, 1.0);
+    add_member(b, G_LID_FREE, v, dx < LID_A ? lid_margin_freedom(d, dx, k) : 1.0);
     if (x > 0.0 || off > 0) {
-        if (dx < EYE_HALF_WIDTH && copy != 1)
+        /* The lids span the columns strictly between the corners. */
+        int in_eye = off > g->col_eye_inner && off < g->col_eye_outer;
+        if (in_eye && copy != 1)
             add_member(b, G_EYELID_UPPER + side, v, lid_weight(d, dx, k));
-        if (dx < EYE_HALF_WIDTH && ((k == 0 && copy == 1) || (k < 0 && -k <= d->lid_down)))
+        if (in_eye && ((k == 0 && copy == 1) || (k < 0 && -k <= d->lid_down)))
             add_member(b, G_EYELID_LOWER + side, v, 1.0);
         if (y > Y_BROW - 0.007 && y < Y_BROW + 0.012 && x > 0.008 && x < 0.058)
             add_member(b, G_BROW + side, v, 1.0);

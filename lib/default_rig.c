@@ -99,7 +99,7 @@ static const placed_muscle MUSCLES[] = {
      {0, 0.14f, 0},
      0.55f,
      {0, 0, 0},
-     "skin"},
+     "skin_but_lid_margins"},
     {"frontalis_outer",
      FM_MUSCLE_LINEAR,
      1,
@@ -108,7 +108,7 @@ static const placed_muscle MUSCLES[] = {
      {0, 0.14f, 0},
      0.55f,
      {0, 0, 0},
-     "skin"},
+     "skin_but_lid_margins"},
     {"corrugator",
      FM_MUSCLE_LINEAR,
      1,
@@ -117,7 +117,7 @@ static const placed_muscle MUSCLES[] = {
      {-0.09f, -0.06f, 0},
      0.35f,
      {0, 0, 0},
-     "skin"},
+     "skin_but_lid_margins"},
     {"orbicularis_oculi",
      FM_MUSCLE_SPHINCTER,
      1,
@@ -126,7 +126,7 @@ static const placed_muscle MUSCLES[] = {
      {0, 0, 0},
      0.62f,
      {0.10f, 0.30f, 0},
-     "skin"},
+     "skin_but_lid_margins"},
     {"orbicularis_oris",
      FM_MUSCLE_SPHINCTER,
      0,
@@ -168,7 +168,9 @@ typedef struct placement {
     char groups[2][24];
 } placement;
 
-static fm_result landmark(placement *p, const char *name, const char *suffix, double out[3])
+/* The landmark's rest position, and its vertex when `vertex` is not NULL. */
+static fm_result landmark(placement *p, const char *name, const char *suffix, double out[3],
+                          uint32_t *vertex)
 {
     char full[48];
     snprintf(full, sizeof full, "%s%s", name, suffix);
@@ -176,6 +178,8 @@ static fm_result landmark(placement *p, const char *name, const char *suffix, do
     if (fm_mesh_find_landmark(p->mesh, full, &v) != FM_OK)
         return fm__fail(p->err, FM_ERR_NOT_FOUND,
                         "fm_rig_create_default: the mesh has no landmark '%s'", full);
+    if (vertex)
+        *vertex = v;
     out[0] = p->mesh->x[v];
     out[1] = p->mesh->y[v];
     out[2] = p->mesh->z[v];
@@ -187,7 +191,7 @@ static fm_result place_table_muscle(placement *p, const placed_muscle *t, int si
 {
     const char *suffix = t->paired ? (side ? "_r" : "_l") : "";
     double mirror = side ? -1.0 : 1.0, at[3];
-    fm_result r = landmark(p, t->anchor, suffix, at);
+    fm_result r = landmark(p, t->anchor, suffix, at, NULL);
     if (r != FM_OK)
         return r;
     snprintf(name, 48, "%s%s", t->name, suffix);
@@ -217,25 +221,22 @@ static fm_result place_eyelid(placement *p, int side, fm_muscle_desc *d, char *n
 {
     const char *suffix = side ? "_r" : "_l";
     double up[3], low[3], inner[3], outer[3];
-    fm_result r = landmark(p, "eyelid_upper_mid", suffix, up);
+    uint32_t v = 0;
+    fm_result r = landmark(p, "eyelid_upper_mid", suffix, up, &v);
     if (r == FM_OK)
-        r = landmark(p, "eyelid_lower_mid", suffix, low);
+        r = landmark(p, "eyelid_lower_mid", suffix, low, NULL);
     if (r == FM_OK)
-        r = landmark(p, "eye_inner", suffix, inner);
+        r = landmark(p, "eye_inner", suffix, inner, NULL);
     if (r == FM_OK)
-        r = landmark(p, "eye_outer", suffix, outer);
+        r = landmark(p, "eye_outer", suffix, outer, NULL);
     if (r != FM_OK)
         return r;
     snprintf(group, 24, "eyelid_upper%s", suffix);
-    uint32_t g, v;
+    uint32_t g;
     if (fm_mesh_find_group(p->mesh, group, &g) != FM_OK)
         return fm__fail(p->err, FM_ERR_NOT_FOUND,
                         "fm_rig_create_default: the mesh has no vertex group '%s'", group);
-    fm_mesh_find_landmark(p->mesh, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l", &v);
-    double weight = 0.0;
-    for (uint32_t k = 0; k < fm_mesh_group_size(p->mesh, g); k++)
-        if (fm_mesh_group_vertices(p->mesh, g)[k] == v)
-            weight = fm_mesh_group_weights(p->mesh, g)[k];
+    double weight = fm__group_weight(&p->mesh->groups[g], v);
     double cy = 0.5 * (inner[1] + outer[1]);
     double uy = up[1] - cy, ly = low[1] - cy;
     if (!(weight > 0.0) || fabs(up[2] - low[2]) < 1e-9)
@@ -260,9 +261,9 @@ static fm_result place_eyelid(placement *p, int side, fm_muscle_desc *d, char *n
 static fm_result place_muscles(placement *p, fm_muscle_desc *out, uint32_t *count)
 {
     double left[3], right[3];
-    fm_result r = landmark(p, "eye_centre", "_l", left);
+    fm_result r = landmark(p, "eye_centre", "_l", left, NULL);
     if (r == FM_OK)
-        r = landmark(p, "eye_centre", "_r", right);
+        r = landmark(p, "eye_centre", "_r", right, NULL);
     if (r != FM_OK)
         return r;
     p->unit = (float)fabs(left[0] - right[0]);
@@ -275,7 +276,7 @@ static fm_result place_muscles(placement *p, fm_muscle_desc *out, uint32_t *coun
     if (r != FM_OK)
         return r;
     double nose[3];
-    r = landmark(p, "nose_tip", "", nose);
+    r = landmark(p, "nose_tip", "", nose, NULL);
     if (r != FM_OK)
         return r;
     fm_muscle_desc *jaw = &out[n++];
@@ -341,7 +342,7 @@ static const facs_row FACS[] = {
     {27, "mouth stretch", 0, {{"jaw", 1.0f}}},
     {43, "eyes closed", 1, {{"eyelid_upper", 1.0f}}},
     {45, "blink", 1, {{"eyelid_upper", 1.0f}}},
-    {46, "wink", 1, {{"eyelid_upper", 1.0f}, {"orbicularis_oculi", 0.3f}}},
+    {46, "wink", 1, {{"eyelid_upper", 1.0f}}},
 };
 
 #define FACS_ROWS (sizeof FACS / sizeof FACS[0])
@@ -425,6 +426,10 @@ fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, f
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_rig_create_default: mode %d is not an fm_combine_mode",
                         (int)desc->mode);
+    if (desc->detail > 3)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "fm_rig_create_default: detail must be 0 (default), 1, 2 or 3 (got %u)",
+                        (unsigned)desc->detail);
     fm_allocator a;
     fm__allocator_resolve(desc->allocator, &a);
     fm_builtin_face_desc fd;

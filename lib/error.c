@@ -64,6 +64,19 @@ fm_result fm__fail_at(fm_error *err, fm_result code, const char *name, uint32_t 
     return code;
 }
 
+fm_result fm__fail_in(fm_error *err, fm_result code, const char *where, const char *fmt, va_list ap)
+{
+    if (err) {
+        err->code = code;
+        err->line = 0;
+        err->column = 0;
+        int n = snprintf(err->message, sizeof err->message, "%s: ", where);
+        if (n >= 0 && (size_t)n < sizeof err->message)
+            vsnprintf(err->message + n, sizeof err->message - (size_t)n, fmt, ap);
+    }
+    return code;
+}
+
 void fm__ok(fm_error *err)
 {
     if (err) {

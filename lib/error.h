@@ -2,6 +2,8 @@
 #ifndef FM_ERROR_H
 #define FM_ERROR_H
 
+#include <stdarg.h>
+
 #include "facemuscle/facemuscle.h"
 
 #if defined(__GNUC__)
@@ -16,6 +18,11 @@ fm_result fm__fail(fm_error *err, fm_result code, const char *fmt, ...) FM_PRINT
 /* The same for a position in a file: the message reads "name:line:column: <formatted>". */
 fm_result fm__fail_at(fm_error *err, fm_result code, const char *name, uint32_t line,
                       uint32_t column, const char *fmt, ...) FM_PRINTF(6, 7);
+
+/* The same for an element of a call's input: the message reads "where: <formatted>". For the
+ * small varargs wrappers that name what they check (a muscle, an action unit, ...). */
+fm_result fm__fail_in(fm_error *err, fm_result code, const char *where, const char *fmt, va_list ap)
+    FM_PRINTF(4, 0);
 
 /* Marks err (may be NULL) as success. */
 void fm__ok(fm_error *err);

@@ -7,6 +7,7 @@
 #include "block.h"
 #include "error.h"
 #include "expression.h"
+#include "names.h"
 #include "rig.h"
 
 void fm_expression_desc_default(fm_expression_desc *desc)
@@ -48,18 +49,30 @@ void fm_expressions_destroy(fm_expressions *set)
     fm__free(&a, set, sizeof *set);
 }
 
-static const char *expression_name(const void *set, uint32_t i)
+const char *fm__expression_name(const void *set, uint32_t i)
 {
     return ((const fm_expressions *)set)->items[i]->name;
+}
+
+static fm_result fail_expression(fm_error *err, const char *name, fm_result code, const char *fmt,
+                                 ...) FM_PRINTF(4, 5);
+
+static fm_result fail_expression(fm_error *err, const char *name, fm_result code, const char *fmt,
+                                 ...)
+{
+    char where[FM_ERROR_MESSAGE_SIZE];
+    snprintf(where, sizeof where, "fm_expressions_add: '%s'", name ? name : "");
+    va_list ap;
+    va_start(ap, fmt);
+    fm__fail_in(err, code, where, fmt, ap);
+    va_end(ap);
+    return code;
 }
 
 static fm_result check_expression(const fm_expressions *set, const fm_expression_desc *d,
                                   uint32_t *units, fm_error *err)
 {
-#define EX_FAIL(code, ...)                                                                         \
-    fm__fail(err, code, "fm_expressions_add: '%s': %s", d->name ? d->name : "",                    \
-             (snprintf(what, sizeof what, __VA_ARGS__), what))
-    char what[256];
+#define EX_FAIL(code, ...) fail_expression(err, d->name, (code), __VA_ARGS__)
     if (d->struct_size != sizeof *d)
         return EX_FAIL(FM_ERR_INVALID_ARG,
                        "struct_size is %u, expected %u (call fm_expression_desc_default)",
@@ -72,7 +85,7 @@ static fm_result check_expression(const fm_expressions *set, const fm_expression
     if (d->count > FM__EXPRESSION_UNITS_MAX)
         return EX_FAIL(FM_ERR_TOO_LARGE, "%u action units (at most %u)", (unsigned)d->count,
                        FM__EXPRESSION_UNITS_MAX);
-    if (fm__find_name(d->name, set->count, expression_name, set) != UINT32_MAX)
+    if (fm__find_name(d->name, set->count, fm__expression_name, set) != UINT32_MAX)
         return EX_FAIL(FM_ERR_DUPLICATE_NAME, "the set already has an expression of that name");
     if (set->count >= FM__EXPRESSIONS_MAX)
         return EX_FAIL(FM_ERR_TOO_LARGE, "the set is full (%u expressions)", FM__EXPRESSIONS_MAX);
@@ -157,7 +170,7 @@ fm_result fm_expressions_find(const fm_expressions *set, const char *name, uint3
 {
     if (!set || !name || !out_index)
         return FM_ERR_INVALID_ARG;
-    uint32_t i = fm__find_name(name, set->count, expression_name, set);
+    uint32_t i = fm__find_name(name, set->count, fm__expression_name, set);
     if (i == UINT32_MAX)
         return FM_ERR_NOT_FOUND;
     *out_index = i;

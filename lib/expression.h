@@ -23,4 +23,7 @@ struct fm_expressions {
     fm__expression **items;
 };
 
+/* The name of expression i of the set, for fm__find_name. */
+const char *fm__expression_name(const void *set, uint32_t i);
+
 #endif

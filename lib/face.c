@@ -8,6 +8,7 @@
 #include "block.h"
 #include "error.h"
 #include "expression.h"
+#include "names.h"
 #include "rig.h"
 
 struct fm_face {
@@ -160,9 +161,19 @@ static fm_result check_value(const char *fn, const char *what, float v, float lo
     return FM_OK;
 }
 
-static const char *expression_name(const void *set, uint32_t i)
+/* The single setters' common end: check the value, store it, resolve. */
+static fm_result store_one(fm_face *face, const char *fn, const char *name, float *slot,
+                           float value, float lo, float hi, fm_error *err)
 {
-    return ((const fm_expressions *)set)->items[i]->name;
+    char what[96];
+    snprintf(what, sizeof what, "the value of '%s'", name);
+    fm_result r = check_value(fn, what, value, lo, hi, err);
+    if (r != FM_OK)
+        return r;
+    *slot = value;
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
 }
 
 fm_result fm_face_set_expression(fm_face *face, const char *name, float weight, fm_error *err)
@@ -171,20 +182,14 @@ fm_result fm_face_set_expression(fm_face *face, const char *name, float weight, 
     if (!face || !name)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face and name must not be NULL", fn);
     uint32_t count = face->expressions ? face->expressions->count : 0;
-    uint32_t i = fm__find_name(name, count, expression_name, face->expressions);
+    uint32_t i = fm__find_name(name, count, fm__expression_name, face->expressions);
     if (i == UINT32_MAX)
         return fm__fail(err, FM_ERR_NOT_FOUND, "%s: no expression named '%s'", fn, name);
-    char what[96];
-    snprintf(what, sizeof what, "the weight of '%s'", name);
-    fm_result r = check_value(fn, what, weight, 0.0f, 1.0f, err);
-    if (r == FM_OK)
-        r = reserve_weights(face, fn, err);
+    /* Room first (growing it changes no input), so that store_one cannot fail after a check. */
+    fm_result r = reserve_weights(face, fn, err);
     if (r != FM_OK)
         return r;
-    face->expression_weights[i] = weight;
-    resolve(face);
-    fm__ok(err);
-    return FM_OK;
+    return store_one(face, fn, name, &face->expression_weights[i], weight, 0.0f, 1.0f, err);
 }
 
 fm_result fm_face_set_action_unit(fm_face *face, const char *name, float value, fm_error *err)
@@ -195,15 +200,7 @@ fm_result fm_face_set_action_unit(fm_face *face, const char *name, float value, 
     uint32_t i;
     if (fm_rig_find_action_unit(face->rig, name, &i) != FM_OK)
         return fm__fail(err, FM_ERR_NOT_FOUND, "%s: the rig has no action unit '%s'", fn, name);
-    char what[96];
-    snprintf(what, sizeof what, "the value of '%s'", name);
-    fm_result r = check_value(fn, what, value, 0.0f, 1.0f, err);
-    if (r != FM_OK)
-        return r;
-    face->unit_values[i] = value;
-    resolve(face);
-    fm__ok(err);
-    return FM_OK;
+    return store_one(face, fn, name, &face->unit_values[i], value, 0.0f, 1.0f, err);
 }
 
 fm_result fm_face_set_muscle(fm_face *face, const char *name, float value, fm_error *err)
@@ -214,15 +211,8 @@ fm_result fm_face_set_muscle(fm_face *face, const char *name, float value, fm_er
     uint32_t i;
     if (fm_muscles_find(face->rig->muscles, name, &i) != FM_OK)
         return fm__fail(err, FM_ERR_NOT_FOUND, "%s: the rig has no muscle '%s'", fn, name);
-    char what[96];
-    snprintf(what, sizeof what, "the value of '%s'", name);
-    fm_result r = check_value(fn, what, value, face->min_act[i], face->max_act[i], err);
-    if (r != FM_OK)
-        return r;
-    face->muscle_values[i] = value;
-    resolve(face);
-    fm__ok(err);
-    return FM_OK;
+    return store_one(face, fn, name, &face->muscle_values[i], value, face->min_act[i],
+                     face->max_act[i], err);
 }
 
 /* The bulk setters: check every value, then copy. lo/hi NULL: the range [0, 1]. */

@@ -63,8 +63,10 @@ void fm__kernel_sequential(const fm_mesh *mesh, const fm__muscle *m, float t, ui
     for (uint32_t k = k0; k < k1; k++) {
         float *o = fm__at_mut(out, stride, m->vertices[k]);
         /* The formula sees the previous muscles' output, as in geoface; the box still bounds
-         * what may move. */
-        if (!fm__in_box(m, 0.0f, o[0], o[1], o[2]))
+         * what may move. A rotation over a weight group without a box of the caller's turns
+         * its group's vertices wherever earlier muscles took them: the group, not the box
+         * derived from it, says what belongs to the jaw or the lid. */
+        if (!m->box_is_group && !fm__in_box(m, 0.0f, o[0], o[1], o[2]))
             continue;
         if (m->kind == FM_MUSCLE_ROTATION) {
             fm__rotate(m, m->dx[k] * t * m->angle_per_unit, o);

@@ -55,6 +55,13 @@ static inline uint32_t fm__lower_bound(const uint32_t *list, uint32_t count, uin
     return lo;
 }
 
+/* The weight of vertex v in the group, 0 when v is not in it. */
+static inline float fm__group_weight(const fm__group *group, uint32_t v)
+{
+    uint32_t lo = fm__lower_bound(group->vertices, group->count, v); /* sorted */
+    return lo < group->count && group->vertices[lo] == v ? group->weights[lo] : 0.0f;
+}
+
 /* Position i of a strided float buffer. */
 static inline const float *fm__at(const float *base, uint32_t stride, uint32_t i)
 {

@@ -54,15 +54,13 @@ static fm_result fail_muscle(const checker *c, fm_result code, const char *fmt, 
 
 static fm_result fail_muscle(const checker *c, fm_result code, const char *fmt, ...)
 {
-    if (c->err) {
-        char what[FM_ERROR_MESSAGE_SIZE];
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(what, sizeof what, fmt, ap);
-        va_end(ap);
-        return fm__fail(c->err, code, "fm_muscles_create: muscles[%u] '%s': %s", (unsigned)c->index,
-                        c->name ? c->name : "", what);
-    }
+    char where[FM_ERROR_MESSAGE_SIZE];
+    snprintf(where, sizeof where, "fm_muscles_create: muscles[%u] '%s'", (unsigned)c->index,
+             c->name ? c->name : "");
+    va_list ap;
+    va_start(ap, fmt);
+    fm__fail_in(c->err, code, where, fmt, ap);
+    va_end(ap);
     return code;
 }
 
@@ -145,11 +143,11 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, chec
                           (double)d->axis[2] * d->axis[2]);
         if (!(len > 0.0))
             return CHECK_FAIL(c, FM_ERR_RANGE, "axis must not be zero");
-        uint32_t g;
-        if (d->weight_group && fm_mesh_find_group(mesh, d->weight_group, &g) != FM_OK)
-            return CHECK_FAIL(c, FM_ERR_NOT_FOUND, "the mesh has no vertex group '%s'",
-                              d->weight_group);
     }
+    uint32_t g;
+    if (d->weight_group && fm_mesh_find_group(mesh, d->weight_group, &g) != FM_OK)
+        return CHECK_FAIL(c, FM_ERR_NOT_FOUND, "the mesh has no vertex group '%s'",
+                          d->weight_group);
     return FM_OK;
 }
 
@@ -196,6 +194,7 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
             m->box_max[i] = d->box_max[i];
         }
     } else if (d->kind == FM_MUSCLE_ROTATION && d->weight_group) {
+        m->box_is_group = 1;
         uint32_t g = 0;
         fm_mesh_find_group(mesh, d->weight_group, &g);
         const fm__group *grp = &mesh->groups[g];
@@ -225,13 +224,6 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
         m->desc.box_max[i] = m->box_max[i];
         m->desc.axis[i] = d->kind == FM_MUSCLE_ROTATION ? m->axis[i] : d->axis[i];
     }
-}
-
-/* The weight of vertex v in the group, 0 when v is not in it. */
-static float group_weight(const fm__group *group, uint32_t v)
-{
-    uint32_t lo = fm__lower_bound(group->vertices, group->count, v); /* sorted */
-    return lo < group->count && group->vertices[lo] == v ? group->weights[lo] : 0.0f;
 }
 
 static float largest_magnitude(float a, float b) { return fmaxf(fabsf(a), fabsf(b)); }
@@ -359,7 +351,7 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
         /* Rotation weights belong to the vertex and are fixed at rest; only the box widens. */
         if (!fm__in_box(m, margin, x, y, z))
             return 0;
-        float w = group ? group_weight(group, v)
+        float w = group ? fm__group_weight(group, v)
                         : fm__falloff(fm__distance(m->origin, x, y, z), m->radius);
         out[0] = w;
         *out_weight = w;
@@ -368,7 +360,7 @@ static int influence(const fm_mesh *mesh, const fm__muscle *m, const fm__group *
     if (!fm__in_box(m, margin, x, y, z))
         return 0;
     /* A weight group masks the other kinds: outside it nothing moves, inside it scales. */
-    float w = group ? group_weight(group, v) : 1.0f;
+    float w = group ? fm__group_weight(group, v) : 1.0f;
     if (!(w > 0.0f))
         return 0;
     /* The kind's own reach, tested directly rather than through the displacement, so that a
@@ -619,16 +611,20 @@ uint32_t fm_muscles_influence_count(const fm_muscles *muscles, uint32_t muscle)
     return muscles && muscle < muscles->count ? muscles->muscles[muscle].count : 0;
 }
 
+static const char *muscle_name(const void *layer, uint32_t i)
+{
+    return ((const fm_muscles *)layer)->muscles[i].name;
+}
+
 fm_result fm_muscles_find(const fm_muscles *muscles, const char *name, uint32_t *out_index)
 {
     if (!muscles || !name || !out_index)
         return FM_ERR_INVALID_ARG;
-    for (uint32_t i = 0; i < muscles->count; i++)
-        if (strcmp(muscles->muscles[i].name, name) == 0) {
-            *out_index = i;
-            return FM_OK;
-        }
-    return FM_ERR_NOT_FOUND;
+    uint32_t i = fm__find_name(name, muscles->count, muscle_name, muscles);
+    if (i == UINT32_MAX)
+        return FM_ERR_NOT_FOUND;
+    *out_index = i;
+    return FM_OK;
 }
 
 fm_result fm_muscles_get_desc(const fm_muscles *muscles, uint32_t muscle, fm_muscle_desc *out)

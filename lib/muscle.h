@@ -12,7 +12,8 @@
 typedef struct fm__muscle {
     int32_t kind;
     char *name;
-    char *weight_group;  /* rotation: the group's name, or NULL */
+    char *weight_group;  /* the group's name (rotation: weights; other kinds: a mask), or NULL */
+    int box_is_group;    /* a rotation's box is its group's extent, not the caller's */
     fm_muscle_desc desc; /* as built: box filled in, axis normalised, names the copies */
     float origin[3], target[3];
     float radius;

@@ -22,3 +22,12 @@ int fm__sort_names(fm__name_ref *refs, uint32_t count, uint32_t *first, uint32_t
         }
     return 0;
 }
+
+uint32_t fm__find_name(const char *name, uint32_t count, const char *(*get)(const void *, uint32_t),
+                       const void *owner)
+{
+    for (uint32_t i = 0; i < count; i++)
+        if (strcmp(get(owner, i), name) == 0)
+            return i;
+    return UINT32_MAX;
+}

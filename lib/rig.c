@@ -12,15 +12,9 @@
 
 #define FM__ACTION_UNITS_MAX 4096u
 #define FM__CHANNELS_MAX 4096u
-
-uint32_t fm__find_name(const char *name, uint32_t count, const char *(*get)(const void *, uint32_t),
-                       const void *owner)
-{
-    for (uint32_t i = 0; i < count; i++)
-        if (strcmp(get(owner, i), name) == 0)
-            return i;
-    return UINT32_MAX;
-}
+/* Bounds every sum a face forms (inputs are at most 1 per action unit and expression, and at
+ * most 4096 of each), so a resolved activation is always finite. */
+#define FM__CHANNEL_WEIGHT_MAX 1000.0f
 
 void fm_action_unit_desc_default(fm_action_unit_desc *desc)
 {
@@ -43,14 +37,27 @@ static const char *muscle_name(const void *muscles, uint32_t i)
     return fm_muscles_name((const fm_muscles *)muscles, i);
 }
 
+static fm_result fail_unit(fm_error *err, uint32_t i, const char *name, fm_result code,
+                           const char *fmt, ...) FM_PRINTF(5, 6);
+
+static fm_result fail_unit(fm_error *err, uint32_t i, const char *name, fm_result code,
+                           const char *fmt, ...)
+{
+    char where[FM_ERROR_MESSAGE_SIZE];
+    snprintf(where, sizeof where, "fm_rig_create: action_units[%u] '%s'", (unsigned)i,
+             name ? name : "");
+    va_list ap;
+    va_start(ap, fmt);
+    fm__fail_in(err, code, where, fmt, ap);
+    va_end(ap);
+    return code;
+}
+
 /* Checks action unit i completely before anything is built. */
 static fm_result check_action_unit(const fm_muscles *muscles, const fm_action_unit_desc *d,
                                    uint32_t i, fm_error *err)
 {
-#define AU_FAIL(code, ...)                                                                         \
-    fm__fail(err, code, "fm_rig_create: action_units[%u] '%s': %s", (unsigned)i,                   \
-             d->name ? d->name : "", (snprintf(what, sizeof what, __VA_ARGS__), what))
-    char what[256];
+#define AU_FAIL(code, ...) fail_unit(err, i, d->name, (code), __VA_ARGS__)
     if (d->struct_size != sizeof *d)
         return AU_FAIL(FM_ERR_INVALID_ARG,
                        "struct_size is %u, expected %u (call "
@@ -76,6 +83,9 @@ static fm_result check_action_unit(const fm_muscles *muscles, const fm_action_un
                 return AU_FAIL(FM_ERR_DUPLICATE_NAME, "muscle '%s' is listed twice", d->muscles[c]);
         if (!isfinite(d->weights[c]))
             return AU_FAIL(FM_ERR_NOT_FINITE, "the weight of '%s' is not finite", d->muscles[c]);
+        if (fabsf(d->weights[c]) > FM__CHANNEL_WEIGHT_MAX)
+            return AU_FAIL(FM_ERR_RANGE, "the weight of '%s' must be within +-%g (got %g)",
+                           d->muscles[c], (double)FM__CHANNEL_WEIGHT_MAX, (double)d->weights[c]);
     }
     return FM_OK;
 #undef AU_FAIL
@@ -226,7 +236,7 @@ fm_result fm_rig_find_action_unit(const fm_rig *rig, const char *name, uint32_t 
 fm_result fm_rig_find_action_unit_number(const fm_rig *rig, uint32_t number, int32_t side,
                                          uint32_t *out_index)
 {
-    if (!rig || !out_index || number == 0)
+    if (!rig || !out_index || number == 0 || side < FM_SIDE_BOTH || side > FM_SIDE_RIGHT)
         return FM_ERR_INVALID_ARG;
     for (uint32_t i = 0; i < rig->action_unit_count; i++)
         if (rig->action_units[i].number == number && rig->action_units[i].side == side) {

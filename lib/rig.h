@@ -30,9 +30,4 @@ struct fm_rig {
 fm_result fm__rig_create(const fm_rig_desc *desc, fm_mesh *owned_mesh, fm_muscles *owned_muscles,
                          fm_rig **out, fm_error *err);
 
-/* Looks a name up in a list of `count` strings reached through get(i); returns the index or
- * UINT32_MAX. Names are few (tens), so a linear scan is simplest. */
-uint32_t fm__find_name(const char *name, uint32_t count, const char *(*get)(const void *, uint32_t),
-                       const void *owner);
-
 #endif

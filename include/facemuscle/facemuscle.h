@@ -444,13 +444,16 @@ FM_API fm_result fm_activation_table_find(const fm_activation_table *table, cons
  * Units are metres, +Y up, +Z toward the viewer, the subject's left at +X; the eye line is at
  * y = 0 and the face is symmetric about x = 0. Polygons are quads (triangles at the pupils),
  * counter-clockwise seen from the front, with per-corner UVs: the skin grid spans
- * [0, 0.8] x [0, 1] (u across, v up), each eye a disc to its right. The skin is one sheet; the mouth and eyes are slits in it (the upper and lower lip
- * and lid rows are separate vertices, not bridged), and each eye has an eyeball cap behind it.
+ * [0, 0.8] x [0, 1] (u across, v up), each eye a disc to its right. The skin is one sheet; the
+ * mouth and eyes are slits in it (the upper and lower lip and lid rows are separate vertices,
+ * not bridged), and each eye has an eyeball cap behind it.
  *
  * Vertex groups: skin (every vertex but the eyeballs), lips_upper, lips_lower, jaw (weights: how
  * much each vertex follows the jaw), maxilla (the upper face: 1 - jaw on the skin), chin,
- * eyelid_upper_l/_r (weights for the lid rotation; 1 on the lid margin), eyelid_lower_l/_r,
- * brow_l/_r, cheek_l/_r, nose, forehead, eyeball_l/_r.
+ * eyelid_upper_l/_r (weights for the lid rotation: on the margin they make one rotation lay it
+ * exactly onto the lower margin, see docs/manual.md 9.1), eyelid_lower_l/_r, brow_l/_r,
+ * cheek_l/_r, nose, forehead, eyeball_l/_r, skin_but_lid_margins (the skin, 0 on both lid
+ * margins and the eye corners: the mask of the brow and eye-ring muscles).
  * Landmarks: mouth_corner_l/_r, lip_upper_mid, lip_lower_mid, nose_tip, chin, eye_inner_l/_r,
  * eye_outer_l/_r, eye_centre_l/_r (the front of the eyeball), eyelid_upper_mid_l/_r,
  * eyelid_lower_mid_l/_r, brow_inner_l/_r, brow_outer_l/_r, forehead, nose_bridge. */
@@ -461,6 +464,7 @@ typedef struct fm_builtin_face_desc {
     const fm_allocator *allocator; /* optional; copied */
 } fm_builtin_face_desc;
 
+/* Fills *desc with defaults (struct_size set, detail 0, no allocator). Thread-safe. */
 FM_API void fm_builtin_face_desc_default(fm_builtin_face_desc *desc);
 
 /* Generates the built-in face. The same detail always gives the same mesh, bit for bit.
@@ -488,6 +492,7 @@ typedef struct fm_action_unit_desc {
     uint32_t channel_count;     /* >= 1 */
 } fm_action_unit_desc;
 
+/* Fills *desc with an empty descriptor (struct_size set, side FM_SIDE_BOTH). Thread-safe. */
 FM_API void fm_action_unit_desc_default(fm_action_unit_desc *desc);
 
 typedef struct fm_rig_desc {
@@ -498,13 +503,15 @@ typedef struct fm_rig_desc {
     const fm_allocator *allocator; /* optional; copied */
 } fm_rig_desc;
 
+/* Fills *desc with an empty descriptor (struct_size set). Thread-safe. */
 FM_API void fm_rig_desc_default(fm_rig_desc *desc);
 
 /* Builds a rig over a caller's muscle layer.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, struct_size, empty name, no channels, bad side),
  * FM_ERR_NOT_FOUND (a muscle name), FM_ERR_DUPLICATE_NAME (two action units of one name, or one
- * muscle twice in an action unit), FM_ERR_NOT_FINITE (a weight), FM_ERR_TOO_LARGE or
- * FM_ERR_OUT_OF_MEMORY; the message names the action unit. On failure *out is NULL.
+ * muscle twice in an action unit), FM_ERR_NOT_FINITE (a weight), FM_ERR_RANGE (a weight beyond
+ * +-1000), FM_ERR_TOO_LARGE (over 4096 action units or channels) or FM_ERR_OUT_OF_MEMORY; the
+ * message names the action unit. On failure *out is NULL.
  * Thread-safe. Allocates: the rig. */
 FM_API fm_result fm_rig_create(const fm_rig_desc *desc, fm_rig **out, fm_error *err);
 
@@ -515,6 +522,7 @@ typedef struct fm_default_rig_desc {
     const fm_allocator *allocator; /* optional; copied */
 } fm_default_rig_desc;
 
+/* Fills *desc with defaults (struct_size set, detail 0, additive). Thread-safe. */
 FM_API void fm_default_rig_desc_default(fm_default_rig_desc *desc);
 
 /* Builds the default rig: the built-in face, its muscles placed from the face's landmarks (see
@@ -533,7 +541,8 @@ FM_API const fm_muscles *fm_rig_muscles(const fm_rig *rig);
 FM_API uint32_t fm_rig_action_unit_count(const fm_rig *rig);
 /* By name ("AU12L"): FM_OK and the index, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG. */
 FM_API fm_result fm_rig_find_action_unit(const fm_rig *rig, const char *name, uint32_t *out_index);
-/* By FACS number and side (fm_side; FM_SIDE_BOTH for the bilateral form). */
+/* By FACS number and side (fm_side; FM_SIDE_BOTH for the bilateral form): FM_OK and the
+ * index, FM_ERR_NOT_FOUND, or FM_ERR_INVALID_ARG (NULL, number 0, a bad side). */
 FM_API fm_result fm_rig_find_action_unit_number(const fm_rig *rig, uint32_t number, int32_t side,
                                                 uint32_t *out_index);
 /* The action unit as built: its strings and arrays point into the rig (valid until destroyed).
@@ -554,6 +563,7 @@ typedef struct fm_expression_desc {
     uint32_t count;                  /* 0 is allowed (neutral) */
 } fm_expression_desc;
 
+/* Fills *desc with an empty descriptor (struct_size set). Thread-safe. */
 FM_API void fm_expression_desc_default(fm_expression_desc *desc);
 
 /* An empty set over `rig`, which it references (the rig must outlive it).
@@ -564,7 +574,8 @@ FM_API fm_result fm_expressions_create(const fm_rig *rig, const fm_allocator *al
 /* The built-in set: neutral, smile, frown, horror, surprise, kiss, the six basic emotions
  * (happiness, sadness, anger, fear, disgust; surprise is shared) and smirk (one-sided). It needs
  * the default rig's action unit names; on another rig: FM_ERR_NOT_FOUND naming the first
- * missing one. Thread-safe. */
+ * missing one. Also FM_ERR_INVALID_ARG (NULL) and FM_ERR_OUT_OF_MEMORY; on failure *out is
+ * NULL. Thread-safe. Allocates: the set. */
 FM_API fm_result fm_expressions_create_default(const fm_rig *rig, const fm_allocator *allocator,
                                                fm_expressions **out, fm_error *err);
 
@@ -614,7 +625,7 @@ FM_API fm_result fm_face_create(const fm_rig *rig, const fm_expressions *express
 FM_API void fm_face_destroy(fm_face *face);
 FM_API const fm_rig *fm_face_rig(const fm_face *face);
 
-/* Sets every input to 0: the rest pose. */
+/* Sets every input to 0: the rest pose. Thread safety as the setters below. Allocates: never. */
 FM_API void fm_face_reset(fm_face *face);
 
 /* Sets one input by name: an expression's weight in [0, 1], an action unit's value in [0, 1],
@@ -639,12 +650,16 @@ FM_API fm_result fm_face_set_action_units(fm_face *face, const float *values, ui
 FM_API fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_t count,
                                      fm_error *err);
 
-/* The muscle activations the inputs resolve to (clamped), count = fm_muscles_count(). */
+/* The muscle activations the inputs resolve to (clamped): count must be fm_muscles_count().
+ * Returns FM_OK or FM_ERR_INVALID_ARG (NULL, wrong count). Thread-safe while no thread changes
+ * the face's inputs. Allocates: never. */
 FM_API fm_result fm_face_get_activations(const fm_face *face, float *out, uint32_t count);
 
 /* Evaluates the face: positions as fm_muscles_evaluate, for [begin, end) in the range form.
- * Thread-safe: several threads may evaluate one face at once (different ranges or buffers) as
- * long as no thread changes its inputs meanwhile. Allocates: never. */
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL), FM_ERR_BAD_STRIDE or FM_ERR_INDEX_RANGE (the
+ * range form), with nothing written. Thread-safe: several threads may evaluate one face at
+ * once (different ranges or buffers) as long as no thread changes its inputs meanwhile.
+ * Allocates: never. */
 FM_API fm_result fm_face_evaluate(const fm_face *face, float *out, uint32_t stride);
 FM_API fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uint32_t end,
                                         float *out, uint32_t stride);
