@@ -48,12 +48,21 @@ typedef struct scene {
     float centre[3], scale;
 } scene;
 
+static const char HELP[] =
+    "usage: fm-demo [options] [output-folder]\n"
+    "Animates the built-in face through a sequence of expressions and writes fm-demo.gif and\n"
+    "one PNG key frame per expression (front and three-quarter wire frames).\n"
+    "  -o DIR            output folder (default: fm-demo-out)\n"
+    "  --size WxH        frame size in pixels, each 64..4096 (default: 640x360)\n"
+    "  --fps N           frames per second, 1..100 (default: 25)\n"
+    "  --expressions L   comma-separated expressions, at most 32 (default:\n"
+    "                    neutral,smile,surprise,horror,frown,kiss,neutral)\n"
+    "  --detail N        detail of the built-in face, 1..3 (default: 2)\n";
+
+/* Prints why to stderr with the usage, and gives the exit status for bad usage. */
 static int usage(const char *why)
 {
-    fprintf(stderr,
-            "fm-demo: %s\nusage: fm-demo [-o DIR] [--size WxH] [--fps N] "
-            "[--expressions a,b,c] [--detail N] [output-folder]\n",
-            why);
+    fprintf(stderr, "fm-demo: %s\n%s", why, HELP);
     return 2;
 }
 
@@ -67,8 +76,10 @@ static int parse_options(int argc, char **argv, options *o)
     snprintf(o->list, sizeof o->list, "neutral,smile,surprise,horror,frown,kiss,neutral");
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *value = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0)
-            return usage("draws the built-in face through a sequence of expressions");
+        if (strcmp(a, "-h") == 0 || strcmp(a, "--help") == 0) {
+            fputs(HELP, stdout);
+            return -1;
+        }
         if (a[0] != '-') {
             o->folder = a;
             continue;
@@ -98,9 +109,11 @@ static int parse_options(int argc, char **argv, options *o)
         }
     }
     o->step_count = 0;
-    for (char *t = strtok(o->list, ","); t; t = strtok(NULL, ","))
-        if (o->step_count < MAX_STEPS)
-            o->steps[o->step_count++] = t;
+    for (char *t = strtok(o->list, ","); t; t = strtok(NULL, ",")) {
+        if (o->step_count == MAX_STEPS)
+            return usage("--expressions lists more than 32");
+        o->steps[o->step_count++] = t;
+    }
     if (o->step_count == 0)
         return usage("--expressions is empty");
     return 0;
@@ -314,7 +327,7 @@ int main(int argc, char **argv)
     options o;
     int status = parse_options(argc, argv, &o);
     if (status != 0)
-        return status;
+        return status < 0 ? 0 : status; /* -1: help was asked for and printed */
     if (mkdir(o.folder, 0777) != 0 && errno != EEXIST) {
         fprintf(stderr, "fm-demo: cannot create %s: %s\n", o.folder, strerror(errno));
         return 1;
