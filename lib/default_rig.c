@@ -174,6 +174,7 @@ static fm_result landmark(placement *p, const char *name, const char *suffix, do
 {
     char full[48];
     snprintf(full, sizeof full, "%s%s", name, suffix);
+    out[0] = out[1] = out[2] = 0.0;
     uint32_t v;
     if (fm_mesh_find_landmark(p->mesh, full, &v) != FM_OK)
         return fm__fail(p->err, FM_ERR_NOT_FOUND,

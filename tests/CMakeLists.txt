@@ -24,7 +24,8 @@ function(fm_add_test name)
 endfunction()
 
 find_package(Threads REQUIRED)
-foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters)
+foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters test_builtin_face
+    test_rig test_expression test_face)
   fm_add_test(${t})
 endforeach()
 

@@ -1,0 +1,972 @@
+/* The built-in face (lib/builtin_face.c): sizes, determinism, the descriptor's checks, exact
+ * mirror symmetry of positions, groups and polygons, the documented groups and landmarks and
+ * where they sit, the slits of the mouth and eyes, and the orientation of the polygons. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fm_test.h"
+
+static const char *const GROUPS[] = {
+    "lips_upper",     "lips_lower",     "jaw",       "maxilla",   "skin",      "chin",
+    "nose",           "forehead",       "eyelid_upper_l", "eyelid_upper_r", "eyelid_lower_l",
+    "eyelid_lower_r", "brow_l",         "brow_r",    "cheek_l",   "cheek_r",   "eyeball_l",
+    "eyeball_r",      "skin_but_lid_margins",
+};
+#define GROUP_COUNT (sizeof GROUPS / sizeof GROUPS[0])
+
+static const char *const LANDMARKS[] = {
+    "mouth_corner_l",     "mouth_corner_r",     "lip_upper_mid", "lip_lower_mid",
+    "nose_tip",           "chin",               "eye_inner_l",   "eye_inner_r",
+    "eye_outer_l",        "eye_outer_r",        "eye_centre_l",  "eye_centre_r",
+    "eyelid_upper_mid_l", "eyelid_upper_mid_r", "eyelid_lower_mid_l", "eyelid_lower_mid_r",
+    "brow_inner_l",       "brow_inner_r",       "brow_outer_l",  "brow_outer_r",
+    "forehead",           "nose_bridge",
+};
+#define LANDMARK_COUNT (sizeof LANDMARKS / sizeof LANDMARKS[0])
+
+/* The sided groups and landmarks' base names (each exists as _l and _r). */
+static const char *const SIDED_GROUPS[] = {"eyelid_upper", "eyelid_lower", "brow", "cheek",
+                                           "eyeball"};
+static const char *const CENTRE_GROUPS[] = {"skin",  "lips_upper", "lips_lower", "jaw",
+                                            "maxilla", "chin", "nose",       "forehead",
+                                            "skin_but_lid_margins"};
+static const char *const SIDED_LANDMARKS[] = {"mouth_corner", "eye_inner",        "eye_outer",
+                                              "eye_centre",   "eyelid_upper_mid", "eyelid_lower_mid",
+                                              "brow_inner",   "brow_outer"};
+static const char *const CENTRE_LANDMARKS[] = {"lip_upper_mid", "lip_lower_mid", "nose_tip",
+                                               "chin",          "forehead",      "nose_bridge"};
+
+#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
+
+/* ---- helpers ------------------------------------------------------------------------------ */
+
+static fm_mesh *face(uint32_t detail)
+{
+    fm_builtin_face_desc d;
+    fm_builtin_face_desc_default(&d);
+    d.detail = detail;
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    fm_result r = fm_builtin_face_create(&d, &mesh, &err);
+    if (r != FM_OK)
+        print_message("fm_builtin_face_create(detail %u): %s\n", (unsigned)detail, err.message);
+    assert_int_equal(r, FM_OK);
+    assert_non_null(mesh);
+    return mesh;
+}
+
+static float *rest_of(const fm_mesh *mesh)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    float *p = malloc(sizeof(float) * 3 * n);
+    assert_non_null(p);
+    assert_int_equal(fm_mesh_get_positions(mesh, p, 12), FM_OK);
+    return p;
+}
+
+static float height_of(const fm_mesh *mesh)
+{
+    float lo[3], hi[3];
+    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
+    return hi[1] - lo[1];
+}
+
+static uint32_t group(const fm_mesh *mesh, const char *name)
+{
+    uint32_t g = UINT32_MAX;
+    fm_result r = fm_mesh_find_group(mesh, name, &g);
+    if (r != FM_OK)
+        print_message("no vertex group '%s'\n", name);
+    assert_int_equal(r, FM_OK);
+    return g;
+}
+
+static uint32_t landmark(const fm_mesh *mesh, const char *name)
+{
+    uint32_t v = UINT32_MAX;
+    fm_result r = fm_mesh_find_landmark(mesh, name, &v);
+    if (r != FM_OK)
+        print_message("no landmark '%s'\n", name);
+    assert_int_equal(r, FM_OK);
+    assert_true(v < fm_mesh_vertex_count(mesh));
+    return v;
+}
+
+static uint32_t sided_landmark(const fm_mesh *mesh, const char *base, const char *suffix)
+{
+    char name[64];
+    snprintf(name, sizeof name, "%s%s", base, suffix);
+    return landmark(mesh, name);
+}
+
+/* The weight of vertex v in group g, 0 when it is not a member. */
+static float weight_in(const fm_mesh *mesh, uint32_t g, uint32_t v)
+{
+    const uint32_t *vs = fm_mesh_group_vertices(mesh, g);
+    const float *ws = fm_mesh_group_weights(mesh, g);
+    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+        if (vs[k] == v)
+            return ws[k];
+    return 0.0f;
+}
+
+static int member(const fm_mesh *mesh, uint32_t g, uint32_t v) { return weight_in(mesh, g, v) > 0; }
+
+/* Per vertex: bit 0 set when in lips_upper, bit 1 when in lips_lower. The mouth's split
+ * vertices coincide at rest; these bits tell the upper copy from the lower one. */
+static unsigned char *lip_classes(const fm_mesh *mesh)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    unsigned char *c = calloc(n, 1);
+    assert_non_null(c);
+    uint32_t up = group(mesh, "lips_upper"), low = group(mesh, "lips_lower");
+    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, up); k++)
+        c[fm_mesh_group_vertices(mesh, up)[k]] |= 1;
+    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, low); k++)
+        c[fm_mesh_group_vertices(mesh, low)[k]] |= 2;
+    return c;
+}
+
+/* The mirror image of every vertex: the one vertex at exactly (-x, y, z) with the same lip
+ * class. Fails the test when a vertex has none or several. */
+static uint32_t *mirror_map(const fm_mesh *mesh, const float *rest)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    unsigned char *cls = lip_classes(mesh);
+    uint32_t *map = malloc(sizeof(uint32_t) * n);
+    assert_non_null(map);
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t found = 0;
+        for (uint32_t j = 0; j < n; j++)
+            if (rest[3 * j] == -rest[3 * i] && rest[3 * j + 1] == rest[3 * i + 1] &&
+                rest[3 * j + 2] == rest[3 * i + 2] && cls[j] == cls[i]) {
+                map[i] = j;
+                found++;
+            }
+        if (found != 1)
+            print_message("vertex %u (%.9g, %.9g, %.9g) has %u mirror images\n", (unsigned)i,
+                          (double)rest[3 * i], (double)rest[3 * i + 1], (double)rest[3 * i + 2],
+                          (unsigned)found);
+        assert_int_equal(found, 1);
+    }
+    free(cls);
+    return map;
+}
+
+static void assert_meshes_identical(const fm_mesh *a, const fm_mesh *b)
+{
+    uint32_t n = fm_mesh_vertex_count(a);
+    assert_int_equal(fm_mesh_vertex_count(b), n);
+    assert_int_equal(fm_mesh_polygon_count(b), fm_mesh_polygon_count(a));
+    assert_int_equal(fm_mesh_index_count(b), fm_mesh_index_count(a));
+    float *pa = rest_of(a), *pb = rest_of(b);
+    assert_memory_equal(pa, pb, sizeof(float) * 3 * n);
+    assert_memory_equal(fm_mesh_indices(a), fm_mesh_indices(b),
+                        sizeof(uint32_t) * fm_mesh_index_count(a));
+    for (uint32_t p = 0; p < fm_mesh_polygon_count(a); p++) {
+        uint32_t fa, sa, fb, sb;
+        assert_int_equal(fm_mesh_get_polygon(a, p, &fa, &sa), FM_OK);
+        assert_int_equal(fm_mesh_get_polygon(b, p, &fb, &sb), FM_OK);
+        assert_int_equal(fa, fb);
+        assert_int_equal(sa, sb);
+    }
+    assert_int_equal(fm_mesh_group_count(b), fm_mesh_group_count(a));
+    for (uint32_t g = 0; g < fm_mesh_group_count(a); g++) {
+        assert_string_equal(fm_mesh_group_name(a, g), fm_mesh_group_name(b, g));
+        uint32_t size = fm_mesh_group_size(a, g);
+        assert_int_equal(fm_mesh_group_size(b, g), size);
+        if (size) {
+            assert_memory_equal(fm_mesh_group_vertices(a, g), fm_mesh_group_vertices(b, g),
+                                sizeof(uint32_t) * size);
+            assert_memory_equal(fm_mesh_group_weights(a, g), fm_mesh_group_weights(b, g),
+                                sizeof(float) * size);
+        }
+    }
+    assert_int_equal(fm_mesh_landmark_count(b), fm_mesh_landmark_count(a));
+    for (uint32_t l = 0; l < fm_mesh_landmark_count(a); l++) {
+        assert_string_equal(fm_mesh_landmark_name(a, l), fm_mesh_landmark_name(b, l));
+        assert_int_equal(fm_mesh_landmark_vertex(a, l), fm_mesh_landmark_vertex(b, l));
+    }
+    free(pa);
+    free(pb);
+}
+
+/* ---- sizes, determinism, the descriptor ----------------------------------------------------- */
+
+static void vertex_counts_grow_with_detail_within_400_to_1600(void **state)
+{
+    (void)state;
+    /* The header documents 636, 1108 and 1552 vertices for details 1, 2 and 3. */
+    const uint32_t documented[3] = {636, 1108, 1552};
+    uint32_t previous = 0;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        uint32_t n = fm_mesh_vertex_count(mesh);
+        assert_in_range(n, 400, 1600);
+        assert_true(n > previous);
+        assert_int_equal(n, documented[detail - 1]);
+        assert_true(fm_mesh_polygon_count(mesh) > 0);
+        previous = n;
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void detail_0_is_detail_2_bit_for_bit(void **state)
+{
+    (void)state;
+    fm_mesh *zero = face(0), *two = face(2);
+    assert_meshes_identical(zero, two);
+    fm_mesh_destroy(zero);
+    fm_mesh_destroy(two);
+}
+
+static void same_detail_gives_the_same_mesh_twice(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *a = face(detail), *b = face(detail);
+        assert_meshes_identical(a, b);
+        fm_mesh_destroy(a);
+        fm_mesh_destroy(b);
+    }
+}
+
+static void detail_above_3_and_bad_descriptors_are_rejected(void **state)
+{
+    (void)state;
+    fm_mesh *sentinel = (fm_mesh *)(uintptr_t)0x1, *mesh;
+    fm_error err;
+    fm_builtin_face_desc d;
+    const uint32_t details[] = {4, 17, UINT32_MAX};
+    for (size_t i = 0; i < COUNT_OF(details); i++) {
+        fm_builtin_face_desc_default(&d);
+        d.detail = details[i];
+        mesh = sentinel;
+        assert_int_equal(fm_builtin_face_create(&d, &mesh, &err), FM_ERR_INVALID_ARG);
+        assert_null(mesh);
+        assert_int_equal(err.code, FM_ERR_INVALID_ARG);
+        assert_non_null(strstr(err.message, "detail"));
+    }
+    const uint32_t sizes[] = {0, sizeof d - 1, sizeof d + 4};
+    for (size_t i = 0; i < COUNT_OF(sizes); i++) {
+        fm_builtin_face_desc_default(&d);
+        d.struct_size = sizes[i];
+        mesh = sentinel;
+        assert_int_equal(fm_builtin_face_create(&d, &mesh, &err), FM_ERR_INVALID_ARG);
+        assert_null(mesh);
+        assert_non_null(strstr(err.message, "struct_size"));
+    }
+    mesh = sentinel;
+    assert_int_equal(fm_builtin_face_create(NULL, &mesh, NULL), FM_ERR_INVALID_ARG);
+    assert_null(mesh);
+    fm_builtin_face_desc_default(&d);
+    assert_int_equal(fm_builtin_face_create(&d, NULL, NULL), FM_ERR_INVALID_ARG);
+}
+
+static void create_fails_cleanly_when_any_allocation_fails(void **state)
+{
+    (void)state;
+    fm_test_alloc ta;
+    fm_mesh *mesh = NULL;
+    long n;
+    for (n = 1;; n++) {
+        fm_test_alloc_init(&ta, n);
+        fm_builtin_face_desc d;
+        fm_builtin_face_desc_default(&d);
+        d.allocator = &ta.hooks;
+        mesh = (fm_mesh *)(uintptr_t)0x1;
+        fm_error err;
+        fm_result r = fm_builtin_face_create(&d, &mesh, &err);
+        if (r == FM_OK)
+            break;
+        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+        assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
+        assert_null(mesh);
+        assert_int_equal(ta.live_blocks, 0);
+        assert_true(ta.live_bytes == 0);
+        assert_true(n < 100);
+    }
+    assert_true(n > 1); /* at least one allocation was made to fail */
+    /* The mesh made with the counting allocator is the default one. */
+    fm_mesh *plain = face(0);
+    assert_meshes_identical(mesh, plain);
+    fm_mesh_destroy(plain);
+    fm_mesh_destroy(mesh);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_true(ta.live_bytes == 0);
+}
+
+static void face_is_human_sized_in_metres(void **state)
+{
+    (void)state;
+    /* An adult face is about 0.2 m from chin to hairline and 0.14 m across. */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float lo[3], hi[3];
+        assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
+        assert_true(hi[1] - lo[1] > 0.15f && hi[1] - lo[1] < 0.30f);
+        assert_true(hi[0] - lo[0] > 0.10f && hi[0] - lo[0] < 0.20f);
+        assert_true(hi[2] - lo[2] > 0.03f && hi[2] - lo[2] < 0.20f);
+        assert_true(lo[1] < 0.0f && hi[1] > 0.0f); /* the eye line y = 0 crosses the face */
+        fm_mesh_destroy(mesh);
+    }
+}
+
+/* ---- symmetry ------------------------------------------------------------------------------- */
+
+static void every_vertex_has_a_mirror_image_at_rest(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        uint32_t n = fm_mesh_vertex_count(mesh);
+        float *p = rest_of(mesh);
+        /* The distance from each vertex's mirror point (-x, y, z) to the nearest vertex. */
+        double worst = 0.0;
+        for (uint32_t i = 0; i < n; i++) {
+            double best = INFINITY;
+            for (uint32_t j = 0; j < n; j++) {
+                double dx = (double)p[3 * j] + p[3 * i], dy = (double)p[3 * j + 1] - p[3 * i + 1];
+                double dz = (double)p[3 * j + 2] - p[3 * i + 2];
+                double d = sqrt(dx * dx + dy * dy + dz * dz);
+                best = d < best ? d : best;
+            }
+            worst = best > worst ? best : worst;
+        }
+        if (worst != 0.0)
+            print_message("detail %u: mirror error %.3g m\n", (unsigned)detail, worst);
+        /* The bound of the issue, 1e-5 of the face's height; and in fact exact: the
+         * generator computes every vertex from |x| and sets the sign last. */
+        assert_true(worst < 1e-5 * height_of(mesh));
+        assert_true(worst == 0.0);
+        /* The mirror map (which also tells the coincident lip copies apart) is an involution. */
+        uint32_t *map = mirror_map(mesh, p);
+        for (uint32_t i = 0; i < n; i++)
+            assert_int_equal(map[map[i]], i);
+        free(map);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void sided_groups_are_mirror_images_and_centre_groups_their_own(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        uint32_t *map = mirror_map(mesh, p);
+        for (size_t s = 0; s < COUNT_OF(SIDED_GROUPS) + COUNT_OF(CENTRE_GROUPS); s++) {
+            int sided = s < COUNT_OF(SIDED_GROUPS);
+            char l[64], r[64];
+            if (sided) {
+                snprintf(l, sizeof l, "%s_l", SIDED_GROUPS[s]);
+                snprintf(r, sizeof r, "%s_r", SIDED_GROUPS[s]);
+            } else {
+                snprintf(l, sizeof l, "%s", CENTRE_GROUPS[s - COUNT_OF(SIDED_GROUPS)]);
+                snprintf(r, sizeof r, "%s", l);
+            }
+            uint32_t gl = group(mesh, l), gr = group(mesh, r);
+            assert_int_equal(fm_mesh_group_size(mesh, gl), fm_mesh_group_size(mesh, gr));
+            assert_true(fm_mesh_group_size(mesh, gl) > 0);
+            for (uint32_t k = 0; k < fm_mesh_group_size(mesh, gl); k++) {
+                uint32_t v = fm_mesh_group_vertices(mesh, gl)[k];
+                float w = fm_mesh_group_weights(mesh, gl)[k];
+                /* The same weight, bit for bit, at the mirror image. */
+                assert_true(weight_in(mesh, gr, map[v]) == w);
+                if (sided) /* a left group lies on the subject's left, +x */
+                    assert_true(p[3 * v] > 0.0f);
+            }
+        }
+        free(map);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+/* A polygon's corners, sorted, padded with UINT32_MAX: a key that ignores the winding. */
+typedef struct poly_key {
+    uint32_t v[8];
+    uint32_t index;
+} poly_key;
+
+static int compare_keys(const void *a, const void *b)
+{
+    const poly_key *x = a, *y = b;
+    for (int i = 0; i < 8; i++)
+        if (x->v[i] != y->v[i])
+            return x->v[i] < y->v[i] ? -1 : 1;
+    return 0;
+}
+
+static void make_key(poly_key *k, const uint32_t *corners, uint32_t size, const uint32_t *map)
+{
+    for (int i = 0; i < 8; i++)
+        k->v[i] = UINT32_MAX;
+    for (uint32_t i = 0; i < size; i++)
+        k->v[i] = map ? map[corners[i]] : corners[i];
+    for (uint32_t i = 1; i < size; i++) /* insertion sort of <= 8 corners */
+        for (uint32_t j = i; j > 0 && k->v[j - 1] > k->v[j]; j--) {
+            uint32_t t = k->v[j];
+            k->v[j] = k->v[j - 1];
+            k->v[j - 1] = t;
+        }
+}
+
+static void polygons_are_mirror_images_with_reversed_winding(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        uint32_t *map = mirror_map(mesh, p);
+        uint32_t np = fm_mesh_polygon_count(mesh);
+        const uint32_t *idx = fm_mesh_indices(mesh);
+        poly_key *keys = malloc(sizeof *keys * np);
+        assert_non_null(keys);
+        for (uint32_t q = 0; q < np; q++) {
+            uint32_t first, size;
+            assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+            assert_in_range(size, 3, 8);
+            make_key(&keys[q], idx + first, size, NULL);
+            keys[q].index = q;
+        }
+        qsort(keys, np, sizeof *keys, compare_keys);
+        for (uint32_t q = 0; q < np; q++) {
+            uint32_t first, size;
+            assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+            poly_key want;
+            make_key(&want, idx + first, size, map);
+            const poly_key *hit = bsearch(&want, keys, np, sizeof *keys, compare_keys);
+            if (!hit)
+                print_message("detail %u: polygon %u has no mirror image\n", (unsigned)detail,
+                              (unsigned)q);
+            assert_non_null(hit);
+            /* The image's corners run the other way round: corner 0 of q maps to some corner
+             * s of the image, and q's corner i to the image's corner s - i. */
+            uint32_t ifirst, isize;
+            assert_int_equal(fm_mesh_get_polygon(mesh, hit->index, &ifirst, &isize), FM_OK);
+            assert_int_equal(isize, size);
+            uint32_t s = 0;
+            while (s < size && idx[ifirst + s] != map[idx[first]])
+                s++;
+            assert_true(s < size);
+            for (uint32_t i = 0; i < size; i++)
+                assert_int_equal(idx[ifirst + (s + size - i) % size], map[idx[first + i]]);
+        }
+        free(keys);
+        free(map);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+/* ---- groups and landmarks ------------------------------------------------------------------ */
+
+static void required_groups_and_landmarks_exist(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 0; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        for (size_t i = 0; i < GROUP_COUNT; i++)
+            assert_true(fm_mesh_group_size(mesh, group(mesh, GROUPS[i])) > 0);
+        for (size_t i = 0; i < LANDMARK_COUNT; i++)
+            (void)landmark(mesh, LANDMARKS[i]);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void skin_and_eyeballs_partition_the_vertices(void **state)
+{
+    (void)state;
+    /* "skin (every vertex but the eyeballs)" and "maxilla (1 - jaw on the skin)". Each weight
+     * is a float rounded from a double, so jaw + maxilla is 1 within an ulp or two of 1
+     * (1.2e-7); 1e-6 allows that and nothing more. */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        uint32_t n = fm_mesh_vertex_count(mesh);
+        uint32_t skin = group(mesh, "skin"), el = group(mesh, "eyeball_l");
+        uint32_t er = group(mesh, "eyeball_r"), jaw = group(mesh, "jaw");
+        uint32_t maxilla = group(mesh, "maxilla");
+        assert_int_equal(fm_mesh_group_size(mesh, skin) + fm_mesh_group_size(mesh, el) +
+                             fm_mesh_group_size(mesh, er),
+                         n);
+        for (uint32_t v = 0; v < n; v++) {
+            int in = member(mesh, skin, v) + member(mesh, el, v) + member(mesh, er, v);
+            assert_int_equal(in, 1);
+            if (member(mesh, skin, v)) {
+                assert_true(weight_in(mesh, skin, v) == 1.0f);
+                double sum = (double)weight_in(mesh, jaw, v) + weight_in(mesh, maxilla, v);
+                assert_float_equal(sum, 1.0, 1e-6);
+            } else {
+                assert_false(member(mesh, jaw, v) || member(mesh, maxilla, v));
+            }
+        }
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void left_landmarks_are_at_positive_x_and_mirror_the_right_ones(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        for (size_t i = 0; i < COUNT_OF(SIDED_LANDMARKS); i++) {
+            uint32_t l = sided_landmark(mesh, SIDED_LANDMARKS[i], "_l");
+            uint32_t r = sided_landmark(mesh, SIDED_LANDMARKS[i], "_r");
+            assert_true(p[3 * l] > 0.0f);
+            assert_true(p[3 * r] == -p[3 * l]);
+            assert_true(p[3 * r + 1] == p[3 * l + 1]);
+            assert_true(p[3 * r + 2] == p[3 * l + 2]);
+        }
+        for (size_t i = 0; i < COUNT_OF(CENTRE_LANDMARKS); i++)
+            assert_true(p[3 * landmark(mesh, CENTRE_LANDMARKS[i])] == 0.0f);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void nose_tip_is_the_most_forward_skin_vertex(void **state)
+{
+    (void)state;
+    /* Of the centre line (x = 0) as the issue asks, and in fact of the whole skin. */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        uint32_t tip = landmark(mesh, "nose_tip"), skin = group(mesh, "skin");
+        uint32_t centre = 0;
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
+            uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
+            centre += p[3 * v] == 0.0f;
+            assert_true(p[3 * v + 2] <= p[3 * tip + 2]);
+        }
+        assert_true(centre > 10); /* the centre line exists and was part of the check */
+        assert_true(member(mesh, group(mesh, "nose"), tip));
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static float y_of(const fm_mesh *mesh, const float *p, const char *name)
+{
+    return p[3 * landmark(mesh, name) + 1];
+}
+
+static void features_stack_from_mouth_to_nose_eyes_brows_and_forehead(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        for (int side = 0; side < 2; side++) {
+            const char *s = side ? "_r" : "_l";
+            float mouth = p[3 * sided_landmark(mesh, "mouth_corner", s) + 1];
+            float inner = p[3 * sided_landmark(mesh, "eye_inner", s) + 1];
+            float outer = p[3 * sided_landmark(mesh, "eye_outer", s) + 1];
+            float centre = p[3 * sided_landmark(mesh, "eye_centre", s) + 1];
+            float lid_up = p[3 * sided_landmark(mesh, "eyelid_upper_mid", s) + 1];
+            float lid_low = p[3 * sided_landmark(mesh, "eyelid_lower_mid", s) + 1];
+            float brow_in = p[3 * sided_landmark(mesh, "brow_inner", s) + 1];
+            float brow_out = p[3 * sided_landmark(mesh, "brow_outer", s) + 1];
+            float tip = y_of(mesh, p, "nose_tip");
+            assert_true(mouth < tip);
+            assert_true(y_of(mesh, p, "lip_upper_mid") < tip);
+            /* The eye line is y = 0: the corners and the eyeball's front lie on it (the
+             * corners within 1 um, their lid latitude being 0 up to rounding). */
+            assert_true(centre == 0.0f);
+            assert_float_equal(inner, 0.0, 1e-6);
+            assert_float_equal(outer, 0.0, 1e-6);
+            assert_true(tip < inner && tip < centre);
+            assert_true(lid_low < centre && centre < lid_up);
+            assert_true(lid_up < brow_in && lid_up < brow_out);
+            assert_true(brow_in < y_of(mesh, p, "forehead"));
+            assert_true(brow_out < y_of(mesh, p, "forehead"));
+            /* The inner eye corner is nearer the centre line than the outer one. */
+            float xi = p[3 * sided_landmark(mesh, "eye_inner", s)];
+            float xo = p[3 * sided_landmark(mesh, "eye_outer", s)];
+            float xc = p[3 * sided_landmark(mesh, "eye_centre", s)];
+            assert_true(fabsf(xi) < fabsf(xc) && fabsf(xc) < fabsf(xo));
+        }
+        float bridge = y_of(mesh, p, "nose_bridge");
+        assert_true(y_of(mesh, p, "nose_tip") < bridge && bridge < y_of(mesh, p, "brow_inner_l"));
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void chin_is_the_lowest_landmark(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        float chin = y_of(mesh, p, "chin");
+        for (size_t i = 0; i < LANDMARK_COUNT; i++)
+            if (strcmp(LANDMARKS[i], "chin") != 0)
+                assert_true(chin < y_of(mesh, p, LANDMARKS[i]));
+        assert_true(member(mesh, group(mesh, "chin"), landmark(mesh, "chin")));
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void eye_centres_are_on_the_eyeballs(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        assert_true(member(mesh, group(mesh, "eyeball_l"), landmark(mesh, "eye_centre_l")));
+        assert_true(member(mesh, group(mesh, "eyeball_r"), landmark(mesh, "eye_centre_r")));
+        fm_mesh_destroy(mesh);
+    }
+}
+
+/* ---- the slits ------------------------------------------------------------------------------ */
+
+/* 1 when some polygon has both a and b among its corners. */
+static int share_a_polygon(const fm_mesh *mesh, uint32_t a, uint32_t b)
+{
+    const uint32_t *idx = fm_mesh_indices(mesh);
+    for (uint32_t q = 0; q < fm_mesh_polygon_count(mesh); q++) {
+        uint32_t first, size;
+        fm_mesh_get_polygon(mesh, q, &first, &size);
+        int ha = 0, hb = 0;
+        for (uint32_t i = 0; i < size; i++) {
+            ha |= idx[first + i] == a;
+            hb |= idx[first + i] == b;
+        }
+        if (ha && hb)
+            return 1;
+    }
+    return 0;
+}
+
+static void upper_and_lower_lip_are_separate_vertices_at_one_position(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        uint32_t up = landmark(mesh, "lip_upper_mid"), low = landmark(mesh, "lip_lower_mid");
+        assert_int_not_equal(up, low);
+        assert_memory_equal(p + 3 * up, p + 3 * low, 3 * sizeof(float));
+        assert_false(share_a_polygon(mesh, up, low));
+        uint32_t gu = group(mesh, "lips_upper"), gl = group(mesh, "lips_lower");
+        assert_true(member(mesh, gu, up) && !member(mesh, gl, up));
+        assert_true(member(mesh, gl, low) && !member(mesh, gu, low));
+        /* No polygon holds both an upper-lip-only and a lower-lip-only vertex. */
+        const uint32_t *idx = fm_mesh_indices(mesh);
+        unsigned char *cls = lip_classes(mesh);
+        for (uint32_t q = 0; q < fm_mesh_polygon_count(mesh); q++) {
+            uint32_t first, size;
+            assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+            int upper_only = 0, lower_only = 0;
+            for (uint32_t i = 0; i < size; i++) {
+                upper_only |= cls[idx[first + i]] == 1;
+                lower_only |= cls[idx[first + i]] == 2;
+            }
+            assert_false(upper_only && lower_only);
+        }
+        /* The lower lip opens with the jaw, the upper one stays with the maxilla. */
+        uint32_t jaw = group(mesh, "jaw");
+        assert_true(weight_in(mesh, jaw, low) == 1.0f);
+        assert_true(weight_in(mesh, jaw, up) == 0.0f);
+        free(cls);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void no_polygon_joins_two_vertices_at_one_rest_position(void **state)
+{
+    (void)state;
+    /* Coincident vertices are the two copies of a slit's vertex; a polygon using both would
+     * bridge the slit (or be degenerate). */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        uint32_t n = fm_mesh_vertex_count(mesh);
+        float *p = rest_of(mesh);
+        uint32_t pairs = 0;
+        for (uint32_t a = 0; a < n; a++)
+            for (uint32_t b = a + 1; b < n; b++)
+                if (memcmp(p + 3 * a, p + 3 * b, 3 * sizeof(float)) == 0) {
+                    pairs++;
+                    assert_false(share_a_polygon(mesh, a, b));
+                }
+        assert_true(pairs > 0); /* the mouth's copies at least */
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void eye_slits_are_open_between_the_lid_margins(void **state)
+{
+    (void)state;
+    /* The two margins are the eye row's vertices twice over: an upper copy (eyelid_upper) and
+     * a lower one (eyelid_lower) at the same x. They must not share a polygon, and the upper
+     * copy lies above the lower one. */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        for (int side = 0; side < 2; side++) {
+            uint32_t gu = group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
+            uint32_t gl = group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
+            uint32_t up_mid = landmark(mesh, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
+            uint32_t low_mid = landmark(mesh, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
+            assert_true(member(mesh, gu, up_mid) && !member(mesh, gl, up_mid));
+            assert_true(member(mesh, gl, low_mid) && !member(mesh, gu, low_mid));
+            uint32_t pairs = 0, with_mid = 0;
+            for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
+                for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
+                    uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
+                    uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
+                    if (p[3 * u] != p[3 * l])
+                        continue;
+                    pairs++;
+                    with_mid += u == up_mid && l == low_mid;
+                    assert_true(p[3 * u + 1] > p[3 * l + 1]);
+                    assert_false(share_a_polygon(mesh, u, l));
+                }
+            assert_true(pairs >= 3);
+            assert_int_equal(with_mid, 1);
+        }
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void lid_margins_and_eye_corners_are_outside_skin_but_lid_margins(void **state)
+{
+    (void)state;
+    /* Header: "the skin, 0 on both lid margins and the eye corners" (a weight of 0 means no
+     * membership). Away from the eyes it is the skin itself, weight 1. */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        uint32_t g = group(mesh, "skin_but_lid_margins"), skin = group(mesh, "skin");
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+            assert_true(member(mesh, skin, fm_mesh_group_vertices(mesh, g)[k]));
+        for (int side = 0; side < 2; side++) {
+            const char *s = side ? "_r" : "_l";
+            assert_false(member(mesh, g, sided_landmark(mesh, "eye_inner", s)));
+            assert_false(member(mesh, g, sided_landmark(mesh, "eye_outer", s)));
+            uint32_t gu = group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
+            uint32_t gl = group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
+            uint32_t margins = 0;
+            for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
+                for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
+                    uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
+                    uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
+                    if (p[3 * u] == p[3 * l]) {
+                        margins++;
+                        assert_false(member(mesh, g, u));
+                        assert_false(member(mesh, g, l));
+                    }
+                }
+            assert_true(margins >= 3);
+            const char *far[] = {"mouth_corner", "brow_inner", "brow_outer"};
+            for (size_t i = 0; i < COUNT_OF(far); i++)
+                assert_true(weight_in(mesh, g, sided_landmark(mesh, far[i], s)) == 1.0f);
+        }
+        const char *centre[] = {"lip_upper_mid", "lip_lower_mid", "nose_tip", "chin", "forehead"};
+        for (size_t i = 0; i < COUNT_OF(centre); i++)
+            assert_true(weight_in(mesh, g, landmark(mesh, centre[i])) == 1.0f);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+/* ---- orientation ---------------------------------------------------------------------------- */
+
+static void skin_and_eyeballs_face_the_viewer(void **state)
+{
+    (void)state;
+    /* Front region: |x| < 0.04 m (inside the outer eye corners, x = 0.047) and y > -0.1 m
+     * (above the chin's underside, which rightly faces down). A wrongly wound side would turn
+     * about half of these normals away, a wrongly wound mesh all; 95% allows a stray vertex
+     * where the surface folds (none at the time of writing). */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        uint32_t n = fm_mesh_vertex_count(mesh);
+        float *p = rest_of(mesh);
+        float *nrm = malloc(sizeof(float) * 3 * n);
+        assert_non_null(nrm);
+        assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 12, nrm, 12), FM_OK);
+        uint32_t skin = group(mesh, "skin"), front = 0, forward = 0;
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
+            uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
+            if (fabsf(p[3 * v]) < 0.04f && p[3 * v + 1] > -0.1f) {
+                front++;
+                forward += nrm[3 * v + 2] > 0.0f;
+            }
+        }
+        if (forward != front)
+            print_message("detail %u: %u of %u front skin normals face the viewer\n",
+                          (unsigned)detail, (unsigned)forward, (unsigned)front);
+        assert_true(front > n / 3);
+        assert_true(forward >= 0.95 * front);
+        /* The eyeball caps are small domes looking forward: every normal. */
+        for (int side = 0; side < 2; side++) {
+            uint32_t g = group(mesh, side ? "eyeball_r" : "eyeball_l");
+            for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+                assert_true(nrm[3 * fm_mesh_group_vertices(mesh, g)[k] + 2] > 0.0f);
+        }
+        free(nrm);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+/* ---- texture coordinates -------------------------------------------------------------------- */
+
+/* Per vertex, the UV of its corners; fails the test unless all its corners agree (the skin is a
+ * seamless grid and each eye one disc, so no vertex sits on a seam). Vertices no polygon uses
+ * get NAN. */
+static float *vertex_uvs(const fm_mesh *mesh)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    float *uv = malloc(sizeof(float) * 2 * n);
+    assert_non_null(uv);
+    for (uint32_t v = 0; v < 2 * n; v++)
+        uv[v] = NAN;
+    const uint32_t *idx = fm_mesh_indices(mesh);
+    const float *c = fm_mesh_corner_uvs(mesh);
+    assert_non_null(c);
+    for (uint32_t i = 0; i < fm_mesh_index_count(mesh); i++) {
+        uint32_t v = idx[i];
+        if (isnan(uv[2 * v])) {
+            uv[2 * v] = c[2 * i];
+            uv[2 * v + 1] = c[2 * i + 1];
+        }
+        assert_true(uv[2 * v] == c[2 * i] && uv[2 * v + 1] == c[2 * i + 1]);
+    }
+    return uv;
+}
+
+static void uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc(void **state)
+{
+    (void)state;
+    /* Manual 9.1: the skin grid spans [0, 0.8] x [0, 1]; each eye is a disc of radius 0.09
+     * centred at (0.9, 0.85) for the left and (0.9, 0.6) for the right. UVs are floats
+     * rounded from doubles: 1e-6 covers that (an ulp of 1 is 1.2e-7). */
+    const double tol = 1e-6;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        uint32_t n = fm_mesh_vertex_count(mesh);
+        assert_int_equal(fm_mesh_has_uvs(mesh), 1);
+        float *uv = vertex_uvs(mesh);
+        uint32_t skin = group(mesh, "skin"), eyes[2] = {group(mesh, "eyeball_l"),
+                                                         group(mesh, "eyeball_r")};
+        const double cv[2] = {0.85, 0.6};
+        double umin = INFINITY, umax = -INFINITY, vmin = INFINITY, vmax = -INFINITY;
+        for (uint32_t v = 0; v < n; v++) {
+            assert_false(isnan(uv[2 * v])); /* every vertex is used by a polygon */
+            double u = uv[2 * v], w = uv[2 * v + 1];
+            if (member(mesh, skin, v)) {
+                assert_true(u >= -tol && u <= 0.8 + tol && w >= -tol && w <= 1.0 + tol);
+                umin = fmin(umin, u), umax = fmax(umax, u);
+                vmin = fmin(vmin, w), vmax = fmax(vmax, w);
+            } else {
+                int e = member(mesh, eyes[0], v) ? 0 : 1;
+                assert_true(member(mesh, eyes[e], v));
+                assert_true(hypot(u - 0.9, w - cv[e]) <= 0.09 + tol);
+            }
+        }
+        assert_float_equal(umin, 0.0, tol); /* "spans": both ends are reached */
+        assert_float_equal(umax, 0.8, tol);
+        assert_float_equal(vmin, 0.0, tol);
+        assert_float_equal(vmax, 1.0, tol);
+        for (int e = 0; e < 2; e++) { /* the pupil is the disc's centre */
+            uint32_t pupil = landmark(mesh, e ? "eye_centre_r" : "eye_centre_l");
+            assert_float_equal(uv[2 * pupil], 0.9, tol);
+            assert_float_equal(uv[2 * pupil + 1], cv[e], tol);
+        }
+        free(uv);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+static void skin_uvs_run_across_and_up_the_face_and_slit_copies_share_them(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = face(detail);
+        float *p = rest_of(mesh);
+        float *uv = vertex_uvs(mesh);
+#define U_OF(name) uv[2 * landmark(mesh, name)]
+#define V_OF(name) uv[2 * landmark(mesh, name) + 1]
+        /* u across, from the subject's right (-x) to the left; v up. */
+        assert_true(U_OF("mouth_corner_r") < U_OF("lip_upper_mid"));
+        assert_true(U_OF("lip_upper_mid") < U_OF("mouth_corner_l"));
+        assert_true(U_OF("eye_outer_r") < U_OF("eye_inner_r"));
+        assert_true(U_OF("eye_inner_l") < U_OF("eye_outer_l"));
+        assert_true(V_OF("chin") < V_OF("lip_lower_mid"));
+        assert_true(V_OF("lip_upper_mid") < V_OF("nose_tip"));
+        assert_true(V_OF("nose_tip") < V_OF("eye_inner_l"));
+        assert_true(V_OF("eye_inner_l") < V_OF("brow_inner_l"));
+        assert_true(V_OF("brow_inner_l") < V_OF("forehead"));
+#undef U_OF
+#undef V_OF
+        /* The two copies of a slit vertex share their UV: the lips (coincident at rest) and
+         * the lid margins (same x, one in each lid group). */
+        uint32_t n = fm_mesh_vertex_count(mesh), lips = 0;
+        for (uint32_t a = 0; a < n; a++)
+            for (uint32_t b = a + 1; b < n; b++)
+                if (memcmp(p + 3 * a, p + 3 * b, 3 * sizeof(float)) == 0) {
+                    lips++;
+                    assert_memory_equal(uv + 2 * a, uv + 2 * b, 2 * sizeof(float));
+                }
+        assert_true(lips > 0);
+        for (int side = 0; side < 2; side++) {
+            uint32_t gu = group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
+            uint32_t gl = group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
+            uint32_t margins = 0;
+            for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
+                for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
+                    uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
+                    uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
+                    if (p[3 * u] == p[3 * l]) {
+                        margins++;
+                        assert_memory_equal(uv + 2 * u, uv + 2 * l, 2 * sizeof(float));
+                    }
+                }
+            assert_true(margins >= 3);
+        }
+        free(uv);
+        free(p);
+        fm_mesh_destroy(mesh);
+    }
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(vertex_counts_grow_with_detail_within_400_to_1600),
+        cmocka_unit_test(detail_0_is_detail_2_bit_for_bit),
+        cmocka_unit_test(same_detail_gives_the_same_mesh_twice),
+        cmocka_unit_test(detail_above_3_and_bad_descriptors_are_rejected),
+        cmocka_unit_test(create_fails_cleanly_when_any_allocation_fails),
+        cmocka_unit_test(face_is_human_sized_in_metres),
+        cmocka_unit_test(every_vertex_has_a_mirror_image_at_rest),
+        cmocka_unit_test(sided_groups_are_mirror_images_and_centre_groups_their_own),
+        cmocka_unit_test(polygons_are_mirror_images_with_reversed_winding),
+        cmocka_unit_test(required_groups_and_landmarks_exist),
+        cmocka_unit_test(skin_and_eyeballs_partition_the_vertices),
+        cmocka_unit_test(left_landmarks_are_at_positive_x_and_mirror_the_right_ones),
+        cmocka_unit_test(nose_tip_is_the_most_forward_skin_vertex),
+        cmocka_unit_test(features_stack_from_mouth_to_nose_eyes_brows_and_forehead),
+        cmocka_unit_test(chin_is_the_lowest_landmark),
+        cmocka_unit_test(eye_centres_are_on_the_eyeballs),
+        cmocka_unit_test(upper_and_lower_lip_are_separate_vertices_at_one_position),
+        cmocka_unit_test(no_polygon_joins_two_vertices_at_one_rest_position),
+        cmocka_unit_test(eye_slits_are_open_between_the_lid_margins),
+        cmocka_unit_test(lid_margins_and_eye_corners_are_outside_skin_but_lid_margins),
+        cmocka_unit_test(skin_and_eyeballs_face_the_viewer),
+        cmocka_unit_test(uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc),
+        cmocka_unit_test(skin_uvs_run_across_and_up_the_face_and_slit_copies_share_them),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

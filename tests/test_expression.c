@@ -1,0 +1,1150 @@
+/* Expressions (lib/expression.c, lib/default_expressions.c) and the face's mixing of them
+ * (lib/face.c): the built-in set and what each expression does to the landmarks, the blink,
+ * rest at intensity 0, symmetry, linear blending, the mixing rule, expressions added at run
+ * time, and every rejected input leaving the face and the set as they were. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fm_test.h"
+
+#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
+
+/* Landmark motions asked for are millimetres (2e-3 m, 5e-3 m): far above float noise. */
+#define MM 1e-3
+/* "Does not move": at most 1 um, a few hundred ulps of a position (ulp 7.5e-9 m at 0.1 m). */
+#define STAYS 1e-6
+/* Mirror tolerance of the issue: 1e-5 of the face's height (about 2 um). */
+#define MIRROR_REL 1e-5
+
+static const char *const BUILTIN[] = {"neutral", "smile",    "frown",   "horror",
+                                      "surprise", "kiss",    "happiness", "sadness",
+                                      "anger",   "fear",     "disgust", "smirk"};
+
+/* ---- helpers ------------------------------------------------------------------------------ */
+
+typedef struct fixture {
+    fm_rig *rig;
+    fm_expressions *set;
+    fm_face *face;
+    const fm_mesh *mesh;
+    const fm_muscles *layer;
+    uint32_t n, muscles;
+    float *rest, *pos;
+    uint32_t *mirror;
+    double height;
+} fixture;
+
+static unsigned char *lip_classes(const fm_mesh *mesh)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    unsigned char *c = calloc(n, 1);
+    assert_non_null(c);
+    const char *names[2] = {"lips_upper", "lips_lower"};
+    for (int b = 0; b < 2; b++) {
+        uint32_t g;
+        assert_int_equal(fm_mesh_find_group(mesh, names[b], &g), FM_OK);
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+            c[fm_mesh_group_vertices(mesh, g)[k]] |= (unsigned char)(1 << b);
+    }
+    return c;
+}
+
+/* Each vertex's mirror image at rest: exactly (-x, y, z) and the same lip class (the mouth's
+ * two copies coincide at rest). Exactly one, or the test fails. */
+static uint32_t *mirror_map(const fm_mesh *mesh, const float *rest)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    unsigned char *cls = lip_classes(mesh);
+    uint32_t *map = malloc(sizeof(uint32_t) * n);
+    assert_non_null(map);
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t found = 0;
+        for (uint32_t j = 0; j < n; j++)
+            if (rest[3 * j] == -rest[3 * i] && rest[3 * j + 1] == rest[3 * i + 1] &&
+                rest[3 * j + 2] == rest[3 * i + 2] && cls[j] == cls[i]) {
+                map[i] = j;
+                found++;
+            }
+        assert_int_equal(found, 1);
+    }
+    free(cls);
+    return map;
+}
+
+static double mirror_error(const float *p, const uint32_t *map, uint32_t n)
+{
+    double worst = 0.0;
+    for (uint32_t i = 0; i < n; i++) {
+        const float *a = p + 3 * i, *b = p + 3 * map[i];
+        double dx = (double)b[0] + a[0], dy = (double)b[1] - a[1], dz = (double)b[2] - a[2];
+        worst = fmax(worst, sqrt(dx * dx + dy * dy + dz * dz));
+    }
+    return worst;
+}
+
+static void open_fixture_mode(fixture *f, uint32_t detail, int32_t mode)
+{
+    fm_default_rig_desc d;
+    fm_default_rig_desc_default(&d);
+    d.detail = detail;
+    d.mode = mode;
+    fm_error err;
+    assert_int_equal(fm_rig_create_default(&d, &f->rig, &err), FM_OK);
+    fm_result r = fm_expressions_create_default(f->rig, NULL, &f->set, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(fm_face_create(f->rig, f->set, NULL, &f->face, &err), FM_OK);
+    f->mesh = fm_rig_mesh(f->rig);
+    f->layer = fm_rig_muscles(f->rig);
+    f->n = fm_mesh_vertex_count(f->mesh);
+    f->muscles = fm_muscles_count(f->layer);
+    f->rest = malloc(sizeof(float) * 3 * f->n);
+    f->pos = malloc(sizeof(float) * 3 * f->n);
+    assert_non_null(f->rest);
+    assert_non_null(f->pos);
+    assert_int_equal(fm_mesh_get_positions(f->mesh, f->rest, 12), FM_OK);
+    f->mirror = mirror_map(f->mesh, f->rest);
+    float lo[3], hi[3];
+    assert_int_equal(fm_mesh_get_bounds(f->mesh, lo, hi), FM_OK);
+    f->height = (double)hi[1] - lo[1];
+}
+
+static void open_fixture(fixture *f) { open_fixture_mode(f, 0, FM_COMBINE_ADDITIVE); }
+
+static void close_fixture(fixture *f)
+{
+    free(f->rest);
+    free(f->pos);
+    free(f->mirror);
+    fm_face_destroy(f->face);
+    fm_expressions_destroy(f->set);
+    fm_rig_destroy(f->rig);
+}
+
+static void set_expression(fixture *f, const char *name, float weight)
+{
+    fm_error err;
+    fm_result r = fm_face_set_expression(f->face, name, weight, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+}
+
+/* Poses one expression alone at `weight` into f->pos. */
+static void pose(fixture *f, const char *name, float weight)
+{
+    fm_face_reset(f->face);
+    set_expression(f, name, weight);
+    assert_int_equal(fm_face_evaluate(f->face, f->pos, 12), FM_OK);
+}
+
+static uint32_t landmark(const fixture *f, const char *name)
+{
+    uint32_t v;
+    fm_result r = fm_mesh_find_landmark(f->mesh, name, &v);
+    if (r != FM_OK)
+        print_message("no landmark '%s'\n", name);
+    assert_int_equal(r, FM_OK);
+    return v;
+}
+
+/* The landmark's displacement from rest along one axis, in the last pose. */
+static double delta(const fixture *f, const char *name, int axis)
+{
+    uint32_t v = landmark(f, name);
+    return (double)f->pos[3 * v + axis] - f->rest[3 * v + axis];
+}
+
+static double distance(const float *p, uint32_t a, uint32_t b)
+{
+    double dx = (double)p[3 * a] - p[3 * b], dy = (double)p[3 * a + 1] - p[3 * b + 1];
+    double dz = (double)p[3 * a + 2] - p[3 * b + 2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+static uint32_t muscle(const fixture *f, const char *name)
+{
+    uint32_t m;
+    assert_int_equal(fm_muscles_find(f->layer, name, &m), FM_OK);
+    return m;
+}
+
+/* ---- the built-in set ---------------------------------------------------------------------- */
+
+static void builtin_expressions_exist(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    assert_int_equal(fm_expressions_count(f.set), COUNT_OF(BUILTIN));
+    assert_ptr_equal(fm_expressions_rig(f.set), f.rig);
+    for (size_t k = 0; k < COUNT_OF(BUILTIN); k++) {
+        uint32_t i = UINT32_MAX;
+        assert_int_equal(fm_expressions_find(f.set, BUILTIN[k], &i), FM_OK);
+        fm_expression_desc d;
+        assert_int_equal(fm_expressions_get(f.set, i, &d), FM_OK);
+        assert_string_equal(d.name, BUILTIN[k]);
+        /* Each names action units of the rig, once each, with values in [0, 1]. */
+        for (uint32_t a = 0; a < d.count; a++) {
+            uint32_t u;
+            assert_int_equal(fm_rig_find_action_unit(f.rig, d.action_units[a], &u), FM_OK);
+            assert_true(d.values[a] >= 0.0f && d.values[a] <= 1.0f);
+            for (uint32_t b = 0; b < a; b++)
+                assert_string_not_equal(d.action_units[a], d.action_units[b]);
+        }
+        if (strcmp(BUILTIN[k], "neutral") == 0)
+            assert_int_equal(d.count, 0);
+        else
+            assert_true(d.count > 0);
+    }
+    uint32_t i;
+    assert_int_equal(fm_expressions_find(f.set, "grin", &i), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_expressions_find(f.set, "Smile", &i), FM_ERR_NOT_FOUND);
+    fm_expression_desc d;
+    assert_int_equal(fm_expressions_get(f.set, fm_expressions_count(f.set), &d),
+                     FM_ERR_INDEX_RANGE);
+    close_fixture(&f);
+}
+
+static void default_expressions_need_the_default_rig_action_units(void **state)
+{
+    (void)state;
+    /* On a rig without them: NOT_FOUND naming the first missing one (smile's AU12; neutral,
+     * before it, needs none). */
+    fm_mesh *mesh = fm_test_grid(4, 0.5f);
+    fm_muscle_desc md;
+    fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
+    md.name = "lift";
+    md.target[1] = 1.0f;
+    fm_muscles *layer = fm_test_layer(mesh, &md, 1, FM_COMBINE_ADDITIVE);
+    const char *muscles[1] = {"lift"};
+    const float weights[1] = {1.0f};
+    fm_action_unit_desc au;
+    fm_action_unit_desc_default(&au);
+    au.name = "AU6";
+    au.number = 6;
+    au.muscles = muscles;
+    au.weights = weights;
+    au.channel_count = 1;
+    fm_rig_desc rd;
+    fm_rig_desc_default(&rd);
+    rd.muscles = layer;
+    rd.action_units = &au;
+    rd.action_unit_count = 1;
+    fm_rig *rig = NULL;
+    assert_int_equal(fm_rig_create(&rd, &rig, NULL), FM_OK);
+    fm_expressions *set = (fm_expressions *)(uintptr_t)0x1;
+    fm_error err;
+    assert_int_equal(fm_expressions_create_default(rig, NULL, &set, &err), FM_ERR_NOT_FOUND);
+    assert_null(set);
+    assert_non_null(strstr(err.message, "AU12"));
+    /* An empty set over any rig is fine. */
+    assert_int_equal(fm_expressions_create(rig, NULL, &set, &err), FM_OK);
+    assert_int_equal(fm_expressions_count(set), 0);
+    fm_expressions_destroy(set);
+    fm_rig_destroy(rig);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+/* ---- what the expressions do ----------------------------------------------------------------- */
+
+static void smile_raises_both_mouth_corners_by_over_2_mm(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    pose(&f, "smile", 1.0f);
+    assert_true(delta(&f, "mouth_corner_l", 1) > 2 * MM);
+    assert_true(delta(&f, "mouth_corner_r", 1) > 2 * MM);
+    /* ...and draws them outward (zygomatic major pulls up and out). */
+    assert_true(delta(&f, "mouth_corner_l", 0) > 0.0);
+    assert_true(delta(&f, "mouth_corner_r", 0) < 0.0);
+    close_fixture(&f);
+}
+
+static void frown_lowers_both_mouth_corners_by_over_2_mm(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    pose(&f, "frown", 1.0f);
+    assert_true(delta(&f, "mouth_corner_l", 1) < -2 * MM);
+    assert_true(delta(&f, "mouth_corner_r", 1) < -2 * MM);
+    /* AU4, the brow lowerer, brings the inner brows down. */
+    assert_true(delta(&f, "brow_inner_l", 1) < -MM);
+    assert_true(delta(&f, "brow_inner_r", 1) < -MM);
+    close_fixture(&f);
+}
+
+static void surprise_raises_the_brows_and_drops_the_jaw(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    pose(&f, "surprise", 1.0f);
+    const char *brows[] = {"brow_inner_l", "brow_inner_r", "brow_outer_l", "brow_outer_r"};
+    for (size_t k = 0; k < COUNT_OF(brows); k++)
+        assert_true(delta(&f, brows[k], 1) > 2 * MM);
+    assert_true(delta(&f, "chin", 1) < -5 * MM);
+    uint32_t up = landmark(&f, "lip_upper_mid"), low = landmark(&f, "lip_lower_mid");
+    assert_true(f.pos[3 * low + 1] < f.pos[3 * up + 1]);
+    assert_true(f.pos[3 * up + 1] - f.pos[3 * low + 1] > 5 * MM); /* the mouth stands open */
+    close_fixture(&f);
+}
+
+static void kiss_draws_the_mouth_corners_together_by_over_2_mm(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    uint32_t l = landmark(&f, "mouth_corner_l"), r = landmark(&f, "mouth_corner_r");
+    double before = (double)f.rest[3 * l] - f.rest[3 * r];
+    pose(&f, "kiss", 1.0f);
+    double after = (double)f.pos[3 * l] - f.pos[3 * r];
+    assert_true(after > 0.0); /* still the left corner on the left */
+    assert_true(before - after > 2 * MM);
+    /* The pucker pushes the lips forward. */
+    assert_true(delta(&f, "lip_upper_mid", 2) > MM);
+    assert_true(delta(&f, "lip_lower_mid", 2) > MM);
+    close_fixture(&f);
+}
+
+/* The lid margins of one eye: pairs (upper copy, lower copy) of the eye row, found as the
+ * eyelid_upper and eyelid_lower vertices of the same rest x. Returns the pair count. */
+static uint32_t lid_margins(const fixture *f, int side, uint32_t *upper, uint32_t *lower,
+                            uint32_t max)
+{
+    uint32_t gu, gl, n = 0;
+    assert_int_equal(fm_mesh_find_group(f->mesh, side ? "eyelid_upper_r" : "eyelid_upper_l", &gu),
+                     FM_OK);
+    assert_int_equal(fm_mesh_find_group(f->mesh, side ? "eyelid_lower_r" : "eyelid_lower_l", &gl),
+                     FM_OK);
+    for (uint32_t a = 0; a < fm_mesh_group_size(f->mesh, gu); a++)
+        for (uint32_t b = 0; b < fm_mesh_group_size(f->mesh, gl); b++) {
+            uint32_t u = fm_mesh_group_vertices(f->mesh, gu)[a];
+            uint32_t l = fm_mesh_group_vertices(f->mesh, gl)[b];
+            if (f->rest[3 * u] == f->rest[3 * l] && n < max) {
+                upper[n] = u;
+                lower[n] = l;
+                n++;
+            }
+        }
+    return n;
+}
+
+static void blink_closes_each_upper_lid_onto_the_lower_one(void **state)
+{
+    (void)state;
+    /* AU45 = 1: the margin midpoints meet (under 10% of their rest distance, the issue's
+     * bound), and so does every pair of margin vertices. The lid surface is built so that one
+     * rotation lays the whole upper margin exactly onto the lower one; what is left is float
+     * rounding of a ~1 cm rotation (~1e-9 m), so 1 um (1e-4 of the ~1 cm opening) also holds. */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture_mode(&f, detail, FM_COMBINE_ADDITIVE);
+        fm_face_reset(f.face);
+        assert_int_equal(fm_face_set_action_unit(f.face, "AU45", 1.0f, NULL), FM_OK);
+        assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+        for (int side = 0; side < 2; side++) {
+            uint32_t up = landmark(&f, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
+            uint32_t low = landmark(&f, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
+            double open = distance(f.rest, up, low), shut = distance(f.pos, up, low);
+            assert_true(open > 5 * MM);
+            assert_true(shut < 0.1 * open);
+            uint32_t upper[64], lower[64];
+            uint32_t pairs = lid_margins(&f, side, upper, lower, 64);
+            assert_true(pairs >= 3);
+            for (uint32_t k = 0; k < pairs; k++) {
+                double o = distance(f.rest, upper[k], lower[k]);
+                double s = distance(f.pos, upper[k], lower[k]);
+                if (!(s < 0.1 * o && s < STAYS))
+                    print_message("detail %u side %d: margin pair %u/%u %.3g m apart (rest "
+                                  "%.3g m)\n",
+                                  (unsigned)detail, side, (unsigned)upper[k],
+                                  (unsigned)lower[k], s, o);
+                assert_true(s < 0.1 * o);
+                assert_true(s < STAYS);
+            }
+            /* The lower lid does not move: the upper one came down to it. */
+            for (uint32_t k = 0; k < pairs; k++)
+                assert_memory_equal(f.pos + 3 * lower[k], f.rest + 3 * lower[k],
+                                    3 * sizeof(float));
+        }
+        close_fixture(&f);
+    }
+}
+
+static void closed_lids_stay_closed_whatever_the_brows_and_cheeks_do(void **state)
+{
+    (void)state;
+    /* The brow and eye-ring muscles are masked off the lid margins (skin_but_lid_margins), so
+     * with AU45 = 1 the margins stay shut under every brow, cheek and lid-tightening unit at
+     * full value, in both modes. AU7 adds 0.25 to the lid, which clamps at 1 (still shut).
+     * Tolerance as for the blink: 1 um, rounding is ~1e-9 m. */
+    static const char *const others[] = {"AU1", "AU2", "AU4", "AU6", "AU7", "AU9"};
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++)
+        for (uint32_t detail = 1; detail <= 3; detail++) {
+            fixture f;
+            open_fixture_mode(&f, detail, mode);
+            fm_face_reset(f.face);
+            assert_int_equal(fm_face_set_action_unit(f.face, "AU45", 1.0f, NULL), FM_OK);
+            for (size_t k = 0; k < COUNT_OF(others); k++)
+                assert_int_equal(fm_face_set_action_unit(f.face, others[k], 1.0f, NULL), FM_OK);
+            assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+            for (int side = 0; side < 2; side++) {
+                uint32_t upper[64], lower[64];
+                uint32_t pairs = lid_margins(&f, side, upper, lower, 64);
+                assert_true(pairs >= 3);
+                for (uint32_t k = 0; k < pairs; k++) {
+                    double s = distance(f.pos, upper[k], lower[k]);
+                    if (!(s < STAYS))
+                        print_message("mode %d detail %u side %d: margin pair %u/%u open by "
+                                      "%.3g m\n",
+                                      mode, (unsigned)detail, side, (unsigned)upper[k],
+                                      (unsigned)lower[k], s);
+                    assert_true(s < STAYS);
+                }
+            }
+            close_fixture(&f);
+        }
+}
+
+static void intensity_0_gives_the_rest_pose_exactly(void **state)
+{
+    (void)state;
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fixture f;
+        open_fixture_mode(&f, 0, mode);
+        /* A new face is at rest. */
+        assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+        assert_memory_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
+        for (size_t k = 0; k < COUNT_OF(BUILTIN); k++) {
+            /* Straight at 0, and back to 0 after full intensity. */
+            pose(&f, BUILTIN[k], 0.0f);
+            assert_memory_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
+            set_expression(&f, BUILTIN[k], 1.0f);
+            set_expression(&f, BUILTIN[k], 0.0f);
+            assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+            assert_memory_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
+        }
+        close_fixture(&f);
+    }
+}
+
+static void neutral_at_full_intensity_is_the_rest_pose(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    pose(&f, "neutral", 1.0f);
+    assert_memory_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
+    float *act = malloc(sizeof(float) * f.muscles);
+    assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
+    for (uint32_t m = 0; m < f.muscles; m++)
+        assert_true(act[m] == 0.0f);
+    free(act);
+    close_fixture(&f);
+}
+
+static void symmetric_expressions_give_a_symmetric_face(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture_mode(&f, detail, FM_COMBINE_ADDITIVE);
+        for (size_t k = 0; k < COUNT_OF(BUILTIN); k++) {
+            if (strcmp(BUILTIN[k], "smirk") == 0)
+                continue;
+            const float weights[2] = {0.5f, 1.0f};
+            for (int w = 0; w < 2; w++) {
+                pose(&f, BUILTIN[k], weights[w]);
+                double e = mirror_error(f.pos, f.mirror, f.n);
+                if (!(e < MIRROR_REL * f.height))
+                    print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)detail,
+                                  BUILTIN[k], (double)weights[w], e);
+                assert_true(e < MIRROR_REL * f.height);
+            }
+        }
+        /* Smirk is the one that is not (and the check can tell). */
+        pose(&f, "smirk", 1.0f);
+        assert_true(mirror_error(f.pos, f.mirror, f.n) > 2 * MM);
+        close_fixture(&f);
+    }
+}
+
+/* How far vertex v is from its rest position in the last pose. */
+static double moved(const fixture *f, uint32_t v)
+{
+    double dx = (double)f->pos[3 * v] - f->rest[3 * v];
+    double dy = (double)f->pos[3 * v + 1] - f->rest[3 * v + 1];
+    double dz = (double)f->pos[3 * v + 2] - f->rest[3 * v + 2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+static void smirk_moves_the_left_mouth_corner_and_not_the_right(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    pose(&f, "smirk", 1.0f);
+    uint32_t l = landmark(&f, "mouth_corner_l"), r = landmark(&f, "mouth_corner_r");
+    assert_true(moved(&f, l) > 2 * MM);
+    assert_true(delta(&f, "mouth_corner_l", 1) > 2 * MM); /* up: it is half a smile */
+    assert_true(moved(&f, r) <= STAYS);
+    /* Nothing of the right half (rest x < 0) moves. */
+    double right = 0.0;
+    for (uint32_t v = 0; v < f.n; v++)
+        if (f.rest[3 * v] < 0.0f)
+            right = fmax(right, moved(&f, v));
+    assert_true(right <= STAYS);
+    close_fixture(&f);
+}
+
+/* ---- blending and the mixing rule ------------------------------------------------------------ */
+
+/* Fails unless every muscle the expression drives is a displacement muscle (not a rotation),
+ * so that additive blending is linear in it. */
+static void assert_drives_no_rotation(const fixture *f, const char *expression)
+{
+    uint32_t i;
+    assert_int_equal(fm_expressions_find(f->set, expression, &i), FM_OK);
+    fm_expression_desc e;
+    assert_int_equal(fm_expressions_get(f->set, i, &e), FM_OK);
+    for (uint32_t a = 0; a < e.count; a++) {
+        uint32_t u;
+        assert_int_equal(fm_rig_find_action_unit(f->rig, e.action_units[a], &u), FM_OK);
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(f->rig, u, &d), FM_OK);
+        for (uint32_t c = 0; c < d.channel_count; c++) {
+            fm_muscle_desc md;
+            assert_int_equal(fm_muscles_get_desc(f->layer, muscle(f, d.muscles[c]), &md), FM_OK);
+            assert_int_not_equal(md.kind, FM_MUSCLE_ROTATION);
+        }
+    }
+}
+
+static void blending_is_linear_in_additive_mode(void **state)
+{
+    (void)state;
+    /* Smile, frown and kiss drive only displacement muscles (checked), each linear in its
+     * activation, and 0.3 A + 0.4 B saturates none (checked: every activation stays below its
+     * maximum). So pos(0.3 A + 0.4 B) - rest = 0.3 (pos(A) - rest) + 0.4 (pos(B) - rest) up to
+     * float rounding: three evaluations, each a rest position (|p| < 0.125 m, ulp 7.5e-9 m)
+     * plus a few rounded displacements, a few ulps each; 1e-7 m is ~13 ulps, and 1/5000 of
+     * the 0.5 mm that counts as a visible motion. */
+    const char *pairs[2][2] = {{"smile", "frown"}, {"smile", "kiss"}};
+    fixture f;
+    open_fixture(&f);
+    float *a = malloc(sizeof(float) * 3 * f.n), *b = malloc(sizeof(float) * 3 * f.n);
+    float *act = malloc(sizeof(float) * f.muscles);
+    assert_non_null(a);
+    assert_non_null(b);
+    assert_non_null(act);
+    for (int k = 0; k < 2; k++) {
+        const char *ea = pairs[k][0], *eb = pairs[k][1];
+        assert_drives_no_rotation(&f, ea);
+        assert_drives_no_rotation(&f, eb);
+        pose(&f, ea, 1.0f);
+        memcpy(a, f.pos, sizeof(float) * 3 * f.n);
+        pose(&f, eb, 1.0f);
+        memcpy(b, f.pos, sizeof(float) * 3 * f.n);
+        fm_face_reset(f.face);
+        set_expression(&f, ea, 0.3f);
+        set_expression(&f, eb, 0.4f);
+        assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+        assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
+        for (uint32_t m = 0; m < f.muscles; m++) {
+            fm_muscle_desc md;
+            assert_int_equal(fm_muscles_get_desc(f.layer, m, &md), FM_OK);
+            assert_true(act[m] < md.max_activation && act[m] >= md.min_activation);
+        }
+        double worst = 0.0, largest = 0.0;
+        for (uint32_t i = 0; i < 3 * f.n; i++) {
+            double got = (double)f.pos[i] - f.rest[i];
+            double want = 0.3 * ((double)a[i] - f.rest[i]) + 0.4 * ((double)b[i] - f.rest[i]);
+            worst = fmax(worst, fabs(got - want));
+            largest = fmax(largest, fabs(want));
+        }
+        if (!(worst < 1e-7))
+            print_message("%s + %s: blend off linear by %.3g m\n", ea, eb, worst);
+        assert_true(worst < 1e-7);
+        assert_true(largest > MM); /* the blend moved the face: the check has teeth */
+    }
+    free(a);
+    free(b);
+    free(act);
+    close_fixture(&f);
+}
+
+/* The mixing rule of the header, computed independently through the query API (in double):
+ *   AU value a = own value + sum over expressions of weight * value;
+ *   activation = own value + sum over AUs of a * channel weight, clamped to the range. */
+static void mix(const fixture *f, const float *expression_weights, const float *unit_values,
+                const float *muscle_values, double *out)
+{
+    uint32_t units = fm_rig_action_unit_count(f->rig);
+    double *a = calloc(units, sizeof(double));
+    assert_non_null(a);
+    for (uint32_t u = 0; u < units; u++)
+        a[u] = unit_values ? unit_values[u] : 0.0;
+    for (uint32_t e = 0; e < fm_expressions_count(f->set); e++) {
+        fm_expression_desc d;
+        assert_int_equal(fm_expressions_get(f->set, e, &d), FM_OK);
+        for (uint32_t k = 0; k < d.count; k++) {
+            uint32_t u;
+            assert_int_equal(fm_rig_find_action_unit(f->rig, d.action_units[k], &u), FM_OK);
+            a[u] += (double)expression_weights[e] * d.values[k];
+        }
+    }
+    for (uint32_t m = 0; m < f->muscles; m++)
+        out[m] = muscle_values ? muscle_values[m] : 0.0;
+    for (uint32_t u = 0; u < units; u++) {
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(f->rig, u, &d), FM_OK);
+        for (uint32_t c = 0; c < d.channel_count; c++)
+            out[muscle(f, d.muscles[c])] += a[u] * d.weights[c];
+    }
+    for (uint32_t m = 0; m < f->muscles; m++) {
+        fm_muscle_desc md;
+        assert_int_equal(fm_muscles_get_desc(f->layer, m, &md), FM_OK);
+        out[m] = fmin(fmax(out[m], md.min_activation), md.max_activation);
+    }
+    free(a);
+}
+
+static void activations_follow_the_mixing_rule(void **state)
+{
+    (void)state;
+    /* Activations are float sums of a handful of products of values <= 1.5: 1e-6 is several
+     * ulps of 1.5 (1.8e-7) and far below any weight in the tables (0.15 is the smallest). */
+    const double tol = 1e-6;
+    fixture f;
+    open_fixture(&f);
+    float *act = malloc(sizeof(float) * f.muscles);
+    double *want = malloc(sizeof(double) * f.muscles);
+    assert_non_null(act);
+    assert_non_null(want);
+
+    /* By hand: smile at 0.5 (AU12 1, AU6 0.4), AU12L at 0.2, zygomatic_major_l's own 0.1.
+     * AU12 = 0.5, AU6 = 0.2, AU12L = 0.2, so
+     *   zygomatic_major_l = 0.1 + 0.5 * 1 + 0.2 * 0.15 + 0.2 * 1 = 0.83,
+     *   zygomatic_major_r = 0.5 + 0.03 = 0.53, orbicularis_oculi_l/_r = 0.2 * 0.7 = 0.14,
+     *   everything else 0. */
+    set_expression(&f, "smile", 0.5f);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12L", 0.2f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_muscle(f.face, "zygomatic_major_l", 0.1f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
+    uint32_t zl = muscle(&f, "zygomatic_major_l"), zr = muscle(&f, "zygomatic_major_r");
+    uint32_t ol = muscle(&f, "orbicularis_oculi_l"), orr = muscle(&f, "orbicularis_oculi_r");
+    for (uint32_t m = 0; m < f.muscles; m++) {
+        double expected = m == zl ? 0.83 : m == zr ? 0.53 : (m == ol || m == orr) ? 0.14 : 0.0;
+        assert_float_equal(act[m], expected, tol);
+    }
+
+    /* Clamped at the top of the range (1.5 for displacement muscles, manual 9.2):
+     * AU12 1 + AU12L 1 + AU6 1 * 0.15 = 2.15 on zygomatic_major_l. */
+    fm_face_reset(f.face);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12L", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU6", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
+    assert_true(act[zl] == 1.5f);
+    assert_float_equal(act[zr], 1.15, tol);
+    /* And at the bottom: AU5 at 1 is -0.35 on the lid, a muscle's own -0.5 takes it to the
+     * lid's minimum -0.5 (manual 9.2: "down to -0.5 opens it"), not -0.85. */
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU5L", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_muscle(f.face, "eyelid_upper_l", -0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
+    assert_true(act[muscle(&f, "eyelid_upper_l")] == -0.5f);
+
+    /* A busy mix, set through the bulk setters, against the rule in double. */
+    uint32_t ne = fm_expressions_count(f.set), nu = fm_rig_action_unit_count(f.rig);
+    float *ew = calloc(ne, sizeof(float)), *uv = calloc(nu, sizeof(float));
+    float *mv = calloc(f.muscles, sizeof(float));
+    assert_non_null(ew);
+    assert_non_null(uv);
+    assert_non_null(mv);
+    for (uint32_t e = 0; e < ne; e++)
+        ew[e] = (float)((e * 7) % 5) / 10.0f; /* 0 .. 0.4 */
+    for (uint32_t u = 0; u < nu; u++)
+        uv[u] = (float)((u * 3) % 4) / 8.0f; /* 0 .. 0.375 */
+    for (uint32_t m = 0; m < f.muscles; m++)
+        mv[m] = (float)(m % 3) / 10.0f; /* 0 .. 0.2, in every range */
+    assert_int_equal(fm_face_set_expressions(f.face, ew, ne, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_units(f.face, uv, nu, NULL), FM_OK);
+    assert_int_equal(fm_face_set_muscles(f.face, mv, f.muscles, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
+    mix(&f, ew, uv, mv, want);
+    uint32_t clamped = 0;
+    for (uint32_t m = 0; m < f.muscles; m++) {
+        assert_float_equal(act[m], want[m], tol);
+        clamped += want[m] == 1.5 || want[m] == 1.0;
+    }
+    assert_true(clamped > 0); /* the mix reaches the clamp somewhere */
+    free(ew);
+    free(uv);
+    free(mv);
+    free(act);
+    free(want);
+    close_fixture(&f);
+}
+
+/* ---- expressions added at run time ------------------------------------------------------------ */
+
+static fm_expression_desc expression(const char *name, const char *const *units,
+                                     const float *values, uint32_t count)
+{
+    fm_expression_desc d;
+    fm_expression_desc_default(&d);
+    d.name = name;
+    d.action_units = units;
+    d.values = values;
+    d.count = count;
+    return d;
+}
+
+static void expression_added_after_a_face_was_created_is_usable_on_that_face(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    uint32_t before = fm_expressions_count(f.set);
+    const char *units[2] = {"AU12R", "AU46R"};
+    const float values[2] = {0.5f, 1.0f};
+    fm_expression_desc d = expression("wink_and_grin", units, values, 2);
+    fm_error err;
+    assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_OK);
+    assert_int_equal(fm_expressions_count(f.set), before + 1);
+    /* On the face made before the add: at weight 1, the same as the AUs at those values. */
+    set_expression(&f, "wink_and_grin", 1.0f);
+    assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+    fm_face *direct = NULL;
+    assert_int_equal(fm_face_create(f.rig, NULL, NULL, &direct, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(direct, "AU12R", 0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(direct, "AU46R", 1.0f, NULL), FM_OK);
+    float *want = malloc(sizeof(float) * 3 * f.n);
+    assert_non_null(want);
+    assert_int_equal(fm_face_evaluate(direct, want, 12), FM_OK);
+    assert_memory_equal(f.pos, want, sizeof(float) * 3 * f.n);
+    assert_memory_not_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
+    /* Earlier expressions keep working beside it, and the bulk setter sees it too. */
+    set_expression(&f, "smile", 0.5f);
+    float *w = calloc(before + 1, sizeof(float));
+    assert_non_null(w);
+    assert_int_equal(fm_face_set_expressions(f.face, w, before, NULL), FM_ERR_INVALID_ARG);
+    w[before] = 1.0f;
+    assert_int_equal(fm_face_set_expressions(f.face, w, before + 1, NULL), FM_OK);
+    assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+    assert_memory_equal(f.pos, want, sizeof(float) * 3 * f.n);
+    free(w);
+    free(want);
+    fm_face_destroy(direct);
+    close_fixture(&f);
+}
+
+static void expressions_get_returns_what_was_added(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    char name[16] = "pout", u0[8] = "AU17", u1[8] = "AU15";
+    const char *units[2] = {u0, u1};
+    float values[2] = {0.75f, 0.25f};
+    fm_expression_desc d = expression(name, units, values, 2);
+    assert_int_equal(fm_expressions_add(f.set, &d, NULL), FM_OK);
+    memset(name, 'x', sizeof name - 1); /* copied: the caller's buffers may change */
+    memset(u0, 'x', sizeof u0 - 1);
+    values[0] = 9.0f;
+    uint32_t i;
+    assert_int_equal(fm_expressions_find(f.set, "pout", &i), FM_OK);
+    assert_int_equal(i, fm_expressions_count(f.set) - 1);
+    fm_expression_desc got;
+    assert_int_equal(fm_expressions_get(f.set, i, &got), FM_OK);
+    assert_int_equal(got.struct_size, sizeof got);
+    assert_string_equal(got.name, "pout");
+    assert_int_equal(got.count, 2);
+    assert_string_equal(got.action_units[0], "AU17");
+    assert_string_equal(got.action_units[1], "AU15");
+    assert_true(got.values[0] == 0.75f && got.values[1] == 0.25f);
+    /* An empty expression (like neutral) is allowed. */
+    fm_expression_desc empty = expression("blank", NULL, NULL, 0);
+    assert_int_equal(fm_expressions_add(f.set, &empty, NULL), FM_OK);
+    close_fixture(&f);
+}
+
+static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    uint32_t count = fm_expressions_count(f.set);
+    const char *one[1] = {"AU12"}, *unknown[2] = {"AU12", "AU99"}, *twice[3] = {"AU1", "AU2",
+                                                                                "AU1"};
+    const char *null_unit[1] = {NULL};
+    const float ok1[1] = {0.5f}, ok2[2] = {0.5f, 0.5f}, ok3[3] = {0.5f, 0.5f, 0.5f};
+    const float high[1] = {1.5f}, low[1] = {-0.1f}, nan1[1] = {NAN}, inf1[1] = {INFINITY};
+    const float just_over[1] = {1.0000001f};
+    struct {
+        fm_expression_desc d;
+        fm_result code;
+        const char *names; /* what the message must mention */
+    } cases[] = {
+        {expression("smile", one, ok1, 1), FM_ERR_DUPLICATE_NAME, "smile"},
+        {expression("x1", unknown, ok2, 2), FM_ERR_NOT_FOUND, "AU99"},
+        {expression("x2", one, high, 1), FM_ERR_RANGE, "AU12"},
+        {expression("x3", one, low, 1), FM_ERR_RANGE, "AU12"},
+        {expression("x4", one, just_over, 1), FM_ERR_RANGE, "AU12"},
+        {expression("x5", one, nan1, 1), FM_ERR_NOT_FINITE, "AU12"},
+        {expression("x6", one, inf1, 1), FM_ERR_NOT_FINITE, "AU12"},
+        {expression("x7", twice, ok3, 3), FM_ERR_DUPLICATE_NAME, "AU1"},
+        {expression("", one, ok1, 1), FM_ERR_INVALID_ARG, ""},
+        {expression(NULL, one, ok1, 1), FM_ERR_INVALID_ARG, ""},
+        {expression("x8", NULL, ok1, 1), FM_ERR_INVALID_ARG, "x8"},
+        {expression("x9", one, NULL, 1), FM_ERR_INVALID_ARG, "x9"},
+        {expression("x10", null_unit, ok1, 1), FM_ERR_INVALID_ARG, "x10"},
+    };
+    for (size_t k = 0; k < COUNT_OF(cases); k++) {
+        fm_error err;
+        fm_result r = fm_expressions_add(f.set, &cases[k].d, &err);
+        if (r != cases[k].code)
+            print_message("case %u: got %d, expected %d (%s)\n", (unsigned)k, (int)r,
+                          (int)cases[k].code, err.message);
+        assert_int_equal(r, cases[k].code);
+        assert_int_equal(err.code, r);
+        assert_non_null(strstr(err.message, cases[k].names));
+        assert_int_equal(fm_expressions_count(f.set), count);
+    }
+    fm_expression_desc sized = expression("x11", one, ok1, 1);
+    sized.struct_size = sizeof sized - 4;
+    assert_int_equal(fm_expressions_add(f.set, &sized, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_expressions_add(NULL, &sized, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_expressions_add(f.set, NULL, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_expressions_count(f.set), count);
+    /* The boundary values themselves are fine. */
+    const float edges[2] = {0.0f, 1.0f};
+    const char *two[2] = {"AU12", "AU15"};
+    fm_expression_desc edge = expression("edges", two, edges, 2);
+    assert_int_equal(fm_expressions_add(f.set, &edge, NULL), FM_OK);
+    assert_int_equal(fm_expressions_count(f.set), count + 1);
+    /* The failed names did not get in. */
+    uint32_t i;
+    assert_int_equal(fm_expressions_find(f.set, "x1", &i), FM_ERR_NOT_FOUND);
+    close_fixture(&f);
+}
+
+static void expressions_add_fails_cleanly_when_allocation_fails(void **state)
+{
+    (void)state;
+    fm_default_rig_desc rd;
+    fm_default_rig_desc_default(&rd);
+    fm_rig *rig = NULL;
+    assert_int_equal(fm_rig_create_default(&rd, &rig, NULL), FM_OK);
+    const char *units[1] = {"AU12"};
+    const float values[1] = {0.5f};
+    /* 0 expressions: the first add makes the list and the expression; 16: the list grows. */
+    const uint32_t prefill[2] = {0, 16};
+    for (int k = 0; k < 2; k++) {
+        fm_test_alloc ta;
+        fm_test_alloc_init(&ta, 0);
+        fm_expressions *set = NULL;
+        assert_int_equal(fm_expressions_create(rig, &ta.hooks, &set, NULL), FM_OK);
+        for (uint32_t i = 0; i < prefill[k]; i++) {
+            char name[16];
+            snprintf(name, sizeof name, "e%u", (unsigned)i);
+            fm_expression_desc d = expression(name, units, values, 1);
+            assert_int_equal(fm_expressions_add(set, &d, NULL), FM_OK);
+        }
+        long live = ta.live_blocks;
+        long long bytes = ta.live_bytes;
+        fm_expression_desc d = expression("new", units, values, 1);
+        long n;
+        for (n = 1;; n++) {
+            ta.fail_at = ta.calls + n;
+            fm_error err;
+            fm_result r = fm_expressions_add(set, &d, &err);
+            if (r == FM_OK)
+                break;
+            assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+            assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
+            assert_int_equal(fm_expressions_count(set), prefill[k]);
+            assert_int_equal(ta.live_blocks, live);
+            assert_true(ta.live_bytes == bytes);
+            assert_true(n < 20);
+        }
+        assert_true(n > 1);
+        ta.fail_at = 0;
+        assert_int_equal(fm_expressions_count(set), prefill[k] + 1);
+        uint32_t i;
+        assert_int_equal(fm_expressions_find(set, "new", &i), FM_OK);
+        fm_expressions_destroy(set);
+        assert_int_equal(ta.live_blocks, 0);
+        assert_true(ta.live_bytes == 0);
+    }
+    fm_rig_destroy(rig);
+}
+
+static void expressions_create_default_fails_cleanly_when_allocation_fails(void **state)
+{
+    (void)state;
+    fm_default_rig_desc rd;
+    fm_default_rig_desc_default(&rd);
+    fm_rig *rig = NULL;
+    assert_int_equal(fm_rig_create_default(&rd, &rig, NULL), FM_OK);
+    fm_test_alloc ta;
+    fm_expressions *set = NULL;
+    long n;
+    for (n = 1;; n++) {
+        fm_test_alloc_init(&ta, n);
+        set = (fm_expressions *)(uintptr_t)0x1;
+        fm_error err;
+        fm_result r = fm_expressions_create_default(rig, &ta.hooks, &set, &err);
+        if (r == FM_OK)
+            break;
+        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+        assert_null(set);
+        assert_int_equal(ta.live_blocks, 0);
+        assert_true(ta.live_bytes == 0);
+        assert_true(n < 100);
+    }
+    assert_true(n > (long)COUNT_OF(BUILTIN)); /* a block per expression at least */
+    assert_int_equal(fm_expressions_count(set), COUNT_OF(BUILTIN));
+    fm_expressions_destroy(set);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_true(ta.live_bytes == 0);
+    /* fm_expressions_create alone, too. */
+    for (n = 1;; n++) {
+        fm_test_alloc_init(&ta, n);
+        set = (fm_expressions *)(uintptr_t)0x1;
+        fm_result r = fm_expressions_create(rig, &ta.hooks, &set, NULL);
+        if (r == FM_OK)
+            break;
+        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+        assert_null(set);
+        assert_int_equal(ta.live_blocks, 0);
+    }
+    fm_expressions_destroy(set);
+    assert_int_equal(ta.live_blocks, 0);
+    set = (fm_expressions *)(uintptr_t)0x1;
+    assert_int_equal(fm_expressions_create(NULL, NULL, &set, NULL), FM_ERR_INVALID_ARG);
+    assert_null(set);
+    assert_int_equal(fm_expressions_create_default(rig, NULL, NULL, NULL), FM_ERR_INVALID_ARG);
+    fm_expressions_destroy(NULL); /* a no-op */
+    fm_rig_destroy(rig);
+}
+
+static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **state)
+{
+    (void)state;
+    /* A face meeting an expression added after it was made needs room for its weight; when
+     * that allocation fails the call is OUT_OF_MEMORY and the face is as it was. */
+    fixture f;
+    open_fixture(&f);
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    fm_face *face = NULL;
+    assert_int_equal(fm_face_create(f.rig, f.set, &ta.hooks, &face, NULL), FM_OK);
+    assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, NULL), FM_OK);
+    const char *units[1] = {"AU4"};
+    const float values[1] = {1.0f};
+    fm_expression_desc d = expression("scowl", units, values, 1);
+    assert_int_equal(fm_expressions_add(f.set, &d, NULL), FM_OK);
+    float *before = malloc(sizeof(float) * f.muscles), *after = malloc(sizeof(float) * f.muscles);
+    assert_non_null(before);
+    assert_non_null(after);
+    assert_int_equal(fm_face_get_activations(face, before, f.muscles), FM_OK);
+    long live = ta.live_blocks;
+    ta.fail_at = ta.calls + 1;
+    fm_error err;
+    assert_int_equal(fm_face_set_expression(face, "scowl", 1.0f, &err), FM_ERR_OUT_OF_MEMORY);
+    assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
+    assert_int_equal(fm_face_get_activations(face, after, f.muscles), FM_OK);
+    assert_memory_equal(before, after, sizeof(float) * f.muscles);
+    assert_int_equal(ta.live_blocks, live);
+    /* The bulk setter, likewise. */
+    uint32_t ne = fm_expressions_count(f.set);
+    float *w = calloc(ne, sizeof(float));
+    assert_non_null(w);
+    w[ne - 1] = 1.0f;
+    ta.fail_at = ta.calls + 1;
+    assert_int_equal(fm_face_set_expressions(face, w, ne, NULL), FM_ERR_OUT_OF_MEMORY);
+    assert_int_equal(fm_face_get_activations(face, after, f.muscles), FM_OK);
+    assert_memory_equal(before, after, sizeof(float) * f.muscles);
+    /* Once memory is there, it works, and keeps smile at 0.5. */
+    ta.fail_at = 0;
+    assert_int_equal(fm_face_set_expression(face, "scowl", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(face, after, f.muscles), FM_OK);
+    uint32_t z = muscle(&f, "zygomatic_major_l"), c = muscle(&f, "corrugator_l");
+    assert_true(after[z] == before[z] && after[z] > 0.0f);
+    assert_true(after[c] > before[c]);
+    fm_face_destroy(face);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_true(ta.live_bytes == 0);
+    free(w);
+    free(before);
+    free(after);
+    close_fixture(&f);
+}
+
+/* ---- rejected inputs change nothing ---------------------------------------------------------- */
+
+typedef struct snapshot {
+    float *act, *pos;
+} snapshot;
+
+static void take(const fixture *f, snapshot *s)
+{
+    s->act = malloc(sizeof(float) * f->muscles);
+    s->pos = malloc(sizeof(float) * 3 * f->n);
+    assert_non_null(s->act);
+    assert_non_null(s->pos);
+    assert_int_equal(fm_face_get_activations(f->face, s->act, f->muscles), FM_OK);
+    assert_int_equal(fm_face_evaluate(f->face, s->pos, 12), FM_OK);
+}
+
+static void assert_same(const fixture *f, const snapshot *s, const char *what)
+{
+    snapshot now;
+    take(f, &now);
+    if (memcmp(now.act, s->act, sizeof(float) * f->muscles) != 0)
+        print_message("%s changed the activations\n", what);
+    assert_memory_equal(now.act, s->act, sizeof(float) * f->muscles);
+    assert_memory_equal(now.pos, s->pos, sizeof(float) * 3 * f->n);
+    free(now.act);
+    free(now.pos);
+}
+
+static void check(const fixture *f, const snapshot *s, fm_result got, fm_result want,
+                  const fm_error *err, const char *what)
+{
+    if (got != want)
+        print_message("%s: got %d, expected %d\n", what, (int)got, (int)want);
+    assert_int_equal(got, want);
+    assert_int_equal(err->code, want);
+    assert_true(strlen(err->message) > 0);
+    assert_same(f, s, what);
+    /* A stored but not yet resolved input would show only at the next resolve: force one by
+     * setting mentalis's own value to what it already is (0.2, see the set-up). */
+    assert_int_equal(fm_face_set_muscle(f->face, "mentalis", 0.2f, NULL), FM_OK);
+    assert_same(f, s, what);
+}
+
+static void rejected_inputs_leave_the_face_unchanged(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    /* A face that is not at rest, so that "unchanged" is not the same as "reset". */
+    set_expression(&f, "smile", 0.6f);
+    set_expression(&f, "surprise", 0.3f);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU4R", 0.4f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_muscle(f.face, "mentalis", 0.2f, NULL), FM_OK);
+    snapshot s;
+    take(&f, &s);
+    assert_memory_not_equal(s.pos, f.rest, sizeof(float) * 3 * f.n);
+    fm_error err;
+#define CHECK(call, code) check(&f, &s, (call), (code), &err, #call)
+    CHECK(fm_face_set_expression(f.face, "grin", 0.5f, &err), FM_ERR_NOT_FOUND);
+    assert_non_null(strstr(err.message, "grin"));
+    CHECK(fm_face_set_expression(f.face, "smile", 1.5f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_expression(f.face, "smile", -0.1f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_expression(f.face, "smile", NAN, &err), FM_ERR_NOT_FINITE);
+    CHECK(fm_face_set_expression(f.face, "smile", INFINITY, &err), FM_ERR_NOT_FINITE);
+    CHECK(fm_face_set_expression(f.face, NULL, 0.5f, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_action_unit(f.face, "AU99", 0.5f, &err), FM_ERR_NOT_FOUND);
+    assert_non_null(strstr(err.message, "AU99"));
+    CHECK(fm_face_set_action_unit(f.face, "AU12", 1.5f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_action_unit(f.face, "AU12", -0.1f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_action_unit(f.face, "AU12", NAN, &err), FM_ERR_NOT_FINITE);
+    CHECK(fm_face_set_action_unit(f.face, "AU4R", -INFINITY, &err), FM_ERR_NOT_FINITE);
+    CHECK(fm_face_set_muscle(f.face, "platysma", 0.5f, &err), FM_ERR_NOT_FOUND);
+    assert_non_null(strstr(err.message, "platysma"));
+    CHECK(fm_face_set_muscle(f.face, "zygomatic_major_l", 1.6f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_muscle(f.face, "zygomatic_major_l", -0.1f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_muscle(f.face, "eyelid_upper_l", -0.6f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_muscle(f.face, "eyelid_upper_l", 1.1f, &err), FM_ERR_RANGE);
+    CHECK(fm_face_set_muscle(f.face, "mentalis", NAN, &err), FM_ERR_NOT_FINITE);
+    /* The bulk setters: a wrong count, or one bad value (last, so the good ones come first),
+     * change nothing. */
+    uint32_t ne = fm_expressions_count(f.set), nu = fm_rig_action_unit_count(f.rig);
+    uint32_t most = ne > nu ? ne : nu;
+    most = most > f.muscles ? most : f.muscles;
+    float *v = malloc(sizeof(float) * (most + 1));
+    assert_non_null(v);
+    for (uint32_t i = 0; i <= most; i++)
+        v[i] = 0.25f;
+    CHECK(fm_face_set_expressions(f.face, v, ne - 1, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_expressions(f.face, v, ne + 1, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_expressions(f.face, NULL, ne, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_action_units(f.face, v, nu - 1, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_action_units(f.face, v, 0, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_action_units(f.face, NULL, nu, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_muscles(f.face, v, f.muscles + 1, &err), FM_ERR_INVALID_ARG);
+    CHECK(fm_face_set_muscles(f.face, NULL, f.muscles, &err), FM_ERR_INVALID_ARG);
+    const float bad[3] = {1.5f, -0.1f, NAN};
+    const fm_result codes[3] = {FM_ERR_RANGE, FM_ERR_RANGE, FM_ERR_NOT_FINITE};
+    for (int k = 0; k < 3; k++) {
+        v[ne - 1] = bad[k];
+        CHECK(fm_face_set_expressions(f.face, v, ne, &err), codes[k]);
+        v[ne - 1] = 0.25f;
+        v[nu - 1] = bad[k];
+        CHECK(fm_face_set_action_units(f.face, v, nu, &err), codes[k]);
+        v[nu - 1] = 0.25f;
+    }
+    /* Muscles: 2.0 is above every maximum (1.5), -0.6 below every minimum (-0.5). */
+    const float bad_m[3] = {2.0f, -0.6f, NAN};
+    for (int k = 0; k < 3; k++) {
+        v[f.muscles - 1] = bad_m[k];
+        CHECK(fm_face_set_muscles(f.face, v, f.muscles, &err), codes[k]);
+        v[f.muscles - 1] = 0.25f;
+    }
+#undef CHECK
+    /* The same calls with good values do change the face (the checks above could fail). */
+    assert_int_equal(fm_face_set_action_units(f.face, v, nu, NULL), FM_OK);
+    snapshot changed;
+    take(&f, &changed);
+    assert_memory_not_equal(changed.act, s.act, sizeof(float) * f.muscles);
+    free(changed.act);
+    free(changed.pos);
+    /* A face without expressions knows none. */
+    fm_face *bare = NULL;
+    assert_int_equal(fm_face_create(f.rig, NULL, NULL, &bare, NULL), FM_OK);
+    assert_int_equal(fm_face_set_expression(bare, "smile", 0.5f, &err), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_face_set_expressions(bare, NULL, 0, NULL), FM_OK); /* 0 of 0 */
+    fm_face_destroy(bare);
+    free(v);
+    free(s.act);
+    free(s.pos);
+    close_fixture(&f);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(builtin_expressions_exist),
+        cmocka_unit_test(default_expressions_need_the_default_rig_action_units),
+        cmocka_unit_test(smile_raises_both_mouth_corners_by_over_2_mm),
+        cmocka_unit_test(frown_lowers_both_mouth_corners_by_over_2_mm),
+        cmocka_unit_test(surprise_raises_the_brows_and_drops_the_jaw),
+        cmocka_unit_test(kiss_draws_the_mouth_corners_together_by_over_2_mm),
+        cmocka_unit_test(blink_closes_each_upper_lid_onto_the_lower_one),
+        cmocka_unit_test(closed_lids_stay_closed_whatever_the_brows_and_cheeks_do),
+        cmocka_unit_test(intensity_0_gives_the_rest_pose_exactly),
+        cmocka_unit_test(neutral_at_full_intensity_is_the_rest_pose),
+        cmocka_unit_test(symmetric_expressions_give_a_symmetric_face),
+        cmocka_unit_test(smirk_moves_the_left_mouth_corner_and_not_the_right),
+        cmocka_unit_test(blending_is_linear_in_additive_mode),
+        cmocka_unit_test(activations_follow_the_mixing_rule),
+        cmocka_unit_test(expression_added_after_a_face_was_created_is_usable_on_that_face),
+        cmocka_unit_test(expressions_get_returns_what_was_added),
+        cmocka_unit_test(expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged),
+        cmocka_unit_test(expressions_add_fails_cleanly_when_allocation_fails),
+        cmocka_unit_test(expressions_create_default_fails_cleanly_when_allocation_fails),
+        cmocka_unit_test(face_set_expression_fails_cleanly_when_room_cannot_be_made),
+        cmocka_unit_test(rejected_inputs_leave_the_face_unchanged),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

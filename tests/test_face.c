@@ -1,0 +1,571 @@
+/* Faces (lib/face.c): independent state over one shared rig, range and strided evaluation,
+ * evaluation from several threads, the sequential default rig, creation failures, and a face
+ * over a caller's rig resolving action units by channel weight. */
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fm_test.h"
+
+#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
+
+/* ---- helpers ------------------------------------------------------------------------------ */
+
+typedef struct fixture {
+    fm_rig *rig;
+    fm_expressions *set;
+    const fm_mesh *mesh;
+    uint32_t n, muscles;
+    float *rest;
+} fixture;
+
+static void open_fixture_mode(fixture *f, int32_t mode)
+{
+    fm_default_rig_desc d;
+    fm_default_rig_desc_default(&d);
+    d.mode = mode;
+    fm_error err;
+    fm_result r = fm_rig_create_default(&d, &f->rig, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(fm_expressions_create_default(f->rig, NULL, &f->set, &err), FM_OK);
+    f->mesh = fm_rig_mesh(f->rig);
+    f->n = fm_mesh_vertex_count(f->mesh);
+    f->muscles = fm_muscles_count(fm_rig_muscles(f->rig));
+    f->rest = malloc(sizeof(float) * 3 * f->n);
+    assert_non_null(f->rest);
+    assert_int_equal(fm_mesh_get_positions(f->mesh, f->rest, 12), FM_OK);
+}
+
+static void open_fixture(fixture *f) { open_fixture_mode(f, FM_COMBINE_ADDITIVE); }
+
+static void close_fixture(fixture *f)
+{
+    free(f->rest);
+    fm_expressions_destroy(f->set);
+    fm_rig_destroy(f->rig);
+}
+
+static fm_face *new_face(const fixture *f)
+{
+    fm_face *face = NULL;
+    fm_error err;
+    assert_int_equal(fm_face_create(f->rig, f->set, NULL, &face, &err), FM_OK);
+    assert_non_null(face);
+    assert_ptr_equal(fm_face_rig(face), f->rig);
+    return face;
+}
+
+/* Eight distinct poses, each with a rotation (jaw or lid) or several muscles in play. */
+static void pose_number(fm_face *face, int k)
+{
+    static const char *const expressions[8] = {"smile", "frown",  "horror", "surprise",
+                                               "kiss",  "sadness", "fear",  "smirk"};
+    assert_int_equal(fm_face_set_expression(face, expressions[k], 0.4f + 0.075f * (float)k, NULL),
+                     FM_OK);
+    if (k % 2)
+        assert_int_equal(fm_face_set_action_unit(face, "AU45L", 0.5f, NULL), FM_OK);
+    if (k % 3 == 0)
+        assert_int_equal(fm_face_set_muscle(face, "jaw", 0.25f, NULL), FM_OK);
+}
+
+static float *evaluate(const fm_face *face, uint32_t n)
+{
+    float *p = malloc(sizeof(float) * 3 * n);
+    assert_non_null(p);
+    assert_int_equal(fm_face_evaluate(face, p, 12), FM_OK);
+    return p;
+}
+
+/* ---- state ---------------------------------------------------------------------------------- */
+
+static void faces_over_one_rig_hold_independent_state(void **state)
+{
+    (void)state;
+    enum { FACES = 8 };
+    fixture f;
+    open_fixture(&f);
+    fm_face *faces[FACES];
+    for (int k = 0; k < FACES; k++)
+        faces[k] = new_face(&f);
+    for (int k = 0; k < FACES; k++)
+        pose_number(faces[k], k);
+    /* Each face is what a face posed alone the same way is, bit for bit. */
+    float *got[FACES];
+    for (int k = 0; k < FACES; k++) {
+        got[k] = evaluate(faces[k], f.n);
+        fm_face *alone = new_face(&f);
+        pose_number(alone, k);
+        float *want = evaluate(alone, f.n);
+        assert_memory_equal(got[k], want, sizeof(float) * 3 * f.n);
+        assert_memory_not_equal(got[k], f.rest, sizeof(float) * 3 * f.n);
+        free(want);
+        fm_face_destroy(alone);
+    }
+    for (int k = 1; k < FACES; k++) /* the poses differ, so sharing would have shown */
+        assert_memory_not_equal(got[k], got[k - 1], sizeof(float) * 3 * f.n);
+    /* Changing or resetting one face leaves the others as they were. */
+    fm_face_reset(faces[0]);
+    assert_int_equal(fm_face_set_action_unit(faces[1], "AU27", 1.0f, NULL), FM_OK);
+    for (int k = 2; k < FACES; k++) {
+        float *again = evaluate(faces[k], f.n);
+        assert_memory_equal(again, got[k], sizeof(float) * 3 * f.n);
+        free(again);
+    }
+    float *zero = evaluate(faces[0], f.n);
+    assert_memory_equal(zero, f.rest, sizeof(float) * 3 * f.n);
+    free(zero);
+    for (int k = 0; k < FACES; k++) {
+        free(got[k]);
+        fm_face_destroy(faces[k]);
+    }
+    close_fixture(&f);
+}
+
+static void reset_returns_the_face_to_rest(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    fm_face *face = new_face(&f);
+    float *act = malloc(sizeof(float) * f.muscles);
+    assert_non_null(act);
+    pose_number(face, 3);
+    assert_int_equal(fm_face_set_muscle(face, "eyelid_upper_r", -0.5f, NULL), FM_OK);
+    fm_face_reset(face);
+    assert_int_equal(fm_face_get_activations(face, act, f.muscles), FM_OK);
+    for (uint32_t m = 0; m < f.muscles; m++)
+        assert_true(act[m] == 0.0f);
+    float *p = evaluate(face, f.n);
+    assert_memory_equal(p, f.rest, sizeof(float) * 3 * f.n);
+    /* get_activations wants exactly the muscle count. */
+    assert_int_equal(fm_face_get_activations(face, act, f.muscles - 1), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_get_activations(face, NULL, f.muscles), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_get_activations(NULL, act, f.muscles), FM_ERR_INVALID_ARG);
+    fm_face_reset(NULL); /* no-ops */
+    fm_face_destroy(NULL);
+    assert_null(fm_face_rig(NULL));
+    free(p);
+    free(act);
+    fm_face_destroy(face);
+    close_fixture(&f);
+}
+
+/* ---- evaluation ----------------------------------------------------------------------------- */
+
+#define GUARD 0xA5u
+
+static void evaluating_disjoint_ranges_equals_evaluating_the_whole_face(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    fm_face *face = new_face(&f);
+    pose_number(face, 2); /* horror: jaw, lids, brows, lips */
+    float *whole = evaluate(face, f.n);
+    const uint32_t n = f.n;
+    const uint32_t cuts[][2] = {{0, 1},         {1, 300},     {300, 300}, {300, n / 2},
+                                {n / 2, n - 1}, {n - 1, n}};
+    unsigned char *buf = malloc(sizeof(float) * 3 * n), *joined = malloc(sizeof(float) * 3 * n);
+    assert_non_null(buf);
+    assert_non_null(joined);
+    memset(joined, GUARD, sizeof(float) * 3 * n);
+    for (size_t c = 0; c < COUNT_OF(cuts); c++) {
+        uint32_t b = cuts[c][0], e = cuts[c][1];
+        memset(buf, GUARD, sizeof(float) * 3 * n);
+        assert_int_equal(fm_face_evaluate_range(face, b, e, (float *)(void *)buf, 12), FM_OK);
+        for (uint32_t v = 0; v < n; v++) {
+            const unsigned char *slot = buf + 12 * (size_t)v;
+            if (v >= b && v < e) {
+                assert_memory_equal(slot, whole + 3 * v, 12);
+            } else {
+                for (int k = 0; k < 12; k++) /* outside the range nothing is written */
+                    assert_int_equal(slot[k], GUARD);
+            }
+        }
+        assert_int_equal(fm_face_evaluate_range(face, b, e, (float *)(void *)joined, 12), FM_OK);
+    }
+    /* The ranges cover the mesh: together they are the whole evaluation, bit for bit. */
+    assert_memory_equal(joined, whole, sizeof(float) * 3 * n);
+    memset(buf, GUARD, sizeof(float) * 3 * n);
+    assert_int_equal(fm_face_evaluate_range(face, 0, n + 1, (float *)(void *)buf, 12),
+                     FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_face_evaluate_range(face, 5, 4, (float *)(void *)buf, 12),
+                     FM_ERR_INDEX_RANGE);
+    for (size_t k = 0; k < sizeof(float) * 3 * n; k++)
+        assert_int_equal(buf[k], GUARD);
+    free(buf);
+    free(joined);
+    free(whole);
+    fm_face_destroy(face);
+    close_fixture(&f);
+}
+
+static void evaluate_with_stride_32_writes_only_xyz_of_each_slot(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    fm_face *face = new_face(&f);
+    pose_number(face, 5);
+    float *packed = evaluate(face, f.n);
+    /* 32-byte slots, as in an interleaved vertex buffer (position, normal, uv). */
+    unsigned char *wide = malloc(32 * (size_t)f.n);
+    assert_non_null(wide);
+    memset(wide, GUARD, 32 * (size_t)f.n);
+    assert_int_equal(fm_face_evaluate(face, (float *)(void *)wide, 32), FM_OK);
+    for (uint32_t v = 0; v < f.n; v++) {
+        const unsigned char *slot = wide + 32 * (size_t)v;
+        assert_memory_equal(slot, packed + 3 * v, 12);
+        for (int k = 12; k < 32; k++)
+            assert_int_equal(slot[k], GUARD);
+    }
+    /* The range form at stride 32 too. */
+    memset(wide, GUARD, 32 * (size_t)f.n);
+    assert_int_equal(fm_face_evaluate_range(face, 10, 20, (float *)(void *)wide, 32), FM_OK);
+    for (uint32_t v = 0; v < f.n; v++) {
+        const unsigned char *slot = wide + 32 * (size_t)v;
+        for (int k = 0; k < 32; k++)
+            if (!(v >= 10 && v < 20 && k < 12))
+                assert_int_equal(slot[k], GUARD);
+        if (v >= 10 && v < 20)
+            assert_memory_equal(slot, packed + 3 * v, 12);
+    }
+    /* Strides under 12 or not a multiple of 4 are refused, with nothing written. */
+    memset(wide, GUARD, 32 * (size_t)f.n);
+    const uint32_t bad[] = {0, 8, 13, 14, 30};
+    for (size_t k = 0; k < COUNT_OF(bad); k++) {
+        assert_int_equal(fm_face_evaluate(face, (float *)(void *)wide, bad[k]), FM_ERR_BAD_STRIDE);
+        assert_int_equal(fm_face_evaluate_range(face, 0, f.n, (float *)(void *)wide, bad[k]),
+                         FM_ERR_BAD_STRIDE);
+    }
+    for (size_t k = 0; k < 32 * (size_t)f.n; k++)
+        assert_int_equal(wide[k], GUARD);
+    assert_int_equal(fm_face_evaluate(NULL, packed, 12), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_evaluate(face, NULL, 12), FM_ERR_INVALID_ARG);
+    free(wide);
+    free(packed);
+    fm_face_destroy(face);
+    close_fixture(&f);
+}
+
+/* ---- threads -------------------------------------------------------------------------------- */
+
+enum { THREADS = 4, ROUNDS = 50 };
+
+typedef struct job {
+    const fm_face *face;
+    uint32_t begin, end; /* for the range form; end 0: the whole face */
+    float *out;
+    fm_result result;
+    int mismatches;
+    const float *expected;
+    uint32_t n;
+} job;
+
+static void *run_job(void *arg)
+{
+    job *j = arg;
+    for (int round = 0; round < ROUNDS && j->result == FM_OK; round++) {
+        if (j->end)
+            j->result = fm_face_evaluate_range(j->face, j->begin, j->end, j->out, 12);
+        else
+            j->result = fm_face_evaluate(j->face, j->out, 12);
+        if (!j->end && memcmp(j->out, j->expected, sizeof(float) * 3 * j->n) != 0)
+            j->mismatches++;
+    }
+    return NULL;
+}
+
+static void threads_evaluating_faces_over_one_rig_match_single_threaded(void **state)
+{
+    (void)state;
+    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
+        fixture f;
+        open_fixture_mode(&f, mode);
+        fm_face *faces[THREADS];
+        float *expected[THREADS];
+        job jobs[THREADS];
+        pthread_t threads[THREADS];
+        for (int t = 0; t < THREADS; t++) {
+            faces[t] = new_face(&f);
+            pose_number(faces[t], 2 * t + 1);
+            expected[t] = evaluate(faces[t], f.n); /* single-threaded, before */
+            jobs[t].face = faces[t];
+            jobs[t].begin = jobs[t].end = 0;
+            jobs[t].out = malloc(sizeof(float) * 3 * f.n);
+            assert_non_null(jobs[t].out);
+            jobs[t].result = FM_OK;
+            jobs[t].mismatches = 0;
+            jobs[t].expected = expected[t];
+            jobs[t].n = f.n;
+        }
+        for (int t = 0; t < THREADS; t++)
+            assert_int_equal(pthread_create(&threads[t], NULL, run_job, &jobs[t]), 0);
+        for (int t = 0; t < THREADS; t++) {
+            assert_int_equal(pthread_join(threads[t], NULL), 0);
+            assert_int_equal(jobs[t].result, FM_OK);
+            assert_int_equal(jobs[t].mismatches, 0);
+            assert_memory_equal(jobs[t].out, expected[t], sizeof(float) * 3 * f.n);
+        }
+        for (int t = 0; t < THREADS; t++) {
+            free(jobs[t].out);
+            free(expected[t]);
+            fm_face_destroy(faces[t]);
+        }
+        close_fixture(&f);
+    }
+}
+
+static void threads_evaluating_ranges_of_one_face_match_single_threaded(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    fm_face *face = new_face(&f);
+    pose_number(face, 6);
+    float *whole = evaluate(face, f.n);
+    float *shared = malloc(sizeof(float) * 3 * f.n);
+    assert_non_null(shared);
+    memset(shared, GUARD, sizeof(float) * 3 * f.n);
+    job jobs[THREADS];
+    pthread_t threads[THREADS];
+    for (int t = 0; t < THREADS; t++) {
+        jobs[t].face = face;
+        jobs[t].begin = f.n * (uint32_t)t / THREADS;
+        jobs[t].end = f.n * (uint32_t)(t + 1) / THREADS;
+        jobs[t].out = shared; /* one buffer, disjoint slots */
+        jobs[t].result = FM_OK;
+        jobs[t].mismatches = 0;
+        jobs[t].expected = whole;
+        jobs[t].n = f.n;
+        assert_true(jobs[t].end > jobs[t].begin);
+    }
+    for (int t = 0; t < THREADS; t++)
+        assert_int_equal(pthread_create(&threads[t], NULL, run_job, &jobs[t]), 0);
+    for (int t = 0; t < THREADS; t++) {
+        assert_int_equal(pthread_join(threads[t], NULL), 0);
+        assert_int_equal(jobs[t].result, FM_OK);
+    }
+    assert_memory_equal(shared, whole, sizeof(float) * 3 * f.n);
+    free(shared);
+    free(whole);
+    fm_face_destroy(face);
+    close_fixture(&f);
+}
+
+/* ---- the sequential default rig ------------------------------------------------------------- */
+
+static void sequential_default_rig_builds_and_rests_at_intensity_0(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture_mode(&f, FM_COMBINE_SEQUENTIAL);
+    assert_int_equal(fm_muscles_mode(fm_rig_muscles(f.rig)), FM_COMBINE_SEQUENTIAL);
+    fm_face *face = new_face(&f);
+    float *p = evaluate(face, f.n);
+    assert_memory_equal(p, f.rest, sizeof(float) * 3 * f.n);
+    free(p);
+    for (uint32_t e = 0; e < fm_expressions_count(f.set); e++) {
+        fm_expression_desc d;
+        assert_int_equal(fm_expressions_get(f.set, e, &d), FM_OK);
+        assert_int_equal(fm_face_set_expression(face, d.name, 0.0f, NULL), FM_OK);
+        p = evaluate(face, f.n);
+        assert_memory_equal(p, f.rest, sizeof(float) * 3 * f.n);
+        free(p);
+        assert_int_equal(fm_face_set_expression(face, d.name, 1.0f, NULL), FM_OK);
+        assert_int_equal(fm_face_set_expression(face, d.name, 0.0f, NULL), FM_OK);
+        p = evaluate(face, f.n);
+        assert_memory_equal(p, f.rest, sizeof(float) * 3 * f.n);
+        free(p);
+    }
+    /* And it animates: surprise opens the jaw there too. */
+    assert_int_equal(fm_face_set_expression(face, "surprise", 1.0f, NULL), FM_OK);
+    p = evaluate(face, f.n);
+    uint32_t chin;
+    assert_int_equal(fm_mesh_find_landmark(f.mesh, "chin", &chin), FM_OK);
+    assert_true(p[3 * chin + 1] < f.rest[3 * chin + 1] - 5e-3f);
+    free(p);
+    fm_face_destroy(face);
+    close_fixture(&f);
+}
+
+static void sequential_and_additive_agree_for_an_action_unit_of_one_muscle(void **state)
+{
+    (void)state;
+    /* One muscle applied to the rest pose is the same in either mode; what may differ is
+     * float rounding (positions < 0.125 m, ulp 7.5e-9 m): 1e-7 m is ~13 ulps. */
+    fixture add, seq;
+    open_fixture_mode(&add, FM_COMBINE_ADDITIVE);
+    open_fixture_mode(&seq, FM_COMBINE_SEQUENTIAL);
+    fm_face *fa = new_face(&add), *fs = new_face(&seq);
+    const char *units[] = {"AU12L", "AU1R", "AU15", "AU17", "AU18", "AU26", "AU45L"};
+    for (size_t k = 0; k < COUNT_OF(units); k++) {
+        fm_face_reset(fa);
+        fm_face_reset(fs);
+        assert_int_equal(fm_face_set_action_unit(fa, units[k], 0.7f, NULL), FM_OK);
+        assert_int_equal(fm_face_set_action_unit(fs, units[k], 0.7f, NULL), FM_OK);
+        float *a = evaluate(fa, add.n), *s = evaluate(fs, seq.n);
+        double worst = 0.0, most = 0.0;
+        for (uint32_t i = 0; i < 3 * add.n; i++) {
+            worst = fmax(worst, fabs((double)a[i] - s[i]));
+            most = fmax(most, fabs((double)a[i] - add.rest[i]));
+        }
+        if (!(worst < 1e-7))
+            print_message("%s: modes differ by %.3g m\n", units[k], worst);
+        assert_true(worst < 1e-7);
+        assert_true(most > 5e-4);
+        free(a);
+        free(s);
+    }
+    fm_face_destroy(fa);
+    fm_face_destroy(fs);
+    close_fixture(&add);
+    close_fixture(&seq);
+}
+
+/* ---- creation ------------------------------------------------------------------------------- */
+
+static void face_create_fails_cleanly_when_allocation_fails(void **state)
+{
+    (void)state;
+    fixture f;
+    open_fixture(&f);
+    for (int with_set = 0; with_set < 2; with_set++) {
+        fm_test_alloc ta;
+        fm_face *face = NULL;
+        long n;
+        for (n = 1;; n++) {
+            fm_test_alloc_init(&ta, n);
+            face = (fm_face *)(uintptr_t)0x1;
+            fm_error err;
+            fm_result r =
+                fm_face_create(f.rig, with_set ? f.set : NULL, &ta.hooks, &face, &err);
+            if (r == FM_OK)
+                break;
+            assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+            assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
+            assert_null(face);
+            assert_int_equal(ta.live_blocks, 0);
+            assert_true(ta.live_bytes == 0);
+            assert_true(n < 20);
+        }
+        assert_true(n > 1);
+        /* The face works, never allocates to evaluate, and frees everything it took. */
+        if (with_set)
+            assert_int_equal(fm_face_set_expression(face, "smile", 1.0f, NULL), FM_OK);
+        long calls = ta.calls;
+        float *p = evaluate(face, f.n);
+        assert_int_equal(ta.calls, calls);
+        free(p);
+        fm_face_destroy(face);
+        assert_int_equal(ta.live_blocks, 0);
+        assert_true(ta.live_bytes == 0);
+    }
+    close_fixture(&f);
+}
+
+static void face_create_rejects_null_and_expressions_of_another_rig(void **state)
+{
+    (void)state;
+    fixture a, b;
+    open_fixture(&a);
+    open_fixture(&b);
+    fm_face *face = (fm_face *)(uintptr_t)0x1;
+    fm_error err;
+    assert_int_equal(fm_face_create(a.rig, b.set, NULL, &face, &err), FM_ERR_INVALID_ARG);
+    assert_null(face);
+    assert_int_equal(err.code, FM_ERR_INVALID_ARG);
+    face = (fm_face *)(uintptr_t)0x1;
+    assert_int_equal(fm_face_create(NULL, NULL, NULL, &face, &err), FM_ERR_INVALID_ARG);
+    assert_null(face);
+    assert_int_equal(fm_face_create(a.rig, NULL, NULL, NULL, &err), FM_ERR_INVALID_ARG);
+    close_fixture(&a);
+    close_fixture(&b);
+}
+
+/* ---- a face over a caller's rig ------------------------------------------------------------- */
+
+static void face_over_a_custom_rig_resolves_action_units_by_channel_weight(void **state)
+{
+    (void)state;
+    /* Two linear muscles (range [0, 1]) on a grid; one action unit drives them with weights
+     * 0.4 and 2.0. At AU value 0.5 they get 0.2 and 1.0; at 0.75, 0.3 and 1.5 clamped to 1. */
+    fm_mesh *mesh = fm_test_grid(8, 0.5f);
+    fm_muscle_desc ms[2];
+    const char *names[2] = {"lift", "pull"};
+    for (int i = 0; i < 2; i++) {
+        fm_muscle_desc_default(&ms[i], FM_MUSCLE_LINEAR);
+        ms[i].name = names[i];
+        ms[i].origin[0] = (float)(2 * i - 1);
+        ms[i].target[0] = (float)(2 * i - 1);
+        ms[i].target[1] = 1.0f;
+        ms[i].radius = 1.5f;
+    }
+    fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+    const char *channels[2] = {"pull", "lift"};
+    const float weights[2] = {2.0f, 0.4f};
+    fm_action_unit_desc au;
+    fm_action_unit_desc_default(&au);
+    au.name = "both";
+    au.muscles = channels;
+    au.weights = weights;
+    au.channel_count = 2;
+    fm_rig_desc rd;
+    fm_rig_desc_default(&rd);
+    rd.muscles = layer;
+    rd.action_units = &au;
+    rd.action_unit_count = 1;
+    fm_rig *rig = NULL;
+    assert_int_equal(fm_rig_create(&rd, &rig, NULL), FM_OK);
+    fm_face *face = NULL;
+    assert_int_equal(fm_face_create(rig, NULL, NULL, &face, NULL), FM_OK);
+    float act[2];
+    assert_int_equal(fm_face_set_action_unit(face, "both", 0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(face, act, 2), FM_OK);
+    assert_float_equal(act[0], 0.2, 1e-7); /* float products of exact-ish values */
+    assert_true(act[1] == 1.0f);
+    assert_int_equal(fm_face_set_action_unit(face, "both", 0.75f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(face, act, 2), FM_OK);
+    assert_float_equal(act[0], 0.3, 1e-7);
+    assert_true(act[1] == 1.0f); /* 1.5 clamped */
+    /* The muscle's own value adds before the clamp: 0.3 + 0.5 = 0.8. */
+    assert_int_equal(fm_face_set_muscle(face, "lift", 0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(face, act, 2), FM_OK);
+    assert_float_equal(act[0], 0.8, 1e-7);
+    /* The face evaluates exactly as the layer does at those activations. */
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    float *a = malloc(sizeof(float) * 3 * n), *b = malloc(sizeof(float) * 3 * n);
+    assert_non_null(a);
+    assert_non_null(b);
+    assert_int_equal(fm_face_evaluate(face, a, 12), FM_OK);
+    assert_int_equal(fm_muscles_evaluate(layer, act, 2, b, 12), FM_OK);
+    assert_memory_equal(a, b, sizeof(float) * 3 * n);
+    free(a);
+    free(b);
+    fm_face_destroy(face);
+    fm_rig_destroy(rig);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(faces_over_one_rig_hold_independent_state),
+        cmocka_unit_test(reset_returns_the_face_to_rest),
+        cmocka_unit_test(evaluating_disjoint_ranges_equals_evaluating_the_whole_face),
+        cmocka_unit_test(evaluate_with_stride_32_writes_only_xyz_of_each_slot),
+        cmocka_unit_test(threads_evaluating_faces_over_one_rig_match_single_threaded),
+        cmocka_unit_test(threads_evaluating_ranges_of_one_face_match_single_threaded),
+        cmocka_unit_test(sequential_default_rig_builds_and_rests_at_intensity_0),
+        cmocka_unit_test(sequential_and_additive_agree_for_an_action_unit_of_one_muscle),
+        cmocka_unit_test(face_create_fails_cleanly_when_allocation_fails),
+        cmocka_unit_test(face_create_rejects_null_and_expressions_of_another_rig),
+        cmocka_unit_test(face_over_a_custom_rig_resolves_action_units_by_channel_weight),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

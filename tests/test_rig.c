@@ -1,0 +1,1124 @@
+/* Rigs (lib/rig.c, lib/default_rig.c): the default rig's muscles and FACS action units against
+ * the manual's tables, look-ups by name and by number and side, every action unit posed on the
+ * face (it moves, only on its side, symmetrically, only in its region), and fm_rig_create over
+ * a caller's layer with each rejected action unit. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fm_test.h"
+
+#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
+
+/* A vertex "moves" when it is displaced by more than 0.5 mm, well above float noise (positions
+ * ~0.1 m have an ulp of 7.5e-9 m) and small against a face ~0.2 m high. A vertex "stays" when
+ * it moves by at most 1 um: 1/500 of that, a few hundred ulps, invisible at any scale. */
+#define MOVES 5e-4
+#define STAYS 1e-6
+/* Mirror tolerance of the issue: 1e-5 of the face's height (about 2 um). */
+#define MIRROR_REL 1e-5
+
+static const char *const MUSCLES[] = {
+    "zygomatic_major_l",          "zygomatic_major_r",          "risorius_l",
+    "risorius_r",                 "depressor_anguli_oris_l",    "depressor_anguli_oris_r",
+    "levator_labii_superioris_l", "levator_labii_superioris_r", "frontalis_inner_l",
+    "frontalis_inner_r",          "frontalis_outer_l",          "frontalis_outer_r",
+    "corrugator_l",               "corrugator_r",               "orbicularis_oculi_l",
+    "orbicularis_oculi_r",        "orbicularis_oris",           "mentalis",
+    "buccinator_l",               "buccinator_r",               "jaw",
+    "eyelid_upper_l",             "eyelid_upper_r",
+};
+
+static const uint32_t FACS[] = {1,  2,  4,  5,  6,  7,  9,  10, 12, 14, 15, 16,
+                                17, 18, 20, 22, 23, 24, 25, 26, 27, 43, 45, 46};
+/* The action units on paired muscles, which come in L and R forms too (manual 9.3). */
+static const uint32_t SIDED[] = {1, 2, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 20, 43, 45, 46};
+
+/* The manual's table of action units (section 9.3): muscle and activation at value 1. */
+typedef struct channel {
+    const char *muscle;
+    float weight;
+} channel;
+typedef struct documented_unit {
+    const char *name;
+    channel channels[6];
+} documented_unit;
+
+static const documented_unit DOCUMENTED[] = {
+    {"AU1", {{"frontalis_inner_l", 1}, {"frontalis_inner_r", 1}}},
+    {"AU2", {{"frontalis_outer_l", 1}, {"frontalis_outer_r", 1}}},
+    {"AU4", {{"corrugator_l", 1}, {"corrugator_r", 1}}},
+    {"AU5", {{"eyelid_upper_l", -0.35f}, {"eyelid_upper_r", -0.35f}}},
+    {"AU6",
+     {{"orbicularis_oculi_l", 0.7f},
+      {"orbicularis_oculi_r", 0.7f},
+      {"zygomatic_major_l", 0.15f},
+      {"zygomatic_major_r", 0.15f}}},
+    {"AU7",
+     {{"orbicularis_oculi_l", 0.5f},
+      {"orbicularis_oculi_r", 0.5f},
+      {"eyelid_upper_l", 0.25f},
+      {"eyelid_upper_r", 0.25f}}},
+    {"AU9",
+     {{"levator_labii_alaeque_nasi_l", 1},
+      {"levator_labii_alaeque_nasi_r", 1},
+      {"corrugator_l", 0.2f},
+      {"corrugator_r", 0.2f}}},
+    {"AU10", {{"levator_labii_superioris_l", 1}, {"levator_labii_superioris_r", 1}}},
+    {"AU12", {{"zygomatic_major_l", 1}, {"zygomatic_major_r", 1}}},
+    {"AU14", {{"buccinator_l", 1}, {"buccinator_r", 1}}},
+    {"AU15", {{"depressor_anguli_oris_l", 1}, {"depressor_anguli_oris_r", 1}}},
+    {"AU16", {{"depressor_labii_inferioris_l", 1}, {"depressor_labii_inferioris_r", 1}}},
+    {"AU17", {{"mentalis", 1}}},
+    {"AU18", {{"orbicularis_oris", 1}}},
+    {"AU20", {{"risorius_l", 1}, {"risorius_r", 1}}},
+    {"AU22",
+     {{"orbicularis_oris", 0.6f},
+      {"depressor_labii_inferioris_l", 0.35f},
+      {"depressor_labii_inferioris_r", 0.35f},
+      {"levator_labii_superioris_l", 0.3f},
+      {"levator_labii_superioris_r", 0.3f}}},
+    {"AU23", {{"orbicularis_oris", 0.45f}, {"mentalis", 0.2f}}},
+    {"AU24", {{"orbicularis_oris", 0.3f}, {"mentalis", 0.5f}}},
+    {"AU25",
+     {{"depressor_labii_inferioris_l", 0.5f},
+      {"depressor_labii_inferioris_r", 0.5f},
+      {"levator_labii_superioris_l", 0.25f},
+      {"levator_labii_superioris_r", 0.25f}}},
+    {"AU26", {{"jaw", 0.5f}}},
+    {"AU27", {{"jaw", 1}}},
+    {"AU43", {{"eyelid_upper_l", 1}, {"eyelid_upper_r", 1}}},
+    {"AU45", {{"eyelid_upper_l", 1}, {"eyelid_upper_r", 1}}},
+    {"AU46", {{"eyelid_upper_l", 1}, {"eyelid_upper_r", 1}}},
+};
+
+/* ---- helpers ------------------------------------------------------------------------------ */
+
+static fm_rig *default_rig(uint32_t detail, int32_t mode)
+{
+    fm_default_rig_desc d;
+    fm_default_rig_desc_default(&d);
+    d.detail = detail;
+    d.mode = mode;
+    fm_rig *rig = NULL;
+    fm_error err;
+    fm_result r = fm_rig_create_default(&d, &rig, &err);
+    if (r != FM_OK)
+        print_message("fm_rig_create_default: %s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    assert_non_null(rig);
+    return rig;
+}
+
+static uint32_t find_unit(const fm_rig *rig, const char *name)
+{
+    uint32_t i = UINT32_MAX;
+    fm_result r = fm_rig_find_action_unit(rig, name, &i);
+    if (r != FM_OK)
+        print_message("no action unit '%s'\n", name);
+    assert_int_equal(r, FM_OK);
+    return i;
+}
+
+static int ends_with(const char *s, const char *suffix)
+{
+    size_t n = strlen(s), k = strlen(suffix);
+    return n >= k && strcmp(s + n - k, suffix) == 0;
+}
+
+/* Per vertex: bit 0 in lips_upper, bit 1 in lips_lower, to tell the coincident lip copies. */
+static unsigned char *lip_classes(const fm_mesh *mesh)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    unsigned char *c = calloc(n, 1);
+    assert_non_null(c);
+    const char *names[2] = {"lips_upper", "lips_lower"};
+    for (int b = 0; b < 2; b++) {
+        uint32_t g;
+        assert_int_equal(fm_mesh_find_group(mesh, names[b], &g), FM_OK);
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+            c[fm_mesh_group_vertices(mesh, g)[k]] |= (unsigned char)(1 << b);
+    }
+    return c;
+}
+
+/* Each vertex's mirror image at rest: exactly (-x, y, z), same lip class; exactly one. */
+static uint32_t *mirror_map(const fm_mesh *mesh, const float *rest)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    unsigned char *cls = lip_classes(mesh);
+    uint32_t *map = malloc(sizeof(uint32_t) * n);
+    assert_non_null(map);
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t found = 0;
+        for (uint32_t j = 0; j < n; j++)
+            if (rest[3 * j] == -rest[3 * i] && rest[3 * j + 1] == rest[3 * i + 1] &&
+                rest[3 * j + 2] == rest[3 * i + 2] && cls[j] == cls[i]) {
+                map[i] = j;
+                found++;
+            }
+        assert_int_equal(found, 1);
+    }
+    free(cls);
+    return map;
+}
+
+/* The largest distance between posed vertex i mirrored and posed vertex map[i] (of b). */
+static double mirror_error(const float *a, const float *b, const uint32_t *map, uint32_t n)
+{
+    double worst = 0.0;
+    for (uint32_t i = 0; i < n; i++) {
+        const float *p = a + 3 * i, *q = b + 3 * map[i];
+        double dx = (double)q[0] + p[0], dy = (double)q[1] - p[1], dz = (double)q[2] - p[2];
+        double e = sqrt(dx * dx + dy * dy + dz * dz);
+        worst = e > worst ? e : worst;
+    }
+    return worst;
+}
+
+/* A default rig at one detail, a face over it, its rest pose and mirror map. */
+typedef struct fixture {
+    fm_rig *rig;
+    fm_face *face;
+    const fm_mesh *mesh;
+    uint32_t n;
+    float *rest, *pos;
+    uint32_t *mirror;
+    double height;
+} fixture;
+
+static void open_fixture(fixture *f, uint32_t detail)
+{
+    f->rig = default_rig(detail, FM_COMBINE_ADDITIVE);
+    f->mesh = fm_rig_mesh(f->rig);
+    f->n = fm_mesh_vertex_count(f->mesh);
+    assert_int_equal(fm_face_create(f->rig, NULL, NULL, &f->face, NULL), FM_OK);
+    f->rest = malloc(sizeof(float) * 3 * f->n);
+    f->pos = malloc(sizeof(float) * 3 * f->n);
+    assert_non_null(f->rest);
+    assert_non_null(f->pos);
+    assert_int_equal(fm_mesh_get_positions(f->mesh, f->rest, 12), FM_OK);
+    f->mirror = mirror_map(f->mesh, f->rest);
+    float lo[3], hi[3];
+    assert_int_equal(fm_mesh_get_bounds(f->mesh, lo, hi), FM_OK);
+    f->height = (double)hi[1] - lo[1];
+}
+
+static void close_fixture(fixture *f)
+{
+    free(f->rest);
+    free(f->pos);
+    free(f->mirror);
+    fm_face_destroy(f->face);
+    fm_rig_destroy(f->rig);
+}
+
+/* Poses one action unit at `value` from rest into f->pos. */
+static void pose(fixture *f, const char *unit, float value)
+{
+    fm_face_reset(f->face);
+    fm_error err;
+    fm_result r = fm_face_set_action_unit(f->face, unit, value, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(fm_face_evaluate(f->face, f->pos, 12), FM_OK);
+}
+
+static double moved(const fixture *f, uint32_t v)
+{
+    double dx = (double)f->pos[3 * v] - f->rest[3 * v];
+    double dy = (double)f->pos[3 * v + 1] - f->rest[3 * v + 1];
+    double dz = (double)f->pos[3 * v + 2] - f->rest[3 * v + 2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+static float landmark_y(const fixture *f, const char *name)
+{
+    uint32_t v;
+    assert_int_equal(fm_mesh_find_landmark(f->mesh, name, &v), FM_OK);
+    return f->rest[3 * v + 1];
+}
+
+/* ---- the default rig's contents ------------------------------------------------------------ */
+
+static void default_rig_has_the_named_muscles(void **state)
+{
+    (void)state;
+    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    const fm_muscles *layer = fm_rig_muscles(rig);
+    assert_non_null(layer);
+    assert_true(fm_muscles_count(layer) >= 24);
+    assert_int_equal(fm_muscles_count(layer), 27); /* manual 9.2 */
+    for (size_t i = 0; i < COUNT_OF(MUSCLES); i++) {
+        uint32_t m;
+        if (fm_muscles_find(layer, MUSCLES[i], &m) != FM_OK)
+            print_message("no muscle '%s'\n", MUSCLES[i]);
+        assert_int_equal(fm_muscles_find(layer, MUSCLES[i], &m), FM_OK);
+    }
+    assert_int_equal(fm_muscles_mode(layer), FM_COMBINE_ADDITIVE);
+    assert_ptr_equal(fm_muscles_mesh(layer), fm_rig_mesh(rig));
+    fm_rig_destroy(rig);
+}
+
+static void paired_muscles_are_one_sided_about_x_0(void **state)
+{
+    (void)state;
+    /* Manual 9.2: paired muscles are one-sided (FM_SIDE_LEFT / _RIGHT about x = 0); the lid
+     * rotations keep to their side through their vertex group instead. */
+    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    const fm_muscles *layer = fm_rig_muscles(rig);
+    uint32_t sided = 0;
+    for (uint32_t m = 0; m < fm_muscles_count(layer); m++) {
+        fm_muscle_desc d;
+        assert_int_equal(fm_muscles_get_desc(layer, m, &d), FM_OK);
+        const char *name = fm_muscles_name(layer, m);
+        if (d.kind == FM_MUSCLE_ROTATION)
+            continue;
+        if (ends_with(name, "_l") || ends_with(name, "_r")) {
+            assert_int_equal(d.side, ends_with(name, "_l") ? FM_SIDE_LEFT : FM_SIDE_RIGHT);
+            assert_true(d.side_plane_x == 0.0f);
+            sided++;
+        } else {
+            assert_int_equal(d.side, FM_SIDE_BOTH);
+        }
+        assert_non_null(d.weight_group); /* "All use a weight group as a mask" */
+        /* Manual 9.2: the brow and eye-ring muscles keep off the lid margins. */
+        if (strncmp(name, "frontalis_", 10) == 0 || strncmp(name, "corrugator_", 11) == 0 ||
+            strncmp(name, "orbicularis_oculi_", 18) == 0)
+            assert_string_equal(d.weight_group, "skin_but_lid_margins");
+    }
+    assert_int_equal(sided, 22);
+    fm_rig_destroy(rig);
+}
+
+static void default_rig_mesh_is_the_builtin_face_of_its_detail(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 0; detail <= 3; detail++) {
+        fm_rig *rig = default_rig(detail, FM_COMBINE_ADDITIVE);
+        fm_builtin_face_desc fd;
+        fm_builtin_face_desc_default(&fd);
+        fd.detail = detail;
+        fm_mesh *face = NULL;
+        assert_int_equal(fm_builtin_face_create(&fd, &face, NULL), FM_OK);
+        const fm_mesh *mesh = fm_rig_mesh(rig);
+        uint32_t n = fm_mesh_vertex_count(face);
+        assert_int_equal(fm_mesh_vertex_count(mesh), n);
+        assert_int_equal(fm_mesh_index_count(mesh), fm_mesh_index_count(face));
+        float *a = malloc(sizeof(float) * 3 * n), *b = malloc(sizeof(float) * 3 * n);
+        assert_int_equal(fm_mesh_get_positions(mesh, a, 12), FM_OK);
+        assert_int_equal(fm_mesh_get_positions(face, b, 12), FM_OK);
+        assert_memory_equal(a, b, sizeof(float) * 3 * n);
+        assert_memory_equal(fm_mesh_indices(mesh), fm_mesh_indices(face),
+                            sizeof(uint32_t) * fm_mesh_index_count(face));
+        free(a);
+        free(b);
+        fm_mesh_destroy(face);
+        fm_rig_destroy(rig);
+    }
+}
+
+static void default_rig_has_every_facs_action_unit_by_name_and_number(void **state)
+{
+    (void)state;
+    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    for (size_t k = 0; k < COUNT_OF(FACS); k++) {
+        char name[16];
+        snprintf(name, sizeof name, "AU%u", (unsigned)FACS[k]);
+        uint32_t by_name = find_unit(rig, name), by_number = UINT32_MAX;
+        assert_int_equal(fm_rig_find_action_unit_number(rig, FACS[k], FM_SIDE_BOTH, &by_number),
+                         FM_OK);
+        assert_int_equal(by_name, by_number);
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(rig, by_name, &d), FM_OK);
+        assert_string_equal(d.name, name);
+        assert_int_equal(d.number, FACS[k]);
+        assert_int_equal(d.side, FM_SIDE_BOTH);
+        assert_true(d.channel_count >= 1);
+        assert_non_null(d.description);
+        assert_true(strlen(d.description) > 0);
+    }
+    fm_rig_destroy(rig);
+}
+
+static void sided_action_units_are_found_by_name_and_by_number_and_side(void **state)
+{
+    (void)state;
+    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    for (size_t k = 0; k < COUNT_OF(SIDED); k++)
+        for (int32_t side = FM_SIDE_LEFT; side <= FM_SIDE_RIGHT; side++) {
+            char name[16];
+            snprintf(name, sizeof name, "AU%u%s", (unsigned)SIDED[k],
+                     side == FM_SIDE_LEFT ? "L" : "R");
+            uint32_t by_name = find_unit(rig, name), by_number = UINT32_MAX;
+            assert_int_equal(fm_rig_find_action_unit_number(rig, SIDED[k], side, &by_number),
+                             FM_OK);
+            assert_int_equal(by_name, by_number);
+            fm_action_unit_desc d;
+            assert_int_equal(fm_rig_get_action_unit(rig, by_name, &d), FM_OK);
+            assert_int_equal(d.number, SIDED[k]);
+            assert_int_equal(d.side, side);
+        }
+    /* The issue's example, spelt out. */
+    uint32_t l = find_unit(rig, "AU12L"), r = find_unit(rig, "AU12R"), i;
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 12, FM_SIDE_LEFT, &i), FM_OK);
+    assert_int_equal(i, l);
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 12, FM_SIDE_RIGHT, &i), FM_OK);
+    assert_int_equal(i, r);
+    assert_int_not_equal(l, r);
+    fm_rig_destroy(rig);
+}
+
+static void every_action_unit_is_found_at_its_own_index(void **state)
+{
+    (void)state;
+    /* Names are unique and say number and side: AU<n>, AU<n>L, AU<n>R. */
+    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    uint32_t count = fm_rig_action_unit_count(rig);
+    assert_int_equal(count, COUNT_OF(FACS) + 2 * COUNT_OF(SIDED));
+    for (uint32_t i = 0; i < count; i++) {
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(rig, i, &d), FM_OK);
+        assert_int_equal(find_unit(rig, d.name), i);
+        uint32_t j = UINT32_MAX;
+        assert_int_equal(fm_rig_find_action_unit_number(rig, d.number, d.side, &j), FM_OK);
+        assert_int_equal(j, i);
+        char expected[16];
+        snprintf(expected, sizeof expected, "AU%u%s", (unsigned)d.number,
+                 d.side == FM_SIDE_LEFT ? "L" : d.side == FM_SIDE_RIGHT ? "R" : "");
+        assert_string_equal(d.name, expected);
+    }
+    fm_action_unit_desc d;
+    assert_int_equal(fm_rig_get_action_unit(rig, count, &d), FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_rig_get_action_unit(rig, UINT32_MAX, &d), FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_rig_get_action_unit(NULL, 0, &d), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_get_action_unit(rig, 0, NULL), FM_ERR_INVALID_ARG);
+    fm_rig_destroy(rig);
+}
+
+static void unknown_action_units_are_not_found(void **state)
+{
+    (void)state;
+    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    uint32_t i = 12345;
+    const char *names[] = {"AU99", "AU", "", "au12", "AU12 ", "AU12X", "AU120", "AU17L", "12"};
+    for (size_t k = 0; k < COUNT_OF(names); k++) {
+        assert_int_equal(fm_rig_find_action_unit(rig, names[k], &i), FM_ERR_NOT_FOUND);
+        assert_int_equal(i, 12345); /* untouched */
+    }
+    for (int32_t side = FM_SIDE_BOTH; side <= FM_SIDE_RIGHT; side++)
+        assert_int_equal(fm_rig_find_action_unit_number(rig, 99, side, &i), FM_ERR_NOT_FOUND);
+    /* AU17 is bilateral only. */
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 17, FM_SIDE_LEFT, &i), FM_ERR_NOT_FOUND);
+    assert_int_equal(i, 12345);
+    /* A prefix is not a match: "AU1" is AU1, not AU12. */
+    fm_action_unit_desc d;
+    assert_int_equal(fm_rig_get_action_unit(rig, find_unit(rig, "AU1"), &d), FM_OK);
+    assert_int_equal(d.number, 1);
+    assert_int_equal(fm_rig_find_action_unit(NULL, "AU1", &i), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_find_action_unit(rig, NULL, &i), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_find_action_unit(rig, "AU1", NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 0, FM_SIDE_BOTH, &i), FM_ERR_INVALID_ARG);
+    /* A side that is no fm_side is a bad argument, not merely absent. */
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 12, FM_SIDE_RIGHT + 1, &i),
+                     FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 12, -1, &i), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_find_action_unit_number(NULL, 1, FM_SIDE_BOTH, &i),
+                     FM_ERR_INVALID_ARG);
+    fm_rig_destroy(rig);
+}
+
+/* 1 when the action unit drives `muscle` with exactly `weight`. */
+static int drives(const fm_action_unit_desc *d, const char *muscle, float weight)
+{
+    for (uint32_t c = 0; c < d->channel_count; c++)
+        if (strcmp(d->muscles[c], muscle) == 0)
+            return d->weights[c] == weight;
+    return 0;
+}
+
+static void action_units_drive_the_documented_muscles(void **state)
+{
+    (void)state;
+    /* The manual's table (9.3), for the bilateral forms; a sided form drives the bilateral
+     * form's muscles of its side only, with the same weights. */
+    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    const fm_muscles *layer = fm_rig_muscles(rig);
+    for (size_t k = 0; k < COUNT_OF(DOCUMENTED); k++) {
+        const documented_unit *u = &DOCUMENTED[k];
+        uint32_t n = 0;
+        while (n < 6 && u->channels[n].muscle)
+            n++;
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(rig, find_unit(rig, u->name), &d), FM_OK);
+        if (d.channel_count != n)
+            print_message("%s has %u channels, the manual lists %u\n", u->name,
+                          (unsigned)d.channel_count, (unsigned)n);
+        assert_int_equal(d.channel_count, n);
+        for (uint32_t c = 0; c < n; c++) {
+            if (!drives(&d, u->channels[c].muscle, u->channels[c].weight))
+                print_message("%s: %s %g not as documented\n", u->name, u->channels[c].muscle,
+                              (double)u->channels[c].weight);
+            assert_true(drives(&d, u->channels[c].muscle, u->channels[c].weight));
+        }
+        for (uint32_t c = 0; c < d.channel_count; c++) { /* the names are the layer's */
+            uint32_t m;
+            assert_int_equal(fm_muscles_find(layer, d.muscles[c], &m), FM_OK);
+        }
+        for (int s = 0; s < 2; s++) {
+            char sided[16];
+            snprintf(sided, sizeof sided, "%s%s", u->name, s ? "R" : "L");
+            uint32_t i;
+            if (fm_rig_find_action_unit(rig, sided, &i) != FM_OK)
+                continue; /* bilateral only */
+            fm_action_unit_desc e;
+            assert_int_equal(fm_rig_get_action_unit(rig, i, &e), FM_OK);
+            uint32_t expected = 0;
+            for (uint32_t c = 0; c < n; c++)
+                if (ends_with(u->channels[c].muscle, s ? "_r" : "_l")) {
+                    expected++;
+                    assert_true(drives(&e, u->channels[c].muscle, u->channels[c].weight));
+                }
+            assert_true(expected > 0);
+            assert_int_equal(e.channel_count, expected);
+        }
+    }
+    fm_rig_destroy(rig);
+}
+
+/* ---- every action unit posed on the face --------------------------------------------------- */
+
+static void every_action_unit_moves_the_face_by_over_half_a_millimetre(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture(&f, detail);
+        for (uint32_t a = 0; a < fm_rig_action_unit_count(f.rig); a++) {
+            fm_action_unit_desc d;
+            assert_int_equal(fm_rig_get_action_unit(f.rig, a, &d), FM_OK);
+            pose(&f, d.name, 1.0f);
+            double most = 0.0;
+            for (uint32_t v = 0; v < f.n; v++)
+                most = fmax(most, moved(&f, v));
+            if (!(most > MOVES))
+                print_message("detail %u: %s moves the face by %.3g m at most\n",
+                              (unsigned)detail, d.name, most);
+            assert_true(most > MOVES);
+        }
+        close_fixture(&f);
+    }
+}
+
+static void sided_action_units_move_no_vertex_of_the_other_half(void **state)
+{
+    (void)state;
+    /* AU12L moves no vertex of the right half (rest x < 0), AU12R none of the left. */
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture(&f, detail);
+        uint32_t checked = 0;
+        for (uint32_t a = 0; a < fm_rig_action_unit_count(f.rig); a++) {
+            fm_action_unit_desc d;
+            assert_int_equal(fm_rig_get_action_unit(f.rig, a, &d), FM_OK);
+            if (d.side == FM_SIDE_BOTH)
+                continue;
+            checked++;
+            pose(&f, d.name, 1.0f);
+            double wrong = 0.0, own = 0.0;
+            for (uint32_t v = 0; v < f.n; v++) {
+                float x = f.rest[3 * v];
+                int other = d.side == FM_SIDE_LEFT ? x < 0.0f : x > 0.0f;
+                if (other)
+                    wrong = fmax(wrong, moved(&f, v));
+                else
+                    own = fmax(own, moved(&f, v));
+            }
+            if (wrong > STAYS)
+                print_message("detail %u: %s moves the other half by %.3g m\n", (unsigned)detail,
+                              d.name, wrong);
+            assert_true(wrong <= STAYS);
+            assert_true(own > MOVES);
+        }
+        assert_int_equal(checked, 2 * COUNT_OF(SIDED));
+        close_fixture(&f);
+    }
+}
+
+static void left_and_right_forms_are_mirror_images(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture(&f, detail);
+        float *left = malloc(sizeof(float) * 3 * f.n);
+        assert_non_null(left);
+        for (size_t k = 0; k < COUNT_OF(SIDED); k++) {
+            char l[16], r[16];
+            snprintf(l, sizeof l, "AU%uL", (unsigned)SIDED[k]);
+            snprintf(r, sizeof r, "AU%uR", (unsigned)SIDED[k]);
+            pose(&f, l, 0.8f);
+            memcpy(left, f.pos, sizeof(float) * 3 * f.n);
+            pose(&f, r, 0.8f);
+            double e = mirror_error(left, f.pos, f.mirror, f.n);
+            if (!(e < MIRROR_REL * f.height))
+                print_message("detail %u: %s and %s differ from mirror images by %.3g m\n",
+                              (unsigned)detail, l, r, e);
+            assert_true(e < MIRROR_REL * f.height);
+        }
+        free(left);
+        close_fixture(&f);
+    }
+}
+
+static void bilateral_action_units_keep_the_face_symmetric(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture(&f, detail);
+        for (uint32_t a = 0; a < fm_rig_action_unit_count(f.rig); a++) {
+            fm_action_unit_desc d;
+            assert_int_equal(fm_rig_get_action_unit(f.rig, a, &d), FM_OK);
+            if (d.side != FM_SIDE_BOTH)
+                continue;
+            const float values[2] = {0.5f, 1.0f};
+            for (int k = 0; k < 2; k++) {
+                pose(&f, d.name, values[k]);
+                double e = mirror_error(f.pos, f.pos, f.mirror, f.n);
+                if (!(e < MIRROR_REL * f.height))
+                    print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)detail,
+                                  d.name, (double)values[k], e);
+                assert_true(e < MIRROR_REL * f.height);
+            }
+        }
+        close_fixture(&f);
+    }
+}
+
+/* Poses every form (bilateral, L, R) of the numbered units and returns the largest
+ * displacement of a vertex whose rest y is above `above` (or below `below`). */
+static double region_leak(fixture *f, const uint32_t *numbers, size_t count, int want_above,
+                          float limit, const char **worst_unit)
+{
+    double worst = 0.0;
+    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+        int listed = 0;
+        for (size_t k = 0; k < count; k++)
+            listed |= d.number == numbers[k];
+        if (!listed)
+            continue;
+        pose(f, d.name, 1.0f);
+        for (uint32_t v = 0; v < f->n; v++) {
+            float y = f->rest[3 * v + 1];
+            if (want_above ? y > limit : y < limit) {
+                double m = moved(f, v);
+                if (m > worst) {
+                    worst = m;
+                    *worst_unit = d.name;
+                }
+            }
+        }
+    }
+    return worst;
+}
+
+static void brow_action_units_move_nothing_below_the_nose_tip(void **state)
+{
+    (void)state;
+    static const uint32_t brow[] = {1, 2, 4};
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture(&f, detail);
+        const char *unit = "";
+        double leak = region_leak(&f, brow, COUNT_OF(brow), 0, landmark_y(&f, "nose_tip"), &unit);
+        if (leak > STAYS)
+            print_message("detail %u: %s moves a vertex below the nose tip by %.3g m\n",
+                          (unsigned)detail, unit, leak);
+        assert_true(leak <= STAYS);
+        close_fixture(&f);
+    }
+}
+
+static void eye_action_units_move_nothing_below_the_nose_tip(void **state)
+{
+    (void)state;
+    /* The lids and the lid tightener (AU6, the cheek raiser, rightly reaches the mouth). */
+    static const uint32_t eye[] = {5, 7, 43, 45, 46};
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture(&f, detail);
+        const char *unit = "";
+        double leak = region_leak(&f, eye, COUNT_OF(eye), 0, landmark_y(&f, "nose_tip"), &unit);
+        if (leak > STAYS)
+            print_message("detail %u: %s moves a vertex below the nose tip by %.3g m\n",
+                          (unsigned)detail, unit, leak);
+        assert_true(leak <= STAYS);
+        close_fixture(&f);
+    }
+}
+
+static void mouth_action_units_move_nothing_above_the_eye_line(void **state)
+{
+    (void)state;
+    /* The issue's list (12, 15-18, 20, 22-27) and the other lip units, 10 and 14. */
+    static const uint32_t mouth[] = {10, 12, 14, 15, 16, 17, 18, 20, 22, 23, 24, 25, 26, 27};
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fixture f;
+        open_fixture(&f, detail);
+        const char *unit = "";
+        double leak = region_leak(&f, mouth, COUNT_OF(mouth), 1, 0.0f, &unit);
+        if (leak > STAYS)
+            print_message("detail %u: %s moves a vertex above the eye line by %.3g m\n",
+                          (unsigned)detail, unit, leak);
+        assert_true(leak <= STAYS);
+        close_fixture(&f);
+    }
+}
+
+static void jaw_drop_opens_the_mouth_without_moving_the_upper_lip(void **state)
+{
+    (void)state;
+    /* AU26 turns the jaw group: the lower lip's middle follows fully, the upper lip's middle
+     * (jaw weight 0) stays. AU27 is the same rotation at twice the angle, so it opens more. */
+    fixture f;
+    open_fixture(&f, 0);
+    uint32_t up, low;
+    assert_int_equal(fm_mesh_find_landmark(f.mesh, "lip_upper_mid", &up), FM_OK);
+    assert_int_equal(fm_mesh_find_landmark(f.mesh, "lip_lower_mid", &low), FM_OK);
+    pose(&f, "AU26", 1.0f);
+    double drop26 = (double)f.rest[3 * low + 1] - f.pos[3 * low + 1];
+    assert_true(moved(&f, up) <= STAYS);
+    assert_true(drop26 > 5e-3); /* a jaw drop opens the lips by several millimetres */
+    pose(&f, "AU27", 1.0f);
+    double drop27 = (double)f.rest[3 * low + 1] - f.pos[3 * low + 1];
+    assert_true(moved(&f, up) <= STAYS);
+    assert_true(drop27 > drop26 + 5e-3);
+    close_fixture(&f);
+}
+
+/* ---- fm_rig_create over a caller's layer ----------------------------------------------------- */
+
+typedef struct custom {
+    fm_mesh *mesh;
+    fm_muscles *layer;
+} custom;
+
+static void open_custom(custom *c)
+{
+    c->mesh = fm_test_grid(8, 0.5f);
+    assert_non_null(c->mesh);
+    fm_muscle_desc ms[3];
+    const char *names[3] = {"lift", "pull", "squeeze"};
+    for (int i = 0; i < 3; i++) {
+        fm_muscle_desc_default(&ms[i], FM_MUSCLE_LINEAR);
+        ms[i].name = names[i];
+        ms[i].origin[0] = (float)(i - 1);
+        ms[i].target[0] = (float)(i - 1);
+        ms[i].target[1] = 1.0f;
+        ms[i].radius = 1.5f;
+    }
+    c->layer = fm_test_layer(c->mesh, ms, 3, FM_COMBINE_ADDITIVE);
+}
+
+static void close_custom(custom *c)
+{
+    fm_muscles_destroy(c->layer);
+    fm_mesh_destroy(c->mesh);
+}
+
+static fm_action_unit_desc unit(const char *name, const char *const *muscles,
+                                const float *weights, uint32_t n)
+{
+    fm_action_unit_desc d;
+    fm_action_unit_desc_default(&d);
+    d.name = name;
+    d.muscles = muscles;
+    d.weights = weights;
+    d.channel_count = n;
+    return d;
+}
+
+static fm_result try_rig(const custom *c, const fm_action_unit_desc *units, uint32_t n,
+                         fm_error *err)
+{
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    d.muscles = c->layer;
+    d.action_units = units;
+    d.action_unit_count = n;
+    fm_rig *rig = (fm_rig *)(uintptr_t)0x1;
+    fm_result r = fm_rig_create(&d, &rig, err);
+    if (r == FM_OK) {
+        assert_non_null(rig);
+        fm_rig_destroy(rig);
+    } else {
+        assert_null(rig);
+        assert_int_equal(err->code, r);
+    }
+    return r;
+}
+
+static void custom_rig_returns_its_action_units_as_given(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    char name[16] = "AU12L", description[32] = "lip corner puller (left)";
+    char m0[16] = "pull", m1[16] = "lift";
+    const char *muscles[2] = {m0, m1};
+    float weights[2] = {0.75f, -0.25f};
+    fm_action_unit_desc units[2];
+    units[0] = unit(name, muscles, weights, 2);
+    units[0].number = 12;
+    units[0].side = FM_SIDE_LEFT;
+    units[0].description = description;
+    const char *one[1] = {"squeeze"};
+    const float w1[1] = {1.0f};
+    units[1] = unit("brace", one, w1, 1);
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    d.muscles = c.layer;
+    d.action_units = units;
+    d.action_unit_count = 2;
+    fm_rig *rig = NULL;
+    fm_error err;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_string_equal(err.message, "");
+    /* Everything was copied: scribbling over the caller's arrays changes nothing. */
+    memset(name, 'x', sizeof name - 1);
+    memset(description, 'x', sizeof description - 1);
+    memset(m0, 'x', sizeof m0 - 1);
+    memset(m1, 'x', sizeof m1 - 1);
+    weights[0] = weights[1] = 9.0f;
+    assert_ptr_equal(fm_rig_muscles(rig), c.layer);
+    assert_ptr_equal(fm_rig_mesh(rig), c.mesh);
+    assert_int_equal(fm_rig_action_unit_count(rig), 2);
+    fm_action_unit_desc got;
+    assert_int_equal(fm_rig_get_action_unit(rig, 0, &got), FM_OK);
+    assert_int_equal(got.struct_size, sizeof got);
+    assert_string_equal(got.name, "AU12L");
+    assert_int_equal(got.number, 12);
+    assert_int_equal(got.side, FM_SIDE_LEFT);
+    assert_string_equal(got.description, "lip corner puller (left)");
+    assert_int_equal(got.channel_count, 2);
+    assert_string_equal(got.muscles[0], "pull");
+    assert_string_equal(got.muscles[1], "lift");
+    assert_true(got.weights[0] == 0.75f && got.weights[1] == -0.25f);
+    assert_int_equal(fm_rig_get_action_unit(rig, 1, &got), FM_OK);
+    assert_string_equal(got.name, "brace");
+    assert_int_equal(got.number, 0);
+    assert_int_equal(got.side, FM_SIDE_BOTH);
+    assert_int_equal(got.channel_count, 1);
+    assert_string_equal(got.muscles[0], "squeeze");
+    uint32_t i;
+    assert_int_equal(fm_rig_find_action_unit(rig, "brace", &i), FM_OK);
+    assert_int_equal(i, 1);
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 12, FM_SIDE_LEFT, &i), FM_OK);
+    assert_int_equal(i, 0);
+    assert_int_equal(fm_rig_find_action_unit_number(rig, 12, FM_SIDE_BOTH, &i), FM_ERR_NOT_FOUND);
+    fm_rig_destroy(rig);
+    /* A rig with no action units is a valid rig too. */
+    fm_error e2;
+    assert_int_equal(try_rig(&c, NULL, 0, &e2), FM_OK);
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_an_unknown_muscle_naming_it(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *muscles[2] = {"lift", "platysma"};
+    const float weights[2] = {1.0f, 1.0f};
+    fm_action_unit_desc units[1] = {unit("AU21", muscles, weights, 2)};
+    fm_error err;
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_NOT_FOUND);
+    assert_non_null(strstr(err.message, "platysma"));
+    assert_non_null(strstr(err.message, "AU21"));
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_duplicate_action_unit_names(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *a[1] = {"lift"}, *b[1] = {"pull"};
+    const float w[1] = {1.0f};
+    fm_action_unit_desc units[3] = {unit("up", a, w, 1), unit("out", b, w, 1),
+                                    unit("up", b, w, 1)};
+    fm_error err;
+    assert_int_equal(try_rig(&c, units, 3, &err), FM_ERR_DUPLICATE_NAME);
+    assert_non_null(strstr(err.message, "up"));
+    assert_int_equal(try_rig(&c, units, 2, &err), FM_OK); /* without the repeat */
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_a_muscle_listed_twice_in_one_action_unit(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *muscles[3] = {"lift", "pull", "lift"};
+    const float weights[3] = {1.0f, 0.5f, 0.25f};
+    fm_action_unit_desc units[1] = {unit("twice", muscles, weights, 3)};
+    fm_error err;
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_DUPLICATE_NAME);
+    assert_non_null(strstr(err.message, "lift"));
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_a_non_finite_weight(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *muscles[2] = {"lift", "pull"};
+    const float bad[3] = {NAN, INFINITY, -INFINITY};
+    for (int k = 0; k < 3; k++) {
+        const float weights[2] = {1.0f, bad[k]};
+        fm_action_unit_desc units[1] = {unit("AU1", muscles, weights, 2)};
+        fm_error err;
+        assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_NOT_FINITE);
+        assert_non_null(strstr(err.message, "AU1"));
+    }
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_a_weight_beyond_1000(void **state)
+{
+    (void)state;
+    /* The header bounds channel weights to +-1000 (so resolved activations stay finite). */
+    custom c;
+    open_custom(&c);
+    const char *muscles[2] = {"lift", "pull"};
+    const float bad[4] = {1000.001f, -1000.001f, 1e6f, -3.0e38f};
+    for (int k = 0; k < 4; k++) {
+        const float weights[2] = {1.0f, bad[k]};
+        fm_action_unit_desc units[1] = {unit("AU1", muscles, weights, 2)};
+        fm_error err;
+        assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_RANGE);
+        assert_non_null(strstr(err.message, "pull"));
+    }
+    const float edge[2] = {1000.0f, -1000.0f};
+    fm_action_unit_desc units[1] = {unit("AU1", muscles, edge, 2)};
+    fm_error err;
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_OK);
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_an_action_unit_without_channels(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *muscles[1] = {"lift"};
+    const float weights[1] = {1.0f};
+    fm_action_unit_desc units[1];
+    fm_error err;
+    units[0] = unit("empty", muscles, weights, 0);
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "empty"));
+    units[0] = unit("nomuscles", NULL, weights, 1);
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
+    units[0] = unit("noweights", muscles, NULL, 1);
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
+    const char *null_name[1] = {NULL};
+    units[0] = unit("nullmuscle", null_name, weights, 1);
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_bad_struct_sizes_names_and_sides(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *muscles[1] = {"lift"};
+    const float weights[1] = {1.0f};
+    fm_action_unit_desc units[2];
+    fm_error err;
+    units[0] = unit("ok", muscles, weights, 1);
+    units[1] = unit("sized", muscles, weights, 1);
+    units[1].struct_size = sizeof units[1] - 4;
+    assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "struct_size"));
+    units[1] = unit("", muscles, weights, 1);
+    assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
+    units[1] = unit(NULL, muscles, weights, 1);
+    assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
+    const int32_t sides[2] = {FM_SIDE_RIGHT + 1, -1};
+    for (int k = 0; k < 2; k++) {
+        units[1] = unit("sided", muscles, weights, 1);
+        units[1].side = sides[k];
+        assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
+    }
+    /* The rig descriptor itself. */
+    fm_rig_desc d;
+    fm_rig *rig = (fm_rig *)(uintptr_t)0x1;
+    fm_rig_desc_default(&d);
+    d.muscles = c.layer;
+    d.struct_size = 0;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_non_null(strstr(err.message, "struct_size"));
+    fm_rig_desc_default(&d);
+    rig = (fm_rig *)(uintptr_t)0x1;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_ERR_INVALID_ARG); /* no muscles */
+    assert_null(rig);
+    d.muscles = c.layer;
+    d.action_unit_count = 1; /* but no array */
+    rig = (fm_rig *)(uintptr_t)0x1;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_int_equal(fm_rig_create(NULL, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_create(&d, NULL, &err), FM_ERR_INVALID_ARG);
+    close_custom(&c);
+}
+
+static void custom_rig_create_fails_cleanly_when_allocation_fails(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *a[2] = {"lift", "pull"}, *b[1] = {"squeeze"};
+    const float w[2] = {1.0f, 0.5f};
+    fm_action_unit_desc units[2] = {unit("one", a, w, 2), unit("two", b, w, 1)};
+    fm_test_alloc ta;
+    fm_rig *rig = NULL;
+    long n;
+    for (n = 1;; n++) {
+        fm_test_alloc_init(&ta, n);
+        fm_rig_desc d;
+        fm_rig_desc_default(&d);
+        d.muscles = c.layer;
+        d.action_units = units;
+        d.action_unit_count = 2;
+        d.allocator = &ta.hooks;
+        rig = (fm_rig *)(uintptr_t)0x1;
+        fm_error err;
+        fm_result r = fm_rig_create(&d, &rig, &err);
+        if (r == FM_OK)
+            break;
+        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+        assert_null(rig);
+        assert_int_equal(ta.live_blocks, 0);
+        assert_true(ta.live_bytes == 0);
+        assert_true(n < 100);
+    }
+    assert_true(n > 1);
+    assert_int_equal(fm_rig_action_unit_count(rig), 2);
+    fm_rig_destroy(rig);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_true(ta.live_bytes == 0);
+    close_custom(&c);
+}
+
+static void default_rig_create_fails_cleanly_when_allocation_fails(void **state)
+{
+    (void)state;
+    fm_test_alloc ta;
+    fm_rig *rig = NULL;
+    long n;
+    for (n = 1;; n++) {
+        fm_test_alloc_init(&ta, n);
+        fm_default_rig_desc d;
+        fm_default_rig_desc_default(&d);
+        d.allocator = &ta.hooks;
+        rig = (fm_rig *)(uintptr_t)0x1;
+        fm_error err;
+        fm_result r = fm_rig_create_default(&d, &rig, &err);
+        if (r == FM_OK)
+            break;
+        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+        assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
+        assert_null(rig);
+        assert_int_equal(ta.live_blocks, 0);
+        assert_true(ta.live_bytes == 0);
+        assert_true(n < 200);
+    }
+    assert_true(n > 3); /* mesh, layer, rig and scratch at least */
+    assert_true(fm_rig_action_unit_count(rig) > 0);
+    fm_rig_destroy(rig);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_true(ta.live_bytes == 0);
+}
+
+static void default_rig_rejects_bad_descriptors(void **state)
+{
+    (void)state;
+    fm_default_rig_desc d;
+    fm_rig *rig;
+    fm_error err;
+    fm_default_rig_desc_default(&d);
+    assert_int_equal(d.mode, FM_COMBINE_ADDITIVE);
+    assert_int_equal(d.detail, 0);
+    d.struct_size = sizeof d - 4;
+    rig = (fm_rig *)(uintptr_t)0x1;
+    assert_int_equal(fm_rig_create_default(&d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    const int32_t modes[] = {FM_COMBINE_NONE, FM_COMBINE_SEQUENTIAL + 1, -1};
+    for (size_t k = 0; k < COUNT_OF(modes); k++) {
+        fm_default_rig_desc_default(&d);
+        d.mode = modes[k];
+        rig = (fm_rig *)(uintptr_t)0x1;
+        assert_int_equal(fm_rig_create_default(&d, &rig, &err), FM_ERR_INVALID_ARG);
+        assert_null(rig);
+        assert_non_null(strstr(err.message, "mode"));
+    }
+    fm_default_rig_desc_default(&d);
+    d.detail = 4;
+    rig = (fm_rig *)(uintptr_t)0x1;
+    assert_int_equal(fm_rig_create_default(&d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    /* Reported under the default rig's own name. */
+    assert_non_null(strstr(err.message, "fm_rig_create_default"));
+    assert_non_null(strstr(err.message, "detail"));
+    assert_int_equal(fm_rig_create_default(NULL, &rig, &err), FM_ERR_INVALID_ARG);
+    fm_default_rig_desc_default(&d);
+    assert_int_equal(fm_rig_create_default(&d, NULL, &err), FM_ERR_INVALID_ARG);
+    fm_rig_destroy(NULL); /* a no-op */
+    assert_null(fm_rig_mesh(NULL));
+    assert_null(fm_rig_muscles(NULL));
+    assert_int_equal(fm_rig_action_unit_count(NULL), 0);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(default_rig_has_the_named_muscles),
+        cmocka_unit_test(paired_muscles_are_one_sided_about_x_0),
+        cmocka_unit_test(default_rig_mesh_is_the_builtin_face_of_its_detail),
+        cmocka_unit_test(default_rig_has_every_facs_action_unit_by_name_and_number),
+        cmocka_unit_test(sided_action_units_are_found_by_name_and_by_number_and_side),
+        cmocka_unit_test(every_action_unit_is_found_at_its_own_index),
+        cmocka_unit_test(unknown_action_units_are_not_found),
+        cmocka_unit_test(action_units_drive_the_documented_muscles),
+        cmocka_unit_test(every_action_unit_moves_the_face_by_over_half_a_millimetre),
+        cmocka_unit_test(sided_action_units_move_no_vertex_of_the_other_half),
+        cmocka_unit_test(left_and_right_forms_are_mirror_images),
+        cmocka_unit_test(bilateral_action_units_keep_the_face_symmetric),
+        cmocka_unit_test(brow_action_units_move_nothing_below_the_nose_tip),
+        cmocka_unit_test(eye_action_units_move_nothing_below_the_nose_tip),
+        cmocka_unit_test(mouth_action_units_move_nothing_above_the_eye_line),
+        cmocka_unit_test(jaw_drop_opens_the_mouth_without_moving_the_upper_lip),
+        cmocka_unit_test(custom_rig_returns_its_action_units_as_given),
+        cmocka_unit_test(custom_rig_rejects_an_unknown_muscle_naming_it),
+        cmocka_unit_test(custom_rig_rejects_duplicate_action_unit_names),
+        cmocka_unit_test(custom_rig_rejects_a_muscle_listed_twice_in_one_action_unit),
+        cmocka_unit_test(custom_rig_rejects_a_non_finite_weight),
+        cmocka_unit_test(custom_rig_rejects_a_weight_beyond_1000),
+        cmocka_unit_test(custom_rig_rejects_an_action_unit_without_channels),
+        cmocka_unit_test(custom_rig_rejects_bad_struct_sizes_names_and_sides),
+        cmocka_unit_test(custom_rig_create_fails_cleanly_when_allocation_fails),
+        cmocka_unit_test(default_rig_create_fails_cleanly_when_allocation_fails),
+        cmocka_unit_test(default_rig_rejects_bad_descriptors),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
