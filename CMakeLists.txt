@@ -112,10 +112,12 @@ endif()
 configure_file(cmake/facemuscle.pc.in ${PROJECT_BINARY_DIR}/facemuscle.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/facemuscle.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
+if(FM_BUILD_TESTS)
+  enable_testing() # before the examples, which add a smoke test of the demo
+endif()
 if(FM_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
 if(FM_BUILD_TESTS)
-  enable_testing()
   add_subdirectory(tests)
 endif()

@@ -12,3 +12,10 @@ target_compile_options(fm-geoface PRIVATE ${FM_WARNINGS})
 add_executable(fm-demo demo.c canvas.c image_write.c)
 target_link_libraries(fm-demo PRIVATE facemuscle::facemuscle m)
 target_compile_options(fm-demo PRIVATE ${FM_WARNINGS})
+
+if(FM_BUILD_TESTS)
+  # The demo runs end to end on a small frame and must write its GIF and every key frame.
+  add_test(NAME fm_demo_smoke
+    COMMAND ${CMAKE_COMMAND} -DDEMO=$<TARGET_FILE:fm-demo> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/smoke
+            -P ${CMAKE_CURRENT_SOURCE_DIR}/demo_smoke.cmake)
+endif()
