@@ -498,6 +498,17 @@ static int is_split(const face_grid *g, int row, int off)
     return 0;
 }
 
+/* The eyebrow: an arch over the eye, thickest a little inside its middle, thinning outward. */
+static int in_brow(double x, double y)
+{
+    if (x < 0.010 || x > 0.058)
+        return 0;
+    double t = (x - 0.030) / 0.028;
+    double arch = Y_BROW + 0.003 - 0.006 * t * t;
+    double half_thickness = 0.0050 + 0.0040 * (1.0 - t * t);
+    return fabs(y - arch) <= half_thickness;
+}
+
 /* Puts one skin vertex (or one copy of a split one) into its groups. */
 static void classify(builder *b, const face_grid *g, const detail *d, uint32_t v, int row, int off,
                      int copy, int side)
@@ -532,7 +543,7 @@ static void classify(builder *b, const face_grid *g, const detail *d, uint32_t v
             add_member(b, G_EYELID_UPPER + side, v, lid_weight(d, dx, k));
         if (in_eye && ((k == 0 && copy == 1) || (k < 0 && -k <= d->lid_down)))
             add_member(b, G_EYELID_LOWER + side, v, 1.0);
-        if (y > Y_BROW - 0.007 && y < Y_BROW + 0.012 && x > 0.008 && x < 0.058)
+        if (in_brow(x, y))
             add_member(b, G_BROW + side, v, 1.0);
         if (x > 0.024 && x < 0.066 && y > -0.062 && y < -0.012)
             add_member(b, G_CHEEK + side, v, 1.0);
