@@ -407,7 +407,7 @@ static void add_polygon(builder *b, uint32_t n, const uint32_t *corners, int fli
 static double lower_lip_jaw_weight(double x)
 {
     double t = x / MOUTH_HALF_WIDTH;
-    return 0.5 + 0.5 * (t < 1.0 ? sqrt(1.0 - t * t) : 0.0);
+    return 0.5 + 0.5 * (t < 1.0 ? cos(0.5 * 3.14159265358979323846 * t) : 0.0);
 }
 
 static double jaw_weight(double x, double y)
