@@ -1,5 +1,6 @@
 #include "fm_test.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -131,4 +132,244 @@ float fm_test_float(uint32_t bits)
     float f;
     memcpy(&f, &bits, sizeof f);
     return f;
+}
+
+fm_mesh *fm_test_builtin_face(uint32_t detail)
+{
+    fm_builtin_face_desc d;
+    fm_builtin_face_desc_default(&d);
+    d.detail = detail;
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    fm_result r = fm_builtin_face_create(&d, &mesh, &err);
+    if (r != FM_OK)
+        print_message("fm_builtin_face_create(detail %u): %s\n", (unsigned)detail, err.message);
+    assert_int_equal(r, FM_OK);
+    assert_non_null(mesh);
+    return mesh;
+}
+
+float *fm_test_positions(const fm_mesh *mesh)
+{
+    float *p = malloc(sizeof(float) * 3 * fm_mesh_vertex_count(mesh));
+    assert_non_null(p);
+    assert_int_equal(fm_mesh_get_positions(mesh, p, 12), FM_OK);
+    return p;
+}
+
+double fm_test_height(const fm_mesh *mesh)
+{
+    float lo[3], hi[3];
+    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
+    return (double)hi[1] - lo[1];
+}
+
+uint32_t fm_test_group(const fm_mesh *mesh, const char *name)
+{
+    uint32_t g = UINT32_MAX;
+    fm_result r = fm_mesh_find_group(mesh, name, &g);
+    if (r != FM_OK)
+        print_message("no vertex group '%s'\n", name);
+    assert_int_equal(r, FM_OK);
+    return g;
+}
+
+uint32_t fm_test_landmark(const fm_mesh *mesh, const char *name)
+{
+    uint32_t v = UINT32_MAX;
+    fm_result r = fm_mesh_find_landmark(mesh, name, &v);
+    if (r != FM_OK)
+        print_message("no landmark '%s'\n", name);
+    assert_int_equal(r, FM_OK);
+    assert_true(v < fm_mesh_vertex_count(mesh));
+    return v;
+}
+
+unsigned char *fm_test_lip_classes(const fm_mesh *mesh)
+{
+    unsigned char *c = calloc(fm_mesh_vertex_count(mesh), 1);
+    assert_non_null(c);
+    const char *names[2] = {"lips_upper", "lips_lower"};
+    for (int b = 0; b < 2; b++) {
+        uint32_t g = fm_test_group(mesh, names[b]);
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+            c[fm_mesh_group_vertices(mesh, g)[k]] |= (unsigned char)(1 << b);
+    }
+    return c;
+}
+
+uint32_t *fm_test_mirror_map(const fm_mesh *mesh, const float *rest)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    unsigned char *cls = fm_test_lip_classes(mesh);
+    uint32_t *map = malloc(sizeof(uint32_t) * n);
+    assert_non_null(map);
+    for (uint32_t i = 0; i < n; i++) {
+        uint32_t found = 0;
+        for (uint32_t j = 0; j < n; j++)
+            if (rest[3 * j] == -rest[3 * i] && rest[3 * j + 1] == rest[3 * i + 1] &&
+                rest[3 * j + 2] == rest[3 * i + 2] && cls[j] == cls[i]) {
+                map[i] = j;
+                found++;
+            }
+        if (found != 1)
+            print_message("vertex %u (%.9g, %.9g, %.9g) has %u mirror images\n", (unsigned)i,
+                          (double)rest[3 * i], (double)rest[3 * i + 1], (double)rest[3 * i + 2],
+                          (unsigned)found);
+        assert_int_equal(found, 1);
+    }
+    free(cls);
+    return map;
+}
+
+double fm_test_mirror_error(const float *a, const float *b, const uint32_t *map, uint32_t n)
+{
+    double worst = 0.0;
+    for (uint32_t i = 0; i < n; i++) {
+        const float *p = a + 3 * i, *q = b + 3 * map[i];
+        double dx = (double)q[0] + p[0], dy = (double)q[1] - p[1], dz = (double)q[2] - p[2];
+        worst = fmax(worst, sqrt(dx * dx + dy * dy + dz * dz));
+    }
+    return worst;
+}
+
+uint32_t fm_test_lid_margins(const fm_mesh *mesh, const float *rest, int side, uint32_t *upper,
+                             uint32_t *lower, uint32_t max)
+{
+    uint32_t gu = fm_test_group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
+    uint32_t gl = fm_test_group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
+    uint32_t n = 0;
+    for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
+        for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
+            uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
+            uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
+            if (rest[3 * u] == rest[3 * l]) {
+                assert_true(n < max);
+                upper[n] = u;
+                lower[n] = l;
+                n++;
+            }
+        }
+    return n;
+}
+
+fm_rig *fm_test_default_rig(uint32_t detail, int32_t mode)
+{
+    fm_default_rig_desc d;
+    fm_default_rig_desc_default(&d);
+    d.detail = detail;
+    d.mode = mode;
+    fm_rig *rig = NULL;
+    fm_error err;
+    fm_result r = fm_rig_create_default(&d, &rig, &err);
+    if (r != FM_OK)
+        print_message("fm_rig_create_default: %s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    assert_non_null(rig);
+    return rig;
+}
+
+fm_action_unit_desc fm_test_action_unit(const char *name, const char *const *muscles,
+                                        const float *weights, uint32_t channel_count)
+{
+    fm_action_unit_desc d;
+    fm_action_unit_desc_default(&d);
+    d.name = name;
+    d.muscles = muscles;
+    d.weights = weights;
+    d.channel_count = channel_count;
+    return d;
+}
+
+fm_rig *fm_test_rig(const fm_muscles *layer, const fm_action_unit_desc *units, uint32_t n)
+{
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    d.muscles = layer;
+    d.action_units = units;
+    d.action_unit_count = n;
+    fm_rig *rig = NULL;
+    fm_error err;
+    fm_result r = fm_rig_create(&d, &rig, &err);
+    if (r != FM_OK)
+        print_message("fm_rig_create: %s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    assert_non_null(rig);
+    return rig;
+}
+
+void fm_test_fixture_open(fm_test_fixture *f, uint32_t detail, int32_t mode, int expressions)
+{
+    f->detail = detail;
+    f->mode = mode;
+    f->rig = fm_test_default_rig(detail, mode);
+    f->set = NULL;
+    fm_error err;
+    fm_result r = FM_OK;
+    if (expressions)
+        r = fm_expressions_create_default(f->rig, NULL, &f->set, &err);
+    if (r == FM_OK)
+        r = fm_face_create(f->rig, f->set, NULL, &f->face, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+    f->mesh = fm_rig_mesh(f->rig);
+    f->layer = fm_rig_muscles(f->rig);
+    f->n = fm_mesh_vertex_count(f->mesh);
+    f->muscles = fm_muscles_count(f->layer);
+    f->rest = fm_test_positions(f->mesh);
+    f->pos = malloc(sizeof(float) * 3 * f->n);
+    assert_non_null(f->pos);
+    f->mirror = fm_test_mirror_map(f->mesh, f->rest);
+    f->height = fm_test_height(f->mesh);
+}
+
+void fm_test_fixture_close(fm_test_fixture *f)
+{
+    free(f->rest);
+    free(f->pos);
+    free(f->mirror);
+    fm_face_destroy(f->face);
+    fm_expressions_destroy(f->set);
+    fm_rig_destroy(f->rig);
+}
+
+double fm_test_moved(const fm_test_fixture *f, uint32_t v)
+{
+    double dx = (double)f->pos[3 * v] - f->rest[3 * v];
+    double dy = (double)f->pos[3 * v + 1] - f->rest[3 * v + 1];
+    double dz = (double)f->pos[3 * v + 2] - f->rest[3 * v + 2];
+    return sqrt(dx * dx + dy * dy + dz * dz);
+}
+
+void fm_test_at_details_1_to_3(int32_t mode, int expressions, void (*check)(fm_test_fixture *f))
+{
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_test_fixture f;
+        fm_test_fixture_open(&f, detail, mode, expressions);
+        check(&f);
+        fm_test_fixture_close(&f);
+    }
+}
+
+long fm_test_fail_each_allocation(fm_test_alloc *ta, long most, fm_test_make_fn make, void *ctx,
+                                  void **made, fm_error *err)
+{
+    long n;
+    for (n = 1;; n++) {
+        fm_test_alloc_init(ta, n);
+        *made = (void *)(uintptr_t)0x1;
+        fm_result r = make(ctx, &ta->hooks, made, err);
+        if (r == FM_OK)
+            break;
+        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
+        if (err)
+            assert_int_equal(err->code, FM_ERR_OUT_OF_MEMORY);
+        assert_null(*made);
+        assert_int_equal(ta->live_blocks, 0);
+        assert_true(ta->live_bytes == 0);
+        assert_true(n < most);
+    }
+    assert_non_null(*made);
+    return n;
 }

@@ -55,4 +55,107 @@ fm_mesh *fm_test_points(const float *xyz, uint32_t n);
 fm_muscles *fm_test_layer(const fm_mesh *mesh, const fm_muscle_desc *muscles, uint32_t n,
                           int32_t mode);
 
+/* ---- meshes: the built-in face, its groups, landmarks and mirror image --------------------- */
+
+/* The built-in face at `detail`; fails the test (printing the message) if it cannot be made. */
+fm_mesh *fm_test_builtin_face(uint32_t detail);
+
+/* A malloc'd copy of the mesh's rest positions, packed xyz; fails the test if out of memory. */
+float *fm_test_positions(const fm_mesh *mesh);
+
+/* The height of the mesh's bounds (max y - min y). */
+double fm_test_height(const fm_mesh *mesh);
+
+/* The index of the vertex group `name`; fails the test (naming it) if there is none. */
+uint32_t fm_test_group(const fm_mesh *mesh, const char *name);
+
+/* The vertex of the landmark `name`; fails the test (naming it) if there is none or its vertex
+ * is out of range. */
+uint32_t fm_test_landmark(const fm_mesh *mesh, const char *name);
+
+/* Per vertex (malloc'd): bit 0 set when in lips_upper, bit 1 when in lips_lower. The mouth's
+ * split vertices coincide at rest; these bits tell the upper copy from the lower one. Fails
+ * the test if either group is missing. */
+unsigned char *fm_test_lip_classes(const fm_mesh *mesh);
+
+/* The mirror image of every vertex (malloc'd): the one vertex at exactly (-x, y, z) of rest
+ * with the same lip class. Fails the test, naming the vertex, when one has none or several. */
+uint32_t *fm_test_mirror_map(const fm_mesh *mesh, const float *rest);
+
+/* The largest distance between vertex i of a mirrored (x negated) and vertex map[i] of b, over
+ * n vertices: 0 for an exactly symmetric pair of poses. a and b may be the same pose. */
+double fm_test_mirror_error(const float *a, const float *b, const uint32_t *map, uint32_t n);
+
+/* The lid margins of one eye (side 0: left, 1: right): the pairs (upper copy, lower copy) of
+ * the eye row, found as the eyelid_upper and eyelid_lower vertices of the same rest x, into
+ * upper[] and lower[]. Returns the pair count; fails the test if there are more than max. */
+uint32_t fm_test_lid_margins(const fm_mesh *mesh, const float *rest, int side, uint32_t *upper,
+                             uint32_t *lower, uint32_t max);
+
+/* ---- rigs and faces ------------------------------------------------------------------------ */
+
+/* The default rig at `detail` in `mode`; fails the test (printing the message) if it cannot be
+ * made. */
+fm_rig *fm_test_default_rig(uint32_t detail, int32_t mode);
+
+/* An action unit descriptor: fm_action_unit_desc_default's (number 0, FM_SIDE_BOTH) with these
+ * name and channels. */
+fm_action_unit_desc fm_test_action_unit(const char *name, const char *const *muscles,
+                                        const float *weights, uint32_t channel_count);
+
+/* A rig over layer with n action units; fails the test (printing the message) if it cannot be
+ * made. */
+fm_rig *fm_test_rig(const fm_muscles *layer, const fm_action_unit_desc *units, uint32_t n);
+
+/* A default rig at one detail and mode, with its default expressions or none, a face over them
+ * (at rest), the rest positions, room for a posed copy, the mirror map and the face's height. */
+typedef struct fm_test_fixture {
+    uint32_t detail;
+    int32_t mode;
+    fm_rig *rig;
+    fm_expressions *set; /* NULL when opened without expressions */
+    fm_face *face;
+    const fm_mesh *mesh;
+    const fm_muscles *layer;
+    uint32_t n, muscles; /* vertex and muscle counts */
+    float *rest, *pos;   /* 3 n floats each */
+    uint32_t *mirror;    /* fm_test_mirror_map of rest */
+    double height;       /* fm_test_height of the mesh */
+} fm_test_fixture;
+
+/* Whether a fixture has the default expressions. */
+enum { FM_TEST_NO_EXPRESSIONS = 0, FM_TEST_EXPRESSIONS = 1 };
+
+/* Opens f at `detail` in `mode`, with the default expressions if `expressions` is
+ * FM_TEST_EXPRESSIONS (else f->set is NULL); fails the test (printing the library's message)
+ * if any part cannot be made. */
+void fm_test_fixture_open(fm_test_fixture *f, uint32_t detail, int32_t mode, int expressions);
+
+/* Frees what fm_test_fixture_open made. */
+void fm_test_fixture_close(fm_test_fixture *f);
+
+/* How far vertex v of f->pos is from its rest position. */
+double fm_test_moved(const fm_test_fixture *f, uint32_t v);
+
+/* Runs check on a fixture opened at each of details 1, 2 and 3 (in `mode`, `expressions` as
+ * for fm_test_fixture_open), closing it after each; a failed check fails the test. */
+void fm_test_at_details_1_to_3(int32_t mode, int expressions, void (*check)(fm_test_fixture *f));
+
+/* ---- allocation failures ------------------------------------------------------------------- */
+
+/* One attempt of fm_test_fail_each_allocation: creates the object with `allocator`, passing
+ * err (possibly NULL) on, and stores in *made what the create call left in its output. On
+ * entry *made is a non-NULL sentinel: pass it in as that output, so that a failure has to
+ * clear it. */
+typedef fm_result (*fm_test_make_fn)(void *ctx, const fm_allocator *allocator, void **made,
+                                     fm_error *err);
+
+/* Calls make with ta failing its 1st, 2nd, ... allocation until it succeeds. Fails the test
+ * unless every failed attempt returns FM_ERR_OUT_OF_MEMORY (also in *err unless err is NULL),
+ * leaves *made NULL and no block or byte live, and unless success comes in fewer than `most`
+ * attempts. Returns the attempt that succeeded, with *made what it made and ta counting the
+ * blocks it holds. */
+long fm_test_fail_each_allocation(fm_test_alloc *ta, long most, fm_test_make_fn make, void *ctx,
+                                  void **made, fm_error *err);
+
 #endif

@@ -9,32 +9,49 @@
 #include "fm_test.h"
 
 static const char *const GROUPS[] = {
-    "lips_upper",     "lips_lower",     "jaw",       "maxilla",   "skin",      "chin",
-    "nose",           "forehead",       "eyelid_upper_l", "eyelid_upper_r", "eyelid_lower_l",
-    "eyelid_lower_r", "brow_l",         "brow_r",    "cheek_l",   "cheek_r",   "eyeball_l",
-    "eyeball_r",      "skin_but_lid_margins",
+    "lips_upper",
+    "lips_lower",
+    "jaw",
+    "maxilla",
+    "skin",
+    "chin",
+    "nose",
+    "forehead",
+    "eyelid_upper_l",
+    "eyelid_upper_r",
+    "eyelid_lower_l",
+    "eyelid_lower_r",
+    "brow_l",
+    "brow_r",
+    "cheek_l",
+    "cheek_r",
+    "eyeball_l",
+    "eyeball_r",
+    "skin_but_lid_margins",
 };
 #define GROUP_COUNT (sizeof GROUPS / sizeof GROUPS[0])
 
 static const char *const LANDMARKS[] = {
-    "mouth_corner_l",     "mouth_corner_r",     "lip_upper_mid", "lip_lower_mid",
-    "nose_tip",           "chin",               "eye_inner_l",   "eye_inner_r",
-    "eye_outer_l",        "eye_outer_r",        "eye_centre_l",  "eye_centre_r",
-    "eyelid_upper_mid_l", "eyelid_upper_mid_r", "eyelid_lower_mid_l", "eyelid_lower_mid_r",
-    "brow_inner_l",       "brow_inner_r",       "brow_outer_l",  "brow_outer_r",
-    "forehead",           "nose_bridge",
+    "mouth_corner_l",     "mouth_corner_r",     "lip_upper_mid",
+    "lip_lower_mid",      "nose_tip",           "chin",
+    "eye_inner_l",        "eye_inner_r",        "eye_outer_l",
+    "eye_outer_r",        "eye_centre_l",       "eye_centre_r",
+    "eyelid_upper_mid_l", "eyelid_upper_mid_r", "eyelid_lower_mid_l",
+    "eyelid_lower_mid_r", "brow_inner_l",       "brow_inner_r",
+    "brow_outer_l",       "brow_outer_r",       "forehead",
+    "nose_bridge",
 };
 #define LANDMARK_COUNT (sizeof LANDMARKS / sizeof LANDMARKS[0])
 
 /* The sided groups and landmarks' base names (each exists as _l and _r). */
 static const char *const SIDED_GROUPS[] = {"eyelid_upper", "eyelid_lower", "brow", "cheek",
                                            "eyeball"};
-static const char *const CENTRE_GROUPS[] = {"skin",  "lips_upper", "lips_lower", "jaw",
-                                            "maxilla", "chin", "nose",       "forehead",
-                                            "skin_but_lid_margins"};
-static const char *const SIDED_LANDMARKS[] = {"mouth_corner", "eye_inner",        "eye_outer",
-                                              "eye_centre",   "eyelid_upper_mid", "eyelid_lower_mid",
-                                              "brow_inner",   "brow_outer"};
+static const char *const CENTRE_GROUPS[] = {"skin", "lips_upper", "lips_lower",
+                                            "jaw",  "maxilla",    "chin",
+                                            "nose", "forehead",   "skin_but_lid_margins"};
+static const char *const SIDED_LANDMARKS[] = {
+    "mouth_corner",     "eye_inner",        "eye_outer",  "eye_centre",
+    "eyelid_upper_mid", "eyelid_lower_mid", "brow_inner", "brow_outer"};
 static const char *const CENTRE_LANDMARKS[] = {"lip_upper_mid", "lip_lower_mid", "nose_tip",
                                                "chin",          "forehead",      "nose_bridge"};
 
@@ -42,63 +59,11 @@ static const char *const CENTRE_LANDMARKS[] = {"lip_upper_mid", "lip_lower_mid",
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
-static fm_mesh *face(uint32_t detail)
-{
-    fm_builtin_face_desc d;
-    fm_builtin_face_desc_default(&d);
-    d.detail = detail;
-    fm_mesh *mesh = NULL;
-    fm_error err;
-    fm_result r = fm_builtin_face_create(&d, &mesh, &err);
-    if (r != FM_OK)
-        print_message("fm_builtin_face_create(detail %u): %s\n", (unsigned)detail, err.message);
-    assert_int_equal(r, FM_OK);
-    assert_non_null(mesh);
-    return mesh;
-}
-
-static float *rest_of(const fm_mesh *mesh)
-{
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    float *p = malloc(sizeof(float) * 3 * n);
-    assert_non_null(p);
-    assert_int_equal(fm_mesh_get_positions(mesh, p, 12), FM_OK);
-    return p;
-}
-
-static float height_of(const fm_mesh *mesh)
-{
-    float lo[3], hi[3];
-    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
-    return hi[1] - lo[1];
-}
-
-static uint32_t group(const fm_mesh *mesh, const char *name)
-{
-    uint32_t g = UINT32_MAX;
-    fm_result r = fm_mesh_find_group(mesh, name, &g);
-    if (r != FM_OK)
-        print_message("no vertex group '%s'\n", name);
-    assert_int_equal(r, FM_OK);
-    return g;
-}
-
-static uint32_t landmark(const fm_mesh *mesh, const char *name)
-{
-    uint32_t v = UINT32_MAX;
-    fm_result r = fm_mesh_find_landmark(mesh, name, &v);
-    if (r != FM_OK)
-        print_message("no landmark '%s'\n", name);
-    assert_int_equal(r, FM_OK);
-    assert_true(v < fm_mesh_vertex_count(mesh));
-    return v;
-}
-
 static uint32_t sided_landmark(const fm_mesh *mesh, const char *base, const char *suffix)
 {
     char name[64];
     snprintf(name, sizeof name, "%s%s", base, suffix);
-    return landmark(mesh, name);
+    return fm_test_landmark(mesh, name);
 }
 
 /* The weight of vertex v in group g, 0 when it is not a member. */
@@ -114,45 +79,39 @@ static float weight_in(const fm_mesh *mesh, uint32_t g, uint32_t v)
 
 static int member(const fm_mesh *mesh, uint32_t g, uint32_t v) { return weight_in(mesh, g, v) > 0; }
 
-/* Per vertex: bit 0 set when in lips_upper, bit 1 when in lips_lower. The mouth's split
- * vertices coincide at rest; these bits tell the upper copy from the lower one. */
-static unsigned char *lip_classes(const fm_mesh *mesh)
+/* The pairs (a[k] < b[k]) of distinct vertices at the same rest position, into a[] and b[].
+ * Returns the pair count; fails the test if there are more than max. */
+static uint32_t coincident_pairs(const fm_mesh *mesh, const float *p, uint32_t *a, uint32_t *b,
+                                 uint32_t max)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    unsigned char *c = calloc(n, 1);
-    assert_non_null(c);
-    uint32_t up = group(mesh, "lips_upper"), low = group(mesh, "lips_lower");
-    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, up); k++)
-        c[fm_mesh_group_vertices(mesh, up)[k]] |= 1;
-    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, low); k++)
-        c[fm_mesh_group_vertices(mesh, low)[k]] |= 2;
-    return c;
+    uint32_t n = fm_mesh_vertex_count(mesh), pairs = 0;
+    for (uint32_t i = 0; i < n; i++)
+        for (uint32_t j = i + 1; j < n; j++)
+            if (memcmp(p + 3 * i, p + 3 * j, 3 * sizeof(float)) == 0) {
+                assert_true(pairs < max);
+                a[pairs] = i;
+                b[pairs] = j;
+                pairs++;
+            }
+    return pairs;
 }
 
-/* The mirror image of every vertex: the one vertex at exactly (-x, y, z) with the same lip
- * class. Fails the test when a vertex has none or several. */
-static uint32_t *mirror_map(const fm_mesh *mesh, const float *rest)
+/* Room for the coincident vertices or lid margins of any detail (13 and 6 at detail 3). */
+#define MAX_PAIRS 64
+
+/* A check of the face at one detail: the mesh, its rest positions p and the detail. */
+typedef void (*detail_check)(const fm_mesh *mesh, const float *p, uint32_t detail);
+
+/* Runs check on the built-in face at each of details 1, 2 and 3. */
+static void at_details_1_to_3(detail_check check)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    unsigned char *cls = lip_classes(mesh);
-    uint32_t *map = malloc(sizeof(uint32_t) * n);
-    assert_non_null(map);
-    for (uint32_t i = 0; i < n; i++) {
-        uint32_t found = 0;
-        for (uint32_t j = 0; j < n; j++)
-            if (rest[3 * j] == -rest[3 * i] && rest[3 * j + 1] == rest[3 * i + 1] &&
-                rest[3 * j + 2] == rest[3 * i + 2] && cls[j] == cls[i]) {
-                map[i] = j;
-                found++;
-            }
-        if (found != 1)
-            print_message("vertex %u (%.9g, %.9g, %.9g) has %u mirror images\n", (unsigned)i,
-                          (double)rest[3 * i], (double)rest[3 * i + 1], (double)rest[3 * i + 2],
-                          (unsigned)found);
-        assert_int_equal(found, 1);
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *mesh = fm_test_builtin_face(detail);
+        float *p = fm_test_positions(mesh);
+        check(mesh, p, detail);
+        free(p);
+        fm_mesh_destroy(mesh);
     }
-    free(cls);
-    return map;
 }
 
 static void assert_meshes_identical(const fm_mesh *a, const fm_mesh *b)
@@ -161,7 +120,7 @@ static void assert_meshes_identical(const fm_mesh *a, const fm_mesh *b)
     assert_int_equal(fm_mesh_vertex_count(b), n);
     assert_int_equal(fm_mesh_polygon_count(b), fm_mesh_polygon_count(a));
     assert_int_equal(fm_mesh_index_count(b), fm_mesh_index_count(a));
-    float *pa = rest_of(a), *pb = rest_of(b);
+    float *pa = fm_test_positions(a), *pb = fm_test_positions(b);
     assert_memory_equal(pa, pb, sizeof(float) * 3 * n);
     assert_memory_equal(fm_mesh_indices(a), fm_mesh_indices(b),
                         sizeof(uint32_t) * fm_mesh_index_count(a));
@@ -202,7 +161,7 @@ static void vertex_counts_grow_with_detail_within_400_to_1600(void **state)
     const uint32_t documented[3] = {636, 1108, 1552};
     uint32_t previous = 0;
     for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
+        fm_mesh *mesh = fm_test_builtin_face(detail);
         uint32_t n = fm_mesh_vertex_count(mesh);
         assert_in_range(n, 400, 1600);
         assert_true(n > previous);
@@ -216,21 +175,25 @@ static void vertex_counts_grow_with_detail_within_400_to_1600(void **state)
 static void detail_0_is_detail_2_bit_for_bit(void **state)
 {
     (void)state;
-    fm_mesh *zero = face(0), *two = face(2);
+    fm_mesh *zero = fm_test_builtin_face(0), *two = fm_test_builtin_face(2);
     assert_meshes_identical(zero, two);
     fm_mesh_destroy(zero);
     fm_mesh_destroy(two);
 }
 
+static void same_detail_gives_the_same_mesh_twice_at(const fm_mesh *mesh, const float *p,
+                                                     uint32_t detail)
+{
+    (void)p;
+    fm_mesh *again = fm_test_builtin_face(detail);
+    assert_meshes_identical(mesh, again);
+    fm_mesh_destroy(again);
+}
+
 static void same_detail_gives_the_same_mesh_twice(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *a = face(detail), *b = face(detail);
-        assert_meshes_identical(a, b);
-        fm_mesh_destroy(a);
-        fm_mesh_destroy(b);
-    }
+    at_details_1_to_3(same_detail_gives_the_same_mesh_twice_at);
 }
 
 static void detail_above_3_and_bad_descriptors_are_rejected(void **state)
@@ -265,32 +228,31 @@ static void detail_above_3_and_bad_descriptors_are_rejected(void **state)
     assert_int_equal(fm_builtin_face_create(&d, NULL, NULL), FM_ERR_INVALID_ARG);
 }
 
+/* The default face, made with `allocator` (an fm_test_make_fn). */
+static fm_result make_default_face(void *ctx, const fm_allocator *allocator, void **made,
+                                   fm_error *err)
+{
+    (void)ctx;
+    fm_builtin_face_desc d;
+    fm_builtin_face_desc_default(&d);
+    d.allocator = allocator;
+    fm_mesh *mesh = *made;
+    fm_result r = fm_builtin_face_create(&d, &mesh, err);
+    *made = mesh;
+    return r;
+}
+
 static void create_fails_cleanly_when_any_allocation_fails(void **state)
 {
     (void)state;
     fm_test_alloc ta;
-    fm_mesh *mesh = NULL;
-    long n;
-    for (n = 1;; n++) {
-        fm_test_alloc_init(&ta, n);
-        fm_builtin_face_desc d;
-        fm_builtin_face_desc_default(&d);
-        d.allocator = &ta.hooks;
-        mesh = (fm_mesh *)(uintptr_t)0x1;
-        fm_error err;
-        fm_result r = fm_builtin_face_create(&d, &mesh, &err);
-        if (r == FM_OK)
-            break;
-        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-        assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
-        assert_null(mesh);
-        assert_int_equal(ta.live_blocks, 0);
-        assert_true(ta.live_bytes == 0);
-        assert_true(n < 100);
-    }
+    fm_error err;
+    void *made;
+    long n = fm_test_fail_each_allocation(&ta, 100, make_default_face, NULL, &made, &err);
+    fm_mesh *mesh = made;
     assert_true(n > 1); /* at least one allocation was made to fail */
     /* The mesh made with the counting allocator is the default one. */
-    fm_mesh *plain = face(0);
+    fm_mesh *plain = fm_test_builtin_face(0);
     assert_meshes_identical(mesh, plain);
     fm_mesh_destroy(plain);
     fm_mesh_destroy(mesh);
@@ -298,92 +260,97 @@ static void create_fails_cleanly_when_any_allocation_fails(void **state)
     assert_true(ta.live_bytes == 0);
 }
 
+static void face_is_human_sized_in_metres_at(const fm_mesh *mesh, const float *p, uint32_t detail)
+{
+    (void)detail;
+    (void)p;
+    /* An adult face is about 0.2 m from chin to hairline and 0.14 m across. */
+    float lo[3], hi[3];
+    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
+    assert_true(hi[1] - lo[1] > 0.15f && hi[1] - lo[1] < 0.30f);
+    assert_true(hi[0] - lo[0] > 0.10f && hi[0] - lo[0] < 0.20f);
+    assert_true(hi[2] - lo[2] > 0.03f && hi[2] - lo[2] < 0.20f);
+    assert_true(lo[1] < 0.0f && hi[1] > 0.0f); /* the eye line y = 0 crosses the face */
+}
+
 static void face_is_human_sized_in_metres(void **state)
 {
     (void)state;
-    /* An adult face is about 0.2 m from chin to hairline and 0.14 m across. */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float lo[3], hi[3];
-        assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
-        assert_true(hi[1] - lo[1] > 0.15f && hi[1] - lo[1] < 0.30f);
-        assert_true(hi[0] - lo[0] > 0.10f && hi[0] - lo[0] < 0.20f);
-        assert_true(hi[2] - lo[2] > 0.03f && hi[2] - lo[2] < 0.20f);
-        assert_true(lo[1] < 0.0f && hi[1] > 0.0f); /* the eye line y = 0 crosses the face */
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(face_is_human_sized_in_metres_at);
 }
 
 /* ---- symmetry ------------------------------------------------------------------------------- */
 
+static void every_vertex_has_a_mirror_image_at_rest_at(const fm_mesh *mesh, const float *p,
+                                                       uint32_t detail)
+{
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    /* The distance from each vertex's mirror point (-x, y, z) to the nearest vertex. */
+    double worst = 0.0;
+    for (uint32_t i = 0; i < n; i++) {
+        double best = INFINITY;
+        for (uint32_t j = 0; j < n; j++) {
+            double dx = (double)p[3 * j] + p[3 * i], dy = (double)p[3 * j + 1] - p[3 * i + 1];
+            double dz = (double)p[3 * j + 2] - p[3 * i + 2];
+            double d = sqrt(dx * dx + dy * dy + dz * dz);
+            best = d < best ? d : best;
+        }
+        worst = best > worst ? best : worst;
+    }
+    if (worst != 0.0)
+        print_message("detail %u: mirror error %.3g m\n", (unsigned)detail, worst);
+    /* The bound of the issue, 1e-5 of the face's height; and in fact exact: the
+     * generator computes every vertex from |x| and sets the sign last. */
+    assert_true(worst < 1e-5 * fm_test_height(mesh));
+    assert_true(worst == 0.0);
+    /* The mirror map (which also tells the coincident lip copies apart) is an involution. */
+    uint32_t *map = fm_test_mirror_map(mesh, p);
+    for (uint32_t i = 0; i < n; i++)
+        assert_int_equal(map[map[i]], i);
+    free(map);
+}
+
 static void every_vertex_has_a_mirror_image_at_rest(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        uint32_t n = fm_mesh_vertex_count(mesh);
-        float *p = rest_of(mesh);
-        /* The distance from each vertex's mirror point (-x, y, z) to the nearest vertex. */
-        double worst = 0.0;
-        for (uint32_t i = 0; i < n; i++) {
-            double best = INFINITY;
-            for (uint32_t j = 0; j < n; j++) {
-                double dx = (double)p[3 * j] + p[3 * i], dy = (double)p[3 * j + 1] - p[3 * i + 1];
-                double dz = (double)p[3 * j + 2] - p[3 * i + 2];
-                double d = sqrt(dx * dx + dy * dy + dz * dz);
-                best = d < best ? d : best;
-            }
-            worst = best > worst ? best : worst;
+    at_details_1_to_3(every_vertex_has_a_mirror_image_at_rest_at);
+}
+
+static void sided_groups_are_mirror_images_and_centre_groups_their_own_at(const fm_mesh *mesh,
+                                                                          const float *p,
+                                                                          uint32_t detail)
+{
+    (void)detail;
+    uint32_t *map = fm_test_mirror_map(mesh, p);
+    for (size_t s = 0; s < COUNT_OF(SIDED_GROUPS) + COUNT_OF(CENTRE_GROUPS); s++) {
+        int sided = s < COUNT_OF(SIDED_GROUPS);
+        char l[64], r[64];
+        if (sided) {
+            snprintf(l, sizeof l, "%s_l", SIDED_GROUPS[s]);
+            snprintf(r, sizeof r, "%s_r", SIDED_GROUPS[s]);
+        } else {
+            snprintf(l, sizeof l, "%s", CENTRE_GROUPS[s - COUNT_OF(SIDED_GROUPS)]);
+            snprintf(r, sizeof r, "%s", l);
         }
-        if (worst != 0.0)
-            print_message("detail %u: mirror error %.3g m\n", (unsigned)detail, worst);
-        /* The bound of the issue, 1e-5 of the face's height; and in fact exact: the
-         * generator computes every vertex from |x| and sets the sign last. */
-        assert_true(worst < 1e-5 * height_of(mesh));
-        assert_true(worst == 0.0);
-        /* The mirror map (which also tells the coincident lip copies apart) is an involution. */
-        uint32_t *map = mirror_map(mesh, p);
-        for (uint32_t i = 0; i < n; i++)
-            assert_int_equal(map[map[i]], i);
-        free(map);
-        free(p);
-        fm_mesh_destroy(mesh);
+        uint32_t gl = fm_test_group(mesh, l), gr = fm_test_group(mesh, r);
+        assert_int_equal(fm_mesh_group_size(mesh, gl), fm_mesh_group_size(mesh, gr));
+        assert_true(fm_mesh_group_size(mesh, gl) > 0);
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, gl); k++) {
+            uint32_t v = fm_mesh_group_vertices(mesh, gl)[k];
+            float w = fm_mesh_group_weights(mesh, gl)[k];
+            /* The same weight, bit for bit, at the mirror image. */
+            assert_true(weight_in(mesh, gr, map[v]) == w);
+            if (sided) /* a left group lies on the subject's left, +x */
+                assert_true(p[3 * v] > 0.0f);
+        }
     }
+    free(map);
 }
 
 static void sided_groups_are_mirror_images_and_centre_groups_their_own(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        uint32_t *map = mirror_map(mesh, p);
-        for (size_t s = 0; s < COUNT_OF(SIDED_GROUPS) + COUNT_OF(CENTRE_GROUPS); s++) {
-            int sided = s < COUNT_OF(SIDED_GROUPS);
-            char l[64], r[64];
-            if (sided) {
-                snprintf(l, sizeof l, "%s_l", SIDED_GROUPS[s]);
-                snprintf(r, sizeof r, "%s_r", SIDED_GROUPS[s]);
-            } else {
-                snprintf(l, sizeof l, "%s", CENTRE_GROUPS[s - COUNT_OF(SIDED_GROUPS)]);
-                snprintf(r, sizeof r, "%s", l);
-            }
-            uint32_t gl = group(mesh, l), gr = group(mesh, r);
-            assert_int_equal(fm_mesh_group_size(mesh, gl), fm_mesh_group_size(mesh, gr));
-            assert_true(fm_mesh_group_size(mesh, gl) > 0);
-            for (uint32_t k = 0; k < fm_mesh_group_size(mesh, gl); k++) {
-                uint32_t v = fm_mesh_group_vertices(mesh, gl)[k];
-                float w = fm_mesh_group_weights(mesh, gl)[k];
-                /* The same weight, bit for bit, at the mirror image. */
-                assert_true(weight_in(mesh, gr, map[v]) == w);
-                if (sided) /* a left group lies on the subject's left, +x */
-                    assert_true(p[3 * v] > 0.0f);
-            }
-        }
-        free(map);
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(sided_groups_are_mirror_images_and_centre_groups_their_own_at);
 }
 
 /* A polygon's corners, sorted, padded with UINT32_MAX: a key that ignores the winding. */
@@ -415,52 +382,52 @@ static void make_key(poly_key *k, const uint32_t *corners, uint32_t size, const 
         }
 }
 
+static void polygons_are_mirror_images_with_reversed_winding_at(const fm_mesh *mesh, const float *p,
+                                                                uint32_t detail)
+{
+    uint32_t *map = fm_test_mirror_map(mesh, p);
+    uint32_t np = fm_mesh_polygon_count(mesh);
+    const uint32_t *idx = fm_mesh_indices(mesh);
+    poly_key *keys = malloc(sizeof *keys * np);
+    assert_non_null(keys);
+    for (uint32_t q = 0; q < np; q++) {
+        uint32_t first, size;
+        assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+        assert_in_range(size, 3, 8);
+        make_key(&keys[q], idx + first, size, NULL);
+        keys[q].index = q;
+    }
+    qsort(keys, np, sizeof *keys, compare_keys);
+    for (uint32_t q = 0; q < np; q++) {
+        uint32_t first, size;
+        assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+        poly_key want;
+        make_key(&want, idx + first, size, map);
+        const poly_key *hit = bsearch(&want, keys, np, sizeof *keys, compare_keys);
+        if (!hit)
+            print_message("detail %u: polygon %u has no mirror image\n", (unsigned)detail,
+                          (unsigned)q);
+        assert_non_null(hit);
+        /* The image's corners run the other way round: corner 0 of q maps to some corner
+         * s of the image, and q's corner i to the image's corner s - i. */
+        uint32_t ifirst, isize;
+        assert_int_equal(fm_mesh_get_polygon(mesh, hit->index, &ifirst, &isize), FM_OK);
+        assert_int_equal(isize, size);
+        uint32_t s = 0;
+        while (s < size && idx[ifirst + s] != map[idx[first]])
+            s++;
+        assert_true(s < size);
+        for (uint32_t i = 0; i < size; i++)
+            assert_int_equal(idx[ifirst + (s + size - i) % size], map[idx[first + i]]);
+    }
+    free(keys);
+    free(map);
+}
+
 static void polygons_are_mirror_images_with_reversed_winding(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        uint32_t *map = mirror_map(mesh, p);
-        uint32_t np = fm_mesh_polygon_count(mesh);
-        const uint32_t *idx = fm_mesh_indices(mesh);
-        poly_key *keys = malloc(sizeof *keys * np);
-        assert_non_null(keys);
-        for (uint32_t q = 0; q < np; q++) {
-            uint32_t first, size;
-            assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
-            assert_in_range(size, 3, 8);
-            make_key(&keys[q], idx + first, size, NULL);
-            keys[q].index = q;
-        }
-        qsort(keys, np, sizeof *keys, compare_keys);
-        for (uint32_t q = 0; q < np; q++) {
-            uint32_t first, size;
-            assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
-            poly_key want;
-            make_key(&want, idx + first, size, map);
-            const poly_key *hit = bsearch(&want, keys, np, sizeof *keys, compare_keys);
-            if (!hit)
-                print_message("detail %u: polygon %u has no mirror image\n", (unsigned)detail,
-                              (unsigned)q);
-            assert_non_null(hit);
-            /* The image's corners run the other way round: corner 0 of q maps to some corner
-             * s of the image, and q's corner i to the image's corner s - i. */
-            uint32_t ifirst, isize;
-            assert_int_equal(fm_mesh_get_polygon(mesh, hit->index, &ifirst, &isize), FM_OK);
-            assert_int_equal(isize, size);
-            uint32_t s = 0;
-            while (s < size && idx[ifirst + s] != map[idx[first]])
-                s++;
-            assert_true(s < size);
-            for (uint32_t i = 0; i < size; i++)
-                assert_int_equal(idx[ifirst + (s + size - i) % size], map[idx[first + i]]);
-        }
-        free(keys);
-        free(map);
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(polygons_are_mirror_images_with_reversed_winding_at);
 }
 
 /* ---- groups and landmarks ------------------------------------------------------------------ */
@@ -469,159 +436,172 @@ static void required_groups_and_landmarks_exist(void **state)
 {
     (void)state;
     for (uint32_t detail = 0; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
+        fm_mesh *mesh = fm_test_builtin_face(detail);
         for (size_t i = 0; i < GROUP_COUNT; i++)
-            assert_true(fm_mesh_group_size(mesh, group(mesh, GROUPS[i])) > 0);
+            assert_true(fm_mesh_group_size(mesh, fm_test_group(mesh, GROUPS[i])) > 0);
         for (size_t i = 0; i < LANDMARK_COUNT; i++)
-            (void)landmark(mesh, LANDMARKS[i]);
+            (void)fm_test_landmark(mesh, LANDMARKS[i]);
         fm_mesh_destroy(mesh);
+    }
+}
+
+static void skin_and_eyeballs_partition_the_vertices_at(const fm_mesh *mesh, const float *p,
+                                                        uint32_t detail)
+{
+    (void)detail;
+    (void)p;
+    /* "skin (every vertex but the eyeballs)" and "maxilla (1 - jaw on the skin)". Each weight
+     * is a float rounded from a double, so jaw + maxilla is 1 within an ulp or two of 1
+     * (1.2e-7); 1e-6 allows that and nothing more. */
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t skin = fm_test_group(mesh, "skin"), el = fm_test_group(mesh, "eyeball_l");
+    uint32_t er = fm_test_group(mesh, "eyeball_r"), jaw = fm_test_group(mesh, "jaw");
+    uint32_t maxilla = fm_test_group(mesh, "maxilla");
+    assert_int_equal(fm_mesh_group_size(mesh, skin) + fm_mesh_group_size(mesh, el) +
+                         fm_mesh_group_size(mesh, er),
+                     n);
+    for (uint32_t v = 0; v < n; v++) {
+        int in = member(mesh, skin, v) + member(mesh, el, v) + member(mesh, er, v);
+        assert_int_equal(in, 1);
+        if (member(mesh, skin, v)) {
+            assert_true(weight_in(mesh, skin, v) == 1.0f);
+            double sum = (double)weight_in(mesh, jaw, v) + weight_in(mesh, maxilla, v);
+            assert_float_equal(sum, 1.0, 1e-6);
+        } else {
+            assert_false(member(mesh, jaw, v) || member(mesh, maxilla, v));
+        }
     }
 }
 
 static void skin_and_eyeballs_partition_the_vertices(void **state)
 {
     (void)state;
-    /* "skin (every vertex but the eyeballs)" and "maxilla (1 - jaw on the skin)". Each weight
-     * is a float rounded from a double, so jaw + maxilla is 1 within an ulp or two of 1
-     * (1.2e-7); 1e-6 allows that and nothing more. */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        uint32_t n = fm_mesh_vertex_count(mesh);
-        uint32_t skin = group(mesh, "skin"), el = group(mesh, "eyeball_l");
-        uint32_t er = group(mesh, "eyeball_r"), jaw = group(mesh, "jaw");
-        uint32_t maxilla = group(mesh, "maxilla");
-        assert_int_equal(fm_mesh_group_size(mesh, skin) + fm_mesh_group_size(mesh, el) +
-                             fm_mesh_group_size(mesh, er),
-                         n);
-        for (uint32_t v = 0; v < n; v++) {
-            int in = member(mesh, skin, v) + member(mesh, el, v) + member(mesh, er, v);
-            assert_int_equal(in, 1);
-            if (member(mesh, skin, v)) {
-                assert_true(weight_in(mesh, skin, v) == 1.0f);
-                double sum = (double)weight_in(mesh, jaw, v) + weight_in(mesh, maxilla, v);
-                assert_float_equal(sum, 1.0, 1e-6);
-            } else {
-                assert_false(member(mesh, jaw, v) || member(mesh, maxilla, v));
-            }
-        }
-        fm_mesh_destroy(mesh);
+    at_details_1_to_3(skin_and_eyeballs_partition_the_vertices_at);
+}
+
+static void left_landmarks_are_at_positive_x_and_mirror_the_right_ones_at(const fm_mesh *mesh,
+                                                                          const float *p,
+                                                                          uint32_t detail)
+{
+    (void)detail;
+    for (size_t i = 0; i < COUNT_OF(SIDED_LANDMARKS); i++) {
+        uint32_t l = sided_landmark(mesh, SIDED_LANDMARKS[i], "_l");
+        uint32_t r = sided_landmark(mesh, SIDED_LANDMARKS[i], "_r");
+        assert_true(p[3 * l] > 0.0f);
+        assert_true(p[3 * r] == -p[3 * l]);
+        assert_true(p[3 * r + 1] == p[3 * l + 1]);
+        assert_true(p[3 * r + 2] == p[3 * l + 2]);
     }
+    for (size_t i = 0; i < COUNT_OF(CENTRE_LANDMARKS); i++)
+        assert_true(p[3 * fm_test_landmark(mesh, CENTRE_LANDMARKS[i])] == 0.0f);
 }
 
 static void left_landmarks_are_at_positive_x_and_mirror_the_right_ones(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        for (size_t i = 0; i < COUNT_OF(SIDED_LANDMARKS); i++) {
-            uint32_t l = sided_landmark(mesh, SIDED_LANDMARKS[i], "_l");
-            uint32_t r = sided_landmark(mesh, SIDED_LANDMARKS[i], "_r");
-            assert_true(p[3 * l] > 0.0f);
-            assert_true(p[3 * r] == -p[3 * l]);
-            assert_true(p[3 * r + 1] == p[3 * l + 1]);
-            assert_true(p[3 * r + 2] == p[3 * l + 2]);
-        }
-        for (size_t i = 0; i < COUNT_OF(CENTRE_LANDMARKS); i++)
-            assert_true(p[3 * landmark(mesh, CENTRE_LANDMARKS[i])] == 0.0f);
-        free(p);
-        fm_mesh_destroy(mesh);
+    at_details_1_to_3(left_landmarks_are_at_positive_x_and_mirror_the_right_ones_at);
+}
+
+static void nose_tip_is_the_most_forward_skin_vertex_at(const fm_mesh *mesh, const float *p,
+                                                        uint32_t detail)
+{
+    (void)detail;
+    /* Of the centre line (x = 0) as the issue asks, and in fact of the whole skin. */
+    uint32_t tip = fm_test_landmark(mesh, "nose_tip"), skin = fm_test_group(mesh, "skin");
+    uint32_t centre = 0;
+    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
+        uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
+        centre += p[3 * v] == 0.0f;
+        assert_true(p[3 * v + 2] <= p[3 * tip + 2]);
     }
+    assert_true(centre > 10); /* the centre line exists and was part of the check */
+    assert_true(member(mesh, fm_test_group(mesh, "nose"), tip));
 }
 
 static void nose_tip_is_the_most_forward_skin_vertex(void **state)
 {
     (void)state;
-    /* Of the centre line (x = 0) as the issue asks, and in fact of the whole skin. */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        uint32_t tip = landmark(mesh, "nose_tip"), skin = group(mesh, "skin");
-        uint32_t centre = 0;
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
-            uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
-            centre += p[3 * v] == 0.0f;
-            assert_true(p[3 * v + 2] <= p[3 * tip + 2]);
-        }
-        assert_true(centre > 10); /* the centre line exists and was part of the check */
-        assert_true(member(mesh, group(mesh, "nose"), tip));
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(nose_tip_is_the_most_forward_skin_vertex_at);
 }
 
 static float y_of(const fm_mesh *mesh, const float *p, const char *name)
 {
-    return p[3 * landmark(mesh, name) + 1];
+    return p[3 * fm_test_landmark(mesh, name) + 1];
+}
+
+static void features_stack_from_mouth_to_nose_eyes_brows_and_forehead_at(const fm_mesh *mesh,
+                                                                         const float *p,
+                                                                         uint32_t detail)
+{
+    (void)detail;
+    for (int side = 0; side < 2; side++) {
+        const char *s = side ? "_r" : "_l";
+        float mouth = p[3 * sided_landmark(mesh, "mouth_corner", s) + 1];
+        float inner = p[3 * sided_landmark(mesh, "eye_inner", s) + 1];
+        float outer = p[3 * sided_landmark(mesh, "eye_outer", s) + 1];
+        float centre = p[3 * sided_landmark(mesh, "eye_centre", s) + 1];
+        float lid_up = p[3 * sided_landmark(mesh, "eyelid_upper_mid", s) + 1];
+        float lid_low = p[3 * sided_landmark(mesh, "eyelid_lower_mid", s) + 1];
+        float brow_in = p[3 * sided_landmark(mesh, "brow_inner", s) + 1];
+        float brow_out = p[3 * sided_landmark(mesh, "brow_outer", s) + 1];
+        float tip = y_of(mesh, p, "nose_tip");
+        assert_true(mouth < tip);
+        assert_true(y_of(mesh, p, "lip_upper_mid") < tip);
+        /* The eye line is y = 0: the corners and the eyeball's front lie on it (the
+         * corners within 1 um, their lid latitude being 0 up to rounding). */
+        assert_true(centre == 0.0f);
+        assert_float_equal(inner, 0.0, 1e-6);
+        assert_float_equal(outer, 0.0, 1e-6);
+        assert_true(tip < inner && tip < centre);
+        assert_true(lid_low < centre && centre < lid_up);
+        assert_true(lid_up < brow_in && lid_up < brow_out);
+        assert_true(brow_in < y_of(mesh, p, "forehead"));
+        assert_true(brow_out < y_of(mesh, p, "forehead"));
+        /* The inner eye corner is nearer the centre line than the outer one. */
+        float xi = p[3 * sided_landmark(mesh, "eye_inner", s)];
+        float xo = p[3 * sided_landmark(mesh, "eye_outer", s)];
+        float xc = p[3 * sided_landmark(mesh, "eye_centre", s)];
+        assert_true(fabsf(xi) < fabsf(xc) && fabsf(xc) < fabsf(xo));
+    }
+    float bridge = y_of(mesh, p, "nose_bridge");
+    assert_true(y_of(mesh, p, "nose_tip") < bridge && bridge < y_of(mesh, p, "brow_inner_l"));
 }
 
 static void features_stack_from_mouth_to_nose_eyes_brows_and_forehead(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        for (int side = 0; side < 2; side++) {
-            const char *s = side ? "_r" : "_l";
-            float mouth = p[3 * sided_landmark(mesh, "mouth_corner", s) + 1];
-            float inner = p[3 * sided_landmark(mesh, "eye_inner", s) + 1];
-            float outer = p[3 * sided_landmark(mesh, "eye_outer", s) + 1];
-            float centre = p[3 * sided_landmark(mesh, "eye_centre", s) + 1];
-            float lid_up = p[3 * sided_landmark(mesh, "eyelid_upper_mid", s) + 1];
-            float lid_low = p[3 * sided_landmark(mesh, "eyelid_lower_mid", s) + 1];
-            float brow_in = p[3 * sided_landmark(mesh, "brow_inner", s) + 1];
-            float brow_out = p[3 * sided_landmark(mesh, "brow_outer", s) + 1];
-            float tip = y_of(mesh, p, "nose_tip");
-            assert_true(mouth < tip);
-            assert_true(y_of(mesh, p, "lip_upper_mid") < tip);
-            /* The eye line is y = 0: the corners and the eyeball's front lie on it (the
-             * corners within 1 um, their lid latitude being 0 up to rounding). */
-            assert_true(centre == 0.0f);
-            assert_float_equal(inner, 0.0, 1e-6);
-            assert_float_equal(outer, 0.0, 1e-6);
-            assert_true(tip < inner && tip < centre);
-            assert_true(lid_low < centre && centre < lid_up);
-            assert_true(lid_up < brow_in && lid_up < brow_out);
-            assert_true(brow_in < y_of(mesh, p, "forehead"));
-            assert_true(brow_out < y_of(mesh, p, "forehead"));
-            /* The inner eye corner is nearer the centre line than the outer one. */
-            float xi = p[3 * sided_landmark(mesh, "eye_inner", s)];
-            float xo = p[3 * sided_landmark(mesh, "eye_outer", s)];
-            float xc = p[3 * sided_landmark(mesh, "eye_centre", s)];
-            assert_true(fabsf(xi) < fabsf(xc) && fabsf(xc) < fabsf(xo));
-        }
-        float bridge = y_of(mesh, p, "nose_bridge");
-        assert_true(y_of(mesh, p, "nose_tip") < bridge && bridge < y_of(mesh, p, "brow_inner_l"));
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(features_stack_from_mouth_to_nose_eyes_brows_and_forehead_at);
+}
+
+static void chin_is_the_lowest_landmark_at(const fm_mesh *mesh, const float *p, uint32_t detail)
+{
+    (void)detail;
+    float chin = y_of(mesh, p, "chin");
+    for (size_t i = 0; i < LANDMARK_COUNT; i++)
+        if (strcmp(LANDMARKS[i], "chin") != 0)
+            assert_true(chin < y_of(mesh, p, LANDMARKS[i]));
+    assert_true(member(mesh, fm_test_group(mesh, "chin"), fm_test_landmark(mesh, "chin")));
 }
 
 static void chin_is_the_lowest_landmark(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        float chin = y_of(mesh, p, "chin");
-        for (size_t i = 0; i < LANDMARK_COUNT; i++)
-            if (strcmp(LANDMARKS[i], "chin") != 0)
-                assert_true(chin < y_of(mesh, p, LANDMARKS[i]));
-        assert_true(member(mesh, group(mesh, "chin"), landmark(mesh, "chin")));
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(chin_is_the_lowest_landmark_at);
+}
+
+static void eye_centres_are_on_the_eyeballs_at(const fm_mesh *mesh, const float *p, uint32_t detail)
+{
+    (void)detail;
+    (void)p;
+    uint32_t left = fm_test_group(mesh, "eyeball_l"), right = fm_test_group(mesh, "eyeball_r");
+    assert_true(member(mesh, left, fm_test_landmark(mesh, "eye_centre_l")));
+    assert_true(member(mesh, right, fm_test_landmark(mesh, "eye_centre_r")));
 }
 
 static void eye_centres_are_on_the_eyeballs(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        assert_true(member(mesh, group(mesh, "eyeball_l"), landmark(mesh, "eye_centre_l")));
-        assert_true(member(mesh, group(mesh, "eyeball_r"), landmark(mesh, "eye_centre_r")));
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(eye_centres_are_on_the_eyeballs_at);
 }
 
 /* ---- the slits ------------------------------------------------------------------------------ */
@@ -644,180 +624,173 @@ static int share_a_polygon(const fm_mesh *mesh, uint32_t a, uint32_t b)
     return 0;
 }
 
+static void upper_and_lower_lip_are_separate_vertices_at_one_position_at(const fm_mesh *mesh,
+                                                                         const float *p,
+                                                                         uint32_t detail)
+{
+    (void)detail;
+    uint32_t up = fm_test_landmark(mesh, "lip_upper_mid");
+    uint32_t low = fm_test_landmark(mesh, "lip_lower_mid");
+    assert_int_not_equal(up, low);
+    assert_memory_equal(p + 3 * up, p + 3 * low, 3 * sizeof(float));
+    assert_false(share_a_polygon(mesh, up, low));
+    uint32_t gu = fm_test_group(mesh, "lips_upper"), gl = fm_test_group(mesh, "lips_lower");
+    assert_true(member(mesh, gu, up) && !member(mesh, gl, up));
+    assert_true(member(mesh, gl, low) && !member(mesh, gu, low));
+    /* No polygon holds both an upper-lip-only and a lower-lip-only vertex. */
+    const uint32_t *idx = fm_mesh_indices(mesh);
+    unsigned char *cls = fm_test_lip_classes(mesh);
+    for (uint32_t q = 0; q < fm_mesh_polygon_count(mesh); q++) {
+        uint32_t first, size;
+        assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+        int upper_only = 0, lower_only = 0;
+        for (uint32_t i = 0; i < size; i++) {
+            upper_only |= cls[idx[first + i]] == 1;
+            lower_only |= cls[idx[first + i]] == 2;
+        }
+        assert_false(upper_only && lower_only);
+    }
+    /* The lower lip opens with the jaw, the upper one stays with the maxilla. */
+    uint32_t jaw = fm_test_group(mesh, "jaw");
+    assert_true(weight_in(mesh, jaw, low) == 1.0f);
+    assert_true(weight_in(mesh, jaw, up) == 0.0f);
+    free(cls);
+}
+
 static void upper_and_lower_lip_are_separate_vertices_at_one_position(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        uint32_t up = landmark(mesh, "lip_upper_mid"), low = landmark(mesh, "lip_lower_mid");
-        assert_int_not_equal(up, low);
-        assert_memory_equal(p + 3 * up, p + 3 * low, 3 * sizeof(float));
-        assert_false(share_a_polygon(mesh, up, low));
-        uint32_t gu = group(mesh, "lips_upper"), gl = group(mesh, "lips_lower");
-        assert_true(member(mesh, gu, up) && !member(mesh, gl, up));
-        assert_true(member(mesh, gl, low) && !member(mesh, gu, low));
-        /* No polygon holds both an upper-lip-only and a lower-lip-only vertex. */
-        const uint32_t *idx = fm_mesh_indices(mesh);
-        unsigned char *cls = lip_classes(mesh);
-        for (uint32_t q = 0; q < fm_mesh_polygon_count(mesh); q++) {
-            uint32_t first, size;
-            assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
-            int upper_only = 0, lower_only = 0;
-            for (uint32_t i = 0; i < size; i++) {
-                upper_only |= cls[idx[first + i]] == 1;
-                lower_only |= cls[idx[first + i]] == 2;
-            }
-            assert_false(upper_only && lower_only);
-        }
-        /* The lower lip opens with the jaw, the upper one stays with the maxilla. */
-        uint32_t jaw = group(mesh, "jaw");
-        assert_true(weight_in(mesh, jaw, low) == 1.0f);
-        assert_true(weight_in(mesh, jaw, up) == 0.0f);
-        free(cls);
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(upper_and_lower_lip_are_separate_vertices_at_one_position_at);
+}
+
+static void no_polygon_joins_two_vertices_at_one_rest_position_at(const fm_mesh *mesh,
+                                                                  const float *p, uint32_t detail)
+{
+    (void)detail;
+    /* Coincident vertices are the two copies of a slit's vertex; a polygon using both would
+     * bridge the slit (or be degenerate). */
+    uint32_t a[MAX_PAIRS], b[MAX_PAIRS];
+    uint32_t pairs = coincident_pairs(mesh, p, a, b, MAX_PAIRS);
+    for (uint32_t k = 0; k < pairs; k++)
+        assert_false(share_a_polygon(mesh, a[k], b[k]));
+    assert_true(pairs > 0); /* the mouth's copies at least */
 }
 
 static void no_polygon_joins_two_vertices_at_one_rest_position(void **state)
 {
     (void)state;
-    /* Coincident vertices are the two copies of a slit's vertex; a polygon using both would
-     * bridge the slit (or be degenerate). */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        uint32_t n = fm_mesh_vertex_count(mesh);
-        float *p = rest_of(mesh);
-        uint32_t pairs = 0;
-        for (uint32_t a = 0; a < n; a++)
-            for (uint32_t b = a + 1; b < n; b++)
-                if (memcmp(p + 3 * a, p + 3 * b, 3 * sizeof(float)) == 0) {
-                    pairs++;
-                    assert_false(share_a_polygon(mesh, a, b));
-                }
-        assert_true(pairs > 0); /* the mouth's copies at least */
-        free(p);
-        fm_mesh_destroy(mesh);
+    at_details_1_to_3(no_polygon_joins_two_vertices_at_one_rest_position_at);
+}
+
+static void eye_slits_are_open_between_the_lid_margins_at(const fm_mesh *mesh, const float *p,
+                                                          uint32_t detail)
+{
+    (void)detail;
+    /* The two margins are the eye row's vertices twice over: an upper copy (eyelid_upper) and
+     * a lower one (eyelid_lower) at the same x. They must not share a polygon, and the upper
+     * copy lies above the lower one. */
+    for (int side = 0; side < 2; side++) {
+        uint32_t gu = fm_test_group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
+        uint32_t gl = fm_test_group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
+        uint32_t up_mid =
+            fm_test_landmark(mesh, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
+        uint32_t low_mid =
+            fm_test_landmark(mesh, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
+        assert_true(member(mesh, gu, up_mid) && !member(mesh, gl, up_mid));
+        assert_true(member(mesh, gl, low_mid) && !member(mesh, gu, low_mid));
+        uint32_t upper[MAX_PAIRS], lower[MAX_PAIRS], with_mid = 0;
+        uint32_t pairs = fm_test_lid_margins(mesh, p, side, upper, lower, MAX_PAIRS);
+        for (uint32_t k = 0; k < pairs; k++) {
+            with_mid += upper[k] == up_mid && lower[k] == low_mid;
+            assert_true(p[3 * upper[k] + 1] > p[3 * lower[k] + 1]);
+            assert_false(share_a_polygon(mesh, upper[k], lower[k]));
+        }
+        assert_true(pairs >= 3);
+        assert_int_equal(with_mid, 1);
     }
 }
 
 static void eye_slits_are_open_between_the_lid_margins(void **state)
 {
     (void)state;
-    /* The two margins are the eye row's vertices twice over: an upper copy (eyelid_upper) and
-     * a lower one (eyelid_lower) at the same x. They must not share a polygon, and the upper
-     * copy lies above the lower one. */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        for (int side = 0; side < 2; side++) {
-            uint32_t gu = group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
-            uint32_t gl = group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
-            uint32_t up_mid = landmark(mesh, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
-            uint32_t low_mid = landmark(mesh, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
-            assert_true(member(mesh, gu, up_mid) && !member(mesh, gl, up_mid));
-            assert_true(member(mesh, gl, low_mid) && !member(mesh, gu, low_mid));
-            uint32_t pairs = 0, with_mid = 0;
-            for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
-                for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
-                    uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
-                    uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
-                    if (p[3 * u] != p[3 * l])
-                        continue;
-                    pairs++;
-                    with_mid += u == up_mid && l == low_mid;
-                    assert_true(p[3 * u + 1] > p[3 * l + 1]);
-                    assert_false(share_a_polygon(mesh, u, l));
-                }
-            assert_true(pairs >= 3);
-            assert_int_equal(with_mid, 1);
+    at_details_1_to_3(eye_slits_are_open_between_the_lid_margins_at);
+}
+
+static void lid_margins_and_eye_corners_are_outside_skin_but_lid_margins_at(const fm_mesh *mesh,
+                                                                            const float *p,
+                                                                            uint32_t detail)
+{
+    (void)detail;
+    /* Header: "the skin, 0 on both lid margins and the eye corners" (a weight of 0 means no
+     * membership). Away from the eyes it is the skin itself, weight 1. */
+    uint32_t g = fm_test_group(mesh, "skin_but_lid_margins"), skin = fm_test_group(mesh, "skin");
+    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+        assert_true(member(mesh, skin, fm_mesh_group_vertices(mesh, g)[k]));
+    for (int side = 0; side < 2; side++) {
+        const char *s = side ? "_r" : "_l";
+        assert_false(member(mesh, g, sided_landmark(mesh, "eye_inner", s)));
+        assert_false(member(mesh, g, sided_landmark(mesh, "eye_outer", s)));
+        uint32_t upper[MAX_PAIRS], lower[MAX_PAIRS];
+        uint32_t margins = fm_test_lid_margins(mesh, p, side, upper, lower, MAX_PAIRS);
+        for (uint32_t k = 0; k < margins; k++) {
+            assert_false(member(mesh, g, upper[k]));
+            assert_false(member(mesh, g, lower[k]));
         }
-        free(p);
-        fm_mesh_destroy(mesh);
+        assert_true(margins >= 3);
+        const char *far[] = {"mouth_corner", "brow_inner", "brow_outer"};
+        for (size_t i = 0; i < COUNT_OF(far); i++)
+            assert_true(weight_in(mesh, g, sided_landmark(mesh, far[i], s)) == 1.0f);
     }
+    const char *centre[] = {"lip_upper_mid", "lip_lower_mid", "nose_tip", "chin", "forehead"};
+    for (size_t i = 0; i < COUNT_OF(centre); i++)
+        assert_true(weight_in(mesh, g, fm_test_landmark(mesh, centre[i])) == 1.0f);
 }
 
 static void lid_margins_and_eye_corners_are_outside_skin_but_lid_margins(void **state)
 {
     (void)state;
-    /* Header: "the skin, 0 on both lid margins and the eye corners" (a weight of 0 means no
-     * membership). Away from the eyes it is the skin itself, weight 1. */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        uint32_t g = group(mesh, "skin_but_lid_margins"), skin = group(mesh, "skin");
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-            assert_true(member(mesh, skin, fm_mesh_group_vertices(mesh, g)[k]));
-        for (int side = 0; side < 2; side++) {
-            const char *s = side ? "_r" : "_l";
-            assert_false(member(mesh, g, sided_landmark(mesh, "eye_inner", s)));
-            assert_false(member(mesh, g, sided_landmark(mesh, "eye_outer", s)));
-            uint32_t gu = group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
-            uint32_t gl = group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
-            uint32_t margins = 0;
-            for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
-                for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
-                    uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
-                    uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
-                    if (p[3 * u] == p[3 * l]) {
-                        margins++;
-                        assert_false(member(mesh, g, u));
-                        assert_false(member(mesh, g, l));
-                    }
-                }
-            assert_true(margins >= 3);
-            const char *far[] = {"mouth_corner", "brow_inner", "brow_outer"};
-            for (size_t i = 0; i < COUNT_OF(far); i++)
-                assert_true(weight_in(mesh, g, sided_landmark(mesh, far[i], s)) == 1.0f);
-        }
-        const char *centre[] = {"lip_upper_mid", "lip_lower_mid", "nose_tip", "chin", "forehead"};
-        for (size_t i = 0; i < COUNT_OF(centre); i++)
-            assert_true(weight_in(mesh, g, landmark(mesh, centre[i])) == 1.0f);
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(lid_margins_and_eye_corners_are_outside_skin_but_lid_margins_at);
 }
 
 /* ---- orientation ---------------------------------------------------------------------------- */
 
-static void skin_and_eyeballs_face_the_viewer(void **state)
+static void skin_and_eyeballs_face_the_viewer_at(const fm_mesh *mesh, const float *p,
+                                                 uint32_t detail)
 {
-    (void)state;
     /* Front region: |x| < 0.04 m (inside the outer eye corners, x = 0.047) and y > -0.1 m
      * (above the chin's underside, which rightly faces down). A wrongly wound side would turn
      * about half of these normals away, a wrongly wound mesh all; 95% allows a stray vertex
      * where the surface folds (none at the time of writing). */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        uint32_t n = fm_mesh_vertex_count(mesh);
-        float *p = rest_of(mesh);
-        float *nrm = malloc(sizeof(float) * 3 * n);
-        assert_non_null(nrm);
-        assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 12, nrm, 12), FM_OK);
-        uint32_t skin = group(mesh, "skin"), front = 0, forward = 0;
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
-            uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
-            if (fabsf(p[3 * v]) < 0.04f && p[3 * v + 1] > -0.1f) {
-                front++;
-                forward += nrm[3 * v + 2] > 0.0f;
-            }
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    float *nrm = malloc(sizeof(float) * 3 * n);
+    assert_non_null(nrm);
+    assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 12, nrm, 12), FM_OK);
+    uint32_t skin = fm_test_group(mesh, "skin"), front = 0, forward = 0;
+    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
+        uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
+        if (fabsf(p[3 * v]) < 0.04f && p[3 * v + 1] > -0.1f) {
+            front++;
+            forward += nrm[3 * v + 2] > 0.0f;
         }
-        if (forward != front)
-            print_message("detail %u: %u of %u front skin normals face the viewer\n",
-                          (unsigned)detail, (unsigned)forward, (unsigned)front);
-        assert_true(front > n / 3);
-        assert_true(forward >= 0.95 * front);
-        /* The eyeball caps are small domes looking forward: every normal. */
-        for (int side = 0; side < 2; side++) {
-            uint32_t g = group(mesh, side ? "eyeball_r" : "eyeball_l");
-            for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-                assert_true(nrm[3 * fm_mesh_group_vertices(mesh, g)[k] + 2] > 0.0f);
-        }
-        free(nrm);
-        free(p);
-        fm_mesh_destroy(mesh);
     }
+    if (forward != front)
+        print_message("detail %u: %u of %u front skin normals face the viewer\n", (unsigned)detail,
+                      (unsigned)forward, (unsigned)front);
+    assert_true(front > n / 3);
+    assert_true(forward >= 0.95 * front);
+    /* The eyeball caps are small domes looking forward: every normal. */
+    for (int side = 0; side < 2; side++) {
+        uint32_t g = fm_test_group(mesh, side ? "eyeball_r" : "eyeball_l");
+        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
+            assert_true(nrm[3 * fm_mesh_group_vertices(mesh, g)[k] + 2] > 0.0f);
+    }
+    free(nrm);
+}
+
+static void skin_and_eyeballs_face_the_viewer(void **state)
+{
+    (void)state;
+    at_details_1_to_3(skin_and_eyeballs_face_the_viewer_at);
 }
 
 /* ---- texture coordinates -------------------------------------------------------------------- */
@@ -846,99 +819,94 @@ static float *vertex_uvs(const fm_mesh *mesh)
     return uv;
 }
 
-static void uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc(void **state)
+static void uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc_at(const fm_mesh *mesh,
+                                                                          const float *p,
+                                                                          uint32_t detail)
 {
-    (void)state;
+    (void)p;
+    (void)detail;
     /* Manual 9.1: the skin grid spans [0, 0.8] x [0, 1]; each eye is a disc of radius 0.09
      * centred at (0.9, 0.85) for the left and (0.9, 0.6) for the right. UVs are floats
      * rounded from doubles: 1e-6 covers that (an ulp of 1 is 1.2e-7). */
     const double tol = 1e-6;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        uint32_t n = fm_mesh_vertex_count(mesh);
-        assert_int_equal(fm_mesh_has_uvs(mesh), 1);
-        float *uv = vertex_uvs(mesh);
-        uint32_t skin = group(mesh, "skin"), eyes[2] = {group(mesh, "eyeball_l"),
-                                                         group(mesh, "eyeball_r")};
-        const double cv[2] = {0.85, 0.6};
-        double umin = INFINITY, umax = -INFINITY, vmin = INFINITY, vmax = -INFINITY;
-        for (uint32_t v = 0; v < n; v++) {
-            assert_false(isnan(uv[2 * v])); /* every vertex is used by a polygon */
-            double u = uv[2 * v], w = uv[2 * v + 1];
-            if (member(mesh, skin, v)) {
-                assert_true(u >= -tol && u <= 0.8 + tol && w >= -tol && w <= 1.0 + tol);
-                umin = fmin(umin, u), umax = fmax(umax, u);
-                vmin = fmin(vmin, w), vmax = fmax(vmax, w);
-            } else {
-                int e = member(mesh, eyes[0], v) ? 0 : 1;
-                assert_true(member(mesh, eyes[e], v));
-                assert_true(hypot(u - 0.9, w - cv[e]) <= 0.09 + tol);
-            }
+    uint32_t n = fm_mesh_vertex_count(mesh);
+    assert_int_equal(fm_mesh_has_uvs(mesh), 1);
+    float *uv = vertex_uvs(mesh);
+    uint32_t skin = fm_test_group(mesh, "skin"),
+             eyes[2] = {fm_test_group(mesh, "eyeball_l"), fm_test_group(mesh, "eyeball_r")};
+    const double cv[2] = {0.85, 0.6};
+    double umin = INFINITY, umax = -INFINITY, vmin = INFINITY, vmax = -INFINITY;
+    for (uint32_t v = 0; v < n; v++) {
+        assert_false(isnan(uv[2 * v])); /* every vertex is used by a polygon */
+        double u = uv[2 * v], w = uv[2 * v + 1];
+        if (member(mesh, skin, v)) {
+            assert_true(u >= -tol && u <= 0.8 + tol && w >= -tol && w <= 1.0 + tol);
+            umin = fmin(umin, u), umax = fmax(umax, u);
+            vmin = fmin(vmin, w), vmax = fmax(vmax, w);
+        } else {
+            int e = member(mesh, eyes[0], v) ? 0 : 1;
+            assert_true(member(mesh, eyes[e], v));
+            assert_true(hypot(u - 0.9, w - cv[e]) <= 0.09 + tol);
         }
-        assert_float_equal(umin, 0.0, tol); /* "spans": both ends are reached */
-        assert_float_equal(umax, 0.8, tol);
-        assert_float_equal(vmin, 0.0, tol);
-        assert_float_equal(vmax, 1.0, tol);
-        for (int e = 0; e < 2; e++) { /* the pupil is the disc's centre */
-            uint32_t pupil = landmark(mesh, e ? "eye_centre_r" : "eye_centre_l");
-            assert_float_equal(uv[2 * pupil], 0.9, tol);
-            assert_float_equal(uv[2 * pupil + 1], cv[e], tol);
-        }
-        free(uv);
-        fm_mesh_destroy(mesh);
     }
+    assert_float_equal(umin, 0.0, tol); /* "spans": both ends are reached */
+    assert_float_equal(umax, 0.8, tol);
+    assert_float_equal(vmin, 0.0, tol);
+    assert_float_equal(vmax, 1.0, tol);
+    for (int e = 0; e < 2; e++) { /* the pupil is the disc's centre */
+        uint32_t pupil = fm_test_landmark(mesh, e ? "eye_centre_r" : "eye_centre_l");
+        assert_float_equal(uv[2 * pupil], 0.9, tol);
+        assert_float_equal(uv[2 * pupil + 1], cv[e], tol);
+    }
+    free(uv);
+}
+
+static void uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc(void **state)
+{
+    (void)state;
+    at_details_1_to_3(uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc_at);
+}
+
+static void skin_uvs_run_across_and_up_the_face_and_slit_copies_share_them_at(const fm_mesh *mesh,
+                                                                              const float *p,
+                                                                              uint32_t detail)
+{
+    (void)detail;
+    float *uv = vertex_uvs(mesh);
+#define U_OF(name) uv[2 * fm_test_landmark(mesh, name)]
+#define V_OF(name) uv[2 * fm_test_landmark(mesh, name) + 1]
+    /* u across, from the subject's right (-x) to the left; v up. */
+    assert_true(U_OF("mouth_corner_r") < U_OF("lip_upper_mid"));
+    assert_true(U_OF("lip_upper_mid") < U_OF("mouth_corner_l"));
+    assert_true(U_OF("eye_outer_r") < U_OF("eye_inner_r"));
+    assert_true(U_OF("eye_inner_l") < U_OF("eye_outer_l"));
+    assert_true(V_OF("chin") < V_OF("lip_lower_mid"));
+    assert_true(V_OF("lip_upper_mid") < V_OF("nose_tip"));
+    assert_true(V_OF("nose_tip") < V_OF("eye_inner_l"));
+    assert_true(V_OF("eye_inner_l") < V_OF("brow_inner_l"));
+    assert_true(V_OF("brow_inner_l") < V_OF("forehead"));
+#undef U_OF
+#undef V_OF
+    /* The two copies of a slit vertex share their UV: the lips (coincident at rest) and
+     * the lid margins (same x, one in each lid group). */
+    uint32_t a[MAX_PAIRS], b[MAX_PAIRS];
+    uint32_t lips = coincident_pairs(mesh, p, a, b, MAX_PAIRS);
+    for (uint32_t k = 0; k < lips; k++)
+        assert_memory_equal(uv + 2 * a[k], uv + 2 * b[k], 2 * sizeof(float));
+    assert_true(lips > 0);
+    for (int side = 0; side < 2; side++) {
+        uint32_t margins = fm_test_lid_margins(mesh, p, side, a, b, MAX_PAIRS);
+        for (uint32_t k = 0; k < margins; k++)
+            assert_memory_equal(uv + 2 * a[k], uv + 2 * b[k], 2 * sizeof(float));
+        assert_true(margins >= 3);
+    }
+    free(uv);
 }
 
 static void skin_uvs_run_across_and_up_the_face_and_slit_copies_share_them(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fm_mesh *mesh = face(detail);
-        float *p = rest_of(mesh);
-        float *uv = vertex_uvs(mesh);
-#define U_OF(name) uv[2 * landmark(mesh, name)]
-#define V_OF(name) uv[2 * landmark(mesh, name) + 1]
-        /* u across, from the subject's right (-x) to the left; v up. */
-        assert_true(U_OF("mouth_corner_r") < U_OF("lip_upper_mid"));
-        assert_true(U_OF("lip_upper_mid") < U_OF("mouth_corner_l"));
-        assert_true(U_OF("eye_outer_r") < U_OF("eye_inner_r"));
-        assert_true(U_OF("eye_inner_l") < U_OF("eye_outer_l"));
-        assert_true(V_OF("chin") < V_OF("lip_lower_mid"));
-        assert_true(V_OF("lip_upper_mid") < V_OF("nose_tip"));
-        assert_true(V_OF("nose_tip") < V_OF("eye_inner_l"));
-        assert_true(V_OF("eye_inner_l") < V_OF("brow_inner_l"));
-        assert_true(V_OF("brow_inner_l") < V_OF("forehead"));
-#undef U_OF
-#undef V_OF
-        /* The two copies of a slit vertex share their UV: the lips (coincident at rest) and
-         * the lid margins (same x, one in each lid group). */
-        uint32_t n = fm_mesh_vertex_count(mesh), lips = 0;
-        for (uint32_t a = 0; a < n; a++)
-            for (uint32_t b = a + 1; b < n; b++)
-                if (memcmp(p + 3 * a, p + 3 * b, 3 * sizeof(float)) == 0) {
-                    lips++;
-                    assert_memory_equal(uv + 2 * a, uv + 2 * b, 2 * sizeof(float));
-                }
-        assert_true(lips > 0);
-        for (int side = 0; side < 2; side++) {
-            uint32_t gu = group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
-            uint32_t gl = group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
-            uint32_t margins = 0;
-            for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
-                for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
-                    uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
-                    uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
-                    if (p[3 * u] == p[3 * l]) {
-                        margins++;
-                        assert_memory_equal(uv + 2 * u, uv + 2 * l, 2 * sizeof(float));
-                    }
-                }
-            assert_true(margins >= 3);
-        }
-        free(uv);
-        free(p);
-        fm_mesh_destroy(mesh);
-    }
+    at_details_1_to_3(skin_uvs_run_across_and_up_the_face_and_slit_copies_share_them_at);
 }
 
 int main(void)

@@ -18,113 +18,13 @@
 /* Mirror tolerance of the issue: 1e-5 of the face's height (about 2 um). */
 #define MIRROR_REL 1e-5
 
-static const char *const BUILTIN[] = {"neutral", "smile",    "frown",   "horror",
-                                      "surprise", "kiss",    "happiness", "sadness",
-                                      "anger",   "fear",     "disgust", "smirk"};
+static const char *const BUILTIN[] = {"neutral",  "smile", "frown",     "horror",
+                                      "surprise", "kiss",  "happiness", "sadness",
+                                      "anger",    "fear",  "disgust",   "smirk"};
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
-typedef struct fixture {
-    fm_rig *rig;
-    fm_expressions *set;
-    fm_face *face;
-    const fm_mesh *mesh;
-    const fm_muscles *layer;
-    uint32_t n, muscles;
-    float *rest, *pos;
-    uint32_t *mirror;
-    double height;
-} fixture;
-
-static unsigned char *lip_classes(const fm_mesh *mesh)
-{
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    unsigned char *c = calloc(n, 1);
-    assert_non_null(c);
-    const char *names[2] = {"lips_upper", "lips_lower"};
-    for (int b = 0; b < 2; b++) {
-        uint32_t g;
-        assert_int_equal(fm_mesh_find_group(mesh, names[b], &g), FM_OK);
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-            c[fm_mesh_group_vertices(mesh, g)[k]] |= (unsigned char)(1 << b);
-    }
-    return c;
-}
-
-/* Each vertex's mirror image at rest: exactly (-x, y, z) and the same lip class (the mouth's
- * two copies coincide at rest). Exactly one, or the test fails. */
-static uint32_t *mirror_map(const fm_mesh *mesh, const float *rest)
-{
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    unsigned char *cls = lip_classes(mesh);
-    uint32_t *map = malloc(sizeof(uint32_t) * n);
-    assert_non_null(map);
-    for (uint32_t i = 0; i < n; i++) {
-        uint32_t found = 0;
-        for (uint32_t j = 0; j < n; j++)
-            if (rest[3 * j] == -rest[3 * i] && rest[3 * j + 1] == rest[3 * i + 1] &&
-                rest[3 * j + 2] == rest[3 * i + 2] && cls[j] == cls[i]) {
-                map[i] = j;
-                found++;
-            }
-        assert_int_equal(found, 1);
-    }
-    free(cls);
-    return map;
-}
-
-static double mirror_error(const float *p, const uint32_t *map, uint32_t n)
-{
-    double worst = 0.0;
-    for (uint32_t i = 0; i < n; i++) {
-        const float *a = p + 3 * i, *b = p + 3 * map[i];
-        double dx = (double)b[0] + a[0], dy = (double)b[1] - a[1], dz = (double)b[2] - a[2];
-        worst = fmax(worst, sqrt(dx * dx + dy * dy + dz * dz));
-    }
-    return worst;
-}
-
-static void open_fixture_mode(fixture *f, uint32_t detail, int32_t mode)
-{
-    fm_default_rig_desc d;
-    fm_default_rig_desc_default(&d);
-    d.detail = detail;
-    d.mode = mode;
-    fm_error err;
-    assert_int_equal(fm_rig_create_default(&d, &f->rig, &err), FM_OK);
-    fm_result r = fm_expressions_create_default(f->rig, NULL, &f->set, &err);
-    if (r != FM_OK)
-        print_message("%s\n", err.message);
-    assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_face_create(f->rig, f->set, NULL, &f->face, &err), FM_OK);
-    f->mesh = fm_rig_mesh(f->rig);
-    f->layer = fm_rig_muscles(f->rig);
-    f->n = fm_mesh_vertex_count(f->mesh);
-    f->muscles = fm_muscles_count(f->layer);
-    f->rest = malloc(sizeof(float) * 3 * f->n);
-    f->pos = malloc(sizeof(float) * 3 * f->n);
-    assert_non_null(f->rest);
-    assert_non_null(f->pos);
-    assert_int_equal(fm_mesh_get_positions(f->mesh, f->rest, 12), FM_OK);
-    f->mirror = mirror_map(f->mesh, f->rest);
-    float lo[3], hi[3];
-    assert_int_equal(fm_mesh_get_bounds(f->mesh, lo, hi), FM_OK);
-    f->height = (double)hi[1] - lo[1];
-}
-
-static void open_fixture(fixture *f) { open_fixture_mode(f, 0, FM_COMBINE_ADDITIVE); }
-
-static void close_fixture(fixture *f)
-{
-    free(f->rest);
-    free(f->pos);
-    free(f->mirror);
-    fm_face_destroy(f->face);
-    fm_expressions_destroy(f->set);
-    fm_rig_destroy(f->rig);
-}
-
-static void set_expression(fixture *f, const char *name, float weight)
+static void set_expression(fm_test_fixture *f, const char *name, float weight)
 {
     fm_error err;
     fm_result r = fm_face_set_expression(f->face, name, weight, &err);
@@ -134,27 +34,17 @@ static void set_expression(fixture *f, const char *name, float weight)
 }
 
 /* Poses one expression alone at `weight` into f->pos. */
-static void pose(fixture *f, const char *name, float weight)
+static void pose(fm_test_fixture *f, const char *name, float weight)
 {
     fm_face_reset(f->face);
     set_expression(f, name, weight);
     assert_int_equal(fm_face_evaluate(f->face, f->pos, 12), FM_OK);
 }
 
-static uint32_t landmark(const fixture *f, const char *name)
-{
-    uint32_t v;
-    fm_result r = fm_mesh_find_landmark(f->mesh, name, &v);
-    if (r != FM_OK)
-        print_message("no landmark '%s'\n", name);
-    assert_int_equal(r, FM_OK);
-    return v;
-}
-
 /* The landmark's displacement from rest along one axis, in the last pose. */
-static double delta(const fixture *f, const char *name, int axis)
+static double delta(const fm_test_fixture *f, const char *name, int axis)
 {
-    uint32_t v = landmark(f, name);
+    uint32_t v = fm_test_landmark(f->mesh, name);
     return (double)f->pos[3 * v + axis] - f->rest[3 * v + axis];
 }
 
@@ -165,7 +55,7 @@ static double distance(const float *p, uint32_t a, uint32_t b)
     return sqrt(dx * dx + dy * dy + dz * dz);
 }
 
-static uint32_t muscle(const fixture *f, const char *name)
+static uint32_t muscle(const fm_test_fixture *f, const char *name)
 {
     uint32_t m;
     assert_int_equal(fm_muscles_find(f->layer, name, &m), FM_OK);
@@ -177,8 +67,8 @@ static uint32_t muscle(const fixture *f, const char *name)
 static void builtin_expressions_exist(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     assert_int_equal(fm_expressions_count(f.set), COUNT_OF(BUILTIN));
     assert_ptr_equal(fm_expressions_rig(f.set), f.rig);
     for (size_t k = 0; k < COUNT_OF(BUILTIN); k++) {
@@ -206,7 +96,7 @@ static void builtin_expressions_exist(void **state)
     fm_expression_desc d;
     assert_int_equal(fm_expressions_get(f.set, fm_expressions_count(f.set), &d),
                      FM_ERR_INDEX_RANGE);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void default_expressions_need_the_default_rig_action_units(void **state)
@@ -222,20 +112,9 @@ static void default_expressions_need_the_default_rig_action_units(void **state)
     fm_muscles *layer = fm_test_layer(mesh, &md, 1, FM_COMBINE_ADDITIVE);
     const char *muscles[1] = {"lift"};
     const float weights[1] = {1.0f};
-    fm_action_unit_desc au;
-    fm_action_unit_desc_default(&au);
-    au.name = "AU6";
+    fm_action_unit_desc au = fm_test_action_unit("AU6", muscles, weights, 1);
     au.number = 6;
-    au.muscles = muscles;
-    au.weights = weights;
-    au.channel_count = 1;
-    fm_rig_desc rd;
-    fm_rig_desc_default(&rd);
-    rd.muscles = layer;
-    rd.action_units = &au;
-    rd.action_unit_count = 1;
-    fm_rig *rig = NULL;
-    assert_int_equal(fm_rig_create(&rd, &rig, NULL), FM_OK);
+    fm_rig *rig = fm_test_rig(layer, &au, 1);
     fm_expressions *set = (fm_expressions *)(uintptr_t)0x1;
     fm_error err;
     assert_int_equal(fm_expressions_create_default(rig, NULL, &set, &err), FM_ERR_NOT_FOUND);
@@ -255,53 +134,55 @@ static void default_expressions_need_the_default_rig_action_units(void **state)
 static void smile_raises_both_mouth_corners_by_over_2_mm(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     pose(&f, "smile", 1.0f);
     assert_true(delta(&f, "mouth_corner_l", 1) > 2 * MM);
     assert_true(delta(&f, "mouth_corner_r", 1) > 2 * MM);
     /* ...and draws them outward (zygomatic major pulls up and out). */
     assert_true(delta(&f, "mouth_corner_l", 0) > 0.0);
     assert_true(delta(&f, "mouth_corner_r", 0) < 0.0);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void frown_lowers_both_mouth_corners_by_over_2_mm(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     pose(&f, "frown", 1.0f);
     assert_true(delta(&f, "mouth_corner_l", 1) < -2 * MM);
     assert_true(delta(&f, "mouth_corner_r", 1) < -2 * MM);
     /* AU4, the brow lowerer, brings the inner brows down. */
     assert_true(delta(&f, "brow_inner_l", 1) < -MM);
     assert_true(delta(&f, "brow_inner_r", 1) < -MM);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void surprise_raises_the_brows_and_drops_the_jaw(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     pose(&f, "surprise", 1.0f);
     const char *brows[] = {"brow_inner_l", "brow_inner_r", "brow_outer_l", "brow_outer_r"};
     for (size_t k = 0; k < COUNT_OF(brows); k++)
         assert_true(delta(&f, brows[k], 1) > 2 * MM);
     assert_true(delta(&f, "chin", 1) < -5 * MM);
-    uint32_t up = landmark(&f, "lip_upper_mid"), low = landmark(&f, "lip_lower_mid");
+    uint32_t up = fm_test_landmark(f.mesh, "lip_upper_mid");
+    uint32_t low = fm_test_landmark(f.mesh, "lip_lower_mid");
     assert_true(f.pos[3 * low + 1] < f.pos[3 * up + 1]);
     assert_true(f.pos[3 * up + 1] - f.pos[3 * low + 1] > 5 * MM); /* the mouth stands open */
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void kiss_draws_the_mouth_corners_together_by_over_2_mm(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
-    uint32_t l = landmark(&f, "mouth_corner_l"), r = landmark(&f, "mouth_corner_r");
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    uint32_t l = fm_test_landmark(f.mesh, "mouth_corner_l");
+    uint32_t r = fm_test_landmark(f.mesh, "mouth_corner_r");
     double before = (double)f.rest[3 * l] - f.rest[3 * r];
     pose(&f, "kiss", 1.0f);
     double after = (double)f.pos[3 * l] - f.pos[3 * r];
@@ -310,115 +191,93 @@ static void kiss_draws_the_mouth_corners_together_by_over_2_mm(void **state)
     /* The pucker pushes the lips forward. */
     assert_true(delta(&f, "lip_upper_mid", 2) > MM);
     assert_true(delta(&f, "lip_lower_mid", 2) > MM);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
-/* The lid margins of one eye: pairs (upper copy, lower copy) of the eye row, found as the
- * eyelid_upper and eyelid_lower vertices of the same rest x. Returns the pair count. */
-static uint32_t lid_margins(const fixture *f, int side, uint32_t *upper, uint32_t *lower,
-                            uint32_t max)
+static void blink_closes_each_upper_lid_onto_the_lower_one_at(fm_test_fixture *f)
 {
-    uint32_t gu, gl, n = 0;
-    assert_int_equal(fm_mesh_find_group(f->mesh, side ? "eyelid_upper_r" : "eyelid_upper_l", &gu),
-                     FM_OK);
-    assert_int_equal(fm_mesh_find_group(f->mesh, side ? "eyelid_lower_r" : "eyelid_lower_l", &gl),
-                     FM_OK);
-    for (uint32_t a = 0; a < fm_mesh_group_size(f->mesh, gu); a++)
-        for (uint32_t b = 0; b < fm_mesh_group_size(f->mesh, gl); b++) {
-            uint32_t u = fm_mesh_group_vertices(f->mesh, gu)[a];
-            uint32_t l = fm_mesh_group_vertices(f->mesh, gl)[b];
-            if (f->rest[3 * u] == f->rest[3 * l] && n < max) {
-                upper[n] = u;
-                lower[n] = l;
-                n++;
-            }
+    /* AU45 = 1: the margin midpoints meet (under 10% of their rest distance, the issue's
+     * bound), and so does every pair of margin vertices. The lid surface is built so that one
+     * rotation lays the whole upper margin exactly onto the lower one; what is left is float
+     * rounding of a ~1 cm rotation (~1e-9 m), so 1 um (1e-4 of the ~1 cm opening) also holds. */
+    fm_face_reset(f->face);
+    assert_int_equal(fm_face_set_action_unit(f->face, "AU45", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_evaluate(f->face, f->pos, 12), FM_OK);
+    for (int side = 0; side < 2; side++) {
+        uint32_t up = fm_test_landmark(f->mesh, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
+        uint32_t low =
+            fm_test_landmark(f->mesh, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
+        double open = distance(f->rest, up, low), shut = distance(f->pos, up, low);
+        assert_true(open > 5 * MM);
+        assert_true(shut < 0.1 * open);
+        uint32_t upper[64], lower[64];
+        uint32_t pairs = fm_test_lid_margins(f->mesh, f->rest, side, upper, lower, 64);
+        assert_true(pairs >= 3);
+        for (uint32_t k = 0; k < pairs; k++) {
+            double o = distance(f->rest, upper[k], lower[k]);
+            double s = distance(f->pos, upper[k], lower[k]);
+            if (!(s < 0.1 * o && s < STAYS))
+                print_message("detail %u side %d: margin pair %u/%u %.3g m apart (rest "
+                              "%.3g m)\n",
+                              (unsigned)f->detail, side, (unsigned)upper[k], (unsigned)lower[k], s,
+                              o);
+            assert_true(s < 0.1 * o);
+            assert_true(s < STAYS);
         }
-    return n;
+        /* The lower lid does not move: the upper one came down to it. */
+        for (uint32_t k = 0; k < pairs; k++)
+            assert_memory_equal(f->pos + 3 * lower[k], f->rest + 3 * lower[k], 3 * sizeof(float));
+    }
 }
 
 static void blink_closes_each_upper_lid_onto_the_lower_one(void **state)
 {
     (void)state;
-    /* AU45 = 1: the margin midpoints meet (under 10% of their rest distance, the issue's
-     * bound), and so does every pair of margin vertices. The lid surface is built so that one
-     * rotation lays the whole upper margin exactly onto the lower one; what is left is float
-     * rounding of a ~1 cm rotation (~1e-9 m), so 1 um (1e-4 of the ~1 cm opening) also holds. */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture_mode(&f, detail, FM_COMBINE_ADDITIVE);
-        fm_face_reset(f.face);
-        assert_int_equal(fm_face_set_action_unit(f.face, "AU45", 1.0f, NULL), FM_OK);
-        assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
-        for (int side = 0; side < 2; side++) {
-            uint32_t up = landmark(&f, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
-            uint32_t low = landmark(&f, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
-            double open = distance(f.rest, up, low), shut = distance(f.pos, up, low);
-            assert_true(open > 5 * MM);
-            assert_true(shut < 0.1 * open);
-            uint32_t upper[64], lower[64];
-            uint32_t pairs = lid_margins(&f, side, upper, lower, 64);
-            assert_true(pairs >= 3);
-            for (uint32_t k = 0; k < pairs; k++) {
-                double o = distance(f.rest, upper[k], lower[k]);
-                double s = distance(f.pos, upper[k], lower[k]);
-                if (!(s < 0.1 * o && s < STAYS))
-                    print_message("detail %u side %d: margin pair %u/%u %.3g m apart (rest "
-                                  "%.3g m)\n",
-                                  (unsigned)detail, side, (unsigned)upper[k],
-                                  (unsigned)lower[k], s, o);
-                assert_true(s < 0.1 * o);
-                assert_true(s < STAYS);
-            }
-            /* The lower lid does not move: the upper one came down to it. */
-            for (uint32_t k = 0; k < pairs; k++)
-                assert_memory_equal(f.pos + 3 * lower[k], f.rest + 3 * lower[k],
-                                    3 * sizeof(float));
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS,
+                              blink_closes_each_upper_lid_onto_the_lower_one_at);
+}
+
+static void closed_lids_stay_closed_whatever_the_brows_and_cheeks_do_at(fm_test_fixture *f)
+{
+    /* The brow and eye-ring muscles are masked off the lid margins (skin_but_lid_margins), so
+     * with AU45 = 1 the margins stay shut under every brow, cheek and lid-tightening unit at
+     * full value, in both modes. AU7 adds 0.25 to the lid, which clamps at 1 (still shut).
+     * Tolerance as for the blink: 1 um, rounding is ~1e-9 m. */
+    static const char *const others[] = {"AU1", "AU2", "AU4", "AU6", "AU7", "AU9"};
+    fm_face_reset(f->face);
+    assert_int_equal(fm_face_set_action_unit(f->face, "AU45", 1.0f, NULL), FM_OK);
+    for (size_t k = 0; k < COUNT_OF(others); k++)
+        assert_int_equal(fm_face_set_action_unit(f->face, others[k], 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_evaluate(f->face, f->pos, 12), FM_OK);
+    for (int side = 0; side < 2; side++) {
+        uint32_t upper[64], lower[64];
+        uint32_t pairs = fm_test_lid_margins(f->mesh, f->rest, side, upper, lower, 64);
+        assert_true(pairs >= 3);
+        for (uint32_t k = 0; k < pairs; k++) {
+            double s = distance(f->pos, upper[k], lower[k]);
+            if (!(s < STAYS))
+                print_message("mode %d detail %u side %d: margin pair %u/%u open by %.3g m\n",
+                              (int)f->mode, (unsigned)f->detail, side, (unsigned)upper[k],
+                              (unsigned)lower[k], s);
+            assert_true(s < STAYS);
         }
-        close_fixture(&f);
     }
 }
 
 static void closed_lids_stay_closed_whatever_the_brows_and_cheeks_do(void **state)
 {
     (void)state;
-    /* The brow and eye-ring muscles are masked off the lid margins (skin_but_lid_margins), so
-     * with AU45 = 1 the margins stay shut under every brow, cheek and lid-tightening unit at
-     * full value, in both modes. AU7 adds 0.25 to the lid, which clamps at 1 (still shut).
-     * Tolerance as for the blink: 1 um, rounding is ~1e-9 m. */
-    static const char *const others[] = {"AU1", "AU2", "AU4", "AU6", "AU7", "AU9"};
-    for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++)
-        for (uint32_t detail = 1; detail <= 3; detail++) {
-            fixture f;
-            open_fixture_mode(&f, detail, mode);
-            fm_face_reset(f.face);
-            assert_int_equal(fm_face_set_action_unit(f.face, "AU45", 1.0f, NULL), FM_OK);
-            for (size_t k = 0; k < COUNT_OF(others); k++)
-                assert_int_equal(fm_face_set_action_unit(f.face, others[k], 1.0f, NULL), FM_OK);
-            assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
-            for (int side = 0; side < 2; side++) {
-                uint32_t upper[64], lower[64];
-                uint32_t pairs = lid_margins(&f, side, upper, lower, 64);
-                assert_true(pairs >= 3);
-                for (uint32_t k = 0; k < pairs; k++) {
-                    double s = distance(f.pos, upper[k], lower[k]);
-                    if (!(s < STAYS))
-                        print_message("mode %d detail %u side %d: margin pair %u/%u open by "
-                                      "%.3g m\n",
-                                      mode, (unsigned)detail, side, (unsigned)upper[k],
-                                      (unsigned)lower[k], s);
-                    assert_true(s < STAYS);
-                }
-            }
-            close_fixture(&f);
-        }
+    for (int32_t mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++)
+        fm_test_at_details_1_to_3(mode, FM_TEST_EXPRESSIONS,
+                                  closed_lids_stay_closed_whatever_the_brows_and_cheeks_do_at);
 }
 
 static void intensity_0_gives_the_rest_pose_exactly(void **state)
 {
     (void)state;
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
-        fixture f;
-        open_fixture_mode(&f, 0, mode);
+        fm_test_fixture f;
+        fm_test_fixture_open(&f, 0, mode, FM_TEST_EXPRESSIONS);
         /* A new face is at rest. */
         assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
         assert_memory_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
@@ -431,15 +290,15 @@ static void intensity_0_gives_the_rest_pose_exactly(void **state)
             assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
             assert_memory_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
         }
-        close_fixture(&f);
+        fm_test_fixture_close(&f);
     }
 }
 
 static void neutral_at_full_intensity_is_the_rest_pose(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     pose(&f, "neutral", 1.0f);
     assert_memory_equal(f.pos, f.rest, sizeof(float) * 3 * f.n);
     float *act = malloc(sizeof(float) * f.muscles);
@@ -447,68 +306,61 @@ static void neutral_at_full_intensity_is_the_rest_pose(void **state)
     for (uint32_t m = 0; m < f.muscles; m++)
         assert_true(act[m] == 0.0f);
     free(act);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
+}
+
+static void symmetric_expressions_give_a_symmetric_face_at(fm_test_fixture *f)
+{
+    for (size_t k = 0; k < COUNT_OF(BUILTIN); k++) {
+        if (strcmp(BUILTIN[k], "smirk") == 0)
+            continue;
+        const float weights[2] = {0.5f, 1.0f};
+        for (int w = 0; w < 2; w++) {
+            pose(f, BUILTIN[k], weights[w]);
+            double e = fm_test_mirror_error(f->pos, f->pos, f->mirror, f->n);
+            if (!(e < MIRROR_REL * f->height))
+                print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)f->detail,
+                              BUILTIN[k], (double)weights[w], e);
+            assert_true(e < MIRROR_REL * f->height);
+        }
+    }
+    /* Smirk is the one that is not (and the check can tell). */
+    pose(f, "smirk", 1.0f);
+    assert_true(fm_test_mirror_error(f->pos, f->pos, f->mirror, f->n) > 2 * MM);
 }
 
 static void symmetric_expressions_give_a_symmetric_face(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture_mode(&f, detail, FM_COMBINE_ADDITIVE);
-        for (size_t k = 0; k < COUNT_OF(BUILTIN); k++) {
-            if (strcmp(BUILTIN[k], "smirk") == 0)
-                continue;
-            const float weights[2] = {0.5f, 1.0f};
-            for (int w = 0; w < 2; w++) {
-                pose(&f, BUILTIN[k], weights[w]);
-                double e = mirror_error(f.pos, f.mirror, f.n);
-                if (!(e < MIRROR_REL * f.height))
-                    print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)detail,
-                                  BUILTIN[k], (double)weights[w], e);
-                assert_true(e < MIRROR_REL * f.height);
-            }
-        }
-        /* Smirk is the one that is not (and the check can tell). */
-        pose(&f, "smirk", 1.0f);
-        assert_true(mirror_error(f.pos, f.mirror, f.n) > 2 * MM);
-        close_fixture(&f);
-    }
-}
-
-/* How far vertex v is from its rest position in the last pose. */
-static double moved(const fixture *f, uint32_t v)
-{
-    double dx = (double)f->pos[3 * v] - f->rest[3 * v];
-    double dy = (double)f->pos[3 * v + 1] - f->rest[3 * v + 1];
-    double dz = (double)f->pos[3 * v + 2] - f->rest[3 * v + 2];
-    return sqrt(dx * dx + dy * dy + dz * dz);
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS,
+                              symmetric_expressions_give_a_symmetric_face_at);
 }
 
 static void smirk_moves_the_left_mouth_corner_and_not_the_right(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     pose(&f, "smirk", 1.0f);
-    uint32_t l = landmark(&f, "mouth_corner_l"), r = landmark(&f, "mouth_corner_r");
-    assert_true(moved(&f, l) > 2 * MM);
+    uint32_t l = fm_test_landmark(f.mesh, "mouth_corner_l");
+    uint32_t r = fm_test_landmark(f.mesh, "mouth_corner_r");
+    assert_true(fm_test_moved(&f, l) > 2 * MM);
     assert_true(delta(&f, "mouth_corner_l", 1) > 2 * MM); /* up: it is half a smile */
-    assert_true(moved(&f, r) <= STAYS);
+    assert_true(fm_test_moved(&f, r) <= STAYS);
     /* Nothing of the right half (rest x < 0) moves. */
     double right = 0.0;
     for (uint32_t v = 0; v < f.n; v++)
         if (f.rest[3 * v] < 0.0f)
-            right = fmax(right, moved(&f, v));
+            right = fmax(right, fm_test_moved(&f, v));
     assert_true(right <= STAYS);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 /* ---- blending and the mixing rule ------------------------------------------------------------ */
 
 /* Fails unless every muscle the expression drives is a displacement muscle (not a rotation),
  * so that additive blending is linear in it. */
-static void assert_drives_no_rotation(const fixture *f, const char *expression)
+static void assert_drives_no_rotation(const fm_test_fixture *f, const char *expression)
 {
     uint32_t i;
     assert_int_equal(fm_expressions_find(f->set, expression, &i), FM_OK);
@@ -537,8 +389,8 @@ static void blending_is_linear_in_additive_mode(void **state)
      * plus a few rounded displacements, a few ulps each; 1e-7 m is ~13 ulps, and 1/5000 of
      * the 0.5 mm that counts as a visible motion. */
     const char *pairs[2][2] = {{"smile", "frown"}, {"smile", "kiss"}};
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     float *a = malloc(sizeof(float) * 3 * f.n), *b = malloc(sizeof(float) * 3 * f.n);
     float *act = malloc(sizeof(float) * f.muscles);
     assert_non_null(a);
@@ -577,13 +429,13 @@ static void blending_is_linear_in_additive_mode(void **state)
     free(a);
     free(b);
     free(act);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 /* The mixing rule of the header, computed independently through the query API (in double):
  *   AU value a = own value + sum over expressions of weight * value;
  *   activation = own value + sum over AUs of a * channel weight, clamped to the range. */
-static void mix(const fixture *f, const float *expression_weights, const float *unit_values,
+static void mix(const fm_test_fixture *f, const float *expression_weights, const float *unit_values,
                 const float *muscle_values, double *out)
 {
     uint32_t units = fm_rig_action_unit_count(f->rig);
@@ -622,8 +474,8 @@ static void activations_follow_the_mixing_rule(void **state)
     /* Activations are float sums of a handful of products of values <= 1.5: 1e-6 is several
      * ulps of 1.5 (1.8e-7) and far below any weight in the tables (0.15 is the smallest). */
     const double tol = 1e-6;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     float *act = malloc(sizeof(float) * f.muscles);
     double *want = malloc(sizeof(double) * f.muscles);
     assert_non_null(act);
@@ -690,10 +542,10 @@ static void activations_follow_the_mixing_rule(void **state)
     free(mv);
     free(act);
     free(want);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
-/* ---- expressions added at run time ------------------------------------------------------------ */
+/* ---- expressions added at run time ----------------------------------------------------------- */
 
 static fm_expression_desc expression(const char *name, const char *const *units,
                                      const float *values, uint32_t count)
@@ -710,8 +562,8 @@ static fm_expression_desc expression(const char *name, const char *const *units,
 static void expression_added_after_a_face_was_created_is_usable_on_that_face(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     uint32_t before = fm_expressions_count(f.set);
     const char *units[2] = {"AU12R", "AU46R"};
     const float values[2] = {0.5f, 1.0f};
@@ -743,14 +595,14 @@ static void expression_added_after_a_face_was_created_is_usable_on_that_face(voi
     free(w);
     free(want);
     fm_face_destroy(direct);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void expressions_get_returns_what_was_added(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     char name[16] = "pout", u0[8] = "AU17", u1[8] = "AU15";
     const char *units[2] = {u0, u1};
     float values[2] = {0.75f, 0.25f};
@@ -773,17 +625,17 @@ static void expressions_get_returns_what_was_added(void **state)
     /* An empty expression (like neutral) is allowed. */
     fm_expression_desc empty = expression("blank", NULL, NULL, 0);
     assert_int_equal(fm_expressions_add(f.set, &empty, NULL), FM_OK);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     uint32_t count = fm_expressions_count(f.set);
-    const char *one[1] = {"AU12"}, *unknown[2] = {"AU12", "AU99"}, *twice[3] = {"AU1", "AU2",
-                                                                                "AU1"};
+    const char *one[1] = {"AU12"}, *unknown[2] = {"AU12", "AU99"},
+               *twice[3] = {"AU1", "AU2", "AU1"};
     const char *null_unit[1] = {NULL};
     const float ok1[1] = {0.5f}, ok2[2] = {0.5f, 0.5f}, ok3[3] = {0.5f, 0.5f, 0.5f};
     const float high[1] = {1.5f}, low[1] = {-0.1f}, nan1[1] = {NAN}, inf1[1] = {INFINITY};
@@ -833,16 +685,13 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
     /* The failed names did not get in. */
     uint32_t i;
     assert_int_equal(fm_expressions_find(f.set, "x1", &i), FM_ERR_NOT_FOUND);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void expressions_add_fails_cleanly_when_allocation_fails(void **state)
 {
     (void)state;
-    fm_default_rig_desc rd;
-    fm_default_rig_desc_default(&rd);
-    fm_rig *rig = NULL;
-    assert_int_equal(fm_rig_create_default(&rd, &rig, NULL), FM_OK);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     const char *units[1] = {"AU12"};
     const float values[1] = {0.5f};
     /* 0 expressions: the first add makes the list and the expression; 16: the list grows. */
@@ -887,46 +736,43 @@ static void expressions_add_fails_cleanly_when_allocation_fails(void **state)
     fm_rig_destroy(rig);
 }
 
+/* The default expressions of the rig ctx, made with `allocator` (an fm_test_make_fn). */
+static fm_result make_default_set(void *ctx, const fm_allocator *allocator, void **made,
+                                  fm_error *err)
+{
+    fm_expressions *set = *made;
+    fm_result r = fm_expressions_create_default(ctx, allocator, &set, err);
+    *made = set;
+    return r;
+}
+
+/* An empty set of expressions of the rig ctx, made with `allocator` (an fm_test_make_fn). */
+static fm_result make_empty_set(void *ctx, const fm_allocator *allocator, void **made,
+                                fm_error *err)
+{
+    fm_expressions *set = *made;
+    fm_result r = fm_expressions_create(ctx, allocator, &set, err);
+    *made = set;
+    return r;
+}
+
 static void expressions_create_default_fails_cleanly_when_allocation_fails(void **state)
 {
     (void)state;
-    fm_default_rig_desc rd;
-    fm_default_rig_desc_default(&rd);
-    fm_rig *rig = NULL;
-    assert_int_equal(fm_rig_create_default(&rd, &rig, NULL), FM_OK);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     fm_test_alloc ta;
-    fm_expressions *set = NULL;
-    long n;
-    for (n = 1;; n++) {
-        fm_test_alloc_init(&ta, n);
-        set = (fm_expressions *)(uintptr_t)0x1;
-        fm_error err;
-        fm_result r = fm_expressions_create_default(rig, &ta.hooks, &set, &err);
-        if (r == FM_OK)
-            break;
-        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-        assert_null(set);
-        assert_int_equal(ta.live_blocks, 0);
-        assert_true(ta.live_bytes == 0);
-        assert_true(n < 100);
-    }
+    fm_error err;
+    void *made;
+    long n = fm_test_fail_each_allocation(&ta, 100, make_default_set, rig, &made, &err);
+    fm_expressions *set = made;
     assert_true(n > (long)COUNT_OF(BUILTIN)); /* a block per expression at least */
     assert_int_equal(fm_expressions_count(set), COUNT_OF(BUILTIN));
     fm_expressions_destroy(set);
     assert_int_equal(ta.live_blocks, 0);
     assert_true(ta.live_bytes == 0);
-    /* fm_expressions_create alone, too. */
-    for (n = 1;; n++) {
-        fm_test_alloc_init(&ta, n);
-        set = (fm_expressions *)(uintptr_t)0x1;
-        fm_result r = fm_expressions_create(rig, &ta.hooks, &set, NULL);
-        if (r == FM_OK)
-            break;
-        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-        assert_null(set);
-        assert_int_equal(ta.live_blocks, 0);
-    }
-    fm_expressions_destroy(set);
+    /* fm_expressions_create alone, too (and with no fm_error to fill). */
+    fm_test_fail_each_allocation(&ta, 100, make_empty_set, rig, &made, NULL);
+    fm_expressions_destroy(made);
     assert_int_equal(ta.live_blocks, 0);
     set = (fm_expressions *)(uintptr_t)0x1;
     assert_int_equal(fm_expressions_create(NULL, NULL, &set, NULL), FM_ERR_INVALID_ARG);
@@ -941,8 +787,8 @@ static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **st
     (void)state;
     /* A face meeting an expression added after it was made needs room for its weight; when
      * that allocation fails the call is OUT_OF_MEMORY and the face is as it was. */
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_test_alloc ta;
     fm_test_alloc_init(&ta, 0);
     fm_face *face = NULL;
@@ -986,7 +832,7 @@ static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **st
     free(w);
     free(before);
     free(after);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 /* ---- rejected inputs change nothing ---------------------------------------------------------- */
@@ -995,7 +841,7 @@ typedef struct snapshot {
     float *act, *pos;
 } snapshot;
 
-static void take(const fixture *f, snapshot *s)
+static void take(const fm_test_fixture *f, snapshot *s)
 {
     s->act = malloc(sizeof(float) * f->muscles);
     s->pos = malloc(sizeof(float) * 3 * f->n);
@@ -1005,7 +851,7 @@ static void take(const fixture *f, snapshot *s)
     assert_int_equal(fm_face_evaluate(f->face, s->pos, 12), FM_OK);
 }
 
-static void assert_same(const fixture *f, const snapshot *s, const char *what)
+static void assert_same(const fm_test_fixture *f, const snapshot *s, const char *what)
 {
     snapshot now;
     take(f, &now);
@@ -1017,7 +863,7 @@ static void assert_same(const fixture *f, const snapshot *s, const char *what)
     free(now.pos);
 }
 
-static void check(const fixture *f, const snapshot *s, fm_result got, fm_result want,
+static void check(const fm_test_fixture *f, const snapshot *s, fm_result got, fm_result want,
                   const fm_error *err, const char *what)
 {
     if (got != want)
@@ -1035,8 +881,8 @@ static void check(const fixture *f, const snapshot *s, fm_result got, fm_result 
 static void rejected_inputs_leave_the_face_unchanged(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     /* A face that is not at rest, so that "unchanged" is not the same as "reset". */
     set_expression(&f, "smile", 0.6f);
     set_expression(&f, "surprise", 0.3f);
@@ -1118,7 +964,7 @@ static void rejected_inputs_leave_the_face_unchanged(void **state)
     free(v);
     free(s.act);
     free(s.pos);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 int main(void)

@@ -13,43 +13,7 @@
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
-typedef struct fixture {
-    fm_rig *rig;
-    fm_expressions *set;
-    const fm_mesh *mesh;
-    uint32_t n, muscles;
-    float *rest;
-} fixture;
-
-static void open_fixture_mode(fixture *f, int32_t mode)
-{
-    fm_default_rig_desc d;
-    fm_default_rig_desc_default(&d);
-    d.mode = mode;
-    fm_error err;
-    fm_result r = fm_rig_create_default(&d, &f->rig, &err);
-    if (r != FM_OK)
-        print_message("%s\n", err.message);
-    assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_expressions_create_default(f->rig, NULL, &f->set, &err), FM_OK);
-    f->mesh = fm_rig_mesh(f->rig);
-    f->n = fm_mesh_vertex_count(f->mesh);
-    f->muscles = fm_muscles_count(fm_rig_muscles(f->rig));
-    f->rest = malloc(sizeof(float) * 3 * f->n);
-    assert_non_null(f->rest);
-    assert_int_equal(fm_mesh_get_positions(f->mesh, f->rest, 12), FM_OK);
-}
-
-static void open_fixture(fixture *f) { open_fixture_mode(f, FM_COMBINE_ADDITIVE); }
-
-static void close_fixture(fixture *f)
-{
-    free(f->rest);
-    fm_expressions_destroy(f->set);
-    fm_rig_destroy(f->rig);
-}
-
-static fm_face *new_face(const fixture *f)
+static fm_face *new_face(const fm_test_fixture *f)
 {
     fm_face *face = NULL;
     fm_error err;
@@ -62,8 +26,8 @@ static fm_face *new_face(const fixture *f)
 /* Eight distinct poses, each with a rotation (jaw or lid) or several muscles in play. */
 static void pose_number(fm_face *face, int k)
 {
-    static const char *const expressions[8] = {"smile", "frown",  "horror", "surprise",
-                                               "kiss",  "sadness", "fear",  "smirk"};
+    static const char *const expressions[8] = {"smile", "frown",   "horror", "surprise",
+                                               "kiss",  "sadness", "fear",   "smirk"};
     assert_int_equal(fm_face_set_expression(face, expressions[k], 0.4f + 0.075f * (float)k, NULL),
                      FM_OK);
     if (k % 2)
@@ -86,8 +50,8 @@ static void faces_over_one_rig_hold_independent_state(void **state)
 {
     (void)state;
     enum { FACES = 8 };
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_face *faces[FACES];
     for (int k = 0; k < FACES; k++)
         faces[k] = new_face(&f);
@@ -122,14 +86,14 @@ static void faces_over_one_rig_hold_independent_state(void **state)
         free(got[k]);
         fm_face_destroy(faces[k]);
     }
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void reset_returns_the_face_to_rest(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_face *face = new_face(&f);
     float *act = malloc(sizeof(float) * f.muscles);
     assert_non_null(act);
@@ -151,7 +115,7 @@ static void reset_returns_the_face_to_rest(void **state)
     free(p);
     free(act);
     fm_face_destroy(face);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 /* ---- evaluation ----------------------------------------------------------------------------- */
@@ -161,14 +125,14 @@ static void reset_returns_the_face_to_rest(void **state)
 static void evaluating_disjoint_ranges_equals_evaluating_the_whole_face(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_face *face = new_face(&f);
     pose_number(face, 2); /* horror: jaw, lids, brows, lips */
     float *whole = evaluate(face, f.n);
     const uint32_t n = f.n;
-    const uint32_t cuts[][2] = {{0, 1},         {1, 300},     {300, 300}, {300, n / 2},
-                                {n / 2, n - 1}, {n - 1, n}};
+    const uint32_t cuts[][2] = {{0, 1},       {1, 300},       {300, 300},
+                                {300, n / 2}, {n / 2, n - 1}, {n - 1, n}};
     unsigned char *buf = malloc(sizeof(float) * 3 * n), *joined = malloc(sizeof(float) * 3 * n);
     assert_non_null(buf);
     assert_non_null(joined);
@@ -201,14 +165,14 @@ static void evaluating_disjoint_ranges_equals_evaluating_the_whole_face(void **s
     free(joined);
     free(whole);
     fm_face_destroy(face);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void evaluate_with_stride_32_writes_only_xyz_of_each_slot(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_face *face = new_face(&f);
     pose_number(face, 5);
     float *packed = evaluate(face, f.n);
@@ -249,7 +213,7 @@ static void evaluate_with_stride_32_writes_only_xyz_of_each_slot(void **state)
     free(wide);
     free(packed);
     fm_face_destroy(face);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 /* ---- threads -------------------------------------------------------------------------------- */
@@ -280,34 +244,48 @@ static void *run_job(void *arg)
     return NULL;
 }
 
+/* A job evaluating face into out: all of it, checked against expected, or [begin, end). */
+static job new_job(const fm_face *face, uint32_t begin, uint32_t end, float *out,
+                   const float *expected, uint32_t n)
+{
+    job j = {.face = face, .begin = begin, .end = end, .out = out, .expected = expected, .n = n};
+    j.result = FM_OK;
+    j.mismatches = 0;
+    return j;
+}
+
+/* Runs the THREADS jobs at once, one thread each; fails the test unless every thread starts
+ * and joins and every job's evaluations returned FM_OK. */
+static void run_jobs(job *jobs)
+{
+    pthread_t threads[THREADS];
+    for (int t = 0; t < THREADS; t++)
+        assert_int_equal(pthread_create(&threads[t], NULL, run_job, &jobs[t]), 0);
+    for (int t = 0; t < THREADS; t++) {
+        assert_int_equal(pthread_join(threads[t], NULL), 0);
+        assert_int_equal(jobs[t].result, FM_OK);
+    }
+}
+
 static void threads_evaluating_faces_over_one_rig_match_single_threaded(void **state)
 {
     (void)state;
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
-        fixture f;
-        open_fixture_mode(&f, mode);
+        fm_test_fixture f;
+        fm_test_fixture_open(&f, 0, mode, FM_TEST_EXPRESSIONS);
         fm_face *faces[THREADS];
         float *expected[THREADS];
         job jobs[THREADS];
-        pthread_t threads[THREADS];
         for (int t = 0; t < THREADS; t++) {
             faces[t] = new_face(&f);
             pose_number(faces[t], 2 * t + 1);
             expected[t] = evaluate(faces[t], f.n); /* single-threaded, before */
-            jobs[t].face = faces[t];
-            jobs[t].begin = jobs[t].end = 0;
-            jobs[t].out = malloc(sizeof(float) * 3 * f.n);
-            assert_non_null(jobs[t].out);
-            jobs[t].result = FM_OK;
-            jobs[t].mismatches = 0;
-            jobs[t].expected = expected[t];
-            jobs[t].n = f.n;
+            float *out = malloc(sizeof(float) * 3 * f.n);
+            assert_non_null(out);
+            jobs[t] = new_job(faces[t], 0, 0, out, expected[t], f.n);
         }
-        for (int t = 0; t < THREADS; t++)
-            assert_int_equal(pthread_create(&threads[t], NULL, run_job, &jobs[t]), 0);
+        run_jobs(jobs);
         for (int t = 0; t < THREADS; t++) {
-            assert_int_equal(pthread_join(threads[t], NULL), 0);
-            assert_int_equal(jobs[t].result, FM_OK);
             assert_int_equal(jobs[t].mismatches, 0);
             assert_memory_equal(jobs[t].out, expected[t], sizeof(float) * 3 * f.n);
         }
@@ -316,15 +294,15 @@ static void threads_evaluating_faces_over_one_rig_match_single_threaded(void **s
             free(expected[t]);
             fm_face_destroy(faces[t]);
         }
-        close_fixture(&f);
+        fm_test_fixture_close(&f);
     }
 }
 
 static void threads_evaluating_ranges_of_one_face_match_single_threaded(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_face *face = new_face(&f);
     pose_number(face, 6);
     float *whole = evaluate(face, f.n);
@@ -332,29 +310,17 @@ static void threads_evaluating_ranges_of_one_face_match_single_threaded(void **s
     assert_non_null(shared);
     memset(shared, GUARD, sizeof(float) * 3 * f.n);
     job jobs[THREADS];
-    pthread_t threads[THREADS];
     for (int t = 0; t < THREADS; t++) {
-        jobs[t].face = face;
-        jobs[t].begin = f.n * (uint32_t)t / THREADS;
-        jobs[t].end = f.n * (uint32_t)(t + 1) / THREADS;
-        jobs[t].out = shared; /* one buffer, disjoint slots */
-        jobs[t].result = FM_OK;
-        jobs[t].mismatches = 0;
-        jobs[t].expected = whole;
-        jobs[t].n = f.n;
+        uint32_t begin = f.n * (uint32_t)t / THREADS, end = f.n * (uint32_t)(t + 1) / THREADS;
+        jobs[t] = new_job(face, begin, end, shared, whole, f.n); /* one buffer, disjoint slots */
         assert_true(jobs[t].end > jobs[t].begin);
     }
-    for (int t = 0; t < THREADS; t++)
-        assert_int_equal(pthread_create(&threads[t], NULL, run_job, &jobs[t]), 0);
-    for (int t = 0; t < THREADS; t++) {
-        assert_int_equal(pthread_join(threads[t], NULL), 0);
-        assert_int_equal(jobs[t].result, FM_OK);
-    }
+    run_jobs(jobs);
     assert_memory_equal(shared, whole, sizeof(float) * 3 * f.n);
     free(shared);
     free(whole);
     fm_face_destroy(face);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 /* ---- the sequential default rig ------------------------------------------------------------- */
@@ -362,8 +328,8 @@ static void threads_evaluating_ranges_of_one_face_match_single_threaded(void **s
 static void sequential_default_rig_builds_and_rests_at_intensity_0(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture_mode(&f, FM_COMBINE_SEQUENTIAL);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_SEQUENTIAL, FM_TEST_EXPRESSIONS);
     assert_int_equal(fm_muscles_mode(fm_rig_muscles(f.rig)), FM_COMBINE_SEQUENTIAL);
     fm_face *face = new_face(&f);
     float *p = evaluate(face, f.n);
@@ -385,12 +351,11 @@ static void sequential_default_rig_builds_and_rests_at_intensity_0(void **state)
     /* And it animates: surprise opens the jaw there too. */
     assert_int_equal(fm_face_set_expression(face, "surprise", 1.0f, NULL), FM_OK);
     p = evaluate(face, f.n);
-    uint32_t chin;
-    assert_int_equal(fm_mesh_find_landmark(f.mesh, "chin", &chin), FM_OK);
+    uint32_t chin = fm_test_landmark(f.mesh, "chin");
     assert_true(p[3 * chin + 1] < f.rest[3 * chin + 1] - 5e-3f);
     free(p);
     fm_face_destroy(face);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void sequential_and_additive_agree_for_an_action_unit_of_one_muscle(void **state)
@@ -398,9 +363,9 @@ static void sequential_and_additive_agree_for_an_action_unit_of_one_muscle(void 
     (void)state;
     /* One muscle applied to the rest pose is the same in either mode; what may differ is
      * float rounding (positions < 0.125 m, ulp 7.5e-9 m): 1e-7 m is ~13 ulps. */
-    fixture add, seq;
-    open_fixture_mode(&add, FM_COMBINE_ADDITIVE);
-    open_fixture_mode(&seq, FM_COMBINE_SEQUENTIAL);
+    fm_test_fixture add, seq;
+    fm_test_fixture_open(&add, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    fm_test_fixture_open(&seq, 0, FM_COMBINE_SEQUENTIAL, FM_TEST_EXPRESSIONS);
     fm_face *fa = new_face(&add), *fs = new_face(&seq);
     const char *units[] = {"AU12L", "AU1R", "AU15", "AU17", "AU18", "AU26", "AU45L"};
     for (size_t k = 0; k < COUNT_OF(units); k++) {
@@ -423,36 +388,40 @@ static void sequential_and_additive_agree_for_an_action_unit_of_one_muscle(void 
     }
     fm_face_destroy(fa);
     fm_face_destroy(fs);
-    close_fixture(&add);
-    close_fixture(&seq);
+    fm_test_fixture_close(&add);
+    fm_test_fixture_close(&seq);
 }
 
 /* ---- creation ------------------------------------------------------------------------------- */
 
+/* What a face is made over: a rig and its expressions or NULL. */
+typedef struct face_over {
+    const fm_rig *rig;
+    const fm_expressions *set;
+} face_over;
+
+/* A face over the face_over ctx, made with `allocator` (an fm_test_make_fn). */
+static fm_result make_face(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
+{
+    const face_over *over = ctx;
+    fm_face *face = *made;
+    fm_result r = fm_face_create(over->rig, over->set, allocator, &face, err);
+    *made = face;
+    return r;
+}
+
 static void face_create_fails_cleanly_when_allocation_fails(void **state)
 {
     (void)state;
-    fixture f;
-    open_fixture(&f);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     for (int with_set = 0; with_set < 2; with_set++) {
+        face_over over = {f.rig, with_set ? f.set : NULL};
         fm_test_alloc ta;
-        fm_face *face = NULL;
-        long n;
-        for (n = 1;; n++) {
-            fm_test_alloc_init(&ta, n);
-            face = (fm_face *)(uintptr_t)0x1;
-            fm_error err;
-            fm_result r =
-                fm_face_create(f.rig, with_set ? f.set : NULL, &ta.hooks, &face, &err);
-            if (r == FM_OK)
-                break;
-            assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-            assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
-            assert_null(face);
-            assert_int_equal(ta.live_blocks, 0);
-            assert_true(ta.live_bytes == 0);
-            assert_true(n < 20);
-        }
+        fm_error err;
+        void *made;
+        long n = fm_test_fail_each_allocation(&ta, 20, make_face, &over, &made, &err);
+        fm_face *face = made;
         assert_true(n > 1);
         /* The face works, never allocates to evaluate, and frees everything it took. */
         if (with_set)
@@ -465,15 +434,15 @@ static void face_create_fails_cleanly_when_allocation_fails(void **state)
         assert_int_equal(ta.live_blocks, 0);
         assert_true(ta.live_bytes == 0);
     }
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 static void face_create_rejects_null_and_expressions_of_another_rig(void **state)
 {
     (void)state;
-    fixture a, b;
-    open_fixture(&a);
-    open_fixture(&b);
+    fm_test_fixture a, b;
+    fm_test_fixture_open(&a, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    fm_test_fixture_open(&b, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_face *face = (fm_face *)(uintptr_t)0x1;
     fm_error err;
     assert_int_equal(fm_face_create(a.rig, b.set, NULL, &face, &err), FM_ERR_INVALID_ARG);
@@ -483,8 +452,8 @@ static void face_create_rejects_null_and_expressions_of_another_rig(void **state
     assert_int_equal(fm_face_create(NULL, NULL, NULL, &face, &err), FM_ERR_INVALID_ARG);
     assert_null(face);
     assert_int_equal(fm_face_create(a.rig, NULL, NULL, NULL, &err), FM_ERR_INVALID_ARG);
-    close_fixture(&a);
-    close_fixture(&b);
+    fm_test_fixture_close(&a);
+    fm_test_fixture_close(&b);
 }
 
 /* ---- a face over a caller's rig ------------------------------------------------------------- */
@@ -508,19 +477,8 @@ static void face_over_a_custom_rig_resolves_action_units_by_channel_weight(void 
     fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
     const char *channels[2] = {"pull", "lift"};
     const float weights[2] = {2.0f, 0.4f};
-    fm_action_unit_desc au;
-    fm_action_unit_desc_default(&au);
-    au.name = "both";
-    au.muscles = channels;
-    au.weights = weights;
-    au.channel_count = 2;
-    fm_rig_desc rd;
-    fm_rig_desc_default(&rd);
-    rd.muscles = layer;
-    rd.action_units = &au;
-    rd.action_unit_count = 1;
-    fm_rig *rig = NULL;
-    assert_int_equal(fm_rig_create(&rd, &rig, NULL), FM_OK);
+    fm_action_unit_desc au = fm_test_action_unit("both", channels, weights, 2);
+    fm_rig *rig = fm_test_rig(layer, &au, 1);
     fm_face *face = NULL;
     assert_int_equal(fm_face_create(rig, NULL, NULL, &face, NULL), FM_OK);
     float act[2];

@@ -20,14 +20,29 @@
 #define MIRROR_REL 1e-5
 
 static const char *const MUSCLES[] = {
-    "zygomatic_major_l",          "zygomatic_major_r",          "risorius_l",
-    "risorius_r",                 "depressor_anguli_oris_l",    "depressor_anguli_oris_r",
-    "levator_labii_superioris_l", "levator_labii_superioris_r", "frontalis_inner_l",
-    "frontalis_inner_r",          "frontalis_outer_l",          "frontalis_outer_r",
-    "corrugator_l",               "corrugator_r",               "orbicularis_oculi_l",
-    "orbicularis_oculi_r",        "orbicularis_oris",           "mentalis",
-    "buccinator_l",               "buccinator_r",               "jaw",
-    "eyelid_upper_l",             "eyelid_upper_r",
+    "zygomatic_major_l",
+    "zygomatic_major_r",
+    "risorius_l",
+    "risorius_r",
+    "depressor_anguli_oris_l",
+    "depressor_anguli_oris_r",
+    "levator_labii_superioris_l",
+    "levator_labii_superioris_r",
+    "frontalis_inner_l",
+    "frontalis_inner_r",
+    "frontalis_outer_l",
+    "frontalis_outer_r",
+    "corrugator_l",
+    "corrugator_r",
+    "orbicularis_oculi_l",
+    "orbicularis_oculi_r",
+    "orbicularis_oris",
+    "mentalis",
+    "buccinator_l",
+    "buccinator_r",
+    "jaw",
+    "eyelid_upper_l",
+    "eyelid_upper_r",
 };
 
 static const uint32_t FACS[] = {1,  2,  4,  5,  6,  7,  9,  10, 12, 14, 15, 16,
@@ -95,22 +110,6 @@ static const documented_unit DOCUMENTED[] = {
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
-static fm_rig *default_rig(uint32_t detail, int32_t mode)
-{
-    fm_default_rig_desc d;
-    fm_default_rig_desc_default(&d);
-    d.detail = detail;
-    d.mode = mode;
-    fm_rig *rig = NULL;
-    fm_error err;
-    fm_result r = fm_rig_create_default(&d, &rig, &err);
-    if (r != FM_OK)
-        print_message("fm_rig_create_default: %s\n", err.message);
-    assert_int_equal(r, FM_OK);
-    assert_non_null(rig);
-    return rig;
-}
-
 static uint32_t find_unit(const fm_rig *rig, const char *name)
 {
     uint32_t i = UINT32_MAX;
@@ -127,95 +126,8 @@ static int ends_with(const char *s, const char *suffix)
     return n >= k && strcmp(s + n - k, suffix) == 0;
 }
 
-/* Per vertex: bit 0 in lips_upper, bit 1 in lips_lower, to tell the coincident lip copies. */
-static unsigned char *lip_classes(const fm_mesh *mesh)
-{
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    unsigned char *c = calloc(n, 1);
-    assert_non_null(c);
-    const char *names[2] = {"lips_upper", "lips_lower"};
-    for (int b = 0; b < 2; b++) {
-        uint32_t g;
-        assert_int_equal(fm_mesh_find_group(mesh, names[b], &g), FM_OK);
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-            c[fm_mesh_group_vertices(mesh, g)[k]] |= (unsigned char)(1 << b);
-    }
-    return c;
-}
-
-/* Each vertex's mirror image at rest: exactly (-x, y, z), same lip class; exactly one. */
-static uint32_t *mirror_map(const fm_mesh *mesh, const float *rest)
-{
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    unsigned char *cls = lip_classes(mesh);
-    uint32_t *map = malloc(sizeof(uint32_t) * n);
-    assert_non_null(map);
-    for (uint32_t i = 0; i < n; i++) {
-        uint32_t found = 0;
-        for (uint32_t j = 0; j < n; j++)
-            if (rest[3 * j] == -rest[3 * i] && rest[3 * j + 1] == rest[3 * i + 1] &&
-                rest[3 * j + 2] == rest[3 * i + 2] && cls[j] == cls[i]) {
-                map[i] = j;
-                found++;
-            }
-        assert_int_equal(found, 1);
-    }
-    free(cls);
-    return map;
-}
-
-/* The largest distance between posed vertex i mirrored and posed vertex map[i] (of b). */
-static double mirror_error(const float *a, const float *b, const uint32_t *map, uint32_t n)
-{
-    double worst = 0.0;
-    for (uint32_t i = 0; i < n; i++) {
-        const float *p = a + 3 * i, *q = b + 3 * map[i];
-        double dx = (double)q[0] + p[0], dy = (double)q[1] - p[1], dz = (double)q[2] - p[2];
-        double e = sqrt(dx * dx + dy * dy + dz * dz);
-        worst = e > worst ? e : worst;
-    }
-    return worst;
-}
-
-/* A default rig at one detail, a face over it, its rest pose and mirror map. */
-typedef struct fixture {
-    fm_rig *rig;
-    fm_face *face;
-    const fm_mesh *mesh;
-    uint32_t n;
-    float *rest, *pos;
-    uint32_t *mirror;
-    double height;
-} fixture;
-
-static void open_fixture(fixture *f, uint32_t detail)
-{
-    f->rig = default_rig(detail, FM_COMBINE_ADDITIVE);
-    f->mesh = fm_rig_mesh(f->rig);
-    f->n = fm_mesh_vertex_count(f->mesh);
-    assert_int_equal(fm_face_create(f->rig, NULL, NULL, &f->face, NULL), FM_OK);
-    f->rest = malloc(sizeof(float) * 3 * f->n);
-    f->pos = malloc(sizeof(float) * 3 * f->n);
-    assert_non_null(f->rest);
-    assert_non_null(f->pos);
-    assert_int_equal(fm_mesh_get_positions(f->mesh, f->rest, 12), FM_OK);
-    f->mirror = mirror_map(f->mesh, f->rest);
-    float lo[3], hi[3];
-    assert_int_equal(fm_mesh_get_bounds(f->mesh, lo, hi), FM_OK);
-    f->height = (double)hi[1] - lo[1];
-}
-
-static void close_fixture(fixture *f)
-{
-    free(f->rest);
-    free(f->pos);
-    free(f->mirror);
-    fm_face_destroy(f->face);
-    fm_rig_destroy(f->rig);
-}
-
 /* Poses one action unit at `value` from rest into f->pos. */
-static void pose(fixture *f, const char *unit, float value)
+static void pose(fm_test_fixture *f, const char *unit, float value)
 {
     fm_face_reset(f->face);
     fm_error err;
@@ -226,19 +138,9 @@ static void pose(fixture *f, const char *unit, float value)
     assert_int_equal(fm_face_evaluate(f->face, f->pos, 12), FM_OK);
 }
 
-static double moved(const fixture *f, uint32_t v)
+static float landmark_y(const fm_test_fixture *f, const char *name)
 {
-    double dx = (double)f->pos[3 * v] - f->rest[3 * v];
-    double dy = (double)f->pos[3 * v + 1] - f->rest[3 * v + 1];
-    double dz = (double)f->pos[3 * v + 2] - f->rest[3 * v + 2];
-    return sqrt(dx * dx + dy * dy + dz * dz);
-}
-
-static float landmark_y(const fixture *f, const char *name)
-{
-    uint32_t v;
-    assert_int_equal(fm_mesh_find_landmark(f->mesh, name, &v), FM_OK);
-    return f->rest[3 * v + 1];
+    return f->rest[3 * fm_test_landmark(f->mesh, name) + 1];
 }
 
 /* ---- the default rig's contents ------------------------------------------------------------ */
@@ -246,7 +148,7 @@ static float landmark_y(const fixture *f, const char *name)
 static void default_rig_has_the_named_muscles(void **state)
 {
     (void)state;
-    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     const fm_muscles *layer = fm_rig_muscles(rig);
     assert_non_null(layer);
     assert_true(fm_muscles_count(layer) >= 24);
@@ -267,7 +169,7 @@ static void paired_muscles_are_one_sided_about_x_0(void **state)
     (void)state;
     /* Manual 9.2: paired muscles are one-sided (FM_SIDE_LEFT / _RIGHT about x = 0); the lid
      * rotations keep to their side through their vertex group instead. */
-    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     const fm_muscles *layer = fm_rig_muscles(rig);
     uint32_t sided = 0;
     for (uint32_t m = 0; m < fm_muscles_count(layer); m++) {
@@ -297,19 +199,13 @@ static void default_rig_mesh_is_the_builtin_face_of_its_detail(void **state)
 {
     (void)state;
     for (uint32_t detail = 0; detail <= 3; detail++) {
-        fm_rig *rig = default_rig(detail, FM_COMBINE_ADDITIVE);
-        fm_builtin_face_desc fd;
-        fm_builtin_face_desc_default(&fd);
-        fd.detail = detail;
-        fm_mesh *face = NULL;
-        assert_int_equal(fm_builtin_face_create(&fd, &face, NULL), FM_OK);
+        fm_rig *rig = fm_test_default_rig(detail, FM_COMBINE_ADDITIVE);
+        fm_mesh *face = fm_test_builtin_face(detail);
         const fm_mesh *mesh = fm_rig_mesh(rig);
         uint32_t n = fm_mesh_vertex_count(face);
         assert_int_equal(fm_mesh_vertex_count(mesh), n);
         assert_int_equal(fm_mesh_index_count(mesh), fm_mesh_index_count(face));
-        float *a = malloc(sizeof(float) * 3 * n), *b = malloc(sizeof(float) * 3 * n);
-        assert_int_equal(fm_mesh_get_positions(mesh, a, 12), FM_OK);
-        assert_int_equal(fm_mesh_get_positions(face, b, 12), FM_OK);
+        float *a = fm_test_positions(mesh), *b = fm_test_positions(face);
         assert_memory_equal(a, b, sizeof(float) * 3 * n);
         assert_memory_equal(fm_mesh_indices(mesh), fm_mesh_indices(face),
                             sizeof(uint32_t) * fm_mesh_index_count(face));
@@ -323,7 +219,7 @@ static void default_rig_mesh_is_the_builtin_face_of_its_detail(void **state)
 static void default_rig_has_every_facs_action_unit_by_name_and_number(void **state)
 {
     (void)state;
-    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     for (size_t k = 0; k < COUNT_OF(FACS); k++) {
         char name[16];
         snprintf(name, sizeof name, "AU%u", (unsigned)FACS[k]);
@@ -346,7 +242,7 @@ static void default_rig_has_every_facs_action_unit_by_name_and_number(void **sta
 static void sided_action_units_are_found_by_name_and_by_number_and_side(void **state)
 {
     (void)state;
-    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     for (size_t k = 0; k < COUNT_OF(SIDED); k++)
         for (int32_t side = FM_SIDE_LEFT; side <= FM_SIDE_RIGHT; side++) {
             char name[16];
@@ -375,7 +271,7 @@ static void every_action_unit_is_found_at_its_own_index(void **state)
 {
     (void)state;
     /* Names are unique and say number and side: AU<n>, AU<n>L, AU<n>R. */
-    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     uint32_t count = fm_rig_action_unit_count(rig);
     assert_int_equal(count, COUNT_OF(FACS) + 2 * COUNT_OF(SIDED));
     for (uint32_t i = 0; i < count; i++) {
@@ -387,7 +283,9 @@ static void every_action_unit_is_found_at_its_own_index(void **state)
         assert_int_equal(j, i);
         char expected[16];
         snprintf(expected, sizeof expected, "AU%u%s", (unsigned)d.number,
-                 d.side == FM_SIDE_LEFT ? "L" : d.side == FM_SIDE_RIGHT ? "R" : "");
+                 d.side == FM_SIDE_LEFT    ? "L"
+                 : d.side == FM_SIDE_RIGHT ? "R"
+                                           : "");
         assert_string_equal(d.name, expected);
     }
     fm_action_unit_desc d;
@@ -401,7 +299,7 @@ static void every_action_unit_is_found_at_its_own_index(void **state)
 static void unknown_action_units_are_not_found(void **state)
 {
     (void)state;
-    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     uint32_t i = 12345;
     const char *names[] = {"AU99", "AU", "", "au12", "AU12 ", "AU12X", "AU120", "AU17L", "12"};
     for (size_t k = 0; k < COUNT_OF(names); k++) {
@@ -425,8 +323,7 @@ static void unknown_action_units_are_not_found(void **state)
     assert_int_equal(fm_rig_find_action_unit_number(rig, 12, FM_SIDE_RIGHT + 1, &i),
                      FM_ERR_INVALID_ARG);
     assert_int_equal(fm_rig_find_action_unit_number(rig, 12, -1, &i), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_rig_find_action_unit_number(NULL, 1, FM_SIDE_BOTH, &i),
-                     FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_find_action_unit_number(NULL, 1, FM_SIDE_BOTH, &i), FM_ERR_INVALID_ARG);
     fm_rig_destroy(rig);
 }
 
@@ -444,7 +341,7 @@ static void action_units_drive_the_documented_muscles(void **state)
     (void)state;
     /* The manual's table (9.3), for the bilateral forms; a sided form drives the bilateral
      * form's muscles of its side only, with the same weights. */
-    fm_rig *rig = default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     const fm_muscles *layer = fm_rig_muscles(rig);
     for (size_t k = 0; k < COUNT_OF(DOCUMENTED); k++) {
         const documented_unit *u = &DOCUMENTED[k];
@@ -490,120 +387,127 @@ static void action_units_drive_the_documented_muscles(void **state)
 
 /* ---- every action unit posed on the face --------------------------------------------------- */
 
+static void every_action_unit_moves_the_face_by_over_half_a_millimetre_at(fm_test_fixture *f)
+{
+    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+        pose(f, d.name, 1.0f);
+        double most = 0.0;
+        for (uint32_t v = 0; v < f->n; v++)
+            most = fmax(most, fm_test_moved(f, v));
+        if (!(most > MOVES))
+            print_message("detail %u: %s moves the face by %.3g m at most\n", (unsigned)f->detail,
+                          d.name, most);
+        assert_true(most > MOVES);
+    }
+}
+
 static void every_action_unit_moves_the_face_by_over_half_a_millimetre(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture(&f, detail);
-        for (uint32_t a = 0; a < fm_rig_action_unit_count(f.rig); a++) {
-            fm_action_unit_desc d;
-            assert_int_equal(fm_rig_get_action_unit(f.rig, a, &d), FM_OK);
-            pose(&f, d.name, 1.0f);
-            double most = 0.0;
-            for (uint32_t v = 0; v < f.n; v++)
-                most = fmax(most, moved(&f, v));
-            if (!(most > MOVES))
-                print_message("detail %u: %s moves the face by %.3g m at most\n",
-                              (unsigned)detail, d.name, most);
-            assert_true(most > MOVES);
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              every_action_unit_moves_the_face_by_over_half_a_millimetre_at);
+}
+
+static void sided_action_units_move_no_vertex_of_the_other_half_at(fm_test_fixture *f)
+{
+    /* AU12L moves no vertex of the right half (rest x < 0), AU12R none of the left. */
+    uint32_t checked = 0;
+    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+        if (d.side == FM_SIDE_BOTH)
+            continue;
+        checked++;
+        pose(f, d.name, 1.0f);
+        double wrong = 0.0, own = 0.0;
+        for (uint32_t v = 0; v < f->n; v++) {
+            float x = f->rest[3 * v];
+            int other = d.side == FM_SIDE_LEFT ? x < 0.0f : x > 0.0f;
+            if (other)
+                wrong = fmax(wrong, fm_test_moved(f, v));
+            else
+                own = fmax(own, fm_test_moved(f, v));
         }
-        close_fixture(&f);
+        if (wrong > STAYS)
+            print_message("detail %u: %s moves the other half by %.3g m\n", (unsigned)f->detail,
+                          d.name, wrong);
+        assert_true(wrong <= STAYS);
+        assert_true(own > MOVES);
     }
+    assert_int_equal(checked, 2 * COUNT_OF(SIDED));
 }
 
 static void sided_action_units_move_no_vertex_of_the_other_half(void **state)
 {
     (void)state;
-    /* AU12L moves no vertex of the right half (rest x < 0), AU12R none of the left. */
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture(&f, detail);
-        uint32_t checked = 0;
-        for (uint32_t a = 0; a < fm_rig_action_unit_count(f.rig); a++) {
-            fm_action_unit_desc d;
-            assert_int_equal(fm_rig_get_action_unit(f.rig, a, &d), FM_OK);
-            if (d.side == FM_SIDE_BOTH)
-                continue;
-            checked++;
-            pose(&f, d.name, 1.0f);
-            double wrong = 0.0, own = 0.0;
-            for (uint32_t v = 0; v < f.n; v++) {
-                float x = f.rest[3 * v];
-                int other = d.side == FM_SIDE_LEFT ? x < 0.0f : x > 0.0f;
-                if (other)
-                    wrong = fmax(wrong, moved(&f, v));
-                else
-                    own = fmax(own, moved(&f, v));
-            }
-            if (wrong > STAYS)
-                print_message("detail %u: %s moves the other half by %.3g m\n", (unsigned)detail,
-                              d.name, wrong);
-            assert_true(wrong <= STAYS);
-            assert_true(own > MOVES);
-        }
-        assert_int_equal(checked, 2 * COUNT_OF(SIDED));
-        close_fixture(&f);
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              sided_action_units_move_no_vertex_of_the_other_half_at);
+}
+
+static void left_and_right_forms_are_mirror_images_at(fm_test_fixture *f)
+{
+    float *left = malloc(sizeof(float) * 3 * f->n);
+    assert_non_null(left);
+    for (size_t k = 0; k < COUNT_OF(SIDED); k++) {
+        char l[16], r[16];
+        snprintf(l, sizeof l, "AU%uL", (unsigned)SIDED[k]);
+        snprintf(r, sizeof r, "AU%uR", (unsigned)SIDED[k]);
+        pose(f, l, 0.8f);
+        memcpy(left, f->pos, sizeof(float) * 3 * f->n);
+        pose(f, r, 0.8f);
+        double e = fm_test_mirror_error(left, f->pos, f->mirror, f->n);
+        if (!(e < MIRROR_REL * f->height))
+            print_message("detail %u: %s and %s differ from mirror images by %.3g m\n",
+                          (unsigned)f->detail, l, r, e);
+        assert_true(e < MIRROR_REL * f->height);
     }
+    free(left);
 }
 
 static void left_and_right_forms_are_mirror_images(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture(&f, detail);
-        float *left = malloc(sizeof(float) * 3 * f.n);
-        assert_non_null(left);
-        for (size_t k = 0; k < COUNT_OF(SIDED); k++) {
-            char l[16], r[16];
-            snprintf(l, sizeof l, "AU%uL", (unsigned)SIDED[k]);
-            snprintf(r, sizeof r, "AU%uR", (unsigned)SIDED[k]);
-            pose(&f, l, 0.8f);
-            memcpy(left, f.pos, sizeof(float) * 3 * f.n);
-            pose(&f, r, 0.8f);
-            double e = mirror_error(left, f.pos, f.mirror, f.n);
-            if (!(e < MIRROR_REL * f.height))
-                print_message("detail %u: %s and %s differ from mirror images by %.3g m\n",
-                              (unsigned)detail, l, r, e);
-            assert_true(e < MIRROR_REL * f.height);
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              left_and_right_forms_are_mirror_images_at);
+}
+
+static void bilateral_action_units_keep_the_face_symmetric_at(fm_test_fixture *f)
+{
+    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+        if (d.side != FM_SIDE_BOTH)
+            continue;
+        const float values[2] = {0.5f, 1.0f};
+        for (int k = 0; k < 2; k++) {
+            pose(f, d.name, values[k]);
+            double e = fm_test_mirror_error(f->pos, f->pos, f->mirror, f->n);
+            if (!(e < MIRROR_REL * f->height))
+                print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)f->detail,
+                              d.name, (double)values[k], e);
+            assert_true(e < MIRROR_REL * f->height);
         }
-        free(left);
-        close_fixture(&f);
     }
 }
 
 static void bilateral_action_units_keep_the_face_symmetric(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture(&f, detail);
-        for (uint32_t a = 0; a < fm_rig_action_unit_count(f.rig); a++) {
-            fm_action_unit_desc d;
-            assert_int_equal(fm_rig_get_action_unit(f.rig, a, &d), FM_OK);
-            if (d.side != FM_SIDE_BOTH)
-                continue;
-            const float values[2] = {0.5f, 1.0f};
-            for (int k = 0; k < 2; k++) {
-                pose(&f, d.name, values[k]);
-                double e = mirror_error(f.pos, f.pos, f.mirror, f.n);
-                if (!(e < MIRROR_REL * f.height))
-                    print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)detail,
-                                  d.name, (double)values[k], e);
-                assert_true(e < MIRROR_REL * f.height);
-            }
-        }
-        close_fixture(&f);
-    }
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              bilateral_action_units_keep_the_face_symmetric_at);
 }
 
-/* Poses every form (bilateral, L, R) of the numbered units and returns the largest
- * displacement of a vertex whose rest y is above `above` (or below `below`). */
-static double region_leak(fixture *f, const uint32_t *numbers, size_t count, int want_above,
-                          float limit, const char **worst_unit)
+/* Poses every form (bilateral, L, R) of the numbered units at 1 and fails the test, naming the
+ * worst unit, if one moves a vertex whose rest y is above `limit` (want_above) or below it
+ * (otherwise) by more than STAYS. `where` says which region that is, for the message. */
+static void assert_units_leave_region_still(fm_test_fixture *f, const uint32_t *numbers,
+                                            size_t count, int want_above, float limit,
+                                            const char *where)
 {
     double worst = 0.0;
+    const char *worst_unit = "";
     for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
         fm_action_unit_desc d;
         assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
@@ -616,68 +520,61 @@ static double region_leak(fixture *f, const uint32_t *numbers, size_t count, int
         for (uint32_t v = 0; v < f->n; v++) {
             float y = f->rest[3 * v + 1];
             if (want_above ? y > limit : y < limit) {
-                double m = moved(f, v);
+                double m = fm_test_moved(f, v);
                 if (m > worst) {
                     worst = m;
-                    *worst_unit = d.name;
+                    worst_unit = d.name;
                 }
             }
         }
     }
-    return worst;
+    if (worst > STAYS)
+        print_message("detail %u: %s moves a vertex %s by %.3g m\n", (unsigned)f->detail,
+                      worst_unit, where, worst);
+    assert_true(worst <= STAYS);
+}
+
+static void brow_action_units_move_nothing_below_the_nose_tip_at(fm_test_fixture *f)
+{
+    static const uint32_t brow[] = {1, 2, 4};
+    assert_units_leave_region_still(f, brow, COUNT_OF(brow), 0, landmark_y(f, "nose_tip"),
+                                    "below the nose tip");
 }
 
 static void brow_action_units_move_nothing_below_the_nose_tip(void **state)
 {
     (void)state;
-    static const uint32_t brow[] = {1, 2, 4};
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture(&f, detail);
-        const char *unit = "";
-        double leak = region_leak(&f, brow, COUNT_OF(brow), 0, landmark_y(&f, "nose_tip"), &unit);
-        if (leak > STAYS)
-            print_message("detail %u: %s moves a vertex below the nose tip by %.3g m\n",
-                          (unsigned)detail, unit, leak);
-        assert_true(leak <= STAYS);
-        close_fixture(&f);
-    }
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              brow_action_units_move_nothing_below_the_nose_tip_at);
+}
+
+static void eye_action_units_move_nothing_below_the_nose_tip_at(fm_test_fixture *f)
+{
+    /* The lids and the lid tightener (AU6, the cheek raiser, rightly reaches the mouth). */
+    static const uint32_t eye[] = {5, 7, 43, 45, 46};
+    assert_units_leave_region_still(f, eye, COUNT_OF(eye), 0, landmark_y(f, "nose_tip"),
+                                    "below the nose tip");
 }
 
 static void eye_action_units_move_nothing_below_the_nose_tip(void **state)
 {
     (void)state;
-    /* The lids and the lid tightener (AU6, the cheek raiser, rightly reaches the mouth). */
-    static const uint32_t eye[] = {5, 7, 43, 45, 46};
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture(&f, detail);
-        const char *unit = "";
-        double leak = region_leak(&f, eye, COUNT_OF(eye), 0, landmark_y(&f, "nose_tip"), &unit);
-        if (leak > STAYS)
-            print_message("detail %u: %s moves a vertex below the nose tip by %.3g m\n",
-                          (unsigned)detail, unit, leak);
-        assert_true(leak <= STAYS);
-        close_fixture(&f);
-    }
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              eye_action_units_move_nothing_below_the_nose_tip_at);
+}
+
+static void mouth_action_units_move_nothing_above_the_eye_line_at(fm_test_fixture *f)
+{
+    /* The issue's list (12, 15-18, 20, 22-27) and the other lip units, 10 and 14. */
+    static const uint32_t mouth[] = {10, 12, 14, 15, 16, 17, 18, 20, 22, 23, 24, 25, 26, 27};
+    assert_units_leave_region_still(f, mouth, COUNT_OF(mouth), 1, 0.0f, "above the eye line");
 }
 
 static void mouth_action_units_move_nothing_above_the_eye_line(void **state)
 {
     (void)state;
-    /* The issue's list (12, 15-18, 20, 22-27) and the other lip units, 10 and 14. */
-    static const uint32_t mouth[] = {10, 12, 14, 15, 16, 17, 18, 20, 22, 23, 24, 25, 26, 27};
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        fixture f;
-        open_fixture(&f, detail);
-        const char *unit = "";
-        double leak = region_leak(&f, mouth, COUNT_OF(mouth), 1, 0.0f, &unit);
-        if (leak > STAYS)
-            print_message("detail %u: %s moves a vertex above the eye line by %.3g m\n",
-                          (unsigned)detail, unit, leak);
-        assert_true(leak <= STAYS);
-        close_fixture(&f);
-    }
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              mouth_action_units_move_nothing_above_the_eye_line_at);
 }
 
 static void jaw_drop_opens_the_mouth_without_moving_the_upper_lip(void **state)
@@ -685,20 +582,19 @@ static void jaw_drop_opens_the_mouth_without_moving_the_upper_lip(void **state)
     (void)state;
     /* AU26 turns the jaw group: the lower lip's middle follows fully, the upper lip's middle
      * (jaw weight 0) stays. AU27 is the same rotation at twice the angle, so it opens more. */
-    fixture f;
-    open_fixture(&f, 0);
-    uint32_t up, low;
-    assert_int_equal(fm_mesh_find_landmark(f.mesh, "lip_upper_mid", &up), FM_OK);
-    assert_int_equal(fm_mesh_find_landmark(f.mesh, "lip_lower_mid", &low), FM_OK);
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS);
+    uint32_t up = fm_test_landmark(f.mesh, "lip_upper_mid");
+    uint32_t low = fm_test_landmark(f.mesh, "lip_lower_mid");
     pose(&f, "AU26", 1.0f);
     double drop26 = (double)f.rest[3 * low + 1] - f.pos[3 * low + 1];
-    assert_true(moved(&f, up) <= STAYS);
+    assert_true(fm_test_moved(&f, up) <= STAYS);
     assert_true(drop26 > 5e-3); /* a jaw drop opens the lips by several millimetres */
     pose(&f, "AU27", 1.0f);
     double drop27 = (double)f.rest[3 * low + 1] - f.pos[3 * low + 1];
-    assert_true(moved(&f, up) <= STAYS);
+    assert_true(fm_test_moved(&f, up) <= STAYS);
     assert_true(drop27 > drop26 + 5e-3);
-    close_fixture(&f);
+    fm_test_fixture_close(&f);
 }
 
 /* ---- fm_rig_create over a caller's layer ----------------------------------------------------- */
@@ -731,18 +627,6 @@ static void close_custom(custom *c)
     fm_mesh_destroy(c->mesh);
 }
 
-static fm_action_unit_desc unit(const char *name, const char *const *muscles,
-                                const float *weights, uint32_t n)
-{
-    fm_action_unit_desc d;
-    fm_action_unit_desc_default(&d);
-    d.name = name;
-    d.muscles = muscles;
-    d.weights = weights;
-    d.channel_count = n;
-    return d;
-}
-
 static fm_result try_rig(const custom *c, const fm_action_unit_desc *units, uint32_t n,
                          fm_error *err)
 {
@@ -773,13 +657,13 @@ static void custom_rig_returns_its_action_units_as_given(void **state)
     const char *muscles[2] = {m0, m1};
     float weights[2] = {0.75f, -0.25f};
     fm_action_unit_desc units[2];
-    units[0] = unit(name, muscles, weights, 2);
+    units[0] = fm_test_action_unit(name, muscles, weights, 2);
     units[0].number = 12;
     units[0].side = FM_SIDE_LEFT;
     units[0].description = description;
     const char *one[1] = {"squeeze"};
     const float w1[1] = {1.0f};
-    units[1] = unit("brace", one, w1, 1);
+    units[1] = fm_test_action_unit("brace", one, w1, 1);
     fm_rig_desc d;
     fm_rig_desc_default(&d);
     d.muscles = c.layer;
@@ -836,7 +720,7 @@ static void custom_rig_rejects_an_unknown_muscle_naming_it(void **state)
     open_custom(&c);
     const char *muscles[2] = {"lift", "platysma"};
     const float weights[2] = {1.0f, 1.0f};
-    fm_action_unit_desc units[1] = {unit("AU21", muscles, weights, 2)};
+    fm_action_unit_desc units[1] = {fm_test_action_unit("AU21", muscles, weights, 2)};
     fm_error err;
     assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_NOT_FOUND);
     assert_non_null(strstr(err.message, "platysma"));
@@ -851,8 +735,9 @@ static void custom_rig_rejects_duplicate_action_unit_names(void **state)
     open_custom(&c);
     const char *a[1] = {"lift"}, *b[1] = {"pull"};
     const float w[1] = {1.0f};
-    fm_action_unit_desc units[3] = {unit("up", a, w, 1), unit("out", b, w, 1),
-                                    unit("up", b, w, 1)};
+    fm_action_unit_desc units[3] = {fm_test_action_unit("up", a, w, 1),
+                                    fm_test_action_unit("out", b, w, 1),
+                                    fm_test_action_unit("up", b, w, 1)};
     fm_error err;
     assert_int_equal(try_rig(&c, units, 3, &err), FM_ERR_DUPLICATE_NAME);
     assert_non_null(strstr(err.message, "up"));
@@ -867,11 +752,24 @@ static void custom_rig_rejects_a_muscle_listed_twice_in_one_action_unit(void **s
     open_custom(&c);
     const char *muscles[3] = {"lift", "pull", "lift"};
     const float weights[3] = {1.0f, 0.5f, 0.25f};
-    fm_action_unit_desc units[1] = {unit("twice", muscles, weights, 3)};
+    fm_action_unit_desc units[1] = {fm_test_action_unit("twice", muscles, weights, 3)};
     fm_error err;
     assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_DUPLICATE_NAME);
     assert_non_null(strstr(err.message, "lift"));
     close_custom(&c);
+}
+
+/* Fails the test unless the result of an action unit AU1 driving lift at 1 and pull at `pull`
+ * is `code`, and (when it is not FM_OK) the message names `named`. */
+static void assert_pull_weight_gives(const custom *c, float pull, fm_result code, const char *named)
+{
+    const char *muscles[2] = {"lift", "pull"};
+    const float weights[2] = {1.0f, pull};
+    fm_action_unit_desc units[1] = {fm_test_action_unit("AU1", muscles, weights, 2)};
+    fm_error err;
+    assert_int_equal(try_rig(c, units, 1, &err), code);
+    if (code != FM_OK)
+        assert_non_null(strstr(err.message, named));
 }
 
 static void custom_rig_rejects_a_non_finite_weight(void **state)
@@ -879,15 +777,9 @@ static void custom_rig_rejects_a_non_finite_weight(void **state)
     (void)state;
     custom c;
     open_custom(&c);
-    const char *muscles[2] = {"lift", "pull"};
     const float bad[3] = {NAN, INFINITY, -INFINITY};
-    for (int k = 0; k < 3; k++) {
-        const float weights[2] = {1.0f, bad[k]};
-        fm_action_unit_desc units[1] = {unit("AU1", muscles, weights, 2)};
-        fm_error err;
-        assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_NOT_FINITE);
-        assert_non_null(strstr(err.message, "AU1"));
-    }
+    for (int k = 0; k < 3; k++)
+        assert_pull_weight_gives(&c, bad[k], FM_ERR_NOT_FINITE, "AU1");
     close_custom(&c);
 }
 
@@ -897,17 +789,12 @@ static void custom_rig_rejects_a_weight_beyond_1000(void **state)
     /* The header bounds channel weights to +-1000 (so resolved activations stay finite). */
     custom c;
     open_custom(&c);
-    const char *muscles[2] = {"lift", "pull"};
     const float bad[4] = {1000.001f, -1000.001f, 1e6f, -3.0e38f};
-    for (int k = 0; k < 4; k++) {
-        const float weights[2] = {1.0f, bad[k]};
-        fm_action_unit_desc units[1] = {unit("AU1", muscles, weights, 2)};
-        fm_error err;
-        assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_RANGE);
-        assert_non_null(strstr(err.message, "pull"));
-    }
+    for (int k = 0; k < 4; k++)
+        assert_pull_weight_gives(&c, bad[k], FM_ERR_RANGE, "pull");
+    const char *muscles[2] = {"lift", "pull"};
     const float edge[2] = {1000.0f, -1000.0f};
-    fm_action_unit_desc units[1] = {unit("AU1", muscles, edge, 2)};
+    fm_action_unit_desc units[1] = {fm_test_action_unit("AU1", muscles, edge, 2)};
     fm_error err;
     assert_int_equal(try_rig(&c, units, 1, &err), FM_OK);
     close_custom(&c);
@@ -922,15 +809,15 @@ static void custom_rig_rejects_an_action_unit_without_channels(void **state)
     const float weights[1] = {1.0f};
     fm_action_unit_desc units[1];
     fm_error err;
-    units[0] = unit("empty", muscles, weights, 0);
+    units[0] = fm_test_action_unit("empty", muscles, weights, 0);
     assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
     assert_non_null(strstr(err.message, "empty"));
-    units[0] = unit("nomuscles", NULL, weights, 1);
+    units[0] = fm_test_action_unit("nomuscles", NULL, weights, 1);
     assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
-    units[0] = unit("noweights", muscles, NULL, 1);
+    units[0] = fm_test_action_unit("noweights", muscles, NULL, 1);
     assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
     const char *null_name[1] = {NULL};
-    units[0] = unit("nullmuscle", null_name, weights, 1);
+    units[0] = fm_test_action_unit("nullmuscle", null_name, weights, 1);
     assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_INVALID_ARG);
     close_custom(&c);
 }
@@ -944,18 +831,18 @@ static void custom_rig_rejects_bad_struct_sizes_names_and_sides(void **state)
     const float weights[1] = {1.0f};
     fm_action_unit_desc units[2];
     fm_error err;
-    units[0] = unit("ok", muscles, weights, 1);
-    units[1] = unit("sized", muscles, weights, 1);
+    units[0] = fm_test_action_unit("ok", muscles, weights, 1);
+    units[1] = fm_test_action_unit("sized", muscles, weights, 1);
     units[1].struct_size = sizeof units[1] - 4;
     assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
     assert_non_null(strstr(err.message, "struct_size"));
-    units[1] = unit("", muscles, weights, 1);
+    units[1] = fm_test_action_unit("", muscles, weights, 1);
     assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
-    units[1] = unit(NULL, muscles, weights, 1);
+    units[1] = fm_test_action_unit(NULL, muscles, weights, 1);
     assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
     const int32_t sides[2] = {FM_SIDE_RIGHT + 1, -1};
     for (int k = 0; k < 2; k++) {
-        units[1] = unit("sided", muscles, weights, 1);
+        units[1] = fm_test_action_unit("sided", muscles, weights, 1);
         units[1].side = sides[k];
         assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
     }
@@ -982,6 +869,17 @@ static void custom_rig_rejects_bad_struct_sizes_names_and_sides(void **state)
     close_custom(&c);
 }
 
+/* A rig over the descriptor ctx, made with `allocator` (an fm_test_make_fn). */
+static fm_result make_rig(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
+{
+    fm_rig_desc d = *(const fm_rig_desc *)ctx;
+    d.allocator = allocator;
+    fm_rig *rig = *made;
+    fm_result r = fm_rig_create(&d, &rig, err);
+    *made = rig;
+    return r;
+}
+
 static void custom_rig_create_fails_cleanly_when_allocation_fails(void **state)
 {
     (void)state;
@@ -989,29 +887,18 @@ static void custom_rig_create_fails_cleanly_when_allocation_fails(void **state)
     open_custom(&c);
     const char *a[2] = {"lift", "pull"}, *b[1] = {"squeeze"};
     const float w[2] = {1.0f, 0.5f};
-    fm_action_unit_desc units[2] = {unit("one", a, w, 2), unit("two", b, w, 1)};
+    fm_action_unit_desc units[2] = {fm_test_action_unit("one", a, w, 2),
+                                    fm_test_action_unit("two", b, w, 1)};
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    d.muscles = c.layer;
+    d.action_units = units;
+    d.action_unit_count = 2;
     fm_test_alloc ta;
-    fm_rig *rig = NULL;
-    long n;
-    for (n = 1;; n++) {
-        fm_test_alloc_init(&ta, n);
-        fm_rig_desc d;
-        fm_rig_desc_default(&d);
-        d.muscles = c.layer;
-        d.action_units = units;
-        d.action_unit_count = 2;
-        d.allocator = &ta.hooks;
-        rig = (fm_rig *)(uintptr_t)0x1;
-        fm_error err;
-        fm_result r = fm_rig_create(&d, &rig, &err);
-        if (r == FM_OK)
-            break;
-        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-        assert_null(rig);
-        assert_int_equal(ta.live_blocks, 0);
-        assert_true(ta.live_bytes == 0);
-        assert_true(n < 100);
-    }
+    fm_error err;
+    void *made;
+    long n = fm_test_fail_each_allocation(&ta, 100, make_rig, &d, &made, &err);
+    fm_rig *rig = made;
     assert_true(n > 1);
     assert_int_equal(fm_rig_action_unit_count(rig), 2);
     fm_rig_destroy(rig);
@@ -1020,29 +907,28 @@ static void custom_rig_create_fails_cleanly_when_allocation_fails(void **state)
     close_custom(&c);
 }
 
+/* The default rig, made with `allocator` (an fm_test_make_fn). */
+static fm_result make_default_rig(void *ctx, const fm_allocator *allocator, void **made,
+                                  fm_error *err)
+{
+    (void)ctx;
+    fm_default_rig_desc d;
+    fm_default_rig_desc_default(&d);
+    d.allocator = allocator;
+    fm_rig *rig = *made;
+    fm_result r = fm_rig_create_default(&d, &rig, err);
+    *made = rig;
+    return r;
+}
+
 static void default_rig_create_fails_cleanly_when_allocation_fails(void **state)
 {
     (void)state;
     fm_test_alloc ta;
-    fm_rig *rig = NULL;
-    long n;
-    for (n = 1;; n++) {
-        fm_test_alloc_init(&ta, n);
-        fm_default_rig_desc d;
-        fm_default_rig_desc_default(&d);
-        d.allocator = &ta.hooks;
-        rig = (fm_rig *)(uintptr_t)0x1;
-        fm_error err;
-        fm_result r = fm_rig_create_default(&d, &rig, &err);
-        if (r == FM_OK)
-            break;
-        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-        assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
-        assert_null(rig);
-        assert_int_equal(ta.live_blocks, 0);
-        assert_true(ta.live_bytes == 0);
-        assert_true(n < 200);
-    }
+    fm_error err;
+    void *made;
+    long n = fm_test_fail_each_allocation(&ta, 200, make_default_rig, NULL, &made, &err);
+    fm_rig *rig = made;
     assert_true(n > 3); /* mesh, layer, rig and scratch at least */
     assert_true(fm_rig_action_unit_count(rig) > 0);
     fm_rig_destroy(rig);
