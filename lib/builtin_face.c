@@ -646,14 +646,11 @@ fm_result fm_builtin_face_create(const fm_builtin_face_desc *desc, fm_mesh **out
 {
     if (out)
         *out = NULL;
-    if (!desc || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_builtin_face_create: desc and out must not be NULL");
-    if (desc->struct_size != sizeof *desc)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_builtin_face_create: desc->struct_size is %u, expected %u (call "
-                        "fm_builtin_face_desc_default)",
-                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
+    fm_result checked =
+        fm__check_desc(err, "fm_builtin_face_create", desc, desc ? desc->struct_size : 0,
+                       sizeof *desc, out, "out", "fm_builtin_face_desc_default");
+    if (checked != FM_OK)
+        return checked;
     if (desc->detail > 3)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_builtin_face_create: detail must be 0 (default), 1, 2 or 3 (got %u)",

@@ -415,14 +415,11 @@ fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, f
 {
     if (out)
         *out = NULL;
-    if (!desc || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_rig_create_default: desc and out must not be NULL");
-    if (desc->struct_size != sizeof *desc)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_rig_create_default: desc->struct_size is %u, expected %u (call "
-                        "fm_default_rig_desc_default)",
-                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
+    fm_result checked =
+        fm__check_desc(err, "fm_rig_create_default", desc, desc ? desc->struct_size : 0,
+                       sizeof *desc, out, "out", "fm_default_rig_desc_default");
+    if (checked != FM_OK)
+        return checked;
     if (desc->mode != FM_COMBINE_ADDITIVE && desc->mode != FM_COMBINE_SEQUENTIAL)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_rig_create_default: mode %d is not an fm_combine_mode",

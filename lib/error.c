@@ -77,6 +77,19 @@ fm_result fm__fail_in(fm_error *err, fm_result code, const char *where, const ch
     return code;
 }
 
+fm_result fm__check_desc(fm_error *err, const char *fn, const void *desc, uint32_t struct_size,
+                         size_t expected, const void *out, const char *out_name,
+                         const char *initialiser)
+{
+    if (!desc || !out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc and %s must not be NULL", fn, out_name);
+    if (struct_size != expected)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: desc->struct_size is %u, expected %u (call %s)", fn,
+                        (unsigned)struct_size, (unsigned)expected, initialiser);
+    return FM_OK;
+}
+
 void fm__ok(fm_error *err)
 {
     if (err) {

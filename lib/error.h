@@ -24,6 +24,14 @@ fm_result fm__fail_at(fm_error *err, fm_result code, const char *name, uint32_t 
 fm_result fm__fail_in(fm_error *err, fm_result code, const char *where, const char *fmt, va_list ap)
     FM_PRINTF(4, 0);
 
+/* The opening checks of an fm_<object>_create(desc, out, err): desc and out not NULL, and
+ * desc's struct_size (given; 0 when desc is NULL) equal to `expected`, the size this library
+ * was built with. fn names the function, out_name its output parameter, initialiser the _default() that fills the size in.
+ * Returns FM_OK or FM_ERR_INVALID_ARG with the message set. */
+fm_result fm__check_desc(fm_error *err, const char *fn, const void *desc, uint32_t struct_size,
+                         size_t expected, const void *out, const char *out_name,
+                         const char *initialiser);
+
 /* Marks err (may be NULL) as success. */
 void fm__ok(fm_error *err);
 

@@ -255,14 +255,10 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
 {
     if (out_mesh)
         *out_mesh = NULL;
-    if (!desc || !out_mesh)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_mesh_create: desc and out_mesh must not be NULL");
-    if (desc->struct_size != sizeof *desc)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_mesh_create: desc->struct_size is %u, expected %u (call "
-                        "fm_mesh_desc_default)",
-                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
+    fm_result checked = fm__check_desc(err, "fm_mesh_create", desc, desc ? desc->struct_size : 0,
+                                       sizeof *desc, out_mesh, "out_mesh", "fm_mesh_desc_default");
+    if (checked != FM_OK)
+        return checked;
     fm_result r = check_geometry(desc, err);
     if (r == FM_OK)
         r = check_groups(desc, err);

@@ -405,14 +405,12 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
     *culprit = UINT32_MAX;
     if (out)
         *out = NULL;
-    if (!mesh || !desc || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_muscles_create: mesh, desc and out must not be NULL");
-    if (desc->struct_size != sizeof *desc)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_muscles_create: desc->struct_size is %u, expected %u (call "
-                        "fm_muscles_desc_default)",
-                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
+    if (!mesh)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_muscles_create: mesh must not be NULL");
+    fm_result checked = fm__check_desc(err, "fm_muscles_create", desc, desc ? desc->struct_size : 0,
+                                       sizeof *desc, out, "out", "fm_muscles_desc_default");
+    if (checked != FM_OK)
+        return checked;
     if (desc->mode != FM_COMBINE_ADDITIVE && desc->mode != FM_COMBINE_SEQUENTIAL)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_muscles_create: mode %d is not an fm_combine_mode", (int)desc->mode);

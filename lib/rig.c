@@ -101,13 +101,10 @@ fm_result fm__rig_create(const fm_rig_desc *desc, fm_mesh *owned_mesh, fm_muscle
 {
     if (out)
         *out = NULL;
-    if (!desc || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_rig_create: desc and out must not be NULL");
-    if (desc->struct_size != sizeof *desc)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_rig_create: desc->struct_size is %u, expected %u (call "
-                        "fm_rig_desc_default)",
-                        (unsigned)desc->struct_size, (unsigned)sizeof *desc);
+    fm_result checked = fm__check_desc(err, "fm_rig_create", desc, desc ? desc->struct_size : 0,
+                                       sizeof *desc, out, "out", "fm_rig_desc_default");
+    if (checked != FM_OK)
+        return checked;
     if (!desc->muscles)
         return fm__fail(err, FM_ERR_INVALID_ARG, "fm_rig_create: desc->muscles must not be NULL");
     uint32_t n = desc->action_unit_count;
