@@ -628,6 +628,72 @@ static void expressions_get_returns_what_was_added(void **state)
     fm_test_fixture_close(&f);
 }
 
+static void builtin_expressions_are_the_manual_table(void **state)
+{
+    (void)state;
+    /* Manual 9.4, exactly: the action units and their values at intensity 1. */
+    static const struct {
+        const char *name;
+        const char *units[8];
+        float values[8];
+    } table[] = {
+        {"neutral", {0}, {0}},
+        {"smile", {"AU12", "AU6"}, {1.0f, 0.4f}},
+        {"frown", {"AU4", "AU15", "AU17"}, {0.9f, 0.8f, 0.5f}},
+        {"horror",
+         {"AU1", "AU4", "AU5", "AU20", "AU16", "AU27"},
+         {1.0f, 0.7f, 1.0f, 1.0f, 0.6f, 0.6f}},
+        {"surprise", {"AU1", "AU2", "AU5", "AU26"}, {1.0f, 1.0f, 0.8f, 1.0f}},
+        {"kiss", {"AU18", "AU22"}, {1.0f, 0.25f}},
+        {"happiness", {"AU6", "AU12", "AU25"}, {0.8f, 1.0f, 0.4f}},
+        {"sadness", {"AU1", "AU4", "AU15", "AU17"}, {0.8f, 0.5f, 0.8f, 0.3f}},
+        {"anger", {"AU4", "AU5", "AU7", "AU23", "AU24"}, {1.0f, 0.6f, 0.7f, 0.8f, 0.5f}},
+        {"fear",
+         {"AU1", "AU2", "AU4", "AU5", "AU7", "AU20", "AU26"},
+         {1.0f, 0.6f, 0.6f, 1.0f, 0.3f, 0.8f, 0.6f}},
+        {"disgust", {"AU9", "AU10", "AU15", "AU17"}, {1.0f, 0.6f, 0.5f, 0.4f}},
+        {"smirk", {"AU12L", "AU14L"}, {1.0f, 0.6f}},
+    };
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    assert_int_equal(fm_expressions_count(f.set), COUNT_OF(table));
+    for (size_t k = 0; k < COUNT_OF(table); k++) {
+        fm_expression_desc d;
+        assert_int_equal(fm_expressions_get(f.set, (uint32_t)k, &d), FM_OK);
+        assert_string_equal(d.name, table[k].name);
+        uint32_t n = 0;
+        while (n < 8 && table[k].units[n])
+            n++;
+        assert_int_equal(d.count, n);
+        for (uint32_t a = 0; a < n; a++) {
+            assert_string_equal(d.action_units[a], table[k].units[a]);
+            assert_true(d.values[a] == table[k].values[a]); /* the same float literals */
+        }
+    }
+    fm_test_fixture_close(&f);
+}
+
+static void expressions_add_rejects_over_256_action_units_as_too_large(void **state)
+{
+    (void)state;
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    enum { N = 257 };
+    static const char *units[N];
+    static float values[N];
+    for (int i = 0; i < N; i++) {
+        units[i] = "AU12";
+        values[i] = 0.5f;
+    }
+    fm_expression_desc d = expression("crowded", units, values, N);
+    fm_error err;
+    assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_ERR_TOO_LARGE);
+    d.count = N - 1; /* at the limit the count passes and the repeat is what fails */
+    assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_ERR_DUPLICATE_NAME);
+    assert_int_equal(fm_expressions_count(f.set), 12);
+    fm_test_fixture_close(&f);
+}
+
 static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged(void **state)
 {
     (void)state;
@@ -635,7 +701,7 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     uint32_t count = fm_expressions_count(f.set);
     const char *one[1] = {"AU12"}, *unknown[2] = {"AU12", "AU99"},
-               *twice[3] = {"AU1", "AU2", "AU1"};
+               *twice[3] = {"AU1", "AU2", "AU1"}, *in_a_row[2] = {"AU4", "AU4"};
     const char *null_unit[1] = {NULL};
     const float ok1[1] = {0.5f}, ok2[2] = {0.5f, 0.5f}, ok3[3] = {0.5f, 0.5f, 0.5f};
     const float high[1] = {1.5f}, low[1] = {-0.1f}, nan1[1] = {NAN}, inf1[1] = {INFINITY};
@@ -653,6 +719,7 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
         {expression("x5", one, nan1, 1), FM_ERR_NOT_FINITE, "AU12"},
         {expression("x6", one, inf1, 1), FM_ERR_NOT_FINITE, "AU12"},
         {expression("x7", twice, ok3, 3), FM_ERR_DUPLICATE_NAME, "AU1"},
+        {expression("x7b", in_a_row, ok2, 2), FM_ERR_DUPLICATE_NAME, "AU4"},
         {expression("", one, ok1, 1), FM_ERR_INVALID_ARG, ""},
         {expression(NULL, one, ok1, 1), FM_ERR_INVALID_ARG, ""},
         {expression("x8", NULL, ok1, 1), FM_ERR_INVALID_ARG, "x8"},
@@ -986,6 +1053,8 @@ int main(void)
         cmocka_unit_test(activations_follow_the_mixing_rule),
         cmocka_unit_test(expression_added_after_a_face_was_created_is_usable_on_that_face),
         cmocka_unit_test(expressions_get_returns_what_was_added),
+        cmocka_unit_test(builtin_expressions_are_the_manual_table),
+        cmocka_unit_test(expressions_add_rejects_over_256_action_units_as_too_large),
         cmocka_unit_test(expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged),
         cmocka_unit_test(expressions_add_fails_cleanly_when_allocation_fails),
         cmocka_unit_test(expressions_create_default_fails_cleanly_when_allocation_fails),

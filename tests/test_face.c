@@ -510,9 +510,104 @@ static void face_over_a_custom_rig_resolves_action_units_by_channel_weight(void 
     fm_mesh_destroy(mesh);
 }
 
+/* An fm_error as a failed call would leave it. */
+static void dirty(fm_error *err)
+{
+    err->code = FM_ERR_RANGE;
+    snprintf(err->message, sizeof err->message, "left over");
+}
+
+static void assert_clear(const fm_error *err)
+{
+    assert_int_equal(err->code, FM_OK);
+    assert_string_equal(err->message, "");
+}
+
+static void successful_calls_clear_the_error(void **state)
+{
+    (void)state;
+    fm_error err;
+    fm_default_rig_desc rd;
+    fm_default_rig_desc_default(&rd);
+    fm_rig *rig;
+    dirty(&err);
+    assert_int_equal(fm_rig_create_default(&rd, &rig, &err), FM_OK);
+    assert_clear(&err);
+    fm_expressions *set;
+    dirty(&err);
+    assert_int_equal(fm_expressions_create_default(rig, NULL, &set, &err), FM_OK);
+    assert_clear(&err);
+    fm_face *face;
+    dirty(&err);
+    assert_int_equal(fm_face_create(rig, set, NULL, &face, &err), FM_OK);
+    assert_clear(&err);
+    dirty(&err);
+    assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, &err), FM_OK);
+    assert_clear(&err);
+    dirty(&err);
+    assert_int_equal(fm_face_set_action_unit(face, "AU1", 0.5f, &err), FM_OK);
+    assert_clear(&err);
+    dirty(&err);
+    assert_int_equal(fm_face_set_muscle(face, "jaw", 0.5f, &err), FM_OK);
+    assert_clear(&err);
+    float values[64] = {0};
+    uint32_t units = fm_rig_action_unit_count(rig);
+    assert_true(units <= 64);
+    dirty(&err);
+    assert_int_equal(fm_face_set_action_units(face, values, units, &err), FM_OK);
+    assert_clear(&err);
+    const char *one[1] = {"AU2"};
+    const float v[1] = {0.5f};
+    fm_expression_desc d;
+    fm_expression_desc_default(&d);
+    d.name = "brow_up";
+    d.action_units = one;
+    d.values = v;
+    d.count = 1;
+    dirty(&err);
+    assert_int_equal(fm_expressions_add(set, &d, &err), FM_OK);
+    assert_clear(&err);
+    fm_face_destroy(face);
+    fm_expressions_destroy(set);
+    fm_rig_destroy(rig);
+}
+
+static void inputs_at_the_ends_of_their_ranges_are_accepted_and_just_beyond_rejected(void **state)
+{
+    (void)state;
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    fm_error err;
+    /* Expression weights and AU values: [0, 1], both ends included. */
+    assert_int_equal(fm_face_set_expression(f.face, "smile", 1.0f, &err), FM_OK);
+    assert_int_equal(fm_face_set_expression(f.face, "smile", 0.0f, &err), FM_OK);
+    assert_int_equal(fm_face_set_expression(f.face, "smile", nextafterf(1.0f, 2.0f), &err),
+                     FM_ERR_RANGE);
+    assert_int_equal(fm_face_set_expression(f.face, "smile", -0x1p-149f, &err), FM_ERR_RANGE);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12", 1.0f, &err), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12", 0.0f, &err), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12", nextafterf(1.0f, 2.0f), &err),
+                     FM_ERR_RANGE);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12", -0x1p-149f, &err), FM_ERR_RANGE);
+    /* A muscle's own value: its activation range, [0, 1.5] for the displacement muscles and
+     * [-0.5, 1] for the lids (manual 9.2). */
+    assert_int_equal(fm_face_set_muscle(f.face, "zygomatic_major_l", 1.5f, &err), FM_OK);
+    assert_int_equal(fm_face_set_muscle(f.face, "zygomatic_major_l", nextafterf(1.5f, 2.0f), &err),
+                     FM_ERR_RANGE);
+    assert_int_equal(fm_face_set_muscle(f.face, "eyelid_upper_l", -0.5f, &err), FM_OK);
+    assert_int_equal(fm_face_set_muscle(f.face, "eyelid_upper_l", nextafterf(-0.5f, -1.0f), &err),
+                     FM_ERR_RANGE);
+    assert_int_equal(fm_face_set_muscle(f.face, "eyelid_upper_l", 1.0f, &err), FM_OK);
+    assert_int_equal(fm_face_set_muscle(f.face, "eyelid_upper_l", nextafterf(1.0f, 2.0f), &err),
+                     FM_ERR_RANGE);
+    fm_test_fixture_close(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(successful_calls_clear_the_error),
+        cmocka_unit_test(inputs_at_the_ends_of_their_ranges_are_accepted_and_just_beyond_rejected),
         cmocka_unit_test(faces_over_one_rig_hold_independent_state),
         cmocka_unit_test(reset_returns_the_face_to_rest),
         cmocka_unit_test(evaluating_disjoint_ranges_equals_evaluating_the_whole_face),

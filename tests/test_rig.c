@@ -772,6 +772,165 @@ static void assert_pull_weight_gives(const custom *c, float pull, fm_result code
         assert_non_null(strstr(err.message, named));
 }
 
+static void custom_rig_rejects_a_muscle_listed_twice_in_a_row(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *muscles[2] = {"pull", "pull"};
+    const float weights[2] = {1.0f, 0.5f};
+    fm_action_unit_desc units[1] = {fm_test_action_unit("twice", muscles, weights, 2)};
+    fm_error err;
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_DUPLICATE_NAME);
+    assert_non_null(strstr(err.message, "pull"));
+    close_custom(&c);
+}
+
+static void custom_rig_names_both_repeated_action_units_in_order(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *a[1] = {"lift"};
+    const float w[1] = {1.0f};
+    fm_action_unit_desc units[3] = {fm_test_action_unit("up", a, w, 1),
+                                    fm_test_action_unit("out", a, w, 1),
+                                    fm_test_action_unit("up", a, w, 1)};
+    fm_error err;
+    assert_int_equal(try_rig(&c, units, 3, &err), FM_ERR_DUPLICATE_NAME);
+    assert_non_null(strstr(err.message, "action_units[0] and [2]"));
+    close_custom(&c);
+}
+
+static void custom_rig_rejects_over_4096_channels_as_too_large(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    enum { N = 4097 };
+    static const char *muscles[N];
+    static float weights[N];
+    for (int i = 0; i < N; i++) {
+        muscles[i] = "lift";
+        weights[i] = 1.0f;
+    }
+    fm_action_unit_desc units[1] = {fm_test_action_unit("huge", muscles, weights, N)};
+    fm_error err;
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_TOO_LARGE);
+    /* At the limit the count passes and the repeated name is what fails. */
+    units[0].channel_count = N - 1;
+    assert_int_equal(try_rig(&c, units, 1, &err), FM_ERR_DUPLICATE_NAME);
+    close_custom(&c);
+}
+
+static void action_unit_descriptions_give_the_facs_name_and_side(void **state)
+{
+    (void)state;
+    /* The FACS names of the manual's table (9.3); the sided forms add their side. */
+    static const struct {
+        const char *name, *description;
+    } names[] = {
+        {"AU1", "inner brow raiser"},
+        {"AU2", "outer brow raiser"},
+        {"AU4", "brow lowerer"},
+        {"AU5", "upper lid raiser"},
+        {"AU6", "cheek raiser"},
+        {"AU7", "lid tightener"},
+        {"AU9", "nose wrinkler"},
+        {"AU10", "upper lip raiser"},
+        {"AU12", "lip corner puller"},
+        {"AU14", "dimpler"},
+        {"AU15", "lip corner depressor"},
+        {"AU16", "lower lip depressor"},
+        {"AU17", "chin raiser"},
+        {"AU18", "lip pucker"},
+        {"AU20", "lip stretcher"},
+        {"AU22", "lip funneler"},
+        {"AU23", "lip tightener"},
+        {"AU24", "lip pressor"},
+        {"AU25", "lips part"},
+        {"AU26", "jaw drop"},
+        {"AU27", "mouth stretch"},
+        {"AU43", "eyes closed"},
+        {"AU45", "blink"},
+        {"AU46", "wink"},
+    };
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    for (size_t k = 0; k < COUNT_OF(names); k++) {
+        fm_action_unit_desc d;
+        assert_int_equal(fm_rig_get_action_unit(rig, find_unit(rig, names[k].name), &d), FM_OK);
+        assert_string_equal(d.description, names[k].description);
+        for (int s = 0; s < 2; s++) {
+            char sided[16], expected[64];
+            snprintf(sided, sizeof sided, "%s%s", names[k].name, s ? "R" : "L");
+            uint32_t i;
+            if (fm_rig_find_action_unit(rig, sided, &i) != FM_OK)
+                continue;
+            snprintf(expected, sizeof expected, "%s (%s)", names[k].description,
+                     s ? "right" : "left");
+            assert_int_equal(fm_rig_get_action_unit(rig, i, &d), FM_OK);
+            assert_string_equal(d.description, expected);
+        }
+    }
+    fm_rig_destroy(rig);
+}
+
+/* The built descriptor of a muscle of the default rig. */
+static fm_muscle_desc built(const fm_rig *rig, const char *name)
+{
+    uint32_t i;
+    assert_int_equal(fm_muscles_find(fm_rig_muscles(rig), name, &i), FM_OK);
+    fm_muscle_desc d;
+    assert_int_equal(fm_muscles_get_desc(fm_rig_muscles(rig), i, &d), FM_OK);
+    return d;
+}
+
+static void muscles_sit_and_pull_where_the_manual_places_them(void **state)
+{
+    (void)state;
+    /* Manual 9.2, as geometry: each left muscle's force point relative to its landmark and the
+     * direction it pulls (target - origin for the linear ones). */
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    const fm_mesh *mesh = fm_rig_mesh(rig);
+    float *rest = fm_test_positions(mesh);
+    const float *corner = rest + 3 * fm_test_landmark(mesh, "mouth_corner_l");
+    const float *lip = rest + 3 * fm_test_landmark(mesh, "lip_upper_mid");
+    const float *brow_in = rest + 3 * fm_test_landmark(mesh, "brow_inner_l");
+    const float *brow_out = rest + 3 * fm_test_landmark(mesh, "brow_outer_l");
+    const float *chin = rest + 3 * fm_test_landmark(mesh, "chin");
+    const float *eye = rest + 3 * fm_test_landmark(mesh, "eye_centre_l");
+    fm_muscle_desc d = built(rig, "zygomatic_major_l");
+    assert_memory_equal(d.origin, corner, 3 * sizeof(float));            /* at the corner */
+    assert_true(d.target[0] > d.origin[0] && d.target[1] > d.origin[1]); /* up and out */
+    d = built(rig, "risorius_l");
+    assert_true(d.origin[0] > corner[0] && d.target[0] > d.origin[0]); /* out */
+    d = built(rig, "depressor_anguli_oris_l");
+    assert_true(d.origin[1] < corner[1] && d.target[1] < d.origin[1]); /* below, down */
+    d = built(rig, "levator_labii_superioris_l");
+    assert_true(d.origin[0] > 0.0f && d.origin[0] < corner[0]); /* between middle and corner */
+    assert_true(d.origin[1] > corner[1] && d.target[1] > d.origin[1]); /* above, up */
+    d = built(rig, "depressor_labii_inferioris_l");
+    assert_true(d.origin[0] > 0.0f && d.origin[0] < corner[0]);
+    assert_true(d.origin[1] < corner[1] && d.target[1] < d.origin[1]); /* below, down */
+    d = built(rig, "frontalis_inner_l");
+    assert_true(d.origin[1] > brow_in[1] && d.target[1] > d.origin[1]); /* above, up */
+    d = built(rig, "frontalis_outer_l");
+    assert_true(d.origin[1] > brow_out[1] && d.target[1] > d.origin[1]);
+    d = built(rig, "corrugator_l");
+    assert_true(d.target[0] < d.origin[0] && d.target[1] < d.origin[1]); /* in and down */
+    d = built(rig, "orbicularis_oculi_l");
+    assert_memory_equal(d.origin, eye, 3 * sizeof(float));
+    d = built(rig, "orbicularis_oris");
+    assert_memory_equal(d.origin, lip, 3 * sizeof(float));
+    assert_true(d.target[2] < d.origin[2]); /* its centre behind the lips */
+    d = built(rig, "mentalis");
+    assert_true(d.origin[1] > chin[1] && d.target[1] > d.origin[1]); /* above the chin, up */
+    d = built(rig, "jaw");
+    assert_true(d.pivot[1] > corner[1] && d.pivot[2] < chin[2] - 0.05f); /* up and back */
+    free(rest);
+    fm_rig_destroy(rig);
+}
+
 static void custom_rig_rejects_a_non_finite_weight(void **state)
 {
     (void)state;
@@ -929,7 +1088,10 @@ static void default_rig_create_fails_cleanly_when_allocation_fails(void **state)
     void *made;
     long n = fm_test_fail_each_allocation(&ta, 200, make_default_rig, NULL, &made, &err);
     fm_rig *rig = made;
-    assert_true(n > 3); /* mesh, layer, rig and scratch at least */
+    /* Every allocation goes through the caller's hooks: the built-in face (its scratch and the
+     * mesh), the rig's scratch, the muscle layer (4) and the rig (2) make 9, so success comes
+     * at the 10th attempt. A part built with malloc instead would make it come sooner. */
+    assert_true(n >= 10);
     assert_true(fm_rig_action_unit_count(rig) > 0);
     fm_rig_destroy(rig);
     assert_int_equal(ta.live_blocks, 0);
@@ -998,6 +1160,11 @@ int main(void)
         cmocka_unit_test(custom_rig_rejects_an_unknown_muscle_naming_it),
         cmocka_unit_test(custom_rig_rejects_duplicate_action_unit_names),
         cmocka_unit_test(custom_rig_rejects_a_muscle_listed_twice_in_one_action_unit),
+        cmocka_unit_test(custom_rig_rejects_a_muscle_listed_twice_in_a_row),
+        cmocka_unit_test(custom_rig_names_both_repeated_action_units_in_order),
+        cmocka_unit_test(custom_rig_rejects_over_4096_channels_as_too_large),
+        cmocka_unit_test(action_unit_descriptions_give_the_facs_name_and_side),
+        cmocka_unit_test(muscles_sit_and_pull_where_the_manual_places_them),
         cmocka_unit_test(custom_rig_rejects_a_non_finite_weight),
         cmocka_unit_test(custom_rig_rejects_a_weight_beyond_1000),
         cmocka_unit_test(custom_rig_rejects_an_action_unit_without_channels),
