@@ -250,7 +250,8 @@ static void create_fails_cleanly_when_any_allocation_fails(void **state)
     void *made;
     long n = fm_test_fail_each_allocation(&ta, 100, make_default_face, NULL, &made, &err);
     fm_mesh *mesh = made;
-    assert_true(n > 1); /* at least one allocation was made to fail */
+    assert_true(n > 1);                  /* at least one allocation was made to fail */
+    assert_int_equal(ta.live_blocks, 1); /* the mesh itself, through the caller's hooks */
     /* The mesh made with the counting allocator is the default one. */
     fm_mesh *plain = fm_test_builtin_face(0);
     assert_meshes_identical(mesh, plain);
@@ -909,9 +910,135 @@ static void skin_uvs_run_across_and_up_the_face_and_slit_copies_share_them(void 
     at_details_1_to_3(skin_uvs_run_across_and_up_the_face_and_slit_copies_share_them_at);
 }
 
+/* The rest position of a landmark of f's mesh. */
+static const float *at(const fm_test_fixture *f, const char *landmark)
+{
+    return f->rest + 3 * fm_test_landmark(f->mesh, landmark);
+}
+
+/* Whether vertex v is in the named group (weight above 0). */
+static int in_group(const fm_mesh *mesh, const char *group, uint32_t v)
+{
+    return member(mesh, fm_test_group(mesh, group), v);
+}
+
+static void eyes_sit_behind_the_nose_bridge_and_inside_the_lids_at(fm_test_fixture *f)
+{
+    for (int side = 0; side < 2; side++) {
+        const char *centre = side ? "eye_centre_r" : "eye_centre_l";
+        assert_true(at(f, centre)[2] < at(f, "nose_bridge")[2]);
+        /* Manual 9.1: the eyeball is the lid surface shrunk by 4.5%, so its front lies closer
+         * to the lid's axis (the eyelid rotation's pivot) than the upper lid margin does. */
+        fm_muscle_desc d;
+        uint32_t i;
+        assert_int_equal(fm_muscles_find(f->layer, side ? "eyelid_upper_r" : "eyelid_upper_l", &i),
+                         FM_OK);
+        assert_int_equal(fm_muscles_get_desc(f->layer, i, &d), FM_OK);
+        const float *eye = at(f, centre);
+        const float *lid = at(f, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
+        double re = hypot(eye[1] - d.pivot[1], eye[2] - d.pivot[2]);
+        double rl = hypot(lid[1] - d.pivot[1], lid[2] - d.pivot[2]);
+        assert_true(re < 0.97 * rl);
+    }
+}
+
+static void eyes_sit_behind_the_nose_bridge_and_inside_the_lids(void **state)
+{
+    (void)state;
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              eyes_sit_behind_the_nose_bridge_and_inside_the_lids_at);
+}
+
+static void mouth_corners_belong_to_both_lips_at(fm_test_fixture *f)
+{
+    for (int side = 0; side < 2; side++) {
+        uint32_t v = fm_test_landmark(f->mesh, side ? "mouth_corner_r" : "mouth_corner_l");
+        assert_true(in_group(f->mesh, "lips_upper", v) && in_group(f->mesh, "lips_lower", v));
+        /* Manual 9.1: the lower lip follows the jaw by 1/2 at the corners. */
+        assert_true(weight_in(f->mesh, fm_test_group(f->mesh, "jaw"), v) == 0.5f);
+        /* Undoubled: no other vertex shares the corner's position. */
+        for (uint32_t u = 0; u < f->n; u++)
+            if (u != v)
+                assert_true(memcmp(f->rest + 3 * u, f->rest + 3 * v, 3 * sizeof(float)) != 0);
+    }
+}
+
+static void mouth_corners_belong_to_both_lips(void **state)
+{
+    (void)state;
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              mouth_corners_belong_to_both_lips_at);
+}
+
+static void lip_groups_lie_on_their_own_side_of_the_slit_at(fm_test_fixture *f)
+{
+    /* The two lip groups share only the corners; the upper lip lies at or above the mouth line,
+     * the lower at or below it, each within a few millimetres of it. */
+    float line = at(f, "lip_upper_mid")[1];
+    uint32_t up = fm_test_group(f->mesh, "lips_upper"), low = fm_test_group(f->mesh, "lips_lower");
+    for (uint32_t k = 0; k < fm_mesh_group_size(f->mesh, up); k++) {
+        uint32_t v = fm_mesh_group_vertices(f->mesh, up)[k];
+        assert_true(f->rest[3 * v + 1] >= line && f->rest[3 * v + 1] < line + 0.012f);
+    }
+    uint32_t shared = 0;
+    for (uint32_t k = 0; k < fm_mesh_group_size(f->mesh, low); k++) {
+        uint32_t v = fm_mesh_group_vertices(f->mesh, low)[k];
+        assert_true(f->rest[3 * v + 1] <= line && f->rest[3 * v + 1] > line - 0.012f);
+        shared += (uint32_t)in_group(f->mesh, "lips_upper", v);
+    }
+    assert_int_equal(shared, 2); /* the corners */
+}
+
+static void lip_groups_lie_on_their_own_side_of_the_slit(void **state)
+{
+    (void)state;
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              lip_groups_lie_on_their_own_side_of_the_slit_at);
+}
+
+static void brow_landmarks_lie_in_their_brow_groups_and_corners_in_no_lid_at(fm_test_fixture *f)
+{
+    static const char *const brow[4][2] = {{"brow_inner_l", "brow_l"},
+                                           {"brow_outer_l", "brow_l"},
+                                           {"brow_inner_r", "brow_r"},
+                                           {"brow_outer_r", "brow_r"}};
+    for (int k = 0; k < 4; k++)
+        assert_true(in_group(f->mesh, brow[k][1], fm_test_landmark(f->mesh, brow[k][0])));
+    static const char *const corners[4] = {"eye_inner_l", "eye_outer_l", "eye_inner_r",
+                                           "eye_outer_r"};
+    static const char *const lids[4] = {"eyelid_upper_l", "eyelid_lower_l", "eyelid_upper_r",
+                                        "eyelid_lower_r"};
+    for (int c = 0; c < 4; c++)
+        for (int l = 0; l < 4; l++)
+            assert_false(in_group(f->mesh, lids[l], fm_test_landmark(f->mesh, corners[c])));
+}
+
+static void brow_landmarks_lie_in_their_brow_groups_and_corners_in_no_lid(void **state)
+{
+    (void)state;
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              brow_landmarks_lie_in_their_brow_groups_and_corners_in_no_lid_at);
+}
+
+static void desc_default_accepts_null(void **state)
+{
+    (void)state;
+    fm_builtin_face_desc_default(NULL); /* documented as a no-op, like every initialiser */
+    fm_builtin_face_desc d;
+    fm_builtin_face_desc_default(&d);
+    assert_int_equal(d.struct_size, sizeof d);
+    assert_int_equal(d.detail, 0);
+    assert_null(d.allocator);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(eyes_sit_behind_the_nose_bridge_and_inside_the_lids),
+        cmocka_unit_test(mouth_corners_belong_to_both_lips),
+        cmocka_unit_test(lip_groups_lie_on_their_own_side_of_the_slit),
+        cmocka_unit_test(brow_landmarks_lie_in_their_brow_groups_and_corners_in_no_lid),
+        cmocka_unit_test(desc_default_accepts_null),
         cmocka_unit_test(vertex_counts_grow_with_detail_within_400_to_1600),
         cmocka_unit_test(detail_0_is_detail_2_bit_for_bit),
         cmocka_unit_test(same_detail_gives_the_same_mesh_twice),

@@ -694,6 +694,44 @@ static void expressions_add_rejects_over_256_action_units_as_too_large(void **st
     fm_test_fixture_close(&f);
 }
 
+static void expressions_add_takes_256_distinct_action_units_and_rejects_257(void **state)
+{
+    (void)state;
+    /* A custom rig of 300 action units on one muscle, so that 257 distinct ones exist. */
+    enum { UNITS = 300, LIMIT = 256 };
+    fm_mesh *mesh = fm_test_grid(2, 1.0f);
+    fm_muscle_desc m;
+    fm_muscle_desc_default(&m, FM_MUSCLE_LINEAR);
+    m.name = "only";
+    m.target[1] = 1.0f;
+    fm_muscles *layer = fm_test_layer(mesh, &m, 1, FM_COMBINE_ADDITIVE);
+    static char names[UNITS][8];
+    static const char *unit_names[UNITS];
+    static float values[UNITS];
+    static fm_action_unit_desc units[UNITS];
+    const char *muscles[1] = {"only"};
+    const float weights[1] = {0.001f};
+    for (int i = 0; i < UNITS; i++) {
+        snprintf(names[i], sizeof names[i], "u%d", i);
+        unit_names[i] = names[i];
+        values[i] = 0.5f;
+        units[i] = fm_test_action_unit(names[i], muscles, weights, 1);
+    }
+    fm_rig *rig = fm_test_rig(layer, units, UNITS);
+    fm_expressions *set = NULL;
+    assert_int_equal(fm_expressions_create(rig, NULL, &set, NULL), FM_OK);
+    fm_expression_desc d = expression("many", unit_names, values, LIMIT + 1);
+    fm_error err;
+    assert_int_equal(fm_expressions_add(set, &d, &err), FM_ERR_TOO_LARGE);
+    assert_int_equal(fm_expressions_count(set), 0);
+    d.count = LIMIT;
+    assert_int_equal(fm_expressions_add(set, &d, &err), FM_OK);
+    fm_expressions_destroy(set);
+    fm_rig_destroy(rig);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
 static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged(void **state)
 {
     (void)state;
@@ -1055,6 +1093,7 @@ int main(void)
         cmocka_unit_test(expressions_get_returns_what_was_added),
         cmocka_unit_test(builtin_expressions_are_the_manual_table),
         cmocka_unit_test(expressions_add_rejects_over_256_action_units_as_too_large),
+        cmocka_unit_test(expressions_add_takes_256_distinct_action_units_and_rejects_257),
         cmocka_unit_test(expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged),
         cmocka_unit_test(expressions_add_fails_cleanly_when_allocation_fails),
         cmocka_unit_test(expressions_create_default_fails_cleanly_when_allocation_fails),

@@ -603,6 +603,61 @@ static void inputs_at_the_ends_of_their_ranges_are_accepted_and_just_beyond_reje
     fm_test_fixture_close(&f);
 }
 
+static void new_face_clamps_rest_activations_to_each_muscle_range(void **state)
+{
+    (void)state;
+    /* A muscle whose range is [0.25, 1]: with every input 0 the mixing rule clamps its
+     * activation to 0.25, from the moment the face exists. */
+    fm_mesh *mesh = fm_test_grid(4, 0.5f);
+    fm_muscle_desc m;
+    fm_muscle_desc_default(&m, FM_MUSCLE_LINEAR);
+    m.name = "tonic";
+    m.target[1] = 1.0f;
+    m.min_activation = 0.25f;
+    fm_muscles *layer = fm_test_layer(mesh, &m, 1, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_rig(layer, NULL, 0);
+    fm_face *face = NULL;
+    assert_int_equal(fm_face_create(rig, NULL, NULL, &face, NULL), FM_OK);
+    float act = -1.0f;
+    assert_int_equal(fm_face_get_activations(face, &act, 1), FM_OK);
+    assert_true(act == 0.25f);
+    fm_face_destroy(face);
+    fm_rig_destroy(rig);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void setters_ignore_expressions_added_after_the_face_until_one_is_set(void **state)
+{
+    (void)state;
+    /* An expression added after the face was made has weight 0 on that face: setting an AU
+     * (which makes no room for the new weight) must resolve exactly as without it. */
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    uint32_t n = fm_muscles_count(fm_rig_muscles(f.rig));
+    float before[64], after[64];
+    assert_true(n <= 64);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12", 0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(f.face, before, n), FM_OK);
+    const char *units[1] = {"AU12"};
+    const float values[1] = {1.0f};
+    fm_expression_desc d;
+    fm_expression_desc_default(&d);
+    d.name = "late";
+    d.action_units = units;
+    d.values = values;
+    d.count = 1;
+    assert_int_equal(fm_expressions_add(f.set, &d, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU12", 0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(f.face, after, n), FM_OK);
+    assert_memory_equal(before, after, n * sizeof(float));
+    fm_face_reset(f.face);
+    assert_int_equal(fm_face_set_expression(f.face, "late", 0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(f.face, after, n), FM_OK);
+    assert_memory_equal(before, after, n * sizeof(float)); /* AU12 at 0.5 either way */
+    fm_test_fixture_close(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -619,6 +674,8 @@ int main(void)
         cmocka_unit_test(face_create_fails_cleanly_when_allocation_fails),
         cmocka_unit_test(face_create_rejects_null_and_expressions_of_another_rig),
         cmocka_unit_test(face_over_a_custom_rig_resolves_action_units_by_channel_weight),
+        cmocka_unit_test(new_face_clamps_rest_activations_to_each_muscle_range),
+        cmocka_unit_test(setters_ignore_expressions_added_after_the_face_until_one_is_set),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

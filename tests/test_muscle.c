@@ -359,6 +359,56 @@ static void weight_group_masks_and_scales_a_linear_muscle(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void sequential_group_rotation_turns_vertices_pushed_out_of_its_rest_box(void **state)
+{
+    (void)state;
+    /* Vertex 0 at (0, 0, 1) is the group; its rest box is that single point. A linear muscle
+     * first pushes it to (0, 0, 1.5); the rotation (pi/2 about x, weight 1) must still turn it,
+     * to (0, -1.5, 0), because the group, not the box derived from it, says what belongs to the
+     * rotation (manual 3.2). Vertex 1 is far away and only anchors the mesh. */
+    const float p[] = {0, 0, 1, 10, 10, 10};
+    const uint32_t members[] = {0};
+    fm_mesh *mesh = grouped_points(p, 2, "lid", members, NULL, 1);
+    fm_muscle_desc ms[2];
+    fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
+    ms[0].name = "push";
+    ms[0].origin[2] = 1.0f;
+    ms[0].target[2] = 1.5f; /* Pd - Po = (0, 0, 0.5): the full pull at Po */
+    ms[0].radius = 1.0f;
+    fm_muscle_desc_default(&ms[1], FM_MUSCLE_ROTATION);
+    ms[1].name = "turn";
+    ms[1].weight_group = "lid";
+    ms[1].angle_per_unit = (float)(PI / 2.0);
+    fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
+    const float t[2] = {1.0f, 1.0f};
+    float out[6];
+    assert_int_equal(fm_muscles_evaluate(layer, t, 2, out, 12), FM_OK);
+    assert_float_equal(out[0], 0.0, TOL);
+    assert_float_equal(out[1], -1.5, TOL);
+    assert_float_equal(out[2], 0.0, TOL);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void waters_muscle_reaches_a_vertex_at_exactly_fall_end(void **state)
+{
+    (void)state;
+    /* Manual 2.7: 0 < D <= fall_end counts. Tail at the origin, head along +x, the vertex at
+     * D = 2 = fall_end exactly, on the muscle's axis (inside any zone). */
+    const float p[] = {2, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_WATERS);
+    d.name = "edge";
+    d.origin[0] = 4.0f; /* head */
+    d.fall_start = 1.0f;
+    d.fall_end = 2.0f;
+    fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
+    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
 static void rotation_lists_only_group_vertices_of_positive_weight(void **state)
 {
     (void)state;
@@ -883,6 +933,8 @@ int main(void)
         cmocka_unit_test(waters_muscle_matches_geoface_formula),
         cmocka_unit_test(rotation_turns_group_vertices_by_their_weight),
         cmocka_unit_test(weight_group_masks_and_scales_a_linear_muscle),
+        cmocka_unit_test(sequential_group_rotation_turns_vertices_pushed_out_of_its_rest_box),
+        cmocka_unit_test(waters_muscle_reaches_a_vertex_at_exactly_fall_end),
         cmocka_unit_test(rotation_lists_only_group_vertices_of_positive_weight),
         cmocka_unit_test(rotation_leaves_group_vertices_outside_its_box),
         cmocka_unit_test(rotation_falloff_weights_by_distance_from_origin),

@@ -1137,9 +1137,84 @@ static void default_rig_rejects_bad_descriptors(void **state)
     assert_int_equal(fm_rig_action_unit_count(NULL), 0);
 }
 
+static void default_muscles_use_the_documented_masks_and_constants(void **state)
+{
+    (void)state;
+    /* Manual 9.2: which vertex group masks each muscle, the sphincters' gains, the jaw's
+     * angle, the lids' and displacement muscles' ranges. */
+    static const struct {
+        const char *muscle, *mask;
+    } masks[] = {
+        {"zygomatic_major_l", "skin"},
+        {"risorius_l", "skin"},
+        {"depressor_anguli_oris_l", "skin"},
+        {"buccinator_l", "skin"},
+        {"orbicularis_oris", "skin"},
+        {"levator_labii_superioris_l", "maxilla"},
+        {"levator_labii_alaeque_nasi_l", "maxilla"},
+        {"depressor_labii_inferioris_l", "jaw"},
+        {"mentalis", "jaw"},
+        {"frontalis_inner_l", "skin_but_lid_margins"},
+        {"frontalis_outer_l", "skin_but_lid_margins"},
+        {"corrugator_l", "skin_but_lid_margins"},
+        {"orbicularis_oculi_l", "skin_but_lid_margins"},
+        {"jaw", "jaw"},
+        {"eyelid_upper_l", "eyelid_upper_l"},
+    };
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    for (size_t k = 0; k < COUNT_OF(masks); k++) {
+        fm_muscle_desc d = built(rig, masks[k].muscle);
+        assert_string_equal(d.weight_group, masks[k].mask);
+        if (d.kind != FM_MUSCLE_ROTATION) {
+            assert_true(d.min_activation == 0.0f && d.max_activation == 1.5f);
+        }
+    }
+    fm_muscle_desc d = built(rig, "orbicularis_oculi_l");
+    assert_true(d.gain[0] == 0.1f && d.gain[1] == 0.3f && d.gain[2] == 0.0f);
+    d = built(rig, "orbicularis_oris");
+    assert_true(d.gain[0] == 0.6f && d.gain[1] == 0.3f && d.gain[2] == -0.5f);
+    d = built(rig, "jaw");
+    assert_true(d.angle_per_unit == 0.38f);
+    assert_true(d.min_activation == 0.0f && d.max_activation == 1.0f);
+    d = built(rig, "eyelid_upper_l");
+    assert_true(d.min_activation == -0.5f && d.max_activation == 1.0f);
+    fm_rig_destroy(rig);
+}
+
+static void blink_turns_the_upper_lid_above_the_margin_too(void **state)
+{
+    (void)state;
+    /* The lid is skin over the eye, not only its margin: at AU45 the vertex one row above the
+     * margin's middle comes down too, by well over a millimetre (it turns by about 60% of the
+     * margin's angle at about the lid's radius). */
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS);
+    assert_int_equal(fm_face_set_action_unit(f.face, "AU45", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
+    for (int side = 0; side < 2; side++) {
+        uint32_t mid = fm_test_landmark(f.mesh, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
+        /* The nearest vertex above the margin's middle (the next row up, same column). */
+        uint32_t above = UINT32_MAX;
+        double best = INFINITY;
+        for (uint32_t v = 0; v < f.n; v++) {
+            double dx = f.rest[3 * v] - f.rest[3 * mid],
+                   dy = f.rest[3 * v + 1] - f.rest[3 * mid + 1];
+            if (dy > 0.0 && fabs(dx) < 0.001 && dy < best) {
+                best = dy;
+                above = v;
+            }
+        }
+        assert_true(above != UINT32_MAX);
+        assert_true(f.rest[3 * above + 1] - f.pos[3 * above + 1] > 0.0015f);
+    }
+    fm_test_fixture_close(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(default_muscles_use_the_documented_masks_and_constants),
+        cmocka_unit_test(blink_turns_the_upper_lid_above_the_margin_too),
         cmocka_unit_test(default_rig_has_the_named_muscles),
         cmocka_unit_test(paired_muscles_are_one_sided_about_x_0),
         cmocka_unit_test(default_rig_mesh_is_the_builtin_face_of_its_detail),
