@@ -157,7 +157,7 @@ static const float JAW_PIVOT_OFFSET[3] = {0.0f, 0.23f, -1.56f};
 #define ACTIVATION_MAX 1.5f /* headroom for several action units driving one muscle */
 #define EYELID_OPEN (-0.5f) /* the lid raiser can lift the lid half a closure past rest */
 
-/* 2 + 2 rotations per rig beside the table. */
+/* Each table row once or twice (paired), and the three rotations beside the table. */
 #define MUSCLE_MAX (2 * MUSCLE_ROWS + 3)
 
 typedef struct placement {
