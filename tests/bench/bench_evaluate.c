@@ -238,6 +238,16 @@ cleanup:
     return status;
 }
 
+/* Times one configuration into the case's next row, with the layer's counts beside it. */
+static int measure_row(bench_case *c, const fm_muscles *layer, const float *activations,
+                       const float *zeros, const float *rest, uint32_t stride, const options *opt)
+{
+    if (measure(layer, activations, zeros, rest, stride, opt, &c->rows[c->row_count]) != 0)
+        return 1;
+    keep_counts(c, &c->rows[c->row_count++]);
+    return 0;
+}
+
 /* ---- the Waters face ---------------------------------------------------------------------- */
 
 /* 1 when path names a readable file; else 0 with the reason in `why`. */
@@ -324,9 +334,8 @@ static int bench_waters(const options *opt, bench_case *c)
             goto cleanup;
         }
         count_active(c, layer, happiness);
-        if (measure(layer, happiness, zeros, rest, 12, opt, &c->rows[c->row_count]) != 0)
+        if (measure_row(c, layer, happiness, zeros, rest, 12, opt) != 0)
             goto cleanup;
-        keep_counts(c, &c->rows[c->row_count++]);
         fm_muscles_destroy(layer);
         layer = NULL;
     }
@@ -510,10 +519,8 @@ static int bench_synthetic(const options *opt, bench_case *c)
             goto cleanup;
         }
         for (int s = 0; s < 2; s++) {
-            if (measure(layer, activations, zeros, rest, strides[s], opt, &c->rows[c->row_count]) !=
-                0)
+            if (measure_row(c, layer, activations, zeros, rest, strides[s], opt) != 0)
                 goto cleanup;
-            keep_counts(c, &c->rows[c->row_count++]);
         }
         fm_muscles_destroy(layer);
         layer = NULL;
@@ -572,10 +579,8 @@ static int bench_builtin(const options *opt, bench_case *c)
         fm_face_get_activations(face, activations, n);
         count_active(c, layer, activations);
         for (int s = 0; s < 2; s++) {
-            if (measure(layer, activations, zeros, rest, strides[s], opt, &c->rows[c->row_count]) !=
-                0)
+            if (measure_row(c, layer, activations, zeros, rest, strides[s], opt) != 0)
                 goto cleanup;
-            keep_counts(c, &c->rows[c->row_count++]);
         }
         fm_face_destroy(face);
         fm_expressions_destroy(expressions);
