@@ -8,6 +8,7 @@
 #include "block.h"
 #include "error.h"
 #include "expression.h"
+#include "muscle.h"
 #include "names.h"
 #include "rig.h"
 
@@ -18,9 +19,8 @@ struct fm_face {
     const fm_expressions *expressions;
     uint32_t muscle_count, unit_count;
     float *muscle_values, *unit_values;
-    float *activations;       /* resolved and clamped */
-    float *unit_totals;       /* scratch for resolving */
-    float *min_act, *max_act; /* each muscle's range */
+    float *activations; /* resolved and clamped */
+    float *unit_totals; /* scratch for resolving */
     /* Expression weights live apart: the set may grow after the face was made. */
     uint32_t weight_capacity;
     float *expression_weights;
@@ -46,8 +46,6 @@ fm_result fm_face_create(const fm_rig *rig, const fm_expressions *expressions,
     size_t ouv = fm__layout_reserve(&l, u, sizeof(float));
     size_t oact = fm__layout_reserve(&l, m, sizeof(float));
     size_t otot = fm__layout_reserve(&l, u, sizeof(float));
-    size_t omin = fm__layout_reserve(&l, m, sizeof(float));
-    size_t omax = fm__layout_reserve(&l, m, sizeof(float));
     unsigned char *block = fm__calloc(&a, 1, l.size);
     float *weights = e ? fm__calloc(&a, e, sizeof(float)) : NULL;
     if (!block || (e && !weights)) {
@@ -66,16 +64,8 @@ fm_result fm_face_create(const fm_rig *rig, const fm_expressions *expressions,
     face->unit_values = FM_CARVE(float, block, ouv);
     face->activations = FM_CARVE(float, block, oact);
     face->unit_totals = FM_CARVE(float, block, otot);
-    face->min_act = FM_CARVE(float, block, omin);
-    face->max_act = FM_CARVE(float, block, omax);
     face->weight_capacity = e;
     face->expression_weights = weights;
-    for (uint32_t i = 0; i < m; i++) {
-        fm_muscle_desc d;
-        fm_muscles_get_desc(rig->muscles, i, &d);
-        face->min_act[i] = d.min_activation;
-        face->max_act[i] = d.max_activation;
-    }
     fm_face_reset(face);
     *out = face;
     fm__ok(err);
@@ -92,6 +82,12 @@ void fm_face_destroy(fm_face *face)
 }
 
 const fm_rig *fm_face_rig(const fm_face *face) { return face ? face->rig : NULL; }
+
+/* Muscle i of the rig's layer, whose activation range the face's inputs must respect. */
+static const fm__muscle *range(const fm_face *face, uint32_t i)
+{
+    return &face->rig->muscles->muscles[i];
+}
 
 static float clampf(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
@@ -118,7 +114,8 @@ static void resolve(fm_face *face)
                 face->activations[u->muscles[c]] += v * u->weights[c];
     }
     for (uint32_t i = 0; i < face->muscle_count; i++)
-        face->activations[i] = clampf(face->activations[i], face->min_act[i], face->max_act[i]);
+        face->activations[i] = clampf(face->activations[i], range(face, i)->min_activation,
+                                      range(face, i)->max_activation);
 }
 
 void fm_face_reset(fm_face *face)
@@ -211,14 +208,15 @@ fm_result fm_face_set_muscle(fm_face *face, const char *name, float value, fm_er
     uint32_t i;
     if (fm_muscles_find(face->rig->muscles, name, &i) != FM_OK)
         return fm__fail(err, FM_ERR_NOT_FOUND, "%s: the rig has no muscle '%s'", fn, name);
-    return store_one(face, fn, name, &face->muscle_values[i], value, face->min_act[i],
-                     face->max_act[i], err);
+    return store_one(face, fn, name, &face->muscle_values[i], value, range(face, i)->min_activation,
+                     range(face, i)->max_activation, err);
 }
 
-/* The bulk setters: check every value, then copy. lo/hi NULL: the range [0, 1]. */
+/* The bulk setters: check every value, then copy. Muscle values must lie in each muscle's
+ * range (muscles non-zero), the others in [0, 1]. */
 static fm_result set_all(fm_face *face, const char *fn, const char *kind, float *dst,
-                         uint32_t expected, const float *values, uint32_t count, const float *lo,
-                         const float *hi, fm_error *err)
+                         uint32_t expected, const float *values, uint32_t count, int muscles,
+                         fm_error *err)
 {
     if (count != expected)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: count is %u, the face has %u %s", fn,
@@ -228,7 +226,9 @@ static fm_result set_all(fm_face *face, const char *fn, const char *kind, float 
     for (uint32_t i = 0; i < count; i++) {
         char what[64];
         snprintf(what, sizeof what, "values[%u]", (unsigned)i);
-        fm_result r = check_value(fn, what, values[i], lo ? lo[i] : 0.0f, hi ? hi[i] : 1.0f, err);
+        float lo = muscles ? range(face, i)->min_activation : 0.0f;
+        float hi = muscles ? range(face, i)->max_activation : 1.0f;
+        fm_result r = check_value(fn, what, values[i], lo, hi, err);
         if (r != FM_OK)
             return r;
     }
@@ -252,8 +252,7 @@ fm_result fm_face_set_expressions(fm_face *face, const float *weights, uint32_t 
         if (r != FM_OK)
             return r;
     }
-    return set_all(face, fn, "expressions", face->expression_weights, n, weights, count, NULL, NULL,
-                   err);
+    return set_all(face, fn, "expressions", face->expression_weights, n, weights, count, 0, err);
 }
 
 fm_result fm_face_set_action_units(fm_face *face, const float *values, uint32_t count,
@@ -262,8 +261,8 @@ fm_result fm_face_set_action_units(fm_face *face, const float *values, uint32_t 
     static const char fn[] = "fm_face_set_action_units";
     if (!face)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
-    return set_all(face, fn, "action units", face->unit_values, face->unit_count, values, count,
-                   NULL, NULL, err);
+    return set_all(face, fn, "action units", face->unit_values, face->unit_count, values, count, 0,
+                   err);
 }
 
 fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_t count, fm_error *err)
@@ -271,8 +270,8 @@ fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_t count
     static const char fn[] = "fm_face_set_muscles";
     if (!face)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
-    return set_all(face, fn, "muscles", face->muscle_values, face->muscle_count, values, count,
-                   face->min_act, face->max_act, err);
+    return set_all(face, fn, "muscles", face->muscle_values, face->muscle_count, values, count, 1,
+                   err);
 }
 
 fm_result fm_face_get_activations(const fm_face *face, float *out, uint32_t count)
