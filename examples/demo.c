@@ -45,6 +45,7 @@ typedef struct scene {
     uint32_t vertices;
     float *positions;          /* the evaluated frame, xyz packed */
     unsigned char *vertex_ink; /* ink per vertex: skin, lips, eyes */
+    float *screen;             /* the frame projected into the view being drawn, xyz packed */
     float centre[3], scale;
 } scene;
 
@@ -139,16 +140,19 @@ static void colour_vertices(scene *s)
     }
 }
 
-/* Orthographic projection of vertex v into a view of the frame: turned by yaw about the
- * vertical axis, fitted into the view's box. */
-static void project(const scene *s, uint32_t v, double yaw, int x0, int w, int h, float out[3])
+/* Orthographic projection of the frame into one view, every vertex once: turned by yaw about
+ * the vertical axis, fitted into the view's box; screen z is depth (larger is nearer). */
+static void project(const scene *s, double yaw, int x0, int w, int h)
 {
-    const float *p = s->positions + 3 * v;
-    double x = p[0] - s->centre[0], y = p[1] - s->centre[1], z = p[2] - s->centre[2];
-    double rx = x * cos(yaw) + z * sin(yaw), rz = -x * sin(yaw) + z * cos(yaw);
-    out[0] = (float)(x0 + 0.5 * w + rx * s->scale);
-    out[1] = (float)(0.5 * h - y * s->scale);
-    out[2] = (float)rz;
+    double c = cos(yaw), sn = sin(yaw);
+    for (uint32_t v = 0; v < s->vertices; v++) {
+        const float *p = s->positions + 3 * v;
+        float *q = s->screen + 3 * v;
+        double x = p[0] - s->centre[0], y = p[1] - s->centre[1], z = p[2] - s->centre[2];
+        q[0] = (float)(x0 + 0.5 * w + (x * c + z * sn) * s->scale);
+        q[1] = (float)(0.5 * h - y * s->scale);
+        q[2] = (float)(-x * sn + z * c);
+    }
 }
 
 /* Rasterises the triangle's depth into the view's depth buffer (larger is nearer). */
@@ -197,6 +201,7 @@ static void draw_view(canvas *c, float *depth, const scene *s, double yaw, int x
     const uint32_t *indices = fm_mesh_indices(s->mesh);
     for (size_t i = 0; i < (size_t)c->width * c->height; i++)
         depth[i] = -HUGE_VALF;
+    project(s, yaw, x0, w, c->height);
     float q[MAX_CORNERS][3];
     for (int pass = 0; pass < 2; pass++) {
         for (uint32_t f = 0; f < polygons; f++) {
@@ -205,7 +210,7 @@ static void draw_view(canvas *c, float *depth, const scene *s, double yaw, int x
             if (n > MAX_CORNERS)
                 continue;
             for (uint32_t k = 0; k < n; k++)
-                project(s, indices[first + k], yaw, x0, w, c->height, q[k]);
+                memcpy(q[k], s->screen + 3 * indices[first + k], sizeof q[k]);
             if (!faces_viewer(q, n))
                 continue;
             if (pass == 0) {
@@ -367,7 +372,8 @@ int main(int argc, char **argv)
     s.vertices = fm_mesh_vertex_count(s.mesh);
     s.positions = malloc((size_t)s.vertices * 3 * sizeof(float));
     s.vertex_ink = malloc(s.vertices);
-    if (!s.positions || !s.vertex_ink) {
+    s.screen = malloc((size_t)s.vertices * 3 * sizeof(float));
+    if (!s.positions || !s.vertex_ink || !s.screen) {
         fprintf(stderr, "fm-demo: out of memory\n");
         status = 1;
         goto done;
@@ -384,6 +390,7 @@ int main(int argc, char **argv)
 done:
     free(s.positions);
     free(s.vertex_ink);
+    free(s.screen);
     fm_face_destroy(face);
     fm_expressions_destroy(expressions);
     fm_rig_destroy(rig);
