@@ -77,6 +77,15 @@ fm_result fm__fail_in(fm_error *err, fm_result code, const char *where, const ch
     return code;
 }
 
+fm_result fm__fail_where(fm_error *err, const char *where, fm_result code, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fm__fail_in(err, code, where, fmt, ap);
+    va_end(ap);
+    return code;
+}
+
 fm_result fm__check_desc(fm_error *err, const char *fn, const void *desc, uint32_t struct_size,
                          size_t expected, const void *out, const char *out_name,
                          const char *initialiser)

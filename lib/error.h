@@ -32,6 +32,10 @@ fm_result fm__check_desc(fm_error *err, const char *fn, const void *desc, uint32
                          size_t expected, const void *out, const char *out_name,
                          const char *initialiser);
 
+/* fm__fail_in with the arguments given directly. */
+fm_result fm__fail_where(fm_error *err, const char *where, fm_result code, const char *fmt, ...)
+    FM_PRINTF(4, 5);
+
 /* Marks err (may be NULL) as success. */
 void fm__ok(fm_error *err);
 

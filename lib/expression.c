@@ -89,22 +89,9 @@ static fm_result check_expression(const fm_expressions *set, const fm_expression
         return EX_FAIL(FM_ERR_DUPLICATE_NAME, "the set already has an expression of that name");
     if (set->count >= FM__EXPRESSIONS_MAX)
         return EX_FAIL(FM_ERR_TOO_LARGE, "the set is full (%u expressions)", FM__EXPRESSIONS_MAX);
-    for (uint32_t k = 0; k < d->count; k++) {
-        const char *name = d->action_units[k];
-        if (!name)
-            return EX_FAIL(FM_ERR_INVALID_ARG, "action_units[%u] is NULL", (unsigned)k);
-        if (fm_rig_find_action_unit(set->rig, name, &units[k]) != FM_OK)
-            return EX_FAIL(FM_ERR_NOT_FOUND, "the rig has no action unit '%s'", name);
-        for (uint32_t e = 0; e < k; e++)
-            if (units[e] == units[k])
-                return EX_FAIL(FM_ERR_DUPLICATE_NAME, "action unit '%s' is listed twice", name);
-        if (!isfinite(d->values[k]))
-            return EX_FAIL(FM_ERR_NOT_FINITE, "the value of '%s' is not finite", name);
-        if (d->values[k] < 0.0f || d->values[k] > 1.0f)
-            return EX_FAIL(FM_ERR_RANGE, "the value of '%s' must be in [0, 1] (got %g)", name,
-                           (double)d->values[k]);
-    }
-    return FM_OK;
+    char where[FM_ERROR_MESSAGE_SIZE];
+    snprintf(where, sizeof where, "fm_expressions_add: '%s'", d->name);
+    return fm__rig_resolve_units(set->rig, d->action_units, d->values, d->count, units, where, err);
 #undef EX_FAIL
 }
 

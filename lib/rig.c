@@ -260,3 +260,29 @@ fm_result fm_rig_get_action_unit(const fm_rig *rig, uint32_t index, fm_action_un
     out->channel_count = u->channel_count;
     return FM_OK;
 }
+
+fm_result fm__rig_resolve_units(const fm_rig *rig, const char *const *names, const float *values,
+                                uint32_t count, uint32_t *units, const char *where, fm_error *err)
+{
+    for (uint32_t k = 0; k < count; k++) {
+        const char *name = names[k];
+        if (!name)
+            return fm__fail_where(err, where, FM_ERR_INVALID_ARG, "action_units[%u] is NULL",
+                                  (unsigned)k);
+        if (fm_rig_find_action_unit(rig, name, &units[k]) != FM_OK)
+            return fm__fail_where(err, where, FM_ERR_NOT_FOUND, "the rig has no action unit '%s'",
+                                  name);
+        for (uint32_t e = 0; e < k; e++)
+            if (units[e] == units[k])
+                return fm__fail_where(err, where, FM_ERR_DUPLICATE_NAME,
+                                      "action unit '%s' is listed twice", name);
+        if (!isfinite(values[k]))
+            return fm__fail_where(err, where, FM_ERR_NOT_FINITE, "the value of '%s' is not finite",
+                                  name);
+        if (values[k] < 0.0f || values[k] > 1.0f)
+            return fm__fail_where(err, where, FM_ERR_RANGE,
+                                  "the value of '%s' must be in [0, 1] (got %g)", name,
+                                  (double)values[k]);
+    }
+    return FM_OK;
+}

@@ -30,4 +30,10 @@ struct fm_rig {
 fm_result fm__rig_create(const fm_rig_desc *desc, fm_mesh *owned_mesh, fm_muscles *owned_muscles,
                          fm_rig **out, fm_error *err);
 
+/* Looks up `count` action unit names of the rig into units[] and checks their values: each
+ * found, none twice, finite and in [0, 1]. On failure the message reads "where: ...".
+ * Shared by expressions and visemes, which are both weighted sets of action units. */
+fm_result fm__rig_resolve_units(const fm_rig *rig, const char *const *names, const float *values,
+                                uint32_t count, uint32_t *units, const char *where, fm_error *err);
+
 #endif
