@@ -40,6 +40,7 @@ set(FM_SOURCES
   lib/alloc.c
   lib/block.c
   lib/builtin_face.c
+  lib/coarticulation.c
   lib/default_expressions.c
   lib/default_rig.c
   lib/error.c
@@ -47,14 +48,19 @@ set(FM_SOURCES
   lib/expression.c
   lib/face.c
   lib/io_obj.c
+  lib/io_track.c
   lib/io_waters.c
+  lib/json.c
   lib/kernel_scalar.c
   lib/mesh.c
   lib/muscle.c
   lib/names.c
+  lib/phoneme.c
   lib/rig.c
   lib/text.c
-  lib/version.c)
+  lib/track.c
+  lib/version.c
+  lib/viseme.c)
 
 # Compiled once, position independent, with only the header's symbols visible; both the
 # shared and the static library are made from these objects.

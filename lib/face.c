@@ -11,6 +11,8 @@
 #include "muscle.h"
 #include "names.h"
 #include "rig.h"
+#include "track.h"
+#include "viseme.h"
 
 struct fm_face {
     fm_allocator allocator;
@@ -21,6 +23,12 @@ struct fm_face {
     float *muscle_values, *unit_values;
     float *activations; /* resolved and clamped */
     float *unit_totals; /* scratch for resolving */
+    /* Speech input: the viseme table it came through (NULL: none), its action unit values
+     * and presence, and scratch for the muscle activations the speech units alone give. */
+    const fm_phonemes *speech;
+    float presence;
+    float *speech_units;
+    float *speech_muscles;
     /* Expression weights live apart: the set may grow after the face was made. */
     uint32_t weight_capacity;
     float *expression_weights;
@@ -46,6 +54,8 @@ fm_result fm_face_create(const fm_rig *rig, const fm_expressions *expressions,
     size_t ouv = fm__layout_reserve(&l, u, sizeof(float));
     size_t oact = fm__layout_reserve(&l, m, sizeof(float));
     size_t otot = fm__layout_reserve(&l, u, sizeof(float));
+    size_t ospu = fm__layout_reserve(&l, u, sizeof(float));
+    size_t ospm = fm__layout_reserve(&l, m, sizeof(float));
     unsigned char *block = fm__calloc(&a, 1, l.size);
     float *weights = e ? fm__calloc(&a, e, sizeof(float)) : NULL;
     if (!block || (e && !weights)) {
@@ -64,6 +74,8 @@ fm_result fm_face_create(const fm_rig *rig, const fm_expressions *expressions,
     face->unit_values = FM_CARVE(float, block, ouv);
     face->activations = FM_CARVE(float, block, oact);
     face->unit_totals = FM_CARVE(float, block, otot);
+    face->speech_units = FM_CARVE(float, block, ospu);
+    face->speech_muscles = FM_CARVE(float, block, ospm);
     face->weight_capacity = e;
     face->expression_weights = weights;
     fm_face_reset(face);
@@ -91,6 +103,27 @@ static const fm__muscle *range(const fm_face *face, uint32_t i)
 
 static float clampf(float v, float lo, float hi) { return v < lo ? lo : (v > hi ? hi : v); }
 
+/* Speech's part of the mixing rule: on the muscles speech owns, blends from what the other
+ * inputs gave towards what the speech units alone give, by the speech presence. */
+static void mix_speech(fm_face *face)
+{
+    const fm_phonemes *ph = face->speech;
+    if (!ph || face->presence == 0.0f)
+        return;
+    memset(face->speech_muscles, 0, face->muscle_count * sizeof(float));
+    for (uint32_t k = 0; k < ph->unit_count; k++) {
+        float v = face->speech_units[ph->units[k]];
+        const fm__action_unit *u = &face->rig->action_units[ph->units[k]];
+        if (v != 0.0f)
+            for (uint32_t c = 0; c < u->channel_count; c++)
+                face->speech_muscles[u->muscles[c]] += v * u->weights[c];
+    }
+    float p = face->presence;
+    for (uint32_t i = 0; i < face->muscle_count; i++)
+        if (ph->owned[i])
+            face->activations[i] = (1.0f - p) * face->activations[i] + p * face->speech_muscles[i];
+}
+
 /* Recomputes the activations from the inputs: the mixing rule of the header, in one place. */
 static void resolve(fm_face *face)
 {
@@ -113,6 +146,7 @@ static void resolve(fm_face *face)
             for (uint32_t c = 0; c < u->channel_count; c++)
                 face->activations[u->muscles[c]] += v * u->weights[c];
     }
+    mix_speech(face);
     for (uint32_t i = 0; i < face->muscle_count; i++)
         face->activations[i] = clampf(face->activations[i], range(face, i)->min_activation,
                                       range(face, i)->max_activation);
@@ -126,6 +160,9 @@ void fm_face_reset(fm_face *face)
     memset(face->unit_values, 0, face->unit_count * sizeof(float));
     if (face->weight_capacity)
         memset(face->expression_weights, 0, face->weight_capacity * sizeof(float));
+    face->speech = NULL;
+    face->presence = 0.0f;
+    memset(face->speech_units, 0, face->unit_count * sizeof(float));
     resolve(face);
 }
 
@@ -272,6 +309,70 @@ fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_t count
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
     return set_all(face, fn, "muscles", face->muscle_values, face->muscle_count, values, count, 1,
                    err);
+}
+
+fm_result fm_face_set_speech(fm_face *face, const fm_phonemes *phonemes, const float *unit_values,
+                             uint32_t count, float presence, fm_error *err)
+{
+    static const char fn[] = "fm_face_set_speech";
+    if (!face)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
+    if (!phonemes) {
+        face->speech = NULL;
+        face->presence = 0.0f;
+        resolve(face);
+        fm__ok(err);
+        return FM_OK;
+    }
+    if (phonemes->rig != face->rig)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: the phonemes belong to another rig", fn);
+    if (count != face->unit_count || (count > 0 && !unit_values))
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: count is %u, the rig has %u action units", fn,
+                        (unsigned)count, (unsigned)face->unit_count);
+    fm_result r = check_value(fn, "presence", presence, 0.0f, 1.0f, err);
+    for (uint32_t i = 0; i < count && r == FM_OK; i++) {
+        char what[64];
+        snprintf(what, sizeof what, "unit_values[%u]", (unsigned)i);
+        r = check_value(fn, what, unit_values[i], 0.0f, 1.0f, err);
+    }
+    if (r != FM_OK)
+        return r;
+    if (count)
+        memcpy(face->speech_units, unit_values, count * sizeof(float));
+    face->speech = phonemes;
+    face->presence = presence;
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
+}
+
+fm_result fm_face_set_track(fm_face *face, const fm_track *track, double time, fm_error *err)
+{
+    static const char fn[] = "fm_face_set_track";
+    if (!face || !track)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face and track must not be NULL", fn);
+    if (track->phonemes->rig != face->rig)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: the track belongs to another rig", fn);
+    if (!isfinite(time))
+        return fm__fail(err, FM_ERR_NOT_FINITE, "%s: time is not finite", fn);
+    int keyed = track->key_count > 0;
+    if (keyed && track->expressions != face->expressions)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: the track's expression keys are over another expression set", fn);
+    if (keyed) {
+        fm_result r = reserve_weights(face, fn, err);
+        if (r != FM_OK)
+            return r;
+    }
+    /* Every argument is checked: neither evaluation can fail now. */
+    fm_track_evaluate(track, time, face->speech_units, face->unit_count, &face->presence);
+    if (keyed)
+        fm_track_evaluate_expressions(track, time, face->expression_weights,
+                                      face->expressions->count);
+    face->speech = track->phonemes;
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
 }
 
 fm_result fm_face_get_activations(const fm_face *face, float *out, uint32_t count)

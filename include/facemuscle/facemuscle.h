@@ -602,6 +602,213 @@ FM_API fm_result fm_expressions_get(const fm_expressions *expressions, uint32_t 
                                     fm_expression_desc *out);
 
 /* ---------------------------------------------------------------------------------------------
+ * Speech, vocabulary: phonemes and visemes (docs/manual.md section 10).
+ *
+ * The phoneme set is fixed: id 0 is silence ("sil"), ids 1 .. 39 are the 39 ARPAbet phonemes
+ * of CMUdict in alphabetical order (AA AE AH AO AW AY B CH D DH EH ER EY F G HH IH IY JH K L M N
+ * NG OW OY P R S SH T TH UH UW V W Y Z ZH). The viseme set is fixed too: the 15 mouth shapes
+ * sil PP FF TH DD kk CH SS nn RR aa E ih oh ou, ids 0 .. 14 in that order. Every phoneme has
+ * one viseme. All functions of this block are thread-safe and never allocate. */
+
+#define FM_PHONEME_COUNT 40u
+#define FM_PHONEME_SIL 0u
+#define FM_VISEME_COUNT 15u
+
+/* The ARPAbet name ("sil", "AA", ...), the IPA symbol (UTF-8; "" for silence) and the viseme of
+ * a phoneme; NULL (or UINT32_MAX) when the id is out of range. */
+FM_API const char *fm_phoneme_name(uint32_t phoneme);
+FM_API const char *fm_phoneme_ipa(uint32_t phoneme);
+FM_API uint32_t fm_phoneme_viseme(uint32_t phoneme);
+/* The viseme's name ("sil", "PP", ...); NULL when out of range. */
+FM_API const char *fm_viseme_name(uint32_t viseme);
+
+/* Looks a phoneme up by ARPAbet name (any case, with an optional CMUdict stress digit: "AH0",
+ * "IY1"), by IPA symbol ("ɑ", "ʃ", "iː"; the manual lists the accepted variants) or as "sil".
+ * *out_weight (may be NULL) receives the stress weight: 0.7 for stress 0, 1 for stress 1 or
+ * none, 0.85 for stress 2.
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL) or FM_ERR_NOT_FOUND, with the symbol named in err. */
+FM_API fm_result fm_phoneme_find(const char *name, uint32_t *out_phoneme, float *out_weight,
+                                 fm_error *err);
+
+/* Maps one of espeak-ng's English phoneme mnemonics, as its phoneme events report them ("aI",
+ * "tS", "@L", "_:"), to a phoneme. Pauses ("_" and every name starting with it) are silence.
+ * Several mnemonics share one phoneme (the manual's table lists each, and which are lossy).
+ * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FOUND, with the mnemonic named in err. */
+FM_API fm_result fm_phoneme_from_espeak(const char *mnemonic, uint32_t *out_phoneme, fm_error *err);
+
+/* Maps one of Rhubarb Lip Sync's mouth shapes "A" .. "H" or "X" to the phoneme standing for it
+ * (A: P, B: S, C: EH, D: AA, E: AO, F: UW, G: F, H: L, X: sil).
+ * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FOUND, with the shape named in err. */
+FM_API fm_result fm_phoneme_from_rhubarb(const char *shape, uint32_t *out_phoneme, fm_error *err);
+
+/* A viseme by name ("PP"; exact case). Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FOUND. */
+FM_API fm_result fm_viseme_find(const char *name, uint32_t *out_viseme, fm_error *err);
+
+/* ---------------------------------------------------------------------------------------------
+ * Speech, on a rig: the viseme table (each viseme a set of the rig's action units) and the
+ * coarticulation model that blends them, immutable once built. */
+
+typedef struct fm_phonemes fm_phonemes;
+
+typedef struct fm_viseme_desc {
+    uint32_t struct_size;            /* sizeof(fm_viseme_desc) */
+    const char *name;                /* one of the 15 viseme names */
+    const char *const *action_units; /* count action unit names of the rig */
+    const float *values;             /* count values, each in [0, 1] */
+    uint32_t count;                  /* 0 is allowed (the rest pose) */
+} fm_viseme_desc;
+
+/* Fills *desc with an empty descriptor (struct_size set). Thread-safe. */
+FM_API void fm_viseme_desc_default(fm_viseme_desc *desc);
+
+typedef struct fm_phonemes_desc {
+    uint32_t struct_size;          /* sizeof(fm_phonemes_desc) */
+    const fm_viseme_desc *visemes; /* shapes replacing the default ones, by name; may be NULL */
+    uint32_t viseme_count;         /* how many; each viseme at most once */
+    const fm_allocator *allocator; /* optional; copied */
+} fm_phonemes_desc;
+
+/* Fills *desc with defaults (struct_size set, no replaced visemes). Thread-safe. */
+FM_API void fm_phonemes_desc_default(fm_phonemes_desc *desc);
+
+/* Builds the viseme table over a rig. Visemes not given in desc take their default shape,
+ * written in the default rig's action units (AU10, AU18, AU20, AU22, AU23, AU24, AU25, AU26;
+ * the manual lists them), so a rig without those units must give all 15.
+ * The rig is referenced and must outlive the table.
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, struct_size, an unknown viseme name or one given
+ * twice), FM_ERR_NOT_FOUND (an action unit the rig lacks), FM_ERR_DUPLICATE_NAME (one unit
+ * twice in a viseme), FM_ERR_NOT_FINITE, FM_ERR_RANGE (a value outside [0, 1]),
+ * FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY, the viseme named in err; on failure *out is NULL.
+ * Thread-safe. Allocates: the table. */
+FM_API fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc,
+                                    fm_phonemes **out, fm_error *err);
+
+FM_API void fm_phonemes_destroy(fm_phonemes *phonemes);
+FM_API const fm_rig *fm_phonemes_rig(const fm_phonemes *phonemes);
+
+/* A viseme's shape as built: its action units (names point into the rig) and values, the
+ * units in the rig's order. Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_INDEX_RANGE. */
+FM_API fm_result fm_phonemes_get_viseme(const fm_phonemes *phonemes, uint32_t viseme,
+                                        fm_viseme_desc *out);
+
+/* 1 when speech owns the muscle (some viseme drives it: while the face talks, speech replaces
+ * the other inputs on it), 0 when not or when the arguments are bad. */
+FM_API int32_t fm_phonemes_owns_muscle(const fm_phonemes *phonemes, uint32_t muscle);
+
+/* How far ahead of time t a timeline looks, in seconds: the output at t depends only on
+ * phonemes that start before t + lookahead. 0 for NULL. */
+FM_API double fm_phonemes_lookahead(const fm_phonemes *phonemes);
+
+/* ---------------------------------------------------------------------------------------------
+ * Speech, in time: a track of timed phonemes and timed expression keys, evaluated at any time t
+ * to smooth action unit values with coarticulation (docs/manual.md section 10.3). Times are in
+ * seconds on the caller's clock (that of the audio played beside it). */
+
+typedef struct fm_track fm_track;
+
+typedef struct fm_track_desc {
+    uint32_t struct_size;              /* sizeof(fm_track_desc) */
+    const fm_expressions *expressions; /* names for expression keys; may be NULL (no keys) */
+    uint32_t phoneme_capacity;         /* phonemes held before the track must grow */
+    uint32_t key_capacity;             /* expression keys held before the track must grow */
+    const fm_allocator *allocator;     /* optional; copied */
+} fm_track_desc;
+
+/* Fills *desc with defaults (struct_size set, no expressions, capacities 256 and 16). */
+FM_API void fm_track_desc_default(fm_track_desc *desc);
+
+/* Creates an empty track over a viseme table. phonemes (and expressions, which must be over
+ * the same rig) are referenced and must outlive the track.
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY; on failure *out
+ * is NULL. Thread-safe. Allocates: the track and its reserved capacity. */
+FM_API fm_result fm_track_create(const fm_phonemes *phonemes, const fm_track_desc *desc,
+                                 fm_track **out, fm_error *err);
+
+FM_API void fm_track_destroy(fm_track *track);
+
+/* Appends a phoneme spoken over [start, end). Phonemes come in time order: start must not be
+ * before the end of the previous one (gaps are silence). weight in [0, 2] scales the viseme's
+ * values (stress, emphasis; 1 is normal).
+ * This is also the streaming entry: push phonemes as a synthesizer reports them and evaluate
+ * at the current time; see fm_phonemes_lookahead for how far ahead they must be known.
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, phoneme id), FM_ERR_NOT_FINITE, FM_ERR_RANGE (end
+ * not after start, a start before the previous end, a bad weight), FM_ERR_TOO_LARGE or
+ * FM_ERR_OUT_OF_MEMORY, with the track unchanged.
+ * Thread safety: one thread at a time per track, and not while it is evaluated.
+ * Allocates: only when the track's capacity is exceeded. */
+FM_API fm_result fm_track_add_phoneme(fm_track *track, double start, double end, uint32_t phoneme,
+                                      float weight, fm_error *err);
+
+/* Adds a key for an expression of the track's set: its weight (in [0, 1]) at `time`. Between
+ * two keys of one expression the weight eases from one to the next (smoothstep); before the
+ * first it is the first key's, after the last the last key's. Keys may come in any order; a
+ * second key at the same time replaces the first. Errors as fm_track_add_phoneme, and
+ * FM_ERR_NOT_FOUND for an expression name (also when the track has no expressions). */
+FM_API fm_result fm_track_add_expression_key(fm_track *track, double time, const char *expression,
+                                             float weight, fm_error *err);
+
+/* Removes everything (phonemes and keys), keeping the capacity. Allocates: never. */
+FM_API void fm_track_clear(fm_track *track);
+
+/* For streaming: drops the phonemes and keys that can no longer change the output at any
+ * time >= `time` (the last key of each expression at or before it is kept), so a long-running
+ * track stays within its capacity. Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FINITE.
+ * Allocates: never. */
+FM_API fm_result fm_track_forget_before(fm_track *track, double time);
+
+/* Queries; thread-safe while no thread changes the track. */
+FM_API const fm_phonemes *fm_track_phonemes(const fm_track *track);
+FM_API uint32_t fm_track_phoneme_count(const fm_track *track);
+FM_API uint32_t fm_track_key_count(const fm_track *track);
+/* Phoneme i in time order; any output pointer may be NULL. FM_OK, FM_ERR_INVALID_ARG or
+ * FM_ERR_INDEX_RANGE. */
+FM_API fm_result fm_track_get_phoneme(const fm_track *track, uint32_t index, double *out_start,
+                                      double *out_end, uint32_t *out_phoneme, float *out_weight);
+/* The end of the last phoneme or the time of the last key, whichever is later; 0 when empty. */
+FM_API double fm_track_end_time(const fm_track *track);
+
+/* The speech at time t: one value per action unit of the rig (count must be
+ * fm_rig_action_unit_count(); units no viseme uses get 0) and, in *out_presence (may be NULL),
+ * how much speech owns the mouth at t, from 0 (silent) to 1 (talking).
+ * Returns FM_OK or FM_ERR_INVALID_ARG (NULL, wrong count, t not finite), nothing written.
+ * Thread-safe: any number of threads may evaluate one track while no thread changes it.
+ * Allocates: never. */
+FM_API fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_values,
+                                   uint32_t count, float *out_presence);
+
+/* The keyed expression weights at time t: count must be the number of expressions of the
+ * track's set (as it is now); the weights of expressions with no key are left as they are.
+ * Returns FM_OK or FM_ERR_INVALID_ARG. Thread safety and allocation as fm_track_evaluate. */
+FM_API fm_result fm_track_evaluate_expressions(const fm_track *track, double time, float *weights,
+                                               uint32_t count);
+
+/* Phoneme track files (docs/formats.md), appended to a track as fm_track_add_phoneme would,
+ * all or nothing:
+ *   FM_TRACK_FORMAT_TSV: lines "start end phoneme [weight]" (seconds; a phoneme as
+ *     fm_phoneme_find takes it, so a CMUdict stress digit sets the weight); '#' starts a comment.
+ *   FM_TRACK_FORMAT_RHUBARB_TSV: Rhubarb Lip Sync's TSV output, lines "start shape"; each cue
+ *     lasts until the next one starts; the last cue must be X (silence) and only ends the one
+ *     before it.
+ *   FM_TRACK_FORMAT_RHUBARB_JSON: Rhubarb Lip Sync's JSON output ("mouthCues" with start, end
+ *     and value; other members are ignored). */
+typedef enum fm_track_format {
+    FM_TRACK_FORMAT_NONE = 0,
+    FM_TRACK_FORMAT_TSV = 1,
+    FM_TRACK_FORMAT_RHUBARB_TSV = 2,
+    FM_TRACK_FORMAT_RHUBARB_JSON = 3
+} fm_track_format;
+
+/* Reads a track file (fm_track_load) or text in memory (fm_track_parse; name is used in
+ * messages, NULL means "<memory>") of the given fm_track_format.
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_IO, FM_ERR_PARSE (err holds path:line:column and
+ * what was expected, e.g. an unknown phoneme named), FM_ERR_RANGE (times out of order),
+ * FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY, with the track unchanged.
+ * Thread safety as fm_track_add_phoneme. Allocates: the file's text, and track growth. */
+FM_API fm_result fm_track_load(fm_track *track, const char *path, int32_t format, fm_error *err);
+FM_API fm_result fm_track_parse(fm_track *track, const char *text, size_t size, const char *name,
+                                int32_t format, fm_error *err);
+
+/* ---------------------------------------------------------------------------------------------
  * Faces: one animated face over a rig. A face holds only its inputs and the muscle activations
  * they resolve to (no geometry); any number of faces share one rig.
  *
@@ -649,6 +856,26 @@ FM_API fm_result fm_face_set_action_units(fm_face *face, const float *values, ui
                                           fm_error *err);
 FM_API fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_t count,
                                      fm_error *err);
+
+/* Speech input, set from a track at time t (fm_face_set_track: its action unit values, its
+ * presence and, when the track has expression keys, the weights of the keyed expressions) or
+ * directly (fm_face_set_speech: values as fm_track_evaluate gives them, presence in [0, 1];
+ * phonemes NULL clears the speech input). phonemes and the track must be over the face's rig,
+ * and a track with keys over the face's expression set. Mixing: on every muscle speech owns
+ * (fm_phonemes_owns_muscle), activation = (1 - presence) * (what the other inputs give) +
+ * presence * (what the speech units give), so speech takes the mouth while it talks and every
+ * other muscle (a smile's cheeks, the brows, the lids) keeps what the other inputs say.
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, another rig or set, wrong count),
+ * FM_ERR_NOT_FINITE or FM_ERR_RANGE (a value outside [0, 1]), with the face unchanged.
+ * The phonemes (a track's own, for fm_face_set_track) are referenced until the speech input
+ * is cleared or replaced.
+ * Thread safety as the setters above. Allocates: only for expressions added after the face was
+ * created. */
+FM_API fm_result fm_face_set_speech(fm_face *face, const fm_phonemes *phonemes,
+                                    const float *unit_values, uint32_t count, float presence,
+                                    fm_error *err);
+FM_API fm_result fm_face_set_track(fm_face *face, const fm_track *track, double time,
+                                   fm_error *err);
 
 /* The muscle activations the inputs resolve to (clamped): count must be fm_muscles_count().
  * Returns FM_OK or FM_ERR_INVALID_ARG (NULL, wrong count). Thread-safe while no thread changes

@@ -1,0 +1,88 @@
+/* The coarticulation model's parameters and shapes (see coarticulation.h and docs/manual.md
+ * section 10.3). */
+#include <math.h>
+
+#include "coarticulation.h"
+
+fm__articulator fm__articulator_of(uint32_t facs_number)
+{
+    switch (facs_number) {
+    case 26:
+    case 27: return FM__ART_JAW;
+    case 23:
+    case 24:
+    case 25:
+    case 28: return FM__ART_LIPS;
+    case 18:
+    case 22: return FM__ART_ROUND;
+    case 12:
+    case 14:
+    case 20: return FM__ART_SPREAD;
+    case 10:
+    case 16:
+    case 17: return FM__ART_RAISE;
+    default: return FM__ART_OTHER;
+    }
+}
+
+/* Rows: classes; columns: jaw, lips, round, spread, raise, other.
+ * Bilabials must close the lips at their centre whatever surrounds them, so they outweigh any
+ * vowel about fifty-fold on jaw and lips; labiodentals own the lip raisers the same way.
+ * Rounded consonants own rounding (the lips round early for "w" and "sh"); lingual consonants
+ * leave the lips to their neighbours (the "s" of "sue" is rounded, that of "see" spread);
+ * vowels own the jaw against everything but the lip consonants. */
+static const float DOMINANCE[FM__CLASS_COUNT][FM__ART_COUNT] = {
+    /* silence     */ {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f},
+    /* bilabial    */ {500.0f, 500.0f, 1.0f, 2.0f, 500.0f, 1.0f},
+    /* labiodental */ {100.0f, 100.0f, 2.0f, 2.0f, 500.0f, 1.0f},
+    /* rounded     */ {3.0f, 3.0f, 30.0f, 10.0f, 3.0f, 1.0f},
+    /* lingual     */ {3.0f, 2.0f, 0.3f, 0.3f, 1.0f, 1.0f},
+    /* vowel       */ {10.0f, 6.0f, 10.0f, 10.0f, 3.0f, 3.0f},
+};
+
+/* Seconds beyond the segment's ends. The lip consonants act briefly and sharply; rounding is
+ * anticipated furthest. */
+static const double REACH[FM__CLASS_COUNT] = {0.05, 0.02, 0.03, 0.10, 0.05, 0.08};
+
+float fm__dominance(fm__phoneme_class kind, fm__articulator art) { return DOMINANCE[kind][art]; }
+
+double fm__reach(fm__phoneme_class kind) { return REACH[kind]; }
+
+double fm__reach_before(void)
+{
+    double r = FM__PRESENCE_RISE;
+    for (int k = 0; k < FM__CLASS_COUNT; k++)
+        r = REACH[k] > r ? REACH[k] : r;
+    return r;
+}
+
+double fm__reach_after(void)
+{
+    double r = FM__PRESENCE_FALL;
+    for (int k = 0; k < FM__CLASS_COUNT; k++)
+        r = REACH[k] > r ? REACH[k] : r;
+    return r;
+}
+
+double fm__window(double t, double start, double end, double reach)
+{
+    double centre = 0.5 * (start + end), half = 0.5 * (end - start);
+    double d = fabs(t - centre), flat = 0.5 * half, edge = half + reach;
+    if (d <= flat)
+        return 1.0;
+    if (d >= edge)
+        return 0.0;
+    return 0.5 * (1.0 + cos(3.14159265358979323846 * (d - flat) / (edge - flat)));
+}
+
+double fm__smoothstep(double u) { return u * u * (3.0 - 2.0 * u); }
+
+double fm__presence_of(double t, double start, double end)
+{
+    if (t >= start && t <= end)
+        return 1.0;
+    if (t < start)
+        return t > start - FM__PRESENCE_RISE ? fm__smoothstep(1.0 - (start - t) / FM__PRESENCE_RISE)
+                                             : 0.0;
+    return t < end + FM__PRESENCE_FALL ? fm__smoothstep(1.0 - (t - end) / FM__PRESENCE_FALL) : 0.0;
+}

@@ -1,0 +1,285 @@
+/* Phoneme track files: a plain TSV of timed phonemes, and Rhubarb Lip Sync's TSV and JSON
+ * outputs. Each reader appends to the track as it goes and, on any error, drops what it
+ * appended, so a failed read leaves the track as it was. */
+#include <string.h>
+
+#include "error.h"
+#include "json.h"
+#include "text.h"
+#include "track.h"
+
+/* The longest phoneme or shape name read; longer ones are reported as unknown. */
+#define NAME_MAX_BYTES 32
+
+/* "name:line:column: expected <what>, found <what is there>" at the cursor. */
+static fm_result expected(const fm__text *t, const char *what, fm_error *err)
+{
+    fm__text at = *t;
+    fm__text_skip_blanks(&at);
+    char found[64];
+    fm__text_describe(&at, found, sizeof found);
+    return fm__fail_at(err, FM_ERR_PARSE, t->name, at.line, fm__text_column(&at),
+                       "expected %s, found %s", what, found);
+}
+
+/* Appends a phoneme; a refusal (times out of order, ...) is reported at line:column. */
+static fm_result add_at(fm_track *track, double start, double end, uint32_t phoneme, float weight,
+                        const fm__text *t, uint32_t line, uint32_t column, fm_error *err)
+{
+    fm_error e;
+    fm_result r = fm_track_add_phoneme(track, start, end, phoneme, weight, &e);
+    if (r == FM_OK)
+        return FM_OK;
+    static const char prefix[] = "fm_track_add_phoneme: ";
+    const char *why = strncmp(e.message, prefix, sizeof prefix - 1) == 0
+                          ? e.message + sizeof prefix - 1
+                          : e.message;
+    return fm__fail_at(err, r, t->name, line, column, "%s", why);
+}
+
+/* A number followed by a blank, a line end or the end of the text. */
+static int read_time(fm__text *t, double *out)
+{
+    fm__text at = *t;
+    float v;
+    if (!fm__text_float(&at, &v))
+        return 0;
+    if (!fm__text_at_end(&at) && !fm__text_at_eol(&at) && at.data[at.pos] != ' ' &&
+        at.data[at.pos] != '\t')
+        return 0;
+    *t = at;
+    *out = v;
+    return 1;
+}
+
+/* The next blank-separated word into buf; 0 when there is none. Too long a word is kept cut
+ * short, so that it is reported as unknown. */
+static int read_word(fm__text *t, char *buf, size_t size)
+{
+    const char *s;
+    size_t n = fm__text_token(t, &s);
+    if (n == 0)
+        return 0;
+    if (n >= size)
+        n = size - 1;
+    memcpy(buf, s, n);
+    buf[n] = '\0';
+    return 1;
+}
+
+/* Skips blanks, then a comment to the line end, and says whether the line is done. */
+static int line_done(fm__text *t)
+{
+    fm__text_skip_blanks(t);
+    return fm__text_at_end(t) || fm__text_at_eol(t) || t->data[t->pos] == '#';
+}
+
+static fm_result parse_tsv(fm_track *track, fm__text *t, fm_error *err)
+{
+    for (; !fm__text_at_end(t); fm__text_next_line(t)) {
+        if (line_done(t))
+            continue;
+        uint32_t line = t->line, column = fm__text_column(t);
+        double start, end;
+        if (!read_time(t, &start))
+            return expected(t, "a start time in seconds", err);
+        if (!read_time(t, &end))
+            return expected(t, "an end time in seconds", err);
+        fm__text_skip_blanks(t);
+        uint32_t name_column = fm__text_column(t);
+        char name[NAME_MAX_BYTES];
+        if (!read_word(t, name, sizeof name))
+            return expected(t, "a phoneme (ARPAbet, IPA or sil)", err);
+        uint32_t phoneme;
+        float weight;
+        if (fm_phoneme_find(name, &phoneme, &weight, NULL) != FM_OK)
+            return fm__fail_at(err, FM_ERR_PARSE, t->name, line, name_column,
+                               "unknown phoneme '%s' (expected ARPAbet, IPA or sil)", name);
+        if (!line_done(t)) {
+            double w;
+            if (!read_time(t, &w))
+                return expected(t, "a weight or the end of the line", err);
+            weight = (float)w;
+            if (!line_done(t))
+                return expected(t, "the end of the line", err);
+        }
+        fm_result r = add_at(track, start, end, phoneme, weight, t, line, column, err);
+        if (r != FM_OK)
+            return r;
+    }
+    return FM_OK;
+}
+
+/* A Rhubarb cue waiting for the next one, which says where it ends. */
+typedef struct pending_cue {
+    int set;
+    double start;
+    uint32_t phoneme;
+    uint32_t line, column;
+} pending_cue;
+
+static fm_result parse_rhubarb_tsv(fm_track *track, fm__text *t, fm_error *err)
+{
+    pending_cue cue = {0, 0.0, 0, 0, 0};
+    for (; !fm__text_at_end(t); fm__text_next_line(t)) {
+        if (line_done(t))
+            continue;
+        uint32_t line = t->line, column = fm__text_column(t);
+        double start;
+        if (!read_time(t, &start))
+            return expected(t, "a cue time in seconds", err);
+        fm__text_skip_blanks(t);
+        uint32_t shape_column = fm__text_column(t);
+        char shape[NAME_MAX_BYTES];
+        if (!read_word(t, shape, sizeof shape))
+            return expected(t, "a mouth shape (A-H or X)", err);
+        uint32_t phoneme;
+        if (fm_phoneme_from_rhubarb(shape, &phoneme, NULL) != FM_OK)
+            return fm__fail_at(err, FM_ERR_PARSE, t->name, line, shape_column,
+                               "unknown mouth shape '%s' (expected A-H or X)", shape);
+        if (!line_done(t))
+            return expected(t, "the end of the line", err);
+        if (cue.set) {
+            if (!(start > cue.start))
+                return fm__fail_at(err, FM_ERR_RANGE, t->name, line, column,
+                                   "the cue at %g does not come after the previous one (%g)", start,
+                                   cue.start);
+            fm_result r =
+                add_at(track, cue.start, start, cue.phoneme, 1.0f, t, cue.line, cue.column, err);
+            if (r != FM_OK)
+                return r;
+        }
+        cue = (pending_cue){1, start, phoneme, line, column};
+    }
+    if (cue.set && cue.phoneme != FM_PHONEME_SIL)
+        return fm__fail_at(err, FM_ERR_PARSE, t->name, cue.line, cue.column,
+                           "the last cue must be X: it has no end, it only ends the cue before it");
+    return FM_OK;
+}
+
+/* One element of "mouthCues": {"start": s, "end": e, "value": "A"}, other members ignored. */
+static fm_result parse_json_cue(fm_track *track, fm__text *t, fm_error *err)
+{
+    fm__json_space(t);
+    uint32_t line = t->line, column = fm__text_column(t);
+    if (!fm__json_eat(t, '{'))
+        return fm__json_expected(t, "a cue object ('{')", err);
+    double start = 0.0, end = 0.0;
+    char value[NAME_MAX_BYTES] = "";
+    int have_start = 0, have_end = 0, have_value = 0;
+    uint32_t value_line = line, value_column = column;
+    if (!fm__json_eat(t, '}')) {
+        do {
+            char member[NAME_MAX_BYTES];
+            fm_result r = fm__json_member(t, member, sizeof member, err);
+            if (r != FM_OK)
+                return r;
+            if (strcmp(member, "start") == 0) {
+                r = fm__json_number(t, &start, err);
+                have_start = 1;
+            } else if (strcmp(member, "end") == 0) {
+                r = fm__json_number(t, &end, err);
+                have_end = 1;
+            } else if (strcmp(member, "value") == 0) {
+                fm__json_space(t);
+                value_line = t->line;
+                value_column = fm__text_column(t);
+                r = fm__json_string(t, value, sizeof value, err);
+                have_value = 1;
+            } else {
+                r = fm__json_skip(t, 2, err);
+            }
+            if (r != FM_OK)
+                return r;
+        } while (fm__json_eat(t, ','));
+        if (!fm__json_eat(t, '}'))
+            return fm__json_expected(t, "',' or '}' in a cue", err);
+    }
+    if (!have_start || !have_end || !have_value)
+        return fm__fail_at(err, FM_ERR_PARSE, t->name, line, column,
+                           "a cue needs \"start\", \"end\" and \"value\" (this one lacks \"%s\")",
+                           !have_start ? "start" : (!have_end ? "end" : "value"));
+    uint32_t phoneme;
+    if (fm_phoneme_from_rhubarb(value, &phoneme, NULL) != FM_OK)
+        return fm__fail_at(err, FM_ERR_PARSE, t->name, value_line, value_column,
+                           "unknown mouth shape '%s' (expected A-H or X)", value);
+    return add_at(track, start, end, phoneme, 1.0f, t, line, column, err);
+}
+
+static fm_result parse_rhubarb_json(fm_track *track, fm__text *t, fm_error *err)
+{
+    if (!fm__json_eat(t, '{'))
+        return fm__json_expected(t, "a JSON object ('{')", err);
+    int have_cues = 0;
+    if (!fm__json_eat(t, '}')) {
+        do {
+            char member[NAME_MAX_BYTES];
+            fm_result r = fm__json_member(t, member, sizeof member, err);
+            if (r != FM_OK)
+                return r;
+            if (strcmp(member, "mouthCues") == 0 && !have_cues) {
+                have_cues = 1;
+                if (!fm__json_eat(t, '['))
+                    return fm__json_expected(t, "an array of cues ('[')", err);
+                if (!fm__json_eat(t, ']')) {
+                    do {
+                        r = parse_json_cue(track, t, err);
+                        if (r != FM_OK)
+                            return r;
+                    } while (fm__json_eat(t, ','));
+                    if (!fm__json_eat(t, ']'))
+                        return fm__json_expected(t, "',' or ']' after a cue", err);
+                }
+            } else {
+                r = fm__json_skip(t, 1, err);
+                if (r != FM_OK)
+                    return r;
+            }
+        } while (fm__json_eat(t, ','));
+        if (!fm__json_eat(t, '}'))
+            return fm__json_expected(t, "',' or '}'", err);
+    }
+    fm__json_space(t);
+    if (!fm__text_at_end(t))
+        return fm__json_expected(t, "the end of the file", err);
+    if (!have_cues)
+        return fm__fail_at(err, FM_ERR_PARSE, t->name, t->line, fm__text_column(t),
+                           "expected a \"mouthCues\" member in the object");
+    return FM_OK;
+}
+
+fm_result fm_track_parse(fm_track *track, const char *text, size_t size, const char *name,
+                         int32_t format, fm_error *err)
+{
+    if (!track || (!text && size > 0))
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_track_parse: track and text must not be NULL");
+    if (format < FM_TRACK_FORMAT_TSV || format > FM_TRACK_FORMAT_RHUBARB_JSON)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_track_parse: %d is not an fm_track_format",
+                        (int)format);
+    fm__text t;
+    fm__text_init(&t, text ? text : "", size, name ? name : "<memory>");
+    uint32_t before = track->count;
+    fm_result r = format == FM_TRACK_FORMAT_TSV           ? parse_tsv(track, &t, err)
+                  : format == FM_TRACK_FORMAT_RHUBARB_TSV ? parse_rhubarb_tsv(track, &t, err)
+                                                          : parse_rhubarb_json(track, &t, err);
+    if (r != FM_OK) {
+        fm__track_truncate(track, before);
+        return r;
+    }
+    fm__ok(err);
+    return FM_OK;
+}
+
+fm_result fm_track_load(fm_track *track, const char *path, int32_t format, fm_error *err)
+{
+    if (!track || !path)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_track_load: track and path must not be NULL");
+    char *text;
+    size_t size;
+    fm_result r = fm__text_read_file(&track->allocator, path, &text, &size, err);
+    if (r != FM_OK)
+        return r;
+    r = fm_track_parse(track, text, size, path, format, err);
+    fm__free(&track->allocator, text, size + 1);
+    return r;
+}

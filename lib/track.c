@@ -1,0 +1,344 @@
+/* Tracks: timed phonemes and expression keys, evaluated at any time with coarticulation
+ * (coarticulation.h). Phonemes are kept in time order and never overlap, so the few that can
+ * act at a time t are found by one binary search. */
+#include <math.h>
+#include <string.h>
+
+#include "coarticulation.h"
+#include "error.h"
+#include "expression.h"
+#include "names.h"
+#include "rig.h"
+#include "track.h"
+#include "viseme.h"
+
+void fm_track_desc_default(fm_track_desc *desc)
+{
+    if (!desc)
+        return;
+    memset(desc, 0, sizeof *desc);
+    desc->struct_size = sizeof *desc;
+    desc->phoneme_capacity = 256;
+    desc->key_capacity = 16;
+}
+
+fm_result fm_track_create(const fm_phonemes *phonemes, const fm_track_desc *desc, fm_track **out,
+                          fm_error *err)
+{
+    static const char fn[] = "fm_track_create";
+    fm_result r = fm__check_desc(err, fn, desc, desc ? desc->struct_size : 0, sizeof *desc, out,
+                                 "out", "fm_track_desc_default");
+    if (r != FM_OK)
+        return r;
+    *out = NULL;
+    if (!phonemes)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: phonemes must not be NULL", fn);
+    if (desc->expressions && desc->expressions->rig != phonemes->rig)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: the expressions and the phonemes belong to different rigs", fn);
+    if (desc->phoneme_capacity > FM__TRACK_MAX || desc->key_capacity > FM__TRACK_MAX)
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: capacities are limited to %u", fn,
+                        FM__TRACK_MAX);
+    fm_allocator a;
+    fm__allocator_resolve(desc->allocator, &a);
+    fm_track *t = fm__calloc(&a, 1, sizeof *t);
+    fm__segment *s =
+        desc->phoneme_capacity ? fm__alloc(&a, desc->phoneme_capacity * sizeof(fm__segment)) : NULL;
+    fm__key *k = desc->key_capacity ? fm__alloc(&a, desc->key_capacity * sizeof(fm__key)) : NULL;
+    if (!t || (desc->phoneme_capacity && !s) || (desc->key_capacity && !k)) {
+        fm__free(&a, t, sizeof *t);
+        fm__free(&a, s, desc->phoneme_capacity * sizeof(fm__segment));
+        fm__free(&a, k, desc->key_capacity * sizeof(fm__key));
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    }
+    t->allocator = a;
+    t->phonemes = phonemes;
+    t->expressions = desc->expressions;
+    t->capacity = desc->phoneme_capacity;
+    t->segments = s;
+    t->key_capacity = desc->key_capacity;
+    t->keys = k;
+    *out = t;
+    fm__ok(err);
+    return FM_OK;
+}
+
+void fm_track_destroy(fm_track *track)
+{
+    if (!track)
+        return;
+    fm_allocator a = track->allocator;
+    fm__free(&a, track->segments, track->capacity * sizeof(fm__segment));
+    fm__free(&a, track->keys, track->key_capacity * sizeof(fm__key));
+    fm__free(&a, track, sizeof *track);
+}
+
+/* Makes room for one more element of an array of `elem` bytes; FM_OK or an error. */
+static fm_result grow(fm_track *track, void **items, uint32_t count, uint32_t *capacity,
+                      size_t elem, const char *fn, fm_error *err)
+{
+    if (count < *capacity)
+        return FM_OK;
+    if (count >= FM__TRACK_MAX)
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: the track is full (%u items)", fn,
+                        FM__TRACK_MAX);
+    uint32_t want = *capacity ? 2 * *capacity : 16;
+    if (want > FM__TRACK_MAX)
+        want = FM__TRACK_MAX;
+    void *bigger = fm__alloc(&track->allocator, want * elem);
+    if (!bigger)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    if (count)
+        memcpy(bigger, *items, count * elem);
+    fm__free(&track->allocator, *items, *capacity * elem);
+    *items = bigger;
+    *capacity = want;
+    return FM_OK;
+}
+
+fm_result fm_track_add_phoneme(fm_track *track, double start, double end, uint32_t phoneme,
+                               float weight, fm_error *err)
+{
+    static const char fn[] = "fm_track_add_phoneme";
+    if (!track)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: track must not be NULL", fn);
+    if (phoneme >= FM_PHONEME_COUNT)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: phoneme id %u is not below %u", fn,
+                        (unsigned)phoneme, FM_PHONEME_COUNT);
+    if (!isfinite(start) || !isfinite(end) || !isfinite(weight))
+        return fm__fail(err, FM_ERR_NOT_FINITE, "%s: start, end and weight must be finite", fn);
+    if (!(end > start))
+        return fm__fail(err, FM_ERR_RANGE, "%s: %s ends at %g, not after its start %g", fn,
+                        fm_phoneme_name(phoneme), end, start);
+    if (weight < 0.0f || weight > 2.0f)
+        return fm__fail(err, FM_ERR_RANGE, "%s: weight must be in [0, 2] (got %g)", fn,
+                        (double)weight);
+    if (track->count > 0 && start < track->segments[track->count - 1].end)
+        return fm__fail(err, FM_ERR_RANGE,
+                        "%s: %s starts at %g, before the previous phoneme ends (%g)", fn,
+                        fm_phoneme_name(phoneme), start, track->segments[track->count - 1].end);
+    void *items = track->segments;
+    fm_result r = grow(track, &items, track->count, &track->capacity, sizeof(fm__segment), fn, err);
+    if (r != FM_OK)
+        return r;
+    track->segments = items;
+    fm__segment *s = &track->segments[track->count++];
+    s->start = start;
+    s->end = end;
+    s->phoneme = phoneme;
+    s->weight = weight;
+    fm__ok(err);
+    return FM_OK;
+}
+
+/* Index of the first key of expression e at or after `time` (or the end of e's keys). */
+static uint32_t key_position(const fm_track *track, uint32_t e, double time)
+{
+    uint32_t lo = 0, hi = track->key_count;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        const fm__key *k = &track->keys[mid];
+        if (k->expression < e || (k->expression == e && k->time < time))
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+fm_result fm_track_add_expression_key(fm_track *track, double time, const char *expression,
+                                      float weight, fm_error *err)
+{
+    static const char fn[] = "fm_track_add_expression_key";
+    if (!track || !expression)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: track and expression must not be NULL", fn);
+    const fm_expressions *set = track->expressions;
+    uint32_t e = set ? fm__find_name(expression, set->count, fm__expression_name, set) : UINT32_MAX;
+    if (e == UINT32_MAX)
+        return fm__fail(err, FM_ERR_NOT_FOUND, "%s: %s '%s'", fn,
+                        set ? "no expression named" : "the track has no expressions, so no",
+                        expression);
+    if (!isfinite(time) || !isfinite(weight))
+        return fm__fail(err, FM_ERR_NOT_FINITE, "%s: time and weight must be finite", fn);
+    if (weight < 0.0f || weight > 1.0f)
+        return fm__fail(err, FM_ERR_RANGE, "%s: the weight of '%s' must be in [0, 1] (got %g)", fn,
+                        expression, (double)weight);
+    uint32_t at = key_position(track, e, time);
+    fm__key key = {time, e, weight};
+    if (at < track->key_count && track->keys[at].expression == e && track->keys[at].time == time) {
+        track->keys[at] = key;
+        fm__ok(err);
+        return FM_OK;
+    }
+    void *items = track->keys;
+    fm_result r =
+        grow(track, &items, track->key_count, &track->key_capacity, sizeof(fm__key), fn, err);
+    if (r != FM_OK)
+        return r;
+    track->keys = items;
+    memmove(&track->keys[at + 1], &track->keys[at], (track->key_count - at) * sizeof(fm__key));
+    track->keys[at] = key;
+    track->key_count++;
+    fm__ok(err);
+    return FM_OK;
+}
+
+void fm_track_clear(fm_track *track)
+{
+    if (!track)
+        return;
+    track->count = 0;
+    track->key_count = 0;
+}
+
+void fm__track_truncate(fm_track *track, uint32_t count)
+{
+    if (count < track->count)
+        track->count = count;
+}
+
+/* Index of the first segment that can still act at time t or later. */
+static uint32_t first_active(const fm_track *track, double t)
+{
+    double after = fm__reach_after();
+    uint32_t lo = 0, hi = track->count;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (track->segments[mid].end + after <= t)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    return lo;
+}
+
+fm_result fm_track_forget_before(fm_track *track, double time)
+{
+    if (!track)
+        return FM_ERR_INVALID_ARG;
+    if (!isfinite(time))
+        return FM_ERR_NOT_FINITE;
+    uint32_t drop = first_active(track, time);
+    memmove(track->segments, track->segments + drop, (track->count - drop) * sizeof(fm__segment));
+    track->count -= drop;
+    /* A key is needed while it is the last of its expression at or before `time`, or later. */
+    uint32_t kept = 0;
+    for (uint32_t i = 0; i < track->key_count; i++) {
+        const fm__key *k = &track->keys[i];
+        int superseded = i + 1 < track->key_count &&
+                         track->keys[i + 1].expression == k->expression &&
+                         track->keys[i + 1].time <= time;
+        if (!superseded)
+            track->keys[kept++] = *k;
+    }
+    track->key_count = kept;
+    return FM_OK;
+}
+
+const fm_phonemes *fm_track_phonemes(const fm_track *track)
+{
+    return track ? track->phonemes : NULL;
+}
+
+uint32_t fm_track_phoneme_count(const fm_track *track) { return track ? track->count : 0; }
+
+uint32_t fm_track_key_count(const fm_track *track) { return track ? track->key_count : 0; }
+
+fm_result fm_track_get_phoneme(const fm_track *track, uint32_t index, double *out_start,
+                               double *out_end, uint32_t *out_phoneme, float *out_weight)
+{
+    if (!track)
+        return FM_ERR_INVALID_ARG;
+    if (index >= track->count)
+        return FM_ERR_INDEX_RANGE;
+    const fm__segment *s = &track->segments[index];
+    if (out_start)
+        *out_start = s->start;
+    if (out_end)
+        *out_end = s->end;
+    if (out_phoneme)
+        *out_phoneme = s->phoneme;
+    if (out_weight)
+        *out_weight = s->weight;
+    return FM_OK;
+}
+
+double fm_track_end_time(const fm_track *track)
+{
+    if (!track)
+        return 0.0;
+    double end = track->count ? track->segments[track->count - 1].end : 0.0;
+    for (uint32_t i = 0; i < track->key_count; i++)
+        end = track->keys[i].time > end ? track->keys[i].time : end;
+    return end;
+}
+
+fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_values, uint32_t count,
+                            float *out_presence)
+{
+    if (!track || !unit_values || !isfinite(time))
+        return FM_ERR_INVALID_ARG;
+    const fm_phonemes *ph = track->phonemes;
+    if (count != ph->rig->action_unit_count)
+        return FM_ERR_INVALID_ARG;
+    memset(unit_values, 0, count * sizeof(float));
+    double before = fm__reach_before();
+    uint32_t first = first_active(track, time);
+    double presence = 0.0;
+    for (uint32_t k = 0; k < ph->unit_count; k++) {
+        fm__articulator art = (fm__articulator)ph->articulators[k];
+        double num = 0.0, den = FM__REST_DOMINANCE;
+        for (uint32_t i = first; i < track->count && track->segments[i].start - before < time;
+             i++) {
+            const fm__segment *s = &track->segments[i];
+            fm__phoneme_class kind = fm__phoneme_class_of(s->phoneme);
+            double w = fm__window(time, s->start, s->end, fm__reach(kind));
+            if (w == 0.0)
+                continue;
+            double d = w * fm__dominance(kind, art);
+            double target =
+                s->weight * ph->targets[fm_phoneme_viseme(s->phoneme) * ph->unit_count + k];
+            num += d * (target < 1.0 ? target : 1.0);
+            den += d;
+        }
+        unit_values[ph->units[k]] = (float)(num / den);
+    }
+    for (uint32_t i = first; i < track->count && track->segments[i].start - before < time; i++) {
+        const fm__segment *s = &track->segments[i];
+        if (s->phoneme != FM_PHONEME_SIL) {
+            double p = fm__presence_of(time, s->start, s->end);
+            presence = p > presence ? p : presence;
+        }
+    }
+    if (out_presence)
+        *out_presence = (float)presence;
+    return FM_OK;
+}
+
+fm_result fm_track_evaluate_expressions(const fm_track *track, double time, float *weights,
+                                        uint32_t count)
+{
+    if (!track || !isfinite(time))
+        return FM_ERR_INVALID_ARG;
+    uint32_t n = track->expressions ? track->expressions->count : 0;
+    if (count != n || (n && !weights))
+        return FM_ERR_INVALID_ARG;
+    for (uint32_t i = 0; i < track->key_count;) {
+        uint32_t e = track->keys[i].expression, end = i;
+        while (end < track->key_count && track->keys[end].expression == e)
+            end++;
+        uint32_t at = key_position(track, e, time); /* first key of e at or after time */
+        const fm__key *k = track->keys;
+        if (at == i)
+            weights[e] = k[i].weight;
+        else if (at == end)
+            weights[e] = k[end - 1].weight;
+        else {
+            double u = (time - k[at - 1].time) / (k[at].time - k[at - 1].time);
+            weights[e] =
+                (float)(k[at - 1].weight + (k[at].weight - k[at - 1].weight) * fm__smoothstep(u));
+        }
+        i = end;
+    }
+    return FM_OK;
+}
