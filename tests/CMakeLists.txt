@@ -25,7 +25,7 @@ endfunction()
 
 find_package(Threads REQUIRED)
 foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters test_builtin_face
-    test_rig test_expression test_face)
+    test_rig test_expression test_face test_phoneme)
   fm_add_test(${t})
 endforeach()
 
@@ -59,4 +59,21 @@ if(FM_BUILD_FUZZERS)
     target_link_libraries(${f} PRIVATE facemuscle_static m)
     target_compile_definitions(${f} PRIVATE _POSIX_C_SOURCE=200809L)
   endforeach()
+endif()
+
+# The Python package's unittest suite, against this build's shared library (found through
+# FACEMUSCLE_LIBRARY, so the build folder may have any name). Not in sanitizer or fuzzer
+# builds: their library cannot be loaded into an interpreter that was not built with them.
+find_package(Python3 COMPONENTS Interpreter)
+if(FM_SANITIZE OR FM_BUILD_FUZZERS)
+  message(STATUS "FM_SANITIZE or FM_BUILD_FUZZERS is set: the Python package's tests are skipped")
+elseif(Python3_Interpreter_FOUND)
+  add_test(NAME python_unittest
+    COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python
+            -t ${CMAKE_CURRENT_SOURCE_DIR}/python -v)
+  set_tests_properties(python_unittest PROPERTIES
+    ENVIRONMENT "FACEMUSCLE_LIBRARY=$<TARGET_FILE:facemuscle>;PYTHONPATH=${PROJECT_SOURCE_DIR}/python;PYTHONDONTWRITEBYTECODE=1"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+else()
+  message(STATUS "python3 not found: the Python package's tests are skipped")
 endif()

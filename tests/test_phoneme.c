@@ -1,0 +1,620 @@
+/* The phoneme vocabulary (lib/phoneme.c) and the viseme table over a rig (lib/viseme.c): the
+ * fixed sets, every name map and its documented lossy choices, the default shapes on the
+ * default rig, replacing shapes, and failing cleanly. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fm_test.h"
+
+#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
+
+static uint32_t phoneme(const char *name)
+{
+    uint32_t id = UINT32_MAX;
+    fm_error err;
+    if (fm_phoneme_find(name, &id, NULL, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    return id;
+}
+
+static const char *viseme_of(const char *name)
+{
+    return fm_viseme_name(fm_phoneme_viseme(phoneme(name)));
+}
+
+/* ---- the fixed sets ------------------------------------------------------------------------- */
+
+static void phoneme_ids_are_silence_then_the_39_arpabet_phonemes_in_order(void **state)
+{
+    (void)state;
+    static const char *const expected[] = {
+        "sil", "AA", "AE", "AH", "AO", "AW", "AY", "B", "CH", "D", "DH", "EH", "ER", "EY",
+        "F",   "G",  "HH", "IH", "IY", "JH", "K",  "L", "M",  "N", "NG", "OW", "OY", "P",
+        "R",   "S",  "SH", "T",  "TH", "UH", "UW", "V", "W",  "Y", "Z",  "ZH"};
+    assert_int_equal(COUNT_OF(expected), FM_PHONEME_COUNT);
+    assert_int_equal(FM_PHONEME_SIL, 0);
+    for (uint32_t i = 0; i < FM_PHONEME_COUNT; i++) {
+        assert_string_equal(fm_phoneme_name(i), expected[i]);
+        assert_int_equal(phoneme(expected[i]), i);
+    }
+    assert_null(fm_phoneme_name(FM_PHONEME_COUNT));
+    assert_null(fm_phoneme_ipa(FM_PHONEME_COUNT));
+    assert_int_equal(fm_phoneme_viseme(FM_PHONEME_COUNT), UINT32_MAX);
+    assert_string_equal(fm_phoneme_ipa(FM_PHONEME_SIL), "");
+}
+
+static void visemes_are_the_common_fifteen_in_order(void **state)
+{
+    (void)state;
+    static const char *const expected[] = {"sil", "PP", "FF", "TH", "DD", "kk", "CH", "SS",
+                                           "nn",  "RR", "aa", "E",  "ih", "oh", "ou"};
+    assert_int_equal(COUNT_OF(expected), FM_VISEME_COUNT);
+    for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
+        assert_string_equal(fm_viseme_name(v), expected[v]);
+        uint32_t found = UINT32_MAX;
+        assert_int_equal(fm_viseme_find(expected[v], &found, NULL), FM_OK);
+        assert_int_equal(found, v);
+    }
+    assert_null(fm_viseme_name(FM_VISEME_COUNT));
+    uint32_t v = 7;
+    fm_error err;
+    assert_int_equal(fm_viseme_find("pp", &v, &err), FM_ERR_NOT_FOUND); /* exact case */
+    assert_non_null(strstr(err.message, "'pp'"));
+    assert_int_equal(v, 7);
+    assert_int_equal(fm_viseme_find(NULL, &v, NULL), FM_ERR_INVALID_ARG);
+}
+
+static void every_phoneme_maps_to_the_viseme_of_the_common_table(void **state)
+{
+    (void)state;
+    /* The common table, written out here independently of the library's. */
+    static const struct {
+        const char *viseme;
+        const char *phonemes[6];
+    } table[] = {
+        {"sil", {"sil"}},
+        {"PP", {"P", "B", "M"}},
+        {"FF", {"F", "V"}},
+        {"TH", {"TH", "DH"}},
+        {"DD", {"T", "D"}},
+        {"kk", {"K", "G", "NG", "HH"}},
+        {"CH", {"CH", "JH", "SH", "ZH"}},
+        {"SS", {"S", "Z"}},
+        {"nn", {"N", "L"}},
+        {"RR", {"R", "ER"}},
+        {"aa", {"AA", "AE", "AH", "AW", "AY"}},
+        {"E", {"EH", "EY"}},
+        {"ih", {"IH", "IY", "Y"}},
+        {"oh", {"AO", "OW", "OY"}},
+        {"ou", {"UH", "UW", "W"}},
+    };
+    uint32_t seen = 0;
+    for (size_t r = 0; r < COUNT_OF(table); r++)
+        for (size_t k = 0; k < 6 && table[r].phonemes[k]; k++) {
+            assert_string_equal(viseme_of(table[r].phonemes[k]), table[r].viseme);
+            seen++;
+        }
+    assert_int_equal(seen, FM_PHONEME_COUNT); /* each phoneme listed exactly once above */
+}
+
+/* ---- name maps ------------------------------------------------------------------------------ */
+
+static void arpabet_names_ignore_case_and_read_the_cmudict_stress_digit(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *name;
+        const char *is;
+        float weight;
+    } cases[] = {{"ah0", "AH", 0.7f},  {"IY1", "IY", 1.0f}, {"Ey2", "EY", 0.85f},
+                 {"aa", "AA", 1.0f},   {"zh", "ZH", 1.0f},  {"SIL", "sil", 1.0f},
+                 {"sil", "sil", 1.0f}, {"ER0", "ER", 0.7f}};
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
+        uint32_t id = UINT32_MAX;
+        float w = -1.0f;
+        assert_int_equal(fm_phoneme_find(cases[i].name, &id, &w, NULL), FM_OK);
+        assert_string_equal(fm_phoneme_name(id), cases[i].is);
+        assert_true(w == cases[i].weight);
+    }
+    /* A stress digit on a consonant, an unknown symbol, a too long one: NOT_FOUND naming it. */
+    static const char *const bad[] = {"B1", "QQ", "AA3", "", "AAAAAAAAAAAAA", "A A"};
+    for (size_t i = 0; i < COUNT_OF(bad); i++) {
+        uint32_t id = 12345;
+        fm_error err;
+        assert_int_equal(fm_phoneme_find(bad[i], &id, NULL, &err), FM_ERR_NOT_FOUND);
+        assert_int_equal(id, 12345);
+        char quoted[32];
+        snprintf(quoted, sizeof quoted, "'%s'", bad[i]);
+        assert_non_null(strstr(err.message, quoted));
+    }
+    uint32_t id;
+    assert_int_equal(fm_phoneme_find(NULL, &id, NULL, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_phoneme_find("AA", NULL, NULL, NULL), FM_ERR_INVALID_ARG);
+}
+
+static void ipa_symbols_and_their_variants_find_the_phoneme(void **state)
+{
+    (void)state;
+    /* Every phoneme's own symbol finds it, and no two share one. */
+    for (uint32_t i = 1; i < FM_PHONEME_COUNT; i++) {
+        assert_true(strlen(fm_phoneme_ipa(i)) > 0);
+        float w = 0.0f;
+        uint32_t id = UINT32_MAX;
+        assert_int_equal(fm_phoneme_find(fm_phoneme_ipa(i), &id, &w, NULL), FM_OK);
+        assert_int_equal(id, i);
+        assert_true(w == 1.0f);
+        for (uint32_t j = 1; j < i; j++)
+            assert_string_not_equal(fm_phoneme_ipa(i), fm_phoneme_ipa(j));
+    }
+    static const struct {
+        const char *ipa, *is;
+    } variants[] = {
+        {"\xc9\x99", "AH"},         /* ə */
+        {"i\xcb\x90", "IY"},        /* iː */
+        {"u\xcb\x90", "UW"},        /* uː */
+        {"\xc9\x9a", "ER"},         /* ɚ */
+        {"\xc9\x9c\xcb\x90", "ER"}, /* ɜː */
+        {"\xca\x94", "T"},          /* ʔ */
+        {"\xc9\xbe", "T"},          /* ɾ */
+        {"\xca\xa7", "CH"},         /* ʧ */
+        {"\xca\xa4", "JH"},         /* ʤ */
+        {"g", "G"},
+        {"r", "R"},
+        {"\xc9\x92", "AA"}, /* ɒ */
+    };
+    for (size_t i = 0; i < COUNT_OF(variants); i++)
+        assert_string_equal(fm_phoneme_name(phoneme(variants[i].ipa)), variants[i].is);
+}
+
+static void espeak_mnemonics_map_as_documented(void **state)
+{
+    (void)state;
+    static const struct {
+        const char *mnemonic, *is;
+    } cases[] = {
+        {"p", "P"},
+        {"b", "B"},
+        {"m", "M"},
+        {"f", "F"},
+        {"v", "V"},
+        {"T", "TH"},
+        {"D", "DH"},
+        {"S", "SH"},
+        {"Z", "ZH"},
+        {"tS", "CH"},
+        {"dZ", "JH"},
+        {"N", "NG"},
+        {"j", "Y"},
+        {"h", "HH"},
+        {"w", "W"},
+        {"aI", "AY"},
+        {"aU", "AW"},
+        {"eI", "EY"},
+        {"oU", "OW"},
+        {"OI", "OY"},
+        {"i:", "IY"},
+        {"u:", "UW"},
+        {"A:", "AA"},
+        {"O:", "AO"},
+        {"3:", "ER"},
+        {"@", "AH"},
+        {"V", "AH"},
+        {"I", "IH"},
+        {"E", "EH"},
+        {"U", "UH"},
+        {"a", "AE"},
+        {"0", "AA"},
+        {"aa", "AA"},
+        {"a#", "AH"},
+        {"I2", "IH"},
+        /* the lossy ones: r-colouring, syllabic consonants, flap, glottal stop, glide */
+        {"e@", "EH"},
+        {"A@", "AA"},
+        {"O@", "AO"},
+        {"o@", "AO"},
+        {"U@", "UH"},
+        {"i@", "IY"},
+        {"i@3", "IY"},
+        {"aI@", "AY"},
+        {"@L", "L"},
+        {"@5", "L"},
+        {"n-", "N"},
+        {"t#", "T"},
+        {"?", "T"},
+        {";", "Y"},
+        {"r-", "R"},
+        {"_", "sil"},
+        {"_:", "sil"},
+        {"_!", "sil"},
+        {"_|", "sil"},
+    };
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
+        uint32_t id = UINT32_MAX;
+        fm_error err;
+        if (fm_phoneme_from_espeak(cases[i].mnemonic, &id, &err) != FM_OK)
+            fail_msg("%s", err.message);
+        assert_string_equal(fm_phoneme_name(id), cases[i].is);
+    }
+    uint32_t id = 99;
+    fm_error err;
+    assert_int_equal(fm_phoneme_from_espeak("Q9", &id, &err), FM_ERR_NOT_FOUND);
+    assert_non_null(strstr(err.message, "'Q9'"));
+    assert_int_equal(id, 99);
+    assert_int_equal(fm_phoneme_from_espeak("", &id, NULL), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_phoneme_from_espeak(NULL, &id, NULL), FM_ERR_INVALID_ARG);
+}
+
+static void rhubarb_shapes_map_to_the_phoneme_they_stand_for(void **state)
+{
+    (void)state;
+    static const char *const expected[9][2] = {{"A", "P"},  {"B", "S"},  {"C", "EH"},
+                                               {"D", "AA"}, {"E", "AO"}, {"F", "UW"},
+                                               {"G", "F"},  {"H", "L"},  {"X", "sil"}};
+    for (int i = 0; i < 9; i++) {
+        uint32_t id = UINT32_MAX;
+        assert_int_equal(fm_phoneme_from_rhubarb(expected[i][0], &id, NULL), FM_OK);
+        assert_string_equal(fm_phoneme_name(id), expected[i][1]);
+    }
+    /* The closed shape is a bilabial viseme, the puckered one rounded, G labiodental. */
+    uint32_t id;
+    fm_phoneme_from_rhubarb("A", &id, NULL);
+    assert_string_equal(fm_viseme_name(fm_phoneme_viseme(id)), "PP");
+    fm_phoneme_from_rhubarb("G", &id, NULL);
+    assert_string_equal(fm_viseme_name(fm_phoneme_viseme(id)), "FF");
+    static const char *const bad[] = {"I", "a", "", "AB", "x"};
+    for (size_t i = 0; i < COUNT_OF(bad); i++) {
+        fm_error err;
+        assert_int_equal(fm_phoneme_from_rhubarb(bad[i], &id, &err), FM_ERR_NOT_FOUND);
+        char quoted[16];
+        snprintf(quoted, sizeof quoted, "'%s'", bad[i]);
+        assert_non_null(strstr(err.message, quoted));
+    }
+    assert_int_equal(fm_phoneme_from_rhubarb(NULL, &id, NULL), FM_ERR_INVALID_ARG);
+}
+
+/* ---- the viseme table on a rig --------------------------------------------------------------- */
+
+static fm_phonemes *default_table(const fm_rig *rig)
+{
+    fm_phonemes_desc d;
+    fm_phonemes_desc_default(&d);
+    fm_phonemes *ph = NULL;
+    fm_error err;
+    if (fm_phonemes_create(rig, &d, &ph, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    return ph;
+}
+
+/* The value viseme v gives the unit `unit`, 0 when it does not list it. */
+static float shape_value(const fm_phonemes *ph, const char *viseme, const char *unit)
+{
+    uint32_t v;
+    assert_int_equal(fm_viseme_find(viseme, &v, NULL), FM_OK);
+    fm_viseme_desc d;
+    assert_int_equal(fm_phonemes_get_viseme(ph, v, &d), FM_OK);
+    assert_int_equal(d.struct_size, sizeof d);
+    assert_string_equal(d.name, viseme);
+    for (uint32_t k = 0; k < d.count; k++)
+        if (strcmp(d.action_units[k], unit) == 0)
+            return d.values[k];
+    return 0.0f;
+}
+
+static void default_shapes_follow_the_documented_articulations(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_phonemes *ph = default_table(rig);
+    assert_ptr_equal(fm_phonemes_rig(ph), rig);
+    fm_viseme_desc d;
+    assert_int_equal(fm_phonemes_get_viseme(ph, 0, &d), FM_OK);
+    assert_int_equal(d.count, 0); /* sil is the rest pose */
+    /* Jaw opening follows vowel openness; the closed and labiodental shapes keep the jaw shut
+     * and the lips unparted. */
+    assert_true(shape_value(ph, "aa", "AU26") > shape_value(ph, "oh", "AU26"));
+    assert_true(shape_value(ph, "oh", "AU26") > shape_value(ph, "E", "AU26"));
+    assert_true(shape_value(ph, "E", "AU26") > shape_value(ph, "ih", "AU26"));
+    assert_true(shape_value(ph, "ih", "AU26") > 0.0f);
+    static const char *const shut[] = {"PP", "FF"};
+    for (int i = 0; i < 2; i++) {
+        assert_true(shape_value(ph, shut[i], "AU26") == 0.0f);
+        assert_true(shape_value(ph, shut[i], "AU25") == 0.0f);
+    }
+    assert_true(shape_value(ph, "PP", "AU24") > 0.0f); /* pressed */
+    assert_true(shape_value(ph, "FF", "AU10") > 0.0f); /* upper lip off the lower one */
+    assert_true(shape_value(ph, "ou", "AU18") > shape_value(ph, "oh", "AU18"));
+    assert_true(shape_value(ph, "oh", "AU22") > 0.0f);
+    assert_true(shape_value(ph, "ih", "AU20") > 0.0f); /* spread */
+    /* Units are reported in the rig's order, values in (0, 1], names the rig's own. */
+    for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
+        assert_int_equal(fm_phonemes_get_viseme(ph, v, &d), FM_OK);
+        uint32_t last = 0;
+        for (uint32_t k = 0; k < d.count; k++) {
+            uint32_t index;
+            assert_int_equal(fm_rig_find_action_unit(rig, d.action_units[k], &index), FM_OK);
+            fm_action_unit_desc au;
+            fm_rig_get_action_unit(rig, index, &au);
+            assert_ptr_equal(au.name, d.action_units[k]);
+            assert_true(k == 0 || index > last);
+            last = index;
+            assert_true(d.values[k] > 0.0f && d.values[k] <= 1.0f);
+        }
+    }
+    assert_int_equal(fm_phonemes_get_viseme(ph, FM_VISEME_COUNT, &d), FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_phonemes_get_viseme(NULL, 0, &d), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_phonemes_get_viseme(ph, 0, NULL), FM_ERR_INVALID_ARG);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
+static void speech_owns_the_mouth_muscles_and_nothing_else(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_phonemes *ph = default_table(rig);
+    const fm_muscles *layer = fm_rig_muscles(rig);
+    static const char *const owned[] = {"jaw",
+                                        "orbicularis_oris",
+                                        "mentalis",
+                                        "risorius_l",
+                                        "risorius_r",
+                                        "levator_labii_superioris_l",
+                                        "depressor_labii_inferioris_r"};
+    static const char *const free_[] = {
+        "zygomatic_major_l",   "zygomatic_major_r",       "frontalis_inner_l", "corrugator_r",
+        "orbicularis_oculi_l", "depressor_anguli_oris_l", "buccinator_r"};
+    for (size_t i = 0; i < COUNT_OF(owned); i++) {
+        uint32_t m;
+        assert_int_equal(fm_muscles_find(layer, owned[i], &m), FM_OK);
+        assert_int_equal(fm_phonemes_owns_muscle(ph, m), 1);
+    }
+    for (size_t i = 0; i < COUNT_OF(free_); i++) {
+        uint32_t m;
+        assert_int_equal(fm_muscles_find(layer, free_[i], &m), FM_OK);
+        assert_int_equal(fm_phonemes_owns_muscle(ph, m), 0);
+    }
+    /* Owned means some viseme's unit has a channel on the muscle: count them independently. */
+    uint32_t n = fm_muscles_count(layer), expected = 0, got = 0;
+    unsigned char *drives = calloc(n, 1);
+    assert_non_null(drives);
+    for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
+        fm_viseme_desc d;
+        fm_phonemes_get_viseme(ph, v, &d);
+        for (uint32_t k = 0; k < d.count; k++) {
+            uint32_t index;
+            fm_rig_find_action_unit(rig, d.action_units[k], &index);
+            fm_action_unit_desc au;
+            fm_rig_get_action_unit(rig, index, &au);
+            for (uint32_t c = 0; c < au.channel_count; c++) {
+                uint32_t m;
+                fm_muscles_find(layer, au.muscles[c], &m);
+                drives[m] |= au.weights[c] != 0.0f;
+            }
+        }
+    }
+    for (uint32_t m = 0; m < n; m++) {
+        expected += drives[m];
+        got += (uint32_t)fm_phonemes_owns_muscle(ph, m);
+        assert_int_equal(fm_phonemes_owns_muscle(ph, m), drives[m]);
+    }
+    assert_int_equal(got, expected);
+    free(drives);
+    assert_int_equal(fm_phonemes_owns_muscle(ph, n), 0);
+    assert_int_equal(fm_phonemes_owns_muscle(NULL, 0), 0);
+    assert_true(fm_phonemes_lookahead(ph) > 0.0 && fm_phonemes_lookahead(ph) < 0.5);
+    assert_true(fm_phonemes_lookahead(NULL) == 0.0);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
+static void a_given_shape_replaces_the_default_one_by_name(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    const char *units[2] = {"AU27", "AU25"};
+    const float values[2] = {0.8f, 0.9f};
+    fm_viseme_desc v;
+    fm_viseme_desc_default(&v);
+    v.name = "aa";
+    v.action_units = units;
+    v.values = values;
+    v.count = 2;
+    fm_phonemes_desc d;
+    fm_phonemes_desc_default(&d);
+    d.visemes = &v;
+    d.viseme_count = 1;
+    fm_phonemes *ph = NULL;
+    fm_error err;
+    assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_OK);
+    assert_true(shape_value(ph, "aa", "AU27") == 0.8f);
+    assert_true(shape_value(ph, "aa", "AU25") == 0.9f);
+    assert_true(shape_value(ph, "aa", "AU26") == 0.0f);
+    fm_phonemes *def = default_table(rig);
+    assert_true(shape_value(ph, "E", "AU26") == shape_value(def, "E", "AU26"));
+    /* AU27 is now a speech unit, so the jaw stays owned; nothing else changed hands. */
+    uint32_t jaw;
+    fm_muscles_find(fm_rig_muscles(rig), "jaw", &jaw);
+    assert_int_equal(fm_phonemes_owns_muscle(ph, jaw), 1);
+    fm_phonemes_destroy(def);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
+static void bad_shapes_are_refused_with_the_viseme_named(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    static const char *const one[1] = {"AU26"};
+    static const char *const twice[2] = {"AU26", "AU26"};
+    static const char *const missing[1] = {"AU99"};
+    static const char *const null_name[1] = {NULL};
+    static const float ok[300] = {0.5f, 0.5f}, nan_[1] = {NAN}, big[1] = {1.5f},
+                       negative[1] = {-0.1f};
+    static const struct {
+        const char *name;
+        const char *const *units;
+        const float *values;
+        uint32_t count;
+        uint32_t struct_size;
+        fm_result code;
+        const char *says;
+    } cases[] = {
+        {"zz", one, ok, 1, sizeof(fm_viseme_desc), FM_ERR_INVALID_ARG, "'zz'"},
+        {NULL, one, ok, 1, sizeof(fm_viseme_desc), FM_ERR_INVALID_ARG, "(null)"},
+        {"aa", one, ok, 1, 4, FM_ERR_INVALID_ARG, "struct_size"},
+        {"aa", NULL, ok, 1, sizeof(fm_viseme_desc), FM_ERR_INVALID_ARG, "'aa'"},
+        {"aa", twice, ok, 2, sizeof(fm_viseme_desc), FM_ERR_DUPLICATE_NAME, "AU26"},
+        {"aa", missing, ok, 1, sizeof(fm_viseme_desc), FM_ERR_NOT_FOUND, "AU99"},
+        {"aa", null_name, ok, 1, sizeof(fm_viseme_desc), FM_ERR_INVALID_ARG, "NULL"},
+        {"aa", one, nan_, 1, sizeof(fm_viseme_desc), FM_ERR_NOT_FINITE, "'aa'"},
+        {"aa", one, big, 1, sizeof(fm_viseme_desc), FM_ERR_RANGE, "1.5"},
+        {"aa", one, negative, 1, sizeof(fm_viseme_desc), FM_ERR_RANGE, "-0.1"},
+        {"aa", one, ok, 257, sizeof(fm_viseme_desc), FM_ERR_TOO_LARGE, "257"},
+    };
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
+        fm_viseme_desc v;
+        fm_viseme_desc_default(&v);
+        v.struct_size = cases[i].struct_size;
+        v.name = cases[i].name;
+        v.action_units = cases[i].units;
+        v.values = cases[i].values;
+        v.count = cases[i].count;
+        fm_phonemes_desc d;
+        fm_phonemes_desc_default(&d);
+        d.visemes = &v;
+        d.viseme_count = 1;
+        fm_phonemes *ph = (fm_phonemes *)(uintptr_t)0x1;
+        fm_error err;
+        assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), cases[i].code);
+        assert_int_equal(err.code, cases[i].code);
+        assert_null(ph);
+        if (!strstr(err.message, cases[i].says))
+            fail_msg("case %zu: \"%s\" does not mention %s", i, err.message, cases[i].says);
+    }
+    /* The same viseme twice, more visemes than exist, and NULL arguments. */
+    fm_viseme_desc two[2];
+    fm_viseme_desc_default(&two[0]);
+    two[0].name = "PP";
+    two[1] = two[0];
+    fm_phonemes_desc d;
+    fm_phonemes_desc_default(&d);
+    d.visemes = two;
+    d.viseme_count = 2;
+    fm_phonemes *ph = NULL;
+    fm_error err;
+    assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "twice"));
+    d.viseme_count = FM_VISEME_COUNT + 1;
+    assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_ERR_INVALID_ARG);
+    d.viseme_count = 1;
+    d.visemes = NULL;
+    assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_ERR_INVALID_ARG);
+    fm_phonemes_desc_default(&d);
+    assert_int_equal(fm_phonemes_create(NULL, &d, &ph, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_phonemes_create(rig, NULL, &ph, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_phonemes_create(rig, &d, NULL, &err), FM_ERR_INVALID_ARG);
+    d.struct_size = 0;
+    assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_ERR_INVALID_ARG);
+    fm_phonemes_destroy(NULL);
+    fm_rig_destroy(rig);
+}
+
+/* A rig of one muscle and two units, "open" and "round": no FACS units at all. */
+static fm_rig *tiny_rig(fm_mesh **mesh, fm_muscles **layer)
+{
+    *mesh = fm_test_grid(4, 0.5f);
+    fm_muscle_desc md;
+    fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
+    md.name = "lift";
+    md.target[1] = 1.0f;
+    *layer = fm_test_layer(*mesh, &md, 1, FM_COMBINE_ADDITIVE);
+    const char *muscles[1] = {"lift"};
+    const float weights[1] = {1.0f};
+    fm_action_unit_desc units[2] = {fm_test_action_unit("open", muscles, weights, 1),
+                                    fm_test_action_unit("round", muscles, weights, 1)};
+    units[1].number = 18;
+    return fm_test_rig(*layer, units, 2);
+}
+
+static void a_rig_without_the_default_units_must_give_every_shape(void **state)
+{
+    (void)state;
+    fm_mesh *mesh;
+    fm_muscles *layer;
+    fm_rig *rig = tiny_rig(&mesh, &layer);
+    fm_phonemes_desc d;
+    fm_phonemes_desc_default(&d);
+    fm_phonemes *ph = (fm_phonemes *)(uintptr_t)0x1;
+    fm_error err;
+    /* PP, the first shape with units, names its default unit. */
+    assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_ERR_NOT_FOUND);
+    assert_null(ph);
+    assert_non_null(strstr(err.message, "'PP'"));
+    assert_non_null(strstr(err.message, "AU24"));
+    /* All fifteen given: fine, with the rig's own units. */
+    const char *open[1] = {"open"}, *round[1] = {"round"};
+    const float half[1] = {0.5f};
+    fm_viseme_desc all[FM_VISEME_COUNT];
+    for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
+        fm_viseme_desc_default(&all[v]);
+        all[v].name = fm_viseme_name(v);
+        all[v].action_units = v == 14 ? round : open;
+        all[v].values = half;
+        all[v].count = v == 0 || v == 1 ? 0 : 1;
+    }
+    d.visemes = all;
+    d.viseme_count = FM_VISEME_COUNT;
+    assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_OK);
+    assert_true(shape_value(ph, "ou", "round") == 0.5f);
+    assert_true(shape_value(ph, "aa", "open") == 0.5f);
+    assert_int_equal(fm_phonemes_owns_muscle(ph, 0), 1);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static fm_result make_table(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
+{
+    fm_phonemes_desc d;
+    fm_phonemes_desc_default(&d);
+    d.allocator = allocator;
+    return fm_phonemes_create(ctx, &d, (fm_phonemes **)made, err);
+}
+
+static void table_creation_fails_cleanly_at_every_allocation(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_test_alloc ta;
+    void *made;
+    fm_error err;
+    long n = fm_test_fail_each_allocation(&ta, 10, make_table, rig, &made, &err);
+    assert_true(n >= 2);                 /* scratch and table */
+    assert_int_equal(ta.live_blocks, 1); /* the scratch is gone, only the table is held */
+    fm_phonemes_destroy(made);
+    assert_int_equal(ta.live_blocks, 0);
+    fm_rig_destroy(rig);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(phoneme_ids_are_silence_then_the_39_arpabet_phonemes_in_order),
+        cmocka_unit_test(visemes_are_the_common_fifteen_in_order),
+        cmocka_unit_test(every_phoneme_maps_to_the_viseme_of_the_common_table),
+        cmocka_unit_test(arpabet_names_ignore_case_and_read_the_cmudict_stress_digit),
+        cmocka_unit_test(ipa_symbols_and_their_variants_find_the_phoneme),
+        cmocka_unit_test(espeak_mnemonics_map_as_documented),
+        cmocka_unit_test(rhubarb_shapes_map_to_the_phoneme_they_stand_for),
+        cmocka_unit_test(default_shapes_follow_the_documented_articulations),
+        cmocka_unit_test(speech_owns_the_mouth_muscles_and_nothing_else),
+        cmocka_unit_test(a_given_shape_replaces_the_default_one_by_name),
+        cmocka_unit_test(bad_shapes_are_refused_with_the_viseme_named),
+        cmocka_unit_test(a_rig_without_the_default_units_must_give_every_shape),
+        cmocka_unit_test(table_creation_fails_cleanly_at_every_allocation),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
