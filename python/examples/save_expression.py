@@ -1,0 +1,54 @@
+#!/usr/bin/env python3
+"""Poses the built-in face with one expression and saves it as an OBJ file.
+
+usage: save_expression.py OUTPUT.obj [EXPRESSION] [--weight W] [--detail 1..3]
+
+EXPRESSION is one of the default set (smile by default; --list shows them all).
+"""
+
+import argparse
+import importlib.util
+import os
+import sys
+
+if importlib.util.find_spec("facemuscle") is None:
+    # Run from a source tree without PYTHONPATH: use the package beside this folder.
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir))
+
+import facemuscle as fm  # noqa: E402
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description="Save the built-in face posed with an "
+                                     "expression as a Wavefront OBJ file.")
+    parser.add_argument("output", nargs="?", help="the OBJ file to write")
+    parser.add_argument("expression", nargs="?", default="smile",
+                        help="expression name (default: smile)")
+    parser.add_argument("--weight", type=float, default=1.0, help="in [0, 1] (default 1)")
+    parser.add_argument("--detail", type=int, default=0, help="1, 2 or 3 (default 2)")
+    parser.add_argument("--list", action="store_true", help="list the expressions and exit")
+    args = parser.parse_args(argv)
+
+    with fm.Rig.default(detail=args.detail) as rig, fm.Expressions.default(rig) as expressions:
+        if args.list:
+            print("\n".join(expressions.names()))
+            return 0
+        if not args.output:
+            parser.error("the output path is required")
+        with fm.Face(rig, expressions) as face:
+            try:
+                face.set_expression(args.expression, args.weight)
+            except fm.Error as e:
+                print("save_expression: %s" % e, file=sys.stderr)
+                return 2
+            positions = face.evaluate()
+            mesh = rig.mesh
+            mesh.save_obj(args.output, positions)
+            print("wrote %s: %d vertices, %d polygons, expression '%s' at weight %g"
+                  % (args.output, mesh.vertex_count, mesh.polygon_count, args.expression,
+                     args.weight))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,44 @@
+"""libfacemuscle from Python: pseudo-muscle facial animation for polygon meshes.
+
+The layers of the C library, one module each: mesh (Mesh, OBJ files), muscles (Muscle,
+Muscles), rig (ActionUnit, Rig), expressions (Expression, Expressions), face (Face) and waters
+(geoface's data files). The shortest path:
+
+    import facemuscle as fm
+    rig = fm.Rig.default()
+    face = fm.Face(rig, fm.Expressions.default(rig))
+    face.set_expression("smile", 0.7)
+    positions = face.evaluate()          # (N, 3) float32, or array('f') without numpy
+    rig.mesh.save_obj("smile.obj", positions)
+
+Importing finds the shared library (FACEMUSCLE_LIBRARY, beside the package, the build tree,
+the system) and checks its version; see library_path and library_version.
+"""
+
+from ._lib import (LibraryNotFoundError, LibraryVersionError, library_path, version_number,
+                   version_string as library_version, EXPECTED_MAJOR, MINIMUM_MINOR)
+from .errors import (Result, result_string, Error, InvalidArgumentError, OutOfMemoryError,
+                     FileError, ParseError, NoVerticesError, IndexRangeError, DegenerateError,
+                     NotFiniteError, BadStrideError, NotFoundError, DuplicateNameError,
+                     RangeError, TooLargeError, ClosedError, ERROR_CLASSES)
+from .mesh import Mesh, BUILTIN_FACE_VERTICES
+from .muscles import Muscle, Muscles, MuscleKind, Side, CombineMode
+from .rig import ActionUnit, Rig
+from .expressions import Expression, Expressions
+from .face import Face
+from . import waters
+from .waters import ActivationTable
+from ._buffers import numpy_available
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "ActionUnit", "ActivationTable", "BadStrideError", "BUILTIN_FACE_VERTICES", "ClosedError",
+    "CombineMode", "DegenerateError", "DuplicateNameError", "ERROR_CLASSES", "EXPECTED_MAJOR",
+    "Error", "Expression", "Expressions", "Face", "FileError", "IndexRangeError",
+    "InvalidArgumentError", "LibraryNotFoundError", "LibraryVersionError", "MINIMUM_MINOR",
+    "Mesh", "Muscle", "MuscleKind", "Muscles", "NoVerticesError", "NotFiniteError",
+    "NotFoundError", "OutOfMemoryError", "ParseError", "RangeError", "Result", "Rig", "Side",
+    "TooLargeError", "library_path", "library_version", "numpy_available", "result_string",
+    "version_number", "waters",
+]

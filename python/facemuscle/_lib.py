@@ -1,0 +1,452 @@
+"""Finding, loading and binding the C library.
+
+Everything that touches ctypes declarations lives here: the lookup order, the version check,
+the mirrors of the header's structs and the one table of bound functions. The other modules
+call the functions through ``lib`` and never declare a signature of their own.
+"""
+
+import ctypes
+import ctypes.util
+import glob
+import os
+from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_float, c_int32, c_size_t,
+                    c_uint32, c_uint64, c_void_p)
+
+# The C API this package was written against: any 0.x library with x >= 1. Before 1.0 a new
+# minor version may change the ABI, but the header's descriptors carry their size so older
+# packages fail cleanly (FM_ERR_INVALID_ARG naming struct_size) instead of misreading memory.
+EXPECTED_MAJOR = 0
+MINIMUM_MINOR = 1
+
+ENV_VARIABLE = "FACEMUSCLE_LIBRARY"
+_PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
+# python/facemuscle/_lib.py -> the repository, when the package is used from a source tree.
+_REPOSITORY_DIR = os.path.dirname(os.path.dirname(_PACKAGE_DIR))
+_NAMES = ("libfacemuscle.so.0", "libfacemuscle.so")
+
+
+class LibraryNotFoundError(ImportError):
+    """The shared library could not be found or loaded; the message lists every place tried."""
+
+
+class LibraryVersionError(ImportError):
+    """The shared library found is of a version this package cannot use."""
+
+
+def _cmake_cache_value(folder, key):
+    """The value of `key` in folder/CMakeCache.txt, or None when the folder has no cache."""
+    try:
+        with open(os.path.join(folder, "CMakeCache.txt"), encoding="utf-8",
+                  errors="replace") as f:
+            for line in f:
+                name, sep, value = line.partition("=")
+                if sep and name.split(":")[0] == key:
+                    return value.strip()
+    except OSError:
+        return None
+    return ""
+
+
+def _unusable_build(folder):
+    """Why a build folder's library must not be loaded into Python, or None if it may be.
+
+    A sanitizer or fuzzer build cannot work here, and with GCC's ASan merely loading it ends
+    the process ("ASan runtime does not come first"), so such folders are skipped unread."""
+    sanitize = _cmake_cache_value(folder, "FM_SANITIZE")
+    if sanitize:
+        return "built with FM_SANITIZE=" + sanitize
+    fuzzers = _cmake_cache_value(folder, "FM_BUILD_FUZZERS")
+    if fuzzers and fuzzers.upper() in ("ON", "1", "TRUE", "YES"):
+        return "built with FM_BUILD_FUZZERS"
+    return None
+
+
+def _in_folder(folder):
+    """Library files in a folder, best first: the SONAME, the link name, then versioned files."""
+    found = [os.path.join(folder, n) for n in _NAMES if os.path.isfile(os.path.join(folder, n))]
+    for path in sorted(glob.glob(os.path.join(folder, "libfacemuscle.so.*"))):
+        if path not in found and os.path.isfile(path):
+            found.append(path)
+    return found
+
+
+def _build_folders():
+    """The repository's build folders: build/ first, then any other build*/ by name."""
+    first = os.path.join(_REPOSITORY_DIR, "build")
+    others = sorted(p for p in glob.glob(os.path.join(_REPOSITORY_DIR, "build*"))
+                    if os.path.isdir(p) and p != first)
+    return [first] + others
+
+
+def _load():
+    """Loads the library by the documented search order; returns (CDLL, path or name)."""
+    tried = []
+
+    def attempt(what, where):
+        try:
+            return ctypes.CDLL(what)
+        except OSError as e:
+            tried.append("%s: %s (%s)" % (where, what, e))
+            return None
+
+    explicit = os.environ.get(ENV_VARIABLE)
+    if explicit:
+        # An explicit choice is never silently replaced by another library.
+        dll = attempt(explicit, ENV_VARIABLE)
+        if dll is None:
+            raise LibraryNotFoundError("facemuscle: could not load the library named by %s:\n  %s"
+                                       % (ENV_VARIABLE, "\n  ".join(tried)))
+        return dll, explicit
+    tried.append("%s: not set" % ENV_VARIABLE)
+
+    candidates = _in_folder(_PACKAGE_DIR)
+    if not candidates:
+        tried.append("beside the package: no libfacemuscle.so* in %s" % _PACKAGE_DIR)
+    for path in candidates:
+        dll = attempt(path, "beside the package")
+        if dll is not None:
+            return dll, path
+
+    for folder in _build_folders():
+        found = _in_folder(folder)
+        if not found:
+            tried.append("build tree: no libfacemuscle.so* in %s" % folder)
+            continue
+        why = _unusable_build(folder)
+        if why:
+            tried.append("build tree: skipped %s (%s)" % (folder, why))
+            continue
+        for path in found:
+            dll = attempt(path, "build tree")
+            if dll is not None:
+                return dll, path
+
+    system = ctypes.util.find_library("facemuscle")
+    names = ([system] if system else []) + [n for n in _NAMES[:1] if n != system]
+    if not system:
+        tried.append('system: ctypes.util.find_library("facemuscle") found nothing')
+    for name in names:
+        dll = attempt(name, "system")
+        if dll is not None:
+            return dll, name
+
+    raise LibraryNotFoundError(
+        "facemuscle: the libfacemuscle shared library was not found. Build it (cmake --build) "
+        "or set %s to its path. Looked in:\n  %s" % (ENV_VARIABLE, "\n  ".join(tried)))
+
+
+def check_version(number, path="the library"):
+    """Raises LibraryVersionError unless `number` (fm_version_number()) is usable."""
+    major, minor, patch = number // 10000, number // 100 % 100, number % 100
+    if major != EXPECTED_MAJOR or minor < MINIMUM_MINOR:
+        raise LibraryVersionError(
+            "facemuscle: %s is version %d.%d.%d; this package needs %d.x with x >= %d"
+            % (path, major, minor, patch, EXPECTED_MAJOR, MINIMUM_MINOR))
+    return major, minor, patch
+
+
+# ---- mirrors of the header's types -------------------------------------------------------------
+
+fm_result = c_int32
+FM_ERROR_MESSAGE_SIZE = 512
+
+
+class _Opaque(Structure):
+    """Base of the opaque handle types: never instantiated, only pointed to."""
+
+
+# One pointer type per handle, so that ctypes rejects a mesh passed where a rig belongs.
+class fm_mesh(_Opaque):
+    pass
+
+
+class fm_muscles(_Opaque):
+    pass
+
+
+class fm_rig(_Opaque):
+    pass
+
+
+class fm_expressions(_Opaque):
+    pass
+
+
+class fm_face(_Opaque):
+    pass
+
+
+class fm_activation_table(_Opaque):
+    pass
+
+
+mesh_p = POINTER(fm_mesh)
+muscles_p = POINTER(fm_muscles)
+rig_p = POINTER(fm_rig)
+expressions_p = POINTER(fm_expressions)
+face_p = POINTER(fm_face)
+table_p = POINTER(fm_activation_table)
+float_p = POINTER(c_float)
+uint32_p = POINTER(c_uint32)
+# Allocator hooks are not offered from Python (a Python allocator would run with the GIL held
+# inside every create); the descriptors' allocator fields stay NULL.
+allocator_p = c_void_p
+
+
+class fm_error(Structure):
+    _fields_ = [("code", c_int32), ("line", c_uint32), ("column", c_uint32),
+                ("message", c_char * FM_ERROR_MESSAGE_SIZE)]
+
+
+class fm_vertex_group_desc(Structure):
+    _fields_ = [("name", c_char_p), ("vertices", uint32_p), ("weights", float_p),
+                ("count", c_uint32)]
+
+
+class fm_landmark_desc(Structure):
+    _fields_ = [("name", c_char_p), ("vertex", c_uint32)]
+
+
+class fm_mesh_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("vertex_count", c_uint32), ("positions", float_p),
+                ("position_stride", c_uint32), ("polygon_count", c_uint32),
+                ("polygon_sizes", uint32_p), ("indices", uint32_p), ("index_count", c_uint32),
+                ("corner_uvs", float_p), ("groups", POINTER(fm_vertex_group_desc)),
+                ("group_count", c_uint32), ("landmarks", POINTER(fm_landmark_desc)),
+                ("landmark_count", c_uint32), ("allocator", allocator_p)]
+
+
+class fm_obj_read_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("allocator", allocator_p)]
+
+
+_vec3 = c_float * 3
+
+
+class fm_muscle_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("kind", c_int32), ("name", c_char_p),
+                ("flags", c_uint32), ("origin", _vec3), ("target", _vec3), ("radius", c_float),
+                ("gain", _vec3), ("fall_start", c_float), ("fall_end", c_float),
+                ("zone_degrees", c_float), ("pivot", _vec3), ("axis", _vec3),
+                ("angle_per_unit", c_float), ("weight_group", c_char_p), ("box_min", _vec3),
+                ("box_max", _vec3), ("min_activation", c_float), ("max_activation", c_float),
+                ("side", c_int32), ("side_plane_x", c_float)]
+
+
+class fm_muscles_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("mode", c_int32),
+                ("muscles", POINTER(fm_muscle_desc)), ("muscle_count", c_uint32),
+                ("allocator", allocator_p)]
+
+
+class fm_builtin_face_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("detail", c_uint32), ("allocator", allocator_p)]
+
+
+class fm_action_unit_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("name", c_char_p), ("number", c_uint32),
+                ("side", c_int32), ("description", c_char_p), ("muscles", POINTER(c_char_p)),
+                ("weights", float_p), ("channel_count", c_uint32)]
+
+
+class fm_rig_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("muscles", muscles_p),
+                ("action_units", POINTER(fm_action_unit_desc)), ("action_unit_count", c_uint32),
+                ("allocator", allocator_p)]
+
+
+class fm_default_rig_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("detail", c_uint32), ("mode", c_int32),
+                ("allocator", allocator_p)]
+
+
+class fm_expression_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("name", c_char_p),
+                ("action_units", POINTER(c_char_p)), ("values", float_p), ("count", c_uint32)]
+
+
+fm_write_fn = CFUNCTYPE(c_int32, c_void_p, c_void_p, c_size_t)
+
+_err_p = POINTER(fm_error)
+_u32 = c_uint32
+_i32 = c_int32
+_f32 = c_float
+
+# ---- the bindings: (name, restype, argtypes) for every function of the header ------------------
+# restype None is C's void. Keep this in header order; tests compare it with the header.
+FUNCTIONS = (
+    # results, errors, version
+    ("fm_result_string", c_char_p, (fm_result,)),
+    ("fm_version_number", _u32, ()),
+    ("fm_version_string", c_char_p, ()),
+    # mesh
+    ("fm_mesh_desc_default", None, (POINTER(fm_mesh_desc),)),
+    ("fm_mesh_create", fm_result, (POINTER(fm_mesh_desc), POINTER(mesh_p), _err_p)),
+    ("fm_mesh_destroy", None, (mesh_p,)),
+    ("fm_mesh_vertex_count", _u32, (mesh_p,)),
+    ("fm_mesh_polygon_count", _u32, (mesh_p,)),
+    ("fm_mesh_index_count", _u32, (mesh_p,)),
+    ("fm_mesh_group_count", _u32, (mesh_p,)),
+    ("fm_mesh_landmark_count", _u32, (mesh_p,)),
+    ("fm_mesh_has_uvs", _i32, (mesh_p,)),
+    ("fm_mesh_get_positions", fm_result, (mesh_p, c_void_p, _u32)),
+    ("fm_mesh_get_polygon", fm_result, (mesh_p, _u32, uint32_p, uint32_p)),
+    ("fm_mesh_indices", uint32_p, (mesh_p,)),
+    ("fm_mesh_corner_uvs", float_p, (mesh_p,)),
+    ("fm_mesh_get_bounds", fm_result, (mesh_p, float_p, float_p)),
+    ("fm_mesh_compute_normals", fm_result, (mesh_p, c_void_p, _u32, c_void_p, _u32)),
+    ("fm_mesh_find_group", fm_result, (mesh_p, c_char_p, uint32_p)),
+    ("fm_mesh_group_name", c_char_p, (mesh_p, _u32)),
+    ("fm_mesh_group_size", _u32, (mesh_p, _u32)),
+    ("fm_mesh_group_vertices", uint32_p, (mesh_p, _u32)),
+    ("fm_mesh_group_weights", float_p, (mesh_p, _u32)),
+    ("fm_mesh_find_landmark", fm_result, (mesh_p, c_char_p, uint32_p)),
+    ("fm_mesh_landmark_name", c_char_p, (mesh_p, _u32)),
+    ("fm_mesh_landmark_vertex", _u32, (mesh_p, _u32)),
+    # Wavefront OBJ
+    ("fm_obj_read_desc_default", None, (POINTER(fm_obj_read_desc),)),
+    ("fm_obj_load", fm_result, (c_char_p, POINTER(fm_obj_read_desc), POINTER(mesh_p), _err_p)),
+    ("fm_obj_parse", fm_result, (c_char_p, c_size_t, c_char_p, POINTER(fm_obj_read_desc),
+                                 POINTER(mesh_p), _err_p)),
+    ("fm_obj_write", fm_result, (mesh_p, c_void_p, _u32, fm_write_fn, c_void_p, _err_p)),
+    ("fm_obj_save", fm_result, (mesh_p, c_void_p, _u32, c_char_p, _err_p)),
+    # muscle layer
+    ("fm_muscle_desc_default", None, (POINTER(fm_muscle_desc), _i32)),
+    ("fm_muscles_desc_default", None, (POINTER(fm_muscles_desc),)),
+    ("fm_muscles_create", fm_result, (mesh_p, POINTER(fm_muscles_desc), POINTER(muscles_p),
+                                      _err_p)),
+    ("fm_muscles_destroy", None, (muscles_p,)),
+    ("fm_muscles_count", _u32, (muscles_p,)),
+    ("fm_muscles_mesh", mesh_p, (muscles_p,)),
+    ("fm_muscles_mode", _i32, (muscles_p,)),
+    ("fm_muscles_name", c_char_p, (muscles_p, _u32)),
+    ("fm_muscles_find", fm_result, (muscles_p, c_char_p, uint32_p)),
+    ("fm_muscles_get_desc", fm_result, (muscles_p, _u32, POINTER(fm_muscle_desc))),
+    ("fm_muscles_influence_count", _u32, (muscles_p, _u32)),
+    ("fm_muscles_pair_count", c_uint64, (muscles_p,)),
+    ("fm_muscles_evaluate", fm_result, (muscles_p, float_p, _u32, c_void_p, _u32)),
+    ("fm_muscles_evaluate_range", fm_result, (muscles_p, float_p, _u32, _u32, _u32, c_void_p,
+                                              _u32)),
+    # Waters' geoface data
+    ("fm_waters_load_face", fm_result, (c_char_p, c_char_p, allocator_p, POINTER(mesh_p),
+                                        _err_p)),
+    ("fm_waters_load_muscles", fm_result, (mesh_p, c_char_p, _i32, allocator_p,
+                                           POINTER(muscles_p), _err_p)),
+    # activation tables
+    ("fm_waters_load_expressions", fm_result, (c_char_p, _u32, allocator_p, POINTER(table_p),
+                                               _err_p)),
+    ("fm_activation_table_destroy", None, (table_p,)),
+    ("fm_activation_table_count", _u32, (table_p,)),
+    ("fm_activation_table_width", _u32, (table_p,)),
+    ("fm_activation_table_name", c_char_p, (table_p, _u32)),
+    ("fm_activation_table_row", float_p, (table_p, _u32)),
+    ("fm_activation_table_find", fm_result, (table_p, c_char_p, uint32_p)),
+    # the built-in face
+    ("fm_builtin_face_desc_default", None, (POINTER(fm_builtin_face_desc),)),
+    ("fm_builtin_face_create", fm_result, (POINTER(fm_builtin_face_desc), POINTER(mesh_p),
+                                           _err_p)),
+    # rigs
+    ("fm_action_unit_desc_default", None, (POINTER(fm_action_unit_desc),)),
+    ("fm_rig_desc_default", None, (POINTER(fm_rig_desc),)),
+    ("fm_rig_create", fm_result, (POINTER(fm_rig_desc), POINTER(rig_p), _err_p)),
+    ("fm_default_rig_desc_default", None, (POINTER(fm_default_rig_desc),)),
+    ("fm_rig_create_default", fm_result, (POINTER(fm_default_rig_desc), POINTER(rig_p), _err_p)),
+    ("fm_rig_destroy", None, (rig_p,)),
+    ("fm_rig_mesh", mesh_p, (rig_p,)),
+    ("fm_rig_muscles", muscles_p, (rig_p,)),
+    ("fm_rig_action_unit_count", _u32, (rig_p,)),
+    ("fm_rig_find_action_unit", fm_result, (rig_p, c_char_p, uint32_p)),
+    ("fm_rig_find_action_unit_number", fm_result, (rig_p, _u32, _i32, uint32_p)),
+    ("fm_rig_get_action_unit", fm_result, (rig_p, _u32, POINTER(fm_action_unit_desc))),
+    # expressions
+    ("fm_expression_desc_default", None, (POINTER(fm_expression_desc),)),
+    ("fm_expressions_create", fm_result, (rig_p, allocator_p, POINTER(expressions_p), _err_p)),
+    ("fm_expressions_create_default", fm_result, (rig_p, allocator_p, POINTER(expressions_p),
+                                                  _err_p)),
+    ("fm_expressions_add", fm_result, (expressions_p, POINTER(fm_expression_desc), _err_p)),
+    ("fm_expressions_destroy", None, (expressions_p,)),
+    ("fm_expressions_rig", rig_p, (expressions_p,)),
+    ("fm_expressions_count", _u32, (expressions_p,)),
+    ("fm_expressions_find", fm_result, (expressions_p, c_char_p, uint32_p)),
+    ("fm_expressions_get", fm_result, (expressions_p, _u32, POINTER(fm_expression_desc))),
+    # faces
+    ("fm_face_create", fm_result, (rig_p, expressions_p, allocator_p, POINTER(face_p), _err_p)),
+    ("fm_face_destroy", None, (face_p,)),
+    ("fm_face_rig", rig_p, (face_p,)),
+    ("fm_face_reset", None, (face_p,)),
+    ("fm_face_set_expression", fm_result, (face_p, c_char_p, _f32, _err_p)),
+    ("fm_face_set_action_unit", fm_result, (face_p, c_char_p, _f32, _err_p)),
+    ("fm_face_set_muscle", fm_result, (face_p, c_char_p, _f32, _err_p)),
+    ("fm_face_set_expressions", fm_result, (face_p, float_p, _u32, _err_p)),
+    ("fm_face_set_action_units", fm_result, (face_p, float_p, _u32, _err_p)),
+    ("fm_face_set_muscles", fm_result, (face_p, float_p, _u32, _err_p)),
+    ("fm_face_get_activations", fm_result, (face_p, float_p, _u32)),
+    ("fm_face_evaluate", fm_result, (face_p, c_void_p, _u32)),
+    ("fm_face_evaluate_range", fm_result, (face_p, _u32, _u32, c_void_p, _u32)),
+)
+
+
+class _Functions:
+    """The bound functions, as attributes named like the C functions."""
+
+    def __init__(self, dll):
+        for name, restype, argtypes in FUNCTIONS:
+            f = getattr(dll, name)
+            f.restype = restype
+            f.argtypes = argtypes
+            setattr(self, name, f)
+
+
+_dll, library_path = _load()
+lib = _Functions(_dll)
+version_number = lib.fm_version_number()
+version_string = lib.fm_version_string().decode("ascii", "replace")
+version = check_version(version_number, library_path)
+
+
+def default_desc(struct_type, initialiser, *args):
+    """A descriptor filled by the library's _default() initialiser.
+
+    The initialiser writes into a generous scratch block, so that a library whose descriptor
+    grew cannot write past the Python struct; only the fields this package knows are kept and
+    struct_size says which layout they are."""
+    scratch = (ctypes.c_uint64 * 128)()  # 1 KiB, 8-byte aligned
+    initialiser(ctypes.cast(scratch, POINTER(struct_type)), *args)
+    desc = struct_type()
+    ctypes.memmove(ctypes.byref(desc), scratch, ctypes.sizeof(struct_type))
+    desc.struct_size = ctypes.sizeof(struct_type)
+    return desc
+
+
+def library_struct_size(struct_type, initialiser, *args):
+    """The struct_size the library's initialiser writes: its own sizeof of the descriptor."""
+    scratch = (ctypes.c_uint64 * 128)()
+    initialiser(ctypes.cast(scratch, POINTER(struct_type)), *args)
+    return ctypes.cast(scratch, POINTER(c_uint32))[0]
+
+
+def encode(name, what="name"):
+    """A str (or bytes) name as the NUL-terminated UTF-8 the C API takes."""
+    if isinstance(name, bytes):
+        data = name
+    elif isinstance(name, str):
+        data = name.encode("utf-8")
+    else:
+        raise TypeError("%s must be a str, not %s" % (what, type(name).__name__))
+    if b"\0" in data:
+        raise ValueError("%s must not contain a NUL character: %r" % (what, name))
+    return data
+
+
+def decode(data):
+    """A C string from the library as str (None stays None)."""
+    return None if data is None else data.decode("utf-8", "replace")
+
+
+def path_bytes(path):
+    """A filesystem path (str, bytes or os.PathLike) as the bytes fopen() wants."""
+    data = os.fsencode(path)
+    if b"\0" in data:
+        raise ValueError("path must not contain a NUL character: %r" % (path,))
+    return data
+

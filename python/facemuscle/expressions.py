@@ -1,0 +1,122 @@
+"""Expressions: named, weighted sets of a rig's action units (smile, frown, ...)."""
+
+from collections.abc import Mapping
+from ctypes import byref, c_char_p, c_float, c_uint32
+
+from ._handle import Handle
+from ._lib import lib, expressions_p, fm_expression_desc, default_desc, encode, decode
+from .errors import check, new_error
+from .muscles import _index
+
+
+class Expression:
+    """An expression: {action unit name: value at intensity 1}, each value in [0, 1]."""
+
+    __slots__ = ("name", "action_units")
+
+    def __init__(self, name, action_units=()):
+        self.name = name
+        self.action_units = dict(action_units.items() if isinstance(action_units, Mapping)
+                                 else action_units)
+
+    def __eq__(self, other):
+        if not isinstance(other, Expression):
+            return NotImplemented
+        return (self.name, self.action_units) == (other.name, other.action_units)
+
+    __hash__ = None
+
+    def __repr__(self):
+        return "Expression(%r, %r)" % (self.name, self.action_units)
+
+
+class Expressions(Handle):
+    """A set of expressions over one rig, which it keeps alive.
+
+    Expressions(rig) starts empty; Expressions.default(rig) holds the built-in set (neutral,
+    smile, frown, horror, surprise, kiss, the basic emotions and smirk; the default rig only).
+    add() may be called at any time, but not while another thread uses the set or a face
+    over it."""
+
+    def __init__(self, rig):
+        out, err = expressions_p(), new_error()
+        check(lib.fm_expressions_create(rig._ptr, None, byref(out), byref(err)), err)
+        self._init_handle(out, lib.fm_expressions_destroy, (rig,))
+        self._rig = rig
+
+    @classmethod
+    def default(cls, rig):
+        """The built-in expression set over `rig` (which must use the default rig's action
+        unit names: NotFoundError names the first one missing)."""
+        out, err = expressions_p(), new_error()
+        check(lib.fm_expressions_create_default(rig._ptr, None, byref(out), byref(err)), err)
+        self = cls.__new__(cls)
+        self._init_handle(out, lib.fm_expressions_destroy, (rig,))
+        self._rig = rig
+        return self
+
+    @property
+    def rig(self):
+        """The Rig the set is over."""
+        self._ptr
+        return self._rig
+
+    @property
+    def count(self):
+        """Number of expressions."""
+        return lib.fm_expressions_count(self._ptr)
+
+    def __len__(self):
+        return self.count
+
+    def __repr__(self):
+        if self.closed:
+            return "<facemuscle.Expressions closed>"
+        return "<facemuscle.Expressions %d expressions>" % self.count
+
+    def add(self, name, action_units=None):
+        """Adds an expression: add("grin", {"AU12": 1.0, "AU25": 0.3}) or add(Expression).
+        On any error (unknown action unit, value outside [0, 1], a name in use) the set is
+        unchanged."""
+        e = name if isinstance(name, Expression) else Expression(name, action_units or {})
+        units = list(e.action_units.items())
+        names = (c_char_p * max(len(units), 1))(*[encode(u, "action unit name")
+                                                  for u, _ in units])
+        values = (c_float * max(len(units), 1))(*[float(v) for _, v in units])
+        d = default_desc(fm_expression_desc, lib.fm_expression_desc_default)
+        d.name = encode(e.name, "expression name")
+        d.action_units, d.values, d.count = names, values, len(units)
+        err = new_error()
+        check(lib.fm_expressions_add(self._ptr, byref(d), byref(err)), err)
+
+    def find(self, name):
+        """The index of the expression called `name`; NotFoundError if there is none."""
+        index = c_uint32()
+        check(lib.fm_expressions_find(self._ptr, encode(name), byref(index)),
+              function="fm_expressions_find", detail=repr(name))
+        return index.value
+
+    def __contains__(self, name):
+        return lib.fm_expressions_find(self._ptr, encode(name), byref(c_uint32())) == 0
+
+    def get(self, key):
+        """The Expression (by index or name), copied out of the set."""
+        ptr = self._ptr
+        i = _index(lib.fm_expressions_count(ptr), key, self.find, "expression")
+        d = fm_expression_desc()
+        check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
+        return Expression(decode(d.name), {decode(d.action_units[k]): d.values[k]
+                                           for k in range(d.count)})
+
+    def names(self):
+        """The expressions' names, in index order."""
+        ptr = self._ptr
+        d = fm_expression_desc()
+        names = []
+        for i in range(lib.fm_expressions_count(ptr)):
+            check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
+            names.append(decode(d.name))
+        return names
+
+    def __iter__(self):
+        return iter([self.get(i) for i in range(self.count)])

@@ -1,0 +1,153 @@
+"""Faces: one animated face over a rig, holding only its inputs and their activations."""
+
+from ctypes import byref
+
+from . import _buffers
+from ._handle import Handle
+from ._lib import lib, face_p, encode
+from .errors import check, new_error
+from .muscles import _check_range
+
+
+class Face(Handle):
+    """One animated face over a rig: expression weights, action unit values and muscle
+    values in, posed positions out. Small (no copy of the geometry); any number of faces can
+    share one rig.
+
+    Face(rig, expressions=None): the face keeps both alive, so they cannot be freed before it,
+    whatever is closed or dropped first.
+
+    Inputs mix as docs/manual.md 9.5 says: an action unit's value is its own plus the sum of
+    expression weight times the expression's value for it; a muscle's activation is its own
+    value plus the sum of AU value times channel weight, clamped to the muscle's range.
+
+    Threads: the setters and reset() must not run while anything else uses the face;
+    evaluate() and evaluate_range() may run on several threads at once while no one changes
+    the inputs. Calls release the GIL while in the library."""
+
+    def __init__(self, rig, expressions=None):
+        out, err = face_p(), new_error()
+        check(lib.fm_face_create(rig._ptr, None if expressions is None else expressions._ptr,
+                                 None, byref(out), byref(err)), err)
+        parents = (rig,) if expressions is None else (rig, expressions)
+        self._init_handle(out, lib.fm_face_destroy, parents)
+        # Strong references: the C face reads both, and the Python objects should answer for
+        # as long as the face does.
+        self._rig = rig
+        self._expressions = expressions
+
+    @property
+    def rig(self):
+        """The Rig the face animates."""
+        self._ptr
+        return self._rig
+
+    @property
+    def expressions(self):
+        """The Expressions the face was made with, or None."""
+        self._ptr
+        return self._expressions
+
+    @property
+    def mesh(self):
+        """The rig's Mesh: its vertex count is the length of every evaluation."""
+        return self.rig.mesh
+
+    @property
+    def vertex_count(self):
+        """Number of vertices an evaluation writes."""
+        return lib.fm_mesh_vertex_count(lib.fm_rig_mesh(lib.fm_face_rig(self._ptr)))
+
+    @property
+    def muscle_count(self):
+        """Number of muscles (the length of activations())."""
+        return lib.fm_muscles_count(lib.fm_rig_muscles(lib.fm_face_rig(self._ptr)))
+
+    def __repr__(self):
+        if self.closed:
+            return "<facemuscle.Face closed>"
+        return "<facemuscle.Face %d vertices, %d muscles>" % (self.vertex_count,
+                                                             self.muscle_count)
+
+    # ---- inputs ----
+
+    def set_expression(self, name, weight):
+        """Sets expression `name`'s weight, in [0, 1]. NotFoundError for an unknown name
+        (also when the face has no expressions), RangeError or NotFiniteError for a bad
+        weight; the face is unchanged on error."""
+        err = new_error()
+        check(lib.fm_face_set_expression(self._ptr, encode(name), float(weight), byref(err)), err)
+
+    def set_action_unit(self, name, value):
+        """Sets action unit `name`'s own value, in [0, 1]."""
+        err = new_error()
+        check(lib.fm_face_set_action_unit(self._ptr, encode(name), float(value), byref(err)), err)
+
+    def set_muscle(self, name, value):
+        """Sets muscle `name`'s own value, within its activation range."""
+        err = new_error()
+        check(lib.fm_face_set_muscle(self._ptr, encode(name), float(value), byref(err)), err)
+
+    def set_expressions(self, weights):
+        """Sets every expression weight at once, in index order; the count must match."""
+        ptr = self._ptr
+        values, n, keep = _buffers.float_values(weights, "weights")
+        err = new_error()
+        check(lib.fm_face_set_expressions(ptr, values, n, byref(err)), err)
+        del keep
+
+    def set_action_units(self, values):
+        """Sets every action unit's own value at once, in index order; the count must match."""
+        ptr = self._ptr
+        vals, n, keep = _buffers.float_values(values, "values")
+        err = new_error()
+        check(lib.fm_face_set_action_units(ptr, vals, n, byref(err)), err)
+        del keep
+
+    def set_muscles(self, values):
+        """Sets every muscle's own value at once, in definition order; the count must match."""
+        ptr = self._ptr
+        vals, n, keep = _buffers.float_values(values, "values")
+        err = new_error()
+        check(lib.fm_face_set_muscles(ptr, vals, n, byref(err)), err)
+        del keep
+
+    def reset(self):
+        """Sets every input to 0: the rest pose."""
+        lib.fm_face_reset(self._ptr)
+
+    def activations(self):
+        """The muscle activations the inputs resolve to, clamped, one per muscle (a new
+        numpy array, or array('f') without numpy)."""
+        ptr = self._ptr
+        n = lib.fm_muscles_count(lib.fm_rig_muscles(lib.fm_face_rig(ptr)))
+        o = _buffers.output(None, n, width=1)
+        check(lib.fm_face_get_activations(ptr, _buffers.as_float_pointer(o.address), n),
+              function="fm_face_get_activations")
+        return o.result
+
+    # ---- evaluation ----
+
+    def evaluate(self, out=None, stride=None):
+        """Writes the posed positions: x, y, z of vertex i at byte i * stride of `out`.
+
+        out may be a writable buffer (array.array('f'), bytearray, memoryview, ctypes array)
+        with `stride` in bytes (default 12; >= 12, a multiple of 4), or a float32 numpy array
+        of shape (N, k), k >= 3, whose row stride is used (it is written in place, no copy).
+        Bytes between the x, y, z of one vertex and the next are left untouched. Returns
+        `out`, or without one a new (N, 3) numpy array (array('f') of 3N without numpy)."""
+        ptr = self._ptr
+        o = _buffers.output(out, self.vertex_count, stride=stride)
+        check(lib.fm_face_evaluate(ptr, o.address, o.stride), function="fm_face_evaluate")
+        return o.result
+
+    def evaluate_range(self, begin, end, out=None, stride=None):
+        """As evaluate(), for vertices [begin, end) only. out still holds a slot for every
+        vertex from 0; only the range's slots are written (a new array is zero elsewhere)."""
+        ptr = self._ptr
+        count = self.vertex_count
+        _check_range(begin, end, count)
+        o = _buffers.output(out, count, end, stride)
+        check(lib.fm_face_evaluate_range(ptr, begin, end, o.address, o.stride),
+              function="fm_face_evaluate_range")
+        return o.result

@@ -1,0 +1,301 @@
+"""The muscle layer: muscles bound to a mesh, one activation channel each."""
+
+import enum
+from ctypes import byref, c_uint32
+
+from . import _buffers
+from ._handle import Handle
+from ._lib import (lib, muscles_p, fm_muscle_desc, fm_muscles_desc, default_desc, encode,
+                   decode)
+from .errors import check, new_error
+
+FM_MUSCLE_HAS_BOX = 1
+
+
+class MuscleKind(enum.IntEnum):
+    """fm_muscle_kind: which formula a muscle uses (docs/manual.md section 2)."""
+
+    NONE = 0
+    LINEAR = 1
+    PINCH = 2
+    SPHINCTER = 3
+    WATERS = 4
+    ROTATION = 5
+
+
+class Side(enum.IntEnum):
+    """fm_side: which half of the face a muscle or action unit acts on (left is +x)."""
+
+    BOTH = 0
+    LEFT = 1
+    RIGHT = 2
+
+
+class CombineMode(enum.IntEnum):
+    """fm_combine_mode: how a layer's muscles combine."""
+
+    NONE = 0
+    ADDITIVE = 1  # each from the rest pose, displacements summed: order-independent
+    SEQUENTIAL = 2  # one after another in definition order, as geoface does
+
+
+_VECTORS = ("origin", "target", "gain", "pivot", "axis")
+_SCALARS = ("radius", "fall_start", "fall_end", "zone_degrees", "angle_per_unit",
+            "side_plane_x")
+_FIELDS = ("kind", "name", "origin", "target", "radius", "gain", "fall_start", "fall_end",
+           "zone_degrees", "pivot", "axis", "angle_per_unit", "weight_group", "box",
+           "activation_range", "side", "side_plane_x")
+
+
+def _vec3(value, what):
+    try:
+        x, y, z = value
+        return (float(x), float(y), float(z))
+    except (TypeError, ValueError):
+        raise TypeError("%s must be three numbers, not %r" % (what, value)) from None
+
+
+class Muscle:
+    """One muscle's parameters, as fm_muscle_desc holds them.
+
+    Muscle(kind, name, **fields): fields not given take the library's defaults (radius 1,
+    gain (1, 1, 1), axis (1, 0, 0), fall_end 1, zone_degrees 45, activation range (0, 1),
+    everything else 0). Fields: origin, target, radius, gain, fall_start, fall_end,
+    zone_degrees, pivot, axis, angle_per_unit, weight_group (a vertex group name or None),
+    box (None for the box of the muscle's reach, or ((xmin, ymin, zmin), (xmax, ymax, zmax))),
+    activation_range ((min, max)), side (Side) and side_plane_x. docs/manual.md section 2
+    says which fields each kind reads.
+    """
+
+    __slots__ = _FIELDS
+
+    def __init__(self, kind, name, **fields):
+        d = default_desc(fm_muscle_desc, lib.fm_muscle_desc_default, int(kind))
+        self._set_from_desc(d)
+        self.kind = MuscleKind(kind)
+        self.name = name
+        for key, value in fields.items():
+            if key not in _FIELDS or key in ("kind", "name"):
+                raise TypeError("Muscle has no field %r" % key)
+            setattr(self, key, value)
+
+    @classmethod
+    def linear(cls, name, origin, target, radius, **fields):
+        """A linear muscle: vertices within `radius` of `origin` move along target - origin,
+        by the whole vector at the origin, fading to nothing at the radius."""
+        return cls(MuscleKind.LINEAR, name, origin=origin, target=target, radius=radius,
+                   **fields)
+
+    @classmethod
+    def pinch(cls, name, origin, target, radius, **fields):
+        """A pinch muscle: vertices move toward `target` by a share falling with distance."""
+        return cls(MuscleKind.PINCH, name, origin=origin, target=target, radius=radius,
+                   **fields)
+
+    @classmethod
+    def sphincter(cls, name, centre, radius, gain, target=None, **fields):
+        """A sphincter: contracts toward `target` (default: the centre) by `gain` per axis."""
+        return cls(MuscleKind.SPHINCTER, name, origin=centre,
+                   target=centre if target is None else target, radius=radius, gain=gain,
+                   **fields)
+
+    @classmethod
+    def waters(cls, name, head, tail, fall_start, fall_end, zone_degrees, **fields):
+        """Waters' linear muscle as geoface computes it."""
+        return cls(MuscleKind.WATERS, name, origin=head, target=tail, fall_start=fall_start,
+                   fall_end=fall_end, zone_degrees=zone_degrees, **fields)
+
+    @classmethod
+    def rotation(cls, name, pivot, axis, angle_per_unit, weight_group=None, **fields):
+        """A rotation about the line through `pivot` along `axis`, by weight * activation *
+        angle_per_unit radians; weights from `weight_group` or a falloff about origin."""
+        return cls(MuscleKind.ROTATION, name, pivot=pivot, axis=axis,
+                   angle_per_unit=angle_per_unit, weight_group=weight_group, **fields)
+
+    def _set_from_desc(self, d):
+        self.kind = MuscleKind(d.kind) if d.kind in MuscleKind._value2member_map_ else d.kind
+        self.name = decode(d.name)
+        for f in _VECTORS:
+            setattr(self, f, tuple(getattr(d, f)))
+        for f in _SCALARS:
+            setattr(self, f, getattr(d, f))
+        self.weight_group = decode(d.weight_group)
+        self.box = (tuple(d.box_min), tuple(d.box_max)) if d.flags & FM_MUSCLE_HAS_BOX else None
+        self.activation_range = (d.min_activation, d.max_activation)
+        self.side = Side(d.side) if d.side in Side._value2member_map_ else d.side
+
+    @classmethod
+    def _from_desc(cls, d):
+        self = cls.__new__(cls)
+        self._set_from_desc(d)
+        return self
+
+    def _to_desc(self):
+        d = default_desc(fm_muscle_desc, lib.fm_muscle_desc_default, int(self.kind))
+        d.kind = int(self.kind)
+        d.name = encode(self.name, "muscle name")
+        for f in _VECTORS:
+            setattr(d, f, _vec3(getattr(self, f), f))
+        for f in _SCALARS:
+            setattr(d, f, float(getattr(self, f)))
+        d.weight_group = None if self.weight_group is None else encode(self.weight_group)
+        if self.box is not None:
+            lo, hi = self.box
+            d.flags |= FM_MUSCLE_HAS_BOX
+            d.box_min, d.box_max = _vec3(lo, "box min"), _vec3(hi, "box max")
+        lo, hi = self.activation_range
+        d.min_activation, d.max_activation = float(lo), float(hi)
+        d.side = int(self.side)
+        return d
+
+    def _values(self):
+        return tuple(getattr(self, f) for f in _FIELDS)
+
+    def __eq__(self, other):
+        if not isinstance(other, Muscle):
+            return NotImplemented
+        return self._values() == other._values()
+
+    __hash__ = None
+
+    def __repr__(self):
+        return "Muscle(%s)" % ", ".join("%s=%r" % (f, getattr(self, f)) for f in _FIELDS)
+
+
+def _index(count, key, find, what):
+    """An index from an int or a name (looked up with `find`)."""
+    if isinstance(key, str):
+        return find(key)
+    if isinstance(key, bool) or not isinstance(key, int):
+        raise TypeError("%s must be an index or a name, not %s" % (what, type(key).__name__))
+    if not 0 <= key < count:
+        raise IndexError("%s index %d out of range (0 .. %d)" % (what, key, count - 1))
+    return key
+
+
+class Muscles(Handle):
+    """A muscle layer over a mesh: each muscle one activation channel. Immutable once built;
+    evaluation writes posed positions for one activation per muscle.
+
+    Muscles(mesh, muscles, mode=CombineMode.ADDITIVE), with `muscles` a sequence of Muscle.
+    The layer keeps the mesh alive."""
+
+    def __init__(self, mesh, muscles, mode=CombineMode.ADDITIVE):
+        specs = list(muscles)
+        for i, m in enumerate(specs):
+            if not isinstance(m, Muscle):
+                raise TypeError("muscles[%d] must be a Muscle, not %s" % (i, type(m).__name__))
+        arr = (fm_muscle_desc * max(len(specs), 1))(*[m._to_desc() for m in specs])
+        d = default_desc(fm_muscles_desc, lib.fm_muscles_desc_default)
+        d.mode = int(mode)
+        d.muscles = arr
+        d.muscle_count = len(specs)
+        out, err = muscles_p(), new_error()
+        check(lib.fm_muscles_create(mesh._ptr, byref(d), byref(out), byref(err)), err)
+        self._init_handle(out, lib.fm_muscles_destroy, (mesh,))
+        self._mesh = mesh
+
+    @classmethod
+    def _adopt(cls, ptr, mesh, owned=True, parents=()):
+        self = cls.__new__(cls)
+        self._init_handle(ptr, lib.fm_muscles_destroy if owned else None, parents)
+        self._mesh = mesh
+        return self
+
+    @property
+    def mesh(self):
+        """The Mesh the layer is bound to."""
+        self._ptr
+        return self._mesh
+
+    @property
+    def mode(self):
+        """The layer's CombineMode."""
+        return CombineMode(lib.fm_muscles_mode(self._ptr))
+
+    @property
+    def count(self):
+        """Number of muscles (activation channels)."""
+        return lib.fm_muscles_count(self._ptr)
+
+    def __len__(self):
+        return self.count
+
+    def __repr__(self):
+        if self.closed:
+            return "<facemuscle.Muscles closed>"
+        return "<facemuscle.Muscles %d muscles, %s>" % (self.count, self.mode.name.lower())
+
+    def names(self):
+        """The muscles' names in definition (activation) order."""
+        ptr = self._ptr
+        return [decode(lib.fm_muscles_name(ptr, i)) for i in range(lib.fm_muscles_count(ptr))]
+
+    def find(self, name):
+        """The index of the muscle called `name`; NotFoundError if there is none."""
+        index = c_uint32()
+        check(lib.fm_muscles_find(self._ptr, encode(name), byref(index)),
+              function="fm_muscles_find", detail=repr(name))
+        return index.value
+
+    def __contains__(self, name):
+        return lib.fm_muscles_find(self._ptr, encode(name), byref(c_uint32())) == 0
+
+    def get(self, key):
+        """The Muscle (by index or name) as built: its box filled in, a rotation's axis
+        normalised."""
+        ptr = self._ptr
+        i = _index(lib.fm_muscles_count(ptr), key, self.find, "muscle")
+        d = fm_muscle_desc()
+        check(lib.fm_muscles_get_desc(ptr, i, byref(d)), function="fm_muscles_get_desc")
+        return Muscle._from_desc(d)
+
+    def __iter__(self):
+        return iter([self.get(i) for i in range(self.count)])
+
+    def influence_count(self, key):
+        """How many vertices the muscle (by index or name) can move."""
+        ptr = self._ptr
+        return lib.fm_muscles_influence_count(
+            ptr, _index(lib.fm_muscles_count(ptr), key, self.find, "muscle"))
+
+    @property
+    def pair_count(self):
+        """The number of (muscle, vertex) pairs a frame with every muscle active touches."""
+        return lib.fm_muscles_pair_count(self._ptr)
+
+    def evaluate(self, activations, out=None, stride=None):
+        """Posed positions for one activation per muscle (each clamped to its range).
+
+        out and stride as for Face.evaluate; returns `out`, or a new (N, 3) array."""
+        ptr = self._ptr
+        acts, n, keep = _buffers.float_values(activations, "activations")
+        o = _buffers.output(out, lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr)),
+                            stride=stride)
+        check(lib.fm_muscles_evaluate(ptr, acts, n, o.address, o.stride),
+              function="fm_muscles_evaluate")
+        del keep
+        return o.result
+
+    def evaluate_range(self, activations, begin, end, out=None, stride=None):
+        """As evaluate(), for vertices [begin, end) only: `out` still holds every vertex's
+        slot and only the range's are written."""
+        ptr = self._ptr
+        count = lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr))
+        _check_range(begin, end, count)
+        acts, n, keep = _buffers.float_values(activations, "activations")
+        o = _buffers.output(out, count, end, stride)
+        check(lib.fm_muscles_evaluate_range(ptr, acts, n, begin, end, o.address, o.stride),
+              function="fm_muscles_evaluate_range")
+        del keep
+        return o.result
+
+
+def _check_range(begin, end, count):
+    for v, what in ((begin, "begin"), (end, "end")):
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise TypeError("%s must be an int, not %s" % (what, type(v).__name__))
+    if not 0 <= begin <= end <= count:
+        from .errors import IndexRangeError, Result
+        raise IndexRangeError("the range [%d, %d) is not within the mesh's %d vertices"
+                              % (begin, end, count), Result.INDEX_RANGE)
