@@ -26,23 +26,28 @@ fm__articulator fm__articulator_of(uint32_t facs_number)
 }
 
 /* Rows: classes; columns: jaw, lips, round, spread, raise, other.
- * Bilabials must close the lips at their centre whatever surrounds them, so they outweigh any
- * vowel about fifty-fold on jaw and lips; labiodentals own the lip raisers the same way.
- * Rounded consonants own rounding (the lips round early for "w" and "sh"); lingual consonants
- * leave the lips to their neighbours (the "s" of "sue" is rounded, that of "see" spread);
- * vowels own the jaw against everything but the lip consonants. */
+ * Lip consonants outweigh vowels on the articulators they need (and are critical on them,
+ * see fm__critical); rounded consonants own rounding (the lips round early for "w" and "sh");
+ * lingual consonants leave the lips to their neighbours (the "s" of "sue" is rounded, that of
+ * "see" spread); vowels own the jaw against the lingual consonants. */
 static const float DOMINANCE[FM__CLASS_COUNT][FM__ART_COUNT] = {
     /* silence     */ {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f},
-    /* bilabial    */ {500.0f, 500.0f, 1.0f, 2.0f, 500.0f, 1.0f},
-    /* labiodental */ {100.0f, 100.0f, 2.0f, 2.0f, 500.0f, 1.0f},
+    /* bilabial    */ {20.0f, 20.0f, 1.0f, 2.0f, 20.0f, 1.0f},
+    /* labiodental */ {20.0f, 20.0f, 2.0f, 2.0f, 20.0f, 1.0f},
     /* rounded     */ {3.0f, 3.0f, 30.0f, 10.0f, 3.0f, 1.0f},
     /* lingual     */ {3.0f, 2.0f, 0.3f, 0.3f, 1.0f, 1.0f},
     /* vowel       */ {10.0f, 6.0f, 10.0f, 10.0f, 3.0f, 3.0f},
 };
 
-/* Seconds beyond the segment's ends. The lip consonants act briefly and sharply; rounding is
- * anticipated furthest. */
-static const double REACH[FM__CLASS_COUNT] = {0.05, 0.02, 0.03, 0.10, 0.05, 0.08};
+int fm__critical(fm__phoneme_class kind, fm__articulator art)
+{
+    return (kind == FM__CLASS_BILABIAL || kind == FM__CLASS_LABIODENTAL)
+           && (art == FM__ART_JAW || art == FM__ART_LIPS || art == FM__ART_RAISE);
+}
+
+/* Seconds beyond the segment's ends. The lip consonants close in over their reach, which sets
+ * how fast the mouth shuts for them; rounding is anticipated furthest. */
+static const double REACH[FM__CLASS_COUNT] = {0.05, 0.06, 0.06, 0.10, 0.05, 0.08};
 
 float fm__dominance(fm__phoneme_class kind, fm__articulator art) { return DOMINANCE[kind][art]; }
 

@@ -26,6 +26,14 @@ fm__articulator fm__articulator_of(uint32_t facs_number);
 /* The dominance of a segment's class over one articulator at the segment's centre. */
 float fm__dominance(fm__phoneme_class kind, fm__articulator art);
 
+/* 1 when the class must reach its target on the articulator whatever its neighbours do: the
+ * lips shut for P, B, M (jaw, lips, lip raisers) and on the teeth for F, V. Near such a
+ * segment the blended value is drawn to the segment's own target by its window, which is 1
+ * over the segment's middle half, so the target is met exactly there and approached smoothly.
+ * Dominance alone cannot do both: a dominance high enough to win at the centre makes the
+ * hand-over from the neighbours abrupt. */
+int fm__critical(fm__phoneme_class kind, fm__articulator art);
+
 /* How far (seconds) a segment of this class reaches beyond its own ends. */
 double fm__reach(fm__phoneme_class kind);
 

@@ -287,7 +287,9 @@ fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_valu
     double presence = 0.0;
     for (uint32_t k = 0; k < ph->unit_count; k++) {
         fm__articulator art = (fm__articulator)ph->articulators[k];
-        double num = 0.0, den = FM__REST_DOMINANCE;
+        /* The dominance-weighted mean, and the window-weighted mean of the critical
+         * segments' targets with the largest critical window (see fm__critical). */
+        double num = 0.0, den = FM__REST_DOMINANCE, cnum = 0.0, cden = 0.0, grip = 0.0;
         for (uint32_t i = first; i < track->count && track->segments[i].start - before < time;
              i++) {
             const fm__segment *s = &track->segments[i];
@@ -295,13 +297,22 @@ fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_valu
             double w = fm__window(time, s->start, s->end, fm__reach(kind));
             if (w == 0.0)
                 continue;
-            double d = w * fm__dominance(kind, art);
             double target =
                 s->weight * ph->targets[fm_phoneme_viseme(s->phoneme) * ph->unit_count + k];
-            num += d * (target < 1.0 ? target : 1.0);
+            target = target < 1.0 ? target : 1.0;
+            double d = w * fm__dominance(kind, art);
+            num += d * target;
             den += d;
+            if (fm__critical(kind, art)) {
+                cnum += w * target;
+                cden += w;
+                grip = w > grip ? w : grip;
+            }
         }
-        unit_values[ph->units[k]] = (float)(num / den);
+        double value = num / den;
+        if (cden > 0.0)
+            value = (1.0 - grip) * value + grip * (cnum / cden);
+        unit_values[ph->units[k]] = (float)value;
     }
     for (uint32_t i = first; i < track->count && track->segments[i].start - before < time; i++) {
         const fm__segment *s = &track->segments[i];
