@@ -25,7 +25,8 @@ endfunction()
 
 find_package(Threads REQUIRED)
 foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters test_builtin_face
-    test_rig test_expression test_face test_phoneme)
+    test_rig test_expression test_face test_phoneme
+    test_track)
   fm_add_test(${t})
 endforeach()
 
