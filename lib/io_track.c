@@ -37,17 +37,12 @@ static fm_result add_at(fm_track *track, double start, double end, uint32_t phon
     return fm__fail_at(err, r, t->name, line, column, "%s", why);
 }
 
-/* A number followed by a blank, a line end or the end of the text. */
+/* A number, which fm__text_float only takes when a blank, a line end or the end follows. */
 static int read_time(fm__text *t, double *out)
 {
-    fm__text at = *t;
     float v;
-    if (!fm__text_float(&at, &v))
+    if (!fm__text_float(t, &v))
         return 0;
-    if (!fm__text_at_end(&at) && !fm__text_at_eol(&at) && at.data[at.pos] != ' ' &&
-        at.data[at.pos] != '\t')
-        return 0;
-    *t = at;
     *out = v;
     return 1;
 }

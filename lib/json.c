@@ -41,6 +41,14 @@ fm_result fm__json_expected(const fm__text *t, const char *what, fm_error *err)
                        "expected %s, found %s", what, found);
 }
 
+/* fm__json_expected at byte `pos` of the cursor's line. */
+static fm_result expected_at(const fm__text *t, size_t pos, const char *what, fm_error *err)
+{
+    fm__text at = *t;
+    at.pos = pos;
+    return fm__json_expected(&at, what, err);
+}
+
 static int hex_value(char c)
 {
     if (c >= '0' && c <= '9')
@@ -136,6 +144,7 @@ fm_result fm__json_string(fm__text *t, char *buf, size_t size, fm_error *err)
             t->pos++;
             continue;
         }
+        size_t escape = t->pos; /* errors in an escape point at its backslash */
         t->pos++;
         static const char plain_from[] = "\"\\/bfnrt", plain_to[] = "\"\\/\b\f\n\r\t";
         const char *e = at_end(t) ? NULL : strchr(plain_from, peek(t));
@@ -146,25 +155,27 @@ fm_result fm__json_string(fm__text *t, char *buf, size_t size, fm_error *err)
             continue;
         }
         if (peek(t) != 'u')
-            return fm__json_expected(t, "an escape (\\\" \\\\ \\/ \\b \\f \\n \\r \\t \\uXXXX)",
-                                     err);
+            return expected_at(t, escape, "an escape (\\\" \\\\ \\/ \\b \\f \\n \\r \\t \\uXXXX)",
+                               err);
         t->pos++;
         unsigned long cp;
         if (!read_hex4(t, &cp))
-            return fm__json_expected(t, "four hex digits after \\u", err);
+            return expected_at(t, escape, "four hex digits after \\u", err);
         if (cp >= 0xd800 && cp < 0xdc00) {
             unsigned long low;
             if (t->size - t->pos < 2 || t->data[t->pos] != '\\' || t->data[t->pos + 1] != 'u')
-                return fm__json_expected(t, "the low half of a surrogate pair", err);
+                return expected_at(t, escape, "the low half of a surrogate pair", err);
             t->pos += 2;
             if (!read_hex4(t, &low) || low < 0xdc00 || low >= 0xe000)
-                return fm__json_expected(t, "the low half of a surrogate pair", err);
+                return expected_at(t, escape, "the low half of a surrogate pair", err);
             cp = 0x10000 + ((cp - 0xd800) << 10) + (low - 0xdc00);
         } else if (cp >= 0xdc00 && cp < 0xe000) {
-            return fm__json_expected(t, "a code point (not a lone low surrogate)", err);
+            return expected_at(t, escape, "a code point (not a lone low surrogate)", err);
         }
-        if (cp == 0 || !put_utf8(buf, size, &n, cp))
-            return fm__json_expected(t, "a shorter string without NUL", err);
+        if (cp == 0)
+            return expected_at(t, escape, "a character other than NUL", err);
+        if (!put_utf8(buf, size, &n, cp))
+            return fm__json_expected(t, "a shorter string", err);
     }
     if (buf)
         buf[n] = '\0';
@@ -206,12 +217,25 @@ fm_result fm__json_number(fm__text *t, double *out, fm_error *err)
         q++;
         if (q >= n || d[q] < '0' || d[q] > '9')
             return fm__json_expected(t, "a number (digits after '.')", err);
+        while (q < n && d[q] >= '0' && d[q] <= '9')
+            q++;
     }
+    if (q < n && (d[q] == 'e' || d[q] == 'E')) {
+        q++;
+        if (q < n && (d[q] == '+' || d[q] == '-'))
+            q++;
+        if (q >= n || d[q] < '0' || d[q] > '9')
+            return fm__json_expected(t, "a number (digits in the exponent)", err);
+        while (q < n && d[q] >= '0' && d[q] <= '9')
+            q++;
+    }
+    /* The span alone, so that the text reader sees the number end where JSON's does. */
+    fm__text span;
+    fm__text_init(&span, d + p, q - p, t->name);
     float v;
-    fm__text at = *t;
-    if (!fm__text_float(&at, &v))
+    if (!fm__text_float(&span, &v))
         return fm__json_expected(t, "a number that fits a float", err);
-    *t = at;
+    t->pos = q;
     *out = v;
     return FM_OK;
 }

@@ -26,7 +26,7 @@ endfunction()
 find_package(Threads REQUIRED)
 foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters test_builtin_face
     test_rig test_expression test_face test_phoneme
-    test_track)
+    test_track test_io_track)
   fm_add_test(${t})
 endforeach()
 
@@ -53,7 +53,7 @@ target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA
 
 # Fuzz targets for the loaders: programs that run until stopped, never part of ctest.
 if(FM_BUILD_FUZZERS)
-  foreach(f fuzz_obj fuzz_waters)
+  foreach(f fuzz_obj fuzz_waters fuzz_track)
     add_executable(${f} fuzz/${f}.c)
     target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined ${FM_WARNINGS})
     target_link_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -1,0 +1,61 @@
+/* libFuzzer target for the track readers: the first byte picks the format (TSV, Rhubarb TSV,
+ * Rhubarb JSON), the rest is the file. Any bytes must either read or fail with a message and
+ * leave the track as it was; whatever reads must evaluate to finite values in [0, 1].
+ * Build with -DFM_BUILD_FUZZERS=ON using clang, then run build/tests/fuzz_track [corpus]. */
+#include <facemuscle/facemuscle.h>
+
+#include <math.h>
+#include <stdlib.h>
+
+static fm_rig *rig;
+static fm_phonemes *phonemes;
+static float values[4096];
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    if (!rig) {
+        fm_default_rig_desc rd;
+        fm_default_rig_desc_default(&rd);
+        fm_phonemes_desc pd;
+        fm_phonemes_desc_default(&pd);
+        if (fm_rig_create_default(&rd, &rig, NULL) != FM_OK
+            || fm_phonemes_create(rig, &pd, &phonemes, NULL) != FM_OK)
+            abort();
+    }
+    if (size == 0)
+        return 0;
+    int32_t format = FM_TRACK_FORMAT_TSV + data[0] % 3;
+    fm_track_desc td;
+    fm_track_desc_default(&td);
+    td.phoneme_capacity = 4;
+    fm_track *track = NULL;
+    if (fm_track_create(phonemes, &td, &track, NULL) != FM_OK)
+        abort();
+    /* One phoneme before the file, which a failed read must keep. */
+    if (fm_track_add_phoneme(track, -2.0, -1.0, 1, 1.0f, NULL) != FM_OK)
+        abort();
+    fm_error err;
+    fm_result r = fm_track_parse(track, (const char *)data + 1, size - 1, "fuzz", format, &err);
+    if (r != FM_OK) {
+        if (err.message[0] == '\0' || fm_track_phoneme_count(track) != 1)
+            abort();
+    } else {
+        uint32_t n = fm_rig_action_unit_count(rig);
+        double end = fm_track_end_time(track);
+        for (int i = 0; i <= 8; i++) {
+            float presence;
+            if (fm_track_evaluate(track, -2.0 + (end + 3.0) * i / 8.0, values, n, &presence)
+                != FM_OK)
+                abort();
+            for (uint32_t k = 0; k < n; k++)
+                if (!(values[k] >= 0.0f && values[k] <= 1.0f))
+                    abort();
+            if (!(presence >= 0.0f && presence <= 1.0f))
+                abort();
+        }
+    }
+    fm_track_destroy(track);
+    return 0;
+}
