@@ -30,6 +30,18 @@ foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters
   fm_add_test(${t})
 endforeach()
 
+# The espeak-ng map against espeak-ng itself, when its library is installed (.ci/run installs
+# it); without it the test is not built and says so.
+find_path(FM_TEST_ESPEAK_INCLUDE_DIR espeak-ng/speak_lib.h)
+find_library(FM_TEST_ESPEAK_LIBRARY espeak-ng)
+if(FM_TEST_ESPEAK_INCLUDE_DIR AND FM_TEST_ESPEAK_LIBRARY)
+  fm_add_test(test_espeak)
+  target_include_directories(test_espeak PRIVATE ${FM_TEST_ESPEAK_INCLUDE_DIR})
+  target_link_libraries(test_espeak PRIVATE ${FM_TEST_ESPEAK_LIBRARY})
+else()
+  message(STATUS "libespeak-ng not found: test_espeak is skipped (apt-get install libespeak-ng-dev)")
+endif()
+
 # The public header must also be valid C++.
 enable_language(CXX)
 add_executable(test_cxx test_cxx.cpp)
