@@ -196,7 +196,7 @@ static fm_result place_table_muscle(placement *p, const placed_muscle *t, int si
     if (r != FM_OK)
         return r;
     snprintf(name, 48, "%s%s", t->name, suffix);
-    fm_muscle_desc_default(d, (fm_muscle_kind)t->kind);
+    fm_muscle_desc_default(d, t->kind);
     d->name = name;
     for (int i = 0; i < 3; i++) {
         double m = i == 0 ? mirror : 1.0;

@@ -195,6 +195,18 @@ static fm_result check_value(const char *fn, const char *what, float v, float lo
     return FM_OK;
 }
 
+/* check_value for element i of an array: the name is only formatted for a message, so that
+ * the bulk setters cost little per value (an engine sets them every frame). */
+static fm_result check_indexed(const char *fn, const char *array, uint32_t i, float v, float lo,
+                               float hi, fm_error *err)
+{
+    if (isfinite(v) && v >= lo && v <= hi)
+        return FM_OK;
+    char what[64];
+    snprintf(what, sizeof what, "%s[%u]", array, (unsigned)i);
+    return check_value(fn, what, v, lo, hi, err);
+}
+
 /* The single setters' common end: check the value, store it, resolve. */
 static fm_result store_one(fm_face *face, const char *fn, const char *name, float *slot,
                            float value, float lo, float hi, fm_error *err)
@@ -261,11 +273,9 @@ static fm_result set_all(fm_face *face, const char *fn, const char *kind, float 
     if (count > 0 && !values)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: values must not be NULL", fn);
     for (uint32_t i = 0; i < count; i++) {
-        char what[64];
-        snprintf(what, sizeof what, "values[%u]", (unsigned)i);
         float lo = muscles ? range(face, i)->min_activation : 0.0f;
         float hi = muscles ? range(face, i)->max_activation : 1.0f;
-        fm_result r = check_value(fn, what, values[i], lo, hi, err);
+        fm_result r = check_indexed(fn, "values", i, values[i], lo, hi, err);
         if (r != FM_OK)
             return r;
     }
@@ -330,11 +340,8 @@ fm_result fm_face_set_speech(fm_face *face, const fm_phonemes *phonemes, const f
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: count is %u, the rig has %u action units", fn,
                         (unsigned)count, (unsigned)face->unit_count);
     fm_result r = check_value(fn, "presence", presence, 0.0f, 1.0f, err);
-    for (uint32_t i = 0; i < count && r == FM_OK; i++) {
-        char what[64];
-        snprintf(what, sizeof what, "unit_values[%u]", (unsigned)i);
-        r = check_value(fn, what, unit_values[i], 0.0f, 1.0f, err);
-    }
+    for (uint32_t i = 0; i < count && r == FM_OK; i++)
+        r = check_indexed(fn, "unit_values", i, unit_values[i], 0.0f, 1.0f, err);
     if (r != FM_OK)
         return r;
     if (count)

@@ -14,13 +14,13 @@
 #include "formula.h"
 #include "names.h"
 
-void fm_muscle_desc_default(fm_muscle_desc *desc, fm_muscle_kind kind)
+void fm_muscle_desc_default(fm_muscle_desc *desc, int32_t kind)
 {
     if (!desc)
         return;
     memset(desc, 0, sizeof *desc);
     desc->struct_size = (uint32_t)sizeof *desc;
-    desc->kind = (int32_t)kind;
+    desc->kind = kind;
     desc->radius = 1.0f;
     desc->gain[0] = desc->gain[1] = desc->gain[2] = 1.0f;
     desc->axis[0] = 1.0f;

@@ -308,8 +308,9 @@ typedef struct fm_muscle_desc {
 
 /* Fills *desc with defaults for the kind: struct_size set, activation range [0, 1], radius 1,
  * gain (1, 1, 1), axis (1, 0, 0), fall_end 1, zone_degrees 45, everything else zero/NULL.
+ * kind is an fm_muscle_kind, taken as int32_t like every enum the API takes.
  * Thread-safe. */
-FM_API void fm_muscle_desc_default(fm_muscle_desc *desc, fm_muscle_kind kind);
+FM_API void fm_muscle_desc_default(fm_muscle_desc *desc, int32_t kind);
 
 typedef enum fm_combine_mode {
     FM_COMBINE_NONE = 0,
