@@ -56,7 +56,11 @@ add_test(NAME exported_symbols
           -DHEADER=${PROJECT_SOURCE_DIR}/include/facemuscle/facemuscle.h
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
 
-# The benchmark is a program that prints figures, not a test.
+# The benchmarks are programs that print figures, not tests.
+add_executable(bench_speech bench/bench_speech.c)
+target_link_libraries(bench_speech PRIVATE facemuscle_static m)
+target_compile_options(bench_speech PRIVATE ${FM_WARNINGS})
+target_compile_definitions(bench_speech PRIVATE _POSIX_C_SOURCE=200809L)
 add_executable(bench_evaluate bench/bench_evaluate.c)
 target_link_libraries(bench_evaluate PRIVATE facemuscle_static m)
 target_compile_options(bench_evaluate PRIVATE ${FM_WARNINGS})

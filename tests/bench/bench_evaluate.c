@@ -25,6 +25,8 @@
 
 #include "facemuscle/facemuscle.h"
 
+#include "bench_timer.h"
+
 #define DEFAULT_RUNS 201u
 #define DEFAULT_WARMUP 20u
 
@@ -79,39 +81,6 @@ typedef struct bench_case {
 static volatile double sink; /* where each timed frame leaves a trace, so none can be skipped */
 
 /* ---- small helpers ------------------------------------------------------------------------ */
-
-static uint64_t now_ns(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (uint64_t)ts.tv_sec * 1000000000u + (uint64_t)ts.tv_nsec;
-}
-
-static int compare_doubles(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return x < y ? -1 : x > y ? 1 : 0;
-}
-
-/* Sorts v in place and returns its median. */
-static double median(double *v, uint32_t n)
-{
-    qsort(v, n, sizeof *v, compare_doubles);
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-/* Median cost of one pair of back-to-back clock readings: every timed figure includes it. */
-static double timer_overhead_ns(void)
-{
-    enum { N = 1001 };
-    double d[N];
-    for (int i = 0; i < N; i++) {
-        uint64_t t0 = now_ns();
-        uint64_t t1 = now_ns();
-        d[i] = (double)(t1 - t0);
-    }
-    return median(d, N);
-}
 
 static const char *mode_name(int32_t mode)
 {
