@@ -1,0 +1,188 @@
+/* Wire-frame views of a posed face mesh (see face_view.h): orthographic projection, hidden-line
+ * removal with a depth buffer, front and three-quarter views side by side. */
+#include "face_view.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define THREE_QUARTER_YAW 0.62 /* radians: about 35 degrees */
+#define MAX_CORNERS 16
+#define DEPTH_SLACK 0.0012f /* metres: an edge on the surface must not hide itself */
+
+/* Lips orange, eyeballs cyan, brows red, the rest white. */
+static void colour_vertices(face_view *v)
+{
+    static const struct {
+        const char *group;
+        int ink;
+    } inks[] = {{"lips_upper", CANVAS_INK_ORANGE}, {"lips_lower", CANVAS_INK_ORANGE},
+                {"eyeball_l", CANVAS_INK_CYAN},    {"eyeball_r", CANVAS_INK_CYAN},
+                {"brow_l", CANVAS_INK_RED},        {"brow_r", CANVAS_INK_RED}};
+    memset(v->vertex_ink, CANVAS_INK_WHITE, v->vertices);
+    for (size_t i = 0; i < sizeof inks / sizeof inks[0]; i++) {
+        uint32_t g;
+        if (fm_mesh_find_group(v->mesh, inks[i].group, &g) != FM_OK)
+            continue;
+        const uint32_t *vs = fm_mesh_group_vertices(v->mesh, g);
+        for (uint32_t k = 0; k < fm_mesh_group_size(v->mesh, g); k++)
+            v->vertex_ink[vs[k]] = (unsigned char)inks[i].ink;
+    }
+}
+
+int face_view_init(face_view *v, const fm_mesh *mesh, int width, int height)
+{
+    if (!v)
+        return -1;
+    memset(v, 0, sizeof *v);
+    if (!mesh || width < 1 || height < 1 || width > CANVAS_MAX_SIZE || height > CANVAS_MAX_SIZE)
+        return -1;
+    v->mesh = mesh;
+    v->vertices = fm_mesh_vertex_count(mesh);
+    v->width = width;
+    v->height = height;
+    v->vertex_ink = malloc(v->vertices ? v->vertices : 1);
+    v->screen = malloc((size_t)v->vertices * 3 * sizeof(float) + 1);
+    v->depth = malloc((size_t)width * height * sizeof(float));
+    if (!v->vertex_ink || !v->screen || !v->depth) {
+        face_view_free(v);
+        return -1;
+    }
+    colour_vertices(v);
+    float lo[3], hi[3];
+    fm_mesh_get_bounds(mesh, lo, hi);
+    for (int i = 0; i < 3; i++)
+        v->centre[i] = 0.5f * (lo[i] + hi[i]);
+    /* Fit the face's height, with room for an open jaw, into the frame. */
+    double fit_h = 0.80 * height / (hi[1] - lo[1]), fit_w = 0.40 * width / (hi[0] - lo[0]);
+    v->scale = (float)(fit_h < fit_w ? fit_h : fit_w);
+    return 0;
+}
+
+void face_view_free(face_view *v)
+{
+    if (!v)
+        return;
+    free(v->vertex_ink);
+    free(v->screen);
+    free(v->depth);
+    memset(v, 0, sizeof *v);
+}
+
+/* Orthographic projection of the frame into one view, every vertex once: turned by yaw about
+ * the vertical axis, fitted into the view's box; screen z is depth (larger is nearer). */
+static void project(const face_view *v, const float *positions, double yaw, int x0, int w, int h)
+{
+    double c = cos(yaw), sn = sin(yaw);
+    for (uint32_t i = 0; i < v->vertices; i++) {
+        const float *p = positions + 3 * i;
+        float *q = v->screen + 3 * i;
+        double x = p[0] - v->centre[0], y = p[1] - v->centre[1], z = p[2] - v->centre[2];
+        q[0] = (float)(x0 + 0.5 * w + (x * c + z * sn) * v->scale);
+        q[1] = (float)(0.5 * h - y * v->scale);
+        q[2] = (float)(-x * sn + z * c);
+    }
+}
+
+/* Rasterises the triangle's depth into the view's depth buffer (larger is nearer). */
+static void fill_depth(float *depth, int width, int height, const float a[3], const float b[3],
+                       const float c[3])
+{
+    double det = (double)(b[0] - a[0]) * (c[1] - a[1]) - (double)(c[0] - a[0]) * (b[1] - a[1]);
+    if (fabs(det) < 1e-9)
+        return;
+    int x0 = (int)floor(fmin(a[0], fmin(b[0], c[0]))), x1 = (int)ceil(fmax(a[0], fmax(b[0], c[0])));
+    int y0 = (int)floor(fmin(a[1], fmin(b[1], c[1]))), y1 = (int)ceil(fmax(a[1], fmax(b[1], c[1])));
+    x0 = x0 < 0 ? 0 : x0;
+    y0 = y0 < 0 ? 0 : y0;
+    x1 = x1 > width - 1 ? width - 1 : x1;
+    y1 = y1 > height - 1 ? height - 1 : y1;
+    for (int y = y0; y <= y1; y++)
+        for (int x = x0; x <= x1; x++) {
+            double px = x + 0.5, py = y + 0.5;
+            double u = ((px - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (py - a[1])) / det;
+            double v = ((b[0] - a[0]) * (py - a[1]) - (px - a[0]) * (b[1] - a[1])) / det;
+            if (u < 0.0 || v < 0.0 || u + v > 1.0)
+                continue;
+            float z = (float)(a[2] + u * (b[2] - a[2]) + v * (c[2] - a[2]));
+            if (z > depth[(size_t)y * width + x])
+                depth[(size_t)y * width + x] = z;
+        }
+}
+
+/* Whether the polygon faces the viewer: its signed area in screen space (y down). */
+static int faces_viewer(float (*q)[3], uint32_t n)
+{
+    double area = 0.0;
+    for (uint32_t k = 0; k < n; k++) {
+        const float *a = q[k], *b = q[(k + 1) % n];
+        area += (double)a[0] * b[1] - (double)b[0] * a[1];
+    }
+    return area < 0.0;
+}
+
+/* Draws the mesh's edges in one view with hidden lines removed: the polygons that face the
+ * viewer fill a depth buffer first, then each edge is drawn in short pieces, each only where
+ * nothing lies in front of it. */
+static void draw_view(canvas *c, const face_view *v, const float *positions, double yaw, int x0,
+                      int w)
+{
+    uint32_t polygons = fm_mesh_polygon_count(v->mesh);
+    const uint32_t *indices = fm_mesh_indices(v->mesh);
+    float *depth = v->depth;
+    for (size_t i = 0; i < (size_t)c->width * c->height; i++)
+        depth[i] = -HUGE_VALF;
+    project(v, positions, yaw, x0, w, c->height);
+    float q[MAX_CORNERS][3];
+    for (int pass = 0; pass < 2; pass++) {
+        for (uint32_t f = 0; f < polygons; f++) {
+            uint32_t first, n;
+            fm_mesh_get_polygon(v->mesh, f, &first, &n);
+            if (n > MAX_CORNERS)
+                continue;
+            for (uint32_t k = 0; k < n; k++)
+                memcpy(q[k], v->screen + 3 * indices[first + k], sizeof q[k]);
+            if (!faces_viewer(q, n))
+                continue;
+            if (pass == 0) {
+                for (uint32_t k = 1; k + 1 < n; k++)
+                    fill_depth(depth, c->width, c->height, q[0], q[k], q[k + 1]);
+                continue;
+            }
+            for (uint32_t k = 0; k < n; k++) {
+                uint32_t va = indices[first + k], vb = indices[first + (k + 1) % n];
+                int ink =
+                    v->vertex_ink[va] == v->vertex_ink[vb] ? v->vertex_ink[va] : CANVAS_INK_WHITE;
+                const float *a = q[k], *b = q[(k + 1) % n];
+                double len = hypot(b[0] - a[0], b[1] - a[1]);
+                int pieces = (int)ceil(len / 1.5) + 1;
+                for (int p = 0; p < pieces; p++) {
+                    double t0 = (double)p / pieces, t1 = (double)(p + 1) / pieces;
+                    double tm = 0.5 * (t0 + t1);
+                    int px = (int)floor(a[0] + tm * (b[0] - a[0]));
+                    int py = (int)floor(a[1] + tm * (b[1] - a[1]));
+                    if (px < 0 || py < 0 || px >= c->width || py >= c->height)
+                        continue;
+                    double z = a[2] + tm * (b[2] - a[2]);
+                    if (z < depth[(size_t)py * c->width + px] - DEPTH_SLACK)
+                        continue;
+                    canvas_line(c, (float)(a[0] + t0 * (b[0] - a[0])),
+                                (float)(a[1] + t0 * (b[1] - a[1])),
+                                (float)(a[0] + t1 * (b[0] - a[0])),
+                                (float)(a[1] + t1 * (b[1] - a[1])), ink);
+                }
+            }
+        }
+    }
+}
+
+int face_view_draw(face_view *v, canvas *c, const float *positions)
+{
+    if (!v || !v->mesh || !c || !positions || c->width != v->width || c->height != v->height)
+        return -1;
+    canvas_clear(c);
+    int half = c->width / 2;
+    draw_view(c, v, positions, 0.0, 0, half);
+    draw_view(c, v, positions, THREE_QUARTER_YAW, half, c->width - half);
+    return 0;
+}
