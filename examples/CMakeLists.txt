@@ -8,8 +8,8 @@ target_link_libraries(fm-geoface PRIVATE facemuscle::facemuscle)
 target_compile_options(fm-geoface PRIVATE ${FM_WARNINGS})
 
 # The README's first command: the built-in face as a wire-frame animation (GIF and PNG key
-# frames, written by the dependency-free canvas and image writers beside it).
-add_executable(fm-demo demo.c canvas.c image_write.c)
+# frames, drawn by face_view.c and written by the dependency-free canvas and image writers).
+add_executable(fm-demo demo.c face_view.c canvas.c image_write.c)
 target_link_libraries(fm-demo PRIVATE facemuscle::facemuscle m)
 target_compile_options(fm-demo PRIVATE ${FM_WARNINGS})
 
@@ -18,6 +18,28 @@ if(FM_BUILD_TESTS)
   add_test(NAME fm_demo_smoke
     COMMAND ${CMAKE_COMMAND} -DDEMO=$<TARGET_FILE:fm-demo> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/smoke
             -P ${CMAKE_CURRENT_SOURCE_DIR}/demo_smoke.cmake)
+endif()
+
+# Text in, talking face out: espeak-ng speaks, its phoneme events become a track that drives the
+# built-in face, drawn as fm-demo draws it; ffmpeg (when found at run time) makes say.mp4.
+# Optional: built only when libespeak-ng is found (the library itself never uses it).
+find_path(FM_ESPEAK_INCLUDE_DIR espeak-ng/speak_lib.h)
+find_library(FM_ESPEAK_LIBRARY espeak-ng)
+if(FM_ESPEAK_INCLUDE_DIR AND FM_ESPEAK_LIBRARY)
+  add_executable(fm-say say.c face_view.c canvas.c image_write.c)
+  target_include_directories(fm-say PRIVATE ${FM_ESPEAK_INCLUDE_DIR})
+  target_link_libraries(fm-say PRIVATE facemuscle::facemuscle m ${FM_ESPEAK_LIBRARY})
+  target_compile_options(fm-say PRIVATE ${FM_WARNINGS})
+  if(FM_BUILD_TESTS)
+    # A short sentence end to end: WAV, phoneme track (read back by the program), frames, and
+    # say.mp4 when ffmpeg is there.
+    find_program(FM_FFMPEG ffmpeg)
+    add_test(NAME fm_say_smoke
+      COMMAND ${CMAKE_COMMAND} -DSAY=$<TARGET_FILE:fm-say> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/say-smoke
+              -DFFMPEG=${FM_FFMPEG} -P ${CMAKE_CURRENT_SOURCE_DIR}/say_smoke.cmake)
+  endif()
+else()
+  message(STATUS "libespeak-ng not found: fm-say is not built (apt-get install libespeak-ng-dev)")
 endif()
 
 # libfacemuscle from C++17: the C header used directly, with RAII wrappers of the example's own.
