@@ -37,15 +37,8 @@ static fm_result add_at(fm_track *track, double start, double end, uint32_t phon
     return fm__fail_at(err, r, t->name, line, column, "%s", why);
 }
 
-/* A number, which fm__text_float only takes when a blank, a line end or the end follows. */
-static int read_time(fm__text *t, double *out)
-{
-    float v;
-    if (!fm__text_float(t, &v))
-        return 0;
-    *out = v;
-    return 1;
-}
+/* A number, which fm__text_double only takes when a blank, a line end or the end follows. */
+static int read_time(fm__text *t, double *out) { return fm__text_double(t, out); }
 
 /* The next blank-separated word into buf; 0 when there is none. Too long a word is kept cut
  * short, so that it is reported as unknown. */

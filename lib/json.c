@@ -232,9 +232,9 @@ fm_result fm__json_number(fm__text *t, double *out, fm_error *err)
     /* The span alone, so that the text reader sees the number end where JSON's does. */
     fm__text span;
     fm__text_init(&span, d + p, q - p, t->name);
-    float v;
-    if (!fm__text_float(&span, &v))
-        return fm__json_expected(t, "a number that fits a float", err);
+    double v;
+    if (!fm__text_double(&span, &v))
+        return fm__json_expected(t, "a finite number", err);
     t->pos = q;
     *out = v;
     return FM_OK;

@@ -187,13 +187,14 @@ static const char *locale_point(char buf[16])
     return strcmp(buf, ".") != 0 ? buf : NULL;
 }
 
-int fm__text_float(fm__text *t, float *out)
+/* The number at the cursor (after blanks) copied into buf with the locale's decimal point, so
+ * that strtof or strtod can read it; its length in the text, or 0 when there is none. */
+static size_t localised_number(fm__text *t, char *buf, size_t buf_size)
 {
     fm__text_skip_blanks(t);
     const char *p = t->data + t->pos;
     size_t len = number_length(p, t->size - t->pos, 1);
-    char buf[FM_TEXT_NUMBER_MAX + 16];
-    if (len == 0 || len > FM_TEXT_NUMBER_MAX)
+    if (len == 0 || len > FM_TEXT_NUMBER_MAX || buf_size < FM_TEXT_NUMBER_MAX * 8 + 1)
         return 0;
     char point_buf[16];
     const char *point = locale_point(point_buf);
@@ -209,9 +210,33 @@ int fm__text_float(fm__text *t, float *out)
         }
     }
     buf[n] = '\0';
+    return len;
+}
+
+int fm__text_float(fm__text *t, float *out)
+{
+    char buf[FM_TEXT_NUMBER_MAX * 8 + 1];
+    size_t len = localised_number(t, buf, sizeof buf);
+    if (len == 0)
+        return 0;
     char *end;
     float v = strtof(buf, &end);
-    if ((size_t)(end - buf) != n || !isfinite(v))
+    if (*end != '\0' || !isfinite(v))
+        return 0;
+    *out = v;
+    t->pos += len;
+    return 1;
+}
+
+int fm__text_double(fm__text *t, double *out)
+{
+    char buf[FM_TEXT_NUMBER_MAX * 8 + 1];
+    size_t len = localised_number(t, buf, sizeof buf);
+    if (len == 0)
+        return 0;
+    char *end;
+    double v = strtod(buf, &end);
+    if (*end != '\0' || !isfinite(v))
         return 0;
     *out = v;
     t->pos += len;

@@ -57,6 +57,9 @@ int fm__text_float(fm__text *t, float *out);
 int fm__text_is_decimal(const char *s, size_t n);
 int fm__text_is_non_finite_word(const char *s, size_t n);
 
+/* The same for a double: times in tracks need more than a float's 7 digits. */
+int fm__text_double(fm__text *t, double *out);
+
 /* A decimal integer ([sign] digits) that fits int64; as fm__text_float. */
 int fm__text_int(fm__text *t, long long *out);
 

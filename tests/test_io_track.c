@@ -92,10 +92,18 @@ static void tsv_takes_crlf_blank_and_comment_lines_and_no_final_newline(void **s
     assert_int_equal(fm_track_phoneme_count(t.track), 2);
     expect_segment(t.track, 0, 0.0, 0.5, "AH", 0.7f);
     expect_segment(t.track, 1, 0.5, 1.0, "M", 1.5f);
+    /* Times keep a double's precision: an hour in, 40 us apart. */
+    fm_track_clear(t.track);
+    static const char late[] = "3600.00001 3600.00005 AA\n";
+    assert_int_equal(fm_track_parse(t.track, late, strlen(late), NULL, FM_TRACK_FORMAT_TSV, NULL),
+                     FM_OK);
+    double s, e;
+    assert_int_equal(fm_track_get_phoneme(t.track, 0, &s, &e, NULL, NULL), FM_OK);
+    assert_true(s == 3600.00001 && e == 3600.00005);
     /* An empty text and one of only comments add nothing and succeed. */
     assert_int_equal(fm_track_parse(t.track, "", 0, NULL, FM_TRACK_FORMAT_TSV, NULL), FM_OK);
     assert_int_equal(fm_track_parse(t.track, "# c\n", 4, NULL, FM_TRACK_FORMAT_TSV, NULL), FM_OK);
-    assert_int_equal(fm_track_phoneme_count(t.track), 2);
+    assert_int_equal(fm_track_phoneme_count(t.track), 1);
     close_tracks(&t);
 }
 
