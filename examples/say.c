@@ -466,8 +466,42 @@ static void note_unmapped(segments *out, const char *mnemonic, const fm_error *e
         memcpy(out->unmapped_names[out->unmapped_distinct++], mnemonic, 9);
 }
 
+/* espeak-ng reports a voiceless stop (p, t, k, tS) at its release burst, after the silent
+ * closure that makes it; the lips, though, shut at the start of that closure. So a stop's
+ * segment starts where the audio before its event last fell silent: the earliest 1 ms window,
+ * going back from the event without a louder one between, whose peak is under 3% of the
+ * speech's peak, at most 80 ms and half the previous segment back. */
+#define CLOSURE_SEARCH_MAX 0.080
+#define CLOSURE_QUIET 0.03
+
+static int is_voiceless_stop(uint32_t phoneme)
+{
+    const char *n = fm_phoneme_name(phoneme);
+    return !strcmp(n, "P") || !strcmp(n, "T") || !strcmp(n, "K") || !strcmp(n, "CH");
+}
+
+static double closure_start(const speech *s, double event, double earliest)
+{
+    int peak = 1;
+    for (size_t i = 0; i < s->sample_count; i++)
+        peak = abs(s->samples[i]) > peak ? abs(s->samples[i]) : peak;
+    size_t window = (size_t)s->rate / 1000;
+    double start = event;
+    for (double t = event - 0.001; t >= earliest && t >= event - CLOSURE_SEARCH_MAX; t -= 0.001) {
+        size_t first = (size_t)(t * s->rate);
+        int loud = 0;
+        for (size_t i = first; i < first + window && i < s->sample_count; i++)
+            loud |= abs(s->samples[i]) > CLOSURE_QUIET * peak;
+        if (loud)
+            break;
+        start = t;
+    }
+    return start;
+}
+
 /* Each phoneme event starts a segment that ends where the next one starts, the last at the end
- * of the audio; empty segments are dropped. Appends them to the track and keeps them in *out.
+ * of the audio, except that voiceless stops start at their closure (closure_start); empty
+ * segments are dropped. Appends them to the track and keeps them in *out.
  * Returns 0, or 1 after a message (out of memory). */
 static int build_track(const speech *s, double duration, fm_track *track, segments *out)
 {
@@ -477,10 +511,25 @@ static int build_track(const speech *s, double duration, fm_track *track, segmen
         fprintf(stderr, "fm-say: out of memory\n");
         return 1;
     }
+    /* Where each event's segment starts: its time, or its closure for a voiceless stop. */
+    double *starts = malloc((s->event_count ? s->event_count : 1) * sizeof(double));
+    if (!starts) {
+        fprintf(stderr, "fm-say: out of memory\n");
+        return 1;
+    }
+    for (size_t i = 0; i < s->event_count; i++) {
+        uint32_t phoneme;
+        starts[i] = s->events[i].time;
+        if (i > 0 && fm_phoneme_from_espeak(s->events[i].name, &phoneme, NULL) == FM_OK &&
+            is_voiceless_stop(phoneme)) {
+            double half_previous = 0.5 * (s->events[i - 1].time + s->events[i].time);
+            starts[i] = closure_start(s, s->events[i].time, half_previous);
+        }
+    }
     double previous_end = 0.0;
     for (size_t i = 0; i < s->event_count; i++) {
         const phoneme_event *e = &s->events[i];
-        double start = e->time, end = i + 1 < s->event_count ? s->events[i + 1].time : duration;
+        double start = starts[i], end = i + 1 < s->event_count ? starts[i + 1] : duration;
         if (start < previous_end) /* never seen; keeps the track's order if times step back */
             start = previous_end;
         if (end > duration)
@@ -498,6 +547,7 @@ static int build_track(const speech *s, double duration, fm_track *track, segmen
         fm_result r = fm_track_add_phoneme(track, start, end, phoneme, 1.0f, &err);
         if (r == FM_ERR_OUT_OF_MEMORY) {
             fprintf(stderr, "fm-say: %s\n", err.message);
+            free(starts);
             return 1;
         }
         if (r != FM_OK) {
@@ -509,6 +559,7 @@ static int build_track(const speech *s, double duration, fm_track *track, segmen
         out->items[out->count++] = (segment){start, end, phoneme, e->name};
         previous_end = end;
     }
+    free(starts);
     return 0;
 }
 
