@@ -1,8 +1,9 @@
 """libfacemuscle from Python: pseudo-muscle facial animation for polygon meshes.
 
 The layers of the C library, one module each: mesh (Mesh, OBJ files), muscles (Muscle,
-Muscles), rig (ActionUnit, Rig), expressions (Expression, Expressions), face (Face) and waters
-(geoface's data files). The shortest path:
+Muscles), rig (ActionUnit, Rig), expressions (Expression, Expressions), speech (the phoneme
+and viseme vocabulary, Phonemes, Track), face (Face) and waters (geoface's data files). The
+shortest path:
 
     import facemuscle as fm
     rig = fm.Rig.default()
@@ -25,6 +26,10 @@ from .mesh import Mesh, BUILTIN_FACE_VERTICES
 from .muscles import Muscle, Muscles, MuscleKind, Side, CombineMode
 from .rig import ActionUnit, Rig
 from .expressions import Expression, Expressions
+from .speech import (Phonemes, Track, TrackFormat, PHONEME_COUNT, PHONEME_SIL, VISEME_COUNT,
+                     phoneme_name, phoneme_ipa, phoneme_viseme, viseme_name, phonemes, visemes,
+                     find_phoneme, find_viseme, phoneme_from_espeak, phoneme_from_rhubarb)
+from . import speech
 from .face import Face
 from . import waters
 from .waters import ActivationTable
@@ -38,7 +43,10 @@ __all__ = [
     "Error", "Expression", "Expressions", "Face", "FileError", "IndexRangeError",
     "InvalidArgumentError", "LibraryNotFoundError", "LibraryVersionError", "MINIMUM_MINOR",
     "Mesh", "Muscle", "MuscleKind", "Muscles", "NoVerticesError", "NotFiniteError",
-    "NotFoundError", "OutOfMemoryError", "ParseError", "RangeError", "Result", "Rig", "Side",
-    "TooLargeError", "library_path", "library_version", "numpy_available", "result_string",
-    "version_number", "waters",
+    "NotFoundError", "OutOfMemoryError", "PHONEME_COUNT", "PHONEME_SIL", "ParseError",
+    "Phonemes", "RangeError", "Result", "Rig", "Side", "TooLargeError", "Track", "TrackFormat",
+    "VISEME_COUNT", "find_phoneme", "find_viseme", "library_path", "library_version",
+    "numpy_available", "phoneme_from_espeak", "phoneme_from_rhubarb", "phoneme_ipa",
+    "phoneme_name", "phoneme_viseme", "phonemes", "result_string", "speech", "version_number",
+    "viseme_name", "visemes", "waters",
 ]

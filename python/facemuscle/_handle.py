@@ -5,6 +5,11 @@ Each C object is held by a _Resource that counts its users: the Python wrapper a
 resource built over it. close() (or the wrapper being collected) drops the wrapper's count;
 the C object is destroyed only when the count reaches 0, which then releases its parents.
 So closing or dropping a rig while a face still uses it never frees memory the face reads.
+
+Some references are taken after creation and dropped later (a face given speech references the
+viseme table until its speech is cleared or replaced): hold() keeps such a resource alive under
+a key, replacing whatever was held there, and the last release() lets go of it after the C
+object is destroyed, as it does for the parents.
 """
 
 import threading
@@ -19,13 +24,14 @@ _lock = threading.RLock()
 class _Resource:
     """One C object, its destroy function and the resources it depends on."""
 
-    __slots__ = ("ptr", "_destroy", "_parents", "_users")
+    __slots__ = ("ptr", "_destroy", "_parents", "_users", "_held")
 
     def __init__(self, ptr, destroy, parents=()):
         self.ptr = ptr
         self._destroy = destroy  # None for objects owned by another (a default rig's mesh)
         self._parents = tuple(parents)
         self._users = 1
+        self._held = None  # {key: _Resource} taken by hold()
         with _lock:
             for p in self._parents:
                 p._users += 1
@@ -34,8 +40,24 @@ class _Resource:
         with _lock:
             self._users += 1
 
+    def hold(self, key, resource):
+        """Makes `resource` (a _Resource, or None) the one held under `key`, releasing the one
+        held there before. Call it once the C object references the new one (and no longer the
+        old one)."""
+        if resource is not None:
+            resource.acquire()
+        with _lock:
+            held = dict(self._held or ())
+            old = held.pop(key, None)
+            if resource is not None:
+                held[key] = resource
+            self._held = held or None
+        if old is not None:
+            old.release()
+
     def release(self):
-        """Drops one user; destroys the object and releases its parents with the last one."""
+        """Drops one user; destroys the object and releases its parents (and what it holds)
+        with the last one."""
         dead = []
         with _lock:
             todo = [self]
@@ -45,6 +67,9 @@ class _Resource:
                 if r._users == 0:
                     dead.append(r)
                     todo.extend(r._parents)
+                    if r._held:
+                        todo.extend(r._held.values())
+                        r._held = None
         # Children come before parents in `dead`, which is the order C requires.
         for r in dead:
             ptr, r.ptr = r.ptr, None

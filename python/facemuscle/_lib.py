@@ -9,8 +9,8 @@ import ctypes
 import ctypes.util
 import glob
 import os
-from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_float, c_int32, c_size_t,
-                    c_uint32, c_uint64, c_void_p)
+from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_double, c_float, c_int32,
+                    c_size_t, c_uint32, c_uint64, c_void_p)
 
 # The C API this package was written against: any 0.x library with x >= 1. Before 1.0 a new
 # minor version may change the ABI, but the header's descriptors carry their size so older
@@ -180,12 +180,22 @@ class fm_activation_table(_Opaque):
     pass
 
 
+class fm_phonemes(_Opaque):
+    pass
+
+
+class fm_track(_Opaque):
+    pass
+
+
 mesh_p = POINTER(fm_mesh)
 muscles_p = POINTER(fm_muscles)
 rig_p = POINTER(fm_rig)
 expressions_p = POINTER(fm_expressions)
 face_p = POINTER(fm_face)
 table_p = POINTER(fm_activation_table)
+phonemes_p = POINTER(fm_phonemes)
+track_p = POINTER(fm_track)
 float_p = POINTER(c_float)
 uint32_p = POINTER(c_uint32)
 # Allocator hooks are not offered from Python (a Python allocator would run with the GIL held
@@ -265,12 +275,35 @@ class fm_expression_desc(Structure):
                 ("action_units", POINTER(c_char_p)), ("values", float_p), ("count", c_uint32)]
 
 
+# Speech, vocabulary: fixed sets (FM_PHONEME_COUNT, FM_PHONEME_SIL, FM_VISEME_COUNT).
+FM_PHONEME_COUNT = 40
+FM_PHONEME_SIL = 0
+FM_VISEME_COUNT = 15
+
+
+class fm_viseme_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("name", c_char_p),
+                ("action_units", POINTER(c_char_p)), ("values", float_p), ("count", c_uint32)]
+
+
+class fm_phonemes_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("visemes", POINTER(fm_viseme_desc)),
+                ("viseme_count", c_uint32), ("allocator", allocator_p)]
+
+
+class fm_track_desc(Structure):
+    _fields_ = [("struct_size", c_uint32), ("expressions", expressions_p),
+                ("phoneme_capacity", c_uint32), ("key_capacity", c_uint32),
+                ("allocator", allocator_p)]
+
+
 fm_write_fn = CFUNCTYPE(c_int32, c_void_p, c_void_p, c_size_t)
 
 _err_p = POINTER(fm_error)
 _u32 = c_uint32
 _i32 = c_int32
 _f32 = c_float
+_f64 = c_double
 
 # ---- the bindings: (name, restype, argtypes) for every function of the header ------------------
 # restype None is C's void. Keep this in header order; tests compare it with the header.
@@ -369,6 +402,44 @@ FUNCTIONS = (
     ("fm_expressions_count", _u32, (expressions_p,)),
     ("fm_expressions_find", fm_result, (expressions_p, c_char_p, uint32_p)),
     ("fm_expressions_get", fm_result, (expressions_p, _u32, POINTER(fm_expression_desc))),
+    # speech, vocabulary
+    ("fm_phoneme_name", c_char_p, (_u32,)),
+    ("fm_phoneme_ipa", c_char_p, (_u32,)),
+    ("fm_phoneme_viseme", _u32, (_u32,)),
+    ("fm_viseme_name", c_char_p, (_u32,)),
+    ("fm_phoneme_find", fm_result, (c_char_p, uint32_p, float_p, _err_p)),
+    ("fm_phoneme_from_espeak", fm_result, (c_char_p, uint32_p, _err_p)),
+    ("fm_phoneme_from_rhubarb", fm_result, (c_char_p, uint32_p, _err_p)),
+    ("fm_viseme_find", fm_result, (c_char_p, uint32_p, _err_p)),
+    # speech, on a rig
+    ("fm_viseme_desc_default", None, (POINTER(fm_viseme_desc),)),
+    ("fm_phonemes_desc_default", None, (POINTER(fm_phonemes_desc),)),
+    ("fm_phonemes_create", fm_result, (rig_p, POINTER(fm_phonemes_desc), POINTER(phonemes_p),
+                                       _err_p)),
+    ("fm_phonemes_destroy", None, (phonemes_p,)),
+    ("fm_phonemes_rig", rig_p, (phonemes_p,)),
+    ("fm_phonemes_get_viseme", fm_result, (phonemes_p, _u32, POINTER(fm_viseme_desc))),
+    ("fm_phonemes_owns_muscle", _i32, (phonemes_p, _u32)),
+    ("fm_phonemes_lookahead", _f64, (phonemes_p,)),
+    # speech, in time
+    ("fm_track_desc_default", None, (POINTER(fm_track_desc),)),
+    ("fm_track_create", fm_result, (phonemes_p, POINTER(fm_track_desc), POINTER(track_p),
+                                    _err_p)),
+    ("fm_track_destroy", None, (track_p,)),
+    ("fm_track_add_phoneme", fm_result, (track_p, _f64, _f64, _u32, _f32, _err_p)),
+    ("fm_track_add_expression_key", fm_result, (track_p, _f64, c_char_p, _f32, _err_p)),
+    ("fm_track_clear", None, (track_p,)),
+    ("fm_track_forget_before", fm_result, (track_p, _f64)),
+    ("fm_track_phonemes", phonemes_p, (track_p,)),
+    ("fm_track_phoneme_count", _u32, (track_p,)),
+    ("fm_track_key_count", _u32, (track_p,)),
+    ("fm_track_get_phoneme", fm_result, (track_p, _u32, POINTER(_f64), POINTER(_f64), uint32_p,
+                                         float_p)),
+    ("fm_track_end_time", _f64, (track_p,)),
+    ("fm_track_evaluate", fm_result, (track_p, _f64, float_p, _u32, float_p)),
+    ("fm_track_evaluate_expressions", fm_result, (track_p, _f64, float_p, _u32)),
+    ("fm_track_load", fm_result, (track_p, c_char_p, _i32, _err_p)),
+    ("fm_track_parse", fm_result, (track_p, c_char_p, c_size_t, c_char_p, _i32, _err_p)),
     # faces
     ("fm_face_create", fm_result, (rig_p, expressions_p, allocator_p, POINTER(face_p), _err_p)),
     ("fm_face_destroy", None, (face_p,)),
@@ -380,6 +451,8 @@ FUNCTIONS = (
     ("fm_face_set_expressions", fm_result, (face_p, float_p, _u32, _err_p)),
     ("fm_face_set_action_units", fm_result, (face_p, float_p, _u32, _err_p)),
     ("fm_face_set_muscles", fm_result, (face_p, float_p, _u32, _err_p)),
+    ("fm_face_set_speech", fm_result, (face_p, phonemes_p, float_p, _u32, _f32, _err_p)),
+    ("fm_face_set_track", fm_result, (face_p, track_p, _f64, _err_p)),
     ("fm_face_get_activations", fm_result, (face_p, float_p, _u32)),
     ("fm_face_evaluate", fm_result, (face_p, c_void_p, _u32)),
     ("fm_face_evaluate_range", fm_result, (face_p, _u32, _u32, c_void_p, _u32)),

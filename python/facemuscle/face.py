@@ -21,6 +21,11 @@ class Face(Handle):
     expression weight times the expression's value for it; a muscle's activation is its own
     value plus the sum of AU value times channel weight, clamped to the muscle's range.
 
+    Speech: set_track(track, t) (or set_speech() with values a track gave) takes the muscles
+    the viseme table owns, by the speech presence, and leaves every other muscle (a smile's
+    cheeks, the brows) to the other inputs; see set_speech(). The face keeps the viseme table
+    alive while its speech input references it.
+
     Threads: the setters and reset() must not run while anything else uses the face;
     evaluate() and evaluate_range() may run on several threads at once while no one changes
     the inputs. Calls release the GIL while in the library."""
@@ -113,8 +118,53 @@ class Face(Handle):
         del keep
 
     def reset(self):
-        """Sets every input to 0: the rest pose."""
+        """Sets every input to 0 and clears the speech input: the rest pose."""
         lib.fm_face_reset(self._ptr)
+        self._resource().hold("speech", None)
+
+    # ---- speech ----
+
+    def set_speech(self, phonemes, values, presence):
+        """Sets the speech input directly: `values` one per action unit (each in [0, 1]) and
+        `presence` in [0, 1], as Track.evaluate() returns them, so
+        face.set_speech(phonemes, *track.evaluate(t)) is set_track() by hand. On every muscle
+        `phonemes` owns, activation = (1 - presence) * (what the other inputs give) +
+        presence * (what the speech units give); other muscles are left to the other inputs.
+        phonemes None clears the speech input (as clear_speech()).
+        InvalidArgumentError (phonemes over another rig, a wrong count), RangeError or
+        NotFiniteError, with the face unchanged. The face keeps `phonemes` alive until its
+        speech input is cleared or replaced."""
+        if phonemes is None:
+            self.clear_speech()
+            return
+        ptr = self._ptr
+        res = phonemes._resource()
+        vals, n, keep = _buffers.float_values(values, "values")
+        err = new_error()
+        check(lib.fm_face_set_speech(ptr, res.ptr, vals, n, float(presence), byref(err)), err)
+        del keep
+        self._resource().hold("speech", res)
+
+    def clear_speech(self):
+        """Removes the speech input: the face is again what its other inputs say."""
+        ptr = self._ptr
+        err = new_error()
+        check(lib.fm_face_set_speech(ptr, None, None, 0, 0.0, byref(err)), err)
+        self._resource().hold("speech", None)
+
+    def set_track(self, track, time):
+        """Sets the speech input from a Track at `time` (seconds): its action unit values and
+        presence, and when the track has expression keys the weights of the keyed expressions
+        (they become the face's expression weights, which clear_speech() leaves; the other
+        expressions keep theirs). The track must be over the face's rig, and a track with keys
+        over the face's expression set (InvalidArgumentError otherwise); NotFiniteError for a
+        bad time. The face keeps the track's Phonemes alive until its speech input is cleared
+        or replaced; the track itself may be closed or changed afterwards."""
+        ptr = self._ptr
+        tptr = track._ptr
+        err = new_error()
+        check(lib.fm_face_set_track(ptr, tptr, float(time), byref(err)), err)
+        self._resource().hold("speech", track._phonemes_res)
 
     def activations(self):
         """The muscle activations the inputs resolve to, clamped, one per muscle (a new

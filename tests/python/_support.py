@@ -17,6 +17,7 @@ TEST_DATA = os.path.join(REPOSITORY, "tests", "data")
 FACEDATA = os.path.normpath(os.path.join(REPOSITORY, os.pardir, "shared", "facedata"))
 PACKAGE_DIR = os.path.dirname(os.path.abspath(fm.__file__))
 EXAMPLE = os.path.join(os.path.dirname(PACKAGE_DIR), "examples", "save_expression.py")
+SPEAK_EXAMPLE = os.path.join(os.path.dirname(PACKAGE_DIR), "examples", "speak_tsv.py")
 
 requires_numpy = (numpy is not None, "numpy is not installed (apt-get install python3-numpy)")
 

@@ -1,4 +1,4 @@
-"""The example script runs and writes an OBJ the package reads back."""
+"""The example scripts run and write OBJ files the package reads back."""
 
 import os
 import subprocess
@@ -8,7 +8,7 @@ import unittest
 
 import facemuscle as fm
 
-from _support import EXAMPLE, rows, subprocess_env
+from _support import EXAMPLE, SPEAK_EXAMPLE, rows, subprocess_env
 
 
 @unittest.skipUnless(os.path.isfile(EXAMPLE), "the example script is not beside the package")
@@ -48,6 +48,53 @@ class SaveExpressionExampleTest(unittest.TestCase):
             self.assertNotEqual(r.returncode, 0)
             self.assertIn("no expression named 'grin'", r.stderr)
             self.assertFalse(os.path.exists(path))
+
+
+@unittest.skipUnless(os.path.isfile(SPEAK_EXAMPLE), "the example script is not beside the package")
+class SpeakTsvExampleTest(unittest.TestCase):
+    def run_example(self, *args):
+        env = subprocess_env(FACEMUSCLE_LIBRARY=fm.library_path)
+        return subprocess.run([sys.executable, SPEAK_EXAMPLE] + list(args), env=env,
+                              capture_output=True, text=True, timeout=120)
+
+    def test_example_writes_one_frame_per_step_of_the_track_as_the_face_says_it(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            track_path = os.path.join(tmp, "mama.tsv")
+            with open(track_path, "w") as f:
+                f.write("0.0 0.1 sil\n0.1 0.2 M\n0.2 0.35 AA1\n0.35 0.5 sil\n")
+            out = os.path.join(tmp, "frames")
+            r = self.run_example(out, track_path, "--fps", "10", "--detail", "1")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            # 0.5 s at 10 fps: frames at t = 0, 0.1, ..., 0.5.
+            self.assertEqual(sorted(os.listdir(out)), ["frame_%04d.obj" % i for i in range(6)])
+            self.assertIn("wrote 6 frames", r.stdout)
+            with fm.Mesh.load_obj(os.path.join(out, "frame_0003.obj")) as mesh:
+                saved = rows(mesh.positions())
+        with fm.Rig.default(detail=1) as rig, fm.Phonemes(rig) as ph, fm.Track(ph) as track, \
+                fm.Face(rig) as face:
+            track.parse("0.0 0.1 sil\n0.1 0.2 M\n0.2 0.35 AA1\n0.35 0.5 sil\n", "tsv")
+            face.set_track(track, 3 / 10.0)
+            self.assertEqual(saved, rows(face.evaluate()))  # OBJ keeps floats bit for bit
+            self.assertNotEqual(saved, rows(rig.mesh.positions()))  # the mouth is open
+
+    def test_example_speaks_its_own_line_without_a_track(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            out = os.path.join(tmp, "frames")
+            r = self.run_example(out, "--fps", "5", "--detail", "1")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("wrote 8 frames (1.4 s at 5 fps)", r.stdout)
+            self.assertEqual(len(os.listdir(out)), 8)
+
+    def test_example_reports_a_bad_track_and_writes_nothing(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            track_path = os.path.join(tmp, "bad.tsv")
+            with open(track_path, "w") as f:
+                f.write("0 0.1 sil\n0.1 0.2 QQ\n")
+            out = os.path.join(tmp, "frames")
+            r = self.run_example(out, track_path)
+            self.assertEqual(r.returncode, 2)
+            self.assertIn("bad.tsv:2:9: unknown phoneme 'QQ'", r.stderr)
+            self.assertFalse(os.path.exists(out))
 
 
 if __name__ == "__main__":

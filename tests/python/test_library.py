@@ -165,10 +165,9 @@ def header_functions():
     return found
 
 
-SPEECH_LAYER = re.compile(r"^fm_(phonemes?|visemes?|track)_|^fm_face_set_(speech|track)$")
 SCALARS = {"uint32_t": ctypes.c_uint32, "int32_t": ctypes.c_int32, "uint64_t": ctypes.c_uint64,
-           "fm_result": ctypes.c_int32, "float": ctypes.c_float, "size_t": ctypes.c_size_t,
-           "fm_muscle_kind": ctypes.c_int32}
+           "fm_result": ctypes.c_int32, "float": ctypes.c_float, "double": ctypes.c_double,
+           "size_t": ctypes.c_size_t, "fm_muscle_kind": ctypes.c_int32}
 
 
 def is_pointer_type(t):
@@ -195,10 +194,8 @@ class BindingsTest(unittest.TestCase):
         header = header_functions()
         table = {n: (r, a) for n, r, a in _lib.FUNCTIONS}
         self.assertEqual(sorted(set(table) - set(header)), [])
-        # The speech layer is bound by a module of its own once its C API settles; anything
-        # else the header gains must be bound here.
-        unbound = [n for n in set(header) - set(table) if not SPEECH_LAYER.match(n)]
-        self.assertEqual(sorted(unbound), [])
+        # Every FM_API function of the header, the speech layer included, is bound.
+        self.assertEqual(sorted(set(header) - set(table)), [])
         for name, (restype, argtypes) in table.items():
             ret, params = header[name]
             with self.subTest(name=name):
@@ -224,7 +221,10 @@ class BindingsTest(unittest.TestCase):
                  (_lib.fm_action_unit_desc, _lib.lib.fm_action_unit_desc_default, ()),
                  (_lib.fm_rig_desc, _lib.lib.fm_rig_desc_default, ()),
                  (_lib.fm_default_rig_desc, _lib.lib.fm_default_rig_desc_default, ()),
-                 (_lib.fm_expression_desc, _lib.lib.fm_expression_desc_default, ())]
+                 (_lib.fm_expression_desc, _lib.lib.fm_expression_desc_default, ()),
+                 (_lib.fm_viseme_desc, _lib.lib.fm_viseme_desc_default, ()),
+                 (_lib.fm_phonemes_desc, _lib.lib.fm_phonemes_desc_default, ()),
+                 (_lib.fm_track_desc, _lib.lib.fm_track_desc_default, ())]
         for struct, init, args in descs:
             with self.subTest(struct=struct.__name__):
                 self.assertEqual(_lib.library_struct_size(struct, init, *args),
@@ -244,6 +244,24 @@ class BindingsTest(unittest.TestCase):
                                            _lib.lib.fm_muscles_desc_default).mode, 1)
         rd = _lib.default_desc(_lib.fm_default_rig_desc, _lib.lib.fm_default_rig_desc_default)
         self.assertEqual((rd.detail, rd.mode), (0, 1))
+        td = _lib.default_desc(_lib.fm_track_desc, _lib.lib.fm_track_desc_default)
+        self.assertEqual((td.phoneme_capacity, td.key_capacity), (256, 16))
+        self.assertFalse(td.expressions)
+
+    @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
+    def test_speech_constants_match_the_header(self):
+        with open(HEADER, encoding="utf-8") as f:
+            text = f.read()
+        for name, value in (("FM_PHONEME_COUNT", _lib.FM_PHONEME_COUNT),
+                            ("FM_PHONEME_SIL", _lib.FM_PHONEME_SIL),
+                            ("FM_VISEME_COUNT", _lib.FM_VISEME_COUNT)):
+            with self.subTest(name=name):
+                m = re.search(r"#define %s (\d+)u" % name, text)
+                self.assertIsNotNone(m)
+                self.assertEqual(int(m.group(1)), value)
+        enum = dict(re.findall(r"FM_TRACK_FORMAT_(\w+) = (\d+)", text))
+        self.assertEqual({k: int(v) for k, v in enum.items() if k != "NONE"},
+                         {f.name: int(f) for f in fm.TrackFormat})
 
     def test_fm_error_mirror_matches_the_header_size(self):
         # int32 code, uint32 line, uint32 column, char message[512]
