@@ -276,12 +276,15 @@ double fm_track_end_time(const fm_track *track)
 fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_values, uint32_t count,
                             float *out_presence)
 {
-    if (!track || !unit_values || !isfinite(time))
+    if (!track || (!unit_values && count > 0))
         return FM_ERR_INVALID_ARG;
     const fm_phonemes *ph = track->phonemes;
     if (count != ph->rig->action_unit_count)
         return FM_ERR_INVALID_ARG;
-    memset(unit_values, 0, count * sizeof(float));
+    if (!isfinite(time))
+        return FM_ERR_NOT_FINITE;
+    if (count)
+        memset(unit_values, 0, count * sizeof(float));
     double before = fm__reach_before();
     uint32_t first = first_active(track, time);
     double presence = 0.0;
@@ -329,11 +332,13 @@ fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_valu
 fm_result fm_track_evaluate_expressions(const fm_track *track, double time, float *weights,
                                         uint32_t count)
 {
-    if (!track || !isfinite(time))
+    if (!track)
         return FM_ERR_INVALID_ARG;
     uint32_t n = track->expressions ? track->expressions->count : 0;
     if (count != n || (n && !weights))
         return FM_ERR_INVALID_ARG;
+    if (!isfinite(time))
+        return FM_ERR_NOT_FINITE;
     for (uint32_t i = 0; i < track->key_count;) {
         uint32_t e = track->keys[i].expression, end = i;
         while (end < track->key_count && track->keys[end].expression == e)

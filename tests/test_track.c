@@ -796,7 +796,7 @@ static void phonemes_must_come_in_time_order_with_sane_values(void **state)
     /* Evaluation's own checks. */
     assert_int_equal(fm_track_evaluate(s.track, 0.0, s.values, s.units + 1, NULL),
                      FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_track_evaluate(s.track, NAN, s.values, s.units, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_track_evaluate(s.track, NAN, s.values, s.units, NULL), FM_ERR_NOT_FINITE);
     assert_int_equal(fm_track_evaluate(s.track, 0.0, NULL, s.units, NULL), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_track_evaluate(NULL, 0.0, s.values, s.units, NULL), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_track_forget_before(s.track, NAN), FM_ERR_NOT_FINITE);

@@ -771,15 +771,16 @@ FM_API double fm_track_end_time(const fm_track *track);
 /* The speech at time t: one value per action unit of the rig (count must be
  * fm_rig_action_unit_count(); units no viseme uses get 0) and, in *out_presence (may be NULL),
  * how much speech owns the mouth at t, from 0 (silent) to 1 (talking).
- * Returns FM_OK or FM_ERR_INVALID_ARG (NULL, wrong count, t not finite), nothing written.
- * Thread-safe: any number of threads may evaluate one track while no thread changes it.
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, wrong count) or FM_ERR_NOT_FINITE (t), nothing
+ * written. Thread-safe: any number of threads may evaluate one track while no thread changes it.
  * Allocates: never. */
 FM_API fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_values,
                                    uint32_t count, float *out_presence);
 
 /* The keyed expression weights at time t: count must be the number of expressions of the
  * track's set (as it is now); the weights of expressions with no key are left as they are.
- * Returns FM_OK or FM_ERR_INVALID_ARG. Thread safety and allocation as fm_track_evaluate. */
+ * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FINITE. Thread safety and allocation as
+ * fm_track_evaluate. */
 FM_API fm_result fm_track_evaluate_expressions(const fm_track *track, double time, float *weights,
                                                uint32_t count);
 
@@ -833,7 +834,8 @@ FM_API fm_result fm_face_create(const fm_rig *rig, const fm_expressions *express
 FM_API void fm_face_destroy(fm_face *face);
 FM_API const fm_rig *fm_face_rig(const fm_face *face);
 
-/* Sets every input to 0: the rest pose. Thread safety as the setters below. Allocates: never. */
+/* Sets every input to 0 and clears the speech input: the rest pose. Thread safety as the
+ * setters below. Allocates: never. */
 FM_API void fm_face_reset(fm_face *face);
 
 /* Sets one input by name: an expression's weight in [0, 1], an action unit's value in [0, 1],
@@ -870,6 +872,8 @@ FM_API fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_
  * FM_ERR_NOT_FINITE or FM_ERR_RANGE (a value outside [0, 1]), with the face unchanged.
  * The phonemes (a track's own, for fm_face_set_track) are referenced until the speech input
  * is cleared or replaced.
+ * The keyed weights fm_face_set_track writes are the face's own expression weights: they stay
+ * when the speech input is cleared, as if set by fm_face_set_expression.
  * Thread safety as the setters above. Allocates: only for expressions added after the face was
  * created. */
 FM_API fm_result fm_face_set_speech(fm_face *face, const fm_phonemes *phonemes,

@@ -496,7 +496,7 @@ class TrackEvaluateTest(SpeechFixture):
             t.evaluate(0.5, [0.0] * n)
         with self.assertRaises(TypeError):
             t.evaluate(0.5, array.array("d", [0.0] * n))
-        with self.assertRaises(fm.InvalidArgumentError) as cm:
+        with self.assertRaises(fm.NotFiniteError) as cm:
             t.evaluate(float("nan"))
         self.assertIn("time must be finite", cm.exception.message)
 
