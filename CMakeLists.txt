@@ -28,7 +28,8 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
   endif()
 endif()
 if(FM_BUILD_FUZZERS)
-  add_compile_options(-fsanitize=fuzzer-no-link) # coverage of the library for the fuzzers
+  # Coverage of the library for the fuzzers (C only: the C++ header test may use another compiler).
+  add_compile_options($<$<COMPILE_LANGUAGE:C>:-fsanitize=fuzzer-no-link)
 endif()
 if(FM_SANITIZE)
   add_compile_options(-fsanitize=${FM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)

@@ -41,8 +41,8 @@ static const float DOMINANCE[FM__CLASS_COUNT][FM__ART_COUNT] = {
 
 int fm__critical(fm__phoneme_class kind, fm__articulator art)
 {
-    return (kind == FM__CLASS_BILABIAL || kind == FM__CLASS_LABIODENTAL)
-           && (art == FM__ART_JAW || art == FM__ART_LIPS || art == FM__ART_RAISE);
+    return (kind == FM__CLASS_BILABIAL || kind == FM__CLASS_LABIODENTAL) &&
+           (art == FM__ART_JAW || art == FM__ART_LIPS || art == FM__ART_RAISE);
 }
 
 /* Seconds beyond the segment's ends. The lip consonants close in over their reach, which sets
@@ -53,12 +53,14 @@ float fm__dominance(fm__phoneme_class kind, fm__articulator art) { return DOMINA
 
 double fm__reach(fm__phoneme_class kind) { return REACH[kind]; }
 
+/* One millisecond more than any segment reaches ahead, so that a phoneme starting at
+ * t + lookahead is out of reach by a margin, not by a rounding of t + lookahead. */
 double fm__reach_before(void)
 {
     double r = FM__PRESENCE_RISE;
     for (int k = 0; k < FM__CLASS_COUNT; k++)
         r = REACH[k] > r ? REACH[k] : r;
-    return r;
+    return r + 0.001;
 }
 
 double fm__reach_after(void)

@@ -118,10 +118,15 @@ static void mix_speech(fm_face *face)
             for (uint32_t c = 0; c < u->channel_count; c++)
                 face->speech_muscles[u->muscles[c]] += v * u->weights[c];
     }
+    /* Each side within the muscle's range first, so that presence moves a muscle in proportion
+     * even when the other inputs drive it past the end of its range. */
     float p = face->presence;
     for (uint32_t i = 0; i < face->muscle_count; i++)
-        if (ph->owned[i])
-            face->activations[i] = (1.0f - p) * face->activations[i] + p * face->speech_muscles[i];
+        if (ph->owned[i]) {
+            float lo = range(face, i)->min_activation, hi = range(face, i)->max_activation;
+            face->activations[i] = (1.0f - p) * clampf(face->activations[i], lo, hi) +
+                                   p * clampf(face->speech_muscles[i], lo, hi);
+        }
 }
 
 /* Recomputes the activations from the inputs: the mixing rule of the header, in one place. */

@@ -37,21 +37,40 @@ static fm_result add_at(fm_track *track, double start, double end, uint32_t phon
     return fm__fail_at(err, r, t->name, line, column, "%s", why);
 }
 
-/* A number, which fm__text_double only takes when a blank, a line end or the end follows. */
-static int read_time(fm__text *t, double *out) { return fm__text_double(t, out); }
+/* A number (a time or a weight), which fm__text_double only takes when a blank, a line end or
+ * the end follows. */
+static int read_number(fm__text *t, double *out) { return fm__text_double(t, out); }
 
-/* The next blank-separated word into buf; 0 when there is none. Too long a word is kept cut
- * short, so that it is reported as unknown. */
-static int read_word(fm__text *t, char *buf, size_t size)
+/* A phoneme or shape name as read: the text to look up, and the same made safe for a message
+ * (control bytes shown as '?'). A name with a NUL in it, or too long for the buffer, is not
+ * `whole` and matches nothing. */
+typedef struct word {
+    char text[NAME_MAX_BYTES];
+    char shown[NAME_MAX_BYTES];
+    int whole;
+} word;
+
+/* n bytes of src made safe for a message into dst (n + 1 bytes): control bytes become '?'. */
+static void make_shown(char *dst, const char *src, size_t n)
+{
+    for (size_t k = 0; k < n; k++)
+        dst[k] = (unsigned char)src[k] < 0x20 || src[k] == 0x7f ? '?' : src[k];
+    dst[n] = '\0';
+}
+
+/* The next blank-separated word; 0 when there is none. */
+static int read_word(fm__text *t, word *w)
 {
     const char *s;
     size_t n = fm__text_token(t, &s);
     if (n == 0)
         return 0;
-    if (n >= size)
-        n = size - 1;
-    memcpy(buf, s, n);
-    buf[n] = '\0';
+    w->whole = n < sizeof w->text && !memchr(s, '\0', n);
+    if (n >= sizeof w->text)
+        n = sizeof w->text - 1;
+    memcpy(w->text, s, n);
+    w->text[n] = '\0';
+    make_shown(w->shown, s, n);
     return 1;
 }
 
@@ -69,24 +88,29 @@ static fm_result parse_tsv(fm_track *track, fm__text *t, fm_error *err)
             continue;
         uint32_t line = t->line, column = fm__text_column(t);
         double start, end;
-        if (!read_time(t, &start))
+        if (!read_number(t, &start))
             return expected(t, "a start time in seconds", err);
-        if (!read_time(t, &end))
+        if (!read_number(t, &end))
             return expected(t, "an end time in seconds", err);
         fm__text_skip_blanks(t);
         uint32_t name_column = fm__text_column(t);
-        char name[NAME_MAX_BYTES];
-        if (!read_word(t, name, sizeof name))
+        word name;
+        if (!read_word(t, &name))
             return expected(t, "a phoneme (ARPAbet, IPA or sil)", err);
         uint32_t phoneme;
         float weight;
-        if (fm_phoneme_find(name, &phoneme, &weight, NULL) != FM_OK)
+        if (!name.whole || fm_phoneme_find(name.text, &phoneme, &weight, NULL) != FM_OK)
             return fm__fail_at(err, FM_ERR_PARSE, t->name, line, name_column,
-                               "unknown phoneme '%s' (expected ARPAbet, IPA or sil)", name);
+                               "unknown phoneme '%s' (expected ARPAbet, IPA or sil)", name.shown);
         if (!line_done(t)) {
+            fm__text_skip_blanks(t);
+            uint32_t weight_column = fm__text_column(t);
             double w;
-            if (!read_time(t, &w))
+            if (!read_number(t, &w))
                 return expected(t, "a weight or the end of the line", err);
+            if (!(w >= 0.0 && w <= 2.0))
+                return fm__fail_at(err, FM_ERR_RANGE, t->name, line, weight_column,
+                                   "the weight must be in [0, 2] (got %g)", w);
             weight = (float)w;
             if (!line_done(t))
                 return expected(t, "the end of the line", err);
@@ -114,24 +138,24 @@ static fm_result parse_rhubarb_tsv(fm_track *track, fm__text *t, fm_error *err)
             continue;
         uint32_t line = t->line, column = fm__text_column(t);
         double start;
-        if (!read_time(t, &start))
+        if (!read_number(t, &start))
             return expected(t, "a cue time in seconds", err);
         fm__text_skip_blanks(t);
         uint32_t shape_column = fm__text_column(t);
-        char shape[NAME_MAX_BYTES];
-        if (!read_word(t, shape, sizeof shape))
+        word shape;
+        if (!read_word(t, &shape))
             return expected(t, "a mouth shape (A-H or X)", err);
         uint32_t phoneme;
-        if (fm_phoneme_from_rhubarb(shape, &phoneme, NULL) != FM_OK)
+        if (!shape.whole || fm_phoneme_from_rhubarb(shape.text, &phoneme, NULL) != FM_OK)
             return fm__fail_at(err, FM_ERR_PARSE, t->name, line, shape_column,
-                               "unknown mouth shape '%s' (expected A-H or X)", shape);
+                               "unknown mouth shape '%s' (expected A-H or X)", shape.shown);
         if (!line_done(t))
             return expected(t, "the end of the line", err);
         if (cue.set) {
             if (!(start > cue.start))
                 return fm__fail_at(err, FM_ERR_RANGE, t->name, line, column,
-                                   "the cue at %g does not come after the previous one (%g)", start,
-                                   cue.start);
+                                   "the cue at %.9g does not come after the previous one (%.9g)",
+                                   start, cue.start);
             fm_result r =
                 add_at(track, cue.start, start, cue.phoneme, 1.0f, t, cue.line, cue.column, err);
             if (r != FM_OK)
@@ -188,9 +212,12 @@ static fm_result parse_json_cue(fm_track *track, fm__text *t, fm_error *err)
                            "a cue needs \"start\", \"end\" and \"value\" (this one lacks \"%s\")",
                            !have_start ? "start" : (!have_end ? "end" : "value"));
     uint32_t phoneme;
-    if (fm_phoneme_from_rhubarb(value, &phoneme, NULL) != FM_OK)
+    if (fm_phoneme_from_rhubarb(value, &phoneme, NULL) != FM_OK) {
+        char shown[NAME_MAX_BYTES];
+        make_shown(shown, value, strlen(value));
         return fm__fail_at(err, FM_ERR_PARSE, t->name, value_line, value_column,
-                           "unknown mouth shape '%s' (expected A-H or X)", value);
+                           "unknown mouth shape '%s' (expected A-H or X)", shown);
+    }
     return add_at(track, start, end, phoneme, 1.0f, t, line, column, err);
 }
 
@@ -247,11 +274,13 @@ fm_result fm_track_parse(fm_track *track, const char *text, size_t size, const c
     fm__text t;
     fm__text_init(&t, text ? text : "", size, name ? name : "<memory>");
     uint32_t before = track->count;
+    double floor = track->floor;
+    int has_floor = track->has_floor;
     fm_result r = format == FM_TRACK_FORMAT_TSV           ? parse_tsv(track, &t, err)
                   : format == FM_TRACK_FORMAT_RHUBARB_TSV ? parse_rhubarb_tsv(track, &t, err)
                                                           : parse_rhubarb_json(track, &t, err);
     if (r != FM_OK) {
-        fm__track_truncate(track, before);
+        fm__track_truncate(track, before, floor, has_floor);
         return r;
     }
     fm__ok(err);

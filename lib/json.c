@@ -9,13 +9,17 @@ static int at_end(const fm__text *t) { return t->pos >= t->size; }
 
 static char peek(const fm__text *t) { return at_end(t) ? '\0' : t->data[t->pos]; }
 
+/* RFC 8259's white space: space, tab, line feed and carriage return (not \v or \f). */
 void fm__json_space(fm__text *t)
 {
-    for (;;) {
-        fm__text_skip_blanks(t);
-        if (at_end(t) || !fm__text_at_eol(t))
+    while (!at_end(t)) {
+        char c = peek(t);
+        if (c == ' ' || c == '\t')
+            t->pos++;
+        else if (c == '\n' || c == '\r')
+            fm__text_next_line(t);
+        else
             return;
-        fm__text_next_line(t);
     }
 }
 

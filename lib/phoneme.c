@@ -1,7 +1,6 @@
 /* The phoneme set (silence and the 39 ARPAbet phonemes of CMUdict), its IPA symbols, its
  * viseme table, and the maps from the names other tools use: espeak-ng's mnemonics and Rhubarb
  * Lip Sync's mouth shapes. Everything here is a constant table. */
-#include <ctype.h>
 #include <string.h>
 
 #include "error.h"
@@ -184,7 +183,7 @@ fm_result fm_phoneme_find(const char *name, uint32_t *out_phoneme, float *out_we
             letters = n - 1;
         }
         for (size_t i = 0; i < letters; i++)
-            upper[i] = (char)toupper((unsigned char)name[i]);
+            upper[i] = name[i] >= 'a' && name[i] <= 'z' ? (char)(name[i] - 'a' + 'A') : name[i];
         upper[letters] = '\0';
         id = strcmp(upper, "SIL") == 0 ? FM_PHONEME_SIL : find_arpabet(upper);
         /* A stress digit belongs on a vowel only. */

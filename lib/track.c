@@ -107,16 +107,19 @@ fm_result fm_track_add_phoneme(fm_track *track, double start, double end, uint32
                         (unsigned)phoneme, FM_PHONEME_COUNT);
     if (!isfinite(start) || !isfinite(end) || !isfinite(weight))
         return fm__fail(err, FM_ERR_NOT_FINITE, "%s: start, end and weight must be finite", fn);
+    if (fabs(start) > FM__TIME_MAX || fabs(end) > FM__TIME_MAX)
+        return fm__fail(err, FM_ERR_RANGE, "%s: times must lie within +-%g s (got %.9g, %.9g)", fn,
+                        FM__TIME_MAX, start, end);
     if (!(end > start))
-        return fm__fail(err, FM_ERR_RANGE, "%s: %s ends at %g, not after its start %g", fn,
+        return fm__fail(err, FM_ERR_RANGE, "%s: %s ends at %.9g, not after its start %.9g", fn,
                         fm_phoneme_name(phoneme), end, start);
     if (weight < 0.0f || weight > 2.0f)
         return fm__fail(err, FM_ERR_RANGE, "%s: weight must be in [0, 2] (got %g)", fn,
                         (double)weight);
-    if (track->count > 0 && start < track->segments[track->count - 1].end)
+    if (track->has_floor && start < track->floor)
         return fm__fail(err, FM_ERR_RANGE,
-                        "%s: %s starts at %g, before the previous phoneme ends (%g)", fn,
-                        fm_phoneme_name(phoneme), start, track->segments[track->count - 1].end);
+                        "%s: %s starts at %.9g, before the previous phoneme ends (%.9g)", fn,
+                        fm_phoneme_name(phoneme), start, track->floor);
     void *items = track->segments;
     fm_result r = grow(track, &items, track->count, &track->capacity, sizeof(fm__segment), fn, err);
     if (r != FM_OK)
@@ -127,6 +130,8 @@ fm_result fm_track_add_phoneme(fm_track *track, double start, double end, uint32
     s->end = end;
     s->phoneme = phoneme;
     s->weight = weight;
+    track->floor = end;
+    track->has_floor = 1;
     fm__ok(err);
     return FM_OK;
 }
@@ -160,6 +165,9 @@ fm_result fm_track_add_expression_key(fm_track *track, double time, const char *
                         expression);
     if (!isfinite(time) || !isfinite(weight))
         return fm__fail(err, FM_ERR_NOT_FINITE, "%s: time and weight must be finite", fn);
+    if (fabs(time) > FM__TIME_MAX)
+        return fm__fail(err, FM_ERR_RANGE, "%s: the time must lie within +-%g s (got %.9g)", fn,
+                        FM__TIME_MAX, time);
     if (weight < 0.0f || weight > 1.0f)
         return fm__fail(err, FM_ERR_RANGE, "%s: the weight of '%s' must be in [0, 1] (got %g)", fn,
                         expression, (double)weight);
@@ -189,12 +197,15 @@ void fm_track_clear(fm_track *track)
         return;
     track->count = 0;
     track->key_count = 0;
+    track->has_floor = 0;
 }
 
-void fm__track_truncate(fm_track *track, uint32_t count)
+void fm__track_truncate(fm_track *track, uint32_t count, double floor, int has_floor)
 {
     if (count < track->count)
         track->count = count;
+    track->floor = floor;
+    track->has_floor = has_floor;
 }
 
 /* Index of the first segment that can still act at time t or later. */
@@ -219,8 +230,11 @@ fm_result fm_track_forget_before(fm_track *track, double time)
     if (!isfinite(time))
         return FM_ERR_NOT_FINITE;
     uint32_t drop = first_active(track, time);
-    memmove(track->segments, track->segments + drop, (track->count - drop) * sizeof(fm__segment));
-    track->count -= drop;
+    if (drop > 0) {
+        memmove(track->segments, track->segments + drop,
+                (track->count - drop) * sizeof(fm__segment));
+        track->count -= drop;
+    }
     /* A key is needed while it is the last of its expression at or before `time`, or later. */
     uint32_t kept = 0;
     for (uint32_t i = 0; i < track->key_count; i++) {
@@ -351,6 +365,7 @@ fm_result fm_track_evaluate_expressions(const fm_track *track, double time, floa
             weights[e] = k[end - 1].weight;
         else {
             double u = (time - k[at - 1].time) / (k[at].time - k[at - 1].time);
+            u = u < 0.0 ? 0.0 : (u > 1.0 ? 1.0 : u);
             weights[e] =
                 (float)(k[at - 1].weight + (k[at].weight - k[at - 1].weight) * fm__smoothstep(u));
         }

@@ -7,6 +7,10 @@
 /* Most phonemes and keys one track may hold. */
 #define FM__TRACK_MAX (1u << 24)
 
+/* Times on a track lie within +-FM__TIME_MAX seconds (about 31 years), so that sums and
+ * differences of times stay finite and precise. */
+#define FM__TIME_MAX 1e9
+
 typedef struct fm__segment {
     double start, end;
     uint32_t phoneme;
@@ -25,11 +29,14 @@ struct fm_track {
     const fm_expressions *expressions;
     uint32_t count, capacity; /* segments, in time order */
     fm__segment *segments;
+    double floor; /* the end of the last phoneme ever added: the next may not start before it */
+    int has_floor;
     uint32_t key_count, key_capacity; /* keys, sorted by expression, then time */
     fm__key *keys;
 };
 
-/* Drops the phonemes appended after the first `count`: how a reader undoes a failed file. */
-void fm__track_truncate(fm_track *track, uint32_t count);
+/* Drops the phonemes appended after the first `count` and puts back the order floor as it was
+ * before them: how a reader undoes a failed file. */
+void fm__track_truncate(fm_track *track, uint32_t count, double floor, int has_floor);
 
 #endif

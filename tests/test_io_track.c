@@ -150,7 +150,13 @@ static void tsv_errors_say_where_and_what(void **state)
         {"0.1x 0.2 B\n", FM_ERR_PARSE, 1, 1, "a start time"},
         {"0 0.1 AA 1 2\n", FM_ERR_PARSE, 1, 12, "the end of the line"},
         {"0 0.1 AA heavy\n", FM_ERR_PARSE, 1, 10, "a weight"},
-        {"0 0.1 AA 3\n", FM_ERR_RANGE, 1, 1, "weight"},
+        {"0 0.1 AA 3\n", FM_ERR_RANGE, 1, 10, "the weight must be in [0, 2] (got 3)"},
+        {"0 0.1 AA 1e300\n", FM_ERR_RANGE, 1, 10, "the weight must be in [0, 2]"},
+        {"0 0.1 \x1b[2J\n", FM_ERR_PARSE, 1, 7, "unknown phoneme '?[2J'"},
+        {"0 2e9 AA\n", FM_ERR_RANGE, 1, 1, "within"},
+        {"0 0.1 AA#c\n", FM_ERR_PARSE, 1, 7, "unknown phoneme 'AA#c'"},
+        {"3600.00005 3600.0001 AA\n3600.00008 3600.0002 B\n", FM_ERR_RANGE, 2, 1,
+         "B starts at 3600.00008, before the previous phoneme ends (3600.0001)"},
         {"0 0.2 AA\n0.1 0.3 B\n", FM_ERR_RANGE, 2, 1, "before the previous"},
         {"0.3 0.2 AA\n", FM_ERR_RANGE, 1, 1, "not after its start"},
         {"0 1e999 AA\n", FM_ERR_PARSE, 1, 3, "an end time"},
@@ -296,6 +302,9 @@ static void rhubarb_json_errors_say_where_and_what(void **state)
         {"{\"a\": \"open\n\", \"mouthCues\": []}", FM_ERR_PARSE, 1, 12, "the end of the string"},
         {"{\"a\": tru, \"mouthCues\": []}", FM_ERR_PARSE, 1, 7, "a value"},
         {"{\"a\" 1}", FM_ERR_PARSE, 1, 6, "':' after a member name"},
+        {"\v{\"mouthCues\": []}", FM_ERR_PARSE, 1, 1, "a JSON object"},
+        {"{\"mouthCues\": [{\"start\": 0, \"end\": 1, \"value\": \"\\u001b\"}]}", FM_ERR_PARSE, 1,
+         48, "unknown mouth shape '?'"},
         {"{\"mouthCues\": [\n  {\"start\": 0, \"end\": 1, \"value\": \"X\"},\n  {\"start\": 0.5, "
          "\"end\": 2, \"value\": \"A\"}]}",
          FM_ERR_RANGE, 3, 3, "before the previous"},
@@ -368,6 +377,18 @@ static void bad_arguments_and_missing_files_are_reported(void **state)
     assert_int_equal(fm_track_parse(t.track, nul, sizeof nul - 1, NULL, FM_TRACK_FORMAT_TSV, &err),
                      FM_ERR_PARSE);
     assert_int_equal(err.line, 2);
+    /* So is a NUL inside a name: the name is not cut short there. */
+    static const char nul_name[] = "0 0.1 AA\0junk\n";
+    assert_int_equal(
+        fm_track_parse(t.track, nul_name, sizeof nul_name - 1, NULL, FM_TRACK_FORMAT_TSV, &err),
+        FM_ERR_PARSE);
+    assert_non_null(strstr(err.message, "<memory>:1:7: unknown phoneme 'AA?junk'"));
+    static const char nul_shape[] = "0\tA\0zzz\n0.1\tX\n";
+    assert_int_equal(fm_track_parse(t.track, nul_shape, sizeof nul_shape - 1, NULL,
+                                    FM_TRACK_FORMAT_RHUBARB_TSV, &err),
+                     FM_ERR_PARSE);
+    assert_non_null(strstr(err.message, "<memory>:1:3: unknown mouth shape 'A?zzz'"));
+    assert_int_equal(fm_track_phoneme_count(t.track), 0);
     close_tracks(&t);
 }
 

@@ -225,6 +225,30 @@ static void espeak_mnemonics_map_as_documented(void **state)
         {"?", "T"},
         {";", "Y"},
         {"r-", "R"},
+        {"t2", "T"},
+        {"t[", "T"},
+        {"d#", "D"},
+        {"w#", "W"},
+        {"l/", "L"},
+        {"x", "HH"},
+        {"A", "AA"},
+        {"O2", "AO"},
+        {"O", "AO"},
+        {"e", "EH"},
+        {"I#", "IH"},
+        {"IR", "IH"},
+        {"i", "IY"},
+        {"u", "UW"},
+        {"aI2", "AY"},
+        {"aI3", "AY"},
+        {"aU@", "AW"},
+        {"oU#", "OW"},
+        {"o", "OW"},
+        {"VR", "AH"},
+        {"@2", "AH"},
+        {"@-", "AH"},
+        {"@#", "AH"},
+        {"3", "ER"},
         {"_", "sil"},
         {"_:", "sil"},
         {"_!", "sil"},
@@ -345,6 +369,48 @@ static void default_shapes_follow_the_documented_articulations(void **state)
     assert_int_equal(fm_phonemes_get_viseme(ph, FM_VISEME_COUNT, &d), FM_ERR_INDEX_RANGE);
     assert_int_equal(fm_phonemes_get_viseme(NULL, 0, &d), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_phonemes_get_viseme(ph, 0, NULL), FM_ERR_INVALID_ARG);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
+static void default_shapes_are_the_manuals_table(void **state)
+{
+    (void)state;
+    /* docs/manual.md section 10.2, written out here: each viseme's units and values, exactly. */
+    static const struct {
+        const char *viseme;
+        const char *units[4];
+        float values[4];
+    } table[FM_VISEME_COUNT] = {
+        {"sil", {NULL}, {0}},
+        {"PP", {"AU24"}, {0.5f}},
+        {"FF", {"AU10"}, {0.6f}},
+        {"TH", {"AU25", "AU26"}, {0.35f, 0.2f}},
+        {"DD", {"AU25", "AU26"}, {0.3f, 0.2f}},
+        {"kk", {"AU25", "AU26"}, {0.3f, 0.25f}},
+        {"CH", {"AU22", "AU25", "AU26"}, {0.6f, 0.3f, 0.15f}},
+        {"SS", {"AU20", "AU25", "AU26"}, {0.35f, 0.35f, 0.08f}},
+        {"nn", {"AU25", "AU26"}, {0.3f, 0.2f}},
+        {"RR", {"AU18", "AU22", "AU25", "AU26"}, {0.35f, 0.35f, 0.2f, 0.15f}},
+        {"aa", {"AU25", "AU26"}, {0.6f, 1.0f}},
+        {"E", {"AU20", "AU25", "AU26"}, {0.3f, 0.5f, 0.6f}},
+        {"ih", {"AU20", "AU25", "AU26"}, {0.45f, 0.4f, 0.3f}},
+        {"oh", {"AU18", "AU22", "AU25", "AU26"}, {0.35f, 0.55f, 0.4f, 0.7f}},
+        {"ou", {"AU18", "AU22", "AU25", "AU26"}, {0.8f, 0.4f, 0.2f, 0.25f}},
+    };
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_phonemes *ph = default_table(rig);
+    for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
+        fm_viseme_desc d;
+        assert_int_equal(fm_phonemes_get_viseme(ph, v, &d), FM_OK);
+        assert_string_equal(d.name, table[v].viseme);
+        uint32_t n = 0;
+        while (n < 4 && table[v].units[n])
+            n++;
+        assert_int_equal(d.count, n);
+        for (uint32_t k = 0; k < n; k++)
+            assert_true(shape_value(ph, table[v].viseme, table[v].units[k]) == table[v].values[k]);
+    }
     fm_phonemes_destroy(ph);
     fm_rig_destroy(rig);
 }
@@ -610,6 +676,7 @@ int main(void)
         cmocka_unit_test(espeak_mnemonics_map_as_documented),
         cmocka_unit_test(rhubarb_shapes_map_to_the_phoneme_they_stand_for),
         cmocka_unit_test(default_shapes_follow_the_documented_articulations),
+        cmocka_unit_test(default_shapes_are_the_manuals_table),
         cmocka_unit_test(speech_owns_the_mouth_muscles_and_nothing_else),
         cmocka_unit_test(a_given_shape_replaces_the_default_one_by_name),
         cmocka_unit_test(bad_shapes_are_refused_with_the_viseme_named),

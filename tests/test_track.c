@@ -594,12 +594,22 @@ static void expression_keys_ease_from_one_to_the_next(void **state)
     assert_int_equal(fm_track_add_expression_key(s.track, 0.0, "smile", 1.5f, &err), FM_ERR_RANGE);
     assert_int_equal(fm_track_add_expression_key(s.track, NAN, "smile", 0.5f, &err),
                      FM_ERR_NOT_FINITE);
+    /* Times far enough apart to overflow a difference are refused, not turned into NaN. */
+    assert_int_equal(fm_track_add_expression_key(s.track, -1.7e308, "smile", 0.0f, &err),
+                     FM_ERR_RANGE);
+    assert_non_null(strstr(err.message, "within"));
+    assert_int_equal(fm_track_add_expression_key(s.track, 2e9, "smile", 1.0f, &err), FM_ERR_RANGE);
     assert_int_equal(fm_track_add_expression_key(s.track, 0.0, NULL, 0.5f, &err),
                      FM_ERR_INVALID_ARG);
     assert_int_equal(fm_track_key_count(s.track), 3);
     assert_int_equal(fm_track_evaluate_expressions(s.track, 0.0, w, n - 1), FM_ERR_INVALID_ARG);
     assert_true(fm_track_end_time(s.track) == 1.0);
-    /* Forgetting keeps the last key at or before the time, so later weights stay. */
+    /* Forgetting keeps the last key at or before the time, so later weights stay; a key
+     * exactly at the time is that last key, and the one before it goes. */
+    assert_int_equal(fm_track_forget_before(s.track, 1.0), FM_OK);
+    assert_int_equal(fm_track_key_count(s.track), 2);
+    fm_track_evaluate_expressions(s.track, 1.0, w, n);
+    assert_true(w[smile] == 1.0f && w[frown] == 0.4f);
     assert_int_equal(fm_track_forget_before(s.track, 1.5), FM_OK);
     assert_int_equal(fm_track_key_count(s.track), 2);
     fm_track_evaluate_expressions(s.track, 1.6, w, n);
@@ -735,6 +745,17 @@ static void bad_speech_input_leaves_the_face_unchanged(void **state)
     assert_non_null(strstr(err.message, "another expression set"));
     fm_face_get_activations(s.f.face, after, m);
     assert_memory_equal(before, after, m * sizeof(float));
+    /* Nothing hidden changed either: a later setter resolves as on a face that never saw the
+     * failed calls. */
+    fm_face *clean = NULL;
+    assert_int_equal(fm_face_create(s.f.rig, s.f.set, NULL, &clean, NULL), FM_OK);
+    assert_int_equal(fm_face_set_track(clean, s.track, 0.5, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(clean, "AU2", 0.5f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(s.f.face, "AU2", 0.5f, NULL), FM_OK);
+    fm_face_get_activations(s.f.face, after, m);
+    fm_face_get_activations(clean, before, m);
+    assert_memory_equal(before, after, m * sizeof(float));
+    fm_face_destroy(clean);
     fm_track_destroy(keyed);
     fm_expressions_destroy(set2);
     close_speech(&other);
@@ -894,6 +915,207 @@ static void track_creation_checks_its_description(void **state)
     close_speech(&s);
 }
 
+static void forgetting_everything_keeps_the_time_order(void **state)
+{
+    (void)state;
+    speech s;
+    open_speech(&s);
+    uint32_t aa = id_of("AA");
+    assert_int_equal(fm_track_add_phoneme(s.track, 0.0, 1.0, aa, 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_track_forget_before(s.track, 5.0), FM_OK);
+    assert_int_equal(fm_track_phoneme_count(s.track), 0);
+    fm_error err;
+    assert_int_equal(fm_track_add_phoneme(s.track, 0.5, 0.7, aa, 1.0f, &err), FM_ERR_RANGE);
+    assert_non_null(strstr(err.message, "before the previous phoneme ends (1)"));
+    assert_int_equal(fm_track_add_phoneme(s.track, 1.0, 1.2, aa, 1.0f, &err), FM_OK);
+    /* Times beyond +-1e9 s are refused; clearing starts a new time line. */
+    assert_int_equal(fm_track_add_phoneme(s.track, 1.2, 2e9, aa, 1.0f, &err), FM_ERR_RANGE);
+    assert_int_equal(fm_track_add_phoneme(s.track, 1e308, 1.5e308, aa, 1.0f, &err), FM_ERR_RANGE);
+    fm_track_clear(s.track);
+    assert_int_equal(fm_track_add_phoneme(s.track, 0.0, 0.1, aa, 1.0f, &err), FM_OK);
+    /* A track of capacity 0 forgets with nothing to move. */
+    fm_track_desc td;
+    fm_track_desc_default(&td);
+    td.phoneme_capacity = 0;
+    td.key_capacity = 0;
+    fm_track *empty = NULL;
+    assert_int_equal(fm_track_create(s.ph, &td, &empty, NULL), FM_OK);
+    assert_int_equal(fm_track_forget_before(empty, 1.0), FM_OK);
+    fm_track_destroy(empty);
+    close_speech(&s);
+}
+
+static void the_model_constants_are_the_manuals(void **state)
+{
+    (void)state;
+    /* docs/manual.md section 10.3, written out here: a change to the model must change both. */
+    static const float table[FM__CLASS_COUNT][FM__ART_COUNT] = {
+        {1, 1, 1, 1, 1, 1},   {20, 20, 1, 2, 20, 1},    {20, 20, 2, 2, 20, 1},
+        {3, 3, 30, 10, 3, 1}, {3, 2, 0.3f, 0.3f, 1, 1}, {10, 6, 10, 10, 3, 3},
+    };
+    static const double reach[FM__CLASS_COUNT] = {0.05, 0.06, 0.06, 0.10, 0.05, 0.08};
+    for (int k = 0; k < FM__CLASS_COUNT; k++) {
+        assert_true(fm__reach((fm__phoneme_class)k) == reach[k]);
+        for (int a = 0; a < FM__ART_COUNT; a++) {
+            assert_true(fm__dominance((fm__phoneme_class)k, (fm__articulator)a) == table[k][a]);
+            int critical = (k == FM__CLASS_BILABIAL || k == FM__CLASS_LABIODENTAL) &&
+                           (a == FM__ART_JAW || a == FM__ART_LIPS || a == FM__ART_RAISE);
+            assert_int_equal(fm__critical((fm__phoneme_class)k, (fm__articulator)a), critical);
+        }
+    }
+    assert_true(FM__REST_DOMINANCE == 0.02f);
+    assert_true(FM__PRESENCE_RISE == 0.12 && FM__PRESENCE_FALL == 0.25);
+    speech s;
+    open_speech(&s);
+    assert_true(fm_phonemes_lookahead(s.ph) == 0.121); /* the rise, and a millisecond */
+    close_speech(&s);
+    /* The articulator of each FACS number. */
+    static const struct {
+        uint32_t number;
+        fm__articulator art;
+    } arts[] = {
+        {26, FM__ART_JAW},    {27, FM__ART_JAW},    {23, FM__ART_LIPS},   {24, FM__ART_LIPS},
+        {25, FM__ART_LIPS},   {28, FM__ART_LIPS},   {18, FM__ART_ROUND},  {22, FM__ART_ROUND},
+        {12, FM__ART_SPREAD}, {14, FM__ART_SPREAD}, {20, FM__ART_SPREAD}, {10, FM__ART_RAISE},
+        {16, FM__ART_RAISE},  {17, FM__ART_RAISE},  {1, FM__ART_OTHER},   {0, FM__ART_OTHER}};
+    for (size_t i = 0; i < COUNT_OF(arts); i++)
+        assert_int_equal(fm__articulator_of(arts[i].number), arts[i].art);
+}
+
+static void the_s_of_sue_is_rounded_and_that_of_see_spread(void **state)
+{
+    (void)state;
+    /* A lingual consonant takes the lips of its vowel: rounding (AU18) at the S centre follows
+     * the UW after it, spreading (AU20) the IY. */
+    speech s;
+    open_speech(&s);
+    static const spoken sue[3] = {{"sil", 0.2}, {"S", 0.1}, {"UW", 0.2}};
+    static const spoken see[3] = {{"sil", 0.2}, {"S", 0.1}, {"IY", 0.2}};
+    double centre[3];
+    say(&s, 0.0, sue, 3, centre);
+    fm_track_evaluate(s.track, centre[1], s.values, s.units, NULL);
+    float sue_round = s.values[unit(&s, "AU18")], sue_spread = s.values[unit(&s, "AU20")];
+    fm_track_clear(s.track);
+    say(&s, 0.0, see, 3, centre);
+    fm_track_evaluate(s.track, centre[1], s.values, s.units, NULL);
+    float see_round = s.values[unit(&s, "AU18")], see_spread = s.values[unit(&s, "AU20")];
+    print_message("S before UW: AU18 %.3f AU20 %.3f; before IY: AU18 %.3f AU20 %.3f\n",
+                  (double)sue_round, (double)sue_spread, (double)see_round, (double)see_spread);
+    assert_true(sue_round > 0.3f);  /* most of UW's 0.8 */
+    assert_true(see_round == 0.0f); /* nothing rounds */
+    assert_true(see_spread > sue_spread + 0.1f);
+    close_speech(&s);
+}
+
+static void presence_moves_an_overdriven_muscle_in_proportion(void **state)
+{
+    (void)state;
+    /* Expressions that drive the jaw far past the end of its range: the blend starts from the
+     * clamped value, so equal steps of presence move the jaw by equal steps. */
+    speech s;
+    open_speech(&s);
+    static const char *const open[] = {"surprise", "horror", "fear"};
+    for (int i = 0; i < 3; i++)
+        assert_int_equal(fm_face_set_expression(s.f.face, open[i], 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(s.f.face, "AU26", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(s.f.face, "AU27", 1.0f, NULL), FM_OK);
+    uint32_t jaw = muscle(&s, "jaw");
+    fm_muscle_desc d;
+    assert_int_equal(fm_muscles_get_desc(s.f.layer, jaw, &d), FM_OK);
+    float act[64];
+    memset(s.values, 0, s.units * sizeof(float)); /* speech: mouth at rest */
+    for (int k = 0; k <= 4; k++) {
+        float p = 0.25f * (float)k;
+        assert_int_equal(fm_face_set_speech(s.f.face, s.ph, s.values, s.units, p, NULL), FM_OK);
+        fm_face_get_activations(s.f.face, act, s.f.muscles);
+        assert_true(fabsf(act[jaw] - (1.0f - p) * d.max_activation) < 1e-6f);
+    }
+    close_speech(&s);
+}
+
+static fm_result make_face(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
+{
+    const fm_test_fixture *f = ctx;
+    return fm_face_create(f->rig, f->set, allocator, (fm_face **)made, err);
+}
+
+static void keys_on_an_expression_added_later_need_room_that_may_fail(void **state)
+{
+    (void)state;
+    speech s;
+    open_speech(&s);
+    fm_test_alloc ta;
+    void *made;
+    fm_test_fail_each_allocation(&ta, 10, make_face, &s.f, &made, NULL);
+    fm_face *face = made;
+    /* A new expression after the face was made, keyed on the track. */
+    const char *units[1] = {"AU12"};
+    const float values[1] = {1.0f};
+    fm_expression_desc ed;
+    fm_expression_desc_default(&ed);
+    ed.name = "grin";
+    ed.action_units = units;
+    ed.values = values;
+    ed.count = 1;
+    assert_int_equal(fm_expressions_add(s.f.set, &ed, NULL), FM_OK);
+    assert_int_equal(fm_track_add_expression_key(s.track, 0.0, "grin", 0.8f, NULL), FM_OK);
+    float *before = calloc(s.f.muscles, sizeof(float)), *after = calloc(s.f.muscles, sizeof(float));
+    assert_true(before && after);
+    fm_face_get_activations(face, before, s.f.muscles);
+    ta.fail_at = ta.calls + 1;
+    fm_error err;
+    assert_int_equal(fm_face_set_track(face, s.track, 0.5, &err), FM_ERR_OUT_OF_MEMORY);
+    fm_face_get_activations(face, after, s.f.muscles);
+    assert_memory_equal(before, after, s.f.muscles * sizeof(float));
+    ta.fail_at = 0;
+    assert_int_equal(fm_face_set_track(face, s.track, 0.5, &err), FM_OK);
+    fm_face_get_activations(face, after, s.f.muscles);
+    uint32_t zyg = muscle(&s, "zygomatic_major_l");
+    assert_true(fabsf(after[zyg] - 0.8f) < 1e-6f); /* grin's AU12 at 0.8 */
+    free(before);
+    free(after);
+    fm_face_destroy(face);
+    assert_int_equal(ta.live_blocks, 0);
+    close_speech(&s);
+}
+
+static fm_result make_keyed_track(void *ctx, const fm_allocator *allocator, void **made,
+                                  fm_error *err)
+{
+    speech *s = ctx;
+    fm_track_desc d;
+    fm_track_desc_default(&d);
+    d.allocator = allocator;
+    d.expressions = s->f.set;
+    d.key_capacity = 1;
+    return fm_track_create(s->ph, &d, (fm_track **)made, err);
+}
+
+static void a_key_that_cannot_grow_the_track_changes_nothing(void **state)
+{
+    (void)state;
+    speech s;
+    open_speech(&s);
+    fm_test_alloc ta;
+    void *made;
+    fm_test_fail_each_allocation(&ta, 10, make_keyed_track, &s, &made, NULL);
+    fm_track *t = made;
+    assert_int_equal(fm_track_add_expression_key(t, 0.0, "smile", 0.5f, NULL), FM_OK);
+    ta.fail_at = ta.calls + 1;
+    fm_error err;
+    assert_int_equal(fm_track_add_expression_key(t, 1.0, "smile", 1.0f, &err),
+                     FM_ERR_OUT_OF_MEMORY);
+    assert_int_equal(fm_track_key_count(t), 1);
+    /* Replacing a key at the same time needs no room. */
+    assert_int_equal(fm_track_add_expression_key(t, 0.0, "smile", 0.7f, &err), FM_OK);
+    ta.fail_at = 0;
+    assert_int_equal(fm_track_add_expression_key(t, 1.0, "smile", 1.0f, &err), FM_OK);
+    assert_int_equal(fm_track_key_count(t), 2);
+    fm_track_destroy(t);
+    assert_int_equal(ta.live_blocks, 0);
+    close_speech(&s);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -916,6 +1138,12 @@ int main(void)
         cmocka_unit_test(phonemes_must_come_in_time_order_with_sane_values),
         cmocka_unit_test(pushing_within_capacity_never_allocates),
         cmocka_unit_test(track_creation_checks_its_description),
+        cmocka_unit_test(forgetting_everything_keeps_the_time_order),
+        cmocka_unit_test(the_model_constants_are_the_manuals),
+        cmocka_unit_test(the_s_of_sue_is_rounded_and_that_of_see_spread),
+        cmocka_unit_test(presence_moves_an_overdriven_muscle_in_proportion),
+        cmocka_unit_test(keys_on_an_expression_added_later_need_room_that_may_fail),
+        cmocka_unit_test(a_key_that_cannot_grow_the_track_changes_nothing),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -6,6 +6,7 @@
 
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 static fm_rig *rig;
 static fm_phonemes *phonemes;
@@ -20,8 +21,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         fm_default_rig_desc_default(&rd);
         fm_phonemes_desc pd;
         fm_phonemes_desc_default(&pd);
-        if (fm_rig_create_default(&rd, &rig, NULL) != FM_OK
-            || fm_phonemes_create(rig, &pd, &phonemes, NULL) != FM_OK)
+        if (fm_rig_create_default(&rd, &rig, NULL) != FM_OK ||
+            fm_phonemes_create(rig, &pd, &phonemes, NULL) != FM_OK)
             abort();
     }
     if (size == 0)
@@ -39,15 +40,23 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     fm_error err;
     fm_result r = fm_track_parse(track, (const char *)data + 1, size - 1, "fuzz", format, &err);
     if (r != FM_OK) {
-        if (err.message[0] == '\0' || fm_track_phoneme_count(track) != 1)
+        /* "fuzz:line:column: ..." in printable bytes, and the earlier phoneme kept as it was. */
+        double start, end;
+        if (strncmp(err.message, "fuzz:", 5) != 0 || err.line == 0 || err.column == 0 ||
+            fm_track_phoneme_count(track) != 1 ||
+            fm_track_get_phoneme(track, 0, &start, &end, NULL, NULL) != FM_OK || start != -2.0 ||
+            end != -1.0)
             abort();
+        for (const char *c = err.message; *c; c++)
+            if ((unsigned char)*c < 0x20 || *c == 0x7f)
+                abort();
     } else {
         uint32_t n = fm_rig_action_unit_count(rig);
         double end = fm_track_end_time(track);
         for (int i = 0; i <= 8; i++) {
             float presence;
-            if (fm_track_evaluate(track, -2.0 + (end + 3.0) * i / 8.0, values, n, &presence)
-                != FM_OK)
+            if (fm_track_evaluate(track, -2.0 + (end + 3.0) * i / 8.0, values, n, &presence) !=
+                FM_OK)
                 abort();
             for (uint32_t k = 0; k < n; k++)
                 if (!(values[k] >= 0.0f && values[k] <= 1.0f))
