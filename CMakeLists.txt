@@ -29,7 +29,7 @@ if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
 endif()
 if(FM_BUILD_FUZZERS)
   # Coverage of the library for the fuzzers (C only: the C++ header test may use another compiler).
-  add_compile_options($<$<COMPILE_LANGUAGE:C>:-fsanitize=fuzzer-no-link)
+  add_compile_options($<$<COMPILE_LANGUAGE:C>:-fsanitize=fuzzer-no-link>)
 endif()
 if(FM_SANITIZE)
   add_compile_options(-fsanitize=${FM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
