@@ -633,7 +633,9 @@ FM_API fm_result fm_phoneme_find(const char *name, uint32_t *out_phoneme, float 
 
 /* Maps one of espeak-ng's English phoneme mnemonics, as its phoneme events report them ("aI",
  * "tS", "@L", "_:"), to a phoneme. Pauses ("_" and every name starting with it) are silence.
- * Several mnemonics share one phoneme (the manual's table lists each, and which are lossy).
+ * Several mnemonics share one phoneme (manual section 10.1 lists every one, and which are
+ * lossy). Note that espeak_EVENT.id.string holds 8 bytes with no NUL when the name fills it:
+ * copy it into a 9-byte buffer first.
  * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FOUND, with the mnemonic named in err. */
 FM_API fm_result fm_phoneme_from_espeak(const char *mnemonic, uint32_t *out_phoneme, fm_error *err);
 
@@ -673,8 +675,8 @@ typedef struct fm_phonemes_desc {
 FM_API void fm_phonemes_desc_default(fm_phonemes_desc *desc);
 
 /* Builds the viseme table over a rig. Visemes not given in desc take their default shape,
- * written in the default rig's action units (AU10, AU18, AU20, AU22, AU23, AU24, AU25, AU26;
- * the manual lists them), so a rig without those units must give all 15.
+ * written in the default rig's action units (AU10, AU18, AU20, AU22, AU24, AU25, AU26; the
+ * manual lists them), so a rig without those units must give all 15.
  * The rig is referenced and must outlive the table.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, struct_size, an unknown viseme name or one given
  * twice), FM_ERR_NOT_FOUND (an action unit the rig lacks), FM_ERR_DUPLICATE_NAME (one unit
@@ -693,11 +695,13 @@ FM_API fm_result fm_phonemes_get_viseme(const fm_phonemes *phonemes, uint32_t vi
                                         fm_viseme_desc *out);
 
 /* 1 when speech owns the muscle (some viseme drives it: while the face talks, speech replaces
- * the other inputs on it), 0 when not or when the arguments are bad. */
+ * the other inputs on it), 0 when not or when the arguments are bad (check the index against
+ * fm_muscles_count to tell them apart). Thread-safe; allocates never, as every query here. */
 FM_API int32_t fm_phonemes_owns_muscle(const fm_phonemes *phonemes, uint32_t muscle);
 
-/* How far ahead of time t a timeline looks, in seconds: the output at t depends only on
- * phonemes that start before t + lookahead. 0 for NULL. */
+/* How far ahead of time t a timeline looks, in seconds (0.121): the output at t depends only
+ * on phonemes that start before t + lookahead, each pushed with its end (see
+ * fm_track_add_phoneme). 0 for NULL. */
 FM_API double fm_phonemes_lookahead(const fm_phonemes *phonemes);
 
 /* ---------------------------------------------------------------------------------------------
@@ -730,10 +734,17 @@ FM_API void fm_track_destroy(fm_track *track);
 /* Appends a phoneme spoken over [start, end). Phonemes come in time order: start must not be
  * before the end of the previous one (gaps are silence). weight in [0, 2] scales the viseme's
  * values (stress, emphasis; 1 is normal).
+ * Times lie within +-1e9 s. The time order holds for the track's whole life: a phoneme may not
+ * start before one added earlier ended, even one fm_track_forget_before dropped (only
+ * fm_track_clear starts a new time line).
  * This is also the streaming entry: push phonemes as a synthesizer reports them and evaluate
- * at the current time; see fm_phonemes_lookahead for how far ahead they must be known.
+ * at the current time. A phoneme is pushed with its end, so a synthesizer that reports only
+ * starts gives each one when the next starts; the output at t is final once every phoneme
+ * starting before t + fm_phonemes_lookahead() is in, which for such a synthesizer means
+ * evaluating one phoneme (or pause) plus the look-ahead behind the newest report.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, phoneme id), FM_ERR_NOT_FINITE, FM_ERR_RANGE (end
- * not after start, a start before the previous end, a bad weight), FM_ERR_TOO_LARGE or
+ * not after start, a start before the previous end, a time beyond 1e9 s, a bad weight),
+ * FM_ERR_TOO_LARGE or
  * FM_ERR_OUT_OF_MEMORY, with the track unchanged.
  * Thread safety: one thread at a time per track, and not while it is evaluated.
  * Allocates: only when the track's capacity is exceeded. */
@@ -743,18 +754,22 @@ FM_API fm_result fm_track_add_phoneme(fm_track *track, double start, double end,
 /* Adds a key for an expression of the track's set: its weight (in [0, 1]) at `time`. Between
  * two keys of one expression the weight eases from one to the next (smoothstep); before the
  * first it is the first key's, after the last the last key's. Keys may come in any order; a
- * second key at the same time replaces the first. Errors as fm_track_add_phoneme, and
- * FM_ERR_NOT_FOUND for an expression name (also when the track has no expressions). */
+ * second key at the same time replaces the first. A key changes the output from the previous
+ * key of its expression on, so when streaming, add a key before time reaches that previous key
+ * (or accept the change). Errors as fm_track_add_phoneme, and FM_ERR_NOT_FOUND for an
+ * expression name (also when the track has no expressions). Thread safety as
+ * fm_track_add_phoneme. Allocates: only when the track's key capacity is exceeded. */
 FM_API fm_result fm_track_add_expression_key(fm_track *track, double time, const char *expression,
                                              float weight, fm_error *err);
 
-/* Removes everything (phonemes and keys), keeping the capacity. Allocates: never. */
+/* Removes everything (phonemes and keys) and starts a new time line, keeping the capacity.
+ * Thread safety as fm_track_add_phoneme. Allocates: never. */
 FM_API void fm_track_clear(fm_track *track);
 
 /* For streaming: drops the phonemes and keys that can no longer change the output at any
  * time >= `time` (the last key of each expression at or before it is kept), so a long-running
  * track stays within its capacity. Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FINITE.
- * Allocates: never. */
+ * Thread safety as fm_track_add_phoneme. Allocates: never. */
 FM_API fm_result fm_track_forget_before(fm_track *track, double time);
 
 /* Queries; thread-safe while no thread changes the track. */
@@ -863,10 +878,12 @@ FM_API fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_
 /* Speech input, set from a track at time t (fm_face_set_track: its action unit values, its
  * presence and, when the track has expression keys, the weights of the keyed expressions) or
  * directly (fm_face_set_speech: values as fm_track_evaluate gives them, presence in [0, 1];
- * phonemes NULL clears the speech input). phonemes and the track must be over the face's rig,
+ * phonemes NULL clears the speech input; values of action units no viseme uses are ignored).
+ * phonemes and the track must be over the face's rig,
  * and a track with keys over the face's expression set. Mixing: on every muscle speech owns
  * (fm_phonemes_owns_muscle), activation = (1 - presence) * (what the other inputs give) +
- * presence * (what the speech units give), so speech takes the mouth while it talks and every
+ * presence * (what the speech units give), each side clamped to the muscle's range first, so
+ * speech takes the mouth while it talks and every
  * other muscle (a smile's cheeks, the brows, the lids) keeps what the other inputs say.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, another rig or set, wrong count),
  * FM_ERR_NOT_FINITE or FM_ERR_RANGE (a value outside [0, 1]), with the face unchanged.
