@@ -242,8 +242,12 @@ void two_faces_one_rig(const fm_rig &rig, const fm_expressions &expressions)
 
 } // namespace
 
-int main()
+int main(int argc, char **argv)
 {
+    if (argc > 1) {
+        std::fprintf(stderr, "usage: %s\n(takes no arguments: it prints what it does)\n", argv[0]);
+        return 2;
+    }
     try {
         std::printf("libfacemuscle %s from C++17\n", fm_version_string());
         // Owners are declared in order of dependence, so they are destroyed in reverse:

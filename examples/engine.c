@@ -664,9 +664,9 @@ int main(int argc, char **argv)
 
     size_t buffer_bytes = (size_t)s.vertex_count * sizeof(vertex);
     printf("fm-engine: libfacemuscle %s, %u faces sharing one rig, %u ticks at %d Hz on %u "
-           "worker threads\n",
-           fm_version_string(), (unsigned)o.faces, (unsigned)o.frames, TICK_HZ,
-           (unsigned)o.threads);
+           "worker thread%s\n",
+           fm_version_string(), (unsigned)o.faces, (unsigned)o.frames, TICK_HZ, (unsigned)o.threads,
+           o.threads == 1 ? "" : "s");
     printf("rig: built-in face detail %u, %u vertices, %u polygons, %u muscles (%llu "
            "muscle-vertex pairs),\n     %u action units, %u expressions\n",
            (unsigned)o.detail, (unsigned)s.vertex_count, (unsigned)fm_mesh_polygon_count(s.mesh),
@@ -730,9 +730,9 @@ int main(int argc, char **argv)
     for (uint32_t i = 0; i < o.faces; i++)
         differ += memcmp(s.crowds[BASELINE][i].vertices, s.crowds[THREADED][i].vertices,
                          buffer_bytes) != 0;
-    printf("checksum of the final buffers: %016llx (1 thread), %016llx (%u threads): %s\n",
+    printf("checksum of the final buffers: %016llx (1 thread), %016llx (%u thread%s): %s\n",
            (unsigned long long)h_single, (unsigned long long)h_threaded, (unsigned)o.threads,
-           differ ? "DIFFERENT" : "identical bit for bit");
+           o.threads == 1 ? "" : "s", differ ? "DIFFERENT" : "identical bit for bit");
     if (differ)
         fprintf(stderr, "fm-engine: %u faces differ between the crowds\n", (unsigned)differ);
     status = (loop_allocs == 0 && loop_frees == 0 && differ == 0) ? 0 : 1;

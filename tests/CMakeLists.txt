@@ -85,6 +85,12 @@ find_package(Python3 COMPONENTS Interpreter)
 if(FM_SANITIZE OR FM_BUILD_FUZZERS)
   message(STATUS "FM_SANITIZE or FM_BUILD_FUZZERS is set: the Python package's tests are skipped")
 elseif(Python3_Interpreter_FOUND)
+  execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy" RESULT_VARIABLE fm_no_numpy
+    OUTPUT_QUIET ERROR_QUIET)
+  if(fm_no_numpy)
+    message(STATUS "${Python3_EXECUTABLE} has no numpy: the Python package's numpy tests will "
+                   "skip (configure with -DPython3_EXECUTABLE=<a python3 with numpy> to run them)")
+  endif()
   add_test(NAME python_unittest
     COMMAND ${Python3_EXECUTABLE} -m unittest discover -s ${CMAKE_CURRENT_SOURCE_DIR}/python
             -t ${CMAKE_CURRENT_SOURCE_DIR}/python -v)

@@ -9,8 +9,17 @@
  *  - Functions that create an object take an optional fm_error *err (may be NULL); on failure it
  *    receives the code and a message that says what and where ("path:line:column: ..." for files).
  *    A failed create or load returns no object (*out is set to NULL) and leaks nothing.
- *  - fm_X_destroy(NULL) is a no-op.
+ *  - fm_X_destroy(NULL) is a no-op. Destroying an object must not overlap any other use of it
+ *    (or of an object that references it), on any thread.
  *  - Descriptors carry their size in their first field; fill them with fm_X_desc_default() first.
+ *    Every _default() initialiser, fm_result_string and the version functions are thread-safe
+ *    and never allocate.
+ *  - Queries (counts, names, getters, finds) of an object are thread-safe while no thread
+ *    changes or destroys it, and never allocate. Functions without an fm_error return a bare
+ *    code; their doc comments say which.
+ *  - Loaders and writers follow the calling thread's locale for nothing (numbers always use
+ *    '.'), but do not call setlocale in another thread while one runs.
+ *  - docs/using.md gathers every ownership and threading rule in one place.
  *  - Coordinates: +Y up, +Z towards the viewer, so the subject's left is +X. Units are the mesh's.
  *  - Output buffers belong to the caller and take a byte stride: vertex i's x, y, z floats are
  *    written at (char *)out + i * stride, so positions can go straight into an interleaved
@@ -88,8 +97,9 @@ FM_API const char *fm_version_string(void);
  * or through malloc/free when none is given. alloc must return memory aligned to `alignment`
  * (a power of two, at most 64) or NULL; free receives the size that was asked for. Both hooks
  * must be set: an allocator with either one NULL counts as none (malloc/free). The hooks
- * must stay callable until the object is destroyed and, for objects shared by threads, be
- * thread-safe. The library never calls them during evaluation. */
+ * must stay callable until the object is destroyed, and be thread-safe when objects using
+ * them are shared by threads or are created, grown or destroyed on several threads. The
+ * library never calls them during evaluation. */
 typedef struct fm_allocator {
     void *user;
     void *(*alloc)(void *user, size_t size, size_t alignment);

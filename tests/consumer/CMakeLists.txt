@@ -5,4 +5,5 @@ find_package(facemuscle 0.1 REQUIRED)
 add_executable(consumer_shared main.c)
 target_link_libraries(consumer_shared PRIVATE facemuscle::facemuscle)
 add_executable(consumer_static main.c)
-target_link_libraries(consumer_static PRIVATE facemuscle::facemuscle_static m)
+# No "m" here: the static target must bring the libraries it needs itself.
+target_link_libraries(consumer_static PRIVATE facemuscle::facemuscle_static)
