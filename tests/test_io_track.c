@@ -318,6 +318,64 @@ static void rhubarb_json_errors_say_where_and_what(void **state)
         FM_ERR_PARSE);
     assert_non_null(strstr(err.message, "rhubarb_truncated.json:4:1: expected ',' or ']'"));
     assert_int_equal(fm_track_phoneme_count(t.track), 0);
+    /* Nesting up to the limit inside a cue's unknown member is fine. */
+    static char nested[400];
+    strcpy(nested, "{\"mouthCues\": [{\"start\": 0, \"end\": 1, \"value\": \"A\", \"x\": ");
+    for (int i = 0; i < 62; i++)
+        strcat(nested, "[");
+    for (int i = 0; i < 62; i++)
+        strcat(nested, "]");
+    strcat(nested, "}]}");
+    fm_track_clear(t.track);
+    if (fm_track_parse(t.track, nested, strlen(nested), NULL, FM_TRACK_FORMAT_RHUBARB_JSON, &err) !=
+        FM_OK)
+        fail_msg("%s", err.message);
+    /* JSON's own number and string rules, and exponents that fit. */
+    static const struct {
+        const char *text;
+        fm_result code;
+        const char *says;
+    } json[] = {
+        {"{\"mouthCues\": [], \"p\": 00}", FM_ERR_PARSE, "a number"},
+        {"{\"mouthCues\": [], \"x\": \"\\u004G\"}", FM_ERR_PARSE, "four hex digits"},
+        {"{\"mouthCues\": [{\"start\": 0, \"end\": 0.5, \"value\": \"A\"}], \"q\": 1e9}", FM_OK,
+         ""},
+        {"{\"mouthCues\": [{\"start\": 0, \"end\": 5E-1, \"value\": \"A\"}], \"q\": -0}", FM_OK,
+         ""},
+        {"{\"mouthCues\": [{\"start\": 0, \"end\": 1, \"value\": "
+         "\"AAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAAA\"}]}",
+         FM_ERR_PARSE, "a shorter string"},
+        {"{\"mouthCues\": [{\"start\": 0, \"end\": 1, \"value\": "
+         "\"\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u00e9\\u"
+         "00e9\\u00e9\\u00e9"
+         "\\u00e9\"}]}",
+         FM_ERR_PARSE, "a shorter string"},
+        {"{\"mouthCues\": [{\"start\": 0, \"end\": 1, \"value\": "
+         "\"\\u00e0\\u0800\\uffff\\ud83d\\ude00\"}]}",
+         FM_ERR_PARSE, "unknown mouth shape '\xc3\xa0\xe0\xa0\x80\xef\xbf\xbf\xf0\x9f\x98\x80'"},
+        {"\x7f", FM_ERR_PARSE, "found byte 0x7f"},
+    };
+    for (size_t i = 0; i < COUNT_OF(json); i++) {
+        fm_track_clear(t.track);
+        fm_result r = fm_track_parse(t.track, json[i].text, strlen(json[i].text), NULL,
+                                     FM_TRACK_FORMAT_RHUBARB_JSON, &err);
+        if (r != json[i].code || !strstr(err.message, json[i].says))
+            fail_msg("json case %zu: %d \"%s\"", i, (int)r, err.message);
+    }
+    /* An unknown shape is reported where its value starts, on its own line. */
+    static const char two_lines[] = "{\"mouthCues\":[{\"start\":0,\"end\":1,\n \"value\":\"Q\"}]}";
+    assert_int_equal(fm_track_parse(t.track, two_lines, strlen(two_lines), NULL,
+                                    FM_TRACK_FORMAT_RHUBARB_JSON, &err),
+                     FM_ERR_PARSE);
+    assert_int_equal(err.line, 2);
+    assert_int_equal(err.column, 10);
+    /* A space in a shape is shown as it is. */
+    static const char spaced[] = "{\"mouthCues\":[{\"start\":0,\"end\":1,\"value\":\"A B\"}]}";
+    assert_int_equal(
+        fm_track_parse(t.track, spaced, strlen(spaced), NULL, FM_TRACK_FORMAT_RHUBARB_JSON, &err),
+        FM_ERR_PARSE);
+    assert_non_null(strstr(err.message, "'A B'"));
+    fm_track_clear(t.track);
     /* Long member names and strings are fine when nobody wants them; a repeated mouthCues is
      * skipped. */
     static char text[3000];

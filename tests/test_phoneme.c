@@ -7,6 +7,7 @@
 #include <string.h>
 
 #include "fm_test.h"
+#include "phoneme.h"
 
 #define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
 
@@ -43,6 +44,67 @@ static void phoneme_ids_are_silence_then_the_39_arpabet_phonemes_in_order(void *
     assert_null(fm_phoneme_ipa(FM_PHONEME_COUNT));
     assert_int_equal(fm_phoneme_viseme(FM_PHONEME_COUNT), UINT32_MAX);
     assert_string_equal(fm_phoneme_ipa(FM_PHONEME_SIL), "");
+}
+
+static void every_phoneme_has_the_manuals_ipa_and_class(void **state)
+{
+    (void)state;
+    /* docs/manual.md sections 10.1 and 10.3, written out here, in id order. */
+    enum {
+        S = FM__CLASS_SILENCE,
+        B = FM__CLASS_BILABIAL,
+        F = FM__CLASS_LABIODENTAL,
+        R = FM__CLASS_ROUNDED,
+        L = FM__CLASS_LINGUAL,
+        V = FM__CLASS_VOWEL
+    };
+    static const struct {
+        const char *ipa;
+        int kind;
+    } table[FM_PHONEME_COUNT] = {
+        {"", S},          {"\xc9\x91", V},  {"\xc3\xa6", V},
+        {"\xca\x8c", V},  {"\xc9\x94", V},  {"a\xca\x8a", V},
+        {"a\xc9\xaa", V}, {"b", B},         {"t\xca\x83", R},
+        {"d", L},         {"\xc3\xb0", L},  {"\xc9\x9b", V},
+        {"\xc9\x9d", V},  {"e\xc9\xaa", V}, {"f", F},
+        {"\xc9\xa1", L},  {"h", L},         {"\xc9\xaa", V},
+        {"i", V},         {"d\xca\x92", R}, {"k", L},
+        {"l", L},         {"m", B},         {"n", L},
+        {"\xc5\x8b", L},  {"o\xca\x8a", V}, {"\xc9\x94\xc9\xaa", V},
+        {"p", B},         {"\xc9\xb9", R},  {"s", L},
+        {"\xca\x83", R},  {"t", L},         {"\xce\xb8", L},
+        {"\xca\x8a", V},  {"u", V},         {"v", F},
+        {"w", R},         {"j", L},         {"z", L},
+        {"\xca\x92", R},
+    };
+    for (uint32_t i = 0; i < FM_PHONEME_COUNT; i++) {
+        assert_string_equal(fm_phoneme_ipa(i), table[i].ipa);
+        assert_int_equal(fm__phoneme_class_of(i), table[i].kind);
+    }
+}
+
+/* A call that succeeds after one that failed leaves err as success: code FM_OK, no message. */
+static void success_clears_the_error_of_an_earlier_failure(void **state)
+{
+    (void)state;
+    fm_error err;
+    uint32_t id;
+    float w;
+    assert_int_equal(fm_phoneme_from_espeak("xx", &id, &err), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_phoneme_from_espeak("p", &id, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_string_equal(err.message, "");
+    assert_int_equal(fm_viseme_find("zz", &id, &err), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_viseme_find("PP", &id, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_string_equal(err.message, "");
+    assert_int_equal(fm_phoneme_from_rhubarb("Q", &id, &err), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_phoneme_from_rhubarb("A", &id, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_int_equal(fm_phoneme_find("QQ", &id, &w, &err), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_phoneme_find("AA", &id, &w, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_string_equal(err.message, "");
 }
 
 static void visemes_are_the_common_fifteen_in_order(void **state)
@@ -119,14 +181,17 @@ static void arpabet_names_ignore_case_and_read_the_cmudict_stress_digit(void **s
         assert_true(w == cases[i].weight);
     }
     /* A stress digit on a consonant, an unknown symbol, a too long one: NOT_FOUND naming it. */
-    static const char *const bad[] = {"B1", "QQ", "AA3", "", "AAAAAAAAAAAAA", "A A"};
+    static char long_name[101];
+    memset(long_name, 'A', 100);
+    static const char *const bad[] = {"B1",  "D1",     "QQ", "AA3", "", "AAAAAAAAAAAAA",
+                                      "A A", long_name};
     for (size_t i = 0; i < COUNT_OF(bad); i++) {
         uint32_t id = 12345;
         fm_error err;
         assert_int_equal(fm_phoneme_find(bad[i], &id, NULL, &err), FM_ERR_NOT_FOUND);
         assert_int_equal(id, 12345);
-        char quoted[32];
-        snprintf(quoted, sizeof quoted, "'%s'", bad[i]);
+        char quoted[40];
+        snprintf(quoted, sizeof quoted, "'%.32s", bad[i]);
         assert_non_null(strstr(err.message, quoted));
     }
     uint32_t id;
@@ -175,6 +240,15 @@ static void espeak_mnemonics_map_as_documented(void **state)
         const char *mnemonic, *is;
     } cases[] = {
         {"p", "P"},
+        {"t", "T"},
+        {"d", "D"},
+        {"k", "K"},
+        {"g", "G"},
+        {"s", "S"},
+        {"z", "Z"},
+        {"n", "N"},
+        {"l", "L"},
+        {"r", "R"},
         {"b", "B"},
         {"m", "M"},
         {"f", "F"},
@@ -669,6 +743,8 @@ int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(phoneme_ids_are_silence_then_the_39_arpabet_phonemes_in_order),
+        cmocka_unit_test(every_phoneme_has_the_manuals_ipa_and_class),
+        cmocka_unit_test(success_clears_the_error_of_an_earlier_failure),
         cmocka_unit_test(visemes_are_the_common_fifteen_in_order),
         cmocka_unit_test(every_phoneme_maps_to_the_viseme_of_the_common_table),
         cmocka_unit_test(arpabet_names_ignore_case_and_read_the_cmudict_stress_digit),

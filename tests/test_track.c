@@ -915,6 +915,57 @@ static void track_creation_checks_its_description(void **state)
     close_speech(&s);
 }
 
+static void keys_alone_set_the_end_time_and_refuse_a_nan_time(void **state)
+{
+    (void)state;
+    speech s;
+    open_speech(&s);
+    assert_int_equal(fm_track_add_expression_key(s.track, 2.0, "smile", 0.5f, NULL), FM_OK);
+    assert_true(fm_track_end_time(s.track) == 2.0);
+    assert_int_equal(fm_track_add_expression_key(s.track, 1.0, "smile", 1.0f, NULL), FM_OK);
+    assert_true(fm_track_end_time(s.track) == 2.0);
+    uint32_t n = fm_expressions_count(s.f.set);
+    float *w = calloc(n, sizeof(float));
+    assert_non_null(w);
+    assert_int_equal(fm_track_evaluate_expressions(s.track, NAN, w, n), FM_ERR_NOT_FINITE);
+    assert_int_equal(fm_track_evaluate_expressions(s.track, INFINITY, w, n), FM_ERR_NOT_FINITE);
+    for (uint32_t i = 0; i < n; i++)
+        assert_true(w[i] == 0.0f); /* nothing written */
+    free(w);
+    /* And a face: a failed call, then a good one, leaves err as success. */
+    fm_error err;
+    assert_int_equal(fm_face_set_track(s.f.face, s.track, NAN, &err), FM_ERR_NOT_FINITE);
+    assert_int_equal(fm_face_set_track(s.f.face, s.track, 0.3, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_string_equal(err.message, "");
+    assert_int_equal(fm_face_set_speech(s.f.face, NULL, NULL, 0, 2.0f, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    close_speech(&s);
+}
+
+static void silent_speech_holds_the_mouth_exactly_at_rest(void **state)
+{
+    (void)state;
+    /* Speech of all zeros at presence 1: every owned muscle exactly 0, whatever else the
+     * face is told (a kiss and an open jaw here). */
+    speech s;
+    open_speech(&s);
+    assert_int_equal(fm_face_set_expression(s.f.face, "kiss", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_set_action_unit(s.f.face, "AU26", 1.0f, NULL), FM_OK);
+    memset(s.values, 0, s.units * sizeof(float));
+    assert_int_equal(fm_face_set_speech(s.f.face, s.ph, s.values, s.units, 1.0f, NULL), FM_OK);
+    float act[64];
+    fm_face_get_activations(s.f.face, act, s.f.muscles);
+    int owned = 0;
+    for (uint32_t i = 0; i < s.f.muscles; i++)
+        if (fm_phonemes_owns_muscle(s.ph, i)) {
+            owned++;
+            assert_true(act[i] == 0.0f);
+        }
+    assert_true(owned >= 9);
+    close_speech(&s);
+}
+
 static void forgetting_everything_keeps_the_time_order(void **state)
 {
     (void)state;
@@ -928,7 +979,11 @@ static void forgetting_everything_keeps_the_time_order(void **state)
     assert_int_equal(fm_track_add_phoneme(s.track, 0.5, 0.7, aa, 1.0f, &err), FM_ERR_RANGE);
     assert_non_null(strstr(err.message, "before the previous phoneme ends (1)"));
     assert_int_equal(fm_track_add_phoneme(s.track, 1.0, 1.2, aa, 1.0f, &err), FM_OK);
-    /* Times beyond +-1e9 s are refused; clearing starts a new time line. */
+    /* Times beyond +-1e9 s are refused (1e9 itself is fine); clearing starts a new time line. */
+    assert_int_equal(fm_track_add_phoneme(s.track, 1.2, 1e9, aa, 1.0f, &err), FM_OK);
+    assert_int_equal(fm_track_add_expression_key(s.track, -1e9, "smile", 1.0f, &err), FM_OK);
+    fm_track_clear(s.track);
+    assert_int_equal(fm_track_add_phoneme(s.track, 1.0, 1.2, aa, 1.0f, &err), FM_OK);
     assert_int_equal(fm_track_add_phoneme(s.track, 1.2, 2e9, aa, 1.0f, &err), FM_ERR_RANGE);
     assert_int_equal(fm_track_add_phoneme(s.track, 1e308, 1.5e308, aa, 1.0f, &err), FM_ERR_RANGE);
     fm_track_clear(s.track);
@@ -1138,6 +1193,8 @@ int main(void)
         cmocka_unit_test(phonemes_must_come_in_time_order_with_sane_values),
         cmocka_unit_test(pushing_within_capacity_never_allocates),
         cmocka_unit_test(track_creation_checks_its_description),
+        cmocka_unit_test(keys_alone_set_the_end_time_and_refuse_a_nan_time),
+        cmocka_unit_test(silent_speech_holds_the_mouth_exactly_at_rest),
         cmocka_unit_test(forgetting_everything_keeps_the_time_order),
         cmocka_unit_test(the_model_constants_are_the_manuals),
         cmocka_unit_test(the_s_of_sue_is_rounded_and_that_of_see_spread),
