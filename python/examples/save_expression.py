@@ -29,7 +29,11 @@ def main(argv=None):
     parser.add_argument("--list", action="store_true", help="list the expressions and exit")
     args = parser.parse_args(argv)
 
-    with fm.Rig.default(detail=args.detail) as rig, fm.Expressions.default(rig) as expressions:
+    try:
+        rig = fm.Rig.default(detail=args.detail)
+    except fm.Error as e:  # a --detail the library does not have
+        return fail(e, 2)
+    with rig, fm.Expressions.default(rig) as expressions:
         if args.list:
             print("\n".join(expressions.names()))
             return 0
@@ -39,15 +43,24 @@ def main(argv=None):
             try:
                 face.set_expression(args.expression, args.weight)
             except fm.Error as e:
-                print("save_expression: %s" % e, file=sys.stderr)
-                return 2
+                return fail(e, 2)
             positions = face.evaluate()
             mesh = rig.mesh
-            mesh.save_obj(args.output, positions)
+            try:
+                mesh.save_obj(args.output, positions)
+            except OSError as e:  # fm.FileError included: a folder that is not there, ...
+                return fail(e, 1)
             print("wrote %s: %d vertices, %d polygons, expression '%s' at weight %g"
                   % (args.output, mesh.vertex_count, mesh.polygon_count, args.expression,
                      args.weight))
     return 0
+
+
+def fail(error, status):
+    """Reports an error on one line, without a traceback; returns the exit status: 2 for bad
+    arguments, as argparse uses, 1 when the output could not be written."""
+    print("save_expression: %s" % error, file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":

@@ -42,8 +42,11 @@ def main(argv=None):
         parser.error("--fps must be > 0")
     fmt = args.format or ("rhubarb-json" if str(args.track).endswith(".json") else "tsv")
 
-    with fm.Rig.default(detail=args.detail) as rig, fm.Phonemes(rig) as phonemes, \
-            fm.Track(phonemes) as track, fm.Face(rig) as face:
+    try:
+        rig = fm.Rig.default(detail=args.detail)
+    except fm.Error as e:  # a --detail the library does not have
+        return fail(e, 2)
+    with rig, fm.Phonemes(rig) as phonemes, fm.Track(phonemes) as track, fm.Face(rig) as face:
         try:
             if args.track:
                 track.load(args.track, fmt)
@@ -51,18 +54,27 @@ def main(argv=None):
                 for start, end, phoneme in HELLO:
                     track.add_phoneme(start, end, phoneme)
         except fm.Error as e:
-            print("speak_tsv: %s" % e, file=sys.stderr)
-            return 2
-        os.makedirs(args.output, exist_ok=True)
+            return fail(e, 2)
         frames = int(math.floor(track.end_time * args.fps)) + 1
         mesh, positions = rig.mesh, None
-        for i in range(frames):
-            face.set_track(track, i / args.fps)
-            positions = face.evaluate(positions)  # reuses one buffer for every frame
-            mesh.save_obj(os.path.join(args.output, "frame_%04d.obj" % i), positions)
+        try:
+            os.makedirs(args.output, exist_ok=True)
+            for i in range(frames):
+                face.set_track(track, i / args.fps)
+                positions = face.evaluate(positions)  # reuses one buffer for every frame
+                mesh.save_obj(os.path.join(args.output, "frame_%04d.obj" % i), positions)
+        except OSError as e:  # fm.FileError included: an output folder that cannot be written
+            return fail(e, 1)
         print("wrote %d frames (%g s at %g fps) to %s"
               % (frames, track.end_time, args.fps, args.output))
     return 0
+
+
+def fail(error, status):
+    """Reports an error on one line, without a traceback; returns the exit status: 2 for bad
+    arguments or a bad track, 1 when the frames could not be written."""
+    print("speak_tsv: %s" % error, file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":

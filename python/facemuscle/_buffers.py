@@ -9,7 +9,7 @@ import array
 import ctypes
 import sys
 
-from .errors import BadStrideError, Result
+from .errors import BadStrideError, Result, real
 
 try:
     import numpy as _np
@@ -261,13 +261,19 @@ def input_rows(values, rows=None, width=3, stride=None, what="positions"):
 def float_values(values, what="values"):
     """A 1-D sequence or buffer of numbers as (pointer, count, keepalive) of packed float32."""
     if _is_ndarray(values):
-        a = _np.ascontiguousarray(values, dtype=_np.float32).reshape(-1)
+        if values.ndim != 1:  # one value per item: a 2-D array is a mistake, not a list
+            raise ValueError("%s must be 1-D (shape %s)" % (what, values.shape))
+        a = _np.ascontiguousarray(values, dtype=_np.float32)
         return ctypes.cast(a.ctypes.data, ctypes.POINTER(ctypes.c_float)), a.size, a
     try:
         mv = memoryview(values)
     except TypeError:
         mv = None
     if mv is not None:
+        if mv.ndim != 1:
+            ndim = mv.ndim
+            mv.release()
+            raise ValueError("%s must be 1-D (%d dimensions)" % (what, ndim))
         if mv.format in _FLOAT_FORMATS and mv.c_contiguous and not mv.readonly and mv.nbytes:
             keep = (ctypes.c_float * (mv.nbytes // 4)).from_buffer(mv.cast("B"))
             return keep, len(keep), keep
@@ -276,7 +282,7 @@ def float_values(values, what="values"):
     if isinstance(values, (str, bytes)):
         raise TypeError("%s must be a sequence of numbers, not %s" % (what, type(values).__name__))
     try:
-        seq = [float(v) for v in values]
+        seq = [real(v, what) for v in values]
     except TypeError:
         raise TypeError("%s must be a sequence of numbers" % what) from None
     keep = (ctypes.c_float * max(len(seq), 1))(*seq)

@@ -1,15 +1,23 @@
 """Lifetime of C objects behind Python wrappers.
 
 The C API has a strict order: a face before its expressions and rig, a layer before its mesh.
-Each C object is held by a _Resource that counts its users: the Python wrapper and every
-resource built over it. close() (or the wrapper being collected) drops the wrapper's count;
-the C object is destroyed only when the count reaches 0, which then releases its parents.
-So closing or dropping a rig while a face still uses it never frees memory the face reads.
+Each C object is held by a _Resource that counts its users: the Python wrapper, every resource
+built over it and every call in progress. close() (or the wrapper being collected) drops the
+wrapper's count; the C object is destroyed only when the count reaches 0, which then releases
+its parents. So closing or dropping a rig while a face still uses it never frees memory the
+face reads, and closing a face while another thread evaluates it lets that call finish first:
+the call's own count keeps the C object, and the call's end destroys it.
+
+Every call into the library goes through `with handle._use() as ptr:`, which takes a count for
+the duration of the call, or raises ClosedError once the wrapper (or the C object) is gone.
 
 Some references are taken after creation and dropped later (a face given speech references the
 viseme table until its speech is cleared or replaced): hold() keeps such a resource alive under
 a key, replacing whatever was held there, and the last release() lets go of it after the C
 object is destroyed, as it does for the parents.
+
+Nothing is destroyed at interpreter exit: daemon threads may still be inside the library while
+the exit handlers run, and the process's memory goes back to the system anyway.
 """
 
 import threading
@@ -24,21 +32,41 @@ _lock = threading.RLock()
 class _Resource:
     """One C object, its destroy function and the resources it depends on."""
 
-    __slots__ = ("ptr", "_destroy", "_parents", "_users", "_held")
+    __slots__ = ("ptr", "_destroy", "_parents", "_users", "_held", "_name")
 
-    def __init__(self, ptr, destroy, parents=()):
+    def __init__(self, ptr, destroy, parents=(), name="object"):
+        """`parents` are resources acquired for this one: it takes over those counts."""
         self.ptr = ptr
         self._destroy = destroy  # None for objects owned by another (a default rig's mesh)
         self._parents = tuple(parents)
         self._users = 1
         self._held = None  # {key: _Resource} taken by hold()
-        with _lock:
-            for p in self._parents:
-                p._users += 1
+        self._name = name
 
     def acquire(self):
+        """Adds a user and returns the resource; ClosedError once the C object is gone."""
         with _lock:
+            if self._users <= 0:
+                raise ClosedError("%s is closed" % self._name)
             self._users += 1
+        return self
+
+    # A call in progress: `with resource as ptr:` holds a count for the call's duration.
+    def __enter__(self):
+        with _lock:
+            if self._users <= 0:
+                raise ClosedError("%s is closed" % self._name)
+            self._users += 1
+        return self.ptr
+
+    def __exit__(self, exc_type, exc, tb):
+        # release(), inlined: this runs after every call.
+        with _lock:
+            self._users -= 1
+            if self._users > 0:
+                return False
+        self._die()
+        return False
 
     def hold(self, key, resource):
         """Makes `resource` (a _Resource, or None) the one held under `key`, releasing the one
@@ -58,19 +86,27 @@ class _Resource:
     def release(self):
         """Drops one user; destroys the object and releases its parents (and what it holds)
         with the last one."""
-        dead = []
         with _lock:
-            todo = [self]
+            self._users -= 1
+            if self._users > 0:
+                return
+        self._die()
+
+    def _die(self):
+        """Destroys the object, whose count just reached 0, then releases what it held."""
+        with _lock:
+            dead, todo = [], [self]
             while todo:
                 r = todo.pop()
-                r._users -= 1
-                if r._users == 0:
-                    dead.append(r)
-                    todo.extend(r._parents)
-                    if r._held:
-                        todo.extend(r._held.values())
-                        r._held = None
-        # Children come before parents in `dead`, which is the order C requires.
+                dead.append(r)
+                others = r._parents + (tuple(r._held.values()) if r._held else ())
+                r._held = None
+                for p in others:
+                    p._users -= 1
+                    if p._users == 0:
+                        todo.append(p)
+        # A parent reaches 0 only after each of its children did, so children come before
+        # parents in `dead`: the order C requires. No one can acquire a resource at 0.
         for r in dead:
             ptr, r.ptr = r.ptr, None
             if r._destroy is not None and ptr:
@@ -81,7 +117,7 @@ class _Resource:
 
 
 def _finalize(resource):
-    # Runs from close(), from garbage collection or at exit: must never raise.
+    # Runs from close() or from garbage collection: must never raise.
     try:
         resource.release()
     except Exception:  # pragma: no cover
@@ -93,13 +129,52 @@ class Handle:
 
     _res = None
 
-    def _init_handle(self, ptr, destroy, parents=()):
-        """Takes ownership of `ptr`; `parents` are the Handles it must not outlive."""
-        res = _Resource(ptr, destroy, [p._resource() for p in parents])
-        self._res = res
-        self._finalizer = weakref.finalize(self, _finalize, res)
+    def _own(self, ptr, destroy, parents=None):
+        """Takes ownership of `ptr`; `parents` ({attribute: (Handle or None, _Resource)}) are
+        the objects it must not outlive, each with a count acquired for it."""
+        parents = parents or {}
+        self._parent_res = {}
+        for attr, (handle, r) in parents.items():
+            setattr(self, attr, handle)
+            self._parent_res[attr] = r
+        self._attach(_Resource(ptr, destroy, [r for _, r in parents.values() if r is not None],
+                               type(self).__name__))
 
-    def _resource(self):
+    def _attach(self, res):
+        """Makes this wrapper the holder of one count of `res`, given back by close() or by
+        garbage collection."""
+        self._res = res
+        finalizer = weakref.finalize(self, _finalize, res)
+        # Not at exit: another thread may still be inside the library then.
+        finalizer.atexit = False
+        self._finalizer = finalizer
+
+    def _build(self, make, destroy, **parents):
+        """Creates the C object with make(*parent pointers), which returns its pointer, while
+        holding each parent (keyword: attribute name, value: a Handle or None), and takes
+        ownership of it. The parents are stored under their names and kept alive."""
+        acquired = {}
+        try:
+            for attr, handle in parents.items():
+                acquired[attr] = (handle, None if handle is None else handle._use().acquire())
+            ptr = make(*[None if r is None else r.ptr for _, r in acquired.values()])
+        except BaseException:
+            for _, r in acquired.values():
+                if r is not None:
+                    r.release()
+            raise
+        self._own(ptr, destroy, acquired)
+
+    @classmethod
+    def _new(cls, make, destroy, **parents):
+        """A new wrapper made by _build(), for the constructors that are classmethods."""
+        self = cls.__new__(cls)
+        self._build(make, destroy, **parents)
+        return self
+
+    def _use(self):
+        """The resource, for `with self._use() as ptr:` around a call; ClosedError after
+        close()."""
         res = self._res
         if res is None:
             raise ClosedError("%s is closed" % type(self).__name__)
@@ -107,11 +182,34 @@ class Handle:
 
     @property
     def _ptr(self):
-        """The C pointer; raises ClosedError after close()."""
+        """The C pointer; raises ClosedError after close(). Calls use _use() instead, which
+        also keeps the object alive while they run."""
         res = self._res
-        if res is None:
+        if res is None or res.ptr is None:
             raise ClosedError("%s is closed" % type(self).__name__)
         return res.ptr
+
+    def _parent(self, attr):
+        """The parent stored under `attr` (None stays None). If the caller closed that wrapper
+        while this object keeps the C object alive, another wrapper of the same C object: the
+        same class and state, with a count of its own, cached weakly so that repeated access
+        gives one wrapper."""
+        self._use()
+        obj = self.__dict__[attr]
+        if obj is None or not obj.closed:
+            return obj
+        cache = self.__dict__.setdefault("_reopened", {})
+        ref = cache.get(attr)
+        again = ref() if ref is not None else None
+        if again is None or again.closed:
+            again = type(obj).__new__(type(obj))
+            state = dict(obj.__dict__)
+            for key in ("_res", "_finalizer"):
+                state.pop(key, None)
+            again.__dict__.update(state)
+            again._attach(self._parent_res[attr].acquire())
+            cache[attr] = weakref.ref(again)
+        return again
 
     @property
     def closed(self):
@@ -122,7 +220,8 @@ class Handle:
         """Releases the C object. Idempotent; later use raises ClosedError.
 
         Objects built over this one (a face over a rig) keep the C object alive until they are
-        closed themselves, so closing in any order is safe."""
+        closed themselves, so closing in any order is safe. A call in progress on another
+        thread finishes first: the C object is destroyed when it returns."""
         if self._res is None:
             return
         self._res = None
@@ -140,3 +239,24 @@ class Handle:
     def __exit__(self, *exc):
         self.close()
         return False
+
+    # A copy would share the C object without a count of its own: closing one would free
+    # what the other still points to.
+    def __copy__(self):
+        raise TypeError("%s objects cannot be copied; share the object instead"
+                        % type(self).__name__)
+
+    def __deepcopy__(self, memo):
+        raise TypeError("%s objects cannot be copied; share the object instead"
+                        % type(self).__name__)
+
+    def __reduce_ex__(self, protocol):
+        raise TypeError("cannot pickle %s objects" % type(self).__name__)
+
+
+def expect(obj, cls, what):
+    """`obj` if it is a `cls` (a Handle class), else TypeError naming what was expected."""
+    if not isinstance(obj, cls):
+        raise TypeError("%s must be a facemuscle.%s, not %s"
+                        % (what, cls.__name__, type(obj).__name__))
+    return obj

@@ -20,8 +20,10 @@ MINIMUM_MINOR = 1
 
 ENV_VARIABLE = "FACEMUSCLE_LIBRARY"
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
-# python/facemuscle/_lib.py -> the repository, when the package is used from a source tree.
+# python/facemuscle/_lib.py -> the repository, when the package is used from a source tree
+# (which the public header says; a copy of the package elsewhere has no such grandparent).
 _REPOSITORY_DIR = os.path.dirname(os.path.dirname(_PACKAGE_DIR))
+_REPOSITORY_MARK = os.path.join("include", "facemuscle", "facemuscle.h")
 _NAMES = ("libfacemuscle.so.0", "libfacemuscle.so")
 
 
@@ -70,29 +72,88 @@ def _in_folder(folder):
     return found
 
 
-def _build_folders():
-    """The repository's build folders: build/ first, then any other build*/ by name."""
-    first = os.path.join(_REPOSITORY_DIR, "build")
-    others = sorted(p for p in glob.glob(os.path.join(_REPOSITORY_DIR, "build*"))
-                    if os.path.isdir(p) and p != first)
-    return [first] + others
+def _mtime(path):
+    """When the file at `path` was last modified, following links; -inf if it cannot say."""
+    try:
+        return os.path.getmtime(path)  # of the file a link such as .so.0 points to
+    except OSError:
+        return float("-inf")
+
+
+def _build_folders(tried):
+    """The source tree's build*/ folders with their libraries, the most recently built library
+    first (ties by folder name); the folders without one come last, for the report. Nothing
+    when the package's grandparent is not a source tree."""
+    if not os.path.isfile(os.path.join(_REPOSITORY_DIR, _REPOSITORY_MARK)):
+        tried.append("build tree: %s is not a source tree (no %s)"
+                     % (_REPOSITORY_DIR, _REPOSITORY_MARK))
+        return []
+    folders = [(p, _in_folder(p)) for p in sorted(glob.glob(os.path.join(_REPOSITORY_DIR,
+                                                                          "build*")))
+               if os.path.isdir(p)]
+    if not folders:
+        tried.append("build tree: no build*/ folder in %s" % _REPOSITORY_DIR)
+    newest = {p: max(_mtime(f) for f in found) for p, found in folders if found}
+    # sorted() is stable: among equal times the order by name stays.
+    return sorted(folders, key=lambda pf: -newest.get(pf[0], float("-inf")))
+
+
+def _missing_functions(dll):
+    """The names of FUNCTIONS a loaded library does not export, in table order."""
+    missing = []
+    for name, _, _ in FUNCTIONS:
+        try:
+            getattr(dll, name)
+        except AttributeError:
+            missing.append(name)
+    return missing
+
+
+def _unusable_library(dll, path):
+    """Why a loaded library cannot serve this package, or None: its version (when it has
+    fm_version_number at all), then every function the package binds must be there."""
+    try:
+        number = getattr(dll, "fm_version_number")
+    except AttributeError:
+        number = None
+    if number is not None:
+        number.restype, number.argtypes = c_uint32, ()
+        try:
+            check_version(number(), path)
+        except LibraryVersionError as e:
+            return str(e)
+    missing = _missing_functions(dll)
+    if missing:
+        return ("facemuscle: %s lacks %d of the %d functions this package binds (an older or "
+                "unrelated library?): %s" % (path, len(missing), len(FUNCTIONS),
+                                             ", ".join(missing)))
+    return None
 
 
 def _load():
     """Loads the library by the documented search order; returns (CDLL, path or name)."""
     tried = []
+    rejected = []  # libraries that loaded but are of a version or API this package cannot use
 
-    def attempt(what, where):
+    def attempt(what, where, label=None):
         try:
-            return ctypes.CDLL(what)
+            dll = ctypes.CDLL(what)
         except OSError as e:
             tried.append("%s: %s (%s)" % (where, what, e))
             return None
+        why = _unusable_library(dll, label or what)
+        if why:
+            rejected.append(why)
+            tried.append("%s: %s (%s)" % (where, what, why.replace("facemuscle: ", "", 1)))
+            return None
+        return dll
 
     explicit = os.environ.get(ENV_VARIABLE)
     if explicit:
         # An explicit choice is never silently replaced by another library.
-        dll = attempt(explicit, ENV_VARIABLE)
+        dll = attempt(explicit, ENV_VARIABLE, "%s (named by %s)" % (explicit, ENV_VARIABLE))
+        if rejected:
+            raise LibraryVersionError(rejected[0])
         if dll is None:
             raise LibraryNotFoundError("facemuscle: could not load the library named by %s:\n  %s"
                                        % (ENV_VARIABLE, "\n  ".join(tried)))
@@ -107,8 +168,7 @@ def _load():
         if dll is not None:
             return dll, path
 
-    for folder in _build_folders():
-        found = _in_folder(folder)
+    for folder, found in _build_folders(tried):
         if not found:
             tried.append("build tree: no libfacemuscle.so* in %s" % folder)
             continue
@@ -130,6 +190,10 @@ def _load():
         if dll is not None:
             return dll, name
 
+    if rejected:
+        raise LibraryVersionError(
+            "facemuscle: no usable libfacemuscle was found; the libraries found are of another "
+            "version or lack functions. Looked in:\n  %s" % "\n  ".join(tried))
     raise LibraryNotFoundError(
         "facemuscle: the libfacemuscle shared library was not found. Build it (cmake --build) "
         "or set %s to its path. Looked in:\n  %s" % (ENV_VARIABLE, "\n  ".join(tried)))

@@ -3,9 +3,15 @@
 Each FM_ERR_* code has its own class, which also derives from the built-in exception a Python
 programmer would reach for first (a missing name is a KeyError, running out of memory a
 MemoryError), so both ``except facemuscle.NotFoundError`` and ``except KeyError`` work.
+
+The checks of numbers passed to C live here too: ctypes wraps an int outside a field's range
+without a word (2**32 + 1 becomes 1), and float() would take "0.5", so every integer and real
+argument goes through u32(), i32(), index() or real() first.
 """
 
 import enum
+import numbers
+import operator
 
 from ._lib import lib, fm_error
 
@@ -154,3 +160,61 @@ def check(code, err=None, function=None, detail=None):
     if detail:
         text = "%s: %s" % (text, detail)
     raise error_for(code, text)
+
+
+_CODES = {cls: code for code, cls in ERROR_CLASSES.items()}
+
+
+def _range_error(error, message):
+    """An exception of class `error` (a built-in or one of ours, which also get their code)."""
+    code = _CODES.get(error)
+    return error(message) if code is None else error(message, code)
+
+
+def as_int(value, what):
+    """`value` as an int, else TypeError: operator.index() takes int, IntEnum and numpy's
+    integers, and refuses floats and str; bools are refused too."""
+    if isinstance(value, bool):
+        raise TypeError("%s must be an int, not bool" % what)
+    try:
+        return operator.index(value)
+    except TypeError:
+        raise TypeError("%s must be an int, not %s" % (what, type(value).__name__)) from None
+
+
+def integer(value, what, lo, hi, error=ValueError):
+    """`value` as an int in [lo, hi]: TypeError for a bool or anything that is not an integer,
+    `error` (ValueError or one of its subclasses here) when out of range."""
+    number = as_int(value, what)
+    if not lo <= number <= hi:
+        raise _range_error(error, "%s must be in [%d, %d] (got %d)" % (what, lo, hi, number))
+    return number
+
+
+def u32(value, what, error=ValueError):
+    """`value` for a uint32_t argument or field: an int in [0, 2**32)."""
+    return integer(value, what, 0, 0xFFFFFFFF, error)
+
+
+def i32(value, what, error=ValueError):
+    """`value` for an int32_t (or enum) argument or field: an int in [-2**31, 2**31)."""
+    return integer(value, what, -0x80000000, 0x7FFFFFFF, error)
+
+
+def index(value, count, what):
+    """`value` as an index below `count`: TypeError, or IndexRangeError (an IndexError)."""
+    number = as_int(value, "%s index" % what)
+    if not 0 <= number < count:
+        raise IndexRangeError("%s index %d out of range (0 .. %d)" % (what, number, count - 1),
+                              Result.INDEX_RANGE)
+    return number
+
+
+def real(value, what):
+    """`value` as a float: an int, a float or another real number (numpy's included), but not
+    a bool or a str."""
+    if type(value) is float or type(value) is int:
+        return float(value)
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, numbers.Real):
+        raise TypeError("%s must be a number, not %s" % (what, type(value).__name__))
+    return float(value)

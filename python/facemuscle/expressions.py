@@ -3,10 +3,11 @@
 from collections.abc import Mapping
 from ctypes import byref, c_char_p, c_float, c_uint32
 
-from ._handle import Handle
+from ._handle import Handle, expect
 from ._lib import lib, expressions_p, fm_expression_desc, default_desc, encode, decode
-from .errors import check, new_error
+from .errors import check, new_error, real
 from .muscles import _index
+from .rig import Rig
 
 
 class Expression:
@@ -39,32 +40,35 @@ class Expressions(Handle):
     over it."""
 
     def __init__(self, rig):
-        out, err = expressions_p(), new_error()
-        check(lib.fm_expressions_create(rig._ptr, None, byref(out), byref(err)), err)
-        self._init_handle(out, lib.fm_expressions_destroy, (rig,))
-        self._rig = rig
+        self._create(rig, lib.fm_expressions_create)
 
     @classmethod
     def default(cls, rig):
         """The built-in expression set over `rig` (which must use the default rig's action
         unit names: NotFoundError names the first one missing)."""
-        out, err = expressions_p(), new_error()
-        check(lib.fm_expressions_create_default(rig._ptr, None, byref(out), byref(err)), err)
         self = cls.__new__(cls)
-        self._init_handle(out, lib.fm_expressions_destroy, (rig,))
-        self._rig = rig
+        self._create(rig, lib.fm_expressions_create_default)
         return self
+
+    def _create(self, rig, create):
+        expect(rig, Rig, "rig")
+
+        def make(rig_ptr):
+            out, err = expressions_p(), new_error()
+            check(create(rig_ptr, None, byref(out), byref(err)), err)
+            return out
+        self._build(make, lib.fm_expressions_destroy, _rig=rig)
 
     @property
     def rig(self):
         """The Rig the set is over."""
-        self._ptr
-        return self._rig
+        return self._parent("_rig")
 
     @property
     def count(self):
         """Number of expressions."""
-        return lib.fm_expressions_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_expressions_count(ptr)
 
     def __len__(self):
         return self.count
@@ -82,40 +86,46 @@ class Expressions(Handle):
         units = list(e.action_units.items())
         names = (c_char_p * max(len(units), 1))(*[encode(u, "action unit name")
                                                   for u, _ in units])
-        values = (c_float * max(len(units), 1))(*[float(v) for _, v in units])
+        values = (c_float * max(len(units), 1))(*[real(v, "expression %r value" % (e.name,))
+                                                  for _, v in units])
         d = default_desc(fm_expression_desc, lib.fm_expression_desc_default)
         d.name = encode(e.name, "expression name")
         d.action_units, d.values, d.count = names, values, len(units)
         err = new_error()
-        check(lib.fm_expressions_add(self._ptr, byref(d), byref(err)), err)
+        with self._use() as ptr:
+            check(lib.fm_expressions_add(ptr, byref(d), byref(err)), err)
 
     def find(self, name):
         """The index of the expression called `name`; NotFoundError if there is none."""
         index = c_uint32()
-        check(lib.fm_expressions_find(self._ptr, encode(name), byref(index)),
-              function="fm_expressions_find", detail=repr(name))
+        data = encode(name)
+        with self._use() as ptr:
+            check(lib.fm_expressions_find(ptr, data, byref(index)),
+                  function="fm_expressions_find", detail=repr(name))
         return index.value
 
     def __contains__(self, name):
-        return lib.fm_expressions_find(self._ptr, encode(name), byref(c_uint32())) == 0
+        data = encode(name)
+        with self._use() as ptr:
+            return lib.fm_expressions_find(ptr, data, byref(c_uint32())) == 0
 
     def get(self, key):
         """The Expression (by index or name), copied out of the set."""
-        ptr = self._ptr
-        i = _index(lib.fm_expressions_count(ptr), key, self.find, "expression")
-        d = fm_expression_desc()
-        check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
-        return Expression(decode(d.name), {decode(d.action_units[k]): d.values[k]
-                                           for k in range(d.count)})
+        with self._use() as ptr:
+            i = _index(lib.fm_expressions_count(ptr), key, self.find, "expression")
+            d = fm_expression_desc()
+            check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
+            return Expression(decode(d.name), {decode(d.action_units[k]): d.values[k]
+                                               for k in range(d.count)})
 
     def names(self):
         """The expressions' names, in index order."""
-        ptr = self._ptr
         d = fm_expression_desc()
         names = []
-        for i in range(lib.fm_expressions_count(ptr)):
-            check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
-            names.append(decode(d.name))
+        with self._use() as ptr:
+            for i in range(lib.fm_expressions_count(ptr)):
+                check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
+                names.append(decode(d.name))
         return names
 
     def __iter__(self):

@@ -3,10 +3,13 @@
 from ctypes import byref
 
 from . import _buffers
-from ._handle import Handle
+from ._handle import Handle, expect
 from ._lib import lib, face_p, encode
-from .errors import check, new_error
+from .errors import check, new_error, real
+from .expressions import Expressions
 from .muscles import _check_range
+from .rig import Rig
+from .speech import Phonemes, Track
 
 
 class Face(Handle):
@@ -28,30 +31,35 @@ class Face(Handle):
 
     Threads: the setters and reset() must not run while anything else uses the face;
     evaluate() and evaluate_range() may run on several threads at once while no one changes
-    the inputs. Calls release the GIL while in the library."""
+    the inputs. Calls release the GIL while in the library; close() while another thread
+    evaluates lets that call finish, and later calls raise ClosedError."""
 
     def __init__(self, rig, expressions=None):
-        out, err = face_p(), new_error()
-        check(lib.fm_face_create(rig._ptr, None if expressions is None else expressions._ptr,
-                                 None, byref(out), byref(err)), err)
-        parents = (rig,) if expressions is None else (rig, expressions)
-        self._init_handle(out, lib.fm_face_destroy, parents)
-        # Strong references: the C face reads both, and the Python objects should answer for
-        # as long as the face does.
-        self._rig = rig
-        self._expressions = expressions
+        expect(rig, Rig, "rig")
+        if expressions is not None:
+            expect(expressions, Expressions, "expressions")
+
+        def make(rig_ptr, expressions_ptr):
+            out, err = face_p(), new_error()
+            check(lib.fm_face_create(rig_ptr, expressions_ptr, None, byref(out), byref(err)),
+                  err)
+            # The rig is immutable: the counts every evaluation needs are read once.
+            self._vertex_count = lib.fm_mesh_vertex_count(lib.fm_rig_mesh(rig_ptr))
+            self._muscle_count = lib.fm_muscles_count(lib.fm_rig_muscles(rig_ptr))
+            return out
+        # The face keeps both wrappers too: the Python objects answer for as long as it does.
+        self._build(make, lib.fm_face_destroy, _rig=rig, _expressions=expressions)
 
     @property
     def rig(self):
-        """The Rig the face animates."""
-        self._ptr
-        return self._rig
+        """The Rig the face animates (or, once that wrapper is closed, another wrapper of the
+        same rig, which the face keeps alive)."""
+        return self._parent("_rig")
 
     @property
     def expressions(self):
-        """The Expressions the face was made with, or None."""
-        self._ptr
-        return self._expressions
+        """The Expressions the face was made with (as for rig), or None."""
+        return self._parent("_expressions")
 
     @property
     def mesh(self):
@@ -61,18 +69,20 @@ class Face(Handle):
     @property
     def vertex_count(self):
         """Number of vertices an evaluation writes."""
-        return lib.fm_mesh_vertex_count(lib.fm_rig_mesh(lib.fm_face_rig(self._ptr)))
+        self._use()
+        return self._vertex_count
 
     @property
     def muscle_count(self):
         """Number of muscles (the length of activations())."""
-        return lib.fm_muscles_count(lib.fm_rig_muscles(lib.fm_face_rig(self._ptr)))
+        self._use()
+        return self._muscle_count
 
     def __repr__(self):
         if self.closed:
             return "<facemuscle.Face closed>"
-        return "<facemuscle.Face %d vertices, %d muscles>" % (self.vertex_count,
-                                                             self.muscle_count)
+        return "<facemuscle.Face %d vertices, %d muscles>" % (self._vertex_count,
+                                                             self._muscle_count)
 
     # ---- inputs ----
 
@@ -80,47 +90,47 @@ class Face(Handle):
         """Sets expression `name`'s weight, in [0, 1]. NotFoundError for an unknown name
         (also when the face has no expressions), RangeError or NotFiniteError for a bad
         weight; the face is unchanged on error."""
-        err = new_error()
-        check(lib.fm_face_set_expression(self._ptr, encode(name), float(weight), byref(err)), err)
+        data, weight, err = encode(name), real(weight, "weight"), new_error()
+        with self._use() as ptr:
+            check(lib.fm_face_set_expression(ptr, data, weight, byref(err)), err)
 
     def set_action_unit(self, name, value):
         """Sets action unit `name`'s own value, in [0, 1]."""
-        err = new_error()
-        check(lib.fm_face_set_action_unit(self._ptr, encode(name), float(value), byref(err)), err)
+        data, value, err = encode(name), real(value, "value"), new_error()
+        with self._use() as ptr:
+            check(lib.fm_face_set_action_unit(ptr, data, value, byref(err)), err)
 
     def set_muscle(self, name, value):
         """Sets muscle `name`'s own value, within its activation range."""
-        err = new_error()
-        check(lib.fm_face_set_muscle(self._ptr, encode(name), float(value), byref(err)), err)
+        data, value, err = encode(name), real(value, "value"), new_error()
+        with self._use() as ptr:
+            check(lib.fm_face_set_muscle(ptr, data, value, byref(err)), err)
 
     def set_expressions(self, weights):
         """Sets every expression weight at once, in index order; the count must match."""
-        ptr = self._ptr
-        values, n, keep = _buffers.float_values(weights, "weights")
-        err = new_error()
-        check(lib.fm_face_set_expressions(ptr, values, n, byref(err)), err)
-        del keep
+        self._set_all(lib.fm_face_set_expressions, weights, "weights")
 
     def set_action_units(self, values):
         """Sets every action unit's own value at once, in index order; the count must match."""
-        ptr = self._ptr
-        vals, n, keep = _buffers.float_values(values, "values")
-        err = new_error()
-        check(lib.fm_face_set_action_units(ptr, vals, n, byref(err)), err)
-        del keep
+        self._set_all(lib.fm_face_set_action_units, values, "values")
 
     def set_muscles(self, values):
         """Sets every muscle's own value at once, in definition order; the count must match."""
-        ptr = self._ptr
-        vals, n, keep = _buffers.float_values(values, "values")
+        self._set_all(lib.fm_face_set_muscles, values, "values")
+
+    def _set_all(self, setter, values, what):
+        vals, n, keep = _buffers.float_values(values, what)
         err = new_error()
-        check(lib.fm_face_set_muscles(ptr, vals, n, byref(err)), err)
+        with self._use() as ptr:
+            check(setter(ptr, vals, n, byref(err)), err)
         del keep
 
     def reset(self):
         """Sets every input to 0 and clears the speech input: the rest pose."""
-        lib.fm_face_reset(self._ptr)
-        self._resource().hold("speech", None)
+        res = self._use()
+        with res as ptr:
+            lib.fm_face_reset(ptr)
+            res.hold("speech", None)
 
     # ---- speech ----
 
@@ -137,20 +147,24 @@ class Face(Handle):
         if phonemes is None:
             self.clear_speech()
             return
-        ptr = self._ptr
-        res = phonemes._resource()
+        expect(phonemes, Phonemes, "phonemes")
+        presence = real(presence, "presence")
         vals, n, keep = _buffers.float_values(values, "values")
         err = new_error()
-        check(lib.fm_face_set_speech(ptr, res.ptr, vals, n, float(presence), byref(err)), err)
+        res, speech = self._use(), phonemes._use()
+        with res as ptr, speech as phonemes_ptr:
+            check(lib.fm_face_set_speech(ptr, phonemes_ptr, vals, n, presence, byref(err)),
+                  err)
+            res.hold("speech", speech)
         del keep
-        self._resource().hold("speech", res)
 
     def clear_speech(self):
         """Removes the speech input: the face is again what its other inputs say."""
-        ptr = self._ptr
         err = new_error()
-        check(lib.fm_face_set_speech(ptr, None, None, 0, 0.0, byref(err)), err)
-        self._resource().hold("speech", None)
+        res = self._use()
+        with res as ptr:
+            check(lib.fm_face_set_speech(ptr, None, None, 0, 0.0, byref(err)), err)
+            res.hold("speech", None)
 
     def set_track(self, track, time):
         """Sets the speech input from a Track at `time` (seconds): its action unit values and
@@ -160,20 +174,22 @@ class Face(Handle):
         over the face's expression set (InvalidArgumentError otherwise); NotFiniteError for a
         bad time. The face keeps the track's Phonemes alive until its speech input is cleared
         or replaced; the track itself may be closed or changed afterwards."""
-        ptr = self._ptr
-        tptr = track._ptr
+        expect(track, Track, "track")
+        time = real(time, "time")
         err = new_error()
-        check(lib.fm_face_set_track(ptr, tptr, float(time), byref(err)), err)
-        self._resource().hold("speech", track._phonemes_res)
+        res = self._use()
+        with res as ptr, track._use() as track_ptr:
+            check(lib.fm_face_set_track(ptr, track_ptr, time, byref(err)), err)
+            res.hold("speech", track._parent_res["_phonemes"])
 
     def activations(self):
         """The muscle activations the inputs resolve to, clamped, one per muscle (a new
         numpy array, or array('f') without numpy)."""
-        ptr = self._ptr
-        n = lib.fm_muscles_count(lib.fm_rig_muscles(lib.fm_face_rig(ptr)))
-        o = _buffers.output(None, n, width=1)
-        check(lib.fm_face_get_activations(ptr, _buffers.as_float_pointer(o.address), n),
-              function="fm_face_get_activations")
+        with self._use() as ptr:
+            n = self._muscle_count
+            o = _buffers.output(None, n, width=1)
+            check(lib.fm_face_get_activations(ptr, _buffers.as_float_pointer(o.address), n),
+                  function="fm_face_get_activations")
         return o.result
 
     # ---- evaluation ----
@@ -186,18 +202,18 @@ class Face(Handle):
         of shape (N, k), k >= 3, whose row stride is used (it is written in place, no copy).
         Bytes between the x, y, z of one vertex and the next are left untouched. Returns
         `out`, or without one a new (N, 3) numpy array (array('f') of 3N without numpy)."""
-        ptr = self._ptr
-        o = _buffers.output(out, self.vertex_count, stride=stride)
-        check(lib.fm_face_evaluate(ptr, o.address, o.stride), function="fm_face_evaluate")
+        with self._use() as ptr:
+            o = _buffers.output(out, self._vertex_count, stride=stride)
+            check(lib.fm_face_evaluate(ptr, o.address, o.stride), function="fm_face_evaluate")
         return o.result
 
     def evaluate_range(self, begin, end, out=None, stride=None):
         """As evaluate(), for vertices [begin, end) only. out still holds a slot for every
         vertex from 0; only the range's slots are written (a new array is zero elsewhere)."""
-        ptr = self._ptr
-        count = self.vertex_count
-        _check_range(begin, end, count)
-        o = _buffers.output(out, count, end, stride)
-        check(lib.fm_face_evaluate_range(ptr, begin, end, o.address, o.stride),
-              function="fm_face_evaluate_range")
+        with self._use() as ptr:
+            count = self._vertex_count
+            begin, end = _check_range(begin, end, count)
+            o = _buffers.output(out, count, end, stride)
+            check(lib.fm_face_evaluate_range(ptr, begin, end, o.address, o.stride),
+                  function="fm_face_evaluate_range")
         return o.result

@@ -9,7 +9,8 @@ from . import _buffers
 from ._handle import Handle
 from ._lib import (lib, mesh_p, fm_mesh_desc, fm_vertex_group_desc, fm_landmark_desc,
                    fm_builtin_face_desc, fm_write_fn, default_desc, encode, decode, path_bytes)
-from .errors import check, new_error
+from .errors import check, new_error, real, u32, InvalidArgumentError
+from .errors import index as _index_of
 
 BUILTIN_FACE_VERTICES = {1: 636, 2: 1108, 3: 1552}
 
@@ -83,7 +84,8 @@ class Mesh(Handle):
             for g, (name, members) in enumerate(groups.items()):
                 if isinstance(members, Mapping):
                     vertices = _u32_array(members.keys(), "groups[%r]" % name)
-                    weights = array.array("f", [float(w) for w in members.values()])
+                    weights = array.array("f", [real(w, "groups[%r] weight" % (name,))
+                                                for w in members.values()])
                 else:
                     vertices, weights = _u32_array(members, "groups[%r]" % name), None
                 keep.extend((vertices, weights))
@@ -98,86 +100,85 @@ class Mesh(Handle):
                 raise TypeError("landmarks must be a mapping of name to vertex")
             ld = (fm_landmark_desc * len(landmarks))()
             for k, (name, vertex) in enumerate(landmarks.items()):
-                if isinstance(vertex, bool) or not isinstance(vertex, int):
-                    raise TypeError("landmarks[%r] must be a vertex index" % (name,))
-                if not 0 <= vertex < 2 ** 32:
-                    raise ValueError("landmarks[%r] must be non-negative (got %d)"
-                                     % (name, vertex))
                 ld[k].name = encode(name, "landmark name")
-                ld[k].vertex = vertex
+                ld[k].vertex = u32(vertex, "landmarks[%r]" % (name,))
             d.landmarks = ld
             d.landmark_count = len(landmarks)
 
         out, err = mesh_p(), new_error()
         check(lib.fm_mesh_create(byref(d), byref(out), byref(err)), err)
-        self._init_handle(out, lib.fm_mesh_destroy)
+        self._own(out, lib.fm_mesh_destroy)
         del keep
 
     @classmethod
-    def _adopt(cls, ptr, owned=True, parents=()):
-        """Wraps a mesh pointer the library made; owned=False for one another object owns."""
-        self = cls.__new__(cls)
-        self._init_handle(ptr, lib.fm_mesh_destroy if owned else None, parents)
-        return self
+    def _made(cls, create):
+        """A new Mesh from create(out, err), a call that makes one into `out`."""
+        def make():
+            out, err = mesh_p(), new_error()
+            check(create(byref(out), byref(err)), err)
+            return out
+        return cls._new(make, lib.fm_mesh_destroy)
 
     @classmethod
     def builtin(cls, detail=0):
         """The library's procedural face (metres, +Y up, +Z toward the viewer), with its
         vertex groups and landmarks. detail 1, 2 or 3 (636, 1108 or 1552 vertices); 0 means 2."""
         d = default_desc(fm_builtin_face_desc, lib.fm_builtin_face_desc_default)
-        d.detail = detail
-        out, err = mesh_p(), new_error()
-        check(lib.fm_builtin_face_create(byref(d), byref(out), byref(err)), err)
-        return cls._adopt(out)
+        d.detail = u32(detail, "detail", InvalidArgumentError)
+        return cls._made(lambda out, err: lib.fm_builtin_face_create(byref(d), out, err))
 
     @classmethod
     def load_obj(cls, path):
         """Reads a Wavefront OBJ file; o and g lines become vertex groups. A bad file raises
         ParseError with line and column, a missing one FileError."""
-        out, err = mesh_p(), new_error()
-        check(lib.fm_obj_load(path_bytes(path), None, byref(out), byref(err)), err)
-        return cls._adopt(out)
+        data = path_bytes(path)
+        return cls._made(lambda out, err: lib.fm_obj_load(data, None, out, err))
 
     @classmethod
     def parse_obj(cls, text, name=None):
         """Reads OBJ text (str or bytes); `name` stands for the path in error messages."""
         data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
-        out, err = mesh_p(), new_error()
-        check(lib.fm_obj_parse(data, len(data), None if name is None else encode(name), None,
-                               byref(out), byref(err)), err)
-        return cls._adopt(out)
+        label = None if name is None else encode(name)
+        return cls._made(lambda out, err: lib.fm_obj_parse(data, len(data), label, None, out,
+                                                           err))
 
     # ---- counts ----
 
     @property
     def vertex_count(self):
         """Number of vertices."""
-        return lib.fm_mesh_vertex_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_mesh_vertex_count(ptr)
 
     @property
     def polygon_count(self):
         """Number of polygons."""
-        return lib.fm_mesh_polygon_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_mesh_polygon_count(ptr)
 
     @property
     def index_count(self):
         """Number of polygon corners (the length of indices())."""
-        return lib.fm_mesh_index_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_mesh_index_count(ptr)
 
     @property
     def group_count(self):
         """Number of vertex groups."""
-        return lib.fm_mesh_group_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_mesh_group_count(ptr)
 
     @property
     def landmark_count(self):
         """Number of landmarks."""
-        return lib.fm_mesh_landmark_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_mesh_landmark_count(ptr)
 
     @property
     def has_uvs(self):
         """True when the mesh carries per-corner UVs."""
-        return bool(lib.fm_mesh_has_uvs(self._ptr))
+        with self._use() as ptr:
+            return bool(lib.fm_mesh_has_uvs(ptr))
 
     def __len__(self):
         return self.vertex_count
@@ -193,104 +194,112 @@ class Mesh(Handle):
     def positions(self, out=None, stride=None):
         """The rest positions, into `out` (see Face.evaluate for what it may be) or a new
         (N, 3) array."""
-        ptr = self._ptr
-        o = _buffers.output(out, lib.fm_mesh_vertex_count(ptr), stride=stride)
-        check(lib.fm_mesh_get_positions(ptr, o.address, o.stride),
-              function="fm_mesh_get_positions")
+        with self._use() as ptr:
+            o = _buffers.output(out, lib.fm_mesh_vertex_count(ptr), stride=stride)
+            check(lib.fm_mesh_get_positions(ptr, o.address, o.stride),
+                  function="fm_mesh_get_positions")
         return o.result
 
     def indices(self):
         """Every polygon's vertex indices, one polygon after another, as a list."""
-        ptr = self._ptr
-        n = lib.fm_mesh_index_count(ptr)
-        p = lib.fm_mesh_indices(ptr)
-        return list(p[:n]) if n and p else []
+        with self._use() as ptr:
+            n = lib.fm_mesh_index_count(ptr)
+            p = lib.fm_mesh_indices(ptr)
+            return list(p[:n]) if n and p else []
 
     def polygon(self, index):
         """Polygon `index`'s vertex indices, as a tuple."""
-        ptr = self._ptr
-        first, size = c_uint32(), c_uint32()
-        check(lib.fm_mesh_get_polygon(ptr, index, byref(first), byref(size)),
-              function="fm_mesh_get_polygon")
-        return tuple(lib.fm_mesh_indices(ptr)[first.value:first.value + size.value])
+        with self._use() as ptr:
+            p = _index_of(index, lib.fm_mesh_polygon_count(ptr), "polygon")
+            first, size = c_uint32(), c_uint32()
+            check(lib.fm_mesh_get_polygon(ptr, p, byref(first), byref(size)),
+                  function="fm_mesh_get_polygon")
+            return tuple(lib.fm_mesh_indices(ptr)[first.value:first.value + size.value])
 
     def polygons(self):
         """All polygons as a list of tuples of vertex indices."""
-        ptr = self._ptr
-        flat = self.indices()
-        first, size, out = c_uint32(), c_uint32(), []
-        for p in range(lib.fm_mesh_polygon_count(ptr)):
-            check(lib.fm_mesh_get_polygon(ptr, p, byref(first), byref(size)),
-                  function="fm_mesh_get_polygon")
-            out.append(tuple(flat[first.value:first.value + size.value]))
+        with self._use() as ptr:
+            n = lib.fm_mesh_index_count(ptr)
+            p = lib.fm_mesh_indices(ptr)
+            flat = list(p[:n]) if n and p else []
+            first, size, out = c_uint32(), c_uint32(), []
+            for p in range(lib.fm_mesh_polygon_count(ptr)):
+                check(lib.fm_mesh_get_polygon(ptr, p, byref(first), byref(size)),
+                      function="fm_mesh_get_polygon")
+                out.append(tuple(flat[first.value:first.value + size.value]))
         return out
 
     def corner_uvs(self):
         """A copy of the per-corner UVs as (index_count, 2) floats, or None without UVs."""
-        ptr = self._ptr
-        p = lib.fm_mesh_corner_uvs(ptr)
-        if not p:
-            return None
-        return _buffers.floats_from_pointer(p, lib.fm_mesh_index_count(ptr), 2)
+        with self._use() as ptr:
+            p = lib.fm_mesh_corner_uvs(ptr)
+            if not p:
+                return None
+            return _buffers.floats_from_pointer(p, lib.fm_mesh_index_count(ptr), 2)
 
     def bounds(self):
         """The axis-aligned box of the rest positions: ((xmin, ymin, zmin), (xmax, ymax, zmax))."""
         lo, hi = (c_float * 3)(), (c_float * 3)()
-        check(lib.fm_mesh_get_bounds(self._ptr, lo, hi), function="fm_mesh_get_bounds")
+        with self._use() as ptr:
+            check(lib.fm_mesh_get_bounds(ptr, lo, hi), function="fm_mesh_get_bounds")
         return tuple(lo), tuple(hi)
 
     def normals(self, positions=None, out=None, stride=None, position_stride=None):
         """Unit, area-weighted vertex normals of the mesh posed at `positions` (None: at rest),
         into `out` (same forms as positions()) or a new (N, 3) array. A vertex with no area
         around it gets (0, 0, 0)."""
-        ptr = self._ptr
-        n = lib.fm_mesh_vertex_count(ptr)
-        pos = None
-        if positions is not None:
-            pos = _buffers.input_rows(positions, n, 3, position_stride, "positions")
-        o = _buffers.output(out, n, stride=stride)
-        check(lib.fm_mesh_compute_normals(ptr, pos.address if pos else None,
-                                          pos.stride if pos else 12, o.address, o.stride),
-              function="fm_mesh_compute_normals")
+        with self._use() as ptr:
+            n = lib.fm_mesh_vertex_count(ptr)
+            pos = None
+            if positions is not None:
+                pos = _buffers.input_rows(positions, n, 3, position_stride, "positions")
+            o = _buffers.output(out, n, stride=stride)
+            check(lib.fm_mesh_compute_normals(ptr, pos.address if pos else None,
+                                              pos.stride if pos else 12, o.address, o.stride),
+                  function="fm_mesh_compute_normals")
         return o.result
 
     # ---- groups and landmarks ----
 
     def group_names(self):
         """The vertex groups' names, in index order."""
-        ptr = self._ptr
-        return [decode(lib.fm_mesh_group_name(ptr, g))
-                for g in range(lib.fm_mesh_group_count(ptr))]
+        with self._use() as ptr:
+            return [decode(lib.fm_mesh_group_name(ptr, g))
+                    for g in range(lib.fm_mesh_group_count(ptr))]
 
     def find_group(self, name):
         """The index of the group called `name`; NotFoundError if there is none."""
         index = c_uint32()
-        check(lib.fm_mesh_find_group(self._ptr, encode(name), byref(index)),
-              function="fm_mesh_find_group", detail=repr(name))
+        data = encode(name)
+        with self._use() as ptr:
+            check(lib.fm_mesh_find_group(ptr, data, byref(index)),
+                  function="fm_mesh_find_group", detail=repr(name))
         return index.value
 
     def group(self, key):
         """A group (by name or index) as (vertices, weights): two lists, vertices ascending,
         weights 1.0 where none were given."""
-        ptr = self._ptr
-        g = self.find_group(key) if isinstance(key, str) else key
-        if not 0 <= g < lib.fm_mesh_group_count(ptr):
-            raise IndexError("group index %d out of range" % g)
-        n = lib.fm_mesh_group_size(ptr, g)
-        v, w = lib.fm_mesh_group_vertices(ptr, g), lib.fm_mesh_group_weights(ptr, g)
-        return (list(v[:n]) if n else []), (list(w[:n]) if n else [])
+        with self._use() as ptr:
+            g = self.find_group(key) if isinstance(key, str) else \
+                _index_of(key, lib.fm_mesh_group_count(ptr), "group")
+            n = lib.fm_mesh_group_size(ptr, g)
+            v, w = lib.fm_mesh_group_vertices(ptr, g), lib.fm_mesh_group_weights(ptr, g)
+            return (list(v[:n]) if n else []), (list(w[:n]) if n else [])
 
     def landmarks(self):
         """All landmarks as {name: vertex index}, in index order."""
-        ptr = self._ptr
-        return {decode(lib.fm_mesh_landmark_name(ptr, k)): lib.fm_mesh_landmark_vertex(ptr, k)
-                for k in range(lib.fm_mesh_landmark_count(ptr))}
+        with self._use() as ptr:
+            return {decode(lib.fm_mesh_landmark_name(ptr, k)):
+                    lib.fm_mesh_landmark_vertex(ptr, k)
+                    for k in range(lib.fm_mesh_landmark_count(ptr))}
 
     def landmark(self, name):
         """The vertex index of landmark `name`; NotFoundError if there is none."""
         vertex = c_uint32()
-        check(lib.fm_mesh_find_landmark(self._ptr, encode(name), byref(vertex)),
-              function="fm_mesh_find_landmark", detail=repr(name))
+        data = encode(name)
+        with self._use() as ptr:
+            check(lib.fm_mesh_find_landmark(ptr, data, byref(vertex)),
+                  function="fm_mesh_find_landmark", detail=repr(name))
         return vertex.value
 
     # ---- writing OBJ ----
@@ -299,20 +308,17 @@ class Mesh(Handle):
         """Writes the mesh as OBJ at `path`, posed at `positions` (None: the rest pose), with
         its polygons and UVs. Numbers read back as the same floats; groups and landmarks are
         not written. The file is replaced only once all of it is written."""
-        ptr = self._ptr
-        pos = None
-        if positions is not None:
-            pos = _buffers.input_rows(positions, lib.fm_mesh_vertex_count(ptr), 3, stride)
-        err = new_error()
-        check(lib.fm_obj_save(ptr, pos.address if pos else None, pos.stride if pos else 12,
-                              path_bytes(path), byref(err)), err)
+        data = path_bytes(path)
+        with self._use() as ptr:
+            pos = None
+            if positions is not None:
+                pos = _buffers.input_rows(positions, lib.fm_mesh_vertex_count(ptr), 3, stride)
+            err = new_error()
+            check(lib.fm_obj_save(ptr, pos.address if pos else None, pos.stride if pos else 12,
+                                  data, byref(err)), err)
 
     def obj_text(self, positions=None, stride=None):
         """The OBJ text save_obj() would write, as a str."""
-        ptr = self._ptr
-        pos = None
-        if positions is not None:
-            pos = _buffers.input_rows(positions, lib.fm_mesh_vertex_count(ptr), 3, stride)
         chunks = []
 
         def sink(user, data, size):
@@ -323,7 +329,11 @@ class Mesh(Handle):
                 return 1
 
         callback = fm_write_fn(sink)
-        err = new_error()
-        check(lib.fm_obj_write(ptr, pos.address if pos else None, pos.stride if pos else 12,
-                               callback, None, byref(err)), err)
+        with self._use() as ptr:
+            pos = None
+            if positions is not None:
+                pos = _buffers.input_rows(positions, lib.fm_mesh_vertex_count(ptr), 3, stride)
+            err = new_error()
+            check(lib.fm_obj_write(ptr, pos.address if pos else None, pos.stride if pos else 12,
+                                   callback, None, byref(err)), err)
         return b"".join(chunks).decode("utf-8")

@@ -4,10 +4,12 @@ import enum
 from ctypes import byref, c_uint32
 
 from . import _buffers
-from ._handle import Handle
+from ._handle import Handle, expect
 from ._lib import (lib, muscles_p, fm_muscle_desc, fm_muscles_desc, default_desc, encode,
                    decode)
-from .errors import check, new_error
+from .errors import (check, new_error, i32, index, real, InvalidArgumentError, IndexRangeError,
+                     Result, as_int)
+from .mesh import Mesh
 
 FM_MUSCLE_HAS_BOX = 1
 
@@ -50,7 +52,7 @@ _FIELDS = ("kind", "name", "origin", "target", "radius", "gain", "fall_start", "
 def _vec3(value, what):
     try:
         x, y, z = value
-        return (float(x), float(y), float(z))
+        return (real(x, what), real(y, what), real(z, what))
     except (TypeError, ValueError):
         raise TypeError("%s must be three numbers, not %r" % (what, value)) from None
 
@@ -70,7 +72,8 @@ class Muscle:
     __slots__ = _FIELDS
 
     def __init__(self, kind, name, **fields):
-        d = default_desc(fm_muscle_desc, lib.fm_muscle_desc_default, int(kind))
+        d = default_desc(fm_muscle_desc, lib.fm_muscle_desc_default,
+                         i32(kind, "kind", InvalidArgumentError))
         self._set_from_desc(d)
         self.kind = MuscleKind(kind)
         self.name = name
@@ -131,21 +134,23 @@ class Muscle:
         return self
 
     def _to_desc(self):
-        d = default_desc(fm_muscle_desc, lib.fm_muscle_desc_default, int(self.kind))
-        d.kind = int(self.kind)
+        kind = i32(self.kind, "muscle %r kind" % (self.name,), InvalidArgumentError)
+        d = default_desc(fm_muscle_desc, lib.fm_muscle_desc_default, kind)
+        d.kind = kind
         d.name = encode(self.name, "muscle name")
         for f in _VECTORS:
             setattr(d, f, _vec3(getattr(self, f), f))
         for f in _SCALARS:
-            setattr(d, f, float(getattr(self, f)))
+            setattr(d, f, real(getattr(self, f), "muscle %r %s" % (self.name, f)))
         d.weight_group = None if self.weight_group is None else encode(self.weight_group)
         if self.box is not None:
             lo, hi = self.box
             d.flags |= FM_MUSCLE_HAS_BOX
             d.box_min, d.box_max = _vec3(lo, "box min"), _vec3(hi, "box max")
         lo, hi = self.activation_range
-        d.min_activation, d.max_activation = float(lo), float(hi)
-        d.side = int(self.side)
+        what = "muscle %r activation_range" % (self.name,)
+        d.min_activation, d.max_activation = real(lo, what), real(hi, what)
+        d.side = i32(self.side, "muscle %r side" % (self.name,), InvalidArgumentError)
         return d
 
     def _values(self):
@@ -166,11 +171,9 @@ def _index(count, key, find, what):
     """An index from an int or a name (looked up with `find`)."""
     if isinstance(key, str):
         return find(key)
-    if isinstance(key, bool) or not isinstance(key, int):
+    if isinstance(key, bool) or not hasattr(type(key), "__index__"):
         raise TypeError("%s must be an index or a name, not %s" % (what, type(key).__name__))
-    if not 0 <= key < count:
-        raise IndexError("%s index %d out of range (0 .. %d)" % (what, key, count - 1))
-    return key
+    return index(key, count, what)
 
 
 class Muscles(Handle):
@@ -181,42 +184,39 @@ class Muscles(Handle):
     The layer keeps the mesh alive."""
 
     def __init__(self, mesh, muscles, mode=CombineMode.ADDITIVE):
+        expect(mesh, Mesh, "mesh")
         specs = list(muscles)
         for i, m in enumerate(specs):
             if not isinstance(m, Muscle):
                 raise TypeError("muscles[%d] must be a Muscle, not %s" % (i, type(m).__name__))
         arr = (fm_muscle_desc * max(len(specs), 1))(*[m._to_desc() for m in specs])
         d = default_desc(fm_muscles_desc, lib.fm_muscles_desc_default)
-        d.mode = int(mode)
+        d.mode = i32(mode, "mode", InvalidArgumentError)
         d.muscles = arr
         d.muscle_count = len(specs)
-        out, err = muscles_p(), new_error()
-        check(lib.fm_muscles_create(mesh._ptr, byref(d), byref(out), byref(err)), err)
-        self._init_handle(out, lib.fm_muscles_destroy, (mesh,))
-        self._mesh = mesh
 
-    @classmethod
-    def _adopt(cls, ptr, mesh, owned=True, parents=()):
-        self = cls.__new__(cls)
-        self._init_handle(ptr, lib.fm_muscles_destroy if owned else None, parents)
-        self._mesh = mesh
-        return self
+        def make(mesh_ptr):
+            out, err = muscles_p(), new_error()
+            check(lib.fm_muscles_create(mesh_ptr, byref(d), byref(out), byref(err)), err)
+            return out
+        self._build(make, lib.fm_muscles_destroy, _mesh=mesh)
 
     @property
     def mesh(self):
         """The Mesh the layer is bound to."""
-        self._ptr
-        return self._mesh
+        return self._parent("_mesh")
 
     @property
     def mode(self):
         """The layer's CombineMode."""
-        return CombineMode(lib.fm_muscles_mode(self._ptr))
+        with self._use() as ptr:
+            return CombineMode(lib.fm_muscles_mode(ptr))
 
     @property
     def count(self):
         """Number of muscles (activation channels)."""
-        return lib.fm_muscles_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_muscles_count(ptr)
 
     def __len__(self):
         return self.count
@@ -228,74 +228,88 @@ class Muscles(Handle):
 
     def names(self):
         """The muscles' names in definition (activation) order."""
-        ptr = self._ptr
-        return [decode(lib.fm_muscles_name(ptr, i)) for i in range(lib.fm_muscles_count(ptr))]
+        with self._use() as ptr:
+            return [decode(lib.fm_muscles_name(ptr, i))
+                    for i in range(lib.fm_muscles_count(ptr))]
 
     def find(self, name):
         """The index of the muscle called `name`; NotFoundError if there is none."""
         index = c_uint32()
-        check(lib.fm_muscles_find(self._ptr, encode(name), byref(index)),
-              function="fm_muscles_find", detail=repr(name))
+        data = encode(name)
+        with self._use() as ptr:
+            check(lib.fm_muscles_find(ptr, data, byref(index)),
+                  function="fm_muscles_find", detail=repr(name))
         return index.value
 
     def __contains__(self, name):
-        return lib.fm_muscles_find(self._ptr, encode(name), byref(c_uint32())) == 0
+        data = encode(name)
+        with self._use() as ptr:
+            return lib.fm_muscles_find(ptr, data, byref(c_uint32())) == 0
 
     def get(self, key):
         """The Muscle (by index or name) as built: its box filled in, a rotation's axis
         normalised."""
-        ptr = self._ptr
-        i = _index(lib.fm_muscles_count(ptr), key, self.find, "muscle")
-        d = fm_muscle_desc()
-        check(lib.fm_muscles_get_desc(ptr, i, byref(d)), function="fm_muscles_get_desc")
-        return Muscle._from_desc(d)
+        with self._use() as ptr:
+            i = _index(lib.fm_muscles_count(ptr), key, self.find, "muscle")
+            d = fm_muscle_desc()
+            check(lib.fm_muscles_get_desc(ptr, i, byref(d)), function="fm_muscles_get_desc")
+            return Muscle._from_desc(d)
 
     def __iter__(self):
         return iter([self.get(i) for i in range(self.count)])
 
     def influence_count(self, key):
         """How many vertices the muscle (by index or name) can move."""
-        ptr = self._ptr
-        return lib.fm_muscles_influence_count(
-            ptr, _index(lib.fm_muscles_count(ptr), key, self.find, "muscle"))
+        with self._use() as ptr:
+            return lib.fm_muscles_influence_count(
+                ptr, _index(lib.fm_muscles_count(ptr), key, self.find, "muscle"))
 
     @property
     def pair_count(self):
         """The number of (muscle, vertex) pairs a frame with every muscle active touches."""
-        return lib.fm_muscles_pair_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_muscles_pair_count(ptr)
 
     def evaluate(self, activations, out=None, stride=None):
         """Posed positions for one activation per muscle (each clamped to its range).
 
         out and stride as for Face.evaluate; returns `out`, or a new (N, 3) array."""
-        ptr = self._ptr
         acts, n, keep = _buffers.float_values(activations, "activations")
-        o = _buffers.output(out, lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr)),
-                            stride=stride)
-        check(lib.fm_muscles_evaluate(ptr, acts, n, o.address, o.stride),
-              function="fm_muscles_evaluate")
+        with self._use() as ptr:
+            o = _buffers.output(out, lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr)),
+                                stride=stride)
+            check(lib.fm_muscles_evaluate(ptr, acts, n, o.address, o.stride),
+                  function="fm_muscles_evaluate", detail=_count_detail(ptr, n))
         del keep
         return o.result
 
     def evaluate_range(self, activations, begin, end, out=None, stride=None):
         """As evaluate(), for vertices [begin, end) only: `out` still holds every vertex's
         slot and only the range's are written."""
-        ptr = self._ptr
-        count = lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr))
-        _check_range(begin, end, count)
         acts, n, keep = _buffers.float_values(activations, "activations")
-        o = _buffers.output(out, count, end, stride)
-        check(lib.fm_muscles_evaluate_range(ptr, acts, n, begin, end, o.address, o.stride),
-              function="fm_muscles_evaluate_range")
+        with self._use() as ptr:
+            count = lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr))
+            begin, end = _check_range(begin, end, count)
+            o = _buffers.output(out, count, end, stride)
+            check(lib.fm_muscles_evaluate_range(ptr, acts, n, begin, end, o.address, o.stride),
+                  function="fm_muscles_evaluate_range", detail=_count_detail(ptr, n))
         del keep
         return o.result
 
 
+def _count_detail(ptr, given):
+    """What a failed evaluation adds to "invalid argument" when the count was the cause."""
+    count = lib.fm_muscles_count(ptr)
+    if given == count:
+        return None
+    return "count is %d, the layer has %d muscle%s" % (given, count, "" if count == 1 else "s")
+
+
 def _check_range(begin, end, count):
-    for v, what in ((begin, "begin"), (end, "end")):
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise TypeError("%s must be an int, not %s" % (what, type(v).__name__))
+    """(begin, end) as ints with 0 <= begin <= end <= count, else TypeError or
+    IndexRangeError."""
+    begin, end = as_int(begin, "begin"), as_int(end, "end")
     if not 0 <= begin <= end <= count:
-        from .errors import IndexRangeError, Result
         raise IndexRangeError("the range [%d, %d) is not within the mesh's %d vertices"
                               % (begin, end, count), Result.INDEX_RANGE)
+    return begin, end

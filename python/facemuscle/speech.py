@@ -14,12 +14,15 @@ from collections.abc import Mapping
 from ctypes import byref, c_char_p, c_double, c_float, c_uint32
 
 from . import _buffers
-from ._handle import Handle
+from ._handle import Handle, expect
 from ._lib import (lib, phonemes_p, track_p, fm_viseme_desc, fm_phonemes_desc, fm_track_desc,
                    FM_PHONEME_COUNT, FM_PHONEME_SIL, FM_VISEME_COUNT, default_desc, encode,
                    decode, path_bytes)
-from .errors import check, new_error, IndexRangeError, InvalidArgumentError, Result
+from .errors import (check, new_error, i32, real, IndexRangeError, InvalidArgumentError,
+                     Result, as_int)
+from .expressions import Expressions
 from .muscles import _index
+from .rig import Rig
 
 PHONEME_COUNT = FM_PHONEME_COUNT
 PHONEME_SIL = FM_PHONEME_SIL
@@ -31,8 +34,7 @@ VISEME_COUNT = FM_VISEME_COUNT
 def _id(value, count, what):
     """An int id in [0, count), else TypeError or IndexRangeError (the C functions would only
     return NULL, and ctypes would wrap a negative int silently)."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise TypeError("%s id must be an int, not %s" % (what, type(value).__name__))
+    value = as_int(value, "%s id" % what)
     if not 0 <= value < count:
         raise IndexRangeError("%s id %d is not in [0, %d)" % (what, value, count),
                               Result.INDEX_RANGE)
@@ -108,14 +110,15 @@ def _phoneme_and_weight(phoneme, weight):
     digit gives the weight unless one is given), or an id (weight 1 by default)."""
     if isinstance(phoneme, (str, bytes)):
         pid, stress = find_phoneme(phoneme)
-        return pid, stress if weight is None else float(weight)
-    if isinstance(phoneme, bool) or not isinstance(phoneme, int):
+        return pid, stress if weight is None else real(weight, "weight")
+    if isinstance(phoneme, bool) or not hasattr(type(phoneme), "__index__"):
         raise TypeError("phoneme must be an id or a name, not %s" % type(phoneme).__name__)
+    phoneme = as_int(phoneme, "phoneme")
     if not 0 <= phoneme < 2 ** 32:
         # The library checks ids below 2**32 itself ("phoneme id 40 is not below 40").
         raise InvalidArgumentError("fm_track_add_phoneme: phoneme id %d is not below %d"
                                    % (phoneme, PHONEME_COUNT), Result.INVALID_ARG)
-    return phoneme, 1.0 if weight is None else float(weight)
+    return phoneme, 1.0 if weight is None else real(weight, "weight")
 
 
 def _pairs(values, what):
@@ -154,6 +157,7 @@ class Phonemes(Handle):
     DuplicateNameError, NotFiniteError, RangeError, with the viseme named in the message."""
 
     def __init__(self, rig, visemes=None):
+        expect(rig, Rig, "rig")
         shapes = _pairs(visemes or {}, "visemes")
         arr = (fm_viseme_desc * max(len(shapes), 1))()
         keep = []
@@ -164,8 +168,8 @@ class Phonemes(Handle):
             unit_names = [encode(u, "action unit name") for u, _ in units]
             names = (c_char_p * max(len(units), 1))(*unit_names)
             try:
-                values = (c_float * max(len(units), 1))(*[float(v) for _, v in units])
-            except (TypeError, ValueError):
+                values = (c_float * max(len(units), 1))(*[real(v, "value") for _, v in units])
+            except TypeError:
                 raise TypeError("viseme %r: values must be numbers" % (name,)) from None
             d.action_units, d.values, d.count = names, values, len(units)
             keep.append((encoded, unit_names, names, values))
@@ -173,28 +177,31 @@ class Phonemes(Handle):
         pd = default_desc(fm_phonemes_desc, lib.fm_phonemes_desc_default)
         pd.visemes = arr if shapes else None
         pd.viseme_count = len(shapes)
-        out, err = phonemes_p(), new_error()
-        check(lib.fm_phonemes_create(rig._ptr, byref(pd), byref(out), byref(err)), err)
-        self._init_handle(out, lib.fm_phonemes_destroy, (rig,))
-        self._rig = rig
+
+        def make(rig_ptr):
+            out, err = phonemes_p(), new_error()
+            check(lib.fm_phonemes_create(rig_ptr, byref(pd), byref(out), byref(err)), err)
+            return out
+        self._build(make, lib.fm_phonemes_destroy, _rig=rig)
         del keep
 
     @property
     def rig(self):
         """The Rig the table is over."""
-        self._ptr
-        return self._rig
+        return self._parent("_rig")
 
     @property
     def lookahead(self):
         """Seconds: the output of a track at t depends only on phonemes that start before
         t + lookahead, so a stream must have pushed those before evaluating at t."""
-        return lib.fm_phonemes_lookahead(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_phonemes_lookahead(ptr)
 
     @property
     def action_unit_count(self):
         """The rig's action unit count: the length of Track.evaluate()'s values."""
-        return lib.fm_rig_action_unit_count(lib.fm_phonemes_rig(self._ptr))
+        with self._use() as ptr:
+            return lib.fm_rig_action_unit_count(lib.fm_phonemes_rig(ptr))
 
     def __repr__(self):
         if self.closed:
@@ -205,11 +212,12 @@ class Phonemes(Handle):
     def viseme(self, key):
         """A viseme's shape as built, by id or name: {action unit name: value}, the units in
         the rig's order (units at 0 left out; the silence viseme is {})."""
-        ptr = self._ptr
         v = _index(VISEME_COUNT, key, find_viseme, "viseme")
         d = fm_viseme_desc()
-        check(lib.fm_phonemes_get_viseme(ptr, v, byref(d)), function="fm_phonemes_get_viseme")
-        return {decode(d.action_units[k]): d.values[k] for k in range(d.count)}
+        with self._use() as ptr:
+            check(lib.fm_phonemes_get_viseme(ptr, v, byref(d)),
+                  function="fm_phonemes_get_viseme")
+            return {decode(d.action_units[k]): d.values[k] for k in range(d.count)}
 
     def shapes(self):
         """Every viseme's shape, {viseme name: viseme(name)}, in viseme order: what
@@ -219,19 +227,19 @@ class Phonemes(Handle):
     def owns_muscle(self, key):
         """True when speech owns the muscle (by index or name): some viseme drives it, and
         while a face talks speech replaces the other inputs on it."""
-        ptr = self._ptr
-        muscles = lib.fm_rig_muscles(lib.fm_phonemes_rig(ptr))
-        i = _index(lib.fm_muscles_count(muscles), key, lambda n: _find_muscle(muscles, n),
-                   "muscle")
-        return bool(lib.fm_phonemes_owns_muscle(ptr, i))
+        with self._use() as ptr:
+            muscles = lib.fm_rig_muscles(lib.fm_phonemes_rig(ptr))
+            i = _index(lib.fm_muscles_count(muscles), key, lambda n: _find_muscle(muscles, n),
+                       "muscle")
+            return bool(lib.fm_phonemes_owns_muscle(ptr, i))
 
     def owned_muscles(self):
         """The names of the muscles speech owns, in definition order."""
-        ptr = self._ptr
-        muscles = lib.fm_rig_muscles(lib.fm_phonemes_rig(ptr))
-        return [decode(lib.fm_muscles_name(muscles, i))
-                for i in range(lib.fm_muscles_count(muscles))
-                if lib.fm_phonemes_owns_muscle(ptr, i)]
+        with self._use() as ptr:
+            muscles = lib.fm_rig_muscles(lib.fm_phonemes_rig(ptr))
+            return [decode(lib.fm_muscles_name(muscles, i))
+                    for i in range(lib.fm_muscles_count(muscles))
+                    if lib.fm_phonemes_owns_muscle(ptr, i)]
 
 
 # ---- tracks -----------------------------------------------------------------------------------
@@ -259,13 +267,13 @@ def _format(fmt):
         return int(_FORMAT_NAMES[key])
     if isinstance(fmt, bool) or not isinstance(fmt, int):
         raise TypeError("format must be a TrackFormat or its name, not %s" % type(fmt).__name__)
-    # Other ints go to the library, which names them ("7 is not an fm_track_format").
-    return max(-2 ** 31, min(int(fmt), 2 ** 31 - 1))
+    # Other ints of the C type go to the library, which names them ("7 is not an
+    # fm_track_format"); beyond it, ctypes would pass a different number.
+    return i32(fmt, "format", InvalidArgumentError)
 
 
 def _capacity(value, what):
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise TypeError("%s must be an int, not %s" % (what, type(value).__name__))
+    value = as_int(value, what)
     if value < 0:
         raise ValueError("%s must be >= 0 (got %d)" % (what, value))
     return min(value, 2 ** 32 - 1)  # the library refuses what is too large, with its limit
@@ -292,20 +300,22 @@ class Track(Handle):
     and not while the track is evaluated; evaluate() on any number of threads otherwise."""
 
     def __init__(self, phonemes, expressions=None, phoneme_capacity=256, key_capacity=16):
+        expect(phonemes, Phonemes, "phonemes")
+        if expressions is not None:
+            expect(expressions, Expressions, "expressions")
         d = default_desc(fm_track_desc, lib.fm_track_desc_default)
-        d.expressions = None if expressions is None else expressions._ptr
         d.phoneme_capacity = _capacity(phoneme_capacity, "phoneme_capacity")
         d.key_capacity = _capacity(key_capacity, "key_capacity")
-        out, err = track_p(), new_error()
-        check(lib.fm_track_create(phonemes._ptr, byref(d), byref(out), byref(err)), err)
-        parents = (phonemes,) if expressions is None else (phonemes, expressions)
-        self._init_handle(out, lib.fm_track_destroy, parents)
-        self._phonemes = phonemes
-        self._expressions = expressions
-        # The C objects behind them, which stay valid for as long as the track (whatever the
-        # caller closes): what faces given this track reference, and the set's count.
-        self._phonemes_res = phonemes._resource()
-        self._expressions_res = None if expressions is None else expressions._resource()
+
+        def make(phonemes_ptr, expressions_ptr):
+            d.expressions = expressions_ptr
+            out, err = track_p(), new_error()
+            check(lib.fm_track_create(phonemes_ptr, byref(d), byref(out), byref(err)), err)
+            return out
+        # The C objects behind both stay valid for as long as the track, whatever the caller
+        # closes: faces given this track reference its viseme table, and evaluate_expressions
+        # reads the set's count.
+        self._build(make, lib.fm_track_destroy, _phonemes=phonemes, _expressions=expressions)
 
     @classmethod
     def from_file(cls, phonemes, path, format, expressions=None):
@@ -321,30 +331,31 @@ class Track(Handle):
     @property
     def viseme_table(self):
         """The Phonemes the track is over."""
-        self._ptr
-        return self._phonemes
+        return self._parent("_phonemes")
 
     @property
     def expressions(self):
         """The Expressions naming the keys, or None."""
-        self._ptr
-        return self._expressions
+        return self._parent("_expressions")
 
     @property
     def phoneme_count(self):
         """Number of phonemes held."""
-        return lib.fm_track_phoneme_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_track_phoneme_count(ptr)
 
     @property
     def key_count(self):
         """Number of expression keys held."""
-        return lib.fm_track_key_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_track_key_count(ptr)
 
     @property
     def end_time(self):
         """The end of the last phoneme or the time of the last key, whichever is later; 0 when
         empty."""
-        return lib.fm_track_end_time(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_track_end_time(ptr)
 
     def __len__(self):
         return self.phoneme_count
@@ -363,32 +374,34 @@ class Track(Handle):
         [0, 2], 1 normal) is given. Phonemes come in time order: start must not be before the
         previous end (gaps are silence). RangeError (order, end not after start, weight),
         NotFiniteError or NotFoundError (a name), with the track unchanged."""
-        ptr = self._ptr
+        start, end = real(start, "start"), real(end, "end")
         pid, w = _phoneme_and_weight(phoneme, weight)
         err = new_error()
-        check(lib.fm_track_add_phoneme(ptr, float(start), float(end), pid, w, byref(err)), err)
+        with self._use() as ptr:
+            check(lib.fm_track_add_phoneme(ptr, start, end, pid, w, byref(err)), err)
 
     def add_expression_key(self, time, name, weight):
         """Keys expression `name` of the track's set to `weight` (in [0, 1]) at `time`: between
         two keys of one expression the weight eases (smoothstep), before the first and after
         the last it holds. Keys may come in any order; a key at the same time replaces the
         earlier one. NotFoundError for a name (also when the track has no expressions)."""
-        ptr = self._ptr
-        err = new_error()
-        check(lib.fm_track_add_expression_key(ptr, float(time), encode(name, "expression name"),
-                                              float(weight), byref(err)), err)
+        time, weight = real(time, "time"), real(weight, "weight")
+        data, err = encode(name, "expression name"), new_error()
+        with self._use() as ptr:
+            check(lib.fm_track_add_expression_key(ptr, time, data, weight, byref(err)), err)
 
     def clear(self):
         """Removes every phoneme and key, keeping the capacity."""
-        lib.fm_track_clear(self._ptr)
+        with self._use() as ptr:
+            lib.fm_track_clear(ptr)
 
     def forget_before(self, time):
         """Drops the phonemes and keys that can no longer change the output at any time >=
         `time` (the last key of each expression at or before it is kept)."""
-        ptr = self._ptr
-        time = float(time)
-        check(lib.fm_track_forget_before(ptr, time), function="fm_track_forget_before",
-              detail=_time_detail(time))
+        time = real(time, "time")
+        with self._use() as ptr:
+            check(lib.fm_track_forget_before(ptr, time), function="fm_track_forget_before",
+                  detail=_time_detail(time))
 
     def load(self, path, format):
         """Appends the phonemes of a track file, all or nothing. format: a TrackFormat or
@@ -397,33 +410,31 @@ class Track(Handle):
         and the last must be X, which only ends the one before) or "rhubarb-json" (its
         "mouthCues"); docs/formats.md describes them. ParseError with .line and .column,
         RangeError (times out of order), FileError; the track is unchanged on error."""
-        ptr = self._ptr
-        fmt = _format(format)
-        err = new_error()
-        check(lib.fm_track_load(ptr, path_bytes(path), fmt, byref(err)), err)
+        fmt, data, err = _format(format), path_bytes(path), new_error()
+        with self._use() as ptr:
+            check(lib.fm_track_load(ptr, data, fmt, byref(err)), err)
 
     def parse(self, text, format, name=None):
         """As load(), from text (str or bytes); `name` stands for the path in messages
         (default "<memory>")."""
-        ptr = self._ptr
         fmt = _format(format)
         data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
-        err = new_error()
-        check(lib.fm_track_parse(ptr, data, len(data), None if name is None else encode(name),
-                                 fmt, byref(err)), err)
+        label, err = None if name is None else encode(name), new_error()
+        with self._use() as ptr:
+            check(lib.fm_track_parse(ptr, data, len(data), label, fmt, byref(err)), err)
 
     # ---- reading ----
 
     def phonemes(self):
         """The phonemes in time order, as (start, end, name, weight) tuples."""
-        ptr = self._ptr
         start, end, pid, weight = c_double(), c_double(), c_uint32(), c_float()
         out = []
-        for i in range(lib.fm_track_phoneme_count(ptr)):
-            check(lib.fm_track_get_phoneme(ptr, i, byref(start), byref(end), byref(pid),
-                                           byref(weight)), function="fm_track_get_phoneme")
-            out.append((start.value, end.value, decode(lib.fm_phoneme_name(pid.value)),
-                        weight.value))
+        with self._use() as ptr:
+            for i in range(lib.fm_track_phoneme_count(ptr)):
+                check(lib.fm_track_get_phoneme(ptr, i, byref(start), byref(end), byref(pid),
+                                               byref(weight)), function="fm_track_get_phoneme")
+                out.append((start.value, end.value, decode(lib.fm_phoneme_name(pid.value)),
+                            weight.value))
         return out
 
     def evaluate(self, time, out=None):
@@ -432,15 +443,15 @@ class Track(Handle):
         at least that many items: numpy array, array('f'), ...) or a new array (numpy float32,
         else array('f')); presence, a float in [0, 1], is how much speech owns the mouth.
         Face.set_speech(phonemes, values, presence) takes both as they are."""
-        ptr = self._ptr
-        n = lib.fm_rig_action_unit_count(lib.fm_phonemes_rig(lib.fm_track_phonemes(ptr)))
-        time = float(time)
-        o = _buffers.output(out, n, width=1)
+        time = real(time, "time")
         presence = c_float()
-        values = _buffers.as_float_pointer(o.address) if o.address is not None else \
-            (c_float * 1)()  # a rig without action units: the library wants a pointer
-        check(lib.fm_track_evaluate(ptr, time, values, n, byref(presence)),
-              function="fm_track_evaluate", detail=_time_detail(time))
+        with self._use() as ptr:
+            n = lib.fm_rig_action_unit_count(lib.fm_phonemes_rig(lib.fm_track_phonemes(ptr)))
+            o = _buffers.output(out, n, width=1)
+            values = _buffers.as_float_pointer(o.address) if o.address is not None else \
+                (c_float * 1)()  # a rig without action units: the library wants a pointer
+            check(lib.fm_track_evaluate(ptr, time, values, n, byref(presence)),
+                  function="fm_track_evaluate", detail=_time_detail(time))
         return o.result, presence.value
 
     def evaluate_expressions(self, time, out=None):
@@ -448,12 +459,12 @@ class Track(Handle):
         it is now), into `out` or a new zeroed array. Only expressions that have keys are
         written: the entries of the others are left as they are in `out` (so a new array has
         0 there). Returns `out` (or the new array); empty without expressions."""
-        ptr = self._ptr
-        res = self._expressions_res
-        n = lib.fm_expressions_count(res.ptr) if res is not None else 0
-        time = float(time)
-        o = _buffers.output(out, n, width=1)
-        check(lib.fm_track_evaluate_expressions(ptr, time, _buffers.as_float_pointer(o.address),
-                                                n), function="fm_track_evaluate_expressions",
-              detail=_time_detail(time))
+        time = real(time, "time")
+        res = self._parent_res["_expressions"]
+        with self._use() as ptr:
+            n = lib.fm_expressions_count(res.ptr) if res is not None else 0
+            o = _buffers.output(out, n, width=1)
+            check(lib.fm_track_evaluate_expressions(ptr, time,
+                                                    _buffers.as_float_pointer(o.address), n),
+                  function="fm_track_evaluate_expressions", detail=_time_detail(time))
         return o.result

@@ -4,9 +4,9 @@ expression activations."""
 from ctypes import byref, c_uint32
 
 from . import _buffers
-from ._handle import Handle
-from ._lib import lib, mesh_p, muscles_p, table_p, encode, decode, path_bytes
-from .errors import check, new_error
+from ._handle import Handle, expect
+from ._lib import lib, muscles_p, table_p, encode, decode, path_bytes
+from .errors import check, new_error, i32, u32, InvalidArgumentError
 from .mesh import Mesh
 from .muscles import Muscles, _index
 
@@ -14,30 +14,34 @@ from .muscles import Muscles, _index
 def load_face(faceline_path, index_path):
     """Loads geoface's half face (faceline.dat, index.dat), mirrored and welded as geoface
     does, as a Mesh."""
-    out, err = mesh_p(), new_error()
-    check(lib.fm_waters_load_face(path_bytes(faceline_path), path_bytes(index_path), None,
-                                  byref(out), byref(err)), err)
-    return Mesh._adopt(out)
+    faceline, index = path_bytes(faceline_path), path_bytes(index_path)
+    return Mesh._made(lambda out, err: lib.fm_waters_load_face(faceline, index, None, out, err))
 
 
 def load_muscles(mesh, path, mode):
     """Loads muscle.dat as Waters muscles over `mesh` (activation range [-10, 10]), in file
     order. mode is a CombineMode; CombineMode.SEQUENTIAL reproduces geoface."""
-    out, err = muscles_p(), new_error()
-    check(lib.fm_waters_load_muscles(mesh._ptr, path_bytes(path), int(mode), None, byref(out),
-                                     byref(err)), err)
-    return Muscles._adopt(out, mesh, parents=(mesh,))
+    expect(mesh, Mesh, "mesh")
+    data, mode = path_bytes(path), i32(mode, "mode", InvalidArgumentError)
+
+    def make(mesh_ptr):
+        out, err = muscles_p(), new_error()
+        check(lib.fm_waters_load_muscles(mesh_ptr, data, mode, None, byref(out), byref(err)),
+              err)
+        return out
+    return Muscles._new(make, lib.fm_muscles_destroy, _mesh=mesh)
 
 
 def load_expressions(path, width):
     """Loads expression-macros.dat as an ActivationTable of rows of `width` values (pass the
     muscle count; values are matched to muscles by order)."""
-    out, err = table_p(), new_error()
-    check(lib.fm_waters_load_expressions(path_bytes(path), width, None, byref(out),
-                                         byref(err)), err)
-    table = ActivationTable.__new__(ActivationTable)
-    table._init_handle(out, lib.fm_activation_table_destroy)
-    return table
+    data, width = path_bytes(path), u32(width, "width")
+
+    def make():
+        out, err = table_p(), new_error()
+        check(lib.fm_waters_load_expressions(data, width, None, byref(out), byref(err)), err)
+        return out
+    return ActivationTable._new(make, lib.fm_activation_table_destroy)
 
 
 class ActivationTable(Handle):
@@ -51,12 +55,14 @@ class ActivationTable(Handle):
     @property
     def count(self):
         """Number of rows."""
-        return lib.fm_activation_table_count(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_activation_table_count(ptr)
 
     @property
     def width(self):
         """Values per row."""
-        return lib.fm_activation_table_width(self._ptr)
+        with self._use() as ptr:
+            return lib.fm_activation_table_width(ptr)
 
     def __len__(self):
         return self.count
@@ -68,23 +74,27 @@ class ActivationTable(Handle):
 
     def names(self):
         """The rows' names, in order."""
-        ptr = self._ptr
-        return [decode(lib.fm_activation_table_name(ptr, r))
-                for r in range(lib.fm_activation_table_count(ptr))]
+        with self._use() as ptr:
+            return [decode(lib.fm_activation_table_name(ptr, r))
+                    for r in range(lib.fm_activation_table_count(ptr))]
 
     def find(self, name):
         """The index of the row called `name`; NotFoundError if there is none."""
         row = c_uint32()
-        check(lib.fm_activation_table_find(self._ptr, encode(name), byref(row)),
-              function="fm_activation_table_find", detail=repr(name))
+        data = encode(name)
+        with self._use() as ptr:
+            check(lib.fm_activation_table_find(ptr, data, byref(row)),
+                  function="fm_activation_table_find", detail=repr(name))
         return row.value
 
     def __contains__(self, name):
-        return lib.fm_activation_table_find(self._ptr, encode(name), byref(c_uint32())) == 0
+        data = encode(name)
+        with self._use() as ptr:
+            return lib.fm_activation_table_find(ptr, data, byref(c_uint32())) == 0
 
     def row(self, key):
         """A copy of a row (by index or name): `width` floats."""
-        ptr = self._ptr
-        r = _index(lib.fm_activation_table_count(ptr), key, self.find, "row")
-        return _buffers.floats_from_pointer(lib.fm_activation_table_row(ptr, r),
-                                            lib.fm_activation_table_width(ptr), 1)
+        with self._use() as ptr:
+            r = _index(lib.fm_activation_table_count(ptr), key, self.find, "row")
+            return _buffers.floats_from_pointer(lib.fm_activation_table_row(ptr, r),
+                                                lib.fm_activation_table_width(ptr), 1)

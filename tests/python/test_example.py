@@ -49,6 +49,25 @@ class SaveExpressionExampleTest(unittest.TestCase):
             self.assertIn("no expression named 'grin'", r.stderr)
             self.assertFalse(os.path.exists(path))
 
+    def test_example_reports_a_bad_detail_in_one_line_with_status_2(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "out.obj")
+            r = self.run_example(path, "--detail", "9")
+            self.assertEqual(r.returncode, 2)
+            self.assertEqual(r.stderr.splitlines(), [
+                "save_expression: fm_rig_create_default: detail must be 0 (default), 1, 2 or 3 "
+                "(got 9)"])
+            self.assertFalse(os.path.exists(path))
+
+    def test_example_reports_an_unwritable_output_in_one_line_with_status_1(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "no-such-folder", "out.obj")
+            r = self.run_example(path, "--detail", "1")
+            self.assertEqual(r.returncode, 1)
+            lines = r.stderr.splitlines()
+            self.assertEqual(len(lines), 1, r.stderr)
+            self.assertTrue(lines[0].startswith("save_expression: %s" % path), lines[0])
+
 
 @unittest.skipUnless(os.path.isfile(SPEAK_EXAMPLE), "the example script is not beside the package")
 class SpeakTsvExampleTest(unittest.TestCase):
@@ -95,6 +114,19 @@ class SpeakTsvExampleTest(unittest.TestCase):
             self.assertEqual(r.returncode, 2)
             self.assertIn("bad.tsv:2:9: unknown phoneme 'QQ'", r.stderr)
             self.assertFalse(os.path.exists(out))
+
+    def test_example_reports_a_bad_detail_or_an_unwritable_folder_without_a_traceback(self):
+        with tempfile.TemporaryDirectory() as tmp:
+            blocker = os.path.join(tmp, "a-file")
+            open(blocker, "w").close()
+            for args, status in (([os.path.join(tmp, "frames"), "--detail", "9"], 2),
+                                 ([os.path.join(blocker, "frames"), "--detail", "1"], 1)):
+                with self.subTest(args=args):
+                    r = self.run_example(*args)
+                    self.assertEqual(r.returncode, status)
+                    lines = r.stderr.splitlines()
+                    self.assertEqual(len(lines), 1, r.stderr)
+                    self.assertTrue(lines[0].startswith("speak_tsv: "), lines[0])
 
 
 if __name__ == "__main__":

@@ -80,18 +80,29 @@ class LookupTest(unittest.TestCase):
         self.tmp = tempfile.mkdtemp(prefix="fm-lookup-")
         self.addCleanup(shutil.rmtree, self.tmp, True)
 
-    def copy_package(self, root):
-        """A copy of the package under root/python/facemuscle, without any library."""
+    def copy_package(self, root, source_tree=True):
+        """A copy of the package under root/python/facemuscle, without any library; with
+        source_tree, root also has the public header that marks a source tree."""
         dest = os.path.join(root, "python", "facemuscle")
         shutil.copytree(PACKAGE_DIR, dest,
                         ignore=shutil.ignore_patterns("__pycache__", "libfacemuscle.so*"))
+        if source_tree:
+            os.makedirs(os.path.join(root, "include", "facemuscle"))
+            open(os.path.join(root, "include", "facemuscle", "facemuscle.h"), "w").close()
         return dest
 
-    def copy_library(self, folder, name="libfacemuscle.so.0"):
+    def copy_library(self, folder, name="libfacemuscle.so.0", mtime=None):
         os.makedirs(folder, exist_ok=True)
         path = os.path.join(folder, name)
         shutil.copy(self.real, path)
+        if mtime is not None:
+            os.utime(path, (mtime, mtime))
         return path
+
+    def find(self, package, **env):
+        return run_python(PRINT_PATH, subprocess_env(FACEMUSCLE_LIBRARY=None,
+                                                     PYTHONPATH=os.path.dirname(package),
+                                                     **env))
 
     def test_library_is_found_through_the_environment_variable(self):
         path = self.copy_library(os.path.join(self.tmp, "elsewhere"), "libfm-copy.so")
@@ -140,6 +151,7 @@ class LookupTest(unittest.TestCase):
         if ctypes.util.find_library("facemuscle"):
             self.skipTest("a system-wide libfacemuscle is installed")
         package = self.copy_package(self.tmp)
+        os.makedirs(os.path.join(self.tmp, "build-empty"))
         r = run_python("import facemuscle",
                        subprocess_env(FACEMUSCLE_LIBRARY=None, LD_LIBRARY_PATH=None,
                                       PYTHONPATH=os.path.dirname(package)))
@@ -147,9 +159,123 @@ class LookupTest(unittest.TestCase):
         self.assertIn("LibraryNotFoundError", r.stderr)
         for place in ("FACEMUSCLE_LIBRARY: not set", "beside the package: no libfacemuscle.so* in "
                       + package, "build tree: no libfacemuscle.so* in "
-                      + os.path.join(self.tmp, "build"), 'find_library("facemuscle")'):
+                      + os.path.join(self.tmp, "build-empty"), 'find_library("facemuscle")'):
             self.assertIn(place, r.stderr)
         self.assertTrue(issubclass(fm.LibraryNotFoundError, ImportError))
+
+    def test_the_build_tree_is_searched_only_in_a_source_tree(self):
+        if ctypes.util.find_library("facemuscle"):
+            self.skipTest("a system-wide libfacemuscle is installed")
+        # A copy of the package two levels below a folder that merely has a build/.
+        package = self.copy_package(self.tmp, source_tree=False)
+        self.copy_library(os.path.join(self.tmp, "build"))
+        r = self.find(package, LD_LIBRARY_PATH=None)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("LibraryNotFoundError", r.stderr)
+        self.assertIn("build tree: %s is not a source tree (no %s)"
+                      % (self.tmp, os.path.join("include", "facemuscle", "facemuscle.h")),
+                      r.stderr)
+
+    def test_the_most_recently_built_library_is_preferred_over_folder_names(self):
+        package = self.copy_package(self.tmp)
+        self.copy_library(os.path.join(self.tmp, "build"), mtime=1000000000)
+        self.copy_library(os.path.join(self.tmp, "build-a"), mtime=1100000000)
+        newest = self.copy_library(os.path.join(self.tmp, "build-old-name"), mtime=1200000000)
+        self.copy_library(os.path.join(self.tmp, "build-z"), mtime=1150000000)
+        r = self.find(package)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.strip(), newest)
+
+    def test_equally_recent_libraries_are_taken_by_folder_name(self):
+        package = self.copy_package(self.tmp)
+        first = self.copy_library(os.path.join(self.tmp, "build-a"), mtime=1100000000)
+        self.copy_library(os.path.join(self.tmp, "build-b"), mtime=1100000000)
+        r = self.find(package)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.strip(), first)
+
+    def test_a_library_lacking_functions_is_skipped_for_the_next_candidate(self):
+        libc = libc_path()
+        if libc is None:
+            self.skipTest("the C library's file was not found")
+        package = self.copy_package(self.tmp)
+        # build-bad's "libfacemuscle" is the C library (newer than the good one: tried first).
+        bad = os.path.join(self.tmp, "build-bad")
+        os.makedirs(bad)
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0"))
+        self.assertGreater(os.path.getmtime(libc), 1000000000)
+        good = self.copy_library(os.path.join(self.tmp, "build-good"), mtime=1000000000)
+        r = self.find(package)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.strip(), good)
+        self.assertEqual(r.stderr, "")
+
+    def test_when_only_unusable_libraries_are_found_the_error_is_a_version_error(self):
+        libc = libc_path()
+        if libc is None or ctypes.util.find_library("facemuscle"):
+            self.skipTest("the C library's file was not found, or a system libfacemuscle is")
+        package = self.copy_package(self.tmp)
+        bad = os.path.join(self.tmp, "build-bad")
+        os.makedirs(bad)
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0"))
+        r = self.find(package, LD_LIBRARY_PATH=None)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("LibraryVersionError", r.stderr)
+        self.assertIn("build tree: %s (%s lacks" % (os.path.join(bad, "libfacemuscle.so.0"),
+                                                     os.path.join(bad, "libfacemuscle.so.0")),
+                      r.stderr)
+
+
+def libc_path():
+    """The file of the C library this process runs on, or None."""
+    try:
+        with open("/proc/self/maps") as f:
+            for line in f:
+                path = line.split()[-1]
+                if os.path.basename(path).startswith("libc.so") or \
+                        re.match(r"libc-[\d.]+\.so$", os.path.basename(path)):
+                    return path
+    except OSError:
+        pass
+    return None
+
+
+class BindingCheckTest(unittest.TestCase):
+    """A library that is not (or not all of) libfacemuscle 0.x fails at import, by name."""
+
+    def test_an_unrelated_library_named_explicitly_is_a_version_error_naming_what_it_lacks(self):
+        r = run_python(PRINT_PATH, subprocess_env(FACEMUSCLE_LIBRARY="libc.so.6"))
+        self.assertNotEqual(r.returncode, 0)
+        self.assertNotIn("AttributeError", r.stderr)
+        last = r.stderr.strip().splitlines()[-1]
+        self.assertTrue(last.startswith("facemuscle._lib.LibraryVersionError: "), last)
+        self.assertIn("libc.so.6 (named by FACEMUSCLE_LIBRARY) lacks %d of the %d functions"
+                      % (len(_lib.FUNCTIONS), len(_lib.FUNCTIONS)), last)
+        for name in ("fm_mesh_create", "fm_face_evaluate", "fm_track_parse"):
+            self.assertIn(name, last)
+
+    def test_an_older_library_missing_functions_is_a_version_error_naming_them(self):
+        # The real library with two functions hidden, as one of a previous 0.x would lack them.
+        code = "\n".join([
+            "import ctypes",
+            "real = ctypes.CDLL",
+            "class Older(real):",
+            "    def __getattr__(self, name):",
+            "        if name in ('fm_face_set_track', 'fm_track_parse'):",
+            "            raise AttributeError(name)",
+            "        return real.__getattr__(self, name)",
+            "ctypes.CDLL = Older",
+            "try:",
+            "    import facemuscle",
+            "except ImportError as e:",
+            "    print(type(e).__name__, e)",
+        ])
+        r = run_python(code, subprocess_env())
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("LibraryVersionError", r.stdout)
+        self.assertIn("lacks 2 of the %d functions this package binds" % len(_lib.FUNCTIONS),
+                      r.stdout)
+        self.assertIn("fm_track_parse, fm_face_set_track", r.stdout)  # in table order
 
 
 def header_functions():
