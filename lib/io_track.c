@@ -74,6 +74,15 @@ static int read_word(fm__text *t, word *w)
     return 1;
 }
 
+/* The name that must come next on the line (`what` says what it is, for the message), and
+ * the column where it starts. */
+static fm_result read_name(fm__text *t, word *w, uint32_t *column, const char *what, fm_error *err)
+{
+    fm__text_skip_blanks(t);
+    *column = fm__text_column(t);
+    return read_word(t, w) ? FM_OK : expected(t, what, err);
+}
+
 /* Skips blanks, then a comment to the line end, and says whether the line is done. */
 static int line_done(fm__text *t)
 {
@@ -92,11 +101,11 @@ static fm_result parse_tsv(fm_track *track, fm__text *t, fm_error *err)
             return expected(t, "a start time in seconds", err);
         if (!read_number(t, &end))
             return expected(t, "an end time in seconds", err);
-        fm__text_skip_blanks(t);
-        uint32_t name_column = fm__text_column(t);
         word name;
-        if (!read_word(t, &name))
-            return expected(t, "a phoneme (ARPAbet, IPA or sil)", err);
+        uint32_t name_column;
+        fm_result r = read_name(t, &name, &name_column, "a phoneme (ARPAbet, IPA or sil)", err);
+        if (r != FM_OK)
+            return r;
         uint32_t phoneme;
         float weight;
         if (!name.whole || fm_phoneme_find(name.text, &phoneme, &weight, NULL) != FM_OK)
@@ -115,7 +124,7 @@ static fm_result parse_tsv(fm_track *track, fm__text *t, fm_error *err)
             if (!line_done(t))
                 return expected(t, "the end of the line", err);
         }
-        fm_result r = add_at(track, start, end, phoneme, weight, t, line, column, err);
+        r = add_at(track, start, end, phoneme, weight, t, line, column, err);
         if (r != FM_OK)
             return r;
     }
@@ -140,11 +149,11 @@ static fm_result parse_rhubarb_tsv(fm_track *track, fm__text *t, fm_error *err)
         double start;
         if (!read_number(t, &start))
             return expected(t, "a cue time in seconds", err);
-        fm__text_skip_blanks(t);
-        uint32_t shape_column = fm__text_column(t);
         word shape;
-        if (!read_word(t, &shape))
-            return expected(t, "a mouth shape (A-H or X)", err);
+        uint32_t shape_column;
+        fm_result r = read_name(t, &shape, &shape_column, "a mouth shape (A-H or X)", err);
+        if (r != FM_OK)
+            return r;
         uint32_t phoneme;
         if (!shape.whole || fm_phoneme_from_rhubarb(shape.text, &phoneme, NULL) != FM_OK)
             return fm__fail_at(err, FM_ERR_PARSE, t->name, line, shape_column,
@@ -156,8 +165,7 @@ static fm_result parse_rhubarb_tsv(fm_track *track, fm__text *t, fm_error *err)
                 return fm__fail_at(err, FM_ERR_RANGE, t->name, line, column,
                                    "the cue at %.9g does not come after the previous one (%.9g)",
                                    start, cue.start);
-            fm_result r =
-                add_at(track, cue.start, start, cue.phoneme, 1.0f, t, cue.line, cue.column, err);
+            r = add_at(track, cue.start, start, cue.phoneme, 1.0f, t, cue.line, cue.column, err);
             if (r != FM_OK)
                 return r;
         }
