@@ -302,40 +302,49 @@ fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_valu
     double before = fm__reach_before();
     uint32_t first = first_active(track, time);
     double presence = 0.0;
-    for (uint32_t k = 0; k < ph->unit_count; k++) {
-        fm__articulator art = (fm__articulator)ph->articulators[k];
-        /* The dominance-weighted mean, and the window-weighted mean of the critical
-         * segments' targets with the largest critical window (see fm__critical). */
-        double num = 0.0, den = FM__REST_DOMINANCE, cnum = 0.0, cden = 0.0, grip = 0.0;
+    /* Units in blocks, so that each segment's window (a cosine) is worked out once per block
+     * rather than once per unit; every rig's speech units fit in one or two blocks. */
+    enum { BLOCK = 16 };
+    for (uint32_t k0 = 0; k0 == 0 || k0 < ph->unit_count; k0 += BLOCK) {
+        uint32_t nk = ph->unit_count - k0 < BLOCK ? ph->unit_count - k0 : BLOCK;
+        /* Per unit: the dominance-weighted mean of the targets, and the window-weighted mean
+         * of the critical segments' targets with the largest critical window (fm__critical). */
+        double num[BLOCK], den[BLOCK], cnum[BLOCK], cden[BLOCK], grip[BLOCK];
+        for (uint32_t k = 0; k < nk; k++) {
+            num[k] = cnum[k] = cden[k] = grip[k] = 0.0;
+            den[k] = FM__REST_DOMINANCE;
+        }
         for (uint32_t i = first; i < track->count && track->segments[i].start - before < time;
              i++) {
             const fm__segment *s = &track->segments[i];
+            if (k0 == 0 && s->phoneme != FM_PHONEME_SIL) {
+                double p = fm__presence_of(time, s->start, s->end);
+                presence = p > presence ? p : presence;
+            }
             fm__phoneme_class kind = fm__phoneme_class_of(s->phoneme);
             double w = fm__window(time, s->start, s->end, fm__reach(kind));
             if (w == 0.0)
                 continue;
-            double target =
-                s->weight * ph->targets[fm_phoneme_viseme(s->phoneme) * ph->unit_count + k];
-            target = target < 1.0 ? target : 1.0;
-            double d = w * fm__dominance(kind, art);
-            num += d * target;
-            den += d;
-            if (fm__critical(kind, art)) {
-                cnum += w * target;
-                cden += w;
-                grip = w > grip ? w : grip;
+            const float *row = ph->targets + (size_t)fm_phoneme_viseme(s->phoneme) * ph->unit_count;
+            for (uint32_t k = 0; k < nk; k++) {
+                fm__articulator art = (fm__articulator)ph->articulators[k0 + k];
+                double target = s->weight * row[k0 + k];
+                target = target < 1.0 ? target : 1.0;
+                double d = w * fm__dominance(kind, art);
+                num[k] += d * target;
+                den[k] += d;
+                if (fm__critical(kind, art)) {
+                    cnum[k] += w * target;
+                    cden[k] += w;
+                    grip[k] = w > grip[k] ? w : grip[k];
+                }
             }
         }
-        double value = num / den;
-        if (cden > 0.0)
-            value = (1.0 - grip) * value + grip * (cnum / cden);
-        unit_values[ph->units[k]] = (float)value;
-    }
-    for (uint32_t i = first; i < track->count && track->segments[i].start - before < time; i++) {
-        const fm__segment *s = &track->segments[i];
-        if (s->phoneme != FM_PHONEME_SIL) {
-            double p = fm__presence_of(time, s->start, s->end);
-            presence = p > presence ? p : presence;
+        for (uint32_t k = 0; k < nk; k++) {
+            double value = num[k] / den[k];
+            if (cden[k] > 0.0)
+                value = (1.0 - grip[k]) * value + grip[k] * (cnum[k] / cden[k]);
+            unit_values[ph->units[k0 + k]] = (float)value;
         }
     }
     if (out_presence)
