@@ -127,6 +127,16 @@ static fm_result resolve_shape(const fm_rig *rig, const fm_phonemes_desc *desc, 
     return FM_OK;
 }
 
+/* 1 when some viseme of the dense table (one row of au_count values per viseme) gives action
+ * unit a_i a non-zero value. */
+static int unit_used(const float *dense, uint32_t au_count, uint32_t a_i)
+{
+    for (uint32_t v = 0; v < FM_VISEME_COUNT; v++)
+        if (dense[(size_t)v * au_count + a_i] != 0.0f)
+            return 1;
+    return 0;
+}
+
 fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm_phonemes **out,
                              fm_error *err)
 {
@@ -158,11 +168,7 @@ fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm
     /* The speech units: the action units any viseme gives a non-zero value. */
     uint32_t k_count = 0;
     for (uint32_t a_i = 0; a_i < au_count; a_i++)
-        for (uint32_t v = 0; v < FM_VISEME_COUNT; v++)
-            if (dense[(size_t)v * au_count + a_i] != 0.0f) {
-                k_count++;
-                break;
-            }
+        k_count += unit_used(dense, au_count, a_i);
     fm__layout l = {0, 0};
     fm__layout_reserve(&l, 1, sizeof(fm_phonemes));
     size_t ounits = fm__layout_reserve(&l, k_count, sizeof(uint32_t));
@@ -190,10 +196,7 @@ fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm
     ph->owned = FM_CARVE(uint8_t, block, oowned);
     uint32_t k = 0;
     for (uint32_t a_i = 0; a_i < au_count && k < k_count; a_i++) {
-        int used = 0;
-        for (uint32_t v = 0; v < FM_VISEME_COUNT; v++)
-            used |= dense[(size_t)v * au_count + a_i] != 0.0f;
-        if (!used)
+        if (!unit_used(dense, au_count, a_i))
             continue;
         const fm__action_unit *u = &rig->action_units[a_i];
         ph->units[k] = a_i;
