@@ -2,8 +2,8 @@
  *
  * Builds the default rig and its expressions, moves the face through a sequence of expressions
  * with smooth transitions, and draws every frame as a wire frame seen from the front and from
- * three-quarters (face_view.c, shared with fm-say). Writes an animated GIF and one PNG key frame per expression, with no library
- * but libfacemuscle, and prints what it wrote.
+ * three-quarters (face_view.c, shared with fm-say). Writes an animated GIF and one PNG key
+ * frame per expression, with no library but libfacemuscle, and prints what it wrote.
  *
  * usage: fm-demo [options] [output-folder]
  *   -o DIR            output folder (default: fm-demo-out)

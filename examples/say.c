@@ -711,13 +711,12 @@ static int encode_video(const char *ffmpeg, const options *o, const char **codec
             *codec = CODEC[k][0];
             return 0;
         }
-        if (status < 0)
+        if (status < 0) {
             fprintf(stderr, "fm-say: could not run %s\n", ffmpeg);
-        else
-            fprintf(stderr, "fm-say: ffmpeg -c:v %s failed (exit status %d)%s\n", CODEC[k][0],
-                    status, k == 0 ? "; trying mpeg4" : "");
-        if (status < 0)
             break;
+        }
+        fprintf(stderr, "fm-say: ffmpeg -c:v %s failed (exit status %d)%s\n", CODEC[k][0], status,
+                k == 0 ? "; trying mpeg4" : "");
     }
     return 1;
 }

@@ -116,11 +116,10 @@ def output(out, count, needed=None, stride=None, width=3, what="out"):
         if out.shape[1] > 1 and out.strides[1] != 4:
             raise ValueError("%s must have contiguous columns (strides %s); use a C-ordered "
                              "array" % (what, out.strides))
-        row_stride = out.strides[0] if out.shape[0] > 1 else 4 * max(width, out.shape[1])
-        if out.shape[0] > 1:
-            if row_stride < 4 * width or row_stride % 4:
-                raise ValueError("%s's row stride must be >= %d bytes and a multiple of 4 "
-                                 "(strides %s)" % (what, 4 * width, out.strides))
+        row_stride = out.strides[0] if out.shape[0] > 1 else 4 * out.shape[1]
+        if out.shape[0] > 1 and (row_stride < 4 * width or row_stride % 4):
+            raise ValueError("%s's row stride must be >= %d bytes and a multiple of 4 "
+                             "(strides %s)" % (what, 4 * width, out.strides))
         if stride is not None and stride != row_stride:
             raise ValueError("stride %r disagrees with %s's row stride %d"
                              % (stride, what, row_stride))

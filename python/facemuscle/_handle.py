@@ -22,8 +22,10 @@ the exit handlers run, and the process's memory goes back to the system anyway.
 
 import threading
 import weakref
+from ctypes import byref, c_uint32
 
-from .errors import ClosedError
+from ._lib import encode
+from .errors import ClosedError, check
 
 # Reentrant: a garbage collection that runs a finalizer may start while this thread holds it.
 _lock = threading.RLock()
@@ -179,6 +181,21 @@ class Handle:
         if res is None:
             raise ClosedError("%s is closed" % type(self).__name__)
         return res
+
+    def _find(self, find, name):
+        """The index `find` (an fm_*_find function) gives for `name`; NotFoundError, naming the
+        function and the name, if there is none."""
+        index = c_uint32()
+        data = encode(name)
+        with self._use() as ptr:
+            check(find(ptr, data, byref(index)), function=find.__name__, detail=repr(name))
+        return index.value
+
+    def _has(self, find, name):
+        """Whether `find` (an fm_*_find function) knows `name`: the body of __contains__."""
+        data = encode(name)
+        with self._use() as ptr:
+            return find(ptr, data, byref(c_uint32())) == 0
 
     @property
     def _ptr(self):

@@ -210,6 +210,15 @@ def index(value, count, what):
     return number
 
 
+def index_or_name(count, key, find, what):
+    """An index below `count` from an int, or from a name looked up with `find`."""
+    if isinstance(key, str):
+        return find(key)
+    if isinstance(key, bool) or not hasattr(type(key), "__index__"):
+        raise TypeError("%s must be an index or a name, not %s" % (what, type(key).__name__))
+    return index(key, count, what)
+
+
 def real(value, what):
     """`value` as a float: an int, a float or another real number (numpy's included), but not
     a bool or a str."""

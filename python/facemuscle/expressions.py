@@ -1,12 +1,11 @@
 """Expressions: named, weighted sets of a rig's action units (smile, frown, ...)."""
 
 from collections.abc import Mapping
-from ctypes import byref, c_char_p, c_float, c_uint32
+from ctypes import byref, c_char_p, c_float
 
 from ._handle import Handle, expect
 from ._lib import lib, expressions_p, fm_expression_desc, default_desc, encode, decode
-from .errors import check, new_error, real
-from .muscles import _index
+from .errors import check, new_error, index_or_name, real
 from .rig import Rig
 
 
@@ -97,22 +96,15 @@ class Expressions(Handle):
 
     def find(self, name):
         """The index of the expression called `name`; NotFoundError if there is none."""
-        index = c_uint32()
-        data = encode(name)
-        with self._use() as ptr:
-            check(lib.fm_expressions_find(ptr, data, byref(index)),
-                  function="fm_expressions_find", detail=repr(name))
-        return index.value
+        return self._find(lib.fm_expressions_find, name)
 
     def __contains__(self, name):
-        data = encode(name)
-        with self._use() as ptr:
-            return lib.fm_expressions_find(ptr, data, byref(c_uint32())) == 0
+        return self._has(lib.fm_expressions_find, name)
 
     def get(self, key):
         """The Expression (by index or name), copied out of the set."""
         with self._use() as ptr:
-            i = _index(lib.fm_expressions_count(ptr), key, self.find, "expression")
+            i = index_or_name(lib.fm_expressions_count(ptr), key, self.find, "expression")
             d = fm_expression_desc()
             check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
             return Expression(decode(d.name), {decode(d.action_units[k]): d.values[k]

@@ -269,12 +269,7 @@ class Mesh(Handle):
 
     def find_group(self, name):
         """The index of the group called `name`; NotFoundError if there is none."""
-        index = c_uint32()
-        data = encode(name)
-        with self._use() as ptr:
-            check(lib.fm_mesh_find_group(ptr, data, byref(index)),
-                  function="fm_mesh_find_group", detail=repr(name))
-        return index.value
+        return self._find(lib.fm_mesh_find_group, name)
 
     def group(self, key):
         """A group (by name or index) as (vertices, weights): two lists, vertices ascending,
@@ -295,12 +290,7 @@ class Mesh(Handle):
 
     def landmark(self, name):
         """The vertex index of landmark `name`; NotFoundError if there is none."""
-        vertex = c_uint32()
-        data = encode(name)
-        with self._use() as ptr:
-            check(lib.fm_mesh_find_landmark(ptr, data, byref(vertex)),
-                  function="fm_mesh_find_landmark", detail=repr(name))
-        return vertex.value
+        return self._find(lib.fm_mesh_find_landmark, name)
 
     # ---- writing OBJ ----
 

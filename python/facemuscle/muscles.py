@@ -1,14 +1,14 @@
 """The muscle layer: muscles bound to a mesh, one activation channel each."""
 
 import enum
-from ctypes import byref, c_uint32
+from ctypes import byref
 
 from . import _buffers
 from ._handle import Handle, expect
 from ._lib import (lib, muscles_p, fm_muscle_desc, fm_muscles_desc, default_desc, encode,
                    decode)
-from .errors import (check, new_error, i32, index, real, InvalidArgumentError, IndexRangeError,
-                     Result, as_int)
+from .errors import (check, new_error, i32, index_or_name, real, InvalidArgumentError,
+                     IndexRangeError, Result, as_int)
 from .mesh import Mesh
 
 FM_MUSCLE_HAS_BOX = 1
@@ -167,15 +167,6 @@ class Muscle:
         return "Muscle(%s)" % ", ".join("%s=%r" % (f, getattr(self, f)) for f in _FIELDS)
 
 
-def _index(count, key, find, what):
-    """An index from an int or a name (looked up with `find`)."""
-    if isinstance(key, str):
-        return find(key)
-    if isinstance(key, bool) or not hasattr(type(key), "__index__"):
-        raise TypeError("%s must be an index or a name, not %s" % (what, type(key).__name__))
-    return index(key, count, what)
-
-
 class Muscles(Handle):
     """A muscle layer over a mesh: each muscle one activation channel. Immutable once built;
     evaluation writes posed positions for one activation per muscle.
@@ -234,23 +225,16 @@ class Muscles(Handle):
 
     def find(self, name):
         """The index of the muscle called `name`; NotFoundError if there is none."""
-        index = c_uint32()
-        data = encode(name)
-        with self._use() as ptr:
-            check(lib.fm_muscles_find(ptr, data, byref(index)),
-                  function="fm_muscles_find", detail=repr(name))
-        return index.value
+        return self._find(lib.fm_muscles_find, name)
 
     def __contains__(self, name):
-        data = encode(name)
-        with self._use() as ptr:
-            return lib.fm_muscles_find(ptr, data, byref(c_uint32())) == 0
+        return self._has(lib.fm_muscles_find, name)
 
     def get(self, key):
         """The Muscle (by index or name) as built: its box filled in, a rotation's axis
         normalised."""
         with self._use() as ptr:
-            i = _index(lib.fm_muscles_count(ptr), key, self.find, "muscle")
+            i = index_or_name(lib.fm_muscles_count(ptr), key, self.find, "muscle")
             d = fm_muscle_desc()
             check(lib.fm_muscles_get_desc(ptr, i, byref(d)), function="fm_muscles_get_desc")
             return Muscle._from_desc(d)
@@ -262,7 +246,7 @@ class Muscles(Handle):
         """How many vertices the muscle (by index or name) can move."""
         with self._use() as ptr:
             return lib.fm_muscles_influence_count(
-                ptr, _index(lib.fm_muscles_count(ptr), key, self.find, "muscle"))
+                ptr, index_or_name(lib.fm_muscles_count(ptr), key, self.find, "muscle"))
 
     @property
     def pair_count(self):

@@ -7,9 +7,9 @@ from ctypes import byref, c_char_p, c_float, c_uint32
 from ._handle import Handle, expect
 from ._lib import (lib, rig_p, fm_rig_desc, fm_default_rig_desc, fm_action_unit_desc,
                    default_desc, encode, decode)
-from .errors import check, new_error, i32, u32, real, InvalidArgumentError
+from .errors import check, new_error, i32, u32, index_or_name, real, InvalidArgumentError
 from .mesh import Mesh
-from .muscles import CombineMode, Muscles, Side, _index
+from .muscles import CombineMode, Muscles, Side
 
 
 class ActionUnit:
@@ -148,12 +148,7 @@ class Rig(Handle):
 
     def find_action_unit(self, name):
         """The index of the action unit called `name` ("AU12L"); NotFoundError if none."""
-        index = c_uint32()
-        data = encode(name)
-        with self._use() as ptr:
-            check(lib.fm_rig_find_action_unit(ptr, data, byref(index)),
-                  function="fm_rig_find_action_unit", detail=repr(name))
-        return index.value
+        return self._find(lib.fm_rig_find_action_unit, name)
 
     def find_action_unit_number(self, number, side=Side.BOTH):
         """The index of the action unit with FACS `number` on `side` (Side.BOTH for the
@@ -169,15 +164,13 @@ class Rig(Handle):
         return index.value
 
     def __contains__(self, name):
-        data = encode(name)
-        with self._use() as ptr:
-            return lib.fm_rig_find_action_unit(ptr, data, byref(c_uint32())) == 0
+        return self._has(lib.fm_rig_find_action_unit, name)
 
     def action_unit(self, key):
         """The ActionUnit (by index or name) as built."""
         with self._use() as ptr:
-            i = _index(lib.fm_rig_action_unit_count(ptr), key, self.find_action_unit,
-                       "action unit")
+            i = index_or_name(lib.fm_rig_action_unit_count(ptr), key, self.find_action_unit,
+                              "action unit")
             d = fm_action_unit_desc()
             check(lib.fm_rig_get_action_unit(ptr, i, byref(d)),
                   function="fm_rig_get_action_unit")

@@ -18,10 +18,9 @@ from ._handle import Handle, expect
 from ._lib import (lib, phonemes_p, track_p, fm_viseme_desc, fm_phonemes_desc, fm_track_desc,
                    FM_PHONEME_COUNT, FM_PHONEME_SIL, FM_VISEME_COUNT, default_desc, encode,
                    decode, path_bytes)
-from .errors import (check, new_error, i32, real, IndexRangeError, InvalidArgumentError,
-                     Result, as_int)
+from .errors import (check, new_error, i32, index_or_name, real, IndexRangeError,
+                     InvalidArgumentError, Result, as_int)
 from .expressions import Expressions
-from .muscles import _index
 from .rig import Rig
 
 PHONEME_COUNT = FM_PHONEME_COUNT
@@ -212,7 +211,7 @@ class Phonemes(Handle):
     def viseme(self, key):
         """A viseme's shape as built, by id or name: {action unit name: value}, the units in
         the rig's order (units at 0 left out; the silence viseme is {})."""
-        v = _index(VISEME_COUNT, key, find_viseme, "viseme")
+        v = index_or_name(VISEME_COUNT, key, find_viseme, "viseme")
         d = fm_viseme_desc()
         with self._use() as ptr:
             check(lib.fm_phonemes_get_viseme(ptr, v, byref(d)),
@@ -229,8 +228,8 @@ class Phonemes(Handle):
         while a face talks speech replaces the other inputs on it."""
         with self._use() as ptr:
             muscles = lib.fm_rig_muscles(lib.fm_phonemes_rig(ptr))
-            i = _index(lib.fm_muscles_count(muscles), key, lambda n: _find_muscle(muscles, n),
-                       "muscle")
+            i = index_or_name(lib.fm_muscles_count(muscles), key,
+                              lambda n: _find_muscle(muscles, n), "muscle")
             return bool(lib.fm_phonemes_owns_muscle(ptr, i))
 
     def owned_muscles(self):

@@ -1,14 +1,14 @@
 """Keith Waters' geoface data (Parke & Waters 1994): the face, its muscles and its table of
 expression activations."""
 
-from ctypes import byref, c_uint32
+from ctypes import byref
 
 from . import _buffers
 from ._handle import Handle, expect
-from ._lib import lib, muscles_p, table_p, encode, decode, path_bytes
-from .errors import check, new_error, i32, u32, InvalidArgumentError
+from ._lib import lib, muscles_p, table_p, decode, path_bytes
+from .errors import check, new_error, i32, u32, index_or_name, InvalidArgumentError
 from .mesh import Mesh
-from .muscles import Muscles, _index
+from .muscles import Muscles
 
 
 def load_face(faceline_path, index_path):
@@ -80,21 +80,14 @@ class ActivationTable(Handle):
 
     def find(self, name):
         """The index of the row called `name`; NotFoundError if there is none."""
-        row = c_uint32()
-        data = encode(name)
-        with self._use() as ptr:
-            check(lib.fm_activation_table_find(ptr, data, byref(row)),
-                  function="fm_activation_table_find", detail=repr(name))
-        return row.value
+        return self._find(lib.fm_activation_table_find, name)
 
     def __contains__(self, name):
-        data = encode(name)
-        with self._use() as ptr:
-            return lib.fm_activation_table_find(ptr, data, byref(c_uint32())) == 0
+        return self._has(lib.fm_activation_table_find, name)
 
     def row(self, key):
         """A copy of a row (by index or name): `width` floats."""
         with self._use() as ptr:
-            r = _index(lib.fm_activation_table_count(ptr), key, self.find, "row")
+            r = index_or_name(lib.fm_activation_table_count(ptr), key, self.find, "row")
             return _buffers.floats_from_pointer(lib.fm_activation_table_row(ptr, r),
                                                 lib.fm_activation_table_width(ptr), 1)
