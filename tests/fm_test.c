@@ -281,6 +281,18 @@ fm_action_unit_desc fm_test_action_unit(const char *name, const char *const *mus
     return d;
 }
 
+fm_expression_desc fm_test_expression(const char *name, const char *const *units,
+                                      const float *values, uint32_t count)
+{
+    fm_expression_desc d;
+    fm_expression_desc_default(&d);
+    d.name = name;
+    d.action_units = units;
+    d.values = values;
+    d.count = count;
+    return d;
+}
+
 fm_rig *fm_test_rig(const fm_muscles *layer, const fm_action_unit_desc *units, uint32_t n)
 {
     fm_rig_desc d;

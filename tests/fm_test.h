@@ -103,6 +103,10 @@ fm_rig *fm_test_default_rig(uint32_t detail, int32_t mode);
 fm_action_unit_desc fm_test_action_unit(const char *name, const char *const *muscles,
                                         const float *weights, uint32_t channel_count);
 
+/* An expression descriptor: fm_expression_desc_default's with these name and action units. */
+fm_expression_desc fm_test_expression(const char *name, const char *const *units,
+                                      const float *values, uint32_t count);
+
 /* A rig over layer with n action units; fails the test (printing the message) if it cannot be
  * made. */
 fm_rig *fm_test_rig(const fm_muscles *layer, const fm_action_unit_desc *units, uint32_t n);

@@ -547,18 +547,6 @@ static void activations_follow_the_mixing_rule(void **state)
 
 /* ---- expressions added at run time ----------------------------------------------------------- */
 
-static fm_expression_desc expression(const char *name, const char *const *units,
-                                     const float *values, uint32_t count)
-{
-    fm_expression_desc d;
-    fm_expression_desc_default(&d);
-    d.name = name;
-    d.action_units = units;
-    d.values = values;
-    d.count = count;
-    return d;
-}
-
 static void expression_added_after_a_face_was_created_is_usable_on_that_face(void **state)
 {
     (void)state;
@@ -567,7 +555,7 @@ static void expression_added_after_a_face_was_created_is_usable_on_that_face(voi
     uint32_t before = fm_expressions_count(f.set);
     const char *units[2] = {"AU12R", "AU46R"};
     const float values[2] = {0.5f, 1.0f};
-    fm_expression_desc d = expression("wink_and_grin", units, values, 2);
+    fm_expression_desc d = fm_test_expression("wink_and_grin", units, values, 2);
     fm_error err;
     assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_OK);
     assert_int_equal(fm_expressions_count(f.set), before + 1);
@@ -606,7 +594,7 @@ static void expressions_get_returns_what_was_added(void **state)
     char name[16] = "pout", u0[8] = "AU17", u1[8] = "AU15";
     const char *units[2] = {u0, u1};
     float values[2] = {0.75f, 0.25f};
-    fm_expression_desc d = expression(name, units, values, 2);
+    fm_expression_desc d = fm_test_expression(name, units, values, 2);
     assert_int_equal(fm_expressions_add(f.set, &d, NULL), FM_OK);
     memset(name, 'x', sizeof name - 1); /* copied: the caller's buffers may change */
     memset(u0, 'x', sizeof u0 - 1);
@@ -623,7 +611,7 @@ static void expressions_get_returns_what_was_added(void **state)
     assert_string_equal(got.action_units[1], "AU15");
     assert_true(got.values[0] == 0.75f && got.values[1] == 0.25f);
     /* An empty expression (like neutral) is allowed. */
-    fm_expression_desc empty = expression("blank", NULL, NULL, 0);
+    fm_expression_desc empty = fm_test_expression("blank", NULL, NULL, 0);
     assert_int_equal(fm_expressions_add(f.set, &empty, NULL), FM_OK);
     fm_test_fixture_close(&f);
 }
@@ -685,7 +673,7 @@ static void expressions_add_rejects_over_256_action_units_as_too_large(void **st
         units[i] = "AU12";
         values[i] = 0.5f;
     }
-    fm_expression_desc d = expression("crowded", units, values, N);
+    fm_expression_desc d = fm_test_expression("crowded", units, values, N);
     fm_error err;
     assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_ERR_TOO_LARGE);
     d.count = N - 1; /* at the limit the count passes and the repeat is what fails */
@@ -720,7 +708,7 @@ static void expressions_add_takes_256_distinct_action_units_and_rejects_257(void
     fm_rig *rig = fm_test_rig(layer, units, UNITS);
     fm_expressions *set = NULL;
     assert_int_equal(fm_expressions_create(rig, NULL, &set, NULL), FM_OK);
-    fm_expression_desc d = expression("many", unit_names, values, LIMIT + 1);
+    fm_expression_desc d = fm_test_expression("many", unit_names, values, LIMIT + 1);
     fm_error err;
     assert_int_equal(fm_expressions_add(set, &d, &err), FM_ERR_TOO_LARGE);
     assert_int_equal(fm_expressions_count(set), 0);
@@ -749,20 +737,20 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
         fm_result code;
         const char *names; /* what the message must mention */
     } cases[] = {
-        {expression("smile", one, ok1, 1), FM_ERR_DUPLICATE_NAME, "smile"},
-        {expression("x1", unknown, ok2, 2), FM_ERR_NOT_FOUND, "AU99"},
-        {expression("x2", one, high, 1), FM_ERR_RANGE, "AU12"},
-        {expression("x3", one, low, 1), FM_ERR_RANGE, "AU12"},
-        {expression("x4", one, just_over, 1), FM_ERR_RANGE, "AU12"},
-        {expression("x5", one, nan1, 1), FM_ERR_NOT_FINITE, "AU12"},
-        {expression("x6", one, inf1, 1), FM_ERR_NOT_FINITE, "AU12"},
-        {expression("x7", twice, ok3, 3), FM_ERR_DUPLICATE_NAME, "AU1"},
-        {expression("x7b", in_a_row, ok2, 2), FM_ERR_DUPLICATE_NAME, "AU4"},
-        {expression("", one, ok1, 1), FM_ERR_INVALID_ARG, ""},
-        {expression(NULL, one, ok1, 1), FM_ERR_INVALID_ARG, ""},
-        {expression("x8", NULL, ok1, 1), FM_ERR_INVALID_ARG, "x8"},
-        {expression("x9", one, NULL, 1), FM_ERR_INVALID_ARG, "x9"},
-        {expression("x10", null_unit, ok1, 1), FM_ERR_INVALID_ARG, "x10"},
+        {fm_test_expression("smile", one, ok1, 1), FM_ERR_DUPLICATE_NAME, "smile"},
+        {fm_test_expression("x1", unknown, ok2, 2), FM_ERR_NOT_FOUND, "AU99"},
+        {fm_test_expression("x2", one, high, 1), FM_ERR_RANGE, "AU12"},
+        {fm_test_expression("x3", one, low, 1), FM_ERR_RANGE, "AU12"},
+        {fm_test_expression("x4", one, just_over, 1), FM_ERR_RANGE, "AU12"},
+        {fm_test_expression("x5", one, nan1, 1), FM_ERR_NOT_FINITE, "AU12"},
+        {fm_test_expression("x6", one, inf1, 1), FM_ERR_NOT_FINITE, "AU12"},
+        {fm_test_expression("x7", twice, ok3, 3), FM_ERR_DUPLICATE_NAME, "AU1"},
+        {fm_test_expression("x7b", in_a_row, ok2, 2), FM_ERR_DUPLICATE_NAME, "AU4"},
+        {fm_test_expression("", one, ok1, 1), FM_ERR_INVALID_ARG, ""},
+        {fm_test_expression(NULL, one, ok1, 1), FM_ERR_INVALID_ARG, ""},
+        {fm_test_expression("x8", NULL, ok1, 1), FM_ERR_INVALID_ARG, "x8"},
+        {fm_test_expression("x9", one, NULL, 1), FM_ERR_INVALID_ARG, "x9"},
+        {fm_test_expression("x10", null_unit, ok1, 1), FM_ERR_INVALID_ARG, "x10"},
     };
     for (size_t k = 0; k < COUNT_OF(cases); k++) {
         fm_error err;
@@ -775,7 +763,7 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
         assert_non_null(strstr(err.message, cases[k].names));
         assert_int_equal(fm_expressions_count(f.set), count);
     }
-    fm_expression_desc sized = expression("x11", one, ok1, 1);
+    fm_expression_desc sized = fm_test_expression("x11", one, ok1, 1);
     sized.struct_size = sizeof sized - 4;
     assert_int_equal(fm_expressions_add(f.set, &sized, NULL), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_expressions_add(NULL, &sized, NULL), FM_ERR_INVALID_ARG);
@@ -784,7 +772,7 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
     /* The boundary values themselves are fine. */
     const float edges[2] = {0.0f, 1.0f};
     const char *two[2] = {"AU12", "AU15"};
-    fm_expression_desc edge = expression("edges", two, edges, 2);
+    fm_expression_desc edge = fm_test_expression("edges", two, edges, 2);
     assert_int_equal(fm_expressions_add(f.set, &edge, NULL), FM_OK);
     assert_int_equal(fm_expressions_count(f.set), count + 1);
     /* The failed names did not get in. */
@@ -809,12 +797,12 @@ static void expressions_add_fails_cleanly_when_allocation_fails(void **state)
         for (uint32_t i = 0; i < prefill[k]; i++) {
             char name[16];
             snprintf(name, sizeof name, "e%u", (unsigned)i);
-            fm_expression_desc d = expression(name, units, values, 1);
+            fm_expression_desc d = fm_test_expression(name, units, values, 1);
             assert_int_equal(fm_expressions_add(set, &d, NULL), FM_OK);
         }
         long live = ta.live_blocks;
         long long bytes = ta.live_bytes;
-        fm_expression_desc d = expression("new", units, values, 1);
+        fm_expression_desc d = fm_test_expression("new", units, values, 1);
         long n;
         for (n = 1;; n++) {
             ta.fail_at = ta.calls + n;
@@ -901,7 +889,7 @@ static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **st
     assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, NULL), FM_OK);
     const char *units[1] = {"AU4"};
     const float values[1] = {1.0f};
-    fm_expression_desc d = expression("scowl", units, values, 1);
+    fm_expression_desc d = fm_test_expression("scowl", units, values, 1);
     assert_int_equal(fm_expressions_add(f.set, &d, NULL), FM_OK);
     float *before = malloc(sizeof(float) * f.muscles), *after = malloc(sizeof(float) * f.muscles);
     assert_non_null(before);

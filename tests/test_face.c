@@ -558,12 +558,7 @@ static void successful_calls_clear_the_error(void **state)
     assert_clear(&err);
     const char *one[1] = {"AU2"};
     const float v[1] = {0.5f};
-    fm_expression_desc d;
-    fm_expression_desc_default(&d);
-    d.name = "brow_up";
-    d.action_units = one;
-    d.values = v;
-    d.count = 1;
+    fm_expression_desc d = fm_test_expression("brow_up", one, v, 1);
     dirty(&err);
     assert_int_equal(fm_expressions_add(set, &d, &err), FM_OK);
     assert_clear(&err);
@@ -641,12 +636,7 @@ static void setters_ignore_expressions_added_after_the_face_until_one_is_set(voi
     assert_int_equal(fm_face_get_activations(f.face, before, n), FM_OK);
     const char *units[1] = {"AU12"};
     const float values[1] = {1.0f};
-    fm_expression_desc d;
-    fm_expression_desc_default(&d);
-    d.name = "late";
-    d.action_units = units;
-    d.values = values;
-    d.count = 1;
+    fm_expression_desc d = fm_test_expression("late", units, values, 1);
     assert_int_equal(fm_expressions_add(f.set, &d, NULL), FM_OK);
     assert_int_equal(fm_face_set_action_unit(f.face, "AU12", 0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(f.face, after, n), FM_OK);

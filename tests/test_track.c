@@ -1106,12 +1106,7 @@ static void keys_on_an_expression_added_later_need_room_that_may_fail(void **sta
     /* A new expression after the face was made, keyed on the track. */
     const char *units[1] = {"AU12"};
     const float values[1] = {1.0f};
-    fm_expression_desc ed;
-    fm_expression_desc_default(&ed);
-    ed.name = "grin";
-    ed.action_units = units;
-    ed.values = values;
-    ed.count = 1;
+    fm_expression_desc ed = fm_test_expression("grin", units, values, 1);
     assert_int_equal(fm_expressions_add(s.f.set, &ed, NULL), FM_OK);
     assert_int_equal(fm_track_add_expression_key(s.track, 0.0, "grin", 0.8f, NULL), FM_OK);
     float *before = calloc(s.f.muscles, sizeof(float)), *after = calloc(s.f.muscles, sizeof(float));
