@@ -36,46 +36,51 @@ if(FM_SANITIZE)
   add_link_options(-fsanitize=${FM_SANITIZE})
 endif()
 
-set(FM_SOURCES
-  lib/activation_table.c
-  lib/alloc.c
-  lib/block.c
-  lib/builtin_face.c
-  lib/coarticulation.c
-  lib/default_expressions.c
-  lib/default_rig.c
-  lib/error.c
-  lib/evaluate.c
-  lib/expression.c
-  lib/face.c
-  lib/io_obj.c
-  lib/io_track.c
-  lib/io_waters.c
-  lib/json.c
-  lib/kernel_scalar.c
-  lib/mesh.c
-  lib/muscle.c
-  lib/names.c
-  lib/phoneme.c
-  lib/rig.c
-  lib/text.c
-  lib/track.c
-  lib/version.c
-  lib/viseme.c)
+# lib/ has one folder per layer (lib/README.md). Each folder is an object library whose include
+# path lists only itself and the layers below it, so an upward include fails to compile. All are
+# compiled position independent with only the header's symbols visible; both the shared and the
+# static library are made from these objects.
+set(FM_LAYERS common mesh muscle rig speech face geoface)
+set(FM_LAYER_common_SOURCES alloc.c block.c error.c json.c names.c text.c version.c)
+set(FM_LAYER_common_BELOW)
+set(FM_LAYER_mesh_SOURCES builtin_face.c io_obj.c mesh.c)
+set(FM_LAYER_mesh_BELOW common)
+set(FM_LAYER_muscle_SOURCES evaluate.c kernel_scalar.c muscle.c)
+set(FM_LAYER_muscle_BELOW common mesh)
+set(FM_LAYER_rig_SOURCES default_expressions.c default_rig.c expression.c rig.c)
+set(FM_LAYER_rig_BELOW common mesh muscle)
+set(FM_LAYER_speech_SOURCES coarticulation.c io_track.c phoneme.c track.c viseme.c)
+set(FM_LAYER_speech_BELOW common mesh muscle rig)
+set(FM_LAYER_face_SOURCES face.c)
+set(FM_LAYER_face_BELOW common mesh muscle rig speech)
+set(FM_LAYER_geoface_SOURCES activation_table.c io_waters.c)
+set(FM_LAYER_geoface_BELOW common mesh muscle)
 
-# Compiled once, position independent, with only the header's symbols visible; both the
-# shared and the static library are made from these objects.
-add_library(facemuscle_objects OBJECT ${FM_SOURCES})
-target_include_directories(facemuscle_objects PUBLIC
-  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>)
-target_compile_definitions(facemuscle_objects PRIVATE FM_SHARED_BUILD _POSIX_C_SOURCE=200809L)
-target_compile_options(facemuscle_objects PRIVATE ${FM_WARNINGS})
-set_target_properties(facemuscle_objects PROPERTIES
-  POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+set(FM_LAYER_OBJECTS)
+foreach(layer ${FM_LAYERS})
+  list(TRANSFORM FM_LAYER_${layer}_SOURCES PREPEND lib/${layer}/)
+  add_library(fm_${layer} OBJECT ${FM_LAYER_${layer}_SOURCES})
+  set(dirs ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/lib/${layer})
+  foreach(below ${FM_LAYER_${layer}_BELOW})
+    list(APPEND dirs ${PROJECT_SOURCE_DIR}/lib/${below})
+  endforeach()
+  # Private, so that no include path leaks from one layer to another.
+  target_include_directories(fm_${layer} PRIVATE ${dirs})
+  target_compile_definitions(fm_${layer} PRIVATE FM_SHARED_BUILD _POSIX_C_SOURCE=200809L)
+  target_compile_options(fm_${layer} PRIVATE ${FM_WARNINGS})
+  set_target_properties(fm_${layer} PROPERTIES
+    POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
+  list(APPEND FM_LAYER_OBJECTS $<TARGET_OBJECTS:fm_${layer}>)
+endforeach()
+# Every private header folder, for the test suites that reach internal helpers.
+set(FM_PRIVATE_INCLUDE_DIRS)
+foreach(layer ${FM_LAYERS})
+  list(APPEND FM_PRIVATE_INCLUDE_DIRS ${PROJECT_SOURCE_DIR}/lib/${layer})
+endforeach()
 
 find_library(FM_LIBM m)
-add_library(facemuscle SHARED $<TARGET_OBJECTS:facemuscle_objects>)
-add_library(facemuscle_static STATIC $<TARGET_OBJECTS:facemuscle_objects>)
+add_library(facemuscle SHARED ${FM_LAYER_OBJECTS})
+add_library(facemuscle_static STATIC ${FM_LAYER_OBJECTS})
 foreach(t facemuscle facemuscle_static)
   target_include_directories(${t} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>

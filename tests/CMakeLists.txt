@@ -13,7 +13,7 @@ set(FM_FACEDATA_DIR "${fm_facedata_default}" CACHE PATH "Folder of the reference
 function(fm_add_test name)
   add_executable(${name} ${name}.c fm_test.c)
   target_link_libraries(${name} PRIVATE facemuscle_static)
-  target_include_directories(${name} PRIVATE ${CMOCKA_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/lib
+  target_include_directories(${name} PRIVATE ${CMOCKA_INCLUDE_DIR} ${FM_PRIVATE_INCLUDE_DIRS}
     ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${CMOCKA_LIBRARY} m Threads::Threads)
   target_compile_options(${name} PRIVATE ${FM_WARNINGS})
