@@ -59,3 +59,28 @@ if(FM_BUILD_TESTS)
   add_test(NAME fm_cxx_smoke COMMAND fm-cxx)
   add_test(NAME fm_engine_smoke COMMAND fm-engine --frames 20 --faces 8)
 endif()
+
+# The README's first C example must compile and run as it stands: it is cut out of README.md
+# (the first ```c block) at configure time, again whenever README.md changes, and built as any
+# other example.
+set(fm_readme ${PROJECT_SOURCE_DIR}/README.md)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${fm_readme})
+file(READ ${fm_readme} fm_readme_text)
+string(FIND "${fm_readme_text}" "```c\n" fm_readme_begin)
+if(fm_readme_begin LESS 0)
+  message(FATAL_ERROR "README.md has no ```c block: the first C example is missing")
+endif()
+math(EXPR fm_readme_begin "${fm_readme_begin} + 5")
+string(SUBSTRING "${fm_readme_text}" ${fm_readme_begin} -1 fm_readme_text)
+string(FIND "${fm_readme_text}" "```" fm_readme_end)
+string(SUBSTRING "${fm_readme_text}" 0 ${fm_readme_end} fm_readme_example)
+# Written through a copy so that an unchanged example keeps its time stamp (no rebuild).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/readme_example.c.new "${fm_readme_example}")
+configure_file(${CMAKE_CURRENT_BINARY_DIR}/readme_example.c.new
+  ${CMAKE_CURRENT_BINARY_DIR}/readme_example.c COPYONLY)
+add_executable(fm-readme ${CMAKE_CURRENT_BINARY_DIR}/readme_example.c)
+target_link_libraries(fm-readme PRIVATE facemuscle::facemuscle)
+target_compile_options(fm-readme PRIVATE ${FM_WARNINGS})
+if(FM_BUILD_TESTS)
+  add_test(NAME fm_readme_example COMMAND fm-readme)
+endif()

@@ -5,10 +5,11 @@
 // exceptions that carry the library's code and message, and evaluates into std::vector<float>.
 // Nothing here is part of the library: copy what you need.
 //
-// What it does: builds the default rig and its expressions, blends one face from neutral to a
-// smile and prints how far the mouth corners move at each step, shows an error (an unknown
+// What it does: makes a ready face (the built-in face with its own rig and expressions, in one
+// call), blends it from neutral to a smile and prints how far the mouth corners move at each
+// step; then builds the default rig and its expressions once, shows an error (an unknown
 // expression name) arriving as an exception with the library's message, and drives two faces
-// from one shared rig.
+// from that one shared rig.
 //
 // usage: fm-cxx          exit status 0 on success, 1 on any failure
 #include <facemuscle/facemuscle.h>
@@ -61,42 +62,57 @@ using rig_ptr = std::unique_ptr<fm_rig, rig_deleter>;
 using expressions_ptr = std::unique_ptr<fm_expressions, expressions_deleter>;
 using face_ptr = std::unique_ptr<fm_face, face_deleter>;
 
-inline rig_ptr make_default_rig(uint32_t detail = 0)
+// A struct the library fills (fm_X_info) with its struct_size set, as every query wants it.
+template <typename Info> Info info_of()
 {
-    fm_default_rig_desc desc;
-    fm_default_rig_desc_default(&desc);
-    desc.detail = detail;
+    Info info{};
+    info.struct_size = sizeof info;
+    return info;
+}
+
+inline fm_rig_info rig_info(const fm_rig &rig)
+{
+    fm_rig_info info = info_of<fm_rig_info>();
+    check(fm_rig_get_info(&rig, &info));
+    return info;
+}
+
+// The default rig over the built-in face (nullptr: every field its default).
+inline rig_ptr make_default_rig()
+{
     fm_rig *rig = nullptr;
     fm_error err{};
-    check(fm_rig_create_default(&desc, &rig, &err), &err);
+    check(fm_rig_create_default(nullptr, &rig, &err), &err);
     return rig_ptr(rig);
 }
 
-// The expression set refers to the rig: the rig must outlive it.
+// The built-in expressions. The set refers to the rig: the rig must outlive it.
 inline expressions_ptr make_default_expressions(const fm_rig &rig)
 {
     fm_expressions *ex = nullptr;
     fm_error err{};
-    check(fm_expressions_create_default(&rig, nullptr, &ex, &err), &err);
+    check(fm_expressions_create(&rig, nullptr, &ex, &err), &err);
     return expressions_ptr(ex);
 }
 
 // The library takes NUL-terminated names; a std::string_view need not be one, so it is copied.
 inline std::string c_name(std::string_view name) { return std::string(name); }
 
-// One animated face: move-only, owns its fm_face, refers to a rig and an expression set that
-// must outlive it. Its setters may run on one thread at a time; evaluate() is const and may
-// run on several threads at once while nobody changes the inputs.
+// One animated face: move-only, owns its fm_face. Made without a rig, it is the ready face,
+// which builds and owns the default rig and expressions; made over a rig, it refers to the rig
+// and the expression set, which must outlive it. Its setters may run on one thread at a time;
+// evaluate() is const and may run on several threads at once while nobody changes the inputs.
 class face
 {
   public:
+    face() { create(nullptr); }
     face(const fm_rig &rig, const fm_expressions *expressions)
     {
-        fm_face *f = nullptr;
-        fm_error err{};
-        check(fm_face_create(&rig, expressions, nullptr, &f, &err), &err);
-        face_.reset(f);
-        vertex_count_ = fm_mesh_vertex_count(fm_rig_mesh(&rig));
+        fm_face_desc desc;
+        fm_face_desc_default(&desc);
+        desc.rig = &rig;
+        desc.expressions = expressions;
+        create(&desc);
     }
 
     void set_expression(std::string_view name, float weight)
@@ -114,7 +130,7 @@ class face
     // Packed x, y, z per vertex into a caller's vector (resized once, then reused).
     void evaluate(std::vector<float> &out) const
     {
-        out.resize(3 * static_cast<size_t>(vertex_count_));
+        out.resize(3 * static_cast<size_t>(info_.vertex_count));
         check(fm_face_evaluate(face_.get(), out.data(), 3 * sizeof(float)));
     }
     std::vector<float> evaluate() const
@@ -124,12 +140,23 @@ class face
         return out;
     }
 
-    const fm_rig *rig() const noexcept { return fm_face_rig(face_.get()); }
-    uint32_t vertex_count() const noexcept { return vertex_count_; }
+    const fm_rig &rig() const noexcept { return *info_.rig; }
+    const fm_mesh &mesh() const { return *rig_info(*info_.rig).mesh; }
+    const fm_face_info &info() const noexcept { return info_; }
 
   private:
+    void create(const fm_face_desc *desc)
+    {
+        fm_face *f = nullptr;
+        fm_error err{};
+        check(fm_face_create(desc, &f, &err), &err);
+        face_.reset(f);
+        info_ = info_of<fm_face_info>();
+        check(fm_face_get_info(f, &info_));
+    }
+
     face_ptr face_;
-    uint32_t vertex_count_ = 0;
+    fm_face_info info_{}; // as made: its rig, vertex and input counts
 };
 
 inline uint32_t landmark(const fm_mesh &mesh, std::string_view name)
@@ -161,13 +188,15 @@ float length(vec3 a) { return std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z); }
 
 constexpr float MM = 1000.0f; // the built-in face is in metres
 
-void blend_to_smile(const fm_rig &rig, const fm_expressions &expressions)
+void blend_to_smile()
 {
-    const fm_mesh &mesh = *fm_rig_mesh(&rig);
-    const uint32_t left = fmx::landmark(mesh, "mouth_corner_l");
-    const uint32_t right = fmx::landmark(mesh, "mouth_corner_r");
-
-    fmx::face face(rig, &expressions);
+    fmx::face face; // the ready face: built-in face, default rig and expressions
+    const fm_face_info &info = face.info();
+    std::printf("ready face: %u vertices, %u muscles, %u action units, %u expressions\n",
+                info.vertex_count, info.muscle_count, info.action_unit_count,
+                info.expression_count);
+    const uint32_t left = fmx::landmark(face.mesh(), "mouth_corner_l");
+    const uint32_t right = fmx::landmark(face.mesh(), "mouth_corner_r");
     const std::vector<float> rest = face.evaluate(); // all inputs 0: the rest pose
     std::vector<float> pose;
     std::printf("neutral -> smile, mouth corners moved from rest (mm; +x is the subject's left, "
@@ -211,7 +240,7 @@ void unknown_expression(const fm_rig &rig, const fm_expressions &expressions)
 
 void two_faces_one_rig(const fm_rig &rig, const fm_expressions &expressions)
 {
-    const fm_mesh &mesh = *fm_rig_mesh(&rig);
+    const fm_mesh &mesh = *fmx::rig_info(rig).mesh;
     const uint32_t corner = fmx::landmark(mesh, "mouth_corner_l");
     const uint32_t chin = fmx::landmark(mesh, "chin");
     const uint32_t brow = fmx::landmark(mesh, "brow_inner_l");
@@ -224,8 +253,8 @@ void two_faces_one_rig(const fm_rig &rig, const fm_expressions &expressions)
     amazed.set_action_unit("AU45", 0.5f); // half a blink on top
     const std::vector<float> amazed_pose = amazed.evaluate();
 
-    std::printf("two faces, one rig (%u vertices, shared: %s):\n", happy.vertex_count(),
-                happy.rig() == amazed.rig() ? "yes" : "no");
+    std::printf("two faces, one rig (%u vertices, shared: %s):\n", happy.info().vertex_count,
+                &happy.rig() == &amazed.rig() ? "yes" : "no");
     const char *names[3] = {"mouth_corner_l", "chin", "brow_inner_l"};
     const uint32_t points[3] = {corner, chin, brow};
     std::printf("  %-15s %10s %10s   (mm from rest)\n", "landmark", "smile", "surprise");
@@ -235,7 +264,7 @@ void two_faces_one_rig(const fm_rig &rig, const fm_expressions &expressions)
         std::printf("  %-15s %10.2f %10.2f\n", names[i], a, b);
     }
     // Faces hold only their own inputs: changing one never moves the other.
-    if (happy.evaluate() != happy_pose || happy.rig() != amazed.rig())
+    if (happy.evaluate() != happy_pose || &happy.rig() != &amazed.rig())
         throw std::logic_error("one face's inputs changed another face");
     std::printf("  each face keeps its own inputs; the rig is shared and never changes\n");
 }
@@ -250,15 +279,18 @@ int main(int argc, char **argv)
     }
     try {
         std::printf("libfacemuscle %s from C++17\n", fm_version_string());
+        blend_to_smile();
         // Owners are declared in order of dependence, so they are destroyed in reverse:
         // faces (inside the functions), then the expression set, then the rig.
         const fmx::rig_ptr rig = fmx::make_default_rig();
         const fmx::expressions_ptr expressions = fmx::make_default_expressions(*rig);
-        std::printf("default rig: %u vertices, %u muscles, %u action units, %u expressions\n",
-                    fm_mesh_vertex_count(fm_rig_mesh(rig.get())),
-                    fm_muscles_count(fm_rig_muscles(rig.get())),
-                    fm_rig_action_unit_count(rig.get()), fm_expressions_count(expressions.get()));
-        blend_to_smile(*rig, *expressions);
+        const fm_rig_info info = fmx::rig_info(*rig);
+        fm_expressions_info set = fmx::info_of<fm_expressions_info>();
+        fmx::check(fm_expressions_get_info(expressions.get(), &set));
+        std::printf("default rig for the faces below: %u vertices, %u muscles, %u action units, "
+                    "%u expressions\n",
+                    info.vertex_count, info.muscle_count, info.action_unit_count,
+                    set.expression_count);
         unknown_expression(*rig, *expressions);
         two_faces_one_rig(*rig, *expressions);
         return 0;

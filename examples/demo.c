@@ -1,9 +1,10 @@
 /* fm-demo: the built-in face as a wire-frame animation.
  *
- * Builds the default rig and its expressions, moves the face through a sequence of expressions
- * with smooth transitions, and draws every frame as a wire frame seen from the front and from
- * three-quarters (face_view.c, shared with fm-say). Writes an animated GIF and one PNG key
- * frame per expression, with no library but libfacemuscle, and prints what it wrote.
+ * Creates the ready face (the built-in face with its default rig and expressions, in one
+ * call), moves it through a sequence of expressions with smooth transitions, and draws every
+ * frame as a wire frame seen from the front and from three-quarters (face_view.c, shared with
+ * fm-say). Writes an animated GIF and one PNG key frame per expression, with no library but
+ * libfacemuscle, and prints what it wrote.
  *
  * usage: fm-demo [options] [output-folder]
  *   -o DIR            output folder (default: fm-demo-out)
@@ -123,7 +124,7 @@ static int pose(fm_face *face, const char *a, const char *b, double t)
     return 0;
 }
 
-static int run(const options *o, fm_face *face, const fm_mesh *mesh)
+static int run(const options *o, fm_face *face, const fm_mesh *mesh, uint32_t vertex_count)
 {
     char path[4096];
     canvas c;
@@ -131,7 +132,7 @@ static int run(const options *o, fm_face *face, const fm_mesh *mesh)
     memset(&view, 0, sizeof view);
     unsigned char palette[768];
     canvas_palette(palette);
-    float *positions = malloc((size_t)fm_mesh_vertex_count(mesh) * 3 * sizeof(float));
+    float *positions = malloc((size_t)vertex_count * 3 * sizeof(float));
     if (!positions || face_view_init(&view, mesh, o->width, o->height) != 0 ||
         canvas_init(&c, o->width, o->height) != 0) {
         free(positions);
@@ -198,27 +199,27 @@ int main(int argc, char **argv)
         return 1;
     }
     fm_error err;
-    fm_default_rig_desc rd;
-    fm_default_rig_desc_default(&rd);
-    rd.detail = o.detail;
-    fm_rig *rig = NULL;
-    fm_expressions *expressions = NULL;
-    fm_face *face = NULL;
-    if (fm_rig_create_default(&rd, &rig, &err) != FM_OK ||
-        fm_expressions_create_default(rig, NULL, &expressions, &err) != FM_OK ||
-        fm_face_create(rig, expressions, NULL, &face, &err) != FM_OK) {
+    fm_face_desc fd;
+    fm_face_desc_default(&fd); /* no rig: the face builds and owns the default one */
+    fd.detail = o.detail;
+    fm_face *face;
+    if (fm_face_create(&fd, &face, &err) != FM_OK) {
         fprintf(stderr, "fm-demo: %s\n", err.message);
-        status = 1;
-        goto done;
+        return 1;
     }
+    fm_face_info info = {.struct_size = sizeof info};
+    fm_rig_info rig = {.struct_size = sizeof rig};
+    fm_face_get_info(face, &info);
+    fm_rig_get_info(info.rig, &rig);
     for (int i = 0; i < o.step_count; i++) {
         uint32_t index;
-        if (fm_expressions_find(expressions, o.steps[i], &index) != FM_OK) {
+        if (fm_expressions_find(info.expressions, o.steps[i], &index) != FM_OK) {
             fprintf(stderr,
                     "fm-demo: no expression named '%s'; the built-in ones are:", o.steps[i]);
-            for (uint32_t k = 0; k < fm_expressions_count(expressions); k++) {
+            for (uint32_t k = 0; k < info.expression_count; k++) {
                 fm_expression_desc d;
-                fm_expressions_get(expressions, k, &d);
+                fm_expression_desc_default(&d);
+                fm_expressions_get(info.expressions, k, &d);
                 fprintf(stderr, " %s", d.name);
             }
             fprintf(stderr, "\n");
@@ -226,10 +227,8 @@ int main(int argc, char **argv)
             goto done;
         }
     }
-    status = run(&o, face, fm_rig_mesh(rig));
+    status = run(&o, face, rig.mesh, info.vertex_count);
 done:
-    fm_face_destroy(face);
-    fm_expressions_destroy(expressions);
-    fm_rig_destroy(rig);
+    fm_face_destroy(face); /* and with it the rig and expressions it built */
     return status;
 }

@@ -433,9 +433,11 @@ static uint64_t checksum(const scene *s, int crowd)
  * of memory. Vertices that no polygon uses, or a mesh without uvs, get (0, 0). */
 static uint32_t vertex_uvs(const fm_mesh *mesh, float *uv)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh), corners = fm_mesh_index_count(mesh);
-    const uint32_t *index = fm_mesh_indices(mesh);
-    const float *corner_uv = fm_mesh_corner_uvs(mesh);
+    fm_mesh_info info = {.struct_size = sizeof info};
+    fm_mesh_get_info(mesh, &info);
+    uint32_t n = info.vertex_count, corners = info.index_count;
+    const uint32_t *index = info.indices;
+    const float *corner_uv = info.corner_uvs;
     memset(uv, 0, (size_t)n * 2 * sizeof(float));
     if (!corner_uv)
         return 0;
@@ -474,7 +476,12 @@ static fm_result instance_create(const scene *s, const fm_rig *rig,
                                  const fm_expressions *expressions, const fm_allocator *allocator,
                                  const float *uv, instance *f, fm_error *err)
 {
-    fm_result r = fm_face_create(rig, expressions, allocator, &f->face, err);
+    fm_face_desc fd;
+    fm_face_desc_default(&fd);
+    fd.rig = rig; /* shared, referenced: every face of both crowds animates this one rig */
+    fd.expressions = expressions;
+    fd.allocator = allocator;
+    fm_result r = fm_face_create(&fd, &f->face, err);
     if (r != FM_OK)
         return r;
     f->vertices = aligned_calloc((size_t)s->vertex_count * sizeof(vertex));
@@ -601,14 +608,25 @@ int main(int argc, char **argv)
     if ((r = fm_rig_create_default(&rd, &rig, &err)) != FM_OK)
         goto done;
     alloc_counts c1 = counts_now(&counter);
-    if ((r = fm_expressions_create_default(rig, &allocator, &expressions, &err)) != FM_OK)
+    fm_expressions_desc ed;
+    fm_expressions_desc_default(&ed); /* the built-in expressions */
+    ed.allocator = &allocator;
+    if ((r = fm_expressions_create(rig, &ed, &expressions, &err)) != FM_OK)
         goto done;
     alloc_counts c2 = counts_now(&counter);
 
-    s.mesh = fm_rig_mesh(rig);
-    s.vertex_count = fm_mesh_vertex_count(s.mesh);
-    s.expression_count = fm_expressions_count(expressions);
-    s.unit_count = fm_rig_action_unit_count(rig);
+    fm_rig_info rig_info = {.struct_size = sizeof rig_info};
+    fm_mesh_info mesh_info = {.struct_size = sizeof mesh_info};
+    fm_muscles_info muscles_info = {.struct_size = sizeof muscles_info};
+    fm_expressions_info expressions_info = {.struct_size = sizeof expressions_info};
+    fm_rig_get_info(rig, &rig_info);
+    fm_mesh_get_info(rig_info.mesh, &mesh_info);
+    fm_muscles_get_info(rig_info.muscles, &muscles_info);
+    fm_expressions_get_info(expressions, &expressions_info);
+    s.mesh = rig_info.mesh;
+    s.vertex_count = mesh_info.vertex_count;
+    s.expression_count = expressions_info.expression_count;
+    s.unit_count = rig_info.action_unit_count;
     s.face_count = o.faces;
     /* The inputs this program drives, by index from here on (lookups return a code only). */
     for (int k = 0; k < MOODS; k++)
@@ -669,10 +687,9 @@ int main(int argc, char **argv)
            o.threads == 1 ? "" : "s");
     printf("rig: built-in face detail %u, %u vertices, %u polygons, %u muscles (%llu "
            "muscle-vertex pairs),\n     %u action units, %u expressions\n",
-           (unsigned)o.detail, (unsigned)s.vertex_count, (unsigned)fm_mesh_polygon_count(s.mesh),
-           (unsigned)fm_muscles_count(fm_rig_muscles(rig)),
-           (unsigned long long)fm_muscles_pair_count(fm_rig_muscles(rig)), (unsigned)s.unit_count,
-           (unsigned)s.expression_count);
+           (unsigned)o.detail, (unsigned)s.vertex_count, (unsigned)mesh_info.polygon_count,
+           (unsigned)muscles_info.muscle_count, (unsigned long long)muscles_info.pair_count,
+           (unsigned)s.unit_count, (unsigned)s.expression_count);
     printf("vertex buffers: %zu-byte vertices (position, normal, uv), %zu bytes per face\n",
            sizeof(vertex), buffer_bytes);
     printf("uvs: one per vertex from the mesh's corner uvs; %u vertices on a uv seam%s\n",

@@ -22,11 +22,12 @@ static void colour_vertices(face_view *v)
     memset(v->vertex_ink, CANVAS_INK_WHITE, v->vertices);
     for (size_t i = 0; i < sizeof inks / sizeof inks[0]; i++) {
         uint32_t g;
-        if (fm_mesh_find_group(v->mesh, inks[i].group, &g) != FM_OK)
+        fm_vertex_group_desc group;
+        if (fm_mesh_find_group(v->mesh, inks[i].group, &g) != FM_OK ||
+            fm_mesh_get_group(v->mesh, g, &group) != FM_OK)
             continue;
-        const uint32_t *vs = fm_mesh_group_vertices(v->mesh, g);
-        for (uint32_t k = 0; k < fm_mesh_group_size(v->mesh, g); k++)
-            v->vertex_ink[vs[k]] = (unsigned char)inks[i].ink;
+        for (uint32_t k = 0; k < group.count; k++)
+            v->vertex_ink[group.vertices[k]] = (unsigned char)inks[i].ink;
     }
 }
 
@@ -35,10 +36,15 @@ int face_view_init(face_view *v, const fm_mesh *mesh, int width, int height)
     if (!v)
         return -1;
     memset(v, 0, sizeof *v);
-    if (!mesh || width < 1 || height < 1 || width > CANVAS_MAX_SIZE || height > CANVAS_MAX_SIZE)
+    fm_mesh_info info = {.struct_size = sizeof info};
+    if (!mesh || width < 1 || height < 1 || width > CANVAS_MAX_SIZE || height > CANVAS_MAX_SIZE ||
+        fm_mesh_get_info(mesh, &info) != FM_OK)
         return -1;
     v->mesh = mesh;
-    v->vertices = fm_mesh_vertex_count(mesh);
+    v->vertices = info.vertex_count;
+    v->polygons = info.polygon_count;
+    v->indices = info.indices;
+    v->polygon_first = info.polygon_first;
     v->width = width;
     v->height = height;
     v->vertex_ink = malloc(v->vertices ? v->vertices : 1);
@@ -49,8 +55,7 @@ int face_view_init(face_view *v, const fm_mesh *mesh, int width, int height)
         return -1;
     }
     colour_vertices(v);
-    float lo[3], hi[3];
-    fm_mesh_get_bounds(mesh, lo, hi);
+    const float *lo = info.bounds_min, *hi = info.bounds_max;
     for (int i = 0; i < 3; i++)
         v->centre[i] = 0.5f * (lo[i] + hi[i]);
     /* Fit the face's height, with room for an open jaw, into the frame. */
@@ -127,17 +132,15 @@ static int faces_viewer(float (*q)[3], uint32_t n)
 static void draw_view(canvas *c, const face_view *v, const float *positions, double yaw, int x0,
                       int w)
 {
-    uint32_t polygons = fm_mesh_polygon_count(v->mesh);
-    const uint32_t *indices = fm_mesh_indices(v->mesh);
+    const uint32_t *indices = v->indices;
     float *depth = v->depth;
     for (size_t i = 0; i < (size_t)c->width * c->height; i++)
         depth[i] = -HUGE_VALF;
     project(v, positions, yaw, x0, w, c->height);
     float q[MAX_CORNERS][3];
     for (int pass = 0; pass < 2; pass++) {
-        for (uint32_t f = 0; f < polygons; f++) {
-            uint32_t first, n;
-            fm_mesh_get_polygon(v->mesh, f, &first, &n);
+        for (uint32_t f = 0; f < v->polygons; f++) {
+            uint32_t first = v->polygon_first[f], n = v->polygon_first[f + 1] - first;
             if (n > MAX_CORNERS)
                 continue;
             for (uint32_t k = 0; k < n; k++)

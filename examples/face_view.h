@@ -13,13 +13,16 @@
 #include "canvas.h"
 
 typedef struct face_view {
-    const fm_mesh *mesh;       /* referenced: must outlive the view */
-    uint32_t vertices;         /* the mesh's vertex count */
-    int width, height;         /* the canvas size the view draws into */
-    unsigned char *vertex_ink; /* ink per vertex: skin, lips, eyes, brows */
-    float *screen;             /* the frame projected into the view being drawn, xyz packed */
-    float *depth;              /* width * height, larger is nearer */
-    float centre[3], scale;    /* the rest pose's box centre; pixels per mesh unit */
+    const fm_mesh *mesh;           /* referenced: must outlive the view */
+    uint32_t vertices;             /* the mesh's vertex count */
+    uint32_t polygons;             /* the mesh's polygon count */
+    const uint32_t *indices;       /* fm_mesh_info's arrays, pointing into the mesh: polygon p */
+    const uint32_t *polygon_first; /* has the corners [polygon_first[p], polygon_first[p + 1]) */
+    int width, height;             /* the canvas size the view draws into */
+    unsigned char *vertex_ink;     /* ink per vertex: skin, lips, eyes, brows */
+    float *screen;                 /* the frame projected into the view being drawn, xyz packed */
+    float *depth;                  /* width * height, larger is nearer */
+    float centre[3], scale;        /* the rest pose's box centre; pixels per mesh unit */
 } face_view;
 
 /* Prepares drawing posed forms of `mesh` into width x height canvases (1..CANVAS_MAX_SIZE each):

@@ -5,6 +5,8 @@
  * previous one's output) and writes one OBJ per expression.
  *
  * usage: fm-geoface <geoface-data-folder> [output-folder]   (default output: fm-geoface-out) */
+/* The geoface loaders are in the header's experimental block: they may change in any release. */
+#define FM_EXPERIMENTAL
 #include <facemuscle/facemuscle.h>
 
 #include <stdio.h>
@@ -32,28 +34,37 @@ int main(int argc, char **argv)
     float *posed = NULL;
     int status = 1;
 
+    /* NULL descriptors: the defaults, muscles applied in file order as geoface does. */
+    fm_muscles_info layer = {.struct_size = sizeof layer};
     if (fm_waters_load_face(join(a, sizeof a, data, "faceline.dat"),
                             join(b, sizeof b, data, "index.dat"), NULL, &mesh, &err) != FM_OK ||
-        fm_waters_load_muscles(mesh, join(a, sizeof a, data, "muscle.dat"), FM_COMBINE_SEQUENTIAL,
-                               NULL, &muscles, &err) != FM_OK ||
+        fm_waters_load_muscles(mesh, join(a, sizeof a, data, "muscle.dat"), NULL, &muscles, &err) !=
+            FM_OK ||
+        fm_muscles_get_info(muscles, &layer) != FM_OK ||
         fm_waters_load_expressions(join(a, sizeof a, data, "expression-macros.dat"),
-                                   fm_muscles_count(muscles), NULL, &table, &err) != FM_OK) {
+                                   layer.muscle_count, NULL, &table, &err) != FM_OK) {
         fprintf(stderr, "fm-geoface: %s\n", err.message);
         goto done;
     }
-    posed = malloc(sizeof(float) * 3 * fm_mesh_vertex_count(mesh));
+    fm_mesh_info info = {.struct_size = sizeof info};
+    fm_activation_table_info rows = {.struct_size = sizeof rows};
+    fm_mesh_get_info(mesh, &info);
+    fm_activation_table_get_info(table, &rows);
+    posed = malloc(sizeof(float) * 3 * info.vertex_count);
     if (!posed) {
         fprintf(stderr, "fm-geoface: out of memory\n");
         goto done;
     }
     mkdir(dir, 0777); /* may exist already; fm_obj_save reports a real problem */
     printf("fm-geoface: %u vertices, %u polygons, %u muscles, %u expressions\n",
-           (unsigned)fm_mesh_vertex_count(mesh), (unsigned)fm_mesh_polygon_count(mesh),
-           (unsigned)fm_muscles_count(muscles), (unsigned)fm_activation_table_count(table));
-    for (uint32_t r = 0; r < fm_activation_table_count(table); r++) {
-        fm_result res = fm_muscles_evaluate(muscles, fm_activation_table_row(table, r),
-                                            fm_activation_table_width(table), posed, 12);
-        snprintf(a, sizeof a, "%s/%s.obj", dir, fm_activation_table_name(table, r));
+           (unsigned)info.vertex_count, (unsigned)info.polygon_count, (unsigned)layer.muscle_count,
+           (unsigned)rows.row_count);
+    for (uint32_t r = 0; r < rows.row_count; r++) {
+        const char *name;
+        const float *values;
+        fm_activation_table_get_row(table, r, &name, &values);
+        fm_result res = fm_muscles_evaluate(muscles, values, rows.width, posed, 12);
+        snprintf(a, sizeof a, "%s/%s.obj", dir, name);
         if (res == FM_OK)
             res = fm_obj_save(mesh, posed, 12, a, &err);
         else

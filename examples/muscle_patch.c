@@ -109,8 +109,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "fm-patch: %s\n", err.message);
         goto done;
     }
+    fm_mesh_info info = {.struct_size = sizeof info};
+    fm_muscles_info layer_info = {.struct_size = sizeof layer_info};
+    fm_mesh_get_info(mesh, &info);
+    fm_muscles_get_info(layer, &layer_info);
     printf("fm-patch: libfacemuscle %s, %u vertices, %u muscles\n", fm_version_string(),
-           (unsigned)fm_mesh_vertex_count(mesh), (unsigned)fm_muscles_count(layer));
+           (unsigned)info.vertex_count, (unsigned)layer_info.muscle_count);
     printf("wrote %s\n", path);
     printf("%-10s %9s %14s   %s\n", "muscle", "vertices", "max moved", "file");
     for (uint32_t i = 0; i < MUSCLES; i++) {
@@ -129,8 +133,10 @@ int main(int argc, char **argv)
             fprintf(stderr, "fm-patch: %s\n", err.message);
             goto done;
         }
-        printf("%-10s %9u %14.4f   %s\n", m[i].name, (unsigned)fm_muscles_influence_count(layer, i),
-               (double)most, path);
+        fm_muscle_desc built = {.struct_size = sizeof built};
+        uint32_t influence = 0; /* how many vertices the muscle can move */
+        fm_muscles_get_muscle(layer, i, &built, &influence);
+        printf("%-10s %9u %14.4f   %s\n", m[i].name, (unsigned)influence, (double)most, path);
     }
     status = 0;
 done:

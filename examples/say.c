@@ -3,10 +3,11 @@
  * Speaks the text with espeak-ng's library, keeping its audio and its phoneme events; writes
  * the audio as speech.wav and the phonemes, mapped to the library's ARPAbet set, as a timed
  * phoneme track (phonemes.tsv, the library's TSV track format, read back with fm_track_load
- * to check it). Then drives the built-in face with that track, optionally holding an
- * expression while it talks, and draws one wire-frame PNG per video frame (front and
- * three-quarter views, drawn by face_view.c as fm-demo draws them). When ffmpeg is on PATH, it
- * joins the frames and the audio into say.mp4. Prints what it wrote and where the time went.
+ * to check it). Then drives the ready face (the built-in face with its rig, expressions and
+ * visemes, made in one call) with that track, optionally holding an expression while it
+ * talks, and draws one wire-frame PNG per video frame (front and three-quarter views, drawn by
+ * face_view.c as fm-demo draws them). When ffmpeg is on PATH, it joins the frames and the audio
+ * into say.mp4. Prints what it wrote and where the time went.
  *
  * usage: fm-say [options] "text to speak" [output-folder]
  *   --voice NAME           espeak-ng voice (default: en-us)
@@ -598,26 +599,28 @@ static int check_tsv(const char *path, const fm_phonemes *phonemes, const segmen
         fm_track_load(back, path, FM_TRACK_FORMAT_TSV, &err) != FM_OK) {
         fprintf(stderr, "fm-say: reading %s back failed: %s\n", path, err.message);
         status = 1;
-    } else if (fm_track_phoneme_count(back) != sg->count) {
-        fprintf(stderr, "fm-say: %s reads back as %u phonemes, not %zu\n", path,
-                fm_track_phoneme_count(back), sg->count);
+    }
+    fm_track_info info = {.struct_size = sizeof info};
+    fm_track_get_info(back, &info); /* a NULL track leaves it at 0 phonemes */
+    if (status == 0 && info.phoneme_count != sg->count) {
+        fprintf(stderr, "fm-say: %s reads back as %u phonemes, not %zu\n", path, info.phoneme_count,
+                sg->count);
         status = 1;
     }
     for (uint32_t i = 0; status == 0 && i < sg->count; i++) {
-        double start, end;
-        uint32_t phoneme;
-        fm_track_get_phoneme(back, i, &start, &end, &phoneme, NULL);
+        fm_timed_phoneme p;
+        fm_track_get_phoneme(back, i, &p);
         const segment *g = &sg->items[i];
         double tolerance = 1e-6 + 1e-7 * g->end; /* the file's digits, then float's 24 bits */
-        if (phoneme != g->phoneme || fabs(start - g->start) > tolerance ||
-            fabs(end - g->end) > tolerance) {
+        if (p.phoneme != g->phoneme || fabs(p.start - g->start) > tolerance ||
+            fabs(p.end - g->end) > tolerance) {
             fprintf(stderr, "fm-say: %s line %u reads back as %s %.6f..%.6f, not %s %.6f..%.6f\n",
-                    path, i + 3, fm_phoneme_name(phoneme), start, end, fm_phoneme_name(g->phoneme),
-                    g->start, g->end);
+                    path, i + 3, fm_phoneme_name(p.phoneme), p.start, p.end,
+                    fm_phoneme_name(g->phoneme), g->start, g->end);
             status = 1;
         }
     }
-    *out_count = fm_track_phoneme_count(back);
+    *out_count = info.phoneme_count;
     fm_track_destroy(back);
     return status;
 }
@@ -729,8 +732,7 @@ typedef struct timings {
 } timings;
 
 /* Draws and writes every frame. Returns 0, or 1 after a message. */
-static int render(const options *o, fm_face *face, const fm_track *track, const fm_mesh *mesh,
-                  int frames, timings *tm)
+static int render(const options *o, fm_face *face, const fm_track *track, int frames, timings *tm)
 {
     canvas c;
     face_view view;
@@ -738,9 +740,13 @@ static int render(const options *o, fm_face *face, const fm_track *track, const 
     memset(&view, 0, sizeof view);
     unsigned char palette[768];
     canvas_palette(palette);
-    float *positions = malloc((size_t)fm_mesh_vertex_count(mesh) * 3 * sizeof(float));
+    fm_face_info info = {.struct_size = sizeof info};
+    fm_rig_info rig = {.struct_size = sizeof rig};
+    fm_face_get_info(face, &info);
+    fm_rig_get_info(info.rig, &rig);
+    float *positions = malloc((size_t)info.vertex_count * 3 * sizeof(float));
     int status = 0;
-    if (!positions || face_view_init(&view, mesh, o->width, o->height) != 0 ||
+    if (!positions || face_view_init(&view, rig.mesh, o->width, o->height) != 0 ||
         canvas_init(&c, o->width, o->height) != 0) {
         fprintf(stderr, "fm-say: cannot allocate a %dx%d frame\n", o->width, o->height);
         status = 1;
@@ -789,18 +795,14 @@ int main(int argc, char **argv)
     if (status != 0)
         return status < 0 ? 0 : status; /* -1: help was asked for and printed */
     fm_error err;
-    fm_default_rig_desc rd;
-    fm_default_rig_desc_default(&rd);
-    rd.detail = o.detail;
-    fm_phonemes_desc pd;
-    fm_phonemes_desc_default(&pd);
+    fm_face_desc fd;
+    fm_face_desc_default(&fd); /* no rig: the ready face, with its expressions and visemes */
+    fd.detail = o.detail;
     fm_track_desc td;
     fm_track_desc_default(&td);
-    fm_rig *rig = NULL;
-    fm_expressions *expressions = NULL;
-    fm_phonemes *phonemes = NULL;
-    fm_track *track = NULL;
     fm_face *face = NULL;
+    fm_track *track = NULL;
+    fm_face_info info = {.struct_size = sizeof info};
     speech s;
     segments sg;
     timings tm;
@@ -808,12 +810,11 @@ int main(int argc, char **argv)
     memset(&sg, 0, sizeof sg);
     memset(&tm, 0, sizeof tm);
     char path[PATH_SIZE];
-    if (fm_rig_create_default(&rd, &rig, &err) == FM_OK &&
-        fm_expressions_create_default(rig, NULL, &expressions, &err) == FM_OK)
-        td.expressions = expressions; /* keys could hold or blend expressions over the speech */
-    if (!td.expressions || fm_phonemes_create(rig, &pd, &phonemes, &err) != FM_OK ||
-        fm_track_create(phonemes, &td, &track, &err) != FM_OK ||
-        fm_face_create(rig, expressions, NULL, &face, &err) != FM_OK) {
+    if (fm_face_create(&fd, &face, &err) == FM_OK) {
+        fm_face_get_info(face, &info);
+        td.expressions = info.expressions; /* keys could hold or blend expressions over speech */
+    }
+    if (!face || fm_track_create(info.phonemes, &td, &track, &err) != FM_OK) {
         fprintf(stderr, "fm-say: %s\n", err.message);
         status = 1;
         goto done;
@@ -821,9 +822,10 @@ int main(int argc, char **argv)
     if (o.expression[0] &&
         fm_face_set_expression(face, o.expression, o.expression_weight, &err) != FM_OK) {
         fprintf(stderr, "fm-say: --expression: %s; the built-in ones are:", err.message);
-        for (uint32_t k = 0; k < fm_expressions_count(expressions); k++) {
+        for (uint32_t k = 0; k < info.expression_count; k++) {
             fm_expression_desc d;
-            fm_expressions_get(expressions, k, &d);
+            fm_expression_desc_default(&d);
+            fm_expressions_get(info.expressions, k, &d);
             fprintf(stderr, " %s", d.name);
         }
         fprintf(stderr, "\n");
@@ -849,13 +851,13 @@ int main(int argc, char **argv)
     uint32_t read_back = 0;
     if (build_track(&s, duration, track, &sg) != 0 ||
         join_path(path, o.folder, "phonemes.tsv") != 0 || write_tsv(path, &o, &sg) != 0 ||
-        check_tsv(path, phonemes, &sg, &read_back) != 0)
+        check_tsv(path, info.phonemes, &sg, &read_back) != 0)
         goto done;
     printf("wrote %s (%zu phonemes; fm_track_load reads it back as %u, the same)\n", path, sg.count,
            read_back);
 
     int frames = (int)ceil(duration * o.fps) + (int)lround(REST_SECONDS * o.fps);
-    if (render(&o, face, track, fm_rig_mesh(rig), frames, &tm) != 0)
+    if (render(&o, face, track, frames, &tm) != 0)
         goto done;
     printf("wrote %s/frame-00001.png ... frame-%05d.png (%d frames, %dx%d, %d fps)\n", o.folder,
            frames, frames, o.width, o.height, o.fps);
@@ -894,10 +896,7 @@ int main(int argc, char **argv)
 done:
     free(sg.items);
     speech_free(&s);
+    fm_track_destroy(track); /* before the face: it refers to the face's visemes */
     fm_face_destroy(face);
-    fm_track_destroy(track);
-    fm_phonemes_destroy(phonemes);
-    fm_expressions_destroy(expressions);
-    fm_rig_destroy(rig);
     return status;
 }

@@ -24,7 +24,7 @@ function(fm_add_test name)
 endfunction()
 
 find_package(Threads REQUIRED)
-foreach(t test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters test_builtin_face
+foreach(t test_common test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters test_builtin_face
     test_rig test_expression test_face test_phoneme
     test_track test_io_track)
   fm_add_test(${t})
@@ -78,10 +78,10 @@ if(FM_BUILD_FUZZERS)
   endforeach()
 endif()
 
+find_package(Python3 COMPONENTS Interpreter)
 # The Python package's unittest suite, against this build's shared library (found through
 # FACEMUSCLE_LIBRARY, so the build folder may have any name). Not in sanitizer or fuzzer
 # builds: their library cannot be loaded into an interpreter that was not built with them.
-find_package(Python3 COMPONENTS Interpreter)
 if(FM_SANITIZE OR FM_BUILD_FUZZERS)
   message(STATUS "FM_SANITIZE or FM_BUILD_FUZZERS is set: the Python package's tests are skipped")
 elseif(Python3_Interpreter_FOUND)

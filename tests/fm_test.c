@@ -151,7 +151,7 @@ fm_mesh *fm_test_builtin_face(uint32_t detail)
 
 float *fm_test_positions(const fm_mesh *mesh)
 {
-    float *p = malloc(sizeof(float) * 3 * fm_mesh_vertex_count(mesh));
+    float *p = malloc(sizeof(float) * 3 * fm_test_mesh_info(mesh).vertex_count);
     assert_non_null(p);
     assert_int_equal(fm_mesh_get_positions(mesh, p, 12), FM_OK);
     return p;
@@ -159,9 +159,8 @@ float *fm_test_positions(const fm_mesh *mesh)
 
 double fm_test_height(const fm_mesh *mesh)
 {
-    float lo[3], hi[3];
-    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
-    return (double)hi[1] - lo[1];
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    return (double)info.bounds_max[1] - info.bounds_min[1];
 }
 
 uint32_t fm_test_group(const fm_mesh *mesh, const char *name)
@@ -181,26 +180,26 @@ uint32_t fm_test_landmark(const fm_mesh *mesh, const char *name)
     if (r != FM_OK)
         print_message("no landmark '%s'\n", name);
     assert_int_equal(r, FM_OK);
-    assert_true(v < fm_mesh_vertex_count(mesh));
+    assert_true(v < fm_test_mesh_info(mesh).vertex_count);
     return v;
 }
 
 unsigned char *fm_test_lip_classes(const fm_mesh *mesh)
 {
-    unsigned char *c = calloc(fm_mesh_vertex_count(mesh), 1);
+    unsigned char *c = calloc(fm_test_mesh_info(mesh).vertex_count, 1);
     assert_non_null(c);
     const char *names[2] = {"lips_upper", "lips_lower"};
     for (int b = 0; b < 2; b++) {
-        uint32_t g = fm_test_group(mesh, names[b]);
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-            c[fm_mesh_group_vertices(mesh, g)[k]] |= (unsigned char)(1 << b);
+        fm_vertex_group_desc g = fm_test_group_at(mesh, fm_test_group(mesh, names[b]));
+        for (uint32_t k = 0; k < g.count; k++)
+            c[g.vertices[k]] |= (unsigned char)(1 << b);
     }
     return c;
 }
 
 uint32_t *fm_test_mirror_map(const fm_mesh *mesh, const float *rest)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     unsigned char *cls = fm_test_lip_classes(mesh);
     uint32_t *map = malloc(sizeof(uint32_t) * n);
     assert_non_null(map);
@@ -236,13 +235,15 @@ double fm_test_mirror_error(const float *a, const float *b, const uint32_t *map,
 uint32_t fm_test_lid_margins(const fm_mesh *mesh, const float *rest, int side, uint32_t *upper,
                              uint32_t *lower, uint32_t max)
 {
-    uint32_t gu = fm_test_group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l");
-    uint32_t gl = fm_test_group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l");
+    fm_vertex_group_desc gu =
+        fm_test_group_at(mesh, fm_test_group(mesh, side ? "eyelid_upper_r" : "eyelid_upper_l"));
+    fm_vertex_group_desc gl =
+        fm_test_group_at(mesh, fm_test_group(mesh, side ? "eyelid_lower_r" : "eyelid_lower_l"));
     uint32_t n = 0;
-    for (uint32_t a = 0; a < fm_mesh_group_size(mesh, gu); a++)
-        for (uint32_t b = 0; b < fm_mesh_group_size(mesh, gl); b++) {
-            uint32_t u = fm_mesh_group_vertices(mesh, gu)[a];
-            uint32_t l = fm_mesh_group_vertices(mesh, gl)[b];
+    for (uint32_t a = 0; a < gu.count; a++)
+        for (uint32_t b = 0; b < gl.count; b++) {
+            uint32_t u = gu.vertices[a];
+            uint32_t l = gl.vertices[b];
             if (rest[3 * u] == rest[3 * l]) {
                 assert_true(n < max);
                 upper[n] = u;
@@ -319,16 +320,21 @@ void fm_test_fixture_open(fm_test_fixture *f, uint32_t detail, int32_t mode, int
     fm_error err;
     fm_result r = FM_OK;
     if (expressions)
-        r = fm_expressions_create_default(f->rig, NULL, &f->set, &err);
-    if (r == FM_OK)
-        r = fm_face_create(f->rig, f->set, NULL, &f->face, &err);
+        r = fm_expressions_create(f->rig, NULL, &f->set, &err);
+    if (r == FM_OK) {
+        fm_face_desc fd;
+        fm_face_desc_default(&fd);
+        fd.rig = f->rig;
+        fd.expressions = f->set;
+        r = fm_face_create(&fd, &f->face, &err);
+    }
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
-    f->mesh = fm_rig_mesh(f->rig);
-    f->layer = fm_rig_muscles(f->rig);
-    f->n = fm_mesh_vertex_count(f->mesh);
-    f->muscles = fm_muscles_count(f->layer);
+    f->mesh = fm_test_rig_info(f->rig).mesh;
+    f->layer = fm_test_rig_info(f->rig).muscles;
+    f->n = fm_test_mesh_info(f->mesh).vertex_count;
+    f->muscles = fm_test_muscles_info(f->layer).muscle_count;
     f->rest = fm_test_positions(f->mesh);
     f->pos = malloc(sizeof(float) * 3 * f->n);
     assert_non_null(f->pos);
@@ -384,4 +390,54 @@ long fm_test_fail_each_allocation(fm_test_alloc *ta, long most, fm_test_make_fn 
     }
     assert_non_null(*made);
     return n;
+}
+
+/* ---- info structs by value ----------------------------------------------------------------- */
+
+#define FM_TEST_INFO(fn, type, get, obj_type)                                                      \
+    type fn(const obj_type *obj)                                                                   \
+    {                                                                                              \
+        type info;                                                                                 \
+        memset(&info, 0, sizeof info);                                                             \
+        info.struct_size = sizeof info;                                                            \
+        assert_int_equal(get(obj, &info), FM_OK);                                                  \
+        return info;                                                                               \
+    }
+FM_TEST_INFO(fm_test_mesh_info, fm_mesh_info, fm_mesh_get_info, fm_mesh)
+FM_TEST_INFO(fm_test_muscles_info, fm_muscles_info, fm_muscles_get_info, fm_muscles)
+FM_TEST_INFO(fm_test_rig_info, fm_rig_info, fm_rig_get_info, fm_rig)
+FM_TEST_INFO(fm_test_expressions_info, fm_expressions_info, fm_expressions_get_info,
+             fm_expressions)
+FM_TEST_INFO(fm_test_track_info, fm_track_info, fm_track_get_info, fm_track)
+FM_TEST_INFO(fm_test_face_info, fm_face_info, fm_face_get_info, fm_face)
+
+fm_vertex_group_desc fm_test_group_at(const fm_mesh *mesh, uint32_t g)
+{
+    fm_vertex_group_desc group;
+    memset(&group, 0, sizeof group);
+    assert_int_equal(fm_mesh_get_group(mesh, g, &group), FM_OK);
+    return group;
+}
+
+/* ---- value assertions ---------------------------------------------------------------------- */
+
+void fm_test_near_at(double got, double want, double tol, const char *what, const char *file,
+                     int line)
+{
+    if (got == want || fabs(got - want) <= tol)
+        return;
+    if (tol == 0.0)
+        print_error("%s is %.17g, expected exactly %.17g\n", what, got, want);
+    else
+        print_error("%s is %.17g, expected %.17g within %g\n", what, got, want, tol);
+    _fail(file, line);
+}
+
+void fm_test_between_at(double value, double lo, double hi, const char *what, const char *file,
+                        int line)
+{
+    if (value > lo && value < hi)
+        return;
+    print_error("%s is %.17g, expected it in (%.17g, %.17g)\n", what, value, lo, hi);
+    _fail(file, line);
 }

@@ -11,6 +11,46 @@
 
 #include "facemuscle/facemuscle.h"
 
+/* Shared by every suite. */
+#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
+#define PI 3.14159265358979323846
+/* The tolerance of float results computed in double by a test: a few ulps of values near 1. */
+#define TOL 1e-6
+
+/* Value assertions that print both sides when they fail. cmocka 1.1's assert_float_equal
+ * rounds to float and also passes a relative difference of FLT_EPSILON, so it is neither exact
+ * nor fit for doubles. assert_float_exact: got == want (0 and -0 are equal); assert_near:
+ * |got - want| <= tol; assert_between: lo < value < hi; assert_compare(a, <, b): a < b. */
+#define assert_float_exact(got, want)                                                              \
+    fm_test_near_at((double)(got), (double)(want), 0.0, #got, __FILE__, __LINE__)
+#define assert_near(got, want, tol)                                                                \
+    fm_test_near_at((double)(got), (double)(want), (double)(tol), #got, __FILE__, __LINE__)
+#define assert_between(value, lo, hi)                                                              \
+    fm_test_between_at((double)(value), (double)(lo), (double)(hi), #value, __FILE__, __LINE__)
+#define assert_compare(a, op, b)                                                                   \
+    do {                                                                                           \
+        double a_ = (a), b_ = (b);                                                                 \
+        if (!(a_ op b_))                                                                           \
+            fail_msg("expected %s " #op " %s, but %.9g vs %.9g", #a, #b, a_, b_);                  \
+    } while (0)
+#define assert_below(a, b) assert_compare(a, <, b)
+#define assert_above(a, b) assert_compare(a, >, b)
+#define assert_at_most(a, b) assert_compare(a, <=, b)
+void fm_test_near_at(double got, double want, double tol, const char *what, const char *file,
+                     int line);
+void fm_test_between_at(double value, double lo, double hi, const char *what, const char *file,
+                        int line);
+
+/* The info structs of the objects, by value (struct_size set; the test fails on an error). */
+fm_mesh_info fm_test_mesh_info(const fm_mesh *mesh);
+fm_muscles_info fm_test_muscles_info(const fm_muscles *muscles);
+fm_rig_info fm_test_rig_info(const fm_rig *rig);
+fm_expressions_info fm_test_expressions_info(const fm_expressions *expressions);
+fm_track_info fm_test_track_info(const fm_track *track);
+fm_face_info fm_test_face_info(const fm_face *face);
+/* Vertex group g of the mesh (the test fails on an error). */
+fm_vertex_group_desc fm_test_group_at(const fm_mesh *mesh, uint32_t g);
+
 /* 1 when ../shared/facedata is present (its README is found). */
 int fm_test_have_facedata(void);
 

@@ -1,4 +1,4 @@
-/* The built-in face (lib/builtin_face.c): sizes, determinism, the descriptor's checks, exact
+/* The built-in face (lib/mesh/builtin_face.c): sizes, determinism, the descriptor's checks, exact
  * mirror symmetry of positions, groups and polygons, the documented groups and landmarks and
  * where they sit, the slits of the mouth and eyes, and the orientation of the polygons. */
 #include <math.h>
@@ -55,8 +55,6 @@ static const char *const SIDED_LANDMARKS[] = {
 static const char *const CENTRE_LANDMARKS[] = {"lip_upper_mid", "lip_lower_mid", "nose_tip",
                                                "chin",          "forehead",      "nose_bridge"};
 
-#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
-
 /* ---- helpers ------------------------------------------------------------------------------ */
 
 static uint32_t sided_landmark(const fm_mesh *mesh, const char *base, const char *suffix)
@@ -69,11 +67,10 @@ static uint32_t sided_landmark(const fm_mesh *mesh, const char *base, const char
 /* The weight of vertex v in group g, 0 when it is not a member. */
 static float weight_in(const fm_mesh *mesh, uint32_t g, uint32_t v)
 {
-    const uint32_t *vs = fm_mesh_group_vertices(mesh, g);
-    const float *ws = fm_mesh_group_weights(mesh, g);
-    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-        if (vs[k] == v)
-            return ws[k];
+    fm_vertex_group_desc group = fm_test_group_at(mesh, g);
+    for (uint32_t k = 0; k < group.count; k++)
+        if (group.vertices[k] == v)
+            return group.weights[k];
     return 0.0f;
 }
 
@@ -84,7 +81,7 @@ static int member(const fm_mesh *mesh, uint32_t g, uint32_t v) { return weight_i
 static uint32_t coincident_pairs(const fm_mesh *mesh, const float *p, uint32_t *a, uint32_t *b,
                                  uint32_t max)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh), pairs = 0;
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count, pairs = 0;
     for (uint32_t i = 0; i < n; i++)
         for (uint32_t j = i + 1; j < n; j++)
             if (memcmp(p + 3 * i, p + 3 * j, 3 * sizeof(float)) == 0) {
@@ -114,39 +111,42 @@ static void at_details_1_to_3(detail_check check)
     }
 }
 
+static fm_landmark_desc landmark_at(const fm_mesh *mesh, uint32_t l)
+{
+    fm_landmark_desc lm = {NULL, 0};
+    assert_int_equal(fm_mesh_get_landmark(mesh, l, &lm), FM_OK);
+    return lm;
+}
+
 static void assert_meshes_identical(const fm_mesh *a, const fm_mesh *b)
 {
-    uint32_t n = fm_mesh_vertex_count(a);
-    assert_int_equal(fm_mesh_vertex_count(b), n);
-    assert_int_equal(fm_mesh_polygon_count(b), fm_mesh_polygon_count(a));
-    assert_int_equal(fm_mesh_index_count(b), fm_mesh_index_count(a));
+    fm_mesh_info ia = fm_test_mesh_info(a), ib = fm_test_mesh_info(b);
+    uint32_t n = ia.vertex_count;
+    assert_int_equal(ib.vertex_count, n);
+    assert_int_equal(ib.polygon_count, ia.polygon_count);
+    assert_int_equal(ib.index_count, ia.index_count);
     float *pa = fm_test_positions(a), *pb = fm_test_positions(b);
     assert_memory_equal(pa, pb, sizeof(float) * 3 * n);
-    assert_memory_equal(fm_mesh_indices(a), fm_mesh_indices(b),
-                        sizeof(uint32_t) * fm_mesh_index_count(a));
-    for (uint32_t p = 0; p < fm_mesh_polygon_count(a); p++) {
-        uint32_t fa, sa, fb, sb;
-        assert_int_equal(fm_mesh_get_polygon(a, p, &fa, &sa), FM_OK);
-        assert_int_equal(fm_mesh_get_polygon(b, p, &fb, &sb), FM_OK);
-        assert_int_equal(fa, fb);
-        assert_int_equal(sa, sb);
-    }
-    assert_int_equal(fm_mesh_group_count(b), fm_mesh_group_count(a));
-    for (uint32_t g = 0; g < fm_mesh_group_count(a); g++) {
-        assert_string_equal(fm_mesh_group_name(a, g), fm_mesh_group_name(b, g));
-        uint32_t size = fm_mesh_group_size(a, g);
-        assert_int_equal(fm_mesh_group_size(b, g), size);
-        if (size) {
-            assert_memory_equal(fm_mesh_group_vertices(a, g), fm_mesh_group_vertices(b, g),
-                                sizeof(uint32_t) * size);
-            assert_memory_equal(fm_mesh_group_weights(a, g), fm_mesh_group_weights(b, g),
-                                sizeof(float) * size);
+    assert_memory_equal(ia.indices, ib.indices, sizeof(uint32_t) * ia.index_count);
+    assert_memory_equal(ia.polygon_first, ib.polygon_first,
+                        sizeof(uint32_t) * ((size_t)ia.polygon_count + 1));
+    assert_memory_equal(ia.corner_uvs, ib.corner_uvs, 2 * sizeof(float) * ia.index_count);
+    assert_memory_equal(ia.bounds_min, ib.bounds_min, sizeof ia.bounds_min);
+    assert_memory_equal(ia.bounds_max, ib.bounds_max, sizeof ia.bounds_max);
+    assert_int_equal(ib.group_count, ia.group_count);
+    for (uint32_t g = 0; g < ia.group_count; g++) {
+        fm_vertex_group_desc ga = fm_test_group_at(a, g), gb = fm_test_group_at(b, g);
+        assert_string_equal(ga.name, gb.name);
+        assert_int_equal(gb.count, ga.count);
+        if (ga.count) {
+            assert_memory_equal(ga.vertices, gb.vertices, sizeof(uint32_t) * ga.count);
+            assert_memory_equal(ga.weights, gb.weights, sizeof(float) * ga.count);
         }
     }
-    assert_int_equal(fm_mesh_landmark_count(b), fm_mesh_landmark_count(a));
-    for (uint32_t l = 0; l < fm_mesh_landmark_count(a); l++) {
-        assert_string_equal(fm_mesh_landmark_name(a, l), fm_mesh_landmark_name(b, l));
-        assert_int_equal(fm_mesh_landmark_vertex(a, l), fm_mesh_landmark_vertex(b, l));
+    assert_int_equal(ib.landmark_count, ia.landmark_count);
+    for (uint32_t l = 0; l < ia.landmark_count; l++) {
+        assert_string_equal(landmark_at(a, l).name, landmark_at(b, l).name);
+        assert_int_equal(landmark_at(a, l).vertex, landmark_at(b, l).vertex);
     }
     free(pa);
     free(pb);
@@ -162,11 +162,11 @@ static void vertex_counts_grow_with_detail_within_400_to_1600(void **state)
     uint32_t previous = 0;
     for (uint32_t detail = 1; detail <= 3; detail++) {
         fm_mesh *mesh = fm_test_builtin_face(detail);
-        uint32_t n = fm_mesh_vertex_count(mesh);
+        uint32_t n = fm_test_mesh_info(mesh).vertex_count;
         assert_in_range(n, 400, 1600);
         assert_true(n > previous);
         assert_int_equal(n, documented[detail - 1]);
-        assert_true(fm_mesh_polygon_count(mesh) > 0);
+        assert_true(fm_test_mesh_info(mesh).polygon_count > 0);
         previous = n;
         fm_mesh_destroy(mesh);
     }
@@ -212,20 +212,87 @@ static void detail_above_3_and_bad_descriptors_are_rejected(void **state)
         assert_int_equal(err.code, FM_ERR_INVALID_ARG);
         assert_non_null(strstr(err.message, "detail"));
     }
-    const uint32_t sizes[] = {0, sizeof d - 1, sizeof d + 4};
+    const uint32_t sizes[] = {0, 3};
     for (size_t i = 0; i < COUNT_OF(sizes); i++) {
         fm_builtin_face_desc_default(&d);
         d.struct_size = sizes[i];
         mesh = sentinel;
         assert_int_equal(fm_builtin_face_create(&d, &mesh, &err), FM_ERR_INVALID_ARG);
         assert_null(mesh);
-        assert_non_null(strstr(err.message, "struct_size"));
+        assert_non_null(strstr(err.message, "fm_builtin_face_create: desc->struct_size is"));
     }
-    mesh = sentinel;
-    assert_int_equal(fm_builtin_face_create(NULL, &mesh, NULL), FM_ERR_INVALID_ARG);
-    assert_null(mesh);
     fm_builtin_face_desc_default(&d);
-    assert_int_equal(fm_builtin_face_create(&d, NULL, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_builtin_face_create(&d, NULL, &err), FM_ERR_INVALID_ARG);
+    assert_string_equal(err.message, "fm_builtin_face_create: out must not be NULL");
+    assert_int_equal(fm_builtin_face_create(NULL, NULL, NULL), FM_ERR_INVALID_ARG);
+}
+
+static void null_desc_gives_the_default_detail_2_face(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = (fm_mesh *)(uintptr_t)0x1;
+    fm_error err;
+    assert_int_equal(fm_builtin_face_create(NULL, &mesh, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_int_equal(fm_test_mesh_info(mesh).vertex_count, 1108);
+    fm_mesh *two = fm_test_builtin_face(2);
+    assert_meshes_identical(mesh, two);
+    fm_mesh_destroy(two);
+    fm_mesh_destroy(mesh);
+}
+
+static void a_truncated_desc_takes_defaults_past_its_struct_size(void **state)
+{
+    (void)state;
+    /* A caller that knows only detail: the allocator field behind struct_size is never read
+     * (the counting allocator sees no call, and a garbage pointer does no harm). */
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    fm_builtin_face_desc d;
+    fm_builtin_face_desc_default(&d);
+    d.struct_size = (uint32_t)offsetof(fm_builtin_face_desc, allocator);
+    d.detail = 1;
+    d.allocator = &ta.hooks;
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    assert_int_equal(fm_builtin_face_create(&d, &mesh, &err), FM_OK);
+    assert_int_equal(ta.calls, 0);
+    assert_int_equal(fm_test_mesh_info(mesh).vertex_count, 636);
+    fm_mesh_destroy(mesh);
+    d.allocator = (const fm_allocator *)(uintptr_t)0x10;
+    assert_int_equal(fm_builtin_face_create(&d, &mesh, &err), FM_OK);
+    fm_mesh_destroy(mesh);
+
+    /* A struct_size inside detail: only whole fields are read, so detail takes its default. */
+    d.struct_size = (uint32_t)offsetof(fm_builtin_face_desc, detail) + 2;
+    assert_int_equal(fm_builtin_face_create(&d, &mesh, &err), FM_OK);
+    assert_int_equal(fm_test_mesh_info(mesh).vertex_count, 1108);
+    fm_mesh_destroy(mesh);
+}
+
+static void a_larger_desc_is_taken_only_with_a_zero_tail(void **state)
+{
+    (void)state;
+    /* A descriptor from a newer header: this one's fields, then one this library lacks. */
+    struct {
+        fm_builtin_face_desc known;
+        uint64_t future;
+    } newer;
+    memset(&newer, 0, sizeof newer);
+    fm_builtin_face_desc_default(&newer.known);
+    newer.known.struct_size = (uint32_t)sizeof newer;
+    newer.known.detail = 3;
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    assert_int_equal(fm_builtin_face_create(&newer.known, &mesh, &err), FM_OK);
+    assert_int_equal(fm_test_mesh_info(mesh).vertex_count, 1552);
+    fm_mesh_destroy(mesh);
+    newer.future = 1u << 20;
+    mesh = (fm_mesh *)(uintptr_t)0x1;
+    assert_int_equal(fm_builtin_face_create(&newer.known, &mesh, &err), FM_ERR_INVALID_ARG);
+    assert_null(mesh);
+    assert_int_equal(err.code, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_builtin_face_create: desc sets byte"));
 }
 
 /* The default face, made with `allocator` (an fm_test_make_fn). */
@@ -258,7 +325,7 @@ static void create_fails_cleanly_when_any_allocation_fails(void **state)
     fm_mesh_destroy(plain);
     fm_mesh_destroy(mesh);
     assert_int_equal(ta.live_blocks, 0);
-    assert_true(ta.live_bytes == 0);
+    assert_int_equal(ta.live_bytes, 0);
 }
 
 static void face_is_human_sized_in_metres_at(const fm_mesh *mesh, const float *p, uint32_t detail)
@@ -266,12 +333,13 @@ static void face_is_human_sized_in_metres_at(const fm_mesh *mesh, const float *p
     (void)detail;
     (void)p;
     /* An adult face is about 0.2 m from chin to hairline and 0.14 m across. */
-    float lo[3], hi[3];
-    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
-    assert_true(hi[1] - lo[1] > 0.15f && hi[1] - lo[1] < 0.30f);
-    assert_true(hi[0] - lo[0] > 0.10f && hi[0] - lo[0] < 0.20f);
-    assert_true(hi[2] - lo[2] > 0.03f && hi[2] - lo[2] < 0.20f);
-    assert_true(lo[1] < 0.0f && hi[1] > 0.0f); /* the eye line y = 0 crosses the face */
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    const float *lo = info.bounds_min, *hi = info.bounds_max;
+    assert_between(hi[1] - lo[1], 0.15f, 0.30f);
+    assert_between(hi[0] - lo[0], 0.10f, 0.20f);
+    assert_between(hi[2] - lo[2], 0.03f, 0.20f);
+    assert_true(lo[1] < 0.0f); /* the eye line y = 0 crosses the face */
+    assert_true(hi[1] > 0.0f);
 }
 
 static void face_is_human_sized_in_metres(void **state)
@@ -285,7 +353,7 @@ static void face_is_human_sized_in_metres(void **state)
 static void every_vertex_has_a_mirror_image_at_rest_at(const fm_mesh *mesh, const float *p,
                                                        uint32_t detail)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     /* The distance from each vertex's mirror point (-x, y, z) to the nearest vertex. */
     double worst = 0.0;
     for (uint32_t i = 0; i < n; i++) {
@@ -303,7 +371,7 @@ static void every_vertex_has_a_mirror_image_at_rest_at(const fm_mesh *mesh, cons
     /* The bound of the issue, 1e-5 of the face's height; and in fact exact: the
      * generator computes every vertex from |x| and sets the sign last. */
     assert_true(worst < 1e-5 * fm_test_height(mesh));
-    assert_true(worst == 0.0);
+    assert_float_exact(worst, 0.0);
     /* The mirror map (which also tells the coincident lip copies apart) is an involution. */
     uint32_t *map = fm_test_mirror_map(mesh, p);
     for (uint32_t i = 0; i < n; i++)
@@ -333,14 +401,14 @@ static void sided_groups_are_mirror_images_and_centre_groups_their_own_at(const 
             snprintf(l, sizeof l, "%s", CENTRE_GROUPS[s - COUNT_OF(SIDED_GROUPS)]);
             snprintf(r, sizeof r, "%s", l);
         }
-        uint32_t gl = fm_test_group(mesh, l), gr = fm_test_group(mesh, r);
-        assert_int_equal(fm_mesh_group_size(mesh, gl), fm_mesh_group_size(mesh, gr));
-        assert_true(fm_mesh_group_size(mesh, gl) > 0);
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, gl); k++) {
-            uint32_t v = fm_mesh_group_vertices(mesh, gl)[k];
-            float w = fm_mesh_group_weights(mesh, gl)[k];
+        uint32_t gr = fm_test_group(mesh, r);
+        fm_vertex_group_desc left = fm_test_group_at(mesh, fm_test_group(mesh, l));
+        assert_int_equal(left.count, fm_test_group_at(mesh, gr).count);
+        assert_true(left.count > 0);
+        for (uint32_t k = 0; k < left.count; k++) {
+            uint32_t v = left.vertices[k];
             /* The same weight, bit for bit, at the mirror image. */
-            assert_true(weight_in(mesh, gr, map[v]) == w);
+            assert_float_exact(weight_in(mesh, gr, map[v]), left.weights[k]);
             if (sided) /* a left group lies on the subject's left, +x */
                 assert_true(p[3 * v] > 0.0f);
         }
@@ -387,21 +455,20 @@ static void polygons_are_mirror_images_with_reversed_winding_at(const fm_mesh *m
                                                                 uint32_t detail)
 {
     uint32_t *map = fm_test_mirror_map(mesh, p);
-    uint32_t np = fm_mesh_polygon_count(mesh);
-    const uint32_t *idx = fm_mesh_indices(mesh);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    uint32_t np = info.polygon_count;
+    const uint32_t *idx = info.indices, *firsts = info.polygon_first;
     poly_key *keys = malloc(sizeof *keys * np);
     assert_non_null(keys);
     for (uint32_t q = 0; q < np; q++) {
-        uint32_t first, size;
-        assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+        uint32_t first = firsts[q], size = firsts[q + 1] - first;
         assert_in_range(size, 3, 8);
         make_key(&keys[q], idx + first, size, NULL);
         keys[q].index = q;
     }
     qsort(keys, np, sizeof *keys, compare_keys);
     for (uint32_t q = 0; q < np; q++) {
-        uint32_t first, size;
-        assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+        uint32_t first = firsts[q], size = firsts[q + 1] - first;
         poly_key want;
         make_key(&want, idx + first, size, map);
         const poly_key *hit = bsearch(&want, keys, np, sizeof *keys, compare_keys);
@@ -411,8 +478,7 @@ static void polygons_are_mirror_images_with_reversed_winding_at(const fm_mesh *m
         assert_non_null(hit);
         /* The image's corners run the other way round: corner 0 of q maps to some corner
          * s of the image, and q's corner i to the image's corner s - i. */
-        uint32_t ifirst, isize;
-        assert_int_equal(fm_mesh_get_polygon(mesh, hit->index, &ifirst, &isize), FM_OK);
+        uint32_t ifirst = firsts[hit->index], isize = firsts[hit->index + 1] - ifirst;
         assert_int_equal(isize, size);
         uint32_t s = 0;
         while (s < size && idx[ifirst + s] != map[idx[first]])
@@ -439,7 +505,7 @@ static void required_groups_and_landmarks_exist(void **state)
     for (uint32_t detail = 0; detail <= 3; detail++) {
         fm_mesh *mesh = fm_test_builtin_face(detail);
         for (size_t i = 0; i < GROUP_COUNT; i++)
-            assert_true(fm_mesh_group_size(mesh, fm_test_group(mesh, GROUPS[i])) > 0);
+            assert_true(fm_test_group_at(mesh, fm_test_group(mesh, GROUPS[i])).count > 0);
         for (size_t i = 0; i < LANDMARK_COUNT; i++)
             (void)fm_test_landmark(mesh, LANDMARKS[i]);
         fm_mesh_destroy(mesh);
@@ -454,22 +520,23 @@ static void skin_and_eyeballs_partition_the_vertices_at(const fm_mesh *mesh, con
     /* "skin (every vertex but the eyeballs)" and "maxilla (1 - jaw on the skin)". Each weight
      * is a float rounded from a double, so jaw + maxilla is 1 within an ulp or two of 1
      * (1.2e-7); 1e-6 allows that and nothing more. */
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     uint32_t skin = fm_test_group(mesh, "skin"), el = fm_test_group(mesh, "eyeball_l");
     uint32_t er = fm_test_group(mesh, "eyeball_r"), jaw = fm_test_group(mesh, "jaw");
     uint32_t maxilla = fm_test_group(mesh, "maxilla");
-    assert_int_equal(fm_mesh_group_size(mesh, skin) + fm_mesh_group_size(mesh, el) +
-                         fm_mesh_group_size(mesh, er),
+    assert_int_equal(fm_test_group_at(mesh, skin).count + fm_test_group_at(mesh, el).count +
+                         fm_test_group_at(mesh, er).count,
                      n);
     for (uint32_t v = 0; v < n; v++) {
         int in = member(mesh, skin, v) + member(mesh, el, v) + member(mesh, er, v);
         assert_int_equal(in, 1);
         if (member(mesh, skin, v)) {
-            assert_true(weight_in(mesh, skin, v) == 1.0f);
+            assert_float_exact(weight_in(mesh, skin, v), 1.0f);
             double sum = (double)weight_in(mesh, jaw, v) + weight_in(mesh, maxilla, v);
             assert_float_equal(sum, 1.0, 1e-6);
         } else {
-            assert_false(member(mesh, jaw, v) || member(mesh, maxilla, v));
+            assert_false(member(mesh, jaw, v));
+            assert_false(member(mesh, maxilla, v));
         }
     }
 }
@@ -489,12 +556,12 @@ static void left_landmarks_are_at_positive_x_and_mirror_the_right_ones_at(const 
         uint32_t l = sided_landmark(mesh, SIDED_LANDMARKS[i], "_l");
         uint32_t r = sided_landmark(mesh, SIDED_LANDMARKS[i], "_r");
         assert_true(p[3 * l] > 0.0f);
-        assert_true(p[3 * r] == -p[3 * l]);
-        assert_true(p[3 * r + 1] == p[3 * l + 1]);
-        assert_true(p[3 * r + 2] == p[3 * l + 2]);
+        assert_float_exact(p[3 * r], -p[3 * l]);
+        assert_float_exact(p[3 * r + 1], p[3 * l + 1]);
+        assert_float_exact(p[3 * r + 2], p[3 * l + 2]);
     }
     for (size_t i = 0; i < COUNT_OF(CENTRE_LANDMARKS); i++)
-        assert_true(p[3 * fm_test_landmark(mesh, CENTRE_LANDMARKS[i])] == 0.0f);
+        assert_float_exact(p[3 * fm_test_landmark(mesh, CENTRE_LANDMARKS[i])], 0.0f);
 }
 
 static void left_landmarks_are_at_positive_x_and_mirror_the_right_ones(void **state)
@@ -508,10 +575,11 @@ static void nose_tip_is_the_most_forward_skin_vertex_at(const fm_mesh *mesh, con
 {
     (void)detail;
     /* Of the centre line (x = 0) as the issue asks, and in fact of the whole skin. */
-    uint32_t tip = fm_test_landmark(mesh, "nose_tip"), skin = fm_test_group(mesh, "skin");
+    uint32_t tip = fm_test_landmark(mesh, "nose_tip");
+    fm_vertex_group_desc skin = fm_test_group_at(mesh, fm_test_group(mesh, "skin"));
     uint32_t centre = 0;
-    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
-        uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
+    for (uint32_t k = 0; k < skin.count; k++) {
+        uint32_t v = skin.vertices[k];
         centre += p[3 * v] == 0.0f;
         assert_true(p[3 * v + 2] <= p[3 * tip + 2]);
     }
@@ -550,22 +618,24 @@ static void features_stack_from_mouth_to_nose_eyes_brows_and_forehead_at(const f
         assert_true(y_of(mesh, p, "lip_upper_mid") < tip);
         /* The eye line is y = 0: the corners and the eyeball's front lie on it (the
          * corners within 1 um, their lid latitude being 0 up to rounding). */
-        assert_true(centre == 0.0f);
+        assert_float_exact(centre, 0.0f);
         assert_float_equal(inner, 0.0, 1e-6);
         assert_float_equal(outer, 0.0, 1e-6);
-        assert_true(tip < inner && tip < centre);
-        assert_true(lid_low < centre && centre < lid_up);
-        assert_true(lid_up < brow_in && lid_up < brow_out);
+        assert_true(tip < inner);
+        assert_true(tip < centre);
+        assert_between(centre, lid_low, lid_up);
+        assert_true(lid_up < brow_in);
+        assert_true(lid_up < brow_out);
         assert_true(brow_in < y_of(mesh, p, "forehead"));
         assert_true(brow_out < y_of(mesh, p, "forehead"));
         /* The inner eye corner is nearer the centre line than the outer one. */
         float xi = p[3 * sided_landmark(mesh, "eye_inner", s)];
         float xo = p[3 * sided_landmark(mesh, "eye_outer", s)];
         float xc = p[3 * sided_landmark(mesh, "eye_centre", s)];
-        assert_true(fabsf(xi) < fabsf(xc) && fabsf(xc) < fabsf(xo));
+        assert_between(fabsf(xc), fabsf(xi), fabsf(xo));
     }
     float bridge = y_of(mesh, p, "nose_bridge");
-    assert_true(y_of(mesh, p, "nose_tip") < bridge && bridge < y_of(mesh, p, "brow_inner_l"));
+    assert_between(bridge, y_of(mesh, p, "nose_tip"), y_of(mesh, p, "brow_inner_l"));
 }
 
 static void features_stack_from_mouth_to_nose_eyes_brows_and_forehead(void **state)
@@ -610,10 +680,10 @@ static void eye_centres_are_on_the_eyeballs(void **state)
 /* 1 when some polygon has both a and b among its corners. */
 static int share_a_polygon(const fm_mesh *mesh, uint32_t a, uint32_t b)
 {
-    const uint32_t *idx = fm_mesh_indices(mesh);
-    for (uint32_t q = 0; q < fm_mesh_polygon_count(mesh); q++) {
-        uint32_t first, size;
-        fm_mesh_get_polygon(mesh, q, &first, &size);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    const uint32_t *idx = info.indices;
+    for (uint32_t q = 0; q < info.polygon_count; q++) {
+        uint32_t first = info.polygon_first[q], size = info.polygon_first[q + 1] - first;
         int ha = 0, hb = 0;
         for (uint32_t i = 0; i < size; i++) {
             ha |= idx[first + i] == a;
@@ -636,14 +706,16 @@ static void upper_and_lower_lip_are_separate_vertices_at_one_position_at(const f
     assert_memory_equal(p + 3 * up, p + 3 * low, 3 * sizeof(float));
     assert_false(share_a_polygon(mesh, up, low));
     uint32_t gu = fm_test_group(mesh, "lips_upper"), gl = fm_test_group(mesh, "lips_lower");
-    assert_true(member(mesh, gu, up) && !member(mesh, gl, up));
-    assert_true(member(mesh, gl, low) && !member(mesh, gu, low));
+    assert_true(member(mesh, gu, up));
+    assert_false(member(mesh, gl, up));
+    assert_true(member(mesh, gl, low));
+    assert_false(member(mesh, gu, low));
     /* No polygon holds both an upper-lip-only and a lower-lip-only vertex. */
-    const uint32_t *idx = fm_mesh_indices(mesh);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    const uint32_t *idx = info.indices;
     unsigned char *cls = fm_test_lip_classes(mesh);
-    for (uint32_t q = 0; q < fm_mesh_polygon_count(mesh); q++) {
-        uint32_t first, size;
-        assert_int_equal(fm_mesh_get_polygon(mesh, q, &first, &size), FM_OK);
+    for (uint32_t q = 0; q < info.polygon_count; q++) {
+        uint32_t first = info.polygon_first[q], size = info.polygon_first[q + 1] - first;
         int upper_only = 0, lower_only = 0;
         for (uint32_t i = 0; i < size; i++) {
             upper_only |= cls[idx[first + i]] == 1;
@@ -653,8 +725,8 @@ static void upper_and_lower_lip_are_separate_vertices_at_one_position_at(const f
     }
     /* The lower lip opens with the jaw, the upper one stays with the maxilla. */
     uint32_t jaw = fm_test_group(mesh, "jaw");
-    assert_true(weight_in(mesh, jaw, low) == 1.0f);
-    assert_true(weight_in(mesh, jaw, up) == 0.0f);
+    assert_float_exact(weight_in(mesh, jaw, low), 1.0f);
+    assert_float_exact(weight_in(mesh, jaw, up), 0.0f);
     free(cls);
 }
 
@@ -697,8 +769,10 @@ static void eye_slits_are_open_between_the_lid_margins_at(const fm_mesh *mesh, c
             fm_test_landmark(mesh, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
         uint32_t low_mid =
             fm_test_landmark(mesh, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
-        assert_true(member(mesh, gu, up_mid) && !member(mesh, gl, up_mid));
-        assert_true(member(mesh, gl, low_mid) && !member(mesh, gu, low_mid));
+        assert_true(member(mesh, gu, up_mid));
+        assert_false(member(mesh, gl, up_mid));
+        assert_true(member(mesh, gl, low_mid));
+        assert_false(member(mesh, gu, low_mid));
         uint32_t upper[MAX_PAIRS], lower[MAX_PAIRS], with_mid = 0;
         uint32_t pairs = fm_test_lid_margins(mesh, p, side, upper, lower, MAX_PAIRS);
         for (uint32_t k = 0; k < pairs; k++) {
@@ -725,8 +799,9 @@ static void lid_margins_and_eye_corners_are_outside_skin_but_lid_margins_at(cons
     /* Header: "the skin, 0 on both lid margins and the eye corners" (a weight of 0 means no
      * membership). Away from the eyes it is the skin itself, weight 1. */
     uint32_t g = fm_test_group(mesh, "skin_but_lid_margins"), skin = fm_test_group(mesh, "skin");
-    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-        assert_true(member(mesh, skin, fm_mesh_group_vertices(mesh, g)[k]));
+    fm_vertex_group_desc free_skin = fm_test_group_at(mesh, g);
+    for (uint32_t k = 0; k < free_skin.count; k++)
+        assert_true(member(mesh, skin, free_skin.vertices[k]));
     for (int side = 0; side < 2; side++) {
         const char *s = side ? "_r" : "_l";
         assert_false(member(mesh, g, sided_landmark(mesh, "eye_inner", s)));
@@ -740,11 +815,11 @@ static void lid_margins_and_eye_corners_are_outside_skin_but_lid_margins_at(cons
         assert_true(margins >= 3);
         const char *far[] = {"mouth_corner", "brow_inner", "brow_outer"};
         for (size_t i = 0; i < COUNT_OF(far); i++)
-            assert_true(weight_in(mesh, g, sided_landmark(mesh, far[i], s)) == 1.0f);
+            assert_float_exact(weight_in(mesh, g, sided_landmark(mesh, far[i], s)), 1.0f);
     }
     const char *centre[] = {"lip_upper_mid", "lip_lower_mid", "nose_tip", "chin", "forehead"};
     for (size_t i = 0; i < COUNT_OF(centre); i++)
-        assert_true(weight_in(mesh, g, fm_test_landmark(mesh, centre[i])) == 1.0f);
+        assert_float_exact(weight_in(mesh, g, fm_test_landmark(mesh, centre[i])), 1.0f);
 }
 
 static void lid_margins_and_eye_corners_are_outside_skin_but_lid_margins(void **state)
@@ -762,13 +837,14 @@ static void skin_and_eyeballs_face_the_viewer_at(const fm_mesh *mesh, const floa
      * (above the chin's underside, which rightly faces down). A wrongly wound side would turn
      * about half of these normals away, a wrongly wound mesh all; 95% allows a stray vertex
      * where the surface folds (none at the time of writing). */
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     float *nrm = malloc(sizeof(float) * 3 * n);
     assert_non_null(nrm);
     assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 12, nrm, 12), FM_OK);
-    uint32_t skin = fm_test_group(mesh, "skin"), front = 0, forward = 0;
-    for (uint32_t k = 0; k < fm_mesh_group_size(mesh, skin); k++) {
-        uint32_t v = fm_mesh_group_vertices(mesh, skin)[k];
+    fm_vertex_group_desc skin = fm_test_group_at(mesh, fm_test_group(mesh, "skin"));
+    uint32_t front = 0, forward = 0;
+    for (uint32_t k = 0; k < skin.count; k++) {
+        uint32_t v = skin.vertices[k];
         if (fabsf(p[3 * v]) < 0.04f && p[3 * v + 1] > -0.1f) {
             front++;
             forward += nrm[3 * v + 2] > 0.0f;
@@ -781,9 +857,10 @@ static void skin_and_eyeballs_face_the_viewer_at(const fm_mesh *mesh, const floa
     assert_true(forward >= 0.95 * front);
     /* The eyeball caps are small domes looking forward: every normal. */
     for (int side = 0; side < 2; side++) {
-        uint32_t g = fm_test_group(mesh, side ? "eyeball_r" : "eyeball_l");
-        for (uint32_t k = 0; k < fm_mesh_group_size(mesh, g); k++)
-            assert_true(nrm[3 * fm_mesh_group_vertices(mesh, g)[k] + 2] > 0.0f);
+        fm_vertex_group_desc eye =
+            fm_test_group_at(mesh, fm_test_group(mesh, side ? "eyeball_r" : "eyeball_l"));
+        for (uint32_t k = 0; k < eye.count; k++)
+            assert_true(nrm[3 * eye.vertices[k] + 2] > 0.0f);
     }
     free(nrm);
 }
@@ -801,21 +878,23 @@ static void skin_and_eyeballs_face_the_viewer(void **state)
  * get NAN. */
 static float *vertex_uvs(const fm_mesh *mesh)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     float *uv = malloc(sizeof(float) * 2 * n);
     assert_non_null(uv);
     for (uint32_t v = 0; v < 2 * n; v++)
         uv[v] = NAN;
-    const uint32_t *idx = fm_mesh_indices(mesh);
-    const float *c = fm_mesh_corner_uvs(mesh);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    const uint32_t *idx = info.indices;
+    const float *c = info.corner_uvs;
     assert_non_null(c);
-    for (uint32_t i = 0; i < fm_mesh_index_count(mesh); i++) {
+    for (uint32_t i = 0; i < info.index_count; i++) {
         uint32_t v = idx[i];
         if (isnan(uv[2 * v])) {
             uv[2 * v] = c[2 * i];
             uv[2 * v + 1] = c[2 * i + 1];
         }
-        assert_true(uv[2 * v] == c[2 * i] && uv[2 * v + 1] == c[2 * i + 1]);
+        assert_float_exact(uv[2 * v], c[2 * i]);
+        assert_float_exact(uv[2 * v + 1], c[2 * i + 1]);
     }
     return uv;
 }
@@ -830,8 +909,8 @@ static void uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc_at(const 
      * centred at (0.9, 0.85) for the left and (0.9, 0.6) for the right. UVs are floats
      * rounded from doubles: 1e-6 covers that (an ulp of 1 is 1.2e-7). */
     const double tol = 1e-6;
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    assert_int_equal(fm_mesh_has_uvs(mesh), 1);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
+    assert_non_null(fm_test_mesh_info(mesh).corner_uvs);
     float *uv = vertex_uvs(mesh);
     uint32_t skin = fm_test_group(mesh, "skin"),
              eyes[2] = {fm_test_group(mesh, "eyeball_l"), fm_test_group(mesh, "eyeball_r")};
@@ -841,7 +920,10 @@ static void uvs_put_the_skin_in_its_rectangle_and_each_eye_in_its_disc_at(const 
         assert_false(isnan(uv[2 * v])); /* every vertex is used by a polygon */
         double u = uv[2 * v], w = uv[2 * v + 1];
         if (member(mesh, skin, v)) {
-            assert_true(u >= -tol && u <= 0.8 + tol && w >= -tol && w <= 1.0 + tol);
+            assert_true(u >= -tol);
+            assert_true(u <= 0.8 + tol);
+            assert_true(w >= -tol);
+            assert_true(w <= 1.0 + tol);
             umin = fmin(umin, u), umax = fmax(umax, u);
             vmin = fmin(vmin, w), vmax = fmax(vmax, w);
         } else {
@@ -930,10 +1012,11 @@ static void eyes_sit_behind_the_nose_bridge_and_inside_the_lids_at(fm_test_fixtu
         /* Manual 9.1: the eyeball is the lid surface shrunk by 4.5%, so its front lies closer
          * to the lid's axis (the eyelid rotation's pivot) than the upper lid margin does. */
         fm_muscle_desc d;
+        fm_muscle_desc_default(&d, FM_MUSCLE_NONE);
         uint32_t i;
         assert_int_equal(fm_muscles_find(f->layer, side ? "eyelid_upper_r" : "eyelid_upper_l", &i),
                          FM_OK);
-        assert_int_equal(fm_muscles_get_desc(f->layer, i, &d), FM_OK);
+        assert_int_equal(fm_muscles_get_muscle(f->layer, i, &d, NULL), FM_OK);
         const float *eye = at(f, centre);
         const float *lid = at(f, side ? "eyelid_upper_mid_r" : "eyelid_upper_mid_l");
         double re = hypot(eye[1] - d.pivot[1], eye[2] - d.pivot[2]);
@@ -953,9 +1036,10 @@ static void mouth_corners_belong_to_both_lips_at(fm_test_fixture *f)
 {
     for (int side = 0; side < 2; side++) {
         uint32_t v = fm_test_landmark(f->mesh, side ? "mouth_corner_r" : "mouth_corner_l");
-        assert_true(in_group(f->mesh, "lips_upper", v) && in_group(f->mesh, "lips_lower", v));
+        assert_true(in_group(f->mesh, "lips_upper", v));
+        assert_true(in_group(f->mesh, "lips_lower", v));
         /* Manual 9.1: the lower lip follows the jaw by 1/2 at the corners. */
-        assert_true(weight_in(f->mesh, fm_test_group(f->mesh, "jaw"), v) == 0.5f);
+        assert_float_exact(weight_in(f->mesh, fm_test_group(f->mesh, "jaw"), v), 0.5f);
         /* Undoubled: no other vertex shares the corner's position. */
         for (uint32_t u = 0; u < f->n; u++)
             if (u != v)
@@ -975,15 +1059,18 @@ static void lip_groups_lie_on_their_own_side_of_the_slit_at(fm_test_fixture *f)
     /* The two lip groups share only the corners; the upper lip lies at or above the mouth line,
      * the lower at or below it, each within a few millimetres of it. */
     float line = at(f, "lip_upper_mid")[1];
-    uint32_t up = fm_test_group(f->mesh, "lips_upper"), low = fm_test_group(f->mesh, "lips_lower");
-    for (uint32_t k = 0; k < fm_mesh_group_size(f->mesh, up); k++) {
-        uint32_t v = fm_mesh_group_vertices(f->mesh, up)[k];
-        assert_true(f->rest[3 * v + 1] >= line && f->rest[3 * v + 1] < line + 0.012f);
+    fm_vertex_group_desc up = fm_test_group_at(f->mesh, fm_test_group(f->mesh, "lips_upper"));
+    fm_vertex_group_desc low = fm_test_group_at(f->mesh, fm_test_group(f->mesh, "lips_lower"));
+    for (uint32_t k = 0; k < up.count; k++) {
+        uint32_t v = up.vertices[k];
+        assert_true(f->rest[3 * v + 1] >= line);
+        assert_true(f->rest[3 * v + 1] < line + 0.012f);
     }
     uint32_t shared = 0;
-    for (uint32_t k = 0; k < fm_mesh_group_size(f->mesh, low); k++) {
-        uint32_t v = fm_mesh_group_vertices(f->mesh, low)[k];
-        assert_true(f->rest[3 * v + 1] <= line && f->rest[3 * v + 1] > line - 0.012f);
+    for (uint32_t k = 0; k < low.count; k++) {
+        uint32_t v = low.vertices[k];
+        assert_true(f->rest[3 * v + 1] <= line);
+        assert_true(f->rest[3 * v + 1] > line - 0.012f);
         shared += (uint32_t)in_group(f->mesh, "lips_upper", v);
     }
     assert_int_equal(shared, 2); /* the corners */
@@ -1043,6 +1130,9 @@ int main(void)
         cmocka_unit_test(detail_0_is_detail_2_bit_for_bit),
         cmocka_unit_test(same_detail_gives_the_same_mesh_twice),
         cmocka_unit_test(detail_above_3_and_bad_descriptors_are_rejected),
+        cmocka_unit_test(null_desc_gives_the_default_detail_2_face),
+        cmocka_unit_test(a_truncated_desc_takes_defaults_past_its_struct_size),
+        cmocka_unit_test(a_larger_desc_is_taken_only_with_a_zero_tail),
         cmocka_unit_test(create_fails_cleanly_when_any_allocation_fails),
         cmocka_unit_test(face_is_human_sized_in_metres),
         cmocka_unit_test(every_vertex_has_a_mirror_image_at_rest),

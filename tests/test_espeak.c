@@ -140,7 +140,8 @@ static void lips_shut_at_every_bilabial_espeak_ng_says(void **state)
     uint32_t upper = fm_test_landmark(f.mesh, "lip_upper_mid");
     uint32_t lower = fm_test_landmark(f.mesh, "lip_lower_mid");
     double widest = 0.0, worst = 0.0;
-    for (double t = 0.0; t < fm_track_end_time(track); t += 0.01) {
+    double end_time = fm_test_track_info(track).end_time;
+    for (double t = 0.0; t < end_time; t += 0.01) {
         assert_int_equal(fm_face_set_track(f.face, track, t, NULL), FM_OK);
         fm_face_evaluate(f.face, f.pos, 12);
         double gap = f.pos[3 * upper + 1] - f.pos[3 * lower + 1];
@@ -154,7 +155,7 @@ static void lips_shut_at_every_bilabial_espeak_ng_says(void **state)
     }
     print_message("%d bilabials in %.1f s of speech: widest lip gap %.1f mm, largest gap at a "
                   "bilabial centre %.3f mm\n",
-                  bilabials, fm_track_end_time(track), 1000.0 * widest, 1000.0 * worst);
+                  bilabials, end_time, 1000.0 * widest, 1000.0 * worst);
     assert_true(bilabials >= 15);
     assert_true(widest > 0.005);
     assert_true(worst < 0.05 * widest);

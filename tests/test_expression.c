@@ -1,15 +1,15 @@
-/* Expressions (lib/expression.c, lib/default_expressions.c) and the face's mixing of them
- * (lib/face.c): the built-in set and what each expression does to the landmarks, the blink,
- * rest at intensity 0, symmetry, linear blending, the mixing rule, expressions added at run
- * time, and every rejected input leaving the face and the set as they were. */
+/* Expressions (lib/rig/expression.c, lib/rig/default_expressions.c) and the face's mixing of
+ * them (lib/face/face.c): the built-in set and what each expression does to the landmarks, the
+ * blink, rest at intensity 0, symmetry, linear blending, the mixing rule, expressions added at
+ * run time, every rejected input leaving the face and the set as they were, and the
+ * descriptors of API 0.2 (NULL, truncated and larger struct sizes, the built-in switch, initial
+ * expressions). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fm_test.h"
-
-#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
 
 /* Landmark motions asked for are millimetres (2e-3 m, 5e-3 m): far above float noise. */
 #define MM 1e-3
@@ -23,6 +23,92 @@ static const char *const BUILTIN[] = {"neutral",  "smile", "frown",     "horror"
                                       "anger",    "fear",  "disgust",   "smirk"};
 
 /* ---- helpers ------------------------------------------------------------------------------ */
+
+#define assert_in_closed_range(x, lo, hi)                                                          \
+    do {                                                                                           \
+        double x_ = (x), lo_ = (lo), hi_ = (hi);                                                   \
+        if (!(x_ >= lo_ && x_ <= hi_))                                                             \
+            fail_msg("%s is %.9g, outside [%.9g, %.9g]", #x, x_, lo_, hi_);                        \
+    } while (0)
+
+static uint32_t expression_count(const fm_expressions *set)
+{
+    return fm_test_expressions_info(set).expression_count;
+}
+
+static uint32_t unit_count(const fm_rig *rig) { return fm_test_rig_info(rig).action_unit_count; }
+
+/* Expression i of the set (the test fails on an error). */
+static fm_expression_desc expression_at(const fm_expressions *set, uint32_t i)
+{
+    fm_expression_desc d;
+    fm_expression_desc_default(&d);
+    assert_int_equal(fm_expressions_get(set, i, &d), FM_OK);
+    return d;
+}
+
+/* Action unit i of the rig (the test fails on an error). */
+static fm_action_unit_desc unit_at(const fm_rig *rig, uint32_t i)
+{
+    fm_action_unit_desc d;
+    fm_action_unit_desc_default(&d);
+    assert_int_equal(fm_rig_get_action_unit(rig, i, &d), FM_OK);
+    return d;
+}
+
+/* Muscle m of the layer as built (the test fails on an error). */
+static fm_muscle_desc muscle_at(const fm_muscles *layer, uint32_t m)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_NONE);
+    assert_int_equal(fm_muscles_get_muscle(layer, m, &d, NULL), FM_OK);
+    return d;
+}
+
+/* An expression set over rig from desc, or NULL with the code in *r (err filled). */
+static fm_expressions *try_create(const fm_rig *rig, const fm_expressions_desc *desc, fm_result *r,
+                                  fm_error *err)
+{
+    fm_expressions *set = (fm_expressions *)(uintptr_t)0x1;
+    *r = fm_expressions_create(rig, desc, &set, err);
+    if (*r == FM_OK)
+        assert_non_null(set);
+    else
+        assert_null(set);
+    return set;
+}
+
+/* An empty set over rig, allocated through `allocator` (may be NULL). */
+static fm_expressions *empty_set(const fm_rig *rig, const fm_allocator *allocator)
+{
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.builtin = 0;
+    d.allocator = allocator;
+    fm_expressions *set = NULL;
+    fm_error err;
+    fm_result r = fm_expressions_create(rig, &d, &set, &err);
+    if (r != FM_OK)
+        fail_msg("%s", err.message);
+    return set;
+}
+
+/* A face over rig and set (may be NULL), allocated through `allocator` (may be NULL). */
+static fm_face *face_over(const fm_rig *rig, const fm_expressions *set,
+                          const fm_allocator *allocator)
+{
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    d.rig = rig;
+    d.expressions = set;
+    d.allocator = allocator;
+    fm_face *face = NULL;
+    fm_error err;
+    fm_result r = fm_face_create(&d, &face, &err);
+    if (r != FM_OK)
+        fail_msg("%s", err.message);
+    return face;
+}
 
 static void set_expression(fm_test_fixture *f, const char *name, float weight)
 {
@@ -69,19 +155,19 @@ static void builtin_expressions_exist(void **state)
     (void)state;
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
-    assert_int_equal(fm_expressions_count(f.set), COUNT_OF(BUILTIN));
-    assert_ptr_equal(fm_expressions_rig(f.set), f.rig);
+    fm_expressions_info info = fm_test_expressions_info(f.set);
+    assert_int_equal(info.expression_count, COUNT_OF(BUILTIN));
+    assert_ptr_equal(info.rig, f.rig);
     for (size_t k = 0; k < COUNT_OF(BUILTIN); k++) {
         uint32_t i = UINT32_MAX;
         assert_int_equal(fm_expressions_find(f.set, BUILTIN[k], &i), FM_OK);
-        fm_expression_desc d;
-        assert_int_equal(fm_expressions_get(f.set, i, &d), FM_OK);
+        fm_expression_desc d = expression_at(f.set, i);
         assert_string_equal(d.name, BUILTIN[k]);
         /* Each names action units of the rig, once each, with values in [0, 1]. */
         for (uint32_t a = 0; a < d.count; a++) {
             uint32_t u;
             assert_int_equal(fm_rig_find_action_unit(f.rig, d.action_units[a], &u), FM_OK);
-            assert_true(d.values[a] >= 0.0f && d.values[a] <= 1.0f);
+            assert_in_closed_range(d.values[a], 0.0, 1.0);
             for (uint32_t b = 0; b < a; b++)
                 assert_string_not_equal(d.action_units[a], d.action_units[b]);
         }
@@ -94,39 +180,144 @@ static void builtin_expressions_exist(void **state)
     assert_int_equal(fm_expressions_find(f.set, "grin", &i), FM_ERR_NOT_FOUND);
     assert_int_equal(fm_expressions_find(f.set, "Smile", &i), FM_ERR_NOT_FOUND);
     fm_expression_desc d;
-    assert_int_equal(fm_expressions_get(f.set, fm_expressions_count(f.set), &d),
-                     FM_ERR_INDEX_RANGE);
+    fm_expression_desc_default(&d);
+    assert_int_equal(fm_expressions_get(f.set, expression_count(f.set), &d), FM_ERR_INDEX_RANGE);
     fm_test_fixture_close(&f);
 }
 
-static void default_expressions_need_the_default_rig_action_units(void **state)
+/* A small rig of its own: one muscle on a grid and the action units named in `units` (NULL
+ * ends the list), each driving it. */
+typedef struct small_rig {
+    fm_mesh *mesh;
+    fm_muscles *layer;
+    fm_rig *rig;
+} small_rig;
+
+static void open_small_rig(small_rig *s, const char *const *units)
 {
-    (void)state;
-    /* On a rig without them: NOT_FOUND naming the first missing one (smile's AU12; neutral,
-     * before it, needs none). */
-    fm_mesh *mesh = fm_test_grid(4, 0.5f);
+    s->mesh = fm_test_grid(4, 0.5f);
     fm_muscle_desc md;
     fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
     md.name = "lift";
     md.target[1] = 1.0f;
-    fm_muscles *layer = fm_test_layer(mesh, &md, 1, FM_COMBINE_ADDITIVE);
-    const char *muscles[1] = {"lift"};
-    const float weights[1] = {1.0f};
-    fm_action_unit_desc au = fm_test_action_unit("AU6", muscles, weights, 1);
-    au.number = 6;
-    fm_rig *rig = fm_test_rig(layer, &au, 1);
-    fm_expressions *set = (fm_expressions *)(uintptr_t)0x1;
+    s->layer = fm_test_layer(s->mesh, &md, 1, FM_COMBINE_ADDITIVE);
+    static const char *const muscles[1] = {"lift"};
+    static const float weights[1] = {1.0f};
+    fm_action_unit_desc au[8];
+    uint32_t n = 0;
+    while (units && units[n]) {
+        assert_true(n < COUNT_OF(au));
+        au[n] = fm_test_action_unit(units[n], muscles, weights, 1);
+        n++;
+    }
+    s->rig = fm_test_rig(s->layer, au, n);
+}
+
+static void close_small_rig(small_rig *s)
+{
+    fm_rig_destroy(s->rig);
+    fm_muscles_destroy(s->layer);
+    fm_mesh_destroy(s->mesh);
+}
+
+/* How often `needle` occurs in `text`. */
+static int occurrences(const char *text, const char *needle)
+{
+    int n = 0;
+    for (const char *at = strstr(text, needle); at; at = strstr(at + 1, needle))
+        n++;
+    return n;
+}
+
+static void builtin_set_on_a_custom_rig_names_every_missing_unit_at_once(void **state)
+{
+    (void)state;
+    /* The rig has AU6 and AU12 only. Every other unit the table uses is named, each once, in
+     * the table's order, under the function the caller called. */
+    static const char *const units[] = {"AU6", "AU12", NULL};
+    small_rig sr;
+    open_small_rig(&sr, units);
     fm_error err;
-    assert_int_equal(fm_expressions_create_default(rig, NULL, &set, &err), FM_ERR_NOT_FOUND);
+    fm_result r;
+    fm_expressions *set = try_create(sr.rig, NULL, &r, &err);
     assert_null(set);
-    assert_non_null(strstr(err.message, "AU12"));
-    /* An empty set over any rig is fine. */
-    assert_int_equal(fm_expressions_create(rig, NULL, &set, &err), FM_OK);
-    assert_int_equal(fm_expressions_count(set), 0);
+    assert_int_equal(r, FM_ERR_NOT_FOUND);
+    assert_int_equal(err.code, FM_ERR_NOT_FOUND);
+    assert_string_equal(err.message,
+                        "fm_expressions_create: the built-in expressions need action units this "
+                        "rig lacks: AU4, AU15, AU17, AU1, AU5, AU20, AU16, AU27, AU2, AU26, AU18, "
+                        "AU22, AU25, AU7, AU23, AU24, AU9, AU10, AU12L, AU14L (set desc->builtin "
+                        "to 0 for an empty set)");
+    assert_null(strstr(err.message, "fm_expressions_add"));
+    assert_int_equal(occurrences(err.message, "AU1,"), 1);
+    assert_int_equal(occurrences(err.message, "AU4,"), 1);
+    assert_null(strstr(err.message, "AU6"));
+    assert_null(strstr(err.message, "AU12,"));
+    close_small_rig(&sr);
+    /* With no action unit at all, the first two join the list. */
+    open_small_rig(&sr, NULL);
+    set = try_create(sr.rig, NULL, &r, &err);
+    assert_int_equal(r, FM_ERR_NOT_FOUND);
+    assert_non_null(strstr(err.message, "lacks: AU12, AU6, AU4, AU15,"));
+    assert_non_null(strstr(err.message, "AU12L, AU14L (set desc->builtin to 0"));
+    close_small_rig(&sr);
+}
+
+static void builtin_0_gives_an_empty_set_on_any_rig(void **state)
+{
+    (void)state;
+    small_rig sr;
+    open_small_rig(&sr, NULL);
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    assert_int_equal(d.struct_size, sizeof d);
+    assert_int_equal(d.builtin, 1);
+    assert_null(d.expressions);
+    assert_int_equal(d.expression_count, 0);
+    assert_null(d.allocator);
+    d.builtin = 0;
+    fm_error err;
+    fm_result r;
+    fm_expressions *set = try_create(sr.rig, &d, &r, &err);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    assert_string_equal(err.message, "");
+    fm_expressions_info info = fm_test_expressions_info(set);
+    assert_int_equal(info.expression_count, 0);
+    assert_ptr_equal(info.rig, sr.rig);
     fm_expressions_destroy(set);
+    /* builtin is a switch: 0 or 1. */
+    d.builtin = 2;
+    set = try_create(sr.rig, &d, &r, &err);
+    assert_int_equal(r, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_expressions_create: desc->builtin must be 0 or 1"));
+    close_small_rig(&sr);
+}
+
+static void null_desc_gives_the_builtin_set_as_the_default_desc_does(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    fm_error err;
+    fm_result r;
+    fm_expressions *a = try_create(rig, NULL, &r, &err);
+    assert_int_equal(r, FM_OK);
+    fm_expressions *b = try_create(rig, &d, &r, &err);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(expression_count(a), COUNT_OF(BUILTIN));
+    assert_int_equal(expression_count(b), COUNT_OF(BUILTIN));
+    for (uint32_t i = 0; i < COUNT_OF(BUILTIN); i++) {
+        fm_expression_desc x = expression_at(a, i), y = expression_at(b, i);
+        assert_string_equal(x.name, BUILTIN[i]);
+        assert_string_equal(y.name, BUILTIN[i]);
+        assert_int_equal(x.count, y.count);
+        assert_memory_equal(x.values, y.values, sizeof(float) * x.count);
+    }
+    fm_expressions_destroy(a);
+    fm_expressions_destroy(b);
     fm_rig_destroy(rig);
-    fm_muscles_destroy(layer);
-    fm_mesh_destroy(mesh);
 }
 
 /* ---- what the expressions do ----------------------------------------------------------------- */
@@ -137,11 +328,11 @@ static void smile_raises_both_mouth_corners_by_over_2_mm(void **state)
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     pose(&f, "smile", 1.0f);
-    assert_true(delta(&f, "mouth_corner_l", 1) > 2 * MM);
-    assert_true(delta(&f, "mouth_corner_r", 1) > 2 * MM);
+    assert_above(delta(&f, "mouth_corner_l", 1), 2 * MM);
+    assert_above(delta(&f, "mouth_corner_r", 1), 2 * MM);
     /* ...and draws them outward (zygomatic major pulls up and out). */
-    assert_true(delta(&f, "mouth_corner_l", 0) > 0.0);
-    assert_true(delta(&f, "mouth_corner_r", 0) < 0.0);
+    assert_above(delta(&f, "mouth_corner_l", 0), 0.0);
+    assert_below(delta(&f, "mouth_corner_r", 0), 0.0);
     fm_test_fixture_close(&f);
 }
 
@@ -151,11 +342,11 @@ static void frown_lowers_both_mouth_corners_by_over_2_mm(void **state)
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     pose(&f, "frown", 1.0f);
-    assert_true(delta(&f, "mouth_corner_l", 1) < -2 * MM);
-    assert_true(delta(&f, "mouth_corner_r", 1) < -2 * MM);
+    assert_below(delta(&f, "mouth_corner_l", 1), -2 * MM);
+    assert_below(delta(&f, "mouth_corner_r", 1), -2 * MM);
     /* AU4, the brow lowerer, brings the inner brows down. */
-    assert_true(delta(&f, "brow_inner_l", 1) < -MM);
-    assert_true(delta(&f, "brow_inner_r", 1) < -MM);
+    assert_below(delta(&f, "brow_inner_l", 1), -MM);
+    assert_below(delta(&f, "brow_inner_r", 1), -MM);
     fm_test_fixture_close(&f);
 }
 
@@ -167,12 +358,12 @@ static void surprise_raises_the_brows_and_drops_the_jaw(void **state)
     pose(&f, "surprise", 1.0f);
     const char *brows[] = {"brow_inner_l", "brow_inner_r", "brow_outer_l", "brow_outer_r"};
     for (size_t k = 0; k < COUNT_OF(brows); k++)
-        assert_true(delta(&f, brows[k], 1) > 2 * MM);
-    assert_true(delta(&f, "chin", 1) < -5 * MM);
+        assert_above(delta(&f, brows[k], 1), 2 * MM);
+    assert_below(delta(&f, "chin", 1), -5 * MM);
     uint32_t up = fm_test_landmark(f.mesh, "lip_upper_mid");
     uint32_t low = fm_test_landmark(f.mesh, "lip_lower_mid");
-    assert_true(f.pos[3 * low + 1] < f.pos[3 * up + 1]);
-    assert_true(f.pos[3 * up + 1] - f.pos[3 * low + 1] > 5 * MM); /* the mouth stands open */
+    assert_below(f.pos[3 * low + 1], f.pos[3 * up + 1]);
+    assert_above(f.pos[3 * up + 1] - f.pos[3 * low + 1], 5 * MM); /* the mouth stands open */
     fm_test_fixture_close(&f);
 }
 
@@ -186,11 +377,11 @@ static void kiss_draws_the_mouth_corners_together_by_over_2_mm(void **state)
     double before = (double)f.rest[3 * l] - f.rest[3 * r];
     pose(&f, "kiss", 1.0f);
     double after = (double)f.pos[3 * l] - f.pos[3 * r];
-    assert_true(after > 0.0); /* still the left corner on the left */
-    assert_true(before - after > 2 * MM);
+    assert_above(after, 0.0); /* still the left corner on the left */
+    assert_above(before - after, 2 * MM);
     /* The pucker pushes the lips forward. */
-    assert_true(delta(&f, "lip_upper_mid", 2) > MM);
-    assert_true(delta(&f, "lip_lower_mid", 2) > MM);
+    assert_above(delta(&f, "lip_upper_mid", 2), MM);
+    assert_above(delta(&f, "lip_lower_mid", 2), MM);
     fm_test_fixture_close(&f);
 }
 
@@ -208,8 +399,8 @@ static void blink_closes_each_upper_lid_onto_the_lower_one_at(fm_test_fixture *f
         uint32_t low =
             fm_test_landmark(f->mesh, side ? "eyelid_lower_mid_r" : "eyelid_lower_mid_l");
         double open = distance(f->rest, up, low), shut = distance(f->pos, up, low);
-        assert_true(open > 5 * MM);
-        assert_true(shut < 0.1 * open);
+        assert_above(open, 5 * MM);
+        assert_below(shut, 0.1 * open);
         uint32_t upper[64], lower[64];
         uint32_t pairs = fm_test_lid_margins(f->mesh, f->rest, side, upper, lower, 64);
         assert_true(pairs >= 3);
@@ -221,8 +412,8 @@ static void blink_closes_each_upper_lid_onto_the_lower_one_at(fm_test_fixture *f
                               "%.3g m)\n",
                               (unsigned)f->detail, side, (unsigned)upper[k], (unsigned)lower[k], s,
                               o);
-            assert_true(s < 0.1 * o);
-            assert_true(s < STAYS);
+            assert_below(s, 0.1 * o);
+            assert_below(s, STAYS);
         }
         /* The lower lid does not move: the upper one came down to it. */
         for (uint32_t k = 0; k < pairs; k++)
@@ -259,7 +450,7 @@ static void closed_lids_stay_closed_whatever_the_brows_and_cheeks_do_at(fm_test_
                 print_message("mode %d detail %u side %d: margin pair %u/%u open by %.3g m\n",
                               (int)f->mode, (unsigned)f->detail, side, (unsigned)upper[k],
                               (unsigned)lower[k], s);
-            assert_true(s < STAYS);
+            assert_below(s, STAYS);
         }
     }
 }
@@ -304,7 +495,7 @@ static void neutral_at_full_intensity_is_the_rest_pose(void **state)
     float *act = malloc(sizeof(float) * f.muscles);
     assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
     for (uint32_t m = 0; m < f.muscles; m++)
-        assert_true(act[m] == 0.0f);
+        assert_float_exact(act[m], 0.0f);
     free(act);
     fm_test_fixture_close(&f);
 }
@@ -321,12 +512,12 @@ static void symmetric_expressions_give_a_symmetric_face_at(fm_test_fixture *f)
             if (!(e < MIRROR_REL * f->height))
                 print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)f->detail,
                               BUILTIN[k], (double)weights[w], e);
-            assert_true(e < MIRROR_REL * f->height);
+            assert_below(e, MIRROR_REL * f->height);
         }
     }
     /* Smirk is the one that is not (and the check can tell). */
     pose(f, "smirk", 1.0f);
-    assert_true(fm_test_mirror_error(f->pos, f->pos, f->mirror, f->n) > 2 * MM);
+    assert_above(fm_test_mirror_error(f->pos, f->pos, f->mirror, f->n), 2 * MM);
 }
 
 static void symmetric_expressions_give_a_symmetric_face(void **state)
@@ -344,15 +535,15 @@ static void smirk_moves_the_left_mouth_corner_and_not_the_right(void **state)
     pose(&f, "smirk", 1.0f);
     uint32_t l = fm_test_landmark(f.mesh, "mouth_corner_l");
     uint32_t r = fm_test_landmark(f.mesh, "mouth_corner_r");
-    assert_true(fm_test_moved(&f, l) > 2 * MM);
-    assert_true(delta(&f, "mouth_corner_l", 1) > 2 * MM); /* up: it is half a smile */
-    assert_true(fm_test_moved(&f, r) <= STAYS);
+    assert_above(fm_test_moved(&f, l), 2 * MM);
+    assert_above(delta(&f, "mouth_corner_l", 1), 2 * MM); /* up: it is half a smile */
+    assert_at_most(fm_test_moved(&f, r), STAYS);
     /* Nothing of the right half (rest x < 0) moves. */
     double right = 0.0;
     for (uint32_t v = 0; v < f.n; v++)
         if (f.rest[3 * v] < 0.0f)
             right = fmax(right, fm_test_moved(&f, v));
-    assert_true(right <= STAYS);
+    assert_at_most(right, STAYS);
     fm_test_fixture_close(&f);
 }
 
@@ -364,18 +555,14 @@ static void assert_drives_no_rotation(const fm_test_fixture *f, const char *expr
 {
     uint32_t i;
     assert_int_equal(fm_expressions_find(f->set, expression, &i), FM_OK);
-    fm_expression_desc e;
-    assert_int_equal(fm_expressions_get(f->set, i, &e), FM_OK);
+    fm_expression_desc e = expression_at(f->set, i);
     for (uint32_t a = 0; a < e.count; a++) {
         uint32_t u;
         assert_int_equal(fm_rig_find_action_unit(f->rig, e.action_units[a], &u), FM_OK);
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(f->rig, u, &d), FM_OK);
-        for (uint32_t c = 0; c < d.channel_count; c++) {
-            fm_muscle_desc md;
-            assert_int_equal(fm_muscles_get_desc(f->layer, muscle(f, d.muscles[c]), &md), FM_OK);
-            assert_int_not_equal(md.kind, FM_MUSCLE_ROTATION);
-        }
+        fm_action_unit_desc d = unit_at(f->rig, u);
+        for (uint32_t c = 0; c < d.channel_count; c++)
+            assert_int_not_equal(muscle_at(f->layer, muscle(f, d.muscles[c])).kind,
+                                 FM_MUSCLE_ROTATION);
     }
 }
 
@@ -410,9 +597,11 @@ static void blending_is_linear_in_additive_mode(void **state)
         assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
         assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
         for (uint32_t m = 0; m < f.muscles; m++) {
-            fm_muscle_desc md;
-            assert_int_equal(fm_muscles_get_desc(f.layer, m, &md), FM_OK);
-            assert_true(act[m] < md.max_activation && act[m] >= md.min_activation);
+            fm_muscle_desc md = muscle_at(f.layer, m);
+            assert_in_closed_range(act[m], md.min_activation, md.max_activation);
+            if (act[m] == md.max_activation)
+                fail_msg("%s reaches its maximum %g: the blend saturates", md.name,
+                         (double)md.max_activation);
         }
         double worst = 0.0, largest = 0.0;
         for (uint32_t i = 0; i < 3 * f.n; i++) {
@@ -423,8 +612,8 @@ static void blending_is_linear_in_additive_mode(void **state)
         }
         if (!(worst < 1e-7))
             print_message("%s + %s: blend off linear by %.3g m\n", ea, eb, worst);
-        assert_true(worst < 1e-7);
-        assert_true(largest > MM); /* the blend moved the face: the check has teeth */
+        assert_below(worst, 1e-7);
+        assert_above(largest, MM); /* the blend moved the face: the check has teeth */
     }
     free(a);
     free(b);
@@ -438,14 +627,13 @@ static void blending_is_linear_in_additive_mode(void **state)
 static void mix(const fm_test_fixture *f, const float *expression_weights, const float *unit_values,
                 const float *muscle_values, double *out)
 {
-    uint32_t units = fm_rig_action_unit_count(f->rig);
+    uint32_t units = unit_count(f->rig);
     double *a = calloc(units, sizeof(double));
     assert_non_null(a);
     for (uint32_t u = 0; u < units; u++)
         a[u] = unit_values ? unit_values[u] : 0.0;
-    for (uint32_t e = 0; e < fm_expressions_count(f->set); e++) {
-        fm_expression_desc d;
-        assert_int_equal(fm_expressions_get(f->set, e, &d), FM_OK);
+    for (uint32_t e = 0; e < expression_count(f->set); e++) {
+        fm_expression_desc d = expression_at(f->set, e);
         for (uint32_t k = 0; k < d.count; k++) {
             uint32_t u;
             assert_int_equal(fm_rig_find_action_unit(f->rig, d.action_units[k], &u), FM_OK);
@@ -455,14 +643,12 @@ static void mix(const fm_test_fixture *f, const float *expression_weights, const
     for (uint32_t m = 0; m < f->muscles; m++)
         out[m] = muscle_values ? muscle_values[m] : 0.0;
     for (uint32_t u = 0; u < units; u++) {
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(f->rig, u, &d), FM_OK);
+        fm_action_unit_desc d = unit_at(f->rig, u);
         for (uint32_t c = 0; c < d.channel_count; c++)
             out[muscle(f, d.muscles[c])] += a[u] * d.weights[c];
     }
     for (uint32_t m = 0; m < f->muscles; m++) {
-        fm_muscle_desc md;
-        assert_int_equal(fm_muscles_get_desc(f->layer, m, &md), FM_OK);
+        fm_muscle_desc md = muscle_at(f->layer, m);
         out[m] = fmin(fmax(out[m], md.min_activation), md.max_activation);
     }
     free(a);
@@ -504,17 +690,17 @@ static void activations_follow_the_mixing_rule(void **state)
     assert_int_equal(fm_face_set_action_unit(f.face, "AU12L", 1.0f, NULL), FM_OK);
     assert_int_equal(fm_face_set_action_unit(f.face, "AU6", 1.0f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
-    assert_true(act[zl] == 1.5f);
+    assert_float_exact(act[zl], 1.5f);
     assert_float_equal(act[zr], 1.15, tol);
     /* And at the bottom: AU5 at 1 is -0.35 on the lid, a muscle's own -0.5 takes it to the
      * lid's minimum -0.5 (manual 9.2: "down to -0.5 opens it"), not -0.85. */
     assert_int_equal(fm_face_set_action_unit(f.face, "AU5L", 1.0f, NULL), FM_OK);
     assert_int_equal(fm_face_set_muscle(f.face, "eyelid_upper_l", -0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(f.face, act, f.muscles), FM_OK);
-    assert_true(act[muscle(&f, "eyelid_upper_l")] == -0.5f);
+    assert_float_exact(act[muscle(&f, "eyelid_upper_l")], -0.5f);
 
     /* A busy mix, set through the bulk setters, against the rule in double. */
-    uint32_t ne = fm_expressions_count(f.set), nu = fm_rig_action_unit_count(f.rig);
+    uint32_t ne = expression_count(f.set), nu = unit_count(f.rig);
     float *ew = calloc(ne, sizeof(float)), *uv = calloc(nu, sizeof(float));
     float *mv = calloc(f.muscles, sizeof(float));
     assert_non_null(ew);
@@ -552,18 +738,17 @@ static void expression_added_after_a_face_was_created_is_usable_on_that_face(voi
     (void)state;
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
-    uint32_t before = fm_expressions_count(f.set);
+    uint32_t before = expression_count(f.set);
     const char *units[2] = {"AU12R", "AU46R"};
     const float values[2] = {0.5f, 1.0f};
     fm_expression_desc d = fm_test_expression("wink_and_grin", units, values, 2);
     fm_error err;
     assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_OK);
-    assert_int_equal(fm_expressions_count(f.set), before + 1);
+    assert_int_equal(expression_count(f.set), before + 1);
     /* On the face made before the add: at weight 1, the same as the AUs at those values. */
     set_expression(&f, "wink_and_grin", 1.0f);
     assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
-    fm_face *direct = NULL;
-    assert_int_equal(fm_face_create(f.rig, NULL, NULL, &direct, NULL), FM_OK);
+    fm_face *direct = face_over(f.rig, NULL, NULL);
     assert_int_equal(fm_face_set_action_unit(direct, "AU12R", 0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_set_action_unit(direct, "AU46R", 1.0f, NULL), FM_OK);
     float *want = malloc(sizeof(float) * 3 * f.n);
@@ -601,15 +786,15 @@ static void expressions_get_returns_what_was_added(void **state)
     values[0] = 9.0f;
     uint32_t i;
     assert_int_equal(fm_expressions_find(f.set, "pout", &i), FM_OK);
-    assert_int_equal(i, fm_expressions_count(f.set) - 1);
-    fm_expression_desc got;
-    assert_int_equal(fm_expressions_get(f.set, i, &got), FM_OK);
+    assert_int_equal(i, expression_count(f.set) - 1);
+    fm_expression_desc got = expression_at(f.set, i);
     assert_int_equal(got.struct_size, sizeof got);
     assert_string_equal(got.name, "pout");
     assert_int_equal(got.count, 2);
     assert_string_equal(got.action_units[0], "AU17");
     assert_string_equal(got.action_units[1], "AU15");
-    assert_true(got.values[0] == 0.75f && got.values[1] == 0.25f);
+    assert_float_exact(got.values[0], 0.75f);
+    assert_float_exact(got.values[1], 0.25f);
     /* An empty expression (like neutral) is allowed. */
     fm_expression_desc empty = fm_test_expression("blank", NULL, NULL, 0);
     assert_int_equal(fm_expressions_add(f.set, &empty, NULL), FM_OK);
@@ -644,10 +829,9 @@ static void builtin_expressions_are_the_manual_table(void **state)
     };
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
-    assert_int_equal(fm_expressions_count(f.set), COUNT_OF(table));
+    assert_int_equal(expression_count(f.set), COUNT_OF(table));
     for (size_t k = 0; k < COUNT_OF(table); k++) {
-        fm_expression_desc d;
-        assert_int_equal(fm_expressions_get(f.set, (uint32_t)k, &d), FM_OK);
+        fm_expression_desc d = expression_at(f.set, (uint32_t)k);
         assert_string_equal(d.name, table[k].name);
         uint32_t n = 0;
         while (n < 8 && table[k].units[n])
@@ -655,7 +839,7 @@ static void builtin_expressions_are_the_manual_table(void **state)
         assert_int_equal(d.count, n);
         for (uint32_t a = 0; a < n; a++) {
             assert_string_equal(d.action_units[a], table[k].units[a]);
-            assert_true(d.values[a] == table[k].values[a]); /* the same float literals */
+            assert_float_exact(d.values[a], table[k].values[a]); /* the same float literals */
         }
     }
     fm_test_fixture_close(&f);
@@ -678,7 +862,7 @@ static void expressions_add_rejects_over_256_action_units_as_too_large(void **st
     assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_ERR_TOO_LARGE);
     d.count = N - 1; /* at the limit the count passes and the repeat is what fails */
     assert_int_equal(fm_expressions_add(f.set, &d, &err), FM_ERR_DUPLICATE_NAME);
-    assert_int_equal(fm_expressions_count(f.set), 12);
+    assert_int_equal(expression_count(f.set), 12);
     fm_test_fixture_close(&f);
 }
 
@@ -706,12 +890,11 @@ static void expressions_add_takes_256_distinct_action_units_and_rejects_257(void
         units[i] = fm_test_action_unit(names[i], muscles, weights, 1);
     }
     fm_rig *rig = fm_test_rig(layer, units, UNITS);
-    fm_expressions *set = NULL;
-    assert_int_equal(fm_expressions_create(rig, NULL, &set, NULL), FM_OK);
+    fm_expressions *set = empty_set(rig, NULL);
     fm_expression_desc d = fm_test_expression("many", unit_names, values, LIMIT + 1);
     fm_error err;
     assert_int_equal(fm_expressions_add(set, &d, &err), FM_ERR_TOO_LARGE);
-    assert_int_equal(fm_expressions_count(set), 0);
+    assert_int_equal(expression_count(set), 0);
     d.count = LIMIT;
     assert_int_equal(fm_expressions_add(set, &d, &err), FM_OK);
     fm_expressions_destroy(set);
@@ -725,7 +908,7 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
     (void)state;
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
-    uint32_t count = fm_expressions_count(f.set);
+    uint32_t count = expression_count(f.set);
     const char *one[1] = {"AU12"}, *unknown[2] = {"AU12", "AU99"},
                *twice[3] = {"AU1", "AU2", "AU1"}, *in_a_row[2] = {"AU4", "AU4"};
     const char *null_unit[1] = {NULL};
@@ -761,20 +944,22 @@ static void expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged
         assert_int_equal(r, cases[k].code);
         assert_int_equal(err.code, r);
         assert_non_null(strstr(err.message, cases[k].names));
-        assert_int_equal(fm_expressions_count(f.set), count);
+        assert_int_equal(expression_count(f.set), count);
     }
     fm_expression_desc sized = fm_test_expression("x11", one, ok1, 1);
-    sized.struct_size = sizeof sized - 4;
-    assert_int_equal(fm_expressions_add(f.set, &sized, NULL), FM_ERR_INVALID_ARG);
+    sized.struct_size = 3; /* under the size of struct_size itself */
+    fm_error err;
+    assert_int_equal(fm_expressions_add(f.set, &sized, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_expressions_add: desc->struct_size is 3"));
     assert_int_equal(fm_expressions_add(NULL, &sized, NULL), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_expressions_add(f.set, NULL, NULL), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_expressions_count(f.set), count);
+    assert_int_equal(expression_count(f.set), count);
     /* The boundary values themselves are fine. */
     const float edges[2] = {0.0f, 1.0f};
     const char *two[2] = {"AU12", "AU15"};
     fm_expression_desc edge = fm_test_expression("edges", two, edges, 2);
     assert_int_equal(fm_expressions_add(f.set, &edge, NULL), FM_OK);
-    assert_int_equal(fm_expressions_count(f.set), count + 1);
+    assert_int_equal(expression_count(f.set), count + 1);
     /* The failed names did not get in. */
     uint32_t i;
     assert_int_equal(fm_expressions_find(f.set, "x1", &i), FM_ERR_NOT_FOUND);
@@ -792,8 +977,7 @@ static void expressions_add_fails_cleanly_when_allocation_fails(void **state)
     for (int k = 0; k < 2; k++) {
         fm_test_alloc ta;
         fm_test_alloc_init(&ta, 0);
-        fm_expressions *set = NULL;
-        assert_int_equal(fm_expressions_create(rig, &ta.hooks, &set, NULL), FM_OK);
+        fm_expressions *set = empty_set(rig, &ta.hooks);
         for (uint32_t i = 0; i < prefill[k]; i++) {
             char name[16];
             snprintf(name, sizeof name, "e%u", (unsigned)i);
@@ -812,19 +996,19 @@ static void expressions_add_fails_cleanly_when_allocation_fails(void **state)
                 break;
             assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
             assert_int_equal(err.code, FM_ERR_OUT_OF_MEMORY);
-            assert_int_equal(fm_expressions_count(set), prefill[k]);
+            assert_int_equal(expression_count(set), prefill[k]);
             assert_int_equal(ta.live_blocks, live);
-            assert_true(ta.live_bytes == bytes);
+            assert_int_equal(ta.live_bytes, bytes);
             assert_true(n < 20);
         }
         assert_true(n > 1);
         ta.fail_at = 0;
-        assert_int_equal(fm_expressions_count(set), prefill[k] + 1);
+        assert_int_equal(expression_count(set), prefill[k] + 1);
         uint32_t i;
         assert_int_equal(fm_expressions_find(set, "new", &i), FM_OK);
         fm_expressions_destroy(set);
         assert_int_equal(ta.live_blocks, 0);
-        assert_true(ta.live_bytes == 0);
+        assert_int_equal(ta.live_bytes, 0);
     }
     fm_rig_destroy(rig);
 }
@@ -833,8 +1017,11 @@ static void expressions_add_fails_cleanly_when_allocation_fails(void **state)
 static fm_result make_default_set(void *ctx, const fm_allocator *allocator, void **made,
                                   fm_error *err)
 {
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.allocator = allocator;
     fm_expressions *set = *made;
-    fm_result r = fm_expressions_create_default(ctx, allocator, &set, err);
+    fm_result r = fm_expressions_create(ctx, &d, &set, err);
     *made = set;
     return r;
 }
@@ -843,13 +1030,17 @@ static fm_result make_default_set(void *ctx, const fm_allocator *allocator, void
 static fm_result make_empty_set(void *ctx, const fm_allocator *allocator, void **made,
                                 fm_error *err)
 {
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.builtin = 0;
+    d.allocator = allocator;
     fm_expressions *set = *made;
-    fm_result r = fm_expressions_create(ctx, allocator, &set, err);
+    fm_result r = fm_expressions_create(ctx, &d, &set, err);
     *made = set;
     return r;
 }
 
-static void expressions_create_default_fails_cleanly_when_allocation_fails(void **state)
+static void expressions_create_fails_cleanly_when_allocation_fails(void **state)
 {
     (void)state;
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
@@ -859,10 +1050,10 @@ static void expressions_create_default_fails_cleanly_when_allocation_fails(void 
     long n = fm_test_fail_each_allocation(&ta, 100, make_default_set, rig, &made, &err);
     fm_expressions *set = made;
     assert_true(n > (long)COUNT_OF(BUILTIN)); /* a block per expression at least */
-    assert_int_equal(fm_expressions_count(set), COUNT_OF(BUILTIN));
+    assert_int_equal(expression_count(set), COUNT_OF(BUILTIN));
     fm_expressions_destroy(set);
     assert_int_equal(ta.live_blocks, 0);
-    assert_true(ta.live_bytes == 0);
+    assert_int_equal(ta.live_bytes, 0);
     /* fm_expressions_create alone, too (and with no fm_error to fill). */
     fm_test_fail_each_allocation(&ta, 100, make_empty_set, rig, &made, NULL);
     fm_expressions_destroy(made);
@@ -870,7 +1061,9 @@ static void expressions_create_default_fails_cleanly_when_allocation_fails(void 
     set = (fm_expressions *)(uintptr_t)0x1;
     assert_int_equal(fm_expressions_create(NULL, NULL, &set, NULL), FM_ERR_INVALID_ARG);
     assert_null(set);
-    assert_int_equal(fm_expressions_create_default(rig, NULL, NULL, NULL), FM_ERR_INVALID_ARG);
+    fm_error err2;
+    assert_int_equal(fm_expressions_create(rig, NULL, NULL, &err2), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err2.message, "fm_expressions_create"));
     fm_expressions_destroy(NULL); /* a no-op */
     fm_rig_destroy(rig);
 }
@@ -884,8 +1077,7 @@ static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **st
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_test_alloc ta;
     fm_test_alloc_init(&ta, 0);
-    fm_face *face = NULL;
-    assert_int_equal(fm_face_create(f.rig, f.set, &ta.hooks, &face, NULL), FM_OK);
+    fm_face *face = face_over(f.rig, f.set, &ta.hooks);
     assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, NULL), FM_OK);
     const char *units[1] = {"AU4"};
     const float values[1] = {1.0f};
@@ -904,7 +1096,7 @@ static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **st
     assert_memory_equal(before, after, sizeof(float) * f.muscles);
     assert_int_equal(ta.live_blocks, live);
     /* The bulk setter, likewise. */
-    uint32_t ne = fm_expressions_count(f.set);
+    uint32_t ne = expression_count(f.set);
     float *w = calloc(ne, sizeof(float));
     assert_non_null(w);
     w[ne - 1] = 1.0f;
@@ -917,11 +1109,12 @@ static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **st
     assert_int_equal(fm_face_set_expression(face, "scowl", 1.0f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(face, after, f.muscles), FM_OK);
     uint32_t z = muscle(&f, "zygomatic_major_l"), c = muscle(&f, "corrugator_l");
-    assert_true(after[z] == before[z] && after[z] > 0.0f);
-    assert_true(after[c] > before[c]);
+    assert_float_exact(after[z], before[z]);
+    assert_above(after[z], 0.0f);
+    assert_above(after[c], before[c]);
     fm_face_destroy(face);
     assert_int_equal(ta.live_blocks, 0);
-    assert_true(ta.live_bytes == 0);
+    assert_int_equal(ta.live_bytes, 0);
     free(w);
     free(before);
     free(after);
@@ -1008,7 +1201,7 @@ static void rejected_inputs_leave_the_face_unchanged(void **state)
     CHECK(fm_face_set_muscle(f.face, "mentalis", NAN, &err), FM_ERR_NOT_FINITE);
     /* The bulk setters: a wrong count, or one bad value (last, so the good ones come first),
      * change nothing. */
-    uint32_t ne = fm_expressions_count(f.set), nu = fm_rig_action_unit_count(f.rig);
+    uint32_t ne = expression_count(f.set), nu = unit_count(f.rig);
     uint32_t most = ne > nu ? ne : nu;
     most = most > f.muscles ? most : f.muscles;
     float *v = malloc(sizeof(float) * (most + 1));
@@ -1049,8 +1242,7 @@ static void rejected_inputs_leave_the_face_unchanged(void **state)
     free(changed.act);
     free(changed.pos);
     /* A face without expressions knows none. */
-    fm_face *bare = NULL;
-    assert_int_equal(fm_face_create(f.rig, NULL, NULL, &bare, NULL), FM_OK);
+    fm_face *bare = face_over(f.rig, NULL, NULL);
     assert_int_equal(fm_face_set_expression(bare, "smile", 0.5f, &err), FM_ERR_NOT_FOUND);
     assert_int_equal(fm_face_set_expressions(bare, NULL, 0, NULL), FM_OK); /* 0 of 0 */
     fm_face_destroy(bare);
@@ -1060,11 +1252,332 @@ static void rejected_inputs_leave_the_face_unchanged(void **state)
     fm_test_fixture_close(&f);
 }
 
+/* ---- API 0.2: initial expressions, truncated and larger descriptors, small info structs ----- */
+
+/* fm_expression_desc as an older header might have declared it: a name and a count, no arrays. */
+typedef struct older_expression_desc {
+    uint32_t struct_size;
+    uint32_t count;
+    const char *name;
+} older_expression_desc;
+
+/* Descriptors followed by a field this library does not know (a newer header's). */
+typedef struct newer_expression_desc {
+    fm_expression_desc d;
+    uint64_t later;
+} newer_expression_desc;
+typedef struct newer_expressions_desc {
+    fm_expressions_desc d;
+    uint64_t later;
+} newer_expressions_desc;
+
+static void initial_expressions_follow_the_builtin_ones_or_stand_alone(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    const char *u0[2] = {"AU12R", "AU46R"}, *u1[1] = {"AU4"};
+    const float v0[2] = {0.5f, 1.0f}, v1[1] = {0.25f};
+    fm_expression_desc given[2] = {fm_test_expression("wink_and_grin", u0, v0, 2),
+                                   fm_test_expression("scowl", u1, v1, 1)};
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.expressions = given;
+    d.expression_count = 2;
+    for (uint32_t builtin = 0; builtin <= 1; builtin++) {
+        d.builtin = builtin;
+        fm_error err;
+        fm_result r;
+        fm_expressions *set = try_create(rig, &d, &r, &err);
+        assert_int_equal(r, FM_OK);
+        uint32_t first = builtin ? (uint32_t)COUNT_OF(BUILTIN) : 0;
+        assert_int_equal(expression_count(set), first + 2);
+        if (builtin)
+            assert_string_equal(expression_at(set, 0).name, "neutral");
+        fm_expression_desc e = expression_at(set, first);
+        assert_string_equal(e.name, "wink_and_grin");
+        assert_int_equal(e.count, 2);
+        assert_string_equal(e.action_units[1], "AU46R");
+        assert_float_exact(e.values[0], 0.5f);
+        e = expression_at(set, first + 1);
+        assert_string_equal(e.name, "scowl");
+        assert_int_equal(e.count, 1);
+        assert_float_exact(e.values[0], 0.25f);
+        uint32_t i;
+        assert_int_equal(fm_expressions_find(set, "scowl", &i), FM_OK);
+        assert_int_equal(i, first + 1);
+        fm_expressions_destroy(set);
+    }
+    fm_rig_destroy(rig);
+}
+
+static void a_bad_initial_expression_fails_the_create_naming_it(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    const char *good[1] = {"AU4"}, *unknown[1] = {"AU99"};
+    const float v[1] = {0.5f};
+    fm_expression_desc given[2] = {fm_test_expression("scowl", good, v, 1),
+                                   fm_test_expression("odd", unknown, v, 1)};
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.expressions = given;
+    d.expression_count = 2;
+    d.allocator = &ta.hooks;
+    fm_error err;
+    fm_result r;
+    assert_null(try_create(rig, &d, &r, &err));
+    assert_int_equal(r, FM_ERR_NOT_FOUND);
+    assert_string_equal(err.message, "fm_expressions_create: desc->expressions[1] 'odd': the rig "
+                                     "has no action unit 'AU99'");
+    assert_int_equal(ta.live_blocks, 0); /* the built-in ones and "scowl" were freed */
+    /* A name the built-in set already has. */
+    given[1] = fm_test_expression("smile", good, v, 1);
+    assert_null(try_create(rig, &d, &r, &err));
+    assert_int_equal(r, FM_ERR_DUPLICATE_NAME);
+    assert_non_null(strstr(err.message, "fm_expressions_create: desc->expressions[1] 'smile'"));
+    /* ...which is fine without the built-in set. */
+    d.builtin = 0;
+    fm_expressions *set = try_create(rig, &d, &r, &err);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(expression_count(set), 2);
+    fm_expressions_destroy(set);
+    /* Two of one name among the given ones. */
+    given[1] = fm_test_expression("scowl", good, v, 1);
+    assert_null(try_create(rig, &d, &r, &err));
+    assert_int_equal(r, FM_ERR_DUPLICATE_NAME);
+    assert_non_null(strstr(err.message, "desc->expressions[1] 'scowl'"));
+    /* A count without an array. */
+    d.expressions = NULL;
+    assert_null(try_create(rig, &d, &r, &err));
+    assert_int_equal(r, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_expressions_create: desc->expressions is NULL"));
+    assert_int_equal(ta.live_blocks, 0);
+    fm_rig_destroy(rig);
+}
+
+/* The set of the descriptor ctx, made with `allocator` (an fm_test_make_fn). */
+static fm_result make_set_of(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
+{
+    const void *const *args = ctx; /* rig, desc */
+    fm_expressions_desc d = *(const fm_expressions_desc *)args[1];
+    d.allocator = allocator;
+    fm_expressions *set = *made;
+    fm_result r = fm_expressions_create(args[0], &d, &set, err);
+    *made = set;
+    return r;
+}
+
+static void create_with_initial_expressions_fails_cleanly_when_allocation_fails(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    const char *u[1] = {"AU4"};
+    const float v[1] = {0.5f};
+    fm_expression_desc given[2] = {fm_test_expression("a", u, v, 1),
+                                   fm_test_expression("b", u, v, 1)};
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.expressions = given;
+    d.expression_count = 2;
+    const void *args[2] = {rig, &d};
+    fm_test_alloc ta;
+    fm_error err;
+    void *made;
+    long n = fm_test_fail_each_allocation(&ta, 100, make_set_of, args, &made, &err);
+    assert_true(n > (long)COUNT_OF(BUILTIN) + 2); /* a block per expression at least */
+    assert_int_equal(expression_count(made), COUNT_OF(BUILTIN) + 2);
+    fm_expressions_destroy(made);
+    assert_int_equal(ta.live_blocks, 0);
+    fm_rig_destroy(rig);
+}
+
+static void expressions_desc_truncated_before_a_field_leaves_it_at_its_default(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 1); /* fails at once if it is ever used */
+    const char *u[1] = {"AU4"};
+    const float v[1] = {0.5f};
+    fm_expression_desc given[1] = {fm_test_expression("scowl", u, v, 1)};
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.builtin = 0;
+    d.expressions = given;
+    d.expression_count = 1;
+    d.allocator = &ta.hooks;
+    fm_error err;
+    fm_result r;
+    /* Without the allocator field: malloc, and the given expression is there. */
+    d.struct_size = offsetof(fm_expressions_desc, allocator);
+    fm_expressions *set = try_create(rig, &d, &r, &err);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(expression_count(set), 1);
+    assert_int_equal(ta.calls, 0);
+    fm_expressions_destroy(set);
+    /* Without the expressions: an empty set (builtin 0 was read). */
+    d.struct_size = offsetof(fm_expressions_desc, expressions);
+    set = try_create(rig, &d, &r, &err);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(expression_count(set), 0);
+    fm_expressions_destroy(set);
+    /* Only struct_size: builtin, which it does not reach, keeps its default 1. */
+    d.struct_size = sizeof d.struct_size;
+    set = try_create(rig, &d, &r, &err);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(expression_count(set), COUNT_OF(BUILTIN));
+    fm_expressions_destroy(set);
+    assert_int_equal(ta.calls, 0);
+    /* Under 4 bytes is no size. */
+    d.struct_size = 0;
+    assert_null(try_create(rig, &d, &r, &err));
+    assert_int_equal(r, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_expressions_create: desc->struct_size is 0"));
+    fm_rig_destroy(rig);
+}
+
+static void expressions_of_a_smaller_struct_size_have_no_action_units(void **state)
+{
+    (void)state;
+    /* Elements that end before the arrays: read at their own stride, their arrays NULL, so
+     * with count 0 they are expressions with no action units (like neutral). */
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    older_expression_desc old[2] = {{sizeof old[0], 0, "first"}, {sizeof old[0], 0, "second"}};
+    assert_int_equal(sizeof old[0], offsetof(fm_expression_desc, action_units));
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    d.builtin = 0;
+    d.expressions = (const fm_expression_desc *)(const void *)old;
+    d.expression_count = 2;
+    fm_error err;
+    fm_result r;
+    fm_expressions *set = try_create(rig, &d, &r, &err);
+    if (r != FM_OK)
+        fail_msg("%s", err.message);
+    assert_int_equal(expression_count(set), 2);
+    assert_string_equal(expression_at(set, 0).name, "first");
+    assert_string_equal(expression_at(set, 1).name, "second");
+    assert_int_equal(expression_at(set, 1).count, 0);
+    /* fm_expressions_add reads a truncated descriptor the same way; a count whose arrays lie
+     * past the size has none to read. */
+    older_expression_desc one = {sizeof one, 0, "third"};
+    assert_int_equal(fm_expressions_add(set, (const fm_expression_desc *)(const void *)&one, &err),
+                     FM_OK);
+    assert_int_equal(expression_at(set, 2).count, 0);
+    older_expression_desc counted = {sizeof counted, 1, "fourth"};
+    assert_int_equal(
+        fm_expressions_add(set, (const fm_expression_desc *)(const void *)&counted, &err),
+        FM_ERR_INVALID_ARG);
+    assert_int_equal(expression_count(set), 3);
+    fm_expressions_destroy(set);
+    fm_rig_destroy(rig);
+}
+
+static void
+larger_expression_descs_are_read_when_their_tail_is_zero_and_rejected_otherwise(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    const char *u[1] = {"AU4"};
+    const float v[1] = {0.5f};
+    newer_expression_desc given[2];
+    memset(given, 0, sizeof given);
+    given[0].d = fm_test_expression("a", u, v, 1);
+    given[1].d = fm_test_expression("b", u, v, 1);
+    given[0].d.struct_size = given[1].d.struct_size = sizeof given[0];
+    newer_expressions_desc big;
+    memset(&big, 0, sizeof big);
+    fm_expressions_desc_default(&big.d);
+    big.d.struct_size = sizeof big;
+    big.d.builtin = 0;
+    big.d.expressions = &given[0].d;
+    big.d.expression_count = 2;
+    fm_error err;
+    fm_result r;
+    fm_expressions *set = try_create(rig, &big.d, &r, &err);
+    assert_int_equal(r, FM_OK);
+    assert_int_equal(expression_count(set), 2);
+    assert_string_equal(expression_at(set, 1).name, "b");
+    assert_int_equal(expression_at(set, 1).count, 1);
+    /* fm_expressions_add too. */
+    newer_expression_desc extra;
+    memset(&extra, 0, sizeof extra);
+    extra.d = fm_test_expression("c", u, v, 1);
+    extra.d.struct_size = sizeof extra;
+    assert_int_equal(fm_expressions_add(set, &extra.d, &err), FM_OK);
+    extra.d.name = "d";
+    extra.later = 1;
+    assert_int_equal(fm_expressions_add(set, &extra.d, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_expressions_add: desc sets byte"));
+    assert_int_equal(expression_count(set), 3);
+    fm_expressions_destroy(set);
+    /* A set byte past what the library knows, in the set's desc or in an element. */
+    given[1].later = 1;
+    assert_null(try_create(rig, &big.d, &r, &err));
+    assert_int_equal(r, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_expressions_create: desc->expressions[1] sets byte"));
+    given[1].later = 0;
+    big.later = 1;
+    assert_null(try_create(rig, &big.d, &r, &err));
+    assert_int_equal(r, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_expressions_create: desc sets byte"));
+    fm_rig_destroy(rig);
+}
+
+static void expressions_info_and_get_write_no_byte_past_their_struct_size(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    fm_expressions *set = empty_set(rig, NULL);
+    const char *u[2] = {"AU4", "AU15"};
+    const float v[2] = {0.5f, 0.25f};
+    fm_expression_desc d = fm_test_expression("scowl", u, v, 2);
+    assert_int_equal(fm_expressions_add(set, &d, NULL), FM_OK);
+    unsigned char untouched[64];
+    memset(untouched, 0xab, sizeof untouched);
+
+    fm_expressions_info info;
+    memset(&info, 0xab, sizeof info);
+    const size_t info_size = offsetof(fm_expressions_info, rig);
+    info.struct_size = info_size;
+    assert_int_equal(fm_expressions_get_info(set, &info), FM_OK);
+    assert_int_equal(info.struct_size, info_size);
+    assert_int_equal(info.expression_count, 1);
+    assert_memory_equal((unsigned char *)&info + info_size, untouched, sizeof info - info_size);
+    info.struct_size = 2;
+    assert_int_equal(fm_expressions_get_info(set, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_expressions_get_info(set, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_expressions_get_info(NULL, &info), FM_ERR_INVALID_ARG);
+
+    fm_expression_desc got;
+    memset(&got, 0xab, sizeof got);
+    const size_t got_size = offsetof(fm_expression_desc, action_units);
+    got.struct_size = got_size;
+    assert_int_equal(fm_expressions_get(set, 0, &got), FM_OK);
+    assert_int_equal(got.struct_size, got_size);
+    assert_string_equal(got.name, "scowl");
+    assert_memory_equal((unsigned char *)&got + got_size, untouched, sizeof got - got_size);
+    /* The whole descriptor, every field. */
+    got = expression_at(set, 0);
+    assert_int_equal(got.struct_size, sizeof got);
+    assert_int_equal(got.count, 2);
+    assert_string_equal(got.action_units[1], "AU15");
+    assert_float_exact(got.values[1], 0.25f);
+    got.struct_size = 0;
+    assert_int_equal(fm_expressions_get(set, 0, &got), FM_ERR_INVALID_ARG);
+    fm_expressions_destroy(set);
+    fm_rig_destroy(rig);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(builtin_expressions_exist),
-        cmocka_unit_test(default_expressions_need_the_default_rig_action_units),
+        cmocka_unit_test(builtin_set_on_a_custom_rig_names_every_missing_unit_at_once),
+        cmocka_unit_test(builtin_0_gives_an_empty_set_on_any_rig),
+        cmocka_unit_test(null_desc_gives_the_builtin_set_as_the_default_desc_does),
         cmocka_unit_test(smile_raises_both_mouth_corners_by_over_2_mm),
         cmocka_unit_test(frown_lowers_both_mouth_corners_by_over_2_mm),
         cmocka_unit_test(surprise_raises_the_brows_and_drops_the_jaw),
@@ -1084,9 +1597,17 @@ int main(void)
         cmocka_unit_test(expressions_add_takes_256_distinct_action_units_and_rejects_257),
         cmocka_unit_test(expressions_add_rejects_bad_expressions_and_leaves_the_set_unchanged),
         cmocka_unit_test(expressions_add_fails_cleanly_when_allocation_fails),
-        cmocka_unit_test(expressions_create_default_fails_cleanly_when_allocation_fails),
+        cmocka_unit_test(expressions_create_fails_cleanly_when_allocation_fails),
         cmocka_unit_test(face_set_expression_fails_cleanly_when_room_cannot_be_made),
         cmocka_unit_test(rejected_inputs_leave_the_face_unchanged),
+        cmocka_unit_test(initial_expressions_follow_the_builtin_ones_or_stand_alone),
+        cmocka_unit_test(a_bad_initial_expression_fails_the_create_naming_it),
+        cmocka_unit_test(create_with_initial_expressions_fails_cleanly_when_allocation_fails),
+        cmocka_unit_test(expressions_desc_truncated_before_a_field_leaves_it_at_its_default),
+        cmocka_unit_test(expressions_of_a_smaller_struct_size_have_no_action_units),
+        cmocka_unit_test(
+            larger_expression_descs_are_read_when_their_tail_is_zero_and_rejected_otherwise),
+        cmocka_unit_test(expressions_info_and_get_write_no_byte_past_their_struct_size),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

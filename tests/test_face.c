@@ -1,25 +1,40 @@
-/* Faces (lib/face.c): independent state over one shared rig, range and strided evaluation,
- * evaluation from several threads, the sequential default rig, creation failures, and a face
- * over a caller's rig resolving action units by channel weight. */
+/* Faces (lib/face/face.c): the ready face (built without a rig: it smiles, speaks and frees
+ * everything it built), independent state over one shared rig, range and strided evaluation,
+ * evaluation from several threads, the sequential default rig, descriptors and info structs of
+ * other sizes, creation failures, and a face over a caller's rig resolving action units by
+ * channel weight. */
 #include <math.h>
 #include <pthread.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fm_test.h"
 
-#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
-
 /* ---- helpers ------------------------------------------------------------------------------ */
+
+/* A face over the rig and expression set (rig NULL: a ready face), with the allocator (NULL:
+ * malloc). */
+static fm_result create_face(const fm_rig *rig, const fm_expressions *set,
+                             const fm_allocator *allocator, fm_face **out, fm_error *err)
+{
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    d.rig = rig;
+    d.expressions = set;
+    d.allocator = allocator;
+    return fm_face_create(&d, out, err);
+}
 
 static fm_face *new_face(const fm_test_fixture *f)
 {
     fm_face *face = NULL;
     fm_error err;
-    assert_int_equal(fm_face_create(f->rig, f->set, NULL, &face, &err), FM_OK);
+    if (create_face(f->rig, f->set, NULL, &face, &err) != FM_OK)
+        fail_msg("%s", err.message);
     assert_non_null(face);
-    assert_ptr_equal(fm_face_rig(face), f->rig);
+    assert_ptr_equal(fm_test_face_info(face).rig, f->rig);
     return face;
 }
 
@@ -102,7 +117,7 @@ static void reset_returns_the_face_to_rest(void **state)
     fm_face_reset(face);
     assert_int_equal(fm_face_get_activations(face, act, f.muscles), FM_OK);
     for (uint32_t m = 0; m < f.muscles; m++)
-        assert_true(act[m] == 0.0f);
+        assert_float_equal(act[m], 0.0f, 0.0);
     float *p = evaluate(face, f.n);
     assert_memory_equal(p, f.rest, sizeof(float) * 3 * f.n);
     /* get_activations wants exactly the muscle count. */
@@ -111,7 +126,9 @@ static void reset_returns_the_face_to_rest(void **state)
     assert_int_equal(fm_face_get_activations(NULL, act, f.muscles), FM_ERR_INVALID_ARG);
     fm_face_reset(NULL); /* no-ops */
     fm_face_destroy(NULL);
-    assert_null(fm_face_rig(NULL));
+    fm_face_info info = {.struct_size = sizeof info};
+    assert_int_equal(fm_face_get_info(NULL, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_get_info(face, NULL), FM_ERR_INVALID_ARG);
     free(p);
     free(act);
     fm_face_destroy(face);
@@ -330,13 +347,14 @@ static void sequential_default_rig_builds_and_rests_at_intensity_0(void **state)
     (void)state;
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_SEQUENTIAL, FM_TEST_EXPRESSIONS);
-    assert_int_equal(fm_muscles_mode(fm_rig_muscles(f.rig)), FM_COMBINE_SEQUENTIAL);
+    assert_int_equal(fm_test_muscles_info(f.layer).mode, FM_COMBINE_SEQUENTIAL);
     fm_face *face = new_face(&f);
     float *p = evaluate(face, f.n);
     assert_memory_equal(p, f.rest, sizeof(float) * 3 * f.n);
     free(p);
-    for (uint32_t e = 0; e < fm_expressions_count(f.set); e++) {
+    for (uint32_t e = 0; e < fm_test_expressions_info(f.set).expression_count; e++) {
         fm_expression_desc d;
+        fm_expression_desc_default(&d);
         assert_int_equal(fm_expressions_get(f.set, e, &d), FM_OK);
         assert_int_equal(fm_face_set_expression(face, d.name, 0.0f, NULL), FM_OK);
         p = evaluate(face, f.n);
@@ -405,7 +423,7 @@ static fm_result make_face(void *ctx, const fm_allocator *allocator, void **made
 {
     const face_over *over = ctx;
     fm_face *face = *made;
-    fm_result r = fm_face_create(over->rig, over->set, allocator, &face, err);
+    fm_result r = create_face(over->rig, over->set, allocator, &face, err);
     *made = face;
     return r;
 }
@@ -432,26 +450,54 @@ static void face_create_fails_cleanly_when_allocation_fails(void **state)
         free(p);
         fm_face_destroy(face);
         assert_int_equal(ta.live_blocks, 0);
-        assert_true(ta.live_bytes == 0);
+        assert_int_equal(ta.live_bytes, 0);
     }
     fm_test_fixture_close(&f);
 }
 
-static void face_create_rejects_null_and_expressions_of_another_rig(void **state)
+static void face_create_rejects_bad_descriptors_with_fm_face_create_named(void **state)
 {
     (void)state;
     fm_test_fixture a, b;
     fm_test_fixture_open(&a, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_test_fixture_open(&b, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
-    fm_face *face = (fm_face *)(uintptr_t)0x1;
+    static const struct {
+        int rig, set; /* 0: none, 1: a's, 2: b's */
+        uint32_t detail, reserved;
+        const char *says;
+    } cases[] = {
+        {1, 2, 0, 0, "another rig"},
+        {0, 1, 0, 0, "desc->rig is NULL"},
+        {0, 0, 4, 0, "desc->detail must be 0 (default), 1, 2 or 3 (got 4)"},
+        {1, 1, 0, 1, "desc->reserved must be 0 (got 1)"},
+    };
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
+        const fm_test_fixture *rig_of[3] = {NULL, &a, &b};
+        fm_face_desc d;
+        fm_face_desc_default(&d);
+        d.rig = cases[i].rig ? rig_of[cases[i].rig]->rig : NULL;
+        d.expressions = cases[i].set ? rig_of[cases[i].set]->set : NULL;
+        d.detail = cases[i].detail;
+        d.reserved = cases[i].reserved;
+        fm_face *face = (fm_face *)(uintptr_t)0x1;
+        fm_error err;
+        assert_int_equal(fm_face_create(&d, &face, &err), FM_ERR_INVALID_ARG);
+        assert_null(face);
+        assert_int_equal(err.code, FM_ERR_INVALID_ARG);
+        assert_non_null(strstr(err.message, "fm_face_create: "));
+        if (!strstr(err.message, cases[i].says))
+            fail_msg("case %zu: \"%s\" does not say \"%s\"", i, err.message, cases[i].says);
+    }
     fm_error err;
-    assert_int_equal(fm_face_create(a.rig, b.set, NULL, &face, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_create(NULL, NULL, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_face_create: out"));
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    d.struct_size = 2;
+    fm_face *face = (fm_face *)(uintptr_t)0x1;
+    assert_int_equal(fm_face_create(&d, &face, &err), FM_ERR_INVALID_ARG);
     assert_null(face);
-    assert_int_equal(err.code, FM_ERR_INVALID_ARG);
-    face = (fm_face *)(uintptr_t)0x1;
-    assert_int_equal(fm_face_create(NULL, NULL, NULL, &face, &err), FM_ERR_INVALID_ARG);
-    assert_null(face);
-    assert_int_equal(fm_face_create(a.rig, NULL, NULL, NULL, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_face_create: desc->struct_size is 2"));
     fm_test_fixture_close(&a);
     fm_test_fixture_close(&b);
 }
@@ -480,22 +526,22 @@ static void face_over_a_custom_rig_resolves_action_units_by_channel_weight(void 
     fm_action_unit_desc au = fm_test_action_unit("both", channels, weights, 2);
     fm_rig *rig = fm_test_rig(layer, &au, 1);
     fm_face *face = NULL;
-    assert_int_equal(fm_face_create(rig, NULL, NULL, &face, NULL), FM_OK);
+    assert_int_equal(create_face(rig, NULL, NULL, &face, NULL), FM_OK);
     float act[2];
     assert_int_equal(fm_face_set_action_unit(face, "both", 0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(face, act, 2), FM_OK);
     assert_float_equal(act[0], 0.2, 1e-7); /* float products of exact-ish values */
-    assert_true(act[1] == 1.0f);
+    assert_float_equal(act[1], 1.0f, 0.0);
     assert_int_equal(fm_face_set_action_unit(face, "both", 0.75f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(face, act, 2), FM_OK);
     assert_float_equal(act[0], 0.3, 1e-7);
-    assert_true(act[1] == 1.0f); /* 1.5 clamped */
+    assert_float_equal(act[1], 1.0f, 0.0); /* 1.5 clamped */
     /* The muscle's own value adds before the clamp: 0.3 + 0.5 = 0.8. */
     assert_int_equal(fm_face_set_muscle(face, "lift", 0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(face, act, 2), FM_OK);
     assert_float_equal(act[0], 0.8, 1e-7);
     /* The face evaluates exactly as the layer does at those activations. */
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     float *a = malloc(sizeof(float) * 3 * n), *b = malloc(sizeof(float) * 3 * n);
     assert_non_null(a);
     assert_non_null(b);
@@ -535,11 +581,11 @@ static void successful_calls_clear_the_error(void **state)
     assert_clear(&err);
     fm_expressions *set;
     dirty(&err);
-    assert_int_equal(fm_expressions_create_default(rig, NULL, &set, &err), FM_OK);
+    assert_int_equal(fm_expressions_create(rig, NULL, &set, &err), FM_OK);
     assert_clear(&err);
     fm_face *face;
     dirty(&err);
-    assert_int_equal(fm_face_create(rig, set, NULL, &face, &err), FM_OK);
+    assert_int_equal(create_face(rig, set, NULL, &face, &err), FM_OK);
     assert_clear(&err);
     dirty(&err);
     assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, &err), FM_OK);
@@ -551,8 +597,8 @@ static void successful_calls_clear_the_error(void **state)
     assert_int_equal(fm_face_set_muscle(face, "jaw", 0.5f, &err), FM_OK);
     assert_clear(&err);
     float values[64] = {0};
-    uint32_t units = fm_rig_action_unit_count(rig);
-    assert_true(units <= 64);
+    uint32_t units = fm_test_rig_info(rig).action_unit_count;
+    assert_in_range(units, 1, COUNT_OF(values));
     dirty(&err);
     assert_int_equal(fm_face_set_action_units(face, values, units, &err), FM_OK);
     assert_clear(&err);
@@ -612,10 +658,10 @@ static void new_face_clamps_rest_activations_to_each_muscle_range(void **state)
     fm_muscles *layer = fm_test_layer(mesh, &m, 1, FM_COMBINE_ADDITIVE);
     fm_rig *rig = fm_test_rig(layer, NULL, 0);
     fm_face *face = NULL;
-    assert_int_equal(fm_face_create(rig, NULL, NULL, &face, NULL), FM_OK);
+    assert_int_equal(create_face(rig, NULL, NULL, &face, NULL), FM_OK);
     float act = -1.0f;
     assert_int_equal(fm_face_get_activations(face, &act, 1), FM_OK);
-    assert_true(act == 0.25f);
+    assert_float_equal(act, 0.25f, 0.0);
     fm_face_destroy(face);
     fm_rig_destroy(rig);
     fm_muscles_destroy(layer);
@@ -629,9 +675,9 @@ static void setters_ignore_expressions_added_after_the_face_until_one_is_set(voi
      * (which makes no room for the new weight) must resolve exactly as without it. */
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
-    uint32_t n = fm_muscles_count(fm_rig_muscles(f.rig));
+    uint32_t n = f.muscles;
     float before[64], after[64];
-    assert_true(n <= 64);
+    assert_in_range(n, 1, COUNT_OF(before));
     assert_int_equal(fm_face_set_action_unit(f.face, "AU12", 0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_get_activations(f.face, before, n), FM_OK);
     const char *units[1] = {"AU12"};
@@ -648,9 +694,308 @@ static void setters_ignore_expressions_added_after_the_face_until_one_is_set(voi
     fm_test_fixture_close(&f);
 }
 
+/* ---- the ready face ------------------------------------------------------------------------- */
+
+/* The ready face's rest positions and posed positions, with its mesh. */
+typedef struct ready {
+    fm_face *face;
+    fm_face_info info;
+    const fm_mesh *mesh;
+    float *rest, *pos;
+} ready;
+
+static void open_ready(ready *r)
+{
+    fm_error err;
+    r->face = (fm_face *)(uintptr_t)0x1;
+    if (fm_face_create(NULL, &r->face, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    r->info = fm_test_face_info(r->face);
+    r->mesh = fm_test_rig_info(r->info.rig).mesh;
+    r->rest = fm_test_positions(r->mesh);
+    r->pos = malloc(sizeof(float) * 3 * r->info.vertex_count);
+    assert_non_null(r->pos);
+}
+
+static void close_ready(ready *r)
+{
+    free(r->rest);
+    free(r->pos);
+    fm_face_destroy(r->face);
+}
+
+static void the_ready_face_holds_the_default_rig_expressions_and_visemes(void **state)
+{
+    (void)state;
+    ready r;
+    open_ready(&r);
+    fm_rig_info rig = fm_test_rig_info(r.info.rig);
+    assert_int_equal(r.info.vertex_count, fm_test_mesh_info(rig.mesh).vertex_count);
+    assert_int_equal(r.info.vertex_count, 1108); /* the built-in face at detail 2 */
+    assert_int_equal(r.info.muscle_count, rig.muscle_count);
+    assert_int_equal(r.info.action_unit_count, rig.action_unit_count);
+    assert_int_equal(fm_test_muscles_info(rig.muscles).mode, FM_COMBINE_ADDITIVE);
+    assert_non_null(r.info.expressions);
+    assert_ptr_equal(fm_test_expressions_info(r.info.expressions).rig, r.info.rig);
+    assert_int_equal(r.info.expression_count,
+                     fm_test_expressions_info(r.info.expressions).expression_count);
+    uint32_t smile;
+    assert_int_equal(fm_expressions_find(r.info.expressions, "smile", &smile), FM_OK);
+    assert_non_null(r.info.phonemes);
+    fm_phonemes_info ph = {.struct_size = sizeof ph};
+    assert_int_equal(fm_phonemes_get_info(r.info.phonemes, &ph), FM_OK);
+    assert_ptr_equal(ph.rig, r.info.rig);
+    assert_int_equal(r.info.reserved, 0);
+    /* It starts at rest. */
+    assert_int_equal(fm_face_evaluate(r.face, r.pos, 12), FM_OK);
+    assert_memory_equal(r.pos, r.rest, sizeof(float) * 3 * r.info.vertex_count);
+    close_ready(&r);
+    /* A face over a caller's rig has no visemes of its own. */
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 1, FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS);
+    fm_face_info info = fm_test_face_info(f.face);
+    assert_null(info.phonemes);
+    assert_null(info.expressions);
+    assert_int_equal(info.expression_count, 0);
+    assert_ptr_equal(info.rig, f.rig);
+    fm_test_fixture_close(&f);
+}
+
+static void the_ready_face_smiles(void **state)
+{
+    (void)state;
+    ready r;
+    open_ready(&r);
+    fm_error err;
+    if (fm_face_set_expression(r.face, "smile", 0.8f, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_int_equal(fm_face_evaluate(r.face, r.pos, 12), FM_OK);
+    /* Both mouth corners rise and draw out sideways, by a millimetre or more each way, and
+     * mirror each other (the face and the smile are symmetric). */
+    uint32_t left = fm_test_landmark(r.mesh, "mouth_corner_l");
+    uint32_t right = fm_test_landmark(r.mesh, "mouth_corner_r");
+    double rise_l = (double)r.pos[3 * left + 1] - r.rest[3 * left + 1];
+    double rise_r = (double)r.pos[3 * right + 1] - r.rest[3 * right + 1];
+    double out_l = (double)r.pos[3 * left] - r.rest[3 * left];
+    double out_r = (double)r.rest[3 * right] - r.pos[3 * right];
+    print_message("smile 0.8: corners rise %.2f / %.2f mm, draw out %.2f / %.2f mm\n",
+                  1000.0 * rise_l, 1000.0 * rise_r, 1000.0 * out_l, 1000.0 * out_r);
+    assert_true(rise_l > 0.001);
+    assert_true(out_l > 0.001);
+    assert_float_equal(rise_r, rise_l, 1e-6);
+    assert_float_equal(out_r, out_l, 1e-6);
+    close_ready(&r);
+}
+
+static void the_ready_face_speaks_with_its_own_visemes(void **state)
+{
+    (void)state;
+    ready r;
+    open_ready(&r);
+    fm_track *track = NULL;
+    fm_error err;
+    if (fm_track_create(r.info.phonemes, NULL, &track, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    uint32_t aa;
+    assert_int_equal(fm_phoneme_find("AA", &aa, NULL, NULL), FM_OK);
+    assert_int_equal(fm_track_add_phoneme(track, 0.0, 0.4, aa, 1.0f, NULL), FM_OK);
+    if (fm_face_set_track(r.face, track, 0.2, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    /* The jaw opens: AA's AU26 is 1, which drives the jaw muscle at 0.5 (manual 9.3), less
+     * the rest's small share; the chin drops by 5 mm or more. */
+    uint32_t jaw;
+    assert_int_equal(fm_muscles_find(fm_test_rig_info(r.info.rig).muscles, "jaw", &jaw), FM_OK);
+    float *act = malloc(sizeof(float) * r.info.muscle_count);
+    assert_non_null(act);
+    assert_int_equal(fm_face_get_activations(r.face, act, r.info.muscle_count), FM_OK);
+    print_message("AA: jaw at %.3f\n", (double)act[jaw]);
+    assert_true(act[jaw] > 0.45f);
+    assert_int_equal(fm_face_evaluate(r.face, r.pos, 12), FM_OK);
+    uint32_t chin = fm_test_landmark(r.mesh, "chin");
+    assert_true(r.pos[3 * chin + 1] < r.rest[3 * chin + 1] - 0.005f);
+    /* And it smiles while it talks. */
+    assert_int_equal(fm_face_set_expression(r.face, "smile", 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_face_get_activations(r.face, act, r.info.muscle_count), FM_OK);
+    uint32_t zyg;
+    assert_int_equal(
+        fm_muscles_find(fm_test_rig_info(r.info.rig).muscles, "zygomatic_major_l", &zyg), FM_OK);
+    assert_true(act[zyg] > 0.5f);
+    assert_true(act[jaw] > 0.45f);
+    free(act);
+    fm_track_destroy(track);
+    close_ready(&r);
+}
+
+/* A ready face (no rig) built with `allocator` (an fm_test_make_fn); ctx is the detail. A
+ * failure must name the function called. */
+static fm_result make_ready_face(void *ctx, const fm_allocator *allocator, void **made,
+                                 fm_error *err)
+{
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    d.detail = *(const uint32_t *)ctx;
+    d.allocator = allocator;
+    fm_face *face = *made;
+    fm_result r = fm_face_create(&d, &face, err);
+    *made = face;
+    if (r != FM_OK && err && strncmp(err->message, "fm_face_create: ", 16) != 0)
+        fail_msg("the message does not name fm_face_create: \"%s\"", err->message);
+    return r;
+}
+
+static void the_ready_face_frees_everything_it_built_and_fails_cleanly(void **state)
+{
+    (void)state;
+    const uint32_t detail = 1;
+    /* Everything it builds goes through the desc's allocator, and comes back on destroy. */
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    void *made = NULL;
+    assert_int_equal(make_ready_face((void *)&detail, &ta.hooks, &made, NULL), FM_OK);
+    assert_true(ta.live_blocks > 4); /* the face, rig, mesh, layer, expressions, visemes */
+    assert_int_equal(fm_test_face_info(made).vertex_count, 636);
+    fm_face_destroy(made);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_int_equal(ta.live_bytes, 0);
+    /* Failing each allocation in turn leaks nothing and reports out of memory. */
+    fm_error err;
+    long n = fm_test_fail_each_allocation(&ta, 1000, make_ready_face, (void *)&detail, &made, &err);
+    print_message("the ready face makes %ld allocations\n", n - 1);
+    assert_true(n > 6);
+    assert_int_equal(fm_face_set_expression(made, "smile", 1.0f, NULL), FM_OK);
+    fm_face_destroy(made);
+    assert_int_equal(ta.live_blocks, 0);
+    assert_int_equal(ta.live_bytes, 0);
+}
+
+/* ---- descriptors and info structs of any size ---------------------------------------------- */
+
+static void fields_past_a_truncated_struct_size_take_their_defaults(void **state)
+{
+    (void)state;
+    /* Ending before `allocator`: a failing allocator is not used; `detail` before it is read. */
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 1);
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    d.struct_size = offsetof(fm_face_desc, allocator);
+    d.detail = 1;
+    d.allocator = &ta.hooks;
+    fm_face *face = NULL;
+    fm_error err;
+    if (fm_face_create(&d, &face, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_int_equal(ta.calls, 0);
+    assert_int_equal(fm_test_face_info(face).vertex_count, 636);
+    fm_face_destroy(face);
+    /* Ending before `expressions`: a face over the rig without them. */
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 1, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    fm_face_desc_default(&d);
+    d.struct_size = offsetof(fm_face_desc, expressions);
+    d.rig = f.rig;
+    d.expressions = f.set;
+    assert_int_equal(fm_face_create(&d, &face, &err), FM_OK);
+    fm_face_info info = fm_test_face_info(face);
+    assert_ptr_equal(info.rig, f.rig);
+    assert_null(info.expressions);
+    assert_null(info.phonemes);
+    assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, &err), FM_ERR_NOT_FOUND);
+    fm_face_destroy(face);
+    fm_test_fixture_close(&f);
+}
+
+typedef struct newer_face_desc {
+    fm_face_desc known;
+    uint64_t unknown; /* a field of a newer header */
+} newer_face_desc;
+
+static void a_larger_struct_size_is_read_when_its_tail_is_zero_and_refused_otherwise(void **state)
+{
+    (void)state;
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 1, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    newer_face_desc d;
+    memset(&d, 0, sizeof d);
+    fm_face_desc_default(&d.known);
+    d.known.struct_size = sizeof d;
+    d.known.rig = f.rig;
+    d.known.expressions = f.set;
+    fm_face *face = NULL;
+    fm_error err;
+    if (fm_face_create(&d.known, &face, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_ptr_equal(fm_test_face_info(face).expressions, f.set);
+    fm_face_destroy(face);
+    d.unknown = 0x100;
+    face = (fm_face *)(uintptr_t)0x1;
+    assert_int_equal(fm_face_create(&d.known, &face, &err), FM_ERR_INVALID_ARG);
+    assert_null(face);
+    assert_non_null(strstr(err.message, "fm_face_create"));
+    assert_non_null(strstr(err.message, "newer header"));
+    fm_test_fixture_close(&f);
+}
+
+static void face_info_writes_no_further_than_its_struct_size(void **state)
+{
+    (void)state;
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 1, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    fm_face_info info;
+    memset(&info, 0xAB, sizeof info);
+    info.struct_size = offsetof(fm_face_info, rig);
+    assert_int_equal(fm_face_get_info(f.face, &info), FM_OK);
+    assert_int_equal(info.struct_size, offsetof(fm_face_info, rig));
+    assert_int_equal(info.vertex_count, f.n);
+    assert_int_equal(info.muscle_count, f.muscles);
+    assert_int_equal(info.action_unit_count, fm_test_rig_info(f.rig).action_unit_count);
+    assert_int_equal(info.expression_count, fm_test_expressions_info(f.set).expression_count);
+    assert_int_equal(info.reserved, 0);
+    const unsigned char *tail = (const unsigned char *)&info + offsetof(fm_face_info, rig);
+    for (size_t k = 0; k < sizeof info - offsetof(fm_face_info, rig); k++)
+        assert_int_equal(tail[k], 0xAB);
+    info.struct_size = 3;
+    assert_int_equal(fm_face_get_info(f.face, &info), FM_ERR_INVALID_ARG);
+    fm_test_fixture_close(&f);
+}
+
+static void a_misaligned_buffer_is_refused_with_nothing_written(void **state)
+{
+    (void)state;
+    fm_test_fixture f;
+    fm_test_fixture_open(&f, 1, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
+    assert_int_equal(fm_face_set_expression(f.face, "smile", 1.0f, NULL), FM_OK);
+    size_t bytes = sizeof(float) * 3 * f.n + 4;
+    unsigned char *buf = malloc(bytes);
+    assert_non_null(buf);
+    memset(buf, GUARD, bytes);
+    for (size_t offset = 1; offset < 4; offset++) {
+        float *out = (float *)(void *)(buf + offset);
+        assert_int_equal(fm_face_evaluate(f.face, out, 12), FM_ERR_MISALIGNED);
+        assert_int_equal(fm_face_evaluate_range(f.face, 0, f.n, out, 12), FM_ERR_MISALIGNED);
+        assert_int_equal(fm_face_evaluate_range(f.face, 2, 1, out, 12), FM_ERR_MISALIGNED);
+        /* A bad stride is told first. */
+        assert_int_equal(fm_face_evaluate(f.face, out, 13), FM_ERR_BAD_STRIDE);
+    }
+    for (size_t k = 0; k < bytes; k++)
+        assert_int_equal(buf[k], GUARD);
+    /* Aligned at 4, the same buffer is fine. */
+    assert_int_equal(fm_face_evaluate(f.face, (float *)(void *)(buf + 4), 12), FM_OK);
+    free(buf);
+    fm_test_fixture_close(&f);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(the_ready_face_holds_the_default_rig_expressions_and_visemes),
+        cmocka_unit_test(the_ready_face_smiles),
+        cmocka_unit_test(the_ready_face_speaks_with_its_own_visemes),
+        cmocka_unit_test(the_ready_face_frees_everything_it_built_and_fails_cleanly),
+        cmocka_unit_test(fields_past_a_truncated_struct_size_take_their_defaults),
+        cmocka_unit_test(a_larger_struct_size_is_read_when_its_tail_is_zero_and_refused_otherwise),
+        cmocka_unit_test(face_info_writes_no_further_than_its_struct_size),
+        cmocka_unit_test(a_misaligned_buffer_is_refused_with_nothing_written),
         cmocka_unit_test(successful_calls_clear_the_error),
         cmocka_unit_test(inputs_at_the_ends_of_their_ranges_are_accepted_and_just_beyond_rejected),
         cmocka_unit_test(faces_over_one_rig_hold_independent_state),
@@ -662,7 +1007,7 @@ int main(void)
         cmocka_unit_test(sequential_default_rig_builds_and_rests_at_intensity_0),
         cmocka_unit_test(sequential_and_additive_agree_for_an_action_unit_of_one_muscle),
         cmocka_unit_test(face_create_fails_cleanly_when_allocation_fails),
-        cmocka_unit_test(face_create_rejects_null_and_expressions_of_another_rig),
+        cmocka_unit_test(face_create_rejects_bad_descriptors_with_fm_face_create_named),
         cmocka_unit_test(face_over_a_custom_rig_resolves_action_units_by_channel_weight),
         cmocka_unit_test(new_face_clamps_rest_activations_to_each_muscle_range),
         cmocka_unit_test(setters_ignore_expressions_added_after_the_face_until_one_is_set),

@@ -1,4 +1,4 @@
-/* Tests of lib/io_obj.c: the OBJ reader and writer. */
+/* Tests of lib/mesh/io_obj.c: the OBJ reader and writer. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -68,20 +68,26 @@ static void get_positions(const fm_mesh *mesh, float *out)
     assert_int_equal(fm_mesh_get_positions(mesh, out, 12), FM_OK);
 }
 
+static void assert_floats_exact(const float *got, const float *want, size_t count)
+{
+    for (size_t k = 0; k < count; k++)
+        assert_float_exact(got[k], want[k]);
+}
+
 static void assert_polygon(const fm_mesh *mesh, uint32_t polygon, uint32_t first, uint32_t size)
 {
-    uint32_t f, n;
-    assert_int_equal(fm_mesh_get_polygon(mesh, polygon, &f, &n), FM_OK);
-    assert_int_equal(f, first);
-    assert_int_equal(n, size);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_in_range(polygon, 0, info.polygon_count - 1);
+    assert_int_equal(info.polygon_first[polygon], first);
+    assert_int_equal(info.polygon_first[polygon + 1] - info.polygon_first[polygon], size);
 }
 
 static void assert_indices(const fm_mesh *mesh, const uint32_t *expected, uint32_t count)
 {
-    assert_int_equal(fm_mesh_index_count(mesh), count);
-    const uint32_t *got = fm_mesh_indices(mesh);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.index_count, count);
     for (uint32_t k = 0; k < count; k++)
-        assert_int_equal(got[k], expected[k]);
+        assert_int_equal(info.indices[k], expected[k]);
 }
 
 static void assert_group(const fm_mesh *mesh, const char *name, const uint32_t *vertices,
@@ -89,12 +95,11 @@ static void assert_group(const fm_mesh *mesh, const char *name, const uint32_t *
 {
     uint32_t g;
     assert_int_equal(fm_mesh_find_group(mesh, name, &g), FM_OK);
-    assert_int_equal(fm_mesh_group_size(mesh, g), count);
-    const uint32_t *got = fm_mesh_group_vertices(mesh, g);
-    const float *weights = fm_mesh_group_weights(mesh, g);
+    fm_vertex_group_desc group = fm_test_group_at(mesh, g);
+    assert_int_equal(group.count, count);
     for (uint32_t k = 0; k < count; k++) {
-        assert_int_equal(got[k], vertices[k]);
-        assert_true(weights[k] == 1.0f);
+        assert_int_equal(group.vertices[k], vertices[k]);
+        assert_float_exact(group.weights[k], 1.0f);
     }
 }
 
@@ -131,20 +136,16 @@ static int32_t membuf_write(void *user, const void *data, size_t size)
 /* Two meshes have the same vertices (bit for bit), polygons, indices and UVs (bit for bit). */
 static void assert_same_geometry(const fm_mesh *a, const fm_mesh *b)
 {
-    uint32_t vc = fm_mesh_vertex_count(a);
-    assert_int_equal(fm_mesh_vertex_count(b), vc);
-    assert_int_equal(fm_mesh_polygon_count(b), fm_mesh_polygon_count(a));
-    assert_int_equal(fm_mesh_index_count(b), fm_mesh_index_count(a));
-    for (uint32_t p = 0; p < fm_mesh_polygon_count(a); p++) {
-        uint32_t fa, na, fb, nb;
-        assert_int_equal(fm_mesh_get_polygon(a, p, &fa, &na), FM_OK);
-        assert_int_equal(fm_mesh_get_polygon(b, p, &fb, &nb), FM_OK);
-        assert_int_equal(fa, fb);
-        assert_int_equal(na, nb);
-    }
-    uint32_t ic = fm_mesh_index_count(a);
+    fm_mesh_info ia = fm_test_mesh_info(a), ib = fm_test_mesh_info(b);
+    uint32_t vc = ia.vertex_count;
+    assert_int_equal(ib.vertex_count, vc);
+    assert_int_equal(ib.polygon_count, ia.polygon_count);
+    assert_int_equal(ib.index_count, ia.index_count);
+    assert_memory_equal(ia.polygon_first, ib.polygon_first,
+                        sizeof(uint32_t) * ((size_t)ia.polygon_count + 1));
+    uint32_t ic = ia.index_count;
     if (ic)
-        assert_memory_equal(fm_mesh_indices(a), fm_mesh_indices(b), ic * sizeof(uint32_t));
+        assert_memory_equal(ia.indices, ib.indices, ic * sizeof(uint32_t));
     float *pa = malloc(12 * (size_t)vc), *pb = malloc(12 * (size_t)vc);
     assert_non_null(pa);
     assert_non_null(pb);
@@ -153,9 +154,9 @@ static void assert_same_geometry(const fm_mesh *a, const fm_mesh *b)
     assert_memory_equal(pa, pb, 12 * (size_t)vc);
     free(pa);
     free(pb);
-    assert_int_equal(fm_mesh_has_uvs(b), fm_mesh_has_uvs(a));
-    if (fm_mesh_has_uvs(a))
-        assert_memory_equal(fm_mesh_corner_uvs(a), fm_mesh_corner_uvs(b), 8 * (size_t)ic);
+    assert_int_equal(ib.corner_uvs != NULL, ia.corner_uvs != NULL);
+    if (ia.corner_uvs)
+        assert_memory_equal(ia.corner_uvs, ib.corner_uvs, 8 * (size_t)ic);
 }
 
 /* Writes the mesh to memory and parses the text back. */
@@ -186,13 +187,12 @@ static void positions_are_read_exactly_and_w_is_ignored(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok("v 1 2 3\nv -4.5 0.25 1e-3 7\nv 0.1 -0 123456.789\nf 1 2 3\n");
-    assert_int_equal(fm_mesh_vertex_count(m), 3);
+    assert_int_equal(fm_test_mesh_info(m).vertex_count, 3);
     float p[9];
     get_positions(m, p);
     /* Decimal literals and the reader both round correctly to the nearest float: exact. */
     const float expected[9] = {1.0f, 2.0f, 3.0f, -4.5f, 0.25f, 1e-3f, 0.1f, -0.0f, 123456.789f};
-    for (int k = 0; k < 9; k++)
-        assert_true(p[k] == expected[k]);
+    assert_floats_exact(p, expected, 9);
     assert_true(signbit(p[7]));
     fm_mesh_destroy(m);
 }
@@ -217,7 +217,7 @@ static void vt_with_only_u_takes_v_as_zero(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok("v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.25\nvt 0.5 0.75 1\nf 1/1 2/2 3/1\n");
-    const float *uv = fm_mesh_corner_uvs(m);
+    const float *uv = fm_test_mesh_info(m).corner_uvs;
     assert_non_null(uv);
     const float expected[6] = {0.25f, 0.0f, 0.5f, 0.75f, 0.25f, 0.0f};
     assert_memory_equal(uv, expected, sizeof expected);
@@ -230,8 +230,8 @@ static void corner_form_v_gives_indices_and_no_uvs(void **state)
     fm_mesh *m = parse_ok(TRIANGLE "f 3 1 2\n");
     const uint32_t idx[3] = {2, 0, 1};
     assert_indices(m, idx, 3);
-    assert_int_equal(fm_mesh_has_uvs(m), 0);
-    assert_null(fm_mesh_corner_uvs(m));
+    assert_null(fm_test_mesh_info(m).corner_uvs);
+    assert_null(fm_test_mesh_info(m).corner_uvs);
     fm_mesh_destroy(m);
 }
 
@@ -241,11 +241,10 @@ static void corner_form_v_vt_keeps_one_uv_per_corner(void **state)
     fm_mesh *m = parse_ok(TRIANGLE "f 1/3 2/2 3/1\n");
     const uint32_t idx[3] = {0, 1, 2};
     assert_indices(m, idx, 3);
-    assert_int_equal(fm_mesh_has_uvs(m), 1);
-    const float *uv = fm_mesh_corner_uvs(m);
+    assert_non_null(fm_test_mesh_info(m).corner_uvs);
+    const float *uv = fm_test_mesh_info(m).corner_uvs;
     const float expected[6] = {0, 1, 1, 0, 0, 0};
-    for (int k = 0; k < 6; k++)
-        assert_true(uv[k] == expected[k]);
+    assert_floats_exact(uv, expected, 6);
     fm_mesh_destroy(m);
 }
 
@@ -255,7 +254,7 @@ static void corner_form_v_vn_ignores_normals(void **state)
     fm_mesh *m = parse_ok(TRIANGLE "f 1//1 2//1 3//1\n");
     const uint32_t idx[3] = {0, 1, 2};
     assert_indices(m, idx, 3);
-    assert_int_equal(fm_mesh_has_uvs(m), 0);
+    assert_null(fm_test_mesh_info(m).corner_uvs);
     fm_mesh_destroy(m);
 }
 
@@ -265,11 +264,10 @@ static void corner_form_v_vt_vn_keeps_uvs_and_ignores_normals(void **state)
     fm_mesh *m = parse_ok(TRIANGLE "f 2/2/1 3/3/1 1/1/1\n");
     const uint32_t idx[3] = {1, 2, 0};
     assert_indices(m, idx, 3);
-    const float *uv = fm_mesh_corner_uvs(m);
+    const float *uv = fm_test_mesh_info(m).corner_uvs;
     assert_non_null(uv);
     const float expected[6] = {1, 0, 0, 1, 0, 0};
-    for (int k = 0; k < 6; k++)
-        assert_true(uv[k] == expected[k]);
+    assert_floats_exact(uv, expected, 6);
     fm_mesh_destroy(m);
 }
 
@@ -284,15 +282,14 @@ static void negative_indices_count_back_from_the_last_defined(void **state)
                           "f -1 -2 -3\n");
     const uint32_t idx[6] = {0, 1, 2, 4, 3, 2};
     assert_indices(m, idx, 6);
-    assert_int_equal(fm_mesh_has_uvs(m), 0); /* the second face has no vt */
+    assert_null(fm_test_mesh_info(m).corner_uvs); /* the second face has no vt */
     fm_mesh_destroy(m);
 
     m = parse_ok(TRIANGLE "f -3/-1 -2/-2 -1/-3\n");
     const float expected[6] = {0, 1, 1, 0, 0, 0};
-    const float *uv = fm_mesh_corner_uvs(m);
+    const float *uv = fm_test_mesh_info(m).corner_uvs;
     assert_non_null(uv);
-    for (int k = 0; k < 6; k++)
-        assert_true(uv[k] == expected[k]);
+    assert_floats_exact(uv, expected, 6);
     fm_mesh_destroy(m);
 }
 
@@ -300,7 +297,7 @@ static void quads_and_ngons_keep_their_polygon_sizes(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok(SIX "f 1 2 3 4\nf 1 2 5 6 3 4\nf 2 5 6\n");
-    assert_int_equal(fm_mesh_polygon_count(m), 3);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 3);
     assert_polygon(m, 0, 0, 4);
     assert_polygon(m, 1, 4, 6);
     assert_polygon(m, 2, 10, 3);
@@ -313,8 +310,8 @@ static void g_groups_hold_the_sorted_vertices_of_the_faces_after_them(void **sta
 {
     (void)state;
     fm_mesh *m = parse_ok(SIX "g lips\nf 3 1 2\nf 2 4 3\ng\nf 4 5 6\n");
-    assert_int_equal(fm_mesh_group_count(m), 1);
-    assert_string_equal(fm_mesh_group_name(m, 0), "lips");
+    assert_int_equal(fm_test_mesh_info(m).group_count, 1);
+    assert_string_equal(fm_test_group_at(m, 0).name, "lips");
     const uint32_t lips[4] = {0, 1, 2, 3};
     assert_group(m, "lips", lips, 4);
     fm_mesh_destroy(m);
@@ -324,10 +321,10 @@ static void g_with_several_names_adds_each_vertex_to_every_group(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok(SIX "g a b\nf 1 2 3\ng b c\nf 3 4 5\n");
-    assert_int_equal(fm_mesh_group_count(m), 3);
-    assert_string_equal(fm_mesh_group_name(m, 0), "a");
-    assert_string_equal(fm_mesh_group_name(m, 1), "b");
-    assert_string_equal(fm_mesh_group_name(m, 2), "c");
+    assert_int_equal(fm_test_mesh_info(m).group_count, 3);
+    assert_string_equal(fm_test_group_at(m, 0).name, "a");
+    assert_string_equal(fm_test_group_at(m, 1).name, "b");
+    assert_string_equal(fm_test_group_at(m, 2).name, "c");
     const uint32_t a[3] = {0, 1, 2}, b[5] = {0, 1, 2, 3, 4}, c[3] = {2, 3, 4};
     assert_group(m, "a", a, 3);
     assert_group(m, "b", b, 5);
@@ -339,7 +336,7 @@ static void a_group_name_seen_again_merges_into_the_same_group(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok(SIX "g a\nf 1 2 3\ng b\nf 4 5 6\ng a a\nf 6 5 1\n");
-    assert_int_equal(fm_mesh_group_count(m), 2);
+    assert_int_equal(fm_test_mesh_info(m).group_count, 2);
     const uint32_t a[5] = {0, 1, 2, 4, 5}, b[3] = {3, 4, 5};
     assert_group(m, "a", a, 5);
     assert_group(m, "b", b, 3);
@@ -350,7 +347,7 @@ static void groups_without_vertices_are_dropped(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok(SIX "g unused\ng used\nf 1 2 3\ng never\no nothing\n");
-    assert_int_equal(fm_mesh_group_count(m), 1);
+    assert_int_equal(fm_test_mesh_info(m).group_count, 1);
     uint32_t g;
     assert_int_equal(fm_mesh_find_group(m, "unused", &g), FM_ERR_NOT_FOUND);
     assert_int_equal(fm_mesh_find_group(m, "never", &g), FM_ERR_NOT_FOUND);
@@ -365,10 +362,10 @@ static void o_names_a_group_that_spans_the_g_groups_inside_it(void **state)
     (void)state;
     fm_mesh *m = parse_ok(SIX "o head\ng lips\nf 1 2 3\ng\nf 3 4 5\no\nf 4 5 6\n"
                               "o  Left Eye \nf 1 5 6\n");
-    assert_int_equal(fm_mesh_group_count(m), 3);
-    assert_string_equal(fm_mesh_group_name(m, 0), "head");
-    assert_string_equal(fm_mesh_group_name(m, 1), "lips");
-    assert_string_equal(fm_mesh_group_name(m, 2), "Left Eye");
+    assert_int_equal(fm_test_mesh_info(m).group_count, 3);
+    assert_string_equal(fm_test_group_at(m, 0).name, "head");
+    assert_string_equal(fm_test_group_at(m, 1).name, "lips");
+    assert_string_equal(fm_test_group_at(m, 2).name, "Left Eye");
     const uint32_t head[5] = {0, 1, 2, 3, 4}, lips[3] = {0, 1, 2}, eye[3] = {0, 4, 5};
     assert_group(m, "head", head, 5);
     assert_group(m, "lips", lips, 3);
@@ -380,7 +377,7 @@ static void o_starts_without_the_previous_g_groups(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok(SIX "g jaw\no chin\nf 1 2 3\n");
-    assert_int_equal(fm_mesh_group_count(m), 1);
+    assert_int_equal(fm_test_mesh_info(m).group_count, 1);
     const uint32_t chin[3] = {0, 1, 2};
     assert_group(m, "chin", chin, 3);
     fm_mesh_destroy(m);
@@ -391,11 +388,12 @@ static void comments_blank_lines_and_crlf_are_skipped(void **state)
     (void)state;
     fm_mesh *m = parse_ok("# header\r\n\r\nv 0 0 0 # trailing\r\n   \r\n#\r\nv 1 0 0\r\n"
                           "\tv 0 1 0#glued\r\n  f 1 2 3 # done\r\n# last\r\n");
-    assert_int_equal(fm_mesh_vertex_count(m), 3);
-    assert_int_equal(fm_mesh_polygon_count(m), 1);
+    assert_int_equal(fm_test_mesh_info(m).vertex_count, 3);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 1);
     float p[9];
     get_positions(m, p);
-    assert_true(p[7] == 1.0f && p[8] == 0.0f);
+    assert_float_exact(p[7], 1.0f);
+    assert_float_exact(p[8], 0.0f);
     fm_mesh_destroy(m);
     /* Positions in messages count CRLF as one line break. */
     expect_error_str("v 0 0 0\r\nv 1 0 0\r\nv x 0 0\r\n", FM_ERR_PARSE, 3, 3,
@@ -407,9 +405,9 @@ static void ignored_keywords_are_accepted(void **state)
     (void)state;
     fm_mesh *m = parse_ok("mtllib face.mtl\nusemtl skin\ns 1\ns off\n" TRIANGLE
                           "l 1 2\np 3\nf 1 2 3\nusemtl lips\n");
-    assert_int_equal(fm_mesh_vertex_count(m), 3);
-    assert_int_equal(fm_mesh_polygon_count(m), 1);
-    assert_int_equal(fm_mesh_group_count(m), 0);
+    assert_int_equal(fm_test_mesh_info(m).vertex_count, 3);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 1);
+    assert_int_equal(fm_test_mesh_info(m).group_count, 0);
     fm_mesh_destroy(m);
 }
 
@@ -417,11 +415,11 @@ static void uvs_are_dropped_when_one_corner_has_no_vt(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok(TRIANGLE "v 1 1 0\nf 1/1 2/2 3/3\nf 2 4 3\n");
-    assert_int_equal(fm_mesh_has_uvs(m), 0);
-    assert_int_equal(fm_mesh_polygon_count(m), 2);
+    assert_null(fm_test_mesh_info(m).corner_uvs);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 2);
     fm_mesh_destroy(m);
     m = parse_ok(TRIANGLE "f 1/1 2 3/3\n");
-    assert_int_equal(fm_mesh_has_uvs(m), 0);
+    assert_null(fm_test_mesh_info(m).corner_uvs);
     fm_mesh_destroy(m);
 }
 
@@ -429,10 +427,11 @@ static void vertices_no_face_uses_are_kept(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok(SIX "f 1 2 3\n");
-    assert_int_equal(fm_mesh_vertex_count(m), 6);
+    assert_int_equal(fm_test_mesh_info(m).vertex_count, 6);
     float p[18];
     get_positions(m, p);
-    assert_true(p[15] == 2.0f && p[16] == 1.0f);
+    assert_float_exact(p[15], 2.0f);
+    assert_float_exact(p[16], 1.0f);
     fm_mesh_destroy(m);
 }
 
@@ -440,12 +439,12 @@ static void a_last_line_without_newline_is_read(void **state)
 {
     (void)state;
     fm_mesh *m = parse_ok("v 0 0 0\nv 1 0 0\nv 0 1 0.5\nf 1 2 3");
-    assert_int_equal(fm_mesh_polygon_count(m), 1);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 1);
     fm_mesh_destroy(m);
     m = parse_ok("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nv 0 1 0.5");
     float p[12];
     get_positions(m, p);
-    assert_true(p[11] == 0.5f);
+    assert_float_exact(p[11], 0.5f);
     fm_mesh_destroy(m);
 }
 
@@ -460,12 +459,12 @@ static void text_is_read_only_up_to_size_without_terminator(void **state)
     assert_int_equal(parse_bytes(text, cut, NULL, &m, &err), FM_OK);
     float p[12];
     get_positions(m, p);
-    assert_true(p[11] == 0.5f);
-    assert_int_equal(fm_mesh_polygon_count(m), 1);
+    assert_float_exact(p[11], 0.5f);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 1);
     fm_mesh_destroy(m);
     cut = (size_t)(strstr(text, "f 9") - text) - 1; /* up to "f 4 2 3" */
     assert_int_equal(parse_bytes(text, cut, NULL, &m, &err), FM_OK);
-    assert_int_equal(fm_mesh_polygon_count(m), 2);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 2);
     fm_mesh_destroy(m);
 }
 
@@ -614,7 +613,7 @@ static void a_number_beyond_the_float_range_is_not_finite(void **state)
     fm_mesh *m = parse_ok("v 1e-999 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
     float p[9];
     get_positions(m, p);
-    assert_true(p[0] == 0.0f);
+    assert_float_exact(p[0], 0.0f);
     fm_mesh_destroy(m);
 }
 
@@ -633,12 +632,73 @@ static void nan_and_inf_text_are_not_finite(void **state)
 static void nul_bytes_are_reported_not_read_as_an_end(void **state)
 {
     (void)state;
+    /* A NUL byte means binary data, wherever it is; its position counts CRLF and a lone CR as
+     * one line break each, as every other message does. */
     static const char text[] = "v 0 0 0\0\nv 1 0 0\n";
-    expect_error(text, sizeof text - 1, FM_ERR_PARSE, 1, 7,
-                 "t.obj:1:7: expected a number for the z of 'v', found \"0?\"");
+    expect_error(text, sizeof text - 1, FM_ERR_PARSE, 1, 8,
+                 "t.obj:1:8: does not look like a Wavefront OBJ file: it has a NUL byte at 1:8");
     static const char name[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\ng a\0b\nf 1 2 3\n";
-    expect_error(name, sizeof name - 1, FM_ERR_PARSE, 4, 3,
-                 "t.obj:4:3: expected a group name without NUL bytes, found \"a?b\"");
+    expect_error(name, sizeof name - 1, FM_ERR_PARSE, 4, 4,
+                 "t.obj:4:4: does not look like a Wavefront OBJ file: it has a NUL byte at 4:4");
+    static const char crlf[] = "v 0 0 0\r\nv 1\r\0";
+    expect_error(crlf, sizeof crlf - 1, FM_ERR_PARSE, 3, 1,
+                 "t.obj:3:1: does not look like a Wavefront OBJ file: it has a NUL byte at 3:1");
+    static const char first[] = "\0v 0 0 0\n";
+    expect_error(first, sizeof first - 1, FM_ERR_PARSE, 1, 1,
+                 "t.obj:1:1: does not look like a Wavefront OBJ file: it has a NUL byte at 1:1");
+}
+
+static void text_that_is_not_obj_says_so_from_its_first_line(void **state)
+{
+    (void)state;
+    /* A legacy VTK file: its first line is a comment to an OBJ reader, its title the first
+     * line with data. */
+    expect_error_str("# vtk DataFile Version 3.0\nvtk output\nASCII\nDATASET POLYDATA\n"
+                     "POINTS 3 float\n0 0 0 1 0 0 0 1 0\n",
+                     FM_ERR_PARSE, 2, 1,
+                     "t.obj:2:1: does not look like a Wavefront OBJ file: first line starts with "
+                     "'vtk'");
+    expect_error_str("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n",
+                     FM_ERR_PARSE, 1, 1,
+                     "t.obj:1:1: does not look like a Wavefront OBJ file: first line starts with "
+                     "'ply'");
+    expect_error_str("\n  \t# a comment\n\tsolid cube\nfacet normal 0 0 1\n", FM_ERR_PARSE, 3, 2,
+                     "t.obj:3:2: does not look like a Wavefront OBJ file: first line starts with "
+                     "'solid'");
+    /* A binary file: an ELF header has NUL bytes; a PNG signature has none before its second
+     * line, and starts with a byte that is not printable. */
+    static const char elf[] = "\x7f"
+                              "ELF\x02\x01\x01\0\0\0";
+    expect_error(elf, sizeof elf - 1, FM_ERR_PARSE, 1, 8,
+                 "t.obj:1:8: does not look like a Wavefront OBJ file: it has a NUL byte at 1:8");
+    expect_error_str("\x89PNG\r\n\x1a\n", FM_ERR_PARSE, 1, 1,
+                     "t.obj:1:1: does not look like a Wavefront OBJ file: first line starts with "
+                     "the byte 0x89");
+    /* Only the printable head of a word is quoted. */
+    expect_error_str("abc\x01"
+                     "def 1\n",
+                     FM_ERR_PARSE, 1, 1,
+                     "t.obj:1:1: does not look like a Wavefront OBJ file: first line starts with "
+                     "'abc...'");
+}
+
+static void a_bad_line_in_an_obj_file_is_not_called_another_format(void **state)
+{
+    (void)state;
+    /* After any OBJ statement, even one the reader ignores, a foreign word is a broken line. */
+    expect_error_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nvtk 1\nf 1 2 3\n", FM_ERR_PARSE, 4, 1,
+                     "t.obj:4:1: expected a keyword (v, vt, vn, f, o, g, s, usemtl, mtllib, l or "
+                     "p), found \"vtk\"");
+    expect_error_str("mtllib face.mtl\nply\n", FM_ERR_PARSE, 2, 1,
+                     "t.obj:2:1: expected a keyword (v, vt, vn, f, o, g, s, usemtl, mtllib, l or "
+                     "p), found \"ply\"");
+    /* A file that starts with an OBJ statement this reader does not take is still OBJ. */
+    expect_error_str("cstype bezier\nv 0 0 0\n", FM_ERR_PARSE, 1, 1,
+                     "t.obj:1:1: expected a keyword (v, vt, vn, f, o, g, s, usemtl, mtllib, l or "
+                     "p), found \"cstype\"");
+    expect_error_str("# free-form\nvp 0.5 0.5\n", FM_ERR_PARSE, 2, 1,
+                     "t.obj:2:1: expected a keyword (v, vt, vn, f, o, g, s, usemtl, mtllib, l or "
+                     "p), found \"vp\"");
 }
 
 static void text_without_vertices_is_rejected(void **state)
@@ -662,14 +722,62 @@ static void bad_arguments_are_rejected(void **state)
     assert_string_equal(err.message, "<memory>:1:1: expected at least one 'v' line, found end of "
                                      "file");
     fm_obj_read_desc desc;
-    fm_obj_read_desc_default(&desc);
-    desc.struct_size = 3;
-    assert_int_equal(fm_obj_parse("v 0 0 0", 7, NULL, &desc, &m, &err), FM_ERR_INVALID_ARG);
-    assert_null(m);
-    assert_int_equal(fm_obj_load(FM_TEST_DATA_DIR "/obj_cube_groups.obj", &desc, &m, &err),
-                     FM_ERR_INVALID_ARG);
+    const uint32_t sizes[2] = {0, 3};
+    for (size_t k = 0; k < COUNT_OF(sizes); k++) {
+        fm_obj_read_desc_default(&desc);
+        desc.struct_size = sizes[k];
+        m = (fm_mesh *)(void *)&err;
+        assert_int_equal(fm_obj_parse("v 0 0 0", 7, NULL, &desc, &m, &err), FM_ERR_INVALID_ARG);
+        assert_null(m);
+        assert_non_null(strstr(err.message, "fm_obj_parse: desc->struct_size is"));
+        assert_int_equal(fm_obj_load(FM_TEST_DATA_DIR "/obj_cube_groups.obj", &desc, &m, &err),
+                         FM_ERR_INVALID_ARG);
+        assert_non_null(strstr(err.message, "fm_obj_load: desc->struct_size is"));
+    }
     assert_int_equal(fm_obj_load(NULL, NULL, &m, &err), FM_ERR_INVALID_ARG);
     fm_obj_read_desc_default(NULL); /* no-op */
+}
+
+static void read_desc_may_be_null_truncated_or_larger_with_a_zero_tail(void **state)
+{
+    (void)state;
+    const char *text = TRIANGLE "f 1 2 3\n";
+    fm_mesh *m = NULL;
+    fm_error err;
+    /* NULL: malloc and free. */
+    assert_int_equal(fm_obj_parse(text, strlen(text), NULL, NULL, &m, &err), FM_OK);
+    assert_int_equal(fm_test_mesh_info(m).vertex_count, 3);
+    fm_mesh_destroy(m);
+
+    /* struct_size ending before the allocator: the garbage pointer there is never used. */
+    fm_obj_read_desc desc;
+    fm_obj_read_desc_default(&desc);
+    desc.struct_size = (uint32_t)offsetof(fm_obj_read_desc, allocator);
+    desc.allocator = (const fm_allocator *)(uintptr_t)0x10;
+    assert_int_equal(fm_obj_parse(text, strlen(text), NULL, &desc, &m, &err), FM_OK);
+    fm_mesh_destroy(m);
+    assert_int_equal(fm_obj_load(FM_TEST_DATA_DIR "/obj_cube_groups.obj", &desc, &m, &err), FM_OK);
+    fm_mesh_destroy(m);
+
+    /* A descriptor from a newer header: accepted while the fields it adds are zero. */
+    struct {
+        fm_obj_read_desc known;
+        uint64_t future;
+    } newer;
+    memset(&newer, 0, sizeof newer);
+    fm_obj_read_desc_default(&newer.known);
+    newer.known.struct_size = (uint32_t)sizeof newer;
+    assert_int_equal(fm_obj_parse(text, strlen(text), NULL, &newer.known, &m, &err), FM_OK);
+    fm_mesh_destroy(m);
+    newer.future = 7;
+    m = (fm_mesh *)(void *)&err;
+    assert_int_equal(fm_obj_parse(text, strlen(text), NULL, &newer.known, &m, &err),
+                     FM_ERR_INVALID_ARG);
+    assert_null(m);
+    assert_non_null(strstr(err.message, "fm_obj_parse: desc sets byte"));
+    assert_int_equal(fm_obj_load(FM_TEST_DATA_DIR "/obj_cube_groups.obj", &newer.known, &m, &err),
+                     FM_ERR_INVALID_ARG);
+    assert_null(m);
 }
 
 /* ---------------------------------------------------------------------------------------------
@@ -697,13 +805,22 @@ static void megabyte_lines_are_survived(void **state)
 
     char *s = repeat("#", 'x', mb, "\n" TRIANGLE "f 1 2 3\n", &size);
     assert_int_equal(parse_bytes(s, size, NULL, &m, &err), FM_OK);
-    assert_int_equal(fm_mesh_polygon_count(m), 1);
+    assert_int_equal(fm_test_mesh_info(m).polygon_count, 1);
     fm_mesh_destroy(m);
     free(s);
 
+    /* A megabyte word: as the first line, text that is not OBJ; after a vertex, a bad line.
+     * Either way the message quotes a short head of it. */
     s = repeat("", 'k', mb, " 1\n", &size);
     assert_int_equal(parse_bytes(s, size, NULL, &m, &err), FM_ERR_PARSE);
     assert_int_equal(err.line, 1);
+    assert_int_equal(err.column, 1);
+    assert_string_equal(err.message, "t.obj:1:1: does not look like a Wavefront OBJ file: first "
+                                     "line starts with 'kkkkkkkkkkkkkkkkkkkkkkkk...'");
+    free(s);
+    s = repeat("v 0 0 0\n", 'k', mb, " 1\n", &size);
+    assert_int_equal(parse_bytes(s, size, NULL, &m, &err), FM_ERR_PARSE);
+    assert_int_equal(err.line, 2);
     assert_int_equal(err.column, 1);
     assert_non_null(strstr(err.message, "found \"kkkkkkkkkkkkkkkkkkkkkkkk...\""));
     free(s);
@@ -716,8 +833,8 @@ static void megabyte_lines_are_survived(void **state)
 
     s = repeat(TRIANGLE "g ", 'n', mb, "\nf 1 2 3\n", &size);
     assert_int_equal(parse_bytes(s, size, NULL, &m, &err), FM_OK);
-    assert_int_equal(fm_mesh_group_count(m), 1);
-    assert_int_equal(strlen(fm_mesh_group_name(m, 0)), mb);
+    assert_int_equal(fm_test_mesh_info(m).group_count, 1);
+    assert_int_equal(strlen(fm_test_group_at(m, 0).name), mb);
     fm_mesh_destroy(m);
     free(s);
 
@@ -877,30 +994,29 @@ static void load_reads_the_cube_from_test_data(void **state)
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_mesh_vertex_count(m), 8);
-    assert_int_equal(fm_mesh_polygon_count(m), 6);
+    fm_mesh_info info = fm_test_mesh_info(m);
+    assert_int_equal(info.vertex_count, 8);
+    assert_int_equal(info.polygon_count, 6);
     for (uint32_t p = 0; p < 6; p++)
         assert_polygon(m, p, 4 * p, 4);
-    assert_int_equal(fm_mesh_has_uvs(m), 1);
-    const float *uv = fm_mesh_corner_uvs(m);
+    assert_non_null(info.corner_uvs);
     const float first_face_uvs[8] = {0, 0, 1, 0, 1, 1, 0, 1};
-    for (int k = 0; k < 8; k++)
-        assert_true(uv[k] == first_face_uvs[k]);
-    assert_int_equal(fm_mesh_group_count(m), 4);
-    assert_string_equal(fm_mesh_group_name(m, 0), "cube");
-    assert_string_equal(fm_mesh_group_name(m, 1), "bottom");
-    assert_string_equal(fm_mesh_group_name(m, 2), "top");
-    assert_string_equal(fm_mesh_group_name(m, 3), "sides");
+    assert_floats_exact(info.corner_uvs, first_face_uvs, 8);
+    assert_int_equal(info.group_count, 4);
+    assert_string_equal(fm_test_group_at(m, 0).name, "cube");
+    assert_string_equal(fm_test_group_at(m, 1).name, "bottom");
+    assert_string_equal(fm_test_group_at(m, 2).name, "top");
+    assert_string_equal(fm_test_group_at(m, 3).name, "sides");
     const uint32_t all[8] = {0, 1, 2, 3, 4, 5, 6, 7}, bottom[4] = {0, 1, 4, 5},
                    top[4] = {2, 3, 6, 7};
     assert_group(m, "cube", all, 8);
     assert_group(m, "bottom", bottom, 4);
     assert_group(m, "top", top, 4);
     assert_group(m, "sides", all, 8);
-    float lo[3], hi[3];
-    assert_int_equal(fm_mesh_get_bounds(m, lo, hi), FM_OK);
-    for (int c = 0; c < 3; c++)
-        assert_true(lo[c] == -1.0f && hi[c] == 1.0f);
+    for (int c = 0; c < 3; c++) {
+        assert_float_exact(info.bounds_min[c], -1.0f);
+        assert_float_exact(info.bounds_max[c], 1.0f);
+    }
     fm_mesh_destroy(m);
 }
 
@@ -1050,6 +1166,32 @@ static void write_rejects_bad_arguments(void **state)
     fm_mesh_destroy(m);
 }
 
+static void write_and_save_reject_misaligned_positions_writing_nothing(void **state)
+{
+    (void)state;
+    fm_mesh *m = parse_ok(TRIANGLE "f 1 2 3\n");
+    unsigned char *block = calloc(1, 9 * sizeof(float) + 2);
+    assert_non_null(block);
+    const float *odd = (const float *)(const void *)(block + 2);
+    membuf out = {NULL, 0, 0, 0, 0};
+    fm_error err;
+    assert_int_equal(fm_obj_write(m, odd, 12, membuf_write, &out, &err), FM_ERR_MISALIGNED);
+    assert_int_equal(err.code, FM_ERR_MISALIGNED);
+    assert_non_null(strstr(err.message, "fm_obj_write: positions must be 4-byte aligned"));
+    assert_int_equal(out.calls, 0);
+    /* The stride is checked first. */
+    assert_int_equal(fm_obj_write(m, odd, 10, membuf_write, &out, &err), FM_ERR_BAD_STRIDE);
+
+    const char *path = FM_TEST_OUT_DIR "/obj_misaligned.obj";
+    remove(path);
+    assert_int_equal(fm_obj_save(m, odd, 12, path, &err), FM_ERR_MISALIGNED);
+    assert_non_null(strstr(err.message, "fm_obj_save: positions must be 4-byte aligned"));
+    FILE *f = fopen(path, "rb");
+    assert_null(f); /* not even created */
+    free(block);
+    fm_mesh_destroy(m);
+}
+
 static void a_failing_sink_stops_the_writer_with_an_io_error(void **state)
 {
     (void)state;
@@ -1137,7 +1279,7 @@ static void save_then_load_round_trips_the_cube(void **state)
     fm_mesh *again = NULL;
     assert_int_equal(fm_obj_load(path, NULL, &again, &err), FM_OK);
     assert_same_geometry(m, again);
-    assert_int_equal(fm_mesh_group_count(again), 0); /* groups are not written */
+    assert_int_equal(fm_test_mesh_info(again).group_count, 0); /* groups are not written */
     fm_mesh_destroy(again);
     fm_mesh_destroy(m);
     remove(path);
@@ -1157,19 +1299,22 @@ static void mediapipe_face_loads_as_468_vertices_and_898_triangles(void **state)
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_mesh_vertex_count(m), 468);
-    assert_int_equal(fm_mesh_polygon_count(m), 898);
+    fm_mesh_info info = fm_test_mesh_info(m);
+    assert_int_equal(info.vertex_count, 468);
+    assert_int_equal(info.polygon_count, 898);
     for (uint32_t p = 0; p < 898; p++)
         assert_polygon(m, p, 3 * p, 3);
-    assert_int_equal(fm_mesh_has_uvs(m), 1);
+    assert_non_null(info.corner_uvs);
     float *pos = malloc(12 * 468);
     assert_non_null(pos);
     get_positions(m, pos);
     /* The file's first line: "v 0.000000 -3.406404 5.979507". */
-    assert_true(pos[0] == 0.0f && pos[1] == -3.406404f && pos[2] == 5.979507f);
+    assert_float_exact(pos[0], 0.0f);
+    assert_float_exact(pos[1], -3.406404f);
+    assert_float_exact(pos[2], 5.979507f);
     free(pos);
     /* Its first face, "f 174/43 156/119 134/220": 1-based in the file, 0-based in the mesh. */
-    const uint32_t *idx = fm_mesh_indices(m);
+    const uint32_t *idx = info.indices;
     assert_int_equal(idx[0], 173);
     assert_int_equal(idx[1], 155);
     assert_int_equal(idx[2], 133);
@@ -1232,8 +1377,11 @@ int main(void)
         cmocka_unit_test(a_number_beyond_the_float_range_is_not_finite),
         cmocka_unit_test(nan_and_inf_text_are_not_finite),
         cmocka_unit_test(nul_bytes_are_reported_not_read_as_an_end),
+        cmocka_unit_test(text_that_is_not_obj_says_so_from_its_first_line),
+        cmocka_unit_test(a_bad_line_in_an_obj_file_is_not_called_another_format),
         cmocka_unit_test(text_without_vertices_is_rejected),
         cmocka_unit_test(bad_arguments_are_rejected),
+        cmocka_unit_test(read_desc_may_be_null_truncated_or_larger_with_a_zero_tail),
         cmocka_unit_test(megabyte_lines_are_survived),
         cmocka_unit_test(mutated_text_never_crashes_and_every_failure_explains_itself),
         cmocka_unit_test(every_failed_allocation_in_parse_gives_out_of_memory_and_leaks_nothing),
@@ -1246,6 +1394,7 @@ int main(void)
         cmocka_unit_test(write_uses_the_given_positions_and_stride),
         cmocka_unit_test(write_rejects_a_non_finite_position_before_writing_anything),
         cmocka_unit_test(write_rejects_bad_arguments),
+        cmocka_unit_test(write_and_save_reject_misaligned_positions_writing_nothing),
         cmocka_unit_test(a_failing_sink_stops_the_writer_with_an_io_error),
         cmocka_unit_test(save_to_an_unwritable_path_is_an_io_error_naming_it),
         cmocka_unit_test(save_keeps_the_old_file_until_the_new_one_is_complete),

@@ -1,4 +1,4 @@
-/* Track files (lib/io_track.c, lib/json.c): the plain TSV, Rhubarb Lip Sync's TSV and JSON,
+/* Track files (lib/speech/io_track.c, lib/common/json.c): the plain TSV, Rhubarb Lip Sync's TSV and JSON,
  * positions in every error, all-or-nothing reads, and allocation failures. */
 #include <math.h>
 #include <stdio.h>
@@ -6,8 +6,6 @@
 #include <string.h>
 
 #include "fm_test.h"
-
-#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
 
 static const char *data(const char *name)
 {
@@ -49,14 +47,13 @@ static void close_tracks(tracks *t)
 static void expect_segment(const fm_track *track, uint32_t i, double start, double end,
                            const char *phoneme, float weight)
 {
-    double s, e;
-    uint32_t id;
-    float w;
-    assert_int_equal(fm_track_get_phoneme(track, i, &s, &e, &id, &w), FM_OK);
-    if (fabs(s - start) > 1e-6 || fabs(e - end) > 1e-6 || strcmp(fm_phoneme_name(id), phoneme) ||
-        fabsf(w - weight) > 1e-6f)
-        fail_msg("segment %u is [%g, %g) %s %g, expected [%g, %g) %s %g", (unsigned)i, s, e,
-                 fm_phoneme_name(id), (double)w, start, end, phoneme, (double)weight);
+    fm_timed_phoneme p;
+    assert_int_equal(fm_track_get_phoneme(track, i, &p), FM_OK);
+    if (fabs(p.start - start) > 1e-6 || fabs(p.end - end) > 1e-6 ||
+        strcmp(fm_phoneme_name(p.phoneme), phoneme) || fabsf(p.weight - weight) > 1e-6f)
+        fail_msg("segment %u is [%g, %g) %s %g, expected [%g, %g) %s %g", (unsigned)i, p.start,
+                 p.end, fm_phoneme_name(p.phoneme), (double)p.weight, start, end, phoneme,
+                 (double)weight);
 }
 
 /* ---- the plain TSV ------------------------------------------------------------------------------ */
@@ -70,7 +67,7 @@ static void tsv_reads_times_phonemes_stress_weights_and_ipa(void **state)
     if (fm_track_load(t.track, data("track_bob.tsv"), FM_TRACK_FORMAT_TSV, &err) != FM_OK)
         fail_msg("%s", err.message);
     assert_int_equal(err.code, FM_OK);
-    assert_int_equal(fm_track_phoneme_count(t.track), 7);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 7);
     expect_segment(t.track, 0, 0.00, 0.10, "sil", 1.0f);
     expect_segment(t.track, 1, 0.10, 0.18, "B", 1.0f);
     expect_segment(t.track, 2, 0.18, 0.33, "AA", 1.0f); /* AA1: primary stress */
@@ -89,7 +86,7 @@ static void tsv_takes_crlf_blank_and_comment_lines_and_no_final_newline(void **s
     static const char text[] = "# header\r\n\r\n  0 0.5 ah0\r\n\t# indented comment\r\n0.5 1 M 1.5";
     assert_int_equal(
         fm_track_parse(t.track, text, strlen(text), "x.tsv", FM_TRACK_FORMAT_TSV, NULL), FM_OK);
-    assert_int_equal(fm_track_phoneme_count(t.track), 2);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 2);
     expect_segment(t.track, 0, 0.0, 0.5, "AH", 0.7f);
     expect_segment(t.track, 1, 0.5, 1.0, "M", 1.5f);
     /* Times keep a double's precision: an hour in, 40 us apart. */
@@ -97,13 +94,14 @@ static void tsv_takes_crlf_blank_and_comment_lines_and_no_final_newline(void **s
     static const char late[] = "3600.00001 3600.00005 AA\n";
     assert_int_equal(fm_track_parse(t.track, late, strlen(late), NULL, FM_TRACK_FORMAT_TSV, NULL),
                      FM_OK);
-    double s, e;
-    assert_int_equal(fm_track_get_phoneme(t.track, 0, &s, &e, NULL, NULL), FM_OK);
-    assert_true(s == 3600.00001 && e == 3600.00005);
+    fm_timed_phoneme p;
+    assert_int_equal(fm_track_get_phoneme(t.track, 0, &p), FM_OK);
+    if (p.start != 3600.00001 || p.end != 3600.00005)
+        fail_msg("read [%.17g, %.17g), expected [3600.00001, 3600.00005) exactly", p.start, p.end);
     /* An empty text and one of only comments add nothing and succeed. */
     assert_int_equal(fm_track_parse(t.track, "", 0, NULL, FM_TRACK_FORMAT_TSV, NULL), FM_OK);
     assert_int_equal(fm_track_parse(t.track, "# c\n", 4, NULL, FM_TRACK_FORMAT_TSV, NULL), FM_OK);
-    assert_int_equal(fm_track_phoneme_count(t.track), 1);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 1);
     close_tracks(&t);
 }
 
@@ -132,7 +130,7 @@ static void expect_failures(tracks *t, const bad_text *cases, size_t n, int32_t 
                      i, cases[i].text, (int)r, err.message, (unsigned)err.line,
                      (unsigned)err.column, (int)cases[i].code, where, cases[i].says);
         /* All or nothing: only the phoneme that was there before remains. */
-        assert_int_equal(fm_track_phoneme_count(t->track), 1);
+        assert_int_equal(fm_test_track_info(t->track).phoneme_count, 1);
     }
 }
 
@@ -172,7 +170,7 @@ static void tsv_errors_say_where_and_what(void **state)
     assert_int_equal(fm_track_load(t.track, data("track_overlap.tsv"), FM_TRACK_FORMAT_TSV, &err),
                      FM_ERR_RANGE);
     assert_non_null(strstr(err.message, "track_overlap.tsv:2:1: "));
-    assert_int_equal(fm_track_phoneme_count(t.track), 0);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 0);
     close_tracks(&t);
 }
 
@@ -181,7 +179,7 @@ static void tsv_errors_say_where_and_what(void **state)
 /* The cues of rhubarb_bob.*: the final X of the TSV only ends the cue before it. */
 static void expect_bob_cues(const fm_track *track)
 {
-    assert_int_equal(fm_track_phoneme_count(track), 7);
+    assert_int_equal(fm_test_track_info(track).phoneme_count, 7);
     expect_segment(track, 0, 0.00, 0.12, "sil", 1.0f); /* X */
     expect_segment(track, 1, 0.12, 0.20, "P", 1.0f);   /* A */
     expect_segment(track, 2, 0.20, 0.35, "AA", 1.0f);  /* D */
@@ -220,9 +218,10 @@ static void rhubarb_json_gives_the_same_cues_as_its_tsv(void **state)
     assert_int_equal(fm_track_create(t.ph, &td, &other, NULL), FM_OK);
     assert_int_equal(
         fm_track_load(other, data("rhubarb_bob.tsv"), FM_TRACK_FORMAT_RHUBARB_TSV, NULL), FM_OK);
-    uint32_t n = fm_rig_action_unit_count(t.rig);
+    uint32_t n = fm_test_rig_info(t.rig).action_unit_count;
     float *a = calloc(n, sizeof(float)), *b = calloc(n, sizeof(float));
-    assert_true(a && b);
+    assert_non_null(a);
+    assert_non_null(b);
     for (int i = 0; i < 60; i++) {
         fm_track_evaluate(t.track, i / 60.0, a, n, NULL);
         fm_track_evaluate(other, i / 60.0, b, n, NULL);
@@ -256,11 +255,11 @@ static void rhubarb_tsv_errors_say_where_and_what(void **state)
         fm_track_load(t.track, data("rhubarb_last_not_x.tsv"), FM_TRACK_FORMAT_RHUBARB_TSV, &err),
         FM_ERR_PARSE);
     assert_non_null(strstr(err.message, "rhubarb_last_not_x.tsv:3:1: the last cue must be X"));
-    assert_int_equal(fm_track_phoneme_count(t.track), 0);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 0);
     /* A lone X is an empty track. */
     assert_int_equal(fm_track_parse(t.track, "0\tX\n", 4, NULL, FM_TRACK_FORMAT_RHUBARB_TSV, NULL),
                      FM_OK);
-    assert_int_equal(fm_track_phoneme_count(t.track), 0);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 0);
     close_tracks(&t);
 }
 
@@ -317,7 +316,7 @@ static void rhubarb_json_errors_say_where_and_what(void **state)
         fm_track_load(t.track, data("rhubarb_truncated.json"), FM_TRACK_FORMAT_RHUBARB_JSON, &err),
         FM_ERR_PARSE);
     assert_non_null(strstr(err.message, "rhubarb_truncated.json:4:1: expected ',' or ']'"));
-    assert_int_equal(fm_track_phoneme_count(t.track), 0);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 0);
     /* Nesting up to the limit inside a cue's unknown member is fine. */
     static char nested[400];
     strcpy(nested, "{\"mouthCues\": [{\"start\": 0, \"end\": 1, \"value\": \"A\", \"x\": ");
@@ -388,7 +387,7 @@ static void rhubarb_json_errors_say_where_and_what(void **state)
     if (fm_track_parse(t.track, text, strlen(text), NULL, FM_TRACK_FORMAT_RHUBARB_JSON, &err) !=
         FM_OK)
         fail_msg("%s", err.message);
-    assert_int_equal(fm_track_phoneme_count(t.track), 1);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 1);
     close_tracks(&t);
 }
 
@@ -402,13 +401,13 @@ static void a_read_appends_after_the_phonemes_already_there(void **state)
     assert_int_equal(fm_track_add_phoneme(t.track, -1.0, -0.5, 1, 1.0f, NULL), FM_OK);
     assert_int_equal(fm_track_load(t.track, data("track_bob.tsv"), FM_TRACK_FORMAT_TSV, NULL),
                      FM_OK);
-    assert_int_equal(fm_track_phoneme_count(t.track), 8);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 8);
     /* Reading the file again: its first line starts before the track's end. */
     fm_error err;
     assert_int_equal(fm_track_load(t.track, data("track_bob.tsv"), FM_TRACK_FORMAT_TSV, &err),
                      FM_ERR_RANGE);
     assert_non_null(strstr(err.message, "track_bob.tsv:2:1: sil starts at 0"));
-    assert_int_equal(fm_track_phoneme_count(t.track), 8);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 8);
     close_tracks(&t);
 }
 
@@ -425,8 +424,12 @@ static void bad_arguments_and_missing_files_are_reported(void **state)
     assert_int_equal(fm_track_load(t.track, NULL, FM_TRACK_FORMAT_TSV, &err), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_track_parse(t.track, "", 0, NULL, FM_TRACK_FORMAT_NONE, &err),
                      FM_ERR_INVALID_ARG);
-    assert_non_null(strstr(err.message, "fm_track_format"));
+    assert_non_null(strstr(err.message, "fm_track_parse: format 0 is not an fm_track_format"));
     assert_int_equal(fm_track_parse(t.track, "", 0, NULL, 4, &err), FM_ERR_INVALID_ARG);
+    /* The loader names itself, and checks the format before it reads the file. */
+    assert_int_equal(fm_track_load(t.track, data("no_such_track.tsv"), 9, &err),
+                     FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_track_load: format 9 is not an fm_track_format"));
     assert_int_equal(fm_track_parse(t.track, NULL, 3, NULL, FM_TRACK_FORMAT_TSV, &err),
                      FM_ERR_INVALID_ARG);
     assert_int_equal(fm_track_parse(t.track, NULL, 0, NULL, FM_TRACK_FORMAT_TSV, &err), FM_OK);
@@ -446,7 +449,7 @@ static void bad_arguments_and_missing_files_are_reported(void **state)
                                     FM_TRACK_FORMAT_RHUBARB_TSV, &err),
                      FM_ERR_PARSE);
     assert_non_null(strstr(err.message, "<memory>:1:3: unknown mouth shape 'A?zzz'"));
-    assert_int_equal(fm_track_phoneme_count(t.track), 0);
+    assert_int_equal(fm_test_track_info(t.track).phoneme_count, 0);
     close_tracks(&t);
 }
 
@@ -472,14 +475,14 @@ static void reads_fail_cleanly_at_every_allocation(void **state)
         fm_result r =
             fm_track_load(track, data("rhubarb_bob.json"), FM_TRACK_FORMAT_RHUBARB_JSON, &err);
         if (r == FM_OK) {
-            assert_int_equal(fm_track_phoneme_count(track), 8);
+            assert_int_equal(fm_test_track_info(track).phoneme_count, 8);
             assert_true(n > 2); /* the text, then at least one growth */
             fm_track_destroy(track);
             assert_int_equal(ta.live_blocks, 0);
             break;
         }
         assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-        assert_int_equal(fm_track_phoneme_count(track), 1);
+        assert_int_equal(fm_test_track_info(track).phoneme_count, 1);
         fm_track_destroy(track);
         assert_int_equal(ta.live_blocks, 0);
         assert_true(n < 20);

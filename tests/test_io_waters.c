@@ -1,8 +1,10 @@
-/* Tests of the geoface loaders (lib/io_waters.c) and activation tables (lib/activation_table.c),
- * including parity with the output of geoface itself. */
+/* Tests of the geoface loaders (lib/geoface/io_waters.c) and activation tables
+ * (lib/geoface/activation_table.c), including parity with the output of geoface itself. */
+#define FM_EXPERIMENTAL /* the geoface functions are experimental */
 #include "fm_test.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -15,6 +17,54 @@
 #define GEOFACE_EXPRESSIONS 6u
 
 /* ---- helpers ----------------------------------------------------------------------------- */
+
+/* A loader descriptor for `mode` and `allocator` (NULL: malloc/free). */
+static fm_waters_desc waters_desc(int32_t mode, const fm_allocator *allocator)
+{
+    fm_waters_desc d;
+    fm_waters_desc_default(&d);
+    d.mode = mode;
+    d.allocator = allocator;
+    return d;
+}
+
+static uint32_t muscle_count(const fm_muscles *muscles)
+{
+    return fm_test_muscles_info(muscles).muscle_count;
+}
+
+/* Muscle i as built (the test fails on an error). */
+static fm_muscle_desc built(const fm_muscles *muscles, uint32_t i)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_NONE);
+    assert_int_equal(fm_muscles_get_muscle(muscles, i, &d, NULL), FM_OK);
+    return d;
+}
+
+static fm_activation_table_info table_info(const fm_activation_table *table)
+{
+    fm_activation_table_info info = {sizeof info, 0, 0};
+    assert_int_equal(fm_activation_table_get_info(table, &info), FM_OK);
+    return info;
+}
+
+/* Row r's name and values (the test fails on an error). */
+static const char *row_name(const fm_activation_table *table, uint32_t r)
+{
+    const char *name = NULL;
+    const float *values = NULL;
+    assert_int_equal(fm_activation_table_get_row(table, r, &name, &values), FM_OK);
+    return name;
+}
+
+static const float *row_values(const fm_activation_table *table, uint32_t r)
+{
+    const char *name = NULL;
+    const float *values = NULL;
+    assert_int_equal(fm_activation_table_get_row(table, r, &name, &values), FM_OK);
+    return values;
+}
 
 /* Writes `size` bytes to a file in the test output folder and returns its path (static buffer
  * per slot 0..3). */
@@ -52,8 +102,9 @@ static fm_muscles *load_geoface_muscles(const fm_mesh *mesh, int32_t mode)
 {
     fm_muscles *muscles = NULL;
     fm_error err;
-    fm_result r = fm_waters_load_muscles(mesh, fm_test_facedata(2, "waters/muscle.dat"), mode, NULL,
-                                         &muscles, &err);
+    fm_waters_desc d = waters_desc(mode, NULL);
+    fm_result r =
+        fm_waters_load_muscles(mesh, fm_test_facedata(2, "waters/muscle.dat"), &d, &muscles, &err);
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
@@ -77,7 +128,7 @@ static fm_activation_table *load_geoface_expressions(uint32_t width)
 /* Rest positions of a mesh as x, y, z floats; free() the result. */
 static float *positions_of(const fm_mesh *mesh)
 {
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     float *p = malloc(sizeof(float) * 3 * (n ? n : 1));
     assert_non_null(p);
     assert_int_equal(fm_mesh_get_positions(mesh, p, 12), FM_OK);
@@ -118,19 +169,19 @@ static void geoface_face_equals_golden_rest_obj(void **state)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
 
-    assert_int_equal(fm_mesh_vertex_count(mesh), GEOFACE_VERTICES);
-    assert_int_equal(fm_mesh_polygon_count(mesh), GEOFACE_TRIANGLES);
-    assert_int_equal(fm_mesh_vertex_count(golden), GEOFACE_VERTICES);
-    assert_int_equal(fm_mesh_polygon_count(golden), GEOFACE_TRIANGLES);
-    assert_int_equal(fm_mesh_index_count(mesh), 3 * GEOFACE_TRIANGLES);
-    assert_int_equal(fm_mesh_index_count(golden), 3 * GEOFACE_TRIANGLES);
+    fm_mesh_info info = fm_test_mesh_info(mesh), golden_info = fm_test_mesh_info(golden);
+    assert_int_equal(info.vertex_count, GEOFACE_VERTICES);
+    assert_int_equal(info.polygon_count, GEOFACE_TRIANGLES);
+    assert_int_equal(golden_info.vertex_count, GEOFACE_VERTICES);
+    assert_int_equal(golden_info.polygon_count, GEOFACE_TRIANGLES);
+    assert_int_equal(info.index_count, 3 * GEOFACE_TRIANGLES);
+    assert_int_equal(golden_info.index_count, 3 * GEOFACE_TRIANGLES);
     for (uint32_t p = 0; p < GEOFACE_TRIANGLES; p++) {
-        uint32_t first, size;
-        assert_int_equal(fm_mesh_get_polygon(mesh, p, &first, &size), FM_OK);
+        uint32_t first = info.polygon_first[p], size = info.polygon_first[p + 1] - first;
         assert_int_equal(size, 3);
         assert_int_equal(first, 3 * p);
     }
-    const uint32_t *ours = fm_mesh_indices(mesh), *theirs = fm_mesh_indices(golden);
+    const uint32_t *ours = info.indices, *theirs = golden_info.indices;
     for (uint32_t k = 0; k < 3 * GEOFACE_TRIANGLES; k++)
         assert_int_equal(ours[k], theirs[k]);
 
@@ -153,20 +204,21 @@ static void geoface_face_alternates_triangles_and_their_mirror_images(void **sta
     FM_REQUIRE_FACEDATA();
     fm_mesh *mesh = load_geoface_face();
     float *p = positions_of(mesh);
-    const uint32_t *idx = fm_mesh_indices(mesh);
-    for (uint32_t t = 0; t + 1 < fm_mesh_polygon_count(mesh); t += 2) {
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    const uint32_t *idx = info.indices;
+    for (uint32_t t = 0; t + 1 < info.polygon_count; t += 2) {
         const uint32_t *orig = idx + 3 * t, *mirror = orig + 3;
         const uint32_t pairs[3][2] = {
             {orig[1], mirror[0]}, {orig[0], mirror[1]}, {orig[2], mirror[2]}};
         for (int k = 0; k < 3; k++) {
             const float *o = p + 3 * pairs[k][0], *m = p + 3 * pairs[k][1];
-            assert_true(o[0] == -m[0]);
-            assert_true(o[1] == m[1]);
-            assert_true(o[2] == m[2]);
+            assert_float_exact(o[0], -m[0]);
+            assert_float_exact(o[1], m[1]);
+            assert_float_exact(o[2], m[2]);
         }
     }
     /* The half face has x <= 0, so the first corner of every original triangle does too. */
-    for (uint32_t t = 0; t < fm_mesh_polygon_count(mesh); t += 2)
+    for (uint32_t t = 0; t < info.polygon_count; t += 2)
         assert_true(p[3 * idx[3 * t]] <= 0.0f);
     free(p);
     fm_mesh_destroy(mesh);
@@ -191,13 +243,14 @@ static void small_face_welds_mirrored_centreline_and_numbers_by_first_use(void *
                                            {-1, 0, 0}, {1, 0, 0}, {-2, 0, 0}, {2, 0, 0}};
     /* (1 2 3), its mirror, (1 3 4), its mirror, the marked triangle (4 3 5), its mirror. */
     static const uint32_t expect_idx[18] = {0, 1, 2, 1, 0, 3, 0, 2, 4, 3, 0, 5, 4, 2, 6, 3, 5, 7};
-    assert_int_equal(fm_mesh_vertex_count(mesh), 8);
-    assert_int_equal(fm_mesh_polygon_count(mesh), 6);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.vertex_count, 8);
+    assert_int_equal(info.polygon_count, 6);
     float *p = positions_of(mesh);
     for (int i = 0; i < 8; i++)
         for (int c = 0; c < 3; c++)
-            assert_true(p[3 * i + c] == expect_xyz[i][c]);
-    const uint32_t *idx = fm_mesh_indices(mesh);
+            assert_float_exact(p[3 * i + c], expect_xyz[i][c]);
+    const uint32_t *idx = info.indices;
     for (int k = 0; k < 18; k++)
         assert_int_equal(idx[k], expect_idx[k]);
     free(p);
@@ -217,7 +270,8 @@ static void face_weld_keeps_points_that_differ_only_in_z(void **state)
     size_t b = (size_t)snprintf(index, sizeof index, "%d\n", N - 2);
     for (int i = 1; i + 2 <= N; i++)
         b += (size_t)snprintf(index + b, sizeof index - b, "1000 %d %d %d\n", i, i + 1, i + 2);
-    assert_true(a < sizeof faceline && b < sizeof index);
+    assert_in_range(a, 0, sizeof faceline - 1);
+    assert_in_range(b, 0, sizeof index - 1);
     fm_mesh *mesh = NULL;
     fm_error err;
     fm_result r = fm_waters_load_face(write_text(0, "column_faceline.dat", faceline),
@@ -225,8 +279,9 @@ static void face_weld_keeps_points_that_differ_only_in_z(void **state)
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_mesh_vertex_count(mesh), 2 * N);
-    assert_int_equal(fm_mesh_polygon_count(mesh), 2 * (N - 2));
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.vertex_count, 2 * N);
+    assert_int_equal(info.polygon_count, 2 * (N - 2));
     fm_mesh_destroy(mesh);
 }
 
@@ -240,21 +295,30 @@ static void geoface_muscles_take_head_tail_and_falloff_from_muscle_dat(void **st
     FM_REQUIRE_FACEDATA();
     fm_mesh *mesh = load_geoface_face();
     fm_muscles *muscles = load_geoface_muscles(mesh, FM_COMBINE_SEQUENTIAL);
-    assert_int_equal(fm_muscles_count(muscles), GEOFACE_MUSCLES);
-    assert_int_equal(fm_muscles_mode(muscles), FM_COMBINE_SEQUENTIAL);
-    assert_string_equal(fm_muscles_name(muscles, 0), "L_Zygomatic_Major");
-    assert_string_equal(fm_muscles_name(muscles, 4), "Left_Frontalis_Inner");
-    assert_string_equal(fm_muscles_name(muscles, 17), "Right_Secondary_Frontalis");
-    fm_muscle_desc d;
-    assert_int_equal(fm_muscles_get_desc(muscles, 0, &d), FM_OK);
+    fm_muscles_info info = fm_test_muscles_info(muscles);
+    assert_int_equal(info.muscle_count, GEOFACE_MUSCLES);
+    assert_int_equal(info.mode, FM_COMBINE_SEQUENTIAL);
+    assert_string_equal(built(muscles, 0).name, "L_Zygomatic_Major");
+    assert_string_equal(built(muscles, 4).name, "Left_Frontalis_Inner");
+    assert_string_equal(built(muscles, 17).name, "Right_Secondary_Frontalis");
+    fm_muscle_desc d = built(muscles, 0);
     assert_int_equal(d.kind, FM_MUSCLE_WATERS);
-    assert_true(d.origin[0] == -1.57f && d.origin[1] == -2.221f && d.origin[2] == 7.82f);
-    assert_true(d.target[0] == -3.805f && d.target[1] == 0.868f && d.target[2] == 6.6f);
-    assert_true(d.fall_start == 0.1f && d.fall_end == 4.8f && d.zone_degrees == 45.0f);
-    assert_true(d.min_activation == -10.0f && d.max_activation == 10.0f);
-    assert_int_equal(fm_muscles_get_desc(muscles, 14, &d), FM_OK);
-    assert_true(d.origin[0] == -1.17f && d.target[0] == 0.0f && d.fall_start == 0.5f &&
-                d.fall_end == 3.0f);
+    assert_float_exact(d.origin[0], -1.57f);
+    assert_float_exact(d.origin[1], -2.221f);
+    assert_float_exact(d.origin[2], 7.82f);
+    assert_float_exact(d.target[0], -3.805f);
+    assert_float_exact(d.target[1], 0.868f);
+    assert_float_exact(d.target[2], 6.6f);
+    assert_float_exact(d.fall_start, 0.1f);
+    assert_float_exact(d.fall_end, 4.8f);
+    assert_float_exact(d.zone_degrees, 45.0f);
+    assert_float_exact(d.min_activation, -10.0f);
+    assert_float_exact(d.max_activation, 10.0f);
+    d = built(muscles, 14);
+    assert_float_exact(d.origin[0], -1.17f);
+    assert_float_exact(d.target[0], 0.0f);
+    assert_float_exact(d.fall_start, 0.5f);
+    assert_float_exact(d.fall_end, 3.0f);
     fm_muscles_destroy(muscles);
     fm_mesh_destroy(mesh);
 }
@@ -270,16 +334,18 @@ static void muscle_names_are_trimmed_lines_and_crlf_is_accepted(void **state)
                                   "0.1 2 45 1\r\n\r\n\r\nJaw\r\n0.5 0 1\r\n0.5 0 0\r\n0 2 30 1");
     fm_muscles *muscles = NULL;
     fm_error err;
-    fm_result r = fm_waters_load_muscles(grid, path, FM_COMBINE_ADDITIVE, NULL, &muscles, &err);
+    fm_waters_desc additive = waters_desc(FM_COMBINE_ADDITIVE, NULL);
+    fm_result r = fm_waters_load_muscles(grid, path, &additive, &muscles, &err);
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_muscles_count(muscles), 2);
-    assert_string_equal(fm_muscles_name(muscles, 0), "Left brow raiser");
-    assert_string_equal(fm_muscles_name(muscles, 1), "Jaw");
-    fm_muscle_desc d;
-    assert_int_equal(fm_muscles_get_desc(muscles, 1, &d), FM_OK);
-    assert_true(d.origin[0] == 0.5f && d.zone_degrees == 30.0f && d.fall_end == 2.0f);
+    assert_int_equal(muscle_count(muscles), 2);
+    assert_string_equal(built(muscles, 0).name, "Left brow raiser");
+    assert_string_equal(built(muscles, 1).name, "Jaw");
+    fm_muscle_desc d = built(muscles, 1);
+    assert_float_exact(d.origin[0], 0.5f);
+    assert_float_exact(d.zone_degrees, 30.0f);
+    assert_float_exact(d.fall_end, 2.0f);
     fm_muscles_destroy(muscles);
     fm_mesh_destroy(grid);
 }
@@ -303,16 +369,16 @@ typedef struct parity_case {
 static void measure(const fm_muscles *muscles, const float *activations, const char *golden_rel,
                     float *out, parity_case *c)
 {
-    uint32_t n = fm_mesh_vertex_count(fm_muscles_mesh(muscles));
-    assert_int_equal(fm_muscles_evaluate(muscles, activations, fm_muscles_count(muscles), out, 12),
-                     FM_OK);
+    fm_muscles_info info = fm_test_muscles_info(muscles);
+    uint32_t n = fm_test_mesh_info(info.mesh).vertex_count;
+    assert_int_equal(fm_muscles_evaluate(muscles, activations, info.muscle_count, out, 12), FM_OK);
     fm_mesh *golden = NULL;
     fm_error err;
     fm_result r = fm_obj_load(fm_test_facedata(0, golden_rel), NULL, &golden, &err);
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_mesh_vertex_count(golden), n);
+    assert_int_equal(fm_test_mesh_info(golden).vertex_count, n);
     float *g = positions_of(golden);
     c->worst = worst_difference(out, g, n, &c->vertex);
     memcpy(c->ours, out + 3 * c->vertex, sizeof c->ours);
@@ -346,7 +412,7 @@ static void geoface_single_muscles_match_golden_in_both_modes(void **state)
     fm_mesh *mesh = load_geoface_face();
     fm_muscles *seq = load_geoface_muscles(mesh, FM_COMBINE_SEQUENTIAL);
     fm_muscles *add = load_geoface_muscles(mesh, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_count(seq), GEOFACE_MUSCLES);
+    assert_int_equal(muscle_count(seq), GEOFACE_MUSCLES);
     float *out = malloc(sizeof(float) * 3 * GEOFACE_VERTICES);
     assert_non_null(out);
     parity_case cases[2 * GEOFACE_MUSCLES];
@@ -355,11 +421,11 @@ static void geoface_single_muscles_match_golden_in_both_modes(void **state)
         act[m] = 1.0f;
         char rel[256];
         snprintf(rel, sizeof rel, "waters/golden/muscle_%02u_%s.obj", (unsigned)m,
-                 fm_muscles_name(seq, m));
+                 built(seq, m).name);
         snprintf(cases[2 * m].label, sizeof cases[0].label, "sequential %02u %s", (unsigned)m,
-                 fm_muscles_name(seq, m));
+                 built(seq, m).name);
         snprintf(cases[2 * m + 1].label, sizeof cases[0].label, "additive   %02u %s", (unsigned)m,
-                 fm_muscles_name(add, m));
+                 built(add, m).name);
         measure(seq, act, rel, out, &cases[2 * m]);
         measure(add, act, rel, out, &cases[2 * m + 1]);
     }
@@ -378,17 +444,16 @@ static void geoface_expressions_match_golden_in_sequential_mode(void **state)
     FM_REQUIRE_FACEDATA();
     fm_mesh *mesh = load_geoface_face();
     fm_muscles *seq = load_geoface_muscles(mesh, FM_COMBINE_SEQUENTIAL);
-    fm_activation_table *table = load_geoface_expressions(fm_muscles_count(seq));
-    assert_int_equal(fm_activation_table_count(table), GEOFACE_EXPRESSIONS);
+    fm_activation_table *table = load_geoface_expressions(muscle_count(seq));
+    assert_int_equal(table_info(table).row_count, GEOFACE_EXPRESSIONS);
     float *out = malloc(sizeof(float) * 3 * GEOFACE_VERTICES);
     assert_non_null(out);
     parity_case cases[GEOFACE_EXPRESSIONS];
     for (uint32_t e = 0; e < GEOFACE_EXPRESSIONS; e++) {
         char rel[256];
-        snprintf(rel, sizeof rel, "waters/golden/expr_%s.obj", fm_activation_table_name(table, e));
-        snprintf(cases[e].label, sizeof cases[0].label, "expression %s",
-                 fm_activation_table_name(table, e));
-        measure(seq, fm_activation_table_row(table, e), rel, out, &cases[e]);
+        snprintf(rel, sizeof rel, "waters/golden/expr_%s.obj", row_name(table, e));
+        snprintf(cases[e].label, sizeof cases[0].label, "expression %s", row_name(table, e));
+        measure(seq, row_values(table, e), rel, out, &cases[e]);
     }
     report(cases, GEOFACE_EXPRESSIONS);
     free(out);
@@ -406,7 +471,7 @@ static void geoface_face_stays_symmetric_under_symmetric_activations(void **stat
      * found by exact rest position (the loader mirrors exactly). */
     fm_mesh *mesh = load_geoface_face();
     fm_muscles *add = load_geoface_muscles(mesh, FM_COMBINE_ADDITIVE);
-    uint32_t n = fm_mesh_vertex_count(mesh);
+    uint32_t n = fm_test_mesh_info(mesh).vertex_count;
     float *rest = malloc(sizeof(float) * 3 * n), *out = malloc(sizeof(float) * 3 * n);
     uint32_t *mirror = malloc(sizeof(uint32_t) * n);
     assert_non_null(rest);
@@ -421,10 +486,10 @@ static void geoface_face_stays_symmetric_under_symmetric_activations(void **stat
                 mirror[v] = w;
         assert_int_not_equal(mirror[v], UINT32_MAX);
     }
-    float a[18];
-    for (int m = 0; m < 18; m++)
+    float a[GEOFACE_MUSCLES];
+    for (uint32_t m = 0; m < COUNT_OF(a); m++)
         a[m] = 0.4f + 0.1f * (float)(m / 2); /* pairs share a value */
-    assert_int_equal(fm_muscles_evaluate(add, a, 18, out, 12), FM_OK);
+    assert_int_equal(fm_muscles_evaluate(add, a, COUNT_OF(a), out, 12), FM_OK);
     float worst = 0.0f, moved = 0.0f;
     for (uint32_t v = 0; v < n; v++) {
         const float *p = out + 3 * v, *q = out + 3 * mirror[v];
@@ -453,12 +518,13 @@ static void geoface_expression_table_has_six_rows_of_eighteen(void **state)
     (void)state;
     FM_REQUIRE_FACEDATA();
     fm_activation_table *table = load_geoface_expressions(GEOFACE_MUSCLES);
-    assert_int_equal(fm_activation_table_count(table), 6);
-    assert_int_equal(fm_activation_table_width(table), 18);
+    fm_activation_table_info info = table_info(table);
+    assert_int_equal(info.row_count, 6);
+    assert_int_equal(info.width, 18);
     static const char *const names[6] = {"Happiness", "Anger", "Surprise",
                                          "Sadness",   "Fear",  "Disgust"};
     for (uint32_t r = 0; r < 6; r++) {
-        assert_string_equal(fm_activation_table_name(table, r), names[r]);
+        assert_string_equal(row_name(table, r), names[r]);
         uint32_t found = 99;
         assert_int_equal(fm_activation_table_find(table, names[r], &found), FM_OK);
         assert_int_equal(found, r);
@@ -466,14 +532,16 @@ static void geoface_expression_table_has_six_rows_of_eighteen(void **state)
     static const float happiness[18] = {1.10f, 1.00f, 0.00f, 0.00f, 0.80f, 0.90f,
                                         0.20f, 0.20f, 0.10f, 0.30f, 0,     0,
                                         0,     0,     0,     0,     0,     0};
-    const float *row = fm_activation_table_row(table, 0);
+    const float *row = row_values(table, 0);
     assert_non_null(row);
     for (int k = 0; k < 18; k++)
-        assert_true(row[k] == happiness[k]);
+        assert_float_exact(row[k], happiness[k]);
     /* Disgust's last line: "Left_Secondary_Frontalis 0.00 Right_Secondary_Frontalis 0.00";
      * its Right_Labi_Nasi (value 12, after a double tab in the file) is 2.00. */
-    const float *disgust = fm_activation_table_row(table, 5);
-    assert_true(disgust[0] == 0.80f && disgust[11] == 2.00f && disgust[17] == 0.0f);
+    const float *disgust = row_values(table, 5);
+    assert_float_exact(disgust[0], 0.80f);
+    assert_float_exact(disgust[11], 2.00f);
+    assert_float_exact(disgust[17], 0.0f);
     fm_activation_table_destroy(table);
 }
 
@@ -493,13 +561,20 @@ static void activation_table_queries_reject_bad_arguments(void **state)
     assert_int_equal(fm_activation_table_find(NULL, "Smile", &row), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_activation_table_find(table, "Frown", &row), FM_OK);
     assert_int_equal(row, 1);
-    assert_null(fm_activation_table_name(table, 2));
-    assert_null(fm_activation_table_row(table, 2));
-    assert_null(fm_activation_table_name(NULL, 0));
-    assert_null(fm_activation_table_row(NULL, 0));
-    assert_int_equal(fm_activation_table_count(NULL), 0);
-    assert_int_equal(fm_activation_table_width(NULL), 0);
-    assert_true(fm_activation_table_row(table, 1)[0] == -1.0f);
+    /* A bad row or table, or nowhere to write, writes nothing. */
+    const char *name = "unchanged";
+    const float *values = NULL;
+    assert_int_equal(fm_activation_table_get_row(table, 2, &name, &values), FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_activation_table_get_row(NULL, 0, &name, &values), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_activation_table_get_row(table, 0, NULL, &values), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_activation_table_get_row(table, 0, &name, NULL), FM_ERR_INVALID_ARG);
+    assert_string_equal(name, "unchanged");
+    assert_null(values);
+    fm_activation_table_info info = {sizeof info, 0, 0};
+    assert_int_equal(fm_activation_table_get_info(NULL, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_activation_table_get_info(table, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(info.row_count, 0);
+    assert_float_exact(row_values(table, 1)[0], -1.0f);
     fm_activation_table_destroy(table);
     fm_activation_table_destroy(NULL);
 }
@@ -518,11 +593,14 @@ static void expression_pairs_are_free_form_and_matched_by_order(void **state)
     if (r != FM_OK)
         print_message("%s\n", err.message);
     assert_int_equal(r, FM_OK);
-    assert_int_equal(fm_activation_table_count(table), 2);
-    assert_string_equal(fm_activation_table_name(table, 0), "Smile wide");
-    assert_string_equal(fm_activation_table_name(table, 1), "Frown");
-    const float *a = fm_activation_table_row(table, 0), *b = fm_activation_table_row(table, 1);
-    assert_true(a[0] == 1.5f && a[1] == -2.0f && b[0] == 0.0f && b[1] == 0.25f);
+    assert_int_equal(table_info(table).row_count, 2);
+    assert_string_equal(row_name(table, 0), "Smile wide");
+    assert_string_equal(row_name(table, 1), "Frown");
+    const float *a = row_values(table, 0), *b = row_values(table, 1);
+    assert_float_exact(a[0], 1.5f);
+    assert_float_exact(a[1], -2.0f);
+    assert_float_exact(b[0], 0.0f);
+    assert_float_exact(b[1], 0.25f);
     fm_activation_table_destroy(table);
 }
 
@@ -579,7 +657,7 @@ static void malformed_faceline_fails_with_code_and_position(void **state)
         {"1\n0 0\0 0\n", 8, FM_ERR_PARSE, 2, 3, "the y coordinate"},
         {"1\n0,5 0 0\n", 0, FM_ERR_PARSE, 2, 1, "found \"0,5\""},
     };
-    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
         const char *path = write_temp(0, "bad_faceline.dat", cases[i].text, size_of(&cases[i]));
         int sentinel;
         fm_mesh *mesh = (fm_mesh *)(void *)&sentinel; /* the loader must reset it to NULL */
@@ -631,7 +709,7 @@ static void malformed_index_fails_with_code_and_position(void **state)
         {"99999999999999999999\n", 0, FM_ERR_PARSE, 1, 1, "the polygon count (a whole number)"},
         {"1000000000\n", 0, FM_ERR_TOO_LARGE, 1, 1, "the polygon count of at most"},
     };
-    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
         const char *path = write_temp(0, "bad_index.dat", cases[i].text, size_of(&cases[i]));
         fm_mesh *mesh = NULL;
         fm_error err;
@@ -679,13 +757,12 @@ static void malformed_muscles_fail_with_code_and_position(void **state)
     };
     fm_mesh *grid = fm_test_grid(8, 0.25f);
     assert_non_null(grid);
-    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
         const char *path = write_temp(0, "bad_muscle.dat", cases[i].text, size_of(&cases[i]));
         int sentinel;
         fm_muscles *muscles = (fm_muscles *)(void *)&sentinel;
         fm_error err;
-        fm_result r =
-            fm_waters_load_muscles(grid, path, FM_COMBINE_SEQUENTIAL, NULL, &muscles, &err);
+        fm_result r = fm_waters_load_muscles(grid, path, NULL, &muscles, &err);
         assert_null(muscles);
         check_error(&cases[i], path, r, &err);
     }
@@ -719,7 +796,7 @@ static void malformed_expressions_fail_with_code_and_position(void **state)
         {{"-1\n", 0, FM_ERR_PARSE, 1, 1, "the row count (a whole number >= 0)"}, 1},
         {{"1\nA\0B\nx 1\n", 10, FM_ERR_PARSE, 2, 2, "NUL byte"}, 1},
     };
-    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    for (size_t i = 0; i < COUNT_OF(cases); i++) {
         const bad_file *b = &cases[i].file;
         const char *path = write_temp(0, "bad_expressions.dat", b->text, size_of(b));
         int sentinel;
@@ -779,23 +856,24 @@ static void loaders_reject_bad_arguments_and_missing_files(void **state)
     assert_non_null(strstr(err.message, missing));
     assert_int_equal(fm_waters_load_face(faceline, missing, NULL, &mesh, &err), FM_ERR_IO);
 
-    assert_int_equal(
-        fm_waters_load_muscles(NULL, muscle, FM_COMBINE_ADDITIVE, NULL, &muscles, &err),
-        FM_ERR_INVALID_ARG);
-    assert_null(muscles);
-    assert_int_equal(fm_waters_load_muscles(grid, NULL, FM_COMBINE_ADDITIVE, NULL, &muscles, &err),
+    fm_waters_desc additive = waters_desc(FM_COMBINE_ADDITIVE, NULL);
+    assert_int_equal(fm_waters_load_muscles(NULL, muscle, &additive, &muscles, &err),
                      FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_waters_load_muscles(grid, muscle, FM_COMBINE_ADDITIVE, NULL, NULL, &err),
+    assert_null(muscles);
+    assert_int_equal(fm_waters_load_muscles(grid, NULL, &additive, &muscles, &err),
+                     FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_waters_load_muscles(grid, muscle, &additive, NULL, &err),
                      FM_ERR_INVALID_ARG);
     muscles = (fm_muscles *)(void *)grid;
-    assert_int_equal(fm_waters_load_muscles(grid, muscle, FM_COMBINE_NONE, NULL, &muscles, &err),
+    fm_waters_desc bad_mode = waters_desc(FM_COMBINE_NONE, NULL);
+    assert_int_equal(fm_waters_load_muscles(grid, muscle, &bad_mode, &muscles, &err),
                      FM_ERR_INVALID_ARG);
     assert_null(muscles);
-    assert_int_equal(fm_waters_load_muscles(grid, muscle, 7, NULL, &muscles, &err),
+    assert_non_null(strstr(err.message, "fm_waters_load_muscles: desc->mode 0"));
+    bad_mode.mode = 7;
+    assert_int_equal(fm_waters_load_muscles(grid, muscle, &bad_mode, &muscles, &err),
                      FM_ERR_INVALID_ARG);
-    assert_int_equal(
-        fm_waters_load_muscles(grid, missing, FM_COMBINE_ADDITIVE, NULL, &muscles, &err),
-        FM_ERR_IO);
+    assert_int_equal(fm_waters_load_muscles(grid, missing, &additive, &muscles, &err), FM_ERR_IO);
     assert_null(muscles);
 
     assert_int_equal(fm_waters_load_expressions(NULL, 1, NULL, &table, &err), FM_ERR_INVALID_ARG);
@@ -810,14 +888,150 @@ static void loaders_reject_bad_arguments_and_missing_files(void **state)
     assert_null(table);
 
     /* And the good files load, with err cleared. */
-    assert_int_equal(
-        fm_waters_load_muscles(grid, muscle, FM_COMBINE_ADDITIVE, NULL, &muscles, &err), FM_OK);
+    assert_int_equal(fm_waters_load_muscles(grid, muscle, &additive, &muscles, &err), FM_OK);
     assert_int_equal(err.code, FM_OK);
     assert_string_equal(err.message, "");
     assert_int_equal(fm_waters_load_expressions(table_path, 1, NULL, &table, NULL), FM_OK);
     fm_activation_table_destroy(table);
     fm_muscles_destroy(muscles);
     fm_mesh_destroy(grid);
+}
+
+/* fm_muscles_create's errors, passed on with the muscle's line, name the loader called. */
+static void muscle_file_errors_name_the_loader_and_the_muscle(void **state)
+{
+    (void)state;
+    fm_mesh *grid = fm_test_grid(8, 0.25f);
+    const char *path = write_text(0, "named_muscle.dat", "1\n  m\n0 0 1\n0 0 0\n2 1 45 1\n");
+    fm_muscles *muscles = NULL;
+    fm_error err;
+    assert_int_equal(fm_waters_load_muscles(grid, path, NULL, &muscles, &err), FM_ERR_RANGE);
+    char expected[4096 + 256]; /* the path is at most 4096 bytes */
+    snprintf(expected, sizeof expected,
+             "%s:2:3: fm_waters_load_muscles: muscles[0] 'm': fall_start and fall_end need "
+             "0 <= fall_start < fall_end (got 2, 1)",
+             path);
+    assert_string_equal(err.message, expected);
+    assert_null(muscles);
+    fm_mesh_destroy(grid);
+}
+
+/* ---- the loaders' descriptor ----------------------------------------------------------------- */
+
+static void waters_desc_defaults_to_sequential_and_null_means_the_defaults(void **state)
+{
+    (void)state;
+    fm_waters_desc d;
+    memset(&d, 0xab, sizeof d);
+    fm_waters_desc_default(&d);
+    assert_int_equal(d.struct_size, sizeof d);
+    assert_int_equal(d.mode, FM_COMBINE_SEQUENTIAL);
+    assert_null(d.allocator);
+    fm_waters_desc_default(NULL); /* a no-op */
+
+    /* desc NULL for each loader: malloc/free, and muscles combined sequentially. */
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    assert_int_equal(fm_waters_load_face(FM_TEST_DATA_DIR "/waters_small_faceline.dat",
+                                         FM_TEST_DATA_DIR "/waters_small_index.dat", NULL, &mesh,
+                                         &err),
+                     FM_OK);
+    const char *path = write_text(0, "null_desc_muscle.dat", "1\nm\n0 0 1\n0 0 0\n0.1 2 45 1\n");
+    fm_muscles *muscles = NULL;
+    assert_int_equal(fm_waters_load_muscles(mesh, path, NULL, &muscles, &err), FM_OK);
+    fm_muscles_info info = fm_test_muscles_info(muscles);
+    assert_int_equal(info.mode, FM_COMBINE_SEQUENTIAL);
+    assert_int_equal(info.muscle_count, 1);
+    const char *table_path = write_text(1, "null_desc_table.dat", "1\nA\nx 1\n");
+    fm_activation_table *table = NULL;
+    assert_int_equal(fm_waters_load_expressions(table_path, 1, NULL, &table, &err), FM_OK);
+    assert_int_equal(table_info(table).row_count, 1);
+    fm_activation_table_destroy(table);
+    fm_muscles_destroy(muscles);
+    fm_mesh_destroy(mesh);
+}
+
+/* A descriptor from a newer header: one more field after everything this library knows. */
+typedef struct newer_waters_desc {
+    fm_waters_desc d;
+    uint64_t newer;
+} newer_waters_desc;
+
+static void waters_desc_of_another_size_is_read_up_to_its_size(void **state)
+{
+    (void)state;
+    const char *faceline = FM_TEST_DATA_DIR "/waters_small_faceline.dat";
+    const char *index = FM_TEST_DATA_DIR "/waters_small_index.dat";
+    const char *muscle = write_text(0, "sized_muscle.dat", "1\nm\n0 0 1\n0 0 0\n0.1 2 45 1\n");
+    const char *table_path = write_text(1, "sized_table.dat", "1\nA\nx 1\n");
+    /* A program whose fm_waters_desc ended before `allocator`: the allocator set here, which
+     * would fail its first allocation, lies past struct_size and is not used; the mode is. */
+    fm_test_alloc failing;
+    fm_test_alloc_init(&failing, 1);
+    fm_waters_desc d = waters_desc(FM_COMBINE_ADDITIVE, &failing.hooks);
+    d.struct_size = (uint32_t)offsetof(fm_waters_desc, allocator);
+    fm_mesh *mesh = NULL;
+    fm_muscles *muscles = NULL;
+    fm_activation_table *table = NULL;
+    fm_error err;
+    assert_int_equal(fm_waters_load_face(faceline, index, &d, &mesh, &err), FM_OK);
+    assert_int_equal(fm_waters_load_muscles(mesh, muscle, &d, &muscles, &err), FM_OK);
+    assert_int_equal(fm_waters_load_expressions(table_path, 1, &d, &table, &err), FM_OK);
+    assert_int_equal(failing.calls, 0);
+    assert_int_equal(fm_test_muscles_info(muscles).mode, FM_COMBINE_ADDITIVE);
+    fm_activation_table_destroy(table);
+    fm_muscles_destroy(muscles);
+    fm_mesh_destroy(mesh);
+
+    /* Larger: read when the bytes this library does not know are zero, refused otherwise. */
+    newer_waters_desc newer;
+    memset(&newer, 0, sizeof newer);
+    newer.d = waters_desc(FM_COMBINE_ADDITIVE, NULL);
+    newer.d.struct_size = (uint32_t)sizeof newer;
+    assert_int_equal(fm_waters_load_face(faceline, index, &newer.d, &mesh, &err), FM_OK);
+    newer.newer = 1;
+    muscles = (fm_muscles *)(void *)mesh;
+    assert_int_equal(fm_waters_load_muscles(mesh, muscle, &newer.d, &muscles, &err),
+                     FM_ERR_INVALID_ARG);
+    assert_null(muscles);
+    assert_non_null(strstr(err.message, "fm_waters_load_muscles: desc sets byte"));
+    fm_mesh *other = mesh;
+    assert_int_equal(fm_waters_load_face(faceline, index, &newer.d, &other, &err),
+                     FM_ERR_INVALID_ARG);
+    assert_null(other);
+    assert_non_null(strstr(err.message, "fm_waters_load_face: desc sets byte"));
+    table = (fm_activation_table *)(void *)mesh;
+    assert_int_equal(fm_waters_load_expressions(table_path, 1, &newer.d, &table, &err),
+                     FM_ERR_INVALID_ARG);
+    assert_null(table);
+    assert_non_null(strstr(err.message, "fm_waters_load_expressions: desc sets byte"));
+    /* A size under 4 cannot even hold struct_size. */
+    d.struct_size = 0;
+    assert_int_equal(fm_waters_load_muscles(mesh, muscle, &d, &muscles, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "desc->struct_size is 0"));
+    fm_mesh_destroy(mesh);
+}
+
+static void activation_table_info_writes_nothing_past_a_small_struct_size(void **state)
+{
+    (void)state;
+    const char *path = write_text(0, "info_rows.dat", "2\nSmile\nx 1 y 2\nFrown\nx -1 y 0\n");
+    fm_activation_table *table = NULL;
+    assert_int_equal(fm_waters_load_expressions(path, 2, NULL, &table, NULL), FM_OK);
+    fm_activation_table_info info = table_info(table);
+    assert_int_equal(info.struct_size, sizeof info);
+    assert_int_equal(info.row_count, 2);
+    assert_int_equal(info.width, 2);
+    /* An info struct that ended after row_count. */
+    memset(&info, 0xab, sizeof info);
+    info.struct_size = (uint32_t)offsetof(fm_activation_table_info, width);
+    assert_int_equal(fm_activation_table_get_info(table, &info), FM_OK);
+    assert_int_equal(info.struct_size, offsetof(fm_activation_table_info, width));
+    assert_int_equal(info.row_count, 2);
+    assert_int_equal(info.width, 0xababababu);
+    info.struct_size = 2;
+    assert_int_equal(fm_activation_table_get_info(table, &info), FM_ERR_INVALID_ARG);
+    fm_activation_table_destroy(table);
 }
 
 /* ---- allocation failure and hostile bytes ------------------------------------------------- */
@@ -831,7 +1045,7 @@ static void inject_failures(load_fn load, destroy_fn destroy, void *ctx, const c
 {
     long failures = 0;
     for (long n = 1;; n++) {
-        assert_true(n < 10000);
+        assert_in_range(n, 1, 9999);
         fm_test_alloc t;
         fm_test_alloc_init(&t, n);
         void *object = (void *)&t;
@@ -845,11 +1059,11 @@ static void inject_failures(load_fn load, destroy_fn destroy, void *ctx, const c
         assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
         assert_null(object);
         assert_int_equal(t.live_blocks, 0);
-        assert_true(t.live_bytes == 0);
+        assert_int_equal(t.live_bytes, 0);
         failures++;
     }
     print_message("%s: %ld allocations, each failure handled\n", what, failures);
-    assert_true(failures >= 3);
+    assert_in_range(failures, 3, 9999);
 }
 
 typedef struct load_ctx {
@@ -860,8 +1074,9 @@ static fm_result load_face_with(const fm_allocator *a, void **out, void *ctx)
 {
     (void)ctx;
     fm_mesh *mesh = (fm_mesh *)*out;
+    fm_waters_desc d = waters_desc(FM_COMBINE_SEQUENTIAL, a);
     fm_result r = fm_waters_load_face(fm_test_facedata(0, "waters/faceline.dat"),
-                                      fm_test_facedata(1, "waters/index.dat"), a, &mesh, NULL);
+                                      fm_test_facedata(1, "waters/index.dat"), &d, &mesh, NULL);
     *out = mesh;
     return r;
 }
@@ -869,9 +1084,9 @@ static fm_result load_face_with(const fm_allocator *a, void **out, void *ctx)
 static fm_result load_muscles_with(const fm_allocator *a, void **out, void *ctx)
 {
     fm_muscles *muscles = (fm_muscles *)*out;
-    fm_result r =
-        fm_waters_load_muscles(((load_ctx *)ctx)->mesh, fm_test_facedata(2, "waters/muscle.dat"),
-                               FM_COMBINE_SEQUENTIAL, a, &muscles, NULL);
+    fm_waters_desc d = waters_desc(FM_COMBINE_SEQUENTIAL, a);
+    fm_result r = fm_waters_load_muscles(
+        ((load_ctx *)ctx)->mesh, fm_test_facedata(2, "waters/muscle.dat"), &d, &muscles, NULL);
     *out = muscles;
     return r;
 }
@@ -881,8 +1096,9 @@ static fm_result load_expressions_with(const fm_allocator *a, void **out, void *
     (void)ctx;
     fm_activation_table *table = (fm_activation_table *)*out;
     fm_error err;
+    fm_waters_desc d = waters_desc(FM_COMBINE_SEQUENTIAL, a);
     fm_result r = fm_waters_load_expressions(fm_test_facedata(3, "waters/expression-macros.dat"),
-                                             GEOFACE_MUSCLES, a, &table, &err);
+                                             GEOFACE_MUSCLES, &d, &table, &err);
     *out = table;
     return r;
 }
@@ -939,13 +1155,17 @@ static size_t mutate(const char *text, size_t size, char *out, size_t cap, uint6
     return n;
 }
 
+/* The most bytes read from a geoface file, and the room a mutation may add to them. */
+#define SLURP_MAX (1u << 16)
+#define MUTATION_ROOM 64u
+
 static char *slurp(const char *path, size_t *size)
 {
     FILE *f = fopen(path, "rb");
     assert_non_null(f);
-    char *buf = malloc(1 << 16);
+    char *buf = malloc(SLURP_MAX);
     assert_non_null(buf);
-    *size = fread(buf, 1, 1 << 16, f);
+    *size = fread(buf, 1, SLURP_MAX, f);
     fclose(f);
     return buf;
 }
@@ -958,12 +1178,12 @@ static void loaders_survive_mutated_geoface_files(void **state)
     FM_REQUIRE_FACEDATA();
     const char *names[4] = {"waters/faceline.dat", "waters/index.dat", "waters/muscle.dat",
                             "waters/expression-macros.dat"};
-    char *orig[4];
-    size_t size[4];
+    char *orig[COUNT_OF(names)];
+    size_t size[COUNT_OF(names)];
     for (int f = 0; f < 4; f++)
         orig[f] = slurp(fm_test_facedata(f, names[f]), &size[f]);
     fm_mesh *face = load_geoface_face();
-    size_t cap = (1 << 16) + 64;
+    size_t cap = SLURP_MAX + MUTATION_ROOM;
     char *buf = malloc(cap);
     assert_non_null(buf);
     uint64_t seed = 12345;
@@ -977,22 +1197,22 @@ static void loaders_survive_mutated_geoface_files(void **state)
             fm_error err;
             void *object = NULL;
             fm_result r;
+            fm_waters_desc d = waters_desc(FM_COMBINE_ADDITIVE, &t.hooks);
             if (f < 2) {
                 fm_mesh *mesh = NULL;
                 r = fm_waters_load_face(f == 0 ? path : fm_test_facedata(0, names[0]),
-                                        f == 1 ? path : fm_test_facedata(1, names[1]), &t.hooks,
-                                        &mesh, &err);
+                                        f == 1 ? path : fm_test_facedata(1, names[1]), &d, &mesh,
+                                        &err);
                 object = mesh;
                 fm_mesh_destroy(mesh);
             } else if (f == 2) {
                 fm_muscles *muscles = NULL;
-                r = fm_waters_load_muscles(face, path, FM_COMBINE_ADDITIVE, &t.hooks, &muscles,
-                                           &err);
+                r = fm_waters_load_muscles(face, path, &d, &muscles, &err);
                 object = muscles;
                 fm_muscles_destroy(muscles);
             } else {
                 fm_activation_table *table = NULL;
-                r = fm_waters_load_expressions(path, GEOFACE_MUSCLES, &t.hooks, &table, &err);
+                r = fm_waters_load_expressions(path, GEOFACE_MUSCLES, &d, &table, &err);
                 object = table;
                 fm_activation_table_destroy(table);
             }
@@ -1002,12 +1222,12 @@ static void loaders_survive_mutated_geoface_files(void **state)
             } else {
                 failed++;
                 assert_null(object);
-                assert_true(err.message[0] != '\0');
+                assert_int_not_equal(err.message[0], '\0');
             }
             assert_int_equal(t.live_blocks, 0);
         }
     print_message("mutated inputs: %ld loaded, %ld rejected\n", ok, failed);
-    assert_true(failed > 0);
+    assert_int_not_equal(failed, 0);
     free(buf);
     for (int f = 0; f < 4; f++)
         free(orig[f]);
@@ -1035,6 +1255,10 @@ int main(void)
         cmocka_unit_test(malformed_expressions_fail_with_code_and_position),
         cmocka_unit_test(geoface_expressions_with_wrong_width_fail),
         cmocka_unit_test(loaders_reject_bad_arguments_and_missing_files),
+        cmocka_unit_test(muscle_file_errors_name_the_loader_and_the_muscle),
+        cmocka_unit_test(waters_desc_defaults_to_sequential_and_null_means_the_defaults),
+        cmocka_unit_test(waters_desc_of_another_size_is_read_up_to_its_size),
+        cmocka_unit_test(activation_table_info_writes_nothing_past_a_small_struct_size),
         cmocka_unit_test(loaders_fail_cleanly_at_every_allocation),
         cmocka_unit_test(loaders_survive_mutated_geoface_files),
     };

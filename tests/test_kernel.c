@@ -1,5 +1,5 @@
-/* Evaluation (lib/evaluate.c, lib/kernel_scalar.c): properties of the two combine modes, the
- * range form, strides, concurrency and argument checks. */
+/* Evaluation (lib/muscle/evaluate.c, lib/muscle/kernel_scalar.c): properties of the two combine
+ * modes, the range form, strides, alignment, concurrency and argument checks. */
 #include <math.h>
 #include <pthread.h>
 #include <stdio.h>
@@ -13,7 +13,16 @@
 #define GRID 24 /* 25 x 25 vertices, spaced 0.25: a 6 x 6 patch */
 #define VERTICES ((GRID + 1) * (GRID + 1))
 #define MUSCLES 6
-#define PI 3.14159265358979323846
+
+/* How many vertices muscle i of the layer can move (the test fails on an error). */
+static uint32_t influence_of(const fm_muscles *layer, uint32_t i)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_NONE);
+    uint32_t count = UINT32_MAX;
+    assert_int_equal(fm_muscles_get_muscle(layer, i, &d, &count), FM_OK);
+    return count;
+}
 
 /* Six overlapping muscles of every displacement kind plus a rotation, on the grid. */
 static void rig(fm_muscle_desc ms[MUSCLES])
@@ -81,8 +90,8 @@ static void zero_activation_keeps_negative_zeros_and_skips_rotations(void **stat
     const float zeros[2] = {0.0f, -0.0f};
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
         fm_muscles *layer = fm_test_layer(mesh, ms, 2, mode);
-        assert_int_equal(fm_muscles_influence_count(layer, 0), 3);
-        assert_int_equal(fm_muscles_influence_count(layer, 1), 3);
+        assert_int_equal(influence_of(layer, 0), 3);
+        assert_int_equal(influence_of(layer, 1), 3);
         float out[9];
         assert_int_equal(fm_muscles_evaluate(layer, zeros, 2, out, 12), FM_OK);
         assert_memory_equal(out, p, sizeof p);
@@ -275,11 +284,13 @@ static void sequential_muscle_moves_vertices_pushed_into_its_reach(void **state)
     const float a[2] = {1.0f, 1.0f};
     float out[3];
     fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
-    assert_int_equal(fm_muscles_influence_count(seq, 1), 1);
+    assert_int_equal(influence_of(seq, 1), 1);
     assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
-    assert_true(out[0] == 3.0f && out[1] == 1.0f && out[2] == 0.0f); /* w(0) = 1 both times */
+    assert_float_exact(out[0], 3.0f); /* w(0) = 1 both times */
+    assert_float_exact(out[1], 1.0f);
+    assert_float_exact(out[2], 0.0f);
     fm_muscles *add = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_influence_count(add, 1), 0);
+    assert_int_equal(influence_of(add, 1), 0);
     fm_muscles_destroy(seq);
     fm_muscles_destroy(add);
     fm_mesh_destroy(mesh);
@@ -307,11 +318,13 @@ static void sequential_muscle_leaves_vertices_carried_out_of_its_box(void **stat
         ms[1].box_max[i] = 1.0f;
     }
     fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
-    assert_int_equal(fm_muscles_influence_count(seq, 1), 1);
+    assert_int_equal(influence_of(seq, 1), 1);
     const float a[2] = {1.0f, 1.0f};
     float out[3];
     assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
-    assert_true(out[0] == 1.5f && out[1] == 0.0f && out[2] == 0.0f);
+    assert_float_exact(out[0], 1.5f);
+    assert_float_exact(out[1], 0.0f);
+    assert_float_exact(out[2], 0.0f);
     fm_muscles_destroy(seq);
     fm_mesh_destroy(mesh);
 }
@@ -365,9 +378,9 @@ static void expect_carried_into_reach(const float start[3], fm_muscle_desc first
     ms[1].target[2] += 1.0f;
     ms[1].radius = reach;
     fm_muscles *add = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_influence_count(add, 1), 0); /* out of reach at rest */
+    assert_int_equal(influence_of(add, 1), 0); /* out of reach at rest */
     fm_muscles *seq = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
-    assert_int_equal(fm_muscles_influence_count(seq, 1), 1);
+    assert_int_equal(influence_of(seq, 1), 1);
     const float a[2] = {t, 1.0f};
     float out[3];
     assert_int_equal(fm_muscles_evaluate(seq, a, 2, out, 12), FM_OK);
@@ -472,13 +485,14 @@ static float uniform(uint32_t *seed, float lo, float hi)
     return lo + (hi - lo) * (float)(*seed >> 8) / 16777216.0f;
 }
 
-static void random_muscle(uint32_t *seed, fm_muscle_desc *d, char *name, int index)
+static void random_muscle(uint32_t *seed, fm_muscle_desc *d, char *name, size_t name_size,
+                          int index)
 {
     static const fm_muscle_kind kinds[] = {FM_MUSCLE_LINEAR, FM_MUSCLE_PINCH, FM_MUSCLE_SPHINCTER,
                                            FM_MUSCLE_WATERS, FM_MUSCLE_ROTATION};
     fm_muscle_kind kind = kinds[(*seed >> 16) % 5];
     fm_muscle_desc_default(d, kind);
-    snprintf(name, 16, "m%02d", index);
+    snprintf(name, name_size, "m%02d", index);
     d->name = name;
     for (int i = 0; i < 3; i++) {
         d->origin[i] = uniform(seed, -2.5f, 2.5f);
@@ -554,7 +568,7 @@ static void sequential_lists_miss_no_vertex_of_random_rigs(void **state)
         char names[N][16];
         float a[N];
         for (int i = 0; i < N; i++) {
-            random_muscle(&seed, &ms[i], names[i], i);
+            random_muscle(&seed, &ms[i], names[i], sizeof names[i], i);
             a[i] = uniform(&seed, -2.0f, 2.0f);
         }
         fm_muscles *layer = fm_test_layer(mesh, ms, N, FM_COMBINE_SEQUENTIAL);
@@ -583,7 +597,7 @@ static void range_evaluations_compose_to_the_full_frame(void **state)
         fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, mode);
         assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, full, 12), FM_OK);
         memset(parts, 0x7f, sizeof parts);
-        for (size_t c = 0; c + 1 < sizeof cuts / sizeof cuts[0]; c++) {
+        for (size_t c = 0; c + 1 < COUNT_OF(cuts); c++) {
             assert_int_equal(
                 fm_muscles_evaluate_range(layer, acts, MUSCLES, cuts[c], cuts[c + 1], parts, 12),
                 FM_OK);
@@ -618,7 +632,7 @@ static void range_evaluation_writes_nothing_outside_its_range(void **state)
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
         fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, mode);
         assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, full, 12), FM_OK);
-        for (size_t r = 0; r < sizeof ranges / sizeof ranges[0]; r++) {
+        for (size_t r = 0; r < COUNT_OF(ranges); r++) {
             uint32_t begin = ranges[r][0], end = ranges[r][1];
             memset(out, 0xab, sizeof out);
             assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, begin, end, out, 12),
@@ -745,6 +759,34 @@ static void bad_evaluation_arguments_write_nothing(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void misaligned_output_is_rejected_with_nothing_written(void **state)
+{
+    (void)state;
+    /* Positions are floats: a buffer that is not 4-byte aligned would be written misaligned.
+     * Any of the three offsets past an aligned address is refused, in both forms of the call;
+     * a bad stride is reported first. */
+    fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
+    fm_muscle_desc ms[MUSCLES];
+    rig(ms);
+    fm_muscles *layer = fm_test_layer(mesh, ms, MUSCLES, FM_COMBINE_ADDITIVE);
+    static float storage[VERTICES * 3 + 1];
+    static unsigned char untouched[sizeof storage];
+    memset(storage, 0x33, sizeof storage);
+    memcpy(untouched, storage, sizeof storage);
+    for (size_t offset = 1; offset < sizeof(float); offset++) {
+        float *out = (float *)(void *)((unsigned char *)storage + offset);
+        assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, out, 12), FM_ERR_MISALIGNED);
+        assert_int_equal(fm_muscles_evaluate_range(layer, acts, MUSCLES, 3, 9, out, 12),
+                         FM_ERR_MISALIGNED);
+        assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, out, 13), FM_ERR_BAD_STRIDE);
+    }
+    assert_memory_equal(storage, untouched, sizeof storage);
+    /* The aligned buffer works. */
+    assert_int_equal(fm_muscles_evaluate(layer, acts, MUSCLES, storage + 1, 12), FM_OK);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -770,6 +812,7 @@ int main(void)
         cmocka_unit_test(interleaved_stride_writes_only_positions),
         cmocka_unit_test(one_layer_evaluates_from_many_threads_at_once),
         cmocka_unit_test(bad_evaluation_arguments_write_nothing),
+        cmocka_unit_test(misaligned_output_is_rejected_with_nothing_written),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

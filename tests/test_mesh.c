@@ -72,6 +72,28 @@ static void assert_vec3(const float *v, double x, double y, double z, double tol
     assert_float_equal(v[2], z, tolerance);
 }
 
+static void assert_vec3_exact(const float *v, float x, float y, float z)
+{
+    assert_float_exact(v[0], x);
+    assert_float_exact(v[1], y);
+    assert_float_exact(v[2], z);
+}
+
+/* The corners of polygon p: its first index and how many. */
+static void assert_polygon(const fm_mesh_info *info, uint32_t p, uint32_t first, uint32_t size)
+{
+    assert_in_range(p, 0, info->polygon_count - 1);
+    assert_int_equal(info->polygon_first[p], first);
+    assert_int_equal(info->polygon_first[p + 1] - info->polygon_first[p], size);
+}
+
+static fm_landmark_desc landmark_at(const fm_mesh *mesh, uint32_t l)
+{
+    fm_landmark_desc lm = {NULL, 0};
+    assert_int_equal(fm_mesh_get_landmark(mesh, l, &lm), FM_OK);
+    return lm;
+}
+
 /* The byte pattern that marks bytes a call must not write. */
 #define UNTOUCHED 0xa5
 
@@ -191,22 +213,18 @@ static void mesh_triangle_has_its_counts_and_one_polygon(void **state)
     d.index_count = 3;
     fm_mesh *mesh = create_ok(&d);
 
-    assert_int_equal(fm_mesh_vertex_count(mesh), 3);
-    assert_int_equal(fm_mesh_polygon_count(mesh), 1);
-    assert_int_equal(fm_mesh_index_count(mesh), 3);
-    assert_int_equal(fm_mesh_group_count(mesh), 0);
-    assert_int_equal(fm_mesh_landmark_count(mesh), 0);
-    assert_int_equal(fm_mesh_has_uvs(mesh), 0);
-    assert_null(fm_mesh_corner_uvs(mesh));
-    uint32_t first = 99, size = 99;
-    assert_int_equal(fm_mesh_get_polygon(mesh, 0, &first, &size), FM_OK);
-    assert_int_equal(first, 0);
-    assert_int_equal(size, 3);
-    first = size = 99;
-    assert_int_equal(fm_mesh_get_polygon(mesh, 1, &first, &size), FM_ERR_INDEX_RANGE);
-    assert_int_equal(first, 99);
-    assert_int_equal(size, 99);
-    assert_memory_equal(fm_mesh_indices(mesh), indices, sizeof indices);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.struct_size, sizeof info);
+    assert_int_equal(info.vertex_count, 3);
+    assert_int_equal(info.polygon_count, 1);
+    assert_int_equal(info.index_count, 3);
+    assert_int_equal(info.group_count, 0);
+    assert_int_equal(info.landmark_count, 0);
+    assert_null(info.corner_uvs);
+    assert_polygon(&info, 0, 0, 3);
+    /* One polygon: polygon_first holds its start and the end of the index array. */
+    assert_int_equal(info.polygon_first[1], info.index_count);
+    assert_memory_equal(info.indices, indices, sizeof indices);
     fm_mesh_destroy(mesh);
 }
 
@@ -225,14 +243,12 @@ static void mesh_quad_is_one_polygon_of_four_corners(void **state)
     d.indices = indices;
     d.index_count = 4;
     fm_mesh *mesh = create_ok(&d);
-    assert_int_equal(fm_mesh_vertex_count(mesh), 4);
-    assert_int_equal(fm_mesh_polygon_count(mesh), 1);
-    assert_int_equal(fm_mesh_index_count(mesh), 4);
-    uint32_t first = 99, size = 99;
-    assert_int_equal(fm_mesh_get_polygon(mesh, 0, &first, &size), FM_OK);
-    assert_int_equal(first, 0);
-    assert_int_equal(size, 4);
-    assert_memory_equal(fm_mesh_indices(mesh), indices, sizeof indices);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.vertex_count, 4);
+    assert_int_equal(info.polygon_count, 1);
+    assert_int_equal(info.index_count, 4);
+    assert_polygon(&info, 0, 0, 4);
+    assert_memory_equal(info.indices, indices, sizeof indices);
     fm_mesh_destroy(mesh);
 }
 
@@ -254,19 +270,15 @@ static void mesh_ngons_keep_their_first_and_size(void **state)
     d.indices = indices;
     d.index_count = 14;
     fm_mesh *mesh = create_ok(&d);
-    assert_int_equal(fm_mesh_polygon_count(mesh), 3);
-    assert_int_equal(fm_mesh_index_count(mesh), 14);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.polygon_count, 3);
+    assert_int_equal(info.index_count, 14);
     const uint32_t want_first[3] = {0, 6, 9}, want_size[3] = {6, 3, 5};
-    for (uint32_t p = 0; p < 3; p++) {
-        uint32_t first = 99, size = 99;
-        assert_int_equal(fm_mesh_get_polygon(mesh, p, &first, &size), FM_OK);
-        assert_int_equal(first, want_first[p]);
-        assert_int_equal(size, want_size[p]);
-    }
-    uint32_t first, size;
-    assert_int_equal(fm_mesh_get_polygon(mesh, 3, &first, &size), FM_ERR_INDEX_RANGE);
-    assert_int_equal(fm_mesh_get_polygon(mesh, UINT32_MAX, &first, &size), FM_ERR_INDEX_RANGE);
-    assert_memory_equal(fm_mesh_indices(mesh), indices, sizeof indices);
+    for (uint32_t p = 0; p < 3; p++)
+        assert_polygon(&info, p, want_first[p], want_size[p]);
+    /* The offsets end with the index count: there is no fourth polygon. */
+    assert_int_equal(info.polygon_first[3], 14);
+    assert_memory_equal(info.indices, indices, sizeof indices);
     fm_mesh_destroy(mesh);
 }
 
@@ -289,23 +301,22 @@ static void mesh_copies_caller_arrays(void **state)
     f.landmarks[0].name = "changed";
     f.landmarks[1].vertex = 1;
 
-    assert_ptr_not_equal(fm_mesh_indices(mesh), f.indices);
-    assert_memory_equal(fm_mesh_indices(mesh), before.indices, sizeof before.indices);
-    assert_int_equal(fm_mesh_has_uvs(mesh), 1);
-    assert_ptr_not_equal(fm_mesh_corner_uvs(mesh), f.uvs);
-    assert_memory_equal(fm_mesh_corner_uvs(mesh), before.uvs, sizeof before.uvs);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_ptr_not_equal(info.indices, f.indices);
+    assert_memory_equal(info.indices, before.indices, sizeof before.indices);
+    assert_non_null(info.corner_uvs);
+    assert_ptr_not_equal(info.corner_uvs, f.uvs);
+    assert_memory_equal(info.corner_uvs, before.uvs, sizeof before.uvs);
     float got[15];
     assert_int_equal(fm_mesh_get_positions(mesh, got, 12), FM_OK);
     assert_memory_equal(got, before.positions, sizeof got);
-    uint32_t first, size;
-    assert_int_equal(fm_mesh_get_polygon(mesh, 1, &first, &size), FM_OK);
-    assert_int_equal(first, 4);
-    assert_int_equal(size, 3);
-    assert_string_equal(fm_mesh_group_name(mesh, 0), "jaw");
-    assert_int_equal(fm_mesh_group_vertices(mesh, 0)[0], 0);
-    assert_int_equal(fm_mesh_group_vertices(mesh, 0)[2], 2);
-    assert_string_equal(fm_mesh_landmark_name(mesh, 0), "chin");
-    assert_int_equal(fm_mesh_landmark_vertex(mesh, 1), 4);
+    assert_polygon(&info, 1, 4, 3);
+    fm_vertex_group_desc jaw = fm_test_group_at(mesh, 0);
+    assert_string_equal(jaw.name, "jaw");
+    assert_int_equal(jaw.vertices[0], 0);
+    assert_int_equal(jaw.vertices[2], 2);
+    assert_string_equal(landmark_at(mesh, 0).name, "chin");
+    assert_int_equal(landmark_at(mesh, 1).vertex, 4);
     fm_mesh_destroy(mesh);
 }
 
@@ -401,21 +412,19 @@ static void mesh_bounds_are_the_box_of_every_vertex(void **state)
     d.indices = indices;
     d.index_count = 3;
     fm_mesh *mesh = create_ok(&d);
-    float lo[3], hi[3];
-    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
     /* Exact: the bounds are copies of input coordinates. */
-    assert_true(lo[0] == -1.0f && lo[1] == -5.0f && lo[2] == -7.0f);
-    assert_true(hi[0] == 10.0f && hi[1] == 2.0f && hi[2] == 6.0f);
-    assert_int_equal(fm_mesh_get_bounds(mesh, NULL, hi), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_mesh_get_bounds(mesh, lo, NULL), FM_ERR_INVALID_ARG);
+    assert_vec3_exact(info.bounds_min, -1.0f, -5.0f, -7.0f);
+    assert_vec3_exact(info.bounds_max, 10.0f, 2.0f, 6.0f);
+    assert_int_equal(fm_mesh_get_info(mesh, NULL), FM_ERR_INVALID_ARG);
     fm_mesh_destroy(mesh);
 
     /* Extreme values: x spans -1e30 .. FLT_MAX, y -2 .. 7.5, z 0 .. 16777215 (the -0 in y and
      * the denormal in z lie inside). */
     fm_mesh *m2 = awkward_mesh(awkward, 12);
-    assert_int_equal(fm_mesh_get_bounds(m2, lo, hi), FM_OK);
-    assert_true(lo[0] == -1e30f && lo[1] == -2.0f && lo[2] == 0.0f);
-    assert_true(hi[0] == FLT_MAX && hi[1] == 7.5f && hi[2] == 16777215.0f);
+    info = fm_test_mesh_info(m2);
+    assert_vec3_exact(info.bounds_min, -1e30f, -2.0f, 0.0f);
+    assert_vec3_exact(info.bounds_max, FLT_MAX, 7.5f, 16777215.0f);
     fm_mesh_destroy(m2);
 }
 
@@ -425,16 +434,15 @@ static void mesh_bounds_of_points_off_the_origin_do_not_reach_it(void **state)
     /* Every coordinate negative, then every one positive: no side of the box may stretch to
      * 0. Exact, as above. */
     const float below[6] = {-1, -2, -3, -4, -5, -6}, above[6] = {1, 2, 3, 4, 5, 6};
-    float lo[3], hi[3];
     fm_mesh *mesh = fm_test_points(below, 2);
-    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
-    assert_true(lo[0] == -4.0f && lo[1] == -5.0f && lo[2] == -6.0f);
-    assert_true(hi[0] == -1.0f && hi[1] == -2.0f && hi[2] == -3.0f);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_vec3_exact(info.bounds_min, -4.0f, -5.0f, -6.0f);
+    assert_vec3_exact(info.bounds_max, -1.0f, -2.0f, -3.0f);
     fm_mesh_destroy(mesh);
     mesh = fm_test_points(above, 2);
-    assert_int_equal(fm_mesh_get_bounds(mesh, lo, hi), FM_OK);
-    assert_true(lo[0] == 1.0f && lo[1] == 2.0f && lo[2] == 3.0f);
-    assert_true(hi[0] == 4.0f && hi[1] == 5.0f && hi[2] == 6.0f);
+    info = fm_test_mesh_info(mesh);
+    assert_vec3_exact(info.bounds_min, 1.0f, 2.0f, 3.0f);
+    assert_vec3_exact(info.bounds_max, 4.0f, 5.0f, 6.0f);
     fm_mesh_destroy(mesh);
 }
 
@@ -474,7 +482,7 @@ static void mesh_normals_of_unit_square_point_up_z(void **state)
         memset(n, 0x7f, sizeof n);
         assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, n, 12), FM_OK);
         for (int i = 0; i < 4; i++)
-            assert_true(n[3 * i] == 0.0f && n[3 * i + 1] == 0.0f && n[3 * i + 2] == 1.0f);
+            assert_vec3_exact(n + 3 * i, 0.0f, 0.0f, 1.0f);
         fm_mesh_destroy(mesh);
     }
 }
@@ -487,7 +495,7 @@ static void mesh_normals_flip_with_reversed_winding(void **state)
         float n[4 * 3];
         assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, n, 12), FM_OK);
         for (int i = 0; i < 4; i++)
-            assert_true(n[3 * i] == 0.0f && n[3 * i + 1] == 0.0f && n[3 * i + 2] == -1.0f);
+            assert_vec3_exact(n + 3 * i, 0.0f, 0.0f, -1.0f);
         fm_mesh_destroy(mesh);
     }
 }
@@ -544,7 +552,7 @@ static void mesh_normals_follow_posed_positions(void **state)
     float n[4 * 3];
     assert_int_equal(fm_mesh_compute_normals(mesh, posed, 16, n, 12), FM_OK);
     for (int i = 0; i < 4; i++)
-        assert_true(n[3 * i] == 1.0f && n[3 * i + 1] == 0.0f && n[3 * i + 2] == 0.0f);
+        assert_vec3_exact(n + 3 * i, 1.0f, 0.0f, 0.0f);
 
     /* The rest pose is unchanged by that call, and passing it explicitly equals passing NULL. */
     float rest[4 * 3], n_null[4 * 3], n_rest[4 * 3];
@@ -552,7 +560,7 @@ static void mesh_normals_follow_posed_positions(void **state)
     assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, n_null, 12), FM_OK);
     assert_int_equal(fm_mesh_compute_normals(mesh, rest, 12, n_rest, 12), FM_OK);
     assert_memory_equal(n_null, n_rest, sizeof n_null);
-    assert_true(n_null[2] == 1.0f);
+    assert_float_exact(n_null[2], 1.0f);
     fm_mesh_destroy(mesh);
 }
 
@@ -563,8 +571,8 @@ static void mesh_normal_of_unused_or_zero_area_vertex_is_zero(void **state)
     float n[5 * 3];
     memset(n, 0x7f, sizeof n);
     assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, n, 12), FM_OK);
-    assert_true(n[12] == 0.0f && n[13] == 0.0f && n[14] == 0.0f);
-    assert_true(n[2] == 1.0f);
+    assert_vec3_exact(n + 12, 0.0f, 0.0f, 0.0f);
+    assert_float_exact(n[2], 1.0f);
     fm_mesh_destroy(mesh);
 
     /* Three distinct but collinear vertices: a valid polygon of zero area. */
@@ -581,7 +589,7 @@ static void mesh_normal_of_unused_or_zero_area_vertex_is_zero(void **state)
     memset(n, 0x7f, sizeof n);
     assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, n, 12), FM_OK);
     for (int k = 0; k < 9; k++)
-        assert_true(n[k] == 0.0f);
+        assert_float_exact(n[k], 0.0f);
     fm_mesh_destroy(mesh);
 }
 
@@ -673,35 +681,41 @@ static void mesh_groups_are_sorted_with_parallel_weights(void **state)
     fixture f;
     fixture_init(&f);
     fm_mesh *mesh = create_ok(&f.desc);
-    assert_int_equal(fm_mesh_group_count(mesh), 2);
+    assert_int_equal(fm_test_mesh_info(mesh).group_count, 2);
 
     /* jaw was given as {2: 0.5, 0: 1, 1: 0.25}. */
-    assert_string_equal(fm_mesh_group_name(mesh, 0), "jaw");
-    assert_int_equal(fm_mesh_group_size(mesh, 0), 3);
-    const uint32_t *v = fm_mesh_group_vertices(mesh, 0);
-    const float *w = fm_mesh_group_weights(mesh, 0);
-    assert_non_null(v);
-    assert_non_null(w);
-    assert_int_equal(v[0], 0);
-    assert_int_equal(v[1], 1);
-    assert_int_equal(v[2], 2);
-    assert_true(w[0] == 1.0f && w[1] == 0.25f && w[2] == 0.5f);
+    fm_vertex_group_desc g = fm_test_group_at(mesh, 0);
+    assert_string_equal(g.name, "jaw");
+    assert_int_equal(g.count, 3);
+    assert_non_null(g.vertices);
+    assert_non_null(g.weights);
+    assert_int_equal(g.vertices[0], 0);
+    assert_int_equal(g.vertices[1], 1);
+    assert_int_equal(g.vertices[2], 2);
+    assert_float_exact(g.weights[0], 1.0f);
+    assert_float_exact(g.weights[1], 0.25f);
+    assert_float_exact(g.weights[2], 0.5f);
 
     /* lips was given as {4, 3} without weights: every weight is 1. */
-    assert_string_equal(fm_mesh_group_name(mesh, 1), "lips");
-    assert_int_equal(fm_mesh_group_size(mesh, 1), 2);
-    v = fm_mesh_group_vertices(mesh, 1);
-    w = fm_mesh_group_weights(mesh, 1);
-    assert_non_null(w);
-    assert_int_equal(v[0], 3);
-    assert_int_equal(v[1], 4);
-    assert_true(w[0] == 1.0f && w[1] == 1.0f);
+    g = fm_test_group_at(mesh, 1);
+    assert_string_equal(g.name, "lips");
+    assert_int_equal(g.count, 2);
+    assert_non_null(g.weights);
+    assert_int_equal(g.vertices[0], 3);
+    assert_int_equal(g.vertices[1], 4);
+    assert_float_exact(g.weights[0], 1.0f);
+    assert_float_exact(g.weights[1], 1.0f);
 
-    /* Past the last group. */
-    assert_null(fm_mesh_group_name(mesh, 2));
-    assert_int_equal(fm_mesh_group_size(mesh, 2), 0);
-    assert_null(fm_mesh_group_vertices(mesh, 2));
-    assert_null(fm_mesh_group_weights(mesh, 2));
+    /* Past the last group: out of range, nothing written. */
+    fm_vertex_group_desc untouched = {"x", NULL, NULL, 77};
+    g = untouched;
+    assert_int_equal(fm_mesh_get_group(mesh, 2, &g), FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_mesh_get_group(mesh, UINT32_MAX, &g), FM_ERR_INDEX_RANGE);
+    assert_ptr_equal(g.name, untouched.name);
+    assert_null(g.vertices);
+    assert_null(g.weights);
+    assert_int_equal(g.count, 77);
+    assert_int_equal(fm_mesh_get_group(mesh, 0, NULL), FM_ERR_INVALID_ARG);
     fm_mesh_destroy(mesh);
 }
 
@@ -714,9 +728,11 @@ static void mesh_group_weights_accept_both_ends_of_the_range(void **state)
     f.jaw_weights[1] = 1.0f;
     f.jaw_weights[2] = -0.0f;
     fm_mesh *mesh = create_ok(&f.desc);
-    const float *w = fm_mesh_group_weights(mesh, 0);
+    const float *w = fm_test_group_at(mesh, 0).weights;
     /* sorted: vertex 0 had 1, vertex 1 had -0, vertex 2 had 0 */
-    assert_true(w[0] == 1.0f && w[1] == 0.0f && w[2] == 0.0f);
+    assert_float_exact(w[0], 1.0f);
+    assert_float_exact(w[1], 0.0f);
+    assert_float_exact(w[2], 0.0f);
     fm_mesh_destroy(mesh);
 }
 
@@ -731,9 +747,9 @@ static void mesh_empty_groups_are_allowed(void **state)
     f.groups[0].count = 0;
     f.groups[1].count = 0;
     fm_mesh *mesh = create_ok(&f.desc);
-    assert_int_equal(fm_mesh_group_count(mesh), 2);
-    assert_int_equal(fm_mesh_group_size(mesh, 0), 0);
-    assert_int_equal(fm_mesh_group_size(mesh, 1), 0);
+    assert_int_equal(fm_test_mesh_info(mesh).group_count, 2);
+    assert_int_equal(fm_test_group_at(mesh, 0).count, 0);
+    assert_int_equal(fm_test_group_at(mesh, 1).count, 0);
     uint32_t g = 99;
     assert_int_equal(fm_mesh_find_group(mesh, "lips", &g), FM_OK);
     assert_int_equal(g, 1);
@@ -770,13 +786,18 @@ static void mesh_landmarks_by_index_and_name(void **state)
     fixture f;
     fixture_init(&f);
     fm_mesh *mesh = create_ok(&f.desc);
-    assert_int_equal(fm_mesh_landmark_count(mesh), 2);
-    assert_string_equal(fm_mesh_landmark_name(mesh, 0), "chin");
-    assert_string_equal(fm_mesh_landmark_name(mesh, 1), "nose_tip");
-    assert_int_equal(fm_mesh_landmark_vertex(mesh, 0), 0);
-    assert_int_equal(fm_mesh_landmark_vertex(mesh, 1), 4);
-    assert_null(fm_mesh_landmark_name(mesh, 2));
-    assert_int_equal(fm_mesh_landmark_vertex(mesh, 2), 0);
+    assert_int_equal(fm_test_mesh_info(mesh).landmark_count, 2);
+    assert_string_equal(landmark_at(mesh, 0).name, "chin");
+    assert_string_equal(landmark_at(mesh, 1).name, "nose_tip");
+    assert_int_equal(landmark_at(mesh, 0).vertex, 0);
+    assert_int_equal(landmark_at(mesh, 1).vertex, 4);
+    /* The names point into the mesh, not at the caller's strings. */
+    assert_ptr_not_equal(landmark_at(mesh, 0).name, f.landmarks[0].name);
+    fm_landmark_desc untouched = {"x", 77}, lm = untouched;
+    assert_int_equal(fm_mesh_get_landmark(mesh, 2, &lm), FM_ERR_INDEX_RANGE);
+    assert_ptr_equal(lm.name, untouched.name);
+    assert_int_equal(lm.vertex, 77);
+    assert_int_equal(fm_mesh_get_landmark(mesh, 0, NULL), FM_ERR_INVALID_ARG);
     uint32_t v = 99;
     assert_int_equal(fm_mesh_find_landmark(mesh, "nose_tip", &v), FM_OK);
     assert_int_equal(v, 4);
@@ -943,32 +964,96 @@ static void mesh_rejects_null_indices(void **state)
     expect_rejected(&f.desc, FM_ERR_INVALID_ARG, "indices", NULL);
 }
 
-static void mesh_rejects_wrong_struct_size(void **state)
+static void mesh_rejects_struct_size_under_4(void **state)
 {
     (void)state;
     fixture f;
     fixture_init(&f);
-    f.desc.struct_size = (uint32_t)sizeof(fm_mesh_desc) - 4;
-    expect_rejected(&f.desc, FM_ERR_INVALID_ARG, "struct_size", NULL);
     f.desc.struct_size = 0;
-    expect_rejected(&f.desc, FM_ERR_INVALID_ARG, "struct_size", NULL);
-    f.desc.struct_size = (uint32_t)sizeof(fm_mesh_desc) + 8;
-    expect_rejected(&f.desc, FM_ERR_INVALID_ARG, "struct_size", NULL);
+    expect_rejected(&f.desc, FM_ERR_INVALID_ARG, "desc->struct_size is 0", NULL);
+    f.desc.struct_size = 3;
+    expect_rejected(&f.desc, FM_ERR_INVALID_ARG, "desc->struct_size is 3", NULL);
 }
 
-static void mesh_rejects_null_desc_or_out(void **state)
+/* A descriptor from a newer header: this one's fields, then one this library does not know. */
+typedef struct newer_mesh_desc {
+    fm_mesh_desc known;
+    uint64_t future;
+} newer_mesh_desc;
+
+static void mesh_takes_a_larger_struct_size_only_with_a_zero_tail(void **state)
 {
     (void)state;
     fixture f;
     fixture_init(&f);
+    newer_mesh_desc newer;
+    memset(&newer, 0, sizeof newer);
+    newer.known = f.desc;
+    newer.known.struct_size = (uint32_t)sizeof newer;
+    fm_mesh *mesh = create_ok(&newer.known);
+    assert_int_equal(fm_test_mesh_info(mesh).vertex_count, 5);
+    fm_mesh_destroy(mesh);
+
+    /* A field this library cannot honour must not be dropped silently. */
+    newer.future = 1;
+    fm_error err;
+    mesh = &sentinel_mesh;
+    assert_int_equal(fm_mesh_create(&newer.known, &mesh, &err), FM_ERR_INVALID_ARG);
+    assert_null(mesh);
+    assert_int_equal(err.code, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_mesh_create: desc sets byte"));
+}
+
+static void mesh_with_a_truncated_struct_size_takes_defaults_past_it(void **state)
+{
+    (void)state;
+    /* struct_size ends before allocator: the garbage there is never read, so the mesh is made
+     * with malloc (a counting allocator would be called). */
+    fixture f;
+    fixture_init(&f);
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    f.desc.allocator = &ta.hooks;
+    f.desc.struct_size = (uint32_t)offsetof(fm_mesh_desc, allocator);
+    fm_mesh *mesh = create_ok(&f.desc);
+    assert_int_equal(ta.calls, 0);
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.vertex_count, 5);
+    assert_int_equal(info.landmark_count, 2);
+    fm_mesh_destroy(mesh);
+
+    /* Ending before the landmarks: the mesh has none (the default), though the fields behind
+     * struct_size name two. */
+    f.desc.allocator = (const fm_allocator *)(uintptr_t)0x10; /* never dereferenced */
+    f.desc.struct_size = (uint32_t)offsetof(fm_mesh_desc, landmarks);
+    mesh = create_ok(&f.desc);
+    info = fm_test_mesh_info(mesh);
+    assert_int_equal(info.landmark_count, 0);
+    assert_int_equal(info.group_count, 2);
+    fm_mesh_destroy(mesh);
+
+    /* Ending inside positions' pointer: whole fields only, so positions is NULL. */
+    f.desc.struct_size = (uint32_t)offsetof(fm_mesh_desc, positions) + 4;
+    fm_error err;
+    mesh = &sentinel_mesh;
+    assert_int_equal(fm_mesh_create(&f.desc, &mesh, &err), FM_ERR_INVALID_ARG);
+    assert_null(mesh);
+    assert_string_equal(err.message, "fm_mesh_create: positions is NULL");
+}
+
+static void mesh_null_desc_is_the_empty_mesh_and_null_out_is_rejected(void **state)
+{
+    (void)state;
     fm_error err;
     memset(&err, 0, sizeof err);
     fm_mesh *mesh = &sentinel_mesh;
-    assert_int_equal(fm_mesh_create(NULL, &mesh, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_mesh_create(NULL, &mesh, &err), FM_ERR_NO_VERTICES);
     assert_null(mesh);
-    assert_int_equal(err.code, FM_ERR_INVALID_ARG);
-    assert_non_null(strstr(err.message, "desc"));
+    assert_int_equal(err.code, FM_ERR_NO_VERTICES);
+    assert_string_equal(err.message, "fm_mesh_create: the mesh has no vertices");
 
+    fixture f;
+    fixture_init(&f);
     fm_test_alloc ta;
     fm_test_alloc_init(&ta, 0);
     f.desc.allocator = &ta.hooks;
@@ -978,6 +1063,87 @@ static void mesh_rejects_null_desc_or_out(void **state)
     assert_non_null(strstr(err.message, "out_mesh"));
     assert_int_equal(ta.calls, 0);
     assert_int_equal(fm_mesh_create(NULL, NULL, NULL), FM_ERR_INVALID_ARG);
+}
+
+/* Room for a copy of any fixture array 2 bytes past a 4-byte boundary (malloc aligns to more). */
+typedef struct odd_copy {
+    unsigned char *block;
+    void *at; /* block + 2 */
+} odd_copy;
+
+static odd_copy misaligned_copy(const void *array, size_t size)
+{
+    odd_copy c;
+    c.block = malloc(size + 2);
+    assert_non_null(c.block);
+    c.at = c.block + 2;
+    memcpy(c.at, array, size);
+    return c;
+}
+
+static void mesh_rejects_misaligned_arrays(void **state)
+{
+    (void)state;
+    fixture f;
+    fixture_init(&f);
+    odd_copy c = misaligned_copy(f.positions, sizeof f.positions);
+    f.desc.positions = c.at;
+    expect_rejected(&f.desc, FM_ERR_MISALIGNED, "positions must be 4-byte aligned", NULL);
+    /* A bad stride is named before the address. */
+    f.desc.position_stride = 14;
+    expect_rejected(&f.desc, FM_ERR_BAD_STRIDE, "position_stride", "14");
+    free(c.block);
+
+    fixture_init(&f);
+    c = misaligned_copy(f.indices, sizeof f.indices);
+    f.desc.indices = c.at;
+    expect_rejected(&f.desc, FM_ERR_MISALIGNED, "indices must be 4-byte aligned", NULL);
+    free(c.block);
+
+    fixture_init(&f);
+    c = misaligned_copy(f.sizes, sizeof f.sizes);
+    f.desc.polygon_sizes = c.at;
+    expect_rejected(&f.desc, FM_ERR_MISALIGNED, "polygon_sizes must be 4-byte aligned", NULL);
+    free(c.block);
+
+    fixture_init(&f);
+    c = misaligned_copy(f.uvs, sizeof f.uvs);
+    f.desc.corner_uvs = c.at;
+    expect_rejected(&f.desc, FM_ERR_MISALIGNED, "corner_uvs must be 4-byte aligned", NULL);
+    free(c.block);
+
+    fixture_init(&f);
+    c = misaligned_copy(f.jaw_vertices, sizeof f.jaw_vertices);
+    f.groups[0].vertices = c.at;
+    expect_rejected(&f.desc, FM_ERR_MISALIGNED, "group 'jaw'", "4-byte aligned");
+    free(c.block);
+
+    fixture_init(&f);
+    c = misaligned_copy(f.jaw_weights, sizeof f.jaw_weights);
+    f.groups[0].weights = c.at;
+    expect_rejected(&f.desc, FM_ERR_MISALIGNED, "group 'jaw'", "4-byte aligned");
+    free(c.block);
+}
+
+static void mesh_positions_and_normals_reject_misaligned_buffers_writing_nothing(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = square_mesh(0, 0, 0);
+    const size_t size = 4 * 32 + 8;
+    unsigned char *buf = patterned(size), *out_buf = patterned(size);
+    float *odd = (float *)(void *)(buf + 2), *out = (float *)(void *)out_buf;
+    assert_int_equal(fm_mesh_get_positions(mesh, odd, 12), FM_ERR_MISALIGNED);
+    assert_int_equal(fm_mesh_get_positions(mesh, odd, 16), FM_ERR_MISALIGNED);
+    assert_int_equal(fm_mesh_get_positions(mesh, odd, 14), FM_ERR_BAD_STRIDE);
+    assert_int_equal(fm_mesh_compute_normals(mesh, NULL, 0, odd, 12), FM_ERR_MISALIGNED);
+    assert_untouched(buf, 0, size);
+    /* Posed positions at an odd address: the normals' buffer stays as it was. */
+    assert_int_equal(fm_mesh_compute_normals(mesh, odd, 12, out, 12), FM_ERR_MISALIGNED);
+    assert_int_equal(fm_mesh_compute_normals(mesh, odd, 13, out, 12), FM_ERR_BAD_STRIDE);
+    assert_untouched(out_buf, 0, size);
+    free(buf);
+    free(out_buf);
+    fm_mesh_destroy(mesh);
 }
 
 static void mesh_rejects_non_finite_uv(void **state)
@@ -1146,38 +1312,81 @@ static void mesh_destroy_null_is_a_no_op(void **state)
     fm_mesh_destroy(NULL);
 }
 
-static void mesh_queries_on_null_return_zero_null_or_invalid_arg(void **state)
+static void mesh_queries_on_null_return_invalid_arg_and_write_nothing(void **state)
 {
     (void)state;
     float buf[16];
-    uint32_t u = 99, u2 = 99;
-    assert_int_equal(fm_mesh_vertex_count(NULL), 0);
-    assert_int_equal(fm_mesh_polygon_count(NULL), 0);
-    assert_int_equal(fm_mesh_index_count(NULL), 0);
-    assert_int_equal(fm_mesh_group_count(NULL), 0);
-    assert_int_equal(fm_mesh_landmark_count(NULL), 0);
-    assert_int_equal(fm_mesh_has_uvs(NULL), 0);
-    assert_null(fm_mesh_indices(NULL));
-    assert_null(fm_mesh_corner_uvs(NULL));
+    uint32_t u = 99;
+    fm_mesh_info info, before;
+    memset(&info, 0x5a, sizeof info);
+    info.struct_size = sizeof info;
+    memcpy(&before, &info, sizeof info);
+    fm_vertex_group_desc g = {"x", NULL, NULL, 77};
+    fm_landmark_desc lm = {"x", 77};
+    assert_int_equal(fm_mesh_get_info(NULL, &info), FM_ERR_INVALID_ARG);
+    assert_memory_equal(&info, &before, sizeof info);
     assert_int_equal(fm_mesh_get_positions(NULL, buf, 12), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_mesh_get_polygon(NULL, 0, &u, &u2), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_mesh_get_bounds(NULL, buf, buf + 3), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_mesh_compute_normals(NULL, NULL, 0, buf, 12), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_mesh_get_group(NULL, 0, &g), FM_ERR_INVALID_ARG);
+    assert_int_equal(g.count, 77);
     assert_int_equal(fm_mesh_find_group(NULL, "jaw", &u), FM_ERR_INVALID_ARG);
-    assert_null(fm_mesh_group_name(NULL, 0));
-    assert_int_equal(fm_mesh_group_size(NULL, 0), 0);
-    assert_null(fm_mesh_group_vertices(NULL, 0));
-    assert_null(fm_mesh_group_weights(NULL, 0));
+    assert_int_equal(fm_mesh_get_landmark(NULL, 0, &lm), FM_ERR_INVALID_ARG);
+    assert_int_equal(lm.vertex, 77);
     assert_int_equal(fm_mesh_find_landmark(NULL, "chin", &u), FM_ERR_INVALID_ARG);
-    assert_null(fm_mesh_landmark_name(NULL, 0));
-    assert_int_equal(fm_mesh_landmark_vertex(NULL, 0), 0);
     assert_int_equal(u, 99);
-    assert_int_equal(u2, 99);
 
     /* NULL output pointers on a real mesh. */
     fm_mesh *mesh = square_mesh(0, 0, 0);
-    assert_int_equal(fm_mesh_get_polygon(mesh, 0, NULL, &u2), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_mesh_get_polygon(mesh, 0, &u, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_mesh_get_info(mesh, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_mesh_get_group(mesh, 0, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_mesh_get_landmark(mesh, 0, NULL), FM_ERR_INVALID_ARG);
+    fm_mesh_destroy(mesh);
+}
+
+static void mesh_info_rejects_a_struct_size_under_4(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = square_mesh(0, 0, 0);
+    const uint32_t sizes[2] = {0, 3};
+    for (size_t k = 0; k < COUNT_OF(sizes); k++) {
+        fm_mesh_info info, before;
+        memset(&info, 0x5a, sizeof info);
+        info.struct_size = sizes[k];
+        memcpy(&before, &info, sizeof info);
+        assert_int_equal(fm_mesh_get_info(mesh, &info), FM_ERR_INVALID_ARG);
+        assert_memory_equal(&info, &before, sizeof info);
+    }
+    fm_mesh_destroy(mesh);
+}
+
+static void mesh_info_with_a_small_struct_size_writes_nothing_past_it(void **state)
+{
+    (void)state;
+    fixture f;
+    fixture_init(&f);
+    fm_mesh *mesh = create_ok(&f.desc);
+    fm_mesh_info full = fm_test_mesh_info(mesh);
+    /* A caller built against an older header knows only the counts. */
+    const size_t small = offsetof(fm_mesh_info, bounds_min);
+    unsigned char *buf = patterned(sizeof(fm_mesh_info) + 16);
+    const uint32_t size = (uint32_t)small;
+    memcpy(buf, &size, sizeof size);
+    assert_int_equal(fm_mesh_get_info(mesh, (fm_mesh_info *)(void *)buf), FM_OK);
+    uint32_t kept;
+    memcpy(&kept, buf, sizeof kept);
+    assert_int_equal(kept, small); /* struct_size stays the caller's */
+    assert_memory_equal(buf + 4, (const unsigned char *)&full + 4, small - 4); /* the counts */
+    assert_untouched(buf, small, sizeof(fm_mesh_info) + 16);
+    free(buf);
+
+    /* A caller built against a newer header: the library fills what it knows, the rest stays. */
+    buf = patterned(sizeof(fm_mesh_info) + 16);
+    const uint32_t larger = (uint32_t)sizeof(fm_mesh_info) + 16;
+    memcpy(buf, &larger, sizeof larger);
+    assert_int_equal(fm_mesh_get_info(mesh, (fm_mesh_info *)(void *)buf), FM_OK);
+    assert_memory_equal(buf + 4, (const unsigned char *)&full + 4, sizeof full - 4);
+    assert_untouched(buf, sizeof(fm_mesh_info), sizeof(fm_mesh_info) + 16);
+    free(buf);
     fm_mesh_destroy(mesh);
 }
 
@@ -1208,16 +1417,18 @@ static void mesh_positions_are_64_byte_aligned_and_padded(void **state)
             assert_int_equal((uintptr_t)mesh->y % 64, 0);
             assert_int_equal((uintptr_t)mesh->z % 64, 0);
             assert_int_equal(mesh->padded_count % 16, 0);
-            assert_true(mesh->padded_count >= n);
-            assert_true(mesh->padded_count < n + 16);
+            assert_in_range(mesh->padded_count, n, n + 15);
             for (uint32_t i = 0; i < n; i++) {
-                assert_true(mesh->x[i] == pos[3 * i]);
-                assert_true(mesh->y[i] == pos[3 * i + 1]);
-                assert_true(mesh->z[i] == pos[3 * i + 2]);
+                assert_float_exact(mesh->x[i], pos[3 * i]);
+                assert_float_exact(mesh->y[i], pos[3 * i + 1]);
+                assert_float_exact(mesh->z[i], pos[3 * i + 2]);
             }
             /* Padding lanes hold zeros, so a full-width SIMD pass computes on finite values. */
-            for (uint32_t i = n; i < mesh->padded_count; i++)
-                assert_true(mesh->x[i] == 0.0f && mesh->y[i] == 0.0f && mesh->z[i] == 0.0f);
+            for (uint32_t i = n; i < mesh->padded_count; i++) {
+                assert_float_exact(mesh->x[i], 0.0f);
+                assert_float_exact(mesh->y[i], 0.0f);
+                assert_float_exact(mesh->z[i], 0.0f);
+            }
             fm_mesh_destroy(mesh);
             assert_int_equal(ta.live_blocks, 0);
         }
@@ -1300,8 +1511,12 @@ int main(void)
         cmocka_unit_test(mesh_rejects_polygon_with_fewer_than_3_distinct_vertices),
         cmocka_unit_test(mesh_rejects_index_count_mismatch),
         cmocka_unit_test(mesh_rejects_null_indices),
-        cmocka_unit_test(mesh_rejects_wrong_struct_size),
-        cmocka_unit_test(mesh_rejects_null_desc_or_out),
+        cmocka_unit_test(mesh_rejects_struct_size_under_4),
+        cmocka_unit_test(mesh_takes_a_larger_struct_size_only_with_a_zero_tail),
+        cmocka_unit_test(mesh_with_a_truncated_struct_size_takes_defaults_past_it),
+        cmocka_unit_test(mesh_null_desc_is_the_empty_mesh_and_null_out_is_rejected),
+        cmocka_unit_test(mesh_rejects_misaligned_arrays),
+        cmocka_unit_test(mesh_positions_and_normals_reject_misaligned_buffers_writing_nothing),
         cmocka_unit_test(mesh_rejects_non_finite_uv),
         cmocka_unit_test(mesh_rejects_duplicate_group_name),
         cmocka_unit_test(mesh_rejects_duplicate_landmark_name),
@@ -1314,7 +1529,9 @@ int main(void)
         cmocka_unit_test(mesh_create_survives_every_allocation_failure),
         cmocka_unit_test(mesh_uses_and_copies_the_allocator),
         cmocka_unit_test(mesh_destroy_null_is_a_no_op),
-        cmocka_unit_test(mesh_queries_on_null_return_zero_null_or_invalid_arg),
+        cmocka_unit_test(mesh_queries_on_null_return_invalid_arg_and_write_nothing),
+        cmocka_unit_test(mesh_info_rejects_a_struct_size_under_4),
+        cmocka_unit_test(mesh_info_with_a_small_struct_size_writes_nothing_past_it),
         cmocka_unit_test(mesh_positions_are_64_byte_aligned_and_padded),
         cmocka_unit_test(mesh_round_trips_random_positions),
     };

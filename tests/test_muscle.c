@@ -1,14 +1,33 @@
-/* Muscle layer (lib/muscle.c, lib/formula.h): each formula against values computed by hand
- * or in double from the formula's text, and every rejected descriptor. */
+/* Muscle layer (lib/muscle/muscle.c, lib/muscle/formula.h): each formula against values
+ * computed by hand or in double from the formula's text, every rejected descriptor, and how
+ * descriptors of other sizes are read. Float results computed in double by a test are compared
+ * within TOL: a few ulps of values near 1. */
 #include <math.h>
+#include <stddef.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fm_test.h"
 
-/* float evaluation of cos and sums against double expectations: a few ulps of values ~1. */
-#define TOL 1e-6
-#define PI 3.14159265358979323846
+/* How many vertices muscle i of the layer can move (the test fails on an error). */
+static uint32_t influence_of(const fm_muscles *layer, uint32_t i)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_NONE);
+    uint32_t count = UINT32_MAX;
+    assert_int_equal(fm_muscles_get_muscle(layer, i, &d, &count), FM_OK);
+    return count;
+}
+
+/* Muscle i of the layer as built (the test fails on an error). */
+static fm_muscle_desc built(const fm_muscles *layer, uint32_t i)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_NONE);
+    assert_int_equal(fm_muscles_get_muscle(layer, i, &d, NULL), FM_OK);
+    return d;
+}
 
 /* Evaluates one muscle at activation t over the points, in both modes, and checks that the
  * two agree (a single muscle from rest is the same in either). */
@@ -59,7 +78,9 @@ static void linear_muscle_moves_fully_at_force_point(void **state)
     fm_muscle_desc d = linear(4.0f);
     float out[3];
     evaluate_one(p, 1, &d, 0.75f, out);
-    assert_true(out[0] == 0.0f && out[1] == 1.5f && out[2] == 0.0f); /* w(0) = 1 exactly */
+    assert_float_exact(out[0], 0.0f); /* w(0) = 1 exactly */
+    assert_float_exact(out[1], 1.5f);
+    assert_float_exact(out[2], 0.0f);
 }
 
 static void linear_muscle_weight_follows_the_cosine(void **state)
@@ -74,7 +95,10 @@ static void linear_muscle_weight_follows_the_cosine(void **state)
     assert_float_equal(out[1], 2.0 * w1, TOL);
     assert_float_equal(out[4], 2.0 * w3, TOL);
     /* All motion is parallel to Pd - Po: x and z do not change. */
-    assert_true(out[0] == 0.0f && out[2] == 1.0f && out[3] == 3.0f && out[5] == 0.0f);
+    assert_float_exact(out[0], 0.0f);
+    assert_float_exact(out[2], 1.0f);
+    assert_float_exact(out[3], 3.0f);
+    assert_float_exact(out[5], 0.0f);
 }
 
 static void linear_muscle_does_not_move_at_or_beyond_radius(void **state)
@@ -102,7 +126,7 @@ static void linear_influence_excludes_vertices_at_exactly_the_radius(void **stat
     fm_mesh *mesh = fm_test_points(p, 3);
     fm_muscle_desc d = linear(1.0f);
     fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    assert_int_equal(influence_of(layer, 0), 1);
     fm_muscles_destroy(layer);
     fm_mesh_destroy(mesh);
 }
@@ -119,7 +143,7 @@ static void sequential_formulas_leave_points_carried_beyond_their_radius(void **
     const float p[] = {0.5f, 0, 0};
     const fm_muscle_kind kinds[] = {FM_MUSCLE_LINEAR, FM_MUSCLE_PINCH, FM_MUSCLE_SPHINCTER};
     fm_mesh *mesh = fm_test_points(p, 1);
-    for (size_t k = 0; k < sizeof kinds / sizeof kinds[0]; k++) {
+    for (size_t k = 0; k < COUNT_OF(kinds); k++) {
         fm_muscle_desc ms[2];
         fm_muscle_desc_default(&ms[0], FM_MUSCLE_LINEAR);
         ms[0].name = "carry";
@@ -129,14 +153,16 @@ static void sequential_formulas_leave_points_carried_beyond_their_radius(void **
         ms[1].name = "beyond";
         ms[1].target[0] = -0.5f, ms[1].target[1] = 0.5f;
         fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_SEQUENTIAL);
-        assert_int_equal(fm_muscles_influence_count(layer, 1), 1);
+        assert_int_equal(influence_of(layer, 1), 1);
         const float a[2] = {1.0f, 1.0f};
         float out[3];
         assert_int_equal(fm_muscles_evaluate(layer, a, 2, out, 12), FM_OK);
         if (!(out[0] == 0.8f && out[1] == 0.8f && out[2] == 0.0f))
             print_message("kind %d moved the point to (%.9g, %.9g, %.9g)\n", (int)kinds[k],
                           (double)out[0], (double)out[1], (double)out[2]);
-        assert_true(out[0] == 0.8f && out[1] == 0.8f && out[2] == 0.0f);
+        assert_float_exact(out[0], 0.8f);
+        assert_float_exact(out[1], 0.8f);
+        assert_float_exact(out[2], 0.0f);
         fm_muscles_destroy(layer);
     }
     fm_mesh_destroy(mesh);
@@ -236,7 +262,7 @@ static void sphincter_mixed_gain_contracts_one_axis_and_expands_another(void **s
     double w = (1.0 + cos(PI * sqrt(3.0) / 4.0)) / 2.0;
     assert_float_equal(out[0], 1.0 - w, TOL);
     assert_float_equal(out[1], 1.0 + w, TOL);
-    assert_true(out[2] == 1.0f);
+    assert_float_exact(out[2], 1.0f);
 }
 
 /* geoface's activate_muscle, written out in double from facedata/README.md. */
@@ -285,7 +311,8 @@ static void waters_muscle_matches_geoface_formula(void **state)
             assert_float_equal(out[3 * v + i], e[i], TOL * 4);
     }
     /* The first two points move, the last two do not. */
-    assert_true(out[2] != p[2] && out[5] != p[5]);
+    assert_float_not_equal(out[2], p[2], 0.0);
+    assert_float_not_equal(out[5], p[5], 0.0);
     assert_memory_equal(out + 6, p + 6, 6 * sizeof(float));
 }
 
@@ -348,7 +375,7 @@ static void weight_group_masks_and_scales_a_linear_muscle(void **state)
     d.weight_group = "skin";
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
         fm_muscles *layer = fm_test_layer(mesh, &d, 1, mode);
-        assert_int_equal(fm_muscles_influence_count(layer, 0), 2);
+        assert_int_equal(influence_of(layer, 0), 2);
         float out[9], t = 1.0f;
         assert_int_equal(fm_muscles_evaluate(layer, &t, 1, out, 12), FM_OK);
         assert_float_equal(out[1], 1.0, TOL);
@@ -404,7 +431,7 @@ static void waters_muscle_reaches_a_vertex_at_exactly_fall_end(void **state)
     d.fall_start = 1.0f;
     d.fall_end = 2.0f;
     fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    assert_int_equal(influence_of(layer, 0), 1);
     fm_muscles_destroy(layer);
     fm_mesh_destroy(mesh);
 }
@@ -424,7 +451,7 @@ static void rotation_lists_only_group_vertices_of_positive_weight(void **state)
     d.axis[0] = 0.0f, d.axis[2] = 1.0f;
     d.angle_per_unit = 1.0f;
     fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_influence_count(layer, 0), 2);
+    assert_int_equal(influence_of(layer, 0), 2);
     fm_muscles_destroy(layer);
     fm_mesh_destroy(mesh);
 }
@@ -502,7 +529,7 @@ static void rotation_falloff_leaves_vertices_beyond_its_radius(void **state)
     assert_memory_equal(out + 3, p + 3, 3 * sizeof(float));
     fm_mesh *mesh = fm_test_points(p, 2);
     fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    assert_int_equal(influence_of(layer, 0), 1);
     fm_muscles_destroy(layer);
     fm_mesh_destroy(mesh);
 }
@@ -537,7 +564,7 @@ static void one_sided_muscle_moves_only_its_side(void **state)
     evaluate_one(p, 3, &d, 1.0f, out);
     assert_true(out[1] > 0.0f);                             /* left */
     assert_memory_equal(out + 3, p + 3, 3 * sizeof(float)); /* right */
-    assert_true(out[7] == 2.0f);                            /* on the plane: included */
+    assert_float_exact(out[7], 2.0f);                       /* on the plane: included */
     d.side = FM_SIDE_RIGHT;
     evaluate_one(p, 3, &d, 1.0f, out);
     assert_memory_equal(out, p, 3 * sizeof(float));
@@ -578,9 +605,9 @@ static void activation_is_clamped_to_its_range(void **state)
     d.max_activation = 0.25f;
     float out[3];
     evaluate_one(p, 1, &d, 7.0f, out);
-    assert_true(out[1] == 0.5f); /* 0.25 * 2 */
+    assert_float_exact(out[1], 0.5f); /* 0.25 * 2 */
     evaluate_one(p, 1, &d, -3.0f, out);
-    assert_true(out[1] == -1.0f); /* -0.5 * 2 */
+    assert_float_exact(out[1], -1.0f); /* -0.5 * 2 */
 }
 
 static void layer_accepts_a_fixed_activation_and_a_flat_box(void **state)
@@ -596,10 +623,12 @@ static void layer_accepts_a_fixed_activation_and_a_flat_box(void **state)
     d.box_min[0] = d.box_min[1] = -1.0f;
     d.box_max[0] = d.box_max[1] = 1.0f; /* z: [0, 0] */
     float out[3];
-    evaluate_one(p, 1, &d, 3.0f, out);
-    assert_true(out[0] == 0.0f && out[1] == 1.0f && out[2] == 0.0f);
-    evaluate_one(p, 1, &d, -3.0f, out);
-    assert_true(out[0] == 0.0f && out[1] == 1.0f && out[2] == 0.0f);
+    for (int sign = -1; sign <= 1; sign += 2) {
+        evaluate_one(p, 1, &d, 3.0f * (float)sign, out);
+        assert_float_exact(out[0], 0.0f);
+        assert_float_exact(out[1], 1.0f);
+        assert_float_exact(out[2], 0.0f);
+    }
 }
 
 static void layer_reports_names_influence_and_built_desc(void **state)
@@ -614,27 +643,38 @@ static void layer_reports_names_influence_and_built_desc(void **state)
     ms[1].axis[0] = 0.0f, ms[1].axis[1] = 3.0f, ms[1].axis[2] = 4.0f;
     ms[1].radius = 20.0f;
     fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
-    assert_int_equal(fm_muscles_count(layer), 2);
-    assert_ptr_equal(fm_muscles_mesh(layer), mesh);
-    assert_int_equal(fm_muscles_mode(layer), FM_COMBINE_ADDITIVE);
-    assert_string_equal(fm_muscles_name(layer, 1), "turn");
-    assert_null(fm_muscles_name(layer, 2));
+    fm_muscles_info info = fm_test_muscles_info(layer);
+    assert_int_equal(info.struct_size, sizeof info);
+    assert_int_equal(info.muscle_count, 2);
+    assert_ptr_equal(info.mesh, mesh);
+    assert_int_equal(info.mode, FM_COMBINE_ADDITIVE);
+    assert_int_equal(info.reserved, 0);
+    assert_string_equal(built(layer, 1).name, "turn");
     uint32_t idx = 99;
     assert_int_equal(fm_muscles_find(layer, "turn", &idx), FM_OK);
     assert_int_equal(idx, 1);
     assert_int_equal(fm_muscles_find(layer, "nope", &idx), FM_ERR_NOT_FOUND);
-    assert_int_equal(fm_muscles_influence_count(layer, 0), 2); /* d = 0 and 1 < R = 2 */
-    assert_int_equal(fm_muscles_influence_count(layer, 1), 3);
-    assert_int_equal(fm_muscles_pair_count(layer), 5);
-    fm_muscle_desc got;
-    assert_int_equal(fm_muscles_get_desc(layer, 0, &got), FM_OK);
-    assert_true(got.flags & FM_MUSCLE_HAS_BOX);
-    assert_true(got.box_min[0] == -2.0f && got.box_max[2] == 2.0f); /* the sphere's box */
+    assert_int_equal(influence_of(layer, 0), 2); /* d = 0 and 1 < R = 2 */
+    assert_int_equal(influence_of(layer, 1), 3);
+    assert_int_equal(info.pair_count, 5);
+    fm_muscle_desc got = built(layer, 0);
+    assert_int_equal(got.struct_size, sizeof got);
+    assert_int_equal(got.flags & FM_MUSCLE_HAS_BOX, FM_MUSCLE_HAS_BOX);
+    assert_float_exact(got.box_min[0], -2.0f); /* the sphere's box */
+    assert_float_exact(got.box_max[2], 2.0f);
     assert_string_equal(got.name, "linear");
-    assert_int_equal(fm_muscles_get_desc(layer, 1, &got), FM_OK);
+    got = built(layer, 1);
     assert_float_equal(got.axis[1], 0.6, TOL);
     assert_float_equal(got.axis[2], 0.8, TOL);
-    assert_int_equal(fm_muscles_get_desc(layer, 2, &got), FM_ERR_INDEX_RANGE);
+    /* Past the last muscle, or without a place to write, nothing is written. */
+    uint32_t count = 77;
+    assert_int_equal(fm_muscles_get_muscle(layer, 2, &got, &count), FM_ERR_INDEX_RANGE);
+    assert_int_equal(count, 77);
+    assert_int_equal(fm_muscles_get_muscle(layer, 0, NULL, &count), FM_ERR_INVALID_ARG);
+    assert_int_equal(count, 77);
+    assert_int_equal(fm_muscles_get_muscle(NULL, 0, &got, &count), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_get_info(NULL, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_muscles_get_info(layer, NULL), FM_ERR_INVALID_ARG);
     fm_muscles_destroy(layer);
     fm_muscles_destroy(NULL);
     fm_mesh_destroy(mesh);
@@ -655,11 +695,12 @@ static void waters_default_box_is_centred_on_the_tail(void **state)
     d.fall_start = 0.5f;
     d.fall_end = 1.0f;
     fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_ADDITIVE);
-    fm_muscle_desc got;
-    assert_int_equal(fm_muscles_get_desc(layer, 0, &got), FM_OK);
-    for (int i = 0; i < 3; i++)
-        assert_true(got.box_min[i] == -1.0f && got.box_max[i] == 1.0f);
-    assert_int_equal(fm_muscles_influence_count(layer, 0), 1);
+    fm_muscle_desc got = built(layer, 0);
+    for (int i = 0; i < 3; i++) {
+        assert_float_exact(got.box_min[i], -1.0f);
+        assert_float_exact(got.box_max[i], 1.0f);
+    }
+    assert_int_equal(influence_of(layer, 0), 1);
     fm_muscles_destroy(layer);
     fm_mesh_destroy(mesh);
 }
@@ -793,7 +834,7 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
     };
     const float p[] = {0, 0, 0, 1, 0, 0};
     fm_mesh *mesh = fm_test_points(p, 2);
-    for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++) {
+    for (size_t c = 0; c < COUNT_OF(cases); c++) {
         fm_muscle_desc ms[2];
         ms[0] = linear(2.0f);
         ms[0].name = "good";
@@ -869,18 +910,305 @@ static void layer_rejects_duplicate_names_and_bad_layer_desc(void **state)
     d.mode = FM_COMBINE_ADDITIVE;
     d.muscles = NULL;
     assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "desc->muscles is NULL"));
     d.muscles = ms;
     d.struct_size = 3;
     assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "struct_size is 3"));
     fm_muscles_desc_default(&d);
     assert_int_equal(fm_muscles_create(NULL, &d, &layer, &err), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_muscles_create(mesh, NULL, &layer, &err), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_muscles_create(mesh, &d, NULL, NULL), FM_ERR_INVALID_ARG);
     /* An empty layer is valid: every frame is the rest pose. */
     assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_OK);
     float out[3];
     assert_int_equal(fm_muscles_evaluate(layer, NULL, 0, out, 12), FM_OK);
     assert_memory_equal(out, p, sizeof p);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void layer_messages_name_the_function_and_the_muscle(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc ms[2] = {linear(1.0f), linear(0.0f)};
+    ms[1].name = "second";
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.muscles = ms;
+    d.muscle_count = 2;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_RANGE);
+    assert_string_equal(err.message,
+                        "fm_muscles_create: muscles[1] 'second': radius must be > 0 (got 0)");
+    d.mode = 9;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_string_equal(err.message, "fm_muscles_create: desc->mode 9 is not an fm_combine_mode");
+    assert_int_equal(fm_muscles_create(NULL, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_string_equal(err.message, "fm_muscles_create: mesh must not be NULL");
+    assert_null(layer);
+    fm_mesh_destroy(mesh);
+}
+
+/* ---- descriptors of other sizes ---------------------------------------------------------- */
+
+static void null_layer_desc_builds_an_empty_additive_layer(void **state)
+{
+    (void)state;
+    const float p[] = {0.5f, -1.0f, 2.0f};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscles *layer = NULL;
+    fm_error err;
+    assert_int_equal(fm_muscles_create(mesh, NULL, &layer, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    fm_muscles_info info = fm_test_muscles_info(layer);
+    assert_int_equal(info.muscle_count, 0);
+    assert_int_equal(info.mode, FM_COMBINE_ADDITIVE);
+    assert_ptr_equal(info.mesh, mesh);
+    assert_int_equal(info.pair_count, 0);
+    float out[3];
+    assert_int_equal(fm_muscles_evaluate(layer, NULL, 0, out, sizeof out), FM_OK);
+    assert_memory_equal(out, p, sizeof p);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void truncated_layer_desc_takes_defaults_past_its_size(void **state)
+{
+    (void)state;
+    /* A program whose fm_muscles_desc ended before `allocator` sets struct_size to its offset:
+     * the allocator given here, which fails its first allocation, lies past that and must not
+     * be used. One whose descriptor ended before `muscles` gets a layer with no muscles in the
+     * mode it gave, whatever the bytes after its size hold. */
+    const float p[] = {0, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc m = linear(2.0f);
+    fm_test_alloc failing;
+    fm_test_alloc_init(&failing, 1);
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.mode = FM_COMBINE_SEQUENTIAL;
+    d.muscles = &m;
+    d.muscle_count = 1;
+    d.allocator = &failing.hooks;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    /* With its full size the allocator is used, and fails. */
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_OUT_OF_MEMORY);
+    assert_int_equal(failing.calls, 1);
+
+    fm_test_alloc_init(&failing, 1);
+    d.struct_size = (uint32_t)offsetof(fm_muscles_desc, allocator);
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_OK);
+    assert_int_equal(failing.calls, 0);
+    assert_int_equal(d.struct_size, offsetof(fm_muscles_desc, allocator)); /* not written */
+    fm_muscles_info info = fm_test_muscles_info(layer);
+    assert_int_equal(info.muscle_count, 1);
+    assert_int_equal(info.mode, FM_COMBINE_SEQUENTIAL);
+    fm_muscles_destroy(layer);
+
+    d.struct_size = (uint32_t)offsetof(fm_muscles_desc, muscles);
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_OK);
+    assert_int_equal(failing.calls, 0);
+    info = fm_test_muscles_info(layer);
+    assert_int_equal(info.muscle_count, 0);
+    assert_int_equal(info.mode, FM_COMBINE_SEQUENTIAL);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+/* The size of an fm_muscle_desc of a header that ended before box_min. */
+#define SHORT_MUSCLE ((uint32_t)offsetof(fm_muscle_desc, box_min))
+
+static void truncated_muscle_elements_take_their_kinds_defaults(void **state)
+{
+    (void)state;
+    /* Elements of a program whose fm_muscle_desc ended before box_min: struct_size and the
+     * array's stride are that size, and every field from box_min on (box, activation range,
+     * side) takes fm_muscle_desc_default's value for the element's own kind. The bytes after
+     * the last element are 0xff (NaN as floats): reading past an element would be rejected
+     * or show in the results. */
+    const float p[] = {-0.5f, 0, 0, 0.5f, 0.25f, 0};
+    fm_mesh *mesh = fm_test_points(p, 2);
+    fm_muscle_desc full[2];
+    full[0] = linear(2.0f);
+    fm_muscle_desc_default(&full[1], FM_MUSCLE_WATERS);
+    full[1].name = "waters";
+    full[1].origin[0] = 2.0f; /* head; the tail at the origin */
+    full[1].fall_start = 0.5f;
+    full[1].fall_end = 1.5f;
+    unsigned char *elements = malloc(2 * SHORT_MUSCLE + sizeof(fm_muscle_desc));
+    assert_non_null(elements);
+    memset(elements, 0xff, 2 * SHORT_MUSCLE + sizeof(fm_muscle_desc));
+    for (int i = 0; i < 2; i++) {
+        fm_muscle_desc e = full[i];
+        e.struct_size = SHORT_MUSCLE;
+        memcpy(elements + i * SHORT_MUSCLE, &e, SHORT_MUSCLE);
+    }
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.muscles = (const fm_muscle_desc *)(const void *)elements;
+    d.muscle_count = 2;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+    if (r != FM_OK)
+        print_message("%s\n", err.message);
+    assert_int_equal(r, FM_OK);
+
+    for (uint32_t i = 0; i < 2; i++) {
+        fm_muscle_desc got = built(layer, i), want;
+        fm_muscle_desc_default(&want, full[i].kind);
+        assert_int_equal(got.struct_size, sizeof got);
+        assert_int_equal(got.kind, full[i].kind);
+        assert_string_equal(got.name, full[i].name);
+        assert_float_exact(got.origin[0], full[i].origin[0]);
+        assert_float_exact(got.fall_end, full[i].fall_end);
+        assert_float_exact(got.min_activation, want.min_activation);
+        assert_float_exact(got.max_activation, want.max_activation);
+        assert_int_equal(got.side, want.side);
+        assert_float_exact(got.side_plane_x, want.side_plane_x);
+    }
+    /* The same frames as the full descriptors, whose tails hold those defaults. */
+    fm_muscles *reference = fm_test_layer(mesh, full, 2, FM_COMBINE_ADDITIVE);
+    const float a[2] = {3.0f, 0.5f}; /* the first is clamped to the default maximum, 1 */
+    float got[6], want[6];
+    assert_int_equal(fm_muscles_evaluate(layer, a, 2, got, 12), FM_OK);
+    assert_int_equal(fm_muscles_evaluate(reference, a, 2, want, 12), FM_OK);
+    assert_memory_equal(got, want, sizeof got);
+    /* Vertex 0, 0.5 from the linear muscle's force point (R = 2) and outside the Waters
+     * muscle's zone, rises by (Pd - Po) w = 2 cos^2(pi / 8) at the clamped activation 1. */
+    double lift = 2.0 * cos(PI / 8.0) * cos(PI / 8.0);
+    assert_float_equal(got[1], lift, TOL);
+    fm_muscles_destroy(reference);
+    fm_muscles_destroy(layer);
+    free(elements);
+    fm_mesh_destroy(mesh);
+}
+
+static void muscle_elements_of_different_sizes_are_rejected(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc ms[2] = {linear(1.0f), linear(2.0f)};
+    ms[1].name = "second";
+    ms[1].struct_size = SHORT_MUSCLE;
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.muscles = ms;
+    d.muscle_count = 2;
+    fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
+    fm_error err;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_null(layer);
+    char expected[128];
+    snprintf(expected, sizeof expected,
+             "fm_muscles_create: desc->muscles[1].struct_size is %u, but desc->muscles[0]'s is %u",
+             (unsigned)SHORT_MUSCLE, (unsigned)sizeof ms[0]);
+    assert_non_null(strstr(err.message, expected));
+    /* A size that is not a whole number of pointers cannot be an array's stride. */
+    ms[1].struct_size = ms[0].struct_size = (uint32_t)sizeof ms[0] - 4;
+    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "desc->muscles[0].struct_size"));
+    fm_mesh_destroy(mesh);
+}
+
+/* Descriptors from a newer header: one more field after everything this library knows. */
+typedef struct newer_layer_desc {
+    fm_muscles_desc d;
+    uint64_t newer;
+} newer_layer_desc;
+
+typedef struct newer_muscle_desc {
+    fm_muscle_desc d;
+    uint64_t newer;
+} newer_muscle_desc;
+
+static void larger_descs_are_read_only_when_their_unknown_bytes_are_zero(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    newer_muscle_desc ms[2];
+    memset(ms, 0, sizeof ms);
+    ms[0].d = linear(1.0f);
+    ms[0].d.name = "a";
+    ms[1].d = linear(1.0f);
+    ms[1].d.name = "b";
+    ms[0].d.struct_size = ms[1].d.struct_size = (uint32_t)sizeof ms[0];
+    newer_layer_desc ld;
+    memset(&ld, 0, sizeof ld);
+    fm_muscles_desc_default(&ld.d);
+    ld.d.struct_size = (uint32_t)sizeof ld;
+    ld.d.muscles = &ms[0].d;
+    ld.d.muscle_count = 2;
+    fm_muscles *layer = NULL;
+    fm_error err;
+    /* Zero where this library knows no field: read, with the elements at their own stride. */
+    assert_int_equal(fm_muscles_create(mesh, &ld.d, &layer, &err), FM_OK);
+    assert_string_equal(built(layer, 1).name, "b");
+    fm_muscles_destroy(layer);
+
+    ld.newer = 1;
+    layer = (fm_muscles *)(uintptr_t)1;
+    assert_int_equal(fm_muscles_create(mesh, &ld.d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_null(layer);
+    assert_non_null(strstr(err.message, "fm_muscles_create: desc sets byte"));
+    assert_non_null(strstr(err.message, "newer header"));
+
+    ld.newer = 0;
+    ms[1].newer = 0x100;
+    assert_int_equal(fm_muscles_create(mesh, &ld.d, &layer, &err), FM_ERR_INVALID_ARG);
+    assert_null(layer);
+    assert_non_null(strstr(err.message, "fm_muscles_create: desc->muscles[1] sets byte"));
+    fm_mesh_destroy(mesh);
+}
+
+static void queries_write_nothing_past_a_small_struct_size(void **state)
+{
+    (void)state;
+    const float p[] = {0, 0, 0, 1, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 2);
+    fm_muscle_desc ms[2] = {linear(2.0f), linear(0.5f)};
+    ms[1].name = "small";
+    fm_muscles *layer = fm_test_layer(mesh, ms, 2, FM_COMBINE_ADDITIVE);
+
+    /* An fm_muscles_info that ended after muscle_count. */
+    const size_t info_size = offsetof(fm_muscles_info, mode);
+    fm_muscles_info info;
+    memset(&info, 0xab, sizeof info);
+    info.struct_size = (uint32_t)info_size;
+    assert_int_equal(fm_muscles_get_info(layer, &info), FM_OK);
+    assert_int_equal(info.struct_size, info_size);
+    assert_int_equal(info.muscle_count, 2);
+    unsigned char untouched[sizeof info];
+    memset(untouched, 0xab, sizeof untouched);
+    assert_memory_equal((unsigned char *)&info + info_size, untouched, sizeof info - info_size);
+    info.struct_size = 3;
+    assert_int_equal(fm_muscles_get_info(layer, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(info.muscle_count, 2);
+
+    /* An fm_muscle_desc that ended after name. */
+    const size_t desc_size = offsetof(fm_muscle_desc, flags);
+    fm_muscle_desc got;
+    memset(&got, 0xcd, sizeof got);
+    got.struct_size = (uint32_t)desc_size;
+    uint32_t count = 0;
+    assert_int_equal(fm_muscles_get_muscle(layer, 1, &got, &count), FM_OK);
+    assert_int_equal(got.struct_size, desc_size);
+    assert_int_equal(got.kind, FM_MUSCLE_LINEAR);
+    assert_string_equal(got.name, "small");
+    assert_int_equal(count, 1);
+    unsigned char cd[sizeof got];
+    memset(cd, 0xcd, sizeof cd);
+    assert_memory_equal((unsigned char *)&got + desc_size, cd, sizeof got - desc_size);
+    got.struct_size = 0;
+    count = 77;
+    assert_int_equal(fm_muscles_get_muscle(layer, 1, &got, &count), FM_ERR_INVALID_ARG);
+    assert_int_equal(count, 77);
     fm_muscles_destroy(layer);
     fm_mesh_destroy(mesh);
 }
@@ -907,7 +1235,7 @@ static void layer_create_fails_cleanly_when_allocation_fails(void **state)
         assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
         assert_null(layer);
         assert_int_equal(ta.live_blocks, 0);
-        assert_true(n < 100);
+        assert_in_range(n, 1, 99);
     }
     fm_muscles_destroy(layer);
     assert_int_equal(ta.live_blocks, 0);
@@ -949,6 +1277,13 @@ int main(void)
         cmocka_unit_test(layer_rejects_each_bad_muscle_with_its_code),
         cmocka_unit_test(layer_rejects_muscles_that_together_could_leave_the_float_range),
         cmocka_unit_test(layer_rejects_duplicate_names_and_bad_layer_desc),
+        cmocka_unit_test(layer_messages_name_the_function_and_the_muscle),
+        cmocka_unit_test(null_layer_desc_builds_an_empty_additive_layer),
+        cmocka_unit_test(truncated_layer_desc_takes_defaults_past_its_size),
+        cmocka_unit_test(truncated_muscle_elements_take_their_kinds_defaults),
+        cmocka_unit_test(muscle_elements_of_different_sizes_are_rejected),
+        cmocka_unit_test(larger_descs_are_read_only_when_their_unknown_bytes_are_zero),
+        cmocka_unit_test(queries_write_nothing_past_a_small_struct_size),
         cmocka_unit_test(layer_create_fails_cleanly_when_allocation_fails),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

@@ -1,15 +1,15 @@
-/* The phoneme vocabulary (lib/phoneme.c) and the viseme table over a rig (lib/viseme.c): the
- * fixed sets, every name map and its documented lossy choices, the default shapes on the
- * default rig, replacing shapes, and failing cleanly. */
+/* The phoneme vocabulary (lib/speech/phoneme.c) and the viseme table over a rig
+ * (lib/speech/viseme.c): the fixed sets, every name map and its documented lossy choices, the
+ * default shapes on the default rig, replacing shapes, descriptors and info structs of other
+ * sizes than this header's, and failing cleanly. */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fm_test.h"
 #include "phoneme.h"
-
-#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
 
 static uint32_t phoneme(const char *name)
 {
@@ -178,7 +178,7 @@ static void arpabet_names_ignore_case_and_read_the_cmudict_stress_digit(void **s
         float w = -1.0f;
         assert_int_equal(fm_phoneme_find(cases[i].name, &id, &w, NULL), FM_OK);
         assert_string_equal(fm_phoneme_name(id), cases[i].is);
-        assert_true(w == cases[i].weight);
+        assert_float_equal(w, cases[i].weight, 0.0);
     }
     /* A stress digit on a consonant, an unknown symbol, a too long one: NOT_FOUND naming it. */
     static char long_name[101];
@@ -209,7 +209,7 @@ static void ipa_symbols_and_their_variants_find_the_phoneme(void **state)
         uint32_t id = UINT32_MAX;
         assert_int_equal(fm_phoneme_find(fm_phoneme_ipa(i), &id, &w, NULL), FM_OK);
         assert_int_equal(id, i);
-        assert_true(w == 1.0f);
+        assert_float_equal(w, 1.0f, 0.0);
         for (uint32_t j = 1; j < i; j++)
             assert_string_not_equal(fm_phoneme_ipa(i), fm_phoneme_ipa(j));
     }
@@ -391,6 +391,7 @@ static float shape_value(const fm_phonemes *ph, const char *viseme, const char *
     uint32_t v;
     assert_int_equal(fm_viseme_find(viseme, &v, NULL), FM_OK);
     fm_viseme_desc d;
+    fm_viseme_desc_default(&d);
     assert_int_equal(fm_phonemes_get_viseme(ph, v, &d), FM_OK);
     assert_int_equal(d.struct_size, sizeof d);
     assert_string_equal(d.name, viseme);
@@ -400,13 +401,24 @@ static float shape_value(const fm_phonemes *ph, const char *viseme, const char *
     return 0.0f;
 }
 
+/* fm_phonemes_owns_muscle's answer for a muscle in range (the test fails on an error). */
+static int32_t owns(const fm_phonemes *ph, uint32_t muscle)
+{
+    int32_t owned = -1;
+    assert_int_equal(fm_phonemes_owns_muscle(ph, muscle, &owned), FM_OK);
+    return owned;
+}
+
 static void default_shapes_follow_the_documented_articulations(void **state)
 {
     (void)state;
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     fm_phonemes *ph = default_table(rig);
-    assert_ptr_equal(fm_phonemes_rig(ph), rig);
+    fm_phonemes_info info = {.struct_size = sizeof info};
+    assert_int_equal(fm_phonemes_get_info(ph, &info), FM_OK);
+    assert_ptr_equal(info.rig, rig);
     fm_viseme_desc d;
+    fm_viseme_desc_default(&d);
     assert_int_equal(fm_phonemes_get_viseme(ph, 0, &d), FM_OK);
     assert_int_equal(d.count, 0); /* sil is the rest pose */
     /* Jaw opening follows vowel openness; the closed and labiodental shapes keep the jaw shut
@@ -417,8 +429,8 @@ static void default_shapes_follow_the_documented_articulations(void **state)
     assert_true(shape_value(ph, "ih", "AU26") > 0.0f);
     static const char *const shut[] = {"PP", "FF"};
     for (int i = 0; i < 2; i++) {
-        assert_true(shape_value(ph, shut[i], "AU26") == 0.0f);
-        assert_true(shape_value(ph, shut[i], "AU25") == 0.0f);
+        assert_float_equal(shape_value(ph, shut[i], "AU26"), 0.0f, 0.0);
+        assert_float_equal(shape_value(ph, shut[i], "AU25"), 0.0f, 0.0);
     }
     assert_true(shape_value(ph, "PP", "AU24") > 0.0f); /* pressed */
     assert_true(shape_value(ph, "FF", "AU10") > 0.0f); /* upper lip off the lower one */
@@ -433,11 +445,14 @@ static void default_shapes_follow_the_documented_articulations(void **state)
             uint32_t index;
             assert_int_equal(fm_rig_find_action_unit(rig, d.action_units[k], &index), FM_OK);
             fm_action_unit_desc au;
-            fm_rig_get_action_unit(rig, index, &au);
+            fm_action_unit_desc_default(&au);
+            assert_int_equal(fm_rig_get_action_unit(rig, index, &au), FM_OK);
             assert_ptr_equal(au.name, d.action_units[k]);
-            assert_true(k == 0 || index > last);
+            if (k > 0)
+                assert_in_range(index, last + 1, UINT32_MAX);
             last = index;
-            assert_true(d.values[k] > 0.0f && d.values[k] <= 1.0f);
+            assert_true(d.values[k] > 0.0f);
+            assert_true(d.values[k] <= 1.0f);
         }
     }
     assert_int_equal(fm_phonemes_get_viseme(ph, FM_VISEME_COUNT, &d), FM_ERR_INDEX_RANGE);
@@ -476,6 +491,7 @@ static void default_shapes_are_the_manuals_table(void **state)
     fm_phonemes *ph = default_table(rig);
     for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
         fm_viseme_desc d;
+        fm_viseme_desc_default(&d);
         assert_int_equal(fm_phonemes_get_viseme(ph, v, &d), FM_OK);
         assert_string_equal(d.name, table[v].viseme);
         uint32_t n = 0;
@@ -483,7 +499,8 @@ static void default_shapes_are_the_manuals_table(void **state)
             n++;
         assert_int_equal(d.count, n);
         for (uint32_t k = 0; k < n; k++)
-            assert_true(shape_value(ph, table[v].viseme, table[v].units[k]) == table[v].values[k]);
+            assert_float_equal(shape_value(ph, table[v].viseme, table[v].units[k]),
+                               table[v].values[k], 0.0);
     }
     fm_phonemes_destroy(ph);
     fm_rig_destroy(rig);
@@ -494,7 +511,7 @@ static void speech_owns_the_mouth_muscles_and_nothing_else(void **state)
     (void)state;
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     fm_phonemes *ph = default_table(rig);
-    const fm_muscles *layer = fm_rig_muscles(rig);
+    const fm_muscles *layer = fm_test_rig_info(rig).muscles;
     static const char *const owned[] = {"jaw",
                                         "orbicularis_oris",
                                         "mentalis",
@@ -508,25 +525,27 @@ static void speech_owns_the_mouth_muscles_and_nothing_else(void **state)
     for (size_t i = 0; i < COUNT_OF(owned); i++) {
         uint32_t m;
         assert_int_equal(fm_muscles_find(layer, owned[i], &m), FM_OK);
-        assert_int_equal(fm_phonemes_owns_muscle(ph, m), 1);
+        assert_int_equal(owns(ph, m), 1);
     }
     for (size_t i = 0; i < COUNT_OF(free_); i++) {
         uint32_t m;
         assert_int_equal(fm_muscles_find(layer, free_[i], &m), FM_OK);
-        assert_int_equal(fm_phonemes_owns_muscle(ph, m), 0);
+        assert_int_equal(owns(ph, m), 0);
     }
     /* Owned means some viseme's unit has a channel on the muscle: count them independently. */
-    uint32_t n = fm_muscles_count(layer), expected = 0, got = 0;
+    uint32_t n = fm_test_muscles_info(layer).muscle_count, expected = 0, got = 0;
     unsigned char *drives = calloc(n, 1);
     assert_non_null(drives);
     for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
         fm_viseme_desc d;
-        fm_phonemes_get_viseme(ph, v, &d);
+        fm_viseme_desc_default(&d);
+        assert_int_equal(fm_phonemes_get_viseme(ph, v, &d), FM_OK);
         for (uint32_t k = 0; k < d.count; k++) {
             uint32_t index;
-            fm_rig_find_action_unit(rig, d.action_units[k], &index);
+            assert_int_equal(fm_rig_find_action_unit(rig, d.action_units[k], &index), FM_OK);
             fm_action_unit_desc au;
-            fm_rig_get_action_unit(rig, index, &au);
+            fm_action_unit_desc_default(&au);
+            assert_int_equal(fm_rig_get_action_unit(rig, index, &au), FM_OK);
             for (uint32_t c = 0; c < au.channel_count; c++) {
                 uint32_t m;
                 fm_muscles_find(layer, au.muscles[c], &m);
@@ -536,15 +555,17 @@ static void speech_owns_the_mouth_muscles_and_nothing_else(void **state)
     }
     for (uint32_t m = 0; m < n; m++) {
         expected += drives[m];
-        got += (uint32_t)fm_phonemes_owns_muscle(ph, m);
-        assert_int_equal(fm_phonemes_owns_muscle(ph, m), drives[m]);
+        got += (uint32_t)owns(ph, m);
+        assert_int_equal(owns(ph, m), drives[m]);
     }
     assert_int_equal(got, expected);
     free(drives);
-    assert_int_equal(fm_phonemes_owns_muscle(ph, n), 0);
-    assert_int_equal(fm_phonemes_owns_muscle(NULL, 0), 0);
-    assert_true(fm_phonemes_lookahead(ph) > 0.0 && fm_phonemes_lookahead(ph) < 0.5);
-    assert_true(fm_phonemes_lookahead(NULL) == 0.0);
+    fm_phonemes_info info = {.struct_size = sizeof info};
+    assert_int_equal(fm_phonemes_get_info(ph, &info), FM_OK);
+    assert_true(info.lookahead > 0.0);
+    assert_true(info.lookahead < 0.5);
+    assert_int_equal(fm_phonemes_get_info(NULL, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_phonemes_get_info(ph, NULL), FM_ERR_INVALID_ARG);
     fm_phonemes_destroy(ph);
     fm_rig_destroy(rig);
 }
@@ -568,15 +589,15 @@ static void a_given_shape_replaces_the_default_one_by_name(void **state)
     fm_phonemes *ph = NULL;
     fm_error err;
     assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_OK);
-    assert_true(shape_value(ph, "aa", "AU27") == 0.8f);
-    assert_true(shape_value(ph, "aa", "AU25") == 0.9f);
-    assert_true(shape_value(ph, "aa", "AU26") == 0.0f);
+    assert_float_equal(shape_value(ph, "aa", "AU27"), 0.8f, 0.0);
+    assert_float_equal(shape_value(ph, "aa", "AU25"), 0.9f, 0.0);
+    assert_float_equal(shape_value(ph, "aa", "AU26"), 0.0f, 0.0);
     fm_phonemes *def = default_table(rig);
-    assert_true(shape_value(ph, "E", "AU26") == shape_value(def, "E", "AU26"));
+    assert_float_equal(shape_value(ph, "E", "AU26"), shape_value(def, "E", "AU26"), 0.0);
     /* AU27 is now a speech unit, so the jaw stays owned; nothing else changed hands. */
     uint32_t jaw;
-    fm_muscles_find(fm_rig_muscles(rig), "jaw", &jaw);
-    assert_int_equal(fm_phonemes_owns_muscle(ph, jaw), 1);
+    assert_int_equal(fm_muscles_find(fm_test_rig_info(rig).muscles, "jaw", &jaw), FM_OK);
+    assert_int_equal(owns(ph, jaw), 1);
     fm_phonemes_destroy(def);
     fm_phonemes_destroy(ph);
     fm_rig_destroy(rig);
@@ -653,7 +674,6 @@ static void bad_shapes_are_refused_with_the_viseme_named(void **state)
     assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_ERR_INVALID_ARG);
     fm_phonemes_desc_default(&d);
     assert_int_equal(fm_phonemes_create(NULL, &d, &ph, &err), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_phonemes_create(rig, NULL, &ph, &err), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_phonemes_create(rig, &d, NULL, &err), FM_ERR_INVALID_ARG);
     d.struct_size = 0;
     assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_ERR_INVALID_ARG);
@@ -707,9 +727,9 @@ static void a_rig_without_the_default_units_must_give_every_shape(void **state)
     d.visemes = all;
     d.viseme_count = FM_VISEME_COUNT;
     assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_OK);
-    assert_true(shape_value(ph, "ou", "round") == 0.5f);
-    assert_true(shape_value(ph, "aa", "open") == 0.5f);
-    assert_int_equal(fm_phonemes_owns_muscle(ph, 0), 1);
+    assert_float_equal(shape_value(ph, "ou", "round"), 0.5f, 0.0);
+    assert_float_equal(shape_value(ph, "aa", "open"), 0.5f, 0.0);
+    assert_int_equal(owns(ph, 0), 1);
     fm_phonemes_destroy(ph);
     fm_rig_destroy(rig);
     fm_muscles_destroy(layer);
@@ -739,6 +759,206 @@ static void table_creation_fails_cleanly_at_every_allocation(void **state)
     fm_rig_destroy(rig);
 }
 
+/* ---- descriptors and info structs of any size ---------------------------------------------- */
+
+/* Every viseme of a and b has the same shape, unit for unit. */
+static void assert_same_shapes(const fm_phonemes *a, const fm_phonemes *b)
+{
+    for (uint32_t v = 0; v < FM_VISEME_COUNT; v++) {
+        fm_viseme_desc da, db;
+        fm_viseme_desc_default(&da);
+        fm_viseme_desc_default(&db);
+        assert_int_equal(fm_phonemes_get_viseme(a, v, &da), FM_OK);
+        assert_int_equal(fm_phonemes_get_viseme(b, v, &db), FM_OK);
+        assert_int_equal(da.count, db.count);
+        for (uint32_t k = 0; k < da.count; k++) {
+            assert_string_equal(da.action_units[k], db.action_units[k]);
+            assert_float_equal(da.values[k], db.values[k], 0.0);
+        }
+    }
+}
+
+static void a_null_desc_builds_every_default_shape(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_phonemes *ph = (fm_phonemes *)(uintptr_t)0x1;
+    fm_error err;
+    assert_int_equal(fm_phonemes_create(rig, NULL, &ph, &err), FM_OK);
+    assert_non_null(ph);
+    fm_phonemes *def = default_table(rig);
+    assert_same_shapes(ph, def);
+    fm_phonemes_destroy(def);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
+static void fields_past_a_truncated_struct_size_take_their_defaults(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    /* The table's desc ends before `allocator`: an allocator that would fail every call is
+     * not used. The viseme's ends before its arrays: with count 0 its shape is the empty (rest)
+     * one, although units are given. */
+    const char *units[1] = {"AU26"};
+    const float values[1] = {0.9f};
+    fm_viseme_desc v;
+    fm_viseme_desc_default(&v);
+    v.struct_size = offsetof(fm_viseme_desc, action_units);
+    v.name = "aa";
+    v.action_units = units;
+    v.values = values;
+    v.count = 0;
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 1);
+    fm_phonemes_desc d;
+    fm_phonemes_desc_default(&d);
+    d.struct_size = offsetof(fm_phonemes_desc, allocator);
+    d.visemes = &v;
+    d.viseme_count = 1;
+    d.allocator = &ta.hooks;
+    fm_phonemes *ph = NULL;
+    fm_error err;
+    if (fm_phonemes_create(rig, &d, &ph, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_int_equal(ta.calls, 0);
+    uint32_t aa;
+    assert_int_equal(fm_viseme_find("aa", &aa, NULL), FM_OK);
+    fm_viseme_desc got;
+    fm_viseme_desc_default(&got);
+    assert_int_equal(fm_phonemes_get_viseme(ph, aa, &got), FM_OK);
+    assert_int_equal(got.count, 0);
+    /* The other visemes keep their default shapes. */
+    assert_float_equal(shape_value(ph, "oh", "AU26"), 0.7f, 0.0);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
+/* Descriptors of a newer header: the known fields, then one this library lacks. */
+typedef struct newer_phonemes_desc {
+    fm_phonemes_desc known;
+    uint64_t unknown;
+} newer_phonemes_desc;
+
+typedef struct newer_viseme_desc {
+    fm_viseme_desc known;
+    uint64_t unknown;
+} newer_viseme_desc;
+
+static void a_larger_struct_size_is_read_when_its_tail_is_zero_and_refused_otherwise(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    const char *jaw[1] = {"AU26"}, *lips[1] = {"AU25"};
+    const float values[1] = {0.9f};
+    /* Two visemes at the larger stride: both are found where they are. */
+    newer_viseme_desc vs[2];
+    memset(vs, 0, sizeof vs);
+    for (int i = 0; i < 2; i++) {
+        vs[i].known.struct_size = sizeof vs[i];
+        vs[i].known.action_units = i ? lips : jaw;
+        vs[i].known.values = values;
+        vs[i].known.count = 1;
+    }
+    vs[0].known.name = "aa";
+    vs[1].known.name = "oh";
+    newer_phonemes_desc d;
+    memset(&d, 0, sizeof d);
+    fm_phonemes_desc_default(&d.known);
+    d.known.struct_size = sizeof d;
+    d.known.visemes = &vs[0].known;
+    d.known.viseme_count = 2;
+    fm_phonemes *ph = NULL;
+    fm_error err;
+    if (fm_phonemes_create(rig, &d.known, &ph, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_float_equal(shape_value(ph, "aa", "AU26"), 0.9f, 0.0);
+    assert_float_equal(shape_value(ph, "aa", "AU25"), 0.0f, 0.0);
+    assert_float_equal(shape_value(ph, "oh", "AU25"), 0.9f, 0.0);
+    assert_float_equal(shape_value(ph, "oh", "AU26"), 0.0f, 0.0);
+    fm_phonemes_destroy(ph);
+    /* A field this library does not know, set: refused, in the table's desc or an element. */
+    d.unknown = 1;
+    ph = (fm_phonemes *)(uintptr_t)0x1;
+    assert_int_equal(fm_phonemes_create(rig, &d.known, &ph, &err), FM_ERR_INVALID_ARG);
+    assert_null(ph);
+    assert_non_null(strstr(err.message, "fm_phonemes_create"));
+    assert_non_null(strstr(err.message, "newer header"));
+    d.unknown = 0;
+    vs[1].unknown = 7;
+    assert_int_equal(fm_phonemes_create(rig, &d.known, &ph, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "desc->visemes[1]"));
+    /* Elements of one array carry one size. */
+    vs[1].unknown = 0;
+    vs[1].known.struct_size = sizeof(fm_viseme_desc);
+    assert_int_equal(fm_phonemes_create(rig, &d.known, &ph, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "struct_size"));
+    fm_rig_destroy(rig);
+}
+
+static void info_and_viseme_queries_write_no_further_than_struct_size(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_phonemes *ph = default_table(rig);
+    fm_phonemes_info info;
+    memset(&info, 0xAB, sizeof info);
+    info.struct_size = offsetof(fm_phonemes_info, lookahead);
+    assert_int_equal(fm_phonemes_get_info(ph, &info), FM_OK);
+    assert_int_equal(info.struct_size, offsetof(fm_phonemes_info, lookahead));
+    assert_ptr_equal(info.rig, rig);
+    const unsigned char *tail =
+        (const unsigned char *)&info + offsetof(fm_phonemes_info, lookahead);
+    for (size_t k = 0; k < sizeof info.lookahead; k++)
+        assert_int_equal(tail[k], 0xAB);
+    /* The full struct: the documented look-ahead, the rise and a millisecond. */
+    info.struct_size = sizeof info;
+    assert_int_equal(fm_phonemes_get_info(ph, &info), FM_OK);
+    assert_float_equal(info.lookahead, 0.121, 1e-12);
+    assert_int_equal(info.reserved, 0);
+    info.struct_size = 3;
+    assert_int_equal(fm_phonemes_get_info(ph, &info), FM_ERR_INVALID_ARG);
+    /* A viseme into a descriptor that ends before `values`. */
+    uint32_t aa;
+    assert_int_equal(fm_viseme_find("aa", &aa, NULL), FM_OK);
+    fm_viseme_desc d;
+    memset(&d, 0xAB, sizeof d);
+    d.struct_size = offsetof(fm_viseme_desc, values);
+    assert_int_equal(fm_phonemes_get_viseme(ph, aa, &d), FM_OK);
+    assert_int_equal(d.struct_size, offsetof(fm_viseme_desc, values));
+    assert_string_equal(d.name, "aa");
+    assert_non_null(d.action_units);
+    const unsigned char *rest = (const unsigned char *)&d + offsetof(fm_viseme_desc, values);
+    for (size_t k = 0; k < sizeof d - offsetof(fm_viseme_desc, values); k++)
+        assert_int_equal(rest[k], 0xAB);
+    d.struct_size = 0;
+    assert_int_equal(fm_phonemes_get_viseme(ph, aa, &d), FM_ERR_INVALID_ARG);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
+static void owns_muscle_tells_a_bad_index_from_a_muscle_not_owned(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
+    fm_phonemes *ph = default_table(rig);
+    uint32_t n = fm_test_rig_info(rig).muscle_count, brow;
+    assert_int_equal(fm_muscles_find(fm_test_rig_info(rig).muscles, "frontalis_inner_l", &brow),
+                     FM_OK);
+    assert_int_equal(owns(ph, brow), 0); /* in range, not owned */
+    int32_t owned = 7;
+    assert_int_equal(fm_phonemes_owns_muscle(ph, n - 1, &owned), FM_OK);
+    assert_in_range(owned, 0, 1);
+    owned = 7;
+    assert_int_equal(fm_phonemes_owns_muscle(ph, n, &owned), FM_ERR_INDEX_RANGE);
+    assert_int_equal(fm_phonemes_owns_muscle(ph, UINT32_MAX, &owned), FM_ERR_INDEX_RANGE);
+    assert_int_equal(owned, 7); /* nothing written */
+    assert_int_equal(fm_phonemes_owns_muscle(NULL, 0, &owned), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_phonemes_owns_muscle(ph, 0, NULL), FM_ERR_INVALID_ARG);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
@@ -758,6 +978,11 @@ int main(void)
         cmocka_unit_test(bad_shapes_are_refused_with_the_viseme_named),
         cmocka_unit_test(a_rig_without_the_default_units_must_give_every_shape),
         cmocka_unit_test(table_creation_fails_cleanly_at_every_allocation),
+        cmocka_unit_test(a_null_desc_builds_every_default_shape),
+        cmocka_unit_test(fields_past_a_truncated_struct_size_take_their_defaults),
+        cmocka_unit_test(a_larger_struct_size_is_read_when_its_tail_is_zero_and_refused_otherwise),
+        cmocka_unit_test(info_and_viseme_queries_write_no_further_than_struct_size),
+        cmocka_unit_test(owns_muscle_tells_a_bad_index_from_a_muscle_not_owned),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,15 +1,14 @@
-/* Rigs (lib/rig.c, lib/default_rig.c): the default rig's muscles and FACS action units against
- * the manual's tables, look-ups by name and by number and side, every action unit posed on the
- * face (it moves, only on its side, symmetrically, only in its region), and fm_rig_create over
- * a caller's layer with each rejected action unit. */
+/* Rigs (lib/rig/rig.c, lib/rig/default_rig.c): the default rig's muscles and FACS action units
+ * against the manual's tables, look-ups by name and by number and side, every action unit posed
+ * on the face (it moves, only on its side, symmetrically, only in its region), fm_rig_create
+ * over a caller's layer with each rejected action unit, and the descriptors and info structs of
+ * API 0.2 (NULL, truncated and larger struct sizes). */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "fm_test.h"
-
-#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
 
 /* A vertex "moves" when it is displaced by more than 0.5 mm, well above float noise (positions
  * ~0.1 m have an ulp of 7.5e-9 m) and small against a face ~0.2 m high. A vertex "stays" when
@@ -110,6 +109,36 @@ static const documented_unit DOCUMENTED[] = {
 
 /* ---- helpers ------------------------------------------------------------------------------ */
 
+
+/* An action unit descriptor for fm_rig_get_action_unit to fill (struct_size set). */
+static fm_action_unit_desc blank_unit(void)
+{
+    fm_action_unit_desc d;
+    fm_action_unit_desc_default(&d);
+    return d;
+}
+
+/* Action unit i of the rig (the test fails on an error). */
+static fm_action_unit_desc unit_at(const fm_rig *rig, uint32_t i)
+{
+    fm_action_unit_desc d = blank_unit();
+    assert_int_equal(fm_rig_get_action_unit(rig, i, &d), FM_OK);
+    return d;
+}
+
+/* Muscle m of the layer as built (the test fails on an error). */
+static fm_muscle_desc muscle_at(const fm_muscles *layer, uint32_t m)
+{
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_NONE);
+    assert_int_equal(fm_muscles_get_muscle(layer, m, &d, NULL), FM_OK);
+    return d;
+}
+
+static uint32_t unit_count(const fm_rig *rig) { return fm_test_rig_info(rig).action_unit_count; }
+static const fm_muscles *layer_of(const fm_rig *rig) { return fm_test_rig_info(rig).muscles; }
+static const fm_mesh *mesh_of(const fm_rig *rig) { return fm_test_rig_info(rig).mesh; }
+
 static uint32_t find_unit(const fm_rig *rig, const char *name)
 {
     uint32_t i = UINT32_MAX;
@@ -149,18 +178,20 @@ static void default_rig_has_the_named_muscles(void **state)
 {
     (void)state;
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
-    const fm_muscles *layer = fm_rig_muscles(rig);
+    const fm_muscles *layer = layer_of(rig);
     assert_non_null(layer);
-    assert_true(fm_muscles_count(layer) >= 24);
-    assert_int_equal(fm_muscles_count(layer), 27); /* manual 9.2 */
+    fm_muscles_info info = fm_test_muscles_info(layer);
+    assert_int_equal(info.muscle_count, 27); /* manual 9.2 */
+    assert_int_equal(fm_test_rig_info(rig).muscle_count, 27);
     for (size_t i = 0; i < COUNT_OF(MUSCLES); i++) {
         uint32_t m;
         if (fm_muscles_find(layer, MUSCLES[i], &m) != FM_OK)
             print_message("no muscle '%s'\n", MUSCLES[i]);
         assert_int_equal(fm_muscles_find(layer, MUSCLES[i], &m), FM_OK);
     }
-    assert_int_equal(fm_muscles_mode(layer), FM_COMBINE_ADDITIVE);
-    assert_ptr_equal(fm_muscles_mesh(layer), fm_rig_mesh(rig));
+    assert_int_equal(info.mode, FM_COMBINE_ADDITIVE);
+    assert_ptr_equal(info.mesh, mesh_of(rig));
+    assert_int_equal(fm_test_rig_info(rig).vertex_count, fm_test_mesh_info(info.mesh).vertex_count);
     fm_rig_destroy(rig);
 }
 
@@ -170,17 +201,16 @@ static void paired_muscles_are_one_sided_about_x_0(void **state)
     /* Manual 9.2: paired muscles are one-sided (FM_SIDE_LEFT / _RIGHT about x = 0); the lid
      * rotations keep to their side through their vertex group instead. */
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
-    const fm_muscles *layer = fm_rig_muscles(rig);
+    const fm_muscles *layer = layer_of(rig);
     uint32_t sided = 0;
-    for (uint32_t m = 0; m < fm_muscles_count(layer); m++) {
-        fm_muscle_desc d;
-        assert_int_equal(fm_muscles_get_desc(layer, m, &d), FM_OK);
-        const char *name = fm_muscles_name(layer, m);
+    for (uint32_t m = 0; m < fm_test_muscles_info(layer).muscle_count; m++) {
+        fm_muscle_desc d = muscle_at(layer, m);
+        const char *name = d.name;
         if (d.kind == FM_MUSCLE_ROTATION)
             continue;
         if (ends_with(name, "_l") || ends_with(name, "_r")) {
             assert_int_equal(d.side, ends_with(name, "_l") ? FM_SIDE_LEFT : FM_SIDE_RIGHT);
-            assert_true(d.side_plane_x == 0.0f);
+            assert_float_exact(d.side_plane_x, 0.0f);
             sided++;
         } else {
             assert_int_equal(d.side, FM_SIDE_BOTH);
@@ -201,14 +231,14 @@ static void default_rig_mesh_is_the_builtin_face_of_its_detail(void **state)
     for (uint32_t detail = 0; detail <= 3; detail++) {
         fm_rig *rig = fm_test_default_rig(detail, FM_COMBINE_ADDITIVE);
         fm_mesh *face = fm_test_builtin_face(detail);
-        const fm_mesh *mesh = fm_rig_mesh(rig);
-        uint32_t n = fm_mesh_vertex_count(face);
-        assert_int_equal(fm_mesh_vertex_count(mesh), n);
-        assert_int_equal(fm_mesh_index_count(mesh), fm_mesh_index_count(face));
+        const fm_mesh *mesh = mesh_of(rig);
+        fm_mesh_info got = fm_test_mesh_info(mesh), want = fm_test_mesh_info(face);
+        uint32_t n = want.vertex_count;
+        assert_int_equal(got.vertex_count, n);
+        assert_int_equal(got.index_count, want.index_count);
         float *a = fm_test_positions(mesh), *b = fm_test_positions(face);
         assert_memory_equal(a, b, sizeof(float) * 3 * n);
-        assert_memory_equal(fm_mesh_indices(mesh), fm_mesh_indices(face),
-                            sizeof(uint32_t) * fm_mesh_index_count(face));
+        assert_memory_equal(got.indices, want.indices, sizeof(uint32_t) * want.index_count);
         free(a);
         free(b);
         fm_mesh_destroy(face);
@@ -227,8 +257,7 @@ static void default_rig_has_every_facs_action_unit_by_name_and_number(void **sta
         assert_int_equal(fm_rig_find_action_unit_number(rig, FACS[k], FM_SIDE_BOTH, &by_number),
                          FM_OK);
         assert_int_equal(by_name, by_number);
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(rig, by_name, &d), FM_OK);
+        fm_action_unit_desc d = unit_at(rig, by_name);
         assert_string_equal(d.name, name);
         assert_int_equal(d.number, FACS[k]);
         assert_int_equal(d.side, FM_SIDE_BOTH);
@@ -252,8 +281,7 @@ static void sided_action_units_are_found_by_name_and_by_number_and_side(void **s
             assert_int_equal(fm_rig_find_action_unit_number(rig, SIDED[k], side, &by_number),
                              FM_OK);
             assert_int_equal(by_name, by_number);
-            fm_action_unit_desc d;
-            assert_int_equal(fm_rig_get_action_unit(rig, by_name, &d), FM_OK);
+            fm_action_unit_desc d = unit_at(rig, by_name);
             assert_int_equal(d.number, SIDED[k]);
             assert_int_equal(d.side, side);
         }
@@ -272,11 +300,10 @@ static void every_action_unit_is_found_at_its_own_index(void **state)
     (void)state;
     /* Names are unique and say number and side: AU<n>, AU<n>L, AU<n>R. */
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
-    uint32_t count = fm_rig_action_unit_count(rig);
+    uint32_t count = unit_count(rig);
     assert_int_equal(count, COUNT_OF(FACS) + 2 * COUNT_OF(SIDED));
     for (uint32_t i = 0; i < count; i++) {
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(rig, i, &d), FM_OK);
+        fm_action_unit_desc d = unit_at(rig, i);
         assert_int_equal(find_unit(rig, d.name), i);
         uint32_t j = UINT32_MAX;
         assert_int_equal(fm_rig_find_action_unit_number(rig, d.number, d.side, &j), FM_OK);
@@ -288,7 +315,7 @@ static void every_action_unit_is_found_at_its_own_index(void **state)
                                            : "");
         assert_string_equal(d.name, expected);
     }
-    fm_action_unit_desc d;
+    fm_action_unit_desc d = blank_unit();
     assert_int_equal(fm_rig_get_action_unit(rig, count, &d), FM_ERR_INDEX_RANGE);
     assert_int_equal(fm_rig_get_action_unit(rig, UINT32_MAX, &d), FM_ERR_INDEX_RANGE);
     assert_int_equal(fm_rig_get_action_unit(NULL, 0, &d), FM_ERR_INVALID_ARG);
@@ -312,9 +339,7 @@ static void unknown_action_units_are_not_found(void **state)
     assert_int_equal(fm_rig_find_action_unit_number(rig, 17, FM_SIDE_LEFT, &i), FM_ERR_NOT_FOUND);
     assert_int_equal(i, 12345);
     /* A prefix is not a match: "AU1" is AU1, not AU12. */
-    fm_action_unit_desc d;
-    assert_int_equal(fm_rig_get_action_unit(rig, find_unit(rig, "AU1"), &d), FM_OK);
-    assert_int_equal(d.number, 1);
+    assert_int_equal(unit_at(rig, find_unit(rig, "AU1")).number, 1);
     assert_int_equal(fm_rig_find_action_unit(NULL, "AU1", &i), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_rig_find_action_unit(rig, NULL, &i), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_rig_find_action_unit(rig, "AU1", NULL), FM_ERR_INVALID_ARG);
@@ -342,14 +367,13 @@ static void action_units_drive_the_documented_muscles(void **state)
     /* The manual's table (9.3), for the bilateral forms; a sided form drives the bilateral
      * form's muscles of its side only, with the same weights. */
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
-    const fm_muscles *layer = fm_rig_muscles(rig);
+    const fm_muscles *layer = layer_of(rig);
     for (size_t k = 0; k < COUNT_OF(DOCUMENTED); k++) {
         const documented_unit *u = &DOCUMENTED[k];
         uint32_t n = 0;
         while (n < 6 && u->channels[n].muscle)
             n++;
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(rig, find_unit(rig, u->name), &d), FM_OK);
+        fm_action_unit_desc d = unit_at(rig, find_unit(rig, u->name));
         if (d.channel_count != n)
             print_message("%s has %u channels, the manual lists %u\n", u->name,
                           (unsigned)d.channel_count, (unsigned)n);
@@ -370,8 +394,7 @@ static void action_units_drive_the_documented_muscles(void **state)
             uint32_t i;
             if (fm_rig_find_action_unit(rig, sided, &i) != FM_OK)
                 continue; /* bilateral only */
-            fm_action_unit_desc e;
-            assert_int_equal(fm_rig_get_action_unit(rig, i, &e), FM_OK);
+            fm_action_unit_desc e = unit_at(rig, i);
             uint32_t expected = 0;
             for (uint32_t c = 0; c < n; c++)
                 if (ends_with(u->channels[c].muscle, s ? "_r" : "_l")) {
@@ -389,9 +412,8 @@ static void action_units_drive_the_documented_muscles(void **state)
 
 static void every_action_unit_moves_the_face_by_over_half_a_millimetre_at(fm_test_fixture *f)
 {
-    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+    for (uint32_t a = 0; a < unit_count(f->rig); a++) {
+        fm_action_unit_desc d = unit_at(f->rig, a);
         pose(f, d.name, 1.0f);
         double most = 0.0;
         for (uint32_t v = 0; v < f->n; v++)
@@ -399,7 +421,7 @@ static void every_action_unit_moves_the_face_by_over_half_a_millimetre_at(fm_tes
         if (!(most > MOVES))
             print_message("detail %u: %s moves the face by %.3g m at most\n", (unsigned)f->detail,
                           d.name, most);
-        assert_true(most > MOVES);
+        assert_above(most, MOVES);
     }
 }
 
@@ -414,9 +436,8 @@ static void sided_action_units_move_no_vertex_of_the_other_half_at(fm_test_fixtu
 {
     /* AU12L moves no vertex of the right half (rest x < 0), AU12R none of the left. */
     uint32_t checked = 0;
-    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+    for (uint32_t a = 0; a < unit_count(f->rig); a++) {
+        fm_action_unit_desc d = unit_at(f->rig, a);
         if (d.side == FM_SIDE_BOTH)
             continue;
         checked++;
@@ -433,8 +454,8 @@ static void sided_action_units_move_no_vertex_of_the_other_half_at(fm_test_fixtu
         if (wrong > STAYS)
             print_message("detail %u: %s moves the other half by %.3g m\n", (unsigned)f->detail,
                           d.name, wrong);
-        assert_true(wrong <= STAYS);
-        assert_true(own > MOVES);
+        assert_at_most(wrong, STAYS);
+        assert_above(own, MOVES);
     }
     assert_int_equal(checked, 2 * COUNT_OF(SIDED));
 }
@@ -461,7 +482,7 @@ static void left_and_right_forms_are_mirror_images_at(fm_test_fixture *f)
         if (!(e < MIRROR_REL * f->height))
             print_message("detail %u: %s and %s differ from mirror images by %.3g m\n",
                           (unsigned)f->detail, l, r, e);
-        assert_true(e < MIRROR_REL * f->height);
+        assert_below(e, MIRROR_REL * f->height);
     }
     free(left);
 }
@@ -475,9 +496,8 @@ static void left_and_right_forms_are_mirror_images(void **state)
 
 static void bilateral_action_units_keep_the_face_symmetric_at(fm_test_fixture *f)
 {
-    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+    for (uint32_t a = 0; a < unit_count(f->rig); a++) {
+        fm_action_unit_desc d = unit_at(f->rig, a);
         if (d.side != FM_SIDE_BOTH)
             continue;
         const float values[2] = {0.5f, 1.0f};
@@ -487,7 +507,7 @@ static void bilateral_action_units_keep_the_face_symmetric_at(fm_test_fixture *f
             if (!(e < MIRROR_REL * f->height))
                 print_message("detail %u: %s at %g: mirror error %.3g m\n", (unsigned)f->detail,
                               d.name, (double)values[k], e);
-            assert_true(e < MIRROR_REL * f->height);
+            assert_below(e, MIRROR_REL * f->height);
         }
     }
 }
@@ -508,9 +528,8 @@ static void assert_units_leave_region_still(fm_test_fixture *f, const uint32_t *
 {
     double worst = 0.0;
     const char *worst_unit = "";
-    for (uint32_t a = 0; a < fm_rig_action_unit_count(f->rig); a++) {
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(f->rig, a, &d), FM_OK);
+    for (uint32_t a = 0; a < unit_count(f->rig); a++) {
+        fm_action_unit_desc d = unit_at(f->rig, a);
         int listed = 0;
         for (size_t k = 0; k < count; k++)
             listed |= d.number == numbers[k];
@@ -531,7 +550,7 @@ static void assert_units_leave_region_still(fm_test_fixture *f, const uint32_t *
     if (worst > STAYS)
         print_message("detail %u: %s moves a vertex %s by %.3g m\n", (unsigned)f->detail,
                       worst_unit, where, worst);
-    assert_true(worst <= STAYS);
+    assert_at_most(worst, STAYS);
 }
 
 static void brow_action_units_move_nothing_below_the_nose_tip_at(fm_test_fixture *f)
@@ -588,12 +607,12 @@ static void jaw_drop_opens_the_mouth_without_moving_the_upper_lip(void **state)
     uint32_t low = fm_test_landmark(f.mesh, "lip_lower_mid");
     pose(&f, "AU26", 1.0f);
     double drop26 = (double)f.rest[3 * low + 1] - f.pos[3 * low + 1];
-    assert_true(fm_test_moved(&f, up) <= STAYS);
-    assert_true(drop26 > 5e-3); /* a jaw drop opens the lips by several millimetres */
+    assert_at_most(fm_test_moved(&f, up), STAYS);
+    assert_above(drop26, 5e-3); /* a jaw drop opens the lips by several millimetres */
     pose(&f, "AU27", 1.0f);
     double drop27 = (double)f.rest[3 * low + 1] - f.pos[3 * low + 1];
-    assert_true(fm_test_moved(&f, up) <= STAYS);
-    assert_true(drop27 > drop26 + 5e-3);
+    assert_at_most(fm_test_moved(&f, up), STAYS);
+    assert_above(drop27, drop26 + 5e-3);
     fm_test_fixture_close(&f);
 }
 
@@ -680,10 +699,13 @@ static void custom_rig_returns_its_action_units_as_given(void **state)
     memset(m0, 'x', sizeof m0 - 1);
     memset(m1, 'x', sizeof m1 - 1);
     weights[0] = weights[1] = 9.0f;
-    assert_ptr_equal(fm_rig_muscles(rig), c.layer);
-    assert_ptr_equal(fm_rig_mesh(rig), c.mesh);
-    assert_int_equal(fm_rig_action_unit_count(rig), 2);
-    fm_action_unit_desc got;
+    fm_rig_info info = fm_test_rig_info(rig);
+    assert_ptr_equal(info.muscles, c.layer);
+    assert_ptr_equal(info.mesh, c.mesh);
+    assert_int_equal(info.action_unit_count, 2);
+    assert_int_equal(info.muscle_count, 3);
+    assert_int_equal(info.vertex_count, fm_test_mesh_info(c.mesh).vertex_count);
+    fm_action_unit_desc got = blank_unit();
     assert_int_equal(fm_rig_get_action_unit(rig, 0, &got), FM_OK);
     assert_int_equal(got.struct_size, sizeof got);
     assert_string_equal(got.name, "AU12L");
@@ -693,7 +715,8 @@ static void custom_rig_returns_its_action_units_as_given(void **state)
     assert_int_equal(got.channel_count, 2);
     assert_string_equal(got.muscles[0], "pull");
     assert_string_equal(got.muscles[1], "lift");
-    assert_true(got.weights[0] == 0.75f && got.weights[1] == -0.25f);
+    assert_float_exact(got.weights[0], 0.75f);
+    assert_float_exact(got.weights[1], -0.25f);
     assert_int_equal(fm_rig_get_action_unit(rig, 1, &got), FM_OK);
     assert_string_equal(got.name, "brace");
     assert_int_equal(got.number, 0);
@@ -857,8 +880,7 @@ static void action_unit_descriptions_give_the_facs_name_and_side(void **state)
     };
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     for (size_t k = 0; k < COUNT_OF(names); k++) {
-        fm_action_unit_desc d;
-        assert_int_equal(fm_rig_get_action_unit(rig, find_unit(rig, names[k].name), &d), FM_OK);
+        fm_action_unit_desc d = unit_at(rig, find_unit(rig, names[k].name));
         assert_string_equal(d.description, names[k].description);
         for (int s = 0; s < 2; s++) {
             char sided[16], expected[64];
@@ -879,10 +901,8 @@ static void action_unit_descriptions_give_the_facs_name_and_side(void **state)
 static fm_muscle_desc built(const fm_rig *rig, const char *name)
 {
     uint32_t i;
-    assert_int_equal(fm_muscles_find(fm_rig_muscles(rig), name, &i), FM_OK);
-    fm_muscle_desc d;
-    assert_int_equal(fm_muscles_get_desc(fm_rig_muscles(rig), i, &d), FM_OK);
-    return d;
+    assert_int_equal(fm_muscles_find(layer_of(rig), name, &i), FM_OK);
+    return muscle_at(layer_of(rig), i);
 }
 
 static void muscles_sit_and_pull_where_the_manual_places_them(void **state)
@@ -891,7 +911,7 @@ static void muscles_sit_and_pull_where_the_manual_places_them(void **state)
     /* Manual 9.2, as geometry: each left muscle's force point relative to its landmark and the
      * direction it pulls (target - origin for the linear ones). */
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
-    const fm_mesh *mesh = fm_rig_mesh(rig);
+    const fm_mesh *mesh = mesh_of(rig);
     float *rest = fm_test_positions(mesh);
     const float *corner = rest + 3 * fm_test_landmark(mesh, "mouth_corner_l");
     const float *lip = rest + 3 * fm_test_landmark(mesh, "lip_upper_mid");
@@ -900,33 +920,45 @@ static void muscles_sit_and_pull_where_the_manual_places_them(void **state)
     const float *chin = rest + 3 * fm_test_landmark(mesh, "chin");
     const float *eye = rest + 3 * fm_test_landmark(mesh, "eye_centre_l");
     fm_muscle_desc d = built(rig, "zygomatic_major_l");
-    assert_memory_equal(d.origin, corner, 3 * sizeof(float));            /* at the corner */
-    assert_true(d.target[0] > d.origin[0] && d.target[1] > d.origin[1]); /* up and out */
+    assert_memory_equal(d.origin, corner, 3 * sizeof(float)); /* at the corner */
+    assert_below(d.origin[0], d.target[0]);                   /* out */
+    assert_below(d.origin[1], d.target[1]);                   /* and up */
     d = built(rig, "risorius_l");
-    assert_true(d.origin[0] > corner[0] && d.target[0] > d.origin[0]); /* out */
+    assert_below(corner[0], d.origin[0]);   /* beside the corner */
+    assert_below(d.origin[0], d.target[0]); /* out */
     d = built(rig, "depressor_anguli_oris_l");
-    assert_true(d.origin[1] < corner[1] && d.target[1] < d.origin[1]); /* below, down */
+    assert_below(d.origin[1], corner[1]);   /* below */
+    assert_below(d.target[1], d.origin[1]); /* down */
     d = built(rig, "levator_labii_superioris_l");
-    assert_true(d.origin[0] > 0.0f && d.origin[0] < corner[0]); /* between middle and corner */
-    assert_true(d.origin[1] > corner[1] && d.target[1] > d.origin[1]); /* above, up */
+    assert_below(0.0f, d.origin[0]); /* between middle and corner */
+    assert_below(d.origin[0], corner[0]);
+    assert_below(corner[1], d.origin[1]);   /* above */
+    assert_below(d.origin[1], d.target[1]); /* up */
     d = built(rig, "depressor_labii_inferioris_l");
-    assert_true(d.origin[0] > 0.0f && d.origin[0] < corner[0]);
-    assert_true(d.origin[1] < corner[1] && d.target[1] < d.origin[1]); /* below, down */
+    assert_below(0.0f, d.origin[0]);
+    assert_below(d.origin[0], corner[0]);
+    assert_below(d.origin[1], corner[1]);   /* below */
+    assert_below(d.target[1], d.origin[1]); /* down */
     d = built(rig, "frontalis_inner_l");
-    assert_true(d.origin[1] > brow_in[1] && d.target[1] > d.origin[1]); /* above, up */
+    assert_below(brow_in[1], d.origin[1]);  /* above */
+    assert_below(d.origin[1], d.target[1]); /* up */
     d = built(rig, "frontalis_outer_l");
-    assert_true(d.origin[1] > brow_out[1] && d.target[1] > d.origin[1]);
+    assert_below(brow_out[1], d.origin[1]);
+    assert_below(d.origin[1], d.target[1]);
     d = built(rig, "corrugator_l");
-    assert_true(d.target[0] < d.origin[0] && d.target[1] < d.origin[1]); /* in and down */
+    assert_below(d.target[0], d.origin[0]); /* in */
+    assert_below(d.target[1], d.origin[1]); /* and down */
     d = built(rig, "orbicularis_oculi_l");
     assert_memory_equal(d.origin, eye, 3 * sizeof(float));
     d = built(rig, "orbicularis_oris");
     assert_memory_equal(d.origin, lip, 3 * sizeof(float));
-    assert_true(d.target[2] < d.origin[2]); /* its centre behind the lips */
+    assert_below(d.target[2], d.origin[2]); /* its centre behind the lips */
     d = built(rig, "mentalis");
-    assert_true(d.origin[1] > chin[1] && d.target[1] > d.origin[1]); /* above the chin, up */
+    assert_below(chin[1], d.origin[1]);     /* above the chin */
+    assert_below(d.origin[1], d.target[1]); /* up */
     d = built(rig, "jaw");
-    assert_true(d.pivot[1] > corner[1] && d.pivot[2] < chin[2] - 0.05f); /* up and back */
+    assert_below(corner[1], d.pivot[1]);       /* up */
+    assert_below(d.pivot[2], chin[2] - 0.05f); /* and back */
     free(rest);
     fm_rig_destroy(rig);
 }
@@ -992,9 +1024,18 @@ static void custom_rig_rejects_bad_struct_sizes_names_and_sides(void **state)
     fm_error err;
     units[0] = fm_test_action_unit("ok", muscles, weights, 1);
     units[1] = fm_test_action_unit("sized", muscles, weights, 1);
-    units[1].struct_size = sizeof units[1] - 4;
+    /* Every element of an array carries one struct_size (it is the stride). */
+    units[1].struct_size = sizeof units[1] - 8;
+    assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "action_units[1].struct_size"));
+    /* Under 4 bytes, or not a multiple of the pointer size, is no size at all. */
+    units[1] = units[0];
+    units[0].struct_size = 2;
     assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
     assert_non_null(strstr(err.message, "struct_size"));
+    units[0].struct_size = sizeof units[0] - 4;
+    assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
+    units[0] = units[1];
     units[1] = fm_test_action_unit("", muscles, weights, 1);
     assert_int_equal(try_rig(&c, units, 2, &err), FM_ERR_INVALID_ARG);
     units[1] = fm_test_action_unit(NULL, muscles, weights, 1);
@@ -1023,8 +1064,10 @@ static void custom_rig_rejects_bad_struct_sizes_names_and_sides(void **state)
     rig = (fm_rig *)(uintptr_t)0x1;
     assert_int_equal(fm_rig_create(&d, &rig, &err), FM_ERR_INVALID_ARG);
     assert_null(rig);
-    assert_int_equal(fm_rig_create(NULL, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "desc->action_units"));
+    d.action_unit_count = 0;
     assert_int_equal(fm_rig_create(&d, NULL, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "out"));
     close_custom(&c);
 }
 
@@ -1059,10 +1102,10 @@ static void custom_rig_create_fails_cleanly_when_allocation_fails(void **state)
     long n = fm_test_fail_each_allocation(&ta, 100, make_rig, &d, &made, &err);
     fm_rig *rig = made;
     assert_true(n > 1);
-    assert_int_equal(fm_rig_action_unit_count(rig), 2);
+    assert_int_equal(unit_count(rig), 2);
     fm_rig_destroy(rig);
     assert_int_equal(ta.live_blocks, 0);
-    assert_true(ta.live_bytes == 0);
+    assert_int_equal(ta.live_bytes, 0);
     close_custom(&c);
 }
 
@@ -1092,10 +1135,10 @@ static void default_rig_create_fails_cleanly_when_allocation_fails(void **state)
      * mesh), the rig's scratch, the muscle layer (4) and the rig (2) make 9, so success comes
      * at the 10th attempt. A part built with malloc instead would make it come sooner. */
     assert_true(n >= 10);
-    assert_true(fm_rig_action_unit_count(rig) > 0);
+    assert_int_equal(unit_count(rig), COUNT_OF(FACS) + 2 * COUNT_OF(SIDED));
     fm_rig_destroy(rig);
     assert_int_equal(ta.live_blocks, 0);
-    assert_true(ta.live_bytes == 0);
+    assert_int_equal(ta.live_bytes, 0);
 }
 
 static void default_rig_rejects_bad_descriptors(void **state)
@@ -1105,12 +1148,18 @@ static void default_rig_rejects_bad_descriptors(void **state)
     fm_rig *rig;
     fm_error err;
     fm_default_rig_desc_default(&d);
+    assert_int_equal(d.struct_size, sizeof d);
     assert_int_equal(d.mode, FM_COMBINE_ADDITIVE);
     assert_int_equal(d.detail, 0);
-    d.struct_size = sizeof d - 4;
-    rig = (fm_rig *)(uintptr_t)0x1;
-    assert_int_equal(fm_rig_create_default(&d, &rig, &err), FM_ERR_INVALID_ARG);
-    assert_null(rig);
+    assert_null(d.allocator);
+    const uint32_t sizes[] = {0, 3};
+    for (size_t k = 0; k < COUNT_OF(sizes); k++) {
+        d.struct_size = sizes[k];
+        rig = (fm_rig *)(uintptr_t)0x1;
+        assert_int_equal(fm_rig_create_default(&d, &rig, &err), FM_ERR_INVALID_ARG);
+        assert_null(rig);
+        assert_non_null(strstr(err.message, "fm_rig_create_default: desc->struct_size"));
+    }
     const int32_t modes[] = {FM_COMBINE_NONE, FM_COMBINE_SEQUENTIAL + 1, -1};
     for (size_t k = 0; k < COUNT_OF(modes); k++) {
         fm_default_rig_desc_default(&d);
@@ -1128,13 +1177,14 @@ static void default_rig_rejects_bad_descriptors(void **state)
     /* Reported under the default rig's own name. */
     assert_non_null(strstr(err.message, "fm_rig_create_default"));
     assert_non_null(strstr(err.message, "detail"));
-    assert_int_equal(fm_rig_create_default(NULL, &rig, &err), FM_ERR_INVALID_ARG);
     fm_default_rig_desc_default(&d);
     assert_int_equal(fm_rig_create_default(&d, NULL, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_create_default(NULL, NULL, NULL), FM_ERR_INVALID_ARG);
     fm_rig_destroy(NULL); /* a no-op */
-    assert_null(fm_rig_mesh(NULL));
-    assert_null(fm_rig_muscles(NULL));
-    assert_int_equal(fm_rig_action_unit_count(NULL), 0);
+    fm_rig_info info;
+    memset(&info, 0, sizeof info);
+    info.struct_size = sizeof info;
+    assert_int_equal(fm_rig_get_info(NULL, &info), FM_ERR_INVALID_ARG);
 }
 
 static void default_muscles_use_the_documented_masks_and_constants(void **state)
@@ -1166,18 +1216,25 @@ static void default_muscles_use_the_documented_masks_and_constants(void **state)
         fm_muscle_desc d = built(rig, masks[k].muscle);
         assert_string_equal(d.weight_group, masks[k].mask);
         if (d.kind != FM_MUSCLE_ROTATION) {
-            assert_true(d.min_activation == 0.0f && d.max_activation == 1.5f);
+            assert_float_exact(d.min_activation, 0.0f);
+            assert_float_exact(d.max_activation, 1.5f);
         }
     }
     fm_muscle_desc d = built(rig, "orbicularis_oculi_l");
-    assert_true(d.gain[0] == 0.1f && d.gain[1] == 0.3f && d.gain[2] == 0.0f);
+    assert_float_exact(d.gain[0], 0.1f);
+    assert_float_exact(d.gain[1], 0.3f);
+    assert_float_exact(d.gain[2], 0.0f);
     d = built(rig, "orbicularis_oris");
-    assert_true(d.gain[0] == 0.6f && d.gain[1] == 0.3f && d.gain[2] == -0.5f);
+    assert_float_exact(d.gain[0], 0.6f);
+    assert_float_exact(d.gain[1], 0.3f);
+    assert_float_exact(d.gain[2], -0.5f);
     d = built(rig, "jaw");
-    assert_true(d.angle_per_unit == 0.38f);
-    assert_true(d.min_activation == 0.0f && d.max_activation == 1.0f);
+    assert_float_exact(d.angle_per_unit, 0.38f);
+    assert_float_exact(d.min_activation, 0.0f);
+    assert_float_exact(d.max_activation, 1.0f);
     d = built(rig, "eyelid_upper_l");
-    assert_true(d.min_activation == -0.5f && d.max_activation == 1.0f);
+    assert_float_exact(d.min_activation, -0.5f);
+    assert_float_exact(d.max_activation, 1.0f);
     fm_rig_destroy(rig);
 }
 
@@ -1204,10 +1261,285 @@ static void blink_turns_the_upper_lid_above_the_margin_too(void **state)
                 above = v;
             }
         }
-        assert_true(above != UINT32_MAX);
-        assert_true(f.rest[3 * above + 1] - f.pos[3 * above + 1] > 0.0015f);
+        assert_int_not_equal(above, UINT32_MAX);
+        assert_above(f.rest[3 * above + 1] - f.pos[3 * above + 1], 0.0015f);
     }
     fm_test_fixture_close(&f);
+}
+
+/* ---- API 0.2: NULL, truncated and larger descriptors, small info structs -------------------- */
+
+/* A descriptor of this library followed by a field it does not know, as a program built against
+ * a newer header would pass it. */
+typedef struct newer_rig_desc {
+    fm_rig_desc d;
+    uint64_t later;
+} newer_rig_desc;
+typedef struct newer_default_rig_desc {
+    fm_default_rig_desc d;
+    uint64_t later;
+} newer_default_rig_desc;
+typedef struct newer_action_unit_desc {
+    fm_action_unit_desc d;
+    uint64_t later;
+} newer_action_unit_desc;
+
+/* fm_action_unit_desc as an older header might have declared it: without channel_count. */
+typedef struct older_action_unit_desc {
+    uint32_t struct_size;
+    uint32_t number;
+    const char *name;
+    const char *description;
+} older_action_unit_desc;
+
+static void rig_create_with_a_null_desc_names_the_missing_muscle_layer(void **state)
+{
+    (void)state;
+    /* NULL is the default descriptor, which has no muscle layer to build over. */
+    fm_rig *rig = (fm_rig *)(uintptr_t)0x1;
+    fm_error err;
+    assert_int_equal(fm_rig_create(NULL, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_int_equal(err.code, FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_rig_create: desc->muscles must not be NULL"));
+    assert_non_null(strstr(err.message, "desc is NULL"));
+}
+
+static void default_rig_with_a_null_desc_is_the_one_of_the_default_desc(void **state)
+{
+    (void)state;
+    fm_rig *a = NULL, *b = NULL;
+    fm_error err;
+    assert_int_equal(fm_rig_create_default(NULL, &a, &err), FM_OK);
+    assert_int_equal(err.code, FM_OK);
+    fm_default_rig_desc d;
+    fm_default_rig_desc_default(&d);
+    assert_int_equal(fm_rig_create_default(&d, &b, &err), FM_OK);
+    fm_rig_info ia = fm_test_rig_info(a), ib = fm_test_rig_info(b);
+    assert_int_equal(ia.action_unit_count, ib.action_unit_count);
+    assert_int_equal(ia.muscle_count, ib.muscle_count);
+    assert_int_equal(ia.vertex_count, ib.vertex_count);
+    assert_int_equal(ia.vertex_count, 1108); /* detail 0 is detail 2 */
+    assert_int_equal(fm_test_muscles_info(ia.muscles).mode, FM_COMBINE_ADDITIVE);
+    float *pa = fm_test_positions(ia.mesh), *pb = fm_test_positions(ib.mesh);
+    assert_memory_equal(pa, pb, sizeof(float) * 3 * ia.vertex_count);
+    for (uint32_t m = 0; m < ia.muscle_count; m++) {
+        fm_muscle_desc ma = muscle_at(ia.muscles, m), mb = muscle_at(ib.muscles, m);
+        assert_string_equal(ma.name, mb.name);
+        assert_memory_equal(ma.origin, mb.origin, sizeof ma.origin);
+        assert_memory_equal(ma.target, mb.target, sizeof ma.target);
+    }
+    free(pa);
+    free(pb);
+    fm_rig_destroy(a);
+    fm_rig_destroy(b);
+}
+
+static void rig_desc_truncated_before_a_field_leaves_it_at_its_default(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *m[1] = {"lift"};
+    const float w[1] = {1.0f};
+    fm_action_unit_desc units[1] = {fm_test_action_unit("up", m, w, 1)};
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    d.muscles = c.layer;
+    d.action_units = units;
+    d.action_unit_count = 1;
+    d.allocator = &ta.hooks;
+    /* Without the allocator field: the rig is allocated with malloc, not through ta. */
+    d.struct_size = offsetof(fm_rig_desc, allocator);
+    fm_rig *rig = NULL;
+    fm_error err;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_OK);
+    assert_int_equal(ta.calls, 0);
+    assert_int_equal(unit_count(rig), 1);
+    fm_rig_destroy(rig);
+    /* Without the count: no action units, although the array is set. */
+    d.struct_size = offsetof(fm_rig_desc, action_unit_count);
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_OK);
+    assert_int_equal(unit_count(rig), 0);
+    assert_int_equal(ta.calls, 0);
+    fm_rig_destroy(rig);
+    /* With every field, the allocator is used. */
+    d.struct_size = sizeof d;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_OK);
+    assert_true(ta.calls > 0);
+    fm_rig_destroy(rig);
+    assert_int_equal(ta.live_blocks, 0);
+    close_custom(&c);
+}
+
+static void default_rig_desc_truncated_before_mode_is_additive(void **state)
+{
+    (void)state;
+    fm_default_rig_desc d;
+    fm_default_rig_desc_default(&d);
+    d.detail = 1;
+    d.mode = 99; /* past struct_size: never read */
+    d.struct_size = offsetof(fm_default_rig_desc, mode);
+    fm_rig *rig = NULL;
+    fm_error err;
+    assert_int_equal(fm_rig_create_default(&d, &rig, &err), FM_OK);
+    fm_rig_info info = fm_test_rig_info(rig);
+    assert_int_equal(info.vertex_count, 636); /* detail 1, inside struct_size, was read */
+    assert_int_equal(fm_test_muscles_info(info.muscles).mode, FM_COMBINE_ADDITIVE);
+    fm_rig_destroy(rig);
+}
+
+static void larger_rig_descs_are_read_when_their_tail_is_zero_and_rejected_otherwise(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    newer_rig_desc big;
+    memset(&big, 0, sizeof big);
+    fm_rig_desc_default(&big.d);
+    big.d.struct_size = sizeof big;
+    big.d.muscles = c.layer;
+    fm_rig *rig = NULL;
+    fm_error err;
+    assert_int_equal(fm_rig_create(&big.d, &rig, &err), FM_OK);
+    fm_rig_destroy(rig);
+    big.later = 1;
+    rig = (fm_rig *)(uintptr_t)0x1;
+    assert_int_equal(fm_rig_create(&big.d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_non_null(strstr(err.message, "fm_rig_create: desc sets byte"));
+    assert_non_null(strstr(err.message, "newer header"));
+
+    newer_default_rig_desc dd;
+    memset(&dd, 0, sizeof dd);
+    fm_default_rig_desc_default(&dd.d);
+    dd.d.struct_size = sizeof dd;
+    dd.later = 7;
+    rig = (fm_rig *)(uintptr_t)0x1;
+    assert_int_equal(fm_rig_create_default(&dd.d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_non_null(strstr(err.message, "fm_rig_create_default: desc sets byte"));
+    close_custom(&c);
+}
+
+static void action_units_of_a_larger_struct_size_are_read_at_their_stride(void **state)
+{
+    (void)state;
+    custom c;
+    open_custom(&c);
+    const char *a[2] = {"lift", "pull"}, *b[1] = {"squeeze"};
+    const float wa[2] = {0.5f, 0.25f}, wb[1] = {0.75f};
+    newer_action_unit_desc units[2];
+    memset(units, 0, sizeof units);
+    units[0].d = fm_test_action_unit("one", a, wa, 2);
+    units[1].d = fm_test_action_unit("two", b, wb, 1);
+    units[0].d.struct_size = units[1].d.struct_size = sizeof units[0];
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    d.muscles = c.layer;
+    d.action_units = &units[0].d;
+    d.action_unit_count = 2;
+    fm_rig *rig = NULL;
+    fm_error err;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_OK);
+    assert_int_equal(unit_count(rig), 2);
+    fm_action_unit_desc got = unit_at(rig, 1);
+    assert_string_equal(got.name, "two");
+    assert_int_equal(got.channel_count, 1);
+    assert_string_equal(got.muscles[0], "squeeze");
+    assert_float_exact(got.weights[0], 0.75f);
+    got = unit_at(rig, 0);
+    assert_string_equal(got.name, "one");
+    assert_int_equal(got.channel_count, 2);
+    assert_string_equal(got.muscles[1], "pull");
+    fm_rig_destroy(rig);
+    /* A set byte in the second element's tail is refused, naming that element. */
+    units[1].later = 1;
+    rig = (fm_rig *)(uintptr_t)0x1;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_non_null(strstr(err.message, "fm_rig_create: desc->action_units[1] sets byte"));
+    close_custom(&c);
+}
+
+static void action_units_of_a_smaller_struct_size_take_defaults_past_it(void **state)
+{
+    (void)state;
+    /* An element that ends before side and channel_count has 0 channels, which no action unit
+     * may have: the check names the unit (its name was read) and the count it saw. The array's
+     * stride is the elements' own size, or the second struct_size would not be found. */
+    custom c;
+    open_custom(&c);
+    older_action_unit_desc units[2];
+    memset(units, 0, sizeof units);
+    for (int k = 0; k < 2; k++) {
+        units[k].struct_size = sizeof units[k];
+        units[k].name = k ? "second" : "first";
+    }
+    assert_int_equal(sizeof units[0], offsetof(fm_action_unit_desc, side));
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    d.muscles = c.layer;
+    d.action_units = (const fm_action_unit_desc *)(const void *)units;
+    d.action_unit_count = 2;
+    fm_rig *rig = (fm_rig *)(uintptr_t)0x1;
+    fm_error err;
+    assert_int_equal(fm_rig_create(&d, &rig, &err), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_non_null(strstr(err.message, "action_units[0] 'first'"));
+    assert_non_null(strstr(err.message, "got 0 channels"));
+    close_custom(&c);
+}
+
+static void rig_info_writes_no_byte_past_its_struct_size(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    fm_rig_info full = fm_test_rig_info(rig);
+    fm_rig_info info;
+    memset(&info, 0xab, sizeof info);
+    info.struct_size = offsetof(fm_rig_info, muscle_count);
+    assert_int_equal(fm_rig_get_info(rig, &info), FM_OK);
+    assert_int_equal(info.struct_size, offsetof(fm_rig_info, muscle_count)); /* kept */
+    assert_int_equal(info.action_unit_count, full.action_unit_count);
+    unsigned char untouched[sizeof info];
+    memset(untouched, 0xab, sizeof untouched);
+    size_t past = offsetof(fm_rig_info, muscle_count);
+    assert_memory_equal((unsigned char *)&info + past, untouched, sizeof info - past);
+    /* The whole struct: every field. */
+    assert_int_equal(full.struct_size, sizeof full);
+    assert_int_equal(full.muscle_count, 27);
+    assert_int_equal(full.vertex_count, 636);
+    assert_ptr_equal(full.muscles, layer_of(rig));
+    assert_ptr_equal(fm_test_muscles_info(full.muscles).mesh, full.mesh);
+    info.struct_size = 3;
+    assert_int_equal(fm_rig_get_info(rig, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_get_info(rig, NULL), FM_ERR_INVALID_ARG);
+    fm_rig_destroy(rig);
+}
+
+static void get_action_unit_writes_no_byte_past_its_struct_size(void **state)
+{
+    (void)state;
+    fm_rig *rig = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
+    uint32_t i = find_unit(rig, "AU12L");
+    fm_action_unit_desc d;
+    memset(&d, 0xcd, sizeof d);
+    const size_t size = offsetof(fm_action_unit_desc, muscles);
+    d.struct_size = size;
+    assert_int_equal(fm_rig_get_action_unit(rig, i, &d), FM_OK);
+    assert_int_equal(d.struct_size, size);
+    assert_string_equal(d.name, "AU12L");
+    assert_int_equal(d.number, 12);
+    assert_int_equal(d.side, FM_SIDE_LEFT);
+    unsigned char untouched[sizeof d];
+    memset(untouched, 0xcd, sizeof untouched);
+    assert_memory_equal((unsigned char *)&d + size, untouched, sizeof d - size);
+    d.struct_size = 0;
+    assert_int_equal(fm_rig_get_action_unit(rig, i, &d), FM_ERR_INVALID_ARG);
+    fm_rig_destroy(rig);
 }
 
 int main(void)
@@ -1247,6 +1579,15 @@ int main(void)
         cmocka_unit_test(custom_rig_create_fails_cleanly_when_allocation_fails),
         cmocka_unit_test(default_rig_create_fails_cleanly_when_allocation_fails),
         cmocka_unit_test(default_rig_rejects_bad_descriptors),
+        cmocka_unit_test(rig_create_with_a_null_desc_names_the_missing_muscle_layer),
+        cmocka_unit_test(default_rig_with_a_null_desc_is_the_one_of_the_default_desc),
+        cmocka_unit_test(rig_desc_truncated_before_a_field_leaves_it_at_its_default),
+        cmocka_unit_test(default_rig_desc_truncated_before_mode_is_additive),
+        cmocka_unit_test(larger_rig_descs_are_read_when_their_tail_is_zero_and_rejected_otherwise),
+        cmocka_unit_test(action_units_of_a_larger_struct_size_are_read_at_their_stride),
+        cmocka_unit_test(action_units_of_a_smaller_struct_size_take_defaults_past_it),
+        cmocka_unit_test(rig_info_writes_no_byte_past_its_struct_size),
+        cmocka_unit_test(get_action_unit_writes_no_byte_past_its_struct_size),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -1,16 +1,18 @@
-/* Tracks (lib/track.c) and the coarticulation model (lib/coarticulation.c), and speech mixed
- * into faces (lib/face.c): hand-computed blends, the articulations that matter (lip closure at
+/* Tracks (lib/speech/track.c) and the coarticulation model (lib/speech/coarticulation.c), and
+ * speech mixed into faces (lib/face/face.c): hand-computed blends, the articulations that matter (lip closure at
  * bilabials, lower lip at F and V, rounding, jaw by vowel openness), smoothness, determinism,
  * streaming within the look-ahead, expression keys, and failing cleanly. */
+/* fm_face_set_speech and fm_track_forget_before are experimental. */
+#define FM_EXPERIMENTAL
+
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "coarticulation.h"
 #include "fm_test.h"
-
-#define COUNT_OF(a) (sizeof(a) / sizeof((a)[0]))
 
 /* ---- fixture --------------------------------------------------------------------------------- */
 
@@ -37,7 +39,7 @@ static void open_speech(speech *s)
     td.expressions = s->f.set;
     if (fm_track_create(s->ph, &td, &s->track, &err) != FM_OK)
         fail_msg("%s", err.message);
-    s->units = fm_rig_action_unit_count(s->f.rig);
+    s->units = fm_test_rig_info(s->f.rig).action_unit_count;
     s->values = calloc(s->units, sizeof(float));
     assert_non_null(s->values);
     s->upper = fm_test_landmark(s->f.mesh, "lip_upper_mid");
@@ -81,11 +83,40 @@ static double target(const speech *s, const char *viseme, const char *au)
     uint32_t v;
     fm_viseme_find(viseme, &v, NULL);
     fm_viseme_desc d;
-    fm_phonemes_get_viseme(s->ph, v, &d);
+    fm_viseme_desc_default(&d);
+    assert_int_equal(fm_phonemes_get_viseme(s->ph, v, &d), FM_OK);
     for (uint32_t k = 0; k < d.count; k++)
         if (strcmp(d.action_units[k], au) == 0)
             return d.values[k];
     return 0.0;
+}
+
+/* fm_phonemes_owns_muscle's answer for a muscle in range (the test fails on an error). */
+static int32_t owns(const fm_phonemes *ph, uint32_t muscle)
+{
+    int32_t owned = -1;
+    assert_int_equal(fm_phonemes_owns_muscle(ph, muscle, &owned), FM_OK);
+    return owned;
+}
+
+static double lookahead(const fm_phonemes *ph)
+{
+    fm_phonemes_info info = {.struct_size = sizeof info};
+    assert_int_equal(fm_phonemes_get_info(ph, &info), FM_OK);
+    return info.lookahead;
+}
+
+/* A face over the rig and expression set (either may be NULL: a ready face), with the
+ * allocator (NULL: malloc). */
+static fm_result face_over(const fm_rig *rig, const fm_expressions *set,
+                           const fm_allocator *allocator, fm_face **out, fm_error *err)
+{
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    d.rig = rig;
+    d.expressions = set;
+    d.allocator = allocator;
+    return fm_face_create(&d, out, err);
 }
 
 /* A spoken sequence: phonemes back to back from `start`, each with its own duration; the
@@ -160,29 +191,30 @@ static void window_is_flat_mid_segment_and_falls_to_zero_at_its_reach(void **sta
 {
     (void)state;
     /* Segment [1, 3): centre 2, half 1, flat to 0.5 from the centre, support to 1 + 0.5. */
-    assert_true(fm__window(2.0, 1.0, 3.0, 0.5) == 1.0);
-    assert_true(fm__window(2.5, 1.0, 3.0, 0.5) == 1.0);
-    assert_true(fm__window(1.5, 1.0, 3.0, 0.5) == 1.0);
-    assert_true(fm__window(3.5, 1.0, 3.0, 0.5) == 0.0);
-    assert_true(fm__window(0.5, 1.0, 3.0, 0.5) == 0.0);
-    assert_true(fm__window(9.0, 1.0, 3.0, 0.5) == 0.0);
+    assert_near(fm__window(2.0, 1.0, 3.0, 0.5), 1.0, 0.0);
+    assert_near(fm__window(2.5, 1.0, 3.0, 0.5), 1.0, 0.0);
+    assert_near(fm__window(1.5, 1.0, 3.0, 0.5), 1.0, 0.0);
+    assert_near(fm__window(3.5, 1.0, 3.0, 0.5), 0.0, 0.0);
+    assert_near(fm__window(0.5, 1.0, 3.0, 0.5), 0.0, 0.0);
+    assert_near(fm__window(9.0, 1.0, 3.0, 0.5), 0.0, 0.0);
     /* With reach 1 the fall runs from d = 0.5 to 2; half way (d = 1.25): 0.5 (1 + cos(pi / 2)). */
-    assert_true(fabs(fm__window(2.0 + 1.25, 1.0, 3.0, 1.0) - 0.5) < 1e-12);
+    assert_near(fm__window(2.0 + 1.25, 1.0, 3.0, 1.0), 0.5, 1e-12);
     /* A quarter down: 0.5 (1 + cos(pi / 4)). */
-    assert_true(fabs(fm__window(2.5 + 0.25, 1.0, 3.0, 0.5) - 0.5 * (1.0 + sqrt(0.5))) < 1e-12);
+    assert_near(fm__window(2.5 + 0.25, 1.0, 3.0, 0.5), 0.5 * (1.0 + sqrt(0.5)), 1e-12);
     /* Symmetric about the centre, and its slope is continuous at both ends of the fall. */
     for (double d = 0.0; d < 2.0; d += 0.0625)
-        assert_true(fm__window(2.0 + d, 1.0, 3.0, 0.5) == fm__window(2.0 - d, 1.0, 3.0, 0.5));
+        assert_near(fm__window(2.0 + d, 1.0, 3.0, 0.5), fm__window(2.0 - d, 1.0, 3.0, 0.5), 0.0);
     double h = 1e-6;
-    assert_true(fabs(fm__window(2.5 + h, 1.0, 3.0, 0.5) - 1.0) < 1e-9);
-    assert_true(fabs(fm__window(3.5 - h, 1.0, 3.0, 0.5)) < 1e-9);
+    assert_near(fm__window(2.5 + h, 1.0, 3.0, 0.5), 1.0, 1e-9);
+    assert_near(fm__window(3.5 - h, 1.0, 3.0, 0.5), 0.0, 1e-9);
     /* Presence: 1 on the segment, smoothstep ramps around it, 0.5 half way. */
-    assert_true(fm__presence_of(1.0, 1.0, 3.0) == 1.0 && fm__presence_of(3.0, 1.0, 3.0) == 1.0);
-    assert_true(fabs(fm__presence_of(1.0 - 0.5 * FM__PRESENCE_RISE, 1.0, 3.0) - 0.5) < 1e-12);
-    assert_true(fabs(fm__presence_of(3.0 + 0.5 * FM__PRESENCE_FALL, 1.0, 3.0) - 0.5) < 1e-12);
-    assert_true(fm__presence_of(3.0 + FM__PRESENCE_FALL, 1.0, 3.0) == 0.0);
-    assert_true(fm__presence_of(1.0 - FM__PRESENCE_RISE, 1.0, 3.0) == 0.0);
-    assert_true(fm__smoothstep(0.25) == 0.15625);
+    assert_float_equal(fm__presence_of(1.0, 1.0, 3.0), 1.0, 0.0);
+    assert_float_equal(fm__presence_of(3.0, 1.0, 3.0), 1.0, 0.0);
+    assert_near(fm__presence_of(1.0 - 0.5 * FM__PRESENCE_RISE, 1.0, 3.0), 0.5, 1e-12);
+    assert_near(fm__presence_of(3.0 + 0.5 * FM__PRESENCE_FALL, 1.0, 3.0), 0.5, 1e-12);
+    assert_near(fm__presence_of(3.0 + FM__PRESENCE_FALL, 1.0, 3.0), 0.0, 0.0);
+    assert_near(fm__presence_of(1.0 - FM__PRESENCE_RISE, 1.0, 3.0), 0.0, 0.0);
+    assert_near(fm__smoothstep(0.25), 0.15625, 0.0);
 }
 
 static void a_lone_vowel_reaches_its_viseme_less_the_rest_share(void **state)
@@ -198,27 +230,25 @@ static void a_lone_vowel_reaches_its_viseme_less_the_rest_share(void **state)
     double jaw = fm__dominance(FM__CLASS_VOWEL, FM__ART_JAW);
     double lips = fm__dominance(FM__CLASS_VOWEL, FM__ART_LIPS);
     double r = FM__REST_DOMINANCE;
-    assert_true(fabs(s.values[unit(&s, "AU26")] - jaw * target(&s, "aa", "AU26") / (jaw + r)) <
-                1e-6);
-    assert_true(fabs(s.values[unit(&s, "AU25")] - lips * target(&s, "aa", "AU25") / (lips + r)) <
-                1e-6);
+    assert_near(s.values[unit(&s, "AU26")], jaw * target(&s, "aa", "AU26") / (jaw + r), 1e-6);
+    assert_near(s.values[unit(&s, "AU25")], lips * target(&s, "aa", "AU25") / (lips + r), 1e-6);
     assert_true(s.values[unit(&s, "AU26")] > 0.99f);
-    assert_true(presence == 1.0f);
+    assert_near(presence, 1.0f, 0.0);
     /* Units no viseme uses are 0. */
-    assert_true(s.values[unit(&s, "AU12")] == 0.0f && s.values[unit(&s, "AU1")] == 0.0f);
+    assert_float_equal(s.values[unit(&s, "AU12")], 0.0f, 0.0);
+    assert_float_equal(s.values[unit(&s, "AU1")], 0.0f, 0.0);
     /* Weight 0.5 halves every target; weight 2 doubles it but no value goes past 1. */
     fm_track_clear(s.track);
     assert_int_equal(fm_track_add_phoneme(s.track, 0.0, 1.0, id_of("AA"), 0.5f, NULL), FM_OK);
     fm_track_evaluate(s.track, 0.5, s.values, s.units, NULL);
-    assert_true(
-        fabs(s.values[unit(&s, "AU26")] - 0.5 * jaw * target(&s, "aa", "AU26") / (jaw + r)) < 1e-6);
+    assert_near(s.values[unit(&s, "AU26")], 0.5 * jaw * target(&s, "aa", "AU26") / (jaw + r), 1e-6);
     fm_track_clear(s.track);
     assert_int_equal(fm_track_add_phoneme(s.track, 0.0, 1.0, id_of("AA"), 2.0f, NULL), FM_OK);
     fm_track_evaluate(s.track, 0.5, s.values, s.units, NULL);
-    assert_true(fabs(s.values[unit(&s, "AU26")] - jaw * 1.0 / (jaw + r)) < 1e-6);
+    assert_near(s.values[unit(&s, "AU26")], jaw * 1.0 / (jaw + r), 1e-6);
     /* AU25's doubled 0.6 is held at 1 too. */
     assert_true(2.0 * target(&s, "aa", "AU25") > 1.0);
-    assert_true(fabs(s.values[unit(&s, "AU25")] - lips * 1.0 / (lips + r)) < 1e-6);
+    assert_near(s.values[unit(&s, "AU25")], lips * 1.0 / (lips + r), 1e-6);
     close_speech(&s);
 }
 
@@ -238,7 +268,7 @@ static void neighbours_blend_by_their_dominance_at_the_boundary(void **state)
     double d = w * fm__dominance(FM__CLASS_VOWEL, FM__ART_JAW);
     double expected =
         d * (target(&s, "aa", "AU26") + target(&s, "ih", "AU26")) / (2.0 * d + FM__REST_DOMINANCE);
-    assert_true(fabs(s.values[unit(&s, "AU26")] - expected) < 1e-6);
+    assert_near(s.values[unit(&s, "AU26")], expected, 1e-6);
     /* A quarter of the way into IY, IY weighs more: the value is between the mean and IY's. */
     fm_track_evaluate(s.track, 0.25, s.values, s.units, NULL);
     assert_true(s.values[unit(&s, "AU26")] < expected);
@@ -318,9 +348,9 @@ static void the_lower_lip_meets_the_upper_teeth_at_f_and_v(void **state)
     open_speech(&s);
     double centre[COUNT_OF(SENTENCE)];
     say(&s, 0.0, SENTENCE, COUNT_OF(SENTENCE), centre);
-    uint32_t group = fm_test_group(s.f.mesh, "lips_upper");
-    const uint32_t *upper = fm_mesh_group_vertices(s.f.mesh, group);
-    uint32_t n = fm_mesh_group_size(s.f.mesh, group);
+    fm_vertex_group_desc group = fm_test_group_at(s.f.mesh, fm_test_group(s.f.mesh, "lips_upper"));
+    const uint32_t *upper = group.vertices;
+    uint32_t n = group.count;
     int seen = 0;
     for (size_t i = 0; i < COUNT_OF(SENTENCE); i++) {
         if (strcmp(SENTENCE[i].phoneme, "F") && strcmp(SENTENCE[i].phoneme, "V"))
@@ -328,7 +358,7 @@ static void the_lower_lip_meets_the_upper_teeth_at_f_and_v(void **state)
         seen++;
         pose_at(&s, centre[i]);
         double lower_drop = s.f.rest[3 * s.lower + 1] - s.f.pos[3 * s.lower + 1];
-        assert_true(fabs(lower_drop) < 0.001);
+        assert_near(lower_drop, 0.0, 0.001);
         double lift = 0.0;
         for (uint32_t k = 0; k < n; k++) {
             double dy = s.f.pos[3 * upper[k] + 1] - s.f.rest[3 * upper[k] + 1];
@@ -407,7 +437,7 @@ static void output_is_continuous_and_per_frame_change_is_bounded(void **state)
     speech s;
     open_speech(&s);
     say(&s, 0.0, SENTENCE, COUNT_OF(SENTENCE), NULL);
-    double end = fm_track_end_time(s.track);
+    double end = fm_test_track_info(s.track).end_time;
     float *prev = calloc(s.units, sizeof(float));
     assert_non_null(prev);
     /* At 1 ms steps no unit moves more than 0.05: a stepped (held) mouth would jump by whole
@@ -473,41 +503,39 @@ static void streamed_output_is_final_once_the_lookahead_is_pushed(void **state)
     open_speech(&live);
     open_speech(&late);
     say(&full, 0.0, SENTENCE, COUNT_OF(SENTENCE), NULL);
-    double ahead = fm_phonemes_lookahead(full.ph);
-    uint32_t n = fm_track_phoneme_count(full.track), pushed = 0, pushed_late = 0;
+    double ahead = lookahead(full.ph);
+    uint32_t n = fm_test_track_info(full.track).phoneme_count, pushed = 0, pushed_late = 0;
     float *want = calloc(full.units, sizeof(float));
     assert_non_null(want);
     int differs_without_lookahead = 0;
     for (int frame = 0; frame < 240; frame++) {
         double t = frame / 60.0;
         /* The synthesizer has reported every phoneme that starts before t + lookahead. */
-        double start, end;
-        uint32_t id;
-        float w;
-        while (pushed < n &&
-               fm_track_get_phoneme(full.track, pushed, &start, &end, &id, &w) == FM_OK &&
-               start < t + ahead) {
-            assert_int_equal(fm_track_add_phoneme(live.track, start, end, id, w, NULL), FM_OK);
+        fm_timed_phoneme p;
+        while (pushed < n && fm_track_get_phoneme(full.track, pushed, &p) == FM_OK &&
+               p.start < t + ahead) {
+            assert_int_equal(
+                fm_track_add_phoneme(live.track, p.start, p.end, p.phoneme, p.weight, NULL), FM_OK);
             pushed++;
         }
-        while (pushed_late < n &&
-               fm_track_get_phoneme(full.track, pushed_late, &start, &end, &id, &w) == FM_OK &&
-               start <= t) {
-            assert_int_equal(fm_track_add_phoneme(late.track, start, end, id, w, NULL), FM_OK);
+        while (pushed_late < n && fm_track_get_phoneme(full.track, pushed_late, &p) == FM_OK &&
+               p.start <= t) {
+            assert_int_equal(
+                fm_track_add_phoneme(late.track, p.start, p.end, p.phoneme, p.weight, NULL), FM_OK);
             pushed_late++;
         }
         float p_full, p_live;
         fm_track_evaluate(full.track, t, want, full.units, &p_full);
         fm_track_evaluate(live.track, t, live.values, live.units, &p_live);
         assert_memory_equal(want, live.values, full.units * sizeof(float));
-        assert_true(p_full == p_live);
+        assert_float_equal(p_full, p_live, 0.0);
         fm_track_evaluate(late.track, t, late.values, late.units, NULL);
         differs_without_lookahead |= memcmp(want, late.values, full.units * sizeof(float)) != 0;
         /* Forgetting the past keeps the live track small and changes nothing from now on. */
         assert_int_equal(fm_track_forget_before(live.track, t), FM_OK);
         fm_track_evaluate(live.track, t, live.values, live.units, NULL);
         assert_memory_equal(want, live.values, full.units * sizeof(float));
-        assert_true(fm_track_phoneme_count(live.track) <= 12);
+        assert_in_range(fm_test_track_info(live.track).phoneme_count, 0, 12);
     }
     assert_true(differs_without_lookahead); /* the look-ahead is needed, not just allowed */
     free(want);
@@ -526,19 +554,19 @@ static void silence_returns_to_rest_and_presence_falls(void **state)
     float presence;
     fm_track_evaluate(s.track, 0.5, s.values, s.units, &presence);
     for (uint32_t a = 0; a < s.units; a++)
-        assert_true(s.values[a] == 0.0f);
-    assert_true(presence == 0.0f);
+        assert_near(s.values[a], 0.0f, 0.0);
+    assert_near(presence, 0.0f, 0.0);
     fm_track_evaluate(s.track, 1.0 - 0.5 * FM__PRESENCE_RISE, s.values, s.units, &presence);
-    assert_true(fabs(presence - 0.5) < 1e-6);
+    assert_near(presence, 0.5, 1e-6);
     fm_track_evaluate(s.track, 1.2, s.values, s.units, &presence);
-    assert_true(presence == 1.0f);
+    assert_near(presence, 1.0f, 0.0);
     /* The explicit silence is not speech: presence falls after AA ends at 1.28. */
     fm_track_evaluate(s.track, 1.28 + 0.5 * FM__PRESENCE_FALL, s.values, s.units, &presence);
-    assert_true(fabs(presence - 0.5) < 1e-6);
+    assert_near(presence, 0.5, 1e-6);
     fm_track_evaluate(s.track, 1.9, s.values, s.units, &presence);
-    assert_true(presence == 0.0f);
+    assert_near(presence, 0.0f, 0.0);
     for (uint32_t a = 0; a < s.units; a++)
-        assert_true(s.values[a] == 0.0f); /* silence's target is rest */
+        assert_near(s.values[a], 0.0f, 0.0); /* silence's target is rest */
     close_speech(&s);
 }
 
@@ -554,8 +582,8 @@ static void expression_keys_ease_from_one_to_the_next(void **state)
     assert_int_equal(fm_track_add_expression_key(s.track, 0.0, "smile", 0.0f, NULL), FM_OK);
     assert_int_equal(fm_track_add_expression_key(s.track, 1.0, "smile", 1.0f, NULL), FM_OK);
     assert_int_equal(fm_track_add_expression_key(s.track, 0.5, "frown", 0.4f, NULL), FM_OK);
-    assert_int_equal(fm_track_key_count(s.track), 3);
-    uint32_t n = fm_expressions_count(s.f.set), smile, frown, kiss;
+    assert_int_equal(fm_test_track_info(s.track).key_count, 3);
+    uint32_t n = fm_test_expressions_info(s.f.set).expression_count, smile, frown, kiss;
     fm_expressions_find(s.f.set, "smile", &smile);
     fm_expressions_find(s.f.set, "frown", &frown);
     fm_expressions_find(s.f.set, "kiss", &kiss);
@@ -566,9 +594,9 @@ static void expression_keys_ease_from_one_to_the_next(void **state)
     for (int i = 0; i < 5; i++) {
         w[kiss] = 0.77f;
         assert_int_equal(fm_track_evaluate_expressions(s.track, times[i], w, n), FM_OK);
-        assert_true(fabsf(w[smile] - smile_at[i]) < 1e-6f);
-        assert_true(w[frown] == 0.4f); /* one key: held everywhere */
-        assert_true(w[kiss] == 0.77f); /* no key: left as it was */
+        assert_near(w[smile], smile_at[i], 1e-6f);
+        assert_float_equal(w[frown], 0.4f, 0.0); /* one key: held everywhere */
+        assert_float_equal(w[kiss], 0.77f, 0.0); /* no key: left as it was */
     }
     /* On a face: the keyed weight is what setting the expression directly gives. */
     pose_at(&s, 0.25);
@@ -577,12 +605,12 @@ static void expression_keys_ease_from_one_to_the_next(void **state)
     assert_non_null(b);
     fm_face_get_activations(s.f.face, a, s.f.muscles);
     fm_face *direct = NULL;
-    assert_int_equal(fm_face_create(s.f.rig, s.f.set, NULL, &direct, NULL), FM_OK);
+    assert_int_equal(face_over(s.f.rig, s.f.set, NULL, &direct, NULL), FM_OK);
     fm_face_set_expression(direct, "smile", 0.15625f, NULL);
     fm_face_set_expression(direct, "frown", 0.4f, NULL);
     fm_face_get_activations(direct, b, s.f.muscles);
     for (uint32_t m = 0; m < s.f.muscles; m++)
-        assert_true(fabsf(a[m] - b[m]) < 1e-6f);
+        assert_near(a[m], b[m], 1e-6f);
     fm_face_destroy(direct);
     free(a);
     free(b);
@@ -601,19 +629,21 @@ static void expression_keys_ease_from_one_to_the_next(void **state)
     assert_int_equal(fm_track_add_expression_key(s.track, 2e9, "smile", 1.0f, &err), FM_ERR_RANGE);
     assert_int_equal(fm_track_add_expression_key(s.track, 0.0, NULL, 0.5f, &err),
                      FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_track_key_count(s.track), 3);
+    assert_int_equal(fm_test_track_info(s.track).key_count, 3);
     assert_int_equal(fm_track_evaluate_expressions(s.track, 0.0, w, n - 1), FM_ERR_INVALID_ARG);
-    assert_true(fm_track_end_time(s.track) == 1.0);
+    assert_float_equal(fm_test_track_info(s.track).end_time, 1.0, 0.0);
     /* Forgetting keeps the last key at or before the time, so later weights stay; a key
      * exactly at the time is that last key, and the one before it goes. */
     assert_int_equal(fm_track_forget_before(s.track, 1.0), FM_OK);
-    assert_int_equal(fm_track_key_count(s.track), 2);
-    fm_track_evaluate_expressions(s.track, 1.0, w, n);
-    assert_true(w[smile] == 1.0f && w[frown] == 0.4f);
+    assert_int_equal(fm_test_track_info(s.track).key_count, 2);
+    assert_int_equal(fm_track_evaluate_expressions(s.track, 1.0, w, n), FM_OK);
+    assert_float_equal(w[smile], 1.0f, 0.0);
+    assert_float_equal(w[frown], 0.4f, 0.0);
     assert_int_equal(fm_track_forget_before(s.track, 1.5), FM_OK);
-    assert_int_equal(fm_track_key_count(s.track), 2);
-    fm_track_evaluate_expressions(s.track, 1.6, w, n);
-    assert_true(w[smile] == 1.0f && w[frown] == 0.4f);
+    assert_int_equal(fm_test_track_info(s.track).key_count, 2);
+    assert_int_equal(fm_track_evaluate_expressions(s.track, 1.6, w, n), FM_OK);
+    assert_float_equal(w[smile], 1.0f, 0.0);
+    assert_float_equal(w[frown], 0.4f, 0.0);
     free(w);
     close_speech(&s);
 }
@@ -646,31 +676,33 @@ static void speech_takes_only_the_muscles_it_owns(void **state)
     uint32_t m = s.f.muscles;
     float *smile = calloc(m, sizeof(float)), *talk = calloc(m, sizeof(float)),
           *both = calloc(m, sizeof(float));
-    assert_true(smile && talk && both);
+    assert_non_null(smile);
+    assert_non_null(talk);
+    assert_non_null(both);
     fm_face_set_expression(s.f.face, "smile", 0.8f, NULL);
     fm_face_set_action_unit(s.f.face, "AU2", 0.5f, NULL);
     fm_face_get_activations(s.f.face, smile, m);
     pose_at(&s, 0.33); /* inside the first AA: presence 1 */
     fm_face_get_activations(s.f.face, both, m);
     fm_face *quiet = NULL;
-    assert_int_equal(fm_face_create(s.f.rig, s.f.set, NULL, &quiet, NULL), FM_OK);
+    assert_int_equal(face_over(s.f.rig, s.f.set, NULL, &quiet, NULL), FM_OK);
     assert_int_equal(fm_face_set_track(quiet, s.track, 0.33, NULL), FM_OK);
     fm_face_get_activations(quiet, talk, m);
     for (uint32_t i = 0; i < m; i++) {
-        if (fm_phonemes_owns_muscle(s.ph, i))
-            assert_true(both[i] == talk[i]); /* speech alone */
-        else
-            assert_true(both[i] == smile[i]); /* the smile and brow alone, bit for bit */
+        if (owns(s.ph, i))
+            assert_int_equal(fm_test_bits(both[i]), fm_test_bits(talk[i])); /* speech alone */
+        else /* the smile and brow alone, bit for bit */
+            assert_int_equal(fm_test_bits(both[i]), fm_test_bits(smile[i]));
     }
     assert_true(both[muscle(&s, "zygomatic_major_l")] > 0.5f);
     /* Half presence blends the owned muscles half way. */
     float presence;
     fm_track_evaluate(s.track, 0.33, s.values, s.units, &presence);
-    assert_true(presence == 1.0f);
+    assert_float_equal(presence, 1.0f, 0.0);
     assert_int_equal(fm_face_set_speech(s.f.face, s.ph, s.values, s.units, 0.5f, NULL), FM_OK);
     fm_face_get_activations(s.f.face, both, m);
     uint32_t jaw = muscle(&s, "jaw");
-    assert_true(fabsf(both[jaw] - 0.5f * (smile[jaw] + talk[jaw])) < 1e-6f);
+    assert_near(both[jaw], 0.5f * (smile[jaw] + talk[jaw]), 1e-6f);
     /* Clearing the speech gives back exactly the face without it. */
     assert_int_equal(fm_face_set_speech(s.f.face, NULL, NULL, 0, 0.0f, NULL), FM_OK);
     fm_face_get_activations(s.f.face, both, m);
@@ -684,7 +716,7 @@ static void speech_takes_only_the_muscles_it_owns(void **state)
     fm_face_reset(s.f.face);
     fm_face_get_activations(s.f.face, both, m);
     for (uint32_t i = 0; i < m; i++)
-        assert_true(both[i] == 0.0f);
+        assert_near(both[i], 0.0f, 0.0);
     fm_face_destroy(quiet);
     free(smile);
     free(talk);
@@ -701,7 +733,8 @@ static void bad_speech_input_leaves_the_face_unchanged(void **state)
     pose_at(&s, 0.5);
     uint32_t m = s.f.muscles;
     float *before = calloc(m, sizeof(float)), *after = calloc(m, sizeof(float));
-    assert_true(before && after);
+    assert_non_null(before);
+    assert_non_null(after);
     fm_face_get_activations(s.f.face, before, m);
     fm_track_evaluate(s.track, 0.5, s.values, s.units, NULL);
     fm_error err;
@@ -734,7 +767,7 @@ static void bad_speech_input_leaves_the_face_unchanged(void **state)
     assert_int_equal(fm_face_set_track(s.f.face, other.track, 0.5, &err), FM_ERR_INVALID_ARG);
     /* A keyed track over another expression set (same rig). */
     fm_expressions *set2 = NULL;
-    assert_int_equal(fm_expressions_create_default(s.f.rig, NULL, &set2, NULL), FM_OK);
+    assert_int_equal(fm_expressions_create(s.f.rig, NULL, &set2, NULL), FM_OK);
     fm_track_desc td;
     fm_track_desc_default(&td);
     td.expressions = set2;
@@ -748,7 +781,7 @@ static void bad_speech_input_leaves_the_face_unchanged(void **state)
     /* Nothing hidden changed either: a later setter resolves as on a face that never saw the
      * failed calls. */
     fm_face *clean = NULL;
-    assert_int_equal(fm_face_create(s.f.rig, s.f.set, NULL, &clean, NULL), FM_OK);
+    assert_int_equal(face_over(s.f.rig, s.f.set, NULL, &clean, NULL), FM_OK);
     assert_int_equal(fm_face_set_track(clean, s.track, 0.5, NULL), FM_OK);
     assert_int_equal(fm_face_set_action_unit(clean, "AU2", 0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_set_action_unit(s.f.face, "AU2", 0.5f, NULL), FM_OK);
@@ -797,22 +830,26 @@ static void phonemes_must_come_in_time_order_with_sane_values(void **state)
                          cases[i].code);
         if (!strstr(err.message, cases[i].says))
             fail_msg("case %zu: \"%s\" lacks \"%s\"", i, err.message, cases[i].says);
-        assert_int_equal(fm_track_phoneme_count(s.track), 1);
+        assert_int_equal(fm_test_track_info(s.track).phoneme_count, 1);
     }
     /* Touching the previous end and leaving a gap are both fine. */
     assert_int_equal(fm_track_add_phoneme(s.track, 1.2, 1.3, aa, 0.0f, &err), FM_OK);
     assert_int_equal(fm_track_add_phoneme(s.track, 2.0, 2.1, aa, 2.0f, &err), FM_OK);
-    double start, end;
-    uint32_t id;
-    float w;
-    assert_int_equal(fm_track_get_phoneme(s.track, 2, &start, &end, &id, &w), FM_OK);
-    assert_true(start == 2.0 && end == 2.1 && id == aa && w == 2.0f);
-    assert_int_equal(fm_track_get_phoneme(s.track, 3, &start, NULL, NULL, NULL),
-                     FM_ERR_INDEX_RANGE);
-    assert_int_equal(fm_track_get_phoneme(NULL, 0, NULL, NULL, NULL, NULL), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_track_get_phoneme(s.track, 0, NULL, NULL, NULL, NULL), FM_OK);
-    assert_true(fm_track_end_time(s.track) == 2.1);
-    assert_ptr_equal(fm_track_phonemes(s.track), s.ph);
+    fm_timed_phoneme p = {-1.0, -1.0, 99, -1.0f};
+    assert_int_equal(fm_track_get_phoneme(s.track, 2, &p), FM_OK);
+    assert_float_equal(p.start, 2.0, 0.0);
+    assert_float_equal(p.end, 2.1, 0.0);
+    assert_int_equal(p.phoneme, aa);
+    assert_float_equal(p.weight, 2.0f, 0.0);
+    assert_int_equal(fm_track_get_phoneme(s.track, 3, &p), FM_ERR_INDEX_RANGE);
+    assert_float_equal(p.start, 2.0, 0.0); /* nothing written */
+    assert_int_equal(fm_track_get_phoneme(NULL, 0, &p), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_track_get_phoneme(s.track, 0, NULL), FM_ERR_INVALID_ARG);
+    fm_track_info info = fm_test_track_info(s.track);
+    assert_int_equal(info.phoneme_count, 3);
+    assert_float_equal(info.end_time, 2.1, 0.0);
+    assert_ptr_equal(info.phonemes, s.ph);
+    assert_ptr_equal(info.expressions, s.f.set);
     assert_int_equal(fm_track_add_phoneme(NULL, 3.0, 3.1, aa, 1.0f, &err), FM_ERR_INVALID_ARG);
     /* Evaluation's own checks. */
     assert_int_equal(fm_track_evaluate(s.track, 0.0, s.values, s.units + 1, NULL),
@@ -823,8 +860,8 @@ static void phonemes_must_come_in_time_order_with_sane_values(void **state)
     assert_int_equal(fm_track_forget_before(s.track, NAN), FM_ERR_NOT_FINITE);
     assert_int_equal(fm_track_forget_before(NULL, 0.0), FM_ERR_INVALID_ARG);
     fm_track_clear(s.track);
-    assert_int_equal(fm_track_phoneme_count(s.track), 0);
-    assert_true(fm_track_end_time(s.track) == 0.0);
+    assert_int_equal(fm_test_track_info(s.track).phoneme_count, 0);
+    assert_float_equal(fm_test_track_info(s.track).end_time, 0.0, 0.0);
     assert_int_equal(fm_track_add_phoneme(s.track, 0.0, 0.1, aa, 1.0f, &err), FM_OK);
     fm_track_clear(NULL);
     fm_track_destroy(NULL);
@@ -861,10 +898,10 @@ static void pushing_within_capacity_never_allocates(void **state)
     /* The 257th grows it; when that fails the track is as it was. */
     ta.fail_at = ta.calls + 1;
     assert_int_equal(fm_track_add_phoneme(t, 40.0, 40.1, aa, 1.0f, &err), FM_ERR_OUT_OF_MEMORY);
-    assert_int_equal(fm_track_phoneme_count(t), 256);
+    assert_int_equal(fm_test_track_info(t).phoneme_count, 256);
     ta.fail_at = 0;
     assert_int_equal(fm_track_add_phoneme(t, 40.0, 40.1, aa, 1.0f, &err), FM_OK);
-    assert_int_equal(fm_track_phoneme_count(t), 257);
+    assert_int_equal(fm_test_track_info(t).phoneme_count, 257);
     /* Forgetting and pushing again stays within the grown capacity. */
     calls = ta.calls;
     for (int i = 0; i < 2000; i++) {
@@ -891,10 +928,12 @@ static void track_creation_checks_its_description(void **state)
     fm_error err;
     assert_int_equal(fm_track_create(NULL, &d, &t, &err), FM_ERR_INVALID_ARG);
     assert_null(t);
-    assert_int_equal(fm_track_create(s.ph, NULL, &t, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_track_create(s.ph, &d, NULL, &err), FM_ERR_INVALID_ARG);
     d.struct_size = 3;
+    t = (fm_track *)(uintptr_t)0x1;
     assert_int_equal(fm_track_create(s.ph, &d, &t, &err), FM_ERR_INVALID_ARG);
-    assert_non_null(strstr(err.message, "fm_track_desc_default"));
+    assert_null(t);
+    assert_non_null(strstr(err.message, "fm_track_create: desc->struct_size is 3"));
     fm_track_desc_default(&d);
     d.phoneme_capacity = (1u << 24) + 1;
     assert_int_equal(fm_track_create(s.ph, &d, &t, &err), FM_ERR_TOO_LARGE);
@@ -921,16 +960,16 @@ static void keys_alone_set_the_end_time_and_refuse_a_nan_time(void **state)
     speech s;
     open_speech(&s);
     assert_int_equal(fm_track_add_expression_key(s.track, 2.0, "smile", 0.5f, NULL), FM_OK);
-    assert_true(fm_track_end_time(s.track) == 2.0);
+    assert_float_equal(fm_test_track_info(s.track).end_time, 2.0, 0.0);
     assert_int_equal(fm_track_add_expression_key(s.track, 1.0, "smile", 1.0f, NULL), FM_OK);
-    assert_true(fm_track_end_time(s.track) == 2.0);
-    uint32_t n = fm_expressions_count(s.f.set);
+    assert_float_equal(fm_test_track_info(s.track).end_time, 2.0, 0.0);
+    uint32_t n = fm_test_expressions_info(s.f.set).expression_count;
     float *w = calloc(n, sizeof(float));
     assert_non_null(w);
     assert_int_equal(fm_track_evaluate_expressions(s.track, NAN, w, n), FM_ERR_NOT_FINITE);
     assert_int_equal(fm_track_evaluate_expressions(s.track, INFINITY, w, n), FM_ERR_NOT_FINITE);
     for (uint32_t i = 0; i < n; i++)
-        assert_true(w[i] == 0.0f); /* nothing written */
+        assert_near(w[i], 0.0f, 0.0); /* nothing written */
     free(w);
     /* And a face: a failed call, then a good one, leaves err as success. */
     fm_error err;
@@ -958,9 +997,9 @@ static void silent_speech_holds_the_mouth_exactly_at_rest(void **state)
     fm_face_get_activations(s.f.face, act, s.f.muscles);
     int owned = 0;
     for (uint32_t i = 0; i < s.f.muscles; i++)
-        if (fm_phonemes_owns_muscle(s.ph, i)) {
+        if (owns(s.ph, i)) {
             owned++;
-            assert_true(act[i] == 0.0f);
+            assert_near(act[i], 0.0f, 0.0);
         }
     assert_true(owned >= 9);
     close_speech(&s);
@@ -974,7 +1013,7 @@ static void forgetting_everything_keeps_the_time_order(void **state)
     uint32_t aa = id_of("AA");
     assert_int_equal(fm_track_add_phoneme(s.track, 0.0, 1.0, aa, 1.0f, NULL), FM_OK);
     assert_int_equal(fm_track_forget_before(s.track, 5.0), FM_OK);
-    assert_int_equal(fm_track_phoneme_count(s.track), 0);
+    assert_int_equal(fm_test_track_info(s.track).phoneme_count, 0);
     fm_error err;
     assert_int_equal(fm_track_add_phoneme(s.track, 0.5, 0.7, aa, 1.0f, &err), FM_ERR_RANGE);
     assert_non_null(strstr(err.message, "before the previous phoneme ends (1)"));
@@ -1010,19 +1049,20 @@ static void the_model_constants_are_the_manuals(void **state)
     };
     static const double reach[FM__CLASS_COUNT] = {0.05, 0.06, 0.06, 0.10, 0.05, 0.08};
     for (int k = 0; k < FM__CLASS_COUNT; k++) {
-        assert_true(fm__reach((fm__phoneme_class)k) == reach[k]);
+        assert_near(fm__reach((fm__phoneme_class)k), reach[k], 0.0);
         for (int a = 0; a < FM__ART_COUNT; a++) {
-            assert_true(fm__dominance((fm__phoneme_class)k, (fm__articulator)a) == table[k][a]);
+            assert_near(fm__dominance((fm__phoneme_class)k, (fm__articulator)a), table[k][a], 0.0);
             int critical = (k == FM__CLASS_BILABIAL || k == FM__CLASS_LABIODENTAL) &&
                            (a == FM__ART_JAW || a == FM__ART_LIPS || a == FM__ART_RAISE);
             assert_int_equal(fm__critical((fm__phoneme_class)k, (fm__articulator)a), critical);
         }
     }
-    assert_true(FM__REST_DOMINANCE == 0.02f);
-    assert_true(FM__PRESENCE_RISE == 0.12 && FM__PRESENCE_FALL == 0.25);
+    assert_near(FM__REST_DOMINANCE, 0.02f, 0.0);
+    assert_float_equal(FM__PRESENCE_RISE, 0.12, 0.0);
+    assert_float_equal(FM__PRESENCE_FALL, 0.25, 0.0);
     speech s;
     open_speech(&s);
-    assert_true(fm_phonemes_lookahead(s.ph) == 0.121); /* the rise, and a millisecond */
+    assert_near(lookahead(s.ph), 0.121, 1e-15); /* the rise, and a millisecond */
     close_speech(&s);
     /* The articulator of each FACS number. */
     static const struct {
@@ -1056,8 +1096,8 @@ static void the_s_of_sue_is_rounded_and_that_of_see_spread(void **state)
     float see_round = s.values[unit(&s, "AU18")], see_spread = s.values[unit(&s, "AU20")];
     print_message("S before UW: AU18 %.3f AU20 %.3f; before IY: AU18 %.3f AU20 %.3f\n",
                   (double)sue_round, (double)sue_spread, (double)see_round, (double)see_spread);
-    assert_true(sue_round > 0.3f);  /* most of UW's 0.8 */
-    assert_true(see_round == 0.0f); /* nothing rounds */
+    assert_true(sue_round > 0.3f);     /* most of UW's 0.8 */
+    assert_near(see_round, 0.0f, 0.0); /* nothing rounds */
     assert_true(see_spread > sue_spread + 0.1f);
     close_speech(&s);
 }
@@ -1076,14 +1116,15 @@ static void presence_moves_an_overdriven_muscle_in_proportion(void **state)
     assert_int_equal(fm_face_set_action_unit(s.f.face, "AU27", 1.0f, NULL), FM_OK);
     uint32_t jaw = muscle(&s, "jaw");
     fm_muscle_desc d;
-    assert_int_equal(fm_muscles_get_desc(s.f.layer, jaw, &d), FM_OK);
+    fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+    assert_int_equal(fm_muscles_get_muscle(s.f.layer, jaw, &d, NULL), FM_OK);
     float act[64];
     memset(s.values, 0, s.units * sizeof(float)); /* speech: mouth at rest */
     for (int k = 0; k <= 4; k++) {
         float p = 0.25f * (float)k;
         assert_int_equal(fm_face_set_speech(s.f.face, s.ph, s.values, s.units, p, NULL), FM_OK);
         fm_face_get_activations(s.f.face, act, s.f.muscles);
-        assert_true(fabsf(act[jaw] - (1.0f - p) * d.max_activation) < 1e-6f);
+        assert_near(act[jaw], (1.0f - p) * d.max_activation, 1e-6f);
     }
     close_speech(&s);
 }
@@ -1091,7 +1132,7 @@ static void presence_moves_an_overdriven_muscle_in_proportion(void **state)
 static fm_result make_face(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
 {
     const fm_test_fixture *f = ctx;
-    return fm_face_create(f->rig, f->set, allocator, (fm_face **)made, err);
+    return face_over(f->rig, f->set, allocator, (fm_face **)made, err);
 }
 
 static void keys_on_an_expression_added_later_need_room_that_may_fail(void **state)
@@ -1110,7 +1151,8 @@ static void keys_on_an_expression_added_later_need_room_that_may_fail(void **sta
     assert_int_equal(fm_expressions_add(s.f.set, &ed, NULL), FM_OK);
     assert_int_equal(fm_track_add_expression_key(s.track, 0.0, "grin", 0.8f, NULL), FM_OK);
     float *before = calloc(s.f.muscles, sizeof(float)), *after = calloc(s.f.muscles, sizeof(float));
-    assert_true(before && after);
+    assert_non_null(before);
+    assert_non_null(after);
     fm_face_get_activations(face, before, s.f.muscles);
     ta.fail_at = ta.calls + 1;
     fm_error err;
@@ -1121,7 +1163,7 @@ static void keys_on_an_expression_added_later_need_room_that_may_fail(void **sta
     assert_int_equal(fm_face_set_track(face, s.track, 0.5, &err), FM_OK);
     fm_face_get_activations(face, after, s.f.muscles);
     uint32_t zyg = muscle(&s, "zygomatic_major_l");
-    assert_true(fabsf(after[zyg] - 0.8f) < 1e-6f); /* grin's AU12 at 0.8 */
+    assert_near(after[zyg], 0.8f, 1e-6f); /* grin's AU12 at 0.8 */
     free(before);
     free(after);
     fm_face_destroy(face);
@@ -1155,14 +1197,122 @@ static void a_key_that_cannot_grow_the_track_changes_nothing(void **state)
     fm_error err;
     assert_int_equal(fm_track_add_expression_key(t, 1.0, "smile", 1.0f, &err),
                      FM_ERR_OUT_OF_MEMORY);
-    assert_int_equal(fm_track_key_count(t), 1);
+    assert_int_equal(fm_test_track_info(t).key_count, 1);
     /* Replacing a key at the same time needs no room. */
     assert_int_equal(fm_track_add_expression_key(t, 0.0, "smile", 0.7f, &err), FM_OK);
     ta.fail_at = 0;
     assert_int_equal(fm_track_add_expression_key(t, 1.0, "smile", 1.0f, &err), FM_OK);
-    assert_int_equal(fm_track_key_count(t), 2);
+    assert_int_equal(fm_test_track_info(t).key_count, 2);
     fm_track_destroy(t);
     assert_int_equal(ta.live_blocks, 0);
+    close_speech(&s);
+}
+
+/* ---- descriptors and info structs of any size ------------------------------------------------ */
+
+static void a_null_desc_gives_an_empty_track_without_expressions(void **state)
+{
+    (void)state;
+    speech s;
+    open_speech(&s);
+    fm_track *t = (fm_track *)(uintptr_t)0x1;
+    fm_error err;
+    assert_int_equal(fm_track_create(s.ph, NULL, &t, &err), FM_OK);
+    fm_track_info info = fm_test_track_info(t);
+    assert_int_equal(info.phoneme_count, 0);
+    assert_int_equal(info.key_count, 0);
+    assert_ptr_equal(info.phonemes, s.ph);
+    assert_null(info.expressions); /* no expressions: no keys */
+    assert_int_equal(fm_track_add_expression_key(t, 0.0, "smile", 0.5f, NULL), FM_ERR_NOT_FOUND);
+    assert_int_equal(fm_track_add_phoneme(t, 0.0, 0.1, id_of("AA"), 1.0f, NULL), FM_OK);
+    fm_track_destroy(t);
+    close_speech(&s);
+}
+
+static void fields_past_a_truncated_struct_size_take_their_defaults(void **state)
+{
+    (void)state;
+    /* The desc ends before `allocator`: an allocator that fails every call is not used, and
+     * the fields before it (the expressions, the capacities) are read. */
+    speech s;
+    open_speech(&s);
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 1);
+    fm_track_desc d;
+    fm_track_desc_default(&d);
+    d.struct_size = offsetof(fm_track_desc, allocator);
+    d.expressions = s.f.set;
+    d.phoneme_capacity = 0;
+    d.allocator = &ta.hooks;
+    fm_track *t = NULL;
+    fm_error err;
+    if (fm_track_create(s.ph, &d, &t, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_int_equal(ta.calls, 0);
+    assert_ptr_equal(fm_test_track_info(t).expressions, s.f.set);
+    assert_int_equal(fm_track_add_expression_key(t, 0.0, "smile", 0.5f, NULL), FM_OK);
+    fm_track_destroy(t);
+    assert_int_equal(ta.calls, 0);
+    close_speech(&s);
+}
+
+typedef struct newer_track_desc {
+    fm_track_desc known;
+    uint64_t unknown; /* a field of a newer header */
+} newer_track_desc;
+
+static void a_larger_struct_size_is_read_when_its_tail_is_zero_and_refused_otherwise(void **state)
+{
+    (void)state;
+    speech s;
+    open_speech(&s);
+    newer_track_desc d;
+    memset(&d, 0, sizeof d);
+    fm_track_desc_default(&d.known);
+    d.known.struct_size = sizeof d;
+    d.known.expressions = s.f.set;
+    fm_track *t = NULL;
+    fm_error err;
+    if (fm_track_create(s.ph, &d.known, &t, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_ptr_equal(fm_test_track_info(t).expressions, s.f.set);
+    fm_track_destroy(t);
+    d.unknown = 1;
+    t = (fm_track *)(uintptr_t)0x1;
+    assert_int_equal(fm_track_create(s.ph, &d.known, &t, &err), FM_ERR_INVALID_ARG);
+    assert_null(t);
+    assert_non_null(strstr(err.message, "fm_track_create"));
+    assert_non_null(strstr(err.message, "newer header"));
+    close_speech(&s);
+}
+
+static void track_info_writes_no_further_than_its_struct_size(void **state)
+{
+    (void)state;
+    speech s;
+    open_speech(&s);
+    assert_int_equal(fm_track_add_phoneme(s.track, 0.0, 0.5, id_of("AA"), 1.0f, NULL), FM_OK);
+    assert_int_equal(fm_track_add_expression_key(s.track, 2.0, "smile", 1.0f, NULL), FM_OK);
+    fm_track_info info;
+    memset(&info, 0xAB, sizeof info);
+    info.struct_size = offsetof(fm_track_info, end_time);
+    assert_int_equal(fm_track_get_info(s.track, &info), FM_OK);
+    assert_int_equal(info.struct_size, offsetof(fm_track_info, end_time));
+    assert_int_equal(info.phoneme_count, 1);
+    assert_int_equal(info.key_count, 1);
+    assert_int_equal(info.reserved, 0);
+    assert_ptr_equal(info.phonemes, s.ph);
+    assert_ptr_equal(info.expressions, s.f.set);
+    const unsigned char *tail = (const unsigned char *)&info + offsetof(fm_track_info, end_time);
+    for (size_t k = 0; k < sizeof info.end_time; k++)
+        assert_int_equal(tail[k], 0xAB);
+    info.struct_size = sizeof info;
+    assert_int_equal(fm_track_get_info(s.track, &info), FM_OK);
+    assert_near(info.end_time, 2.0, 0.0); /* the key, later than the phoneme */
+    info.struct_size = 3;
+    assert_int_equal(fm_track_get_info(s.track, &info), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_track_get_info(s.track, NULL), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_track_get_info(NULL, &info), FM_ERR_INVALID_ARG);
     close_speech(&s);
 }
 
@@ -1196,6 +1346,10 @@ int main(void)
         cmocka_unit_test(presence_moves_an_overdriven_muscle_in_proportion),
         cmocka_unit_test(keys_on_an_expression_added_later_need_room_that_may_fail),
         cmocka_unit_test(a_key_that_cannot_grow_the_track_changes_nothing),
+        cmocka_unit_test(a_null_desc_gives_an_empty_track_without_expressions),
+        cmocka_unit_test(fields_past_a_truncated_struct_size_take_their_defaults),
+        cmocka_unit_test(a_larger_struct_size_is_read_when_its_tail_is_zero_and_refused_otherwise),
+        cmocka_unit_test(track_info_writes_no_further_than_its_struct_size),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

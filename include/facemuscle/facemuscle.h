@@ -3,29 +3,70 @@
  * The one public header. C99, also valid C++; includes only <stddef.h> and <stdint.h>.
  * Everything it declares is API; nothing else is exported from the library.
  *
+ * Stability. While the major version is 0, each minor release (0.2, 0.3, ...) may change the
+ * API and the ABI; the shared library's SONAME is then libfacemuscle.so.0.MINOR, so a program
+ * never loads a minor release it was not built for, and patch releases keep the ABI. From 1.0
+ * on, semantic versioning: the SONAME is the major version, minor releases only add. Every
+ * change of the exported set or of a public struct comes with a version bump (a baseline of
+ * the ABI is checked in the project's tests). Functions in the FM_EXPERIMENTAL blocks may change
+ * in any release, patch releases included; they are declared only when FM_EXPERIMENTAL is
+ * defined before this header is included. Everything else is the stable API.
+ *
  * Conventions used by every function below:
- *  - Results are fm_result: FM_OK (0) or a negative FM_ERR_* code. Codes are pinned and never
- *    reused.
- *  - Functions that create an object take an optional fm_error *err (may be NULL); on failure it
- *    receives the code and a message that says what and where ("path:line:column: ..." for files).
- *    A failed create or load returns no object (*out is set to NULL) and leaks nothing.
+ *  - Results are fm_result: FM_OK (0) or a negative FM_ERR_* code (FM_RESULT_TABLE). Codes are
+ *    pinned and never reused.
+ *  - Functions that create, load or change an object take an optional fm_error *err (may be
+ *    NULL); on failure it receives the code and a message that says what was wrong and where:
+ *    it starts with the function called ("fm_face_create: ...") or, for a file, with its path
+ *    ("path:line:column: ..."). A failed call changes nothing: a failed create or load returns
+ *    no object (*out is set to NULL) and leaks nothing.
+ *  - Queries of an object (fm_X_get_info, fm_X_get_*, fm_X_find*) are pure lookups: they return
+ *    FM_OK, FM_ERR_INVALID_ARG (a NULL argument or a struct_size under 4), FM_ERR_INDEX_RANGE
+ *    or FM_ERR_NOT_FOUND, take no fm_error, never allocate and are thread-safe while no thread
+ *    changes or destroys the object. The vocabulary's lookups (fm_phoneme_*, fm_viseme_*) read
+ *    fixed tables: the name getters return NULL for a bad id, the finders take an fm_error to
+ *    quote the symbol that was not found.
+ *  - Per-frame calls (the evaluate functions, fm_face_get_activations, fm_mesh_get_positions,
+ *    fm_mesh_compute_normals) return a bare code and take no fm_error, so that a frame never
+ *    formats text: FM_ERR_INVALID_ARG there is a NULL pointer or a count other than the one
+ *    their comment names.
  *  - fm_X_destroy(NULL) is a no-op. Destroying an object must not overlap any other use of it
  *    (or of an object that references it), on any thread.
- *  - Descriptors carry their size in their first field; fill them with fm_X_desc_default() first.
- *    Every _default() initialiser, fm_result_string and the version functions are thread-safe
+ *  - Ownership, one rule: an object references the objects it is built from (never copies or
+ *    owns them), so they must outlive it. What a function builds for itself belongs to the
+ *    object it returns and is destroyed with it: the default rig's mesh and muscle layer, and
+ *    the rig, expressions and visemes of a face created without a rig.
+ *  - Allocation, one way: every creating function's descriptor has an `allocator` field
+ *    (NULL: malloc/free); objects a function builds for itself use the same allocator.
+ *  - Descriptors (fm_X_desc) carry their size in their first field. NULL for a descriptor means
+ *    all defaults. Fill one with fm_X_desc_default() first, which sets struct_size to the
+ *    sizeof this header declares. Descriptors grow compatibly: the library reads the fields
+ *    that lie wholly inside struct_size (rounded down to a multiple of the pointer size); every
+ *    field past it takes its default, so a program built against an older header keeps
+ *    working. A struct_size under 4 is FM_ERR_INVALID_ARG, and so is one larger than the
+ *    library's own when any of the bytes it does not know is non-zero (a program built against
+ *    a newer header that sets a field this library lacks). In an array of descriptors every
+ *    element carries the first one's struct_size, which is also the array's stride. So that
+ *    this works, such structs have no tail padding (the ABI test checks it): a field added
+ *    later always makes sizeof grow.
+ *  - Structs a query fills (fm_X_info, a descriptor filled by fm_X_get_*) carry struct_size
+ *    too: set it before the call (`fm_mesh_info info = {.struct_size = sizeof info};`, in C++
+ *    `info.struct_size = sizeof info;`, or with the type's _default()); the library writes at
+ *    most struct_size bytes and keeps struct_size as it is.
+ *  - Plain records (fm_error, fm_allocator, fm_vertex_group_desc, fm_landmark_desc,
+ *    fm_timed_phoneme) have no struct_size; their layout is fixed within a major version.
+ *  - Every _default() initialiser, fm_result_string and the version functions are thread-safe
  *    and never allocate.
- *  - Queries (counts, names, getters, finds) of an object are thread-safe while no thread
- *    changes or destroys it, and never allocate. Functions without an fm_error return a bare
- *    code; their doc comments say which.
- *  - Loaders and writers follow the calling thread's locale for nothing (numbers always use
- *    '.'), but do not call setlocale in another thread while one runs.
+ *  - Loaders and writers ignore the locale (numbers always use '.'), but do not call setlocale
+ *    in another thread while one runs.
  *  - docs/using.md gathers every ownership and threading rule in one place.
  *  - Coordinates: +Y up, +Z towards the viewer, so the subject's left is +X. Units are the mesh's.
- *  - Output buffers belong to the caller and take a byte stride: vertex i's x, y, z floats are
- *    written at (char *)out + i * stride, so positions can go straight into an interleaved
- *    vertex buffer. The stride must be >= 12 and a multiple of 4, and the buffer 4-byte aligned.
- *  - Meshes and muscle layers are immutable once created: any number of threads may use one at
- *    once. Evaluation never allocates, locks or touches global state. */
+ *  - Position buffers belong to the caller and take a byte stride: vertex i's x, y, z floats are
+ *    at (char *)buffer + i * stride, so positions can go straight into an interleaved vertex
+ *    buffer. The stride must be >= 12 and a multiple of 4 (else FM_ERR_BAD_STRIDE), and the
+ *    buffer 4-byte aligned (else FM_ERR_MISALIGNED).
+ *  - Meshes, muscle layers and rigs are immutable once created: any number of threads may use
+ *    one at once. Evaluation never allocates, locks or touches global state. */
 #ifndef FACEMUSCLE_H
 #define FACEMUSCLE_H
 
@@ -33,12 +74,16 @@
 #include <stdint.h>
 
 #define FM_VERSION_MAJOR 0
-#define FM_VERSION_MINOR 1
+#define FM_VERSION_MINOR 2
 #define FM_VERSION_PATCH 0
 /* major * 10000 + minor * 100 + patch */
 #define FM_VERSION_NUMBER (FM_VERSION_MAJOR * 10000 + FM_VERSION_MINOR * 100 + FM_VERSION_PATCH)
-#define FM_VERSION_STRING "0.1.0"
+#define FM_VERSION_STRING "0.2.0"
 
+/* FM_API marks the exported functions. Define it before including this header to override it
+ * (an amalgamated or custom build); by default it exports from the shared library's own build
+ * (FM_SHARED_BUILD) and, on Windows, imports into programs that define FM_SHARED. */
+#ifndef FM_API
 #if defined(_WIN32) && defined(FM_SHARED_BUILD)
 #define FM_API __declspec(dllexport)
 #elif defined(_WIN32) && defined(FM_SHARED)
@@ -47,6 +92,19 @@
 #define FM_API __attribute__((visibility("default")))
 #else
 #define FM_API
+#endif
+#endif
+
+/* FM_DEPRECATED(message) marks a declaration that a later release removes: the compiler warns
+ * where it is used. Define it empty before including this header to silence the warnings. */
+#ifndef FM_DEPRECATED
+#if defined(__GNUC__) || defined(__clang__)
+#define FM_DEPRECATED(message) __attribute__((deprecated(message)))
+#elif defined(_MSC_VER)
+#define FM_DEPRECATED(message) __declspec(deprecated(message))
+#else
+#define FM_DEPRECATED(message)
+#endif
 #endif
 
 #ifdef __cplusplus
@@ -58,27 +116,36 @@ extern "C" {
 
 typedef int32_t fm_result;
 
-#define FM_OK 0
-#define FM_ERR_INVALID_ARG (-1)     /* NULL pointer, bad enum, bad count, bad name */
-#define FM_ERR_OUT_OF_MEMORY (-2)   /* the allocator returned NULL */
-#define FM_ERR_IO (-3)              /* a file could not be opened, read or written */
-#define FM_ERR_PARSE (-4)           /* a file's text is not of the expected form */
-#define FM_ERR_NO_VERTICES (-5)     /* a mesh with zero vertices */
-#define FM_ERR_INDEX_RANGE (-6)     /* a vertex index >= the vertex count */
-#define FM_ERR_DEGENERATE (-7)      /* a polygon with fewer than 3 distinct vertices */
-#define FM_ERR_NOT_FINITE (-8)      /* NaN or infinity in geometry, parameters or activations */
-#define FM_ERR_BAD_STRIDE (-9)      /* a byte stride under 12 or not a multiple of 4 */
-#define FM_ERR_NOT_FOUND (-10)      /* no item of that name */
-#define FM_ERR_DUPLICATE_NAME (-11) /* two items of one kind share a name */
-#define FM_ERR_RANGE (-12)          /* a parameter outside its allowed range */
-#define FM_ERR_TOO_LARGE (-13)      /* a count or size beyond what the library supports */
+/* Every result: its name, its pinned value and the text fm_result_string gives. One table, so
+ * the enum, the strings and the Python package's error classes cannot disagree. */
+#define FM_RESULT_TABLE(X)                                                                     \
+    X(FM_OK, 0, "success")                                                                     \
+    X(FM_ERR_INVALID_ARG, -1, "invalid argument")       /* NULL, bad enum, count or name */    \
+    X(FM_ERR_OUT_OF_MEMORY, -2, "out of memory")        /* the allocator returned NULL */      \
+    X(FM_ERR_IO, -3, "input/output error")              /* a file could not be read/written */ \
+    X(FM_ERR_PARSE, -4, "parse error")                  /* a file's text is not of its form */ \
+    X(FM_ERR_NO_VERTICES, -5, "mesh has no vertices")                                          \
+    X(FM_ERR_INDEX_RANGE, -6, "index out of range")     /* e.g. a vertex index >= the count */ \
+    X(FM_ERR_DEGENERATE, -7, "degenerate polygon")      /* fewer than 3 distinct vertices */   \
+    X(FM_ERR_NOT_FINITE, -8, "value is NaN or infinite")                                       \
+    X(FM_ERR_BAD_STRIDE, -9, "bad stride")              /* under 12 or not a multiple of 4 */  \
+    X(FM_ERR_NOT_FOUND, -10, "not found")               /* no item of that name */             \
+    X(FM_ERR_DUPLICATE_NAME, -11, "duplicate name")     /* two items of one kind, one name */  \
+    X(FM_ERR_RANGE, -12, "value out of range")          /* a parameter outside its range */    \
+    X(FM_ERR_TOO_LARGE, -13, "too large")               /* beyond what the library supports */ \
+    X(FM_ERR_MISALIGNED, -14, "buffer not 4-byte aligned")
 
-/* A short, static English description of a result code ("invalid argument"); never NULL. */
+#define FM_RESULT_ENUM_ITEM_(name, value, text) name = value,
+enum fm_result_code { FM_RESULT_TABLE(FM_RESULT_ENUM_ITEM_) };
+#undef FM_RESULT_ENUM_ITEM_
+
+/* The text of the table ("invalid argument"); "unknown result code" for any other value.
+ * Static, never NULL. */
 FM_API const char *fm_result_string(fm_result result);
 
 #define FM_ERROR_MESSAGE_SIZE 512
 
-/* Where a creating function reports why it failed. Caller-owned; may live on the stack.
+/* Where a function reports why it failed. Caller-owned; may live on the stack.
  * On success the function sets code to FM_OK and message to "". line and column are 1-based
  * positions in the input for parse errors, 0 otherwise. */
 typedef struct fm_error {
@@ -88,7 +155,7 @@ typedef struct fm_error {
     char message[FM_ERROR_MESSAGE_SIZE];
 } fm_error;
 
-/* FM_VERSION_NUMBER and FM_VERSION_STRING of the library actually linked. Thread-safe. */
+/* FM_VERSION_NUMBER and FM_VERSION_STRING of the library actually linked. */
 FM_API uint32_t fm_version_number(void);
 FM_API const char *fm_version_string(void);
 
@@ -145,73 +212,71 @@ typedef struct fm_mesh_desc {
 } fm_mesh_desc;
 
 /* Fills *desc with an empty descriptor (struct_size set, everything else zero/NULL,
- * position_stride 12). Thread-safe. */
+ * position_stride 12). */
 FM_API void fm_mesh_desc_default(fm_mesh_desc *desc);
 
 /* Creates a mesh from caller arrays, which are copied. polygon_count may be 0 (loose points:
- * muscles act on vertices, not on faces).
+ * muscles act on vertices, not on faces). desc NULL is the empty descriptor:
+ * FM_ERR_NO_VERTICES.
  * Returns FM_OK, or: FM_ERR_INVALID_ARG (NULL pointers, struct_size, index_count not matching
  * polygon_sizes, bad group or landmark), FM_ERR_NO_VERTICES, FM_ERR_BAD_STRIDE,
- * FM_ERR_NOT_FINITE (coordinate, UV or group weight), FM_ERR_RANGE (a group weight outside
- * [0, 1]), FM_ERR_INDEX_RANGE, FM_ERR_DEGENERATE (a polygon with fewer than 3 distinct
- * vertices), FM_ERR_DUPLICATE_NAME (groups or landmarks), FM_ERR_TOO_LARGE,
- * FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL and err says which
- * element is at fault. Thread-safe. Allocates: the mesh. */
+ * FM_ERR_MISALIGNED (an array not aligned to its element type), FM_ERR_NOT_FINITE (coordinate,
+ * UV or group weight), FM_ERR_RANGE (a group weight outside [0, 1]), FM_ERR_INDEX_RANGE,
+ * FM_ERR_DEGENERATE (a polygon with fewer than 3 distinct vertices), FM_ERR_DUPLICATE_NAME
+ * (groups or landmarks), FM_ERR_TOO_LARGE, FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL
+ * and err says which element is at fault. Thread-safe. Allocates: the mesh. */
 FM_API fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error *err);
 
 /* Destroys the mesh. Any muscle layer built over it must be destroyed first. */
 FM_API void fm_mesh_destroy(fm_mesh *mesh);
 
-/* Counts; 0 for a NULL mesh. Thread-safe. */
-FM_API uint32_t fm_mesh_vertex_count(const fm_mesh *mesh);
-FM_API uint32_t fm_mesh_polygon_count(const fm_mesh *mesh);
-FM_API uint32_t fm_mesh_index_count(const fm_mesh *mesh);
-FM_API uint32_t fm_mesh_group_count(const fm_mesh *mesh);
-FM_API uint32_t fm_mesh_landmark_count(const fm_mesh *mesh);
-/* 1 when the mesh carries per-corner UVs, else 0. */
-FM_API int32_t fm_mesh_has_uvs(const fm_mesh *mesh);
+/* What a mesh holds. The arrays point into the mesh and stay valid until it is destroyed. */
+typedef struct fm_mesh_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_mesh_info) */
+    uint32_t vertex_count;
+    uint32_t polygon_count;
+    uint32_t index_count;
+    uint32_t group_count;
+    uint32_t landmark_count;
+    float bounds_min[3]; /* axis-aligned box of the rest positions */
+    float bounds_max[3];
+    const uint32_t *indices;       /* index_count vertex indices, one polygon after another */
+    const uint32_t *polygon_first; /* polygon_count + 1 offsets into indices: polygon p has the
+                                      corners [polygon_first[p], polygon_first[p + 1]) */
+    const float *corner_uvs;       /* u, v per corner (index_count pairs), or NULL: no UVs */
+} fm_mesh_info;
+
+/* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
+FM_API fm_result fm_mesh_get_info(const fm_mesh *mesh, fm_mesh_info *info);
 
 /* Copies rest positions into out (x, y, z at out + i * stride) for every vertex.
- * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_BAD_STRIDE (nothing written). Thread-safe. */
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_BAD_STRIDE or FM_ERR_MISALIGNED (nothing written).
+ * Thread-safe. Allocates: never. */
 FM_API fm_result fm_mesh_get_positions(const fm_mesh *mesh, float *out, uint32_t stride);
-
-/* Polygon p's corners: *out_first is the position of its first index in the index array,
- * *out_size its corner count. Returns FM_OK or FM_ERR_INVALID_ARG / FM_ERR_INDEX_RANGE. */
-FM_API fm_result fm_mesh_get_polygon(const fm_mesh *mesh, uint32_t polygon, uint32_t *out_first,
-                                     uint32_t *out_size);
-/* The whole index array (fm_mesh_index_count() entries) and per-corner UVs (2 per corner, or
- * NULL when the mesh has none). Valid until the mesh is destroyed. */
-FM_API const uint32_t *fm_mesh_indices(const fm_mesh *mesh);
-FM_API const float *fm_mesh_corner_uvs(const fm_mesh *mesh);
-
-/* Axis-aligned box of the rest positions. Returns FM_OK or FM_ERR_INVALID_ARG. */
-FM_API fm_result fm_mesh_get_bounds(const fm_mesh *mesh, float out_min[3], float out_max[3]);
 
 /* Area-weighted vertex normals of the mesh posed at `positions` (x, y, z at
  * positions + i * position_stride; NULL means the rest pose), written as unit x, y, z floats at
  * out + i * out_stride. Each polygon adds its Newell normal (length = twice its area) to its
  * corners; a vertex whose sum is zero gets (0, 0, 0). out may be the same buffer as positions
  * only if the normals sit at a different offset in it.
- * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_BAD_STRIDE (nothing written).
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_BAD_STRIDE or FM_ERR_MISALIGNED (nothing written).
  * Thread-safe. Allocates: never. */
 FM_API fm_result fm_mesh_compute_normals(const fm_mesh *mesh, const float *positions,
                                          uint32_t position_stride, float *out, uint32_t out_stride);
 
-/* Vertex groups, by index (0 .. fm_mesh_group_count() - 1) or name. A group's vertices are
- * sorted ascending; weights are parallel to them (1.0 where none were given).
- * fm_mesh_find_group returns FM_OK and the index, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG.
- * The pointers stay valid until the mesh is destroyed; NULL for a bad index. Thread-safe. */
+/* Vertex group `group` (0 .. group_count - 1): its name, its vertices sorted ascending and
+ * their weights (1.0 where none were given), pointing into the mesh (a plain record: no
+ * struct_size to set). fm_mesh_find_group gives
+ * the index of a name. Queries: FM_OK, FM_ERR_INVALID_ARG, FM_ERR_INDEX_RANGE or
+ * FM_ERR_NOT_FOUND. */
+FM_API fm_result fm_mesh_get_group(const fm_mesh *mesh, uint32_t group, fm_vertex_group_desc *out);
 FM_API fm_result fm_mesh_find_group(const fm_mesh *mesh, const char *name, uint32_t *out_index);
-FM_API const char *fm_mesh_group_name(const fm_mesh *mesh, uint32_t group);
-FM_API uint32_t fm_mesh_group_size(const fm_mesh *mesh, uint32_t group);
-FM_API const uint32_t *fm_mesh_group_vertices(const fm_mesh *mesh, uint32_t group);
-FM_API const float *fm_mesh_group_weights(const fm_mesh *mesh, uint32_t group);
 
-/* Landmarks, by index or name. fm_mesh_find_landmark gives the landmark's vertex index.
- * Returns FM_OK, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG. Thread-safe. */
+/* Landmark `landmark` (0 .. landmark_count - 1): its name (pointing into the mesh) and vertex.
+ * fm_mesh_find_landmark gives the vertex of a name directly. Queries, as above. */
+FM_API fm_result fm_mesh_get_landmark(const fm_mesh *mesh, uint32_t landmark,
+                                      fm_landmark_desc *out);
 FM_API fm_result fm_mesh_find_landmark(const fm_mesh *mesh, const char *name, uint32_t *out_vertex);
-FM_API const char *fm_mesh_landmark_name(const fm_mesh *mesh, uint32_t landmark);
-FM_API uint32_t fm_mesh_landmark_vertex(const fm_mesh *mesh, uint32_t landmark);
 
 /* ---------------------------------------------------------------------------------------------
  * Wavefront OBJ.
@@ -230,7 +295,9 @@ typedef struct fm_obj_read_desc {
 
 FM_API void fm_obj_read_desc_default(fm_obj_read_desc *desc);
 
-/* Loads an OBJ file. desc may be NULL for defaults.
+/* Loads an OBJ file. desc may be NULL for defaults. Text that is not OBJ at all is told apart
+ * from a broken OBJ file: "path:line:column: does not look like a Wavefront OBJ file: first
+ * line starts with 'vtk'" (the first line with data, comments aside; or: it has a NUL byte).
  * Returns FM_OK, FM_ERR_IO, FM_ERR_PARSE ("path:line:column: expected ..., found ..."), any
  * error of fm_mesh_create (with the line of the face at fault), FM_ERR_OUT_OF_MEMORY.
  * On failure *out_mesh is NULL. Thread-safe. */
@@ -248,8 +315,8 @@ typedef int32_t (*fm_write_fn)(void *user, const void *data, size_t size);
 /* Writes the mesh as OBJ with the given positions (NULL: the rest pose) and the mesh's own
  * polygons and UVs. Numbers are written with 9 significant digits, so reading the file back
  * gives the same floats bit for bit. Vertex groups and landmarks are not written.
- * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_BAD_STRIDE, FM_ERR_NOT_FINITE (a position) or
- * FM_ERR_IO. Thread-safe. Allocates: never. */
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_BAD_STRIDE, FM_ERR_MISALIGNED, FM_ERR_NOT_FINITE
+ * (a position) or FM_ERR_IO. Thread-safe. Allocates: never. */
 FM_API fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t stride,
                               fm_write_fn write, void *user, fm_error *err);
 /* The same into a file at `path`. A regular file is written under a temporary name beside it
@@ -348,7 +415,8 @@ FM_API void fm_muscles_desc_default(fm_muscles_desc *desc);
  * frame touches only those: in additive mode the vertices inside its box, on its side and
  * within its reach at rest; in sequential mode also those that the muscles before it can push
  * into its box (the reach widened by a bound on their movement at the ends of their activation
- * ranges), so this set is larger there.
+ * ranges), so this set is larger there. desc NULL (or no muscles) gives a layer of no muscles,
+ * whose frames are the rest pose.
  * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, bad kind, mode, side or flags,
  * missing or empty name), FM_ERR_TOO_LARGE (over 4096 muscles, or a layer over SIZE_MAX bytes),
  * FM_ERR_NOT_FINITE, FM_ERR_RANGE (radius <= 0, fall_end <= fall_start, zone
@@ -362,29 +430,37 @@ FM_API fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *d
 
 FM_API void fm_muscles_destroy(fm_muscles *muscles);
 
-/* Queries; all thread-safe. Counts are 0 and pointers NULL for bad arguments. */
-FM_API uint32_t fm_muscles_count(const fm_muscles *muscles);
-FM_API const fm_mesh *fm_muscles_mesh(const fm_muscles *muscles);
-FM_API int32_t fm_muscles_mode(const fm_muscles *muscles);
-FM_API const char *fm_muscles_name(const fm_muscles *muscles, uint32_t muscle);
+/* What a muscle layer holds. */
+typedef struct fm_muscles_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_muscles_info) */
+    uint32_t muscle_count;
+    int32_t mode;         /* fm_combine_mode */
+    uint32_t reserved;    /* 0 */
+    const fm_mesh *mesh;  /* the mesh it is built over */
+    uint64_t pair_count;  /* (muscle, vertex) pairs a frame with every muscle active touches */
+} fm_muscles_info;
+
+/* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
+FM_API fm_result fm_muscles_get_info(const fm_muscles *muscles, fm_muscles_info *info);
+
+/* Muscle `muscle` as built: the descriptor it was built from, with its box filled in and
+ * FM_MUSCLE_HAS_BOX set, a rotation's axis normalised, and name pointing at the layer's copy
+ * (weight_group likewise). Set out->struct_size first (fm_muscle_desc_default does).
+ * *out_influence (may be NULL) receives how many vertices it can move.
+ * fm_muscles_find gives the index of a name. Queries: FM_OK, FM_ERR_INVALID_ARG,
+ * FM_ERR_INDEX_RANGE or FM_ERR_NOT_FOUND. */
+FM_API fm_result fm_muscles_get_muscle(const fm_muscles *muscles, uint32_t muscle,
+                                       fm_muscle_desc *out, uint32_t *out_influence);
 FM_API fm_result fm_muscles_find(const fm_muscles *muscles, const char *name, uint32_t *out_index);
-/* The descriptor the muscle was built from, with its box filled in and FM_MUSCLE_HAS_BOX set,
- * a rotation's axis normalised, and name pointing at the layer's copy (weight_group likewise).
- * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_INDEX_RANGE. */
-FM_API fm_result fm_muscles_get_desc(const fm_muscles *muscles, uint32_t muscle,
-                                     fm_muscle_desc *out);
-/* How many vertices the muscle can move; the sum over all muscles is the number of
- * (muscle, vertex) pairs a frame with every muscle active touches. */
-FM_API uint32_t fm_muscles_influence_count(const fm_muscles *muscles, uint32_t muscle);
-FM_API uint64_t fm_muscles_pair_count(const fm_muscles *muscles);
 
 /* Evaluates one frame: positions of every vertex for the given activations.
  *
- * activations: activation_count (= fm_muscles_count()) values, in definition order; each is
- *   clamped to its muscle's range. activations may be NULL only when the count is 0.
+ * activations: activation_count values (the muscle_count of fm_muscles_get_info), in
+ *   definition order; each is clamped to its muscle's range. activations may be NULL only when
+ *   the count is 0.
  * out, stride: out receives x, y, z floats of vertex i at (char *)out + i * stride.
- * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL pointer, wrong count), FM_ERR_BAD_STRIDE or
- * FM_ERR_NOT_FINITE (a NaN or infinite activation), with nothing written.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL pointer, wrong count), FM_ERR_BAD_STRIDE,
+ * FM_ERR_MISALIGNED or FM_ERR_NOT_FINITE (a NaN or infinite activation), with nothing written.
  * Thread-safe: any number of threads may evaluate one layer at once with their own buffers.
  * Allocates: never. */
 FM_API fm_result fm_muscles_evaluate(const fm_muscles *muscles, const float *activations,
@@ -398,8 +474,20 @@ FM_API fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const floa
                                            uint32_t activation_count, uint32_t begin, uint32_t end,
                                            float *out, uint32_t stride);
 
+#ifdef FM_EXPERIMENTAL
 /* ---------------------------------------------------------------------------------------------
- * Waters' geoface data (Parke & Waters 1994). */
+ * Experimental: Waters' geoface data (Parke & Waters 1994), for reproducing that peer on its
+ * own files. Its shape may change in any release (rig files will cover part of it). */
+
+typedef struct fm_waters_desc {
+    uint32_t struct_size;          /* sizeof(fm_waters_desc) */
+    int32_t mode;                  /* fm_combine_mode of the muscles; default SEQUENTIAL, as
+                                      geoface evaluates them */
+    const fm_allocator *allocator; /* optional; copied */
+} fm_waters_desc;
+
+/* Fills *desc with defaults (struct_size set, FM_COMBINE_SEQUENTIAL, no allocator). */
+FM_API void fm_waters_desc_default(fm_waters_desc *desc);
 
 /* Loads the geoface face: faceline.dat (count, then x y z per line: a half face, x <= 0) and
  * index.dat (count, then 4 one-based indices per line; a first index of 1000 marks the
@@ -407,47 +495,56 @@ FM_API fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const floa
  * The half is mirrored as geoface does: each triangle is followed by its image under x -> -x
  * with its first two corners swapped; vertices are welded by exact position (-0 and +0 are one
  * position) and numbered in order of first use; half-face vertices no triangle uses are dropped.
- * Returns FM_OK, FM_ERR_IO, FM_ERR_PARSE ("path:line:column: expected ..., found ..."),
- * FM_ERR_INDEX_RANGE (an index of 0 or past the count), FM_ERR_DEGENERATE (with its index.dat
- * line), FM_ERR_NO_VERTICES (a count of 0), FM_ERR_NOT_FINITE, FM_ERR_TOO_LARGE,
+ * desc may be NULL (only its allocator is used).
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_IO, FM_ERR_PARSE ("path:line:column: expected ...,
+ * found ..."), FM_ERR_INDEX_RANGE (an index of 0 or past the count), FM_ERR_DEGENERATE (with
+ * its index.dat line), FM_ERR_NO_VERTICES (a count of 0), FM_ERR_NOT_FINITE, FM_ERR_TOO_LARGE,
  * FM_ERR_OUT_OF_MEMORY. On failure *out_mesh is NULL. Thread-safe. */
 FM_API fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
-                                     const fm_allocator *allocator, fm_mesh **out_mesh,
+                                     const fm_waters_desc *desc, fm_mesh **out_mesh,
                                      fm_error *err);
 
 /* Loads muscle.dat (count, then per muscle: name; head x y z; tail x y z; fall_start fall_end
  * zone clamp) and builds FM_MUSCLE_WATERS muscles over `mesh`, in the file's order, with the
- * activation range [-10, 10] (geoface itself sets none; its data uses 0 to 3.9).
- * `mode` is an fm_combine_mode; FM_COMBINE_SEQUENTIAL reproduces geoface.
- * Returns as fm_waters_load_face, plus FM_ERR_INVALID_ARG (mode) and the errors of
- * fm_muscles_create, whose message then carries the line of the muscle's name. Thread-safe. */
-FM_API fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t mode,
-                                        const fm_allocator *allocator, fm_muscles **out,
+ * activation range [-10, 10] (geoface itself sets none; its data uses 0 to 3.9), combined by
+ * desc->mode (FM_COMBINE_SEQUENTIAL, the default, reproduces geoface).
+ * Returns as fm_waters_load_face, plus the errors of fm_muscles_create, whose message then
+ * carries the line of the muscle's name. Thread-safe. */
+FM_API fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path,
+                                        const fm_waters_desc *desc, fm_muscles **out,
                                         fm_error *err);
 
-/* ---------------------------------------------------------------------------------------------
- * Activation tables: named rows of one activation per muscle (geoface's expression macros). */
-
+/* Activation tables: named rows of one activation per muscle (geoface's expression macros). */
 typedef struct fm_activation_table fm_activation_table;
 
 /* Loads expression-macros.dat: count, then per row a name line and `Name value` pairs, as many
- * values as `width` (the muscle count; names are matched by order, not spelling).
+ * values as `width` (the muscle count; names are matched by order, not spelling). desc may be
+ * NULL (only its allocator is used).
  * Returns FM_OK, FM_ERR_INVALID_ARG (width 0), FM_ERR_IO, FM_ERR_PARSE, FM_ERR_NOT_FINITE,
  * FM_ERR_DUPLICATE_NAME (two rows of one name), FM_ERR_TOO_LARGE, FM_ERR_OUT_OF_MEMORY, with
  * path:line:column in the message. On failure *out is NULL. Thread-safe. */
 FM_API fm_result fm_waters_load_expressions(const char *path, uint32_t width,
-                                            const fm_allocator *allocator,
-                                            fm_activation_table **out, fm_error *err);
+                                            const fm_waters_desc *desc, fm_activation_table **out,
+                                            fm_error *err);
 
 FM_API void fm_activation_table_destroy(fm_activation_table *table);
-/* Rows, values per row; 0 for NULL. Thread-safe. */
-FM_API uint32_t fm_activation_table_count(const fm_activation_table *table);
-FM_API uint32_t fm_activation_table_width(const fm_activation_table *table);
-/* Row r's name and its `width` values; NULL for a bad row. Valid until destroyed. */
-FM_API const char *fm_activation_table_name(const fm_activation_table *table, uint32_t row);
-FM_API const float *fm_activation_table_row(const fm_activation_table *table, uint32_t row);
+
+typedef struct fm_activation_table_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_activation_table_info) */
+    uint32_t row_count;
+    uint32_t width; /* values per row */
+} fm_activation_table_info;
+
+/* The table's size, and row `row`'s name and `width` values (pointing into the table).
+ * fm_activation_table_find gives the row of a name. Queries: FM_OK, FM_ERR_INVALID_ARG,
+ * FM_ERR_INDEX_RANGE or FM_ERR_NOT_FOUND. */
+FM_API fm_result fm_activation_table_get_info(const fm_activation_table *table,
+                                              fm_activation_table_info *info);
+FM_API fm_result fm_activation_table_get_row(const fm_activation_table *table, uint32_t row,
+                                             const char **out_name, const float **out_values);
 FM_API fm_result fm_activation_table_find(const fm_activation_table *table, const char *name,
                                           uint32_t *out_row);
+#endif /* FM_EXPERIMENTAL */
 
 /* ---------------------------------------------------------------------------------------------
  * The built-in face: a procedural, symmetric human face generated by the library, no data files.
@@ -494,13 +591,13 @@ typedef struct fm_rig fm_rig;
  * receives v * weight (added to whatever else drives that muscle). */
 typedef struct fm_action_unit_desc {
     uint32_t struct_size;       /* sizeof(fm_action_unit_desc) */
-    const char *name;           /* unique within the rig, e.g. "AU12L"; copied */
     uint32_t number;            /* FACS number, 0 for none */
-    int32_t side;               /* fm_side: FM_SIDE_LEFT for the subject's left form */
+    const char *name;           /* unique within the rig, e.g. "AU12L"; copied */
     const char *description;    /* optional, e.g. "lip corner puller"; copied */
+    int32_t side;               /* fm_side: FM_SIDE_LEFT for the subject's left form */
+    uint32_t channel_count;     /* >= 1 */
     const char *const *muscles; /* channel_count muscle names of the rig's layer */
     const float *weights;       /* channel_count finite weights */
-    uint32_t channel_count;     /* >= 1 */
 } fm_action_unit_desc;
 
 /* Fills *desc with an empty descriptor (struct_size set, side FM_SIDE_BOTH). Thread-safe. */
@@ -517,7 +614,8 @@ typedef struct fm_rig_desc {
 /* Fills *desc with an empty descriptor (struct_size set). Thread-safe. */
 FM_API void fm_rig_desc_default(fm_rig_desc *desc);
 
-/* Builds a rig over a caller's muscle layer.
+/* Builds a rig over a caller's muscle layer (desc->muscles; a NULL desc has none:
+ * FM_ERR_INVALID_ARG).
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, struct_size, empty name, no channels, bad side),
  * FM_ERR_NOT_FOUND (a muscle name), FM_ERR_DUPLICATE_NAME (two action units of one name, or one
  * muscle twice in an action unit), FM_ERR_NOT_FINITE (a weight), FM_ERR_RANGE (a weight beyond
@@ -539,6 +637,7 @@ FM_API void fm_default_rig_desc_default(fm_default_rig_desc *desc);
 /* Builds the default rig: the built-in face, its muscles placed from the face's landmarks (see
  * docs/manual.md for the list) and the FACS action units AU1 ... AU46 with their left and right
  * forms (AU12L, AU12R) where FACS has them. The rig owns its mesh and muscle layer.
+ * desc may be NULL for defaults.
  * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_OUT_OF_MEMORY; on failure *out is NULL.
  * Thread-safe. Allocates: the rig, its mesh and layer. */
 FM_API fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out,
@@ -546,10 +645,19 @@ FM_API fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig *
 
 FM_API void fm_rig_destroy(fm_rig *rig);
 
-/* Queries; all thread-safe. NULL or 0 for bad arguments. */
-FM_API const fm_mesh *fm_rig_mesh(const fm_rig *rig);
-FM_API const fm_muscles *fm_rig_muscles(const fm_rig *rig);
-FM_API uint32_t fm_rig_action_unit_count(const fm_rig *rig);
+/* What a rig holds. */
+typedef struct fm_rig_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_rig_info) */
+    uint32_t action_unit_count;
+    uint32_t muscle_count;
+    uint32_t vertex_count;
+    const fm_mesh *mesh;
+    const fm_muscles *muscles;
+} fm_rig_info;
+
+/* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
+FM_API fm_result fm_rig_get_info(const fm_rig *rig, fm_rig_info *info);
+
 /* By name ("AU12L"): FM_OK and the index, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG. */
 FM_API fm_result fm_rig_find_action_unit(const fm_rig *rig, const char *name, uint32_t *out_index);
 /* By FACS number and side (fm_side; FM_SIDE_BOTH for the bilateral form): FM_OK and the
@@ -557,7 +665,7 @@ FM_API fm_result fm_rig_find_action_unit(const fm_rig *rig, const char *name, ui
 FM_API fm_result fm_rig_find_action_unit_number(const fm_rig *rig, uint32_t number, int32_t side,
                                                 uint32_t *out_index);
 /* The action unit as built: its strings and arrays point into the rig (valid until destroyed).
- * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_INDEX_RANGE. */
+ * Set out->struct_size first (fm_action_unit_desc_default does). A query. */
 FM_API fm_result fm_rig_get_action_unit(const fm_rig *rig, uint32_t index,
                                         fm_action_unit_desc *out);
 
@@ -568,27 +676,37 @@ typedef struct fm_expressions fm_expressions;
 
 typedef struct fm_expression_desc {
     uint32_t struct_size;            /* sizeof(fm_expression_desc) */
+    uint32_t count;                  /* action units; 0 is allowed (neutral) */
     const char *name;                /* unique within the set; copied */
     const char *const *action_units; /* count action unit names of the rig */
     const float *values;             /* count AU values at intensity 1, each in [0, 1] */
-    uint32_t count;                  /* 0 is allowed (neutral) */
 } fm_expression_desc;
 
 /* Fills *desc with an empty descriptor (struct_size set). Thread-safe. */
 FM_API void fm_expression_desc_default(fm_expression_desc *desc);
 
-/* An empty set over `rig`, which it references (the rig must outlive it).
- * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_OUT_OF_MEMORY. Thread-safe. */
-FM_API fm_result fm_expressions_create(const fm_rig *rig, const fm_allocator *allocator,
-                                       fm_expressions **out, fm_error *err);
+typedef struct fm_expressions_desc {
+    uint32_t struct_size; /* sizeof(fm_expressions_desc) */
+    /* 1 (the default): the set starts with the built-in expressions: neutral, smile, frown,
+     * horror, surprise, kiss, the six basic emotions (happiness, sadness, anger, fear,
+     * disgust; surprise is shared) and smirk (one-sided), written in the default rig's action
+     * units. 0: the set starts empty. */
+    uint32_t builtin;
+    const fm_expression_desc *expressions; /* added after the built-in ones; may be NULL */
+    uint32_t expression_count;
+    const fm_allocator *allocator; /* optional; copied */
+} fm_expressions_desc;
 
-/* The built-in set: neutral, smile, frown, horror, surprise, kiss, the six basic emotions
- * (happiness, sadness, anger, fear, disgust; surprise is shared) and smirk (one-sided). It needs
- * the default rig's action unit names; on another rig: FM_ERR_NOT_FOUND naming the first
- * missing one. Also FM_ERR_INVALID_ARG (NULL) and FM_ERR_OUT_OF_MEMORY; on failure *out is
- * NULL. Thread-safe. Allocates: the set. */
-FM_API fm_result fm_expressions_create_default(const fm_rig *rig, const fm_allocator *allocator,
-                                               fm_expressions **out, fm_error *err);
+/* Fills *desc with defaults (struct_size set, builtin 1, no expressions, no allocator). */
+FM_API void fm_expressions_desc_default(fm_expressions_desc *desc);
+
+/* Creates an expression set over `rig`, which it references (the rig must outlive it).
+ * desc may be NULL: the built-in set. On a rig without every action unit the built-in set
+ * uses, FM_ERR_NOT_FOUND names all of the missing ones (set builtin to 0 there).
+ * Returns FM_OK, or the errors of fm_expressions_add (the message naming the expression);
+ * on failure *out is NULL. Thread-safe. Allocates: the set. */
+FM_API fm_result fm_expressions_create(const fm_rig *rig, const fm_expressions_desc *desc,
+                                       fm_expressions **out, fm_error *err);
 
 /* Adds an expression at run time.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, struct_size, empty name), FM_ERR_NOT_FOUND (an action
@@ -602,13 +720,19 @@ FM_API fm_result fm_expressions_add(fm_expressions *expressions, const fm_expres
 
 FM_API void fm_expressions_destroy(fm_expressions *expressions);
 
-/* Queries; thread-safe (see fm_expressions_add). NULL or 0 for bad arguments. */
-FM_API const fm_rig *fm_expressions_rig(const fm_expressions *expressions);
-FM_API uint32_t fm_expressions_count(const fm_expressions *expressions);
+typedef struct fm_expressions_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_expressions_info) */
+    uint32_t expression_count;
+    const fm_rig *rig;
+} fm_expressions_info;
+
+/* Queries (see fm_expressions_add for threads). fm_expressions_get gives the expression as
+ * stored: strings and arrays point into the set and stay valid until the next
+ * fm_expressions_add or destroy; set out->struct_size first. */
+FM_API fm_result fm_expressions_get_info(const fm_expressions *expressions,
+                                         fm_expressions_info *info);
 FM_API fm_result fm_expressions_find(const fm_expressions *expressions, const char *name,
                                      uint32_t *out_index);
-/* The expression as stored; strings and arrays point into the set and stay valid until the next
- * fm_expressions_add or destroy. Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_INDEX_RANGE. */
 FM_API fm_result fm_expressions_get(const fm_expressions *expressions, uint32_t index,
                                     fm_expression_desc *out);
 
@@ -619,7 +743,8 @@ FM_API fm_result fm_expressions_get(const fm_expressions *expressions, uint32_t 
  * of CMUdict in alphabetical order (AA AE AH AO AW AY B CH D DH EH ER EY F G HH IH IY JH K L M N
  * NG OW OY P R S SH T TH UH UW V W Y Z ZH). The viseme set is fixed too: the 15 mouth shapes
  * sil PP FF TH DD kk CH SS nn RR aa E ih oh ou, ids 0 .. 14 in that order. Every phoneme has
- * one viseme. All functions of this block are thread-safe and never allocate. */
+ * one viseme. All functions of this block are thread-safe and never allocate; the four that
+ * return a name or id are pure lookups of fixed tables. */
 
 #define FM_PHONEME_COUNT 40u
 #define FM_PHONEME_SIL 0u
@@ -665,10 +790,10 @@ typedef struct fm_phonemes fm_phonemes;
 
 typedef struct fm_viseme_desc {
     uint32_t struct_size;            /* sizeof(fm_viseme_desc) */
+    uint32_t count;                  /* action units; 0 is allowed (the rest pose) */
     const char *name;                /* one of the 15 viseme names */
     const char *const *action_units; /* count action unit names of the rig */
     const float *values;             /* count values, each in [0, 1] */
-    uint32_t count;                  /* 0 is allowed (the rest pose) */
 } fm_viseme_desc;
 
 /* Fills *desc with an empty descriptor (struct_size set). Thread-safe. */
@@ -684,9 +809,10 @@ typedef struct fm_phonemes_desc {
 /* Fills *desc with defaults (struct_size set, no replaced visemes). Thread-safe. */
 FM_API void fm_phonemes_desc_default(fm_phonemes_desc *desc);
 
-/* Builds the viseme table over a rig. Visemes not given in desc take their default shape,
- * written in the default rig's action units (AU10, AU18, AU20, AU22, AU24, AU25, AU26; the
- * manual lists them), so a rig without those units must give all 15.
+/* Builds the viseme table over a rig (desc NULL: every viseme its default shape). Visemes not
+ * given in desc take their default shape, written in the default rig's action units (AU10,
+ * AU18, AU20, AU22, AU24, AU25, AU26; the manual lists them), so a rig without those units must
+ * give all 15.
  * The rig is referenced and must outlive the table.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, struct_size, an unknown viseme name or one given
  * twice), FM_ERR_NOT_FOUND (an action unit the rig lacks), FM_ERR_DUPLICATE_NAME (one unit
@@ -697,22 +823,27 @@ FM_API fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *d
                                     fm_phonemes **out, fm_error *err);
 
 FM_API void fm_phonemes_destroy(fm_phonemes *phonemes);
-FM_API const fm_rig *fm_phonemes_rig(const fm_phonemes *phonemes);
 
-/* A viseme's shape as built: its action units (names point into the rig) and values, the
- * units in the rig's order. Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_INDEX_RANGE. */
+typedef struct fm_phonemes_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_phonemes_info) */
+    uint32_t reserved;    /* 0 */
+    const fm_rig *rig;
+    /* How far ahead of time t a timeline looks, in seconds (0.121): the output at t depends
+     * only on phonemes that start before t + lookahead, each pushed with its end (see
+     * fm_track_add_phoneme). */
+    double lookahead;
+} fm_phonemes_info;
+
+/* Queries. fm_phonemes_get_viseme gives a viseme's shape as built: its action units (names
+ * point into the rig) and values, the units in the rig's order; set out->struct_size first.
+ * fm_phonemes_owns_muscle sets *out_owned to 1 when speech owns the muscle (some viseme drives
+ * it: while the face talks, speech replaces the other inputs on it), else 0; a muscle index
+ * past the rig's muscles is FM_ERR_INDEX_RANGE. */
+FM_API fm_result fm_phonemes_get_info(const fm_phonemes *phonemes, fm_phonemes_info *info);
 FM_API fm_result fm_phonemes_get_viseme(const fm_phonemes *phonemes, uint32_t viseme,
                                         fm_viseme_desc *out);
-
-/* 1 when speech owns the muscle (some viseme drives it: while the face talks, speech replaces
- * the other inputs on it), 0 when not or when the arguments are bad (check the index against
- * fm_muscles_count to tell them apart). Thread-safe; allocates never, as every query here. */
-FM_API int32_t fm_phonemes_owns_muscle(const fm_phonemes *phonemes, uint32_t muscle);
-
-/* How far ahead of time t a timeline looks, in seconds (0.121): the output at t depends only
- * on phonemes that start before t + lookahead, each pushed with its end (see
- * fm_track_add_phoneme). 0 for NULL. */
-FM_API double fm_phonemes_lookahead(const fm_phonemes *phonemes);
+FM_API fm_result fm_phonemes_owns_muscle(const fm_phonemes *phonemes, uint32_t muscle,
+                                         int32_t *out_owned);
 
 /* ---------------------------------------------------------------------------------------------
  * Speech, in time: a track of timed phonemes and timed expression keys, evaluated at any time t
@@ -732,8 +863,8 @@ typedef struct fm_track_desc {
 /* Fills *desc with defaults (struct_size set, no expressions, capacities 256 and 16). */
 FM_API void fm_track_desc_default(fm_track_desc *desc);
 
-/* Creates an empty track over a viseme table. phonemes (and expressions, which must be over
- * the same rig) are referenced and must outlive the track.
+/* Creates an empty track over a viseme table (desc may be NULL for defaults). phonemes (and
+ * expressions, which must be over the same rig) are referenced and must outlive the track.
  * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY; on failure *out
  * is NULL. Thread-safe. Allocates: the track and its reserved capacity. */
 FM_API fm_result fm_track_create(const fm_phonemes *phonemes, const fm_track_desc *desc,
@@ -750,12 +881,12 @@ FM_API void fm_track_destroy(fm_track *track);
  * This is also the streaming entry: push phonemes as a synthesizer reports them and evaluate
  * at the current time. A phoneme is pushed with its end, so a synthesizer that reports only
  * starts gives each one when the next starts; the output at t is final once every phoneme
- * starting before t + fm_phonemes_lookahead() is in, which for such a synthesizer means
- * evaluating one phoneme (or pause) plus the look-ahead behind the newest report.
+ * starting before t + the lookahead (fm_phonemes_get_info) is in, which for such a
+ * synthesizer means evaluating one phoneme (or pause) plus the look-ahead behind the newest
+ * report.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, phoneme id), FM_ERR_NOT_FINITE, FM_ERR_RANGE (end
  * not after start, a start before the previous end, a time beyond 1e9 s, a bad weight),
- * FM_ERR_TOO_LARGE or
- * FM_ERR_OUT_OF_MEMORY, with the track unchanged.
+ * FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY, with the track unchanged.
  * Thread safety: one thread at a time per track, and not while it is evaluated.
  * Allocates: only when the track's capacity is exceeded. */
 FM_API fm_result fm_track_add_phoneme(fm_track *track, double start, double end, uint32_t phoneme,
@@ -776,25 +907,42 @@ FM_API fm_result fm_track_add_expression_key(fm_track *track, double time, const
  * Thread safety as fm_track_add_phoneme. Allocates: never. */
 FM_API void fm_track_clear(fm_track *track);
 
+#ifdef FM_EXPERIMENTAL
 /* For streaming: drops the phonemes and keys that can no longer change the output at any
  * time >= `time` (the last key of each expression at or before it is kept), so a long-running
  * track stays within its capacity. Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_NOT_FINITE.
  * Thread safety as fm_track_add_phoneme. Allocates: never. */
 FM_API fm_result fm_track_forget_before(fm_track *track, double time);
+#endif /* FM_EXPERIMENTAL */
 
-/* Queries; thread-safe while no thread changes the track. */
-FM_API const fm_phonemes *fm_track_phonemes(const fm_track *track);
-FM_API uint32_t fm_track_phoneme_count(const fm_track *track);
-FM_API uint32_t fm_track_key_count(const fm_track *track);
-/* Phoneme i in time order; any output pointer may be NULL. FM_OK, FM_ERR_INVALID_ARG or
- * FM_ERR_INDEX_RANGE. */
-FM_API fm_result fm_track_get_phoneme(const fm_track *track, uint32_t index, double *out_start,
-                                      double *out_end, uint32_t *out_phoneme, float *out_weight);
-/* The end of the last phoneme or the time of the last key, whichever is later; 0 when empty. */
-FM_API double fm_track_end_time(const fm_track *track);
+/* A phoneme on a track: spoken over [start, end) seconds, with its weight. */
+typedef struct fm_timed_phoneme {
+    double start;
+    double end;
+    uint32_t phoneme;
+    float weight;
+} fm_timed_phoneme;
+
+typedef struct fm_track_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_track_info) */
+    uint32_t phoneme_count;
+    uint32_t key_count;
+    uint32_t reserved; /* 0 */
+    const fm_phonemes *phonemes;
+    const fm_expressions *expressions; /* NULL when the track has none */
+    /* The end of the last phoneme or the time of the last key, whichever is later; 0 when
+     * empty. */
+    double end_time;
+} fm_track_info;
+
+/* Queries; thread-safe while no thread changes the track. fm_track_get_phoneme gives phoneme
+ * `index` in time order (a plain record: no struct_size to set). */
+FM_API fm_result fm_track_get_info(const fm_track *track, fm_track_info *info);
+FM_API fm_result fm_track_get_phoneme(const fm_track *track, uint32_t index,
+                                      fm_timed_phoneme *out);
 
 /* The speech at time t: one value per action unit of the rig (count must be
- * fm_rig_action_unit_count(); units no viseme uses get 0) and, in *out_presence (may be NULL),
+ * the rig's action_unit_count; units no viseme uses get 0) and, in *out_presence (may be NULL),
  * how much speech owns the mouth at t, from 0 (silent) to 1 (talking).
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, wrong count) or FM_ERR_NOT_FINITE (t), nothing
  * written. Thread-safe: any number of threads may evaluate one track while no thread changes it.
@@ -849,15 +997,54 @@ FM_API fm_result fm_track_parse(fm_track *track, const char *text, size_t size, 
 
 typedef struct fm_face fm_face;
 
-/* expressions may be NULL (no expression input); it must be over the same rig. Both are
- * referenced and must outlive the face.
- * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_OUT_OF_MEMORY; on failure *out is NULL.
- * Thread-safe. Allocates: the face (a few floats per muscle, action unit and expression). */
-FM_API fm_result fm_face_create(const fm_rig *rig, const fm_expressions *expressions,
-                                const fm_allocator *allocator, fm_face **out, fm_error *err);
+typedef struct fm_face_desc {
+    uint32_t struct_size; /* sizeof(fm_face_desc) */
+    /* The rig to animate, referenced. NULL (the default): the face builds the default rig
+     * (fm_rig_create_default at `detail`), the built-in expressions and the default visemes,
+     * owns them and destroys them with itself: a ready face in one call. */
+    const fm_rig *rig;
+    /* With a rig: the expression input, over the same rig, referenced (NULL: none). */
+    const fm_expressions *expressions;
+    uint32_t detail; /* without a rig: the built-in face's detail, 1 to 3 (0: 2) */
+    uint32_t reserved; /* 0 */
+    const fm_allocator *allocator; /* optional; copied; also builds what the face owns */
+} fm_face_desc;
+
+/* Fills *desc with defaults (struct_size set, no rig: a ready face). */
+FM_API void fm_face_desc_default(fm_face_desc *desc);
+
+/* Creates a face. desc may be NULL: the ready face on the built-in face, which can smile and
+ * speak at once:
+ *     fm_face *face;
+ *     fm_face_create(NULL, &face, NULL);
+ *     fm_face_set_expression(face, "smile", 0.8f, NULL);
+ *     fm_face_evaluate(face, positions, 12); (vertex_count from fm_face_get_info)
+ *     fm_face_destroy(face);
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL out, struct_size, expressions over another rig, a
+ * detail above 3, a reserved field set) or FM_ERR_OUT_OF_MEMORY; on failure *out is NULL.
+ * Thread-safe. Allocates: the face (a few floats per muscle, action unit and expression) and,
+ * without a rig, what it builds. */
+FM_API fm_result fm_face_create(const fm_face_desc *desc, fm_face **out, fm_error *err);
 
 FM_API void fm_face_destroy(fm_face *face);
-FM_API const fm_rig *fm_face_rig(const fm_face *face);
+
+typedef struct fm_face_info {
+    uint32_t struct_size; /* set by the caller: sizeof(fm_face_info) */
+    uint32_t vertex_count;      /* of the rig's mesh: the size of an output buffer */
+    uint32_t muscle_count;      /* inputs of each kind, in the order the bulk setters take */
+    uint32_t action_unit_count;
+    uint32_t expression_count;  /* 0 without expressions */
+    uint32_t reserved;          /* 0 */
+    const fm_rig *rig;
+    const fm_mesh *mesh; /* the rig's mesh */
+    const fm_expressions *expressions; /* NULL without expressions */
+    /* The visemes of a face built without a rig (for fm_track_create); NULL otherwise. */
+    const fm_phonemes *phonemes;
+} fm_face_info;
+
+/* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG; thread-safe
+ * while no thread changes the face. */
+FM_API fm_result fm_face_get_info(const fm_face *face, fm_face_info *info);
 
 /* Sets every input to 0 and clears the speech input: the rest pose. Thread safety as the
  * setters below. Allocates: never. */
@@ -889,11 +1076,10 @@ FM_API fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_
  * presence and, when the track has expression keys, the weights of the keyed expressions) or
  * directly (fm_face_set_speech: values as fm_track_evaluate gives them, presence in [0, 1];
  * phonemes NULL clears the speech input; values of action units no viseme uses are ignored).
- * phonemes and the track must be over the face's rig,
- * and a track with keys over the face's expression set. Mixing: on every muscle speech owns
- * (fm_phonemes_owns_muscle), activation = (1 - presence) * (what the other inputs give) +
- * presence * (what the speech units give), each side clamped to the muscle's range first, so
- * speech takes the mouth while it talks and every
+ * phonemes and the track must be over the face's rig, and a track with keys over the face's
+ * expression set. Mixing: on every muscle speech owns (fm_phonemes_owns_muscle), activation =
+ * (1 - presence) * (what the other inputs give) + presence * (what the speech units give), each
+ * side clamped to the muscle's range first, so speech takes the mouth while it talks and every
  * other muscle (a smile's cheeks, the brows, the lids) keeps what the other inputs say.
  * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, another rig or set, wrong count),
  * FM_ERR_NOT_FINITE or FM_ERR_RANGE (a value outside [0, 1]), with the face unchanged.
@@ -903,21 +1089,24 @@ FM_API fm_result fm_face_set_muscles(fm_face *face, const float *values, uint32_
  * when the speech input is cleared, as if set by fm_face_set_expression.
  * Thread safety as the setters above. Allocates: only for expressions added after the face was
  * created. */
+FM_API fm_result fm_face_set_track(fm_face *face, const fm_track *track, double time,
+                                   fm_error *err);
+#ifdef FM_EXPERIMENTAL
 FM_API fm_result fm_face_set_speech(fm_face *face, const fm_phonemes *phonemes,
                                     const float *unit_values, uint32_t count, float presence,
                                     fm_error *err);
-FM_API fm_result fm_face_set_track(fm_face *face, const fm_track *track, double time,
-                                   fm_error *err);
+#endif /* FM_EXPERIMENTAL */
 
-/* The muscle activations the inputs resolve to (clamped): count must be fm_muscles_count().
+/* The muscle activations the inputs resolve to (clamped): count must be the muscle count.
  * Returns FM_OK or FM_ERR_INVALID_ARG (NULL, wrong count). Thread-safe while no thread changes
  * the face's inputs. Allocates: never. */
 FM_API fm_result fm_face_get_activations(const fm_face *face, float *out, uint32_t count);
 
 /* Evaluates the face: positions as fm_muscles_evaluate, for [begin, end) in the range form.
- * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL), FM_ERR_BAD_STRIDE or FM_ERR_INDEX_RANGE (the
- * range form), with nothing written. Thread-safe: several threads may evaluate one face at
- * once (different ranges or buffers) as long as no thread changes its inputs meanwhile.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL), FM_ERR_BAD_STRIDE, FM_ERR_MISALIGNED or
+ * FM_ERR_INDEX_RANGE (the range form), with nothing written. Thread-safe: several threads
+ * may evaluate one face at once (different ranges or buffers) as long as no thread changes its
+ * inputs meanwhile.
  * Allocates: never. */
 FM_API fm_result fm_face_evaluate(const fm_face *face, float *out, uint32_t stride);
 FM_API fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uint32_t end,

@@ -7,20 +7,10 @@
 const char *fm_result_string(fm_result result)
 {
     switch (result) {
-    case FM_OK: return "success";
-    case FM_ERR_INVALID_ARG: return "invalid argument";
-    case FM_ERR_OUT_OF_MEMORY: return "out of memory";
-    case FM_ERR_IO: return "input/output error";
-    case FM_ERR_PARSE: return "parse error";
-    case FM_ERR_NO_VERTICES: return "mesh has no vertices";
-    case FM_ERR_INDEX_RANGE: return "index out of range";
-    case FM_ERR_DEGENERATE: return "degenerate polygon";
-    case FM_ERR_NOT_FINITE: return "value is NaN or infinite";
-    case FM_ERR_BAD_STRIDE: return "bad stride";
-    case FM_ERR_NOT_FOUND: return "not found";
-    case FM_ERR_DUPLICATE_NAME: return "duplicate name";
-    case FM_ERR_RANGE: return "value out of range";
-    case FM_ERR_TOO_LARGE: return "too large";
+#define FM_RESULT_CASE_(name, value, text)                                                         \
+    case name: return text;
+        FM_RESULT_TABLE(FM_RESULT_CASE_)
+#undef FM_RESULT_CASE_
     default: return "unknown result code";
     }
 }
@@ -86,17 +76,89 @@ fm_result fm__fail_where(fm_error *err, const char *where, fm_result code, const
     return code;
 }
 
-fm_result fm__check_desc(fm_error *err, const char *fn, const void *desc, uint32_t struct_size,
-                         size_t expected, const void *out, const char *out_name,
-                         const char *initialiser)
+fm_result fm__desc_read(fm_error *err, const char *fn, const char *what, void *dst,
+                        size_t dst_size, const void *src)
 {
-    if (!desc || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc and %s must not be NULL", fn, out_name);
-    if (struct_size != expected)
+    if (!src)
+        return FM_OK; /* NULL: every field keeps its default */
+    uint32_t size;
+    memcpy(&size, src, sizeof size);
+    if (size < sizeof size)
         return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "%s: desc->struct_size is %u, expected %u (call %s)", fn,
-                        (unsigned)struct_size, (unsigned)expected, initialiser);
+                        "%s: %s->struct_size is %u: set it with the descriptor's _default() "
+                        "(or to its sizeof, %u)",
+                        fn, what, (unsigned)size, (unsigned)dst_size);
+    /* Bytes this library does not know must be zero: a newer program may not set a field
+     * that would be silently ignored. */
+    const unsigned char *bytes = (const unsigned char *)src;
+    for (size_t i = dst_size; i < size; i++)
+        if (bytes[i] != 0)
+            return fm__fail(err, FM_ERR_INVALID_ARG,
+                            "%s: %s sets byte %u, past the %u bytes this library (%s) knows: "
+                            "built against a newer header",
+                            fn, what, (unsigned)i, (unsigned)dst_size, FM_VERSION_STRING);
+    size_t take = size < dst_size ? size : dst_size;
+    take -= take % sizeof(void *); /* whole fields only: no pointer or scalar is cut */
+    memcpy(dst, src, take);
+    memcpy(dst, &(uint32_t){(uint32_t)dst_size}, sizeof size);
     return FM_OK;
+}
+
+fm_result fm__desc_array(fm_error *err, const char *fn, const char *what, const void *array,
+                         uint32_t count, size_t elem_size, size_t *out_stride)
+{
+    *out_stride = elem_size;
+    if (count == 0)
+        return FM_OK;
+    if (!array)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: %s is NULL but its count is %u", fn, what,
+                        (unsigned)count);
+    uint32_t size;
+    memcpy(&size, array, sizeof size);
+    if (size < sizeof size || size % sizeof(void *) != 0)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: %s[0].struct_size is %u: set it with the descriptor's _default() "
+                        "(or to its sizeof, %u)",
+                        fn, what, (unsigned)size, (unsigned)elem_size);
+    for (uint32_t i = 1; i < count; i++) {
+        uint32_t s;
+        memcpy(&s, (const unsigned char *)array + (size_t)i * size, sizeof s);
+        if (s != size)
+            return fm__fail(err, FM_ERR_INVALID_ARG,
+                            "%s: %s[%u].struct_size is %u, but %s[0]'s is %u: every element of "
+                            "an array carries the same size",
+                            fn, what, (unsigned)i, (unsigned)s, what, (unsigned)size);
+    }
+    *out_stride = size;
+    return FM_OK;
+}
+
+fm_result fm__info_write(void *dst, const void *src, size_t src_size)
+{
+    if (!dst)
+        return FM_ERR_INVALID_ARG;
+    uint32_t size;
+    memcpy(&size, dst, sizeof size);
+    if (size < sizeof size)
+        return FM_ERR_INVALID_ARG;
+    size_t give = size < src_size ? size : src_size;
+    /* struct_size stays as the caller set it: the first 4 bytes are not written. */
+    memcpy((unsigned char *)dst + sizeof size, (const unsigned char *)src + sizeof size,
+           give - sizeof size);
+    return FM_OK;
+}
+
+fm_result fm__fail_from(fm_error *err, fm_result code, const char *where, const fm_error *inner)
+{
+    const char *why = inner->message;
+    if (strncmp(why, "fm_", 3) == 0) {
+        const char *p = why + 3;
+        while ((*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || *p == '_')
+            p++;
+        if (p[0] == ':' && p[1] == ' ')
+            why = p + 2;
+    }
+    return fm__fail(err, code, "%s: %s", where, why);
 }
 
 void fm__ok(fm_error *err)
@@ -112,6 +174,13 @@ void fm__ok(fm_error *err)
 fm_result fm__check_stride(uint32_t stride)
 {
     return (stride < 12 || stride % 4 != 0) ? FM_ERR_BAD_STRIDE : FM_OK;
+}
+
+fm_result fm__check_buffer(const void *buffer, uint32_t stride)
+{
+    if (fm__check_stride(stride) != FM_OK)
+        return FM_ERR_BAD_STRIDE;
+    return ((uintptr_t)buffer % 4u != 0) ? FM_ERR_MISALIGNED : FM_OK;
 }
 
 const char *fm__errno_text(int e, char *buf, size_t size)

@@ -1,6 +1,9 @@
 /* Faces: one animated face over a rig. A face keeps its inputs (expression weights, action unit
  * values, muscle values) and, after every change, the muscle activations they resolve to, so
  * that evaluating is only the muscle layer's work and may run on several threads at once. */
+/* fm_face_set_speech is declared in the header's experimental block. */
+#define FM_EXPERIMENTAL
+
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -32,52 +35,155 @@ struct fm_face {
     /* Expression weights live apart: the set may grow after the face was made. */
     uint32_t weight_capacity;
     float *expression_weights;
+    /* What a face created without a rig built for itself (else NULL), destroyed with it. */
+    fm_rig *owned_rig;
+    fm_expressions *owned_expressions;
+    fm_phonemes *owned_phonemes;
 };
 
-fm_result fm_face_create(const fm_rig *rig, const fm_expressions *expressions,
-                         const fm_allocator *allocator, fm_face **out, fm_error *err)
+void fm_face_desc_default(fm_face_desc *desc)
 {
-    if (out)
-        *out = NULL;
-    if (!rig || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_face_create: rig and out must not be NULL");
-    if (expressions && expressions->rig != rig)
+    if (!desc)
+        return;
+    memset(desc, 0, sizeof *desc);
+    desc->struct_size = sizeof *desc;
+}
+
+/* The parts of a ready face, built from nothing: the default rig at `detail`, its built-in
+ * expressions and the default visemes, all through `allocator`. On failure nothing is left
+ * and err says which part failed, under the name of the function the caller called. */
+typedef struct ready_parts {
+    fm_rig *rig;
+    fm_expressions *expressions;
+    fm_phonemes *phonemes;
+} ready_parts;
+
+static void destroy_parts(ready_parts *p)
+{
+    fm_phonemes_destroy(p->phonemes);
+    fm_expressions_destroy(p->expressions);
+    fm_rig_destroy(p->rig);
+    p->phonemes = NULL;
+    p->expressions = NULL;
+    p->rig = NULL;
+}
+
+static fm_result build_parts(const char *fn, uint32_t detail, const fm_allocator *allocator,
+                             ready_parts *p, fm_error *err)
+{
+    fm_error inner;
+    fm_default_rig_desc rd;
+    fm_default_rig_desc_default(&rd);
+    rd.detail = detail;
+    rd.mode = FM_COMBINE_ADDITIVE;
+    rd.allocator = allocator;
+    fm_result r = fm__rig_create_default(&rd, &p->rig, &inner, fn);
+    if (r == FM_OK) {
+        fm_expressions_desc ed;
+        fm_expressions_desc_default(&ed);
+        ed.allocator = allocator;
+        r = fm__expressions_create(p->rig, &ed, &p->expressions, &inner, fn);
+    }
+    if (r == FM_OK) {
+        fm_phonemes_desc pd;
+        fm_phonemes_desc_default(&pd);
+        pd.allocator = allocator;
+        r = fm__phonemes_create(p->rig, &pd, &p->phonemes, &inner, fn);
+    }
+    if (r == FM_OK)
+        return FM_OK;
+    destroy_parts(p);
+    return fm__fail_from(err, r, fn, &inner);
+}
+
+/* The face's one block: the struct, then its per-muscle and per-unit arrays. Run over a
+ * sizing layout (returns `scratch`, sizes only) and then over the block (returns the face
+ * placed in it), so sizes and places cannot drift (block.h). */
+static fm_face *plan(fm__layout *l, fm_face *scratch, uint32_t muscles, uint32_t units)
+{
+    fm_face *face = fm__layout_take(l, 1, sizeof *face);
+    if (!face)
+        face = scratch;
+    FM_LAYOUT_TAKE(l, face->muscle_values, muscles);
+    FM_LAYOUT_TAKE(l, face->unit_values, units);
+    FM_LAYOUT_TAKE(l, face->activations, muscles);
+    FM_LAYOUT_TAKE(l, face->unit_totals, units);
+    FM_LAYOUT_TAKE(l, face->speech_units, units);
+    FM_LAYOUT_TAKE(l, face->speech_muscles, muscles);
+    return face;
+}
+
+/* Checks the descriptor's fields against each other. */
+static fm_result check_desc(const char *fn, const fm_face_desc *d, fm_error *err)
+{
+    if (d->reserved != 0)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->reserved must be 0 (got %u)", fn,
+                        (unsigned)d->reserved);
+    if (d->detail > 3)
         return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_face_create: the expressions belong to another rig");
+                        "%s: desc->detail must be 0 (default), 1, 2 or 3 (got %u)", fn,
+                        (unsigned)d->detail);
+    if (!d->rig && d->expressions)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: desc->expressions is set but desc->rig is NULL: without a rig the "
+                        "face builds its own rig and expressions",
+                        fn);
+    if (d->rig && d->expressions && d->expressions->rig != d->rig)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: desc->expressions belong to another rig than desc->rig", fn);
+    return FM_OK;
+}
+
+fm_result fm_face_create(const fm_face_desc *desc, fm_face **out, fm_error *err)
+{
+    static const char fn[] = "fm_face_create";
+    if (!out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out must not be NULL", fn);
+    *out = NULL;
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    fm_result r = fm__desc_read(err, fn, "desc", &d, sizeof d, desc);
+    if (r == FM_OK)
+        r = check_desc(fn, &d, err);
+    if (r != FM_OK)
+        return r;
+    ready_parts parts = {NULL, NULL, NULL};
+    if (!d.rig) {
+        r = build_parts(fn, d.detail, d.allocator, &parts, err);
+        if (r != FM_OK)
+            return r;
+        d.rig = parts.rig;
+        d.expressions = parts.expressions;
+    }
     fm_allocator a;
-    fm__allocator_resolve(allocator, &a);
-    uint32_t m = fm_muscles_count(rig->muscles), u = rig->action_unit_count;
-    uint32_t e = expressions ? expressions->count : 0;
-    fm__layout l = {0, 0};
-    fm__layout_reserve(&l, 1, sizeof(fm_face));
-    size_t omv = fm__layout_reserve(&l, m, sizeof(float));
-    size_t ouv = fm__layout_reserve(&l, u, sizeof(float));
-    size_t oact = fm__layout_reserve(&l, m, sizeof(float));
-    size_t otot = fm__layout_reserve(&l, u, sizeof(float));
-    size_t ospu = fm__layout_reserve(&l, u, sizeof(float));
-    size_t ospm = fm__layout_reserve(&l, m, sizeof(float));
-    unsigned char *block = fm__calloc(&a, 1, l.size);
+    fm__allocator_resolve(d.allocator, &a);
+    uint32_t m = d.rig->muscles->count, u = d.rig->action_unit_count;
+    uint32_t e = d.expressions ? d.expressions->count : 0;
+    fm_face scratch;
+    fm__layout l = fm__layout_sizing();
+    plan(&l, &scratch, m, u);
+    unsigned char *block = l.overflow ? NULL : fm__calloc(&a, 1, l.size);
     float *weights = e ? fm__calloc(&a, e, sizeof(float)) : NULL;
     if (!block || (e && !weights)) {
         fm__free(&a, block, l.size);
         fm__free(&a, weights, (size_t)e * sizeof(float));
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_face_create: out of memory");
+        destroy_parts(&parts);
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
     }
-    fm_face *face = FM_CARVE(fm_face, block, 0);
+    size_t block_size = l.size;
+    l = fm__layout_over(block);
+    fm_face *face = plan(&l, NULL, m, u);
     face->allocator = a;
-    face->block_size = l.size;
-    face->rig = rig;
-    face->expressions = expressions;
+    face->block_size = block_size;
+    face->rig = d.rig;
+    face->expressions = d.expressions;
     face->muscle_count = m;
     face->unit_count = u;
-    face->muscle_values = FM_CARVE(float, block, omv);
-    face->unit_values = FM_CARVE(float, block, ouv);
-    face->activations = FM_CARVE(float, block, oact);
-    face->unit_totals = FM_CARVE(float, block, otot);
-    face->speech_units = FM_CARVE(float, block, ospu);
-    face->speech_muscles = FM_CARVE(float, block, ospm);
     face->weight_capacity = e;
     face->expression_weights = weights;
+    face->owned_rig = parts.rig;
+    face->owned_expressions = parts.expressions;
+    face->owned_phonemes = parts.phonemes;
     fm_face_reset(face);
     *out = face;
     fm__ok(err);
@@ -89,11 +195,31 @@ void fm_face_destroy(fm_face *face)
     if (!face)
         return;
     fm_allocator a = face->allocator;
+    /* The owned parts' pointers live in the block: take them first, then destroy the parts
+     * after it, visemes and expressions before the rig they reference. */
+    ready_parts parts = {face->owned_rig, face->owned_expressions, face->owned_phonemes};
     fm__free(&a, face->expression_weights, (size_t)face->weight_capacity * sizeof(float));
     fm__free(&a, face, face->block_size);
+    destroy_parts(&parts);
 }
 
-const fm_rig *fm_face_rig(const fm_face *face) { return face ? face->rig : NULL; }
+fm_result fm_face_get_info(const fm_face *face, fm_face_info *info)
+{
+    if (!face)
+        return FM_ERR_INVALID_ARG;
+    fm_face_info local;
+    memset(&local, 0, sizeof local);
+    local.struct_size = sizeof local;
+    local.vertex_count = face->rig->muscles->mesh->vertex_count;
+    local.muscle_count = face->muscle_count;
+    local.action_unit_count = face->unit_count;
+    local.expression_count = face->expressions ? face->expressions->count : 0;
+    local.rig = face->rig;
+    local.mesh = face->rig->muscles->mesh;
+    local.expressions = face->expressions;
+    local.phonemes = face->owned_phonemes;
+    return fm__info_write(info, &local, sizeof local);
+}
 
 /* Muscle i of the rig's layer, whose activation range the face's inputs must respect. */
 static const fm__muscle *range(const fm_face *face, uint32_t i)
@@ -232,8 +358,13 @@ fm_result fm_face_set_expression(fm_face *face, const char *name, float weight, 
     static const char fn[] = "fm_face_set_expression";
     if (!face || !name)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face and name must not be NULL", fn);
-    uint32_t count = face->expressions ? face->expressions->count : 0;
-    uint32_t i = fm__find_name(name, count, fm__expression_name, face->expressions);
+    if (!face->expressions)
+        return fm__fail(err, FM_ERR_NOT_FOUND,
+                        "%s: no expression named '%s': the face has no expressions (it was "
+                        "created over a rig without fm_face_desc.expressions)",
+                        fn, name);
+    uint32_t i = fm__find_name(name, face->expressions->count, fm__expression_name,
+                               face->expressions);
     if (i == UINT32_MAX)
         return fm__fail(err, FM_ERR_NOT_FOUND, "%s: no expression named '%s'", fn, name);
     /* Room first (growing it changes no input), so that store_one cannot fail after a check. */
@@ -341,9 +472,12 @@ fm_result fm_face_set_speech(fm_face *face, const fm_phonemes *phonemes, const f
     }
     if (phonemes->rig != face->rig)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: the phonemes belong to another rig", fn);
-    if (count != face->unit_count || (count > 0 && !unit_values))
+    if (count != face->unit_count)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: count is %u, the rig has %u action units", fn,
                         (unsigned)count, (unsigned)face->unit_count);
+    if (count > 0 && !unit_values)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: unit_values must not be NULL (count is %u)",
+                        fn, (unsigned)count);
     fm_result r = check_value(fn, "presence", presence, 0.0f, 1.0f, err);
     for (uint32_t i = 0; i < count && r == FM_OK; i++)
         r = check_indexed(fn, "unit_values", i, unit_values[i], 0.0f, 1.0f, err);
@@ -368,6 +502,11 @@ fm_result fm_face_set_track(fm_face *face, const fm_track *track, double time, f
     if (!isfinite(time))
         return fm__fail(err, FM_ERR_NOT_FINITE, "%s: time is not finite", fn);
     int keyed = track->key_count > 0;
+    if (keyed && !face->expressions)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: the track has expression keys but the face has no expressions (it "
+                        "was created over a rig without fm_face_desc.expressions)",
+                        fn);
     if (keyed && track->expressions != face->expressions)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "%s: the track's expression keys are over another expression set", fn);
@@ -398,8 +537,11 @@ fm_result fm_face_get_activations(const fm_face *face, float *out, uint32_t coun
 
 fm_result fm_face_evaluate(const fm_face *face, float *out, uint32_t stride)
 {
-    if (!face)
+    if (!face || !out)
         return FM_ERR_INVALID_ARG;
+    fm_result r = fm__check_buffer(out, stride);
+    if (r != FM_OK)
+        return r;
     return fm_muscles_evaluate(face->rig->muscles, face->activations, face->muscle_count, out,
                                stride);
 }
@@ -407,8 +549,11 @@ fm_result fm_face_evaluate(const fm_face *face, float *out, uint32_t stride)
 fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uint32_t end, float *out,
                                  uint32_t stride)
 {
-    if (!face)
+    if (!face || !out)
         return FM_ERR_INVALID_ARG;
+    fm_result r = fm__check_buffer(out, stride);
+    if (r != FM_OK)
+        return r;
     return fm_muscles_evaluate_range(face->rig->muscles, face->activations, face->muscle_count,
                                      begin, end, out, stride);
 }

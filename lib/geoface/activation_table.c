@@ -16,66 +16,70 @@ struct fm_activation_table {
     float *values; /* count * width values, row after row */
 };
 
-fm_result fm__activation_table_create(const fm_allocator *allocator, uint32_t count, uint32_t width,
-                                      const char *const *names, const float *values,
+/* The table's arrays after its struct: the name pointers, the values, then each name's bytes. */
+static void plan_table(fm__layout *l, fm_activation_table *t, size_t cells,
+                       const char *const *names)
+{
+    FM_LAYOUT_TAKE(l, t->names, t->count);
+    FM_LAYOUT_TAKE(l, t->values, cells);
+    for (uint32_t r = 0; r < t->count; r++) {
+        char *name;
+        FM_LAYOUT_TAKE(l, name, strlen(names[r]) + 1);
+        if (t->names) /* NULL while sizing */
+            t->names[r] = name;
+    }
+}
+
+fm_result fm__activation_table_create(const fm_allocator *allocator, const char *fn, uint32_t count,
+                                      uint32_t width, const char *const *names, const float *values,
                                       fm_activation_table **out, fm_error *err)
 {
     if (out)
         *out = NULL;
     if (!out || (count > 0 && (!names || !values)))
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "activation table: out, names and values must not be NULL");
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out, names and values must not be NULL", fn);
     if (width == 0)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "activation table: width must be > 0");
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: width must be > 0", fn);
     size_t cells;
     if (fm__mul_size(count, width, &cells) != 0)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "activation table: %u rows of %u is too large",
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: %u rows of %u is too large", fn,
                         (unsigned)count, (unsigned)width);
     for (uint32_t r = 0; r < count; r++)
         if (!names[r] || !names[r][0])
-            return fm__fail(err, FM_ERR_INVALID_ARG, "activation table: row %u has no name",
-                            (unsigned)r);
+            return fm__fail(err, FM_ERR_INVALID_ARG, "%s: row %u has no name", fn, (unsigned)r);
     for (size_t i = 0; i < cells; i++)
         if (!isfinite(values[i]))
-            return fm__fail(err, FM_ERR_NOT_FINITE,
-                            "activation table: row %u value %u is not finite",
+            return fm__fail(err, FM_ERR_NOT_FINITE, "%s: row %u value %u is not finite", fn,
                             (unsigned)(i / width), (unsigned)(i % width));
 
-    /* Layout: the struct, the name pointers, the values, then the names' bytes. */
-    fm__layout l = {0, 0};
-    fm__layout_reserve(&l, 1, sizeof(fm_activation_table));
-    size_t onames = fm__layout_reserve(&l, count, sizeof(char *));
-    size_t ovalues = fm__layout_reserve(&l, cells, sizeof(float));
-    size_t ochars = fm__layout_reserve(&l, 0, 1);
-    for (uint32_t r = 0; r < count; r++)
-        fm__layout_reserve(&l, strlen(names[r]) + 1, 1);
+    fm__layout l = fm__layout_sizing();
+    fm_activation_table sizing;
+    memset(&sizing, 0, sizeof sizing);
+    sizing.count = count;
+    fm__layout_take(&l, 1, sizeof sizing);
+    plan_table(&l, &sizing, cells, names);
     if (l.overflow)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "activation table: the table is too large");
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: the table is too large", fn);
 
     fm_allocator a;
     fm__allocator_resolve(allocator, &a);
     unsigned char *block = fm__alloc(&a, l.size);
     if (!block)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "activation table: out of memory (%zu bytes)",
-                        l.size);
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory (%zu bytes)", fn, l.size);
 
-    fm_activation_table *t = FM_CARVE(fm_activation_table, block, 0);
+    size_t size = l.size;
+    l = fm__layout_over(block);
+    fm_activation_table *t = fm__layout_take(&l, 1, sizeof *t);
+    memset(t, 0, sizeof *t);
     t->allocator = a;
-    t->block_size = l.size;
+    t->block_size = size;
     t->count = count;
     t->width = width;
-    t->names = FM_CARVE(char *, block, onames);
-    t->values = FM_CARVE(float, block, ovalues);
+    plan_table(&l, t, cells, names);
     if (cells)
-        memcpy(t->values, values, cells * sizeof(float));
-    /* Names are carved in the same order the layout pass reserved them. */
-    fm__layout carve = {ochars, 0};
-    for (uint32_t r = 0; r < count; r++) {
-        size_t n = strlen(names[r]) + 1;
-        char *name = FM_CARVE(char, block, fm__layout_reserve(&carve, n, 1));
-        memcpy(name, names[r], n);
-        t->names[r] = name;
-    }
+        memcpy(t->values, values, cells * sizeof *t->values);
+    for (uint32_t r = 0; r < count; r++)
+        memcpy(t->names[r], names[r], strlen(names[r]) + 1);
     *out = t;
     fm__ok(err);
     return FM_OK;
@@ -89,24 +93,29 @@ void fm_activation_table_destroy(fm_activation_table *table)
     fm__free(&a, table, table->block_size);
 }
 
-uint32_t fm_activation_table_count(const fm_activation_table *table)
+fm_result fm_activation_table_get_info(const fm_activation_table *table,
+                                       fm_activation_table_info *info)
 {
-    return table ? table->count : 0;
+    if (!table || !info)
+        return FM_ERR_INVALID_ARG;
+    fm_activation_table_info local;
+    memset(&local, 0, sizeof local);
+    local.struct_size = (uint32_t)sizeof local;
+    local.row_count = table->count;
+    local.width = table->width;
+    return fm__info_write(info, &local, sizeof local);
 }
 
-uint32_t fm_activation_table_width(const fm_activation_table *table)
+fm_result fm_activation_table_get_row(const fm_activation_table *table, uint32_t row,
+                                      const char **out_name, const float **out_values)
 {
-    return table ? table->width : 0;
-}
-
-const char *fm_activation_table_name(const fm_activation_table *table, uint32_t row)
-{
-    return table && row < table->count ? table->names[row] : NULL;
-}
-
-const float *fm_activation_table_row(const fm_activation_table *table, uint32_t row)
-{
-    return table && row < table->count ? table->values + (size_t)row * table->width : NULL;
+    if (!table || !out_name || !out_values)
+        return FM_ERR_INVALID_ARG;
+    if (row >= table->count)
+        return FM_ERR_INDEX_RANGE;
+    *out_name = table->names[row];
+    *out_values = table->values + (size_t)row * table->width;
+    return FM_OK;
 }
 
 fm_result fm_activation_table_find(const fm_activation_table *table, const char *name,

@@ -1,6 +1,8 @@
 /* Loaders of Keith Waters' geoface data: the half face (faceline.dat + index.dat), its muscles
  * (muscle.dat) and its expression macros (expression-macros.dat). Every file is read whole,
  * parsed with line:column positions, and only then turned into library objects. */
+#define FM_EXPERIMENTAL /* the loaders are declared in the header's experimental block */
+
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -198,14 +200,37 @@ static fm_result read_name(fm__text *t, fm_error *err, size_t *out_at, size_t *o
     return FM_OK;
 }
 
-/* A name as messages show it: at most 40 bytes, anything but printable ASCII as '?'. */
+/* The most bytes of a name a message shows. */
+#define SHOWN_NAME_MAX 40u
+
+/* A name as messages show it: at most SHOWN_NAME_MAX bytes, anything but printable ASCII as
+ * '?'. */
 static const char *printable(char *buf, size_t size, const char *s, size_t n)
 {
     size_t k = 0;
-    for (; k < n && k < 40 && k + 1 < size; k++)
+    for (; k < n && k < SHOWN_NAME_MAX && k + 1 < size; k++)
         buf[k] = (s[k] >= 0x20 && s[k] <= 0x7e) ? s[k] : '?';
     buf[k] = '\0';
     return buf;
+}
+
+/* ---- the loaders' descriptor --------------------------------------------------------------- */
+
+void fm_waters_desc_default(fm_waters_desc *desc)
+{
+    if (!desc)
+        return;
+    memset(desc, 0, sizeof *desc);
+    desc->struct_size = (uint32_t)sizeof *desc;
+    desc->mode = FM_COMBINE_SEQUENTIAL;
+}
+
+/* Reads the caller's descriptor (NULL: defaults) into *d, for the loader fn. */
+static fm_result read_desc(fm_error *err, const char *fn, const fm_waters_desc *desc,
+                           fm_waters_desc *d)
+{
+    fm_waters_desc_default(d);
+    return fm__desc_read(err, fn, "desc", d, sizeof *d, desc);
 }
 
 /* ---- face: faceline.dat + index.dat ------------------------------------------------------- */
@@ -228,9 +253,10 @@ static fm_result parse_faceline(fm__text *t, const fm_allocator *a, half_face *h
     if (r != FM_OK)
         return r;
     h->xyz_cap = capacity(h->vertex_count, t, MIN_VERTEX_BYTES);
-    h->xyz = fm__calloc(a, h->xyz_cap, 3 * sizeof(float));
+    h->xyz = fm__calloc(a, h->xyz_cap, 3 * sizeof *h->xyz);
     if (!h->xyz)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", t->name);
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_waters_load_face: %s: out of memory",
+                        t->name);
     static const char axes[] = "xyz";
     for (uint32_t i = 0; i < h->vertex_count; i++) {
         skip_space(t);
@@ -258,10 +284,11 @@ static fm_result parse_index(fm__text *t, const fm_allocator *a, half_face *h, f
     if (r != FM_OK)
         return r;
     h->triangle_cap = 2 * capacity(count, t, MIN_POLYGON_BYTES);
-    h->corners = fm__calloc(a, h->triangle_cap, 3 * sizeof(uint32_t));
-    h->lines = fm__calloc(a, h->triangle_cap, 2 * sizeof(uint32_t));
+    h->corners = fm__calloc(a, h->triangle_cap, 3 * sizeof *h->corners);
+    h->lines = fm__calloc(a, h->triangle_cap, 2 * sizeof *h->lines);
     if (!h->corners || !h->lines)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", t->name);
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_waters_load_face: %s: out of memory",
+                        t->name);
     for (uint32_t p = 0; p < count; p++) {
         skip_space(t);
         uint32_t line = t->line, column = fm__text_column(t);
@@ -341,6 +368,15 @@ static uint32_t weld(welder *w, float x, float y, float z)
     return id;
 }
 
+/* The welder's table and positions and the mirrored triangles' indices, in one block. */
+static void plan_weld(fm__layout *l, welder *w, uint32_t **indices, size_t slots,
+                      size_t max_vertices, size_t triangles)
+{
+    FM_LAYOUT_TAKE(l, w->slots, slots);
+    w->xyz = fm__layout_take(l, max_vertices, 3 * sizeof *w->xyz);
+    *indices = fm__layout_take(l, triangles, 3 * sizeof **indices);
+}
+
 /* Mirrors and welds the half face, then builds the mesh from it. */
 static fm_result build_face(const half_face *h, const char *index_path, const fm_allocator *given,
                             const fm_allocator *a, fm_mesh **out, fm_error *err)
@@ -354,18 +390,21 @@ static fm_result build_face(const half_face *h, const char *index_path, const fm
         slots *= 2;
     size_t triangles = 2 * (size_t)h->triangle_count;
 
-    fm__layout l = {0, 0};
-    size_t oslots = fm__layout_reserve(&l, slots, sizeof(uint32_t));
-    size_t oxyz = fm__layout_reserve(&l, max_vertices, 3 * sizeof(float));
-    size_t oidx = fm__layout_reserve(&l, triangles, 3 * sizeof(uint32_t));
+    welder w = {NULL, slots - 1, NULL, 0};
+    uint32_t *indices;
+    fm__layout l = fm__layout_sizing();
+    plan_weld(&l, &w, &indices, slots, max_vertices, triangles);
     if (l.overflow)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: the face is too large", index_path);
-    unsigned char *block = fm__calloc(a, 1, l.size);
+        return fm__fail(err, FM_ERR_TOO_LARGE, "fm_waters_load_face: %s: the face is too large",
+                        index_path);
+    size_t size = l.size;
+    unsigned char *block = fm__calloc(a, 1, size); /* zeroed: every slot starts empty */
     if (!block)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", index_path);
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_waters_load_face: out of memory (%zu bytes)",
+                        size);
+    l = fm__layout_over(block);
+    plan_weld(&l, &w, &indices, slots, max_vertices, triangles);
 
-    welder w = {FM_CARVE(uint32_t, block, oslots), slots - 1, FM_CARVE(float, block, oxyz), 0};
-    uint32_t *indices = FM_CARVE(uint32_t, block, oidx);
     fm_result r = FM_OK;
     for (uint32_t t = 0; t < h->triangle_count && r == FM_OK; t++) {
         const uint32_t *c = h->corners + 3 * (size_t)t;
@@ -394,29 +433,36 @@ static fm_result build_face(const half_face *h, const char *index_path, const fm
         d.indices = indices;
         d.index_count = (uint32_t)(3 * triangles);
         d.allocator = given;
-        r = fm_mesh_create(&d, out, err);
+        fm_error inner;
+        r = fm_mesh_create(&d, out, &inner);
+        if (r != FM_OK) /* the welded mesh is valid: only memory or size can fail here */
+            fm__fail_from(err, r, "fm_waters_load_face", &inner);
     }
-    fm__free(a, block, l.size);
+    fm__free(a, block, size);
     return r;
 }
 
 fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
-                              const fm_allocator *allocator, fm_mesh **out_mesh, fm_error *err)
+                              const fm_waters_desc *desc, fm_mesh **out_mesh, fm_error *err)
 {
     if (out_mesh)
         *out_mesh = NULL;
     if (!faceline_path || !index_path || !out_mesh)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_waters_load_face: paths and out_mesh must not be NULL");
+    fm_waters_desc wd;
+    fm_result r = read_desc(err, "fm_waters_load_face", desc, &wd);
+    if (r != FM_OK)
+        return r;
     fm_allocator a;
-    fm__allocator_resolve(allocator, &a);
+    fm__allocator_resolve(wd.allocator, &a);
     half_face h;
     memset(&h, 0, sizeof h);
     char *text = NULL;
     size_t size = 0;
     fm__text t;
 
-    fm_result r = fm__text_read_file(&a, faceline_path, &text, &size, err);
+    r = fm__text_read_file(&a, faceline_path, &text, &size, err);
     if (r == FM_OK) {
         fm__text_init(&t, text, size, faceline_path);
         r = parse_faceline(&t, &a, &h, err);
@@ -431,10 +477,10 @@ fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
         fm__free(&a, text, size + 1);
     }
     if (r == FM_OK)
-        r = build_face(&h, index_path, allocator, &a, out_mesh, err);
-    fm__free(&a, h.xyz, h.xyz_cap * 3 * sizeof(float));
-    fm__free(&a, h.corners, h.triangle_cap * 3 * sizeof(uint32_t));
-    fm__free(&a, h.lines, h.triangle_cap * 2 * sizeof(uint32_t));
+        r = build_face(&h, index_path, wd.allocator, &a, out_mesh, err);
+    fm__free(&a, h.xyz, h.xyz_cap * 3 * sizeof *h.xyz);
+    fm__free(&a, h.corners, h.triangle_cap * 3 * sizeof *h.corners);
+    fm__free(&a, h.lines, h.triangle_cap * 2 * sizeof *h.lines);
     if (r == FM_OK)
         fm__ok(err);
     return r;
@@ -462,7 +508,7 @@ static fm_result parse_muscles(fm__text *t, fm_muscle_desc *descs, muscle_source
             return r;
         if (m >= cap) /* cannot happen: each muscle took MIN_MUSCLE_BYTES or more */
             return expected(t, err, FM_ERR_PARSE, "end of file");
-        char name[48];
+        char name[SHOWN_NAME_MAX + 1];
         printable(name, sizeof name, t->data + s.name_at, s.name_length);
         float v[3][3], param[4];
         for (int row = 0; row < 2 && r == FM_OK; row++) {
@@ -513,40 +559,54 @@ static fm_result open_counted(const fm_allocator *a, const char *path, const cha
     return read_count(t, err, what, 0, FM_ERR_PARSE, UINT32_MAX, count);
 }
 
-fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t mode,
-                                 const fm_allocator *allocator, fm_muscles **out, fm_error *err)
+/* The parsed descriptors and where each came from, in one block. */
+static void plan_muscle_file(fm__layout *l, fm_muscle_desc **descs, muscle_source **src, size_t cap)
 {
+    FM_LAYOUT_TAKE(l, *descs, cap);
+    FM_LAYOUT_TAKE(l, *src, cap);
+}
+
+fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, const fm_waters_desc *desc,
+                                 fm_muscles **out, fm_error *err)
+{
+    static const char fn[] = "fm_waters_load_muscles";
     if (out)
         *out = NULL;
     if (!mesh || !path || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_waters_load_muscles: mesh, path and out must not be NULL");
-    if (mode != FM_COMBINE_ADDITIVE && mode != FM_COMBINE_SEQUENTIAL)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_waters_load_muscles: mode %d is not an fm_combine_mode", (int)mode);
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: mesh, path and out must not be NULL", fn);
+    fm_waters_desc wd;
+    fm_result r = read_desc(err, fn, desc, &wd);
+    if (r != FM_OK)
+        return r;
+    if (wd.mode != FM_COMBINE_ADDITIVE && wd.mode != FM_COMBINE_SEQUENTIAL)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->mode %d is not an fm_combine_mode", fn,
+                        (int)wd.mode);
     fm_allocator a;
-    fm__allocator_resolve(allocator, &a);
+    fm__allocator_resolve(wd.allocator, &a);
     char *text = NULL;
     size_t size = 0;
     unsigned char *block = NULL;
-    fm__layout l = {0, 0};
+    size_t block_size = 0;
 
     fm__text t;
     uint32_t count = 0;
-    fm_result r = open_counted(&a, path, "the muscle count", &text, &size, &t, &count, err);
+    r = open_counted(&a, path, "the muscle count", &text, &size, &t, &count, err);
     if (r != FM_OK)
         goto cleanup;
 
     size_t cap = capacity(count, &t, MIN_MUSCLE_BYTES);
-    size_t odescs = fm__layout_reserve(&l, cap, sizeof(fm_muscle_desc));
-    size_t osrc = fm__layout_reserve(&l, cap, sizeof(muscle_source));
-    block = l.overflow ? NULL : fm__alloc(&a, l.size);
+    fm_muscle_desc *descs;
+    muscle_source *src;
+    fm__layout l = fm__layout_sizing();
+    plan_muscle_file(&l, &descs, &src, cap);
+    block_size = l.size;
+    block = l.overflow ? NULL : fm__alloc(&a, block_size);
     if (!block) {
-        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory reading %s", fn, path);
         goto cleanup;
     }
-    fm_muscle_desc *descs = FM_CARVE(fm_muscle_desc, block, odescs);
-    muscle_source *src = FM_CARVE(muscle_source, block, osrc);
+    l = fm__layout_over(block);
+    plan_muscle_file(&l, &descs, &src, cap);
     r = parse_muscles(&t, descs, src, cap, count, err);
     if (r != FM_OK)
         goto cleanup;
@@ -559,14 +619,14 @@ fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t 
     }
     fm_muscles_desc md;
     fm_muscles_desc_default(&md);
-    md.mode = mode;
+    md.mode = wd.mode;
     md.muscles = descs;
     md.muscle_count = count;
-    md.allocator = allocator;
+    md.allocator = wd.allocator;
     fm_error inner;
     fm__ok(&inner);
     uint32_t m;
-    r = fm__muscles_create(mesh, &md, out, &inner, &m);
+    r = fm__muscles_create(mesh, &md, out, &inner, fn, &m);
     if (r != FM_OK) {
         /* Point at the name line of the muscle at fault, when the failure is about one. */
         if (m < count)
@@ -576,7 +636,7 @@ fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, int32_t 
     }
 
 cleanup:
-    fm__free(&a, block, l.size);
+    fm__free(&a, block, block_size);
     fm__free(&a, text, size + 1);
     if (r == FM_OK)
         fm__ok(err);
@@ -606,7 +666,7 @@ static fm_result parse_expressions(fm__text *t, uint32_t count, uint32_t width, 
             return r;
         if (row >= row_cap) /* cannot happen: each row took its name line and its pairs */
             return expected(t, err, FM_ERR_PARSE, "end of file");
-        char name[48];
+        char name[SHOWN_NAME_MAX + 1];
         printable(name, sizeof name, t->data + s.name_at, s.name_length);
         for (uint32_t k = 0; k < width; k++) {
             skip_space(t);
@@ -616,7 +676,7 @@ static fm_result parse_expressions(fm__text *t, uint32_t count, uint32_t width, 
                 return expected(t, err, FM_ERR_PARSE, "the muscle name of value %u of row %u (%s)",
                                 (unsigned)k + 1, (unsigned)row + 1, name);
             skip_space(t);
-            char muscle[48];
+            char muscle[SHOWN_NAME_MAX + 1];
             printable(muscle, sizeof muscle, label, label_length);
             float v;
             r = read_float(t, err, &v, "the value of %s (value %u of row %u, %s)", muscle,
@@ -635,28 +695,48 @@ static fm_result parse_expressions(fm__text *t, uint32_t count, uint32_t width, 
     return end_file(t, err, "rows", count);
 }
 
-fm_result fm_waters_load_expressions(const char *path, uint32_t width,
-                                     const fm_allocator *allocator, fm_activation_table **out,
-                                     fm_error *err)
+/* The parsed values, where each row came from, and its name for the table and the duplicate
+ * check, in one block. */
+typedef struct expression_file {
+    float *values;
+    row_source *rows;
+    const char **names;
+    fm__name_ref *refs;
+} expression_file;
+
+static void plan_expression_file(fm__layout *l, expression_file *f, size_t value_cap,
+                                 size_t row_cap)
 {
+    FM_LAYOUT_TAKE(l, f->values, value_cap);
+    FM_LAYOUT_TAKE(l, f->rows, row_cap);
+    FM_LAYOUT_TAKE(l, f->names, row_cap);
+    FM_LAYOUT_TAKE(l, f->refs, row_cap);
+}
+
+fm_result fm_waters_load_expressions(const char *path, uint32_t width, const fm_waters_desc *desc,
+                                     fm_activation_table **out, fm_error *err)
+{
+    static const char fn[] = "fm_waters_load_expressions";
     if (out)
         *out = NULL;
     if (!path || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_waters_load_expressions: path and out must not be NULL");
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: path and out must not be NULL", fn);
     if (width == 0)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_waters_load_expressions: width must be > 0 (the muscle count)");
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: width must be > 0 (the muscle count)", fn);
+    fm_waters_desc wd;
+    fm_result r = read_desc(err, fn, desc, &wd);
+    if (r != FM_OK)
+        return r;
     fm_allocator a;
-    fm__allocator_resolve(allocator, &a);
+    fm__allocator_resolve(wd.allocator, &a);
     char *text = NULL;
     size_t size = 0;
     unsigned char *block = NULL;
-    fm__layout l = {0, 0};
+    size_t block_size = 0;
 
     fm__text t;
     uint32_t count = 0;
-    fm_result r = open_counted(&a, path, "the row count", &text, &size, &t, &count, err);
+    r = open_counted(&a, path, "the row count", &text, &size, &t, &count, err);
     if (r != FM_OK)
         goto cleanup;
 
@@ -670,45 +750,44 @@ fm_result fm_waters_load_expressions(const char *path, uint32_t width,
     size_t value_cap = (size - t.pos) / MIN_PAIR_BYTES + 1, cells;
     if (fm__mul_size(count, width, &cells) == 0 && cells < value_cap)
         value_cap = cells;
-    size_t ovalues = fm__layout_reserve(&l, value_cap, sizeof(float));
-    size_t orows = fm__layout_reserve(&l, row_cap, sizeof(row_source));
-    size_t onames = fm__layout_reserve(&l, row_cap, sizeof(const char *));
-    size_t orefs = fm__layout_reserve(&l, row_cap, sizeof(fm__name_ref));
-    block = l.overflow ? NULL : fm__alloc(&a, l.size);
+    expression_file f;
+    fm__layout l = fm__layout_sizing();
+    plan_expression_file(&l, &f, value_cap, row_cap);
+    block_size = l.size;
+    block = l.overflow ? NULL : fm__alloc(&a, block_size);
     if (!block) {
-        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", path);
+        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory reading %s", fn, path);
         goto cleanup;
     }
-    float *values = FM_CARVE(float, block, ovalues);
-    row_source *rows = FM_CARVE(row_source, block, orows);
-    const char **names = FM_CARVE(const char *, block, onames);
-    fm__name_ref *refs = FM_CARVE(fm__name_ref, block, orefs);
-    r = parse_expressions(&t, count, width, values, value_cap, rows, row_cap, err);
+    l = fm__layout_over(block);
+    plan_expression_file(&l, &f, value_cap, row_cap);
+    r = parse_expressions(&t, count, width, f.values, value_cap, f.rows, row_cap, err);
     if (r != FM_OK)
         goto cleanup;
 
     /* Parsing is over: terminate the names in place, as for muscles. */
     for (uint32_t i = 0; i < count; i++) {
-        text[rows[i].name_at + rows[i].name_length] = '\0';
-        names[i] = text + rows[i].name_at;
-        refs[i].name = names[i];
-        refs[i].index = i;
+        text[f.rows[i].name_at + f.rows[i].name_length] = '\0';
+        f.names[i] = text + f.rows[i].name_at;
+        f.refs[i].name = f.names[i];
+        f.refs[i].index = i;
     }
     /* Rows are found by name, so a name may be used once. */
     uint32_t first, second;
-    if (fm__sort_names(refs, count, &first, &second)) {
-        char name[48];
-        printable(name, sizeof name, names[second], rows[second].name_length);
-        r = fm__fail_at(err, FM_ERR_DUPLICATE_NAME, path, rows[second].line, rows[second].column,
+    if (fm__sort_names(f.refs, count, &first, &second)) {
+        char name[SHOWN_NAME_MAX + 1];
+        printable(name, sizeof name, f.names[second], f.rows[second].name_length);
+        r = fm__fail_at(err, FM_ERR_DUPLICATE_NAME, path, f.rows[second].line,
+                        f.rows[second].column,
                         "expected a row name not used before, found \"%s\" (also the name of "
                         "row %u)",
                         name, (unsigned)first + 1);
         goto cleanup;
     }
-    r = fm__activation_table_create(allocator, count, width, names, values, out, err);
+    r = fm__activation_table_create(wd.allocator, fn, count, width, f.names, f.values, out, err);
 
 cleanup:
-    fm__free(&a, block, l.size);
+    fm__free(&a, block, block_size);
     fm__free(&a, text, size + 1);
     if (r == FM_OK)
         fm__ok(err);

@@ -22,6 +22,8 @@
 #include <string.h>
 
 #include "alloc.h"
+#include "block.h"
+#include "constants.h"
 #include "error.h"
 #include "facemuscle/facemuscle.h"
 
@@ -34,6 +36,10 @@
 #define Y_EYE 0.0
 #define Y_BROW 0.024
 #define Y_TOP 0.088
+
+/* The nose's ridge runs from the bridge down to the tip. */
+#define Y_NOSE_BRIDGE 0.006
+#define Y_NOSE_TIP (-0.041)
 
 /* Eyes: centre, half width of the opening, lid surface (semi-axis a along x, radius b about
  * it), the margins' latitudes at the middle of the eye, and how far the eyeball sits inside. */
@@ -70,7 +76,10 @@ typedef struct detail {
     int eyeball_segments;
 } detail;
 
-static const detail DETAILS[3] = {
+#define DETAIL_LEVELS 3
+#define DEFAULT_DETAIL 2 /* what detail 0 gives */
+
+static const detail DETAILS[DETAIL_LEVELS] = {
     {{5, 3, 6, 4, 6}, {3, 1, 3, 3}, 2, 1, 12},
     {{7, 4, 8, 5, 8}, {4, 2, 4, 4}, 2, 1, 16},
     {{9, 5, 9, 6, 9}, {5, 2, 5, 5}, 3, 1, 20},
@@ -125,14 +134,15 @@ static double skin_depth(double x, double y, double u)
         z -= 7.0 * (y - 0.03) * (y - 0.03); /* forehead sloping back */
     if (y < -0.095)
         z -= 6.0 * (y + 0.095) * (y + 0.095); /* chin turning under */
-    /* Nose: a ridge from the bridge to the tip, then the wings and the drop to the lip. */
-    double ridge_t = smooth01((0.006 - y) / (0.006 + 0.041)); /* 0 at the bridge, 1 at the tip */
+    /* Nose: a ridge from the bridge to the tip (ridge_t from 0 to 1), then the wings and the
+     * drop to the lip. */
+    double ridge_t = smooth01((Y_NOSE_BRIDGE - y) / (Y_NOSE_BRIDGE - Y_NOSE_TIP));
     double ridge_h = 0.005 + 0.024 * ridge_t * ridge_t;
     double ridge_w = 0.0050 + 0.0045 * ridge_t;
     double below_tip = smooth01((-0.039 + 40.0 * x * x - y) / 0.009); /* rounder at the wings */
     double nose = ridge_h * exp(-0.5 * (x / ridge_w) * (x / ridge_w)) * (1.0 - below_tip);
-    if (y > 0.006)
-        nose *= exp(-0.5 * ((y - 0.006) / 0.008) * ((y - 0.006) / 0.008));
+    if (y > Y_NOSE_BRIDGE) /* above the bridge the ridge fades into the brow */
+        nose *= exp(-0.5 * ((y - Y_NOSE_BRIDGE) / 0.008) * ((y - Y_NOSE_BRIDGE) / 0.008));
     z += nose;
     z += 0.0080 * bump(x, y, 0.0120, -0.042, 0.0045, 0.0045); /* nostril wings */
     z -= 0.0080 * bump(x, y, EYE_X, 0.001, 0.015, 0.011);     /* eye sockets */
@@ -358,11 +368,13 @@ static const char *const LANDMARK_NAMES[L_COUNT] = {
     "forehead",
 };
 
-/* The generator's working arrays, one allocation. */
+/* The generator's working arrays, one allocation (plan_builder). */
 typedef struct builder {
-    uint32_t vertex_count, capacity;
+    uint32_t vertex_count;
     float *xyz;
-    float *uv; /* per vertex; every corner of a vertex shares it */
+    float *uv;               /* per vertex; every corner of a vertex shares it */
+    float *corner_uvs;       /* per corner, for the mesh */
+    uint32_t *upper, *lower; /* per grid point: its vertex, or a split one's upper/lower copy */
     uint32_t polygon_count, index_count;
     uint32_t *sizes, *indices;
     uint32_t *members[G_COUNT];
@@ -407,7 +419,7 @@ static void add_polygon(builder *b, uint32_t n, const uint32_t *corners, int fli
 static double lower_lip_jaw_weight(double x)
 {
     double t = x / MOUTH_HALF_WIDTH;
-    return 0.5 + 0.5 * (t < 1.0 ? cos(0.5 * 3.14159265358979323846 * t) : 0.0);
+    return 0.5 + 0.5 * (t < 1.0 ? cos(0.5 * FM_PI * t) : 0.0);
 }
 
 static double jaw_weight(double x, double y)
@@ -456,7 +468,7 @@ static uint32_t add_eyeball(builder *b, const face_grid *g, double sign, int seg
     uint32_t first = b->vertex_count;
     for (int ring = 0; ring < 4; ring++) {
         for (int s = 0; s < segments; s++) {
-            double phi = 2.0 * 3.14159265358979323846 * s / segments;
+            double phi = 2.0 * FM_PI * s / segments;
             double ex, ey, ez;
             if (ring < 2) {
                 ex = round_r[ring] * cos(phi);
@@ -561,8 +573,9 @@ static int nearest_column(const face_grid *g, int row, double target, int lo, in
     return best;
 }
 
-static void build(builder *b, const face_grid *g, const detail *d, uint32_t *upper, uint32_t *lower)
+static void build(builder *b, const face_grid *g, const detail *d)
 {
+    uint32_t *upper = b->upper, *lower = b->lower;
     /* Vertices, row by row; a split vertex's lower copy right after its upper one. */
     for (int row = 0; row < g->rows; row++) {
         for (int col = 0; col < g->cols; col++) {
@@ -623,7 +636,7 @@ static void build(builder *b, const face_grid *g, const detail *d, uint32_t *upp
             tip = row;
         if (y < -0.088 && z > b->xyz[3 * upper[chin * g->cols + c] + 2])
             chin = row;
-        if (fabs(y - 0.006) < fabs(g->row_y[bridge] - 0.006))
+        if (fabs(y - Y_NOSE_BRIDGE) < fabs(g->row_y[bridge] - Y_NOSE_BRIDGE))
             bridge = row;
         if (fabs(y - 0.060) < fabs(g->row_y[top] - 0.060))
             top = row;
@@ -642,89 +655,103 @@ void fm_builtin_face_desc_default(fm_builtin_face_desc *desc)
     desc->struct_size = sizeof *desc;
 }
 
+/* Takes the builder's arrays, sized generously from the grid: every grid point could be split,
+ * and a polygon has at most 4 corners. */
+static void plan_builder(fm__layout *l, builder *b, const face_grid *g, const detail *d)
+{
+    size_t grid = (size_t)g->rows * (size_t)g->cols;
+    size_t eyeball = 1 + 4 * (size_t)d->eyeball_segments;
+    size_t vertices = 2 * grid + 2 * eyeball;
+    size_t polygons = grid + 2 * 4 * (size_t)d->eyeball_segments;
+    FM_LAYOUT_TAKE(l, b->xyz, 3 * vertices);
+    FM_LAYOUT_TAKE(l, b->uv, 2 * vertices);
+    FM_LAYOUT_TAKE(l, b->corner_uvs, 2 * 4 * polygons);
+    FM_LAYOUT_TAKE(l, b->upper, grid);
+    FM_LAYOUT_TAKE(l, b->lower, grid);
+    FM_LAYOUT_TAKE(l, b->sizes, polygons);
+    FM_LAYOUT_TAKE(l, b->indices, 4 * polygons);
+    for (int i = 0; i < G_COUNT; i++) {
+        FM_LAYOUT_TAKE(l, b->members[i], vertices);
+        FM_LAYOUT_TAKE(l, b->weights[i], vertices);
+    }
+}
+
+/* The generated face as a mesh descriptor; groups and landmarks receive its arrays. */
+static void describe_mesh(builder *b, fm_vertex_group_desc *groups, fm_landmark_desc *landmarks,
+                          fm_mesh_desc *md)
+{
+    for (int i = 0; i < G_COUNT; i++) {
+        groups[i].name = GROUP_NAMES[i];
+        groups[i].vertices = b->members[i];
+        groups[i].weights = b->weights[i];
+        groups[i].count = b->member_count[i];
+    }
+    for (int i = 0; i < L_COUNT; i++) {
+        landmarks[i].name = LANDMARK_NAMES[i];
+        landmarks[i].vertex = b->landmark[i];
+    }
+    for (uint32_t i = 0; i < b->index_count; i++) {
+        b->corner_uvs[2 * i + 0] = b->uv[2 * b->indices[i] + 0];
+        b->corner_uvs[2 * i + 1] = b->uv[2 * b->indices[i] + 1];
+    }
+    fm_mesh_desc_default(md);
+    md->vertex_count = b->vertex_count;
+    md->positions = b->xyz;
+    md->polygon_count = b->polygon_count;
+    md->polygon_sizes = b->sizes;
+    md->indices = b->indices;
+    md->index_count = b->index_count;
+    md->corner_uvs = b->corner_uvs;
+    md->groups = groups;
+    md->group_count = G_COUNT;
+    md->landmarks = landmarks;
+    md->landmark_count = L_COUNT;
+}
+
 fm_result fm_builtin_face_create(const fm_builtin_face_desc *desc, fm_mesh **out, fm_error *err)
 {
+    static const char fn[] = "fm_builtin_face_create";
     if (out)
         *out = NULL;
-    fm_result checked =
-        fm__check_desc(err, "fm_builtin_face_create", desc, desc ? desc->struct_size : 0,
-                       sizeof *desc, out, "out", "fm_builtin_face_desc_default");
-    if (checked != FM_OK)
-        return checked;
-    if (desc->detail > 3)
+    if (!out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out must not be NULL", fn);
+    fm_builtin_face_desc fd;
+    fm_builtin_face_desc_default(&fd);
+    fm_result r = fm__desc_read(err, fn, "desc", &fd, sizeof fd, desc);
+    if (r != FM_OK)
+        return r;
+    if (fd.detail > DETAIL_LEVELS)
         return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_builtin_face_create: detail must be 0 (default), 1, 2 or 3 (got %u)",
-                        (unsigned)desc->detail);
-    const detail *d = &DETAILS[desc->detail == 0 ? 1 : desc->detail - 1];
+                        "%s: detail must be 0 (default), 1, 2 or 3 (got %u)", fn,
+                        (unsigned)fd.detail);
+    const detail *d = &DETAILS[fd.detail == 0 ? DEFAULT_DETAIL - 1 : fd.detail - 1];
     face_grid g;
     grid_init(&g, d);
     fm_allocator a;
-    fm__allocator_resolve(desc->allocator, &a);
+    fm__allocator_resolve(fd.allocator, &a);
 
-    /* Everything the generator writes, in one scratch allocation sized from the grid. */
-    size_t grid = (size_t)g.rows * (size_t)g.cols;
-    size_t eyeball = 1 + 4 * (size_t)d->eyeball_segments;
-    size_t nv = 2 * grid + 2 * eyeball; /* generous: every grid vertex could be split */
-    size_t np = grid + 2 * 4 * (size_t)d->eyeball_segments;
-    size_t floats = 3 * nv + 2 * nv + 2 * 4 * np + G_COUNT * nv;
-    size_t uints = 2 * grid + np + 4 * np + G_COUNT * nv;
-    size_t size = floats * sizeof(float) + uints * sizeof(uint32_t);
-    unsigned char *scratch = fm__alloc(&a, size);
-    if (!scratch)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_builtin_face_create: out of memory");
     builder b;
     memset(&b, 0, sizeof b);
-    float *f = (float *)(void *)scratch;
-    uint32_t *u = (uint32_t *)(void *)(scratch + floats * sizeof(float));
-    b.xyz = f;
-    f += 3 * nv;
-    b.uv = f;
-    f += 2 * nv;
-    float *corner_uvs = f;
-    f += 2 * 4 * np;
-    uint32_t *upper = u, *lower = u + grid;
-    u += 2 * grid;
-    b.sizes = u;
-    u += np;
-    b.indices = u;
-    u += 4 * np;
-    for (int i = 0; i < G_COUNT; i++) {
-        b.weights[i] = f + (size_t)i * nv;
-        b.members[i] = u + (size_t)i * nv;
-    }
-    build(&b, &g, d, upper, lower);
+    fm__layout l = fm__layout_sizing();
+    plan_builder(&l, &b, &g, d);
+    size_t size = l.size;
+    void *scratch = fm__alloc(&a, size);
+    if (!scratch)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory (%zu bytes)", fn, size);
+    l = fm__layout_over(scratch);
+    plan_builder(&l, &b, &g, d);
+    build(&b, &g, d);
 
     fm_vertex_group_desc groups[G_COUNT];
-    for (int i = 0; i < G_COUNT; i++) {
-        groups[i].name = GROUP_NAMES[i];
-        groups[i].vertices = b.members[i];
-        groups[i].weights = b.weights[i];
-        groups[i].count = b.member_count[i];
-    }
     fm_landmark_desc landmarks[L_COUNT];
-    for (int i = 0; i < L_COUNT; i++) {
-        landmarks[i].name = LANDMARK_NAMES[i];
-        landmarks[i].vertex = b.landmark[i];
-    }
     fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = b.vertex_count;
-    md.positions = b.xyz;
-    md.polygon_count = b.polygon_count;
-    md.polygon_sizes = b.sizes;
-    md.indices = b.indices;
-    md.index_count = b.index_count;
-    for (uint32_t i = 0; i < b.index_count; i++) {
-        corner_uvs[2 * i + 0] = b.uv[2 * b.indices[i] + 0];
-        corner_uvs[2 * i + 1] = b.uv[2 * b.indices[i] + 1];
-    }
-    md.corner_uvs = corner_uvs;
-    md.groups = groups;
-    md.group_count = G_COUNT;
-    md.landmarks = landmarks;
-    md.landmark_count = L_COUNT;
-    md.allocator = desc->allocator;
-    fm_result r = fm_mesh_create(&md, out, err);
+    describe_mesh(&b, groups, landmarks, &md);
+    md.allocator = fd.allocator;
+    fm_error inner;
+    r = fm_mesh_create(&md, out, &inner);
     fm__free(&a, scratch, size);
-    return r;
+    if (r != FM_OK) /* the generated mesh is valid: only memory can run out here */
+        return fm__fail_from(err, r, fn, &inner);
+    fm__ok(err);
+    return FM_OK;
 }

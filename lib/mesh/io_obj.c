@@ -14,7 +14,11 @@
  *  - "nan" and "inf" spelled out, and decimal numbers beyond the float range, are rejected with
  *    FM_ERR_NOT_FINITE; anything else that is not a number is FM_ERR_PARSE.
  *  - Indices, counts and checks are done while reading, so every error can name its
- *    line:column; fm_mesh_create then only copies what is already known to be valid. */
+ *    line:column; fm_mesh_create then only copies what is already known to be valid.
+ *  - Text that is not OBJ at all is told apart from a broken OBJ file, so that loading a VTK,
+ *    PLY or binary file by mistake says so: a NUL byte anywhere (no OBJ text has one), or a
+ *    first line with data (comments and blank lines aside) that starts with a word that is no
+ *    OBJ statement. After one OBJ statement, an unknown word is a broken line. */
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
@@ -98,6 +102,7 @@ typedef struct obj_parser {
     fm_error *err;
     fm__text t;              /* the whole text; lines are read through bounded copies */
     uint32_t keyword_column; /* where the current line's keyword starts */
+    int seen_statement;      /* an OBJ statement was read: the text is OBJ */
 
     obj_array positions;   /* float, 3 per v */
     obj_array texcoords;   /* float, 2 per vt */
@@ -125,6 +130,7 @@ static void parser_init(obj_parser *p, const char *text, size_t size, const char
     p->err = err;
     fm__text_init(&p->t, text, size, name);
     p->keyword_column = 1;
+    p->seen_statement = 0;
     array_init(&p->positions, sizeof(float));
     array_init(&p->texcoords, sizeof(float));
     p->normal_count = 0;
@@ -198,23 +204,15 @@ static int peek(const fm__text *line)
 }
 
 /* "found ..." text. The line cursor ends at a comment or line break, which fm__text_describe
- * would take for the end of the file; and it formats with "%.*s", which would stop at a NUL
- * byte, so it is given a copy of the token's start with NUL bytes made visible. */
+ * would take for the end of the file, so the ends are told apart here. */
 static void describe(const obj_parser *p, const fm__text *line, char *buf, size_t size)
 {
     fm__text c = *line;
     fm__text_skip_blanks(&c);
-    if (c.pos >= c.size) {
+    if (c.pos >= c.size)
         snprintf(buf, size, "%s", c.pos >= p->t.size ? "end of file" : "end of line");
-        return;
-    }
-    char head[32]; /* more than fm__text_describe shows, so it still adds "..." */
-    size_t n = c.size - c.pos < sizeof head ? c.size - c.pos : sizeof head;
-    for (size_t k = 0; k < n; k++)
-        head[k] = c.data[c.pos + k] == '\0' ? '?' : c.data[c.pos + k];
-    fm__text copy;
-    fm__text_init(&copy, head, n, NULL);
-    fm__text_describe(&copy, buf, size);
+    else
+        fm__text_describe(&c, buf, size);
 }
 
 /* As describe, but says so when the cursor is on a blank, which is where a face corner that
@@ -504,7 +502,7 @@ static fm_result parse_corner(obj_parser *p, fm__text *line, uint32_t corner)
         float *uv = array_push(&p->corner_uvs, &p->alloc, 2);
         if (!uv)
             return fail_memory(p);
-        memcpy(uv, (const float *)p->texcoords.data + 2 * (size_t)vt, 2 * sizeof(float));
+        memcpy(uv, (const float *)p->texcoords.data + 2 * (size_t)vt, 2 * sizeof *uv);
     }
     return note_membership(p, v);
 }
@@ -587,16 +585,10 @@ static int grow_slots(obj_parser *p)
     return 0;
 }
 
-/* The id of the group called name[0..n), created if new. `at` is the name's position. */
-static fm_result find_or_add_group(obj_parser *p, const fm__text *at, const char *name, size_t n,
-                                   uint32_t *out_id)
+/* The id of the group called name[0..n), created if new. The name holds no NUL byte: text
+ * with one is refused before any line is read. */
+static fm_result find_or_add_group(obj_parser *p, const char *name, size_t n, uint32_t *out_id)
 {
-    if (memchr(name, '\0', n)) {
-        char found[48];
-        describe(p, at, found, sizeof found);
-        return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at->line, fm__text_column(at),
-                           "expected a group name without NUL bytes, found %s", found);
-    }
     uint32_t hash = hash_name(name, n);
     obj_group *groups = p->groups.data;
     if (p->slot_count) {
@@ -654,14 +646,12 @@ static fm_result parse_group(obj_parser *p, fm__text *line)
     next_stamp(p);
     p->active.count = 0;
     for (;;) {
-        fm__text_skip_blanks(line);
-        fm__text at = *line;
         const char *name;
         size_t n = fm__text_token(line, &name);
         if (n == 0)
             return FM_OK;
         uint32_t id = 0;
-        fm_result r = find_or_add_group(p, &at, name, n, &id);
+        fm_result r = find_or_add_group(p, name, n, &id);
         if (r != FM_OK)
             return r;
         obj_group *g = (obj_group *)p->groups.data + id;
@@ -681,18 +671,75 @@ static fm_result parse_object(obj_parser *p, fm__text *line)
     p->active.count = 0;
     p->object = OBJ_NO_GROUP;
     fm__text_skip_blanks(line);
-    fm__text at = *line;
     size_t start = line->pos, end = line->size;
     while (end > start && is_blank_char(line->data[end - 1]))
         end--;
     line->pos = line->size;
     if (end == start)
         return FM_OK;
-    return find_or_add_group(p, &at, line->data + start, end - start, &p->object);
+    return find_or_add_group(p, line->data + start, end - start, &p->object);
 }
 
 /* ---------------------------------------------------------------------------------------------
  * Lines and the mesh */
+
+typedef fm_result (*obj_statement_fn)(obj_parser *p, fm__text *line);
+
+static fm_result skip_statement(obj_parser *p, fm__text *line)
+{
+    (void)p;
+    line->pos = line->size;
+    return FM_OK;
+}
+
+/* The statements this reader takes, most frequent first. */
+static const struct obj_statement {
+    const char *keyword;
+    obj_statement_fn parse;
+} STATEMENTS[] = {
+    {"v", parse_vertex},   {"f", parse_face},          {"vt", parse_texcoord},
+    {"vn", parse_normal},  {"g", parse_group},         {"o", parse_object},
+    {"s", skip_statement}, {"usemtl", skip_statement}, {"mtllib", skip_statement},
+    {"l", skip_statement}, {"p", skip_statement},
+};
+
+/* The other statements of the OBJ format (free-form geometry, display and rendering
+ * attributes): a file that starts with one is OBJ, only not one this reader can take. */
+static const char *const UNSUPPORTED[] = {
+    "vp",     "cstype",     "deg",       "bmat",     "step",     "curv", "curv2",
+    "surf",   "parm",       "trim",      "hole",     "scrv",     "sp",   "end",
+    "con",    "mg",         "bevel",     "c_interp", "d_interp", "lod",  "usemap",
+    "maplib", "shadow_obj", "trace_obj", "ctech",    "stech",    "call", "csh",
+};
+
+/* How many bytes of a word a message quotes, as fm__text_describe does. */
+#define OBJ_QUOTE_MAX 24
+
+/* The text is not OBJ: its first line with data starts with word[0..n), at `at`. The quote
+ * keeps to the word's leading printable ASCII, so that a binary header stays plain text. */
+static fm_result fail_not_obj(const obj_parser *p, const fm__text *at, const char *word, size_t n)
+{
+    const unsigned char *w = (const unsigned char *)word;
+    size_t shown = 0;
+    while (shown < n && shown < OBJ_QUOTE_MAX && w[shown] > ' ' && w[shown] < 0x7f)
+        shown++;
+    if (shown == 0)
+        return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at->line, p->keyword_column,
+                           "does not look like a Wavefront OBJ file: first line starts with the "
+                           "byte 0x%02x",
+                           (unsigned)w[0]);
+    return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at->line, p->keyword_column,
+                       "does not look like a Wavefront OBJ file: first line starts with '%.*s%s'",
+                       (int)shown, word, shown < n ? "..." : "");
+}
+
+static int is_unsupported_statement(const char *word, size_t n)
+{
+    for (size_t k = 0; k < sizeof UNSUPPORTED / sizeof UNSUPPORTED[0]; k++)
+        if (is_word(word, n, UNSUPPORTED[k]))
+            return 1;
+    return 0;
+}
 
 static fm_result parse_line(obj_parser *p, fm__text *line)
 {
@@ -703,23 +750,13 @@ static fm_result parse_line(obj_parser *p, fm__text *line)
     size_t n = fm__text_token(line, &kw);
     if (n == 0)
         return FM_OK;
-    if (is_word(kw, n, "v"))
-        return parse_vertex(p, line);
-    if (is_word(kw, n, "vt"))
-        return parse_texcoord(p, line);
-    if (is_word(kw, n, "vn"))
-        return parse_normal(p, line);
-    if (is_word(kw, n, "f"))
-        return parse_face(p, line);
-    if (is_word(kw, n, "g"))
-        return parse_group(p, line);
-    if (is_word(kw, n, "o"))
-        return parse_object(p, line);
-    if (is_word(kw, n, "s") || is_word(kw, n, "usemtl") || is_word(kw, n, "mtllib") ||
-        is_word(kw, n, "l") || is_word(kw, n, "p")) {
-        line->pos = line->size;
-        return FM_OK;
-    }
+    for (size_t k = 0; k < sizeof STATEMENTS / sizeof STATEMENTS[0]; k++)
+        if (is_word(kw, n, STATEMENTS[k].keyword)) {
+            p->seen_statement = 1;
+            return STATEMENTS[k].parse(p, line);
+        }
+    if (!p->seen_statement && !is_unsupported_statement(kw, n))
+        return fail_not_obj(p, &at, kw, n);
     char found[48];
     describe(p, &at, found, sizeof found);
     return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at.line, p->keyword_column,
@@ -796,10 +833,7 @@ static fm_result create_mesh(obj_parser *p, const fm_vertex_group_desc *groups, 
     fm_result r = fm_mesh_create(&desc, out_mesh, &inner);
     if (r != FM_OK) {
         /* Everything was checked while reading, so this is memory or size: say which file. */
-        const char *why = inner.message;
-        if (strncmp(why, "fm_mesh_create: ", 16) == 0)
-            why += 16;
-        fm__fail(p->err, r, "%s: %s", p->t.name, why);
+        fm__fail_from(p->err, r, p->t.name, &inner);
     }
     return r;
 }
@@ -826,12 +860,34 @@ static fm_result build_mesh(obj_parser *p, fm_mesh **out_mesh)
     return r;
 }
 
+/* No OBJ text holds a NUL byte: one means a binary file. */
+static fm_result check_no_nul(const obj_parser *p)
+{
+    const char *nul = p->t.size ? memchr(p->t.data, '\0', p->t.size) : NULL;
+    if (!nul)
+        return FM_OK;
+    size_t offset = (size_t)(nul - p->t.data);
+    fm__text at = p->t;
+    for (;;) { /* to the start of the NUL's line, counting line breaks as the reader does */
+        fm__text next = at;
+        fm__text_next_line(&next);
+        if (next.line == at.line || next.line_start > offset)
+            break;
+        at = next;
+    }
+    at.pos = offset;
+    uint32_t column = fm__text_column(&at);
+    return fm__fail_at(p->err, FM_ERR_PARSE, p->t.name, at.line, column,
+                       "does not look like a Wavefront OBJ file: it has a NUL byte at %u:%u",
+                       (unsigned)at.line, (unsigned)column);
+}
+
 static fm_result parse_text(const char *text, size_t size, const char *name, const fm_allocator *a,
                             fm_mesh **out_mesh, fm_error *err)
 {
     obj_parser p;
     parser_init(&p, text, size, name, a, err);
-    fm_result r = FM_OK;
+    fm_result r = check_no_nul(&p);
     while (r == FM_OK && !fm__text_at_end(&p.t)) {
         fm__text line = p.t;
         line.size = content_end(&p.t);
@@ -845,15 +901,6 @@ static fm_result parse_text(const char *text, size_t size, const char *name, con
     if (r == FM_OK)
         fm__ok(err);
     return r;
-}
-
-static fm_result check_read_desc(const char *fn, const fm_obj_read_desc *desc, fm_error *err)
-{
-    if (desc && desc->struct_size != sizeof *desc)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "%s: desc->struct_size is %u, expected %u (call fm_obj_read_desc_default)",
-                        fn, (unsigned)desc->struct_size, (unsigned)sizeof *desc);
-    return FM_OK;
 }
 
 void fm_obj_read_desc_default(fm_obj_read_desc *desc)
@@ -872,11 +919,13 @@ fm_result fm_obj_parse(const char *text, size_t size, const char *name,
     if (!out_mesh || (!text && size > 0))
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "fm_obj_parse: out_mesh must not be NULL, nor text when size > 0");
-    fm_result r = check_read_desc("fm_obj_parse", desc, err);
+    fm_obj_read_desc d;
+    fm_obj_read_desc_default(&d);
+    fm_result r = fm__desc_read(err, "fm_obj_parse", "desc", &d, sizeof d, desc);
     if (r != FM_OK)
         return r;
     fm_allocator a;
-    fm__allocator_resolve(desc ? desc->allocator : NULL, &a);
+    fm__allocator_resolve(d.allocator, &a);
     return parse_text(size ? text : "", size, name, &a, out_mesh, err);
 }
 
@@ -887,11 +936,13 @@ fm_result fm_obj_load(const char *path, const fm_obj_read_desc *desc, fm_mesh **
         *out_mesh = NULL;
     if (!path || !out_mesh)
         return fm__fail(err, FM_ERR_INVALID_ARG, "fm_obj_load: path and out_mesh must not be NULL");
-    fm_result r = check_read_desc("fm_obj_load", desc, err);
+    fm_obj_read_desc d;
+    fm_obj_read_desc_default(&d);
+    fm_result r = fm__desc_read(err, "fm_obj_load", "desc", &d, sizeof d, desc);
     if (r != FM_OK)
         return r;
     fm_allocator a;
-    fm__allocator_resolve(desc ? desc->allocator : NULL, &a);
+    fm__allocator_resolve(d.allocator, &a);
     char *text;
     size_t size;
     r = fm__text_read_file(&a, path, &text, &size, err);
@@ -970,10 +1021,13 @@ static fm_result check_write(const char *fn, const fm_mesh *mesh, const float *p
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: mesh must not be NULL", fn);
     if (!positions)
         return FM_OK;
-    if (fm__check_stride(stride) != FM_OK)
-        return fm__fail(err, FM_ERR_BAD_STRIDE,
-                        "%s: stride must be >= 12 and a multiple of 4 (got %u)", fn,
+    fm_result r = fm__check_buffer(positions, stride);
+    if (r == FM_ERR_BAD_STRIDE)
+        return fm__fail(err, r, "%s: stride must be >= 12 and a multiple of 4 (got %u)", fn,
                         (unsigned)stride);
+    if (r != FM_OK)
+        return fm__fail(err, r, "%s: positions must be 4-byte aligned (got %p)", fn,
+                        (const void *)positions);
     for (uint32_t i = 0; i < mesh->vertex_count; i++) {
         const float *xyz = fm__at(positions, stride, i);
         for (int c = 0; c < 3; c++)

@@ -20,8 +20,9 @@ fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const float *acti
         return FM_ERR_INVALID_ARG;
     if (activation_count != muscles->count)
         return FM_ERR_INVALID_ARG;
-    if (fm__check_stride(stride) != FM_OK)
-        return FM_ERR_BAD_STRIDE;
+    fm_result buffer = fm__check_buffer(out, stride); /* FM_ERR_BAD_STRIDE, FM_ERR_MISALIGNED */
+    if (buffer != FM_OK)
+        return buffer;
     if (begin > end || end > muscles->mesh->vertex_count)
         return FM_ERR_INDEX_RANGE;
     for (uint32_t i = 0; i < activation_count; i++)

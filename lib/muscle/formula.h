@@ -8,7 +8,7 @@
 
 #include "muscle.h"
 
-#define FM_PI_F 3.14159265358979323846f
+#include "constants.h"
 
 /* The seed's smooth falloff (1 + cos(pi d / R)) / 2, clamped to 0 at and beyond R, where the
  * literal cosine would rise again. Computed as cos^2(pi d / 2R), the same value, which keeps

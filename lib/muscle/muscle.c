@@ -5,11 +5,13 @@
 #include <float.h>
 #include <math.h>
 #include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "block.h"
+#include "constants.h"
 #include "error.h"
 #include "formula.h"
 #include "names.h"
@@ -41,8 +43,10 @@ void fm_muscles_desc_default(fm_muscles_desc *desc)
 
 /* ---- validation ------------------------------------------------------------------------- */
 
+/* Which muscle a check is about, for its message: "fm_x: muscles[3] 'jaw': ...". */
 typedef struct checker {
     fm_error *err;
+    const char *fn; /* the function the caller called */
     uint32_t index;
     const char *name;
 } checker;
@@ -55,7 +59,7 @@ static fm_result fail_muscle(const checker *c, fm_result code, const char *fmt, 
 static fm_result fail_muscle(const checker *c, fm_result code, const char *fmt, ...)
 {
     char where[FM_ERROR_MESSAGE_SIZE];
-    snprintf(where, sizeof where, "fm_muscles_create: muscles[%u] '%s'", (unsigned)c->index,
+    snprintf(where, sizeof where, "%s: muscles[%u] '%s'", c->fn, (unsigned)c->index,
              c->name ? c->name : "");
     va_list ap;
     va_start(ap, fmt);
@@ -78,12 +82,9 @@ static int kind_uses_radius(const fm_muscle_desc *d)
            d->kind == FM_MUSCLE_SPHINCTER || (d->kind == FM_MUSCLE_ROTATION && !d->weight_group);
 }
 
-static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, checker *c)
+/* The checks one descriptor needs on its own (struct sizes are checked as it is read). */
+static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, const checker *c)
 {
-    if (d->struct_size != sizeof *d)
-        return CHECK_FAIL(c, FM_ERR_INVALID_ARG,
-                          "struct_size is %u, expected %u (call fm_muscle_desc_default)",
-                          (unsigned)d->struct_size, (unsigned)sizeof *d);
     if (!d->name || !d->name[0])
         return CHECK_FAIL(c, FM_ERR_INVALID_ARG, "a muscle needs a non-empty name");
     if (d->kind < FM_MUSCLE_LINEAR || d->kind > FM_MUSCLE_ROTATION)
@@ -123,11 +124,12 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, chec
     if (d->min_activation > d->max_activation)
         return CHECK_FAIL(c, FM_ERR_RANGE, "min_activation %g is above max_activation %g",
                           (double)d->min_activation, (double)d->max_activation);
-    if (d->flags & FM_MUSCLE_HAS_BOX)
-        for (int i = 0; i < 3; i++)
-            if (d->box_min[i] > d->box_max[i])
-                return CHECK_FAIL(c, FM_ERR_RANGE, "box_min.%c %g is above box_max.%c %g", "xyz"[i],
-                                  (double)d -> box_min[i], "xyz"[i], (double)d -> box_max[i]);
+    for (int i = 0; i < 3 && (d->flags & FM_MUSCLE_HAS_BOX); i++) {
+        double lo = d->box_min[i], hi = d->box_max[i];
+        if (lo > hi)
+            return CHECK_FAIL(c, FM_ERR_RANGE, "box_min.%c %g is above box_max.%c %g", "xyz"[i], lo,
+                              "xyz"[i], hi);
+    }
     if (d->kind == FM_MUSCLE_WATERS) {
         if (!(d->fall_start >= 0.0f && d->fall_end > d->fall_start))
             return CHECK_FAIL(
@@ -176,7 +178,7 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
             m->dir[i] = d->origin[i] - d->target[i];
         m->dir_length =
             sqrtf(m->dir[0] * m->dir[0] + m->dir[1] * m->dir[1] + m->dir[2] * m->dir[2]);
-        m->cos_zone = (float)cos((double)d->zone_degrees * 3.14159265358979323846 / 180.0);
+        m->cos_zone = (float)cos((double)d->zone_degrees * FM_PI / 180.0);
     } else {
         for (int i = 0; i < 3; i++)
             m->dir[i] = d->target[i] - d->origin[i];
@@ -392,192 +394,297 @@ static const fm__group *group_of(const fm_mesh *mesh, const fm__muscle *m)
 
 /* ---- build ------------------------------------------------------------------------------ */
 
+/* One build of a layer: the caller's descriptors as read, and the scratch it works in. */
+typedef struct build {
+    const fm_mesh *mesh;
+    const char *fn; /* the function the caller called, for messages */
+    fm_error *err;
+    uint32_t *culprit; /* the muscle a failure is about, or UINT32_MAX */
+    fm_muscles_desc desc;
+    size_t stride; /* of desc.muscles: its elements' struct_size */
+    fm_allocator allocator;
+    /* Scratch, one block of scratch_size bytes, one entry per muscle. */
+    unsigned char *scratch;
+    size_t scratch_size;
+    fm__name_ref *names; /* sorted by name once checked: the additive order */
+    fm__muscle *proto;   /* the muscles as built, but for their arrays and name copies */
+    float *margins;      /* how far the muscles before it can push a vertex (sequential) */
+    double *bounds;      /* move_bound of each */
+    uint64_t pairs;
+} build;
+
+static fm_result fail_layer(const build *b, fm_result code, const char *fmt, ...) FM_PRINTF(3, 4);
+
+static fm_result fail_layer(const build *b, fm_result code, const char *fmt, ...)
+{
+    va_list ap;
+    va_start(ap, fmt);
+    fm__fail_in(b->err, code, b->fn, fmt, ap);
+    va_end(ap);
+    return code;
+}
+
+static void plan_scratch(fm__layout *l, build *b)
+{
+    uint32_t n = b->desc.muscle_count;
+    FM_LAYOUT_TAKE(l, b->names, n);
+    FM_LAYOUT_TAKE(l, b->proto, n);
+    FM_LAYOUT_TAKE(l, b->margins, n);
+    FM_LAYOUT_TAKE(l, b->bounds, n);
+}
+
+/* Reads the layer's descriptor (NULL: no muscles, additive), checks what concerns the whole
+ * layer and allocates the scratch. */
+static fm_result open_build(build *b, const fm_muscles_desc *desc)
+{
+    fm_muscles_desc_default(&b->desc);
+    fm_result r = fm__desc_read(b->err, b->fn, "desc", &b->desc, sizeof b->desc, desc);
+    if (r != FM_OK)
+        return r;
+    const fm_muscles_desc *d = &b->desc;
+    if (d->mode != FM_COMBINE_ADDITIVE && d->mode != FM_COMBINE_SEQUENTIAL)
+        return fail_layer(b, FM_ERR_INVALID_ARG, "desc->mode %d is not an fm_combine_mode",
+                          (int)d->mode);
+    if (d->muscle_count > FM__MUSCLES_MAX)
+        return fail_layer(b, FM_ERR_TOO_LARGE, "%u muscles is too many (at most %u)",
+                          (unsigned)d->muscle_count, (unsigned)FM__MUSCLES_MAX);
+    r = fm__desc_array(b->err, b->fn, "desc->muscles", d->muscles, d->muscle_count,
+                       sizeof(fm_muscle_desc), &b->stride);
+    if (r != FM_OK)
+        return r;
+    fm__allocator_resolve(d->allocator, &b->allocator);
+
+    /* At most FM__MUSCLES_MAX entries of each: the sizes cannot overflow. */
+    fm__layout l = fm__layout_sizing();
+    plan_scratch(&l, b);
+    b->scratch_size = l.size;
+    b->scratch = fm__alloc(&b->allocator, l.size);
+    if (!b->scratch)
+        return fail_layer(b, FM_ERR_OUT_OF_MEMORY, "out of memory (%zu bytes of scratch)", l.size);
+    l = fm__layout_over(b->scratch);
+    plan_scratch(&l, b);
+    return FM_OK;
+}
+
+/* Reads element i of the caller's muscle array into *d.
+ *
+ * An element may be shorter than this library's fm_muscle_desc (from a program built against
+ * an older header). Its fields past struct_size take the values fm_muscle_desc_default gives
+ * for the element's own kind, as the program's call of that initialiser would have set them
+ * had its header known them. The defaults are per kind, so the kind is read first. It is the
+ * second field and lies inside every struct_size fm__desc_array accepts on a 64-bit target
+ * (at least 8); only a 4-byte element on a 32-bit target lacks it, and check_muscle rejects
+ * that element, which has neither kind nor name. */
+static fm_result read_muscle(const build *b, uint32_t i, fm_muscle_desc *d)
+{
+    const unsigned char *src = fm__desc_at(b->desc.muscles, b->stride, i);
+    int32_t kind = FM_MUSCLE_NONE;
+    if (b->stride >= offsetof(fm_muscle_desc, kind) + sizeof kind)
+        memcpy(&kind, src + offsetof(fm_muscle_desc, kind), sizeof kind);
+    fm_muscle_desc_default(d, kind);
+    char what[sizeof "desc->muscles[4294967295]"];
+    snprintf(what, sizeof what, "desc->muscles[%u]", (unsigned)i);
+    return fm__desc_read(b->err, b->fn, what, d, sizeof *d, src);
+}
+
+/* Reads and checks every muscle, and derives its parameters into proto. */
+static fm_result read_muscles(build *b)
+{
+    for (uint32_t i = 0; i < b->desc.muscle_count; i++) {
+        fm_muscle_desc d;
+        fm_result r = read_muscle(b, i, &d);
+        checker c = {b->err, b->fn, i, d.name};
+        if (r == FM_OK)
+            r = check_muscle(b->mesh, &d, &c);
+        if (r != FM_OK) {
+            *b->culprit = i;
+            return r;
+        }
+        prepare(b->mesh, &d, &b->proto[i]);
+        b->names[i].name = d.name;
+        b->names[i].index = i;
+    }
+    return FM_OK;
+}
+
+/* Names must be unique; sorting them also gives the additive evaluation order. */
+static fm_result check_names(build *b)
+{
+    uint32_t first, second;
+    if (!fm__sort_names(b->names, b->desc.muscle_count, &first, &second))
+        return FM_OK;
+    *b->culprit = second;
+    return fail_layer(b, FM_ERR_DUPLICATE_NAME, "muscles[%u] and muscles[%u] are both named '%s'",
+                      (unsigned)first, (unsigned)second, b->proto[first].desc.name);
+}
+
+/* Bounds each muscle's movement; no muscle, nor all of them together, may move a vertex
+ * beyond the float range. */
+static fm_result check_reach(build *b)
+{
+    double total = 0.0;
+    for (uint32_t i = 0; i < b->desc.muscle_count; i++) {
+        b->bounds[i] = move_bound(&b->proto[i]);
+        total += b->bounds[i];
+        checker c = {b->err, b->fn, i, b->proto[i].desc.name};
+        fm_result r = check_prepared(&b->proto[i], b->bounds[i], &c);
+        if (r != FM_OK) {
+            *b->culprit = i;
+            return r;
+        }
+    }
+    const fm_mesh *mesh = b->mesh;
+    double largest = 0.0;
+    for (int i = 0; i < 3; i++)
+        largest = fmax(largest, fmax(fabs(mesh->bounds_min[i]), fabs(mesh->bounds_max[i])));
+    if (!(largest + total < FLT_MAX))
+        return fail_layer(b, FM_ERR_RANGE,
+                          "together the muscles can move vertices beyond the float range");
+    return FM_OK;
+}
+
+/* Counts the vertices each muscle can move (its margin first, in sequential mode). */
+static void count_influence(build *b)
+{
+    const fm_mesh *mesh = b->mesh;
+    b->pairs = 0;
+    for (uint32_t i = 0; i < b->desc.muscle_count; i++) {
+        fm__muscle *m = &b->proto[i];
+        b->margins[i] = b->desc.mode == FM_COMBINE_SEQUENTIAL
+                            ? sequential_margin(mesh, b->proto, b->bounds, i)
+                            : 0.0f;
+        const fm__group *g = group_of(mesh, m);
+        uint32_t count = 0;
+        float unused[3], unused_weight;
+        for (uint32_t v = 0; v < mesh->vertex_count; v++)
+            count += (uint32_t)influence(mesh, m, g, b->margins[i], v, unused, &unused_weight);
+        m->count = count;
+        b->pairs += count;
+    }
+}
+
+/* One muscle's arrays and name copies, which follow the layer's struct in its block. */
+static void plan_muscle(fm__layout *l, fm__muscle *m)
+{
+    FM_LAYOUT_TAKE(l, m->vertices, m->count);
+    FM_LAYOUT_TAKE(l, m->dx, m->count);
+    FM_LAYOUT_TAKE(l, m->dy, m->count);
+    FM_LAYOUT_TAKE(l, m->dz, m->count);
+    FM_LAYOUT_TAKE(l, m->name, strlen(m->desc.name) + 1);
+    if (m->desc.weight_group)
+        FM_LAYOUT_TAKE(l, m->weight_group, strlen(m->desc.weight_group) + 1);
+}
+
+/* The layer's arrays, in one order for sizing and carving. The muscles' own arrays are taken
+ * into proto (the caller's names still in proto's desc), which is then copied into place. */
+static void plan_layer(fm__layout *l, fm_muscles *layer, build *b)
+{
+    FM_LAYOUT_TAKE(l, layer->muscles, b->desc.muscle_count);
+    FM_LAYOUT_TAKE(l, layer->order, b->desc.muscle_count);
+    for (uint32_t i = 0; i < b->desc.muscle_count; i++)
+        plan_muscle(l, &b->proto[i]);
+}
+
+/* Fills a carved muscle: its name copies, and the vertices it can move with their
+ * displacement at activation 1 from rest (additive) or their weight (sequential mode, and
+ * rotations in both modes). */
+static void fill_muscle(const fm_mesh *mesh, fm__muscle *m, float margin, int32_t mode)
+{
+    strcpy(m->name, m->desc.name);
+    m->desc.name = m->name;
+    if (m->desc.weight_group) {
+        strcpy(m->weight_group, m->desc.weight_group);
+        m->desc.weight_group = m->weight_group;
+    }
+    const fm__group *g = group_of(mesh, m);
+    uint32_t k = 0;
+    for (uint32_t v = 0; v < mesh->vertex_count; v++) {
+        float d[3], w;
+        /* k < count guards against this pass ever disagreeing with count_influence. */
+        if (k < m->count && influence(mesh, m, g, margin, v, d, &w)) {
+            m->vertices[k] = v;
+            /* The sequential kernel computes displacements on the fly and needs only the
+             * vertex's weight; rotations keep theirs in dx in both modes. */
+            if (mode == FM_COMBINE_SEQUENTIAL)
+                d[0] = w;
+            m->dx[k] = d[0];
+            m->dy[k] = d[1];
+            m->dz[k] = d[2];
+            k++;
+        }
+    }
+}
+
+/* Lays the layer out in one block and fills it. */
+static fm_result assemble(build *b, fm_muscles **out)
+{
+    fm__layout l = fm__layout_sizing();
+    fm_muscles sizing;
+    fm__layout_take(&l, 1, sizeof sizing);
+    plan_layer(&l, &sizing, b);
+    if (l.overflow)
+        return fail_layer(b, FM_ERR_TOO_LARGE, "the layer is too large");
+    unsigned char *block = fm__alloc(&b->allocator, l.size);
+    if (!block)
+        return fail_layer(b, FM_ERR_OUT_OF_MEMORY, "out of memory (%zu bytes)", l.size);
+
+    size_t size = l.size;
+    l = fm__layout_over(block);
+    fm_muscles *layer = fm__layout_take(&l, 1, sizeof *layer);
+    memset(layer, 0, sizeof *layer);
+    plan_layer(&l, layer, b);
+    layer->allocator = b->allocator;
+    layer->block_size = size;
+    layer->mesh = b->mesh;
+    layer->mode = b->desc.mode;
+    layer->count = b->desc.muscle_count;
+    layer->pairs = b->pairs;
+    for (uint32_t i = 0; i < layer->count; i++) {
+        fm__muscle *m = &layer->muscles[i];
+        *m = b->proto[i];
+        fill_muscle(b->mesh, m, b->margins[i], layer->mode);
+        layer->order[i] = layer->mode == FM_COMBINE_ADDITIVE ? b->names[i].index : i;
+    }
+    *out = layer;
+    return FM_OK;
+}
+
 fm_result fm_muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm_muscles **out,
                             fm_error *err)
 {
     uint32_t culprit;
-    return fm__muscles_create(mesh, desc, out, err, &culprit);
+    return fm__muscles_create(mesh, desc, out, err, "fm_muscles_create", &culprit);
 }
 
 fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm_muscles **out,
-                             fm_error *err, uint32_t *culprit)
+                             fm_error *err, const char *fn, uint32_t *culprit)
 {
     *culprit = UINT32_MAX;
     if (out)
         *out = NULL;
-    if (!mesh)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_muscles_create: mesh must not be NULL");
-    fm_result checked = fm__check_desc(err, "fm_muscles_create", desc, desc ? desc->struct_size : 0,
-                                       sizeof *desc, out, "out", "fm_muscles_desc_default");
-    if (checked != FM_OK)
-        return checked;
-    if (desc->mode != FM_COMBINE_ADDITIVE && desc->mode != FM_COMBINE_SEQUENTIAL)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_muscles_create: mode %d is not an fm_combine_mode", (int)desc->mode);
-    if (desc->muscle_count > 0 && !desc->muscles)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_muscles_create: muscles is NULL");
-    if (desc->muscle_count > FM__MUSCLES_MAX)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "fm_muscles_create: %u muscles is too many",
-                        (unsigned)desc->muscle_count);
-
-    for (uint32_t i = 0; i < desc->muscle_count; i++) {
-        checker c = {err, i, desc->muscles[i].name};
-        fm_result r = check_muscle(mesh, &desc->muscles[i], &c);
-        if (r != FM_OK) {
-            *culprit = i;
-            return r;
-        }
+    if (!mesh || !out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: %s must not be NULL", fn,
+                        !mesh ? "mesh" : "out");
+    build b;
+    memset(&b, 0, sizeof b);
+    b.mesh = mesh;
+    b.fn = fn;
+    b.err = err;
+    b.culprit = culprit;
+    fm_result r = open_build(&b, desc);
+    if (r == FM_OK)
+        r = read_muscles(&b);
+    if (r == FM_OK)
+        r = check_names(&b);
+    if (r == FM_OK)
+        r = check_reach(&b);
+    if (r == FM_OK) {
+        count_influence(&b);
+        r = assemble(&b, out);
     }
-
-    fm_allocator a;
-    fm__allocator_resolve(desc->allocator, &a);
-    uint32_t n = desc->muscle_count;
-    fm_result r = FM_OK;
-    /* Scratch for the build: per-muscle names, derived parameters, counts, margins, bounds. */
-    fm__layout sl = {0, 0};
-    size_t onames = fm__layout_reserve(&sl, n, sizeof(fm__name_ref));
-    size_t oproto = fm__layout_reserve(&sl, n, sizeof(fm__muscle));
-    size_t ocounts = fm__layout_reserve(&sl, n, sizeof(uint32_t));
-    size_t omargins = fm__layout_reserve(&sl, n, sizeof(float));
-    size_t obounds = fm__layout_reserve(&sl, n, sizeof(double));
-    size_t scratch_size = sl.size;
-    unsigned char *scratch = fm__alloc(&a, scratch_size);
-    unsigned char *block = NULL;
-    fm__layout l = {0, 0};
-    if (!scratch)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_muscles_create: out of memory");
-    fm__name_ref *names = FM_CARVE(fm__name_ref, scratch, onames);
-    fm__muscle *proto = FM_CARVE(fm__muscle, scratch, oproto);
-    uint32_t *counts = FM_CARVE(uint32_t, scratch, ocounts);
-    float *margins = FM_CARVE(float, scratch, omargins);
-    double *bounds = FM_CARVE(double, scratch, obounds);
-
-    /* Names must be unique; the sorted order is also the additive evaluation order. */
-    for (uint32_t i = 0; i < n; i++) {
-        names[i].name = desc->muscles[i].name;
-        names[i].index = i;
-    }
-    uint32_t first, second;
-    if (fm__sort_names(names, n, &first, &second)) {
-        *culprit = second;
-        r = fm__fail(err, FM_ERR_DUPLICATE_NAME,
-                     "fm_muscles_create: muscles[%u] and muscles[%u] are both named '%s'",
-                     (unsigned)first, (unsigned)second, desc->muscles[first].name);
-        goto cleanup;
-    }
-
-    /* Pass 1: margins and influence counts, to size the block. */
-    uint64_t pairs = 0;
-    double total = 0.0;
-    for (uint32_t i = 0; i < n; i++) {
-        prepare(mesh, &desc->muscles[i], &proto[i]);
-        bounds[i] = move_bound(&proto[i]);
-        total += bounds[i];
-        checker c = {err, i, desc->muscles[i].name};
-        r = check_prepared(&proto[i], bounds[i], &c);
-        if (r != FM_OK) {
-            *culprit = i;
-            goto cleanup;
-        }
-    }
-    double largest = 0.0;
-    for (int i = 0; i < 3; i++)
-        largest = fmax(largest, fmax(fabs(mesh->bounds_min[i]), fabs(mesh->bounds_max[i])));
-    if (!(largest + total < FLT_MAX)) {
-        r = fm__fail(err, FM_ERR_RANGE,
-                     "fm_muscles_create: together the muscles can move vertices beyond the float "
-                     "range");
-        goto cleanup;
-    }
-    for (uint32_t i = 0; i < n; i++) {
-        margins[i] =
-            desc->mode == FM_COMBINE_SEQUENTIAL ? sequential_margin(mesh, proto, bounds, i) : 0.0f;
-        const fm__group *g = group_of(mesh, &proto[i]);
-        uint32_t count = 0;
-        float unused[3], unused_weight;
-        for (uint32_t v = 0; v < mesh->vertex_count; v++)
-            count += (uint32_t)influence(mesh, &proto[i], g, margins[i], v, unused, &unused_weight);
-        counts[i] = count;
-        pairs += count;
-    }
-    fm__layout_reserve(&l, 1, sizeof(fm_muscles));
-    size_t omuscles = fm__layout_reserve(&l, n, sizeof(fm__muscle));
-    size_t oorder = fm__layout_reserve(&l, n, sizeof(uint32_t));
-    for (uint32_t i = 0; i < n; i++) {
-        fm__layout_reserve(&l, counts[i], sizeof(uint32_t));
-        for (int c = 0; c < 3; c++)
-            fm__layout_reserve(&l, counts[i], sizeof(float));
-        fm__layout_reserve(&l, strlen(desc->muscles[i].name) + 1, 1);
-        if (desc->muscles[i].weight_group)
-            fm__layout_reserve(&l, strlen(desc->muscles[i].weight_group) + 1, 1);
-    }
-    if (l.overflow) {
-        r = fm__fail(err, FM_ERR_TOO_LARGE, "fm_muscles_create: the layer is too large");
-        goto cleanup;
-    }
-    block = fm__alloc(&a, l.size);
-    if (!block) {
-        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_muscles_create: out of memory (%zu bytes)",
-                     l.size);
-        goto cleanup;
-    }
-
-    /* Pass 2: carve and fill, in the same order as the layout pass. */
-    fm_muscles *layer = FM_CARVE(fm_muscles, block, 0);
-    memset(layer, 0, sizeof *layer);
-    layer->allocator = a;
-    layer->block_size = l.size;
-    layer->mesh = mesh;
-    layer->mode = desc->mode;
-    layer->count = n;
-    layer->pairs = pairs;
-    layer->muscles = FM_CARVE(fm__muscle, block, omuscles);
-    layer->order = FM_CARVE(uint32_t, block, oorder);
-    fm__layout carve = {oorder + (size_t)n * sizeof(uint32_t), 0};
-    for (uint32_t i = 0; i < n; i++) {
-        fm__muscle *m = &layer->muscles[i];
-        *m = proto[i];
-        m->count = counts[i];
-        m->vertices =
-            FM_CARVE(uint32_t, block, fm__layout_reserve(&carve, counts[i], sizeof(uint32_t)));
-        m->dx = FM_CARVE(float, block, fm__layout_reserve(&carve, counts[i], sizeof(float)));
-        m->dy = FM_CARVE(float, block, fm__layout_reserve(&carve, counts[i], sizeof(float)));
-        m->dz = FM_CARVE(float, block, fm__layout_reserve(&carve, counts[i], sizeof(float)));
-        m->name =
-            FM_CARVE(char, block, fm__layout_reserve(&carve, strlen(desc->muscles[i].name) + 1, 1));
-        strcpy(m->name, desc->muscles[i].name);
-        m->desc.name = m->name;
-        if (desc->muscles[i].weight_group) {
-            m->weight_group =
-                FM_CARVE(char, block,
-                         fm__layout_reserve(&carve, strlen(desc->muscles[i].weight_group) + 1, 1));
-            strcpy(m->weight_group, desc->muscles[i].weight_group);
-            m->desc.weight_group = m->weight_group;
-        }
-        const fm__group *g = group_of(mesh, m);
-        uint32_t k = 0;
-        for (uint32_t v = 0; v < mesh->vertex_count; v++) {
-            float d[3], w;
-            /* k < count guards against pass 2 ever disagreeing with pass 1's count. */
-            if (k < counts[i] && influence(mesh, m, g, margins[i], v, d, &w)) {
-                m->vertices[k] = v;
-                /* The sequential kernel computes displacements on the fly and needs only the
-                 * vertex's weight; rotations keep theirs in dx in both modes. */
-                if (desc->mode == FM_COMBINE_SEQUENTIAL)
-                    d[0] = w;
-                m->dx[k] = d[0];
-                m->dy[k] = d[1];
-                m->dz[k] = d[2];
-                k++;
-            }
-        }
-        layer->order[i] = desc->mode == FM_COMBINE_ADDITIVE ? names[i].index : i;
-    }
-    *out = layer;
-    fm__ok(err);
-
-cleanup:
-    fm__free(&a, scratch, scratch_size);
+    fm__free(&b.allocator, b.scratch, b.scratch_size);
+    if (r == FM_OK)
+        fm__ok(err);
     return r;
 }
 
@@ -591,22 +698,32 @@ void fm_muscles_destroy(fm_muscles *muscles)
 
 /* ---- queries ---------------------------------------------------------------------------- */
 
-uint32_t fm_muscles_count(const fm_muscles *muscles) { return muscles ? muscles->count : 0; }
-const fm_mesh *fm_muscles_mesh(const fm_muscles *muscles) { return muscles ? muscles->mesh : NULL; }
-int32_t fm_muscles_mode(const fm_muscles *muscles)
+fm_result fm_muscles_get_info(const fm_muscles *muscles, fm_muscles_info *info)
 {
-    return muscles ? muscles->mode : FM_COMBINE_NONE;
+    if (!muscles || !info)
+        return FM_ERR_INVALID_ARG;
+    fm_muscles_info local;
+    memset(&local, 0, sizeof local);
+    local.struct_size = (uint32_t)sizeof local;
+    local.muscle_count = muscles->count;
+    local.mode = muscles->mode;
+    local.mesh = muscles->mesh;
+    local.pair_count = muscles->pairs;
+    return fm__info_write(info, &local, sizeof local);
 }
-uint64_t fm_muscles_pair_count(const fm_muscles *muscles) { return muscles ? muscles->pairs : 0; }
 
-const char *fm_muscles_name(const fm_muscles *muscles, uint32_t muscle)
+fm_result fm_muscles_get_muscle(const fm_muscles *muscles, uint32_t muscle, fm_muscle_desc *out,
+                                uint32_t *out_influence)
 {
-    return muscles && muscle < muscles->count ? muscles->muscles[muscle].name : NULL;
-}
-
-uint32_t fm_muscles_influence_count(const fm_muscles *muscles, uint32_t muscle)
-{
-    return muscles && muscle < muscles->count ? muscles->muscles[muscle].count : 0;
+    if (!muscles || !out)
+        return FM_ERR_INVALID_ARG;
+    if (muscle >= muscles->count)
+        return FM_ERR_INDEX_RANGE;
+    const fm__muscle *m = &muscles->muscles[muscle];
+    fm_result r = fm__info_write(out, &m->desc, sizeof m->desc);
+    if (r == FM_OK && out_influence)
+        *out_influence = m->count;
+    return r;
 }
 
 static const char *muscle_name(const void *layer, uint32_t i)
@@ -622,15 +739,5 @@ fm_result fm_muscles_find(const fm_muscles *muscles, const char *name, uint32_t 
     if (i == UINT32_MAX)
         return FM_ERR_NOT_FOUND;
     *out_index = i;
-    return FM_OK;
-}
-
-fm_result fm_muscles_get_desc(const fm_muscles *muscles, uint32_t muscle, fm_muscle_desc *out)
-{
-    if (!muscles || !out)
-        return FM_ERR_INVALID_ARG;
-    if (muscle >= muscles->count)
-        return FM_ERR_INDEX_RANGE;
-    *out = muscles->muscles[muscle].desc;
     return FM_OK;
 }

@@ -45,17 +45,19 @@ struct fm_muscles {
     uint64_t pairs;
 };
 
-/* fm_muscles_create, also telling which muscle a failure is about (the second of two with one
- * name), or UINT32_MAX when it is about none: loaders use it to point into their file. */
+/* fm_muscles_create for the function `fn` the caller called (messages name it), also telling
+ * which muscle a failure is about (the second of two with one name), or UINT32_MAX when it is
+ * about none: loaders use it to point into their file. */
 fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, fm_muscles **out,
-                             fm_error *err, uint32_t *culprit);
+                             fm_error *err, const char *fn, uint32_t *culprit);
 
-/* Kernels: each writes only the slots of vertices [begin, end). */
-void fm__kernel_rest(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
-                     uint32_t stride);
-void fm__kernel_additive(const fm_mesh *mesh, const fm__muscle *m, float t, uint32_t begin,
-                         uint32_t end, float *out, uint32_t stride);
-void fm__kernel_sequential(const fm_mesh *mesh, const fm__muscle *m, float t, uint32_t begin,
-                           uint32_t end, float *out, uint32_t stride);
+/* Kernels: each writes only the slots of vertices [begin, end). out is the caller's buffer,
+ * which never overlaps the mesh, the layer or their arrays: hence restrict. */
+void fm__kernel_rest(const fm_mesh *restrict mesh, uint32_t begin, uint32_t end,
+                     float *restrict out, uint32_t stride);
+void fm__kernel_additive(const fm_mesh *restrict mesh, const fm__muscle *restrict m, float t,
+                         uint32_t begin, uint32_t end, float *restrict out, uint32_t stride);
+void fm__kernel_sequential(const fm_mesh *restrict mesh, const fm__muscle *restrict m, float t,
+                           uint32_t begin, uint32_t end, float *restrict out, uint32_t stride);
 
 #endif

@@ -1,9 +1,9 @@
 /* The default rig: the built-in face, its muscles placed from the face's landmarks, and the FACS
  * action units mapped onto them.
  *
- * Every muscle is placed relative to a landmark, with offsets and sizes in units of the distance
- * between the eye centres, so the whole placement reads from the two tables below. Paired
- * muscles are given for the subject's left (+x) and mirrored for the right. */
+ * Every muscle is placed relative to a landmark, with offsets and sizes in percent of the distance
+ * between the eye centres, so the whole placement reads from the two tables below, one row per
+ * muscle. Paired muscles are given for the subject's left (+x) and mirrored for the right. */
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -11,6 +11,7 @@
 #include "alloc.h"
 #include "error.h"
 #include "mesh.h"
+#include "muscle.h"
 #include "rig.h"
 
 /* ---- muscles ----------------------------------------------------------------------------- */
@@ -20,134 +21,44 @@ typedef struct placed_muscle {
     int32_t kind;     /* FM_MUSCLE_LINEAR or FM_MUSCLE_SPHINCTER */
     int paired;
     const char *anchor; /* landmark; a paired muscle's gets _l or _r */
-    float offset[3];    /* force point Po = anchor + offset */
-    float pull[3];      /* linear: Pd - Po; sphincter: centre Pd - Po */
-    float radius;
-    float gain[3];    /* sphincter */
+    /* Whole percentages, so that the table reads as one: offset, pull and radius of the eye
+     * distance, gain of a gain of 1. */
+    int offset[3];    /* force point Po = anchor + offset */
+    int pull[3];      /* linear: Pd - Po; sphincter: centre Pd - Po */
+    int radius;       /* R */
+    int gain[3];      /* sphincter: K per axis */
     const char *mask; /* vertex group the muscle may move */
 } placed_muscle;
 
+/* The fields of placed_muscle in order; 2x: paired (1) or one muscle on the midline (0). */
+#define LINEAR FM_MUSCLE_LINEAR
+#define SPHINCTER FM_MUSCLE_SPHINCTER
+/* clang-format off */
 static const placed_muscle MUSCLES[] = {
-    {"zygomatic_major",
-     FM_MUSCLE_LINEAR,
-     1,
-     "mouth_corner",
-     {0, 0, 0},
-     {0.10f, 0.11f, -0.03f},
-     0.42f,
-     {0, 0, 0},
-     "skin"},
-    {"risorius",
-     FM_MUSCLE_LINEAR,
-     1,
-     "mouth_corner",
-     {0.02f, 0, 0},
-     {0.12f, 0, -0.03f},
-     0.36f,
-     {0, 0, 0},
-     "skin"},
-    {"depressor_anguli_oris",
-     FM_MUSCLE_LINEAR,
-     1,
-     "mouth_corner",
-     {0.02f, -0.05f, 0},
-     {0.03f, -0.11f, 0},
-     0.36f,
-     {0, 0, 0},
-     "skin"},
-    {"levator_labii_superioris",
-     FM_MUSCLE_LINEAR,
-     1,
-     "mouth_corner",
-     {-0.15f, 0.08f, 0.03f},
-     {0.01f, 0.10f, 0.02f},
-     0.30f,
-     {0, 0, 0},
-     "maxilla"},
-    {"levator_labii_alaeque_nasi",
-     FM_MUSCLE_LINEAR,
-     1,
-     "eye_inner",
-     {-0.05f, -0.55f, 0.10f},
-     {0, 0.09f, 0.01f},
-     0.30f,
-     {0, 0, 0},
-     "maxilla"},
-    {"depressor_labii_inferioris",
-     FM_MUSCLE_LINEAR,
-     1,
-     "mouth_corner",
-     {-0.15f, -0.06f, 0},
-     {0.02f, -0.09f, 0.01f},
-     0.32f,
-     {0, 0, 0},
-     "jaw"},
-    {"buccinator",
-     FM_MUSCLE_LINEAR,
-     1,
-     "mouth_corner",
-     {0.05f, 0, -0.05f},
-     {0.07f, 0, -0.06f},
-     0.30f,
-     {0, 0, 0},
-     "skin"},
-    {"frontalis_inner",
-     FM_MUSCLE_LINEAR,
-     1,
-     "brow_inner",
-     {0, 0.15f, 0},
-     {0, 0.14f, 0},
-     0.55f,
-     {0, 0, 0},
-     "skin_but_lid_margins"},
-    {"frontalis_outer",
-     FM_MUSCLE_LINEAR,
-     1,
-     "brow_outer",
-     {0, 0.15f, 0},
-     {0, 0.14f, 0},
-     0.55f,
-     {0, 0, 0},
-     "skin_but_lid_margins"},
-    {"corrugator",
-     FM_MUSCLE_LINEAR,
-     1,
-     "brow_inner",
-     {0.02f, -0.02f, 0},
-     {-0.09f, -0.06f, 0},
-     0.35f,
-     {0, 0, 0},
-     "skin_but_lid_margins"},
-    {"orbicularis_oculi",
-     FM_MUSCLE_SPHINCTER,
-     1,
-     "eye_centre",
-     {0, 0, 0},
-     {0, 0, 0},
-     0.62f,
-     {0.10f, 0.30f, 0},
-     "skin_but_lid_margins"},
-    {"orbicularis_oris",
-     FM_MUSCLE_SPHINCTER,
-     0,
-     "lip_upper_mid",
-     {0, 0, 0},
-     {0, 0, -0.25f},
-     0.60f,
-     {0.60f, 0.30f, -0.50f},
-     "skin"},
-    {"mentalis",
-     FM_MUSCLE_LINEAR,
-     0,
-     "chin",
-     {0, 0.05f, 0},
-     {0, 0.08f, 0.03f},
-     0.40f,
-     {0, 0, 0},
-     "jaw"},
+    /* name                        kind       2x anchor           offset          pull             R   gain            mask */
+    {"zygomatic_major",            LINEAR,    1, "mouth_corner",  {  0,   0,  0}, { 10,  11,  -3}, 42, {  0,  0,   0}, "skin"},
+    {"risorius",                   LINEAR,    1, "mouth_corner",  {  2,   0,  0}, { 12,   0,  -3}, 36, {  0,  0,   0}, "skin"},
+    {"depressor_anguli_oris",      LINEAR,    1, "mouth_corner",  {  2,  -5,  0}, {  3, -11,   0}, 36, {  0,  0,   0}, "skin"},
+    {"levator_labii_superioris",   LINEAR,    1, "mouth_corner",  {-15,   8,  3}, {  1,  10,   2}, 30, {  0,  0,   0}, "maxilla"},
+    {"levator_labii_alaeque_nasi", LINEAR,    1, "eye_inner",     { -5, -55, 10}, {  0,   9,   1}, 30, {  0,  0,   0}, "maxilla"},
+    {"depressor_labii_inferioris", LINEAR,    1, "mouth_corner",  {-15,  -6,  0}, {  2,  -9,   1}, 32, {  0,  0,   0}, "jaw"},
+    {"buccinator",                 LINEAR,    1, "mouth_corner",  {  5,   0, -5}, {  7,   0,  -6}, 30, {  0,  0,   0}, "skin"},
+    {"frontalis_inner",            LINEAR,    1, "brow_inner",    {  0,  15,  0}, {  0,  14,   0}, 55, {  0,  0,   0}, "skin_but_lid_margins"},
+    {"frontalis_outer",            LINEAR,    1, "brow_outer",    {  0,  15,  0}, {  0,  14,   0}, 55, {  0,  0,   0}, "skin_but_lid_margins"},
+    {"corrugator",                 LINEAR,    1, "brow_inner",    {  2,  -2,  0}, { -9,  -6,   0}, 35, {  0,  0,   0}, "skin_but_lid_margins"},
+    {"orbicularis_oculi",          SPHINCTER, 1, "eye_centre",    {  0,   0,  0}, {  0,   0,   0}, 62, { 10, 30,   0}, "skin_but_lid_margins"},
+    {"orbicularis_oris",           SPHINCTER, 0, "lip_upper_mid", {  0,   0,  0}, {  0,   0, -25}, 60, { 60, 30, -50}, "skin"},
+    {"mentalis",                   LINEAR,    0, "chin",          {  0,   5,  0}, {  0,   8,   3}, 40, {  0,  0,   0}, "jaw"},
 };
+/* clang-format on */
+#undef LINEAR
+#undef SPHINCTER
 
 #define MUSCLE_ROWS (sizeof MUSCLES / sizeof MUSCLES[0])
+
+/* A table percentage as a fraction. The division is correctly rounded, so 15 gives exactly the
+ * float 0.15f: the placement is the same, bit for bit, as with the fractions written out. */
+static float percent(int value) { return (float)value / 100.0f; }
 
 /* The jaw turns about the x axis through a point behind and above the mouth (near the jaw
  * joints), relative to the nose tip; the lids turn about their eye's axis (found from the lid
@@ -159,26 +70,29 @@ static const float JAW_PIVOT_OFFSET[3] = {0.0f, 0.23f, -1.56f};
 
 /* Each table row once or twice (paired), and the three rotations beside the table. */
 #define MUSCLE_MAX (2 * MUSCLE_ROWS + 3)
+/* Room for any muscle, landmark or group name with its side: the longest,
+ * "levator_labii_alaeque_nasi_l", has 28 characters. */
+#define NAME_SIZE 48
 
 typedef struct placement {
     const fm_mesh *mesh;
     float unit;
+    const char *fn; /* the function the caller called, for messages */
     fm_error *err;
-    char names[MUSCLE_MAX][48];
-    char groups[2][24];
+    char names[MUSCLE_MAX][NAME_SIZE];
+    char groups[2][NAME_SIZE];
 } placement;
 
 /* The landmark's rest position, and its vertex when `vertex` is not NULL. */
 static fm_result landmark(placement *p, const char *name, const char *suffix, double out[3],
                           uint32_t *vertex)
 {
-    char full[48];
+    char full[NAME_SIZE];
     snprintf(full, sizeof full, "%s%s", name, suffix);
     out[0] = out[1] = out[2] = 0.0;
     uint32_t v;
     if (fm_mesh_find_landmark(p->mesh, full, &v) != FM_OK)
-        return fm__fail(p->err, FM_ERR_NOT_FOUND,
-                        "fm_rig_create_default: the mesh has no landmark '%s'", full);
+        return fm__fail(p->err, FM_ERR_NOT_FOUND, "%s: the mesh has no landmark '%s'", p->fn, full);
     if (vertex)
         *vertex = v;
     out[0] = p->mesh->x[v];
@@ -188,23 +102,23 @@ static fm_result landmark(placement *p, const char *name, const char *suffix, do
 }
 
 static fm_result place_table_muscle(placement *p, const placed_muscle *t, int side,
-                                    fm_muscle_desc *d, char *name)
+                                    fm_muscle_desc *d, char name[NAME_SIZE])
 {
     const char *suffix = t->paired ? (side ? "_r" : "_l") : "";
     double mirror = side ? -1.0 : 1.0, at[3];
     fm_result r = landmark(p, t->anchor, suffix, at, NULL);
     if (r != FM_OK)
         return r;
-    snprintf(name, 48, "%s%s", t->name, suffix);
+    snprintf(name, NAME_SIZE, "%s%s", t->name, suffix);
     fm_muscle_desc_default(d, t->kind);
     d->name = name;
     for (int i = 0; i < 3; i++) {
         double m = i == 0 ? mirror : 1.0;
-        d->origin[i] = (float)(at[i] + m * t->offset[i] * p->unit);
-        d->target[i] = (float)(d->origin[i] + m * t->pull[i] * p->unit);
-        d->gain[i] = t->gain[i];
+        d->origin[i] = (float)(at[i] + m * percent(t->offset[i]) * p->unit);
+        d->target[i] = (float)(d->origin[i] + m * percent(t->pull[i]) * p->unit);
+        d->gain[i] = percent(t->gain[i]);
     }
-    d->radius = t->radius * p->unit;
+    d->radius = percent(t->radius) * p->unit;
     d->weight_group = t->mask;
     d->max_activation = ACTIVATION_MAX;
     if (t->paired) {
@@ -218,7 +132,8 @@ static fm_result place_table_muscle(placement *p, const placed_muscle *t, int si
  * x at the height of the eye corners): its centre is the point on that line equidistant from the
  * upper and lower margin midpoints, and closing the lid turns the upper margin onto the lower
  * one, by the angle between them at that centre (divided by the margin's own weight). */
-static fm_result place_eyelid(placement *p, int side, fm_muscle_desc *d, char *name, char *group)
+static fm_result place_eyelid(placement *p, int side, fm_muscle_desc *d, char name[NAME_SIZE],
+                              char group[NAME_SIZE])
 {
     const char *suffix = side ? "_r" : "_l";
     double up[3], low[3], inner[3], outer[3];
@@ -232,21 +147,20 @@ static fm_result place_eyelid(placement *p, int side, fm_muscle_desc *d, char *n
         r = landmark(p, "eye_outer", suffix, outer, NULL);
     if (r != FM_OK)
         return r;
-    snprintf(group, 24, "eyelid_upper%s", suffix);
+    snprintf(group, NAME_SIZE, "eyelid_upper%s", suffix);
     uint32_t g;
     if (fm_mesh_find_group(p->mesh, group, &g) != FM_OK)
-        return fm__fail(p->err, FM_ERR_NOT_FOUND,
-                        "fm_rig_create_default: the mesh has no vertex group '%s'", group);
+        return fm__fail(p->err, FM_ERR_NOT_FOUND, "%s: the mesh has no vertex group '%s'", p->fn,
+                        group);
     double weight = fm__group_weight(&p->mesh->groups[g], v);
     double cy = 0.5 * (inner[1] + outer[1]);
     double uy = up[1] - cy, ly = low[1] - cy;
     if (!(weight > 0.0) || fabs(up[2] - low[2]) < 1e-9)
-        return fm__fail(p->err, FM_ERR_RANGE,
-                        "fm_rig_create_default: the lid margins of eye%s do not define its axis",
-                        suffix);
+        return fm__fail(p->err, FM_ERR_RANGE, "%s: the lid margins of eye%s do not define its axis",
+                        p->fn, suffix);
     double cz = (uy * uy - ly * ly + up[2] * up[2] - low[2] * low[2]) / (2.0 * (up[2] - low[2]));
     double closure = atan2(uy, up[2] - cz) - atan2(ly, low[2] - cz);
-    snprintf(name, 48, "eyelid_upper%s", suffix);
+    snprintf(name, NAME_SIZE, "eyelid_upper%s", suffix);
     fm_muscle_desc_default(d, FM_MUSCLE_ROTATION);
     d->name = name;
     d->pivot[0] = (float)up[0];
@@ -347,13 +261,14 @@ static const facs_row FACS[] = {
 };
 
 #define FACS_ROWS (sizeof FACS / sizeof FACS[0])
-#define CHANNELS_MAX 12 /* a paired row's bilateral form has twice its channels */
+#define ROW_CHANNELS (sizeof FACS[0].channels / sizeof FACS[0].channels[0])
+#define CHANNELS_MAX (2 * ROW_CHANNELS) /* a paired row's bilateral form drives both sides */
 
 typedef struct facs_units {
     fm_action_unit_desc units[3 * FACS_ROWS];
     char names[3 * FACS_ROWS][16];
-    char descriptions[3 * FACS_ROWS][48];
-    char muscle_names[3 * FACS_ROWS][CHANNELS_MAX][48];
+    char descriptions[3 * FACS_ROWS][NAME_SIZE];
+    char muscle_names[3 * FACS_ROWS][CHANNELS_MAX][NAME_SIZE];
     const char *muscles[3 * FACS_ROWS][CHANNELS_MAX];
     float weights[3 * FACS_ROWS][CHANNELS_MAX];
 } facs_units;
@@ -379,14 +294,14 @@ static uint32_t expand_facs(facs_units *f)
             u->number = row->number;
             u->side = form == 0 ? FM_SIDE_BOTH : (form == 1 ? FM_SIDE_LEFT : FM_SIDE_RIGHT);
             uint32_t c = 0;
-            for (int k = 0; k < 6 && row->channels[k].muscle; k++) {
+            for (size_t k = 0; k < ROW_CHANNELS && row->channels[k].muscle; k++) {
                 for (int s = 0; s < 2; s++) {
                     if (row->paired && form != 0 && form != s + 1)
                         continue;
                     if (!row->paired && s == 1)
                         continue;
-                    snprintf(f->muscle_names[n][c], 48, "%s%s", row->channels[k].muscle,
-                             row->paired ? (s ? "_r" : "_l") : "");
+                    snprintf(f->muscle_names[n][c], sizeof f->muscle_names[n][c], "%s%s",
+                             row->channels[k].muscle, row->paired ? (s ? "_r" : "_l") : "");
                     f->muscles[n][c] = f->muscle_names[n][c];
                     f->weights[n][c] = row->channels[k].weight;
                     c++;
@@ -413,32 +328,50 @@ void fm_default_rig_desc_default(fm_default_rig_desc *desc)
 
 fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, fm_error *err)
 {
-    if (out)
-        *out = NULL;
-    fm_result checked =
-        fm__check_desc(err, "fm_rig_create_default", desc, desc ? desc->struct_size : 0,
-                       sizeof *desc, out, "out", "fm_default_rig_desc_default");
-    if (checked != FM_OK)
-        return checked;
-    if (desc->mode != FM_COMBINE_ADDITIVE && desc->mode != FM_COMBINE_SEQUENTIAL)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_rig_create_default: mode %d is not an fm_combine_mode",
-                        (int)desc->mode);
-    if (desc->detail > 3)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_rig_create_default: detail must be 0 (default), 1, 2 or 3 (got %u)",
-                        (unsigned)desc->detail);
-    fm_allocator a;
-    fm__allocator_resolve(desc->allocator, &a);
-    fm_builtin_face_desc fd;
-    fm_builtin_face_desc_default(&fd);
-    fd.detail = desc->detail;
-    fd.allocator = desc->allocator;
-    fm_mesh *mesh = NULL;
-    fm_muscles *muscles = NULL;
-    fm_result r = fm_builtin_face_create(&fd, &mesh, err);
+    return fm__rig_create_default(desc, out, err, "fm_rig_create_default");
+}
+
+/* Reads and checks the caller's descriptor into *d. */
+static fm_result read_default_desc(const fm_default_rig_desc *desc, fm_default_rig_desc *d,
+                                   const char *fn, fm_error *err)
+{
+    fm_default_rig_desc_default(d);
+    fm_result r = fm__desc_read(err, fn, "desc", d, sizeof *d, desc);
     if (r != FM_OK)
         return r;
+    if (d->mode != FM_COMBINE_ADDITIVE && d->mode != FM_COMBINE_SEQUENTIAL)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: mode %d is not an fm_combine_mode", fn,
+                        (int)d->mode);
+    if (d->detail > 3)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: detail must be 0 (default), 1, 2 or 3 (got %u)", fn,
+                        (unsigned)d->detail);
+    return FM_OK;
+}
+
+fm_result fm__rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, fm_error *err,
+                                 const char *fn)
+{
+    if (out)
+        *out = NULL;
+    if (!out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out must not be NULL", fn);
+    fm_default_rig_desc d;
+    fm_result r = read_default_desc(desc, &d, fn, err);
+    if (r != FM_OK)
+        return r;
+    fm_allocator a;
+    fm__allocator_resolve(d.allocator, &a);
+    fm_builtin_face_desc fd;
+    fm_builtin_face_desc_default(&fd);
+    fd.detail = d.detail;
+    fd.allocator = d.allocator;
+    fm_mesh *mesh = NULL;
+    fm_muscles *muscles = NULL;
+    fm_error inner;
+    r = fm_builtin_face_create(&fd, &mesh, &inner);
+    if (r != FM_OK)
+        return fm__fail_from(err, r, fn, &inner);
 
     /* The tables' expansion is a few kilobytes of names: scratch, freed before returning. */
     typedef struct scratch {
@@ -448,10 +381,11 @@ fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, f
     } scratch;
     scratch *s = fm__calloc(&a, 1, sizeof *s);
     if (!s) {
-        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_rig_create_default: out of memory");
+        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
         goto cleanup;
     }
     s->place.mesh = mesh;
+    s->place.fn = fn;
     s->place.err = err;
     uint32_t count = 0;
     r = place_muscles(&s->place, s->muscles, &count);
@@ -459,11 +393,12 @@ fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, f
         goto cleanup;
     fm_muscles_desc md;
     fm_muscles_desc_default(&md);
-    md.mode = desc->mode;
+    md.mode = d.mode;
     md.muscles = s->muscles;
     md.muscle_count = count;
-    md.allocator = desc->allocator;
-    r = fm_muscles_create(mesh, &md, &muscles, err);
+    md.allocator = d.allocator;
+    uint32_t culprit;
+    r = fm__muscles_create(mesh, &md, &muscles, err, fn, &culprit);
     if (r != FM_OK)
         goto cleanup;
     fm_rig_desc rd;
@@ -471,8 +406,8 @@ fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, f
     rd.muscles = muscles;
     rd.action_units = s->facs.units;
     rd.action_unit_count = expand_facs(&s->facs);
-    rd.allocator = desc->allocator;
-    r = fm__rig_create(&rd, mesh, muscles, out, err);
+    rd.allocator = d.allocator;
+    r = fm__rig_create(&rd, mesh, muscles, out, err, fn);
 
 cleanup:
     fm__free(&a, s, sizeof *s);

@@ -18,24 +18,13 @@ void fm_expression_desc_default(fm_expression_desc *desc)
     desc->struct_size = sizeof *desc;
 }
 
-fm_result fm_expressions_create(const fm_rig *rig, const fm_allocator *allocator,
-                                fm_expressions **out, fm_error *err)
+void fm_expressions_desc_default(fm_expressions_desc *desc)
 {
-    if (out)
-        *out = NULL;
-    if (!rig || !out)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_expressions_create: rig and out must not be NULL");
-    fm_allocator a;
-    fm__allocator_resolve(allocator, &a);
-    fm_expressions *set = fm__calloc(&a, 1, sizeof *set);
-    if (!set)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_expressions_create: out of memory");
-    set->allocator = a;
-    set->rig = rig;
-    *out = set;
-    fm__ok(err);
-    return FM_OK;
+    if (!desc)
+        return;
+    memset(desc, 0, sizeof *desc);
+    desc->struct_size = sizeof *desc;
+    desc->builtin = 1;
 }
 
 void fm_expressions_destroy(fm_expressions *set)
@@ -54,62 +43,54 @@ const char *fm__expression_name(const void *set, uint32_t i)
     return ((const fm_expressions *)set)->items[i]->name;
 }
 
-static fm_result fail_expression(fm_error *err, const char *name, fm_result code, const char *fmt,
-                                 ...) FM_PRINTF(4, 5);
+/* ---- adding one expression --------------------------------------------------------------- */
 
-static fm_result fail_expression(fm_error *err, const char *name, fm_result code, const char *fmt,
-                                 ...)
-{
-    char where[FM_ERROR_MESSAGE_SIZE];
-    snprintf(where, sizeof where, "fm_expressions_add: '%s'", name ? name : "");
-    va_list ap;
-    va_start(ap, fmt);
-    fm__fail_in(err, code, where, fmt, ap);
-    va_end(ap);
-    return code;
-}
-
+/* Checks d against the set and resolves its action units into units[]. */
 static fm_result check_expression(const fm_expressions *set, const fm_expression_desc *d,
-                                  uint32_t *units, fm_error *err)
+                                  uint32_t *units, const char *where, fm_error *err)
 {
-#define EX_FAIL(code, ...) fail_expression(err, d->name, (code), __VA_ARGS__)
-    if (d->struct_size != sizeof *d)
-        return EX_FAIL(FM_ERR_INVALID_ARG,
-                       "struct_size is %u, expected %u (call fm_expression_desc_default)",
-                       (unsigned)d->struct_size, (unsigned)sizeof *d);
     if (!d->name || !d->name[0])
-        return EX_FAIL(FM_ERR_INVALID_ARG, "an expression needs a non-empty name");
+        return fm__fail_where(err, where, FM_ERR_INVALID_ARG,
+                              "an expression needs a non-empty name");
     if (d->count > 0 && (!d->action_units || !d->values))
-        return EX_FAIL(FM_ERR_INVALID_ARG, "%u action units but no names or values",
-                       (unsigned)d->count);
+        return fm__fail_where(
+            err, where, FM_ERR_INVALID_ARG, "%u action units but action_units %s and values %s",
+            (unsigned)d->count, d->action_units ? "set" : "NULL", d->values ? "set" : "NULL");
     if (d->count > FM__EXPRESSION_UNITS_MAX)
-        return EX_FAIL(FM_ERR_TOO_LARGE, "%u action units (at most %u)", (unsigned)d->count,
-                       FM__EXPRESSION_UNITS_MAX);
+        return fm__fail_where(err, where, FM_ERR_TOO_LARGE, "%u action units (at most %u)",
+                              (unsigned)d->count, FM__EXPRESSION_UNITS_MAX);
     if (fm__find_name(d->name, set->count, fm__expression_name, set) != UINT32_MAX)
-        return EX_FAIL(FM_ERR_DUPLICATE_NAME, "the set already has an expression of that name");
+        return fm__fail_where(err, where, FM_ERR_DUPLICATE_NAME,
+                              "the set already has an expression of that name");
     if (set->count >= FM__EXPRESSIONS_MAX)
-        return EX_FAIL(FM_ERR_TOO_LARGE, "the set is full (%u expressions)", FM__EXPRESSIONS_MAX);
-    char where[FM_ERROR_MESSAGE_SIZE];
-    snprintf(where, sizeof where, "fm_expressions_add: '%s'", d->name);
+        return fm__fail_where(err, where, FM_ERR_TOO_LARGE, "the set is full (%u expressions)",
+                              FM__EXPRESSIONS_MAX);
     return fm__rig_resolve_units(set->rig, d->action_units, d->values, d->count, units, where, err);
-#undef EX_FAIL
 }
 
-fm_result fm_expressions_add(fm_expressions *set, const fm_expression_desc *desc, fm_error *err)
+/* An expression's block: the struct, then its name and its count units, names and values. */
+static void plan_expression(fm__layout *l, const fm_expression_desc *d, fm__expression *e)
 {
-    if (!set || !desc)
-        return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_expressions_add: expressions and desc must not be NULL");
+    FM_LAYOUT_TAKE(l, e->name, strlen(d->name) + 1);
+    FM_LAYOUT_TAKE(l, e->units, d->count);
+    FM_LAYOUT_TAKE(l, e->unit_names, d->count);
+    FM_LAYOUT_TAKE(l, e->values, d->count);
+}
+
+fm_result fm__expressions_add(fm_expressions *set, const fm_expression_desc *d, const char *where,
+                              fm_error *err)
+{
     uint32_t units[FM__EXPRESSION_UNITS_MAX];
-    fm_result r = check_expression(set, desc, units, err);
+    fm_result r = check_expression(set, d, units, where, err);
     if (r != FM_OK)
         return r;
-    fm__layout l = {0, 0};
-    fm__layout_reserve(&l, 1, sizeof(fm__expression));
-    size_t oname = fm__layout_reserve(&l, strlen(desc->name) + 1, 1);
-    size_t ounits = fm__layout_reserve(&l, desc->count, sizeof(uint32_t));
-    size_t onames = fm__layout_reserve(&l, desc->count, sizeof(const char *));
-    size_t ovalues = fm__layout_reserve(&l, desc->count, sizeof(float));
+    fm__expression sizing;
+    fm__layout l = fm__layout_sizing();
+    fm__layout_take(&l, 1, sizeof sizing);
+    plan_expression(&l, d, &sizing);
+    if (l.overflow)
+        return fm__fail_where(err, where, FM_ERR_TOO_LARGE,
+                              "the expression would not fit in memory");
     /* Room for one more pointer first, so that nothing can fail after the new block exists. */
     fm__expression **items = set->items;
     uint32_t capacity = set->capacity;
@@ -117,26 +98,25 @@ fm_result fm_expressions_add(fm_expressions *set, const fm_expression_desc *desc
         capacity = capacity ? 2 * capacity : 16;
         items = fm__alloc(&set->allocator, capacity * sizeof *items);
         if (!items)
-            return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_expressions_add: out of memory");
+            return fm__fail_where(err, where, FM_ERR_OUT_OF_MEMORY, "out of memory");
     }
-    unsigned char *block = fm__calloc(&set->allocator, 1, l.size);
+    void *block = fm__calloc(&set->allocator, 1, l.size);
     if (!block) {
         if (items != set->items)
             fm__free(&set->allocator, items, capacity * sizeof *items);
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_expressions_add: out of memory");
+        return fm__fail_where(err, where, FM_ERR_OUT_OF_MEMORY, "out of memory");
     }
-    fm__expression *e = FM_CARVE(fm__expression, block, 0);
-    e->block_size = l.size;
-    e->name = FM_CARVE(char, block, oname);
-    strcpy(e->name, desc->name);
-    e->count = desc->count;
-    e->units = FM_CARVE(uint32_t, block, ounits);
-    e->unit_names = FM_CARVE(const char *, block, onames);
-    e->values = FM_CARVE(float, block, ovalues);
-    for (uint32_t k = 0; k < desc->count; k++) {
+    size_t size = l.size;
+    l = fm__layout_over(block);
+    fm__expression *e = fm__layout_take(&l, 1, sizeof *e);
+    plan_expression(&l, d, e);
+    e->block_size = size;
+    strcpy(e->name, d->name);
+    e->count = d->count;
+    for (uint32_t k = 0; k < d->count; k++) {
         e->units[k] = units[k];
         e->unit_names[k] = set->rig->action_units[units[k]].name;
-        e->values[k] = desc->values[k];
+        e->values[k] = d->values[k];
     }
     if (items != set->items) {
         if (set->count)
@@ -146,12 +126,109 @@ fm_result fm_expressions_add(fm_expressions *set, const fm_expression_desc *desc
         set->capacity = capacity;
     }
     set->items[set->count++] = e;
+    return FM_OK;
+}
+
+fm_result fm_expressions_add(fm_expressions *set, const fm_expression_desc *desc, fm_error *err)
+{
+    static const char fn[] = "fm_expressions_add";
+    if (!set || !desc)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: expressions and desc must not be NULL", fn);
+    fm_expression_desc d;
+    fm_expression_desc_default(&d);
+    fm_result r = fm__desc_read(err, fn, "desc", &d, sizeof d, desc);
+    if (r != FM_OK)
+        return r;
+    char where[FM_ERROR_MESSAGE_SIZE];
+    snprintf(where, sizeof where, "%s: '%s'", fn, d.name ? d.name : "");
+    r = fm__expressions_add(set, &d, where, err);
+    if (r == FM_OK)
+        fm__ok(err);
+    return r;
+}
+
+/* ---- creating a set ---------------------------------------------------------------------- */
+
+/* Adds expression i of the caller's array (of the given stride). */
+static fm_result add_given(fm_expressions *set, const fm_expressions_desc *d, size_t stride,
+                           uint32_t i, const char *fn, fm_error *err)
+{
+    char what[64];
+    snprintf(what, sizeof what, "desc->expressions[%u]", (unsigned)i);
+    fm_expression_desc e;
+    fm_expression_desc_default(&e);
+    fm_result r =
+        fm__desc_read(err, fn, what, &e, sizeof e, fm__desc_at(d->expressions, stride, i));
+    if (r != FM_OK)
+        return r;
+    char where[FM_ERROR_MESSAGE_SIZE];
+    snprintf(where, sizeof where, "%s: %s '%s'", fn, what, e.name ? e.name : "");
+    return fm__expressions_add(set, &e, where, err);
+}
+
+fm_result fm_expressions_create(const fm_rig *rig, const fm_expressions_desc *desc,
+                                fm_expressions **out, fm_error *err)
+{
+    return fm__expressions_create(rig, desc, out, err, "fm_expressions_create");
+}
+
+fm_result fm__expressions_create(const fm_rig *rig, const fm_expressions_desc *desc,
+                                 fm_expressions **out, fm_error *err, const char *fn)
+{
+    if (out)
+        *out = NULL;
+    if (!rig || !out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: rig and out must not be NULL", fn);
+    fm_expressions_desc d;
+    fm_expressions_desc_default(&d);
+    fm_result r = fm__desc_read(err, fn, "desc", &d, sizeof d, desc);
+    if (r != FM_OK)
+        return r;
+    if (d.builtin > 1)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->builtin must be 0 or 1 (got %u)", fn,
+                        (unsigned)d.builtin);
+    size_t stride;
+    r = fm__desc_array(err, fn, "desc->expressions", d.expressions, d.expression_count,
+                       sizeof *d.expressions, &stride);
+    if (r != FM_OK)
+        return r;
+    uint32_t builtin = d.builtin ? fm__builtin_expression_count() : 0;
+    if (d.expression_count > FM__EXPRESSIONS_MAX - builtin)
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: %u expressions and %u built-in (at most %u)",
+                        fn, (unsigned)d.expression_count, (unsigned)builtin, FM__EXPRESSIONS_MAX);
+    fm_allocator a;
+    fm__allocator_resolve(d.allocator, &a);
+    fm_expressions *set = fm__calloc(&a, 1, sizeof *set);
+    if (!set)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    set->allocator = a;
+    set->rig = rig;
+    if (d.builtin)
+        r = fm__expressions_add_builtin(set, fn, err);
+    for (uint32_t i = 0; r == FM_OK && i < d.expression_count; i++)
+        r = add_given(set, &d, stride, i, fn, err);
+    if (r != FM_OK) {
+        fm_expressions_destroy(set);
+        return r;
+    }
+    *out = set;
     fm__ok(err);
     return FM_OK;
 }
 
-const fm_rig *fm_expressions_rig(const fm_expressions *set) { return set ? set->rig : NULL; }
-uint32_t fm_expressions_count(const fm_expressions *set) { return set ? set->count : 0; }
+/* ---- queries ----------------------------------------------------------------------------- */
+
+fm_result fm_expressions_get_info(const fm_expressions *set, fm_expressions_info *info)
+{
+    if (!set)
+        return FM_ERR_INVALID_ARG;
+    fm_expressions_info local;
+    memset(&local, 0, sizeof local);
+    local.struct_size = sizeof local;
+    local.expression_count = set->count;
+    local.rig = set->rig;
+    return fm__info_write(info, &local, sizeof local);
+}
 
 fm_result fm_expressions_find(const fm_expressions *set, const char *name, uint32_t *out_index)
 {
@@ -171,10 +248,11 @@ fm_result fm_expressions_get(const fm_expressions *set, uint32_t index, fm_expre
     if (index >= set->count)
         return FM_ERR_INDEX_RANGE;
     const fm__expression *e = set->items[index];
-    fm_expression_desc_default(out);
-    out->name = e->name;
-    out->action_units = e->unit_names;
-    out->values = e->values;
-    out->count = e->count;
-    return FM_OK;
+    fm_expression_desc local;
+    fm_expression_desc_default(&local);
+    local.name = e->name;
+    local.action_units = e->unit_names;
+    local.values = e->values;
+    local.count = e->count;
+    return fm__info_write(out, &local, sizeof local);
 }

@@ -32,20 +32,16 @@ void fm_rig_desc_default(fm_rig_desc *desc)
     desc->struct_size = sizeof *desc;
 }
 
-static const char *muscle_name(const void *muscles, uint32_t i)
-{
-    return fm_muscles_name((const fm_muscles *)muscles, i);
-}
+/* ---- checking the caller's action units ------------------------------------------------- */
 
-static fm_result fail_unit(fm_error *err, uint32_t i, const char *name, fm_result code,
-                           const char *fmt, ...) FM_PRINTF(5, 6);
+static fm_result fail_unit(fm_error *err, const char *fn, uint32_t i, const char *name,
+                           fm_result code, const char *fmt, ...) FM_PRINTF(6, 7);
 
-static fm_result fail_unit(fm_error *err, uint32_t i, const char *name, fm_result code,
-                           const char *fmt, ...)
+static fm_result fail_unit(fm_error *err, const char *fn, uint32_t i, const char *name,
+                           fm_result code, const char *fmt, ...)
 {
     char where[FM_ERROR_MESSAGE_SIZE];
-    snprintf(where, sizeof where, "fm_rig_create: action_units[%u] '%s'", (unsigned)i,
-             name ? name : "");
+    snprintf(where, sizeof where, "%s: action_units[%u] '%s'", fn, (unsigned)i, name ? name : "");
     va_list ap;
     va_start(ap, fmt);
     fm__fail_in(err, code, where, fmt, ap);
@@ -53,30 +49,29 @@ static fm_result fail_unit(fm_error *err, uint32_t i, const char *name, fm_resul
     return code;
 }
 
-/* Checks action unit i completely before anything is built. */
-static fm_result check_action_unit(const fm_muscles *muscles, const fm_action_unit_desc *d,
-                                   uint32_t i, fm_error *err)
+/* Checks action unit i (already read into a full-size copy) before anything is built. */
+static fm_result check_action_unit(const fm_muscles *layer, const fm_action_unit_desc *d,
+                                   uint32_t i, const char *fn, fm_error *err)
 {
-#define AU_FAIL(code, ...) fail_unit(err, i, d->name, (code), __VA_ARGS__)
-    if (d->struct_size != sizeof *d)
-        return AU_FAIL(FM_ERR_INVALID_ARG,
-                       "struct_size is %u, expected %u (call "
-                       "fm_action_unit_desc_default)",
-                       (unsigned)d->struct_size, (unsigned)sizeof *d);
+#define AU_FAIL(code, ...) fail_unit(err, fn, i, d->name, (code), __VA_ARGS__)
     if (!d->name || !d->name[0])
         return AU_FAIL(FM_ERR_INVALID_ARG, "an action unit needs a non-empty name");
     if (d->side < FM_SIDE_BOTH || d->side > FM_SIDE_RIGHT)
         return AU_FAIL(FM_ERR_INVALID_ARG, "side %d is not an fm_side", (int)d->side);
     if (d->channel_count == 0 || !d->muscles || !d->weights)
-        return AU_FAIL(FM_ERR_INVALID_ARG, "an action unit needs muscles and weights");
+        return AU_FAIL(FM_ERR_INVALID_ARG,
+                       "an action unit needs muscles and weights (got %u channels, muscles %s, "
+                       "weights %s)",
+                       (unsigned)d->channel_count, d->muscles ? "set" : "NULL",
+                       d->weights ? "set" : "NULL");
     if (d->channel_count > FM__CHANNELS_MAX)
         return AU_FAIL(FM_ERR_TOO_LARGE, "%u channels (at most %u)", (unsigned)d->channel_count,
                        FM__CHANNELS_MAX);
     for (uint32_t c = 0; c < d->channel_count; c++) {
+        uint32_t m;
         if (!d->muscles[c])
             return AU_FAIL(FM_ERR_INVALID_ARG, "muscles[%u] is NULL", (unsigned)c);
-        uint32_t m = fm__find_name(d->muscles[c], fm_muscles_count(muscles), muscle_name, muscles);
-        if (m == UINT32_MAX)
+        if (fm_muscles_find(layer, d->muscles[c], &m) != FM_OK)
             return AU_FAIL(FM_ERR_NOT_FOUND, "the layer has no muscle '%s'", d->muscles[c]);
         for (uint32_t e = 0; e < c; e++)
             if (strcmp(d->muscles[e], d->muscles[c]) == 0)
@@ -91,109 +86,175 @@ static fm_result check_action_unit(const fm_muscles *muscles, const fm_action_un
 #undef AU_FAIL
 }
 
+/* The caller's action units read into full-size copies (their struct_size may be smaller or
+ * larger than ours), and their names, sorted to find repeats. One scratch block, freed before
+ * the create returns. */
+typedef struct unit_scratch {
+    fm_action_unit_desc *units;
+    fm__name_ref *refs;
+} unit_scratch;
+
+static void plan_scratch(fm__layout *l, uint32_t n, unit_scratch *s)
+{
+    FM_LAYOUT_TAKE(l, s->units, n);
+    FM_LAYOUT_TAKE(l, s->refs, n);
+}
+
+/* Reads and checks every action unit of d into a scratch block (*block, *block_size; NULL for
+ * none), which the caller frees, also on failure. */
+static fm_result read_action_units(const fm_rig_desc *d, const fm_allocator *a, unit_scratch *s,
+                                   void **block, size_t *block_size, const char *fn, fm_error *err)
+{
+    uint32_t n = d->action_unit_count;
+    size_t stride;
+    fm_result r = fm__desc_array(err, fn, "desc->action_units", d->action_units, n,
+                                 sizeof *s->units, &stride);
+    if (r != FM_OK || n == 0)
+        return r;
+    fm__layout l = fm__layout_sizing();
+    plan_scratch(&l, n, s);
+    *block = fm__alloc(a, l.size);
+    if (!*block)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    *block_size = l.size;
+    l = fm__layout_over(*block);
+    plan_scratch(&l, n, s);
+    for (uint32_t i = 0; i < n; i++) {
+        char what[64];
+        snprintf(what, sizeof what, "desc->action_units[%u]", (unsigned)i);
+        fm_action_unit_desc_default(&s->units[i]);
+        r = fm__desc_read(err, fn, what, &s->units[i], sizeof s->units[i],
+                          fm__desc_at(d->action_units, stride, i));
+        if (r == FM_OK)
+            r = check_action_unit(d->muscles, &s->units[i], i, fn, err);
+        if (r != FM_OK)
+            return r;
+        s->refs[i].name = s->units[i].name;
+        s->refs[i].index = i;
+    }
+    uint32_t first, second;
+    if (fm__sort_names(s->refs, n, &first, &second))
+        return fm__fail(err, FM_ERR_DUPLICATE_NAME,
+                        "%s: action_units[%u] and [%u] are both named '%s'", fn, (unsigned)first,
+                        (unsigned)second, s->units[first].name);
+    return FM_OK;
+}
+
+/* ---- building the rig ------------------------------------------------------------------- */
+
+/* The rig's block: the rig, its action units, then each unit's strings and channels. While
+ * sizing, rig->action_units is NULL and each unit's arrays are taken into a scratch unit. */
+static void plan_rig(fm__layout *l, const fm_action_unit_desc *units, uint32_t n, fm_rig *rig)
+{
+    FM_LAYOUT_TAKE(l, rig->action_units, n);
+    for (uint32_t i = 0; i < n; i++) {
+        const fm_action_unit_desc *d = &units[i];
+        fm__action_unit sizing, *u = rig->action_units ? &rig->action_units[i] : &sizing;
+        FM_LAYOUT_TAKE(l, u->name, strlen(d->name) + 1);
+        FM_LAYOUT_TAKE(l, u->description, (d->description ? strlen(d->description) : 0) + 1);
+        FM_LAYOUT_TAKE(l, u->muscles, d->channel_count);
+        FM_LAYOUT_TAKE(l, u->muscle_names, d->channel_count);
+        FM_LAYOUT_TAKE(l, u->weights, d->channel_count);
+    }
+}
+
+/* Copies a checked action unit into its place in the rig, its muscles resolved to indices. */
+static void fill_action_unit(fm__action_unit *u, const fm_action_unit_desc *d,
+                             const fm_muscles *layer)
+{
+    strcpy(u->name, d->name);
+    strcpy(u->description, d->description ? d->description : "");
+    u->number = d->number;
+    u->side = d->side;
+    u->channel_count = d->channel_count;
+    for (uint32_t c = 0; c < d->channel_count; c++) {
+        fm_muscle_desc built; /* for the layer's copy of the name */
+        fm_muscle_desc_default(&built, FM_MUSCLE_LINEAR);
+        fm_muscles_find(layer, d->muscles[c], &u->muscles[c]);
+        fm_muscles_get_muscle(layer, u->muscles[c], &built, NULL);
+        u->muscle_names[c] = built.name;
+        u->weights[c] = d->weights[c];
+    }
+}
+
+/* Lays the rig out in one block and fills it from the checked action units. */
+static fm_result build_rig(const fm_rig_desc *d, const fm_action_unit_desc *units,
+                           const fm_allocator *a, fm_rig **out, const char *fn, fm_error *err)
+{
+    uint32_t n = d->action_unit_count;
+    fm_rig sizing;
+    fm__layout l = fm__layout_sizing();
+    fm__layout_take(&l, 1, sizeof sizing);
+    plan_rig(&l, units, n, &sizing);
+    if (l.overflow)
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: the rig would not fit in memory", fn);
+    void *block = fm__calloc(a, 1, l.size);
+    if (!block)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    size_t size = l.size;
+    l = fm__layout_over(block);
+    fm_rig *rig = fm__layout_take(&l, 1, sizeof *rig);
+    plan_rig(&l, units, n, rig);
+
+    fm_muscles_info layer;
+    memset(&layer, 0, sizeof layer);
+    layer.struct_size = sizeof layer;
+    fm_muscles_get_info(d->muscles, &layer);
+    fm_mesh_info mesh;
+    memset(&mesh, 0, sizeof mesh);
+    mesh.struct_size = sizeof mesh;
+    fm_mesh_get_info(layer.mesh, &mesh);
+    rig->allocator = *a;
+    rig->block_size = size;
+    rig->muscles = d->muscles;
+    rig->mesh = layer.mesh;
+    rig->muscle_count = layer.muscle_count;
+    rig->vertex_count = mesh.vertex_count;
+    rig->action_unit_count = n;
+    for (uint32_t i = 0; i < n; i++)
+        fill_action_unit(&rig->action_units[i], &units[i], d->muscles);
+    *out = rig;
+    return FM_OK;
+}
+
 fm_result fm_rig_create(const fm_rig_desc *desc, fm_rig **out, fm_error *err)
 {
-    return fm__rig_create(desc, NULL, NULL, out, err);
+    return fm__rig_create(desc, NULL, NULL, out, err, "fm_rig_create");
 }
 
 fm_result fm__rig_create(const fm_rig_desc *desc, fm_mesh *owned_mesh, fm_muscles *owned_muscles,
-                         fm_rig **out, fm_error *err)
+                         fm_rig **out, fm_error *err, const char *fn)
 {
     if (out)
         *out = NULL;
-    fm_result checked = fm__check_desc(err, "fm_rig_create", desc, desc ? desc->struct_size : 0,
-                                       sizeof *desc, out, "out", "fm_rig_desc_default");
-    if (checked != FM_OK)
-        return checked;
-    if (!desc->muscles)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_rig_create: desc->muscles must not be NULL");
-    uint32_t n = desc->action_unit_count;
-    if (n > 0 && !desc->action_units)
+    if (!out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out must not be NULL", fn);
+    fm_rig_desc d;
+    fm_rig_desc_default(&d);
+    fm_result r = fm__desc_read(err, fn, "desc", &d, sizeof d, desc);
+    if (r != FM_OK)
+        return r;
+    if (!d.muscles)
         return fm__fail(err, FM_ERR_INVALID_ARG,
-                        "fm_rig_create: %u action units but action_units is NULL", (unsigned)n);
-    if (n > FM__ACTION_UNITS_MAX)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "fm_rig_create: %u action units (at most %u)",
-                        (unsigned)n, FM__ACTION_UNITS_MAX);
-    for (uint32_t i = 0; i < n; i++) {
-        fm_result r = check_action_unit(desc->muscles, &desc->action_units[i], i, err);
-        if (r != FM_OK)
-            return r;
-    }
+                        "%s: desc->muscles must not be NULL: a rig is built over a muscle layer%s",
+                        fn, desc ? "" : " (desc is NULL, so it has none)");
+    if (d.action_unit_count > FM__ACTION_UNITS_MAX)
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: %u action units (at most %u)", fn,
+                        (unsigned)d.action_unit_count, FM__ACTION_UNITS_MAX);
     fm_allocator a;
-    fm__allocator_resolve(desc->allocator, &a);
+    fm__allocator_resolve(d.allocator, &a);
 
-    /* Repeated names, found by sorting a scratch list of them. */
-    fm__name_ref *refs = NULL;
-    if (n > 0) {
-        refs = fm__alloc(&a, n * sizeof *refs);
-        if (!refs)
-            return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_rig_create: out of memory");
-        for (uint32_t i = 0; i < n; i++) {
-            refs[i].name = desc->action_units[i].name;
-            refs[i].index = i;
-        }
-        uint32_t first, second;
-        int repeated = fm__sort_names(refs, n, &first, &second);
-        fm__free(&a, refs, n * sizeof *refs);
-        if (repeated)
-            return fm__fail(err, FM_ERR_DUPLICATE_NAME,
-                            "fm_rig_create: action_units[%u] and [%u] are both named '%s'",
-                            (unsigned)first, (unsigned)second, desc->action_units[first].name);
-    }
-
-    fm__layout l = {0, 0};
-    fm__layout_reserve(&l, 1, sizeof(fm_rig));
-    size_t units = fm__layout_reserve(&l, n, sizeof(fm__action_unit));
-    for (uint32_t i = 0; i < n; i++) {
-        const fm_action_unit_desc *d = &desc->action_units[i];
-        fm__layout_reserve(&l, strlen(d->name) + 1, 1);
-        fm__layout_reserve(&l, d->description ? strlen(d->description) + 1 : 1, 1);
-        fm__layout_reserve(&l, d->channel_count, sizeof(uint32_t));
-        fm__layout_reserve(&l, d->channel_count, sizeof(const char *));
-        fm__layout_reserve(&l, d->channel_count, sizeof(float));
-    }
-    if (l.overflow)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "fm_rig_create: the rig would not fit in memory");
-    unsigned char *block = fm__calloc(&a, 1, l.size);
-    if (!block)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "fm_rig_create: out of memory");
-
-    fm__layout carve = {0, 0};
-    fm_rig *rig = FM_CARVE(fm_rig, block, fm__layout_reserve(&carve, 1, sizeof(fm_rig)));
-    fm__layout_reserve(&carve, n, sizeof(fm__action_unit));
-    rig->allocator = a;
-    rig->block_size = l.size;
-    rig->muscles = desc->muscles;
-    rig->owned_mesh = owned_mesh;
-    rig->owned_muscles = owned_muscles;
-    rig->action_unit_count = n;
-    rig->action_units = FM_CARVE(fm__action_unit, block, units);
-    for (uint32_t i = 0; i < n; i++) {
-        const fm_action_unit_desc *d = &desc->action_units[i];
-        fm__action_unit *u = &rig->action_units[i];
-        u->name = FM_CARVE(char, block, fm__layout_reserve(&carve, strlen(d->name) + 1, 1));
-        strcpy(u->name, d->name);
-        const char *text = d->description ? d->description : "";
-        u->description = FM_CARVE(char, block, fm__layout_reserve(&carve, strlen(text) + 1, 1));
-        strcpy(u->description, text);
-        u->number = d->number;
-        u->side = d->side;
-        u->channel_count = d->channel_count;
-        u->muscles = FM_CARVE(uint32_t, block,
-                              fm__layout_reserve(&carve, d->channel_count, sizeof(uint32_t)));
-        u->muscle_names =
-            FM_CARVE(const char *, block,
-                     fm__layout_reserve(&carve, d->channel_count, sizeof(const char *)));
-        u->weights =
-            FM_CARVE(float, block, fm__layout_reserve(&carve, d->channel_count, sizeof(float)));
-        for (uint32_t c = 0; c < d->channel_count; c++) {
-            u->muscles[c] = fm__find_name(d->muscles[c], fm_muscles_count(desc->muscles),
-                                          muscle_name, desc->muscles);
-            u->muscle_names[c] = fm_muscles_name(desc->muscles, u->muscles[c]);
-            u->weights[c] = d->weights[c];
-        }
-    }
-    *out = rig;
+    unit_scratch s = {NULL, NULL};
+    void *scratch = NULL;
+    size_t scratch_size = 0;
+    r = read_action_units(&d, &a, &s, &scratch, &scratch_size, fn, err);
+    if (r == FM_OK)
+        r = build_rig(&d, s.units, &a, out, fn, err);
+    fm__free(&a, scratch, scratch_size);
+    if (r != FM_OK)
+        return r;
+    (*out)->owned_mesh = owned_mesh;
+    (*out)->owned_muscles = owned_muscles;
     fm__ok(err);
     return FM_OK;
 }
@@ -210,9 +271,22 @@ void fm_rig_destroy(fm_rig *rig)
     fm_mesh_destroy(mesh);
 }
 
-const fm_mesh *fm_rig_mesh(const fm_rig *rig) { return rig ? fm_muscles_mesh(rig->muscles) : NULL; }
-const fm_muscles *fm_rig_muscles(const fm_rig *rig) { return rig ? rig->muscles : NULL; }
-uint32_t fm_rig_action_unit_count(const fm_rig *rig) { return rig ? rig->action_unit_count : 0; }
+/* ---- queries ---------------------------------------------------------------------------- */
+
+fm_result fm_rig_get_info(const fm_rig *rig, fm_rig_info *info)
+{
+    if (!rig)
+        return FM_ERR_INVALID_ARG;
+    fm_rig_info local;
+    memset(&local, 0, sizeof local);
+    local.struct_size = sizeof local;
+    local.action_unit_count = rig->action_unit_count;
+    local.muscle_count = rig->muscle_count;
+    local.vertex_count = rig->vertex_count;
+    local.mesh = rig->mesh;
+    local.muscles = rig->muscles;
+    return fm__info_write(info, &local, sizeof local);
+}
 
 static const char *unit_name(const void *rig, uint32_t i)
 {
@@ -250,15 +324,16 @@ fm_result fm_rig_get_action_unit(const fm_rig *rig, uint32_t index, fm_action_un
     if (index >= rig->action_unit_count)
         return FM_ERR_INDEX_RANGE;
     const fm__action_unit *u = &rig->action_units[index];
-    fm_action_unit_desc_default(out);
-    out->name = u->name;
-    out->number = u->number;
-    out->side = u->side;
-    out->description = u->description;
-    out->muscles = u->muscle_names;
-    out->weights = u->weights;
-    out->channel_count = u->channel_count;
-    return FM_OK;
+    fm_action_unit_desc local;
+    fm_action_unit_desc_default(&local);
+    local.name = u->name;
+    local.number = u->number;
+    local.side = u->side;
+    local.description = u->description;
+    local.muscles = u->muscle_names;
+    local.weights = u->weights;
+    local.channel_count = u->channel_count;
+    return fm__info_write(out, &local, sizeof local);
 }
 
 fm_result fm__rig_resolve_units(const fm_rig *rig, const char *const *names, const float *values,

@@ -19,6 +19,9 @@ struct fm_rig {
     fm_allocator allocator;
     size_t block_size;
     const fm_muscles *muscles;
+    const fm_mesh *mesh;       /* the layer's */
+    uint32_t muscle_count;     /* the layer's, kept for fm_rig_get_info */
+    uint32_t vertex_count;     /* the mesh's */
     fm_muscles *owned_muscles; /* the default rig owns its layer and mesh */
     fm_mesh *owned_mesh;
     uint32_t action_unit_count;
@@ -26,9 +29,15 @@ struct fm_rig {
 };
 
 /* Builds the rig; on success it takes ownership of owned_mesh and owned_muscles (which may be
- * NULL), on failure the caller keeps them. */
+ * NULL), on failure the caller keeps them. fn names the function the caller called, in
+ * messages ("fm_rig_create"). */
 fm_result fm__rig_create(const fm_rig_desc *desc, fm_mesh *owned_mesh, fm_muscles *owned_muscles,
-                         fm_rig **out, fm_error *err);
+                         fm_rig **out, fm_error *err, const char *fn);
+
+/* fm_rig_create_default, with messages naming fn instead (a face that builds its own rig
+ * passes "fm_face_create"). */
+fm_result fm__rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, fm_error *err,
+                                 const char *fn);
 
 /* Looks up `count` action unit names of the rig into units[] and checks their values: each
  * found, none twice, finite and in [0, 1]. On failure the message reads "where: ...".

@@ -3,6 +3,7 @@
 #include <math.h>
 
 #include "coarticulation.h"
+#include "constants.h"
 
 fm__articulator fm__articulator_of(uint32_t facs_number)
 {
@@ -79,7 +80,7 @@ double fm__window(double t, double start, double end, double reach)
         return 1.0;
     if (d >= edge)
         return 0.0;
-    return 0.5 * (1.0 + cos(3.14159265358979323846 * (d - flat) / (edge - flat)));
+    return 0.5 * (1.0 + cos(FM_PI * (d - flat) / (edge - flat)));
 }
 
 double fm__smoothstep(double u) { return u * u * (3.0 - 2.0 * u); }

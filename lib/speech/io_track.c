@@ -271,14 +271,23 @@ static fm_result parse_rhubarb_json(fm_track *track, fm__text *t, fm_error *err)
     return FM_OK;
 }
 
-fm_result fm_track_parse(fm_track *track, const char *text, size_t size, const char *name,
-                         int32_t format, fm_error *err)
+/* 1 when format is one of fm_track_format's readable values. */
+static int known_format(int32_t format)
 {
-    if (!track || (!text && size > 0))
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_track_parse: track and text must not be NULL");
-    if (format < FM_TRACK_FORMAT_TSV || format > FM_TRACK_FORMAT_RHUBARB_JSON)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_track_parse: %d is not an fm_track_format",
-                        (int)format);
+    return format >= FM_TRACK_FORMAT_TSV && format <= FM_TRACK_FORMAT_RHUBARB_JSON;
+}
+
+static fm_result bad_format(fm_error *err, const char *fn, int32_t format)
+{
+    return fm__fail(err, FM_ERR_INVALID_ARG,
+                    "%s: format %d is not an fm_track_format (expected %d to %d)", fn, (int)format,
+                    (int)FM_TRACK_FORMAT_TSV, (int)FM_TRACK_FORMAT_RHUBARB_JSON);
+}
+
+/* Reads text of a known format onto the track, all or nothing. */
+static fm_result parse(fm_track *track, const char *text, size_t size, const char *name,
+                       int32_t format, fm_error *err)
+{
     fm__text t;
     fm__text_init(&t, text ? text : "", size, name ? name : "<memory>");
     uint32_t before = track->count;
@@ -295,16 +304,30 @@ fm_result fm_track_parse(fm_track *track, const char *text, size_t size, const c
     return FM_OK;
 }
 
+fm_result fm_track_parse(fm_track *track, const char *text, size_t size, const char *name,
+                         int32_t format, fm_error *err)
+{
+    static const char fn[] = "fm_track_parse";
+    if (!track || (!text && size > 0))
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: track and text must not be NULL", fn);
+    if (!known_format(format))
+        return bad_format(err, fn, format);
+    return parse(track, text, size, name, format, err);
+}
+
 fm_result fm_track_load(fm_track *track, const char *path, int32_t format, fm_error *err)
 {
+    static const char fn[] = "fm_track_load";
     if (!track || !path)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "fm_track_load: track and path must not be NULL");
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: track and path must not be NULL", fn);
+    if (!known_format(format))
+        return bad_format(err, fn, format); /* before the file is read */
     char *text;
     size_t size;
     fm_result r = fm__text_read_file(&track->allocator, path, &text, &size, err);
     if (r != FM_OK)
         return r;
-    r = fm_track_parse(track, text, size, path, format, err);
+    r = parse(track, text, size, path, format, err);
     fm__free(&track->allocator, text, size + 1);
     return r;
 }

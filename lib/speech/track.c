@@ -1,6 +1,9 @@
 /* Tracks: timed phonemes and expression keys, evaluated at any time with coarticulation
  * (coarticulation.h). Phonemes are kept in time order and never overlap, so the few that can
  * act at a time t are found by one binary search. */
+/* forget_before is declared in the header's experimental block. */
+#define FM_EXPERIMENTAL
+
 #include <math.h>
 #include <string.h>
 
@@ -26,37 +29,43 @@ fm_result fm_track_create(const fm_phonemes *phonemes, const fm_track_desc *desc
                           fm_error *err)
 {
     static const char fn[] = "fm_track_create";
-    fm_result r = fm__check_desc(err, fn, desc, desc ? desc->struct_size : 0, sizeof *desc, out,
-                                 "out", "fm_track_desc_default");
-    if (r != FM_OK)
-        return r;
+    if (!out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out must not be NULL", fn);
     *out = NULL;
     if (!phonemes)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: phonemes must not be NULL", fn);
-    if (desc->expressions && desc->expressions->rig != phonemes->rig)
+    fm_track_desc d;
+    fm_track_desc_default(&d);
+    fm_result r = fm__desc_read(err, fn, "desc", &d, sizeof d, desc);
+    if (r != FM_OK)
+        return r;
+    if (d.expressions && d.expressions->rig != phonemes->rig)
         return fm__fail(err, FM_ERR_INVALID_ARG,
                         "%s: the expressions and the phonemes belong to different rigs", fn);
-    if (desc->phoneme_capacity > FM__TRACK_MAX || desc->key_capacity > FM__TRACK_MAX)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: capacities are limited to %u", fn,
-                        FM__TRACK_MAX);
+    if (d.phoneme_capacity > FM__TRACK_MAX || d.key_capacity > FM__TRACK_MAX)
+        return fm__fail(err, FM_ERR_TOO_LARGE,
+                        "%s: capacities are limited to %u (got %u phonemes, %u keys)", fn,
+                        FM__TRACK_MAX, (unsigned)d.phoneme_capacity, (unsigned)d.key_capacity);
+    /* Three allocations, not one block: the phonemes and the keys grow apart. */
     fm_allocator a;
-    fm__allocator_resolve(desc->allocator, &a);
+    fm__allocator_resolve(d.allocator, &a);
+    size_t segments_size = (size_t)d.phoneme_capacity * sizeof(fm__segment);
+    size_t keys_size = (size_t)d.key_capacity * sizeof(fm__key);
     fm_track *t = fm__calloc(&a, 1, sizeof *t);
-    fm__segment *s =
-        desc->phoneme_capacity ? fm__alloc(&a, desc->phoneme_capacity * sizeof(fm__segment)) : NULL;
-    fm__key *k = desc->key_capacity ? fm__alloc(&a, desc->key_capacity * sizeof(fm__key)) : NULL;
-    if (!t || (desc->phoneme_capacity && !s) || (desc->key_capacity && !k)) {
+    fm__segment *s = segments_size ? fm__alloc(&a, segments_size) : NULL;
+    fm__key *k = keys_size ? fm__alloc(&a, keys_size) : NULL;
+    if (!t || (segments_size && !s) || (keys_size && !k)) {
         fm__free(&a, t, sizeof *t);
-        fm__free(&a, s, desc->phoneme_capacity * sizeof(fm__segment));
-        fm__free(&a, k, desc->key_capacity * sizeof(fm__key));
+        fm__free(&a, s, segments_size);
+        fm__free(&a, k, keys_size);
         return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
     }
     t->allocator = a;
     t->phonemes = phonemes;
-    t->expressions = desc->expressions;
-    t->capacity = desc->phoneme_capacity;
+    t->expressions = d.expressions;
+    t->capacity = d.phoneme_capacity;
     t->segments = s;
-    t->key_capacity = desc->key_capacity;
+    t->key_capacity = d.key_capacity;
     t->keys = k;
     *out = t;
     fm__ok(err);
@@ -68,8 +77,8 @@ void fm_track_destroy(fm_track *track)
     if (!track)
         return;
     fm_allocator a = track->allocator;
-    fm__free(&a, track->segments, track->capacity * sizeof(fm__segment));
-    fm__free(&a, track->keys, track->key_capacity * sizeof(fm__key));
+    fm__free(&a, track->segments, (size_t)track->capacity * sizeof(fm__segment));
+    fm__free(&a, track->keys, (size_t)track->key_capacity * sizeof(fm__key));
     fm__free(&a, track, sizeof *track);
 }
 
@@ -85,12 +94,12 @@ static fm_result grow(fm_track *track, void **items, uint32_t count, uint32_t *c
     uint32_t want = *capacity ? 2 * *capacity : 16;
     if (want > FM__TRACK_MAX)
         want = FM__TRACK_MAX;
-    void *bigger = fm__alloc(&track->allocator, want * elem);
+    void *bigger = fm__alloc(&track->allocator, (size_t)want * elem);
     if (!bigger)
         return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
     if (count)
-        memcpy(bigger, *items, count * elem);
-    fm__free(&track->allocator, *items, *capacity * elem);
+        memcpy(bigger, *items, (size_t)count * elem);
+    fm__free(&track->allocator, *items, (size_t)*capacity * elem);
     *items = bigger;
     *capacity = want;
     return FM_OK;
@@ -249,42 +258,42 @@ fm_result fm_track_forget_before(fm_track *track, double time)
     return FM_OK;
 }
 
-const fm_phonemes *fm_track_phonemes(const fm_track *track)
+/* The end of the last phoneme or the time of the last key, whichever is later; 0 when empty. */
+static double end_time(const fm_track *track)
 {
-    return track ? track->phonemes : NULL;
-}
-
-uint32_t fm_track_phoneme_count(const fm_track *track) { return track ? track->count : 0; }
-
-uint32_t fm_track_key_count(const fm_track *track) { return track ? track->key_count : 0; }
-
-fm_result fm_track_get_phoneme(const fm_track *track, uint32_t index, double *out_start,
-                               double *out_end, uint32_t *out_phoneme, float *out_weight)
-{
-    if (!track)
-        return FM_ERR_INVALID_ARG;
-    if (index >= track->count)
-        return FM_ERR_INDEX_RANGE;
-    const fm__segment *s = &track->segments[index];
-    if (out_start)
-        *out_start = s->start;
-    if (out_end)
-        *out_end = s->end;
-    if (out_phoneme)
-        *out_phoneme = s->phoneme;
-    if (out_weight)
-        *out_weight = s->weight;
-    return FM_OK;
-}
-
-double fm_track_end_time(const fm_track *track)
-{
-    if (!track)
-        return 0.0;
     double end = track->count ? track->segments[track->count - 1].end : 0.0;
     for (uint32_t i = 0; i < track->key_count; i++)
         end = track->keys[i].time > end ? track->keys[i].time : end;
     return end;
+}
+
+fm_result fm_track_get_info(const fm_track *track, fm_track_info *info)
+{
+    if (!track)
+        return FM_ERR_INVALID_ARG;
+    fm_track_info local;
+    memset(&local, 0, sizeof local);
+    local.struct_size = sizeof local;
+    local.phoneme_count = track->count;
+    local.key_count = track->key_count;
+    local.phonemes = track->phonemes;
+    local.expressions = track->expressions;
+    local.end_time = end_time(track);
+    return fm__info_write(info, &local, sizeof local);
+}
+
+fm_result fm_track_get_phoneme(const fm_track *track, uint32_t index, fm_timed_phoneme *out)
+{
+    if (!track || !out)
+        return FM_ERR_INVALID_ARG;
+    if (index >= track->count)
+        return FM_ERR_INDEX_RANGE;
+    const fm__segment *s = &track->segments[index];
+    out->start = s->start;
+    out->end = s->end;
+    out->phoneme = s->phoneme;
+    out->weight = s->weight;
+    return FM_OK;
 }
 
 fm_result fm_track_evaluate(const fm_track *track, double time, float *unit_values, uint32_t count,

@@ -6,6 +6,7 @@
 #include "block.h"
 #include "coarticulation.h"
 #include "error.h"
+#include "muscle.h"
 #include "rig.h"
 #include "viseme.h"
 
@@ -14,8 +15,11 @@ typedef struct unit_value {
     float value;
 } unit_value;
 
+/* The most units a default shape lists. */
+#define DEFAULT_UNITS_MAX 5
+
 typedef struct default_shape {
-    unit_value units[5];
+    unit_value units[DEFAULT_UNITS_MAX];
 } default_shape;
 
 /* In viseme order. Jaw opening (AU26) follows vowel openness, aa > oh > E > ih; lips part
@@ -56,31 +60,36 @@ void fm_phonemes_desc_default(fm_phonemes_desc *desc)
     desc->struct_size = sizeof *desc;
 }
 
-/* Checks the caller's replacement shapes; given[v] receives the index in desc->visemes of the
- * shape replacing viseme v, or UINT32_MAX. */
-static fm_result check_given(const fm_phonemes_desc *desc, uint32_t *given, fm_error *err)
+/* Reads the caller's replacement shapes into given[] (each a full descriptor, fields past the
+ * caller's struct_size at their defaults); slot[v] receives the index in given[] of the shape
+ * replacing viseme v, or UINT32_MAX. */
+static fm_result read_given(const fm_phonemes_desc *desc, fm_viseme_desc *given, uint32_t *slot,
+                            const char *fn, fm_error *err)
 {
-    static const char fn[] = "fm_phonemes_create";
     for (uint32_t v = 0; v < FM_VISEME_COUNT; v++)
-        given[v] = UINT32_MAX;
-    if (desc->viseme_count > 0 && !desc->visemes)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: %u visemes but visemes is NULL", fn,
-                        (unsigned)desc->viseme_count);
+        slot[v] = UINT32_MAX;
     if (desc->viseme_count > FM_VISEME_COUNT)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: %u visemes (there are %u)", fn,
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: desc->viseme_count is %u, but there are only %u visemes", fn,
                         (unsigned)desc->viseme_count, FM_VISEME_COUNT);
+    size_t stride;
+    fm_result r = fm__desc_array(err, fn, "desc->visemes", desc->visemes, desc->viseme_count,
+                                 sizeof(fm_viseme_desc), &stride);
+    if (r != FM_OK)
+        return r;
     for (uint32_t i = 0; i < desc->viseme_count; i++) {
-        const fm_viseme_desc *d = &desc->visemes[i];
-        if (d->struct_size != sizeof *d)
-            return fm__fail(err, FM_ERR_INVALID_ARG,
-                            "%s: visemes[%u].struct_size is %u, expected %u (call "
-                            "fm_viseme_desc_default)",
-                            fn, (unsigned)i, (unsigned)d->struct_size, (unsigned)sizeof *d);
+        char what[48];
+        snprintf(what, sizeof what, "desc->visemes[%u]", (unsigned)i);
+        fm_viseme_desc *d = &given[i];
+        fm_viseme_desc_default(d);
+        r = fm__desc_read(err, fn, what, d, sizeof *d, fm__desc_at(desc->visemes, stride, i));
+        if (r != FM_OK)
+            return r;
         uint32_t v;
         if (!d->name || fm_viseme_find(d->name, &v, NULL) != FM_OK)
-            return fm__fail(err, FM_ERR_INVALID_ARG, "%s: visemes[%u]: '%s' is not a viseme name",
-                            fn, (unsigned)i, d->name ? d->name : "(null)");
-        if (given[v] != UINT32_MAX)
+            return fm__fail(err, FM_ERR_INVALID_ARG, "%s: %s: '%s' is not a viseme name", fn, what,
+                            d->name ? d->name : "(null)");
+        if (slot[v] != UINT32_MAX)
             return fm__fail(err, FM_ERR_INVALID_ARG, "%s: viseme '%s' is given twice", fn, d->name);
         if (d->count > 0 && (!d->action_units || !d->values))
             return fm__fail(err, FM_ERR_INVALID_ARG,
@@ -89,35 +98,35 @@ static fm_result check_given(const fm_phonemes_desc *desc, uint32_t *given, fm_e
         if (d->count > FM__VISEME_UNITS_MAX)
             return fm__fail(err, FM_ERR_TOO_LARGE, "%s: viseme '%s': %u action units (at most %u)",
                             fn, d->name, (unsigned)d->count, FM__VISEME_UNITS_MAX);
-        given[v] = i;
+        slot[v] = i;
     }
     return FM_OK;
 }
 
-/* Writes viseme v's shape, given or default, into dense[] (one value per rig action unit). */
-static fm_result resolve_shape(const fm_rig *rig, const fm_phonemes_desc *desc, uint32_t given,
-                               uint32_t v, float *dense, fm_error *err)
+/* Writes viseme v's shape, given (d) or default (d NULL), into dense[] (one value per rig
+ * action unit). */
+static fm_result resolve_shape(const fm_rig *rig, const fm_viseme_desc *d, uint32_t v, float *dense,
+                               const char *fn, fm_error *err)
 {
     uint32_t units[FM__VISEME_UNITS_MAX];
-    const char *names[5];
-    float values[5];
+    const char *names[DEFAULT_UNITS_MAX];
+    float values[DEFAULT_UNITS_MAX];
     const char *const *n = names;
     const float *x = values;
     uint32_t count = 0;
     char where[FM_ERROR_MESSAGE_SIZE];
-    if (given != UINT32_MAX) {
-        const fm_viseme_desc *d = &desc->visemes[given];
+    if (d) {
         n = d->action_units;
         x = d->values;
         count = d->count;
-        snprintf(where, sizeof where, "fm_phonemes_create: viseme '%s'", d->name);
+        snprintf(where, sizeof where, "%s: viseme '%s'", fn, d->name);
     } else {
-        for (const unit_value *u = DEFAULT_SHAPES[v].units; count < 5 && u->unit; u++) {
+        for (const unit_value *u = DEFAULT_SHAPES[v].units; count < DEFAULT_UNITS_MAX && u->unit;
+             u++) {
             names[count] = u->unit;
             values[count++] = u->value;
         }
-        snprintf(where, sizeof where, "fm_phonemes_create: viseme '%s' (its default shape)",
-                 fm_viseme_name(v));
+        snprintf(where, sizeof where, "%s: viseme '%s' (its default shape)", fn, fm_viseme_name(v));
     }
     fm_result r = fm__rig_resolve_units(rig, n, x, count, units, where, err);
     if (r != FM_OK)
@@ -137,64 +146,30 @@ static int unit_used(const float *dense, uint32_t au_count, uint32_t a_i)
     return 0;
 }
 
-fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm_phonemes **out,
-                             fm_error *err)
+/* The table's one block: the struct, then its arrays for k_count speech units over
+ * muscle_count muscles. Run over a sizing layout (returns `scratch`, sizes only) and then over
+ * the block (returns the table placed in it), so sizes and places cannot drift (block.h). */
+static fm_phonemes *plan(fm__layout *l, fm_phonemes *scratch, uint32_t k_count,
+                         uint32_t muscle_count)
 {
-    static const char fn[] = "fm_phonemes_create";
-    fm_result r = fm__check_desc(err, fn, desc, desc ? desc->struct_size : 0, sizeof *desc, out,
-                                 "out", "fm_phonemes_desc_default");
-    if (r != FM_OK)
-        return r;
-    *out = NULL;
-    if (!rig)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: rig must not be NULL", fn);
-    uint32_t given[FM_VISEME_COUNT];
-    r = check_given(desc, given, err);
-    if (r != FM_OK)
-        return r;
-    fm_allocator a;
-    fm__allocator_resolve(desc->allocator, &a);
-    uint32_t au_count = rig->action_unit_count;
-    uint32_t muscle_count = fm_muscles_count(rig->muscles);
-    size_t dense_size = (size_t)FM_VISEME_COUNT * au_count * sizeof(float);
-    float *dense = fm__calloc(&a, 1, dense_size ? dense_size : 1);
-    if (!dense)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
-    for (uint32_t v = 0; v < FM_VISEME_COUNT && r == FM_OK; v++)
-        r = resolve_shape(rig, desc, given[v], v, dense + (size_t)v * au_count, err);
-    fm_phonemes *ph = NULL;
-    if (r != FM_OK)
-        goto done;
-    /* The speech units: the action units any viseme gives a non-zero value. */
-    uint32_t k_count = 0;
-    for (uint32_t a_i = 0; a_i < au_count; a_i++)
-        k_count += unit_used(dense, au_count, a_i);
-    fm__layout l = {0, 0};
-    fm__layout_reserve(&l, 1, sizeof(fm_phonemes));
-    size_t ounits = fm__layout_reserve(&l, k_count, sizeof(uint32_t));
-    size_t oart = fm__layout_reserve(&l, k_count, 1);
-    size_t otarget = fm__layout_reserve(&l, (size_t)FM_VISEME_COUNT * k_count, sizeof(float));
-    size_t onames = fm__layout_reserve(&l, (size_t)FM_VISEME_COUNT * k_count, sizeof(char *));
-    size_t ovalues = fm__layout_reserve(&l, (size_t)FM_VISEME_COUNT * k_count, sizeof(float));
-    size_t oowned = fm__layout_reserve(&l, muscle_count, 1);
-    unsigned char *block = l.overflow ? NULL : fm__calloc(&a, 1, l.size);
-    if (!block) {
-        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
-        goto done;
-    }
-    ph = FM_CARVE(fm_phonemes, block, 0);
-    ph->allocator = a;
-    ph->block_size = l.size;
-    ph->rig = rig;
-    ph->unit_count = k_count;
-    ph->units = FM_CARVE(uint32_t, block, ounits);
-    ph->articulators = FM_CARVE(uint8_t, block, oart);
-    ph->targets = FM_CARVE(float, block, otarget);
-    ph->shape_names = FM_CARVE(const char *, block, onames);
-    ph->shape_values = FM_CARVE(float, block, ovalues);
-    ph->muscle_count = muscle_count;
-    ph->owned = FM_CARVE(uint8_t, block, oowned);
-    uint32_t k = 0;
+    fm_phonemes *ph = fm__layout_take(l, 1, sizeof *ph);
+    if (!ph)
+        ph = scratch;
+    size_t shapes = (size_t)FM_VISEME_COUNT * k_count;
+    FM_LAYOUT_TAKE(l, ph->units, k_count);
+    FM_LAYOUT_TAKE(l, ph->articulators, k_count);
+    FM_LAYOUT_TAKE(l, ph->targets, shapes);
+    FM_LAYOUT_TAKE(l, ph->shape_names, shapes);
+    FM_LAYOUT_TAKE(l, ph->shape_values, shapes);
+    FM_LAYOUT_TAKE(l, ph->owned, muscle_count);
+    return ph;
+}
+
+/* Fills the table from the dense shapes: the speech units, their targets, the shapes as
+ * fm_phonemes_get_viseme reports them, and the muscles speech owns. */
+static void fill(fm_phonemes *ph, const fm_rig *rig, const float *dense)
+{
+    uint32_t au_count = rig->action_unit_count, k_count = ph->unit_count, k = 0;
     for (uint32_t a_i = 0; a_i < au_count && k < k_count; a_i++) {
         if (!unit_used(dense, au_count, a_i))
             continue;
@@ -215,6 +190,66 @@ fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm
         }
         k++;
     }
+}
+
+fm_result fm_phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm_phonemes **out,
+                             fm_error *err)
+{
+    return fm__phonemes_create(rig, desc, out, err, "fm_phonemes_create");
+}
+
+fm_result fm__phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm_phonemes **out,
+                              fm_error *err, const char *fn)
+{
+    if (!out)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out must not be NULL", fn);
+    *out = NULL;
+    if (!rig)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: rig must not be NULL", fn);
+    fm_phonemes_desc d;
+    fm_phonemes_desc_default(&d);
+    fm_result r = fm__desc_read(err, fn, "desc", &d, sizeof d, desc);
+    if (r != FM_OK)
+        return r;
+    fm_viseme_desc given[FM_VISEME_COUNT];
+    uint32_t slot[FM_VISEME_COUNT];
+    r = read_given(&d, given, slot, fn, err);
+    if (r != FM_OK)
+        return r;
+    fm_allocator a;
+    fm__allocator_resolve(d.allocator, &a);
+    uint32_t au_count = rig->action_unit_count;
+    uint32_t muscle_count = rig->muscles->count;
+    size_t dense_size = (size_t)FM_VISEME_COUNT * au_count * sizeof(float);
+    float *dense = fm__calloc(&a, 1, dense_size ? dense_size : 1);
+    if (!dense)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    for (uint32_t v = 0; v < FM_VISEME_COUNT && r == FM_OK; v++)
+        r = resolve_shape(rig, slot[v] == UINT32_MAX ? NULL : &given[slot[v]], v,
+                          dense + (size_t)v * au_count, fn, err);
+    if (r != FM_OK)
+        goto done;
+    /* The speech units: the action units any viseme gives a non-zero value. */
+    uint32_t k_count = 0;
+    for (uint32_t a_i = 0; a_i < au_count; a_i++)
+        k_count += (uint32_t)unit_used(dense, au_count, a_i);
+    fm_phonemes scratch;
+    fm__layout l = fm__layout_sizing();
+    plan(&l, &scratch, k_count, muscle_count);
+    unsigned char *block = l.overflow ? NULL : fm__calloc(&a, 1, l.size);
+    if (!block) {
+        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+        goto done;
+    }
+    size_t block_size = l.size;
+    l = fm__layout_over(block);
+    fm_phonemes *ph = plan(&l, NULL, k_count, muscle_count);
+    ph->allocator = a;
+    ph->block_size = block_size;
+    ph->rig = rig;
+    ph->unit_count = k_count;
+    ph->muscle_count = muscle_count;
+    fill(ph, rig, dense);
     *out = ph;
     fm__ok(err);
 done:
@@ -230,9 +265,16 @@ void fm_phonemes_destroy(fm_phonemes *phonemes)
     fm__free(&a, phonemes, phonemes->block_size);
 }
 
-const fm_rig *fm_phonemes_rig(const fm_phonemes *phonemes)
+fm_result fm_phonemes_get_info(const fm_phonemes *phonemes, fm_phonemes_info *info)
 {
-    return phonemes ? phonemes->rig : NULL;
+    if (!phonemes)
+        return FM_ERR_INVALID_ARG;
+    fm_phonemes_info local;
+    memset(&local, 0, sizeof local);
+    local.struct_size = sizeof local;
+    local.rig = phonemes->rig;
+    local.lookahead = fm__reach_before();
+    return fm__info_write(info, &local, sizeof local);
 }
 
 fm_result fm_phonemes_get_viseme(const fm_phonemes *phonemes, uint32_t viseme, fm_viseme_desc *out)
@@ -241,20 +283,21 @@ fm_result fm_phonemes_get_viseme(const fm_phonemes *phonemes, uint32_t viseme, f
         return FM_ERR_INVALID_ARG;
     if (viseme >= FM_VISEME_COUNT)
         return FM_ERR_INDEX_RANGE;
-    fm_viseme_desc_default(out);
-    out->name = fm_viseme_name(viseme);
-    out->count = phonemes->shape_count[viseme];
-    out->action_units = phonemes->shape_names + (size_t)viseme * phonemes->unit_count;
-    out->values = phonemes->shape_values + (size_t)viseme * phonemes->unit_count;
+    fm_viseme_desc local;
+    fm_viseme_desc_default(&local);
+    local.name = fm_viseme_name(viseme);
+    local.count = phonemes->shape_count[viseme];
+    local.action_units = phonemes->shape_names + (size_t)viseme * phonemes->unit_count;
+    local.values = phonemes->shape_values + (size_t)viseme * phonemes->unit_count;
+    return fm__info_write(out, &local, sizeof local);
+}
+
+fm_result fm_phonemes_owns_muscle(const fm_phonemes *phonemes, uint32_t muscle, int32_t *out_owned)
+{
+    if (!phonemes || !out_owned)
+        return FM_ERR_INVALID_ARG;
+    if (muscle >= phonemes->muscle_count)
+        return FM_ERR_INDEX_RANGE;
+    *out_owned = phonemes->owned[muscle];
     return FM_OK;
-}
-
-int32_t fm_phonemes_owns_muscle(const fm_phonemes *phonemes, uint32_t muscle)
-{
-    return phonemes && muscle < phonemes->muscle_count ? phonemes->owned[muscle] : 0;
-}
-
-double fm_phonemes_lookahead(const fm_phonemes *phonemes)
-{
-    return phonemes ? fm__reach_before() : 0.0;
 }

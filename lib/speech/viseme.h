@@ -25,4 +25,9 @@ struct fm_phonemes {
     uint8_t *owned; /* 1 for each muscle a speech unit drives */
 };
 
+/* fm_phonemes_create, with messages naming fn, the function the caller called (a face that
+ * builds its own visemes passes "fm_face_create"). */
+fm_result fm__phonemes_create(const fm_rig *rig, const fm_phonemes_desc *desc, fm_phonemes **out,
+                              fm_error *err, const char *fn);
+
 #endif

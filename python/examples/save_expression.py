@@ -30,29 +30,28 @@ def main(argv=None):
     args = parser.parse_args(argv)
 
     try:
-        rig = fm.Rig.default(detail=args.detail)
+        face = fm.Face(detail=args.detail)  # the ready face: rig, expressions, visemes
     except fm.Error as e:  # a --detail the library does not have
         return fail(e, 2)
-    with rig, fm.Expressions.default(rig) as expressions:
+    with face:
         if args.list:
-            print("\n".join(expressions.names()))
+            print("\n".join(face.expressions.names))
             return 0
         if not args.output:
             parser.error("the output path is required")
-        with fm.Face(rig, expressions) as face:
-            try:
-                face.set_expression(args.expression, args.weight)
-            except fm.Error as e:
-                return fail(e, 2)
-            positions = face.evaluate()
-            mesh = rig.mesh
-            try:
-                mesh.save_obj(args.output, positions)
-            except OSError as e:  # fm.FileError included: a folder that is not there, ...
-                return fail(e, 1)
-            print("wrote %s: %d vertices, %d polygons, expression '%s' at weight %g"
-                  % (args.output, mesh.vertex_count, mesh.polygon_count, args.expression,
-                     args.weight))
+        try:
+            face.set_expression(args.expression, args.weight)
+        except fm.Error as e:
+            return fail(e, 2)
+        positions = face.evaluate()
+        mesh = face.mesh
+        try:
+            mesh.save_obj(args.output, positions)
+        except OSError as e:  # fm.FileError included: a folder that is not there, ...
+            return fail(e, 1)
+        print("wrote %s: %d vertices, %d polygons, expression '%s' at weight %g"
+              % (args.output, mesh.vertex_count, mesh.polygon_count, args.expression,
+                 args.weight))
     return 0
 
 

@@ -43,10 +43,10 @@ def main(argv=None):
     fmt = args.format or ("rhubarb-json" if str(args.track).endswith(".json") else "tsv")
 
     try:
-        rig = fm.Rig.default(detail=args.detail)
+        face = fm.Face(detail=args.detail)  # the ready face, with its own visemes
     except fm.Error as e:  # a --detail the library does not have
         return fail(e, 2)
-    with rig, fm.Phonemes(rig) as phonemes, fm.Track(phonemes) as track, fm.Face(rig) as face:
+    with face, fm.Track(face.phonemes) as track:
         try:
             if args.track:
                 track.load(args.track, fmt)
@@ -56,7 +56,7 @@ def main(argv=None):
         except fm.Error as e:
             return fail(e, 2)
         frames = int(math.floor(track.end_time * args.fps)) + 1
-        mesh, positions = rig.mesh, None
+        mesh, positions = face.mesh, None
         try:
             os.makedirs(args.output, exist_ok=True)
             for i in range(frames):

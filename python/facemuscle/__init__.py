@@ -6,47 +6,51 @@ and viseme vocabulary, Phonemes, Track), face (Face) and waters (geoface's data 
 shortest path:
 
     import facemuscle as fm
-    rig = fm.Rig.default()
-    face = fm.Face(rig, fm.Expressions.default(rig))
+    face = fm.Face()                     # the ready face: built-in face, rig, expressions
     face.set_expression("smile", 0.7)
     positions = face.evaluate()          # (N, 3) float32, or array('f') without numpy
-    rig.mesh.save_obj("smile.obj", positions)
+
+and face.mesh.save_obj("smile.obj", positions) writes it out. Plain data are properties
+(mesh.landmarks, rig.action_unit_names, face.rig, track.end_time, ...); actions and lookups
+are methods (evaluate, set_expression, add_phoneme, save_obj, find, ...).
 
 Importing finds the shared library (FACEMUSCLE_LIBRARY, beside the package, the build tree,
-the system) and checks its version; see library_path and library_version.
+the system) and checks its version (0.2.x: before 1.0 every minor release may change the ABI);
+see library_path and library_version.
 """
 
 from ._lib import (LibraryNotFoundError, LibraryVersionError, library_path, version_number,
-                   version_string as library_version, EXPECTED_MAJOR, MINIMUM_MINOR)
+                   version_string as library_version, EXPECTED_MAJOR, EXPECTED_MINOR)
 from .errors import (Result, result_string, Error, InvalidArgumentError, OutOfMemoryError,
                      FileError, ParseError, NoVerticesError, IndexRangeError, DegenerateError,
                      NotFiniteError, BadStrideError, NotFoundError, DuplicateNameError,
-                     RangeError, TooLargeError, ClosedError, ERROR_CLASSES)
-from .mesh import Mesh, BUILTIN_FACE_VERTICES
+                     RangeError, TooLargeError, MisalignedError, ClosedError, ERROR_CLASSES)
+from .mesh import Mesh, VertexGroup, BUILTIN_FACE_VERTICES
 from .muscles import Muscle, Muscles, MuscleKind, Side, CombineMode
 from .rig import ActionUnit, Rig
 from .expressions import Expression, Expressions
-from .speech import (Phonemes, Track, TrackFormat, PHONEME_COUNT, PHONEME_SIL, VISEME_COUNT,
-                     phoneme_name, phoneme_ipa, phoneme_viseme, viseme_name, phonemes, visemes,
-                     find_phoneme, find_viseme, phoneme_from_espeak, phoneme_from_rhubarb)
+from .speech import (Phonemes, Track, TrackFormat, TimedPhoneme, PHONEME_COUNT, PHONEME_SIL,
+                     VISEME_COUNT, phoneme_name, phoneme_ipa, phoneme_viseme, viseme_name,
+                     phonemes, visemes, find_phoneme, find_viseme, phoneme_from_espeak,
+                     phoneme_from_rhubarb)
 from . import speech
 from .face import Face
 from . import waters
 from .waters import ActivationTable
 from ._buffers import numpy_available
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 __all__ = [
     "ActionUnit", "ActivationTable", "BadStrideError", "BUILTIN_FACE_VERTICES", "ClosedError",
     "CombineMode", "DegenerateError", "DuplicateNameError", "ERROR_CLASSES", "EXPECTED_MAJOR",
-    "Error", "Expression", "Expressions", "Face", "FileError", "IndexRangeError",
-    "InvalidArgumentError", "LibraryNotFoundError", "LibraryVersionError", "MINIMUM_MINOR",
-    "Mesh", "Muscle", "MuscleKind", "Muscles", "NoVerticesError", "NotFiniteError",
-    "NotFoundError", "OutOfMemoryError", "PHONEME_COUNT", "PHONEME_SIL", "ParseError",
-    "Phonemes", "RangeError", "Result", "Rig", "Side", "TooLargeError", "Track", "TrackFormat",
-    "VISEME_COUNT", "find_phoneme", "find_viseme", "library_path", "library_version",
-    "numpy_available", "phoneme_from_espeak", "phoneme_from_rhubarb", "phoneme_ipa",
-    "phoneme_name", "phoneme_viseme", "phonemes", "result_string", "speech", "version_number",
-    "viseme_name", "visemes", "waters",
+    "EXPECTED_MINOR", "Error", "Expression", "Expressions", "Face", "FileError",
+    "IndexRangeError", "InvalidArgumentError", "LibraryNotFoundError", "LibraryVersionError",
+    "Mesh", "MisalignedError", "Muscle", "MuscleKind", "Muscles", "NoVerticesError",
+    "NotFiniteError", "NotFoundError", "OutOfMemoryError", "PHONEME_COUNT", "PHONEME_SIL",
+    "ParseError", "Phonemes", "RangeError", "Result", "Rig", "Side", "TimedPhoneme",
+    "TooLargeError", "Track", "TrackFormat", "VISEME_COUNT", "VertexGroup", "find_phoneme",
+    "find_viseme", "library_path", "library_version", "numpy_available", "phoneme_from_espeak",
+    "phoneme_from_rhubarb", "phoneme_ipa", "phoneme_name", "phoneme_viseme", "phonemes",
+    "result_string", "speech", "version_number", "viseme_name", "visemes", "waters",
 ]

@@ -1,15 +1,17 @@
 """Turning Python buffers into the (pointer, byte stride) pairs the C API takes.
 
 The library writes x, y, z floats of vertex i at out + i * stride and never checks the size of
-the buffer (it cannot), so every size, type, alignment and writability check happens here,
-before the call. Outputs are never copied: the caller's memory is written in place.
+the buffer (it cannot), so every size, type and writability check happens here, before the
+call; stride and alignment are checked here too, with the errors the library would give
+(BadStrideError, MisalignedError). Outputs are never copied: the caller's memory is written
+in place.
 """
 
 import array
 import ctypes
 import sys
 
-from .errors import BadStrideError, Result, real
+from .errors import BadStrideError, MisalignedError, Result, real
 
 try:
     import numpy as _np
@@ -33,6 +35,12 @@ def check_stride(stride, width=3, what="stride"):
         raise BadStrideError("%s must be >= %d and a multiple of 4 (got %d)"
                              % (what, 4 * width, stride), Result.BAD_STRIDE)
     return stride
+
+
+def _misaligned(what):
+    """The error the library gives a buffer that is not 4-byte aligned, raised before the call
+    so that it can name the argument."""
+    return MisalignedError("%s is not 4-byte aligned" % what, Result.MISALIGNED)
 
 
 def _needed_bytes(rows, stride, width):
@@ -128,7 +136,7 @@ def output(out, count, needed=None, stride=None, width=3, what="out"):
         if out.shape[0] < needed:
             raise ValueError("%s has %d rows; %d are needed" % (what, out.shape[0], needed))
         if out.ctypes.data % 4:
-            raise ValueError("%s is not 4-byte aligned" % what)
+            raise _misaligned(what)
         return Output(out.ctypes.data, row_stride, out, out)
 
     try:
@@ -154,7 +162,7 @@ def output(out, count, needed=None, stride=None, width=3, what="out"):
         return Output(None, stride, out, None)
     address, keep = _writable_address(mv.cast("B"))
     if address % 4:
-        raise ValueError("%s is not 4-byte aligned" % what)
+        raise _misaligned(what)
     return Output(address, stride, out, keep)
 
 

@@ -22,7 +22,7 @@ the exit handlers run, and the process's memory goes back to the system anyway.
 
 import threading
 import weakref
-from ctypes import byref, c_uint32
+from ctypes import byref, c_uint32, c_void_p, cast
 
 from ._lib import encode
 from .errors import ClosedError, check
@@ -118,6 +118,20 @@ class _Resource:
                     pass
 
 
+def get_info(struct_type, query, ptr):
+    """The info struct an fm_*_get_info function (`query`) fills for the object at `ptr`, with
+    struct_size set first as the header asks. Call it inside `with handle._use() as ptr:` when
+    the info's pointers are read: they point into the object."""
+    info = struct_type()
+    check(query(ptr, byref(info)), function=query.__name__)
+    return info
+
+
+def address(ptr):
+    """The address a ctypes pointer holds, as an int (0 for NULL), for telling objects apart."""
+    return cast(ptr, c_void_p).value or 0
+
+
 def _finalize(resource):
     # Runs from close() or from garbage collection: must never raise.
     try:
@@ -191,6 +205,26 @@ class Handle:
             check(find(ptr, data, byref(index)), function=find.__name__, detail=repr(name))
         return index.value
 
+    def _info(self, struct_type, query):
+        """This object's info struct, for its plain numbers (the pointers in it are only valid
+        while the object is; read those with get_info() inside a _use())."""
+        with self._use() as ptr:
+            return get_info(struct_type, query, ptr)
+
+    def _borrowed(self, key, make):
+        """A wrapper of a part this object owns (a default rig's mesh, a ready face's rig),
+        made by make() on first use and cached weakly: each such wrapper keeps this object
+        alive, while this object holds none of them, so closing it frees the C object as
+        soon as no such wrapper is in use."""
+        self._use()
+        refs = self.__dict__.setdefault("_borrowed_refs", {})
+        ref = refs.get(key)
+        obj = ref() if ref is not None else None
+        if obj is None or obj.closed:
+            obj = make()
+            refs[key] = weakref.ref(obj)
+        return obj
+
     def _has(self, find, name):
         """Whether `find` (an fm_*_find function) knows `name`: the body of __contains__."""
         data = encode(name)
@@ -221,7 +255,7 @@ class Handle:
         if again is None or again.closed:
             again = type(obj).__new__(type(obj))
             state = dict(obj.__dict__)
-            for key in ("_res", "_finalizer"):
+            for key in ("_res", "_finalizer", "_borrowed_refs", "_reopened"):
                 state.pop(key, None)
             again.__dict__.update(state)
             again._attach(self._parent_res[attr].acquire())

@@ -12,11 +12,11 @@ import os
 from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_double, c_float, c_int32,
                     c_size_t, c_uint32, c_uint64, c_void_p)
 
-# The C API this package was written against: any 0.x library with x >= 1. Before 1.0 a new
-# minor version may change the ABI, but the header's descriptors carry their size so older
-# packages fail cleanly (FM_ERR_INVALID_ARG naming struct_size) instead of misreading memory.
+# The C API this package was written against: 0.2. While the major version is 0, each minor
+# release may change the ABI (the header says so, and the SONAME carries the minor), so the
+# minor must match exactly; from 1.0 on, any minor at least this one would do.
 EXPECTED_MAJOR = 0
-MINIMUM_MINOR = 1
+EXPECTED_MINOR = 2
 
 ENV_VARIABLE = "FACEMUSCLE_LIBRARY"
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
@@ -24,7 +24,10 @@ _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 # (which the public header says; a copy of the package elsewhere has no such grandparent).
 _REPOSITORY_DIR = os.path.dirname(os.path.dirname(_PACKAGE_DIR))
 _REPOSITORY_MARK = os.path.join("include", "facemuscle", "facemuscle.h")
-_NAMES = ("libfacemuscle.so.0", "libfacemuscle.so")
+# The SONAME first (libfacemuscle.so.0.2 while the major is 0), then the link name.
+_SONAME = ("libfacemuscle.so.%d.%d" % (EXPECTED_MAJOR, EXPECTED_MINOR) if EXPECTED_MAJOR == 0
+           else "libfacemuscle.so.%d" % EXPECTED_MAJOR)
+_NAMES = (_SONAME, "libfacemuscle.so")
 
 
 class LibraryNotFoundError(ImportError):
@@ -182,7 +185,7 @@ def _load():
                 return dll, path
 
     system = ctypes.util.find_library("facemuscle")
-    names = ([system] if system else []) + [n for n in _NAMES[:1] if n != system]
+    names = ([system] if system else []) + [n for n in _NAMES if n != system]
     if not system:
         tried.append('system: ctypes.util.find_library("facemuscle") found nothing')
     for name in names:
@@ -199,17 +202,31 @@ def _load():
         "or set %s to its path. Looked in:\n  %s" % (ENV_VARIABLE, "\n  ".join(tried)))
 
 
+def version_wanted():
+    """What this package needs, as its messages say it: "0.2.x" while the major is 0."""
+    if EXPECTED_MAJOR == 0:
+        return "%d.%d.x" % (EXPECTED_MAJOR, EXPECTED_MINOR)
+    return "%d.x with x >= %d" % (EXPECTED_MAJOR, EXPECTED_MINOR)
+
+
 def check_version(number, path="the library"):
-    """Raises LibraryVersionError unless `number` (fm_version_number()) is usable."""
+    """Raises LibraryVersionError unless `number` (fm_version_number()) is usable: the same
+    major and, while it is 0, the same minor (any patch)."""
     major, minor, patch = number // 10000, number // 100 % 100, number % 100
-    if major != EXPECTED_MAJOR or minor < MINIMUM_MINOR:
+    if EXPECTED_MAJOR == 0:
+        usable = major == EXPECTED_MAJOR and minor == EXPECTED_MINOR
+    else:
+        usable = major == EXPECTED_MAJOR and minor >= EXPECTED_MINOR
+    if not usable:
         raise LibraryVersionError(
-            "facemuscle: %s is version %d.%d.%d; this package needs %d.x with x >= %d"
-            % (path, major, minor, patch, EXPECTED_MAJOR, MINIMUM_MINOR))
+            "facemuscle: %s is version %d.%d.%d; this package needs %s (before 1.0 every "
+            "minor release may change the ABI)" % (path, major, minor, patch, version_wanted()))
     return major, minor, patch
 
 
 # ---- mirrors of the header's types -------------------------------------------------------------
+# Field for field as the header declares them; tests/python compares every struct's size and
+# offsets with what a C compiler makes of the header.
 
 fm_result = c_int32
 FM_ERROR_MESSAGE_SIZE = 512
@@ -228,19 +245,15 @@ class fm_muscles(_Opaque):
     pass
 
 
+class fm_activation_table(_Opaque):
+    pass
+
+
 class fm_rig(_Opaque):
     pass
 
 
 class fm_expressions(_Opaque):
-    pass
-
-
-class fm_face(_Opaque):
-    pass
-
-
-class fm_activation_table(_Opaque):
     pass
 
 
@@ -252,24 +265,50 @@ class fm_track(_Opaque):
     pass
 
 
+class fm_face(_Opaque):
+    pass
+
+
 mesh_p = POINTER(fm_mesh)
 muscles_p = POINTER(fm_muscles)
+table_p = POINTER(fm_activation_table)
 rig_p = POINTER(fm_rig)
 expressions_p = POINTER(fm_expressions)
-face_p = POINTER(fm_face)
-table_p = POINTER(fm_activation_table)
 phonemes_p = POINTER(fm_phonemes)
 track_p = POINTER(fm_track)
+face_p = POINTER(fm_face)
 float_p = POINTER(c_float)
 uint32_p = POINTER(c_uint32)
-# Allocator hooks are not offered from Python (a Python allocator would run with the GIL held
-# inside every create); the descriptors' allocator fields stay NULL.
-allocator_p = c_void_p
+int32_p = POINTER(c_int32)
+
+
+class _Sized(Structure):
+    """Base of the structs whose first field is struct_size (descriptors and info structs):
+    a new one has it set to its own size, as the header asks of callers before every call."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        if not args and "struct_size" not in kwargs:
+            self.struct_size = ctypes.sizeof(self)
 
 
 class fm_error(Structure):
     _fields_ = [("code", c_int32), ("line", c_uint32), ("column", c_uint32),
                 ("message", c_char * FM_ERROR_MESSAGE_SIZE)]
+
+
+# Allocator hooks are not offered from Python (a Python allocator would run with the GIL held
+# inside every create); the descriptors' allocator fields stay NULL. The struct is mirrored
+# for the layout check only.
+class fm_allocator(Structure):
+    _fields_ = [("user", c_void_p),
+                ("alloc", CFUNCTYPE(c_void_p, c_void_p, c_size_t, c_size_t)),
+                ("free", CFUNCTYPE(None, c_void_p, c_void_p, c_size_t))]
+
+
+allocator_p = POINTER(fm_allocator)
+
+# mesh
 
 
 class fm_vertex_group_desc(Structure):
@@ -281,7 +320,7 @@ class fm_landmark_desc(Structure):
     _fields_ = [("name", c_char_p), ("vertex", c_uint32)]
 
 
-class fm_mesh_desc(Structure):
+class fm_mesh_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("vertex_count", c_uint32), ("positions", float_p),
                 ("position_stride", c_uint32), ("polygon_count", c_uint32),
                 ("polygon_sizes", uint32_p), ("indices", uint32_p), ("index_count", c_uint32),
@@ -290,14 +329,27 @@ class fm_mesh_desc(Structure):
                 ("landmark_count", c_uint32), ("allocator", allocator_p)]
 
 
-class fm_obj_read_desc(Structure):
-    _fields_ = [("struct_size", c_uint32), ("allocator", allocator_p)]
-
-
 _vec3 = c_float * 3
 
 
-class fm_muscle_desc(Structure):
+class fm_mesh_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("vertex_count", c_uint32),
+                ("polygon_count", c_uint32), ("index_count", c_uint32),
+                ("group_count", c_uint32), ("landmark_count", c_uint32),
+                ("bounds_min", _vec3), ("bounds_max", _vec3), ("indices", uint32_p),
+                ("polygon_first", uint32_p), ("corner_uvs", float_p)]
+
+
+class fm_obj_read_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("allocator", allocator_p)]
+
+
+fm_write_fn = CFUNCTYPE(c_int32, c_void_p, c_void_p, c_size_t)
+
+# muscle layer
+
+
+class fm_muscle_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("kind", c_int32), ("name", c_char_p),
                 ("flags", c_uint32), ("origin", _vec3), ("target", _vec3), ("radius", c_float),
                 ("gain", _vec3), ("fall_start", c_float), ("fall_end", c_float),
@@ -307,36 +359,74 @@ class fm_muscle_desc(Structure):
                 ("side", c_int32), ("side_plane_x", c_float)]
 
 
-class fm_muscles_desc(Structure):
+class fm_muscles_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("mode", c_int32),
                 ("muscles", POINTER(fm_muscle_desc)), ("muscle_count", c_uint32),
                 ("allocator", allocator_p)]
 
 
-class fm_builtin_face_desc(Structure):
+class fm_muscles_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("muscle_count", c_uint32), ("mode", c_int32),
+                ("reserved", c_uint32), ("mesh", mesh_p), ("pair_count", c_uint64)]
+
+
+# Waters' geoface data (experimental in the C API)
+
+
+class fm_waters_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("mode", c_int32), ("allocator", allocator_p)]
+
+
+class fm_activation_table_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("row_count", c_uint32), ("width", c_uint32)]
+
+
+# the built-in face and rigs
+
+
+class fm_builtin_face_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("detail", c_uint32), ("allocator", allocator_p)]
 
 
-class fm_action_unit_desc(Structure):
-    _fields_ = [("struct_size", c_uint32), ("name", c_char_p), ("number", c_uint32),
-                ("side", c_int32), ("description", c_char_p), ("muscles", POINTER(c_char_p)),
-                ("weights", float_p), ("channel_count", c_uint32)]
+class fm_action_unit_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("number", c_uint32), ("name", c_char_p),
+                ("description", c_char_p), ("side", c_int32), ("channel_count", c_uint32),
+                ("muscles", POINTER(c_char_p)), ("weights", float_p)]
 
 
-class fm_rig_desc(Structure):
+class fm_rig_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("muscles", muscles_p),
                 ("action_units", POINTER(fm_action_unit_desc)), ("action_unit_count", c_uint32),
                 ("allocator", allocator_p)]
 
 
-class fm_default_rig_desc(Structure):
+class fm_default_rig_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("detail", c_uint32), ("mode", c_int32),
                 ("allocator", allocator_p)]
 
 
-class fm_expression_desc(Structure):
-    _fields_ = [("struct_size", c_uint32), ("name", c_char_p),
-                ("action_units", POINTER(c_char_p)), ("values", float_p), ("count", c_uint32)]
+class fm_rig_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("action_unit_count", c_uint32),
+                ("muscle_count", c_uint32), ("vertex_count", c_uint32), ("mesh", mesh_p),
+                ("muscles", muscles_p)]
+
+
+# expressions
+
+
+class fm_expression_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("count", c_uint32), ("name", c_char_p),
+                ("action_units", POINTER(c_char_p)), ("values", float_p)]
+
+
+class fm_expressions_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("builtin", c_uint32),
+                ("expressions", POINTER(fm_expression_desc)), ("expression_count", c_uint32),
+                ("allocator", allocator_p)]
+
+
+class fm_expressions_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("expression_count", c_uint32), ("rig", rig_p)]
 
 
 # Speech, vocabulary: fixed sets (FM_PHONEME_COUNT, FM_PHONEME_SIL, FM_VISEME_COUNT).
@@ -345,99 +435,124 @@ FM_PHONEME_SIL = 0
 FM_VISEME_COUNT = 15
 
 
-class fm_viseme_desc(Structure):
-    _fields_ = [("struct_size", c_uint32), ("name", c_char_p),
-                ("action_units", POINTER(c_char_p)), ("values", float_p), ("count", c_uint32)]
+class fm_viseme_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("count", c_uint32), ("name", c_char_p),
+                ("action_units", POINTER(c_char_p)), ("values", float_p)]
 
 
-class fm_phonemes_desc(Structure):
+class fm_phonemes_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("visemes", POINTER(fm_viseme_desc)),
                 ("viseme_count", c_uint32), ("allocator", allocator_p)]
 
 
-class fm_track_desc(Structure):
+class fm_phonemes_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("reserved", c_uint32), ("rig", rig_p),
+                ("lookahead", c_double)]
+
+
+class fm_track_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("expressions", expressions_p),
                 ("phoneme_capacity", c_uint32), ("key_capacity", c_uint32),
                 ("allocator", allocator_p)]
 
 
-fm_write_fn = CFUNCTYPE(c_int32, c_void_p, c_void_p, c_size_t)
+class fm_timed_phoneme(Structure):
+    _fields_ = [("start", c_double), ("end", c_double), ("phoneme", c_uint32),
+                ("weight", c_float)]
+
+
+class fm_track_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("phoneme_count", c_uint32),
+                ("key_count", c_uint32), ("reserved", c_uint32), ("phonemes", phonemes_p),
+                ("expressions", expressions_p), ("end_time", c_double)]
+
+
+# faces
+
+
+class fm_face_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("rig", rig_p), ("expressions", expressions_p),
+                ("detail", c_uint32), ("reserved", c_uint32), ("allocator", allocator_p)]
+
+
+class fm_face_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("vertex_count", c_uint32),
+                ("muscle_count", c_uint32), ("action_unit_count", c_uint32),
+                ("expression_count", c_uint32), ("reserved", c_uint32), ("rig", rig_p),
+                ("mesh", mesh_p), ("expressions", expressions_p), ("phonemes", phonemes_p)]
+
+
+# Every mirrored struct, in header order (the layout test walks this).
+STRUCTS = (fm_error, fm_allocator, fm_vertex_group_desc, fm_landmark_desc, fm_mesh_desc,
+           fm_mesh_info, fm_obj_read_desc, fm_muscle_desc, fm_muscles_desc, fm_muscles_info,
+           fm_waters_desc, fm_activation_table_info, fm_builtin_face_desc, fm_action_unit_desc,
+           fm_rig_desc, fm_default_rig_desc, fm_rig_info, fm_expression_desc,
+           fm_expressions_desc, fm_expressions_info, fm_viseme_desc, fm_phonemes_desc,
+           fm_phonemes_info, fm_track_desc, fm_timed_phoneme, fm_track_info, fm_face_desc,
+           fm_face_info)
 
 _err_p = POINTER(fm_error)
 _u32 = c_uint32
 _i32 = c_int32
 _f32 = c_float
 _f64 = c_double
+_str = c_char_p
+# Position buffers (float * in the header) are bound as void *: the package passes them by
+# address, after checking them itself (_buffers.py). Every other pointer has its own type.
+_buf = c_void_p
 
 # ---- the bindings: (name, restype, argtypes) for every function of the header ------------------
-# restype None is C's void. Keep this in header order; tests compare it with the header.
+# restype None is C's void. Keep this in header order; tests compare it with the header, the
+# experimental functions included.
 FUNCTIONS = (
     # results, errors, version
-    ("fm_result_string", c_char_p, (fm_result,)),
+    ("fm_result_string", _str, (fm_result,)),
     ("fm_version_number", _u32, ()),
-    ("fm_version_string", c_char_p, ()),
+    ("fm_version_string", _str, ()),
     # mesh
     ("fm_mesh_desc_default", None, (POINTER(fm_mesh_desc),)),
     ("fm_mesh_create", fm_result, (POINTER(fm_mesh_desc), POINTER(mesh_p), _err_p)),
     ("fm_mesh_destroy", None, (mesh_p,)),
-    ("fm_mesh_vertex_count", _u32, (mesh_p,)),
-    ("fm_mesh_polygon_count", _u32, (mesh_p,)),
-    ("fm_mesh_index_count", _u32, (mesh_p,)),
-    ("fm_mesh_group_count", _u32, (mesh_p,)),
-    ("fm_mesh_landmark_count", _u32, (mesh_p,)),
-    ("fm_mesh_has_uvs", _i32, (mesh_p,)),
-    ("fm_mesh_get_positions", fm_result, (mesh_p, c_void_p, _u32)),
-    ("fm_mesh_get_polygon", fm_result, (mesh_p, _u32, uint32_p, uint32_p)),
-    ("fm_mesh_indices", uint32_p, (mesh_p,)),
-    ("fm_mesh_corner_uvs", float_p, (mesh_p,)),
-    ("fm_mesh_get_bounds", fm_result, (mesh_p, float_p, float_p)),
-    ("fm_mesh_compute_normals", fm_result, (mesh_p, c_void_p, _u32, c_void_p, _u32)),
-    ("fm_mesh_find_group", fm_result, (mesh_p, c_char_p, uint32_p)),
-    ("fm_mesh_group_name", c_char_p, (mesh_p, _u32)),
-    ("fm_mesh_group_size", _u32, (mesh_p, _u32)),
-    ("fm_mesh_group_vertices", uint32_p, (mesh_p, _u32)),
-    ("fm_mesh_group_weights", float_p, (mesh_p, _u32)),
-    ("fm_mesh_find_landmark", fm_result, (mesh_p, c_char_p, uint32_p)),
-    ("fm_mesh_landmark_name", c_char_p, (mesh_p, _u32)),
-    ("fm_mesh_landmark_vertex", _u32, (mesh_p, _u32)),
+    ("fm_mesh_get_info", fm_result, (mesh_p, POINTER(fm_mesh_info))),
+    ("fm_mesh_get_positions", fm_result, (mesh_p, _buf, _u32)),
+    ("fm_mesh_compute_normals", fm_result, (mesh_p, _buf, _u32, _buf, _u32)),
+    ("fm_mesh_get_group", fm_result, (mesh_p, _u32, POINTER(fm_vertex_group_desc))),
+    ("fm_mesh_find_group", fm_result, (mesh_p, _str, uint32_p)),
+    ("fm_mesh_get_landmark", fm_result, (mesh_p, _u32, POINTER(fm_landmark_desc))),
+    ("fm_mesh_find_landmark", fm_result, (mesh_p, _str, uint32_p)),
     # Wavefront OBJ
     ("fm_obj_read_desc_default", None, (POINTER(fm_obj_read_desc),)),
-    ("fm_obj_load", fm_result, (c_char_p, POINTER(fm_obj_read_desc), POINTER(mesh_p), _err_p)),
-    ("fm_obj_parse", fm_result, (c_char_p, c_size_t, c_char_p, POINTER(fm_obj_read_desc),
+    ("fm_obj_load", fm_result, (_str, POINTER(fm_obj_read_desc), POINTER(mesh_p), _err_p)),
+    ("fm_obj_parse", fm_result, (_str, c_size_t, _str, POINTER(fm_obj_read_desc),
                                  POINTER(mesh_p), _err_p)),
-    ("fm_obj_write", fm_result, (mesh_p, c_void_p, _u32, fm_write_fn, c_void_p, _err_p)),
-    ("fm_obj_save", fm_result, (mesh_p, c_void_p, _u32, c_char_p, _err_p)),
+    ("fm_obj_write", fm_result, (mesh_p, _buf, _u32, fm_write_fn, c_void_p, _err_p)),
+    ("fm_obj_save", fm_result, (mesh_p, _buf, _u32, _str, _err_p)),
     # muscle layer
     ("fm_muscle_desc_default", None, (POINTER(fm_muscle_desc), _i32)),
     ("fm_muscles_desc_default", None, (POINTER(fm_muscles_desc),)),
     ("fm_muscles_create", fm_result, (mesh_p, POINTER(fm_muscles_desc), POINTER(muscles_p),
                                       _err_p)),
     ("fm_muscles_destroy", None, (muscles_p,)),
-    ("fm_muscles_count", _u32, (muscles_p,)),
-    ("fm_muscles_mesh", mesh_p, (muscles_p,)),
-    ("fm_muscles_mode", _i32, (muscles_p,)),
-    ("fm_muscles_name", c_char_p, (muscles_p, _u32)),
-    ("fm_muscles_find", fm_result, (muscles_p, c_char_p, uint32_p)),
-    ("fm_muscles_get_desc", fm_result, (muscles_p, _u32, POINTER(fm_muscle_desc))),
-    ("fm_muscles_influence_count", _u32, (muscles_p, _u32)),
-    ("fm_muscles_pair_count", c_uint64, (muscles_p,)),
-    ("fm_muscles_evaluate", fm_result, (muscles_p, float_p, _u32, c_void_p, _u32)),
-    ("fm_muscles_evaluate_range", fm_result, (muscles_p, float_p, _u32, _u32, _u32, c_void_p,
+    ("fm_muscles_get_info", fm_result, (muscles_p, POINTER(fm_muscles_info))),
+    ("fm_muscles_get_muscle", fm_result, (muscles_p, _u32, POINTER(fm_muscle_desc),
+                                          uint32_p)),
+    ("fm_muscles_find", fm_result, (muscles_p, _str, uint32_p)),
+    ("fm_muscles_evaluate", fm_result, (muscles_p, float_p, _u32, _buf, _u32)),
+    ("fm_muscles_evaluate_range", fm_result, (muscles_p, float_p, _u32, _u32, _u32, _buf,
                                               _u32)),
-    # Waters' geoface data
-    ("fm_waters_load_face", fm_result, (c_char_p, c_char_p, allocator_p, POINTER(mesh_p),
+    # Waters' geoface data (experimental)
+    ("fm_waters_desc_default", None, (POINTER(fm_waters_desc),)),
+    ("fm_waters_load_face", fm_result, (_str, _str, POINTER(fm_waters_desc), POINTER(mesh_p),
                                         _err_p)),
-    ("fm_waters_load_muscles", fm_result, (mesh_p, c_char_p, _i32, allocator_p,
+    ("fm_waters_load_muscles", fm_result, (mesh_p, _str, POINTER(fm_waters_desc),
                                            POINTER(muscles_p), _err_p)),
-    # activation tables
-    ("fm_waters_load_expressions", fm_result, (c_char_p, _u32, allocator_p, POINTER(table_p),
-                                               _err_p)),
+    ("fm_waters_load_expressions", fm_result, (_str, _u32, POINTER(fm_waters_desc),
+                                               POINTER(table_p), _err_p)),
     ("fm_activation_table_destroy", None, (table_p,)),
-    ("fm_activation_table_count", _u32, (table_p,)),
-    ("fm_activation_table_width", _u32, (table_p,)),
-    ("fm_activation_table_name", c_char_p, (table_p, _u32)),
-    ("fm_activation_table_row", float_p, (table_p, _u32)),
-    ("fm_activation_table_find", fm_result, (table_p, c_char_p, uint32_p)),
+    ("fm_activation_table_get_info", fm_result, (table_p, POINTER(fm_activation_table_info))),
+    ("fm_activation_table_get_row", fm_result, (table_p, _u32, POINTER(_str),
+                                                POINTER(float_p))),
+    ("fm_activation_table_find", fm_result, (table_p, _str, uint32_p)),
     # the built-in face
     ("fm_builtin_face_desc_default", None, (POINTER(fm_builtin_face_desc),)),
     ("fm_builtin_face_create", fm_result, (POINTER(fm_builtin_face_desc), POINTER(mesh_p),
@@ -449,78 +564,80 @@ FUNCTIONS = (
     ("fm_default_rig_desc_default", None, (POINTER(fm_default_rig_desc),)),
     ("fm_rig_create_default", fm_result, (POINTER(fm_default_rig_desc), POINTER(rig_p), _err_p)),
     ("fm_rig_destroy", None, (rig_p,)),
-    ("fm_rig_mesh", mesh_p, (rig_p,)),
-    ("fm_rig_muscles", muscles_p, (rig_p,)),
-    ("fm_rig_action_unit_count", _u32, (rig_p,)),
-    ("fm_rig_find_action_unit", fm_result, (rig_p, c_char_p, uint32_p)),
+    ("fm_rig_get_info", fm_result, (rig_p, POINTER(fm_rig_info))),
+    ("fm_rig_find_action_unit", fm_result, (rig_p, _str, uint32_p)),
     ("fm_rig_find_action_unit_number", fm_result, (rig_p, _u32, _i32, uint32_p)),
     ("fm_rig_get_action_unit", fm_result, (rig_p, _u32, POINTER(fm_action_unit_desc))),
     # expressions
     ("fm_expression_desc_default", None, (POINTER(fm_expression_desc),)),
-    ("fm_expressions_create", fm_result, (rig_p, allocator_p, POINTER(expressions_p), _err_p)),
-    ("fm_expressions_create_default", fm_result, (rig_p, allocator_p, POINTER(expressions_p),
-                                                  _err_p)),
+    ("fm_expressions_desc_default", None, (POINTER(fm_expressions_desc),)),
+    ("fm_expressions_create", fm_result, (rig_p, POINTER(fm_expressions_desc),
+                                          POINTER(expressions_p), _err_p)),
     ("fm_expressions_add", fm_result, (expressions_p, POINTER(fm_expression_desc), _err_p)),
     ("fm_expressions_destroy", None, (expressions_p,)),
-    ("fm_expressions_rig", rig_p, (expressions_p,)),
-    ("fm_expressions_count", _u32, (expressions_p,)),
-    ("fm_expressions_find", fm_result, (expressions_p, c_char_p, uint32_p)),
+    ("fm_expressions_get_info", fm_result, (expressions_p, POINTER(fm_expressions_info))),
+    ("fm_expressions_find", fm_result, (expressions_p, _str, uint32_p)),
     ("fm_expressions_get", fm_result, (expressions_p, _u32, POINTER(fm_expression_desc))),
     # speech, vocabulary
-    ("fm_phoneme_name", c_char_p, (_u32,)),
-    ("fm_phoneme_ipa", c_char_p, (_u32,)),
+    ("fm_phoneme_name", _str, (_u32,)),
+    ("fm_phoneme_ipa", _str, (_u32,)),
     ("fm_phoneme_viseme", _u32, (_u32,)),
-    ("fm_viseme_name", c_char_p, (_u32,)),
-    ("fm_phoneme_find", fm_result, (c_char_p, uint32_p, float_p, _err_p)),
-    ("fm_phoneme_from_espeak", fm_result, (c_char_p, uint32_p, _err_p)),
-    ("fm_phoneme_from_rhubarb", fm_result, (c_char_p, uint32_p, _err_p)),
-    ("fm_viseme_find", fm_result, (c_char_p, uint32_p, _err_p)),
+    ("fm_viseme_name", _str, (_u32,)),
+    ("fm_phoneme_find", fm_result, (_str, uint32_p, float_p, _err_p)),
+    ("fm_phoneme_from_espeak", fm_result, (_str, uint32_p, _err_p)),
+    ("fm_phoneme_from_rhubarb", fm_result, (_str, uint32_p, _err_p)),
+    ("fm_viseme_find", fm_result, (_str, uint32_p, _err_p)),
     # speech, on a rig
     ("fm_viseme_desc_default", None, (POINTER(fm_viseme_desc),)),
     ("fm_phonemes_desc_default", None, (POINTER(fm_phonemes_desc),)),
     ("fm_phonemes_create", fm_result, (rig_p, POINTER(fm_phonemes_desc), POINTER(phonemes_p),
                                        _err_p)),
     ("fm_phonemes_destroy", None, (phonemes_p,)),
-    ("fm_phonemes_rig", rig_p, (phonemes_p,)),
+    ("fm_phonemes_get_info", fm_result, (phonemes_p, POINTER(fm_phonemes_info))),
     ("fm_phonemes_get_viseme", fm_result, (phonemes_p, _u32, POINTER(fm_viseme_desc))),
-    ("fm_phonemes_owns_muscle", _i32, (phonemes_p, _u32)),
-    ("fm_phonemes_lookahead", _f64, (phonemes_p,)),
+    ("fm_phonemes_owns_muscle", fm_result, (phonemes_p, _u32, int32_p)),
     # speech, in time
     ("fm_track_desc_default", None, (POINTER(fm_track_desc),)),
     ("fm_track_create", fm_result, (phonemes_p, POINTER(fm_track_desc), POINTER(track_p),
                                     _err_p)),
     ("fm_track_destroy", None, (track_p,)),
     ("fm_track_add_phoneme", fm_result, (track_p, _f64, _f64, _u32, _f32, _err_p)),
-    ("fm_track_add_expression_key", fm_result, (track_p, _f64, c_char_p, _f32, _err_p)),
+    ("fm_track_add_expression_key", fm_result, (track_p, _f64, _str, _f32, _err_p)),
     ("fm_track_clear", None, (track_p,)),
     ("fm_track_forget_before", fm_result, (track_p, _f64)),
-    ("fm_track_phonemes", phonemes_p, (track_p,)),
-    ("fm_track_phoneme_count", _u32, (track_p,)),
-    ("fm_track_key_count", _u32, (track_p,)),
-    ("fm_track_get_phoneme", fm_result, (track_p, _u32, POINTER(_f64), POINTER(_f64), uint32_p,
-                                         float_p)),
-    ("fm_track_end_time", _f64, (track_p,)),
+    ("fm_track_get_info", fm_result, (track_p, POINTER(fm_track_info))),
+    ("fm_track_get_phoneme", fm_result, (track_p, _u32, POINTER(fm_timed_phoneme))),
     ("fm_track_evaluate", fm_result, (track_p, _f64, float_p, _u32, float_p)),
     ("fm_track_evaluate_expressions", fm_result, (track_p, _f64, float_p, _u32)),
-    ("fm_track_load", fm_result, (track_p, c_char_p, _i32, _err_p)),
-    ("fm_track_parse", fm_result, (track_p, c_char_p, c_size_t, c_char_p, _i32, _err_p)),
+    ("fm_track_load", fm_result, (track_p, _str, _i32, _err_p)),
+    ("fm_track_parse", fm_result, (track_p, _str, c_size_t, _str, _i32, _err_p)),
     # faces
-    ("fm_face_create", fm_result, (rig_p, expressions_p, allocator_p, POINTER(face_p), _err_p)),
+    ("fm_face_desc_default", None, (POINTER(fm_face_desc),)),
+    ("fm_face_create", fm_result, (POINTER(fm_face_desc), POINTER(face_p), _err_p)),
     ("fm_face_destroy", None, (face_p,)),
-    ("fm_face_rig", rig_p, (face_p,)),
+    ("fm_face_get_info", fm_result, (face_p, POINTER(fm_face_info))),
     ("fm_face_reset", None, (face_p,)),
-    ("fm_face_set_expression", fm_result, (face_p, c_char_p, _f32, _err_p)),
-    ("fm_face_set_action_unit", fm_result, (face_p, c_char_p, _f32, _err_p)),
-    ("fm_face_set_muscle", fm_result, (face_p, c_char_p, _f32, _err_p)),
+    ("fm_face_set_expression", fm_result, (face_p, _str, _f32, _err_p)),
+    ("fm_face_set_action_unit", fm_result, (face_p, _str, _f32, _err_p)),
+    ("fm_face_set_muscle", fm_result, (face_p, _str, _f32, _err_p)),
     ("fm_face_set_expressions", fm_result, (face_p, float_p, _u32, _err_p)),
     ("fm_face_set_action_units", fm_result, (face_p, float_p, _u32, _err_p)),
     ("fm_face_set_muscles", fm_result, (face_p, float_p, _u32, _err_p)),
-    ("fm_face_set_speech", fm_result, (face_p, phonemes_p, float_p, _u32, _f32, _err_p)),
     ("fm_face_set_track", fm_result, (face_p, track_p, _f64, _err_p)),
+    ("fm_face_set_speech", fm_result, (face_p, phonemes_p, float_p, _u32, _f32, _err_p)),
     ("fm_face_get_activations", fm_result, (face_p, float_p, _u32)),
-    ("fm_face_evaluate", fm_result, (face_p, c_void_p, _u32)),
-    ("fm_face_evaluate_range", fm_result, (face_p, _u32, _u32, c_void_p, _u32)),
+    ("fm_face_evaluate", fm_result, (face_p, _buf, _u32)),
+    ("fm_face_evaluate_range", fm_result, (face_p, _u32, _u32, _buf, _u32)),
 )
+
+# The functions the header declares only under FM_EXPERIMENTAL: their shape may change in any
+# release, patch releases included. The package binds them like the others (the library
+# exports them) and says so where it uses them.
+EXPERIMENTAL = frozenset((
+    "fm_waters_desc_default", "fm_waters_load_face", "fm_waters_load_muscles",
+    "fm_waters_load_expressions", "fm_activation_table_destroy", "fm_activation_table_get_info",
+    "fm_activation_table_get_row", "fm_activation_table_find", "fm_track_forget_before",
+    "fm_face_set_speech"))
 
 
 class _Functions:

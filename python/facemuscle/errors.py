@@ -17,7 +17,8 @@ from ._lib import lib, fm_error
 
 
 class Result(enum.IntEnum):
-    """The library's fm_result codes (pinned values, never reused)."""
+    """The library's fm_result codes (pinned values, never reused): FM_RESULT_TABLE of the
+    header, FM_ prefix and ERR_ dropped (tests/python checks the two agree)."""
 
     OK = 0
     INVALID_ARG = -1
@@ -33,6 +34,7 @@ class Result(enum.IntEnum):
     DUPLICATE_NAME = -11
     RANGE = -12
     TOO_LARGE = -13
+    MISALIGNED = -14
 
 
 def result_string(code):
@@ -97,6 +99,10 @@ class BadStrideError(Error, ValueError):
     """FM_ERR_BAD_STRIDE: a byte stride under 12 or not a multiple of 4."""
 
 
+class MisalignedError(Error, ValueError):
+    """FM_ERR_MISALIGNED: a position buffer that is not 4-byte aligned."""
+
+
 class NotFoundError(Error, KeyError):
     """FM_ERR_NOT_FOUND: no item of that name."""
 
@@ -131,6 +137,7 @@ ERROR_CLASSES = {
     Result.DUPLICATE_NAME: DuplicateNameError,
     Result.RANGE: RangeError,
     Result.TOO_LARGE: TooLargeError,
+    Result.MISALIGNED: MisalignedError,
 }
 
 

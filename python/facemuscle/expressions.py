@@ -3,8 +3,9 @@
 from collections.abc import Mapping
 from ctypes import byref, c_char_p, c_float
 
-from ._handle import Handle, expect
-from ._lib import lib, expressions_p, fm_expression_desc, default_desc, encode, decode
+from ._handle import Handle, expect, get_info
+from ._lib import (lib, expressions_p, fm_expression_desc, fm_expressions_desc,
+                   fm_expressions_info, default_desc, encode, decode)
 from .errors import check, new_error, index_or_name, real
 from .rig import Rig
 
@@ -30,33 +31,96 @@ class Expression:
         return "Expression(%r, %r)" % (self.name, self.action_units)
 
 
+def _expression(item):
+    """An Expression from an Expression or a (name, {action unit: value}) pair."""
+    if isinstance(item, Expression):
+        return item
+    try:
+        name, units = item
+    except (TypeError, ValueError):
+        raise TypeError("an expression must be an Expression or a (name, action units) pair, "
+                        "not %r" % (item,)) from None
+    return Expression(name, units)
+
+
+def _fill(d, e, keep):
+    """Fills the fm_expression_desc `d` from Expression `e`; the arrays go into `keep`."""
+    units = list(e.action_units.items())
+    names = (c_char_p * max(len(units), 1))(*[encode(u, "action unit name") for u, _ in units])
+    values = (c_float * max(len(units), 1))(*[real(v, "expression %r value" % (e.name,))
+                                              for _, v in units])
+    d.name = encode(e.name, "expression name")
+    d.action_units, d.values, d.count = names, values, len(units)
+    keep.append((names, values))
+
+
+def _expression_desc(ptr, i):
+    """fm_expression_desc of expression i (pointing into the set: copy it while in use)."""
+    d = fm_expression_desc()
+    check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
+    return d
+
+
+def _count(ptr):
+    return get_info(fm_expressions_info, lib.fm_expressions_get_info, ptr).expression_count
+
+
 class Expressions(Handle):
     """A set of expressions over one rig, which it keeps alive.
 
-    Expressions(rig) starts empty; Expressions.default(rig) holds the built-in set (neutral,
-    smile, frown, horror, surprise, kiss, the basic emotions and smirk; the default rig only).
+    Expressions(rig, expressions=(), builtin=True): the set starts with the built-in
+    expressions (neutral, smile, frown, horror, surprise, kiss, the basic emotions and smirk,
+    written in the default rig's action units), then `expressions` (Expression objects, or
+    (name, {action unit: value}) pairs, or a mapping of name to action units). Over a rig
+    without the default rig's action units pass builtin=False, or NotFoundError names every
+    unit missing. Expressions.default(rig) is Expressions(rig).
+
     add() may be called at any time, but not while another thread uses the set or a face
     over it."""
 
-    def __init__(self, rig):
-        self._create(rig, lib.fm_expressions_create)
-
-    @classmethod
-    def default(cls, rig):
-        """The built-in expression set over `rig` (which must use the default rig's action
-        unit names: NotFoundError names the first one missing)."""
-        self = cls.__new__(cls)
-        self._create(rig, lib.fm_expressions_create_default)
-        return self
-
-    def _create(self, rig, create):
+    def __init__(self, rig, expressions=(), builtin=True):
         expect(rig, Rig, "rig")
+        if isinstance(builtin, bool):
+            builtin = int(builtin)
+        else:
+            raise TypeError("builtin must be True or False, not %s" % type(builtin).__name__)
+        items = expressions.items() if isinstance(expressions, Mapping) else expressions
+        given = [_expression(e) for e in items]
+        arr = (fm_expression_desc * max(len(given), 1))()
+        keep = []
+        for i, e in enumerate(given):
+            d = default_desc(fm_expression_desc, lib.fm_expression_desc_default)
+            _fill(d, e, keep)
+            arr[i] = d
+        desc = default_desc(fm_expressions_desc, lib.fm_expressions_desc_default)
+        desc.builtin = builtin
+        desc.expressions = arr if given else None
+        desc.expression_count = len(given)
 
         def make(rig_ptr):
             out, err = expressions_p(), new_error()
-            check(create(rig_ptr, None, byref(out), byref(err)), err)
+            check(lib.fm_expressions_create(rig_ptr, byref(desc), byref(out), byref(err)), err)
             return out
         self._build(make, lib.fm_expressions_destroy, _rig=rig)
+        del keep
+
+    @classmethod
+    def default(cls, rig):
+        """The built-in expression set over `rig` (which must have the default rig's action
+        units: NotFoundError names every one missing): Expressions(rig)."""
+        return cls(rig)
+
+    @classmethod
+    def _part_of(cls, owner, rig, expressions_of):
+        """A read-only wrapper of a set another object owns (a ready face's): the set is the
+        owner's, which the header hands out as const, so add() refuses. The wrapper keeps the
+        owner alive."""
+        self = cls._new(lambda owner_ptr, rig_ptr: expressions_of(owner_ptr), None,
+                        _owner=owner, _rig=rig)
+        self._read_only = True
+        return self
+
+    _read_only = False
 
     @property
     def rig(self):
@@ -64,35 +128,40 @@ class Expressions(Handle):
         return self._parent("_rig")
 
     @property
-    def count(self):
+    def expression_count(self):
         """Number of expressions."""
+        return self._info(fm_expressions_info, lib.fm_expressions_get_info).expression_count
+
+    @property
+    def names(self):
+        """The expressions' names, in index order."""
         with self._use() as ptr:
-            return lib.fm_expressions_count(ptr)
+            return [decode(_expression_desc(ptr, i).name) for i in range(_count(ptr))]
 
     def __len__(self):
-        return self.count
+        return self.expression_count
 
     def __repr__(self):
         if self.closed:
             return "<facemuscle.Expressions closed>"
-        return "<facemuscle.Expressions %d expressions>" % self.count
+        return "<facemuscle.Expressions %d expressions>" % self.expression_count
 
     def add(self, name, action_units=None):
         """Adds an expression: add("grin", {"AU12": 1.0, "AU25": 0.3}) or add(Expression).
         On any error (unknown action unit, value outside [0, 1], a name in use) the set is
-        unchanged."""
+        unchanged. A ready face's own set (Face().expressions) is read-only: build
+        Face(rig, Expressions(rig)) to add expressions of your own."""
+        if self._read_only:
+            self._use()
+            raise TypeError("these expressions belong to a ready face and are read-only; "
+                            "build Face(rig, Expressions(rig)) to add your own")
         e = name if isinstance(name, Expression) else Expression(name, action_units or {})
-        units = list(e.action_units.items())
-        names = (c_char_p * max(len(units), 1))(*[encode(u, "action unit name")
-                                                  for u, _ in units])
-        values = (c_float * max(len(units), 1))(*[real(v, "expression %r value" % (e.name,))
-                                                  for _, v in units])
-        d = default_desc(fm_expression_desc, lib.fm_expression_desc_default)
-        d.name = encode(e.name, "expression name")
-        d.action_units, d.values, d.count = names, values, len(units)
+        d, keep = default_desc(fm_expression_desc, lib.fm_expression_desc_default), []
+        _fill(d, e, keep)
         err = new_error()
         with self._use() as ptr:
             check(lib.fm_expressions_add(ptr, byref(d), byref(err)), err)
+        del keep
 
     def find(self, name):
         """The index of the expression called `name`; NotFoundError if there is none."""
@@ -104,21 +173,15 @@ class Expressions(Handle):
     def get(self, key):
         """The Expression (by index or name), copied out of the set."""
         with self._use() as ptr:
-            i = index_or_name(lib.fm_expressions_count(ptr), key, self.find, "expression")
-            d = fm_expression_desc()
-            check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
-            return Expression(decode(d.name), {decode(d.action_units[k]): d.values[k]
-                                               for k in range(d.count)})
-
-    def names(self):
-        """The expressions' names, in index order."""
-        d = fm_expression_desc()
-        names = []
-        with self._use() as ptr:
-            for i in range(lib.fm_expressions_count(ptr)):
-                check(lib.fm_expressions_get(ptr, i, byref(d)), function="fm_expressions_get")
-                names.append(decode(d.name))
-        return names
+            i = index_or_name(_count(ptr), key, self.find, "expression")
+            return _copy(_expression_desc(ptr, i))
 
     def __iter__(self):
-        return iter([self.get(i) for i in range(self.count)])
+        with self._use() as ptr:
+            return iter([_copy(_expression_desc(ptr, i)) for i in range(_count(ptr))])
+
+
+def _copy(d):
+    """An Expression copied out of an fm_expression_desc."""
+    return Expression(decode(d.name), {decode(d.action_units[k]): d.values[k]
+                                       for k in range(d.count)})

@@ -3,22 +3,32 @@
 from ctypes import byref
 
 from . import _buffers
-from ._handle import Handle, expect
-from ._lib import lib, face_p, encode
-from .errors import check, new_error, real
+from ._handle import Handle, address, expect, get_info
+from ._lib import lib, face_p, fm_face_desc, fm_face_info, default_desc, encode
+from .errors import check, new_error, real, u32, InvalidArgumentError
 from .expressions import Expressions
 from .muscles import _check_range
 from .rig import Rig
 from .speech import Phonemes, Track
 
 
-class Face(Handle):
-    """One animated face over a rig: expression weights, action unit values and muscle
-    values in, posed positions out. Small (no copy of the geometry); any number of faces can
-    share one rig.
+def _info(ptr):
+    return get_info(fm_face_info, lib.fm_face_get_info, ptr)
 
-    Face(rig, expressions=None): the face keeps both alive, so they cannot be freed before it,
-    whatever is closed or dropped first.
+
+class Face(Handle):
+    """One animated face: expression weights, action unit values, muscle values and speech
+    in, posed positions out. Small (no copy of the geometry); any number of faces can share
+    one rig.
+
+    Face() (or Face.default(detail)) is the ready face: the library builds the default rig
+    on the built-in face of `detail` (1 .. 3; 0 means 2), the built-in expressions and the
+    default visemes, owned by the face: face.rig, face.expressions and face.phonemes give
+    them (the expressions read-only), and each keeps the face alive while held.
+
+    Face(rig, expressions=None) animates your own Rig, with an optional Expressions over it;
+    the face keeps both alive, so they cannot be freed before it, whatever is closed or
+    dropped first.
 
     Inputs mix as docs/manual.md 9.5 says: an action unit's value is its own plus the sum of
     expression weight times the expression's value for it; a muscle's activation is its own
@@ -34,32 +44,69 @@ class Face(Handle):
     the inputs. Calls release the GIL while in the library; close() while another thread
     evaluates lets that call finish, and later calls raise ClosedError."""
 
-    def __init__(self, rig, expressions=None):
-        expect(rig, Rig, "rig")
-        if expressions is not None:
-            expect(expressions, Expressions, "expressions")
+    def __init__(self, rig=None, expressions=None, *, detail=0):
+        d = default_desc(fm_face_desc, lib.fm_face_desc_default)
+        if rig is None:
+            if expressions is not None:
+                raise TypeError("expressions need the rig they are over: Face(rig, "
+                                "expressions); Face() builds its own")
+            d.detail = u32(detail, "detail", InvalidArgumentError)
+        else:
+            expect(rig, Rig, "rig")
+            if expressions is not None:
+                expect(expressions, Expressions, "expressions")
+            if u32(detail, "detail", InvalidArgumentError):
+                raise TypeError("detail is for the ready face, Face(detail=...); a face over "
+                                "a rig has that rig's mesh")
 
-        def make(rig_ptr, expressions_ptr):
+        def make(rig_ptr=None, expressions_ptr=None):
+            d.rig, d.expressions = rig_ptr, expressions_ptr
             out, err = face_p(), new_error()
-            check(lib.fm_face_create(rig_ptr, expressions_ptr, None, byref(out), byref(err)),
-                  err)
+            check(lib.fm_face_create(byref(d), byref(out), byref(err)), err)
             # The rig is immutable: the counts every evaluation needs are read once.
-            self._vertex_count = lib.fm_mesh_vertex_count(lib.fm_rig_mesh(rig_ptr))
-            self._muscle_count = lib.fm_muscles_count(lib.fm_rig_muscles(rig_ptr))
+            info = get_info(fm_face_info, lib.fm_face_get_info, out)
+            self._vertex_count, self._muscle_count = info.vertex_count, info.muscle_count
             return out
-        # The face keeps both wrappers too: the Python objects answer for as long as it does.
-        self._build(make, lib.fm_face_destroy, _rig=rig, _expressions=expressions)
+        if rig is None:
+            self._build(make, lib.fm_face_destroy)
+            self._owns_parts = True
+        else:
+            # The face keeps both wrappers too: the Python objects answer for as long as it
+            # does.
+            self._build(make, lib.fm_face_destroy, _rig=rig, _expressions=expressions)
+            self._owns_parts = False
+
+    @classmethod
+    def default(cls, detail=0):
+        """The ready face on the built-in face of `detail`: Face(detail=detail)."""
+        return cls(detail=detail)
 
     @property
     def rig(self):
         """The Rig the face animates (or, once that wrapper is closed, another wrapper of the
-        same rig, which the face keeps alive)."""
+        same rig, which the face keeps alive). A ready face's own rig keeps the face alive."""
+        if self._owns_parts:
+            return self._borrowed("rig", lambda: Rig._part_of(self, lambda p: _info(p).rig))
         return self._parent("_rig")
 
     @property
     def expressions(self):
-        """The Expressions the face was made with (as for rig), or None."""
+        """The Expressions the face takes weights for (as for rig), or None. A ready face's
+        own set is read-only."""
+        if self._owns_parts:
+            return self._borrowed("expressions", lambda: Expressions._part_of(
+                self, self.rig, lambda p: _info(p).expressions))
         return self._parent("_expressions")
+
+    @property
+    def phonemes(self):
+        """The viseme table a ready face built for itself (for Track(face.phonemes)); None
+        for a face over your own rig, whose tables you build with Phonemes(rig)."""
+        if self._owns_parts:
+            return self._borrowed("phonemes", lambda: Phonemes._part_of(
+                self, self.rig, lambda p: _info(p).phonemes))
+        self._use()
+        return None
 
     @property
     def mesh(self):
@@ -74,15 +121,36 @@ class Face(Handle):
 
     @property
     def muscle_count(self):
-        """Number of muscles (the length of activations())."""
+        """Number of muscles (the length of activations)."""
         self._use()
         return self._muscle_count
+
+    @property
+    def action_unit_count(self):
+        """Number of action units (the count set_action_units() takes)."""
+        return self._info(fm_face_info, lib.fm_face_get_info).action_unit_count
+
+    @property
+    def expression_count(self):
+        """Number of expressions (the count set_expressions() takes); 0 without any."""
+        return self._info(fm_face_info, lib.fm_face_get_info).expression_count
+
+    @property
+    def activations(self):
+        """The muscle activations the inputs resolve to, clamped, one per muscle (a new
+        numpy array, or array('f') without numpy)."""
+        with self._use() as ptr:
+            n = self._muscle_count
+            o = _buffers.output(None, n, width=1)
+            check(lib.fm_face_get_activations(ptr, _buffers.as_float_pointer(o.address), n),
+                  function="fm_face_get_activations")
+        return o.result
 
     def __repr__(self):
         if self.closed:
             return "<facemuscle.Face closed>"
-        return "<facemuscle.Face %d vertices, %d muscles>" % (self._vertex_count,
-                                                             self._muscle_count)
+        return "<facemuscle.Face %d vertices, %d muscles%s>" % (
+            self._vertex_count, self._muscle_count, ", ready" if self._owns_parts else "")
 
     # ---- inputs ----
 
@@ -143,7 +211,10 @@ class Face(Handle):
         phonemes None clears the speech input (as clear_speech()).
         InvalidArgumentError (phonemes over another rig, a wrong count), RangeError or
         NotFiniteError, with the face unchanged. The face keeps `phonemes` alive until its
-        speech input is cleared or replaced."""
+        speech input is cleared or replaced (a table you built over a ready face's rig, which
+        in turn keeps that face alive, so clear the speech before dropping such a face; its
+        own face.phonemes need no care). Experimental in the C API (fm_face_set_speech): its
+        shape may change in any release."""
         if phonemes is None:
             self.clear_speech()
             return
@@ -155,11 +226,12 @@ class Face(Handle):
         with res as ptr, speech as phonemes_ptr:
             check(lib.fm_face_set_speech(ptr, phonemes_ptr, vals, n, presence, byref(err)),
                   err)
-            res.hold("speech", speech)
+            self._hold_speech(res, ptr, speech)
         del keep
 
     def clear_speech(self):
-        """Removes the speech input: the face is again what its other inputs say."""
+        """Removes the speech input: the face is again what its other inputs say. Uses
+        fm_face_set_speech (experimental in the C API), as set_speech() does."""
         err = new_error()
         res = self._use()
         with res as ptr:
@@ -180,17 +252,16 @@ class Face(Handle):
         res = self._use()
         with res as ptr, track._use() as track_ptr:
             check(lib.fm_face_set_track(ptr, track_ptr, time, byref(err)), err)
-            res.hold("speech", track._parent_res["_phonemes"])
+            self._hold_speech(res, ptr, track._parent_res["_phonemes"])
 
-    def activations(self):
-        """The muscle activations the inputs resolve to, clamped, one per muscle (a new
-        numpy array, or array('f') without numpy)."""
-        with self._use() as ptr:
-            n = self._muscle_count
-            o = _buffers.output(None, n, width=1)
-            check(lib.fm_face_get_activations(ptr, _buffers.as_float_pointer(o.address), n),
-                  function="fm_face_get_activations")
-        return o.result
+    def _hold_speech(self, res, ptr, speech):
+        """Keeps the viseme table the C face now references (`speech`, its resource) alive
+        until the speech input is cleared or replaced, unless it is a ready face's own: that
+        one is destroyed with the face, and holding it would keep the face alive through
+        itself."""
+        if self._owns_parts and address(speech.ptr) == address(_info(ptr).phonemes):
+            speech = None
+        res.hold("speech", speech)
 
     # ---- evaluation ----
 

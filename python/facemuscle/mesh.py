@@ -1,18 +1,43 @@
 """The mesh layer: rest geometry, polygons, UVs, vertex groups and landmarks; OBJ files."""
 
 import array
+import collections
 import ctypes
 from collections.abc import Mapping
 from ctypes import byref, c_float, c_uint32
 
 from . import _buffers
-from ._handle import Handle
-from ._lib import (lib, mesh_p, fm_mesh_desc, fm_vertex_group_desc, fm_landmark_desc,
-                   fm_builtin_face_desc, fm_write_fn, default_desc, encode, decode, path_bytes)
-from .errors import check, new_error, real, u32, InvalidArgumentError
+from ._handle import Handle, get_info
+from ._lib import (lib, mesh_p, fm_mesh_desc, fm_mesh_info, fm_vertex_group_desc,
+                   fm_landmark_desc, fm_builtin_face_desc, fm_write_fn, default_desc, encode,
+                   decode, path_bytes)
+from .errors import check, new_error, real, u32, index_or_name, InvalidArgumentError
 from .errors import index as _index_of
 
 BUILTIN_FACE_VERTICES = {1: 636, 2: 1108, 3: 1552}
+
+VertexGroup = collections.namedtuple("VertexGroup", "vertices weights")
+VertexGroup.__doc__ = """A vertex group as the mesh holds it: its vertices ascending and their
+weights (1.0 where none were given), both lists."""
+
+
+def _vertex_count(ptr):
+    return get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr).vertex_count
+
+
+def _group(ptr, g):
+    """fm_vertex_group_desc of group `g` (pointing into the mesh: copy it while in use)."""
+    d = fm_vertex_group_desc()
+    check(lib.fm_mesh_get_group(ptr, g, byref(d)), function="fm_mesh_get_group")
+    return d
+
+
+def _vertex_group(d):
+    """A VertexGroup copied out of an fm_vertex_group_desc."""
+    n = d.count
+    vertices = list(d.vertices[:n]) if n else []
+    weights = list(d.weights[:n]) if n and d.weights else [1.0] * n
+    return VertexGroup(vertices, weights)
 
 
 def _u32_array(values, what):
@@ -142,43 +167,99 @@ class Mesh(Handle):
         return cls._made(lambda out, err: lib.fm_obj_parse(data, len(data), label, None, out,
                                                            err))
 
-    # ---- counts ----
+    # ---- plain data ----
 
     @property
     def vertex_count(self):
         """Number of vertices."""
-        with self._use() as ptr:
-            return lib.fm_mesh_vertex_count(ptr)
+        return self._info(fm_mesh_info, lib.fm_mesh_get_info).vertex_count
 
     @property
     def polygon_count(self):
         """Number of polygons."""
-        with self._use() as ptr:
-            return lib.fm_mesh_polygon_count(ptr)
+        return self._info(fm_mesh_info, lib.fm_mesh_get_info).polygon_count
 
     @property
     def index_count(self):
-        """Number of polygon corners (the length of indices())."""
-        with self._use() as ptr:
-            return lib.fm_mesh_index_count(ptr)
+        """Number of polygon corners (the length of indices)."""
+        return self._info(fm_mesh_info, lib.fm_mesh_get_info).index_count
 
     @property
     def group_count(self):
         """Number of vertex groups."""
-        with self._use() as ptr:
-            return lib.fm_mesh_group_count(ptr)
+        return self._info(fm_mesh_info, lib.fm_mesh_get_info).group_count
 
     @property
     def landmark_count(self):
         """Number of landmarks."""
-        with self._use() as ptr:
-            return lib.fm_mesh_landmark_count(ptr)
+        return self._info(fm_mesh_info, lib.fm_mesh_get_info).landmark_count
 
     @property
     def has_uvs(self):
         """True when the mesh carries per-corner UVs."""
+        return bool(self._info(fm_mesh_info, lib.fm_mesh_get_info).corner_uvs)
+
+    @property
+    def bounds(self):
+        """The axis-aligned box of the rest positions: ((xmin, ymin, zmin), (xmax, ymax, zmax))."""
+        info = self._info(fm_mesh_info, lib.fm_mesh_get_info)
+        return tuple(info.bounds_min), tuple(info.bounds_max)
+
+    @property
+    def indices(self):
+        """Every polygon's vertex indices, one polygon after another, as a list."""
         with self._use() as ptr:
-            return bool(lib.fm_mesh_has_uvs(ptr))
+            info = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr)
+            n = info.index_count
+            return list(info.indices[:n]) if n else []
+
+    @property
+    def polygons(self):
+        """All polygons as a list of tuples of vertex indices."""
+        with self._use() as ptr:
+            info = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr)
+            if not info.polygon_count:
+                return []
+            flat = info.indices[:info.index_count]
+            first = info.polygon_first[:info.polygon_count + 1]
+        return [tuple(flat[first[p]:first[p + 1]]) for p in range(len(first) - 1)]
+
+    @property
+    def corner_uvs(self):
+        """A copy of the per-corner UVs as (index_count, 2) floats, or None without UVs."""
+        with self._use() as ptr:
+            info = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr)
+            if not info.corner_uvs:
+                return None
+            return _buffers.floats_from_pointer(info.corner_uvs, info.index_count, 2)
+
+    @property
+    def group_names(self):
+        """The vertex groups' names, in index order."""
+        with self._use() as ptr:
+            return [decode(_group(ptr, g).name)
+                    for g in range(get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr).group_count)]
+
+    @property
+    def groups(self):
+        """Every vertex group as {name: VertexGroup(vertices, weights)}, in index order."""
+        with self._use() as ptr:
+            count = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr).group_count
+            return {decode(g.name): _vertex_group(g)
+                    for g in (_group(ptr, i) for i in range(count))}
+
+    @property
+    def landmarks(self):
+        """All landmarks as {name: vertex index}, in index order."""
+        with self._use() as ptr:
+            count = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr).landmark_count
+            out = {}
+            for k in range(count):
+                d = fm_landmark_desc()
+                check(lib.fm_mesh_get_landmark(ptr, k, byref(d)),
+                      function="fm_mesh_get_landmark")
+                out[decode(d.name)] = d.vertex
+            return out
 
     def __len__(self):
         return self.vertex_count
@@ -186,8 +267,9 @@ class Mesh(Handle):
     def __repr__(self):
         if self.closed:
             return "<facemuscle.Mesh closed>"
-        return "<facemuscle.Mesh %d vertices, %d polygons>" % (self.vertex_count,
-                                                              self.polygon_count)
+        info = self._info(fm_mesh_info, lib.fm_mesh_get_info)
+        return "<facemuscle.Mesh %d vertices, %d polygons>" % (info.vertex_count,
+                                                              info.polygon_count)
 
     # ---- geometry ----
 
@@ -195,61 +277,25 @@ class Mesh(Handle):
         """The rest positions, into `out` (see Face.evaluate for what it may be) or a new
         (N, 3) array."""
         with self._use() as ptr:
-            o = _buffers.output(out, lib.fm_mesh_vertex_count(ptr), stride=stride)
+            o = _buffers.output(out, _vertex_count(ptr), stride=stride)
             check(lib.fm_mesh_get_positions(ptr, o.address, o.stride),
                   function="fm_mesh_get_positions")
         return o.result
 
-    def indices(self):
-        """Every polygon's vertex indices, one polygon after another, as a list."""
-        with self._use() as ptr:
-            n = lib.fm_mesh_index_count(ptr)
-            p = lib.fm_mesh_indices(ptr)
-            return list(p[:n]) if n and p else []
-
     def polygon(self, index):
         """Polygon `index`'s vertex indices, as a tuple."""
         with self._use() as ptr:
-            p = _index_of(index, lib.fm_mesh_polygon_count(ptr), "polygon")
-            first, size = c_uint32(), c_uint32()
-            check(lib.fm_mesh_get_polygon(ptr, p, byref(first), byref(size)),
-                  function="fm_mesh_get_polygon")
-            return tuple(lib.fm_mesh_indices(ptr)[first.value:first.value + size.value])
-
-    def polygons(self):
-        """All polygons as a list of tuples of vertex indices."""
-        with self._use() as ptr:
-            n = lib.fm_mesh_index_count(ptr)
-            p = lib.fm_mesh_indices(ptr)
-            flat = list(p[:n]) if n and p else []
-            first, size, out = c_uint32(), c_uint32(), []
-            for p in range(lib.fm_mesh_polygon_count(ptr)):
-                check(lib.fm_mesh_get_polygon(ptr, p, byref(first), byref(size)),
-                      function="fm_mesh_get_polygon")
-                out.append(tuple(flat[first.value:first.value + size.value]))
-        return out
-
-    def corner_uvs(self):
-        """A copy of the per-corner UVs as (index_count, 2) floats, or None without UVs."""
-        with self._use() as ptr:
-            p = lib.fm_mesh_corner_uvs(ptr)
-            if not p:
-                return None
-            return _buffers.floats_from_pointer(p, lib.fm_mesh_index_count(ptr), 2)
-
-    def bounds(self):
-        """The axis-aligned box of the rest positions: ((xmin, ymin, zmin), (xmax, ymax, zmax))."""
-        lo, hi = (c_float * 3)(), (c_float * 3)()
-        with self._use() as ptr:
-            check(lib.fm_mesh_get_bounds(ptr, lo, hi), function="fm_mesh_get_bounds")
-        return tuple(lo), tuple(hi)
+            info = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr)
+            p = _index_of(index, info.polygon_count, "polygon")
+            first, end = info.polygon_first[p], info.polygon_first[p + 1]
+            return tuple(info.indices[first:end])
 
     def normals(self, positions=None, out=None, stride=None, position_stride=None):
         """Unit, area-weighted vertex normals of the mesh posed at `positions` (None: at rest),
         into `out` (same forms as positions()) or a new (N, 3) array. A vertex with no area
         around it gets (0, 0, 0)."""
         with self._use() as ptr:
-            n = lib.fm_mesh_vertex_count(ptr)
+            n = _vertex_count(ptr)
             pos = None
             if positions is not None:
                 pos = _buffers.input_rows(positions, n, 3, position_stride, "positions")
@@ -259,34 +305,19 @@ class Mesh(Handle):
                   function="fm_mesh_compute_normals")
         return o.result
 
-    # ---- groups and landmarks ----
-
-    def group_names(self):
-        """The vertex groups' names, in index order."""
-        with self._use() as ptr:
-            return [decode(lib.fm_mesh_group_name(ptr, g))
-                    for g in range(lib.fm_mesh_group_count(ptr))]
+    # ---- groups and landmarks, by name ----
 
     def find_group(self, name):
         """The index of the group called `name`; NotFoundError if there is none."""
         return self._find(lib.fm_mesh_find_group, name)
 
     def group(self, key):
-        """A group (by name or index) as (vertices, weights): two lists, vertices ascending,
-        weights 1.0 where none were given."""
+        """A group (by name or index) as VertexGroup(vertices, weights): two lists, vertices
+        ascending, weights 1.0 where none were given."""
         with self._use() as ptr:
-            g = self.find_group(key) if isinstance(key, str) else \
-                _index_of(key, lib.fm_mesh_group_count(ptr), "group")
-            n = lib.fm_mesh_group_size(ptr, g)
-            v, w = lib.fm_mesh_group_vertices(ptr, g), lib.fm_mesh_group_weights(ptr, g)
-            return (list(v[:n]) if n else []), (list(w[:n]) if n else [])
-
-    def landmarks(self):
-        """All landmarks as {name: vertex index}, in index order."""
-        with self._use() as ptr:
-            return {decode(lib.fm_mesh_landmark_name(ptr, k)):
-                    lib.fm_mesh_landmark_vertex(ptr, k)
-                    for k in range(lib.fm_mesh_landmark_count(ptr))}
+            count = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr).group_count
+            g = index_or_name(count, key, self.find_group, "group")
+            return _vertex_group(_group(ptr, g))
 
     def landmark(self, name):
         """The vertex index of landmark `name`; NotFoundError if there is none."""
@@ -302,7 +333,7 @@ class Mesh(Handle):
         with self._use() as ptr:
             pos = None
             if positions is not None:
-                pos = _buffers.input_rows(positions, lib.fm_mesh_vertex_count(ptr), 3, stride)
+                pos = _buffers.input_rows(positions, _vertex_count(ptr), 3, stride)
             err = new_error()
             check(lib.fm_obj_save(ptr, pos.address if pos else None, pos.stride if pos else 12,
                                   data, byref(err)), err)
@@ -322,7 +353,7 @@ class Mesh(Handle):
         with self._use() as ptr:
             pos = None
             if positions is not None:
-                pos = _buffers.input_rows(positions, lib.fm_mesh_vertex_count(ptr), 3, stride)
+                pos = _buffers.input_rows(positions, _vertex_count(ptr), 3, stride)
             err = new_error()
             check(lib.fm_obj_write(ptr, pos.address if pos else None, pos.stride if pos else 12,
                                    callback, None, byref(err)), err)

@@ -1,12 +1,12 @@
 """The muscle layer: muscles bound to a mesh, one activation channel each."""
 
 import enum
-from ctypes import byref
+from ctypes import byref, c_uint32
 
 from . import _buffers
-from ._handle import Handle, expect
-from ._lib import (lib, muscles_p, fm_muscle_desc, fm_muscles_desc, default_desc, encode,
-                   decode)
+from ._handle import Handle, expect, get_info
+from ._lib import (lib, muscles_p, fm_mesh_info, fm_muscle_desc, fm_muscles_desc,
+                   fm_muscles_info, default_desc, encode, decode)
 from .errors import (check, new_error, i32, index_or_name, real, InvalidArgumentError,
                      IndexRangeError, Result, as_int)
 from .mesh import Mesh
@@ -200,28 +200,33 @@ class Muscles(Handle):
     @property
     def mode(self):
         """The layer's CombineMode."""
-        with self._use() as ptr:
-            return CombineMode(lib.fm_muscles_mode(ptr))
+        return CombineMode(self._info(fm_muscles_info, lib.fm_muscles_get_info).mode)
 
     @property
-    def count(self):
+    def muscle_count(self):
         """Number of muscles (activation channels)."""
+        return self._info(fm_muscles_info, lib.fm_muscles_get_info).muscle_count
+
+    @property
+    def pair_count(self):
+        """The number of (muscle, vertex) pairs a frame with every muscle active touches."""
+        return self._info(fm_muscles_info, lib.fm_muscles_get_info).pair_count
+
+    @property
+    def names(self):
+        """The muscles' names in definition (activation) order."""
         with self._use() as ptr:
-            return lib.fm_muscles_count(ptr)
+            return [decode(_muscle_desc(ptr, i)[0].name) for i in range(_muscle_count(ptr))]
 
     def __len__(self):
-        return self.count
+        return self.muscle_count
 
     def __repr__(self):
         if self.closed:
             return "<facemuscle.Muscles closed>"
-        return "<facemuscle.Muscles %d muscles, %s>" % (self.count, self.mode.name.lower())
-
-    def names(self):
-        """The muscles' names in definition (activation) order."""
-        with self._use() as ptr:
-            return [decode(lib.fm_muscles_name(ptr, i))
-                    for i in range(lib.fm_muscles_count(ptr))]
+        info = self._info(fm_muscles_info, lib.fm_muscles_get_info)
+        return "<facemuscle.Muscles %d muscles, %s>" % (info.muscle_count,
+                                                       CombineMode(info.mode).name.lower())
 
     def find(self, name):
         """The index of the muscle called `name`; NotFoundError if there is none."""
@@ -234,25 +239,19 @@ class Muscles(Handle):
         """The Muscle (by index or name) as built: its box filled in, a rotation's axis
         normalised."""
         with self._use() as ptr:
-            i = index_or_name(lib.fm_muscles_count(ptr), key, self.find, "muscle")
-            d = fm_muscle_desc()
-            check(lib.fm_muscles_get_desc(ptr, i, byref(d)), function="fm_muscles_get_desc")
-            return Muscle._from_desc(d)
+            i = index_or_name(_muscle_count(ptr), key, self.find, "muscle")
+            return Muscle._from_desc(_muscle_desc(ptr, i)[0])
 
     def __iter__(self):
-        return iter([self.get(i) for i in range(self.count)])
+        with self._use() as ptr:
+            return iter([Muscle._from_desc(_muscle_desc(ptr, i)[0])
+                         for i in range(_muscle_count(ptr))])
 
     def influence_count(self, key):
         """How many vertices the muscle (by index or name) can move."""
         with self._use() as ptr:
-            return lib.fm_muscles_influence_count(
-                ptr, index_or_name(lib.fm_muscles_count(ptr), key, self.find, "muscle"))
-
-    @property
-    def pair_count(self):
-        """The number of (muscle, vertex) pairs a frame with every muscle active touches."""
-        with self._use() as ptr:
-            return lib.fm_muscles_pair_count(ptr)
+            i = index_or_name(_muscle_count(ptr), key, self.find, "muscle")
+            return _muscle_desc(ptr, i)[1]
 
     def evaluate(self, activations, out=None, stride=None):
         """Posed positions for one activation per muscle (each clamped to its range).
@@ -260,8 +259,7 @@ class Muscles(Handle):
         out and stride as for Face.evaluate; returns `out`, or a new (N, 3) array."""
         acts, n, keep = _buffers.float_values(activations, "activations")
         with self._use() as ptr:
-            o = _buffers.output(out, lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr)),
-                                stride=stride)
+            o = _buffers.output(out, _vertex_count(ptr), stride=stride)
             check(lib.fm_muscles_evaluate(ptr, acts, n, o.address, o.stride),
                   function="fm_muscles_evaluate", detail=_count_detail(ptr, n))
         del keep
@@ -272,7 +270,7 @@ class Muscles(Handle):
         slot and only the range's are written."""
         acts, n, keep = _buffers.float_values(activations, "activations")
         with self._use() as ptr:
-            count = lib.fm_mesh_vertex_count(lib.fm_muscles_mesh(ptr))
+            count = _vertex_count(ptr)
             begin, end = _check_range(begin, end, count)
             o = _buffers.output(out, count, end, stride)
             check(lib.fm_muscles_evaluate_range(ptr, acts, n, begin, end, o.address, o.stride),
@@ -281,9 +279,27 @@ class Muscles(Handle):
         return o.result
 
 
+def _muscle_count(ptr):
+    return get_info(fm_muscles_info, lib.fm_muscles_get_info, ptr).muscle_count
+
+
+def _vertex_count(ptr):
+    """The vertex count of the layer's mesh."""
+    mesh = get_info(fm_muscles_info, lib.fm_muscles_get_info, ptr).mesh
+    return get_info(fm_mesh_info, lib.fm_mesh_get_info, mesh).vertex_count
+
+
+def _muscle_desc(ptr, i):
+    """(fm_muscle_desc of muscle i as built, how many vertices it can move)."""
+    d, influence = fm_muscle_desc(), c_uint32()
+    check(lib.fm_muscles_get_muscle(ptr, i, byref(d), byref(influence)),
+          function="fm_muscles_get_muscle")
+    return d, influence.value
+
+
 def _count_detail(ptr, given):
     """What a failed evaluation adds to "invalid argument" when the count was the cause."""
-    count = lib.fm_muscles_count(ptr)
+    count = _muscle_count(ptr)
     if given == count:
         return None
     return "count is %d, the layer has %d muscle%s" % (given, count, "" if count == 1 else "s")

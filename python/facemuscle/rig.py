@@ -1,12 +1,11 @@
 """Rigs: a muscle layer with its action units (FACS numbering where one fits)."""
 
-import weakref
 from collections.abc import Mapping
 from ctypes import byref, c_char_p, c_float, c_uint32
 
-from ._handle import Handle, expect
-from ._lib import (lib, rig_p, fm_rig_desc, fm_default_rig_desc, fm_action_unit_desc,
-                   default_desc, encode, decode)
+from ._handle import Handle, expect, get_info
+from ._lib import (lib, rig_p, fm_rig_desc, fm_default_rig_desc, fm_rig_info,
+                   fm_action_unit_desc, default_desc, encode, decode)
 from .errors import check, new_error, i32, u32, index_or_name, real, InvalidArgumentError
 from .mesh import Mesh
 from .muscles import CombineMode, Muscles, Side
@@ -95,21 +94,16 @@ class Rig(Handle):
             check(lib.fm_rig_create_default(byref(d), byref(out), byref(err)), err)
             return out
         self = cls._new(make, lib.fm_rig_destroy)
-        self._muscles = None  # owned by the rig; wrapped on demand, see _borrowed()
-        self._borrowed_refs = {}
+        self._muscles = None  # owned by the rig; wrapped on demand, see Handle._borrowed()
         return self
 
-    def _borrowed(self, key, make):
-        """A wrapper of a part the default rig owns, made on first use and cached weakly:
-        each wrapper keeps the rig alive, while the rig holds none, so rig.close() frees the
-        rig as soon as no such wrapper is in use."""
-        self._use()
-        ref = self._borrowed_refs.get(key)
-        obj = ref() if ref is not None else None
-        if obj is None or obj.closed:
-            obj = make()
-            self._borrowed_refs[key] = weakref.ref(obj)
-        return obj
+    @classmethod
+    def _part_of(cls, owner, rig_of):
+        """A wrapper of a rig another object owns and built as the default rig (a ready
+        face's): rig_of(owner pointer) gives it. The wrapper keeps the owner alive."""
+        self = cls._new(rig_of, None, _owner=owner)
+        self._muscles = None
+        return self
 
     @property
     def muscles(self):
@@ -119,7 +113,7 @@ class Rig(Handle):
         if self._muscles is not None:
             return self._parent("_muscles")
         return self._borrowed("muscles", lambda: Muscles._new(
-            lambda rig_ptr, mesh_ptr: lib.fm_rig_muscles(rig_ptr), None, _rig=self,
+            lambda rig_ptr, mesh_ptr: _rig_info(rig_ptr).muscles, None, _rig=self,
             _mesh=self.mesh))
 
     @property
@@ -128,13 +122,37 @@ class Rig(Handle):
         self._use()
         if self._muscles is not None:
             return self.muscles.mesh
-        return self._borrowed("mesh", lambda: Mesh._new(lib.fm_rig_mesh, None, _rig=self))
+        return self._borrowed("mesh", lambda: Mesh._new(lambda rig_ptr: _rig_info(rig_ptr).mesh,
+                                                        None, _rig=self))
 
     @property
     def action_unit_count(self):
         """Number of action units."""
+        return self._info(fm_rig_info, lib.fm_rig_get_info).action_unit_count
+
+    @property
+    def muscle_count(self):
+        """Number of muscles of the rig's layer."""
+        return self._info(fm_rig_info, lib.fm_rig_get_info).muscle_count
+
+    @property
+    def vertex_count(self):
+        """Number of vertices of the rig's mesh."""
+        return self._info(fm_rig_info, lib.fm_rig_get_info).vertex_count
+
+    @property
+    def action_unit_names(self):
+        """The action units' names, in index order."""
         with self._use() as ptr:
-            return lib.fm_rig_action_unit_count(ptr)
+            return [decode(_action_unit_desc(ptr, i).name)
+                    for i in range(_rig_info(ptr).action_unit_count)]
+
+    @property
+    def action_units(self):
+        """Every ActionUnit, in index order."""
+        with self._use() as ptr:
+            return [_action_unit(_action_unit_desc(ptr, i))
+                    for i in range(_rig_info(ptr).action_unit_count)]
 
     def __len__(self):
         return self.action_unit_count
@@ -142,9 +160,9 @@ class Rig(Handle):
     def __repr__(self):
         if self.closed:
             return "<facemuscle.Rig closed>"
-        with self._use() as ptr:
-            return "<facemuscle.Rig %d muscles, %d action units>" % (
-                lib.fm_muscles_count(lib.fm_rig_muscles(ptr)), lib.fm_rig_action_unit_count(ptr))
+        info = self._info(fm_rig_info, lib.fm_rig_get_info)
+        return "<facemuscle.Rig %d muscles, %d action units>" % (info.muscle_count,
+                                                               info.action_unit_count)
 
     def find_action_unit(self, name):
         """The index of the action unit called `name` ("AU12L"); NotFoundError if none."""
@@ -169,27 +187,23 @@ class Rig(Handle):
     def action_unit(self, key):
         """The ActionUnit (by index or name) as built."""
         with self._use() as ptr:
-            i = index_or_name(lib.fm_rig_action_unit_count(ptr), key, self.find_action_unit,
+            i = index_or_name(_rig_info(ptr).action_unit_count, key, self.find_action_unit,
                               "action unit")
-            d = fm_action_unit_desc()
-            check(lib.fm_rig_get_action_unit(ptr, i, byref(d)),
-                  function="fm_rig_get_action_unit")
-            n = d.channel_count
-            channels = {decode(d.muscles[c]): d.weights[c] for c in range(n)}
-            return ActionUnit(decode(d.name), channels, d.number, d.side,
-                              decode(d.description))
+            return _action_unit(_action_unit_desc(ptr, i))
 
-    def action_units(self):
-        """Every ActionUnit, in index order."""
-        return [self.action_unit(i) for i in range(self.action_unit_count)]
 
-    def action_unit_names(self):
-        """The action units' names, in index order."""
-        d = fm_action_unit_desc()
-        names = []
-        with self._use() as ptr:
-            for i in range(lib.fm_rig_action_unit_count(ptr)):
-                check(lib.fm_rig_get_action_unit(ptr, i, byref(d)),
-                      function="fm_rig_get_action_unit")
-                names.append(decode(d.name))
-        return names
+def _rig_info(ptr):
+    return get_info(fm_rig_info, lib.fm_rig_get_info, ptr)
+
+
+def _action_unit_desc(ptr, i):
+    """fm_action_unit_desc of action unit i (pointing into the rig: copy it while in use)."""
+    d = fm_action_unit_desc()
+    check(lib.fm_rig_get_action_unit(ptr, i, byref(d)), function="fm_rig_get_action_unit")
+    return d
+
+
+def _action_unit(d):
+    """An ActionUnit copied out of an fm_action_unit_desc."""
+    channels = {decode(d.muscles[c]): d.weights[c] for c in range(d.channel_count)}
+    return ActionUnit(decode(d.name), channels, d.number, d.side, decode(d.description))

@@ -8,24 +8,31 @@ unit of the rig and a presence (how much speech owns the mouth); Face.set_track(
 Face.set_speech() feed them to a face. Times are seconds on the caller's clock.
 """
 
+import collections
 import enum
 import math
 from collections.abc import Mapping
-from ctypes import byref, c_char_p, c_double, c_float, c_uint32
+from ctypes import byref, c_char_p, c_float, c_int32, c_uint32
 
 from . import _buffers
-from ._handle import Handle, expect
-from ._lib import (lib, phonemes_p, track_p, fm_viseme_desc, fm_phonemes_desc, fm_track_desc,
-                   FM_PHONEME_COUNT, FM_PHONEME_SIL, FM_VISEME_COUNT, default_desc, encode,
-                   decode, path_bytes)
+from ._handle import Handle, expect, get_info
+from ._lib import (lib, phonemes_p, track_p, fm_viseme_desc, fm_phonemes_desc,
+                   fm_phonemes_info, fm_track_desc, fm_track_info, fm_timed_phoneme,
+                   fm_expressions_info, FM_PHONEME_COUNT, FM_PHONEME_SIL, FM_VISEME_COUNT,
+                   default_desc, encode, decode, path_bytes)
 from .errors import (check, new_error, i32, index_or_name, real, IndexRangeError,
                      InvalidArgumentError, Result, as_int)
 from .expressions import Expressions
-from .rig import Rig
+from .muscles import _muscle_count, _muscle_desc
+from .rig import Rig, _rig_info
 
 PHONEME_COUNT = FM_PHONEME_COUNT
 PHONEME_SIL = FM_PHONEME_SIL
 VISEME_COUNT = FM_VISEME_COUNT
+
+TimedPhoneme = collections.namedtuple("TimedPhoneme", "start end phoneme weight")
+TimedPhoneme.__doc__ = """A phoneme on a track: spoken over [start, end) seconds; phoneme is
+its ARPAbet name ("sil", "AA", ...), weight its weight (float32, 1 normal)."""
 
 
 # ---- the vocabulary ---------------------------------------------------------------------------
@@ -184,6 +191,13 @@ class Phonemes(Handle):
         self._build(make, lib.fm_phonemes_destroy, _rig=rig)
         del keep
 
+    @classmethod
+    def _part_of(cls, owner, rig, phonemes_of):
+        """A wrapper of a viseme table another object owns (a ready face's); it keeps the
+        owner alive."""
+        return cls._new(lambda owner_ptr, rig_ptr: phonemes_of(owner_ptr), None, _owner=owner,
+                        _rig=rig)
+
     @property
     def rig(self):
         """The Rig the table is over."""
@@ -193,20 +207,33 @@ class Phonemes(Handle):
     def lookahead(self):
         """Seconds: the output of a track at t depends only on phonemes that start before
         t + lookahead, so a stream must have pushed those before evaluating at t."""
-        with self._use() as ptr:
-            return lib.fm_phonemes_lookahead(ptr)
+        return self._info(fm_phonemes_info, lib.fm_phonemes_get_info).lookahead
 
     @property
     def action_unit_count(self):
         """The rig's action unit count: the length of Track.evaluate()'s values."""
         with self._use() as ptr:
-            return lib.fm_rig_action_unit_count(lib.fm_phonemes_rig(ptr))
+            return _rig_info(_phonemes_rig(ptr)).action_unit_count
+
+    @property
+    def shapes(self):
+        """Every viseme's shape, {viseme name: viseme(name)}, in viseme order: what
+        Phonemes(rig, visemes=...) takes."""
+        return {name: self.viseme(i) for i, name in enumerate(visemes())}
+
+    @property
+    def owned_muscles(self):
+        """The names of the muscles speech owns, in definition order."""
+        with self._use() as ptr:
+            muscles = _rig_info(_phonemes_rig(ptr)).muscles
+            return [decode(_muscle_desc(muscles, i)[0].name)
+                    for i in range(_muscle_count(muscles)) if _owns(ptr, i)]
 
     def __repr__(self):
         if self.closed:
             return "<facemuscle.Phonemes closed>"
         return "<facemuscle.Phonemes %d visemes over %d action units, %d muscles owned>" % (
-            VISEME_COUNT, self.action_unit_count, len(self.owned_muscles()))
+            VISEME_COUNT, self.action_unit_count, len(self.owned_muscles))
 
     def viseme(self, key):
         """A viseme's shape as built, by id or name: {action unit name: value}, the units in
@@ -218,27 +245,25 @@ class Phonemes(Handle):
                   function="fm_phonemes_get_viseme")
             return {decode(d.action_units[k]): d.values[k] for k in range(d.count)}
 
-    def shapes(self):
-        """Every viseme's shape, {viseme name: viseme(name)}, in viseme order: what
-        Phonemes(rig, visemes=...) takes."""
-        return {name: self.viseme(i) for i, name in enumerate(visemes())}
-
     def owns_muscle(self, key):
         """True when speech owns the muscle (by index or name): some viseme drives it, and
         while a face talks speech replaces the other inputs on it."""
         with self._use() as ptr:
-            muscles = lib.fm_rig_muscles(lib.fm_phonemes_rig(ptr))
-            i = index_or_name(lib.fm_muscles_count(muscles), key,
+            muscles = _rig_info(_phonemes_rig(ptr)).muscles
+            i = index_or_name(_muscle_count(muscles), key,
                               lambda n: _find_muscle(muscles, n), "muscle")
-            return bool(lib.fm_phonemes_owns_muscle(ptr, i))
+            return _owns(ptr, i)
 
-    def owned_muscles(self):
-        """The names of the muscles speech owns, in definition order."""
-        with self._use() as ptr:
-            muscles = lib.fm_rig_muscles(lib.fm_phonemes_rig(ptr))
-            return [decode(lib.fm_muscles_name(muscles, i))
-                    for i in range(lib.fm_muscles_count(muscles))
-                    if lib.fm_phonemes_owns_muscle(ptr, i)]
+
+def _phonemes_rig(ptr):
+    return get_info(fm_phonemes_info, lib.fm_phonemes_get_info, ptr).rig
+
+
+def _owns(ptr, muscle):
+    owned = c_int32()
+    check(lib.fm_phonemes_owns_muscle(ptr, muscle, byref(owned)),
+          function="fm_phonemes_owns_muscle")
+    return bool(owned.value)
 
 
 # ---- tracks -----------------------------------------------------------------------------------
@@ -328,8 +353,8 @@ class Track(Handle):
         return track
 
     @property
-    def viseme_table(self):
-        """The Phonemes the track is over."""
+    def phonemes(self):
+        """The Phonemes (viseme table) the track is over."""
         return self._parent("_phonemes")
 
     @property
@@ -340,21 +365,31 @@ class Track(Handle):
     @property
     def phoneme_count(self):
         """Number of phonemes held."""
-        with self._use() as ptr:
-            return lib.fm_track_phoneme_count(ptr)
+        return self._info(fm_track_info, lib.fm_track_get_info).phoneme_count
 
     @property
     def key_count(self):
         """Number of expression keys held."""
-        with self._use() as ptr:
-            return lib.fm_track_key_count(ptr)
+        return self._info(fm_track_info, lib.fm_track_get_info).key_count
 
     @property
     def end_time(self):
         """The end of the last phoneme or the time of the last key, whichever is later; 0 when
         empty."""
+        return self._info(fm_track_info, lib.fm_track_get_info).end_time
+
+    @property
+    def timed_phonemes(self):
+        """The phonemes in time order, as TimedPhoneme(start, end, phoneme name, weight)."""
+        out = []
         with self._use() as ptr:
-            return lib.fm_track_end_time(ptr)
+            for i in range(get_info(fm_track_info, lib.fm_track_get_info, ptr).phoneme_count):
+                p = fm_timed_phoneme()
+                check(lib.fm_track_get_phoneme(ptr, i, byref(p)),
+                      function="fm_track_get_phoneme")
+                out.append(TimedPhoneme(p.start, p.end, decode(lib.fm_phoneme_name(p.phoneme)),
+                                        p.weight))
+        return out
 
     def __len__(self):
         return self.phoneme_count
@@ -396,7 +431,8 @@ class Track(Handle):
 
     def forget_before(self, time):
         """Drops the phonemes and keys that can no longer change the output at any time >=
-        `time` (the last key of each expression at or before it is kept)."""
+        `time` (the last key of each expression at or before it is kept). Experimental in the
+        C API (fm_track_forget_before): its shape may change in any release."""
         time = real(time, "time")
         with self._use() as ptr:
             check(lib.fm_track_forget_before(ptr, time), function="fm_track_forget_before",
@@ -422,19 +458,7 @@ class Track(Handle):
         with self._use() as ptr:
             check(lib.fm_track_parse(ptr, data, len(data), label, fmt, byref(err)), err)
 
-    # ---- reading ----
-
-    def phonemes(self):
-        """The phonemes in time order, as (start, end, name, weight) tuples."""
-        start, end, pid, weight = c_double(), c_double(), c_uint32(), c_float()
-        out = []
-        with self._use() as ptr:
-            for i in range(lib.fm_track_phoneme_count(ptr)):
-                check(lib.fm_track_get_phoneme(ptr, i, byref(start), byref(end), byref(pid),
-                                               byref(weight)), function="fm_track_get_phoneme")
-                out.append((start.value, end.value, decode(lib.fm_phoneme_name(pid.value)),
-                            weight.value))
-        return out
+    # ---- evaluation ----
 
     def evaluate(self, time, out=None):
         """The speech at `time`: (values, presence). values holds one float per action unit of
@@ -445,7 +469,8 @@ class Track(Handle):
         time = real(time, "time")
         presence = c_float()
         with self._use() as ptr:
-            n = lib.fm_rig_action_unit_count(lib.fm_phonemes_rig(lib.fm_track_phonemes(ptr)))
+            info = get_info(fm_track_info, lib.fm_track_get_info, ptr)
+            n = _rig_info(_phonemes_rig(info.phonemes)).action_unit_count
             o = _buffers.output(out, n, width=1)
             values = _buffers.as_float_pointer(o.address) if o.address is not None else \
                 (c_float * 1)()  # a rig without action units: the library wants a pointer
@@ -459,9 +484,10 @@ class Track(Handle):
         written: the entries of the others are left as they are in `out` (so a new array has
         0 there). Returns `out` (or the new array); empty without expressions."""
         time = real(time, "time")
-        res = self._parent_res["_expressions"]
         with self._use() as ptr:
-            n = lib.fm_expressions_count(res.ptr) if res is not None else 0
+            expressions = get_info(fm_track_info, lib.fm_track_get_info, ptr).expressions
+            n = get_info(fm_expressions_info, lib.fm_expressions_get_info,
+                         expressions).expression_count if expressions else 0
             o = _buffers.output(out, n, width=1)
             check(lib.fm_track_evaluate_expressions(ptr, time,
                                                     _buffers.as_float_pointer(o.address), n),

@@ -23,6 +23,8 @@
 #include <string.h>
 #include <time.h>
 
+/* The Waters case uses the geoface loaders, which the header declares as experimental. */
+#define FM_EXPERIMENTAL
 #include "facemuscle/facemuscle.h"
 
 #include "bench_timer.h"
@@ -71,7 +73,7 @@ typedef struct bench_case {
     uint32_t muscles;
     uint32_t active;       /* muscles whose clamped activation is non-zero */
     uint64_t pairs_active; /* (muscle, vertex) pairs of those muscles: the pairs a frame touches */
-    uint64_t pairs_all;    /* fm_muscles_pair_count: the pairs with every muscle active */
+    uint64_t pairs_all;    /* fm_muscles_info.pair_count: the pairs with every muscle active */
     uint32_t reach_min, reach_max; /* fewest and most vertices one active muscle can move */
     /* (the four above describe the layer measured last; each row keeps its own copy) */
     uint32_t row_count;
@@ -93,11 +95,25 @@ static void print_error(const char *what, const fm_error *err)
             err->message[0] ? err->message : fm_result_string(err->code));
 }
 
-/* The activation a frame actually uses: clamped to the muscle's range, as evaluation does. */
-static float effective_activation(const fm_muscles *layer, uint32_t muscle, float a)
+/* What a layer holds, and the mesh's vertex count. */
+static fm_muscles_info layer_info(const fm_muscles *layer, uint32_t *out_vertices)
 {
-    fm_muscle_desc d;
-    if (fm_muscles_get_desc(layer, muscle, &d) != FM_OK)
+    fm_muscles_info info = {.struct_size = sizeof info};
+    fm_mesh_info mesh = {.struct_size = sizeof mesh};
+    fm_muscles_get_info(layer, &info);
+    fm_mesh_get_info(info.mesh, &mesh);
+    *out_vertices = mesh.vertex_count;
+    return info;
+}
+
+/* The activation a frame actually uses: clamped to the muscle's range, as evaluation does; and
+ * in *out_reach how many vertices the muscle can move. */
+static float effective_activation(const fm_muscles *layer, uint32_t muscle, float a,
+                                  uint32_t *out_reach)
+{
+    fm_muscle_desc d = {.struct_size = sizeof d};
+    *out_reach = 0;
+    if (fm_muscles_get_muscle(layer, muscle, &d, out_reach) != FM_OK)
         return 0.0f;
     return a < d.min_activation ? d.min_activation : a > d.max_activation ? d.max_activation : a;
 }
@@ -114,21 +130,22 @@ static void keep_counts(const bench_case *c, result_row *r)
 /* Fills the case's muscle and pair counts from a layer and the activations it will run. */
 static void count_active(bench_case *c, const fm_muscles *layer, const float *activations)
 {
-    c->muscles = fm_muscles_count(layer);
-    c->vertices = fm_mesh_vertex_count(fm_muscles_mesh(layer));
-    c->pairs_all = fm_muscles_pair_count(layer);
+    fm_muscles_info info = layer_info(layer, &c->vertices);
+    c->muscles = info.muscle_count;
+    c->pairs_all = info.pair_count;
     c->active = 0;
     c->pairs_active = 0;
     c->reach_min = UINT32_MAX;
     c->reach_max = 0;
-    for (uint32_t i = 0; i < c->muscles; i++)
-        if (effective_activation(layer, i, activations[i]) != 0.0f) {
-            uint32_t reach = fm_muscles_influence_count(layer, i);
+    for (uint32_t i = 0; i < c->muscles; i++) {
+        uint32_t reach;
+        if (effective_activation(layer, i, activations[i], &reach) != 0.0f) {
             c->active++;
             c->pairs_active += reach;
             c->reach_min = reach < c->reach_min ? reach : c->reach_min;
             c->reach_max = reach > c->reach_max ? reach : c->reach_max;
         }
+    }
     if (c->active == 0)
         c->reach_min = 0;
 }
@@ -142,8 +159,9 @@ static void count_active(bench_case *c, const fm_muscles *layer, const float *ac
 static int measure(const fm_muscles *layer, const float *activations, const float *zeros,
                    const float *rest, uint32_t stride, const options *opt, result_row *row)
 {
-    uint32_t n = fm_muscles_count(layer);
-    uint32_t vertices = fm_mesh_vertex_count(fm_muscles_mesh(layer));
+    uint32_t vertices;
+    fm_muscles_info info = layer_info(layer, &vertices);
+    uint32_t n = info.muscle_count;
     size_t floats = (size_t)vertices * (stride / 4);
     float *out = calloc(floats > 0 ? floats : 1, sizeof *out);
     double *frame = malloc(opt->runs * sizeof *frame);
@@ -187,7 +205,7 @@ static int measure(const fm_muscles *layer, const float *activations, const floa
         if (d2 > max_move2)
             max_move2 = d2;
     }
-    row->mode = mode_name(fm_muscles_mode(layer));
+    row->mode = mode_name(info.mode);
     row->stride = stride;
     row->checksum = sum;
     row->max_move = sqrt(max_move2);
@@ -281,10 +299,15 @@ static int bench_waters(const options *opt, bench_case *c)
         fprintf(stderr, "bench_evaluate: %s has no row named Happiness\n", paths[3]);
         goto cleanup;
     }
-    const float *happiness = fm_activation_table_row(table, row);
-    uint32_t vertices = fm_mesh_vertex_count(mesh);
-    rest = malloc((size_t)vertices * 3 * sizeof *rest);
-    zeros = calloc(fm_activation_table_width(table), sizeof *zeros);
+    const char *row_name;
+    const float *happiness;
+    fm_activation_table_info rows = {.struct_size = sizeof rows};
+    fm_mesh_info info = {.struct_size = sizeof info};
+    fm_activation_table_get_row(table, row, &row_name, &happiness);
+    fm_activation_table_get_info(table, &rows);
+    fm_mesh_get_info(mesh, &info);
+    rest = malloc((size_t)info.vertex_count * 3 * sizeof *rest);
+    zeros = calloc(rows.width, sizeof *zeros);
     if (!rest || !zeros) {
         fprintf(stderr, "bench_evaluate: out of memory\n");
         goto cleanup;
@@ -292,14 +315,18 @@ static int bench_waters(const options *opt, bench_case *c)
     fm_mesh_get_positions(mesh, rest, 12);
 
     for (int m = 0; m < 2; m++) {
-        if (fm_waters_load_muscles(mesh, paths[2], modes[m], NULL, &layer, &err) != FM_OK) {
+        fm_waters_desc wd;
+        fm_waters_desc_default(&wd);
+        wd.mode = modes[m];
+        if (fm_waters_load_muscles(mesh, paths[2], &wd, &layer, &err) != FM_OK) {
             print_error("fm_waters_load_muscles", &err);
             goto cleanup;
         }
-        if (fm_muscles_count(layer) != fm_activation_table_width(table)) {
+        uint32_t vertices;
+        uint32_t muscles = layer_info(layer, &vertices).muscle_count;
+        if (muscles != rows.width) {
             fprintf(stderr, "bench_evaluate: %s has %u muscles but %s rows have %u values\n",
-                    paths[2], (unsigned)fm_muscles_count(layer), paths[3],
-                    (unsigned)fm_activation_table_width(table));
+                    paths[2], (unsigned)muscles, paths[3], (unsigned)rows.width);
             goto cleanup;
         }
         count_active(c, layer, happiness);
@@ -464,7 +491,9 @@ static int bench_synthetic(const options *opt, bench_case *c)
     }
     for (uint32_t k = 0; k < SYNTH_MUSCLES; k++)
         synthetic_muscle(k, names[k], sizeof names[k], &descs[k], &activations[k]);
-    rest = malloc((size_t)fm_mesh_vertex_count(mesh) * 3 * sizeof *rest);
+    fm_mesh_info info = {.struct_size = sizeof info};
+    fm_mesh_get_info(mesh, &info);
+    rest = malloc((size_t)info.vertex_count * 3 * sizeof *rest);
     if (!rest) {
         fprintf(stderr, "bench_evaluate: out of memory\n");
         goto cleanup;
@@ -522,18 +551,28 @@ static int bench_builtin(const options *opt, bench_case *c)
     c->name = "builtin";
     c->what = "the built-in face and default rig at happiness";
     for (int m = 0; m < 2; m++) {
+        /* A rig of its own in each mode (the ready face is always additive). */
         fm_default_rig_desc rd;
         fm_default_rig_desc_default(&rd);
         rd.mode = modes[m];
+        fm_face_desc fd;
+        fm_face_desc_default(&fd);
         if (fm_rig_create_default(&rd, &rig, &err) != FM_OK ||
-            fm_expressions_create_default(rig, NULL, &expressions, &err) != FM_OK ||
-            fm_face_create(rig, expressions, NULL, &face, &err) != FM_OK ||
-            fm_face_set_expression(face, "happiness", 1.0f, &err) != FM_OK) {
+            fm_expressions_create(rig, NULL, &expressions, &err) != FM_OK) {
             print_error("the default rig", &err);
             goto cleanup;
         }
-        const fm_muscles *layer = fm_rig_muscles(rig);
-        uint32_t n = fm_muscles_count(layer), vertices = fm_mesh_vertex_count(fm_rig_mesh(rig));
+        fd.rig = rig;
+        fd.expressions = expressions;
+        if (fm_face_create(&fd, &face, &err) != FM_OK ||
+            fm_face_set_expression(face, "happiness", 1.0f, &err) != FM_OK) {
+            print_error("the face", &err);
+            goto cleanup;
+        }
+        fm_rig_info info = {.struct_size = sizeof info};
+        fm_rig_get_info(rig, &info);
+        const fm_muscles *layer = info.muscles;
+        uint32_t n = info.muscle_count, vertices = info.vertex_count;
         free(rest);
         free(activations);
         free(zeros);
@@ -544,7 +583,7 @@ static int bench_builtin(const options *opt, bench_case *c)
             fprintf(stderr, "bench_evaluate: out of memory\n");
             goto cleanup;
         }
-        fm_mesh_get_positions(fm_rig_mesh(rig), rest, 12);
+        fm_mesh_get_positions(info.mesh, rest, 12);
         fm_face_get_activations(face, activations, n);
         count_active(c, layer, activations);
         for (int s = 0; s < 2; s++) {

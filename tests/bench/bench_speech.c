@@ -61,9 +61,6 @@ static timing time_frames(frame_fn fn, void *ctx, int runs)
 }
 
 typedef struct bench {
-    fm_rig *rig;
-    fm_expressions *set;
-    fm_phonemes *ph;
     fm_track *track;
     fm_face *face;
     uint32_t units, expressions;
@@ -128,22 +125,16 @@ int main(int argc, char **argv)
     bench b;
     memset(&b, 0, sizeof b);
     fm_error err;
-    fm_default_rig_desc rd;
-    fm_default_rig_desc_default(&rd);
-    rd.detail = 2;
-    if (fm_rig_create_default(&rd, &b.rig, &err) != FM_OK)
-        return fail("rig", &err);
-    if (fm_expressions_create_default(b.rig, NULL, &b.set, &err) != FM_OK)
-        return fail("expressions", &err);
-    fm_phonemes_desc pd;
-    fm_phonemes_desc_default(&pd);
-    if (fm_phonemes_create(b.rig, &pd, &b.ph, &err) != FM_OK)
-        return fail("phonemes", &err);
+    /* The ready face: detail 2, additive, with its own expressions and visemes. */
+    if (fm_face_create(NULL, &b.face, &err) != FM_OK)
+        return fail("face", &err);
+    fm_face_info info = {.struct_size = sizeof info};
+    fm_face_get_info(b.face, &info);
     fm_track_desc td;
     fm_track_desc_default(&td);
-    td.expressions = b.set;
+    td.expressions = info.expressions;
     td.phoneme_capacity = 1024;
-    if (fm_track_create(b.ph, &td, &b.track, &err) != FM_OK)
+    if (fm_track_create(info.phonemes, &td, &b.track, &err) != FM_OK)
         return fail("track", &err);
     double t = 0.0;
     while (t < FRAMES / (double)FPS)
@@ -158,11 +149,11 @@ int main(int argc, char **argv)
         }
     if (fm_track_add_expression_key(b.track, 0.0, "smile", 0.6f, &err) != FM_OK)
         return fail("key", &err);
-    if (fm_face_create(b.rig, b.set, NULL, &b.face, &err) != FM_OK)
-        return fail("face", &err);
-    b.units = fm_rig_action_unit_count(b.rig);
-    b.expressions = fm_expressions_count(b.set);
-    uint32_t n = fm_mesh_vertex_count(fm_rig_mesh(b.rig));
+    fm_track_info track_info = {.struct_size = sizeof track_info};
+    fm_track_get_info(b.track, &track_info);
+    b.units = info.action_unit_count;
+    b.expressions = info.expression_count;
+    uint32_t n = info.vertex_count;
     b.values = calloc(b.units, sizeof(float));
     b.weights = calloc(b.expressions, sizeof(float));
     b.positions = malloc(sizeof(float) * 3 * n);
@@ -170,8 +161,8 @@ int main(int argc, char **argv)
         return 1;
     printf("bench_speech: built-in face detail 2 (%u vertices, %u action units), %u phonemes "
            "over %.1f s, a smile key, %d frames at %d fps, median of %d passes\n",
-           (unsigned)n, (unsigned)b.units, (unsigned)fm_track_phoneme_count(b.track), t, FRAMES,
-           FPS, runs);
+           (unsigned)n, (unsigned)b.units, (unsigned)track_info.phoneme_count, t, FRAMES, FPS,
+           runs);
     static const struct {
         const char *name;
         frame_fn fn;
@@ -191,10 +182,7 @@ int main(int argc, char **argv)
     free(b.values);
     free(b.weights);
     free(b.positions);
+    fm_track_destroy(b.track); /* before the face, whose visemes and expressions it uses */
     fm_face_destroy(b.face);
-    fm_track_destroy(b.track);
-    fm_phonemes_destroy(b.ph);
-    fm_expressions_destroy(b.set);
-    fm_rig_destroy(b.rig);
     return sink == 12345.678 ? 3 : 0;
 }

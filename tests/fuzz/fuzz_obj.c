@@ -42,11 +42,15 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     if (fm_obj_write(mesh, NULL, 12, append, &out, &err) != FM_OK ||
         fm_obj_parse(out.data, out.size, "again.obj", NULL, &again, &err) != FM_OK)
         abort();
-    uint32_t n = fm_mesh_vertex_count(mesh);
-    if (fm_mesh_vertex_count(again) != n ||
-        fm_mesh_index_count(again) != fm_mesh_index_count(mesh) ||
-        memcmp(fm_mesh_indices(again), fm_mesh_indices(mesh),
-               sizeof(uint32_t) * fm_mesh_index_count(mesh)) != 0)
+    fm_mesh_info info, info_again;
+    memset(&info, 0, sizeof info);
+    info.struct_size = sizeof info;
+    info_again = info;
+    if (fm_mesh_get_info(mesh, &info) != FM_OK || fm_mesh_get_info(again, &info_again) != FM_OK)
+        abort();
+    uint32_t n = info.vertex_count;
+    if (info_again.vertex_count != n || info_again.index_count != info.index_count ||
+        memcmp(info_again.indices, info.indices, sizeof(uint32_t) * info.index_count) != 0)
         abort();
     float *a = malloc(sizeof(float) * 3 * n), *b = malloc(sizeof(float) * 3 * n);
     if (a && b) {

@@ -17,12 +17,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
 {
     if (!rig) {
-        fm_default_rig_desc rd;
-        fm_default_rig_desc_default(&rd);
-        fm_phonemes_desc pd;
-        fm_phonemes_desc_default(&pd);
-        if (fm_rig_create_default(&rd, &rig, NULL) != FM_OK ||
-            fm_phonemes_create(rig, &pd, &phonemes, NULL) != FM_OK)
+        if (fm_rig_create_default(NULL, &rig, NULL) != FM_OK ||
+            fm_phonemes_create(rig, NULL, &phonemes, NULL) != FM_OK)
             abort();
     }
     if (size == 0)
@@ -39,20 +35,26 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         abort();
     fm_error err;
     fm_result r = fm_track_parse(track, (const char *)data + 1, size - 1, "fuzz", format, &err);
+    fm_track_info info = {.struct_size = sizeof info};
+    if (fm_track_get_info(track, &info) != FM_OK)
+        abort();
     if (r != FM_OK) {
         /* "fuzz:line:column: ..." in printable bytes, and the earlier phoneme kept as it was. */
-        double start, end;
+        fm_timed_phoneme kept;
         if (strncmp(err.message, "fuzz:", 5) != 0 || err.line == 0 || err.column == 0 ||
-            fm_track_phoneme_count(track) != 1 ||
-            fm_track_get_phoneme(track, 0, &start, &end, NULL, NULL) != FM_OK || start != -2.0 ||
-            end != -1.0)
+            info.phoneme_count != 1 || fm_track_get_phoneme(track, 0, &kept) != FM_OK ||
+            kept.start != -2.0 || kept.end != -1.0)
             abort();
         for (const char *c = err.message; *c; c++)
             if ((unsigned char)*c < 0x20 || *c == 0x7f)
                 abort();
     } else {
-        uint32_t n = fm_rig_action_unit_count(rig);
-        double end = fm_track_end_time(track);
+        fm_rig_info ri = {.struct_size = sizeof ri};
+        if (fm_rig_get_info(rig, &ri) != FM_OK ||
+            ri.action_unit_count > sizeof values / sizeof values[0])
+            abort();
+        uint32_t n = ri.action_unit_count;
+        double end = info.end_time;
         for (int i = 0; i <= 8; i++) {
             float presence;
             if (fm_track_evaluate(track, -2.0 + (end + 3.0) * i / 8.0, values, n, &presence) !=

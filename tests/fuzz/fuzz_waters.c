@@ -1,6 +1,7 @@
 /* libFuzzer target for the geoface loaders, which read files: the input is written to temporary
  * files. Its first byte picks the loader; for the face, the rest is split at the first '@' into
  * faceline.dat and index.dat. Every input must load or fail with a message and no object. */
+#define FM_EXPERIMENTAL /* the geoface loaders are experimental */
 #include <facemuscle/facemuscle.h>
 
 #include <stdio.h>
@@ -47,17 +48,17 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     }
     case 1: {
         /* Muscles need a mesh: a fixed triangle. */
-        const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
-        const uint32_t tri[3] = {0, 1, 2};
+        const float xyz[] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+        const uint32_t tri[] = {0, 1, 2};
         fm_mesh_desc d;
         fm_mesh_desc_default(&d);
         d.vertex_count = 3, d.positions = xyz, d.polygon_count = 1, d.indices = tri;
-        d.index_count = 3;
+        d.index_count = sizeof tri / sizeof tri[0];
         if (fm_mesh_create(&d, &mesh, NULL) != FM_OK)
             abort();
         put(a, body, n);
         fm_muscles *muscles = NULL;
-        fm_result r = fm_waters_load_muscles(mesh, a, FM_COMBINE_SEQUENTIAL, NULL, &muscles, &err);
+        fm_result r = fm_waters_load_muscles(mesh, a, NULL, &muscles, &err); /* sequential */
         check(r, muscles, &err);
         fm_muscles_destroy(muscles);
         break;
@@ -65,7 +66,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     default: {
         put(a, body, n);
         fm_activation_table *table = NULL;
-        fm_result r = fm_waters_load_expressions(a, 18, NULL, &table, &err);
+        enum { GEOFACE_MUSCLES = 18 };
+        fm_result r = fm_waters_load_expressions(a, GEOFACE_MUSCLES, NULL, &table, &err);
         check(r, table, &err);
         fm_activation_table_destroy(table);
         break;

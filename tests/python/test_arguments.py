@@ -118,7 +118,7 @@ class HandleArgumentsTest(unittest.TestCase):
         rig = fm.Rig.default(detail=1)
         mesh, _ = strip_mesh()
         face = fm.Face(rig)
-        calls = {"Face(None)": lambda: fm.Face(None),
+        calls = {"Face(mesh)": lambda: fm.Face(mesh),
                  "Face(rig, rig)": lambda: fm.Face(rig, rig),
                  "Rig(None, [])": lambda: fm.Rig(None, []),
                  "Rig(mesh, [])": lambda: fm.Rig(mesh, []),
@@ -136,8 +136,23 @@ class HandleArgumentsTest(unittest.TestCase):
                     call()
                 self.assertRegex(str(cm.exception), r"must be a facemuscle\.\w+, not \w+")
         with self.assertRaises(TypeError) as cm:
-            fm.Face(None)
-        self.assertEqual(str(cm.exception), "rig must be a facemuscle.Rig, not NoneType")
+            fm.Face("rig")
+        self.assertEqual(str(cm.exception), "rig must be a facemuscle.Rig, not str")
+        face.close()
+
+    def test_a_ready_face_takes_a_detail_and_nothing_over_a_rig(self):
+        with fm.Rig.default(detail=1) as rig:
+            with self.assertRaises(TypeError) as cm:
+                fm.Face(expressions=fm.Expressions(rig))  # the set needs its rig
+            self.assertIn("Face(rig, expressions)", str(cm.exception))
+            with self.assertRaises(TypeError) as cm:
+                fm.Face(rig, detail=2)  # a face over a rig has the rig's mesh
+            self.assertIn("detail", str(cm.exception))
+        for bad, error in ((4, fm.InvalidArgumentError), (U32_WRAPS + 1, fm.InvalidArgumentError),
+                           (-1, fm.InvalidArgumentError), (1.0, TypeError), (True, TypeError)):
+            with self.subTest(detail=bad):
+                with self.assertRaises(error):
+                    fm.Face(detail=bad)
 
 
 class RealNumbersTest(unittest.TestCase):
@@ -160,8 +175,8 @@ class RealNumbersTest(unittest.TestCase):
                 with self.assertRaises(TypeError):
                     self.face.set_action_unit("AU12", bad)
                 with self.assertRaises(TypeError):
-                    self.face.set_muscle(self.rig.muscles.names()[0], bad)
-        self.assertEqual(max(self.face.activations()), 0.0)  # nothing was set
+                    self.face.set_muscle(self.rig.muscles.names[0], bad)
+        self.assertEqual(max(self.face.activations), 0.0)  # nothing was set
 
     def test_ints_floats_and_other_real_numbers_are_weights(self):
         import fractions
@@ -184,7 +199,7 @@ class RealNumbersTest(unittest.TestCase):
             self.assertEqual(track.phoneme_count, 0)
 
     def test_a_bulk_setter_takes_one_dimension_only(self):
-        n = self.face.expressions.count
+        n = self.face.expressions.expression_count
         grid = memoryview(array.array("f", [0.0] * (3 * n))).cast("B").cast("f", (3, n))
         with self.assertRaises(ValueError) as cm:
             self.face.set_expressions(grid)
@@ -195,7 +210,7 @@ class RealNumbersTest(unittest.TestCase):
     @unittest.skipUnless(*requires_numpy)
     def test_a_2d_numpy_array_is_not_flattened_into_a_bulk_setter(self):
         # 3 x 4 = 12 values, the expression count: flattened, it would be taken.
-        self.assertEqual(self.face.expressions.count, 12)
+        self.assertEqual(self.face.expressions.expression_count, 12)
         for setter in (self.face.set_expressions, self.face.set_action_units,
                        self.face.set_muscles, self.rig.muscles.evaluate):
             with self.subTest(setter=setter.__name__):

@@ -27,7 +27,7 @@ class SaveExpressionExampleTest(unittest.TestCase):
             with fm.Mesh.load_obj(path) as mesh:
                 self.assertEqual(mesh.vertex_count, 636)
                 saved = rows(mesh.positions())
-        with fm.Rig.default(detail=1) as rig, fm.Face(rig, fm.Expressions.default(rig)) as f:
+        with fm.Rig.default(detail=1) as rig, fm.Face(rig, fm.Expressions(rig)) as f:
             f.set_expression("kiss", 1.0)
             self.assertEqual(saved, rows(f.evaluate()))  # OBJ keeps floats bit for bit
             self.assertNotEqual(saved, rows(rig.mesh.positions()))
@@ -40,6 +40,12 @@ class SaveExpressionExampleTest(unittest.TestCase):
             self.assertIn("expression 'smile'", r.stdout)
             with fm.Mesh.load_obj(path) as mesh:
                 self.assertEqual(mesh.vertex_count, fm.BUILTIN_FACE_VERTICES[2])
+
+    def test_example_lists_the_ready_faces_expressions(self):
+        r = self.run_example("--list", "--detail", "1")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with fm.Face(detail=1) as face:
+            self.assertEqual(r.stdout.splitlines(), face.expressions.names)
 
     def test_example_reports_an_unknown_expression_and_writes_nothing(self):
         with tempfile.TemporaryDirectory() as tmp:
@@ -54,9 +60,10 @@ class SaveExpressionExampleTest(unittest.TestCase):
             path = os.path.join(tmp, "out.obj")
             r = self.run_example(path, "--detail", "9")
             self.assertEqual(r.returncode, 2)
-            self.assertEqual(r.stderr.splitlines(), [
-                "save_expression: fm_rig_create_default: detail must be 0 (default), 1, 2 or 3 "
-                "(got 9)"])
+            lines = r.stderr.splitlines()
+            self.assertEqual(len(lines), 1, r.stderr)
+            self.assertTrue(lines[0].startswith("save_expression: fm_face_create: "), lines[0])
+            self.assertIn("9", lines[0])
             self.assertFalse(os.path.exists(path))
 
     def test_example_reports_an_unwritable_output_in_one_line_with_status_1(self):
@@ -89,6 +96,7 @@ class SpeakTsvExampleTest(unittest.TestCase):
             self.assertIn("wrote 6 frames", r.stdout)
             with fm.Mesh.load_obj(os.path.join(out, "frame_0003.obj")) as mesh:
                 saved = rows(mesh.positions())
+        # The example uses the ready face; the same face built by parts says the same.
         with fm.Rig.default(detail=1) as rig, fm.Phonemes(rig) as ph, fm.Track(ph) as track, \
                 fm.Face(rig) as face:
             track.parse("0.0 0.1 sil\n0.1 0.2 M\n0.2 0.35 AA1\n0.35 0.5 sil\n", "tsv")

@@ -35,14 +35,98 @@ class DefaultRigTest(unittest.TestCase):
         self.addCleanup(self.face.close)
 
 
+class ReadyFaceTest(unittest.TestCase):
+    """Face() is fm_face_create with no descriptor: the built-in face, the default rig, the
+    built-in expressions and the default visemes, owned by the face."""
+
+    def test_the_shortest_path_of_the_package_docstring_smiles(self):
+        face = fm.Face()
+        self.addCleanup(face.close)
+        face.set_expression("smile", 0.7)
+        positions = face.evaluate()
+        self.assertEqual(len(rows(positions)), fm.BUILTIN_FACE_VERTICES[2])
+        rest = rows(face.mesh.positions())
+        corner = face.mesh.landmark("mouth_corner_l")
+        self.assertGreater(rows(positions)[corner][1], rest[corner][1])
+        self.assertIn("face = fm.Face()", fm.__doc__)
+
+    def test_a_ready_face_poses_exactly_as_one_over_the_default_rig(self):
+        with fm.Face.default(detail=1) as ready, fm.Rig.default(detail=1) as rig, \
+                fm.Expressions(rig) as expressions, fm.Face(rig, expressions) as mine:
+            for face in (ready, mine):
+                face.set_expression("surprise", 0.6)
+                face.set_action_unit("AU12L", 0.3)
+            self.assertEqual(rows(ready.evaluate()), rows(mine.evaluate()))
+            self.assertEqual(list(ready.activations), list(mine.activations))
+
+    def test_the_parts_of_a_ready_face_are_there_as_properties(self):
+        with fm.Face(detail=1) as face:
+            self.assertEqual((face.vertex_count, face.muscle_count), (636, 27))
+            self.assertIsInstance(face.rig, fm.Rig)
+            self.assertEqual(face.action_unit_count, len(face.rig))
+            self.assertEqual(face.rig.mesh.vertex_count, 636)
+            self.assertIs(face.mesh, face.rig.mesh)
+            self.assertEqual(face.expression_count, 12)
+            self.assertEqual(face.expressions.names[:2], ["neutral", "smile"])
+            self.assertIsInstance(face.phonemes, fm.Phonemes)
+            self.assertIs(face.phonemes.rig, face.rig)
+            self.assertIs(face.expressions.rig, face.rig)
+            self.assertIs(face.rig, face.rig)  # one wrapper while it is held
+            self.assertIn("ready", repr(face))
+
+    def test_details_give_the_built_in_face_sizes(self):
+        for detail, count in ((0, 1108), (1, 636), (3, 1552)):
+            with self.subTest(detail=detail), fm.Face(detail=detail) as face:
+                self.assertEqual(face.vertex_count, count)
+                self.assertEqual(len(rows(face.evaluate())), count)
+        with self.assertRaises(fm.InvalidArgumentError) as cm:
+            fm.Face(detail=4)
+        self.assertTrue(cm.exception.message.startswith("fm_face_create: "),
+                        cm.exception.message)
+
+    def test_a_ready_face_speaks_with_its_own_visemes(self):
+        with fm.Face(detail=1) as face:
+            track = fm.Track(face.phonemes, face.expressions)
+            self.addCleanup(track.close)
+            track.add_phoneme(0.0, 0.3, "AA")
+            track.add_expression_key(0.0, "smile", 0.5)
+            rest = rows(face.evaluate())
+            face.set_track(track, 0.15)
+            mesh = face.mesh
+            up, low = mesh.landmark("lip_upper_mid"), mesh.landmark("lip_lower_mid")
+            p = rows(face.evaluate())
+            self.assertGreater(p[up][1] - p[low][1], rest[up][1] - rest[low][1] + 0.005)
+            self.assertEqual(track.evaluate_expressions(0.15)[face.expressions.find("smile")],
+                             0.5)
+
+    def test_a_ready_faces_expressions_are_read_only(self):
+        with fm.Face(detail=1) as face:
+            with self.assertRaises(TypeError) as cm:
+                face.expressions.add("grin", {"AU12": 1.0})
+            self.assertIn("read-only", str(cm.exception))
+            self.assertNotIn("grin", face.expressions)
+            self.assertEqual(len(face.expressions), 12)
+
+    def test_a_face_over_your_rig_has_no_phonemes_and_no_expressions_unless_given(self):
+        with fm.Rig.default(detail=1) as rig, fm.Face(rig) as face:
+            self.assertIsNone(face.phonemes)
+            self.assertIsNone(face.expressions)
+            self.assertEqual(face.expression_count, 0)
+            self.assertIs(face.rig, rig)
+            self.assertNotIn("ready", repr(face))
+
+
 class RigAndExpressionsTest(DefaultRigTest):
     def test_default_rig_has_27_muscles_and_facs_action_units(self):
         self.assertEqual(len(self.rig.muscles), 27)
         self.assertEqual(self.face.muscle_count, 27)
-        names = self.rig.action_unit_names()
+        names = self.rig.action_unit_names
         for au in ("AU1", "AU12", "AU12L", "AU12R", "AU26", "AU46L"):
             self.assertIn(au, names)
         self.assertEqual(len(names), len(self.rig))
+        self.assertEqual(self.rig.action_units[self.rig.find_action_unit("AU12L")],
+                         self.rig.action_unit("AU12L"))
+        self.assertEqual((self.rig.muscle_count, self.rig.vertex_count), (27, 636))
 
     def test_action_units_are_found_by_name_and_by_number_and_side(self):
         for name, number, side in (("AU12", 12, fm.Side.BOTH), ("AU12L", 12, fm.Side.LEFT),
@@ -61,7 +145,7 @@ class RigAndExpressionsTest(DefaultRigTest):
             self.rig.find_action_unit("AU999")
 
     def test_default_expressions_are_the_documented_set(self):
-        self.assertEqual(self.expressions.names(),
+        self.assertEqual(self.expressions.names,
                          ["neutral", "smile", "frown", "horror", "surprise", "kiss",
                           "happiness", "sadness", "anger", "fear", "disgust", "smirk"])
         smile = self.expressions.get("smile")
@@ -126,13 +210,13 @@ class InputsTest(DefaultRigTest):
         self.assertNotEqual(rows(self.face.evaluate()), self.rest)
         self.face.reset()
         self.assertEqual(rows(self.face.evaluate()), self.rest)
-        self.assertEqual(set(self.face.activations()), {0.0})
+        self.assertEqual(set(self.face.activations), {0.0})
 
     def test_activations_follow_the_mixing_rule(self):
-        names = self.rig.muscles.names()
+        names = self.rig.muscles.names
         self.face.set_action_unit("AU12", 0.5)
         self.face.set_expression("smile", 0.5)  # smile: AU12 1, AU6 0.4
-        acts = self.face.activations()
+        acts = self.face.activations
         self.assertEqual(len(acts), 27)
         # zygomatic_major: AU12 (0.5 + 0.5) * 1 + AU6 (0.5 * 0.4) * 0.15 = 1.03
         self.assertAlmostEqual(acts[names.index("zygomatic_major_l")], 1.03, delta=1e-6)
@@ -152,17 +236,17 @@ class InputsTest(DefaultRigTest):
         values[self.rig.find_action_unit("AU26")] = 1.0
         self.face.reset()
         self.face.set_action_units(array.array("f", values))
-        jaw = self.face.activations()[self.rig.muscles.find("jaw")]
+        jaw = self.face.activations[self.rig.muscles.find("jaw")]
         self.assertAlmostEqual(jaw, 0.5, delta=1e-7)  # AU26 drives jaw at 0.5
         self.face.reset()
         muscles = [0.0] * 27
         muscles[self.rig.muscles.find("jaw")] = 0.25
         self.face.set_muscles(muscles)
-        self.assertEqual(self.face.activations()[self.rig.muscles.find("jaw")], 0.25)
+        self.assertEqual(self.face.activations[self.rig.muscles.find("jaw")], 0.25)
 
     def test_bulk_setters_with_the_wrong_count_raise_and_change_nothing(self):
         self.face.set_expression("kiss", 0.5)
-        before = list(self.face.activations())
+        before = list(self.face.activations)
         for setter, count in ((self.face.set_expressions, len(self.expressions)),
                               (self.face.set_action_units, len(self.rig)),
                               (self.face.set_muscles, 27)):
@@ -171,7 +255,7 @@ class InputsTest(DefaultRigTest):
                     with self.assertRaises(fm.InvalidArgumentError) as cm:
                         setter([0.0] * wrong)
                     self.assertEqual(cm.exception.code, fm.Result.INVALID_ARG)
-        self.assertEqual(list(self.face.activations()), before)
+        self.assertEqual(list(self.face.activations), before)
 
     def test_face_without_expressions_rejects_expression_names(self):
         with fm.Face(self.rig) as face:
@@ -219,7 +303,7 @@ class BuffersTest(DefaultRigTest):
             (array.array("f", [0.0] * (4 * self.n - 2)), 16, ValueError),  # last x, y, z: 3
             (array.array("d", [0.0] * (3 * self.n)), None, TypeError),  # doubles
             (bytes(12 * self.n), None, ValueError),  # read-only
-            (memoryview(bytearray(12 * self.n + 1))[1:], None, ValueError),  # misaligned
+            (memoryview(bytearray(12 * self.n + 1))[1:], None, fm.MisalignedError),
             ([0.0] * (3 * self.n), None, TypeError),  # a list is not a buffer
             (array.array("f", [0.0] * (4 * self.n)), 14, ValueError),  # not a multiple of 4
             (array.array("f", [0.0] * (4 * self.n)), 8, ValueError),  # under 12
@@ -261,7 +345,7 @@ class BuffersTest(DefaultRigTest):
     def test_without_numpy_a_new_output_is_array_f(self):
         with mock.patch.object(_buffers, "_np", None):
             out = self.face.evaluate()
-            acts = self.face.activations()
+            acts = self.face.activations
         self.assertIsInstance(out, array.array)
         self.assertEqual(out.typecode, "f")
         self.assertEqual(len(out), 3 * self.n)
@@ -362,7 +446,7 @@ class NumpyTest(DefaultRigTest):
         weights[self.expressions.find("fear")] = 0.7
         with fm.Face(self.rig, self.expressions) as face:
             face.set_expressions(weights)
-            self.assertTrue((face.activations() == self.face.activations()).all())
+            self.assertTrue((face.activations == self.face.activations).all())
 
 
 if __name__ == "__main__":

@@ -27,16 +27,30 @@ class VersionTest(unittest.TestCase):
     def test_loaded_version_matches_the_package_expectation(self):
         n = _lib.lib.fm_version_number()
         self.assertEqual(fm.version_number, n)
-        self.assertEqual(n // 10000, fm.EXPECTED_MAJOR)
-        self.assertGreaterEqual(n // 100 % 100, fm.MINIMUM_MINOR)
+        self.assertEqual((n // 10000, n // 100 % 100), (fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR))
+        self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (0, 2))
         self.assertEqual(fm.library_version, "%d.%d.%d" % (n // 10000, n // 100 % 100, n % 100))
 
-    def test_check_version_accepts_same_major_and_newer_minor(self):
-        self.assertEqual(_lib.check_version(100), (0, 1, 0))
-        self.assertEqual(_lib.check_version(9907), (0, 99, 7))
+    def test_package_version_is_the_api_it_binds(self):
+        self.assertEqual(fm.__version__, "0.2.0")
+        self.assertEqual(fm.__version__.split(".")[:2],
+                         [str(fm.EXPECTED_MAJOR), str(fm.EXPECTED_MINOR)])
 
-    def test_check_version_rejects_other_major_and_older_minor(self):
-        for number in (10100, 0, 5):  # 1.1.0; 0.0.0 and 0.0.5 predate 0.1
+    @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
+    def test_the_expected_version_is_the_headers(self):
+        with open(HEADER, encoding="utf-8") as f:
+            text = f.read()
+        major = int(re.search(r"#define FM_VERSION_MAJOR (\d+)", text).group(1))
+        minor = int(re.search(r"#define FM_VERSION_MINOR (\d+)", text).group(1))
+        self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (major, minor))
+
+    def test_check_version_accepts_any_patch_of_0_2(self):
+        self.assertEqual(_lib.check_version(200), (0, 2, 0))
+        self.assertEqual(_lib.check_version(207), (0, 2, 7))
+
+    def test_check_version_rejects_every_other_minor_while_the_major_is_0(self):
+        # 0.1.0 and 0.3.0: before 1.0 a minor release may change the ABI, either way.
+        for number in (100, 300, 9900, 10200, 0, 5):
             with self.subTest(number=number):
                 with self.assertRaises(fm.LibraryVersionError) as cm:
                     _lib.check_version(number, "libfm.so")
@@ -45,29 +59,32 @@ class VersionTest(unittest.TestCase):
                                                                 number // 100 % 100,
                                                                 number % 100),
                               str(cm.exception))
-                self.assertIn("needs 0.x with x >= 1", str(cm.exception))
+                self.assertIn("this package needs 0.2.x", str(cm.exception))
 
-    def test_import_fails_cleanly_on_a_library_of_another_major_version(self):
-        # A CDLL whose fm_version_number says 1.0.0; the rest is the real library.
-        code = "\n".join([
-            "import ctypes",
-            "real = ctypes.CDLL",
-            "class Fn:",
-            "    restype = argtypes = None",
-            "    def __call__(self): return 10000",
-            "class Fake(real):",
-            "    def __getattr__(self, name):",
-            "        return Fn() if name == 'fm_version_number' else real.__getattr__(self, name)",
-            "ctypes.CDLL = Fake",
-            "try:",
-            "    import facemuscle",
-            "except ImportError as e:",
-            "    print(type(e).__name__, e)",
-        ])
-        r = run_python(code, subprocess_env())
-        self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertIn("LibraryVersionError", r.stdout)
-        self.assertIn("is version 1.0.0", r.stdout)
+    def test_import_fails_cleanly_on_a_library_of_another_minor_or_major_version(self):
+        # A CDLL whose fm_version_number says 0.3.0 (or 1.0.0); the rest is the real library.
+        for number, text in ((300, "is version 0.3.0"), (10000, "is version 1.0.0")):
+            code = "\n".join([
+                "import ctypes",
+                "real = ctypes.CDLL",
+                "class Fn:",
+                "    restype = argtypes = None",
+                "    def __call__(self): return %d" % number,
+                "class Fake(real):",
+                "    def __getattr__(self, name):",
+                "        return Fn() if name == 'fm_version_number' else "
+                "real.__getattr__(self, name)",
+                "ctypes.CDLL = Fake",
+                "try:",
+                "    import facemuscle",
+                "except ImportError as e:",
+                "    print(type(e).__name__, e)",
+            ])
+            with self.subTest(number=number):
+                r = run_python(code, subprocess_env())
+                self.assertEqual(r.returncode, 0, r.stderr)
+                self.assertIn("LibraryVersionError", r.stdout)
+                self.assertIn(text, r.stdout)
 
 
 class LookupTest(unittest.TestCase):
@@ -91,7 +108,7 @@ class LookupTest(unittest.TestCase):
             open(os.path.join(root, "include", "facemuscle", "facemuscle.h"), "w").close()
         return dest
 
-    def copy_library(self, folder, name="libfacemuscle.so.0", mtime=None):
+    def copy_library(self, folder, name="libfacemuscle.so.0.2", mtime=None):
         os.makedirs(folder, exist_ok=True)
         path = os.path.join(folder, name)
         shutil.copy(self.real, path)
@@ -126,6 +143,22 @@ class LookupTest(unittest.TestCase):
                                                   PYTHONPATH=os.path.dirname(package)))
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(r.stdout.strip(), beside)
+
+    def test_the_soname_is_preferred_to_the_link_name_in_one_folder(self):
+        package = self.copy_package(self.tmp)
+        build = os.path.join(self.tmp, "build")
+        self.copy_library(build, "libfacemuscle.so")
+        soname = self.copy_library(build, "libfacemuscle.so.0.2")
+        r = self.find(package)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.strip(), soname)
+
+    def test_a_lone_link_name_is_found_too(self):
+        package = self.copy_package(self.tmp)
+        link = self.copy_library(os.path.join(self.tmp, "build"), "libfacemuscle.so")
+        r = self.find(package)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.strip(), link)
 
     def test_library_is_found_in_the_build_tree(self):
         package = self.copy_package(self.tmp)
@@ -202,7 +235,7 @@ class LookupTest(unittest.TestCase):
         # build-bad's "libfacemuscle" is the C library (newer than the good one: tried first).
         bad = os.path.join(self.tmp, "build-bad")
         os.makedirs(bad)
-        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0"))
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.2"))
         self.assertGreater(os.path.getmtime(libc), 1000000000)
         good = self.copy_library(os.path.join(self.tmp, "build-good"), mtime=1000000000)
         r = self.find(package)
@@ -217,13 +250,12 @@ class LookupTest(unittest.TestCase):
         package = self.copy_package(self.tmp)
         bad = os.path.join(self.tmp, "build-bad")
         os.makedirs(bad)
-        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0"))
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.2"))
         r = self.find(package, LD_LIBRARY_PATH=None)
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("LibraryVersionError", r.stderr)
-        self.assertIn("build tree: %s (%s lacks" % (os.path.join(bad, "libfacemuscle.so.0"),
-                                                     os.path.join(bad, "libfacemuscle.so.0")),
-                      r.stderr)
+        bad_lib = os.path.join(bad, "libfacemuscle.so.0.2")
+        self.assertIn("build tree: %s (%s lacks" % (bad_lib, bad_lib), r.stderr)
 
 
 def libc_path():
@@ -278,12 +310,21 @@ class BindingCheckTest(unittest.TestCase):
         self.assertIn("fm_track_parse, fm_face_set_track", r.stdout)  # in table order
 
 
-def header_functions():
-    """{name: (return type, [parameter declarations])} of every FM_API function."""
+def strip_comments(text):
+    return re.sub(r"/\*.*?\*/", " ", text, flags=re.S)
+
+
+def read_header():
     with open(HEADER, encoding="utf-8") as f:
-        text = re.sub(r"/\*.*?\*/", " ", f.read(), flags=re.S)
+        return f.read()
+
+
+def header_functions():
+    """{name: (return type, [parameter declarations])} of every FM_API function, the
+    experimental ones included, in header order."""
     found = {}
-    for m in re.finditer(r"FM_API\s+([^;(]*?)\b(fm_\w+)\s*\(([^)]*)\)\s*;", text):
+    for m in re.finditer(r"FM_API\s+([^;(]*?)\b(fm_\w+)\s*\(([^)]*)\)\s*;",
+                         strip_comments(read_header())):
         params = " ".join(m.group(3).split())
         found[m.group(2)] = (" ".join(m.group(1).split()),
                              [] if params in ("", "void") else [p.strip() for p in
@@ -291,14 +332,67 @@ def header_functions():
     return found
 
 
+def header_experimental():
+    """The names of the FM_API functions declared inside #ifdef FM_EXPERIMENTAL blocks."""
+    names = set()
+    for block in re.findall(r"#ifdef FM_EXPERIMENTAL(.*?)#endif", read_header(), flags=re.S):
+        names.update(re.findall(r"FM_API\s+[^;(]*?\b(fm_\w+)\s*\(", strip_comments(block)))
+    return names
+
+
+def header_structs():
+    """{name: [field names]} of every struct the header defines with a body, in order."""
+    structs = {}
+    for name, body in re.findall(r"typedef struct (\w+) \{(.*?)\} \1;",
+                                 strip_comments(read_header()), flags=re.S):
+        fields = []
+        for decl in body.split(";"):
+            decl = " ".join(decl.split())
+            if not decl:
+                continue
+            pointer = re.search(r"\(\s*\*\s*(\w+)\s*\)", decl)  # a function pointer field
+            fields.append(pointer.group(1) if pointer else
+                          re.search(r"(\w+)\s*(\[[^\]]*\])?$", decl).group(1))
+        structs[name] = fields
+    return structs
+
+
 SCALARS = {"uint32_t": ctypes.c_uint32, "int32_t": ctypes.c_int32, "uint64_t": ctypes.c_uint64,
            "fm_result": ctypes.c_int32, "float": ctypes.c_float, "double": ctypes.c_double,
-           "size_t": ctypes.c_size_t, "fm_muscle_kind": ctypes.c_int32}
+           "size_t": ctypes.c_size_t}
 
 
-def is_pointer_type(t):
-    return t in (ctypes.c_void_p, ctypes.c_char_p) or issubclass(t, (ctypes._Pointer,
-                                                                     ctypes._CFuncPtr))
+def split_declaration(decl, named):
+    """(base type, pointer depth) of a C declaration; `named`: it ends in a name to drop."""
+    tokens = re.findall(r"\w+|\*", decl)
+    tokens = [t for t in tokens if t != "const"]
+    if named:
+        tokens = tokens[:-1]
+    return " ".join(t for t in tokens if t != "*"), tokens.count("*")
+
+
+def expected_ctype(base, depth):
+    """The one ctypes type a C type is bound as: scalars by width, char * as c_char_p, void *
+    as c_void_p, fm_write_fn as its CFUNCTYPE and every other pointer as POINTER of the mirror
+    of what it points to (handles included: POINTER(fm_mesh) is mesh_p)."""
+    if base == "void":
+        return None if depth == 0 else ctypes.c_void_p if depth == 1 else None
+    if base == "char":
+        t, depth = ctypes.c_char_p, depth - 1
+    elif base in SCALARS:
+        t = SCALARS[base]
+    else:
+        t = getattr(_lib, base)
+    for _ in range(depth):
+        t = ctypes.POINTER(t)
+    return t
+
+
+def is_position_buffer(params, i):
+    """The header's position buffers: a float * directly followed by its byte stride."""
+    base, depth = split_declaration(params[i], True)
+    return (base, depth) == ("float", 1) and i + 1 < len(params) and \
+        re.search(r"\buint32_t \w*stride$", params[i + 1]) is not None
 
 
 class BindingsTest(unittest.TestCase):
@@ -316,41 +410,52 @@ class BindingsTest(unittest.TestCase):
         self.assertEqual(len(names), len(set(names)))
 
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
-    def test_every_header_function_is_bound_with_matching_types(self):
+    def test_every_header_function_is_bound_in_header_order(self):
         header = header_functions()
-        table = {n: (r, a) for n, r, a in _lib.FUNCTIONS}
-        self.assertEqual(sorted(set(table) - set(header)), [])
-        # Every FM_API function of the header, the speech layer included, is bound.
-        self.assertEqual(sorted(set(header) - set(table)), [])
-        for name, (restype, argtypes) in table.items():
+        self.assertEqual(len(header), 99)  # API 0.2 (0.1 had 124)
+        self.assertEqual([n for n, _, _ in _lib.FUNCTIONS], list(header))
+
+    @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
+    def test_every_header_function_is_bound_with_exactly_its_types(self):
+        header = header_functions()
+        for name, restype, argtypes in _lib.FUNCTIONS:
             ret, params = header[name]
             with self.subTest(name=name):
+                self.assertIs(restype, expected_ctype(*split_declaration(ret, False)), ret)
                 self.assertEqual(len(argtypes), len(params))
-                if ret == "void":
-                    self.assertIsNone(restype)
-                elif "*" in ret:
-                    self.assertTrue(is_pointer_type(restype), restype)
-                else:
-                    self.assertIs(restype, SCALARS[ret])
-                for decl, t in zip(params, argtypes):
-                    if "*" in decl or "[" in decl or decl.startswith("fm_write_fn"):
-                        self.assertTrue(is_pointer_type(t), "%s: %s" % (decl, t))
-                    else:
-                        self.assertIs(t, SCALARS[decl.rsplit(" ", 1)[0]], decl)
+                for i, (decl, t) in enumerate(zip(params, argtypes)):
+                    if is_position_buffer(params, i):
+                        # Passed by address after _buffers.py checked it: void *.
+                        self.assertIs(t, ctypes.c_void_p, decl)
+                        continue
+                    want = expected_ctype(*split_declaration(decl, True))
+                    self.assertIsNotNone(want, decl)
+                    self.assertIs(t, want, "%s: %s" % (decl, t))
+
+    @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
+    def test_the_experimental_functions_are_the_headers(self):
+        experimental = header_experimental()
+        self.assertIn("fm_face_set_speech", experimental)
+        self.assertEqual(set(_lib.EXPERIMENTAL), experimental)
+        bound = {n for n, _, _ in _lib.FUNCTIONS}
+        self.assertLessEqual(experimental, bound)  # experimental ones are bound too
 
     def test_descriptor_mirrors_have_the_library_struct_size(self):
         descs = [(_lib.fm_mesh_desc, _lib.lib.fm_mesh_desc_default, ()),
                  (_lib.fm_obj_read_desc, _lib.lib.fm_obj_read_desc_default, ()),
                  (_lib.fm_muscle_desc, _lib.lib.fm_muscle_desc_default, (1,)),
                  (_lib.fm_muscles_desc, _lib.lib.fm_muscles_desc_default, ()),
+                 (_lib.fm_waters_desc, _lib.lib.fm_waters_desc_default, ()),
                  (_lib.fm_builtin_face_desc, _lib.lib.fm_builtin_face_desc_default, ()),
                  (_lib.fm_action_unit_desc, _lib.lib.fm_action_unit_desc_default, ()),
                  (_lib.fm_rig_desc, _lib.lib.fm_rig_desc_default, ()),
                  (_lib.fm_default_rig_desc, _lib.lib.fm_default_rig_desc_default, ()),
                  (_lib.fm_expression_desc, _lib.lib.fm_expression_desc_default, ()),
+                 (_lib.fm_expressions_desc, _lib.lib.fm_expressions_desc_default, ()),
                  (_lib.fm_viseme_desc, _lib.lib.fm_viseme_desc_default, ()),
                  (_lib.fm_phonemes_desc, _lib.lib.fm_phonemes_desc_default, ()),
-                 (_lib.fm_track_desc, _lib.lib.fm_track_desc_default, ())]
+                 (_lib.fm_track_desc, _lib.lib.fm_track_desc_default, ()),
+                 (_lib.fm_face_desc, _lib.lib.fm_face_desc_default, ())]
         for struct, init, args in descs:
             with self.subTest(struct=struct.__name__):
                 self.assertEqual(_lib.library_struct_size(struct, init, *args),
@@ -373,26 +478,157 @@ class BindingsTest(unittest.TestCase):
         td = _lib.default_desc(_lib.fm_track_desc, _lib.lib.fm_track_desc_default)
         self.assertEqual((td.phoneme_capacity, td.key_capacity), (256, 16))
         self.assertFalse(td.expressions)
+        ed = _lib.default_desc(_lib.fm_expressions_desc, _lib.lib.fm_expressions_desc_default)
+        self.assertEqual((ed.builtin, ed.expression_count), (1, 0))
+        self.assertFalse(ed.expressions)
+        wd = _lib.default_desc(_lib.fm_waters_desc, _lib.lib.fm_waters_desc_default)
+        self.assertEqual(wd.mode, 2)  # FM_COMBINE_SEQUENTIAL, as geoface evaluates
+        fd = _lib.default_desc(_lib.fm_face_desc, _lib.lib.fm_face_desc_default)
+        self.assertEqual((bool(fd.rig), bool(fd.expressions), fd.detail, fd.reserved),
+                         (False, False, 0, 0))
+
+    def test_new_sized_structs_carry_their_own_size(self):
+        for struct in _lib.STRUCTS:
+            if struct._fields_[0][0] != "struct_size":
+                continue
+            with self.subTest(struct=struct.__name__):
+                self.assertEqual(struct().struct_size, ctypes.sizeof(struct))
+                self.assertEqual(struct(struct_size=8).struct_size, 8)
 
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
     def test_speech_constants_match_the_header(self):
-        with open(HEADER, encoding="utf-8") as f:
-            text = f.read()
+        text = read_header()
         for name, value in (("FM_PHONEME_COUNT", _lib.FM_PHONEME_COUNT),
                             ("FM_PHONEME_SIL", _lib.FM_PHONEME_SIL),
-                            ("FM_VISEME_COUNT", _lib.FM_VISEME_COUNT)):
+                            ("FM_VISEME_COUNT", _lib.FM_VISEME_COUNT),
+                            ("FM_ERROR_MESSAGE_SIZE", _lib.FM_ERROR_MESSAGE_SIZE)):
             with self.subTest(name=name):
-                m = re.search(r"#define %s (\d+)u" % name, text)
+                m = re.search(r"#define %s (\d+)u?\b" % name, text)
                 self.assertIsNotNone(m)
                 self.assertEqual(int(m.group(1)), value)
         enum = dict(re.findall(r"FM_TRACK_FORMAT_(\w+) = (\d+)", text))
         self.assertEqual({k: int(v) for k, v in enum.items() if k != "NONE"},
                          {f.name: int(f) for f in fm.TrackFormat})
+        for prefix, cls in (("FM_MUSCLE_", fm.MuscleKind), ("FM_SIDE_", fm.Side),
+                            ("FM_COMBINE_", fm.CombineMode)):
+            with self.subTest(enum=cls.__name__):
+                values = dict(re.findall(r"\b%s(\w+) = (\d+)" % prefix, text))
+                self.assertEqual({k: int(v) for k, v in values.items()},
+                                 {e.name: int(e) for e in cls})
 
-    def test_fm_error_mirror_matches_the_header_size(self):
-        # int32 code, uint32 line, uint32 column, char message[512]
-        self.assertEqual(ctypes.sizeof(_lib.fm_error), 12 + 512)
-        self.assertEqual(_lib.fm_error.message.offset, 12)
+
+def find_compiler():
+    """A C compiler that can build a trivial program here, or None."""
+    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
+        path = shutil.which(name) if name else None
+        if path:
+            return path
+    return None
+
+
+LAYOUT_PROGRAM_HEAD = """#define FM_EXPERIMENTAL
+#include <stddef.h>
+#include <stdio.h>
+#include "facemuscle/facemuscle.h"
+int main(void)
+{
+"""
+
+
+@unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
+class StructLayoutTest(unittest.TestCase):
+    """The ctypes mirrors have the header's fields, and the C compiler's layout of them."""
+
+    def test_every_header_struct_is_mirrored_with_its_fields_in_order(self):
+        structs = header_structs()
+        mirrored = {s.__name__: [f[0] for f in s._fields_] for s in _lib.STRUCTS}
+        self.assertEqual(sorted(structs), sorted(mirrored))
+        self.assertIn("fm_timed_phoneme", structs)
+        for name, fields in structs.items():
+            with self.subTest(struct=name):
+                self.assertEqual(mirrored[name], fields)
+
+    def test_sizes_and_offsets_match_the_c_compilers(self):
+        cc = find_compiler()
+        if cc is None:
+            self.skipTest("no C compiler (cc, gcc, clang or $CC) on the PATH")
+        lines = []
+        for s in _lib.STRUCTS:
+            name = s.__name__
+            lines.append('    printf("%s %%zu\\n", sizeof(%s));' % (name, name))
+            for field, _ in s._fields_:
+                lines.append('    printf("%s.%s %%zu %%zu\\n", offsetof(%s, %s), '
+                             'sizeof(((%s *)0)->%s));' % (name, field, name, field, name, field))
+        program = LAYOUT_PROGRAM_HEAD + "\n".join(lines) + "\n    return 0;\n}\n"
+        tmp = tempfile.mkdtemp(prefix="fm-layout-")
+        self.addCleanup(shutil.rmtree, tmp, True)
+        source, exe = os.path.join(tmp, "layout.c"), os.path.join(tmp, "layout")
+        with open(os.path.join(tmp, "trivial.c"), "w") as f:
+            f.write("int main(void) { return 0; }\n")
+        trivial = subprocess.run([cc, "-o", os.path.join(tmp, "trivial"),
+                                  os.path.join(tmp, "trivial.c")], capture_output=True,
+                                 text=True, timeout=120)
+        if trivial.returncode != 0:
+            self.skipTest("%s cannot build a trivial program: %s" % (cc, trivial.stderr))
+        with open(source, "w") as f:
+            f.write(program)
+        built = subprocess.run([cc, "-std=c99", "-I", os.path.join(os.path.dirname(HEADER),
+                                                                   os.pardir),
+                                "-o", exe, source], capture_output=True, text=True,
+                               timeout=120)
+        self.assertEqual(built.returncode, 0, built.stderr)
+        ran = subprocess.run([exe], capture_output=True, text=True, timeout=60)
+        self.assertEqual(ran.returncode, 0, ran.stderr)
+        c = {}
+        for line in ran.stdout.splitlines():
+            key, *numbers = line.split()
+            c[key] = tuple(int(n) for n in numbers)
+        for s in _lib.STRUCTS:
+            name = s.__name__
+            with self.subTest(struct=name):
+                self.assertEqual(c[name], (ctypes.sizeof(s),))
+                for field, _ in s._fields_:
+                    descriptor = getattr(s, field)
+                    self.assertEqual(c["%s.%s" % (name, field)],
+                                     (descriptor.offset, descriptor.size), field)
+
+
+class InfoStructTest(unittest.TestCase):
+    """Every info query writes at most the struct_size it is given and keeps it."""
+
+    def test_info_queries_honour_a_short_struct_size(self):
+        face = fm.Face(detail=1)
+        self.addCleanup(face.close)
+        rig = face.rig
+        track = fm.Track(face.phonemes, face.expressions)
+        self.addCleanup(track.close)
+        queries = [(_lib.fm_mesh_info, _lib.lib.fm_mesh_get_info, rig.mesh, 636),
+                   (_lib.fm_muscles_info, _lib.lib.fm_muscles_get_info, rig.muscles, 27),
+                   (_lib.fm_rig_info, _lib.lib.fm_rig_get_info, rig, len(rig)),
+                   (_lib.fm_expressions_info, _lib.lib.fm_expressions_get_info,
+                    face.expressions, 12),
+                   (_lib.fm_track_info, _lib.lib.fm_track_get_info, track, 0),
+                   (_lib.fm_face_info, _lib.lib.fm_face_get_info, face, 636)]
+        for struct, query, obj, first in queries:
+            with self.subTest(struct=struct.__name__):
+                size = ctypes.sizeof(struct)
+                raw = (ctypes.c_ubyte * size)(*([0xA5] * size))
+                info = struct.from_buffer(raw)
+                info.struct_size = 8  # struct_size and the first count only
+                with obj._use() as ptr:
+                    self.assertEqual(query(ptr, ctypes.byref(info)), 0)
+                self.assertEqual(info.struct_size, 8)
+                self.assertEqual(ctypes.c_uint32.from_buffer(raw, 4).value, first)
+                self.assertEqual(bytes(raw[8:]), b"\xa5" * (size - 8))
+                full = struct()
+                with obj._use() as ptr:
+                    self.assertEqual(query(ptr, ctypes.byref(full)), 0)
+                self.assertEqual(full.struct_size, size)
+        # Under 4 bytes there is no room for struct_size itself: a bad argument.
+        info, mesh = _lib.fm_mesh_info(struct_size=2), rig.mesh
+        with mesh._use() as ptr:
+            self.assertEqual(_lib.lib.fm_mesh_get_info(ptr, ctypes.byref(info)),
+                             fm.Result.INVALID_ARG)
 
 
 if __name__ == "__main__":

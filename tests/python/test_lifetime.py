@@ -42,7 +42,7 @@ class CloseTest(unittest.TestCase):
         mesh, _ = strip_mesh()
         muscles = fm.Muscles(mesh, [fm.Muscle.linear("m", (0, 0, 0), (0, 0, 1), 2)])
         rig = fm.Rig(muscles, [fm.ActionUnit("A", {"m": 1})])
-        expressions = fm.Expressions(rig)
+        expressions = fm.Expressions(rig, builtin=False)
         face = fm.Face(rig, expressions)
         calls = [(face, lambda: face.evaluate()), (face, lambda: face.set_muscle("m", 1)),
                  (expressions, lambda: expressions.add("e", {"A": 1})),
@@ -132,6 +132,46 @@ class ParentsTest(unittest.TestCase):
         self.assertEqual([r.ptr for r in resources], [None, None, None])
 
 
+class ReadyFaceLifetimeTest(unittest.TestCase):
+    """A ready face owns its rig, expressions and visemes: their wrappers keep the face alive,
+    and nothing keeps it alive once they are all gone."""
+
+    def test_the_parts_keep_the_face_alive_and_go_with_it(self):
+        face = fm.Face(detail=1)
+        rig, phonemes = face.rig, face.phonemes
+        resource = face._res
+        face.close()
+        with self.assertRaises(fm.ClosedError):
+            face.evaluate()
+        gc.collect()
+        self.assertIsNotNone(resource.ptr)  # the rig wrapper still reads the face's rig
+        self.assertEqual(rig.mesh.vertex_count, 636)
+        self.assertEqual(phonemes.action_unit_count, len(rig))
+        del rig, phonemes
+        gc.collect()
+        self.assertIsNone(resource.ptr)
+
+    def test_speaking_with_its_own_visemes_leaves_no_cycle(self):
+        face = fm.Face(detail=1)
+        track = fm.Track(face.phonemes, face.expressions)
+        track.add_phoneme(0.0, 0.5, "AA")
+        face.set_track(track, 0.25)
+        face.set_speech(face.phonemes, *track.evaluate(0.3))
+        resources = [face._res, track._res]
+        del face, track
+        gc.collect()
+        self.assertEqual([r.ptr for r in resources], [None, None])
+
+    def test_dropping_a_ready_face_frees_it(self):
+        face = fm.Face(detail=1)
+        face.set_expression("smile", 1.0)
+        self.assertEqual(face.expressions.expression_count, 12)  # a part made and dropped
+        resource = face._res
+        del face
+        gc.collect()
+        self.assertIsNone(resource.ptr)
+
+
 def small_rig():
     """A mesh, a layer, a rig with one action unit over it, and the mesh's rest positions."""
     mesh, positions = strip_mesh()
@@ -150,7 +190,7 @@ class ClosedParentWrapperTest(unittest.TestCase):
         rig.close()
         self.assertEqual(face.mesh.vertex_count, 636)
         self.assertFalse(face.rig.closed)
-        self.assertEqual(face.rig.action_unit_count, len(face.rig.action_unit_names()))
+        self.assertEqual(face.rig.action_unit_count, len(face.rig.action_unit_names))
         self.assertIs(face.rig, face.rig)  # one wrapper while it is held
         self.assertFalse(face.expressions.rig.closed)
         face.close()
@@ -160,7 +200,7 @@ class ClosedParentWrapperTest(unittest.TestCase):
         face = fm.Face(rig)
         muscles.close()
         self.assertEqual(rig.mesh.vertex_count, 10)
-        self.assertEqual(rig.muscles.names(), ["m"])
+        self.assertEqual(rig.muscles.names, ["m"])
         mesh.close()
         self.assertEqual(rig.mesh.vertex_count, 10)
         self.assertEqual(rows(rig.mesh.positions()), positions)
@@ -171,7 +211,7 @@ class ClosedParentWrapperTest(unittest.TestCase):
 
     def test_open_parent_wrappers_are_returned_themselves(self):
         mesh, muscles, rig, _ = small_rig()
-        expressions = fm.Expressions(rig)
+        expressions = fm.Expressions(rig, builtin=False)
         face = fm.Face(rig, expressions)
         self.assertIs(face.rig, rig)
         self.assertIs(face.expressions, expressions)
@@ -179,6 +219,9 @@ class ClosedParentWrapperTest(unittest.TestCase):
         self.assertIs(rig.muscles, muscles)
         self.assertIs(expressions.rig, rig)
         self.assertIsNone(fm.Face(rig).expressions)
+        phonemes = fm.Phonemes(rig, {v: {} for v in fm.visemes()})  # no default units here
+        self.assertIs(fm.Track(phonemes).phonemes, phonemes)
+        self.assertIs(phonemes.rig, rig)
 
     def test_speech_objects_answer_after_their_parents_wrappers_are_closed(self):
         rig = fm.Rig.default(detail=1)
@@ -189,7 +232,7 @@ class ClosedParentWrapperTest(unittest.TestCase):
         expressions.close()
         phonemes.close()
         self.assertEqual(phonemes_rig_units(track), 56)
-        self.assertEqual(track.expressions.count, 12)
+        self.assertEqual(track.expressions.expression_count, 12)
         self.assertEqual(track.expressions.rig.mesh.vertex_count, 636)
         track.close()
 
@@ -201,7 +244,7 @@ class ClosedParentWrapperTest(unittest.TestCase):
         again = face.rig
         face.close()
         self.assertIsNotNone(resource.ptr)  # `again` still uses it
-        self.assertEqual(again.action_unit_names(), ["A"])
+        self.assertEqual(again.action_unit_names, ["A"])
         del again
         gc.collect()
         self.assertIsNone(resource.ptr)
@@ -216,16 +259,17 @@ class ClosedParentWrapperTest(unittest.TestCase):
 
 
 def phonemes_rig_units(track):
-    return track.viseme_table.rig.action_unit_count
+    return track.phonemes.rig.action_unit_count
 
 
 class CopyTest(unittest.TestCase):
     def test_handles_cannot_be_copied_or_pickled(self):
         mesh, muscles, rig, _ = small_rig()
-        expressions = fm.Expressions(rig)
+        expressions = fm.Expressions(rig, builtin=False)
         phonemes = fm.Phonemes(fm.Rig.default(detail=1))
         objects = [mesh, muscles, rig, expressions, fm.Face(rig, expressions), phonemes,
-                   fm.Track(phonemes), fm.Rig.default(detail=1).mesh]
+                   fm.Track(phonemes), fm.Rig.default(detail=1).mesh, fm.Face(detail=1),
+                   fm.Face(detail=1).rig]
         for obj in objects:
             with self.subTest(cls=type(obj).__name__):
                 with self.assertRaises(TypeError):

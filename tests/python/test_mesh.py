@@ -23,11 +23,13 @@ class MeshFromPythonTest(unittest.TestCase):
                          (10, 4, 16))
         self.assertEqual(rows(mesh.positions()), positions)
         self.assertEqual(mesh.polygon(1), (1, 2, 7, 6))
-        self.assertEqual(mesh.polygons()[3], (3, 4, 9, 8))
-        self.assertEqual(mesh.indices()[:8], [0, 1, 6, 5, 1, 2, 7, 6])
+        self.assertEqual(mesh.polygons, [(0, 1, 6, 5), (1, 2, 7, 6), (2, 3, 8, 7), (3, 4, 9, 8)])
+        self.assertEqual((mesh.groups, mesh.landmarks, mesh.group_names), ({}, {}, []))
+        self.assertEqual(mesh.polygons[3], (3, 4, 9, 8))
+        self.assertEqual(mesh.indices[:8], [0, 1, 6, 5, 1, 2, 7, 6])
         self.assertFalse(mesh.has_uvs)
-        self.assertIsNone(mesh.corner_uvs())
-        self.assertEqual(mesh.bounds(), ((0.0, 0.0, 0.0), (4.0, 1.0, 0.0)))
+        self.assertIsNone(mesh.corner_uvs)
+        self.assertEqual(mesh.bounds, ((0.0, 0.0, 0.0), (4.0, 1.0, 0.0)))
 
     def test_flat_sequences_and_buffers_give_the_same_mesh(self):
         flat = [c for p in SQUARE for c in p]
@@ -49,13 +51,17 @@ class MeshFromPythonTest(unittest.TestCase):
         mesh = fm.Mesh(SQUARE, SQUARE_TRIS, corner_uvs=uvs,
                        groups={"top": [3, 2], "weighted": {1: 0.25, 0: 1.0}},
                        landmarks={"corner": 2})
-        self.assertEqual(mesh.group_names(), ["top", "weighted"])
+        self.assertEqual(mesh.group_names, ["top", "weighted"])
         self.assertEqual(mesh.group("top"), ([2, 3], [1.0, 1.0]))  # sorted, weights 1
         self.assertEqual(mesh.group(mesh.find_group("weighted")), ([0, 1], [1.0, 0.25]))
-        self.assertEqual(mesh.landmarks(), {"corner": 2})
+        self.assertEqual(mesh.landmarks, {"corner": 2})
         self.assertEqual(mesh.landmark("corner"), 2)
+        self.assertEqual(mesh.groups, {"top": fm.VertexGroup([2, 3], [1.0, 1.0]),
+                                       "weighted": fm.VertexGroup([0, 1], [1.0, 0.25])})
+        self.assertEqual(mesh.group(1).weights, [1.0, 0.25])
+        self.assertEqual((mesh.group_count, mesh.landmark_count), (2, 1))
         self.assertTrue(mesh.has_uvs)
-        self.assertEqual([tuple(r) for r in rows_of(mesh.corner_uvs(), 2)],
+        self.assertEqual([tuple(r) for r in rows_of(mesh.corner_uvs, 2)],
                          [tuple(map(float, uv)) for uv in uvs])
         with self.assertRaises(fm.NotFoundError):
             mesh.find_group("bottom")
@@ -112,20 +118,20 @@ class BuiltinFaceTest(unittest.TestCase):
 
     def test_builtin_face_is_mirror_symmetric_and_has_its_landmarks(self):
         with fm.Mesh.builtin(1) as mesh:
-            lo, hi = mesh.bounds()
+            lo, hi = mesh.bounds
             self.assertEqual(lo[0], -hi[0])
             p = rows(mesh.positions())
             left, right = p[mesh.landmark("mouth_corner_l")], p[mesh.landmark("mouth_corner_r")]
             self.assertGreater(left[0], 0.0)  # the subject's left is +x
             self.assertEqual(left, (-right[0], right[1], right[2]))
             for group in ("skin", "jaw", "lips_upper", "eyelid_upper_l"):
-                self.assertIn(group, mesh.group_names())
+                self.assertIn(group, mesh.group_names)
             self.assertTrue(mesh.has_uvs)
 
     def test_builtin_face_is_the_same_mesh_every_time(self):
         with fm.Mesh.builtin(1) as a, fm.Mesh.builtin(1) as b:
             self.assertEqual(rows(a.positions()), rows(b.positions()))
-            self.assertEqual(a.indices(), b.indices())
+            self.assertEqual(a.indices, b.indices)
 
 
 class ObjTest(unittest.TestCase):
@@ -142,7 +148,7 @@ class ObjTest(unittest.TestCase):
             with fm.Mesh.load_obj(path) as back:
                 self.assertEqual(back.vertex_count, rig.mesh.vertex_count)
                 self.assertEqual(rows(back.positions()), rows(posed))
-                self.assertEqual(back.polygons(), rig.mesh.polygons())
+                self.assertEqual(back.polygons, rig.mesh.polygons)
                 self.assertTrue(back.has_uvs)
 
     def test_save_without_positions_writes_the_rest_pose(self):
@@ -165,7 +171,7 @@ class ObjTest(unittest.TestCase):
             text = f.read()
         with fm.Mesh.parse_obj(text) as mesh:
             self.assertEqual((mesh.vertex_count, mesh.polygon_count), (8, 6))
-            self.assertEqual(sorted(mesh.group_names()), ["bottom", "cube", "sides", "top"])
+            self.assertEqual(sorted(mesh.group_names), ["bottom", "cube", "sides", "top"])
             self.assertEqual(mesh.group("bottom")[0], [0, 1, 4, 5])
 
     def test_saving_non_finite_positions_fails_and_writes_nothing(self):

@@ -94,7 +94,8 @@ class LinearMuscleTest(unittest.TestCase):
                          (fm.MuscleKind.LINEAR, "raise", (0, 0, 0), (0, 0, PULL), RADIUS))
         self.assertEqual(m.box, ((-RADIUS,) * 3, (RADIUS,) * 3))  # the cube around Po
         self.assertEqual(m.activation_range, (0.0, 1.0))
-        self.assertEqual(self.muscles.names(), ["raise"])
+        self.assertEqual(self.muscles.names, ["raise"])
+        self.assertEqual((self.muscles.muscle_count, len(self.muscles)), (1, 1))
         self.assertEqual(list(self.muscles), [m])
         self.assertIs(self.muscles.mode, fm.CombineMode.ADDITIVE)
 
@@ -126,14 +127,14 @@ class CustomRigTest(unittest.TestCase):
         self.muscles = fm.Muscles(self.mesh, [raise_muscle()])
         # At AU value v the muscle receives 0.5 v (manual section 9.5).
         self.rig = fm.Rig(self.muscles, [fm.ActionUnit("raise", {"raise": 0.5}, number=0)])
-        self.expressions = fm.Expressions(self.rig)
+        self.expressions = fm.Expressions(self.rig, builtin=False)
         self.face = fm.Face(self.rig, self.expressions)
         for obj in (self.face, self.expressions, self.rig, self.muscles, self.mesh):
             self.addCleanup(obj.close)
 
     def test_face_over_a_custom_rig_moves_a_vertex_by_the_hand_computed_amount(self):
         self.face.set_action_unit("raise", 0.8)  # activation 0.8 * 0.5 = 0.4
-        self.assertAlmostEqual(self.face.activations()[0], 0.4, delta=1e-7)
+        self.assertAlmostEqual(self.face.activations[0], 0.4, delta=1e-7)
         p = rows(self.face.evaluate())
         # v1 at distance 1: 0.4 * 0.5 * (1 + cos(pi / 4)) / 2
         self.assertAlmostEqual(p[1][2], 0.1 * (1 + math.cos(math.pi / 4)), delta=TOLERANCE)
@@ -149,12 +150,16 @@ class CustomRigTest(unittest.TestCase):
         self.face.set_expression("up", 0.5)
         self.face.set_action_unit("raise", 0.2)
         # AU value 0.2 + 0.5 * 1.0 = 0.7, activation 0.7 * 0.5 = 0.35
-        self.assertAlmostEqual(self.face.activations()[0], 0.35, delta=1e-7)
+        self.assertAlmostEqual(self.face.activations[0], 0.35, delta=1e-7)
         self.face.set_muscle("raise", 0.1)  # the muscle's own value adds on
-        self.assertAlmostEqual(self.face.activations()[0], 0.45, delta=1e-7)
+        self.assertAlmostEqual(self.face.activations[0], 0.45, delta=1e-7)
 
     def test_rig_reports_its_action_units(self):
         self.assertEqual(len(self.rig), 1)
+        self.assertEqual((self.rig.action_unit_count, self.rig.muscle_count,
+                          self.rig.vertex_count), (1, 1, 10))
+        self.assertEqual(self.rig.action_unit_names, ["raise"])
+        self.assertEqual(self.rig.action_units, [self.rig.action_unit(0)])
         self.assertEqual(self.rig.action_unit("raise"),
                          fm.ActionUnit("raise", {"raise": 0.5}, 0, fm.Side.BOTH, ""))
         self.assertIs(self.rig.muscles, self.muscles)
@@ -165,17 +170,35 @@ class CustomRigTest(unittest.TestCase):
             fm.Rig(self.muscles, [fm.ActionUnit("AU1", {"frontalis": 1.0})])
         self.assertIn("frontalis", cm.exception.message)
 
-    def test_default_expressions_need_the_default_rig_action_units(self):
-        with self.assertRaises(fm.NotFoundError) as cm:
-            fm.Expressions.default(self.rig)
-        self.assertIn("AU", cm.exception.message)
+    def test_built_in_expressions_need_the_default_rig_action_units_and_name_them_all(self):
+        for make in (lambda: fm.Expressions(self.rig), lambda: fm.Expressions.default(self.rig)):
+            with self.assertRaises(fm.NotFoundError) as cm:
+                make()
+            message = cm.exception.message
+            self.assertTrue(message.startswith("fm_expressions_create: "), message)
+            for unit in ("AU12", "AU26", "AU4"):  # used by smile, surprise and frown
+                self.assertIn(unit, message)
+
+    def test_a_set_can_start_with_expressions_of_its_own(self):
+        given = [fm.Expression("up", {"raise": 1.0}), ("half", {"raise": 0.5})]
+        with fm.Expressions(self.rig, given, builtin=False) as mine:
+            self.assertEqual(mine.names, ["up", "half"])
+            self.assertEqual(list(mine), [fm.Expression("up", {"raise": 1.0}),
+                                          fm.Expression("half", {"raise": 0.5})])
+        with fm.Expressions(self.rig, {"up": {"raise": 1.0}}, builtin=False) as mine:
+            self.assertEqual(mine.get(0), fm.Expression("up", {"raise": 1.0}))
+        with self.assertRaises(fm.RangeError) as cm:
+            fm.Expressions(self.rig, {"up": {"raise": 2.0}}, builtin=False)
+        self.assertIn("'up'", cm.exception.message)
+        with self.assertRaises(TypeError):
+            fm.Expressions(self.rig, builtin=0)
 
     def test_adding_a_bad_expression_leaves_the_set_unchanged(self):
         with self.assertRaises(fm.RangeError):
             self.expressions.add("too_much", {"raise": 1.5})
         with self.assertRaises(fm.NotFoundError):
             self.expressions.add("unknown", {"AU99": 1.0})
-        self.assertEqual(len(self.expressions), 0)
+        self.assertEqual((len(self.expressions), self.expressions.expression_count), (0, 0))
         self.assertNotIn("too_much", self.expressions)
 
 

@@ -9,7 +9,7 @@ import tempfile
 import unittest
 
 import facemuscle as fm
-from facemuscle import speech
+from facemuscle import _lib, speech
 
 from _support import numpy, requires_numpy, rows, strip_mesh
 
@@ -49,7 +49,7 @@ class SpeechFixture(unittest.TestCase):
         cls.rig = fm.Rig.default(detail=1)
         cls.expressions = fm.Expressions.default(cls.rig)
         cls.phonemes = fm.Phonemes(cls.rig)
-        cls.au = {name: i for i, name in enumerate(cls.rig.action_unit_names())}
+        cls.au = {name: i for i, name in enumerate(cls.rig.action_unit_names)}
 
     @classmethod
     def tearDownClass(cls):
@@ -168,19 +168,19 @@ class PhonemesTest(SpeechFixture):
         self.assertGreater(jaw["ih"], 0.0)
         self.assertEqual(self.phonemes.viseme("sil"), {})
         self.assertEqual(self.phonemes.viseme(fm.find_viseme("aa")), self.phonemes.viseme("aa"))
-        shapes = self.phonemes.shapes()
+        shapes = self.phonemes.shapes
         self.assertEqual(list(shapes), VISEMES)
         self.assertEqual(shapes["PP"], self.phonemes.viseme("PP"))
 
     def test_viseme_units_come_in_the_rigs_order(self):
-        for name, shape in self.phonemes.shapes().items():
+        for name, shape in self.phonemes.shapes.items():
             order = [self.au[u] for u in shape]
             self.assertEqual(order, sorted(order), name)
 
     def test_a_given_viseme_replaces_its_default_and_only_it(self):
         with fm.Phonemes(self.rig, {"aa": {"AU26": 0.5, "AU25": 0.2}}) as ph:
             self.assertEqual(ph.viseme("aa"), {"AU25": f32(0.2), "AU26": 0.5})
-            mine, default = ph.shapes(), self.phonemes.shapes()
+            mine, default = ph.shapes, self.phonemes.shapes
             del mine["aa"], default["aa"]
             self.assertEqual(mine, default)
             self.assertIs(ph.rig, self.rig)
@@ -206,19 +206,24 @@ class PhonemesTest(SpeechFixture):
 
     def test_speech_owns_the_mouth_muscles_and_not_the_cheeks_or_brows(self):
         ph = self.phonemes
-        owned = ph.owned_muscles()
+        owned = ph.owned_muscles
         self.assertIn("jaw", owned)
         self.assertIn("orbicularis_oris", owned)
         for name in ("zygomatic_major_l", "zygomatic_major_r", "frontalis_inner_l",
                      "orbicularis_oculi_l", "eyelid_upper_l"):
             self.assertFalse(ph.owns_muscle(name), name)
-        names = self.rig.muscles.names()
+        names = self.rig.muscles.names
         self.assertEqual(owned, [n for i, n in enumerate(names) if ph.owns_muscle(i)])
         self.assertEqual(ph.owns_muscle("jaw"), ph.owns_muscle(names.index("jaw")))
         with self.assertRaises(fm.NotFoundError):
             ph.owns_muscle("no_such_muscle")
         with self.assertRaises(IndexError):
             ph.owns_muscle(len(names))
+        # Past the Python check the library tells a bad index from "not owned".
+        flag = ctypes.c_int32(-1)
+        with ph._use() as ptr:
+            code = _lib.lib.fm_phonemes_owns_muscle(ptr, len(names), ctypes.byref(flag))
+        self.assertEqual(code, fm.Result.INDEX_RANGE)
 
     def test_a_rig_without_the_default_units_must_give_every_viseme(self):
         mesh, _ = strip_mesh()
@@ -229,7 +234,7 @@ class PhonemesTest(SpeechFixture):
         self.assertIn("default shape", cm.exception.message)
         shapes = {v: ({"open": 1.0} if v == "aa" else {}) for v in VISEMES}
         with fm.Phonemes(rig, shapes) as ph:
-            self.assertEqual(ph.owned_muscles(), ["m"])
+            self.assertEqual(ph.owned_muscles, ["m"])
             self.assertEqual(ph.viseme("aa"), {"open": 1.0})
             with fm.Track(ph) as track:
                 track.add_phoneme(0.0, 1.0, "AA")
@@ -263,7 +268,7 @@ class TrackFillTest(SpeechFixture):
                 self.assertEqual(cm.exception.code, fm.Result.RANGE)
         with self.assertRaises(fm.NotFiniteError):
             t.add_phoneme(0.3, float("inf"), "M")
-        self.assertEqual(t.phonemes(), [(0.0, 0.2, "AA", 1.0)])  # unchanged by every failure
+        self.assertEqual(t.timed_phonemes, [(0.0, 0.2, "AA", 1.0)])  # unchanged by failures
         t.add_phoneme(0.2, 0.3, "M")  # starting at the previous end is fine, and so is a gap
         t.add_phoneme(0.5, 0.6, "M")
         self.assertEqual(t.phoneme_count, 3)
@@ -276,9 +281,13 @@ class TrackFillTest(SpeechFixture):
         t.add_phoneme(0.2, 0.3, m)                   # an id: weight 1
         t.add_phoneme(0.3, 0.4, m, 0.5)
         t.add_phoneme(0.4, 0.5, "\u0283")           # ʃ
-        self.assertEqual(t.phonemes(), [(0.0, 0.1, "AH", f32(0.7)), (0.1, 0.2, "AH", 1.5),
-                                        (0.2, 0.3, "M", 1.0), (0.3, 0.4, "M", 0.5),
-                                        (0.4, 0.5, "SH", 1.0)])
+        self.assertEqual(t.timed_phonemes, [(0.0, 0.1, "AH", f32(0.7)), (0.1, 0.2, "AH", 1.5),
+                                            (0.2, 0.3, "M", 1.0), (0.3, 0.4, "M", 0.5),
+                                            (0.4, 0.5, "SH", 1.0)])
+        first = t.timed_phonemes[0]
+        self.assertIsInstance(first, fm.TimedPhoneme)
+        self.assertEqual((first.start, first.end, first.phoneme, first.weight),
+                         (0.0, 0.1, "AH", f32(0.7)))
         self.assertEqual((len(t), t.phoneme_count, t.key_count, t.end_time), (5, 5, 0, 0.5))
         with self.assertRaises(fm.InvalidArgumentError) as cm:
             t.add_phoneme(1.0, 1.1, 40)
@@ -292,7 +301,7 @@ class TrackFillTest(SpeechFixture):
             t.add_phoneme(1.0, 1.1, 1.5)
         self.assertEqual(t.phoneme_count, 5)
         t.clear()
-        self.assertEqual((t.phoneme_count, t.end_time, t.phonemes()), (0, 0.0, []))
+        self.assertEqual((t.phoneme_count, t.end_time, t.timed_phonemes), (0, 0.0, []))
 
     def test_expression_keys_need_the_tracks_expression_set(self):
         t = self.track(expressions=self.expressions)
@@ -311,14 +320,14 @@ class TrackFillTest(SpeechFixture):
         self.assertIn("no expressions", cm.exception.message)
         self.assertIs(t.expressions, self.expressions)
         self.assertIsNone(bare.expressions)
-        self.assertIs(bare.viseme_table, self.phonemes)
+        self.assertIs(bare.phonemes, self.phonemes)
 
     def test_forget_before_drops_only_what_can_no_longer_act(self):
         t = self.track(timed(SENTENCE))
         t.forget_before(0.0)
         self.assertEqual(t.phoneme_count, len(SENTENCE))
         t.forget_before(1.0)
-        kept = t.phonemes()
+        kept = t.timed_phonemes
         whole = [(s, e, n, 1.0) for s, e, n in timed(SENTENCE)]
         dropped = whole[:len(whole) - len(kept)]
         self.assertTrue(dropped)
@@ -373,13 +382,13 @@ class TrackFileTest(SpeechFixture):
     def test_tsv_text_gives_its_segments_with_stress_and_weights(self):
         t = self.track()
         t.parse(TSV, fm.TrackFormat.TSV)
-        self.assertEqual(t.phonemes(), TSV_SEGMENTS)
+        self.assertEqual(t.timed_phonemes, TSV_SEGMENTS)
         self.assertEqual(t.end_time, 0.6)
 
     def test_rhubarb_tsv_cues_last_until_the_next_and_the_last_x_only_ends(self):
         t = self.track()
         t.parse(RHUBARB_TSV, "rhubarb-tsv")
-        self.assertEqual(t.phonemes(), RHUBARB_SEGMENTS)
+        self.assertEqual(t.timed_phonemes, RHUBARB_SEGMENTS)
         lone = self.track()
         lone.parse("0.5\tX\n", "rhubarb-tsv")  # one X cue: an empty track
         self.assertEqual(lone.phoneme_count, 0)
@@ -387,21 +396,22 @@ class TrackFileTest(SpeechFixture):
     def test_rhubarb_json_gives_its_cues(self):
         t = self.track()
         t.parse(RHUBARB_JSON.encode("utf-8"), "rhubarb-json")
-        self.assertEqual(t.phonemes(), RHUBARB_JSON_SEGMENTS)
+        self.assertEqual(t.timed_phonemes, RHUBARB_JSON_SEGMENTS)
 
     def test_formats_are_taken_as_enum_name_or_number(self):
         for fmt in (fm.TrackFormat.RHUBARB_TSV, "rhubarb-tsv", "RHUBARB_TSV", 2):
             with self.subTest(format=fmt):
                 t = self.track()
                 t.parse(RHUBARB_TSV, fmt)
-                self.assertEqual(t.phonemes(), RHUBARB_SEGMENTS)
+                self.assertEqual(t.timed_phonemes, RHUBARB_SEGMENTS)
         t = self.track()
         with self.assertRaises(fm.InvalidArgumentError) as cm:
             t.parse(TSV, "csv")
         self.assertIn("'csv'", cm.exception.message)
         with self.assertRaises(fm.InvalidArgumentError) as cm:
             t.parse(TSV, 7)
-        self.assertEqual(cm.exception.message, "fm_track_parse: 7 is not an fm_track_format")
+        self.assertTrue(cm.exception.message.startswith(
+            "fm_track_parse: format 7 is not an fm_track_format"), cm.exception.message)
         with self.assertRaises(TypeError):
             t.parse(TSV, None)
 
@@ -423,7 +433,8 @@ class TrackFileTest(SpeechFixture):
                 e = cm.exception
                 self.assertEqual((e.line, e.column, e.code), (line, column, fm.Result.PARSE))
                 self.assertTrue(e.message.startswith(message), e.message)
-                self.assertEqual(t.phonemes(), [(-1.0, -0.5, "sil", 1.0)])  # all or nothing
+                # All or nothing: the track is as it was.
+                self.assertEqual(t.timed_phonemes, [(-1.0, -0.5, "sil", 1.0)])
         with self.assertRaises(fm.ParseError) as cm:
             t.parse("0 1 QQ", "tsv")
         self.assertTrue(cm.exception.message.startswith("<memory>:1:5: "))
@@ -443,9 +454,9 @@ class TrackFileTest(SpeechFixture):
                 f.write(RHUBARB_JSON)
             t = self.track()
             t.load(path, "rhubarb-json")
-            self.assertEqual(t.phonemes(), RHUBARB_JSON_SEGMENTS)
+            self.assertEqual(t.timed_phonemes, RHUBARB_JSON_SEGMENTS)
             with fm.Track.from_file(self.phonemes, path, fm.TrackFormat.RHUBARB_JSON) as u:
-                self.assertEqual(u.phonemes(), RHUBARB_JSON_SEGMENTS)
+                self.assertEqual(u.timed_phonemes, RHUBARB_JSON_SEGMENTS)
             with open(path, "w", encoding="utf-8") as f:
                 f.write("0 1 QQ\n")
             with self.assertRaises(fm.ParseError) as cm:
@@ -525,7 +536,7 @@ class TrackEvaluateTest(SpeechFixture):
         t.add_expression_key(0.0, "smile", 0.0)
         t.add_expression_key(1.0, "smile", 1.0)
         t.add_expression_key(0.0, "frown", 0.4)
-        names = self.expressions.names()
+        names = self.expressions.names
         smile, frown = names.index("smile"), names.index("frown")
         out = array.array("f", [SENTINEL] * len(names))
         self.assertIs(t.evaluate_expressions(0.25, out), out)
@@ -609,11 +620,11 @@ class FaceSpeechTest(SpeechFixture):
 
     def test_a_smiles_cheeks_are_untouched_by_speech(self):
         self.face.set_expression("smile", 0.8)
-        smile = list(self.face.activations())
+        smile = list(self.face.activations)
         track = self.track(timed(SENTENCE))
         self.face.set_track(track, 0.2 + 0.07 + 0.075)  # the centre of the first AA
-        both = list(self.face.activations())
-        names = self.rig.muscles.names()
+        both = list(self.face.activations)
+        names = self.rig.muscles.names
         for i, name in enumerate(names):
             if not self.phonemes.owns_muscle(i):
                 self.assertEqual(both[i], smile[i], name)  # bit for bit
@@ -623,10 +634,10 @@ class FaceSpeechTest(SpeechFixture):
         self.assertNotEqual(both[names.index("jaw")], smile[names.index("jaw")])
         # Clearing the speech gives back exactly the smile; so does reset give the rest.
         self.face.clear_speech()
-        self.assertEqual(list(self.face.activations()), smile)
+        self.assertEqual(list(self.face.activations), smile)
         self.face.set_track(track, 0.345)
         self.face.reset()
-        self.assertEqual(list(self.face.activations()), [0.0] * len(smile))
+        self.assertEqual(list(self.face.activations), [0.0] * len(smile))
 
     def test_set_speech_with_a_tracks_values_is_set_track(self):
         track = self.track(timed(SENTENCE))
@@ -635,9 +646,9 @@ class FaceSpeechTest(SpeechFixture):
         for time in (0.1, 0.345, 0.9, 1.3):
             self.face.set_track(track, time)
             other.set_speech(self.phonemes, *track.evaluate(time))
-            self.assertEqual(raw(self.face.activations()), raw(other.activations()))
+            self.assertEqual(raw(self.face.activations), raw(other.activations))
         other.set_speech(None, (), 0.0)  # None clears, as clear_speech()
-        self.assertEqual(list(other.activations()), [0.0] * other.muscle_count)
+        self.assertEqual(list(other.activations), [0.0] * other.muscle_count)
 
     def test_keyed_expressions_reach_the_face_through_set_track(self):
         track = self.track(timed(SENTENCE), expressions=self.expressions)
@@ -651,7 +662,7 @@ class FaceSpeechTest(SpeechFixture):
         self.assertGreater(weight, 0.0)
         other.set_expression("smile", weight)
         other.set_speech(self.phonemes, *track.evaluate(time))
-        self.assertEqual(raw(self.face.activations()), raw(other.activations()))
+        self.assertEqual(raw(self.face.activations), raw(other.activations))
         # A track with keys over another expression set is refused.
         theirs = fm.Expressions.default(self.rig)
         self.addCleanup(theirs.close)
@@ -663,7 +674,7 @@ class FaceSpeechTest(SpeechFixture):
 
     def test_speech_over_another_rig_or_bad_values_raise_and_change_nothing(self):
         self.face.set_track(self.track(timed(SENTENCE)), 0.345)
-        before = raw(self.face.activations())
+        before = raw(self.face.activations)
         with fm.Rig.default(detail=1) as other_rig, fm.Phonemes(other_rig) as theirs:
             with fm.Track(theirs) as foreign:
                 foreign.add_phoneme(0.0, 1.0, "AA")
@@ -686,7 +697,7 @@ class FaceSpeechTest(SpeechFixture):
             self.face.set_speech(self.phonemes, [0.0] * n, 2.0)
         with self.assertRaises(fm.NotFiniteError):
             self.face.set_track(self.track(), float("inf"))
-        self.assertEqual(raw(self.face.activations()), before)
+        self.assertEqual(raw(self.face.activations), before)
 
 
 # ---- lifetimes --------------------------------------------------------------------------------
@@ -709,7 +720,7 @@ class SpeechLifetimeTest(unittest.TestCase):
         self.assertEqual(raw(track.evaluate(0.345)[0]), raw(expected))
         face.set_track(track, 0.345)
         self.assertEqual(rows(face.evaluate()), posed)
-        self.assertGreater(len(track.viseme_table.owned_muscles()), 0)
+        self.assertGreater(len(track.phonemes.owned_muscles), 0)
         del track, face  # the wrappers hold the Python rig and phonemes
         gc.collect()
         self.assertEqual([r.ptr for r in resources], [None, None])
@@ -785,7 +796,7 @@ class SpeechLifetimeTest(unittest.TestCase):
         track = fm.Track(phonemes)
         face = fm.Face(rig)
         calls = [(track, lambda: track.add_phoneme(0.0, 1.0, "AA")),
-                 (track, lambda: track.evaluate(0.0)), (track, lambda: track.phonemes()),
+                 (track, lambda: track.evaluate(0.0)), (track, lambda: track.timed_phonemes),
                  (track, lambda: track.parse(TSV, "tsv")), (track, lambda: track.end_time),
                  (track, lambda: face.set_track(track, 0.0)),
                  (phonemes, lambda: phonemes.viseme("aa")), (phonemes, lambda: phonemes.lookahead),
@@ -817,8 +828,9 @@ class SpeechLifetimeTest(unittest.TestCase):
 
 class ModuleTest(unittest.TestCase):
     def test_speech_names_are_exported_from_the_package(self):
-        for name in ("Phonemes", "Track", "TrackFormat", "find_phoneme", "phoneme_from_espeak",
-                     "phoneme_from_rhubarb", "find_viseme", "phonemes", "visemes"):
+        for name in ("Phonemes", "Track", "TrackFormat", "TimedPhoneme", "find_phoneme",
+                     "phoneme_from_espeak", "phoneme_from_rhubarb", "find_viseme", "phonemes",
+                     "visemes"):
             self.assertIs(getattr(fm, name), getattr(speech, name))
             self.assertIn(name, fm.__all__)
         self.assertIn("speech", fm.__all__)

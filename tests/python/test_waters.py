@@ -43,7 +43,7 @@ class SmallWatersTest(unittest.TestCase):
             # Vertices 1..5 are used (6 is dropped); x = 0 ones weld with their mirror images.
             self.assertEqual(mesh.vertex_count, 8)
             self.assertEqual(mesh.polygon_count, 6)  # 3 triangles, each mirrored
-            lo, hi = mesh.bounds()
+            lo, hi = mesh.bounds
             self.assertEqual((lo[0], hi[0]), (-2.0, 2.0))
 
     def test_muscles_and_activation_table_load_and_drive_the_face(self):
@@ -53,11 +53,16 @@ class SmallWatersTest(unittest.TestCase):
                                          fm.CombineMode.SEQUENTIAL)
         table = fm.waters.load_expressions(self.write("macros.dat", MACROS_DAT), len(muscles))
         with table, muscles, mesh:
-            self.assertEqual(muscles.names(), ["zyg_l"])
+            self.assertEqual(muscles.names, ["zyg_l"])
             m = muscles.get(0)
             self.assertEqual((m.kind, m.activation_range), (fm.MuscleKind.WATERS, (-10.0, 10.0)))
-            self.assertEqual((len(table), table.width), (2, 1))
-            self.assertEqual(table.names(), ["Smile_a_little", "Frown"])
+            self.assertEqual((len(table), table.row_count, table.width), (2, 2, 1))
+            self.assertEqual(table.find("Frown"), 1)
+            self.assertIn("Frown", table)
+            self.assertNotIn("Grin", table)
+            with self.assertRaises(fm.NotFoundError):
+                table.row("Grin")
+            self.assertEqual(table.names, ["Smile_a_little", "Frown"])
             self.assertAlmostEqual(table.row("Frown")[0], -0.5, delta=0)
             rest = rows(mesh.positions())
             self.assertEqual(rows(muscles.evaluate([0.0])), rest)
@@ -65,6 +70,17 @@ class SmallWatersTest(unittest.TestCase):
             smile = rows(muscles.evaluate(table.row("Smile_a_little")))
             self.assertEqual(smile, rows(muscles.evaluate([0.6])))
             self.assertNotEqual(smile, rest)
+
+    def test_muscles_are_sequential_by_default_as_geoface_evaluates(self):
+        mesh = fm.waters.load_face(os.path.join(TEST_DATA, "waters_small_faceline.dat"),
+                                   os.path.join(TEST_DATA, "waters_small_index.dat"))
+        path = self.write("muscle.dat", MUSCLE_DAT)
+        with mesh:
+            with fm.waters.load_muscles(mesh, path) as muscles:
+                self.assertIs(muscles.mode, fm.CombineMode.SEQUENTIAL)
+                self.assertIs(muscles.mesh, mesh)
+            with fm.waters.load_muscles(mesh, path, fm.CombineMode.ADDITIVE) as muscles:
+                self.assertIs(muscles.mode, fm.CombineMode.ADDITIVE)
 
     def test_bad_muscle_file_reports_the_line_of_the_muscle(self):
         mesh = fm.waters.load_face(os.path.join(TEST_DATA, "waters_small_faceline.dat"),
@@ -90,7 +106,7 @@ class GeofaceTest(unittest.TestCase):
                                            len(muscles))
         with table, muscles, mesh:
             self.assertEqual((mesh.vertex_count, len(muscles), len(table)), (478, 18, 6))
-            for name in table.names():
+            for name in table.names:
                 with self.subTest(expression=name):
                     golden = fm.Mesh.load_obj(os.path.join(WATERS, "golden",
                                                            "expr_%s.obj" % name))
