@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.21)
-project(facemuscle VERSION 0.1.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
+project(facemuscle VERSION 0.2.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
         LANGUAGES C)
 
 include(GNUInstallDirs)
@@ -90,8 +90,22 @@ foreach(t facemuscle facemuscle_static)
   endif()
 endforeach()
 target_compile_definitions(facemuscle INTERFACE FM_SHARED)
+# The ABI promise in the header: while the major version is 0 every minor release may break the
+# ABI, so the SONAME carries the minor (libfacemuscle.so.0.2); from 1.0 on, the major alone.
+if(PROJECT_VERSION_MAJOR EQUAL 0)
+  set(FM_SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})
+else()
+  set(FM_SOVERSION ${PROJECT_VERSION_MAJOR})
+endif()
 set_target_properties(facemuscle PROPERTIES
-  VERSION ${PROJECT_VERSION} SOVERSION ${PROJECT_VERSION_MAJOR} EXPORT_NAME facemuscle)
+  VERSION ${PROJECT_VERSION} SOVERSION ${FM_SOVERSION} EXPORT_NAME facemuscle)
+# A linker version script names every exported function and tags it with the release that
+# added it, so that no symbol escapes by accident and a loader can tell releases apart.
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang" AND NOT APPLE AND NOT WIN32)
+  set(FM_VERSION_SCRIPT ${PROJECT_SOURCE_DIR}/lib/facemuscle.map)
+  target_link_options(facemuscle PRIVATE "LINKER:--version-script=${FM_VERSION_SCRIPT}")
+  set_target_properties(facemuscle PROPERTIES LINK_DEPENDS ${FM_VERSION_SCRIPT})
+endif()
 set_target_properties(facemuscle_static PROPERTIES
   OUTPUT_NAME facemuscle EXPORT_NAME facemuscle_static)
 add_library(facemuscle::facemuscle ALIAS facemuscle)
@@ -108,8 +122,14 @@ install(EXPORT facemuscleTargets NAMESPACE facemuscle::
 configure_package_config_file(cmake/facemuscleConfig.cmake.in
   ${PROJECT_BINARY_DIR}/facemuscleConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facemuscle)
+# find_package(facemuscle 0.2) accepts 0.2.x only while the major version is 0.
+if(PROJECT_VERSION_MAJOR EQUAL 0)
+  set(FM_PACKAGE_COMPATIBILITY SameMinorVersion)
+else()
+  set(FM_PACKAGE_COMPATIBILITY SameMajorVersion)
+endif()
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/facemuscleConfigVersion.cmake
-  COMPATIBILITY SameMajorVersion)
+  COMPATIBILITY ${FM_PACKAGE_COMPATIBILITY})
 install(FILES ${PROJECT_BINARY_DIR}/facemuscleConfig.cmake
   ${PROJECT_BINARY_DIR}/facemuscleConfigVersion.cmake
   DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/facemuscle)

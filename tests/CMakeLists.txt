@@ -56,6 +56,33 @@ add_test(NAME exported_symbols
           -DHEADER=${PROJECT_SOURCE_DIR}/include/facemuscle/facemuscle.h
           -P ${CMAKE_CURRENT_SOURCE_DIR}/check_exports.cmake)
 
+# The ABI against the committed baseline of this version (tests/abi/README.md): prototypes,
+# struct layouts, constants, SONAME and exported symbols with their version node.
+find_package(Python3 COMPONENTS Interpreter)
+find_program(FM_READELF readelf)
+if(Python3_Interpreter_FOUND AND FM_READELF AND FM_VERSION_SCRIPT)
+  add_test(NAME abi_baseline
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/abi/abi_check.py
+            --cc ${CMAKE_C_COMPILER} --header ${PROJECT_SOURCE_DIR}/include/facemuscle/facemuscle.h
+            --library $<TARGET_FILE:facemuscle> --map ${FM_VERSION_SCRIPT}
+            --baseline-dir ${CMAKE_CURRENT_SOURCE_DIR}/abi)
+else()
+  message(STATUS "python3, readelf or a version script missing: the ABI baseline check is skipped")
+endif()
+
+# No layer calls one above it, even through the public header (lib/README.md).
+find_program(NM nm)
+if(Python3_Interpreter_FOUND AND NM)
+  set(fm_layer_args)
+  foreach(layer ${FM_LAYERS})
+    string(JOIN "+" below ${FM_LAYER_${layer}_BELOW})
+    list(APPEND fm_layer_args "${layer}=${below}@$<JOIN:$<TARGET_OBJECTS:fm_${layer}>,,>")
+  endforeach()
+  add_test(NAME layering
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/layering_check.py --nm ${NM}
+            ${fm_layer_args})
+endif()
+
 # The benchmarks are programs that print figures, not tests.
 add_executable(bench_speech bench/bench_speech.c)
 target_link_libraries(bench_speech PRIVATE facemuscle_static m)
@@ -78,7 +105,6 @@ if(FM_BUILD_FUZZERS)
   endforeach()
 endif()
 
-find_package(Python3 COMPONENTS Interpreter)
 # The Python package's unittest suite, against this build's shared library (found through
 # FACEMUSCLE_LIBRARY, so the build folder may have any name). Not in sanitizer or fuzzer
 # builds: their library cannot be loaded into an interpreter that was not built with them.
