@@ -9,7 +9,7 @@
  * on, semantic versioning: the SONAME is the major version, minor releases only add. Every
  * change of the exported set or of a public struct comes with a version bump (a baseline of
  * the ABI is checked in the project's tests). Functions in the FM_EXPERIMENTAL blocks may change
- * in any release, patch releases included; they are declared only when FM_EXPERIMENTAL is
+ * or go in any minor release, also after 1.0; they are declared only when FM_EXPERIMENTAL is
  * defined before this header is included. Everything else is the stable API.
  *
  * Conventions used by every function below:
@@ -477,7 +477,7 @@ FM_API fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const floa
 #ifdef FM_EXPERIMENTAL
 /* ---------------------------------------------------------------------------------------------
  * Experimental: Waters' geoface data (Parke & Waters 1994), for reproducing that peer on its
- * own files. Its shape may change in any release (rig files will cover part of it). */
+ * own files. Its shape may change in any minor release (rig files will cover part of it). */
 
 typedef struct fm_waters_desc {
     uint32_t struct_size;          /* sizeof(fm_waters_desc) */

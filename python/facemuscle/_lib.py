@@ -631,7 +631,7 @@ FUNCTIONS = (
 )
 
 # The functions the header declares only under FM_EXPERIMENTAL: their shape may change in any
-# release, patch releases included. The package binds them like the others (the library
+# minor release. The package binds them like the others (the library
 # exports them) and says so where it uses them.
 EXPERIMENTAL = frozenset((
     "fm_waters_desc_default", "fm_waters_load_face", "fm_waters_load_muscles",

@@ -2,7 +2,7 @@
 expression activations.
 
 These bind the C API's experimental block (fm_waters_*, fm_activation_table_*), whose shape may
-change in any release, patch releases included: rig files will cover part of it."""
+change in any minor release: rig files will cover part of it."""
 
 from ctypes import byref, c_char_p
 
