@@ -441,3 +441,28 @@ void fm_test_between_at(double value, double lo, double hi, const char *what, co
     print_error("%s is %.17g, expected it in (%.17g, %.17g)\n", what, value, lo, hi);
     _fail(file, line);
 }
+
+/* ---- faces and speech ---------------------------------------------------------------------- */
+
+fm_face *fm_test_face(const fm_rig *rig, const fm_expressions *set, const fm_allocator *allocator)
+{
+    fm_face_desc d;
+    fm_face_desc_default(&d);
+    d.rig = rig;
+    d.expressions = set;
+    d.allocator = allocator;
+    fm_face *face = NULL;
+    fm_error err;
+    fm_result r = fm_face_create(&d, &face, &err);
+    if (r != FM_OK)
+        fail_msg("fm_face_create: %s", err.message);
+    assert_non_null(face);
+    return face;
+}
+
+int32_t fm_test_owns(const fm_phonemes *phonemes, uint32_t muscle)
+{
+    int32_t owned = -1;
+    assert_int_equal(fm_phonemes_owns_muscle(phonemes, muscle, &owned), FM_OK);
+    return owned;
+}

@@ -147,6 +147,13 @@ fm_action_unit_desc fm_test_action_unit(const char *name, const char *const *mus
 fm_expression_desc fm_test_expression(const char *name, const char *const *units,
                                       const float *values, uint32_t count);
 
+/* A face over rig with the expression set (may be NULL), allocated through allocator (may be
+ * NULL); fails the test (printing the message) if it cannot be made. */
+fm_face *fm_test_face(const fm_rig *rig, const fm_expressions *set, const fm_allocator *allocator);
+
+/* fm_phonemes_owns_muscle's answer for a muscle in range (the test fails on an error). */
+int32_t fm_test_owns(const fm_phonemes *phonemes, uint32_t muscle);
+
 /* A rig over layer with n action units; fails the test (printing the message) if it cannot be
  * made. */
 fm_rig *fm_test_rig(const fm_muscles *layer, const fm_action_unit_desc *units, uint32_t n);

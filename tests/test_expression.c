@@ -93,23 +93,6 @@ static fm_expressions *empty_set(const fm_rig *rig, const fm_allocator *allocato
     return set;
 }
 
-/* A face over rig and set (may be NULL), allocated through `allocator` (may be NULL). */
-static fm_face *face_over(const fm_rig *rig, const fm_expressions *set,
-                          const fm_allocator *allocator)
-{
-    fm_face_desc d;
-    fm_face_desc_default(&d);
-    d.rig = rig;
-    d.expressions = set;
-    d.allocator = allocator;
-    fm_face *face = NULL;
-    fm_error err;
-    fm_result r = fm_face_create(&d, &face, &err);
-    if (r != FM_OK)
-        fail_msg("%s", err.message);
-    return face;
-}
-
 static void set_expression(fm_test_fixture *f, const char *name, float weight)
 {
     fm_error err;
@@ -748,7 +731,7 @@ static void expression_added_after_a_face_was_created_is_usable_on_that_face(voi
     /* On the face made before the add: at weight 1, the same as the AUs at those values. */
     set_expression(&f, "wink_and_grin", 1.0f);
     assert_int_equal(fm_face_evaluate(f.face, f.pos, 12), FM_OK);
-    fm_face *direct = face_over(f.rig, NULL, NULL);
+    fm_face *direct = fm_test_face(f.rig, NULL, NULL);
     assert_int_equal(fm_face_set_action_unit(direct, "AU12R", 0.5f, NULL), FM_OK);
     assert_int_equal(fm_face_set_action_unit(direct, "AU46R", 1.0f, NULL), FM_OK);
     float *want = malloc(sizeof(float) * 3 * f.n);
@@ -1077,7 +1060,7 @@ static void face_set_expression_fails_cleanly_when_room_cannot_be_made(void **st
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_test_alloc ta;
     fm_test_alloc_init(&ta, 0);
-    fm_face *face = face_over(f.rig, f.set, &ta.hooks);
+    fm_face *face = fm_test_face(f.rig, f.set, &ta.hooks);
     assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, NULL), FM_OK);
     const char *units[1] = {"AU4"};
     const float values[1] = {1.0f};
@@ -1242,7 +1225,7 @@ static void rejected_inputs_leave_the_face_unchanged(void **state)
     free(changed.act);
     free(changed.pos);
     /* A face without expressions knows none. */
-    fm_face *bare = face_over(f.rig, NULL, NULL);
+    fm_face *bare = fm_test_face(f.rig, NULL, NULL);
     assert_int_equal(fm_face_set_expression(bare, "smile", 0.5f, &err), FM_ERR_NOT_FOUND);
     assert_int_equal(fm_face_set_expressions(bare, NULL, 0, NULL), FM_OK); /* 0 of 0 */
     fm_face_destroy(bare);

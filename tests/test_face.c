@@ -29,11 +29,7 @@ static fm_result create_face(const fm_rig *rig, const fm_expressions *set,
 
 static fm_face *new_face(const fm_test_fixture *f)
 {
-    fm_face *face = NULL;
-    fm_error err;
-    if (create_face(f->rig, f->set, NULL, &face, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    assert_non_null(face);
+    fm_face *face = fm_test_face(f->rig, f->set, NULL);
     assert_ptr_equal(fm_test_face_info(face).rig, f->rig);
     return face;
 }

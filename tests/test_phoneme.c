@@ -401,14 +401,6 @@ static float shape_value(const fm_phonemes *ph, const char *viseme, const char *
     return 0.0f;
 }
 
-/* fm_phonemes_owns_muscle's answer for a muscle in range (the test fails on an error). */
-static int32_t owns(const fm_phonemes *ph, uint32_t muscle)
-{
-    int32_t owned = -1;
-    assert_int_equal(fm_phonemes_owns_muscle(ph, muscle, &owned), FM_OK);
-    return owned;
-}
-
 static void default_shapes_follow_the_documented_articulations(void **state)
 {
     (void)state;
@@ -525,12 +517,12 @@ static void speech_owns_the_mouth_muscles_and_nothing_else(void **state)
     for (size_t i = 0; i < COUNT_OF(owned); i++) {
         uint32_t m;
         assert_int_equal(fm_muscles_find(layer, owned[i], &m), FM_OK);
-        assert_int_equal(owns(ph, m), 1);
+        assert_int_equal(fm_test_owns(ph, m), 1);
     }
     for (size_t i = 0; i < COUNT_OF(free_); i++) {
         uint32_t m;
         assert_int_equal(fm_muscles_find(layer, free_[i], &m), FM_OK);
-        assert_int_equal(owns(ph, m), 0);
+        assert_int_equal(fm_test_owns(ph, m), 0);
     }
     /* Owned means some viseme's unit has a channel on the muscle: count them independently. */
     uint32_t n = fm_test_muscles_info(layer).muscle_count, expected = 0, got = 0;
@@ -555,8 +547,8 @@ static void speech_owns_the_mouth_muscles_and_nothing_else(void **state)
     }
     for (uint32_t m = 0; m < n; m++) {
         expected += drives[m];
-        got += (uint32_t)owns(ph, m);
-        assert_int_equal(owns(ph, m), drives[m]);
+        got += (uint32_t)fm_test_owns(ph, m);
+        assert_int_equal(fm_test_owns(ph, m), drives[m]);
     }
     assert_int_equal(got, expected);
     free(drives);
@@ -597,7 +589,7 @@ static void a_given_shape_replaces_the_default_one_by_name(void **state)
     /* AU27 is now a speech unit, so the jaw stays owned; nothing else changed hands. */
     uint32_t jaw;
     assert_int_equal(fm_muscles_find(fm_test_rig_info(rig).muscles, "jaw", &jaw), FM_OK);
-    assert_int_equal(owns(ph, jaw), 1);
+    assert_int_equal(fm_test_owns(ph, jaw), 1);
     fm_phonemes_destroy(def);
     fm_phonemes_destroy(ph);
     fm_rig_destroy(rig);
@@ -729,7 +721,7 @@ static void a_rig_without_the_default_units_must_give_every_shape(void **state)
     assert_int_equal(fm_phonemes_create(rig, &d, &ph, &err), FM_OK);
     assert_float_equal(shape_value(ph, "ou", "round"), 0.5f, 0.0);
     assert_float_equal(shape_value(ph, "aa", "open"), 0.5f, 0.0);
-    assert_int_equal(owns(ph, 0), 1);
+    assert_int_equal(fm_test_owns(ph, 0), 1);
     fm_phonemes_destroy(ph);
     fm_rig_destroy(rig);
     fm_muscles_destroy(layer);
@@ -945,7 +937,7 @@ static void owns_muscle_tells_a_bad_index_from_a_muscle_not_owned(void **state)
     uint32_t n = fm_test_rig_info(rig).muscle_count, brow;
     assert_int_equal(fm_muscles_find(fm_test_rig_info(rig).muscles, "frontalis_inner_l", &brow),
                      FM_OK);
-    assert_int_equal(owns(ph, brow), 0); /* in range, not owned */
+    assert_int_equal(fm_test_owns(ph, brow), 0); /* in range, not owned */
     int32_t owned = 7;
     assert_int_equal(fm_phonemes_owns_muscle(ph, n - 1, &owned), FM_OK);
     assert_in_range(owned, 0, 1);

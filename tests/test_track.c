@@ -91,14 +91,6 @@ static double target(const speech *s, const char *viseme, const char *au)
     return 0.0;
 }
 
-/* fm_phonemes_owns_muscle's answer for a muscle in range (the test fails on an error). */
-static int32_t owns(const fm_phonemes *ph, uint32_t muscle)
-{
-    int32_t owned = -1;
-    assert_int_equal(fm_phonemes_owns_muscle(ph, muscle, &owned), FM_OK);
-    return owned;
-}
-
 static double lookahead(const fm_phonemes *ph)
 {
     fm_phonemes_info info = {.struct_size = sizeof info};
@@ -689,7 +681,7 @@ static void speech_takes_only_the_muscles_it_owns(void **state)
     assert_int_equal(fm_face_set_track(quiet, s.track, 0.33, NULL), FM_OK);
     fm_face_get_activations(quiet, talk, m);
     for (uint32_t i = 0; i < m; i++) {
-        if (owns(s.ph, i))
+        if (fm_test_owns(s.ph, i))
             assert_int_equal(fm_test_bits(both[i]), fm_test_bits(talk[i])); /* speech alone */
         else /* the smile and brow alone, bit for bit */
             assert_int_equal(fm_test_bits(both[i]), fm_test_bits(smile[i]));
@@ -997,7 +989,7 @@ static void silent_speech_holds_the_mouth_exactly_at_rest(void **state)
     fm_face_get_activations(s.f.face, act, s.f.muscles);
     int owned = 0;
     for (uint32_t i = 0; i < s.f.muscles; i++)
-        if (owns(s.ph, i)) {
+        if (fm_test_owns(s.ph, i)) {
             owned++;
             assert_near(act[i], 0.0f, 0.0);
         }
