@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.21)
-project(facemuscle VERSION 0.2.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
+project(facemuscle VERSION 0.3.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
         LANGUAGES C)
 
 include(GNUInstallDirs)
@@ -45,7 +45,38 @@ set(FM_LAYER_common_SOURCES alloc.c block.c error.c json.c names.c text.c versio
 set(FM_LAYER_common_BELOW)
 set(FM_LAYER_mesh_SOURCES builtin_face.c io_obj.c mesh.c)
 set(FM_LAYER_mesh_BELOW common)
-set(FM_LAYER_muscle_SOURCES evaluate.c kernel_scalar.c muscle.c)
+option(FM_FORCE_SCALAR "Evaluate with the scalar reference kernels only" OFF)
+set(FM_LAYER_muscle_SOURCES evaluate.c kernel.c kernel_scalar.c muscle.c)
+# The fast kernels (lib/muscle/kernel.h): kernel_vector.c compiled once per instruction set, with
+# no contraction into fused multiply-adds, so that they stay bit-identical to the scalar ones.
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang" AND CMAKE_SIZEOF_VOID_P EQUAL 8
+   AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  list(APPEND FM_LAYER_muscle_SOURCES kernel_avx2.c kernel_avx512.c)
+  set_source_files_properties(lib/muscle/kernel_avx2.c PROPERTIES
+    COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=off")
+  set_source_files_properties(lib/muscle/kernel_avx512.c PROPERTIES
+    COMPILE_OPTIONS "-mavx512f;-mavx512vl;-mavx512dq;-mavx2;-mfma;-ffp-contract=off")
+  set(fm_muscle_kernels FM__KERNELS_X86)
+elseif(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang"
+       AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  list(APPEND FM_LAYER_muscle_SOURCES kernel_neon.c)
+  set_source_files_properties(lib/muscle/kernel_neon.c PROPERTIES
+    COMPILE_OPTIONS "-ffp-contract=off")
+  set(fm_muscle_kernels FM__KERNELS_NEON)
+else()
+  set(fm_muscle_kernels)
+endif()
+if(FM_FORCE_SCALAR)
+  list(APPEND fm_muscle_kernels FM_FORCE_SCALAR)
+endif()
+set_source_files_properties(lib/muscle/kernel.c PROPERTIES
+  COMPILE_DEFINITIONS "${fm_muscle_kernels}")
+# The reference too: clang contracts a * b + c into one rounding by default where the target
+# has FMA (AArch64), which would make it differ from the fast kernels.
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(lib/muscle/kernel_scalar.c lib/muscle/muscle.c PROPERTIES
+    COMPILE_OPTIONS "-ffp-contract=off")
+endif()
 set(FM_LAYER_muscle_BELOW common mesh)
 set(FM_LAYER_rig_SOURCES default_expressions.c default_rig.c expression.c rig.c)
 set(FM_LAYER_rig_BELOW common mesh muscle)

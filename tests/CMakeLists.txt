@@ -21,12 +21,15 @@ function(fm_add_test name)
     FM_FACEDATA_DIR="${FM_FACEDATA_DIR}" FM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     FM_TEST_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}" _POSIX_C_SOURCE=200809L)
   add_test(NAME ${name} COMMAND ${name})
+  if(CMAKE_CROSSCOMPILING)
+    set_tests_properties(${name} PROPERTIES ENVIRONMENT FM_TEST_NO_THREADS=1)
+  endif()
 endfunction()
 
 find_package(Threads REQUIRED)
-foreach(t test_common test_text test_mesh test_muscle test_kernel test_io_obj test_io_waters test_builtin_face
+foreach(t test_common test_text test_mesh test_muscle test_kernel test_kernel_dispatch test_io_obj test_io_waters test_builtin_face
     test_rig test_expression test_face test_phoneme
-    test_track test_io_track)
+    test_track test_io_track test_normals)
   fm_add_test(${t})
 endforeach()
 
@@ -60,19 +63,20 @@ add_test(NAME exported_symbols
 # struct layouts, constants, SONAME and exported symbols with their version node.
 find_package(Python3 COMPONENTS Interpreter)
 find_program(FM_READELF readelf)
-if(Python3_Interpreter_FOUND AND FM_READELF AND FM_VERSION_SCRIPT)
+if(Python3_Interpreter_FOUND AND FM_READELF AND FM_VERSION_SCRIPT AND NOT CMAKE_CROSSCOMPILING)
   add_test(NAME abi_baseline
     COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/abi/abi_check.py
             --cc ${CMAKE_C_COMPILER} --header ${PROJECT_SOURCE_DIR}/include/facemuscle/facemuscle.h
             --library $<TARGET_FILE:facemuscle> --map ${FM_VERSION_SCRIPT}
             --baseline-dir ${CMAKE_CURRENT_SOURCE_DIR}/abi)
 else()
-  message(STATUS "python3, readelf or a version script missing: the ABI baseline check is skipped")
+  message(STATUS "python3, readelf or a version script missing, or a cross build: the ABI "
+                 "baseline check is skipped")
 endif()
 
 # No layer calls one above it, even through the public header (lib/README.md).
 find_program(NM nm)
-if(Python3_Interpreter_FOUND AND NM)
+if(Python3_Interpreter_FOUND AND NM AND NOT CMAKE_CROSSCOMPILING)
   set(fm_layer_args)
   foreach(layer ${FM_LAYERS})
     string(JOIN "+" below ${FM_LAYER_${layer}_BELOW})
@@ -83,16 +87,21 @@ if(Python3_Interpreter_FOUND AND NM)
             ${fm_layer_args})
 endif()
 
-# The benchmarks are programs that print figures, not tests.
-add_executable(bench_speech bench/bench_speech.c)
-target_link_libraries(bench_speech PRIVATE facemuscle_static m)
-target_compile_options(bench_speech PRIVATE ${FM_WARNINGS})
-target_compile_definitions(bench_speech PRIVATE _POSIX_C_SOURCE=200809L)
-add_executable(bench_evaluate bench/bench_evaluate.c)
-target_link_libraries(bench_evaluate PRIVATE facemuscle_static m)
-target_compile_options(bench_evaluate PRIVATE ${FM_WARNINGS})
-target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}"
-  _POSIX_C_SOURCE=200809L)
+# The benchmarks are programs that print figures, not tests. Their own loops (the baselines an
+# engine would write) are compiled for this CPU when the compiler can and the build is native.
+include(CheckCCompilerFlag)
+check_c_compiler_flag(-march=native FM_BENCH_HAS_MARCH_NATIVE)
+set(fm_bench_native)
+if(FM_BENCH_HAS_MARCH_NATIVE AND NOT CMAKE_CROSSCOMPILING)
+  set(fm_bench_native -march=native)
+endif()
+foreach(b bench_speech bench_evaluate bench_crowd)
+  add_executable(${b} bench/${b}.c)
+  target_link_libraries(${b} PRIVATE facemuscle_static m Threads::Threads)
+  target_compile_options(${b} PRIVATE ${FM_WARNINGS} ${fm_bench_native})
+  target_compile_definitions(${b} PRIVATE _POSIX_C_SOURCE=200809L)
+endforeach()
+target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}")
 
 # Fuzz targets for the loaders: programs that run until stopped, never part of ctest.
 if(FM_BUILD_FUZZERS)
@@ -108,8 +117,9 @@ endif()
 # The Python package's unittest suite, against this build's shared library (found through
 # FACEMUSCLE_LIBRARY, so the build folder may have any name). Not in sanitizer or fuzzer
 # builds: their library cannot be loaded into an interpreter that was not built with them.
-if(FM_SANITIZE OR FM_BUILD_FUZZERS)
-  message(STATUS "FM_SANITIZE or FM_BUILD_FUZZERS is set: the Python package's tests are skipped")
+if(FM_SANITIZE OR FM_BUILD_FUZZERS OR CMAKE_CROSSCOMPILING)
+  message(STATUS "FM_SANITIZE, FM_BUILD_FUZZERS or a cross build: the Python package's tests are "
+                 "skipped")
 elseif(Python3_Interpreter_FOUND)
   execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy" RESULT_VARIABLE fm_no_numpy
     OUTPUT_QUIET ERROR_QUIET)

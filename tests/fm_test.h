@@ -6,6 +6,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdlib.h>
 
 #include <cmocka.h>
 
@@ -62,6 +63,16 @@ const char *fm_test_facedata(int slot, const char *relative);
     do {                                                                                           \
         if (!fm_test_have_facedata()) {                                                            \
             print_message("skipped: reference data not found at %s\n", FM_FACEDATA_DIR);           \
+            skip();                                                                                \
+        }                                                                                          \
+    } while (0)
+
+/* Skips the current test when FM_TEST_NO_THREADS is set: the cross build's tests run under
+ * qemu-user, whose threads do not run here (a program that starts one never ends). */
+#define FM_REQUIRE_THREADS()                                                                       \
+    do {                                                                                           \
+        if (getenv("FM_TEST_NO_THREADS")) {                                                        \
+            print_message("skipped: FM_TEST_NO_THREADS is set (threads under emulation)\n");      \
             skip();                                                                                \
         }                                                                                          \
     } while (0)

@@ -283,6 +283,7 @@ static void run_jobs(job *jobs)
 static void threads_evaluating_faces_over_one_rig_match_single_threaded(void **state)
 {
     (void)state;
+    FM_REQUIRE_THREADS();
     for (int mode = FM_COMBINE_ADDITIVE; mode <= FM_COMBINE_SEQUENTIAL; mode++) {
         fm_test_fixture f;
         fm_test_fixture_open(&f, 0, mode, FM_TEST_EXPRESSIONS);
@@ -314,6 +315,7 @@ static void threads_evaluating_faces_over_one_rig_match_single_threaded(void **s
 static void threads_evaluating_ranges_of_one_face_match_single_threaded(void **state)
 {
     (void)state;
+    FM_REQUIRE_THREADS();
     fm_test_fixture f;
     fm_test_fixture_open(&f, 0, FM_COMBINE_ADDITIVE, FM_TEST_EXPRESSIONS);
     fm_face *face = new_face(&f);

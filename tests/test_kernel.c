@@ -698,6 +698,7 @@ static void *run_job(void *arg)
 static void one_layer_evaluates_from_many_threads_at_once(void **state)
 {
     (void)state;
+    FM_REQUIRE_THREADS();
     enum { THREADS = 4 };
     fm_mesh *mesh = fm_test_grid(GRID, 0.25f);
     fm_muscle_desc ms[MUSCLES];

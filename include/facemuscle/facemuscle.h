@@ -74,11 +74,11 @@
 #include <stdint.h>
 
 #define FM_VERSION_MAJOR 0
-#define FM_VERSION_MINOR 2
+#define FM_VERSION_MINOR 3
 #define FM_VERSION_PATCH 0
 /* major * 10000 + minor * 100 + patch */
 #define FM_VERSION_NUMBER (FM_VERSION_MAJOR * 10000 + FM_VERSION_MINOR * 100 + FM_VERSION_PATCH)
-#define FM_VERSION_STRING "0.2.0"
+#define FM_VERSION_STRING "0.3.0"
 
 /* FM_API marks the exported functions. Define it before including this header to override it
  * (an amalgamated or custom build); by default it exports from the shared library's own build
@@ -264,6 +264,16 @@ FM_API fm_result fm_mesh_get_positions(const fm_mesh *mesh, float *out, uint32_t
 FM_API fm_result fm_mesh_compute_normals(const fm_mesh *mesh, const float *positions,
                                          uint32_t position_stride, float *out, uint32_t out_stride);
 
+/* The same for the vertices [begin, end) only, so that a job system can split one mesh over
+ * threads: each vertex's normal is gathered from the polygons around it (the mesh keeps that
+ * adjacency), in the same order as the whole form sums them, so disjoint ranges that cover the
+ * mesh give exactly fm_mesh_compute_normals' result. out still points at vertex 0's slot; only
+ * the slots of [begin, end) are written. Errors as above, plus FM_ERR_INDEX_RANGE (begin > end
+ * or end > vertex count). Thread-safe. Allocates: never. */
+FM_API fm_result fm_mesh_compute_normals_range(const fm_mesh *mesh, const float *positions,
+                                               uint32_t position_stride, uint32_t begin,
+                                               uint32_t end, float *out, uint32_t out_stride);
+
 /* Vertex group `group` (0 .. group_count - 1): its name, its vertices sorted ascending and
  * their weights (1.0 where none were given), pointing into the mesh (a plain record: no
  * struct_size to set). fm_mesh_find_group gives
@@ -438,6 +448,11 @@ typedef struct fm_muscles_info {
     uint32_t reserved;    /* 0 */
     const fm_mesh *mesh;  /* the mesh it is built over */
     uint64_t pair_count;  /* (muscle, vertex) pairs a frame with every muscle active touches */
+    /* The evaluation kernels chosen when the layer was built: "avx512", "avx2", "neon" or
+     * "scalar" (the reference). The best the CPU runs is chosen, unless the library was built
+     * with FM_FORCE_SCALAR or the environment variable FM_KERNEL was "scalar" then. Every
+     * kernel matches the scalar one within the tolerance docs/manual.md states. */
+    const char *kernel;
 } fm_muscles_info;
 
 /* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
@@ -1111,6 +1126,18 @@ FM_API fm_result fm_face_get_activations(const fm_face *face, float *out, uint32
 FM_API fm_result fm_face_evaluate(const fm_face *face, float *out, uint32_t stride);
 FM_API fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uint32_t end,
                                         float *out, uint32_t stride);
+
+/* Positions and unit normals of the face in one call: positions as fm_face_evaluate, normals
+ * as fm_mesh_compute_normals of those positions, written at normals + i * normal_stride (the
+ * same buffer as positions at another offset is fine, as in an interleaved vertex buffer).
+ * Only the normals that the active muscles can change are computed; the others are the rest
+ * normals the rig keeps, so the cost follows the moving area, and the result equals the whole
+ * computation bit for bit.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL), FM_ERR_BAD_STRIDE or FM_ERR_MISALIGNED (either
+ * buffer), with nothing written. Thread safety as fm_face_evaluate. Allocates: never. */
+FM_API fm_result fm_face_evaluate_normals(const fm_face *face, float *positions,
+                                          uint32_t position_stride, float *normals,
+                                          uint32_t normal_stride);
 
 #ifdef __cplusplus
 }

@@ -557,3 +557,39 @@ fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uint32_t e
     return fm_muscles_evaluate_range(face->rig->muscles, face->activations, face->muscle_count,
                                      begin, end, out, stride);
 }
+
+fm_result fm_face_evaluate_normals(const fm_face *face, float *positions, uint32_t position_stride,
+                                   float *normals, uint32_t normal_stride)
+{
+    if (!face || !positions || !normals)
+        return FM_ERR_INVALID_ARG;
+    fm_result r = fm__check_buffer(positions, position_stride);
+    if (r == FM_OK)
+        r = fm__check_buffer(normals, normal_stride);
+    if (r == FM_OK)
+        r = fm_face_evaluate(face, positions, position_stride);
+    if (r != FM_OK)
+        return r;
+    /* Only the muscles at a non-zero activation move anything (fm_muscles_evaluate skips the
+     * others), and only within their influence, so every normal but those of their listed
+     * vertices is the rest normal. Past a third of the vertex count in listed vertices, the
+     * whole computation is cheaper than the lists (which overlap and share fewer polygons;
+     * measured on the built-in face) and gives the same bits. */
+    const fm_rig *rig = face->rig;
+    const fm_mesh *mesh = rig->mesh;
+    uint64_t listed = 0;
+    for (uint32_t i = 0; i < face->muscle_count; i++)
+        if (face->activations[i] != 0.0f)
+            listed += rig->normal_first[i + 1] - rig->normal_first[i];
+    if (3 * listed >= (uint64_t)mesh->vertex_count) {
+        fm__mesh_normals(mesh, positions, position_stride, normals, normal_stride);
+        return FM_OK;
+    }
+    fm__mesh_copy_rest_normals(mesh, 0, mesh->vertex_count, normals, normal_stride);
+    for (uint32_t i = 0; i < face->muscle_count; i++)
+        if (face->activations[i] != 0.0f)
+            fm__mesh_gather_normals(mesh, positions, position_stride, rig->normal_vertices,
+                                    rig->normal_first[i], rig->normal_first[i + 1], normals,
+                                    normal_stride);
+    return FM_OK;
+}

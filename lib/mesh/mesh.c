@@ -9,6 +9,18 @@
 #include "error.h"
 #include "names.h"
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#elif defined(__aarch64__) && defined(__ARM_NEON)
+#include <arm_neon.h>
+#endif
+
+#if defined(__GNUC__) || defined(__clang__)
+#define FM_ALIGNED_16 __attribute__((aligned(16)))
+#else
+#define FM_ALIGNED_16
+#endif
+
 #define FN "fm_mesh_create"
 
 void fm_mesh_desc_default(fm_mesh_desc *desc)
@@ -233,6 +245,9 @@ static void plan_mesh(fm__layout *l, const fm_mesh_desc *d, fm_mesh *m)
     FM_LAYOUT_TAKE(l, m->z, padded);
     FM_LAYOUT_TAKE(l, m->polygon_first, (size_t)d->polygon_count + 1);
     FM_LAYOUT_TAKE(l, m->indices, d->index_count);
+    FM_LAYOUT_TAKE(l, m->vertex_polygon_first, (size_t)d->vertex_count + 1);
+    FM_LAYOUT_TAKE(l, m->vertex_polygons, d->index_count);
+    FM_LAYOUT_TAKE(l, m->rest_normals, 3 * (size_t)d->vertex_count);
     if (d->corner_uvs && d->index_count > 0)
         FM_LAYOUT_TAKE(l, m->corner_uvs, 2 * (size_t)d->index_count);
     else
@@ -310,6 +325,26 @@ static void copy_geometry(fm_mesh *m, const fm_mesh_desc *d)
         memcpy(m->indices, d->indices, (size_t)d->index_count * sizeof *m->indices);
     if (m->corner_uvs)
         memcpy(m->corner_uvs, d->corner_uvs, 2 * (size_t)d->index_count * sizeof *m->corner_uvs);
+}
+
+/* The polygons around each vertex, by counting sort: walking the polygons in order lists each
+ * vertex's polygons ascending. While filling, first[v + 1] is vertex v's cursor: it starts at
+ * v's start and ends at v's end, which is where v + 1's run starts. */
+static void build_adjacency(fm_mesh *m)
+{
+    uint32_t *first = m->vertex_polygon_first;
+    memset(first, 0, ((size_t)m->vertex_count + 1) * sizeof *first);
+    for (uint32_t k = 0; k < m->index_count; k++)
+        first[m->indices[k] + 1]++;
+    for (uint32_t v = 0; v < m->vertex_count; v++)
+        first[v + 1] += first[v];
+    /* first[v] is now the start of v's run: move the starts up one place to make the cursors. */
+    for (uint32_t v = m->vertex_count; v > 0; v--)
+        first[v] = first[v - 1];
+    for (uint32_t p = 0; p < m->polygon_count; p++)
+        for (uint32_t k = m->polygon_first[p]; k < m->polygon_first[p + 1]; k++)
+            m->vertex_polygons[first[m->indices[k] + 1]++] = p;
+    first[0] = 0;
 }
 
 typedef struct vertex_weight {
@@ -398,6 +433,10 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
         r = allocate_mesh(&a, &d, &m, err);
     if (r == FM_OK) {
         copy_geometry(m, &d);
+        build_adjacency(m);
+        /* The caller's positions are the mesh's rest positions, bit for bit. */
+        fm__mesh_gather_normals(m, d.positions, d.position_stride, NULL, 0, m->vertex_count,
+                                m->rest_normals, 3 * sizeof(float));
         r = copy_groups(m, &d, err);
     }
     if (r != FM_OK) {
@@ -457,43 +496,170 @@ fm_result fm_mesh_get_positions(const fm_mesh *mesh, float *out, uint32_t stride
     return FM_OK;
 }
 
-fm_result fm_mesh_compute_normals(const fm_mesh *mesh, const float *positions,
-                                  uint32_t position_stride, float *out, uint32_t out_stride)
+/* The polygon's Newell normal (its length is twice the area): exact for planar polygons, a good
+ * average for warped ones. The edge terms are added in corner order from the edge (corner 0,
+ * corner 1), as release 0.2 added them, which keeps its normals bit for bit. */
+static inline void newell(const fm_mesh *restrict mesh, const unsigned char *positions,
+                          uint32_t stride, uint32_t p, float *nx, float *ny, float *nz)
 {
-    if (!mesh || !out)
-        return FM_ERR_INVALID_ARG;
-    fm_result r = fm__check_buffer(out, out_stride);
-    if (r == FM_OK && positions)
-        r = fm__check_buffer(positions, position_stride);
-    if (r != FM_OK)
-        return r;
+    const uint32_t *restrict idx = mesh->indices + mesh->polygon_first[p];
+    uint32_t count = mesh->polygon_first[p + 1] - mesh->polygon_first[p];
+    const float *pi = (const float *)(const void *)(positions + (size_t)idx[0] * stride);
+    float xi = pi[0], yi = pi[1], zi = pi[2];
+    float x0 = xi, y0 = yi, z0 = zi;
+    float sx = 0.0f, sy = 0.0f, sz = 0.0f;
+    for (uint32_t k = 1; k <= count; k++) {
+        float xj = x0, yj = y0, zj = z0;
+        if (k < count) {
+            const float *pj = (const float *)(const void *)(positions + (size_t)idx[k] * stride);
+            xj = pj[0], yj = pj[1], zj = pj[2];
+        }
+        sx += (yi - yj) * (zi + zj);
+        sy += (zi - zj) * (xi + xj);
+        sz += (xi - xj) * (yi + yj);
+        xi = xj, yi = yj, zi = zj;
+    }
+    *nx = sx, *ny = sy, *nz = sz;
+}
 
+/* The gather works in chunks of vertices. A chunk first computes the Newell normals of the
+ * polygons between the lowest and the highest one around its vertices into a window on the
+ * stack, when that window is small and not wider than the chunk's own polygon references (a
+ * mesh whose polygons and vertices run in a similar order, as most do); each vertex then sums
+ * its polygons' normals from the window, or recomputes them when there is none: the same
+ * function of the same positions, so the same bits either way. The sums wait in separate x, y,
+ * z arrays, are normalised together and written once. */
+#define GATHER_CHUNK 128u
+#define GATHER_WINDOW 1024u
+
+/* Normalises n vectors in place (n a multiple of 4): v / |v|, or (0, 0, 0) when |v| is zero or
+ * not finite. The vector paths compute exactly what the scalar one does: IEEE square root and
+ * division are correctly rounded in every lane. */
+static void normalise(float *restrict x, float *restrict y, float *restrict z, uint32_t n)
+{
+#if defined(__SSE2__)
+    const __m128 zero = _mm_setzero_ps(), inf = _mm_set1_ps(INFINITY);
+    for (uint32_t i = 0; i < n; i += 4) {
+        __m128 vx = _mm_load_ps(x + i), vy = _mm_load_ps(y + i), vz = _mm_load_ps(z + i);
+        __m128 len = _mm_sqrt_ps(
+            _mm_add_ps(_mm_add_ps(_mm_mul_ps(vx, vx), _mm_mul_ps(vy, vy)), _mm_mul_ps(vz, vz)));
+        __m128 ok = _mm_and_ps(_mm_cmpgt_ps(len, zero), _mm_cmplt_ps(len, inf));
+        _mm_store_ps(x + i, _mm_and_ps(ok, _mm_div_ps(vx, len)));
+        _mm_store_ps(y + i, _mm_and_ps(ok, _mm_div_ps(vy, len)));
+        _mm_store_ps(z + i, _mm_and_ps(ok, _mm_div_ps(vz, len)));
+    }
+#elif defined(__aarch64__) && defined(__ARM_NEON)
+    const float32x4_t zero = vdupq_n_f32(0.0f), inf = vdupq_n_f32(INFINITY);
+    for (uint32_t i = 0; i < n; i += 4) {
+        float32x4_t vx = vld1q_f32(x + i), vy = vld1q_f32(y + i), vz = vld1q_f32(z + i);
+        float32x4_t len = vsqrtq_f32(
+            vaddq_f32(vaddq_f32(vmulq_f32(vx, vx), vmulq_f32(vy, vy)), vmulq_f32(vz, vz)));
+        uint32x4_t ok = vandq_u32(vcgtq_f32(len, zero), vcltq_f32(len, inf));
+        vst1q_f32(x + i, vreinterpretq_f32_u32(
+                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vx, len)))));
+        vst1q_f32(y + i, vreinterpretq_f32_u32(
+                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vy, len)))));
+        vst1q_f32(z + i, vreinterpretq_f32_u32(
+                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vz, len)))));
+    }
+#else
+    for (uint32_t i = 0; i < n; i++) {
+        float len = sqrtf(x[i] * x[i] + y[i] * y[i] + z[i] * z[i]);
+        int ok = len > 0.0f && len < INFINITY;
+        x[i] = ok ? x[i] / len : 0.0f;
+        y[i] = ok ? y[i] / len : 0.0f;
+        z[i] = ok ? z[i] / len : 0.0f;
+    }
+#endif
+}
+
+void fm__mesh_gather_normals(const fm_mesh *mesh, const float *positions, uint32_t position_stride,
+                             const uint32_t *list, uint32_t begin, uint32_t end, float *out,
+                             uint32_t out_stride)
+{
+    const uint32_t *restrict first = mesh->vertex_polygon_first;
+    const uint32_t *restrict around = mesh->vertex_polygons;
+    const unsigned char *pos = (const unsigned char *)positions;
+    FM_ALIGNED_16 float wx[GATHER_WINDOW], wy[GATHER_WINDOW], wz[GATHER_WINDOW];
+    FM_ALIGNED_16 float sx[GATHER_CHUNK], sy[GATHER_CHUNK], sz[GATHER_CHUNK];
+    for (uint32_t c0 = begin; c0 < end; c0 += GATHER_CHUNK) {
+        uint32_t n = end - c0 < GATHER_CHUNK ? end - c0 : GATHER_CHUNK;
+        uint32_t lo = UINT32_MAX, hi = 0, refs = 0;
+        for (uint32_t k = 0; k < n; k++) {
+            uint32_t v = list ? list[c0 + k] : c0 + k;
+            uint32_t a0 = first[v], a1 = first[v + 1];
+            if (a0 == a1)
+                continue;
+            lo = around[a0] < lo ? around[a0] : lo;
+            hi = around[a1 - 1] > hi ? around[a1 - 1] : hi;
+            refs += a1 - a0;
+        }
+        int windowed = lo <= hi && hi - lo < GATHER_WINDOW && hi - lo < refs;
+        if (windowed)
+            for (uint32_t p = lo; p <= hi; p++)
+                newell(mesh, pos, position_stride, p, &wx[p - lo], &wy[p - lo], &wz[p - lo]);
+        for (uint32_t k = 0; k < n; k++) {
+            uint32_t v = list ? list[c0 + k] : c0 + k;
+            float ax = 0.0f, ay = 0.0f, az = 0.0f;
+            for (uint32_t a = first[v]; a < first[v + 1]; a++) {
+                float nx, ny, nz;
+                if (windowed) {
+                    nx = wx[around[a] - lo], ny = wy[around[a] - lo], nz = wz[around[a] - lo];
+                } else {
+                    newell(mesh, pos, position_stride, around[a], &nx, &ny, &nz);
+                }
+                ax += nx;
+                ay += ny;
+                az += nz;
+            }
+            sx[k] = ax, sy[k] = ay, sz[k] = az;
+        }
+        uint32_t padded = (n + 3) & ~3u;
+        for (uint32_t k = n; k < padded; k++)
+            sx[k] = sy[k] = sz[k] = 0.0f;
+        normalise(sx, sy, sz, padded);
+        for (uint32_t k = 0; k < n; k++) {
+            float *o = fm__at_mut(out, out_stride, list ? list[c0 + k] : c0 + k);
+            o[0] = sx[k], o[1] = sy[k], o[2] = sz[k];
+        }
+    }
+}
+
+void fm__mesh_copy_rest_normals(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
+                                uint32_t out_stride)
+{
+    const float *restrict rest = mesh->rest_normals;
+    if (out_stride == 3 * sizeof(float)) {
+        memcpy(out + 3 * (size_t)begin, rest + 3 * (size_t)begin,
+               3 * sizeof(float) * (size_t)(end - begin));
+        return;
+    }
+    for (uint32_t i = begin; i < end; i++) {
+        float *n = fm__at_mut(out, out_stride, i);
+        n[0] = rest[3 * (size_t)i];
+        n[1] = rest[3 * (size_t)i + 1];
+        n[2] = rest[3 * (size_t)i + 2];
+    }
+}
+
+/* The whole mesh at once, polygon by polygon: each polygon's Newell normal is added to its
+ * corners' slots of out, in ascending polygon order, then every slot is normalised. A vertex
+ * therefore receives the same sums in the same order as the gather and gets the same bits; on
+ * the built-in face this is faster than the gather, which computes each polygon once per
+ * corner or through its window. */
+static void scatter_normals(const fm_mesh *restrict mesh, const float *positions,
+                            uint32_t position_stride, float *out, uint32_t out_stride)
+{
+    const unsigned char *pos = (const unsigned char *)positions;
     for (uint32_t i = 0; i < mesh->vertex_count; i++) {
         float *n = fm__at_mut(out, out_stride, i);
         n[0] = n[1] = n[2] = 0.0f;
     }
     for (uint32_t p = 0; p < mesh->polygon_count; p++) {
-        uint32_t first = mesh->polygon_first[p], count = mesh->polygon_first[p + 1] - first;
-        const uint32_t *idx = mesh->indices + first;
-        /* Newell's method: exact for planar polygons, a good average for warped ones. */
-        float nx = 0.0f, ny = 0.0f, nz = 0.0f;
-        for (uint32_t k = 0; k < count; k++) {
-            uint32_t i = idx[k], j = idx[k + 1 == count ? 0 : k + 1];
-            float xi, yi, zi, xj, yj, zj;
-            if (positions) {
-                const float *pi = fm__at(positions, position_stride, i);
-                const float *pj = fm__at(positions, position_stride, j);
-                xi = pi[0], yi = pi[1], zi = pi[2], xj = pj[0], yj = pj[1], zj = pj[2];
-            } else {
-                xi = mesh->x[i], yi = mesh->y[i], zi = mesh->z[i];
-                xj = mesh->x[j], yj = mesh->y[j], zj = mesh->z[j];
-            }
-            nx += (yi - yj) * (zi + zj);
-            ny += (zi - zj) * (xi + xj);
-            nz += (xi - xj) * (yi + yj);
-        }
-        for (uint32_t k = 0; k < count; k++) {
-            float *n = fm__at_mut(out, out_stride, idx[k]);
+        float nx, ny, nz;
+        newell(mesh, pos, position_stride, p, &nx, &ny, &nz);
+        for (uint32_t k = mesh->polygon_first[p]; k < mesh->polygon_first[p + 1]; k++) {
+            float *n = fm__at_mut(out, out_stride, mesh->indices[k]);
             n[0] += nx;
             n[1] += ny;
             n[2] += nz;
@@ -502,15 +668,50 @@ fm_result fm_mesh_compute_normals(const fm_mesh *mesh, const float *positions,
     for (uint32_t i = 0; i < mesh->vertex_count; i++) {
         float *n = fm__at_mut(out, out_stride, i);
         float len = sqrtf(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]);
-        if (len > 0.0f && isfinite(len)) {
-            n[0] /= len;
-            n[1] /= len;
-            n[2] /= len;
-        } else {
-            n[0] = n[1] = n[2] = 0.0f;
-        }
+        int ok = len > 0.0f && len < INFINITY;
+        n[0] = ok ? n[0] / len : 0.0f;
+        n[1] = ok ? n[1] / len : 0.0f;
+        n[2] = ok ? n[2] / len : 0.0f;
     }
+}
+
+void fm__mesh_normals(const fm_mesh *mesh, const float *positions, uint32_t position_stride,
+                      float *out, uint32_t out_stride)
+{
+    scatter_normals(mesh, positions, position_stride, out, out_stride);
+}
+
+fm_result fm_mesh_compute_normals_range(const fm_mesh *mesh, const float *positions,
+                                        uint32_t position_stride, uint32_t begin, uint32_t end,
+                                        float *out, uint32_t out_stride)
+{
+    if (!mesh || !out)
+        return FM_ERR_INVALID_ARG;
+    fm_result r = fm__check_buffer(out, out_stride);
+    if (r == FM_OK && positions)
+        r = fm__check_buffer(positions, position_stride);
+    if (r != FM_OK)
+        return r;
+    if (begin > end || end > mesh->vertex_count)
+        return FM_ERR_INDEX_RANGE;
+    /* The rest normals were gathered from the rest positions at creation: the same bits. */
+    if (positions && begin == 0 && end == mesh->vertex_count)
+        scatter_normals(mesh, positions, position_stride, out, out_stride);
+    else if (positions)
+        fm__mesh_gather_normals(mesh, positions, position_stride, NULL, begin, end, out,
+                                out_stride);
+    else
+        fm__mesh_copy_rest_normals(mesh, begin, end, out, out_stride);
     return FM_OK;
+}
+
+fm_result fm_mesh_compute_normals(const fm_mesh *mesh, const float *positions,
+                                  uint32_t position_stride, float *out, uint32_t out_stride)
+{
+    if (!mesh)
+        return FM_ERR_INVALID_ARG;
+    return fm_mesh_compute_normals_range(mesh, positions, position_stride, 0, mesh->vertex_count,
+                                         out, out_stride);
 }
 
 fm_result fm_mesh_get_group(const fm_mesh *mesh, uint32_t group, fm_vertex_group_desc *out)

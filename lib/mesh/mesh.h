@@ -29,7 +29,13 @@ struct fm_mesh {
     uint32_t index_count;
     uint32_t *polygon_first; /* polygon_count + 1 offsets into indices */
     uint32_t *indices;
-    float *corner_uvs; /* 2 per corner, or NULL */
+    /* The polygons around each vertex: those of vertex v are
+     * vertex_polygons[vertex_polygon_first[v] .. vertex_polygon_first[v + 1]), ascending, a
+     * polygon once per corner it has at v (vertex_count + 1 offsets, index_count entries). */
+    uint32_t *vertex_polygon_first;
+    uint32_t *vertex_polygons;
+    float *rest_normals; /* x, y, z of each vertex's rest normal, 3 floats a vertex */
+    float *corner_uvs;   /* 2 per corner, or NULL */
     uint32_t group_count;
     fm__group *groups;
     uint32_t landmark_count;
@@ -37,6 +43,25 @@ struct fm_mesh {
     float bounds_min[3];
     float bounds_max[3];
 };
+
+/* Normals of the vertices list[begin .. end) (list NULL: the vertices begin .. end) of the mesh
+ * posed at positions (x, y, z at positions + i * position_stride), written at
+ * out + v * out_stride. Each vertex gathers the Newell normals of the polygons around it in
+ * ascending order and normalises the sum, so every call gives a vertex the same bits, whatever
+ * the list or range it comes in; a zero or non-finite sum gives (0, 0, 0). out may be the
+ * positions' buffer at another offset. Arguments are not checked. */
+void fm__mesh_gather_normals(const fm_mesh *mesh, const float *positions, uint32_t position_stride,
+                             const uint32_t *list, uint32_t begin, uint32_t end, float *out,
+                             uint32_t out_stride);
+
+/* The normals of every vertex, as fm__mesh_gather_normals gives them (the same bits), computed
+ * polygon by polygon into out, which is faster for the whole mesh. Arguments are not checked. */
+void fm__mesh_normals(const fm_mesh *mesh, const float *positions, uint32_t position_stride,
+                      float *out, uint32_t out_stride);
+
+/* Copies the rest normals of the vertices [begin, end) to out + v * out_stride. */
+void fm__mesh_copy_rest_normals(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
+                                uint32_t out_stride);
 
 /* 1 when the n corners name fewer than 3 distinct vertices. */
 int fm__polygon_is_degenerate(const uint32_t *indices, uint32_t n);

@@ -1,9 +1,9 @@
 /* Evaluation entry points: check the call, clamp activations, run the kernels in the layer's
- * order. Nothing here allocates, locks or writes anything but the caller's buffer. */
+ * order, through the kernels the layer chose (kernel.h). Nothing here allocates, locks or writes anything but the caller's buffer. */
 #include <math.h>
 
 #include "error.h"
-#include "muscle.h"
+#include "kernel.h"
 
 static float clamp(const fm__muscle *m, float a)
 {
@@ -29,8 +29,8 @@ fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const float *acti
         if (!isfinite(activations[i]))
             return FM_ERR_NOT_FINITE;
 
-    const fm_mesh *mesh = muscles->mesh;
-    fm__kernel_rest(mesh, begin, end, out, stride);
+    const fm__kernels *k = &muscles->kernels;
+    k->rest(muscles, begin, end, out, stride);
     for (uint32_t j = 0; j < muscles->count; j++) {
         uint32_t i = muscles->order[j];
         const fm__muscle *m = &muscles->muscles[i];
@@ -38,9 +38,9 @@ fm_result fm_muscles_evaluate_range(const fm_muscles *muscles, const float *acti
         if (t == 0.0f)
             continue; /* zero activation leaves the rest pose exact, and costs nothing */
         if (muscles->mode == FM_COMBINE_ADDITIVE)
-            fm__kernel_additive(mesh, m, t, begin, end, out, stride);
+            k->additive(muscles, m, t, begin, end, out, stride);
         else
-            fm__kernel_sequential(mesh, m, t, begin, end, out, stride);
+            k->sequential(muscles, m, t, begin, end, out, stride);
     }
     return FM_OK;
 }

@@ -40,64 +40,82 @@ static inline float fm__waters_cos(const fm__muscle *m, const float vb[3], float
     return (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) / (m->dir_length * dist);
 }
 
-/* Displacement of the point (x, y, z) under muscle m at activation t, for every kind but
- * rotation. Writes 0 where the muscle does not reach. */
+/* Displacement of the point (x, y, z) under muscle m at activation t, one function per kind
+ * but rotation (the sequential fast kernels loop over one kind at a time). Each writes 0 where
+ * the muscle does not reach. */
+static inline void fm__displacement_linear(const fm__muscle *m, float x, float y, float z,
+                                           float t, float out[3])
+{
+    /* formula 2: parallel to Pd - Po */
+    float w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius) * t;
+    out[0] = w * m->dir[0];
+    out[1] = w * m->dir[1];
+    out[2] = w * m->dir[2];
+}
+
+static inline void fm__displacement_pinch(const fm__muscle *m, float x, float y, float z, float t,
+                                          float out[3])
+{
+    /* formula 1, with |Po - P| as the prose means */
+    out[0] = out[1] = out[2] = 0.0f;
+    float d = fm__distance(m->origin, x, y, z);
+    if (d < m->radius) {
+        float w = t / (d + 1.0f);
+        out[0] = w * (m->target[0] - x);
+        out[1] = w * (m->target[1] - y);
+        out[2] = w * (m->target[2] - z);
+    }
+}
+
+static inline void fm__displacement_sphincter(const fm__muscle *m, float x, float y, float z,
+                                              float t, float out[3])
+{
+    /* formula 3, sign as the prose says: K > 0 contracts */
+    float w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius) * t;
+    out[0] = w * m->gain[0] * (m->target[0] - x);
+    out[1] = w * m->gain[1] * (m->target[1] - y);
+    out[2] = w * m->gain[2] * (m->target[2] - z);
+}
+
+static inline void fm__displacement_waters(const fm__muscle *m, float x, float y, float z,
+                                           float t, float out[3])
+{
+    /* geoface's activate_muscle, head = origin, tail = target */
+    out[0] = out[1] = out[2] = 0.0f;
+    float vb[3] = {x - m->target[0], y - m->target[1], z - m->target[2]};
+    float dist = sqrtf(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
+    if (dist <= 0.0f || dist > m->fall_end)
+        return;
+    float cosa = fm__waters_cos(m, vb, dist);
+    if (!(cosa >= m->cos_zone)) /* also stops a NaN */
+        return;
+    float cosv = t * (1.0f - cosa / m->cos_zone);
+    float fall =
+        dist < m->fall_start
+            ? 1.0f
+            : cosf((dist - m->fall_start) / (m->fall_end - m->fall_start) * (FM_PI_F / 2.0f));
+    out[0] = vb[0] * cosv * fall;
+    out[1] = vb[1] * cosv * fall;
+    out[2] = vb[2] * cosv * fall;
+}
+
+/* The same for any kind but rotation (0 for a rotation). */
 static inline void fm__displacement(const fm__muscle *m, float x, float y, float z, float t,
                                     float out[3])
 {
-    out[0] = out[1] = out[2] = 0.0f;
     switch (m->kind) {
-    case FM_MUSCLE_LINEAR: { /* formula 2: parallel to Pd - Po */
-        float w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius) * t;
-        out[0] = w * m->dir[0];
-        out[1] = w * m->dir[1];
-        out[2] = w * m->dir[2];
-        break;
-    }
-    case FM_MUSCLE_PINCH: { /* formula 1, with |Po - P| as the prose means */
-        float d = fm__distance(m->origin, x, y, z);
-        if (d < m->radius) {
-            float w = t / (d + 1.0f);
-            out[0] = w * (m->target[0] - x);
-            out[1] = w * (m->target[1] - y);
-            out[2] = w * (m->target[2] - z);
-        }
-        break;
-    }
-    case FM_MUSCLE_SPHINCTER: { /* formula 3, sign as the prose says: K > 0 contracts */
-        float w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius) * t;
-        out[0] = w * m->gain[0] * (m->target[0] - x);
-        out[1] = w * m->gain[1] * (m->target[1] - y);
-        out[2] = w * m->gain[2] * (m->target[2] - z);
-        break;
-    }
-    case FM_MUSCLE_WATERS: { /* geoface's activate_muscle, head = origin, tail = target */
-        float vb[3] = {x - m->target[0], y - m->target[1], z - m->target[2]};
-        float dist = sqrtf(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
-        if (dist <= 0.0f || dist > m->fall_end)
-            break;
-        float cosa = fm__waters_cos(m, vb, dist);
-        if (!(cosa >= m->cos_zone)) /* also stops a NaN */
-            break;
-        float cosv = t * (1.0f - cosa / m->cos_zone);
-        float fall =
-            dist < m->fall_start
-                ? 1.0f
-                : cosf((dist - m->fall_start) / (m->fall_end - m->fall_start) * (FM_PI_F / 2.0f));
-        out[0] = vb[0] * cosv * fall;
-        out[1] = vb[1] * cosv * fall;
-        out[2] = vb[2] * cosv * fall;
-        break;
-    }
-    default: break;
+    case FM_MUSCLE_LINEAR: fm__displacement_linear(m, x, y, z, t, out); break;
+    case FM_MUSCLE_PINCH: fm__displacement_pinch(m, x, y, z, t, out); break;
+    case FM_MUSCLE_SPHINCTER: fm__displacement_sphincter(m, x, y, z, t, out); break;
+    case FM_MUSCLE_WATERS: fm__displacement_waters(m, x, y, z, t, out); break;
+    default: out[0] = out[1] = out[2] = 0.0f; break;
     }
 }
 
 /* Rotates the point p about the muscle's axis through its pivot by `angle` radians
  * (Rodrigues' formula), in place. */
-static inline void fm__rotate(const fm__muscle *m, float angle, float p[3])
+static inline void fm__rotate_cs(const fm__muscle *m, float c, float s, float p[3])
 {
-    float c = cosf(angle), s = sinf(angle);
     const float *k = m->axis;
     float v[3] = {p[0] - m->pivot[0], p[1] - m->pivot[1], p[2] - m->pivot[2]};
     float kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
@@ -105,6 +123,29 @@ static inline void fm__rotate(const fm__muscle *m, float angle, float p[3])
                       k[0] * v[1] - k[1] * v[0]};
     for (int i = 0; i < 3; i++)
         p[i] = m->pivot[i] + v[i] * c + cross[i] * s + k[i] * kv * (1.0f - c);
+}
+
+static inline void fm__rotate(const fm__muscle *m, float angle, float p[3])
+{
+    fm__rotate_cs(m, cosf(angle), sinf(angle), p);
+}
+
+/* The basis of a rotation for the rest point p, 12 floats: v = p - pivot, axis x v,
+ * axis * (axis . v), and p itself, computed as fm__rotate_cs computes them; then
+ * fm__rotate_basis gives what fm__rotate_cs gives for p, minus p, with the same operations. */
+static inline void fm__rotation_basis(const fm__muscle *m, const float p[3], float out[12])
+{
+    const float *k = m->axis;
+    float v[3] = {p[0] - m->pivot[0], p[1] - m->pivot[1], p[2] - m->pivot[2]};
+    float kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+    float cross[3] = {k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2],
+                      k[0] * v[1] - k[1] * v[0]};
+    for (int i = 0; i < 3; i++) {
+        out[i] = v[i];
+        out[3 + i] = cross[i];
+        out[6 + i] = k[i] * kv;
+        out[9 + i] = p[i];
+    }
 }
 
 #endif

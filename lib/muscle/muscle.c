@@ -1,5 +1,6 @@
 /* Muscle layer: validates the muscle descriptors, finds each muscle's influence over the mesh
- * and precomputes its per-vertex displacements, once; evaluation lives in kernel_scalar.c. */
+ * and precomputes its per-vertex displacements, once, in the layout its kernels read (kernel.h);
+ * evaluation lives in evaluate.c and the kernel files. */
 #include "muscle.h"
 
 #include <float.h>
@@ -14,6 +15,7 @@
 #include "constants.h"
 #include "error.h"
 #include "formula.h"
+#include "kernel.h"
 #include "names.h"
 
 void fm_muscle_desc_default(fm_muscle_desc *desc, int32_t kind)
@@ -411,6 +413,7 @@ typedef struct build {
     float *margins;      /* how far the muscles before it can push a vertex (sequential) */
     double *bounds;      /* move_bound of each */
     uint64_t pairs;
+    fm__kernels kernels; /* the layer's, chosen first */
 } build;
 
 static fm_result fail_layer(const build *b, fm_result code, const char *fmt, ...) FM_PRINTF(3, 4);
@@ -554,17 +557,23 @@ static void count_influence(build *b)
                             ? sequential_margin(mesh, b->proto, b->bounds, i)
                             : 0.0f;
         const fm__group *g = group_of(mesh, m);
-        uint32_t count = 0;
+        uint32_t count = 0, runs = 0;
+        int previous = 0;
         float unused[3], unused_weight;
-        for (uint32_t v = 0; v < mesh->vertex_count; v++)
-            count += (uint32_t)influence(mesh, m, g, b->margins[i], v, unused, &unused_weight);
+        for (uint32_t v = 0; v < mesh->vertex_count; v++) {
+            int in = influence(mesh, m, g, b->margins[i], v, unused, &unused_weight);
+            runs += (uint32_t)(in && !previous); /* a run starts after a vertex not in the list */
+            count += (uint32_t)in;
+            previous = in;
+        }
         m->count = count;
+        m->run_count = runs;
         b->pairs += count;
     }
 }
 
 /* One muscle's arrays and name copies, which follow the layer's struct in its block. */
-static void plan_muscle(fm__layout *l, fm__muscle *m)
+static void plan_muscle(fm__layout *l, fm__muscle *m, const build *b)
 {
     FM_LAYOUT_TAKE(l, m->vertices, m->count);
     FM_LAYOUT_TAKE(l, m->dx, m->count);
@@ -573,6 +582,18 @@ static void plan_muscle(fm__layout *l, fm__muscle *m)
     FM_LAYOUT_TAKE(l, m->name, strlen(m->desc.name) + 1);
     if (m->desc.weight_group)
         FM_LAYOUT_TAKE(l, m->weight_group, strlen(m->desc.weight_group) + 1);
+    m->run_vertex = m->run_entry = NULL;
+    m->disp = m->basis = NULL;
+    if (!b->kernels.fast_layout || b->desc.mode != FM_COMBINE_ADDITIVE)
+        return;
+    /* Entries of 12 or 3 floats: fm__layout_take checks the products for overflow. */
+    if (m->kind == FM_MUSCLE_ROTATION) {
+        m->basis = fm__layout_take(l, m->count, 12 * sizeof(float));
+    } else {
+        FM_LAYOUT_TAKE(l, m->run_vertex, m->run_count);
+        FM_LAYOUT_TAKE(l, m->run_entry, (size_t)m->run_count + 1);
+        m->disp = fm__layout_take(l, m->count, 3 * sizeof(float));
+    }
 }
 
 /* The layer's arrays, in one order for sizing and carving. The muscles' own arrays are taken
@@ -581,8 +602,37 @@ static void plan_layer(fm__layout *l, fm_muscles *layer, build *b)
 {
     FM_LAYOUT_TAKE(l, layer->muscles, b->desc.muscle_count);
     FM_LAYOUT_TAKE(l, layer->order, b->desc.muscle_count);
+    layer->rest = NULL;
+    if (b->kernels.fast_layout)
+        layer->rest = fm__layout_take(l, (size_t)b->mesh->vertex_count + FM__REST_PADDING,
+                                      3 * sizeof(float));
     for (uint32_t i = 0; i < b->desc.muscle_count; i++)
-        plan_muscle(l, &b->proto[i]);
+        plan_muscle(l, &b->proto[i], b);
+}
+
+/* Fills the fast layout of a muscle whose list is filled, if it has one (plan_muscle). */
+static void fill_fast(const fm_mesh *mesh, fm__muscle *m)
+{
+    if (m->basis) {
+        for (uint32_t k = 0; k < m->count; k++) {
+            uint32_t v = m->vertices[k];
+            const float p[3] = {mesh->x[v], mesh->y[v], mesh->z[v]};
+            fm__rotation_basis(m, p, m->basis + (size_t)k * 12);
+        }
+    }
+    if (m->disp) {
+        uint32_t r = 0;
+        for (uint32_t k = 0; k < m->count; k++) {
+            if (k == 0 || m->vertices[k] != m->vertices[k - 1] + 1) {
+                m->run_vertex[r] = m->vertices[k];
+                m->run_entry[r++] = k;
+            }
+            m->disp[(size_t)k * 3] = m->dx[k];
+            m->disp[(size_t)k * 3 + 1] = m->dy[k];
+            m->disp[(size_t)k * 3 + 2] = m->dz[k];
+        }
+        m->run_entry[r] = m->count; /* r == run_count: both passes test the same vertices */
+    }
 }
 
 /* Fills a carved muscle: its name copies, and the vertices it can move with their
@@ -613,6 +663,7 @@ static void fill_muscle(const fm_mesh *mesh, fm__muscle *m, float margin, int32_
             k++;
         }
     }
+    fill_fast(mesh, m);
 }
 
 /* Lays the layer out in one block and fills it. */
@@ -639,6 +690,17 @@ static fm_result assemble(build *b, fm_muscles **out)
     layer->mode = b->desc.mode;
     layer->count = b->desc.muscle_count;
     layer->pairs = b->pairs;
+    layer->kernels = b->kernels;
+    if (layer->rest) {
+        const fm_mesh *mesh = b->mesh;
+        for (uint32_t v = 0; v < mesh->vertex_count; v++) {
+            layer->rest[(size_t)v * 3] = mesh->x[v];
+            layer->rest[(size_t)v * 3 + 1] = mesh->y[v];
+            layer->rest[(size_t)v * 3 + 2] = mesh->z[v];
+        }
+        for (uint32_t i = 0; i < 3 * FM__REST_PADDING; i++)
+            layer->rest[(size_t)mesh->vertex_count * 3 + i] = 0.0f;
+    }
     for (uint32_t i = 0; i < layer->count; i++) {
         fm__muscle *m = &layer->muscles[i];
         *m = b->proto[i];
@@ -671,6 +733,7 @@ fm_result fm__muscles_create(const fm_mesh *mesh, const fm_muscles_desc *desc, f
     b.fn = fn;
     b.err = err;
     b.culprit = culprit;
+    fm__kernels_choose(&b.kernels);
     fm_result r = open_build(&b, desc);
     if (r == FM_OK)
         r = read_muscles(&b);
@@ -709,6 +772,7 @@ fm_result fm_muscles_get_info(const fm_muscles *muscles, fm_muscles_info *info)
     local.mode = muscles->mode;
     local.mesh = muscles->mesh;
     local.pair_count = muscles->pairs;
+    local.kernel = muscles->kernels.name;
     return fm__info_write(info, &local, sizeof local);
 }
 

@@ -1,5 +1,5 @@
 /* The muscle layer's private layout, shared by the build step (muscle.c) and the evaluation
- * kernels (kernel_scalar.c). */
+ * kernels (kernel.h). */
 #ifndef FM_MUSCLE_H
 #define FM_MUSCLE_H
 
@@ -32,7 +32,31 @@ typedef struct fm__muscle {
     uint32_t count;
     uint32_t *vertices;
     float *dx, *dy, *dz;
+    /* The fast layout (kernel.h), filled only when the layer's kernels are not the scalar
+     * reference; NULL otherwise. Additive displacement muscles: the list as runs of consecutive
+     * vertices (run r starts at vertex run_vertex[r] with entry run_entry[r]; run_entry has
+     * run_count + 1 entries) and disp, dx, dy, dz interleaved. Additive rotations: basis, 12
+     * floats an entry: v = rest - pivot, axis x v, axis * (axis . v), and the rest position. */
+    uint32_t run_count; /* counted whatever the kernels */
+    uint32_t *run_vertex, *run_entry;
+    float *disp;
+    float *basis;
 } fm__muscle;
+
+struct fm_muscles;
+
+/* One set of kernels (kernel.h). Each writes only the slots of vertices [begin, end). */
+typedef struct fm__kernels {
+    const char *name; /* fm_muscles_info.kernel */
+    int fast_layout;  /* whether they read the layer's fast layout */
+    void (*rest)(const struct fm_muscles *restrict layer, uint32_t begin, uint32_t end,
+                 float *restrict out, uint32_t stride);
+    void (*additive)(const struct fm_muscles *restrict layer, const fm__muscle *restrict m,
+                     float t, uint32_t begin, uint32_t end, float *restrict out, uint32_t stride);
+    void (*sequential)(const struct fm_muscles *restrict layer, const fm__muscle *restrict m,
+                       float t, uint32_t begin, uint32_t end, float *restrict out,
+                       uint32_t stride);
+} fm__kernels;
 
 struct fm_muscles {
     fm_allocator allocator;
@@ -43,7 +67,12 @@ struct fm_muscles {
     fm__muscle *muscles; /* definition order */
     uint32_t *order;     /* evaluation order: by name (additive) or definition (sequential) */
     uint64_t pairs;
+    fm__kernels kernels; /* chosen in fm_muscles_create */
+    float *rest;         /* fast layout: rest positions, x y z interleaved, padded; or NULL */
 };
+
+/* Vertices of zeros after the interleaved rest positions, for loads past the last vertex. */
+#define FM__REST_PADDING 8u
 
 /* fm_muscles_create for the function `fn` the caller called (messages name it), also telling
  * which muscle a failure is about (the second of two with one name), or UINT32_MAX when it is

@@ -3,10 +3,12 @@
  * up while it animates. */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "block.h"
 #include "error.h"
+#include "muscle.h"
 #include "names.h"
 #include "rig.h"
 
@@ -142,10 +144,69 @@ static fm_result read_action_units(const fm_rig_desc *d, const fm_allocator *a, 
 
 /* ---- building the rig ------------------------------------------------------------------- */
 
-/* The rig's block: the rig, its action units, then each unit's strings and channels. While
- * sizing, rig->action_units is NULL and each unit's arrays are taken into a scratch unit. */
-static void plan_rig(fm__layout *l, const fm_action_unit_desc *units, uint32_t n, fm_rig *rig)
+/* ---- the vertices whose normal each muscle can change ------------------------------------ */
+
+/* Visits the vertices of every polygon around muscle m's influence, each once (stamp[v] ==
+ * mark once visited): counts them, and lists them into out unless it is NULL. */
+static uint32_t normal_vertices_of(const fm_mesh *mesh, const fm__muscle *m, uint32_t *stamp,
+                                   uint32_t mark, uint32_t *out)
 {
+    uint32_t n = 0;
+    for (uint32_t k = 0; k < m->count; k++) {
+        uint32_t v = m->vertices[k];
+        for (uint32_t a = mesh->vertex_polygon_first[v]; a < mesh->vertex_polygon_first[v + 1];
+             a++) {
+            uint32_t p = mesh->vertex_polygons[a];
+            for (uint32_t c = mesh->polygon_first[p]; c < mesh->polygon_first[p + 1]; c++) {
+                uint32_t w = mesh->indices[c];
+                if (stamp[w] == mark)
+                    continue;
+                stamp[w] = mark;
+                if (out)
+                    out[n] = w;
+                n++;
+            }
+        }
+    }
+    return n;
+}
+
+static int by_index(const void *a, const void *b)
+{
+    uint32_t x = *(const uint32_t *)a, y = *(const uint32_t *)b;
+    return (x > y) - (x < y);
+}
+
+/* The total length of every muscle's list (UINT64 so that it cannot wrap), and with rig set,
+ * the lists themselves, sorted. stamp: vertex_count scratch entries; pass 0 or 1, so that the
+ * second pass needs no clearing. */
+static uint64_t normal_lists(const fm_muscles *layer, uint32_t *stamp, int pass, fm_rig *rig)
+{
+    uint64_t total = 0;
+    for (uint32_t i = 0; i < layer->count; i++) {
+        uint32_t mark = 1 + i + (uint32_t)pass * layer->count;
+        uint32_t *out = rig ? rig->normal_vertices + total : NULL;
+        uint32_t n = normal_vertices_of(layer->mesh, &layer->muscles[i], stamp, mark, out);
+        if (rig) {
+            rig->normal_first[i] = (uint32_t)total;
+            if (n > 1)
+                qsort(out, n, sizeof *out, by_index);
+        }
+        total += n;
+    }
+    if (rig)
+        rig->normal_first[layer->count] = (uint32_t)total;
+    return total;
+}
+
+/* The rig's block: the rig, its action units, then each unit's strings and channels, then the
+ * muscles' normal lists. While sizing, rig->action_units is NULL and each unit's arrays are
+ * taken into a scratch unit. */
+static void plan_rig(fm__layout *l, const fm_action_unit_desc *units, uint32_t n,
+                     uint32_t muscle_count, size_t normal_total, fm_rig *rig)
+{
+    FM_LAYOUT_TAKE(l, rig->normal_first, (size_t)muscle_count + 1);
+    FM_LAYOUT_TAKE(l, rig->normal_vertices, normal_total);
     FM_LAYOUT_TAKE(l, rig->action_units, n);
     for (uint32_t i = 0; i < n; i++) {
         const fm_action_unit_desc *d = &units[i];
@@ -182,19 +243,32 @@ static fm_result build_rig(const fm_rig_desc *d, const fm_action_unit_desc *unit
                            const fm_allocator *a, fm_rig **out, const char *fn, fm_error *err)
 {
     uint32_t n = d->action_unit_count;
+    const fm_muscles *muscles = d->muscles;
+    size_t stamp_size = (size_t)muscles->mesh->vertex_count * sizeof(uint32_t);
+    uint32_t *stamp = fm__calloc(a, muscles->mesh->vertex_count, sizeof *stamp);
+    if (!stamp)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    uint64_t normal_total = normal_lists(muscles, stamp, 0, NULL);
     fm_rig sizing;
+    memset(&sizing, 0, sizeof sizing);
     fm__layout l = fm__layout_sizing();
     fm__layout_take(&l, 1, sizeof sizing);
-    plan_rig(&l, units, n, &sizing);
-    if (l.overflow)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: the rig would not fit in memory", fn);
-    void *block = fm__calloc(a, 1, l.size);
-    if (!block)
+    plan_rig(&l, units, n, muscles->count, (size_t)normal_total, &sizing);
+    void *block = NULL;
+    if (!l.overflow && normal_total <= UINT32_MAX)
+        block = fm__calloc(a, 1, l.size);
+    if (!block) {
+        fm__free(a, stamp, stamp_size);
+        if (l.overflow || normal_total > UINT32_MAX)
+            return fm__fail(err, FM_ERR_TOO_LARGE, "%s: the rig would not fit in memory", fn);
         return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    }
     size_t size = l.size;
     l = fm__layout_over(block);
     fm_rig *rig = fm__layout_take(&l, 1, sizeof *rig);
-    plan_rig(&l, units, n, rig);
+    plan_rig(&l, units, n, muscles->count, (size_t)normal_total, rig);
+    normal_lists(muscles, stamp, 1, rig);
+    fm__free(a, stamp, stamp_size);
 
     fm_muscles_info layer;
     memset(&layer, 0, sizeof layer);

@@ -26,6 +26,11 @@ struct fm_rig {
     fm_mesh *owned_mesh;
     uint32_t action_unit_count;
     fm__action_unit *action_units;
+    /* Per muscle of the layer, the vertices whose normal it can change (those of every polygon
+     * with a corner it can move), ascending: muscle i's are
+     * normal_vertices[normal_first[i] .. normal_first[i + 1]) (muscle_count + 1 offsets). */
+    uint32_t *normal_first;
+    uint32_t *normal_vertices;
 };
 
 /* Builds the rig; on success it takes ownership of owned_mesh and owned_muscles (which may be

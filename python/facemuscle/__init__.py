@@ -39,7 +39,7 @@ from . import waters
 from .waters import ActivationTable
 from ._buffers import numpy_available
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
 
 __all__ = [
     "ActionUnit", "ActivationTable", "BadStrideError", "BUILTIN_FACE_VERTICES", "ClosedError",

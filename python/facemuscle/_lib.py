@@ -12,11 +12,11 @@ import os
 from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_double, c_float, c_int32,
                     c_size_t, c_uint32, c_uint64, c_void_p)
 
-# The C API this package was written against: 0.2. While the major version is 0, each minor
+# The C API this package was written against: 0.3. While the major version is 0, each minor
 # release may change the ABI (the header says so, and the SONAME carries the minor), so the
 # minor must match exactly; from 1.0 on, any minor at least this one would do.
 EXPECTED_MAJOR = 0
-EXPECTED_MINOR = 2
+EXPECTED_MINOR = 3
 
 ENV_VARIABLE = "FACEMUSCLE_LIBRARY"
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
@@ -24,7 +24,7 @@ _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 # (which the public header says; a copy of the package elsewhere has no such grandparent).
 _REPOSITORY_DIR = os.path.dirname(os.path.dirname(_PACKAGE_DIR))
 _REPOSITORY_MARK = os.path.join("include", "facemuscle", "facemuscle.h")
-# The SONAME first (libfacemuscle.so.0.2 while the major is 0), then the link name.
+# The SONAME first (libfacemuscle.so.0.3 while the major is 0), then the link name.
 _SONAME = ("libfacemuscle.so.%d.%d" % (EXPECTED_MAJOR, EXPECTED_MINOR) if EXPECTED_MAJOR == 0
            else "libfacemuscle.so.%d" % EXPECTED_MAJOR)
 _NAMES = (_SONAME, "libfacemuscle.so")
@@ -367,7 +367,8 @@ class fm_muscles_desc(_Sized):
 
 class fm_muscles_info(_Sized):
     _fields_ = [("struct_size", c_uint32), ("muscle_count", c_uint32), ("mode", c_int32),
-                ("reserved", c_uint32), ("mesh", mesh_p), ("pair_count", c_uint64)]
+                ("reserved", c_uint32), ("mesh", mesh_p), ("pair_count", c_uint64),
+                ("kernel", c_char_p)]
 
 
 # Waters' geoface data (experimental in the C API)
@@ -516,6 +517,7 @@ FUNCTIONS = (
     ("fm_mesh_get_info", fm_result, (mesh_p, POINTER(fm_mesh_info))),
     ("fm_mesh_get_positions", fm_result, (mesh_p, _buf, _u32)),
     ("fm_mesh_compute_normals", fm_result, (mesh_p, _buf, _u32, _buf, _u32)),
+    ("fm_mesh_compute_normals_range", fm_result, (mesh_p, _buf, _u32, _u32, _u32, _buf, _u32)),
     ("fm_mesh_get_group", fm_result, (mesh_p, _u32, POINTER(fm_vertex_group_desc))),
     ("fm_mesh_find_group", fm_result, (mesh_p, _str, uint32_p)),
     ("fm_mesh_get_landmark", fm_result, (mesh_p, _u32, POINTER(fm_landmark_desc))),
@@ -628,6 +630,7 @@ FUNCTIONS = (
     ("fm_face_get_activations", fm_result, (face_p, float_p, _u32)),
     ("fm_face_evaluate", fm_result, (face_p, _buf, _u32)),
     ("fm_face_evaluate_range", fm_result, (face_p, _u32, _u32, _buf, _u32)),
+    ("fm_face_evaluate_normals", fm_result, (face_p, _buf, _u32, _buf, _u32)),
 )
 
 # The functions the header declares only under FM_EXPERIMENTAL: their shape may change in any

@@ -278,6 +278,19 @@ class Face(Handle):
             check(lib.fm_face_evaluate(ptr, o.address, o.stride), function="fm_face_evaluate")
         return o.result
 
+    def evaluate_normals(self, out=None, stride=None, normals=None, normal_stride=None):
+        """Positions and unit normals in one call: positions as evaluate() into `out`, normals
+        (as Mesh.normals of those positions, bit for bit) into `normals`, each in the forms
+        evaluate() takes; the two may be one interleaved buffer at different offsets (a ctypes
+        or numpy view of each). Only the normals the active muscles can change are computed.
+        Returns (positions, normals)."""
+        with self._use() as ptr:
+            o = _buffers.output(out, self._vertex_count, stride=stride)
+            nm = _buffers.output(normals, self._vertex_count, stride=normal_stride)
+            check(lib.fm_face_evaluate_normals(ptr, o.address, o.stride, nm.address, nm.stride),
+                  function="fm_face_evaluate_normals")
+        return o.result, nm.result
+
     def evaluate_range(self, begin, end, out=None, stride=None):
         """As evaluate(), for vertices [begin, end) only. out still holds a slot for every
         vertex from 0; only the range's slots are written (a new array is zero elsewhere)."""

@@ -213,6 +213,12 @@ class Muscles(Handle):
         return self._info(fm_muscles_info, lib.fm_muscles_get_info).pair_count
 
     @property
+    def kernel(self):
+        """The evaluation kernels chosen when the layer was built: "avx512", "avx2", "neon" or
+        "scalar" (FM_KERNEL=scalar in the environment at creation forces the reference)."""
+        return decode(self._info(fm_muscles_info, lib.fm_muscles_get_info).kernel)
+
+    @property
     def names(self):
         """The muscles' names in definition (activation) order."""
         with self._use() as ptr:

@@ -1,4 +1,5 @@
-/* bench_evaluate: how long fm_muscles_evaluate takes for one frame.
+/* bench_evaluate: how long fm_muscles_evaluate takes for one frame, against what a program
+ * would do without it.
  *
  * Three cases, each in both combine modes:
  *  - waters: Keith Waters' geoface face (478 vertices once mirrored) with its 18 muscles at the
@@ -13,6 +14,19 @@
  * baseline: the same call with every activation 0, which only copies the rest pose out, so the
  * cost per (muscle, vertex) pair can be read net of that copy (and of the timer's own cost,
  * which both figures include).
+ *
+ * Every configuration (case, mode, stride) is timed in five variants, in the same process:
+ *  - library: fm_muscles_evaluate on the layer as built (the kernel the CPU gets);
+ *  - scalar: the same layer built with FM_KERNEL=scalar in the environment (the reference);
+ *  - naive_1995: every active muscle visits every vertex of an array of structs, testing its
+ *    side, box and reach there and evaluating the seed's formula (libm's cosine);
+ *  - dense_morph: the layer baked into one dense delta array per muscle (its frame at
+ *    activation 1 alone, minus rest), frame = rest + sum t_i * delta_i over every vertex;
+ *  - sparse_morph: the same deltas for the vertices that move only, an index and xyz each.
+ * Baked targets reproduce displacement muscles in additive mode exactly (up to rounding);
+ * rotations (jaw, lids) become straight-line moves and a sequential layer's muscles stop
+ * seeing each other, so there the difference from the library is printed but is a model
+ * difference, not an error (marked *).
  *
  * A program that prints figures, not a test: it never fails on timing. It uses only the public
  * header, so it doubles as an example of building meshes and muscle layers by hand. */
@@ -40,20 +54,29 @@
 #define MUSCLES_H 8u
 #define SYNTH_MUSCLES (MUSCLES_W * MUSCLES_H)
 
-#define MAX_ROWS 4u
+#define MAX_ROWS 24u
+#define DEFAULT_NAIVE_RUNS 21u
+#define NAIVE_PI 3.14159265358979323846f
 #define PATH_SIZE 4096
 
 typedef struct options {
     uint32_t runs;
     uint32_t warmup;
+    uint32_t naive_runs; /* the 1995-style loop is slow: at most this many runs of it */
     int json;
     const char *facedata; /* NULL: no data folder known */
 } options;
 
 /* One timed configuration: a layer (one combine mode) and an output stride. */
 typedef struct result_row {
+    const char *variant; /* library, scalar, naive_1995, dense_morph, sparse_morph */
+    const char *kernel;  /* the layer's kernel (library and scalar), else NULL */
     const char *mode;
     uint32_t stride;
+    uint32_t runs;
+    uint64_t pairs_visited; /* what this variant touches: (muscle or target, vertex) pairs */
+    double max_diff;        /* largest coordinate difference from the library's frame */
+    int exact;              /* the same model as the library (only rounding may differ) */
     double frame_median_ns, frame_min_ns;
     double rest_median_ns, rest_min_ns;
     double checksum; /* sum of every output coordinate of the last frame */
@@ -150,23 +173,408 @@ static void count_active(bench_case *c, const fm_muscles *layer, const float *ac
         c->reach_min = 0;
 }
 
+/* ---- the baselines: what the same frame costs without the library ------------------------ */
+
+/* The 1995-style loop: every active muscle visits every vertex of an array of structs (the
+ * caller's vertex buffer), testing side, box and reach per vertex and evaluating the seed's
+ * formula there, as the library's kernels define it. Per muscle it keeps only what a program
+ * of the time would also precompute once: the derived constants and a dense weight map. */
+typedef struct naive_muscle {
+    fm_muscle_desc d;
+    float dir[3];      /* linear: target - origin; Waters: head - tail */
+    float dir_length;  /* Waters */
+    float cos_zone;    /* Waters */
+    int box_is_group;  /* a rotation over a weight group turns the group, wherever it is */
+    const float *weight; /* per vertex: the group's weight (0 outside), the rotation's falloff
+                            at rest, or 1 */
+} naive_muscle;
+
+typedef struct naive_rig {
+    int32_t mode;
+    uint32_t vertices, count;
+    const float *rest; /* packed xyz */
+    naive_muscle *muscles;
+    float *weights; /* count x vertices */
+} naive_rig;
+
+typedef struct vec3 {
+    float x, y, z;
+} vec3;
+
+/* The seed's falloff, (1 + cos(pi d / R)) / 2 inside R, 0 beyond. */
+static float naive_falloff(float d, float radius)
+{
+    return d < radius ? 0.5f * (1.0f + cosf(NAIVE_PI * d / radius)) : 0.0f;
+}
+
+static void naive_destroy(naive_rig *n)
+{
+    free(n->muscles);
+    free(n->weights);
+    memset(n, 0, sizeof *n);
+}
+
+/* Returns 0, or 1 after printing an error. */
+static int naive_build(const fm_muscles *layer, const float *rest, naive_rig *n)
+{
+    fm_muscles_info info = layer_info(layer, &n->vertices);
+    n->mode = info.mode;
+    n->count = info.muscle_count;
+    n->rest = rest;
+    n->muscles = calloc(n->count ? n->count : 1, sizeof *n->muscles);
+    n->weights = malloc(((size_t)n->count * n->vertices + 1) * sizeof *n->weights);
+    if (!n->muscles || !n->weights) {
+        fprintf(stderr, "bench_evaluate: out of memory\n");
+        naive_destroy(n);
+        return 1;
+    }
+    for (uint32_t i = 0; i < n->count; i++) {
+        naive_muscle *m = &n->muscles[i];
+        m->d.struct_size = sizeof m->d;
+        fm_muscles_get_muscle(layer, i, &m->d, NULL);
+        float *w = n->weights + (size_t)i * n->vertices;
+        m->weight = w;
+        for (int k = 0; k < 3; k++)
+            m->dir[k] = m->d.kind == FM_MUSCLE_WATERS ? m->d.origin[k] - m->d.target[k]
+                                                      : m->d.target[k] - m->d.origin[k];
+        m->dir_length = sqrtf(m->dir[0] * m->dir[0] + m->dir[1] * m->dir[1] +
+                              m->dir[2] * m->dir[2]);
+        m->cos_zone = (float)cos((double)m->d.zone_degrees * NAIVE_PI / 180.0);
+        m->box_is_group = m->d.kind == FM_MUSCLE_ROTATION && m->d.weight_group != NULL;
+        uint32_t g;
+        fm_vertex_group_desc group = {0};
+        if (m->d.weight_group && fm_mesh_find_group(info.mesh, m->d.weight_group, &g) == FM_OK)
+            fm_mesh_get_group(info.mesh, g, &group);
+        for (uint32_t v = 0; v < n->vertices; v++) {
+            const float *p = rest + (size_t)v * 3;
+            float dx = p[0] - m->d.origin[0], dy = p[1] - m->d.origin[1],
+                  dz = p[2] - m->d.origin[2];
+            w[v] = m->d.weight_group ? 0.0f
+                   : m->d.kind == FM_MUSCLE_ROTATION
+                       ? naive_falloff(sqrtf(dx * dx + dy * dy + dz * dz), m->d.radius)
+                       : 1.0f;
+        }
+        for (uint32_t k = 0; k < group.count; k++)
+            w[group.vertices[k]] = group.weights ? group.weights[k] : 1.0f;
+    }
+    return 0;
+}
+
+static int naive_in_box(const fm_muscle_desc *d, const vec3 *p)
+{
+    return p->x >= d->box_min[0] && p->x <= d->box_max[0] && p->y >= d->box_min[1] &&
+           p->y <= d->box_max[1] && p->z >= d->box_min[2] && p->z <= d->box_max[2];
+}
+
+static float clamp_activation(const fm_muscle_desc *d, float a)
+{
+    return a < d->min_activation ? d->min_activation : a > d->max_activation ? d->max_activation : a;
+}
+
+/* One muscle at activation t on one vertex: p is the point the formula sees (rest in additive
+ * mode, the current position in sequential mode); the result is added to *o. */
+static void naive_vertex(const naive_muscle *m, float t, float w, const vec3 *p, vec3 *o)
+{
+    const fm_muscle_desc *d = &m->d;
+    float dx = p->x - d->origin[0], dy = p->y - d->origin[1], dz = p->z - d->origin[2];
+    switch (d->kind) {
+    case FM_MUSCLE_LINEAR: {
+        float f = naive_falloff(sqrtf(dx * dx + dy * dy + dz * dz), d->radius) * t * w;
+        o->x += f * m->dir[0];
+        o->y += f * m->dir[1];
+        o->z += f * m->dir[2];
+        break;
+    }
+    case FM_MUSCLE_PINCH: {
+        float dist = sqrtf(dx * dx + dy * dy + dz * dz);
+        if (dist < d->radius) {
+            float f = t * w / (dist + 1.0f);
+            o->x += f * (d->target[0] - p->x);
+            o->y += f * (d->target[1] - p->y);
+            o->z += f * (d->target[2] - p->z);
+        }
+        break;
+    }
+    case FM_MUSCLE_SPHINCTER: {
+        float f = naive_falloff(sqrtf(dx * dx + dy * dy + dz * dz), d->radius) * t * w;
+        o->x += f * d->gain[0] * (d->target[0] - p->x);
+        o->y += f * d->gain[1] * (d->target[1] - p->y);
+        o->z += f * d->gain[2] * (d->target[2] - p->z);
+        break;
+    }
+    case FM_MUSCLE_WATERS: {
+        float vb[3] = {p->x - d->target[0], p->y - d->target[1], p->z - d->target[2]};
+        float dist = sqrtf(vb[0] * vb[0] + vb[1] * vb[1] + vb[2] * vb[2]);
+        if (dist <= 0.0f || dist > d->fall_end)
+            break;
+        float cosa = (m->dir[0] * vb[0] + m->dir[1] * vb[1] + m->dir[2] * vb[2]) /
+                     (m->dir_length * dist);
+        if (!(cosa >= m->cos_zone))
+            break;
+        float cosv = t * w * (1.0f - cosa / m->cos_zone);
+        float fall = dist < d->fall_start ? 1.0f
+                                          : cosf((dist - d->fall_start) /
+                                                 (d->fall_end - d->fall_start) * (NAIVE_PI / 2));
+        o->x += vb[0] * cosv * fall;
+        o->y += vb[1] * cosv * fall;
+        o->z += vb[2] * cosv * fall;
+        break;
+    }
+    case FM_MUSCLE_ROTATION: { /* Rodrigues' formula about the axis through the pivot */
+        float angle = w * t * d->angle_per_unit, c = cosf(angle), s = sinf(angle);
+        const float *k = d->axis;
+        float v[3] = {p->x - d->pivot[0], p->y - d->pivot[1], p->z - d->pivot[2]};
+        float kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+        float cr[3] = {k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2],
+                       k[0] * v[1] - k[1] * v[0]};
+        float q[3];
+        for (int i = 0; i < 3; i++)
+            q[i] = d->pivot[i] + v[i] * c + cr[i] * s + k[i] * kv * (1.0f - c);
+        o->x += q[0] - p->x;
+        o->y += q[1] - p->y;
+        o->z += q[2] - p->z;
+        break;
+    }
+    default: break;
+    }
+}
+
+static int naive_frame(const void *ctx, const float *activations, float *out, uint32_t stride)
+{
+    const naive_rig *n = ctx;
+    uint32_t step = stride / 4;
+    for (uint32_t v = 0; v < n->vertices; v++)
+        memcpy(out + (size_t)v * step, n->rest + (size_t)v * 3, 3 * sizeof(float));
+    for (uint32_t i = 0; i < n->count; i++) {
+        const naive_muscle *m = &n->muscles[i];
+        float t = clamp_activation(&m->d, activations[i]);
+        if (t == 0.0f)
+            continue;
+        for (uint32_t v = 0; v < n->vertices; v++) {
+            vec3 *o = (vec3 *)(void *)(out + (size_t)v * step);
+            const vec3 *r = (const vec3 *)(const void *)(n->rest + (size_t)v * 3);
+            if (m->d.side == FM_SIDE_LEFT && !(r->x >= m->d.side_plane_x))
+                continue;
+            if (m->d.side == FM_SIDE_RIGHT && !(r->x <= m->d.side_plane_x))
+                continue;
+            float w = m->weight[v];
+            if (!(w > 0.0f))
+                continue;
+            if (n->mode == FM_COMBINE_ADDITIVE) {
+                if (naive_in_box(&m->d, r))
+                    naive_vertex(m, t, w, r, o);
+            } else if (m->box_is_group || naive_in_box(&m->d, o)) {
+                vec3 p = *o;
+                naive_vertex(m, t, w, &p, o);
+            }
+        }
+    }
+    return 0;
+}
+
+/* Morph targets baked from a layer: target i = the frame at muscle i's reference activation
+ * (1, or its range's end nearest 1) alone, minus rest. Exact for displacement muscles in
+ * additive mode; rotations (jaw, lids) become straight-line moves, and a sequential layer's
+ * interactions between muscles are lost. */
+typedef struct morph_set {
+    uint32_t vertices, count;
+    const float *rest;  /* packed xyz */
+    float *reference;   /* per muscle: the activation baked, 0 for no target */
+    fm_muscle_desc *descs;
+    float *dense;       /* count x (3 x vertices) */
+    uint32_t *sparse_count;
+    uint32_t **sparse_index;
+    float **sparse_delta; /* xyz per moving vertex */
+    uint64_t moving;      /* sum of sparse_count */
+} morph_set;
+
+static void morph_destroy(morph_set *s)
+{
+    for (uint32_t i = 0; s->sparse_index && i < s->count; i++) {
+        free(s->sparse_index[i]);
+        free(s->sparse_delta[i]);
+    }
+    free(s->reference);
+    free(s->descs);
+    free(s->dense);
+    free(s->sparse_count);
+    free(s->sparse_index);
+    free(s->sparse_delta);
+    memset(s, 0, sizeof *s);
+}
+
+/* Returns 0, or 1 after printing an error. */
+static int morph_build(const fm_muscles *layer, const float *rest, morph_set *s)
+{
+    fm_muscles_info info = layer_info(layer, &s->vertices);
+    uint32_t n = info.muscle_count;
+    size_t floats = (size_t)s->vertices * 3;
+    s->count = n;
+    s->rest = rest;
+    s->reference = calloc(n + 1, sizeof *s->reference);
+    s->descs = calloc(n + 1, sizeof *s->descs);
+    s->dense = malloc(((size_t)n * floats + 1) * sizeof *s->dense);
+    s->sparse_count = calloc(n + 1, sizeof *s->sparse_count);
+    s->sparse_index = calloc(n + 1, sizeof *s->sparse_index);
+    s->sparse_delta = calloc(n + 1, sizeof *s->sparse_delta);
+    float *act = calloc(n + 1, sizeof *act);
+    float *frame = malloc((floats + 1) * sizeof *frame);
+    int status = 1;
+    if (!s->reference || !s->descs || !s->dense || !s->sparse_count || !s->sparse_index ||
+        !s->sparse_delta || !act || !frame)
+        goto oom;
+    for (uint32_t i = 0; i < n; i++) {
+        fm_muscle_desc *d = &s->descs[i];
+        d->struct_size = sizeof *d;
+        fm_muscles_get_muscle(layer, i, d, NULL);
+        float ref = d->max_activation > 0.0f   ? (d->max_activation < 1.0f ? d->max_activation : 1.0f)
+                    : d->min_activation < 0.0f ? (d->min_activation > -1.0f ? d->min_activation : -1.0f)
+                                               : 0.0f;
+        s->reference[i] = ref;
+        float *delta = s->dense + (size_t)i * floats;
+        act[i] = ref;
+        if (fm_muscles_evaluate(layer, act, n, frame, 12) != FM_OK) {
+            fprintf(stderr, "bench_evaluate: baking morph target %u failed\n", (unsigned)i);
+            goto fail;
+        }
+        act[i] = 0.0f;
+        uint32_t moving = 0;
+        for (size_t j = 0; j < floats; j++)
+            delta[j] = frame[j] - rest[j];
+        for (uint32_t v = 0; v < s->vertices; v++)
+            moving += delta[3 * v] != 0.0f || delta[3 * v + 1] != 0.0f || delta[3 * v + 2] != 0.0f;
+        s->sparse_count[i] = moving;
+        s->moving += moving;
+        s->sparse_index[i] = malloc((moving + 1) * sizeof **s->sparse_index);
+        s->sparse_delta[i] = malloc(((size_t)moving * 3 + 1) * sizeof **s->sparse_delta);
+        if (!s->sparse_index[i] || !s->sparse_delta[i])
+            goto oom;
+        uint32_t k = 0;
+        for (uint32_t v = 0; v < s->vertices; v++) {
+            const float *dv = delta + 3 * (size_t)v;
+            if (dv[0] == 0.0f && dv[1] == 0.0f && dv[2] == 0.0f)
+                continue;
+            s->sparse_index[i][k] = v;
+            memcpy(s->sparse_delta[i] + 3 * (size_t)k, dv, 3 * sizeof(float));
+            k++;
+        }
+    }
+    status = 0;
+    goto done;
+oom:
+    fprintf(stderr, "bench_evaluate: out of memory\n");
+fail:
+    morph_destroy(s);
+done:
+    free(act);
+    free(frame);
+    return status;
+}
+
+/* The weight of target i in a frame: the clamped activation over the baked one. */
+static float morph_weight(const morph_set *s, uint32_t i, float a)
+{
+    return s->reference[i] != 0.0f ? clamp_activation(&s->descs[i], a) / s->reference[i] : 0.0f;
+}
+
+static void morph_rest(const morph_set *s, float *restrict out, uint32_t stride)
+{
+    if (stride == 12) {
+        memcpy(out, s->rest, (size_t)s->vertices * 12);
+        return;
+    }
+    uint32_t step = stride / 4;
+    const float *restrict r = s->rest;
+    for (uint32_t v = 0; v < s->vertices; v++) {
+        out[(size_t)v * step] = r[3 * (size_t)v];
+        out[(size_t)v * step + 1] = r[3 * (size_t)v + 1];
+        out[(size_t)v * step + 2] = r[3 * (size_t)v + 2];
+    }
+}
+
+/* frame = rest + sum t_i * delta_i over every vertex of every target with a non-zero weight. */
+static int dense_frame(const void *ctx, const float *activations, float *restrict out,
+                       uint32_t stride)
+{
+    const morph_set *s = ctx;
+    size_t floats = (size_t)s->vertices * 3;
+    uint32_t step = stride / 4;
+    morph_rest(s, out, stride);
+    for (uint32_t i = 0; i < s->count; i++) {
+        float w = morph_weight(s, i, activations[i]);
+        if (w == 0.0f)
+            continue;
+        const float *restrict d = s->dense + (size_t)i * floats;
+        if (stride == 12) {
+            for (size_t j = 0; j < floats; j++)
+                out[j] += w * d[j];
+        } else {
+            for (uint32_t v = 0; v < s->vertices; v++) {
+                float *restrict o = out + (size_t)v * step;
+                o[0] += w * d[3 * (size_t)v];
+                o[1] += w * d[3 * (size_t)v + 1];
+                o[2] += w * d[3 * (size_t)v + 2];
+            }
+        }
+    }
+    return 0;
+}
+
+/* The same over each target's moving vertices only: an index and xyz per vertex. */
+static int sparse_frame(const void *ctx, const float *activations, float *restrict out,
+                        uint32_t stride)
+{
+    const morph_set *s = ctx;
+    uint32_t step = stride / 4;
+    morph_rest(s, out, stride);
+    for (uint32_t i = 0; i < s->count; i++) {
+        float w = morph_weight(s, i, activations[i]);
+        if (w == 0.0f)
+            continue;
+        const uint32_t *restrict idx = s->sparse_index[i];
+        const float *restrict d = s->sparse_delta[i];
+        uint32_t count = s->sparse_count[i];
+        for (uint32_t k = 0; k < count; k++) {
+            float *restrict o = out + (size_t)idx[k] * step;
+            o[0] += w * d[3 * (size_t)k];
+            o[1] += w * d[3 * (size_t)k + 1];
+            o[2] += w * d[3 * (size_t)k + 2];
+        }
+    }
+    return 0;
+}
+
+/* The library's own path: a layer and its muscle count. */
+typedef struct layer_ctx {
+    const fm_muscles *layer;
+    uint32_t count;
+} layer_ctx;
+
+static int library_frame(const void *ctx, const float *activations, float *out, uint32_t stride)
+{
+    const layer_ctx *l = ctx;
+    fm_result r = fm_muscles_evaluate(l->layer, activations, l->count, out, stride);
+    if (r != FM_OK)
+        fprintf(stderr, "bench_evaluate: fm_muscles_evaluate: %s\n", fm_result_string(r));
+    return r != FM_OK;
+}
+
 /* ---- measuring ---------------------------------------------------------------------------- */
 
-/* Times `runs` frames of the layer at `activations` into a buffer of the given stride, each
- * preceded by a baseline frame at all-zero activations, after `warmup` untimed pairs.
- * rest: the rest pose, packed xyz, for the distance moved. Returns 0, or 1 after printing
- * an error. */
-static int measure(const fm_muscles *layer, const float *activations, const float *zeros,
-                   const float *rest, uint32_t stride, const options *opt, result_row *row)
+typedef int (*frame_fn)(const void *ctx, const float *activations, float *out, uint32_t stride);
+
+/* Times `runs` frames of fn at `activations` into a buffer of the given stride, each preceded
+ * by a baseline frame at all-zero activations, after `warmup` untimed pairs. rest: the rest
+ * pose, packed xyz, for the distance moved. The last frame is left in `last`, packed xyz.
+ * Returns 0, or 1 after printing an error. */
+static int measure(frame_fn fn, const void *ctx, uint32_t vertices, const float *activations,
+                   const float *zeros, const float *rest, uint32_t stride, uint32_t runs,
+                   uint32_t warmup, result_row *row, float *last)
 {
-    uint32_t vertices;
-    fm_muscles_info info = layer_info(layer, &vertices);
-    uint32_t n = info.muscle_count;
     size_t floats = (size_t)vertices * (stride / 4);
     float *out = calloc(floats > 0 ? floats : 1, sizeof *out);
-    double *frame = malloc(opt->runs * sizeof *frame);
-    double *base = malloc(opt->runs * sizeof *base);
-    fm_result r = FM_OK;
+    double *frame = malloc(runs * sizeof *frame);
+    double *base = malloc(runs * sizeof *base);
     int status = 1;
     if (!out || !frame || !base) {
         fprintf(stderr, "bench_evaluate: out of memory\n");
@@ -175,22 +583,22 @@ static int measure(const fm_muscles *layer, const float *activations, const floa
     /* A vertex whose coordinates each frame leaves in `sink`: the middle one. */
     const float *probe = out + (size_t)(vertices / 2) * (stride / 4);
 
-    for (uint32_t k = 0; k < opt->warmup + opt->runs; k++) {
+    for (uint32_t k = 0; k < warmup + runs; k++) {
         uint64_t t0 = now_ns();
-        r = fm_muscles_evaluate(layer, zeros, n, out, stride);
+        int bad = fn(ctx, zeros, out, stride);
         uint64_t t1 = now_ns();
-        if (r != FM_OK)
-            goto fail;
+        if (bad)
+            goto cleanup;
         sink += probe[0];
         uint64_t t2 = now_ns();
-        r = fm_muscles_evaluate(layer, activations, n, out, stride);
+        bad = fn(ctx, activations, out, stride);
         uint64_t t3 = now_ns();
-        if (r != FM_OK)
-            goto fail;
+        if (bad)
+            goto cleanup;
         sink += probe[0] + probe[1] + probe[2];
-        if (k >= opt->warmup) {
-            base[k - opt->warmup] = (double)(t1 - t0);
-            frame[k - opt->warmup] = (double)(t3 - t2);
+        if (k >= warmup) {
+            base[k - warmup] = (double)(t1 - t0);
+            frame[k - warmup] = (double)(t3 - t2);
         }
     }
 
@@ -204,20 +612,18 @@ static int measure(const fm_muscles *layer, const float *activations, const floa
         sum += (double)p[0] + (double)p[1] + (double)p[2];
         if (d2 > max_move2)
             max_move2 = d2;
+        memcpy(last + (size_t)i * 3, p, 3 * sizeof(float));
     }
-    row->mode = mode_name(info.mode);
     row->stride = stride;
+    row->runs = runs;
     row->checksum = sum;
     row->max_move = sqrt(max_move2);
-    row->frame_median_ns = median(frame, opt->runs);
+    row->frame_median_ns = median(frame, runs);
     row->frame_min_ns = frame[0];
-    row->rest_median_ns = median(base, opt->runs);
+    row->rest_median_ns = median(base, runs);
     row->rest_min_ns = base[0];
     status = 0;
-    goto cleanup;
 
-fail:
-    fprintf(stderr, "bench_evaluate: fm_muscles_evaluate: %s\n", fm_result_string(r));
 cleanup:
     free(out);
     free(frame);
@@ -225,14 +631,153 @@ cleanup:
     return status;
 }
 
-/* Times one configuration into the case's next row, with the layer's counts beside it. */
-static int measure_row(bench_case *c, const fm_muscles *layer, const float *activations,
-                       const float *zeros, const float *rest, uint32_t stride, const options *opt)
+/* Largest coordinate difference between two packed frames. */
+static double max_difference(const float *a, const float *b, uint32_t vertices)
 {
-    if (measure(layer, activations, zeros, rest, stride, opt, &c->rows[c->row_count]) != 0)
+    double m = 0.0;
+    for (size_t j = 0; j < (size_t)vertices * 3; j++) {
+        double d = fabs((double)a[j] - b[j]);
+        if (!(d <= m)) /* also keeps a NaN */
+            m = d;
+    }
+    return m;
+}
+
+/* FM_KERNEL=scalar in the environment while a scalar layer is built, and back afterwards. */
+static char *saved_kernel;
+static int had_kernel;
+
+static void force_scalar_begin(void)
+{
+    const char *old = getenv("FM_KERNEL");
+    had_kernel = old != NULL;
+    saved_kernel = old ? strdup(old) : NULL;
+    setenv("FM_KERNEL", "scalar", 1);
+}
+
+static void force_scalar_end(void)
+{
+    if (had_kernel && saved_kernel)
+        setenv("FM_KERNEL", saved_kernel, 1);
+    else
+        unsetenv("FM_KERNEL");
+    free(saved_kernel);
+    saved_kernel = NULL;
+}
+
+static const char *kernel_of(const fm_muscles *layer)
+{
+    fm_muscles_info info = {.struct_size = sizeof info};
+    fm_muscles_get_info(layer, &info);
+    return info.kernel ? info.kernel : "unknown";
+}
+
+/* Every way of computing one layer's frame: the library's layer, the same layer built with the
+ * scalar kernels, and the baselines built from the first. */
+typedef struct variants {
+    layer_ctx library, scalar;
+    const char *library_kernel, *scalar_kernel;
+    naive_rig naive;
+    morph_set morph;
+    int rotation_active; /* an active rotation muscle: baked targets are linearised there */
+    int32_t mode;
+} variants;
+
+static void variants_destroy(variants *v)
+{
+    naive_destroy(&v->naive);
+    morph_destroy(&v->morph);
+}
+
+/* Returns 0, or 1 after printing an error. */
+static int variants_build(variants *v, const fm_muscles *layer, const fm_muscles *scalar,
+                          const float *activations, const float *rest)
+{
+    uint32_t vertices;
+    memset(v, 0, sizeof *v);
+    fm_muscles_info info = layer_info(layer, &vertices);
+    v->mode = info.mode;
+    v->library.layer = layer;
+    v->library.count = info.muscle_count;
+    v->scalar.layer = scalar;
+    v->scalar.count = info.muscle_count;
+    v->library_kernel = kernel_of(layer);
+    v->scalar_kernel = kernel_of(scalar);
+    if (naive_build(layer, rest, &v->naive) != 0 || morph_build(layer, rest, &v->morph) != 0) {
+        variants_destroy(v);
         return 1;
-    keep_counts(c, &c->rows[c->row_count++]);
+    }
+    for (uint32_t i = 0; i < info.muscle_count; i++)
+        if (v->morph.descs[i].kind == FM_MUSCLE_ROTATION &&
+            clamp_activation(&v->morph.descs[i], activations[i]) != 0.0f)
+            v->rotation_active = 1;
     return 0;
+}
+
+enum { VARIANT_COUNT = 5 };
+static const char *const VARIANT_NAMES[VARIANT_COUNT] = {"library", "scalar", "naive_1995",
+                                                         "dense_morph", "sparse_morph"};
+
+/* Times every variant at one stride into the case's next rows. Returns 0, or 1 after printing
+ * an error. */
+static int measure_variants(bench_case *c, variants *v, const float *activations,
+                            const float *zeros, const float *rest, uint32_t stride,
+                            const options *opt)
+{
+    uint32_t vertices = v->naive.vertices;
+    float *reference = malloc(((size_t)vertices * 3 + 1) * sizeof *reference);
+    float *last = malloc(((size_t)vertices * 3 + 1) * sizeof *last);
+    int status = 1;
+    if (!reference || !last) {
+        fprintf(stderr, "bench_evaluate: out of memory\n");
+        goto cleanup;
+    }
+    uint32_t active_targets = 0;
+    uint64_t sparse_pairs = 0;
+    for (uint32_t i = 0; i < v->morph.count; i++)
+        if (morph_weight(&v->morph, i, activations[i]) != 0.0f) {
+            active_targets++;
+            sparse_pairs += v->morph.sparse_count[i];
+        }
+    for (int k = 0; k < VARIANT_COUNT; k++) {
+        if (c->row_count >= MAX_ROWS) {
+            fprintf(stderr, "bench_evaluate: too many rows\n");
+            goto cleanup;
+        }
+        result_row *row = &c->rows[c->row_count];
+        memset(row, 0, sizeof *row);
+        frame_fn fn;
+        const void *ctx;
+        uint32_t runs = opt->runs, warmup = opt->warmup;
+        switch (k) {
+        case 0: fn = library_frame; ctx = &v->library; row->kernel = v->library_kernel;
+            row->pairs_visited = c->pairs_active; row->exact = 1; break;
+        case 1: fn = library_frame; ctx = &v->scalar; row->kernel = v->scalar_kernel;
+            row->pairs_visited = c->pairs_active; row->exact = 1; break;
+        case 2: fn = naive_frame; ctx = &v->naive;
+            runs = runs < opt->naive_runs ? runs : opt->naive_runs;
+            warmup = warmup < 2 ? warmup : 2;
+            row->pairs_visited = (uint64_t)c->active * vertices; row->exact = 1; break;
+        case 3: fn = dense_frame; ctx = &v->morph;
+            row->pairs_visited = (uint64_t)active_targets * vertices;
+            row->exact = v->mode == FM_COMBINE_ADDITIVE && !v->rotation_active; break;
+        default: fn = sparse_frame; ctx = &v->morph; row->pairs_visited = sparse_pairs;
+            row->exact = v->mode == FM_COMBINE_ADDITIVE && !v->rotation_active; break;
+        }
+        row->variant = VARIANT_NAMES[k];
+        row->mode = mode_name(v->mode);
+        if (measure(fn, ctx, vertices, activations, zeros, rest, stride, runs, warmup, row,
+                    k == 0 ? reference : last) != 0)
+            goto cleanup;
+        row->max_diff = k == 0 ? 0.0 : max_difference(reference, last, vertices);
+        keep_counts(c, row);
+        c->row_count++;
+    }
+    status = 0;
+cleanup:
+    free(reference);
+    free(last);
+    return status;
 }
 
 /* ---- the Waters face ---------------------------------------------------------------------- */
@@ -260,7 +805,7 @@ static int bench_waters(const options *opt, bench_case *c)
     fm_error err;
     fm_mesh *mesh = NULL;
     fm_activation_table *table = NULL;
-    fm_muscles *layer = NULL;
+    fm_muscles *layer = NULL, *scalar = NULL;
     float *rest = NULL, *zeros = NULL;
     int status = 1;
 
@@ -322,6 +867,13 @@ static int bench_waters(const options *opt, bench_case *c)
             print_error("fm_waters_load_muscles", &err);
             goto cleanup;
         }
+        force_scalar_begin();
+        fm_result made = fm_waters_load_muscles(mesh, paths[2], &wd, &scalar, &err);
+        force_scalar_end();
+        if (made != FM_OK) {
+            print_error("fm_waters_load_muscles (scalar)", &err);
+            goto cleanup;
+        }
         uint32_t vertices;
         uint32_t muscles = layer_info(layer, &vertices).muscle_count;
         if (muscles != rows.width) {
@@ -330,15 +882,22 @@ static int bench_waters(const options *opt, bench_case *c)
             goto cleanup;
         }
         count_active(c, layer, happiness);
-        if (measure_row(c, layer, happiness, zeros, rest, 12, opt) != 0)
+        variants v;
+        if (variants_build(&v, layer, scalar, happiness, rest) != 0)
+            goto cleanup;
+        int bad = measure_variants(c, &v, happiness, zeros, rest, 12, opt);
+        variants_destroy(&v);
+        if (bad)
             goto cleanup;
         fm_muscles_destroy(layer);
-        layer = NULL;
+        fm_muscles_destroy(scalar);
+        layer = scalar = NULL;
     }
     status = 0;
 
 cleanup:
     fm_muscles_destroy(layer);
+    fm_muscles_destroy(scalar);
     fm_activation_table_destroy(table);
     fm_mesh_destroy(mesh);
     free(rest);
@@ -478,7 +1037,7 @@ static int bench_synthetic(const options *opt, bench_case *c)
     float activations[SYNTH_MUSCLES], zeros[SYNTH_MUSCLES] = {0};
     fm_error err;
     fm_mesh *mesh = NULL;
-    fm_muscles *layer = NULL;
+    fm_muscles *layer = NULL, *scalar = NULL;
     float *rest = NULL;
     int status = 1;
 
@@ -510,23 +1069,37 @@ static int bench_synthetic(const options *opt, bench_case *c)
             print_error("fm_muscles_create", &err);
             goto cleanup;
         }
+        force_scalar_begin();
+        fm_result made = fm_muscles_create(mesh, &desc, &scalar, &err);
+        force_scalar_end();
+        if (made != FM_OK) {
+            print_error("fm_muscles_create (scalar)", &err);
+            goto cleanup;
+        }
         count_active(c, layer, activations);
         if (c->active != c->muscles) {
             fprintf(stderr, "bench_evaluate: only %u of the %u synthetic muscles are active\n",
                     (unsigned)c->active, (unsigned)c->muscles);
             goto cleanup;
         }
-        for (int s = 0; s < 2; s++) {
-            if (measure_row(c, layer, activations, zeros, rest, strides[s], opt) != 0)
-                goto cleanup;
-        }
+        variants v;
+        if (variants_build(&v, layer, scalar, activations, rest) != 0)
+            goto cleanup;
+        int bad = 0;
+        for (int s = 0; s < 2 && !bad; s++)
+            bad = measure_variants(c, &v, activations, zeros, rest, strides[s], opt);
+        variants_destroy(&v);
+        if (bad)
+            goto cleanup;
         fm_muscles_destroy(layer);
-        layer = NULL;
+        fm_muscles_destroy(scalar);
+        layer = scalar = NULL;
     }
     status = 0;
 
 cleanup:
     fm_muscles_destroy(layer);
+    fm_muscles_destroy(scalar);
     fm_mesh_destroy(mesh);
     free(rest);
     return status;
@@ -541,7 +1114,7 @@ static int bench_builtin(const options *opt, bench_case *c)
     static const int32_t modes[] = {FM_COMBINE_ADDITIVE, FM_COMBINE_SEQUENTIAL};
     static const uint32_t strides[] = {12, 32};
     fm_error err;
-    fm_rig *rig = NULL;
+    fm_rig *rig = NULL, *scalar_rig = NULL;
     fm_expressions *expressions = NULL;
     fm_face *face = NULL;
     float *rest = NULL, *activations = NULL, *zeros = NULL;
@@ -562,6 +1135,15 @@ static int bench_builtin(const options *opt, bench_case *c)
             print_error("the default rig", &err);
             goto cleanup;
         }
+        force_scalar_begin();
+        fm_result made = fm_rig_create_default(&rd, &scalar_rig, &err);
+        force_scalar_end();
+        if (made != FM_OK) {
+            print_error("the default rig (scalar)", &err);
+            goto cleanup;
+        }
+        fm_rig_info scalar_info = {.struct_size = sizeof scalar_info};
+        fm_rig_get_info(scalar_rig, &scalar_info);
         fd.rig = rig;
         fd.expressions = expressions;
         if (fm_face_create(&fd, &face, &err) != FM_OK ||
@@ -586,16 +1168,22 @@ static int bench_builtin(const options *opt, bench_case *c)
         fm_mesh_get_positions(info.mesh, rest, 12);
         fm_face_get_activations(face, activations, n);
         count_active(c, layer, activations);
-        for (int s = 0; s < 2; s++) {
-            if (measure_row(c, layer, activations, zeros, rest, strides[s], opt) != 0)
-                goto cleanup;
-        }
+        variants v;
+        if (variants_build(&v, layer, scalar_info.muscles, activations, rest) != 0)
+            goto cleanup;
+        int bad = 0;
+        for (int s = 0; s < 2 && !bad; s++)
+            bad = measure_variants(c, &v, activations, zeros, rest, strides[s], opt);
+        variants_destroy(&v);
+        if (bad)
+            goto cleanup;
         fm_face_destroy(face);
         fm_expressions_destroy(expressions);
         fm_rig_destroy(rig);
+        fm_rig_destroy(scalar_rig);
         face = NULL;
         expressions = NULL;
-        rig = NULL;
+        rig = scalar_rig = NULL;
     }
     status = 0;
 
@@ -603,6 +1191,7 @@ cleanup:
     fm_face_destroy(face);
     fm_expressions_destroy(expressions);
     fm_rig_destroy(rig);
+    fm_rig_destroy(scalar_rig);
     free(rest);
     free(activations);
     free(zeros);
@@ -612,6 +1201,13 @@ cleanup:
 /* ---- output ------------------------------------------------------------------------------- */
 
 static double per_pair(double ns, uint64_t pairs) { return pairs > 0 ? ns / (double)pairs : NAN; }
+
+/* Row k's median over that of the library row of its mode and stride (the first of its group). */
+static double vs_library(const bench_case *c, uint32_t k)
+{
+    const result_row *lib = &c->rows[k - k % VARIANT_COUNT];
+    return lib->frame_median_ns > 0.0 ? c->rows[k].frame_median_ns / lib->frame_median_ns : NAN;
+}
 
 static void print_table(const bench_case *cases, int count, const options *opt, double overhead)
 {
@@ -631,18 +1227,22 @@ static void print_table(const bench_case *cases, int count, const options *opt, 
         }
         printf("%s (%s): %u vertices, %u muscles, %u active\n", c->name, c->what,
                (unsigned)c->vertices, (unsigned)c->muscles, (unsigned)c->active);
-        printf("  %-10s %6s %9s %12s %10s %10s %10s %8s %8s %9s %16s\n", "mode", "stride", "pairs",
-               "frame us", "(min)", "rest us", "(min)", "ns/pair", "net", "max move", "checksum");
+        printf("  %-12s %-7s %-10s %6s %9s %12s %10s %10s %8s %9s %8s %10s %9s\n",
+               "variant", "kernel", "mode", "stride", "pairs", "frame us", "(min)", "rest us",
+               "ns/pair", "x library", "runs", "max diff", "max move");
         for (uint32_t k = 0; k < c->row_count; k++) {
             const result_row *r = &c->rows[k];
-            printf("  %-10s %6u %9llu %12.3f %10.3f %10.3f %10.3f %8.2f %8.2f %9.4f %16.6f\n",
-                   r->mode, (unsigned)r->stride, (unsigned long long)r->pairs_active,
-                   r->frame_median_ns / 1e3, r->frame_min_ns / 1e3, r->rest_median_ns / 1e3,
-                   r->rest_min_ns / 1e3, per_pair(r->frame_median_ns, r->pairs_active),
-                   per_pair(r->frame_median_ns - r->rest_median_ns, r->pairs_active), r->max_move,
-                   r->checksum);
+            printf("  %-12s %-7s %-10s %6u %9llu %12.3f %10.3f %10.3f %8.2f %9.2f %8u %10.3g%s "
+                   "%9.4f\n",
+                   r->variant, r->kernel ? r->kernel : "-", r->mode, (unsigned)r->stride,
+                   (unsigned long long)r->pairs_visited, r->frame_median_ns / 1e3,
+                   r->frame_min_ns / 1e3, r->rest_median_ns / 1e3,
+                   per_pair(r->frame_median_ns, r->pairs_visited), vs_library(c, k),
+                   (unsigned)r->runs, r->max_diff, r->exact ? " " : "*", r->max_move);
         }
-        printf("  pairs: (muscle, vertex) pairs of the active muscles, which a frame visits\n");
+        printf("  pairs: (muscle or target, vertex) pairs the variant visits; x library: its time\n"
+               "  over the library's in the same mode and stride; max diff: largest coordinate\n"
+               "  difference from the library's frame (*: a linearised model, not comparable)\n");
     }
     printf("\ncontrol sum of every timed frame: %.6g\n", sink);
 }
@@ -695,11 +1295,18 @@ static void print_json(const bench_case *cases, int count, const options *opt, d
                (unsigned)c->vertices, (unsigned)c->muscles, (unsigned)c->active);
         for (uint32_t k = 0; k < c->row_count; k++) {
             const result_row *r = &c->rows[k];
-            printf("%s{\"mode\":\"%s\",\"stride\":%u,\"pairs_active\":%llu,\"pairs_all\":%llu,"
-                   "\"pairs_per_muscle_min\":%u,\"pairs_per_muscle_max\":%u,",
-                   k ? "," : "", r->mode, (unsigned)r->stride, (unsigned long long)r->pairs_active,
-                   (unsigned long long)r->pairs_all, (unsigned)r->reach_min,
-                   (unsigned)r->reach_max);
+            printf("%s{\"variant\":\"%s\",\"kernel\":", k ? "," : "", r->variant);
+            if (r->kernel)
+                json_string(r->kernel);
+            else
+                printf("null");
+            printf(",\"mode\":\"%s\",\"stride\":%u,\"runs\":%u,\"pairs_active\":%llu,"
+                   "\"pairs_all\":%llu,\"pairs_per_muscle_min\":%u,\"pairs_per_muscle_max\":%u,"
+                   "\"pairs_visited\":%llu,\"exact\":%s,",
+                   r->mode, (unsigned)r->stride, (unsigned)r->runs,
+                   (unsigned long long)r->pairs_active, (unsigned long long)r->pairs_all,
+                   (unsigned)r->reach_min, (unsigned)r->reach_max,
+                   (unsigned long long)r->pairs_visited, r->exact ? "true" : "false");
             json_number("frame_ns_median", r->frame_median_ns, ",");
             json_number("frame_ns_min", r->frame_min_ns, ",");
             json_number("rest_ns_median", r->rest_median_ns, ",");
@@ -708,6 +1315,8 @@ static void print_json(const bench_case *cases, int count, const options *opt, d
             json_number("net_ns_per_pair",
                         per_pair(r->frame_median_ns - r->rest_median_ns, r->pairs_active), ",");
             json_number("max_move", r->max_move, ",");
+            json_number("max_diff_vs_library", r->max_diff, ",");
+            json_number("time_vs_library", vs_library(c, k), ",");
             json_number("checksum", r->checksum, "}");
         }
         printf("]}");
@@ -721,15 +1330,18 @@ static void print_json(const bench_case *cases, int count, const options *opt, d
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: bench_evaluate [--runs N] [--warmup N] [--facedata DIR] [--json] [--help]\n"
-            "Times fm_muscles_evaluate for one frame: the Waters face (from DIR/waters) and a\n"
-            "50,000-vertex grid with 64 muscles, in both combine modes.\n"
+            "usage: bench_evaluate [--runs N] [--warmup N] [--naive-runs N] [--facedata DIR]\n"
+            "                      [--json] [--help]\n"
+            "Times one frame of fm_muscles_evaluate and of its baselines (the scalar kernels, a\n"
+            "1995-style loop, dense and sparse morph targets): the Waters face (from DIR/waters),\n"
+            "the built-in face and a 50,000-vertex grid with 64 muscles, in both combine modes.\n"
             "  --runs N       timed frames per figure (default %u); the median and min are shown\n"
             "  --warmup N     untimed frames first (default %u)\n"
+            "  --naive-runs N at most N timed frames of the 1995-style loop (default %u)\n"
             "  --facedata DIR the reference data folder (default: %s)\n"
             "  --json         print the figures as one JSON object instead of a table\n"
             "  --help         print this and exit\n",
-            (unsigned)DEFAULT_RUNS, (unsigned)DEFAULT_WARMUP,
+            (unsigned)DEFAULT_RUNS, (unsigned)DEFAULT_WARMUP, (unsigned)DEFAULT_NAIVE_RUNS,
 #ifdef FM_FACEDATA_DIR
             FM_FACEDATA_DIR
 #else
@@ -757,6 +1369,7 @@ static int parse_args(int argc, char **argv, options *opt)
 {
     opt->runs = DEFAULT_RUNS;
     opt->warmup = DEFAULT_WARMUP;
+    opt->naive_runs = DEFAULT_NAIVE_RUNS;
     opt->json = 0;
 #ifdef FM_FACEDATA_DIR
     opt->facedata = FM_FACEDATA_DIR;
@@ -773,6 +1386,10 @@ static int parse_args(int argc, char **argv, options *opt)
             opt->json = 1;
         } else if (strcmp(a, "--runs") == 0) {
             if (!parse_count(a, value, 1, &opt->runs))
+                return 2;
+            i++;
+        } else if (strcmp(a, "--naive-runs") == 0) {
+            if (!parse_count(a, value, 1, &opt->naive_runs))
                 return 2;
             i++;
         } else if (strcmp(a, "--warmup") == 0) {

@@ -315,6 +315,27 @@ class BuffersTest(DefaultRigTest):
         with self.assertRaises(fm.BadStrideError):
             self.face.evaluate(array.array("f", [0.0] * (4 * self.n)), stride=14)
 
+    def test_evaluate_normals_equals_evaluate_then_mesh_normals_bit_for_bit(self):
+        positions, normals = self.face.evaluate_normals(array.array("f", bytes(12 * self.n)),
+                                                        normals=array.array("f",
+                                                                            bytes(12 * self.n)))
+        self.assertEqual(rows(positions), self.expected)
+        whole = self.face.rig.mesh.normals(positions, array.array("f", bytes(12 * self.n)))
+        self.assertEqual(list(normals), list(whole))
+
+    def test_evaluate_normals_into_one_interleaved_buffer(self):
+        buffer = (ctypes.c_float * (8 * self.n))(*([SENTINEL] * (8 * self.n)))
+        base = ctypes.addressof(buffer)
+        positions = (ctypes.c_float * (8 * self.n)).from_address(base)
+        normals = (ctypes.c_float * (8 * self.n - 4)).from_address(base + 16)
+        self.face.evaluate_normals(positions, 32, normals, 32)
+        got = list(buffer)
+        self.assertEqual([tuple(got[8 * i:8 * i + 3]) for i in range(self.n)], self.expected)
+        self.assertEqual({got[8 * i + 3] for i in range(self.n)}, {SENTINEL})
+        self.assertEqual({got[8 * i + 7] for i in range(self.n)}, {SENTINEL})
+        lengths = [math.sqrt(sum(v * v for v in got[8 * i + 4:8 * i + 7])) for i in range(self.n)]
+        self.assertTrue(all(abs(x - 1.0) < 1e-5 or x == 0.0 for x in lengths))
+
     def test_evaluate_range_writes_only_its_range(self):
         begin, end = 100, 300
         out = array.array("f", [SENTINEL] * (3 * self.n))

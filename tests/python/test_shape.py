@@ -17,7 +17,7 @@ import facemuscle as fm
 PROPERTIES = {
     fm.Mesh: "vertex_count polygon_count index_count group_count landmark_count has_uvs bounds "
              "indices polygons corner_uvs group_names groups landmarks",
-    fm.Muscles: "mesh mode muscle_count pair_count names",
+    fm.Muscles: "mesh mode muscle_count pair_count names kernel",
     fm.Rig: "mesh muscles action_unit_count muscle_count vertex_count action_unit_names "
             "action_units",
     fm.Expressions: "rig expression_count names",
@@ -37,7 +37,8 @@ METHODS = {
     fm.Track: "add_phoneme add_expression_key clear forget_before load parse evaluate "
               "evaluate_expressions",
     fm.Face: "set_expression set_action_unit set_muscle set_expressions set_action_units "
-             "set_muscles reset set_speech clear_speech set_track evaluate evaluate_range",
+             "set_muscles reset set_speech clear_speech set_track evaluate evaluate_range "
+             "evaluate_normals",
     fm.ActivationTable: "find row",
 }
 
@@ -51,7 +52,8 @@ CONSTRUCTORS = {
 
 # Methods callable without arguments: each one acts (resets, clears, evaluates) or fills an
 # optional output buffer or file, so none is a getter that should be a property.
-NO_ARGUMENT_METHODS = {"reset", "clear", "clear_speech", "evaluate", "positions", "normals",
+NO_ARGUMENT_METHODS = {"reset", "clear", "clear_speech", "evaluate", "evaluate_normals",
+                      "positions", "normals",
                        "obj_text"}
 
 # Every Handle has these two, from the base class.
