@@ -30,6 +30,7 @@
 
 #include "facemuscle/facemuscle.h"
 
+#include "bench_sentence.h"
 #include "bench_timer.h"
 
 #define FPS 60
@@ -77,36 +78,10 @@ static void count_free(void *user, void *ptr, size_t size)
 
 /* ---- the speech ------------------------------------------------------------------------------ */
 
-typedef struct spoken {
-    const char *phoneme;
-    double duration;
-} spoken;
-
-static const spoken SENTENCE[] = {
-    {"DH", 0.05}, {"AH0", 0.06}, {"K", 0.08},  {"W", 0.06},  {"IH1", 0.09}, {"K", 0.08},
-    {"B", 0.06},  {"R", 0.06},   {"AW1", 0.2}, {"N", 0.07},  {"F", 0.09},   {"AA1", 0.16},
-    {"K", 0.06},  {"S", 0.1},    {"JH", 0.08}, {"AH1", 0.1}, {"M", 0.07},   {"P", 0.06},
-    {"S", 0.09},  {"OW1", 0.17}, {"V", 0.06},  {"ER0", 0.1}, {"sil", 0.25},
-};
-
 /* Fills the track with the sentence until TRACK_SECONDS; *out_length gets its end. */
 static fm_result fill_track(fm_track *track, double *out_length, fm_error *err)
 {
-    double t = 0.0;
-    fm_result r = FM_OK;
-    while (r == FM_OK && t < TRACK_SECONDS)
-        for (size_t i = 0; r == FM_OK && i < sizeof SENTENCE / sizeof SENTENCE[0]; i++) {
-            uint32_t id;
-            float weight;
-            r = fm_phoneme_find(SENTENCE[i].phoneme, &id, &weight, err);
-            if (r == FM_OK)
-                r = fm_track_add_phoneme(track, t, t + SENTENCE[i].duration, id, weight, err);
-            t += SENTENCE[i].duration;
-        }
-    if (r == FM_OK)
-        r = fm_track_add_expression_key(track, 0.0, "smile", 0.5f, err);
-    *out_length = t;
-    return r;
+    return fill_with_sentence(track, TRACK_SECONDS, 0.5f, out_length, err);
 }
 
 /* ---- one crowd ------------------------------------------------------------------------------- */

@@ -16,21 +16,10 @@
 
 #include "facemuscle/facemuscle.h"
 
+#include "bench_sentence.h"
 #include "bench_timer.h"
 
 static volatile double sink;
-
-typedef struct spoken {
-    const char *phoneme;
-    double duration;
-} spoken;
-
-static const spoken SENTENCE[] = {
-    {"DH", 0.05}, {"AH0", 0.06}, {"K", 0.08},  {"W", 0.06},  {"IH1", 0.09}, {"K", 0.08},
-    {"B", 0.06},  {"R", 0.06},   {"AW1", 0.2}, {"N", 0.07},  {"F", 0.09},   {"AA1", 0.16},
-    {"K", 0.06},  {"S", 0.1},    {"JH", 0.08}, {"AH1", 0.1}, {"M", 0.07},   {"P", 0.06},
-    {"S", 0.09},  {"OW1", 0.17}, {"V", 0.06},  {"ER0", 0.1}, {"sil", 0.25},
-};
 
 typedef struct timing {
     double median_ns, min_ns;
@@ -137,18 +126,8 @@ int main(int argc, char **argv)
     if (fm_track_create(info.phonemes, &td, &b.track, &err) != FM_OK)
         return fail("track", &err);
     double t = 0.0;
-    while (t < FRAMES / (double)FPS)
-        for (size_t i = 0; i < sizeof SENTENCE / sizeof SENTENCE[0]; i++) {
-            uint32_t id;
-            float weight;
-            if (fm_phoneme_find(SENTENCE[i].phoneme, &id, &weight, &err) != FM_OK ||
-                fm_track_add_phoneme(b.track, t, t + SENTENCE[i].duration, id, weight, &err) !=
-                    FM_OK)
-                return fail("sentence", &err);
-            t += SENTENCE[i].duration;
-        }
-    if (fm_track_add_expression_key(b.track, 0.0, "smile", 0.6f, &err) != FM_OK)
-        return fail("key", &err);
+    if (fill_with_sentence(b.track, FRAMES / (double)FPS, 0.6f, &t, &err) != FM_OK)
+        return fail("sentence", &err);
     fm_track_info track_info = {.struct_size = sizeof track_info};
     fm_track_get_info(b.track, &track_info);
     b.units = info.action_unit_count;
