@@ -71,12 +71,6 @@ if(FM_FORCE_SCALAR)
 endif()
 set_source_files_properties(lib/muscle/kernel.c PROPERTIES
   COMPILE_DEFINITIONS "${fm_muscle_kernels}")
-# The reference too: clang contracts a * b + c into one rounding by default where the target
-# has FMA (AArch64), which would make it differ from the fast kernels.
-if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
-  set_source_files_properties(lib/muscle/kernel_scalar.c lib/muscle/muscle.c PROPERTIES
-    COMPILE_OPTIONS "-ffp-contract=off")
-endif()
 set(FM_LAYER_muscle_BELOW common mesh)
 set(FM_LAYER_rig_SOURCES default_expressions.c default_rig.c expression.c rig.c)
 set(FM_LAYER_rig_BELOW common mesh muscle)
@@ -87,6 +81,12 @@ set(FM_LAYER_face_BELOW common mesh muscle rig speech)
 set(FM_LAYER_geoface_SOURCES activation_table.c io_waters.c)
 set(FM_LAYER_geoface_BELOW common mesh muscle)
 
+# No contraction of a * b + c into one rounding anywhere in the library: the fast kernels and
+# every normals path promise the reference's bits, and clang contracts by default wherever the
+# target has fused multiply-add (AArch64, or x86 with -march=haswell). GCC in ISO C mode does not.
+if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+  set(FM_FP_OPTIONS -ffp-contract=off)
+endif()
 set(FM_LAYER_OBJECTS)
 foreach(layer ${FM_LAYERS})
   list(TRANSFORM FM_LAYER_${layer}_SOURCES PREPEND lib/${layer}/)
@@ -98,7 +98,7 @@ foreach(layer ${FM_LAYERS})
   # Private, so that no include path leaks from one layer to another.
   target_include_directories(fm_${layer} PRIVATE ${dirs})
   target_compile_definitions(fm_${layer} PRIVATE FM_SHARED_BUILD _POSIX_C_SOURCE=200809L)
-  target_compile_options(fm_${layer} PRIVATE ${FM_WARNINGS})
+  target_compile_options(fm_${layer} PRIVATE ${FM_WARNINGS} ${FM_FP_OPTIONS})
   set_target_properties(fm_${layer} PROPERTIES
     POSITION_INDEPENDENT_CODE ON C_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
   list(APPEND FM_LAYER_OBJECTS $<TARGET_OBJECTS:fm_${layer}>)

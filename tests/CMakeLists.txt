@@ -16,7 +16,8 @@ function(fm_add_test name)
   target_include_directories(${name} PRIVATE ${CMOCKA_INCLUDE_DIR} ${FM_PRIVATE_INCLUDE_DIRS}
     ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${CMOCKA_LIBRARY} m Threads::Threads)
-  target_compile_options(${name} PRIVATE ${FM_WARNINGS})
+  # The suites' own reference computations round as the library does (no contraction).
+  target_compile_options(${name} PRIVATE ${FM_WARNINGS} ${FM_FP_OPTIONS})
   target_compile_definitions(${name} PRIVATE
     FM_FACEDATA_DIR="${FM_FACEDATA_DIR}" FM_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     FM_TEST_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}" _POSIX_C_SOURCE=200809L)

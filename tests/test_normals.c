@@ -3,6 +3,7 @@
  * bit, buffers and bad arguments. */
 #define FM_EXPERIMENTAL
 
+#include <fenv.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -108,6 +109,26 @@ static void vertices_without_area_get_zero_normals(void **state)
     for (int k = 9; k < 15; k++)
         assert_float_exact(n[k], 0.0f);
     assert_int_equal(fm_test_bits(n[0]), 0x7f7f7f7fu); /* outside the range: untouched */
+    fm_mesh_destroy(mesh);
+}
+
+/* Zero-area vertices and the padding of the vector normalisation divide nothing by zero: a
+ * program that traps invalid operations (as engines' debug builds do) must not stop here. */
+static void normals_raise_no_invalid_operation(void **state)
+{
+    (void)state;
+    const float xyz[15] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 7, 7, 7, -3, 2, 1};
+    const uint32_t idx[3] = {0, 1, 2};
+    feclearexcept(FE_ALL_EXCEPT);
+    fm_mesh *mesh = mesh_of(xyz, 5, NULL, 1, idx, 3); /* rest normals are gathered here */
+    float n[15];
+    assert_int_equal(fm_mesh_compute_normals(mesh, xyz, 12, n, 12), FM_OK);
+    for (uint32_t begin = 0; begin < 5; begin++)
+        assert_int_equal(fm_mesh_compute_normals_range(mesh, xyz, 12, begin, 5, n, 12), FM_OK);
+    assert_int_equal(fm_mesh_compute_normals_range(mesh, NULL, 12, 0, 5, n, 12), FM_OK);
+    assert_int_equal(fetestexcept(FE_INVALID | FE_DIVBYZERO), 0);
+    assert_float_exact(n[2], 1.0f);
+    assert_float_exact(n[9], 0.0f);
     fm_mesh_destroy(mesh);
 }
 
@@ -361,6 +382,7 @@ int main(void)
         cmocka_unit_test(a_tilted_triangle_has_the_normal_of_its_plane),
         cmocka_unit_test(a_warped_quad_has_newells_normal),
         cmocka_unit_test(vertices_without_area_get_zero_normals),
+        cmocka_unit_test(normals_raise_no_invalid_operation),
         cmocka_unit_test(the_range_form_over_random_splits_equals_the_whole_bit_for_bit),
         cmocka_unit_test(the_incremental_form_equals_the_whole_bit_for_bit),
         cmocka_unit_test(a_speaking_face_equals_the_whole_bit_for_bit),

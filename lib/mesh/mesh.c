@@ -534,33 +534,38 @@ static inline void newell(const fm_mesh *restrict mesh, const unsigned char *pos
 
 /* Normalises n vectors in place (n a multiple of 4): v / |v|, or (0, 0, 0) when |v| is zero or
  * not finite. The vector paths compute exactly what the scalar one does: IEEE square root and
- * division are correctly rounded in every lane. */
+ * division are correctly rounded in every lane. A lane that fails the check is divided by 1,
+ * not by its length, so that padding and zero-area vertices raise no invalid-operation flag
+ * (a program trapping floating-point exceptions would stop there). */
 static void normalise(float *restrict x, float *restrict y, float *restrict z, uint32_t n)
 {
 #if defined(__SSE2__)
-    const __m128 zero = _mm_setzero_ps(), inf = _mm_set1_ps(INFINITY);
+    const __m128 zero = _mm_setzero_ps(), inf = _mm_set1_ps(INFINITY), one = _mm_set1_ps(1.0f);
     for (uint32_t i = 0; i < n; i += 4) {
         __m128 vx = _mm_load_ps(x + i), vy = _mm_load_ps(y + i), vz = _mm_load_ps(z + i);
         __m128 len = _mm_sqrt_ps(
             _mm_add_ps(_mm_add_ps(_mm_mul_ps(vx, vx), _mm_mul_ps(vy, vy)), _mm_mul_ps(vz, vz)));
         __m128 ok = _mm_and_ps(_mm_cmpgt_ps(len, zero), _mm_cmplt_ps(len, inf));
-        _mm_store_ps(x + i, _mm_and_ps(ok, _mm_div_ps(vx, len)));
-        _mm_store_ps(y + i, _mm_and_ps(ok, _mm_div_ps(vy, len)));
-        _mm_store_ps(z + i, _mm_and_ps(ok, _mm_div_ps(vz, len)));
+        __m128 by = _mm_or_ps(_mm_and_ps(ok, len), _mm_andnot_ps(ok, one));
+        _mm_store_ps(x + i, _mm_and_ps(ok, _mm_div_ps(vx, by)));
+        _mm_store_ps(y + i, _mm_and_ps(ok, _mm_div_ps(vy, by)));
+        _mm_store_ps(z + i, _mm_and_ps(ok, _mm_div_ps(vz, by)));
     }
 #elif defined(__aarch64__) && defined(__ARM_NEON)
     const float32x4_t zero = vdupq_n_f32(0.0f), inf = vdupq_n_f32(INFINITY);
+    const float32x4_t one = vdupq_n_f32(1.0f);
     for (uint32_t i = 0; i < n; i += 4) {
         float32x4_t vx = vld1q_f32(x + i), vy = vld1q_f32(y + i), vz = vld1q_f32(z + i);
         float32x4_t len = vsqrtq_f32(
             vaddq_f32(vaddq_f32(vmulq_f32(vx, vx), vmulq_f32(vy, vy)), vmulq_f32(vz, vz)));
         uint32x4_t ok = vandq_u32(vcgtq_f32(len, zero), vcltq_f32(len, inf));
+        float32x4_t by = vbslq_f32(ok, len, one);
         vst1q_f32(x + i, vreinterpretq_f32_u32(
-                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vx, len)))));
+                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vx, by)))));
         vst1q_f32(y + i, vreinterpretq_f32_u32(
-                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vy, len)))));
+                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vy, by)))));
         vst1q_f32(z + i, vreinterpretq_f32_u32(
-                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vz, len)))));
+                             vandq_u32(ok, vreinterpretq_u32_f32(vdivq_f32(vz, by)))));
     }
 #else
     for (uint32_t i = 0; i < n; i++) {
