@@ -293,6 +293,16 @@ static void layout_sizes_and_carves_with_one_plan(void **state)
     assert_int_equal(carve.size, sizing.size);
     free(block);
 
+    /* Packed takes start at the next 8 bytes, not 64: the pair, 3 floats right after it, then
+     * 2 more from the next multiple of 8. */
+    fm__layout packed = fm__layout_sizing();
+    fm__layout_take(&packed, 1, sizeof(pair));
+    fm__layout_take_packed(&packed, 3, sizeof(float));
+    size_t three_end = ((sizeof(pair) + 7) & ~(size_t)7) + 12;
+    assert_int_equal(packed.size, three_end);
+    fm__layout_take_packed(&packed, 2, sizeof(float));
+    assert_int_equal(packed.size, ((three_end + 7) & ~(size_t)7) + 8);
+
     fm__layout huge = fm__layout_sizing();
     fm__layout_take(&huge, SIZE_MAX / 2, 4);
     assert_true(huge.overflow);

@@ -1,10 +1,11 @@
 #include "block.h"
 
-/* Moves the layout past count * elem bytes at the next boundary; returns where they start. */
-static size_t reserve(fm__layout *layout, size_t count, size_t elem)
+/* Moves the layout past count * elem bytes at the next multiple of `align` (a power of two);
+ * returns where they start. */
+static size_t reserve(fm__layout *layout, size_t count, size_t elem, size_t align)
 {
     size_t bytes;
-    size_t start = (layout->size + FM_ALIGNMENT - 1) & ~(size_t)(FM_ALIGNMENT - 1);
+    size_t start = (layout->size + align - 1) & ~(size_t)(align - 1);
     if (start < layout->size || fm__mul_size(count, elem, &bytes) != 0 ||
         bytes > SIZE_MAX - start) {
         layout->overflow = 1;
@@ -16,7 +17,15 @@ static size_t reserve(fm__layout *layout, size_t count, size_t elem)
 
 void *fm__layout_take(fm__layout *layout, size_t count, size_t elem)
 {
-    size_t start = reserve(layout, count, elem);
+    size_t start = reserve(layout, count, elem, FM_ALIGNMENT);
+    if (!layout->block || layout->overflow)
+        return NULL;
+    return layout->block + start;
+}
+
+void *fm__layout_take_packed(fm__layout *layout, size_t count, size_t elem)
+{
+    size_t start = reserve(layout, count, elem, sizeof(double));
     if (!layout->block || layout->overflow)
         return NULL;
     return layout->block + start;

@@ -41,8 +41,14 @@ static inline fm__layout fm__layout_over(void *block)
  * the block, or NULL while sizing (and after an overflow). */
 void *fm__layout_take(fm__layout *layout, size_t count, size_t elem);
 
+/* The same at the next 8-byte boundary only: for small arrays that no vector loop reads, where
+ * 64-byte alignment would cost more padding than data (a face's per-channel inputs). */
+void *fm__layout_take_packed(fm__layout *layout, size_t count, size_t elem);
+
 /* Takes `count` elements of ptr's type and points ptr at them. */
 #define FM_LAYOUT_TAKE(layout, ptr, count)                                                         \
     ((ptr) = fm__layout_take((layout), (count), sizeof *(ptr)))
+#define FM_LAYOUT_TAKE_PACKED(layout, ptr, count)                                                  \
+    ((ptr) = fm__layout_take_packed((layout), (count), sizeof *(ptr)))
 
 #endif

@@ -104,12 +104,14 @@ static fm_face *plan(fm__layout *l, fm_face *scratch, uint32_t muscles, uint32_t
     fm_face *face = fm__layout_take(l, 1, sizeof *face);
     if (!face)
         face = scratch;
-    FM_LAYOUT_TAKE(l, face->muscle_values, muscles);
-    FM_LAYOUT_TAKE(l, face->unit_values, units);
-    FM_LAYOUT_TAKE(l, face->activations, muscles);
-    FM_LAYOUT_TAKE(l, face->unit_totals, units);
-    FM_LAYOUT_TAKE(l, face->speech_units, units);
-    FM_LAYOUT_TAKE(l, face->speech_muscles, muscles);
+    /* Packed: a face is per-instance state, multiplied by the crowd, and these short arrays
+     * are read by scalar loops only. */
+    FM_LAYOUT_TAKE_PACKED(l, face->muscle_values, muscles);
+    FM_LAYOUT_TAKE_PACKED(l, face->unit_values, units);
+    FM_LAYOUT_TAKE_PACKED(l, face->activations, muscles);
+    FM_LAYOUT_TAKE_PACKED(l, face->unit_totals, units);
+    FM_LAYOUT_TAKE_PACKED(l, face->speech_units, units);
+    FM_LAYOUT_TAKE_PACKED(l, face->speech_muscles, muscles);
     return face;
 }
 
