@@ -680,10 +680,134 @@ static void scatter_normals(const fm_mesh *restrict mesh, const float *positions
     }
 }
 
+#if defined(__SSE2__) || (defined(__aarch64__) && defined(__ARM_NEON))
+/* The vector form of scatter_normals, for meshes of up to SCATTER_VERTICES vertices: the sums
+ * wait on the stack, 4 floats a vertex (x, y, z, 0), so that adding a polygon's normal to a
+ * corner is one vector addition. A polygon's Newell normal is computed in the lanes of one
+ * vector: lane 0 sums (yi - yj) * (zi + zj), lane 1 (zi - zj) * (xi + xj), lane 2
+ * (xi - xj) * (yi + yj), from the same products and in the same edge order as newell(), so
+ * each lane rounds as the scalar code does and the normals keep its bits. Each corner is
+ * loaded once as (y, z, x, 0) and permuted to (z, x, y, 0). Lane 3 holds 0 throughout, so it
+ * raises no floating-point flag of its own, and positions are read 12 bytes a vertex, never
+ * past the last one. The vertex sums are normalised four at a time by normalise(). The stack
+ * holds 16 bytes a vertex (25.6 KB at most); larger meshes take the scalar scatter. */
+#define SCATTER_VERTICES 1600u
+
+#if defined(__SSE2__)
+typedef __m128 v4;
+static inline v4 v4_zero(void) { return _mm_setzero_ps(); }
+static inline v4 v4_add(v4 a, v4 b) { return _mm_add_ps(a, b); }
+static inline v4 v4_sub(v4 a, v4 b) { return _mm_sub_ps(a, b); }
+static inline v4 v4_mul(v4 a, v4 b) { return _mm_mul_ps(a, b); }
+static inline v4 v4_load(const float *p) { return _mm_load_ps(p); }
+static inline void v4_store(float *p, v4 a) { _mm_store_ps(p, a); }
+/* (y, z, x, 0) of the position at p. */
+static inline v4 load_yzx(const float *p)
+{
+    __m128 yz = _mm_castsi128_ps(_mm_loadl_epi64((const __m128i *)(const void *)(p + 1)));
+    return _mm_movelh_ps(yz, _mm_load_ss(p));
+}
+/* (z, x, y, 0) from (y, z, x, 0). */
+static inline v4 yzx_to_zxy(v4 a) { return _mm_shuffle_ps(a, a, _MM_SHUFFLE(3, 0, 2, 1)); }
+#else
+typedef float32x4_t v4;
+static inline v4 v4_zero(void) { return vdupq_n_f32(0.0f); }
+static inline v4 v4_add(v4 a, v4 b) { return vaddq_f32(a, b); }
+static inline v4 v4_sub(v4 a, v4 b) { return vsubq_f32(a, b); }
+static inline v4 v4_mul(v4 a, v4 b) { return vmulq_f32(a, b); }
+static inline v4 v4_load(const float *p) { return vld1q_f32(p); }
+static inline void v4_store(float *p, v4 a) { vst1q_f32(p, a); }
+static inline v4 load_yzx(const float *p)
+{
+    return vcombine_f32(vld1_f32(p + 1), vld1_lane_f32(p, vdup_n_f32(0.0f), 0));
+}
+static inline v4 yzx_to_zxy(v4 a)
+{
+    static const uint8_t order[16] = {4, 5, 6, 7, 8, 9, 10, 11, 0, 1, 2, 3, 12, 13, 14, 15};
+    return vreinterpretq_f32_u8(vqtbl1q_u8(vreinterpretq_u8_f32(a), vld1q_u8(order)));
+}
+#endif
+
+/* The Newell term of the edge from corner i to corner j, in the lanes as above. */
+static inline v4 edge_term(v4 ai, v4 bi, v4 aj, v4 bj)
+{
+    return v4_mul(v4_sub(ai, aj), v4_add(bi, bj));
+}
+
+static int scatter_normals_vector(const fm_mesh *restrict mesh, const float *positions,
+                                  uint32_t position_stride, float *out, uint32_t out_stride)
+{
+    uint32_t vertex_count = mesh->vertex_count;
+    if (vertex_count > SCATTER_VERTICES)
+        return 0;
+    FM_ALIGNED_16 float sum[4 * SCATTER_VERTICES];
+    uint32_t padded = (vertex_count + 3) & ~3u;
+    memset(sum, 0, 4 * sizeof(float) * (size_t)padded);
+    const unsigned char *pos = (const unsigned char *)positions;
+    const uint32_t *restrict first = mesh->polygon_first;
+    const uint32_t *restrict indices = mesh->indices;
+#define CORNER(v) ((const float *)(const void *)(pos + (size_t)(v) * position_stride))
+#define ADD_TO(v, n) (v4_store(sum + 4 * (size_t)(v), v4_add(v4_load(sum + 4 * (size_t)(v)), n)))
+    for (uint32_t p = 0; p < mesh->polygon_count; p++) {
+        const uint32_t *restrict idx = indices + first[p];
+        uint32_t count = first[p + 1] - first[p];
+        v4 a0 = load_yzx(CORNER(idx[0])), b0 = yzx_to_zxy(a0);
+        v4 a1 = load_yzx(CORNER(idx[1])), b1 = yzx_to_zxy(a1);
+        v4 a2 = load_yzx(CORNER(idx[2])), b2 = yzx_to_zxy(a2);
+        v4 n = v4_add(v4_zero(), edge_term(a0, b0, a1, b1));
+        n = v4_add(n, edge_term(a1, b1, a2, b2));
+        if (count == 4) {
+            v4 a3 = load_yzx(CORNER(idx[3])), b3 = yzx_to_zxy(a3);
+            n = v4_add(n, edge_term(a2, b2, a3, b3));
+            n = v4_add(n, edge_term(a3, b3, a0, b0));
+            ADD_TO(idx[0], n);
+            ADD_TO(idx[1], n);
+            ADD_TO(idx[2], n);
+            ADD_TO(idx[3], n);
+            continue;
+        }
+        v4 ai = a2, bi = b2;
+        for (uint32_t k = 3; k < count; k++) {
+            v4 aj = load_yzx(CORNER(idx[k])), bj = yzx_to_zxy(aj);
+            n = v4_add(n, edge_term(ai, bi, aj, bj));
+            ai = aj, bi = bj;
+        }
+        n = v4_add(n, edge_term(ai, bi, a0, b0));
+        for (uint32_t k = 0; k < count; k++)
+            ADD_TO(idx[k], n);
+    }
+#undef ADD_TO
+#undef CORNER
+    /* Four vertices at a time to x, y, z rows, normalised as normalise() does, and back. */
+    for (uint32_t i = 0; i < padded; i += 4) {
+        FM_ALIGNED_16 float x[4], y[4], z[4];
+        for (uint32_t k = 0; k < 4; k++) {
+            x[k] = sum[4 * (i + k)];
+            y[k] = sum[4 * (i + k) + 1];
+            z[k] = sum[4 * (i + k) + 2];
+        }
+        normalise(x, y, z, 4);
+        for (uint32_t k = 0; k < 4 && i + k < vertex_count; k++) {
+            float *o = fm__at_mut(out, out_stride, i + k);
+            o[0] = x[k], o[1] = y[k], o[2] = z[k];
+        }
+    }
+    return 1;
+}
+#else
+static int scatter_normals_vector(const fm_mesh *mesh, const float *positions,
+                                  uint32_t position_stride, float *out, uint32_t out_stride)
+{
+    (void)mesh, (void)positions, (void)position_stride, (void)out, (void)out_stride;
+    return 0;
+}
+#endif
+
 void fm__mesh_normals(const fm_mesh *mesh, const float *positions, uint32_t position_stride,
                       float *out, uint32_t out_stride)
 {
-    scatter_normals(mesh, positions, position_stride, out, out_stride);
+    if (!scatter_normals_vector(mesh, positions, position_stride, out, out_stride))
+        scatter_normals(mesh, positions, position_stride, out, out_stride);
 }
 
 fm_result fm_mesh_compute_normals_range(const fm_mesh *mesh, const float *positions,
@@ -701,7 +825,7 @@ fm_result fm_mesh_compute_normals_range(const fm_mesh *mesh, const float *positi
         return FM_ERR_INDEX_RANGE;
     /* The rest normals were gathered from the rest positions at creation: the same bits. */
     if (positions && begin == 0 && end == mesh->vertex_count)
-        scatter_normals(mesh, positions, position_stride, out, out_stride);
+        fm__mesh_normals(mesh, positions, position_stride, out, out_stride);
     else if (positions)
         fm__mesh_gather_normals(mesh, positions, position_stride, NULL, begin, end, out,
                                 out_stride);

@@ -55,7 +55,9 @@ void fm__mesh_gather_normals(const fm_mesh *mesh, const float *positions, uint32
                              uint32_t out_stride);
 
 /* The normals of every vertex, as fm__mesh_gather_normals gives them (the same bits), computed
- * polygon by polygon into out, which is faster for the whole mesh. Arguments are not checked. */
+ * polygon by polygon (into sums on the stack, with SSE2 or NEON, for meshes of up to 1600
+ * vertices; into out otherwise), which is faster for the whole mesh. Arguments are not
+ * checked. */
 void fm__mesh_normals(const fm_mesh *mesh, const float *positions, uint32_t position_stride,
                       float *out, uint32_t out_stride);
 
