@@ -1,8 +1,15 @@
 /* Kernel choice (lib/muscle/kernel.c, kernel.h): the name fm_muscles_info reports, the forced
  * scalar path, and every fast kernel this CPU runs against the scalar reference on random
  * meshes, rigs and activations. The fast kernels do the reference's float operations in the
- * reference's order, compiled without contraction into fused multiply-adds, so the tolerance
- * is zero: frames must be equal bit for bit, and bytes outside the positions untouched. */
+ * reference's order, compiled without contraction into fused multiply-adds. In additive mode
+ * the tolerance is zero: frames must be equal bit for bit. In sequential mode the linear,
+ * sphincter and Waters falloffs take their cosine from a polynomial within 2^-24 of cosf
+ * (kernel_vector.c), so a falloff moves by at most 2^-23 and a displacement of magnitude D by
+ * at most D 2^-23; later muscles carry that on, and a sum whose terms moved rounds to a
+ * neighbouring float of the coordinates' magnitude M. The bound checked is therefore
+ * 2^-21 (M + n D), n the rig's muscle count and D the largest distance a vertex moved from
+ * rest in the reference's frame: a factor 4 over that estimate's leading terms, for the
+ * compounding over muscles. In both modes bytes outside the positions stay untouched. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -141,6 +148,67 @@ static void assert_same_frame(const unsigned char *a, const unsigned char *b, si
     fail();
 }
 
+/* The sequential-mode difference seen that is the largest part of its bound, and the largest. */
+static double worst_sequential, worst_sequential_bound, largest_sequential;
+
+/* Asserts that the positions of a and b differ by at most 2^-21 (M + n D) (see the top of the
+ * file), rest being the reference's rest frame; every other byte must be equal. */
+static void assert_close_frame(const unsigned char *a, const unsigned char *b,
+                               const unsigned char *rest, size_t size, uint32_t stride,
+                               uint32_t muscles, const char *what)
+{
+    double magnitude = 0.0, moved = 0.0;
+    for (size_t v = 0; v + stride <= size; v += stride)
+        for (size_t c = 0; c < 12; c += 4) {
+            float x, r;
+            memcpy(&x, a + v + c, 4);
+            memcpy(&r, rest + v + c, 4);
+            magnitude = fmax(magnitude, fabs((double)x));
+            moved = fmax(moved, fabs((double)x - r));
+        }
+    double bound = ldexp(magnitude + muscles * moved, -21), worst = 0.0;
+    size_t at = 0;
+    for (size_t v = 0; v + stride <= size; v += stride) {
+        if (memcmp(a + v + 12, b + v + 12, stride - 12) != 0) {
+            print_error("%s: bytes past the position of vertex %zu changed\n", what, v / stride);
+            fail();
+        }
+        for (size_t c = 0; c < 12; c += 4) {
+            float x, y;
+            memcpy(&x, a + v + c, 4);
+            memcpy(&y, b + v + c, 4);
+            double d = fabs((double)x - y);
+            if (!(d <= worst) && memcmp(a + v + c, b + v + c, 4) != 0) {
+                worst = d;
+                at = v + c;
+            }
+        }
+    }
+    if (!(worst <= bound)) {
+        print_error("%s: sequential frames differ (stride %u) by %g at vertex %zu, more than "
+                    "2^-21 (%g + %u * %g) = %g\n",
+                    what, (unsigned)stride, worst, at / stride, magnitude, (unsigned)muscles,
+                    moved, bound);
+        fail();
+    }
+    largest_sequential = fmax(largest_sequential, worst);
+    if (worst_sequential_bound == 0.0 ||
+        worst / bound > worst_sequential / worst_sequential_bound) {
+        worst_sequential = worst;
+        worst_sequential_bound = bound;
+    }
+}
+
+/* Prints and resets the sequential differences seen. */
+static void print_worst_sequential(void)
+{
+    printf("  sequential mode: largest difference %g; closest to its bound: %g, %.3g of %g\n",
+           largest_sequential, worst_sequential,
+           worst_sequential_bound > 0.0 ? worst_sequential / worst_sequential_bound : 0.0,
+           worst_sequential_bound);
+    worst_sequential = worst_sequential_bound = largest_sequential = 0.0;
+}
+
 /* Evaluates `layer` with `kernels` into buf, whole (ranges == 0) or as `ranges` random pieces. */
 static void evaluate_with(fm_muscles *layer, const fm__kernels *kernels, const float *acts,
                           uint32_t n, uint32_t vc, const uint32_t *cuts, uint32_t ranges,
@@ -172,10 +240,13 @@ static uint32_t compare_kernels(uint64_t *seed, const fm_mesh *mesh, const fm_mu
     uint32_t vc = fm_test_mesh_info(mesh).vertex_count;
     uint32_t compared = 0;
     size_t size = (size_t)vc * 32 + 32;
-    unsigned char *want = malloc(size), *got = malloc(size);
+    unsigned char *want = malloc(size), *got = malloc(size), *rest = malloc(size);
     float *acts = malloc((n ? n : 1) * sizeof *acts);
+    float *zeros = calloc(n ? n : 1, sizeof *zeros);
     assert_non_null(want);
     assert_non_null(got);
+    assert_non_null(rest);
+    assert_non_null(zeros);
     assert_non_null(acts);
     for (size_t mo = 0; mo < COUNT_OF(modes); mo++) {
         fm_muscles *scalar = layer_with(mesh, ms, n, modes[mo], "scalar");
@@ -204,18 +275,29 @@ static uint32_t compare_kernels(uint64_t *seed, const fm_mesh *mesh, const fm_mu
                 }
             for (size_t s = 0; s < COUNT_OF(strides); s++) {
                 size_t bytes = (size_t)vc * strides[s];
+                const int sequential = modes[mo] == FM_COMBINE_SEQUENTIAL;
                 evaluate_with(scalar, &reference, acts, n, vc, cuts, ranges, want, bytes,
                               strides[s]);
+                if (sequential)
+                    evaluate_with(scalar, &reference, zeros, n, vc, cuts, 0, rest, bytes,
+                                  strides[s]);
                 /* The layer as chosen, then every fast kernel over its fast layout. */
                 evaluate_with(best, &best->kernels, acts, n, vc, cuts, ranges, got, bytes,
                               strides[s]);
-                assert_same_frame(want, got, bytes, strides[s], bi.kernel);
+                if (sequential && best->kernels.fast_layout)
+                    assert_close_frame(want, got, rest, bytes, strides[s], n, bi.kernel);
+                else
+                    assert_same_frame(want, got, bytes, strides[s], bi.kernel);
                 for (size_t f = 0; f < COUNT_OF(fast_names) && best->kernels.fast_layout; f++) {
                     fm__kernels k;
                     if (!fm__kernels_find(fast_names[f], &k))
                         continue;
                     evaluate_with(best, &k, acts, n, vc, cuts, ranges, got, bytes, strides[s]);
-                    assert_same_frame(want, got, bytes, strides[s], fast_names[f]);
+                    if (sequential)
+                        assert_close_frame(want, got, rest, bytes, strides[s], n,
+                                           fast_names[f]);
+                    else
+                        assert_same_frame(want, got, bytes, strides[s], fast_names[f]);
                     compared++;
                 }
             }
@@ -225,7 +307,9 @@ static uint32_t compare_kernels(uint64_t *seed, const fm_mesh *mesh, const fm_mu
     }
     free(want);
     free(got);
+    free(rest);
     free(acts);
+    free(zeros);
     return compared;
 }
 
@@ -286,7 +370,8 @@ static void fast_kernels_match_scalar_on_random_grids(void **state)
         compared += compare_kernels(&seed, mesh, ms, n);
         fm_mesh_destroy(mesh);
     }
-    printf("  %u frames of fast kernels compared bit for bit\n", (unsigned)compared);
+    printf("  %u frames of fast kernels compared (additive bit for bit)\n", (unsigned)compared);
+    print_worst_sequential();
 }
 
 static void fast_kernels_match_scalar_on_random_loose_points(void **state)
@@ -312,7 +397,8 @@ static void fast_kernels_match_scalar_on_random_loose_points(void **state)
         fm_mesh_destroy(mesh);
         free(xyz);
     }
-    printf("  %u frames of fast kernels compared bit for bit\n", (unsigned)compared);
+    printf("  %u frames of fast kernels compared (additive bit for bit)\n", (unsigned)compared);
+    print_worst_sequential();
 }
 
 static void fast_kernels_match_scalar_on_the_builtin_face_with_groups(void **state)
@@ -349,7 +435,8 @@ static void fast_kernels_match_scalar_on_the_builtin_face_with_groups(void **sta
         fm_rig_destroy(rig);
     }
     fm_mesh_destroy(mesh);
-    printf("  %u frames of fast kernels compared bit for bit\n", (unsigned)compared);
+    printf("  %u frames of fast kernels compared (additive bit for bit)\n", (unsigned)compared);
+    print_worst_sequential();
 }
 
 int main(void)

@@ -7,7 +7,9 @@
  * an interleaved copy of the rest pose, and per muscle its influence as runs of consecutive
  * vertices with interleaved displacements (additive), or per-vertex rotation bases. They do the
  * same float operations in the same order as the reference (compiled without contraction into
- * fused multiply-adds), so their frames are bit-identical to it. */
+ * fused multiply-adds), so their frames are bit-identical to it, except in sequential mode, where
+ * the linear, sphincter and Waters falloffs take their cosine from a polynomial within 2^-24 of
+ * cosf (kernel_vector.c states the accuracy; test_kernel_dispatch.c the tolerance). */
 #ifndef FM_KERNEL_H
 #define FM_KERNEL_H
 
