@@ -16,7 +16,8 @@ void fm__json_space(fm__text *t);
 int fm__json_eat(fm__text *t, char c);
 
 /* A string at the cursor, its content decoded into buf (size bytes, NUL-terminated; a longer
- * string fails; buf NULL checks the string and keeps nothing). Returns FM_OK or FM_ERR_PARSE with err set at the offending byte. */
+ * string fails; buf NULL checks the string and keeps nothing). Returns FM_OK or FM_ERR_PARSE
+ * with err set at the offending byte. */
 fm_result fm__json_string(fm__text *t, char *buf, size_t size, fm_error *err);
 
 /* A member's name and the ':' after it. A name too long for buf is read as "" (no reader

@@ -1,5 +1,6 @@
 /* Evaluation entry points: check the call, clamp activations, run the kernels in the layer's
- * order, through the kernels the layer chose (kernel.h). Nothing here allocates, locks or writes anything but the caller's buffer. */
+ * order, through the kernels the layer chose (kernel.h). Nothing here allocates, locks or
+ * writes anything but the caller's buffer. */
 #include <math.h>
 
 #include "error.h"

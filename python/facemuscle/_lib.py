@@ -203,7 +203,7 @@ def _load():
 
 
 def version_wanted():
-    """What this package needs, as its messages say it: "0.2.x" while the major is 0."""
+    """What this package needs, as its messages say it: "0.3.x" while the major is 0."""
     if EXPECTED_MAJOR == 0:
         return "%d.%d.x" % (EXPECTED_MAJOR, EXPECTED_MINOR)
     return "%d.x with x >= %d" % (EXPECTED_MAJOR, EXPECTED_MINOR)
