@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.21)
-project(facemuscle VERSION 0.3.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
+project(facemuscle VERSION 0.4.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
         LANGUAGES C)
 
 include(GNUInstallDirs)

@@ -103,6 +103,9 @@ foreach(b bench_speech bench_evaluate bench_crowd)
   target_compile_definitions(${b} PRIVATE _POSIX_C_SOURCE=200809L)
 endforeach()
 target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}")
+# The crowd case is timed by bench_crowd alone and as a case of bench_evaluate.
+target_sources(bench_crowd PRIVATE bench/crowd.c)
+target_sources(bench_evaluate PRIVATE bench/crowd.c)
 
 # Fuzz targets for the loaders: programs that run until stopped, never part of ctest.
 if(FM_BUILD_FUZZERS)

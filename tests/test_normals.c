@@ -1,6 +1,7 @@
-/* Normals (lib/mesh/mesh.c, fm_face_evaluate_normals in lib/face/face.c): Newell normals by
- * hand, the range form and the face's incremental form against the whole computation bit for
- * bit, buffers and bad arguments. */
+/* Normals (lib/mesh/mesh.c; fm_face_evaluate_normals and fm_face_update_normals in
+ * lib/face/face.c): Newell normals by hand, the range form and the face's incremental forms
+ * (from rest, and frame after frame) against the whole computation bit for bit, buffers and
+ * bad arguments. */
 #define FM_EXPERIMENTAL
 
 #include <fenv.h>
@@ -292,6 +293,95 @@ static void the_incremental_form_equals_the_whole_bit_for_bit(void **state)
         }
 }
 
+/* One frame of fm_face_update_normals into the interleaved buffer vb (position at bytes 0..11,
+ * normal at 16..27) from the activations `previous`, against fm_face_evaluate_normals into a
+ * fresh buffer, bit for bit; then previous becomes the face's activations. */
+static void check_update(const fm_face *face, uint32_t n, float *previous, float *vb,
+                         const char *what)
+{
+    fm_face_info info = fm_test_face_info(face);
+    float *pos = malloc(12 * (size_t)n), *want = malloc(12 * (size_t)n);
+    assert_non_null(pos);
+    assert_non_null(want);
+    assert_int_equal(fm_face_evaluate_normals(face, pos, 12, want, 12), FM_OK);
+    assert_int_equal(
+        fm_face_update_normals(face, previous, info.muscle_count, vb, 32, vb + 4, 32), FM_OK);
+    for (uint32_t i = 0; i < n; i++) {
+        if (memcmp(vb + 8 * i, pos + 3 * i, 12) != 0 ||
+            memcmp(vb + 8 * i + 4, want + 3 * i, 12) != 0)
+            fail_msg("%s: vertex %u differs from fm_face_evaluate_normals", what, (unsigned)i);
+    }
+    assert_int_equal(fm_face_get_activations(face, previous, info.muscle_count), FM_OK);
+    free(pos);
+    free(want);
+}
+
+static void frame_after_frame_updates_equal_the_whole_bit_for_bit(void **state)
+{
+    (void)state;
+    const int32_t modes[2] = {FM_COMBINE_ADDITIVE, FM_COMBINE_SEQUENTIAL};
+    for (int mi = 0; mi < 2; mi++)
+        for (uint32_t detail = 1; detail <= 2; detail++) {
+            fm_rig *rig = fm_test_default_rig(detail, modes[mi]);
+            fm_expressions *set = NULL;
+            fm_error err;
+            if (fm_expressions_create(rig, NULL, &set, &err) != FM_OK)
+                fail_msg("%s", err.message);
+            fm_face *face = fm_test_face(rig, set, NULL);
+            fm_face_info info = fm_test_face_info(face);
+            uint32_t n = info.vertex_count, m = info.muscle_count;
+            float *vb = malloc(32 * (size_t)n), *previous = calloc(m, sizeof(float));
+            float *values = calloc(m, sizeof(float));
+            assert_non_null(vb);
+            assert_non_null(previous);
+            assert_non_null(values);
+            /* The buffer starts at rest, previous at zeros. */
+            assert_int_equal(fm_face_evaluate_normals(face, vb, 32, vb + 4, 32), FM_OK);
+            const fm_muscles *layer = fm_test_rig_info(rig).muscles;
+            uint32_t small = 0;
+            for (int step = 0; step < 48; step++) {
+                /* Change no muscle, one, two, or a quarter of them; then and again at step 24
+                 * the buffer's normals come from the separate functions instead. */
+                uint32_t changes = step % 4 == 0 ? 0 : step % 4 == 3 ? m / 4 : (uint32_t)step % 4;
+                small += changes == 1;
+                for (uint32_t c = 0; c < changes; c++) {
+                    uint32_t i = rng() % m;
+                    fm_muscle_desc md;
+                    fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
+                    assert_int_equal(fm_muscles_get_muscle(layer, i, &md, NULL), FM_OK);
+                    float lo = md.min_activation > 0.0f ? md.min_activation : 0.0f;
+                    float hi = md.max_activation;
+                    values[i] = rng() % 5 == 0 ? 0.0f : lo + (hi - lo) * rng_unit();
+                }
+                if (fm_face_set_muscles(face, values, m, &err) != FM_OK)
+                    fail_msg("%s", err.message);
+                if (step == 24 || step == 25)
+                    assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, &err), FM_OK);
+                check_update(face, n, previous, vb, "a frame after a frame");
+                if (step == 24) {
+                    assert_int_equal(fm_face_evaluate(face, vb, 32), FM_OK);
+                    assert_int_equal(fm_mesh_compute_normals(info.mesh, vb, 32, vb + 4, 32),
+                                     FM_OK);
+                }
+            }
+            /* Nothing changed since previous: no normal is computed, so planted bits stay. */
+            for (uint32_t i = 0; i < n; i++)
+                memset(vb + 8 * i + 4, 0xee, 12);
+            assert_int_equal(fm_face_update_normals(face, previous, m, vb, 32, vb + 4, 32), FM_OK);
+            for (uint32_t i = 0; i < n; i++)
+                assert_int_equal(fm_test_bits(vb[8 * i + 4]), 0xeeeeeeeeu);
+            print_message("mode %d detail %u: 48 frames (%u moving one muscle) updated in place "
+                          "equal the whole computation\n",
+                          (int)modes[mi], (unsigned)detail, (unsigned)small);
+            free(values);
+            free(previous);
+            free(vb);
+            fm_face_destroy(face);
+            fm_expressions_destroy(set);
+            fm_rig_destroy(rig);
+        }
+}
+
 static void a_speaking_face_equals_the_whole_bit_for_bit(void **state)
 {
     (void)state;
@@ -311,11 +401,20 @@ static void a_speaking_face_equals_the_whole_bit_for_bit(void **state)
             fm_track_add_phoneme(track, 0.2 * (double)k, 0.2 * (double)(k + 1), ph, 1.0f, NULL),
             FM_OK);
     }
+    /* Frame after frame, once from scratch and once updating one buffer in place. */
+    float *vb = malloc(32 * (size_t)info.vertex_count);
+    float *previous = calloc(info.muscle_count, sizeof(float));
+    assert_non_null(vb);
+    assert_non_null(previous);
+    assert_int_equal(fm_face_evaluate_normals(face, vb, 32, vb + 4, 32), FM_OK);
     for (double t = 0.0; t < 1.0; t += 0.07) {
         if (fm_face_set_track(face, track, t, &err) != FM_OK)
             fail_msg("%s", err.message);
         check_face(face, info.mesh, info.vertex_count, "speaking");
+        check_update(face, info.vertex_count, previous, vb, "speaking, updated");
     }
+    free(previous);
+    free(vb);
     fm_track_destroy(track);
     fm_face_destroy(face);
 }
@@ -367,6 +466,22 @@ static void bad_arguments_are_refused_writing_nothing(void **state)
     assert_int_equal(fm_face_evaluate_normals(face, odd, 12, nrm, 12), FM_ERR_MISALIGNED);
     assert_int_equal(fm_face_evaluate_normals(face, out, 12, (float *)(void *)(buf + 18), 12),
                      FM_ERR_MISALIGNED);
+    float previous[64] = {0};
+    uint32_t m = fm_test_face_info(face).muscle_count;
+    assert_true(m <= COUNT_OF(previous));
+    assert_int_equal(fm_face_update_normals(NULL, previous, m, out, 12, nrm, 12),
+                     FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_update_normals(face, NULL, m, out, 12, nrm, 12), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_update_normals(face, previous, m - 1, out, 12, nrm, 12),
+                     FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_update_normals(face, previous, m, NULL, 12, nrm, 12),
+                     FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_update_normals(face, previous, m, out, 12, NULL, 12),
+                     FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_face_update_normals(face, previous, m, out, 8, nrm, 12),
+                     FM_ERR_BAD_STRIDE);
+    assert_int_equal(fm_face_update_normals(face, previous, m, out, 12, odd, 12),
+                     FM_ERR_MISALIGNED);
     for (size_t k = 0; k < size; k++)
         if (buf[k] != 0xa5)
             fail_msg("byte %zu was written (0x%02x)", k, buf[k]);
@@ -385,6 +500,7 @@ int main(void)
         cmocka_unit_test(normals_raise_no_invalid_operation),
         cmocka_unit_test(the_range_form_over_random_splits_equals_the_whole_bit_for_bit),
         cmocka_unit_test(the_incremental_form_equals_the_whole_bit_for_bit),
+        cmocka_unit_test(frame_after_frame_updates_equal_the_whole_bit_for_bit),
         cmocka_unit_test(a_speaking_face_equals_the_whole_bit_for_bit),
         cmocka_unit_test(bad_arguments_are_refused_writing_nothing),
     };

@@ -74,11 +74,11 @@
 #include <stdint.h>
 
 #define FM_VERSION_MAJOR 0
-#define FM_VERSION_MINOR 3
+#define FM_VERSION_MINOR 4
 #define FM_VERSION_PATCH 0
 /* major * 10000 + minor * 100 + patch */
 #define FM_VERSION_NUMBER (FM_VERSION_MAJOR * 10000 + FM_VERSION_MINOR * 100 + FM_VERSION_PATCH)
-#define FM_VERSION_STRING "0.3.0"
+#define FM_VERSION_STRING "0.4.0"
 
 /* FM_API marks the exported functions. Define it before including this header to override it
  * (an amalgamated or custom build); by default it exports from the shared library's own build
@@ -1138,6 +1138,22 @@ FM_API fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uin
 FM_API fm_result fm_face_evaluate_normals(const fm_face *face, float *positions,
                                           uint32_t position_stride, float *normals,
                                           uint32_t normal_stride);
+
+/* fm_face_evaluate_normals for a frame that follows another in the same buffers, as a face
+ * drawn frame after frame is: `previous` holds the count (= muscle count) activations of the
+ * frame the normals buffer holds, as fm_face_get_activations gave them then (zeros for a buffer
+ * at rest). Positions are written whole; of the normals, only those that the muscles whose
+ * activation changed since `previous` can change are computed, the others are kept. When the
+ * buffer held that frame's normals (from any function here that computes them), the result
+ * equals fm_face_evaluate_normals bit for bit; a speaking face with a steady expression
+ * recomputes only the mouth's. Keep one `previous` per buffer when drawing into several.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, count not the muscle count), FM_ERR_BAD_STRIDE
+ * or FM_ERR_MISALIGNED (either buffer), with nothing written. Thread safety as
+ * fm_face_evaluate. Allocates: never. */
+FM_API fm_result fm_face_update_normals(const fm_face *face, const float *previous,
+                                        uint32_t count, float *positions,
+                                        uint32_t position_stride, float *normals,
+                                        uint32_t normal_stride);
 
 #ifdef __cplusplus
 }

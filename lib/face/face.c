@@ -11,6 +11,7 @@
 #include "block.h"
 #include "error.h"
 #include "expression.h"
+#include "float_bits.h"
 #include "muscle.h"
 #include "names.h"
 #include "rig.h"
@@ -560,38 +561,71 @@ fm_result fm_face_evaluate_range(const fm_face *face, uint32_t begin, uint32_t e
                                      begin, end, out, stride);
 }
 
-fm_result fm_face_evaluate_normals(const fm_face *face, float *positions, uint32_t position_stride,
-                                   float *normals, uint32_t normal_stride)
+/* Whether muscle i's normals must be computed: it is active (from rest), or its activation
+ * differs from the previous frame's. */
+static int moves(const fm_face *face, const float *previous, uint32_t i)
 {
-    if (!face || !positions || !normals)
-        return FM_ERR_INVALID_ARG;
+    if (!previous)
+        return face->activations[i] != 0.0f;
+    return fm__float_bits(face->activations[i]) != fm__float_bits(previous[i]);
+}
+
+/* The normals after the positions are written. A muscle that does not move (at zero from rest,
+ * or at its previous activation) changes no normal, and one that moves changes only the normals
+ * of its listed vertices (the rig keeps them), so only those are computed; from rest the others
+ * are the rest normals, from a previous frame they are kept. Past a third of the vertex count in
+ * listed vertices the whole computation is cheaper than the lists (they overlap and share fewer
+ * polygons; measured on the built-in face), and every path gives the same bits. */
+static void write_normals(const fm_face *face, const float *previous, const float *positions,
+                          uint32_t position_stride, float *normals, uint32_t normal_stride)
+{
+    const fm_rig *rig = face->rig;
+    const fm_mesh *mesh = rig->mesh;
+    uint64_t listed = 0;
+    for (uint32_t i = 0; i < face->muscle_count; i++)
+        if (moves(face, previous, i))
+            listed += rig->normal_first[i + 1] - rig->normal_first[i];
+    if (3 * listed >= (uint64_t)mesh->vertex_count) {
+        fm__mesh_normals(mesh, positions, position_stride, normals, normal_stride);
+        return;
+    }
+    if (!previous)
+        fm__mesh_copy_rest_normals(mesh, 0, mesh->vertex_count, normals, normal_stride);
+    for (uint32_t i = 0; i < face->muscle_count; i++)
+        if (moves(face, previous, i))
+            fm__mesh_gather_normals(mesh, positions, position_stride, rig->normal_vertices,
+                                    rig->normal_first[i], rig->normal_first[i + 1], normals,
+                                    normal_stride);
+}
+
+/* Checks the buffers, then writes positions and normals. */
+static fm_result evaluate_normals(const fm_face *face, const float *previous, float *positions,
+                                  uint32_t position_stride, float *normals, uint32_t normal_stride)
+{
     fm_result r = fm__check_buffer(positions, position_stride);
     if (r == FM_OK)
         r = fm__check_buffer(normals, normal_stride);
     if (r == FM_OK)
         r = fm_face_evaluate(face, positions, position_stride);
-    if (r != FM_OK)
-        return r;
-    /* Only the muscles at a non-zero activation move anything (fm_muscles_evaluate skips the
-     * others), and only within their influence, so every normal but those of their listed
-     * vertices is the rest normal. Past a third of the vertex count in listed vertices, the
-     * whole computation is cheaper than the lists (which overlap and share fewer polygons;
-     * measured on the built-in face) and gives the same bits. */
-    const fm_rig *rig = face->rig;
-    const fm_mesh *mesh = rig->mesh;
-    uint64_t listed = 0;
-    for (uint32_t i = 0; i < face->muscle_count; i++)
-        if (face->activations[i] != 0.0f)
-            listed += rig->normal_first[i + 1] - rig->normal_first[i];
-    if (3 * listed >= (uint64_t)mesh->vertex_count) {
-        fm__mesh_normals(mesh, positions, position_stride, normals, normal_stride);
-        return FM_OK;
-    }
-    fm__mesh_copy_rest_normals(mesh, 0, mesh->vertex_count, normals, normal_stride);
-    for (uint32_t i = 0; i < face->muscle_count; i++)
-        if (face->activations[i] != 0.0f)
-            fm__mesh_gather_normals(mesh, positions, position_stride, rig->normal_vertices,
-                                    rig->normal_first[i], rig->normal_first[i + 1], normals,
-                                    normal_stride);
-    return FM_OK;
+    if (r == FM_OK)
+        write_normals(face, previous, positions, position_stride, normals, normal_stride);
+    return r;
+}
+
+fm_result fm_face_evaluate_normals(const fm_face *face, float *positions, uint32_t position_stride,
+                                   float *normals, uint32_t normal_stride)
+{
+    if (!face || !positions || !normals)
+        return FM_ERR_INVALID_ARG;
+    return evaluate_normals(face, NULL, positions, position_stride, normals, normal_stride);
+}
+
+fm_result fm_face_update_normals(const fm_face *face, const float *previous, uint32_t count,
+                                 float *positions, uint32_t position_stride, float *normals,
+                                 uint32_t normal_stride)
+{
+    if (!face || !positions || !normals || (!previous && count > 0) ||
+        count != face->muscle_count)
+        return FM_ERR_INVALID_ARG;
+    return evaluate_normals(face, previous, positions, position_stride, normals, normal_stride);
 }

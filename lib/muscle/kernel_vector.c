@@ -18,6 +18,7 @@
 
 #include <string.h>
 
+#include "float_bits.h"
 #include "formula.h"
 #include "kernel.h"
 
@@ -38,14 +39,6 @@ void K(fm__vector_rest_)(const fm_muscles *restrict layer, uint32_t begin, uint3
         memcpy(fm__at_mut(out, stride, i), rest + (size_t)i * 3, 3 * sizeof(float));
 }
 
-/* The bits of a float: angles are compared by bits, so that 0 and -0 get their own sines. */
-static inline uint32_t bits_of(float f)
-{
-    uint32_t u;
-    memcpy(&u, &f, sizeof u);
-    return u;
-}
-
 static void additive_rotation(const fm__muscle *restrict m, float t, uint32_t begin, uint32_t end,
                               float *restrict out, uint32_t stride)
 {
@@ -60,7 +53,7 @@ static void additive_rotation(const fm__muscle *restrict m, float t, uint32_t be
     int have = 0;
     for (uint32_t k = k0; k < k1; k++) {
         float angle = weight[k] * t * m->angle_per_unit;
-        uint32_t a = bits_of(angle);
+        uint32_t a = fm__float_bits(angle); /* 0 and -0 get their own sines */
         if (!have || a != last) {
             c = cosf(angle);
             s = sinf(angle);
@@ -323,7 +316,7 @@ void K(fm__vector_sequential_)(const fm_muscles *restrict layer, const fm__muscl
             if (boxed && !fm__in_box(m, 0.0f, o[0], o[1], o[2]))
                 continue;
             float angle = weight[k] * t * m->angle_per_unit;
-            uint32_t a = bits_of(angle);
+            uint32_t a = fm__float_bits(angle); /* 0 and -0 get their own sines */
             if (!have || a != last) {
                 c = cosf(angle);
                 s = sinf(angle);

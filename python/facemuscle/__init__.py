@@ -15,7 +15,7 @@ and face.mesh.save_obj("smile.obj", positions) writes it out. Plain data are pro
 are methods (evaluate, set_expression, add_phoneme, save_obj, find, ...).
 
 Importing finds the shared library (FACEMUSCLE_LIBRARY, beside the package, the build tree,
-the system) and checks its version (0.3.x: before 1.0 every minor release may change the ABI);
+the system) and checks its version (0.4.x: before 1.0 every minor release may change the ABI);
 see library_path and library_version.
 """
 
@@ -39,7 +39,7 @@ from . import waters
 from .waters import ActivationTable
 from ._buffers import numpy_available
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 __all__ = [
     "ActionUnit", "ActivationTable", "BadStrideError", "BUILTIN_FACE_VERTICES", "ClosedError",

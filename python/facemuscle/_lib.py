@@ -12,11 +12,11 @@ import os
 from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_double, c_float, c_int32,
                     c_size_t, c_uint32, c_uint64, c_void_p)
 
-# The C API this package was written against: 0.3. While the major version is 0, each minor
+# The C API this package was written against: 0.4. While the major version is 0, each minor
 # release may change the ABI (the header says so, and the SONAME carries the minor), so the
 # minor must match exactly; from 1.0 on, any minor at least this one would do.
 EXPECTED_MAJOR = 0
-EXPECTED_MINOR = 3
+EXPECTED_MINOR = 4
 
 ENV_VARIABLE = "FACEMUSCLE_LIBRARY"
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
@@ -24,7 +24,7 @@ _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 # (which the public header says; a copy of the package elsewhere has no such grandparent).
 _REPOSITORY_DIR = os.path.dirname(os.path.dirname(_PACKAGE_DIR))
 _REPOSITORY_MARK = os.path.join("include", "facemuscle", "facemuscle.h")
-# The SONAME first (libfacemuscle.so.0.3 while the major is 0), then the link name.
+# The SONAME first (libfacemuscle.so.0.4 while the major is 0), then the link name.
 _SONAME = ("libfacemuscle.so.%d.%d" % (EXPECTED_MAJOR, EXPECTED_MINOR) if EXPECTED_MAJOR == 0
            else "libfacemuscle.so.%d" % EXPECTED_MAJOR)
 _NAMES = (_SONAME, "libfacemuscle.so")
@@ -203,7 +203,7 @@ def _load():
 
 
 def version_wanted():
-    """What this package needs, as its messages say it: "0.3.x" while the major is 0."""
+    """What this package needs, as its messages say it: "0.4.x" while the major is 0."""
     if EXPECTED_MAJOR == 0:
         return "%d.%d.x" % (EXPECTED_MAJOR, EXPECTED_MINOR)
     return "%d.x with x >= %d" % (EXPECTED_MAJOR, EXPECTED_MINOR)
@@ -631,6 +631,8 @@ FUNCTIONS = (
     ("fm_face_evaluate", fm_result, (face_p, _buf, _u32)),
     ("fm_face_evaluate_range", fm_result, (face_p, _u32, _u32, _buf, _u32)),
     ("fm_face_evaluate_normals", fm_result, (face_p, _buf, _u32, _buf, _u32)),
+    ("fm_face_update_normals", fm_result,
+     (face_p, POINTER(c_float), _u32, _buf, _u32, _buf, _u32)),
 )
 
 # The functions the header declares only under FM_EXPERIMENTAL: their shape may change in any

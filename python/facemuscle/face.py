@@ -291,6 +291,30 @@ class Face(Handle):
                   function="fm_face_evaluate_normals")
         return o.result, nm.result
 
+    def update_normals(self, previous, out, normals, stride=None, normal_stride=None):
+        """evaluate_normals() for a frame that follows another in the same buffers: `previous`
+        is the activations the face had when `normals` was last written (zeros for rest), and
+        only the normals that the muscles whose activation changed since can change are
+        computed; the others are kept. Positions are written whole. The result equals
+        evaluate_normals() bit for bit when `normals` held that frame's normals. Returns
+        (positions, normals).
+
+            prev = face.activations
+            face.evaluate_normals(pos, normals=nrm)
+            ... change the face ...
+            face.update_normals(prev, pos, nrm); prev = face.activations"""
+        if out is None or normals is None:
+            raise TypeError("update_normals needs the buffers that hold the previous frame")
+        vals, n, keep = _buffers.float_values(previous, "previous")
+        with self._use() as ptr:
+            o = _buffers.output(out, self._vertex_count, stride=stride)
+            nm = _buffers.output(normals, self._vertex_count, stride=normal_stride, what="normals")
+            check(lib.fm_face_update_normals(ptr, vals, n, o.address, o.stride, nm.address,
+                                             nm.stride),
+                  function="fm_face_update_normals")
+        del keep
+        return o.result, nm.result
+
     def evaluate_range(self, begin, end, out=None, stride=None):
         """As evaluate(), for vertices [begin, end) only. out still holds a slot for every
         vertex from 0; only the range's slots are written (a new array is zero elsewhere)."""

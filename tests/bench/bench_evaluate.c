@@ -28,6 +28,9 @@
  * seeing each other, so there the difference from the library is printed but is a model
  * difference, not an error (marked *).
  *
+ * After them comes the crowd case of bench_crowd (tests/bench/crowd.c), with --crowd-faces faces
+ * (64 by default; 0 leaves it out) and --runs / 20 passes of 60 frames.
+ *
  * A program that prints figures, not a test: it never fails on timing. It uses only the public
  * header, so it doubles as an example of building meshes and muscle layers by hand. */
 #include <errno.h>
@@ -41,7 +44,9 @@
 #define FM_EXPERIMENTAL
 #include "facemuscle/facemuscle.h"
 
+#include "bench_json.h"
 #include "bench_timer.h"
+#include "crowd.h"
 
 #define DEFAULT_RUNS 201u
 #define DEFAULT_WARMUP 20u
@@ -56,6 +61,7 @@
 
 #define MAX_ROWS 24u
 #define DEFAULT_NAIVE_RUNS 21u
+#define DEFAULT_CROWD_FACES 64u
 #define NAIVE_PI 3.14159265358979323846f
 #define PATH_SIZE 4096
 
@@ -63,6 +69,7 @@ typedef struct options {
     uint32_t runs;
     uint32_t warmup;
     uint32_t naive_runs; /* the 1995-style loop is slow: at most this many runs of it */
+    uint32_t crowd_faces; /* 0: no crowd case */
     int json;
     const char *facedata; /* NULL: no data folder known */
 } options;
@@ -1248,14 +1255,6 @@ static void print_table(const bench_case *cases, int count, const options *opt, 
 }
 
 /* A JSON number, or null for what JSON cannot hold. */
-static void json_number(const char *key, double v, const char *after)
-{
-    if (isfinite(v))
-        printf("\"%s\":%.17g%s", key, v, after);
-    else
-        printf("\"%s\":null%s", key, after);
-}
-
 static void json_string(const char *s)
 {
     putchar('"');
@@ -1271,7 +1270,8 @@ static void json_string(const char *s)
     putchar('"');
 }
 
-static void print_json(const bench_case *cases, int count, const options *opt, double overhead)
+static void print_json(const bench_case *cases, int count, const options *opt, double overhead,
+                       const crowd_options *crowd, const crowd_report *report)
 {
     printf("{\"library\":");
     json_string(fm_version_string());
@@ -1321,8 +1321,12 @@ static void print_json(const bench_case *cases, int count, const options *opt, d
         }
         printf("]}");
     }
+    if (crowd) {
+        printf(",");
+        crowd_print_json_case(crowd, report);
+    }
     printf("],");
-    json_number("control_sum", sink, "}\n");
+    json_number("control_sum", sink + (crowd ? report->control : 0.0), "}\n");
 }
 
 /* ---- command line ------------------------------------------------------------------------- */
@@ -1330,18 +1334,21 @@ static void print_json(const bench_case *cases, int count, const options *opt, d
 static void usage(FILE *f)
 {
     fprintf(f,
-            "usage: bench_evaluate [--runs N] [--warmup N] [--naive-runs N] [--facedata DIR]\n"
-            "                      [--json] [--help]\n"
+            "usage: bench_evaluate [--runs N] [--warmup N] [--naive-runs N] [--crowd-faces N]\n"
+            "                      [--facedata DIR] [--json] [--help]\n"
             "Times one frame of fm_muscles_evaluate and of its baselines (the scalar kernels, a\n"
             "1995-style loop, dense and sparse morph targets): the Waters face (from DIR/waters),\n"
-            "the built-in face and a 50,000-vertex grid with 64 muscles, in both combine modes.\n"
+            "the built-in face and a 50,000-vertex grid with 64 muscles, in both combine modes;\n"
+            "then a crowd of speaking faces with normals (bench_crowd's case).\n"
             "  --runs N       timed frames per figure (default %u); the median and min are shown\n"
             "  --warmup N     untimed frames first (default %u)\n"
             "  --naive-runs N at most N timed frames of the 1995-style loop (default %u)\n"
+            "  --crowd-faces N faces in the crowd case (default %u; 0 leaves it out)\n"
             "  --facedata DIR the reference data folder (default: %s)\n"
             "  --json         print the figures as one JSON object instead of a table\n"
             "  --help         print this and exit\n",
             (unsigned)DEFAULT_RUNS, (unsigned)DEFAULT_WARMUP, (unsigned)DEFAULT_NAIVE_RUNS,
+            (unsigned)DEFAULT_CROWD_FACES,
 #ifdef FM_FACEDATA_DIR
             FM_FACEDATA_DIR
 #else
@@ -1370,6 +1377,7 @@ static int parse_args(int argc, char **argv, options *opt)
     opt->runs = DEFAULT_RUNS;
     opt->warmup = DEFAULT_WARMUP;
     opt->naive_runs = DEFAULT_NAIVE_RUNS;
+    opt->crowd_faces = DEFAULT_CROWD_FACES;
     opt->json = 0;
 #ifdef FM_FACEDATA_DIR
     opt->facedata = FM_FACEDATA_DIR;
@@ -1390,6 +1398,10 @@ static int parse_args(int argc, char **argv, options *opt)
             i++;
         } else if (strcmp(a, "--naive-runs") == 0) {
             if (!parse_count(a, value, 1, &opt->naive_runs))
+                return 2;
+            i++;
+        } else if (strcmp(a, "--crowd-faces") == 0) {
+            if (!parse_count(a, value, 0, &opt->crowd_faces))
                 return 2;
             i++;
         } else if (strcmp(a, "--warmup") == 0) {
@@ -1430,9 +1442,20 @@ int main(int argc, char **argv)
     if (bench_waters(&opt, &cases[0]) != 0 || bench_builtin(&opt, &cases[1]) != 0 ||
         bench_synthetic(&opt, &cases[2]) != 0)
         return 1;
-    if (opt.json)
-        print_json(cases, 3, &opt, overhead);
-    else
-        print_table(cases, 3, &opt, overhead);
+    crowd_options crowd = {opt.crowd_faces, 60, opt.runs / 20 > 3 ? opt.runs / 20 : 3};
+    crowd_report report;
+    if (opt.crowd_faces > 0 && crowd_run(&crowd, &report) != 0)
+        return 1;
+    const crowd_options *with_crowd = opt.crowd_faces > 0 ? &crowd : NULL;
+    if (opt.json) {
+        print_json(cases, 3, &opt, overhead, with_crowd, &report);
+        return 0;
+    }
+    print_table(cases, 3, &opt, overhead);
+    if (with_crowd) {
+        printf("\ncrowd: ");
+        crowd_print_table(&crowd, &report);
+        printf("  control sum of the crowd: %.6g\n", report.control);
+    }
     return 0;
 }

@@ -336,6 +336,30 @@ class BuffersTest(DefaultRigTest):
         lengths = [math.sqrt(sum(v * v for v in got[8 * i + 4:8 * i + 7])) for i in range(self.n)]
         self.assertTrue(all(abs(x - 1.0) < 1e-5 or x == 0.0 for x in lengths))
 
+    def test_update_normals_from_a_previous_frame_equals_evaluate_normals(self):
+        face = fm.Face(detail=1)
+        n = face.vertex_count
+        positions, normals = array.array("f", bytes(12 * n)), array.array("f", bytes(12 * n))
+        face.evaluate_normals(positions, normals=normals)
+        previous = face.activations
+        for name, weight in (("smile", 0.7), ("smile", 0.7), ("surprise", 0.4), ("smile", 0.0)):
+            face.set_expression(name, weight)
+            face.update_normals(previous, positions, normals)
+            previous = face.activations
+            want_p, want_n = face.evaluate_normals(array.array("f", bytes(12 * n)),
+                                                   normals=array.array("f", bytes(12 * n)))
+            self.assertEqual(list(positions), list(want_p))
+            self.assertEqual(list(normals), list(want_n))
+        face.close()
+
+    def test_update_normals_checks_its_arguments(self):
+        buf = array.array("f", bytes(12 * self.n))
+        with self.assertRaises(fm.InvalidArgumentError):
+            self.face.update_normals([0.0] * (self.face.muscle_count - 1), buf,
+                                     array.array("f", bytes(12 * self.n)))
+        with self.assertRaises(TypeError):
+            self.face.update_normals(self.face.activations, buf, None)
+
     def test_evaluate_range_writes_only_its_range(self):
         begin, end = 100, 300
         out = array.array("f", [SENTINEL] * (3 * self.n))

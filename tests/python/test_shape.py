@@ -38,7 +38,7 @@ METHODS = {
               "evaluate_expressions",
     fm.Face: "set_expression set_action_unit set_muscle set_expressions set_action_units "
              "set_muscles reset set_speech clear_speech set_track evaluate evaluate_range "
-             "evaluate_normals",
+             "evaluate_normals update_normals",
     fm.ActivationTable: "find row",
 }
 
