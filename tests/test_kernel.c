@@ -420,6 +420,20 @@ static void sequential_reach_covers_a_sphincter_scaled_by_its_gain(void **state)
     expect_carried_into_reach(start, d, 1.0f, landing, 0.5f);
 }
 
+static void sequential_reach_covers_a_sphincter_on_turned_axes(void **state)
+{
+    (void)state;
+    /* The same pull along y: K = (10, 0, 0) on the rows (0, 1, 0), (0, 0, 1), (1, 0, 0), so
+     * gain[0] acts along y. P = (0, 0.5, 0) has w = 1/2 and moves by (0, -2.5, 0). */
+    const float start[3] = {0, 0.5f, 0}, landing[3] = {0, -2, 0};
+    fm_muscle_desc d;
+    fm_muscle_desc_default(&d, FM_MUSCLE_SPHINCTER);
+    d.gain[0] = 10.0f, d.gain[1] = d.gain[2] = 0.0f;
+    const float rows[9] = {0, 1, 0, 0, 0, 1, 1, 0, 0};
+    memcpy(d.gain_axes, rows, sizeof rows);
+    expect_carried_into_reach(start, d, 1.0f, landing, 0.5f);
+}
+
 static void sequential_reach_covers_the_full_pull_of_a_waters_muscle(void **state)
 {
     (void)state;
@@ -516,6 +530,24 @@ static void random_muscle(uint32_t *seed, fm_muscle_desc *d, char *name, size_t 
             d->box_min[i] = d->origin[i] - uniform(seed, 0.2f, 1.5f);
             d->box_max[i] = d->origin[i] + uniform(seed, 0.2f, 1.5f);
         }
+    }
+    /* Half the sphincters on turned axes: the rows of the rotation by angle about a random
+     * axis. Their own generator leaves every other muscle as before. */
+    uint32_t side_seed = *seed ^ 0x9e3779b9u;
+    if (kind == FM_MUSCLE_SPHINCTER && uniform(&side_seed, 0.0f, 1.0f) < 0.5f) {
+        double k[3] = {uniform(&side_seed, -1, 1), uniform(&side_seed, -1, 1),
+                       uniform(&side_seed, -1, 1) + 1.5};
+        double n = sqrt(k[0] * k[0] + k[1] * k[1] + k[2] * k[2]);
+        double a = uniform(&side_seed, -3.1f, 3.1f), c = cos(a), s = sin(a);
+        for (int i = 0; i < 3; i++)
+            k[i] /= n;
+        for (int i = 0; i < 3; i++)
+            for (int j = 0; j < 3; j++) {
+                /* Rodrigues: c I + s [k]x + (1 - c) k k^T */
+                double cross = i == j ? 0.0 : (j == (i + 1) % 3 ? -1.0 : 1.0) * k[3 - i - j];
+                d->gain_axes[3 * i + j] =
+                    (float)((i == j ? c : 0.0) + s * cross + (1.0 - c) * k[i] * k[j]);
+            }
     }
 }
 
@@ -803,6 +835,7 @@ int main(void)
         cmocka_unit_test(sequential_reach_allows_for_float_rounding_of_earlier_moves),
         cmocka_unit_test(sequential_reach_covers_the_full_pull_of_a_pinch),
         cmocka_unit_test(sequential_reach_covers_a_sphincter_scaled_by_its_gain),
+        cmocka_unit_test(sequential_reach_covers_a_sphincter_on_turned_axes),
         cmocka_unit_test(sequential_reach_covers_the_full_pull_of_a_waters_muscle),
         cmocka_unit_test(sequential_reach_covers_a_half_turn),
         cmocka_unit_test(sequential_reach_covers_negative_activations),

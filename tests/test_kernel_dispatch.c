@@ -76,6 +76,29 @@ static const char *best_kernel(void)
 
 /* ---- random rigs --------------------------------------------------------------------------- */
 
+/* Sphincters given turned gain axes so far (their matrix path), for the summary lines. */
+static uint32_t turned_sphincters;
+
+/* Random orthonormal rows (a rotation from a random unit quaternion), within float rounding. */
+static void random_axes(uint64_t *seed, float rows[9])
+{
+    double q[4], n;
+    do {
+        n = 0.0;
+        for (int i = 0; i < 4; i++) {
+            q[i] = uniform(seed, -1.0f, 1.0f);
+            n += q[i] * q[i];
+        }
+    } while (n < 0.01 || n > 1.0);
+    double w = q[0] / sqrt(n), x = q[1] / sqrt(n), y = q[2] / sqrt(n), z = q[3] / sqrt(n);
+    const double r[9] = {
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+        2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+    for (int i = 0; i < 9; i++)
+        rows[i] = (float)r[i];
+}
+
 /* A random muscle of `kind` around the mesh's bounds lo..hi; group: a weight group's name or
  * NULL. */
 static void random_muscle(uint64_t *seed, int32_t kind, const float lo[3], const float hi[3],
@@ -114,6 +137,13 @@ static void random_muscle(uint64_t *seed, int32_t kind, const float lo[3], const
     if (next(seed) % 5 == 0)
         d->side = (int32_t)(next(seed) % 3), d->side_plane_x = 0.5f * (lo[0] + hi[0]);
     d->weight_group = group;
+    /* Half the sphincters act along turned axes. Their own generator, seeded from this one
+     * without advancing it, keeps every other random muscle as it was before axes existed. */
+    uint64_t side_seed = *seed ^ 0x9e3779b97f4a7c15ull;
+    if (kind == FM_MUSCLE_SPHINCTER && next(&side_seed) % 2 == 0) {
+        random_axes(&side_seed, d->gain_axes);
+        turned_sphincters++;
+    }
 }
 
 /* ---- comparing ----------------------------------------------------------------------------- */
@@ -370,7 +400,10 @@ static void fast_kernels_match_scalar_on_random_grids(void **state)
         compared += compare_kernels(&seed, mesh, ms, n);
         fm_mesh_destroy(mesh);
     }
-    printf("  %u frames of fast kernels compared (additive bit for bit)\n", (unsigned)compared);
+    printf("  %u frames of fast kernels compared (additive bit for bit); %u sphincters on "
+           "turned axes\n",
+           (unsigned)compared, (unsigned)turned_sphincters);
+    turned_sphincters = 0;
     print_worst_sequential();
 }
 
@@ -397,7 +430,10 @@ static void fast_kernels_match_scalar_on_random_loose_points(void **state)
         fm_mesh_destroy(mesh);
         free(xyz);
     }
-    printf("  %u frames of fast kernels compared (additive bit for bit)\n", (unsigned)compared);
+    printf("  %u frames of fast kernels compared (additive bit for bit); %u sphincters on "
+           "turned axes\n",
+           (unsigned)compared, (unsigned)turned_sphincters);
+    turned_sphincters = 0;
     print_worst_sequential();
 }
 
@@ -435,7 +471,10 @@ static void fast_kernels_match_scalar_on_the_builtin_face_with_groups(void **sta
         fm_rig_destroy(rig);
     }
     fm_mesh_destroy(mesh);
-    printf("  %u frames of fast kernels compared (additive bit for bit)\n", (unsigned)compared);
+    printf("  %u frames of fast kernels compared (additive bit for bit); %u sphincters on "
+           "turned axes\n",
+           (unsigned)compared, (unsigned)turned_sphincters);
+    turned_sphincters = 0;
     print_worst_sequential();
 }
 

@@ -265,6 +265,265 @@ static void sphincter_mixed_gain_contracts_one_axis_and_expands_another(void **s
     assert_float_exact(out[2], 1.0f);
 }
 
+/* ---- sphincter gain axes ------------------------------------------------------------------ */
+
+static void set_gain_axes(fm_muscle_desc *d, const double rows[9])
+{
+    for (int i = 0; i < 9; i++)
+        d->gain_axes[i] = (float)rows[i];
+}
+
+static void sphincter_turned_a_quarter_about_z_acts_as_upright_with_gains_swapped(void **state)
+{
+    (void)state;
+    /* Rows (0, 1, 0), (-1, 0, 0), (0, 0, 1): gain[0] acts along y and gain[1] along x (the sign
+     * of a row does not matter), so K (0.6, 0.2, -0.4) on these axes is K (0.2, 0.6, -0.4) on
+     * world x, y, z. */
+    const float p[] = {2.0f, 0.5f, 0.3f, -1.0f, 1.0f, 0.5f, 0.5f, -1.5f, 1.0f, 0.2f, 0.1f, -0.4f};
+    const double axes[9] = {0, 1, 0, -1, 0, 0, 0, 0, 1};
+    fm_muscle_desc turned = sphincter(0.6f, 0.2f, -0.4f), upright = sphincter(0.2f, 0.6f, -0.4f);
+    const float po[3] = {0.1f, 0.2f, 0.0f}, pd[3] = {0.3f, -0.2f, 0.1f};
+    for (int i = 0; i < 3; i++) {
+        turned.origin[i] = upright.origin[i] = po[i];
+        turned.target[i] = upright.target[i] = pd[i];
+    }
+    set_gain_axes(&turned, axes);
+    float got[12], want[12];
+    evaluate_one(p, 4, &turned, 0.75f, got);
+    evaluate_one(p, 4, &upright, 0.75f, want);
+    for (int i = 0; i < 12; i++)
+        assert_near(got[i], want[i], TOL);
+    /* By hand for the first point: P' = P + t w K' (Pd - P), w = cos^2(pi d / 2R), R = 4. */
+    double d = sqrt(1.9 * 1.9 + 0.3 * 0.3 + 0.3 * 0.3);
+    double w = 0.75 * cos(PI * d / 8.0) * cos(PI * d / 8.0);
+    const double k[3] = {0.2, 0.6, -0.4};
+    for (int i = 0; i < 3; i++)
+        assert_near(got[i], p[i] + w * k[i] * ((double)pd[i] - p[i]), TOL);
+    /* The layer keeps the axes as given. */
+    fm_mesh *mesh = fm_test_points(p, 4);
+    fm_muscles *layer = fm_test_layer(mesh, &turned, 1, FM_COMBINE_ADDITIVE);
+    fm_muscle_desc b = built(layer, 0);
+    for (int i = 0; i < 9; i++)
+        assert_float_exact(b.gain_axes[i], axes[i]);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void sphincter_with_one_gain_on_a_diagonal_axis_pulls_only_along_it(void **state)
+{
+    (void)state;
+    /* K = (1, 0, 0) along a_0 = (1, 1, 0) / sqrt 2; Po = Pd = 0; P = (1, 0, 0), d = 1, R = 4:
+     * P' = P + w a_0 (a_0 . (Pd - P)) = (1, 0, 0) - (w / 2) (1, 1, 0), w = cos^2(pi / 8). */
+    const double c = sqrt(0.5);
+    const double axes[9] = {c, c, 0, -c, c, 0, 0, 0, 1};
+    fm_muscle_desc d = sphincter(1.0f, 0.0f, 0.0f);
+    set_gain_axes(&d, axes);
+    const float p[] = {1, 0, 0};
+    float out[3];
+    evaluate_one(p, 1, &d, 1.0f, out);
+    double w = cos(PI / 8.0) * cos(PI / 8.0);
+    assert_near(out[0], 1.0 - w / 2.0, TOL);
+    assert_near(out[1], -w / 2.0, TOL);
+    assert_near(out[2], 0.0, TOL);
+}
+
+/* A random rotation matrix (row-major), from a random unit quaternion. */
+static void random_rotation(uint64_t *seed, double r[9])
+{
+    double q[4], n = 0.0;
+    do {
+        n = 0.0;
+        for (int i = 0; i < 4; i++) {
+            *seed = *seed * 6364136223846793005ull + 1442695040888963407ull;
+            q[i] = (double)(*seed >> 11) / 9007199254740992.0 * 2.0 - 1.0;
+            n += q[i] * q[i];
+        }
+    } while (n < 0.01 || n > 1.0);
+    for (int i = 0; i < 4; i++)
+        q[i] /= sqrt(n);
+    double w = q[0], x = q[1], y = q[2], z = q[3];
+    const double m[9] = {
+        1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
+        2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
+        2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+    memcpy(r, m, sizeof m);
+}
+
+static double random_in(uint64_t *seed, double lo, double hi)
+{
+    *seed = *seed * 6364136223846793005ull + 1442695040888963407ull;
+    return lo + (hi - lo) * (double)(*seed >> 11) / 9007199254740992.0;
+}
+
+/* r v for a 3-vector (r row-major). */
+static void turn(const double r[9], const double v[3], double out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = r[3 * i] * v[0] + r[3 * i + 1] * v[1] + r[3 * i + 2] * v[2];
+}
+
+#define EQUIVARIANCE_POINTS 64
+
+static void sphincter_displacement_turns_with_the_mesh_and_its_axes(void **state)
+{
+    (void)state;
+    /* A sphincter on random axes over random points, and the same with the points, Po, Pd and
+     * the axes' rows all turned by a random R: each displacement turns by R. Positions are
+     * floats of magnitude below 1, rounded to their grid (6e-8 apart) when turned and when
+     * displaced, so the displacements agree to about 1e-7, not to the bit: within 1e-6 of the
+     * largest, which the wide radius and Pd away from Po keep above 0.3. */
+    uint64_t seed = 11;
+    double worst = 0.0;
+    for (int round = 0; round < 20; round++) {
+        double rot[9], base[9];
+        random_rotation(&seed, rot);
+        random_rotation(&seed, base); /* its rows: the untouched muscle's axes */
+        float p[3 * EQUIVARIANCE_POINTS], q[3 * EQUIVARIANCE_POINTS];
+        for (int v = 0; v < EQUIVARIANCE_POINTS; v++) {
+            double a[3], b[3];
+            for (int i = 0; i < 3; i++)
+                a[i] = random_in(&seed, -0.5, 0.5);
+            for (int i = 0; i < 3; i++)
+                p[3 * v + i] = (float)a[i], a[i] = p[3 * v + i];
+            turn(rot, a, b);
+            for (int i = 0; i < 3; i++)
+                q[3 * v + i] = (float)b[i];
+        }
+        fm_muscle_desc m = sphincter(0, 0, 0), mr;
+        m.radius = 3.0f;
+        double po[3], pd[3], turned[3];
+        for (int i = 0; i < 3; i++) {
+            double k = random_in(&seed, 0.5, 1.0);
+            m.gain[i] = (float)(random_in(&seed, -1.0, 1.0) < 0.0 ? -k : k);
+            po[i] = m.origin[i] = (float)random_in(&seed, -0.3, 0.3);
+            pd[i] = m.target[i] = (float)(po[i] + random_in(&seed, -0.4, 0.4));
+        }
+        set_gain_axes(&m, base);
+        mr = m;
+        turn(rot, po, turned);
+        for (int i = 0; i < 3; i++)
+            mr.origin[i] = (float)turned[i];
+        turn(rot, pd, turned);
+        for (int i = 0; i < 3; i++)
+            mr.target[i] = (float)turned[i];
+        for (int k = 0; k < 3; k++) {
+            double row[3] = {base[3 * k], base[3 * k + 1], base[3 * k + 2]};
+            turn(rot, row, turned);
+            for (int i = 0; i < 3; i++)
+                mr.gain_axes[3 * k + i] = (float)turned[i];
+        }
+        float out[3 * EQUIVARIANCE_POINTS], out_r[3 * EQUIVARIANCE_POINTS];
+        evaluate_one(p, EQUIVARIANCE_POINTS, &m, 0.8f, out);
+        evaluate_one(q, EQUIVARIANCE_POINTS, &mr, 0.8f, out_r);
+        double largest = 0.0, error = 0.0;
+        for (int v = 0; v < EQUIVARIANCE_POINTS; v++) {
+            double d[3], want[3];
+            for (int i = 0; i < 3; i++)
+                d[i] = (double)out[3 * v + i] - p[3 * v + i];
+            turn(rot, d, want);
+            for (int i = 0; i < 3; i++) {
+                largest = fmax(largest, fabs(d[i]));
+                error = fmax(error, fabs((double)out_r[3 * v + i] - q[3 * v + i] - want[i]));
+            }
+        }
+        assert_above(largest, 0.3); /* the muscle does move the points */
+        worst = fmax(worst, error / largest);
+    }
+    print_message("sphincter equivariance: worst difference %.3g of the largest displacement\n",
+                  worst);
+    assert_at_most(worst, 1e-6);
+}
+
+static void sphincter_gain_axes_are_checked_only_for_sphincters(void **state)
+{
+    (void)state;
+    /* Rows within 1e-4 of orthonormal are accepted as given; any other kind ignores them, but
+     * for their being finite, as every float field must be (manual 2.9). */
+    const float p[] = {1, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    fm_muscle_desc d = sphincter(1, 1, 1);
+    const double nearly[9] = {1.00005, 0, 0, 0.00005, 1, 0, 0, 0, 0.99995};
+    set_gain_axes(&d, nearly);
+    fm_muscles *layer = fm_test_layer(mesh, &d, 1, FM_COMBINE_SEQUENTIAL);
+    fm_muscles_destroy(layer);
+    fm_muscle_desc l = linear(2.0f);
+    for (int i = 0; i < 9; i++)
+        l.gain_axes[i] = 3.0f;
+    layer = fm_test_layer(mesh, &l, 1, FM_COMBINE_ADDITIVE);
+    assert_float_exact(built(layer, 0).gain_axes[0], 3.0f);
+    fm_muscles_destroy(layer);
+    l.gain_axes[4] = NAN;
+    fm_muscles_desc d2;
+    fm_muscles_desc_default(&d2);
+    d2.muscles = &l;
+    d2.muscle_count = 1;
+    layer = (fm_muscles *)(uintptr_t)1;
+    fm_error err;
+    assert_int_equal(fm_muscles_create(mesh, &d2, &layer, &err), FM_ERR_NOT_FINITE);
+    assert_string_equal(err.message,
+                        "fm_muscles_create: muscles[0] 'linear': gain_axes is not finite");
+    assert_null(layer);
+    fm_mesh_destroy(mesh);
+}
+
+static void sphincter_with_bad_gain_axes_is_refused_naming_the_row(void **state)
+{
+    (void)state;
+    const float p[] = {1, 0, 0};
+    fm_mesh *mesh = fm_test_points(p, 1);
+    const double c = cos(0.1), s = sin(0.1);
+    static const struct {
+        double axes[9];
+        fm_result code;
+        const char *message;
+    } cases[] = {
+        {{1, 0, 0, 0, 2, 0, 0, 0, 1},
+         FM_ERR_RANGE,
+         "gain_axes row 1 (0, 2, 0) must have unit length (got 2)"},
+        {{1, 0, 0, 0, 1, 0, 0, 0, 1.0002},
+         FM_ERR_RANGE,
+         "gain_axes row 2 (0, 0, 1.0002) must have unit length (got 1.0002)"},
+        {{1, 0, 0, 0, 1, 0, 0, 0, 0}, FM_ERR_RANGE, "gain_axes row 2 (0, 0, 0)"},
+        {{1, 0, 0, 0, 1, 0, 1, 0, 0},
+         FM_ERR_RANGE,
+         "gain_axes rows 0 and 2 must be orthogonal (dot product 1)"},
+        {{1, 0, 0, 0, 1, 0, 0, 0, 1}, FM_ERR_NOT_FINITE, "gain_axes is not finite"},
+    };
+    for (size_t k = 0; k < COUNT_OF(cases) + 1; k++) {
+        fm_muscle_desc ms[2] = {linear(1.0f), sphincter(1, 1, 1)};
+        ms[1].name = "ring";
+        fm_result code;
+        const char *message;
+        if (k < COUNT_OF(cases)) {
+            set_gain_axes(&ms[1], cases[k].axes);
+            code = cases[k].code;
+            message = cases[k].message;
+        } else {
+            /* Rows 1 and 2 turned 0.1 rad apart from each other: units, but 0.1 off square. */
+            const double skew[9] = {1, 0, 0, 0, c, s, 0, 0, 1};
+            set_gain_axes(&ms[1], skew);
+            code = FM_ERR_RANGE;
+            message = "gain_axes rows 1 and 2 must be orthogonal";
+        }
+        if (k == 4)
+            ms[1].gain_axes[7] = INFINITY;
+        fm_muscles_desc d;
+        fm_muscles_desc_default(&d);
+        d.muscles = ms;
+        d.muscle_count = 2;
+        fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
+        fm_error err;
+        fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+        if (r != code || !strstr(err.message, message))
+            print_message("case %zu: got %d '%s'\n", k, (int)r, err.message);
+        assert_int_equal(r, code);
+        assert_null(layer);
+        assert_non_null(strstr(err.message, "fm_muscles_create: muscles[1] 'ring': "));
+        assert_non_null(strstr(err.message, message));
+    }
+    fm_mesh_destroy(mesh);
+}
+
 /* geoface's activate_muscle, written out in double from facedata/README.md. */
 static void waters_expected(const double head[3], const double tail[3], double fs, double fe,
                             double zone_deg, double val, const double p[3], double out[3])
@@ -1258,6 +1517,11 @@ int main(void)
         cmocka_unit_test(sphincter_positive_gain_contracts_toward_target),
         cmocka_unit_test(sphincter_negative_gain_expands_away_from_target),
         cmocka_unit_test(sphincter_mixed_gain_contracts_one_axis_and_expands_another),
+        cmocka_unit_test(sphincter_turned_a_quarter_about_z_acts_as_upright_with_gains_swapped),
+        cmocka_unit_test(sphincter_with_one_gain_on_a_diagonal_axis_pulls_only_along_it),
+        cmocka_unit_test(sphincter_displacement_turns_with_the_mesh_and_its_axes),
+        cmocka_unit_test(sphincter_gain_axes_are_checked_only_for_sphincters),
+        cmocka_unit_test(sphincter_with_bad_gain_axes_is_refused_naming_the_row),
         cmocka_unit_test(waters_muscle_matches_geoface_formula),
         cmocka_unit_test(rotation_turns_group_vertices_by_their_weight),
         cmocka_unit_test(weight_group_masks_and_scales_a_linear_muscle),

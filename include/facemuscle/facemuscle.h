@@ -376,6 +376,9 @@ typedef struct fm_muscle_desc {
     float target[3];          /* Pd: point of attraction (Waters: tail) */
     float radius;             /* R, > 0: linear, pinch, sphincter, rotation falloff */
     float gain[3];            /* K per axis: sphincter */
+    float gain_axes[9];       /* sphincter: three rows, the unit directions along which gain[0],
+                                  gain[1], gain[2] act; orthonormal within 1e-4 (else
+                                  FM_ERR_RANGE). Default the identity rows: world x, y, z */
     float fall_start;         /* Waters: fall-off start distance from the tail, >= 0 */
     float fall_end;           /* Waters: fall-off end, > fall_start */
     float zone_degrees;       /* Waters: half angle of the zone of influence, in (0, 90) */
@@ -394,7 +397,8 @@ typedef struct fm_muscle_desc {
 } fm_muscle_desc;
 
 /* Fills *desc with defaults for the kind: struct_size set, activation range [0, 1], radius 1,
- * gain (1, 1, 1), axis (1, 0, 0), fall_end 1, zone_degrees 45, everything else zero/NULL.
+ * gain (1, 1, 1), gain_axes the identity rows, axis (1, 0, 0), fall_end 1, zone_degrees 45,
+ * everything else zero/NULL.
  * kind is an fm_muscle_kind, taken as int32_t like every enum the API takes.
  * Thread-safe. */
 FM_API void fm_muscle_desc_default(fm_muscle_desc *desc, int32_t kind);
@@ -430,7 +434,8 @@ FM_API void fm_muscles_desc_default(fm_muscles_desc *desc);
  * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, bad kind, mode, side or flags,
  * missing or empty name), FM_ERR_TOO_LARGE (over 4096 muscles, or a layer over SIZE_MAX bytes),
  * FM_ERR_NOT_FINITE, FM_ERR_RANGE (radius <= 0, fall_end <= fall_start, zone
- * outside (0, 90), zero axis, min_activation > max_activation, box_min > box_max, a Waters
+ * outside (0, 90), zero axis, a sphincter's gain_axes not orthonormal, min_activation >
+ * max_activation, box_min > box_max, a Waters
  * muscle too short to divide by, a rotation angle or a displacement that overflows a float),
  * FM_ERR_NOT_FOUND (weight_group), FM_ERR_DUPLICATE_NAME, FM_ERR_OUT_OF_MEMORY.
  * The message names the muscle ("muscles[3] 'jaw': radius must be > 0 (got -1)").

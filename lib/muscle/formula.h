@@ -67,14 +67,31 @@ static inline void fm__displacement_pinch(const fm__muscle *m, float x, float y,
     }
 }
 
+/* A sphincter's pull on (x, y, z) at falloff weight w: w K (Pd - P) with K per axis, along
+ * world x, y, z when its gain axes are the identity, else along its rows a_k: the sum over k of
+ * a_k K_k (a_k . (Pd - P)), through the gain matrix (muscle.h). Shared by the sequential fast
+ * kernel, so the two differ only by the falloff. */
+static inline void fm__sphincter_pull(const fm__muscle *m, float w, float x, float y, float z,
+                                      float out[3])
+{
+    float v[3] = {m->target[0] - x, m->target[1] - y, m->target[2] - z};
+    if (!m->gain_turned) {
+        out[0] = w * m->gain[0] * v[0];
+        out[1] = w * m->gain[1] * v[1];
+        out[2] = w * m->gain[2] * v[2];
+        return;
+    }
+    const float *g = m->gain_matrix;
+    for (int i = 0; i < 3; i++)
+        out[i] = w * (g[3 * i] * v[0] + g[3 * i + 1] * v[1] + g[3 * i + 2] * v[2]);
+}
+
 static inline void fm__displacement_sphincter(const fm__muscle *m, float x, float y, float z,
                                               float t, float out[3])
 {
     /* formula 3, sign as the prose says: K > 0 contracts */
     float w = fm__falloff(fm__distance(m->origin, x, y, z), m->radius) * t;
-    out[0] = w * m->gain[0] * (m->target[0] - x);
-    out[1] = w * m->gain[1] * (m->target[1] - y);
-    out[2] = w * m->gain[2] * (m->target[2] - z);
+    fm__sphincter_pull(m, w, x, y, z, out);
 }
 
 static inline void fm__displacement_waters(const fm__muscle *m, float x, float y, float z,

@@ -141,7 +141,7 @@ void K(fm__vector_additive_)(const fm_muscles *restrict layer, const fm__muscle 
  * at most 2^-24. A displacement of magnitude D then moves by at most D 2^-23, and later muscles
  * carry that on. Against the scalar reference on test_kernel_dispatch's random rigs the largest
  * position difference in sequential mode is 1.9e-6 on loose points with coordinates up to 20
- * (one float step there), 1.2e-6 on grids, 2.0e-8 on the built-in face (the test prints them,
+ * (one float step there), 1.3e-6 on grids, 2.0e-8 on the built-in face (the test prints them,
  * and checks the bound given at its top); on Waters' geoface face at Happiness, 2.4e-7
  * (bench_evaluate), and the golden files' checks stay within their 2e-6 (test_io_waters: worst
  * 1.43e-6 for a muscle, against 9.5e-7 with cosf; 1.91e-6 over the file either way).
@@ -221,9 +221,11 @@ static void sequential_radial(const fm__muscle *restrict m, float t, uint32_t k0
             float w = fall[i] * (t * weight[at[i]]);
             float x = o[0], y = o[1], z = o[2];
             if (sphincter) {
-                o[0] = x + w * m->gain[0] * (m->target[0] - x);
-                o[1] = y + w * m->gain[1] * (m->target[1] - y);
-                o[2] = z + w * m->gain[2] * (m->target[2] - z);
+                float pull[3];
+                fm__sphincter_pull(m, w, x, y, z, pull);
+                o[0] = x + pull[0];
+                o[1] = y + pull[1];
+                o[2] = z + pull[2];
             } else {
                 o[0] = x + w * m->dir[0];
                 o[1] = y + w * m->dir[1];

@@ -27,6 +27,7 @@ void fm_muscle_desc_default(fm_muscle_desc *desc, int32_t kind)
     desc->kind = kind;
     desc->radius = 1.0f;
     desc->gain[0] = desc->gain[1] = desc->gain[2] = 1.0f;
+    desc->gain_axes[0] = desc->gain_axes[4] = desc->gain_axes[8] = 1.0f;
     desc->axis[0] = 1.0f;
     desc->fall_end = 1.0f;
     desc->zone_degrees = 45.0f;
@@ -84,6 +85,34 @@ static int kind_uses_radius(const fm_muscle_desc *d)
            d->kind == FM_MUSCLE_SPHINCTER || (d->kind == FM_MUSCLE_ROTATION && !d->weight_group);
 }
 
+/* A sphincter's gain axes (finite, as every float field) must be orthonormal rows: turning
+ * them is what lets the same muscle act alike on a turned face. Rows that are nearly so are
+ * used as given, not normalised. Other kinds ignore them. */
+static fm_result check_gain_axes(const fm_muscle_desc *d, const checker *c)
+{
+    const float *a = d->gain_axes;
+    for (int k = 0; k < 3; k++) {
+        const float *row = a + 3 * k;
+        double len = sqrt((double)row[0] * row[0] + (double)row[1] * row[1] +
+                          (double)row[2] * row[2]);
+        if (!(fabs(len - 1.0) <= FM__GAIN_AXES_TOLERANCE))
+            return CHECK_FAIL(c, FM_ERR_RANGE,
+                              "gain_axes row %d (%g, %g, %g) must have unit length (got %g)", k,
+                              (double)row[0], (double)row[1], (double)row[2], len);
+    }
+    static const int pairs[3][2] = {{0, 1}, {0, 2}, {1, 2}};
+    for (int k = 0; k < 3; k++) {
+        int i = pairs[k][0], j = pairs[k][1];
+        const float *p = a + 3 * i, *q = a + 3 * j;
+        double dot = (double)p[0] * q[0] + (double)p[1] * q[1] + (double)p[2] * q[2];
+        if (!(fabs(dot) <= FM__GAIN_AXES_TOLERANCE))
+            return CHECK_FAIL(c, FM_ERR_RANGE,
+                              "gain_axes rows %d and %d must be orthogonal (dot product %g)", i,
+                              j, dot);
+    }
+    return FM_OK;
+}
+
 /* The checks one descriptor needs on its own (struct sizes are checked as it is read). */
 static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, const checker *c)
 {
@@ -105,6 +134,7 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, cons
                   {"target", d->target, 3},
                   {"radius", &d->radius, 1},
                   {"gain", d->gain, 3},
+                  {"gain_axes", d->gain_axes, 9},
                   {"fall_start", &d->fall_start, 1},
                   {"fall_end", &d->fall_end, 1},
                   {"zone_degrees", &d->zone_degrees, 1},
@@ -142,6 +172,8 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, cons
             return CHECK_FAIL(c, FM_ERR_RANGE, "zone_degrees must be in (0, 90) (got %g)",
                               (double)d->zone_degrees);
     }
+    if (d->kind == FM_MUSCLE_SPHINCTER && (r = check_gain_axes(d, c)) != FM_OK)
+        return r;
     if (d->kind == FM_MUSCLE_ROTATION) {
         double len = sqrt((double)d->axis[0] * d->axis[0] + (double)d->axis[1] * d->axis[1] +
                           (double)d->axis[2] * d->axis[2]);
@@ -157,6 +189,26 @@ static fm_result check_muscle(const fm_mesh *mesh, const fm_muscle_desc *d, cons
 
 /* ---- influence -------------------------------------------------------------------------- */
 
+/* A sphincter's gain matrix (muscle.h), in double, rounded once; only for axes that are not
+ * exactly the identity rows (-0 counts as 0), decided here once for every frame. */
+static void prepare_gain_axes(const fm_muscle_desc *d, fm__muscle *m)
+{
+    const float *a = d->gain_axes;
+    int identity = 1;
+    for (int i = 0; i < 9; i++)
+        identity &= a[i] == (i % 4 == 0 ? 1.0f : 0.0f);
+    m->gain_turned = !identity;
+    if (identity)
+        return;
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < 3; j++) {
+            double sum = 0.0;
+            for (int k = 0; k < 3; k++)
+                sum += (double)d->gain[k] * a[3 * k + i] * a[3 * k + j];
+            m->gain_matrix[3 * i + j] = (float)sum;
+        }
+}
+
 /* Fills the derived parameters of m from its descriptor (names and arrays are set later). */
 static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
 {
@@ -169,6 +221,8 @@ static void prepare(const fm_mesh *mesh, const fm_muscle_desc *d, fm__muscle *m)
         m->gain[i] = d->gain[i];
         m->pivot[i] = d->pivot[i];
     }
+    if (d->kind == FM_MUSCLE_SPHINCTER)
+        prepare_gain_axes(d, m);
     m->radius = d->radius;
     m->fall_start = d->fall_start;
     m->fall_end = d->fall_end;
@@ -245,7 +299,11 @@ static double move_bound(const fm__muscle *m)
     case FM_MUSCLE_PINCH: /* |Pd - P| < |Pd - Po| + R and 1 / (d + 1) <= 1 */
         return (dir + m->radius) * t;
     case FM_MUSCLE_SPHINCTER: {
+        /* On orthonormal axes the gain matrix stretches by at most max |K|; rows off by up to
+         * the 1e-4 tolerated stretch it by at most (1 + 1e-4)^2 + 2e-4 < 1 + 1e-3 times that. */
         double k = fmax(fabs(m->gain[0]), fmax(fabs(m->gain[1]), fabs(m->gain[2])));
+        if (m->gain_turned)
+            k *= 1.0 + 1e-3;
         return k * (dir + m->radius) * t;
     }
     case FM_MUSCLE_WATERS: /* |vb| <= fall_end, |1 - cosa / cos(zone)| <= 1 / cos(zone) - 1 */

@@ -9,6 +9,10 @@
  * build, and no face needs more. */
 #define FM__MUSCLES_MAX 4096u
 
+/* How far a sphincter's gain_axes may be from orthonormal: row lengths within this of 1, dot
+ * products of two rows within this of 0. */
+#define FM__GAIN_AXES_TOLERANCE 1e-4
+
 typedef struct fm__muscle {
     int32_t kind;
     char *name;
@@ -18,6 +22,11 @@ typedef struct fm__muscle {
     float origin[3], target[3];
     float radius;
     float gain[3];
+    /* A sphincter whose gain_axes are not exactly the identity pulls by w gain_matrix (Pd - P),
+     * gain_matrix = sum over k of gain[k] a_k a_k^T (a_k the rows), row-major; identity axes
+     * keep the per-axis formula, whose results are the same to the bit as before axes existed. */
+    int gain_turned;
+    float gain_matrix[9];
     float dir[3];     /* linear: Pd - Po; Waters: head - tail */
     float dir_length; /* Waters: |head - tail| */
     float cos_zone;   /* Waters: cos(zone) */
