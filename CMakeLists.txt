@@ -40,10 +40,10 @@ endif()
 # path lists only itself and the layers below it, so an upward include fails to compile. All are
 # compiled position independent with only the header's symbols visible; both the shared and the
 # static library are made from these objects.
-set(FM_LAYERS common mesh muscle rig speech face geoface)
+set(FM_LAYERS common mesh muscle rig speech face geoface io)
 set(FM_LAYER_common_SOURCES alloc.c block.c error.c json.c names.c text.c version.c)
 set(FM_LAYER_common_BELOW)
-set(FM_LAYER_mesh_SOURCES builtin_face.c io_obj.c mesh.c)
+set(FM_LAYER_mesh_SOURCES builtin_face.c io_obj.c known_landmarks.c landmark_file.c mesh.c prepare.c)
 set(FM_LAYER_mesh_BELOW common)
 option(FM_FORCE_SCALAR "Evaluate with the scalar reference kernels only" OFF)
 set(FM_LAYER_muscle_SOURCES evaluate.c kernel.c kernel_scalar.c muscle.c)
@@ -72,7 +72,8 @@ endif()
 set_source_files_properties(lib/muscle/kernel.c PROPERTIES
   COMPILE_DEFINITIONS "${fm_muscle_kernels}")
 set(FM_LAYER_muscle_BELOW common mesh)
-set(FM_LAYER_rig_SOURCES default_expressions.c default_rig.c expression.c rig.c)
+set(FM_LAYER_rig_SOURCES default_expressions.c default_rig.c expression.c face_frame.c infer_groups.c
+  landmark_rig.c rig.c rig_report.c)
 set(FM_LAYER_rig_BELOW common mesh muscle)
 set(FM_LAYER_speech_SOURCES coarticulation.c io_track.c phoneme.c track.c viseme.c)
 set(FM_LAYER_speech_BELOW common mesh muscle rig)
@@ -80,6 +81,8 @@ set(FM_LAYER_face_SOURCES face.c)
 set(FM_LAYER_face_BELOW common mesh muscle rig speech)
 set(FM_LAYER_geoface_SOURCES activation_table.c io_waters.c)
 set(FM_LAYER_geoface_BELOW common mesh muscle)
+set(FM_LAYER_io_SOURCES rig_file.c)
+set(FM_LAYER_io_BELOW common mesh muscle rig speech)
 
 # No contraction of a * b + c into one rounding anywhere in the library: the fast kernels and
 # every normals path promise the reference's bits, and clang contracts by default wherever the

@@ -30,7 +30,8 @@ endfunction()
 find_package(Threads REQUIRED)
 foreach(t test_common test_text test_mesh test_muscle test_kernel test_kernel_dispatch test_io_obj test_io_waters test_builtin_face
     test_rig test_expression test_face test_phoneme
-    test_track test_io_track test_normals)
+    test_track test_io_track test_normals test_prepare test_infer_groups test_landmark_rig
+    test_rig_file)
   fm_add_test(${t})
 endforeach()
 
@@ -109,7 +110,7 @@ target_sources(bench_evaluate PRIVATE bench/crowd.c)
 
 # Fuzz targets for the loaders: programs that run until stopped, never part of ctest.
 if(FM_BUILD_FUZZERS)
-  foreach(f fuzz_obj fuzz_waters fuzz_track)
+  foreach(f fuzz_obj fuzz_waters fuzz_track fuzz_rig)
     add_executable(${f} fuzz/${f}.c)
     target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined ${FM_WARNINGS})
     target_link_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)

@@ -195,33 +195,61 @@ static void default_rig_has_the_named_muscles(void **state)
     fm_rig_destroy(rig);
 }
 
-static void paired_muscles_are_one_sided_about_x_0(void **state)
+static void paired_muscles_take_their_sides_half_of_the_mask(void **state)
 {
     (void)state;
-    /* Manual 9.2: paired muscles are one-sided (FM_SIDE_LEFT / _RIGHT about x = 0); the lid
-     * rotations keep to their side through their vertex group instead. */
+    /* Manual 9.2: a paired muscle moves its side's half of its group (skin_l, ...): the group
+     * times a smooth step across the mid-plane, 0.5 on it, so that the two halves add up to the
+     * group and a bilateral unit moves a midline vertex as much as its neighbours. The lid
+     * rotations keep to their side through their own groups. */
+    static const char *const masks[] = {"skin", "maxilla", "jaw", "skin_but_lid_margins"};
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     const fm_muscles *layer = layer_of(rig);
+    const fm_mesh *mesh = mesh_of(rig);
     uint32_t sided = 0;
     for (uint32_t m = 0; m < fm_test_muscles_info(layer).muscle_count; m++) {
         fm_muscle_desc d = muscle_at(layer, m);
-        const char *name = d.name;
-        if (d.kind == FM_MUSCLE_ROTATION)
-            continue;
-        if (ends_with(name, "_l") || ends_with(name, "_r")) {
-            assert_int_equal(d.side, ends_with(name, "_l") ? FM_SIDE_LEFT : FM_SIDE_RIGHT);
-            assert_float_exact(d.side_plane_x, 0.0f);
-            sided++;
-        } else {
-            assert_int_equal(d.side, FM_SIDE_BOTH);
-        }
+        assert_int_equal(d.side, FM_SIDE_BOTH);
         assert_non_null(d.weight_group); /* "All use a weight group as a mask" */
-        /* Manual 9.2: the brow and eye-ring muscles keep off the lid margins. */
-        if (strncmp(name, "frontalis_", 10) == 0 || strncmp(name, "corrugator_", 11) == 0 ||
-            strncmp(name, "orbicularis_oculi_", 18) == 0)
-            assert_string_equal(d.weight_group, "skin_but_lid_margins");
+        if (d.kind != FM_MUSCLE_ROTATION && (ends_with(d.name, "_l") || ends_with(d.name, "_r"))) {
+            assert_true(ends_with(d.weight_group, ends_with(d.name, "_l") ? "_l" : "_r"));
+            sided++;
+        }
     }
     assert_int_equal(sided, 22);
+    float *rest = fm_test_positions(mesh);
+    double eyes = rest[3 * fm_test_landmark(mesh, "eye_centre_l")] -
+                  rest[3 * fm_test_landmark(mesh, "eye_centre_r")];
+    for (size_t k = 0; k < COUNT_OF(masks); k++) {
+        char l[64], r[64];
+        snprintf(l, sizeof l, "%s_l", masks[k]);
+        snprintf(r, sizeof r, "%s_r", masks[k]);
+        fm_vertex_group_desc whole = fm_test_group_at(mesh, fm_test_group(mesh, masks[k]));
+        fm_vertex_group_desc left = fm_test_group_at(mesh, fm_test_group(mesh, l));
+        fm_vertex_group_desc right = fm_test_group_at(mesh, fm_test_group(mesh, r));
+        uint32_t a = 0, b = 0;
+        for (uint32_t i = 0; i < whole.count; i++) {
+            uint32_t v = whole.vertices[i];
+            double wl = 0.0, wr = 0.0;
+            while (a < left.count && left.vertices[a] < v)
+                a++;
+            while (b < right.count && right.vertices[b] < v)
+                b++;
+            if (a < left.count && left.vertices[a] == v)
+                wl = left.weights[a];
+            if (b < right.count && right.vertices[b] == v)
+                wr = right.weights[b];
+            assert_near(wl + wr, whole.weights[i], 1e-6);
+            double x = rest[3 * (size_t)v] / eyes;
+            if (x > 0.03)
+                assert_near(wl, whole.weights[i], 1e-6);
+            if (x < -0.03)
+                assert_near(wl, 0.0, 1e-6);
+            if (x == 0.0)
+                assert_near(wl, 0.5 * whole.weights[i], 1e-6);
+        }
+    }
+    free(rest);
     fm_rig_destroy(rig);
 }
 
@@ -465,6 +493,43 @@ static void sided_action_units_move_no_vertex_of_the_other_half(void **state)
     (void)state;
     fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
                               sided_action_units_move_no_vertex_of_the_other_half_at);
+}
+
+static void no_midline_vertex_moves_more_than_its_neighbours_at(fm_test_fixture *f)
+{
+    /* A bilateral unit drives both sides' muscles; with masks that split the midline evenly, a
+     * vertex on it moves like its neighbours, not by both sides' full pulls (which once moved
+     * the forehead's midline vertex 9.4 mm under AU1 against 6.3 mm beside it). */
+    fm_mesh_info mi = fm_test_mesh_info(f->mesh);
+    double worst = 0.0;
+    for (uint32_t a = 0; a < unit_count(f->rig); a++) {
+        fm_action_unit_desc d = unit_at(f->rig, a);
+        if (d.side != FM_SIDE_BOTH)
+            continue;
+        pose(f, d.name, 1.0f);
+        for (uint32_t p = 0; p < mi.polygon_count; p++)
+            for (uint32_t k = mi.polygon_first[p]; k < mi.polygon_first[p + 1]; k++) {
+                uint32_t v = mi.indices[k];
+                if (f->rest[3 * v] != 0.0f || fm_test_moved(f, v) < MOVES)
+                    continue;
+                double beside = 0.0;
+                for (uint32_t j = mi.polygon_first[p]; j < mi.polygon_first[p + 1]; j++)
+                    if (f->rest[3 * mi.indices[j]] != 0.0f)
+                        beside = fmax(beside, fm_test_moved(f, mi.indices[j]));
+                if (beside > MOVES)
+                    worst = fmax(worst, fm_test_moved(f, v) / beside);
+            }
+    }
+    print_message("detail %u: a midline vertex moves at most %.2f times its neighbours\n",
+                  (unsigned)f->detail, worst);
+    assert_below(worst, 1.25);
+}
+
+static void no_midline_vertex_moves_more_than_its_neighbours(void **state)
+{
+    (void)state;
+    fm_test_at_details_1_to_3(FM_COMBINE_ADDITIVE, FM_TEST_NO_EXPRESSIONS,
+                              no_midline_vertex_moves_more_than_its_neighbours_at);
 }
 
 static void left_and_right_forms_are_mirror_images_at(fm_test_fixture *f)
@@ -1195,19 +1260,19 @@ static void default_muscles_use_the_documented_masks_and_constants(void **state)
     static const struct {
         const char *muscle, *mask;
     } masks[] = {
-        {"zygomatic_major_l", "skin"},
-        {"risorius_l", "skin"},
-        {"depressor_anguli_oris_l", "skin"},
-        {"buccinator_l", "skin"},
+        {"zygomatic_major_l", "skin_l"},
+        {"risorius_l", "skin_l"},
+        {"depressor_anguli_oris_l", "skin_l"},
+        {"buccinator_l", "skin_l"},
         {"orbicularis_oris", "skin"},
-        {"levator_labii_superioris_l", "maxilla"},
-        {"levator_labii_alaeque_nasi_l", "maxilla"},
-        {"depressor_labii_inferioris_l", "jaw"},
+        {"levator_labii_superioris_l", "maxilla_l"},
+        {"levator_labii_alaeque_nasi_l", "maxilla_l"},
+        {"depressor_labii_inferioris_l", "jaw_l"},
         {"mentalis", "jaw"},
-        {"frontalis_inner_l", "skin_but_lid_margins"},
-        {"frontalis_outer_l", "skin_but_lid_margins"},
-        {"corrugator_l", "skin_but_lid_margins"},
-        {"orbicularis_oculi_l", "skin_but_lid_margins"},
+        {"frontalis_inner_l", "skin_but_lid_margins_l"},
+        {"frontalis_outer_l", "skin_but_lid_margins_l"},
+        {"corrugator_l", "skin_but_lid_margins_l"},
+        {"orbicularis_oculi_l", "skin_but_lid_margins_l"},
         {"jaw", "jaw"},
         {"eyelid_upper_l", "eyelid_upper_l"},
     };
@@ -1548,7 +1613,7 @@ int main(void)
         cmocka_unit_test(default_muscles_use_the_documented_masks_and_constants),
         cmocka_unit_test(blink_turns_the_upper_lid_above_the_margin_too),
         cmocka_unit_test(default_rig_has_the_named_muscles),
-        cmocka_unit_test(paired_muscles_are_one_sided_about_x_0),
+        cmocka_unit_test(paired_muscles_take_their_sides_half_of_the_mask),
         cmocka_unit_test(default_rig_mesh_is_the_builtin_face_of_its_detail),
         cmocka_unit_test(default_rig_has_every_facs_action_unit_by_name_and_number),
         cmocka_unit_test(sided_action_units_are_found_by_name_and_by_number_and_side),
@@ -1557,6 +1622,7 @@ int main(void)
         cmocka_unit_test(action_units_drive_the_documented_muscles),
         cmocka_unit_test(every_action_unit_moves_the_face_by_over_half_a_millimetre),
         cmocka_unit_test(sided_action_units_move_no_vertex_of_the_other_half),
+        cmocka_unit_test(no_midline_vertex_moves_more_than_its_neighbours),
         cmocka_unit_test(left_and_right_forms_are_mirror_images),
         cmocka_unit_test(bilateral_action_units_keep_the_face_symmetric),
         cmocka_unit_test(brow_action_units_move_nothing_below_the_nose_tip),

@@ -289,6 +289,64 @@ FM_API fm_result fm_mesh_get_landmark(const fm_mesh *mesh, uint32_t landmark,
 FM_API fm_result fm_mesh_find_landmark(const fm_mesh *mesh, const char *name, uint32_t *out_vertex);
 
 /* ---------------------------------------------------------------------------------------------
+ * Your own mesh: landmark tables of well-known topologies, and preparing a mesh for rigging.
+ *
+ * Landmarks name the points of a face that the rig is placed from (docs/manual.md, "Rigging your
+ * own mesh", defines each): mouth_corner_l/_r, lip_upper_mid, lip_lower_mid, nose_tip, chin,
+ * eye_inner_l/_r, eye_outer_l/_r, eyelid_upper_mid_l/_r, eyelid_lower_mid_l/_r (required), and
+ * eye_centre_l/_r, brow_inner_l/_r, brow_outer_l/_r, nose_bridge, forehead (inferred when
+ * missing). _l is the subject's left. A landmarks file is JSON: {"landmarks": {"name": vertex,
+ * ...}}, other members ignored; wherever a descriptor takes landmarks_path, the file is read
+ * first and the descriptor's own landmarks then add to it or replace its entries by name. */
+
+/* The landmark table of a well-known mesh topology: "mediapipe" (MediaPipe Face Mesh, 468
+ * vertices, or 478 with the iris points, which then give eye_centre_l/_r). *out points at a
+ * static table, valid for the program's life.
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL) or FM_ERR_NOT_FOUND (an unknown topology, or a vertex
+ * count it does not have). Thread-safe. Allocates: never. */
+FM_API fm_result fm_known_landmarks(const char *topology, uint32_t vertex_count,
+                                    const fm_landmark_desc **out, uint32_t *out_count);
+
+enum {
+    FM_PREPARE_MOUTH = 1u << 0, /* open a mouth closed by geometry */
+    FM_PREPARE_EYES = 1u << 1   /* open eyes closed by geometry */
+};
+
+typedef struct fm_mesh_prepare_desc {
+    uint32_t struct_size;              /* sizeof(fm_mesh_prepare_desc) */
+    uint32_t flags;                    /* FM_PREPARE_*; 0: both */
+    const fm_landmark_desc *landmarks; /* add to or replace the mesh's own, by name */
+    uint32_t landmark_count;
+    uint32_t reserved; /* 0 */
+    const char *landmarks_path;    /* optional landmarks file, read before `landmarks` */
+    const fm_allocator *allocator; /* optional; becomes the new mesh's allocator */
+} fm_mesh_prepare_desc;
+
+/* Fills *desc with defaults (struct_size set, both flags, no landmarks). Thread-safe. */
+FM_API void fm_mesh_prepare_desc_default(fm_mesh_prepare_desc *desc);
+
+/* What fm_mesh_prepare did. */
+typedef struct fm_mesh_prepare_info {
+    uint32_t struct_size;             /* set by the caller: sizeof(fm_mesh_prepare_info) */
+    uint32_t mouth_polygons_removed;  /* polygons bridging the lips */
+    uint32_t eye_polygons_removed[2]; /* polygons inside the left, right lid contour */
+} fm_mesh_prepare_info;
+
+/* A copy of `mesh` made ready for rigging: polygons that close the mouth (crossing the lip line
+ * from one mouth corner through the lip mids to the other) and the eyes (inside the contour of
+ * the lid margins) are removed, as scans and the MediaPipe mesh have them. Vertex ids are kept:
+ * vertex i of the copy is vertex i of `mesh`, with its groups, and the copy's landmarks are the
+ * merged ones. A mesh with open lips and eyes comes back with nothing removed.
+ * info may be NULL. Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, flags),
+ * FM_ERR_NOT_FOUND (a landmark the preparation needs), FM_ERR_IO / FM_ERR_PARSE (the landmarks
+ * file, "path:line:column: ..."), FM_ERR_INDEX_RANGE (a landmark's vertex),
+ * FM_ERR_DUPLICATE_NAME (a name twice in one file or in `landmarks`), FM_ERR_DEGENERATE
+ * (landmarks that cannot be a face, or nothing left), FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY; on failure *out is NULL. Thread-safe. Allocates: the
+ * new mesh. */
+FM_API fm_result fm_mesh_prepare(const fm_mesh *mesh, const fm_mesh_prepare_desc *desc,
+                                 fm_mesh **out, fm_mesh_prepare_info *info, fm_error *err);
+
+/* ---------------------------------------------------------------------------------------------
  * Wavefront OBJ.
  * Reads v (x y z, then an optional w or r g b [a] vertex colours, both ignored), vt, vn and f
  * in the forms v, v/vt, v//vn and v/vt/vn, with negative (relative) indices; polygons of any
@@ -654,14 +712,50 @@ typedef struct fm_default_rig_desc {
 /* Fills *desc with defaults (struct_size set, detail 0, additive). Thread-safe. */
 FM_API void fm_default_rig_desc_default(fm_default_rig_desc *desc);
 
-/* Builds the default rig: the built-in face, its muscles placed from the face's landmarks (see
- * docs/manual.md for the list) and the FACS action units AU1 ... AU46 with their left and right
+/* Builds the default rig: the built-in face, its muscles placed from the face's landmarks
+ * (fm_rig_create_from_landmarks on the built-in face; docs/manual.md has the list) and the FACS action units AU1 ... AU46 with their left and right
  * forms (AU12L, AU12R) where FACS has them. The rig owns its mesh and muscle layer.
  * desc may be NULL for defaults.
  * Returns FM_OK, FM_ERR_INVALID_ARG or FM_ERR_OUT_OF_MEMORY; on failure *out is NULL.
  * Thread-safe. Allocates: the rig, its mesh and layer. */
 FM_API fm_result fm_rig_create_default(const fm_default_rig_desc *desc, fm_rig **out,
                                        fm_error *err);
+
+enum {
+    FM_LANDMARK_RIG_STRICT = 1u << 0 /* a warning of the report (below) fails the call */
+};
+
+typedef struct fm_landmark_rig_desc {
+    uint32_t struct_size;              /* sizeof(fm_landmark_rig_desc) */
+    int32_t mode;                      /* fm_combine_mode; default FM_COMBINE_ADDITIVE */
+    const fm_landmark_desc *landmarks; /* add to or replace the mesh's own, by name */
+    uint32_t landmark_count;
+    uint32_t flags;                /* FM_LANDMARK_RIG_* */
+    const char *landmarks_path;    /* optional landmarks file, read before `landmarks` */
+    const fm_allocator *allocator; /* optional; copied */
+} fm_landmark_rig_desc;
+
+/* Fills *desc with defaults (struct_size set, additive, no landmarks). Thread-safe. */
+FM_API void fm_landmark_rig_desc_default(fm_landmark_rig_desc *desc);
+
+/* Rigs any face mesh from its landmarks: the default rig's muscles and its 56 action units,
+ * placed in the face's own frame (found from the landmarks: any position, orientation and unit;
+ * left and right from the names), with the vertex groups the muscles need (lips, jaw, maxilla,
+ * lid margins, the skin and its left and right halves) inferred from the landmarks and the
+ * surface, so the built-in expressions and the default visemes play on it. A group the mesh has
+ * already is used as it is. The rig owns a copy of the mesh with the inferred groups added
+ * (vertex ids unchanged; fm_rig_get_info gives it); `mesh` may be destroyed afterwards. The
+ * default rig is this function applied to the built-in face. fm_rig_get_report tells what was
+ * given, inferred and found.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, mode, flags), FM_ERR_NOT_FOUND (a
+ * required landmark), FM_ERR_INDEX_RANGE (a landmark's vertex), FM_ERR_IO / FM_ERR_PARSE (the
+ * landmarks file), FM_ERR_RANGE (landmarks that cannot be a face: coincident, or mirrored, with
+ * the nose pointing into the head; with FM_LANDMARK_RIG_STRICT also any warning) or
+ * FM_ERR_OUT_OF_MEMORY; the message says which landmark. On failure *out is NULL.
+ * Thread-safe. Allocates: the rig, its mesh and layer. */
+FM_API fm_result fm_rig_create_from_landmarks(const fm_mesh *mesh,
+                                              const fm_landmark_rig_desc *desc, fm_rig **out,
+                                              fm_error *err);
 
 FM_API void fm_rig_destroy(fm_rig *rig);
 
@@ -677,6 +771,30 @@ typedef struct fm_rig_info {
 
 /* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
 FM_API fm_result fm_rig_get_info(const fm_rig *rig, fm_rig_info *info);
+
+/* What fm_rig_create_from_landmarks (or fm_rig_create_default) found: the face frame, the
+ * landmarks given and inferred, the groups inferred, how well the lids close, and warnings (a
+ * muscle that moves no vertex, lids it cannot close). For a rig from fm_rig_create every
+ * number is 0 and text is "". */
+typedef struct fm_rig_report {
+    uint32_t struct_size;          /* set by the caller: sizeof(fm_rig_report) */
+    uint32_t warning_count;        /* lines of text that start with "warning: " */
+    uint32_t landmarks_inferred;   /* landmarks the rig placed itself */
+    uint32_t groups_inferred;      /* vertex groups it added to the mesh */
+    float origin[3];               /* the face frame: between the eye centres, */
+    float left[3];                 /* towards the subject's left, */
+    float up[3];                   /* up the face, */
+    float forward[3];              /* out of the face (left x up), unit vectors */
+    float scale;                   /* the distance between the eye centres, in mesh units */
+    float lid_closed_gap[2];       /* left, right: the lid gap at AU45 1 over the rest gap (0:
+                                      closed; -1: the mesh has no lid geometry) */
+    float lip_rest_gap;            /* the gap between the lip mids at rest, over scale */
+    const char *text;              /* the whole report, one finding a line; valid while the rig
+                                      lives */
+} fm_rig_report;
+
+/* Fills *report (set report->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
+FM_API fm_result fm_rig_get_report(const fm_rig *rig, fm_rig_report *report);
 
 /* By name ("AU12L"): FM_OK and the index, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG. */
 FM_API fm_result fm_rig_find_action_unit(const fm_rig *rig, const char *name, uint32_t *out_index);
@@ -1002,6 +1120,52 @@ typedef enum fm_track_format {
 FM_API fm_result fm_track_load(fm_track *track, const char *path, int32_t format, fm_error *err);
 FM_API fm_result fm_track_parse(fm_track *track, const char *text, size_t size, const char *name,
                                 int32_t format, fm_error *err);
+
+/* ---------------------------------------------------------------------------------------------
+ * Rig files: a rig with its expressions and visemes in versioned, human-readable JSON
+ * (docs/formats.md): the mesh (inline, or the path of an OBJ file beside the rig file), vertex
+ * groups, landmarks, every muscle with every parameter, action units, expressions and visemes.
+ * Saving then loading gives the same frames bit for bit. */
+
+typedef struct fm_rig_file_desc {
+    uint32_t struct_size;          /* sizeof(fm_rig_file_desc) */
+    uint32_t flags;                /* 0 */
+    const char *mesh_path;         /* writing: refer to this OBJ file (relative to the rig file)
+                                      instead of writing the mesh inline; NULL: inline */
+    const fm_allocator *allocator; /* reading: optional; copied */
+} fm_rig_file_desc;
+
+/* Fills *desc with defaults (struct_size set, mesh inline). Thread-safe. */
+FM_API void fm_rig_file_desc_default(fm_rig_file_desc *desc);
+
+/* Writes the rig, and the expressions and visemes over it when not NULL, as a rig file. Returns
+ * FM_OK, FM_ERR_INVALID_ARG (NULL rig, expressions or visemes over another rig) or FM_ERR_IO.
+ * Thread-safe. Allocates: scratch only. */
+FM_API fm_result fm_rig_write(const fm_rig *rig, const fm_expressions *expressions,
+                              const fm_phonemes *phonemes, const fm_rig_file_desc *desc,
+                              fm_write_fn write, void *user, fm_error *err);
+/* The same into a file, all or nothing (as fm_obj_save). */
+FM_API fm_result fm_rig_save(const fm_rig *rig, const fm_expressions *expressions,
+                             const fm_phonemes *phonemes, const fm_rig_file_desc *desc,
+                             const char *path, fm_error *err);
+
+/* Reads a rig file: the rig (owning its mesh and muscle layer) and, where the out pointers are
+ * not NULL, its expressions (the file's; the built-in ones when it has none) and its visemes
+ * (the default visemes when it has none), to be destroyed before the rig. An unknown member is
+ * an error unless its name starts with "x-"; a file of a newer format version is refused, saying
+ * so. Errors carry "path:line:column: " and the member at fault.
+ * Returns FM_OK, FM_ERR_INVALID_ARG, FM_ERR_IO, FM_ERR_PARSE, any error of the create
+ * functions the file's parts go through (at the part's line) or FM_ERR_OUT_OF_MEMORY; on
+ * failure every out pointer is NULL. Thread-safe. */
+FM_API fm_result fm_rig_load(const char *path, const fm_rig_file_desc *desc, fm_rig **out_rig,
+                             fm_expressions **out_expressions, fm_phonemes **out_phonemes,
+                             fm_error *err);
+/* The same from memory: `size` bytes of text; `name` is used in messages (NULL: "<memory>"), and
+ * a mesh path in the file is read relative to the current directory. */
+FM_API fm_result fm_rig_parse(const char *text, size_t size, const char *name,
+                              const fm_rig_file_desc *desc, fm_rig **out_rig,
+                              fm_expressions **out_expressions, fm_phonemes **out_phonemes,
+                              fm_error *err);
 
 /* ---------------------------------------------------------------------------------------------
  * Faces: one animated face over a rig. A face holds only its inputs and the muscle activations

@@ -290,3 +290,120 @@ fm_result fm__json_skip(fm__text *t, int depth, fm_error *err)
         return skip_literal(t, "null", err);
     return fm__json_number(t, &number, err);
 }
+
+/* ---- typed values, counts and elements -------------------------------------------------- */
+
+fm_result fm__json_bool(fm__text *t, int *out, fm_error *err)
+{
+    fm__json_space(t);
+    static const char *const words[2] = {"false", "true"};
+    for (int v = 0; v < 2; v++) {
+        size_t n = strlen(words[v]);
+        if (t->size - t->pos >= n && memcmp(t->data + t->pos, words[v], n) == 0) {
+            t->pos += n;
+            *out = v;
+            return FM_OK;
+        }
+    }
+    return fm__json_expected(t, "true or false", err);
+}
+
+/* The number's text at `start` (up to `end`), shortened for a message. */
+static void number_text(const fm__text *t, size_t start, size_t end, char *buf, size_t size)
+{
+    size_t n = end - start;
+    if (n > 40)
+        n = 40;
+    snprintf(buf, size, "%.*s%s", (int)n, t->data + start, end - start > n ? "..." : "");
+}
+
+fm_result fm__json_float(fm__text *t, float *out, fm_error *err)
+{
+    fm__json_space(t);
+    fm__text probe = *t;
+    double wide;
+    fm_result r = fm__json_number(&probe, &wide, err); /* JSON's grammar, and the number's end */
+    if (r != FM_OK)
+        return r;
+    fm__text span;
+    fm__text_init(&span, t->data + t->pos, probe.pos - t->pos, t->name);
+    float v;
+    if (!fm__text_float(&span, &v)) {
+        char text[48];
+        number_text(t, t->pos, probe.pos, text, sizeof text);
+        return fm__fail_at(err, FM_ERR_NOT_FINITE, t->name, t->line, fm__text_column(t),
+                           "expected a number within the float range (magnitude up to "
+                           "3.40282347e+38), found %s",
+                           text);
+    }
+    *t = probe;
+    *out = v;
+    return FM_OK;
+}
+
+fm_result fm__json_uint(fm__text *t, uint64_t max, uint64_t *out, fm_error *err)
+{
+    fm__json_space(t);
+    fm__text probe = *t;
+    double v;
+    fm_result r = fm__json_number(&probe, &v, err);
+    if (r != FM_OK)
+        return r;
+    if (!(v >= 0.0 && v <= (double)max && v == (double)(uint64_t)v)) {
+        char text[48];
+        number_text(t, t->pos, probe.pos, text, sizeof text);
+        return fm__fail_at(err, FM_ERR_PARSE, t->name, t->line, fm__text_column(t),
+                           "expected a whole number from 0 to %llu, found %s",
+                           (unsigned long long)max, text);
+    }
+    *t = probe;
+    *out = (uint64_t)v;
+    return FM_OK;
+}
+
+fm_result fm__json_count(const fm__text *t, int depth, size_t *out, fm_error *err)
+{
+    fm__text c = *t;
+    fm__json_space(&c);
+    char open = c.pos < c.size ? c.data[c.pos] : '\0';
+    if (open != '[' && open != '{')
+        return fm__json_expected(&c, "an array or an object", err);
+    if (depth >= FM__JSON_DEPTH_MAX)
+        return fm__json_expected(&c, "less deeply nested values", err);
+    c.pos++;
+    char close = open == '{' ? '}' : ']';
+    size_t n = 0;
+    if (!fm__json_eat(&c, close)) {
+        do {
+            if (open == '{') {
+                char name[1];
+                fm_result r = fm__json_member(&c, name, sizeof name, err);
+                if (r != FM_OK)
+                    return r;
+            }
+            fm_result r = fm__json_skip(&c, depth + 1, err);
+            if (r != FM_OK)
+                return r;
+            n++;
+        } while (fm__json_eat(&c, ','));
+        if (!fm__json_eat(&c, close))
+            return fm__json_expected(&c, close == '}' ? "',' or '}'" : "',' or ']'", err);
+    }
+    *out = n;
+    return FM_OK;
+}
+
+fm_result fm__json_element(fm__text *t, size_t index, int depth, fm_error *err)
+{
+    if (!fm__json_eat(t, '['))
+        return fm__json_expected(t, "an array ('[')", err);
+    for (size_t i = 0; i < index; i++) {
+        fm_result r = fm__json_skip(t, depth + 1, err);
+        if (r != FM_OK)
+            return r;
+        if (!fm__json_eat(t, ','))
+            return fm__json_expected(t, "another element (',')", err);
+    }
+    fm__json_space(t);
+    return FM_OK;
+}

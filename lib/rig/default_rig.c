@@ -1,16 +1,19 @@
-/* The default rig: the built-in face, its muscles placed from the face's landmarks, and the FACS
- * action units mapped onto them.
+/* The default rig: its muscles placed from a face's landmarks, and the FACS action units mapped
+ * onto them. fm_rig_create_from_landmarks places them on any mesh (landmark_rig.c); the default
+ * rig is that on the built-in face.
  *
- * Every muscle is placed relative to a landmark, with offsets and sizes in percent of the distance
- * between the eye centres, so the whole placement reads from the two tables below, one row per
- * muscle. Paired muscles are given for the subject's left (+x) and mirrored for the right. */
+ * Every muscle is placed relative to a landmark, in the face's frame (face_frame.h: left, up,
+ * forward) with offsets and sizes in percent of the distance between the eye centres, so the
+ * whole placement reads from the two tables below, one row per muscle. Paired muscles are given
+ * for the subject's left and mirrored for the right. */
+#include "default_rig.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "alloc.h"
 #include "error.h"
-#include "mesh.h"
 #include "muscle.h"
 #include "rig.h"
 
@@ -20,7 +23,7 @@ typedef struct placed_muscle {
     const char *name; /* paired muscles get _l and _r */
     int32_t kind;     /* FM_MUSCLE_LINEAR or FM_MUSCLE_SPHINCTER */
     int paired;
-    const char *anchor; /* landmark; a paired muscle's gets _l or _r */
+    fm__landmark_id anchor; /* a paired muscle's: the left form's */
     /* Whole percentages, so that the table reads as one: offset, pull and radius of the eye
      * distance, gain of a gain of 1. */
     int offset[3];    /* force point Po = anchor + offset */
@@ -33,26 +36,40 @@ typedef struct placed_muscle {
 /* The fields of placed_muscle in order; 2x: paired (1) or one muscle on the midline (0). */
 #define LINEAR FM_MUSCLE_LINEAR
 #define SPHINCTER FM_MUSCLE_SPHINCTER
+#define MOUTH_CORNER FM__LM_MOUTH_CORNER_L
+#define EYE_INNER FM__LM_EYE_INNER_L
+#define BROW_INNER FM__LM_BROW_INNER_L
+#define BROW_OUTER FM__LM_BROW_OUTER_L
+#define EYE_CENTRE FM__LM_EYE_CENTRE_L
+#define LIP_UPPER_MID FM__LM_LIP_UPPER_MID
+#define CHIN FM__LM_CHIN
 /* clang-format off */
 static const placed_muscle MUSCLES[] = {
     /* name                        kind       2x anchor           offset          pull             R   gain            mask */
-    {"zygomatic_major",            LINEAR,    1, "mouth_corner",  {  0,   0,  0}, { 10,  11,  -3}, 42, {  0,  0,   0}, "skin"},
-    {"risorius",                   LINEAR,    1, "mouth_corner",  {  2,   0,  0}, { 12,   0,  -3}, 36, {  0,  0,   0}, "skin"},
-    {"depressor_anguli_oris",      LINEAR,    1, "mouth_corner",  {  2,  -5,  0}, {  3, -11,   0}, 36, {  0,  0,   0}, "skin"},
-    {"levator_labii_superioris",   LINEAR,    1, "mouth_corner",  {-15,   8,  3}, {  1,  10,   2}, 30, {  0,  0,   0}, "maxilla"},
-    {"levator_labii_alaeque_nasi", LINEAR,    1, "eye_inner",     { -5, -55, 10}, {  0,   9,   1}, 30, {  0,  0,   0}, "maxilla"},
-    {"depressor_labii_inferioris", LINEAR,    1, "mouth_corner",  {-15,  -6,  0}, {  2,  -9,   1}, 32, {  0,  0,   0}, "jaw"},
-    {"buccinator",                 LINEAR,    1, "mouth_corner",  {  5,   0, -5}, {  7,   0,  -6}, 30, {  0,  0,   0}, "skin"},
-    {"frontalis_inner",            LINEAR,    1, "brow_inner",    {  0,  15,  0}, {  0,  14,   0}, 55, {  0,  0,   0}, "skin_but_lid_margins"},
-    {"frontalis_outer",            LINEAR,    1, "brow_outer",    {  0,  15,  0}, {  0,  14,   0}, 55, {  0,  0,   0}, "skin_but_lid_margins"},
-    {"corrugator",                 LINEAR,    1, "brow_inner",    {  2,  -2,  0}, { -9,  -6,   0}, 35, {  0,  0,   0}, "skin_but_lid_margins"},
-    {"orbicularis_oculi",          SPHINCTER, 1, "eye_centre",    {  0,   0,  0}, {  0,   0,   0}, 62, { 10, 30,   0}, "skin_but_lid_margins"},
-    {"orbicularis_oris",           SPHINCTER, 0, "lip_upper_mid", {  0,   0,  0}, {  0,   0, -25}, 60, { 60, 30, -50}, "skin"},
-    {"mentalis",                   LINEAR,    0, "chin",          {  0,   5,  0}, {  0,   8,   3}, 40, {  0,  0,   0}, "jaw"},
+    {"zygomatic_major",            LINEAR,    1, MOUTH_CORNER,   {  0,   0,  0}, { 10,  11,  -3}, 42, {  0,  0,   0}, "skin"},
+    {"risorius",                   LINEAR,    1, MOUTH_CORNER,   {  2,   0,  0}, { 12,   0,  -3}, 36, {  0,  0,   0}, "skin"},
+    {"depressor_anguli_oris",      LINEAR,    1, MOUTH_CORNER,   {  2,  -5,  0}, {  3, -11,   0}, 36, {  0,  0,   0}, "skin"},
+    {"levator_labii_superioris",   LINEAR,    1, MOUTH_CORNER,   {-15,   8,  3}, {  1,  10,   2}, 30, {  0,  0,   0}, "maxilla"},
+    {"levator_labii_alaeque_nasi", LINEAR,    1, EYE_INNER,      { -5, -55, 10}, {  0,   9,   1}, 30, {  0,  0,   0}, "maxilla"},
+    {"depressor_labii_inferioris", LINEAR,    1, MOUTH_CORNER,   {-15,  -6,  0}, {  2,  -9,   1}, 32, {  0,  0,   0}, "jaw"},
+    {"buccinator",                 LINEAR,    1, MOUTH_CORNER,   {  5,   0, -5}, {  7,   0,  -6}, 30, {  0,  0,   0}, "skin"},
+    {"frontalis_inner",            LINEAR,    1, BROW_INNER,     {  0,  15,  0}, {  0,  14,   0}, 55, {  0,  0,   0}, "skin_but_lid_margins"},
+    {"frontalis_outer",            LINEAR,    1, BROW_OUTER,     {  0,  15,  0}, {  0,  14,   0}, 55, {  0,  0,   0}, "skin_but_lid_margins"},
+    {"corrugator",                 LINEAR,    1, BROW_INNER,     {  2,  -2,  0}, { -9,  -6,   0}, 35, {  0,  0,   0}, "skin_but_lid_margins"},
+    {"orbicularis_oculi",          SPHINCTER, 1, EYE_CENTRE,     {  0,   0,  0}, {  0,   0,   0}, 62, { 10, 30,   0}, "skin_but_lid_margins"},
+    {"orbicularis_oris",           SPHINCTER, 0, LIP_UPPER_MID,  {  0,   0,  0}, {  0,   0, -25}, 60, { 60, 30, -50}, "skin"},
+    {"mentalis",                   LINEAR,    0, CHIN,           {  0,   5,  0}, {  0,   8,   3}, 40, {  0,  0,   0}, "jaw"},
 };
 /* clang-format on */
 #undef LINEAR
 #undef SPHINCTER
+#undef MOUTH_CORNER
+#undef EYE_INNER
+#undef BROW_INNER
+#undef BROW_OUTER
+#undef EYE_CENTRE
+#undef LIP_UPPER_MID
+#undef CHIN
 
 #define MUSCLE_ROWS (sizeof MUSCLES / sizeof MUSCLES[0])
 
@@ -60,146 +77,148 @@ static const placed_muscle MUSCLES[] = {
  * float 0.15f: the placement is the same, bit for bit, as with the fractions written out. */
 static float percent(int value) { return (float)value / 100.0f; }
 
-/* The jaw turns about the x axis through a point behind and above the mouth (near the jaw
- * joints), relative to the nose tip; the lids turn about their eye's axis (found from the lid
- * margins, below). */
-static const float JAW_PIVOT_OFFSET[3] = {0.0f, 0.23f, -1.56f};
+/* The jaw turns about the left axis through a point behind and above the mouth (near the jaw
+ * joints), placed from the nose tip in frame units and moved onto the mid-plane; the lids turn
+ * about their eye's axis (below). */
+static const double JAW_PIVOT_OFFSET[3] = {0.0, 0.23, -1.56};
 #define JAW_ANGLE 0.38f     /* radians, mouth fully open */
 #define ACTIVATION_MAX 1.5f /* headroom for several action units driving one muscle */
 #define EYELID_OPEN (-0.5f) /* the lid raiser can lift the lid half a closure past rest */
 
+static void to_float3(const double in[3], float out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = (float)in[i];
+}
+
 /* Each table row once or twice (paired), and the three rotations beside the table. */
 #define MUSCLE_MAX (2 * MUSCLE_ROWS + 3)
-/* Room for any muscle, landmark or group name with its side: the longest,
- * "levator_labii_alaeque_nasi_l", has 28 characters. */
-#define NAME_SIZE 48
 
-typedef struct placement {
-    const fm_mesh *mesh;
-    float unit;
-    const char *fn; /* the function the caller called, for messages */
-    fm_error *err;
-    char names[MUSCLE_MAX][NAME_SIZE];
-    char groups[2][NAME_SIZE];
-} placement;
+/* What the placement reads, and the names it makes (the muscle descriptors point at them). */
+typedef struct fm__placement {
+    const fm_mesh *mesh; /* with its groups, the inferred ones included */
+    const fm__face_frame *frame;
+    const fm__face_landmarks *landmarks;
+    fm__lid_fit lid[2];
+    char names[MUSCLE_MAX][FM__NAME_SIZE];
+    char masks[MUSCLE_MAX][FM__NAME_SIZE];
+    char groups[2][FM__NAME_SIZE];
+} fm__placement;
 
-/* The landmark's rest position, and its vertex when `vertex` is not NULL. */
-static fm_result landmark(placement *p, const char *name, const char *suffix, double out[3],
-                          uint32_t *vertex)
-{
-    char full[NAME_SIZE];
-    snprintf(full, sizeof full, "%s%s", name, suffix);
-    out[0] = out[1] = out[2] = 0.0;
-    uint32_t v;
-    if (fm_mesh_find_landmark(p->mesh, full, &v) != FM_OK)
-        return fm__fail(p->err, FM_ERR_NOT_FOUND, "%s: the mesh has no landmark '%s'", p->fn, full);
-    if (vertex)
-        *vertex = v;
-    out[0] = p->mesh->x[v];
-    out[1] = p->mesh->y[v];
-    out[2] = p->mesh->z[v];
-    return FM_OK;
-}
-
-static fm_result place_table_muscle(placement *p, const placed_muscle *t, int side,
-                                    fm_muscle_desc *d, char name[NAME_SIZE])
+/* A table row's muscle: anchor, offset and pull in frame units (left mirrored on the right),
+ * masked by the sided half of its group so that the two sides add up on the midline. */
+static void place_table_muscle(const fm__placement *p, const placed_muscle *t, int side,
+                               fm_muscle_desc *d, char name[FM__NAME_SIZE],
+                               char mask[FM__NAME_SIZE])
 {
     const char *suffix = t->paired ? (side ? "_r" : "_l") : "";
-    double mirror = side ? -1.0 : 1.0, at[3];
-    fm_result r = landmark(p, t->anchor, suffix, at, NULL);
-    if (r != FM_OK)
-        return r;
-    snprintf(name, NAME_SIZE, "%s%s", t->name, suffix);
+    double mirror = side ? -1.0 : 1.0;
+    fm__landmark_id anchor = (fm__landmark_id)(t->anchor + (t->paired ? side : 0));
+    const double *at = p->landmarks->at[anchor];
+    double off[3], pull[3], o[3], q[3];
+    for (int k = 0; k < 3; k++) {
+        double m = k == 0 ? mirror : 1.0;
+        off[k] = m * percent(t->offset[k]);
+        pull[k] = m * percent(t->pull[k]);
+    }
+    snprintf(name, FM__NAME_SIZE, "%s%s", t->name, suffix);
+    snprintf(mask, FM__NAME_SIZE, "%s%s", t->mask, suffix);
     fm_muscle_desc_default(d, t->kind);
     d->name = name;
-    for (int i = 0; i < 3; i++) {
-        double m = i == 0 ? mirror : 1.0;
-        d->origin[i] = (float)(at[i] + m * percent(t->offset[i]) * p->unit);
-        d->target[i] = (float)(d->origin[i] + m * percent(t->pull[i]) * p->unit);
-        d->gain[i] = percent(t->gain[i]);
-    }
-    d->radius = percent(t->radius) * p->unit;
-    d->weight_group = t->mask;
+    fm__frame_direction(p->frame, off, q);
+    for (int i = 0; i < 3; i++)
+        o[i] = at[i] + p->frame->scale * q[i];
+    to_float3(o, d->origin);
+    fm__frame_direction(p->frame, pull, q);
+    for (int i = 0; i < 3; i++)
+        d->target[i] = (float)(d->origin[i] + p->frame->scale * q[i]);
+    for (int k = 0; k < 3; k++)
+        d->gain[k] = percent(t->gain[k]);
+    /* A sphincter's gains act along the face's axes, whatever way the mesh faces. */
+    for (int k = 0; k < 3; k++)
+        for (int i = 0; i < 3; i++)
+            d->gain_axes[3 * k + i] = (float)p->frame->axis[k][i];
+    d->radius = (float)(percent(t->radius) * p->frame->scale);
+    d->weight_group = mask;
     d->max_activation = ACTIVATION_MAX;
-    if (t->paired) {
-        d->side = side ? FM_SIDE_RIGHT : FM_SIDE_LEFT;
-        d->side_plane_x = 0.0f;
-    }
+}
+
+/* The upper lid's rotation when the mesh has its own eyelid_upper group: both lid margins lie
+ * on a circle about the eye's axis (a line along the left axis at the height of the eye
+ * corners): its centre is the point on that line equidistant from the upper and lower margin
+ * midpoints, and closing the lid turns the upper margin onto the lower one, by the angle
+ * between them at that centre (divided by the margin's own weight). */
+static fm_result fit_painted_lid(const fm__placement *p, int side, const fm__group *group,
+                                 fm__lid_fit *fit, fm_error *err, const char *fn)
+{
+    const fm__face_landmarks *lm = p->landmarks;
+    double q[4][3]; /* frame coordinates: upper mid, lower mid, inner and outer corner */
+    fm__frame_local(p->frame, lm->at[FM__LM_EYELID_UPPER_MID_L + side], q[0]);
+    fm__frame_local(p->frame, lm->at[FM__LM_EYELID_LOWER_MID_L + side], q[1]);
+    fm__frame_local(p->frame, lm->at[FM__LM_EYE_INNER_L + side], q[2]);
+    fm__frame_local(p->frame, lm->at[FM__LM_EYE_OUTER_L + side], q[3]);
+    double weight = fm__group_weight(group, lm->vertex[FM__LM_EYELID_UPPER_MID_L + side]);
+    double cy = 0.5 * (q[2][1] + q[3][1]);
+    double uy = q[0][1] - cy, ly = q[1][1] - cy;
+    if (!(weight > 0.0) || fabs(q[0][2] - q[1][2]) < 1e-9)
+        return fm__fail(err, FM_ERR_RANGE, "%s: the lid margins of eye%s do not define its axis",
+                        fn, side ? "_r" : "_l");
+    double cz = (uy * uy - ly * ly + q[0][2] * q[0][2] - q[1][2] * q[1][2]) /
+                (2.0 * (q[0][2] - q[1][2]));
+    double centre[3] = {q[0][0], cy, cz};
+    fm__frame_world(p->frame, centre, fit->pivot);
+    memcpy(fit->axis, p->frame->axis[0], sizeof fit->axis);
+    fit->closure = (atan2(uy, q[0][2] - cz) - atan2(ly, q[1][2] - cz)) / weight;
+    fit->closed_gap = 0.0;
+    fit->valid = 1;
     return FM_OK;
 }
 
-/* The upper lid's rotation. Both lid margins lie on a circle about the eye's axis (a line along
- * x at the height of the eye corners): its centre is the point on that line equidistant from the
- * upper and lower margin midpoints, and closing the lid turns the upper margin onto the lower
- * one, by the angle between them at that centre (divided by the margin's own weight). */
-static fm_result place_eyelid(placement *p, int side, fm_muscle_desc *d, char name[NAME_SIZE],
-                              char group[NAME_SIZE])
+static fm_result place_muscles(fm__placement *p, fm_muscle_desc *out, uint32_t *count,
+                               fm_error *err, const char *fn)
 {
-    const char *suffix = side ? "_r" : "_l";
-    double up[3], low[3], inner[3], outer[3];
-    uint32_t v = 0;
-    fm_result r = landmark(p, "eyelid_upper_mid", suffix, up, &v);
-    if (r == FM_OK)
-        r = landmark(p, "eyelid_lower_mid", suffix, low, NULL);
-    if (r == FM_OK)
-        r = landmark(p, "eye_inner", suffix, inner, NULL);
-    if (r == FM_OK)
-        r = landmark(p, "eye_outer", suffix, outer, NULL);
-    if (r != FM_OK)
-        return r;
-    snprintf(group, NAME_SIZE, "eyelid_upper%s", suffix);
-    uint32_t g;
-    if (fm_mesh_find_group(p->mesh, group, &g) != FM_OK)
-        return fm__fail(p->err, FM_ERR_NOT_FOUND, "%s: the mesh has no vertex group '%s'", p->fn,
-                        group);
-    double weight = fm__group_weight(&p->mesh->groups[g], v);
-    double cy = 0.5 * (inner[1] + outer[1]);
-    double uy = up[1] - cy, ly = low[1] - cy;
-    if (!(weight > 0.0) || fabs(up[2] - low[2]) < 1e-9)
-        return fm__fail(p->err, FM_ERR_RANGE, "%s: the lid margins of eye%s do not define its axis",
-                        p->fn, suffix);
-    double cz = (uy * uy - ly * ly + up[2] * up[2] - low[2] * low[2]) / (2.0 * (up[2] - low[2]));
-    double closure = atan2(uy, up[2] - cz) - atan2(ly, low[2] - cz);
-    snprintf(name, NAME_SIZE, "eyelid_upper%s", suffix);
-    fm_muscle_desc_default(d, FM_MUSCLE_ROTATION);
-    d->name = name;
-    d->pivot[0] = (float)up[0];
-    d->pivot[1] = (float)cy;
-    d->pivot[2] = (float)cz;
-    d->angle_per_unit = (float)(closure / weight);
-    d->weight_group = group;
-    d->min_activation = EYELID_OPEN;
-    d->max_activation = 1.0f;
-    return FM_OK;
-}
-
-static fm_result place_muscles(placement *p, fm_muscle_desc *out, uint32_t *count)
-{
-    double left[3], right[3];
-    fm_result r = landmark(p, "eye_centre", "_l", left, NULL);
-    if (r == FM_OK)
-        r = landmark(p, "eye_centre", "_r", right, NULL);
-    if (r != FM_OK)
-        return r;
-    p->unit = (float)fabs(left[0] - right[0]);
     uint32_t n = 0;
-    for (size_t i = 0; i < MUSCLE_ROWS && r == FM_OK; i++)
-        for (int side = 0; side <= MUSCLES[i].paired && r == FM_OK; side++, n++)
-            r = place_table_muscle(p, &MUSCLES[i], side, &out[n], p->names[n]);
-    for (int side = 0; side < 2 && r == FM_OK; side++, n++)
-        r = place_eyelid(p, side, &out[n], p->names[n], p->groups[side]);
-    if (r != FM_OK)
-        return r;
-    double nose[3];
-    r = landmark(p, "nose_tip", "", nose, NULL);
-    if (r != FM_OK)
-        return r;
+    for (size_t i = 0; i < MUSCLE_ROWS; i++)
+        for (int side = 0; side <= MUSCLES[i].paired; side++, n++)
+            place_table_muscle(p, &MUSCLES[i], side, &out[n], p->names[n], p->masks[n]);
+    for (int side = 0; side < 2; side++) {
+        const char *suffix = side ? "_r" : "_l";
+        snprintf(p->groups[side], FM__NAME_SIZE, "eyelid_upper%s", suffix);
+        fm__lid_fit fit = p->lid[side];
+        uint32_t g;
+        if (fm_mesh_find_group(p->mesh, p->groups[side], &g) != FM_OK)
+            continue; /* no lid geometry: the report says so */
+        if (!fit.valid) {
+            fm_result r = fit_painted_lid(p, side, &p->mesh->groups[g], &fit, err, fn);
+            if (r != FM_OK)
+                return r;
+        }
+        fm_muscle_desc *d = &out[n];
+        snprintf(p->names[n], FM__NAME_SIZE, "eyelid_upper%s", suffix);
+        fm_muscle_desc_default(d, FM_MUSCLE_ROTATION);
+        d->name = p->names[n];
+        to_float3(fit.pivot, d->pivot);
+        to_float3(fit.axis, d->axis);
+        d->angle_per_unit = (float)fit.closure;
+        d->weight_group = p->groups[side];
+        d->min_activation = EYELID_OPEN;
+        d->max_activation = 1.0f;
+        n++;
+    }
+    /* The jaw: from the nose tip, then onto the mid-plane. */
+    double q[3], pivot[3], lateral = 0.0;
+    fm__frame_direction(p->frame, JAW_PIVOT_OFFSET, q);
+    for (int i = 0; i < 3; i++)
+        pivot[i] = p->landmarks->at[FM__LM_NOSE_TIP][i] + p->frame->scale * q[i];
+    for (int i = 0; i < 3; i++)
+        lateral += (pivot[i] - p->frame->origin[i]) * p->frame->axis[0][i];
     fm_muscle_desc *jaw = &out[n++];
     fm_muscle_desc_default(jaw, FM_MUSCLE_ROTATION);
     jaw->name = "jaw";
-    for (int i = 0; i < 3; i++)
-        jaw->pivot[i] = (float)(nose[i] + JAW_PIVOT_OFFSET[i] * p->unit);
-    jaw->pivot[0] = 0.0f;
+    for (int i = 0; i < 3; i++) {
+        jaw->pivot[i] = (float)(pivot[i] - lateral * p->frame->axis[0][i]);
+        jaw->axis[i] = (float)p->frame->axis[0][i];
+    }
     jaw->angle_per_unit = JAW_ANGLE;
     jaw->weight_group = "jaw";
     *count = n;
@@ -267,8 +286,8 @@ static const facs_row FACS[] = {
 typedef struct facs_units {
     fm_action_unit_desc units[3 * FACS_ROWS];
     char names[3 * FACS_ROWS][16];
-    char descriptions[3 * FACS_ROWS][NAME_SIZE];
-    char muscle_names[3 * FACS_ROWS][CHANNELS_MAX][NAME_SIZE];
+    char descriptions[3 * FACS_ROWS][FM__NAME_SIZE];
+    char muscle_names[3 * FACS_ROWS][CHANNELS_MAX][FM__NAME_SIZE];
     const char *muscles[3 * FACS_ROWS][CHANNELS_MAX];
     float weights[3 * FACS_ROWS][CHANNELS_MAX];
 } facs_units;
@@ -349,6 +368,55 @@ static fm_result read_default_desc(const fm_default_rig_desc *desc, fm_default_r
     return FM_OK;
 }
 
+fm_result fm__default_rig_build(fm_mesh *mesh, const fm__face_frame *frame,
+                                const fm__face_landmarks *landmarks, const fm__lid_fit lid[2],
+                                int32_t mode, const fm_allocator *allocator, fm_rig **out,
+                                fm_error *err, const char *fn)
+{
+    fm_allocator a;
+    fm__allocator_resolve(allocator, &a);
+    /* The tables' expansion is a few kilobytes of names: scratch, freed before returning. */
+    typedef struct scratch {
+        fm__placement place;
+        fm_muscle_desc muscles[MUSCLE_MAX];
+        facs_units facs;
+    } scratch;
+    scratch *s = fm__calloc(&a, 1, sizeof *s);
+    if (!s)
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
+    s->place.mesh = mesh;
+    s->place.frame = frame;
+    s->place.landmarks = landmarks;
+    s->place.lid[0] = lid[0];
+    s->place.lid[1] = lid[1];
+    fm_muscles *muscles = NULL;
+    uint32_t count = 0;
+    fm_result r = place_muscles(&s->place, s->muscles, &count, err, fn);
+    if (r == FM_OK) {
+        fm_muscles_desc md;
+        fm_muscles_desc_default(&md);
+        md.mode = mode;
+        md.muscles = s->muscles;
+        md.muscle_count = count;
+        md.allocator = allocator;
+        uint32_t culprit;
+        r = fm__muscles_create(mesh, &md, &muscles, err, fn, &culprit);
+    }
+    if (r == FM_OK) {
+        fm_rig_desc rd;
+        fm_rig_desc_default(&rd);
+        rd.muscles = muscles;
+        rd.action_units = s->facs.units;
+        rd.action_unit_count = expand_facs(&s->facs);
+        rd.allocator = allocator;
+        r = fm__rig_create(&rd, mesh, muscles, out, err, fn);
+    }
+    fm__free(&a, s, sizeof *s);
+    if (r != FM_OK)
+        fm_muscles_destroy(muscles);
+    return r;
+}
+
 fm_result fm__rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, fm_error *err,
                                  const char *fn)
 {
@@ -360,60 +428,21 @@ fm_result fm__rig_create_default(const fm_default_rig_desc *desc, fm_rig **out, 
     fm_result r = read_default_desc(desc, &d, fn, err);
     if (r != FM_OK)
         return r;
-    fm_allocator a;
-    fm__allocator_resolve(d.allocator, &a);
     fm_builtin_face_desc fd;
     fm_builtin_face_desc_default(&fd);
     fd.detail = d.detail;
     fd.allocator = d.allocator;
     fm_mesh *mesh = NULL;
-    fm_muscles *muscles = NULL;
     fm_error inner;
     r = fm_builtin_face_create(&fd, &mesh, &inner);
     if (r != FM_OK)
         return fm__fail_from(err, r, fn, &inner);
-
-    /* The tables' expansion is a few kilobytes of names: scratch, freed before returning. */
-    typedef struct scratch {
-        placement place;
-        fm_muscle_desc muscles[MUSCLE_MAX];
-        facs_units facs;
-    } scratch;
-    scratch *s = fm__calloc(&a, 1, sizeof *s);
-    if (!s) {
-        r = fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory", fn);
-        goto cleanup;
-    }
-    s->place.mesh = mesh;
-    s->place.fn = fn;
-    s->place.err = err;
-    uint32_t count = 0;
-    r = place_muscles(&s->place, s->muscles, &count);
-    if (r != FM_OK)
-        goto cleanup;
-    fm_muscles_desc md;
-    fm_muscles_desc_default(&md);
-    md.mode = d.mode;
-    md.muscles = s->muscles;
-    md.muscle_count = count;
-    md.allocator = d.allocator;
-    uint32_t culprit;
-    r = fm__muscles_create(mesh, &md, &muscles, err, fn, &culprit);
-    if (r != FM_OK)
-        goto cleanup;
-    fm_rig_desc rd;
-    fm_rig_desc_default(&rd);
-    rd.muscles = muscles;
-    rd.action_units = s->facs.units;
-    rd.action_unit_count = expand_facs(&s->facs);
-    rd.allocator = d.allocator;
-    r = fm__rig_create(&rd, mesh, muscles, out, err, fn);
-
-cleanup:
-    fm__free(&a, s, sizeof *s);
-    if (r != FM_OK) {
-        fm_muscles_destroy(muscles);
-        fm_mesh_destroy(mesh);
-    }
+    /* The same path as any mesh: the built-in face's own landmarks and painted groups. */
+    fm_landmark_rig_desc ld;
+    fm_landmark_rig_desc_default(&ld);
+    ld.mode = d.mode;
+    ld.allocator = d.allocator;
+    r = fm__rig_from_landmarks(mesh, &ld, out, err, fn);
+    fm_mesh_destroy(mesh);
     return r;
 }

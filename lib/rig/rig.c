@@ -340,6 +340,8 @@ void fm_rig_destroy(fm_rig *rig)
     fm_muscles *muscles = rig->owned_muscles;
     fm_mesh *mesh = rig->owned_mesh;
     fm_allocator a = rig->allocator;
+    if (rig->report)
+        fm__free(&a, rig->report, rig->report->size);
     fm__free(&a, rig, rig->block_size);
     fm_muscles_destroy(muscles); /* the layer before the mesh it refers to */
     fm_mesh_destroy(mesh);

@@ -4,6 +4,13 @@
 
 #include "alloc.h"
 
+/* The report of a rig from landmarks (fm_rig_get_report), one allocation. */
+typedef struct fm__rig_report_block {
+    size_t size;
+    fm_rig_report numbers; /* numbers.text points at text */
+    char text[];
+} fm__rig_report_block;
+
 typedef struct fm__action_unit {
     char *name;
     char *description; /* "" when none was given */
@@ -31,6 +38,7 @@ struct fm_rig {
      * normal_vertices[normal_first[i] .. normal_first[i + 1]) (muscle_count + 1 offsets). */
     uint32_t *normal_first;
     uint32_t *normal_vertices;
+    fm__rig_report_block *report; /* NULL but for rigs from landmarks */
 };
 
 /* Builds the rig; on success it takes ownership of owned_mesh and owned_muscles (which may be

@@ -1,0 +1,56 @@
+/* The vertex groups the default muscles need, inferred from a face's landmarks and surface when
+ * the mesh lacks them (fm_rig_create_from_landmarks). Every group is computed in the face's
+ * frame (face_frame.h), in units of the eye distance, so the result follows the mesh through any
+ * move, turn or scale. A group the mesh already has (by name) is never inferred, but the groups
+ * derived from it are (skin_l from the mesh's skin). */
+#ifndef FM_INFER_GROUPS_H
+#define FM_INFER_GROUPS_H
+
+#include "alloc.h"
+#include "face_frame.h"
+#include "mesh.h"
+#include "rig_report.h"
+
+/* The groups, in this order (those the mesh has are skipped):
+ *  - skin: the connected parts of the surface that hold the mouth and eye corners;
+ *  - eyeball_l/_r: other parts just behind an eye (never moved by the skin's muscles);
+ *  - lips_upper, lips_lower: the lips, above and below the mouth line;
+ *  - jaw: how much each vertex follows the jaw (1 on the lower lip and chin, fading out
+ *    towards the mouth line's ends, the jaw angle and the neck; never on the upper lip);
+ *  - maxilla: skin times (1 - jaw);
+ *  - eyelid_upper_l/_r: the weights of the lid rotation (see fm__lid_fit); eyelid_lower_l/_r;
+ *  - skin_but_lid_margins: the skin, fading to 0 on the lid margins and eye corners;
+ *  - the sided masks <m>_l and <m>_r for m in skin, maxilla, jaw, skin_but_lid_margins: m
+ *    times a smooth step across the mid-plane (0.5 on it), so that the left and right forms of
+ *    a paired muscle add up to the mask on the midline. */
+
+/* The rotation that closes one upper lid, for the eyelid_upper_<side> group: about the line
+ * through `pivot` along `axis` (mesh coordinates; axis a unit vector), by `closure` radians at
+ * weight 1 (the sign turns the lid down). valid is 0 when the mesh has no lid geometry there. */
+typedef struct fm__lid_fit {
+    int valid;
+    double pivot[3], axis[3];
+    double closure;
+    double closed_gap; /* predicted gap at closure over the rest gap, 0 .. 1 */
+} fm__lid_fit;
+
+typedef struct fm__group_list {
+    fm_vertex_group_desc *groups; /* count groups, names and arrays inside block */
+    uint32_t count;
+    void *block;
+    size_t block_size;
+    fm__lid_fit lid[2]; /* left, right; valid 0 when the mesh has eyelid_upper_<side> already */
+} fm__group_list;
+
+/* Infers the groups into *out (one allocation through a; free with fm__group_list_free) and
+ * writes a line to the report per group inferred. fn names the public function for messages.
+ * Returns FM_OK, FM_ERR_RANGE (the landmarks are not on one connected surface, or no vertex is
+ * skin) or FM_ERR_OUT_OF_MEMORY; on failure *out is empty. */
+fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
+                           const fm__face_landmarks *landmarks, const fm_allocator *a,
+                           fm__group_list *out, fm__report *report, fm_error *err,
+                           const char *fn);
+
+void fm__group_list_free(const fm_allocator *a, fm__group_list *list);
+
+#endif

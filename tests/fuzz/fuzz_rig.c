@@ -1,0 +1,86 @@
+/* libFuzzer target for the rig file reader: any bytes must either read or fail with a
+ * "fuzz:line:column: " message in printable bytes and no object; whatever reads must write and
+ * read back to the same text. Inputs that could name a mesh file ("obj", or any \u escape that
+ * might spell it) are skipped, so the fuzzer never opens files. Build with
+ * -DFM_BUILD_FUZZERS=ON using clang, then run build/tests/fuzz_rig [corpus folder]. */
+#include <facemuscle/facemuscle.h>
+
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct buffer {
+    char *data;
+    size_t size, cap;
+} buffer;
+
+static int32_t append(void *user, const void *data, size_t size)
+{
+    buffer *b = user;
+    if (b->size + size > b->cap) {
+        size_t cap = (b->size + size) * 2;
+        char *grown = realloc(b->data, cap);
+        if (!grown)
+            return 1;
+        b->data = grown;
+        b->cap = cap;
+    }
+    memcpy(b->data + b->size, data, size);
+    b->size += size;
+    return 0;
+}
+
+static int contains(const uint8_t *data, size_t size, const char *word)
+{
+    size_t n = strlen(word);
+    for (size_t i = 0; i + n <= size; i++)
+        if (memcmp(data + i, word, n) == 0)
+            return 1;
+    return 0;
+}
+
+static buffer write_all(const fm_rig *rig, const fm_expressions *ex, const fm_phonemes *ph)
+{
+    buffer b = {NULL, 0, 0};
+    if (fm_rig_write(rig, ex, ph, NULL, append, &b, NULL) != FM_OK)
+        abort();
+    return b;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    if (contains(data, size, "obj") || contains(data, size, "\\u"))
+        return 0;
+    fm_rig *rig = NULL;
+    fm_phonemes *ph = NULL;
+    fm_error err;
+    /* Visemes only: the built-in expressions fit few rigs, and would end most runs early. */
+    fm_result r = fm_rig_parse((const char *)data, size, "fuzz", NULL, &rig, NULL, &ph, &err);
+    if (r != FM_OK) {
+        if (rig || ph || err.code != r)
+            abort();
+        if (r == FM_ERR_PARSE &&
+            (strncmp(err.message, "fuzz:", 5) != 0 || err.line == 0 || err.column == 0))
+            abort();
+        for (const char *c = err.message; *c; c++)
+            if ((unsigned char)*c < 0x20 || *c == 0x7f)
+                abort();
+        return 0;
+    }
+    buffer first = write_all(rig, NULL, ph);
+    fm_rig *again = NULL;
+    fm_phonemes *again_ph = NULL;
+    if (fm_rig_parse(first.data, first.size, "again", NULL, &again, NULL, &again_ph, NULL) != FM_OK)
+        abort();
+    buffer second = write_all(again, NULL, again_ph);
+    if (first.size != second.size || memcmp(first.data, second.data, first.size) != 0)
+        abort();
+    free(first.data);
+    free(second.data);
+    fm_phonemes_destroy(again_ph);
+    fm_rig_destroy(again);
+    fm_phonemes_destroy(ph);
+    fm_rig_destroy(rig);
+    return 0;
+}

@@ -1,0 +1,838 @@
+/* Group inference (lib/rig/infer_groups.c): on a copy of the built-in face without its groups,
+ * the inferred groups against the ones the face paints for itself; the jaw never on the upper
+ * lip; the fitted lid rotation laying the upper margin on the lower one; the sided masks; the
+ * same weights after any move, turn and scale; the MediaPipe canonical face; the failures. */
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fm_test.h"
+
+#include "face_frame.h"
+#include "infer_groups.h"
+#include "mesh.h"
+#include "rig_report.h"
+
+static const char FN[] = "fm_test";
+
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define FM_TEST_ASAN 1
+#endif
+#endif
+#ifndef FM_TEST_ASAN
+#define FM_TEST_ASAN 0
+#endif
+
+/* The library's malloc hooks, resolved as the internal calls take them. */
+static const fm_allocator *heap(void)
+{
+    static fm_allocator a;
+    fm__allocator_resolve(NULL, &a);
+    return &a;
+}
+
+/* ---- meshes, frames, landmarks ------------------------------------------------------------- */
+
+/* A copy of mesh with positions xyz (NULL: its own), no groups, and the landmarks given (NULL:
+ * the mesh's own); polygons with drop[p] set are left out. */
+static fm_mesh *bare_copy_with(const fm_mesh *mesh, const float *xyz, const unsigned char *drop,
+                               const fm_landmark_desc *landmarks, uint32_t landmark_count,
+                               const fm_vertex_group_desc *groups, uint32_t group_count)
+{
+    uint32_t n = mesh->vertex_count, pc = mesh->polygon_count;
+    float *own = fm_test_positions(mesh);
+    uint32_t *sizes = malloc(pc * sizeof *sizes), *indices = malloc(mesh->index_count * 4);
+    fm_landmark_desc *lms = malloc((mesh->landmark_count + 1) * sizeof *lms);
+    assert_non_null(sizes);
+    assert_non_null(indices);
+    assert_non_null(lms);
+    uint32_t kept = 0, at = 0;
+    for (uint32_t p = 0; p < pc; p++) {
+        if (drop && drop[p])
+            continue;
+        uint32_t first = mesh->polygon_first[p], k = mesh->polygon_first[p + 1] - first;
+        sizes[kept++] = k;
+        memcpy(indices + at, mesh->indices + first, k * sizeof *indices);
+        at += k;
+    }
+    for (uint32_t i = 0; i < mesh->landmark_count; i++) {
+        assert_int_equal(fm_mesh_get_landmark(mesh, i, &lms[i]), FM_OK);
+    }
+    fm_mesh_desc d;
+    fm_mesh_desc_default(&d);
+    d.vertex_count = n;
+    d.positions = xyz ? xyz : own;
+    d.polygon_count = kept;
+    d.polygon_sizes = sizes;
+    d.indices = indices;
+    d.index_count = at;
+    d.landmarks = landmarks ? landmarks : lms;
+    d.landmark_count = landmarks ? landmark_count : mesh->landmark_count;
+    d.groups = groups;
+    d.group_count = group_count;
+    fm_mesh *out = NULL;
+    fm_error err;
+    fm_result r = fm_mesh_create(&d, &out, &err);
+    if (r != FM_OK)
+        fail_msg("bare copy: %s", err.message);
+    free(own);
+    free(sizes);
+    free(indices);
+    free(lms);
+    return out;
+}
+
+static fm_mesh *bare_copy(const fm_mesh *mesh, const float *xyz, const unsigned char *drop,
+                          const fm_landmark_desc *landmarks, uint32_t landmark_count)
+{
+    return bare_copy_with(mesh, xyz, drop, landmarks, landmark_count, NULL, 0);
+}
+
+/* The landmarks of the mesh by name; absent ones UINT32_MAX (given 0, at 0). */
+static void gather(const fm_mesh *mesh, fm__face_landmarks *lm)
+{
+    memset(lm, 0, sizeof *lm);
+    for (int id = 0; id < FM__LM_COUNT; id++) {
+        uint32_t v;
+        lm->vertex[id] = UINT32_MAX;
+        if (fm_mesh_find_landmark(mesh, fm__landmark_name((fm__landmark_id)id), &v) != FM_OK)
+            continue;
+        lm->vertex[id] = v;
+        lm->given[id] = 1;
+        lm->at[id][0] = mesh->x[v];
+        lm->at[id][1] = mesh->y[v];
+        lm->at[id][2] = mesh->z[v];
+    }
+}
+
+static void midpoint(const double a[3], const double b[3], double out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = 0.5 * (a[i] + b[i]);
+}
+
+static double dist3(const double a[3], const double b[3])
+{
+    return sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) +
+                (a[2] - b[2]) * (a[2] - b[2]));
+}
+
+/* The built-in face's frame, by hand: origin between the eye centres, the given axes (rows:
+ * left, up, forward), the eye distance as the unit. */
+static void eye_frame(const fm__face_landmarks *lm, const double axes[3][3], fm__face_frame *f)
+{
+    midpoint(lm->at[FM__LM_EYE_CENTRE_L], lm->at[FM__LM_EYE_CENTRE_R], f->origin);
+    memcpy(f->axis, axes, sizeof f->axis);
+    f->scale = dist3(lm->at[FM__LM_EYE_CENTRE_L], lm->at[FM__LM_EYE_CENTRE_R]);
+}
+
+static void normalise(double v[3])
+{
+    double l = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+    for (int i = 0; i < 3; i++)
+        v[i] /= l;
+}
+
+/* A frame from landmarks alone, as the design's section 2 builds it (for a mesh without eye
+ * centres): left from the paired corners, up from the mouth to the eyes turned by the head's
+ * tilt, eye centres in front of the corners' midpoints. Fills the eye centres into lm. */
+static void landmark_frame(fm__face_landmarks *lm, fm__face_frame *f)
+{
+    static const int PAIRS[3] = {FM__LM_EYE_INNER_L, FM__LM_EYE_OUTER_L, FM__LM_MOUTH_CORNER_L};
+    double L[3] = {0, 0, 0}, e[2][3], o[3], m[3], u0[3], f0[3], U[3], F[3];
+    for (int p = 0; p < 3; p++)
+        for (int i = 0; i < 3; i++)
+            L[i] += lm->at[PAIRS[p]][i] - lm->at[PAIRS[p] + 1][i];
+    normalise(L);
+    for (int k = 0; k < 2; k++)
+        midpoint(lm->at[FM__LM_EYE_INNER_L + k], lm->at[FM__LM_EYE_OUTER_L + k], e[k]);
+    midpoint(e[0], e[1], o);
+    midpoint(lm->at[FM__LM_MOUTH_CORNER_L], lm->at[FM__LM_MOUTH_CORNER_R], m);
+    double d[3] = {o[0] - m[0], o[1] - m[1], o[2] - m[2]};
+    double dl = d[0] * L[0] + d[1] * L[1] + d[2] * L[2];
+    for (int i = 0; i < 3; i++)
+        u0[i] = d[i] - dl * L[i];
+    normalise(u0);
+    f0[0] = L[1] * u0[2] - L[2] * u0[1];
+    f0[1] = L[2] * u0[0] - L[0] * u0[2];
+    f0[2] = L[0] * u0[1] - L[1] * u0[0];
+    const double tau = 0.22452793251626493;
+    for (int i = 0; i < 3; i++) {
+        U[i] = cos(tau) * u0[i] + sin(tau) * f0[i];
+        F[i] = cos(tau) * f0[i] - sin(tau) * u0[i];
+    }
+    double s = dist3(e[0], e[1]);
+    for (int k = 0; k < 2; k++) {
+        for (int i = 0; i < 3; i++)
+            lm->at[FM__LM_EYE_CENTRE_L + k][i] = e[k][i] + 0.032 * s * F[i];
+        lm->vertex[FM__LM_EYE_CENTRE_L + k] = UINT32_MAX;
+    }
+    const double axes[3][3] = {{L[0], L[1], L[2]}, {U[0], U[1], U[2]}, {F[0], F[1], F[2]}};
+    eye_frame(lm, axes, f);
+}
+
+static const double WORLD[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+
+/* The group's weights, dense (0 where absent); 0 when the list has no such group. */
+static int dense(const fm__group_list *list, const char *name, uint32_t n, double *out)
+{
+    for (uint32_t v = 0; v < n; v++)
+        out[v] = 0.0;
+    for (uint32_t g = 0; g < list->count; g++)
+        if (strcmp(list->groups[g].name, name) == 0) {
+            for (uint32_t i = 0; i < list->groups[g].count; i++)
+                out[list->groups[g].vertices[i]] = list->groups[g].weights[i];
+            return 1;
+        }
+    return 0;
+}
+
+static double painted(const fm_mesh *mesh, const char *name, uint32_t v)
+{
+    return fm__group_weight(&mesh->groups[fm_test_group(mesh, name)], v);
+}
+
+/* Infers the groups of mesh in frame f (landmarks lm); fails the test on an error. */
+static void infer(const fm_mesh *mesh, const fm__face_frame *f, const fm__face_landmarks *lm,
+                  fm__group_list *list, fm__report *report)
+{
+    fm_error err;
+    fm__report_init(report);
+    fm_result r = fm__infer_groups(mesh, f, lm, heap(), list, report, &err, FN);
+    if (r != FM_OK)
+        fail_msg("fm__infer_groups: %s", err.message);
+}
+
+static double seconds(void)
+{
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
+/* The built-in face at `detail`, its bare copy, landmarks and frame. */
+typedef struct builtin_case {
+    fm_mesh *face, *bare;
+    fm__face_landmarks lm;
+    fm__face_frame frame;
+    fm__group_list list;
+    fm__report report;
+    uint32_t n;
+} builtin_case;
+
+static void builtin_open(builtin_case *c, uint32_t detail)
+{
+    c->face = fm_test_builtin_face(detail);
+    c->bare = bare_copy(c->face, NULL, NULL, NULL, 0);
+    c->n = c->face->vertex_count;
+    gather(c->bare, &c->lm);
+    eye_frame(&c->lm, WORLD, &c->frame);
+    infer(c->bare, &c->frame, &c->lm, &c->list, &c->report);
+}
+
+static void builtin_close(builtin_case *c)
+{
+    fm__group_list_free(heap(), &c->list);
+    fm_mesh_destroy(c->bare);
+    fm_mesh_destroy(c->face);
+}
+
+/* ---- the built-in face --------------------------------------------------------------------- */
+
+/* The painted groups, and how near the inferred ones must come (mean |difference| over all
+ * vertices). The formulas are the painted ones in eye distances, so the surface-distance
+ * bands (lip rows, lid fade) are the only source of difference. */
+static const struct {
+    const char *name;
+    double mean;
+} PAINTED[] = {
+    {"skin", 0.0},
+    {"eyeball_l", 0.0},
+    {"eyeball_r", 0.0},
+    {"lips_upper", 0.01},
+    {"lips_lower", 0.01},
+    {"jaw", 0.01},
+    {"maxilla", 0.01},
+    {"eyelid_upper_l", 0.01},
+    {"eyelid_upper_r", 0.01},
+    {"eyelid_lower_l", 0.01},
+    {"eyelid_lower_r", 0.01},
+    {"skin_but_lid_margins", 0.03},
+};
+
+static void inferred_groups_agree_with_the_painted_ones(void **state)
+{
+    (void)state;
+    double *w = malloc(1600 * sizeof *w);
+    assert_non_null(w);
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        builtin_case c;
+        builtin_open(&c, detail);
+        print_message("detail %u, %u vertices: mean |inferred - painted| (max, vertices differing "
+                      "by > 0.05)\n",
+                      (unsigned)detail, (unsigned)c.n);
+        for (size_t k = 0; k < COUNT_OF(PAINTED); k++) {
+            assert_true(dense(&c.list, PAINTED[k].name, c.n, w));
+            double sum = 0.0, worst = 0.0;
+            uint32_t off = 0;
+            for (uint32_t v = 0; v < c.n; v++) {
+                double d = fabs(w[v] - painted(c.face, PAINTED[k].name, v));
+                sum += d;
+                worst = fmax(worst, d);
+                off += d > 0.05;
+            }
+            print_message("  %-22s %.4f (%.3f, %u)\n", PAINTED[k].name, sum / c.n, worst,
+                          (unsigned)off);
+            assert_at_most(sum / c.n, PAINTED[k].mean);
+        }
+        builtin_close(&c);
+    }
+    free(w);
+}
+
+static void jaw_spares_the_upper_lip_and_holds_the_chin(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        builtin_case c;
+        builtin_open(&c, detail);
+        double *jaw = malloc(c.n * sizeof *jaw);
+        assert_non_null(jaw);
+        assert_true(dense(&c.list, "jaw", c.n, jaw));
+        uint32_t upper = 0;
+        for (uint32_t v = 0; v < c.n; v++)
+            if (painted(c.face, "lips_upper", v) > 0.0 && painted(c.face, "lips_lower", v) == 0.0) {
+                assert_float_exact(jaw[v], 0.0);
+                upper++;
+            }
+        assert_above(upper, 10);
+        assert_float_exact(jaw[fm_test_landmark(c.face, "chin")], 1.0);
+        assert_float_exact(jaw[fm_test_landmark(c.face, "lip_lower_mid")], 1.0);
+        assert_float_exact(jaw[fm_test_landmark(c.face, "lip_upper_mid")], 0.0);
+        assert_near(jaw[fm_test_landmark(c.face, "mouth_corner_l")], 0.5, 1e-6);
+        assert_float_exact(jaw[fm_test_landmark(c.face, "forehead")], 0.0);
+        free(jaw);
+        builtin_close(&c);
+    }
+}
+
+/* p turned by angle about the line through pivot along the unit axis (Rodrigues). */
+static void rotate(const double pivot[3], const double k[3], double angle, const double p[3],
+                   double out[3])
+{
+    double v[3] = {p[0] - pivot[0], p[1] - pivot[1], p[2] - pivot[2]};
+    double kv = k[0] * v[0] + k[1] * v[1] + k[2] * v[2];
+    double x[3] = {k[1] * v[2] - k[2] * v[1], k[2] * v[0] - k[0] * v[2], k[0] * v[1] - k[1] * v[0]};
+    double c = cos(angle), s = sin(angle);
+    for (int i = 0; i < 3; i++)
+        out[i] = pivot[i] + v[i] * c + x[i] * s + k[i] * kv * (1.0 - c);
+}
+
+static void lid_fit_lays_the_upper_margin_on_the_lower(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        builtin_case c;
+        builtin_open(&c, detail);
+        float *rest = fm_test_positions(c.face);
+        double *w = malloc(c.n * sizeof *w);
+        assert_non_null(w);
+        for (int side = 0; side < 2; side++) {
+            const fm__lid_fit *fit = &c.list.lid[side];
+            assert_true(fit->valid);
+            /* The built-in's lids turn about the x axis; the centre's depth is loose (any
+             * nearby one closes the lid), so the closure is near, not at, alpha0 + beta0. */
+            assert_near(fit->axis[0], 1.0, 1e-12);
+            assert_between(fit->closure, 0.6, 1.0);
+            assert_true(dense(&c.list, side ? "eyelid_upper_r" : "eyelid_upper_l", c.n, w));
+            uint32_t up[64], low[64];
+            uint32_t pairs = fm_test_lid_margins(c.face, rest, side, up, low, 64);
+            assert_above(pairs, 2);
+            double rest_gap = 0.0, closed = 0.0;
+            for (uint32_t i = 0; i < pairs; i++) {
+                double p[3] = {rest[3 * up[i]], rest[3 * up[i] + 1], rest[3 * up[i] + 2]};
+                double q[3] = {rest[3 * low[i]], rest[3 * low[i] + 1], rest[3 * low[i] + 2]}, r[3];
+                rotate(fit->pivot, fit->axis, w[up[i]] * fit->closure, p, r);
+                rest_gap = fmax(rest_gap, dist3(p, q));
+                closed = fmax(closed, dist3(r, q));
+            }
+            print_message("detail %u eye %d: closure %.4f rad, closed gap %.2e of rest (fit says "
+                          "%.2e)\n",
+                          (unsigned)detail, side, fit->closure, closed / rest_gap, fit->closed_gap);
+            assert_below(closed, 0.1 * rest_gap);
+            assert_below(fit->closed_gap, 0.1);
+            assert_near(fit->closed_gap, closed / rest_gap, 0.02);
+        }
+        free(w);
+        free(rest);
+        builtin_close(&c);
+    }
+}
+
+static void sided_masks_add_up_to_the_mask_and_split_at_the_mid_plane(void **state)
+{
+    (void)state;
+    builtin_case c;
+    builtin_open(&c, 2);
+    static const char *const MASKS[4] = {"skin", "maxilla", "jaw", "skin_but_lid_margins"};
+    double *m = malloc(3 * c.n * sizeof *m), *l = m + c.n, *r = l + c.n;
+    assert_non_null(m);
+    for (int k = 0; k < 4; k++) {
+        char name[64];
+        assert_true(dense(&c.list, MASKS[k], c.n, m));
+        snprintf(name, sizeof name, "%s_l", MASKS[k]);
+        assert_true(dense(&c.list, name, c.n, l));
+        snprintf(name, sizeof name, "%s_r", MASKS[k]);
+        assert_true(dense(&c.list, name, c.n, r));
+        for (uint32_t v = 0; v < c.n; v++) {
+            double x = c.bare->x[v] / c.frame.scale;
+            assert_near(l[v] + r[v], m[v], 1e-6);
+            if (x == 0.0)
+                assert_near(l[v], 0.5 * m[v], 1e-7);
+            if (x >= 0.02)
+                assert_float_exact(r[v], 0.0);
+            if (x <= -0.02)
+                assert_float_exact(l[v], 0.0);
+        }
+    }
+    free(m);
+    builtin_close(&c);
+}
+
+static void groups_the_mesh_has_are_kept_and_only_the_sided_masks_added(void **state)
+{
+    (void)state;
+    fm_mesh *face = fm_test_builtin_face(2);
+    fm__face_landmarks lm;
+    fm__face_frame frame;
+    fm__group_list list;
+    fm__report report;
+    gather(face, &lm);
+    eye_frame(&lm, WORLD, &frame);
+    infer(face, &frame, &lm, &list, &report);
+    assert_int_equal(list.count, 8);
+    assert_false(list.lid[0].valid);
+    assert_false(list.lid[1].valid);
+    double *w = malloc(face->vertex_count * sizeof *w);
+    assert_non_null(w);
+    assert_true(dense(&list, "jaw_l", face->vertex_count, w));
+    uint32_t chin = fm_test_landmark(face, "chin");
+    assert_near(w[chin], 0.5 * painted(face, "jaw", chin), 1e-7);
+    assert_non_null(strstr(report.text, "inferred group skin_l: "));
+    assert_null(strstr(report.text, "inferred group jaw:"));
+    free(w);
+    fm__group_list_free(heap(), &list);
+    fm_mesh_destroy(face);
+}
+
+static void report_names_every_inferred_group_with_its_size(void **state)
+{
+    (void)state;
+    builtin_case c;
+    builtin_open(&c, 2);
+    assert_int_equal(c.list.count, 20);
+    for (uint32_t g = 0; g < c.list.count; g++) {
+        char line[96];
+        snprintf(line, sizeof line, "inferred group %s: %u vertices\n", c.list.groups[g].name,
+                 (unsigned)c.list.groups[g].count);
+        assert_non_null(strstr(c.report.text, line));
+    }
+    assert_int_equal(c.report.warnings, 0);
+    builtin_close(&c);
+}
+
+/* ---- equivariance -------------------------------------------------------------------------- */
+
+/* A rotation from a random unit quaternion (rows of m). */
+static void random_rotation(unsigned *seed, double m[3][3])
+{
+    double q[4], len = 0.0;
+    for (int i = 0; i < 4; i++) {
+        q[i] = (double)rand_r(seed) / RAND_MAX - 0.5;
+        len += q[i] * q[i];
+    }
+    len = sqrt(len);
+    double w = q[0] / len, x = q[1] / len, y = q[2] / len, z = q[3] / len;
+    double r[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)},
+                      {2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)},
+                      {2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)}};
+    memcpy(m, r, sizeof r);
+}
+
+static void inferred_groups_follow_any_move_turn_and_scale(void **state)
+{
+    (void)state;
+    builtin_case c;
+    builtin_open(&c, 2);
+    float *rest = fm_test_positions(c.face), *moved = malloc(3 * c.n * sizeof *moved);
+    double *a = malloc(2 * c.n * sizeof *a), *b = a + c.n;
+    assert_non_null(moved);
+    assert_non_null(a);
+    static const double SCALES[3] = {1e-3, 1.0, 1e3};
+    unsigned seed = 11;
+    double worst = 0.0, worst_lid = 0.0;
+    for (int s = 0; s < 3; s++) {
+        for (int turn = 0; turn < 3; turn++) {
+            double R[3][3], t[3];
+            random_rotation(&seed, R);
+            for (int i = 0; i < 3; i++) /* a few eye distances away */
+                t[i] = SCALES[s] * 0.064 * (2.0 * rand_r(&seed) / RAND_MAX - 1.0) * 3.0;
+            for (uint32_t v = 0; v < c.n; v++)
+                for (int i = 0; i < 3; i++)
+                    moved[3 * v + i] =
+                        (float)(SCALES[s] * (R[i][0] * rest[3 * v] + R[i][1] * rest[3 * v + 1] +
+                                             R[i][2] * rest[3 * v + 2]) +
+                                t[i]);
+            fm_mesh *mesh = bare_copy(c.face, moved, NULL, NULL, 0);
+            fm__face_landmarks lm;
+            fm__face_frame frame;
+            fm__group_list list;
+            fm__report report;
+            gather(mesh, &lm);
+            const double axes[3][3] = {{R[0][0], R[1][0], R[2][0]},
+                                       {R[0][1], R[1][1], R[2][1]},
+                                       {R[0][2], R[1][2], R[2][2]}};
+            eye_frame(&lm, axes, &frame);
+            infer(mesh, &frame, &lm, &list, &report);
+            assert_int_equal(list.count, c.list.count);
+            for (uint32_t g = 0; g < list.count; g++) {
+                assert_string_equal(list.groups[g].name, c.list.groups[g].name);
+                dense(&c.list, c.list.groups[g].name, c.n, a);
+                dense(&list, c.list.groups[g].name, c.n, b);
+                for (uint32_t v = 0; v < c.n; v++)
+                    worst = fmax(worst, fabs(a[v] - b[v]));
+            }
+            for (int e = 0; e < 2; e++) {
+                double p0[3], p1[3];
+                fm__frame_local(&c.frame, c.list.lid[e].pivot, p0);
+                fm__frame_local(&frame, list.lid[e].pivot, p1);
+                worst_lid = fmax(worst_lid, dist3(p0, p1));
+                worst_lid = fmax(worst_lid, fabs(c.list.lid[e].closure - list.lid[e].closure));
+            }
+            fm__group_list_free(heap(), &list);
+            fm_mesh_destroy(mesh);
+        }
+    }
+    print_message("largest weight difference %.2e, lid pivot / closure %.2e (eye distances, "
+                  "radians)\n",
+                  worst, worst_lid);
+    assert_below(worst, 1e-5);
+    assert_below(worst_lid, 1e-5);
+    free(a);
+    free(moved);
+    free(rest);
+    builtin_close(&c);
+}
+
+/* ---- the MediaPipe canonical face ---------------------------------------------------------- */
+
+static const fm_landmark_desc MEDIAPIPE[] = {
+    {"mouth_corner_l", 291},
+    {"mouth_corner_r", 61},
+    {"lip_upper_mid", 13},
+    {"lip_lower_mid", 14},
+    {"nose_tip", 1},
+    {"chin", 152},
+    {"eye_inner_l", 362},
+    {"eye_inner_r", 133},
+    {"eye_outer_l", 263},
+    {"eye_outer_r", 33},
+    {"eyelid_upper_mid_l", 386},
+    {"eyelid_upper_mid_r", 159},
+    {"eyelid_lower_mid_l", 374},
+    {"eyelid_lower_mid_r", 145},
+    {"brow_inner_l", 336},
+    {"brow_inner_r", 107},
+    {"brow_outer_l", 300},
+    {"brow_outer_r", 70},
+    {"nose_bridge", 168},
+    {"forehead", 10},
+};
+
+/* MediaPipe's inner lip and eye contours, whose triangles bridge the slits. */
+static const uint32_t INNER_LIPS[] = {78,  191, 80, 81,  82, 13, 312, 311, 310, 415,
+                                      308, 95,  88, 178, 87, 14, 317, 402, 318, 324};
+static const uint32_t EYE_L[] = {263, 249, 390, 373, 374, 380, 381, 382,
+                                 362, 466, 388, 387, 386, 385, 384, 398};
+static const uint32_t EYE_R[] = {33,  7,   163, 144, 145, 153, 154, 155,
+                                 133, 246, 161, 160, 159, 158, 157, 173};
+
+static int listed(const uint32_t *list, size_t count, uint32_t v)
+{
+    for (size_t i = 0; i < count; i++)
+        if (list[i] == v)
+            return 1;
+    return 0;
+}
+
+/* The canonical face with its bridging triangles dropped (all corners on one of the slit
+ * contours; fm_mesh_prepare's job, done by hand here), its landmarks and frame. */
+static fm_mesh *mediapipe_open(fm__face_landmarks *lm, fm__face_frame *frame)
+{
+    fm_mesh *raw = NULL;
+    fm_error err;
+    if (fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL, &raw, &err) !=
+        FM_OK)
+        fail_msg("%s", err.message);
+    unsigned char *drop = calloc(raw->polygon_count, 1);
+    assert_non_null(drop);
+    uint32_t dropped = 0;
+    for (uint32_t p = 0; p < raw->polygon_count; p++) {
+        int lips = 1, left = 1, right = 1;
+        for (uint32_t i = raw->polygon_first[p]; i < raw->polygon_first[p + 1]; i++) {
+            uint32_t v = raw->indices[i];
+            lips &= listed(INNER_LIPS, COUNT_OF(INNER_LIPS), v);
+            left &= listed(EYE_L, COUNT_OF(EYE_L), v);
+            right &= listed(EYE_R, COUNT_OF(EYE_R), v);
+        }
+        drop[p] = (unsigned char)(lips || left || right);
+        dropped += drop[p];
+    }
+    assert_int_equal(dropped, 18 + 14 + 14);
+    fm_mesh *mesh = bare_copy(raw, NULL, drop, MEDIAPIPE, COUNT_OF(MEDIAPIPE));
+    free(drop);
+    fm_mesh_destroy(raw);
+    gather(mesh, lm);
+    landmark_frame(lm, frame);
+    return mesh;
+}
+
+static void mediapipe_face_gets_a_jaw_lips_and_closing_lids(void **state)
+{
+    (void)state;
+    FM_REQUIRE_FACEDATA();
+    fm__face_landmarks lm;
+    fm__face_frame frame;
+    fm__group_list list;
+    fm__report report;
+    fm_mesh *mesh = mediapipe_open(&lm, &frame);
+    uint32_t n = mesh->vertex_count;
+    infer(mesh, &frame, &lm, &list, &report);
+    print_message("%s", report.text);
+    double *w = malloc(n * sizeof *w);
+    assert_non_null(w);
+    assert_true(dense(&list, "skin", n, w));
+    for (uint32_t v = 0; v < n; v++)
+        assert_float_exact(w[v], 1.0); /* one surface */
+    assert_false(dense(&list, "eyeball_l", n, w));
+    /* The jaw: the chin and the lower lip follow, the upper lip and the nose do not. */
+    assert_true(dense(&list, "jaw", n, w));
+    assert_float_exact(w[152], 1.0);
+    assert_above(w[14], 0.95);      /* lower lip, inner */
+    assert_above(w[17], 0.95);      /* lower lip, outer */
+    assert_float_exact(w[13], 0.0); /* upper lip, inner */
+    assert_float_exact(w[0], 0.0);  /* upper lip, outer */
+    assert_float_exact(w[1], 0.0);  /* nose tip */
+    assert_float_exact(w[10], 0.0); /* forehead */
+    assert_true(dense(&list, "lips_upper", n, w));
+    assert_float_exact(w[13], 1.0);
+    assert_float_exact(w[14], 0.0);
+    assert_true(dense(&list, "lips_lower", n, w));
+    assert_float_exact(w[14], 1.0);
+    assert_float_exact(w[13], 0.0);
+    /* The lids: both fitted and closing; the mids fully weighted, the brows not at all. */
+    static const uint32_t UP_MID[2] = {386, 159}, LOW_MID[2] = {374, 145}, BROW[2] = {336, 107};
+    for (int e = 0; e < 2; e++) {
+        const fm__lid_fit *fit = &list.lid[e];
+        assert_true(fit->valid);
+        print_message("eye %d: closure %.3f rad, predicted closed gap %.3f\n", e, fit->closure,
+                      fit->closed_gap);
+        assert_below(fit->closed_gap, 0.1);
+        assert_true(dense(&list, e ? "eyelid_upper_r" : "eyelid_upper_l", n, w));
+        assert_float_exact(w[UP_MID[e]], 1.0);
+        assert_float_exact(w[LOW_MID[e]], 0.0);
+        assert_float_exact(w[BROW[e]], 0.0);
+        /* the rotation lays the upper mid on the lower mid */
+        double p[3] = {mesh->x[UP_MID[e]], mesh->y[UP_MID[e]], mesh->z[UP_MID[e]]}, r[3];
+        double q[3] = {mesh->x[LOW_MID[e]], mesh->y[LOW_MID[e]], mesh->z[LOW_MID[e]]};
+        rotate(fit->pivot, fit->axis, fit->closure, p, r);
+        assert_below(dist3(r, q), 0.1 * dist3(p, q));
+        assert_true(dense(&list, e ? "eyelid_lower_r" : "eyelid_lower_l", n, w));
+        assert_float_exact(w[LOW_MID[e]], 1.0);
+        assert_float_exact(w[UP_MID[e]], 0.0);
+        assert_true(dense(&list, "skin_but_lid_margins", n, w));
+        assert_float_exact(w[UP_MID[e]], 0.0);
+        assert_float_exact(w[10], 1.0);
+    }
+    /* Sides from the landmark names: MediaPipe's +x is the subject's left. */
+    assert_true(dense(&list, "skin_l", n, w));
+    assert_float_exact(w[291], 1.0);
+    assert_float_exact(w[61], 0.0);
+    assert_near(w[1], 0.5, 0.02); /* the nose tip, on the mid-plane */
+    assert_int_equal(report.warnings, 0);
+    free(w);
+    fm__group_list_free(heap(), &list);
+    fm_mesh_destroy(mesh);
+}
+
+/* The best of ten runs, in milliseconds (the best: other work on the machine only adds). */
+static double best_ms(const fm_mesh *mesh, const fm__face_frame *frame,
+                      const fm__face_landmarks *lm)
+{
+    double best = HUGE_VAL;
+    fm__group_list list;
+    fm__report report;
+    for (int i = 0; i < 10; i++) {
+        double t0 = seconds();
+        infer(mesh, frame, lm, &list, &report);
+        best = fmin(best, (seconds() - t0) * 1e3);
+        fm__group_list_free(heap(), &list);
+    }
+    return best;
+}
+
+static void inference_takes_well_under_10_ms(void **state)
+{
+    (void)state;
+    builtin_case c;
+    builtin_open(&c, 3);
+    double builtin_ms = best_ms(c.bare, &c.frame, &c.lm), mediapipe_ms = 0.0;
+    if (fm_test_have_facedata()) {
+        fm__face_landmarks lm;
+        fm__face_frame frame;
+        fm_mesh *mesh = mediapipe_open(&lm, &frame);
+        mediapipe_ms = best_ms(mesh, &frame, &lm);
+        fm_mesh_destroy(mesh);
+    }
+    print_message("built-in face, %u vertices: %.3f ms; MediaPipe: %.3f ms\n", (unsigned)c.n,
+                  builtin_ms, mediapipe_ms);
+    builtin_close(&c);
+    /* A release build takes under 2 ms for both, an unoptimised one about 5: the 10 ms bound
+     * holds for optimised native builds; sanitised or emulated ones only get a sanity bound. */
+    double bound = 10.0;
+#if !defined(__OPTIMIZE__) || defined(__SANITIZE_ADDRESS__) || FM_TEST_ASAN
+    bound = 1000.0;
+#endif
+    if (getenv("FM_TEST_NO_THREADS")) /* under qemu-user */
+        bound = 1000.0;
+    assert_below(builtin_ms + mediapipe_ms, bound);
+}
+
+/* ---- without lid geometry, and the failures ------------------------------------------------ */
+
+static void an_eye_without_lid_geometry_gets_no_lid_and_a_warning(void **state)
+{
+    (void)state;
+    fm_mesh *face = fm_test_builtin_face(2);
+    fm_mesh *bare = bare_copy(face, NULL, NULL, NULL, 0);
+    fm__face_landmarks lm;
+    fm__face_frame frame;
+    fm__group_list list;
+    fm__report report;
+    gather(bare, &lm);
+    eye_frame(&lm, WORLD, &frame);
+    /* the lower lid mid on the upper margin: the margins meet, there is no lid to close */
+    lm.vertex[FM__LM_EYELID_LOWER_MID_L] = lm.vertex[FM__LM_EYELID_UPPER_MID_L];
+    infer(bare, &frame, &lm, &list, &report);
+    assert_false(list.lid[0].valid);
+    assert_true(list.lid[1].valid);
+    double *w = malloc(face->vertex_count * sizeof *w);
+    assert_non_null(w);
+    assert_false(dense(&list, "eyelid_upper_l", face->vertex_count, w));
+    assert_true(dense(&list, "eyelid_upper_r", face->vertex_count, w));
+    if (report.warnings != 1)
+        fail_msg("expected one warning in:\n%s", report.text);
+    assert_non_null(strstr(report.text, "warning: the left eye has no lid geometry"));
+    free(w);
+    fm__group_list_free(heap(), &list);
+    fm_mesh_destroy(bare);
+    fm_mesh_destroy(face);
+}
+
+static void every_failed_allocation_fails_cleanly(void **state)
+{
+    (void)state;
+    builtin_case c;
+    builtin_open(&c, 1);
+    for (long k = 1; k <= 2; k++) {
+        fm_test_alloc ta;
+        fm_test_alloc_init(&ta, k);
+        fm_allocator a;
+        fm__allocator_resolve(&ta.hooks, &a);
+        fm__group_list list;
+        fm__report report;
+        fm_error err;
+        fm__report_init(&report);
+        assert_int_equal(fm__infer_groups(c.bare, &c.frame, &c.lm, &a, &list, &report, &err, FN),
+                         FM_ERR_OUT_OF_MEMORY);
+        assert_non_null(strstr(err.message, "fm_test: out of memory"));
+        assert_null(list.groups);
+        assert_int_equal(list.count, 0);
+        assert_int_equal(report.length, 0);
+        assert_int_equal(ta.live_blocks, 0);
+    }
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    fm_allocator a;
+    fm__allocator_resolve(&ta.hooks, &a);
+    fm__group_list list;
+    fm__report report;
+    fm__report_init(&report);
+    assert_int_equal(fm__infer_groups(c.bare, &c.frame, &c.lm, &a, &list, &report, NULL, FN),
+                     FM_OK);
+    assert_int_equal(ta.live_blocks, 1); /* the list, nothing else */
+    fm__group_list_free(&a, &list);
+    assert_int_equal(ta.live_blocks, 0);
+    builtin_close(&c);
+}
+
+static void expect_range(const fm_mesh *mesh, const fm__face_frame *frame,
+                         const fm__face_landmarks *lm, const char *says)
+{
+    fm__group_list list;
+    fm__report report;
+    fm_error err;
+    fm__report_init(&report);
+    assert_int_equal(fm__infer_groups(mesh, frame, lm, heap(), &list, &report, &err, FN),
+                     FM_ERR_RANGE);
+    if (!strstr(err.message, says))
+        fail_msg("expected \"%s\" in \"%s\"", says, err.message);
+    assert_null(list.groups);
+    assert_int_equal(report.length, 0);
+}
+
+static void landmarks_off_the_surface_or_mirrored_are_range_errors(void **state)
+{
+    (void)state;
+    builtin_case c;
+    builtin_open(&c, 1);
+    fm__face_landmarks lm = c.lm;
+    lm.vertex[FM__LM_EYE_INNER_L] = lm.vertex[FM__LM_EYE_CENTRE_L]; /* on the eyeball */
+    expect_range(c.bare, &c.frame, &lm,
+                 "fm_test: the landmarks are not on one connected surface (mouth_corner_l and "
+                 "eye_inner_l)");
+    lm = c.lm;
+    for (int i = 0; i < 3; i++) { /* corners swapped */
+        lm.at[FM__LM_MOUTH_CORNER_L][i] = c.lm.at[FM__LM_MOUTH_CORNER_R][i];
+        lm.at[FM__LM_MOUTH_CORNER_R][i] = c.lm.at[FM__LM_MOUTH_CORNER_L][i];
+    }
+    expect_range(c.bare, &c.frame, &lm, "the mouth corners do not span the mouth");
+    /* a mesh whose skin group is empty */
+    fm_vertex_group_desc skin = {"skin", NULL, NULL, 0};
+    fm_mesh *empty = bare_copy_with(c.face, NULL, NULL, NULL, 0, &skin, 1);
+    expect_range(empty, &c.frame, &c.lm, "fm_test: no vertex is skin");
+    fm_mesh_destroy(empty);
+    builtin_close(&c);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(inferred_groups_agree_with_the_painted_ones),
+        cmocka_unit_test(jaw_spares_the_upper_lip_and_holds_the_chin),
+        cmocka_unit_test(lid_fit_lays_the_upper_margin_on_the_lower),
+        cmocka_unit_test(sided_masks_add_up_to_the_mask_and_split_at_the_mid_plane),
+        cmocka_unit_test(groups_the_mesh_has_are_kept_and_only_the_sided_masks_added),
+        cmocka_unit_test(report_names_every_inferred_group_with_its_size),
+        cmocka_unit_test(inferred_groups_follow_any_move_turn_and_scale),
+        cmocka_unit_test(mediapipe_face_gets_a_jaw_lips_and_closing_lids),
+        cmocka_unit_test(inference_takes_well_under_10_ms),
+        cmocka_unit_test(an_eye_without_lid_geometry_gets_no_lid_and_a_warning),
+        cmocka_unit_test(every_failed_allocation_fails_cleanly),
+        cmocka_unit_test(landmarks_off_the_surface_or_mirrored_are_range_errors),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

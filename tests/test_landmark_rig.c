@@ -1,0 +1,563 @@
+/* Rigs from landmarks (lib/rig/landmark_rig.c, face_frame.c, default_rig.c): the default rig is
+ * the built-in face rigged from its own landmarks; a face moved, turned and scaled gives the
+ * moved, turned and scaled rig (every action unit within 1e-4 of the eye distance); the report;
+ * the MediaPipe face rigged with one call smiles, opens its jaw and closes its lids; bad
+ * landmarks and arguments fail cleanly, leaking nothing. */
+#define FM_EXPERIMENTAL
+
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "fm_test.h"
+
+/* ---- helpers ------------------------------------------------------------------------------- */
+
+static uint32_t rng_state = 2024u;
+static double rng_unit(void)
+{
+    rng_state = rng_state * 1664525u + 1013904223u;
+    return (double)(rng_state >> 8) / 16777216.0;
+}
+
+/* A similarity transform p -> s R p + t. */
+typedef struct similarity {
+    double r[3][3], s, t[3];
+} similarity;
+
+static void apply(const similarity *m, const float p[3], double out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = m->s * (m->r[i][0] * p[0] + m->r[i][1] * p[1] + m->r[i][2] * p[2]) + m->t[i];
+}
+
+/* A random rotation (from a random unit quaternion), scale and translation of up to `reach`
+ * eye distances. */
+static similarity random_similarity(double scale, double reach, double eye_distance)
+{
+    double q[4], n = 0.0;
+    for (int k = 0; k < 4; k++) {
+        q[k] = rng_unit() * 2.0 - 1.0;
+        n += q[k] * q[k];
+    }
+    n = sqrt(n);
+    double w = q[0] / n, x = q[1] / n, y = q[2] / n, z = q[3] / n;
+    similarity m = {{{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+                     {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+                     {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}},
+                    scale,
+                    {0, 0, 0}};
+    for (int i = 0; i < 3; i++)
+        m.t[i] = (rng_unit() * 2.0 - 1.0) * reach * eye_distance * scale;
+    return m;
+}
+
+/* A copy of `mesh` under m, keeping its polygons, landmarks and (if keep_groups) groups. */
+static fm_mesh *transformed_copy(const fm_mesh *mesh, const similarity *m, int keep_groups)
+{
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    float *rest = fm_test_positions(mesh);
+    float *pos = malloc(12 * (size_t)info.vertex_count);
+    uint32_t *sizes = malloc(sizeof(uint32_t) * info.polygon_count);
+    fm_vertex_group_desc *groups = malloc(sizeof *groups * (info.group_count + 1));
+    fm_landmark_desc *landmarks = malloc(sizeof *landmarks * (info.landmark_count + 1));
+    assert_non_null(pos);
+    assert_non_null(sizes);
+    assert_non_null(groups);
+    assert_non_null(landmarks);
+    for (uint32_t v = 0; v < info.vertex_count; v++) {
+        double p[3];
+        apply(m, rest + 3 * (size_t)v, p);
+        for (int i = 0; i < 3; i++)
+            pos[3 * (size_t)v + i] = (float)p[i];
+    }
+    for (uint32_t p = 0; p < info.polygon_count; p++)
+        sizes[p] = info.polygon_first[p + 1] - info.polygon_first[p];
+    for (uint32_t g = 0; g < info.group_count; g++)
+        groups[g] = fm_test_group_at(mesh, g);
+    for (uint32_t l = 0; l < info.landmark_count; l++)
+        assert_int_equal(fm_mesh_get_landmark(mesh, l, &landmarks[l]), FM_OK);
+    fm_mesh_desc d;
+    fm_mesh_desc_default(&d);
+    d.vertex_count = info.vertex_count;
+    d.positions = pos;
+    d.polygon_count = info.polygon_count;
+    d.polygon_sizes = sizes;
+    d.indices = info.indices;
+    d.index_count = info.index_count;
+    d.corner_uvs = info.corner_uvs;
+    d.groups = keep_groups ? groups : NULL;
+    d.group_count = keep_groups ? info.group_count : 0;
+    d.landmarks = landmarks;
+    d.landmark_count = info.landmark_count;
+    fm_mesh *out = NULL;
+    fm_error err;
+    if (fm_mesh_create(&d, &out, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    free(rest);
+    free(pos);
+    free(sizes);
+    free(groups);
+    free(landmarks);
+    return out;
+}
+
+static fm_rig *rig_from(const fm_mesh *mesh, const fm_landmark_rig_desc *desc)
+{
+    fm_rig *rig = NULL;
+    fm_error err;
+    if (fm_rig_create_from_landmarks(mesh, desc, &rig, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    return rig;
+}
+
+static fm_rig_report report_of(const fm_rig *rig)
+{
+    fm_rig_report r;
+    memset(&r, 0, sizeof r);
+    r.struct_size = sizeof r;
+    assert_int_equal(fm_rig_get_report(rig, &r), FM_OK);
+    return r;
+}
+
+/* The positions of the rig at action unit `unit` = value (every other input 0). */
+static float *pose(const fm_rig *rig, const char *unit, float value)
+{
+    fm_face *face = fm_test_face(rig, NULL, NULL);
+    fm_face_info info = fm_test_face_info(face);
+    fm_error err;
+    if (unit && fm_face_set_action_unit(face, unit, value, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    float *out = malloc(12 * (size_t)info.vertex_count);
+    assert_non_null(out);
+    assert_int_equal(fm_face_evaluate(face, out, 12), FM_OK);
+    fm_face_destroy(face);
+    return out;
+}
+
+static double eye_distance(const fm_mesh *mesh)
+{
+    float *rest = fm_test_positions(mesh);
+    uint32_t l = fm_test_landmark(mesh, "eye_centre_l"), r = fm_test_landmark(mesh, "eye_centre_r");
+    double d0 = rest[3 * l] - rest[3 * r], d1 = rest[3 * l + 1] - rest[3 * r + 1];
+    double d2 = rest[3 * l + 2] - rest[3 * r + 2];
+    free(rest);
+    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+}
+
+/* ---- the default rig is the built-in face rigged from its landmarks ----------------------- */
+
+static void the_default_rig_is_the_builtin_face_rigged_from_its_landmarks(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_rig *def = fm_test_default_rig(detail, FM_COMBINE_ADDITIVE);
+        fm_mesh *face = fm_test_builtin_face(detail);
+        fm_rig *own = rig_from(face, NULL);
+        fm_mesh_destroy(face); /* the rig keeps a copy */
+        fm_rig_info a = fm_test_rig_info(def), b = fm_test_rig_info(own);
+        assert_int_equal(a.muscle_count, b.muscle_count);
+        assert_int_equal(a.action_unit_count, b.action_unit_count);
+        assert_int_equal(a.action_unit_count, 56);
+        for (uint32_t u = 0; u < a.action_unit_count; u++) {
+            fm_action_unit_desc ud;
+            fm_action_unit_desc_default(&ud);
+            assert_int_equal(fm_rig_get_action_unit(def, u, &ud), FM_OK);
+            float *pa = pose(def, ud.name, 1.0f), *pb = pose(own, ud.name, 1.0f);
+            assert_memory_equal(pa, pb, 12 * (size_t)a.vertex_count);
+            free(pa);
+            free(pb);
+        }
+        /* Its frame is the built-in face's own axes, its scale the eye distance. */
+        fm_rig_report r = report_of(def);
+        assert_near(r.left[0], 1.0, 1e-6);
+        assert_near(r.up[1], 1.0, 1e-6);
+        assert_near(r.forward[2], 1.0, 1e-6);
+        assert_near(r.origin[0], 0.0, 1e-6);
+        assert_true(r.scale > 0.05f && r.scale < 0.08f);
+        assert_int_equal(r.warning_count, 0);
+        assert_near(r.lid_closed_gap[0], 0.0, 0.02);
+        assert_near(r.lid_closed_gap[1], 0.0, 0.02);
+        assert_non_null(strstr(r.text, "frame: "));
+        print_message("detail %u: scale %.5f m, lids closed to %.2f%% / %.2f%%, %u groups "
+                      "inferred\n",
+                      (unsigned)detail, (double)r.scale, 100.0 * r.lid_closed_gap[0],
+                      100.0 * r.lid_closed_gap[1], (unsigned)r.groups_inferred);
+        fm_rig_destroy(own);
+        fm_rig_destroy(def);
+    }
+}
+
+static void a_rig_made_otherwise_reports_nothing(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = fm_test_grid(4, 1.0f);
+    fm_muscles *layer = fm_test_layer(mesh, NULL, 0, FM_COMBINE_ADDITIVE);
+    fm_rig *rig = fm_test_rig(layer, NULL, 0);
+    fm_rig_report r = report_of(rig);
+    assert_int_equal(r.warning_count, 0);
+    assert_float_exact(r.scale, 0.0);
+    assert_string_equal(r.text, "");
+    assert_int_equal(fm_rig_get_report(NULL, &r), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_get_report(rig, NULL), FM_ERR_INVALID_ARG);
+    fm_rig_destroy(rig);
+    fm_muscles_destroy(layer);
+    fm_mesh_destroy(mesh);
+}
+
+/* ---- equivariance -------------------------------------------------------------------------- */
+
+/* Every action unit at 1 on the face under m against the original's frame under m. */
+static double largest_error(const fm_rig *original, const fm_rig *moved, const similarity *m,
+                            double unit)
+{
+    fm_rig_info info = fm_test_rig_info(original);
+    double worst = 0.0;
+    for (uint32_t u = 0; u < info.action_unit_count; u++) {
+        fm_action_unit_desc ud;
+        fm_action_unit_desc_default(&ud);
+        assert_int_equal(fm_rig_get_action_unit(original, u, &ud), FM_OK);
+        float *a = pose(original, ud.name, 1.0f), *b = pose(moved, ud.name, 1.0f);
+        for (uint32_t v = 0; v < info.vertex_count; v++) {
+            double want[3];
+            apply(m, a + 3 * (size_t)v, want);
+            for (int i = 0; i < 3; i++) {
+                double e = fabs(want[i] - b[3 * (size_t)v + i]) / unit;
+                worst = e > worst ? e : worst;
+            }
+        }
+        free(a);
+        free(b);
+    }
+    return worst;
+}
+
+static void a_moved_turned_scaled_face_gets_the_moved_turned_scaled_rig(void **state)
+{
+    (void)state;
+    static const double scales[] = {1e-3, 0.037, 1.0, 250.0, 1e3};
+    fm_mesh *face = fm_test_builtin_face(1);
+    double eyes = eye_distance(face);
+    for (int keep = 1; keep >= 0; keep--) {
+        /* With the face's painted groups, and with every group inferred. */
+        fm_mesh *base = transformed_copy(face, &(similarity){{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}},
+                                                              1.0,
+                                                              {0, 0, 0}},
+                                         keep);
+        fm_rig *original = rig_from(base, NULL);
+        double worst = 0.0;
+        for (size_t k = 0; k < COUNT_OF(scales); k++) {
+            similarity m = random_similarity(scales[k], 30.0, eyes);
+            fm_mesh *moved = transformed_copy(base, &m, keep);
+            fm_rig *rig = rig_from(moved, NULL);
+            fm_rig_report r = report_of(rig);
+            assert_near(r.scale / (eyes * scales[k]), 1.0, 1e-5);
+            double e = largest_error(original, rig, &m, eyes * scales[k]);
+            worst = e > worst ? e : worst;
+            fm_rig_destroy(rig);
+            fm_mesh_destroy(moved);
+        }
+        print_message("%s groups: every action unit within %.3g eye distances of the "
+                      "transformed original (scales 1e-3 .. 1e3, turned, moved up to 30)\n",
+                      keep ? "painted" : "inferred", worst);
+        assert_below(worst, 1e-4);
+        fm_rig_destroy(original);
+        fm_mesh_destroy(base);
+    }
+    fm_mesh_destroy(face);
+}
+
+/* ---- the MediaPipe face -------------------------------------------------------------------- */
+
+typedef struct mediapipe {
+    fm_mesh *mesh; /* prepared */
+    fm_rig *rig;
+    double scale;
+    uint32_t corner[2], lip_upper, lip_lower, lid_upper[2], lid_lower[2];
+    double eye_height; /* up coordinate of the eye line, frame units */
+    fm_rig_report report;
+} mediapipe;
+
+static int mediapipe_open(mediapipe *mp)
+{
+    memset(mp, 0, sizeof *mp);
+    if (!fm_test_have_facedata())
+        return 0;
+    fm_mesh *raw = NULL;
+    fm_error err;
+    if (fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL, &raw,
+                    &err) != FM_OK)
+        fail_msg("%s", err.message);
+    const fm_landmark_desc *table = NULL;
+    uint32_t count = 0;
+    assert_int_equal(fm_known_landmarks("mediapipe", 468, &table, &count), FM_OK);
+    fm_mesh_prepare_desc pd;
+    fm_mesh_prepare_desc_default(&pd);
+    pd.landmarks = table;
+    pd.landmark_count = count;
+    fm_mesh_prepare_info pi = {.struct_size = sizeof pi};
+    if (fm_mesh_prepare(raw, &pd, &mp->mesh, &pi, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    fm_mesh_destroy(raw);
+    mp->rig = rig_from(mp->mesh, NULL); /* the prepared mesh carries the landmarks */
+    mp->report = report_of(mp->rig);
+    mp->scale = mp->report.scale;
+    mp->corner[0] = fm_test_landmark(mp->mesh, "mouth_corner_l");
+    mp->corner[1] = fm_test_landmark(mp->mesh, "mouth_corner_r");
+    mp->lip_upper = fm_test_landmark(mp->mesh, "lip_upper_mid");
+    mp->lip_lower = fm_test_landmark(mp->mesh, "lip_lower_mid");
+    mp->lid_upper[0] = fm_test_landmark(mp->mesh, "eyelid_upper_mid_l");
+    mp->lid_upper[1] = fm_test_landmark(mp->mesh, "eyelid_upper_mid_r");
+    mp->lid_lower[0] = fm_test_landmark(mp->mesh, "eyelid_lower_mid_l");
+    mp->lid_lower[1] = fm_test_landmark(mp->mesh, "eyelid_lower_mid_r");
+    print_message("MediaPipe: prepared (%u mouth, %u + %u eye polygons removed), rigged: %u "
+                  "warnings\n%s",
+                  (unsigned)pi.mouth_polygons_removed, (unsigned)pi.eye_polygons_removed[0],
+                  (unsigned)pi.eye_polygons_removed[1], (unsigned)mp->report.warning_count,
+                  mp->report.text);
+    return 1;
+}
+
+static void mediapipe_close(mediapipe *mp)
+{
+    fm_rig_destroy(mp->rig);
+    fm_mesh_destroy(mp->mesh);
+}
+
+/* The component of b - a along the frame axis `axis` (0 left, 1 up, 2 forward), over scale. */
+static double along(const mediapipe *mp, const float *a, const float *b, int axis)
+{
+    const float *dir = axis == 0 ? mp->report.left : axis == 1 ? mp->report.up : mp->report.forward;
+    double s = 0.0;
+    for (int i = 0; i < 3; i++)
+        s += ((double)b[i] - a[i]) * dir[i];
+    return s / mp->scale;
+}
+
+static double gap(const float *p, uint32_t a, uint32_t b)
+{
+    double d0 = (double)p[3 * a] - p[3 * b], d1 = (double)p[3 * a + 1] - p[3 * b + 1];
+    double d2 = (double)p[3 * a + 2] - p[3 * b + 2];
+    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+}
+
+static void the_mediapipe_face_smiles_opens_and_blinks(void **state)
+{
+    (void)state;
+    mediapipe mp;
+    if (!mediapipe_open(&mp)) {
+        print_message("skipped: no reference face data\n");
+        skip();
+    }
+    float *rest = pose(mp.rig, NULL, 0.0f);
+    fm_expressions *set = NULL;
+    fm_error err;
+    if (fm_expressions_create(mp.rig, NULL, &set, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    fm_face *face = fm_test_face(mp.rig, set, NULL);
+    fm_face_info info = fm_test_face_info(face);
+    float *smile = malloc(12 * (size_t)info.vertex_count);
+    assert_non_null(smile);
+    assert_int_equal(fm_face_set_expression(face, "smile", 1.0f, &err), FM_OK);
+    assert_int_equal(fm_face_evaluate(face, smile, 12), FM_OK);
+    for (int s = 0; s < 2; s++) {
+        const float *a = rest + 3 * (size_t)mp.corner[s], *b = smile + 3 * (size_t)mp.corner[s];
+        double up = along(&mp, a, b, 1), out = along(&mp, a, b, 0) * (s ? -1.0 : 1.0);
+        print_message("smile: mouth corner %s up %.3f, out %.3f eye distances\n", s ? "r" : "l",
+                      up, out);
+        assert_above(up, 0.04);
+        assert_above(out, 0.0);
+    }
+    float *open = pose(mp.rig, "AU26", 1.0f);
+    double opened = gap(open, mp.lip_upper, mp.lip_lower) - gap(rest, mp.lip_upper, mp.lip_lower);
+    print_message("AU26: the lip mids part by %.3f eye distances more than at rest\n",
+                  opened / mp.scale);
+    assert_above(opened / mp.scale, 0.20);
+    float *blink = pose(mp.rig, "AU45", 1.0f);
+    for (int s = 0; s < 2; s++) {
+        double ratio = gap(blink, mp.lid_upper[s], mp.lid_lower[s]) /
+                       gap(rest, mp.lid_upper[s], mp.lid_lower[s]);
+        print_message("AU45: lid %s gap %.1f%% of rest\n", s ? "r" : "l", 100.0 * ratio);
+        assert_below(ratio, 0.10);
+    }
+    /* A mouth unit moves nothing above the eyes by more than 0.5% of the eye distance. */
+    static const char *const mouth_units[] = {"AU12", "AU15", "AU16", "AU20", "AU25", "AU26"};
+    for (size_t k = 0; k < COUNT_OF(mouth_units); k++) {
+        float *p = pose(mp.rig, mouth_units[k], 1.0f);
+        double worst = 0.0;
+        for (uint32_t v = 0; v < info.vertex_count; v++) {
+            double origin_up = 0.0;
+            for (int i = 0; i < 3; i++)
+                origin_up += ((double)rest[3 * (size_t)v + i] - mp.report.origin[i]) *
+                             mp.report.up[i];
+            if (origin_up / mp.scale <= 0.0)
+                continue;
+            double m0 = (double)p[3 * (size_t)v] - rest[3 * (size_t)v];
+            double m1 = (double)p[3 * (size_t)v + 1] - rest[3 * (size_t)v + 1];
+            double m2 = (double)p[3 * (size_t)v + 2] - rest[3 * (size_t)v + 2];
+            double d = sqrt(m0 * m0 + m1 * m1 + m2 * m2) / mp.scale;
+            worst = d > worst ? d : worst;
+        }
+        if (worst > 0.005)
+            fail_msg("%s moves a vertex above the eyes by %.4f eye distances", mouth_units[k],
+                     worst);
+        free(p);
+    }
+    free(open);
+    free(blink);
+    free(smile);
+    free(rest);
+    fm_face_destroy(face);
+    fm_expressions_destroy(set);
+    mediapipe_close(&mp);
+}
+
+/* ---- failures ------------------------------------------------------------------------------ */
+
+/* The built-in face's landmarks as an array, to edit. */
+static fm_landmark_desc *landmarks_of(const fm_mesh *mesh, uint32_t *count)
+{
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    fm_landmark_desc *l = malloc(sizeof *l * info.landmark_count);
+    assert_non_null(l);
+    for (uint32_t i = 0; i < info.landmark_count; i++)
+        assert_int_equal(fm_mesh_get_landmark(mesh, i, &l[i]), FM_OK);
+    *count = info.landmark_count;
+    return l;
+}
+
+static void expect_failure(const fm_mesh *mesh, const fm_landmark_rig_desc *d, fm_result code,
+                           const char *text)
+{
+    fm_rig *rig = (fm_rig *)(uintptr_t)1;
+    fm_error err;
+    fm_result r = fm_rig_create_from_landmarks(mesh, d, &rig, &err);
+    if (r != code)
+        fail_msg("expected %s, got %s: %s", fm_result_string(code), fm_result_string(r),
+                 err.message);
+    assert_null(rig);
+    assert_int_equal(err.code, code);
+    if (!strstr(err.message, text))
+        fail_msg("'%s' not in: %s", text, err.message);
+    assert_non_null(strstr(err.message, "fm_rig_create_from_landmarks: "));
+}
+
+static void bad_landmarks_and_arguments_fail_cleanly(void **state)
+{
+    (void)state;
+    fm_mesh *face = fm_test_builtin_face(1);
+    fm_mesh *bare = transformed_copy(face, &(similarity){{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}},
+                                                         1.0,
+                                                         {0, 0, 0}},
+                                     1);
+    uint32_t n;
+    fm_landmark_desc *l = landmarks_of(face, &n);
+    fm_landmark_rig_desc d;
+    fm_landmark_rig_desc_default(&d);
+
+    /* Left and right swapped: the nose points into the head. */
+    for (uint32_t i = 0; i < n; i++) {
+        size_t len = strlen(l[i].name);
+        if (len > 2 && l[i].name[len - 2] == '_' && (l[i].name[len - 1] == 'l' ||
+                                                     l[i].name[len - 1] == 'r')) {
+            char other[64];
+            snprintf(other, sizeof other, "%.*s_%c", (int)(len - 2), l[i].name,
+                     l[i].name[len - 1] == 'l' ? 'r' : 'l');
+            l[i].vertex = fm_test_landmark(face, other);
+        }
+    }
+    d.landmarks = l;
+    d.landmark_count = n;
+    expect_failure(face, &d, FM_ERR_RANGE, "swapped");
+    free(l);
+    l = landmarks_of(face, &n);
+
+    /* A landmark past the mesh. */
+    fm_landmark_desc bad = {"chin", 1u << 30};
+    d.landmarks = &bad;
+    d.landmark_count = 1;
+    expect_failure(face, &d, FM_ERR_INDEX_RANGE, "chin");
+
+    /* The mouth at the eyes. */
+    fm_landmark_desc level[2] = {{"mouth_corner_l", fm_test_landmark(face, "eye_outer_l")},
+                                 {"mouth_corner_r", fm_test_landmark(face, "eye_outer_r")}};
+    d.landmarks = level;
+    d.landmark_count = 2;
+    expect_failure(face, &d, FM_ERR_RANGE, "mouth");
+
+    /* A mesh without landmarks, given only some: the first missing one is named. */
+    fm_mesh *grid = fm_test_grid(6, 0.01f);
+    fm_landmark_desc some[3] = {{"chin", 1}, {"nose_tip", 2}, {"mouth_corner_l", 3}};
+    d.landmarks = some;
+    d.landmark_count = 3;
+    expect_failure(grid, &d, FM_ERR_NOT_FOUND, "'mouth_corner_r' is missing");
+
+    /* Arguments. */
+    fm_rig *rig = (fm_rig *)(uintptr_t)1;
+    assert_int_equal(fm_rig_create_from_landmarks(NULL, NULL, &rig, NULL), FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_int_equal(fm_rig_create_from_landmarks(face, NULL, NULL, NULL), FM_ERR_INVALID_ARG);
+    fm_landmark_rig_desc_default(&d);
+    d.mode = 7;
+    expect_failure(face, &d, FM_ERR_INVALID_ARG, "mode");
+    fm_landmark_rig_desc_default(&d);
+    d.flags = 0x10;
+    expect_failure(face, &d, FM_ERR_INVALID_ARG, "flags");
+    fm_landmark_rig_desc_default(&d);
+    d.landmark_count = 2;
+    expect_failure(face, &d, FM_ERR_INVALID_ARG, "landmarks");
+    fm_landmark_rig_desc_default(&d);
+    d.struct_size = 3;
+    expect_failure(face, &d, FM_ERR_INVALID_ARG, "struct_size");
+    fm_landmark_rig_desc_default(&d);
+    d.landmarks_path = "/nonexistent/landmarks.json";
+    expect_failure(face, &d, FM_ERR_IO, "/nonexistent/landmarks.json");
+
+    free(l);
+    fm_mesh_destroy(grid);
+    fm_mesh_destroy(bare);
+    fm_mesh_destroy(face);
+}
+
+static fm_result make_rig(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
+{
+    fm_landmark_rig_desc d;
+    fm_landmark_rig_desc_default(&d);
+    d.allocator = allocator;
+    return fm_rig_create_from_landmarks(ctx, &d, (fm_rig **)made, err);
+}
+
+static void every_allocation_failure_is_clean(void **state)
+{
+    (void)state;
+    fm_mesh *face = fm_test_builtin_face(1);
+    fm_test_alloc ta;
+    void *made = NULL;
+    fm_error err;
+    long n = fm_test_fail_each_allocation(&ta, 200, make_rig, face, &made, &err);
+    print_message("fm_rig_create_from_landmarks: %ld allocation points, each failure clean\n",
+                  n - 1);
+    fm_rig_destroy(made);
+    assert_int_equal(ta.live_blocks, 0);
+    fm_mesh_destroy(face);
+}
+
+int main(void)
+{
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(the_default_rig_is_the_builtin_face_rigged_from_its_landmarks),
+        cmocka_unit_test(a_rig_made_otherwise_reports_nothing),
+        cmocka_unit_test(a_moved_turned_scaled_face_gets_the_moved_turned_scaled_rig),
+        cmocka_unit_test(the_mediapipe_face_smiles_opens_and_blinks),
+        cmocka_unit_test(bad_landmarks_and_arguments_fail_cleanly),
+        cmocka_unit_test(every_allocation_failure_is_clean),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
