@@ -18,6 +18,16 @@ if(FM_BUILD_TESTS)
   add_test(NAME fm_demo_smoke
     COMMAND ${CMAKE_COMMAND} -DDEMO=$<TARGET_FILE:fm-demo> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/smoke
             -P ${CMAKE_CURRENT_SOURCE_DIR}/demo_smoke.cmake)
+  # And on a mesh of its own: the MediaPipe face of the reference data, when it is there.
+  get_filename_component(fm_mediapipe
+    "${PROJECT_SOURCE_DIR}/../shared/facedata/mediapipe/canonical_face_model.obj" ABSOLUTE)
+  if(EXISTS "${fm_mediapipe}")
+    add_test(NAME fm_demo_own_mesh_smoke
+      COMMAND ${CMAKE_COMMAND} -DDEMO=$<TARGET_FILE:fm-demo>
+              -DOUT=${CMAKE_CURRENT_BINARY_DIR}/smoke-own-mesh
+              "-DARGS=--mesh;${fm_mediapipe};--landmarks;mediapipe"
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/demo_smoke.cmake)
+  endif()
 endif()
 
 # Text in, talking face out: espeak-ng speaks, its phoneme events become a track that drives the

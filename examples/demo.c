@@ -1,9 +1,11 @@
-/* fm-demo: the built-in face as a wire-frame animation.
+/* fm-demo: the built-in face, or your own mesh, as a wire-frame animation.
  *
  * Creates the ready face (the built-in face with its default rig and expressions, in one
- * call), moves it through a sequence of expressions with smooth transitions, and draws every
- * frame as a wire frame seen from the front and from three-quarters (face_view.c, shared with
- * fm-say). Writes an animated GIF and one PNG key frame per expression, with no library but
+ * call), or with --mesh and --landmarks loads an OBJ file, prepares it (opens a mouth and eyes
+ * closed by geometry) and rigs it from its landmarks; then moves the face through a sequence of
+ * expressions with smooth transitions, and draws every frame as a wire frame seen from the
+ * front and from three-quarters (face_view.c, shared with fm-say), along the face's own axes.
+ * Writes an animated GIF and one PNG key frame per expression, with no library but
  * libfacemuscle, and prints what it wrote.
  *
  * usage: fm-demo [options] [output-folder]
@@ -12,7 +14,10 @@
  *   --fps N           frames per second (default: 25)
  *   --expressions L   comma-separated sequence (default:
  *                     neutral,smile,surprise,horror,frown,kiss,neutral)
- *   --detail N        detail of the built-in face, 1..3 (default: 2) */
+ *   --detail N        detail of the built-in face, 1..3 (default: 2)
+ *   --mesh FILE       your own face mesh, a Wavefront OBJ file
+ *   --landmarks L     its landmarks: a landmarks JSON file, or "mediapipe" for a MediaPipe
+ *                     Face Mesh */
 #include <facemuscle/facemuscle.h>
 
 #include <errno.h>
@@ -34,6 +39,7 @@ typedef struct options {
     const char *folder;
     int width, height, fps;
     uint32_t detail;
+    const char *mesh, *landmarks;
     char list[512];
     const char *steps[MAX_STEPS];
     int step_count;
@@ -48,7 +54,10 @@ static const char HELP[] =
     "  --fps N           frames per second, 1..100 (default: 25)\n"
     "  --expressions L   comma-separated expressions, at most 32 (default:\n"
     "                    neutral,smile,surprise,horror,frown,kiss,neutral)\n"
-    "  --detail N        detail of the built-in face, 1..3 (default: 2)\n";
+    "  --detail N        detail of the built-in face, 1..3 (default: 2)\n"
+    "  --mesh FILE       your own face mesh (Wavefront OBJ) instead of the built-in face\n"
+    "  --landmarks L     its landmarks: a JSON file {\"landmarks\": {\"name\": vertex, ...}}\n"
+    "                    or \"mediapipe\" for a MediaPipe Face Mesh (468 or 478 vertices)\n";
 
 /* Prints why to stderr with the usage, and gives the exit status for bad usage. */
 static int usage(const char *why)
@@ -64,6 +73,7 @@ static int parse_options(int argc, char **argv, options *o)
     o->height = 360;
     o->fps = 25;
     o->detail = 2;
+    o->mesh = o->landmarks = NULL;
     snprintf(o->list, sizeof o->list, "neutral,smile,surprise,horror,frown,kiss,neutral");
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i], *value = i + 1 < argc ? argv[i + 1] : NULL;
@@ -91,6 +101,10 @@ static int parse_options(int argc, char **argv, options *o)
         } else if (strcmp(a, "--detail") == 0) {
             if (sscanf(value, "%u%c", &o->detail, &end) != 1 || o->detail < 1 || o->detail > 3)
                 return usage("--detail wants 1, 2 or 3");
+        } else if (strcmp(a, "--mesh") == 0) {
+            o->mesh = value;
+        } else if (strcmp(a, "--landmarks") == 0) {
+            o->landmarks = value;
         } else if (strcmp(a, "--expressions") == 0) {
             if (strlen(value) >= sizeof o->list)
                 return usage("--expressions list too long");
@@ -107,6 +121,8 @@ static int parse_options(int argc, char **argv, options *o)
     }
     if (o->step_count == 0)
         return usage("--expressions is empty");
+    if ((o->mesh != NULL) != (o->landmarks != NULL))
+        return usage("--mesh and --landmarks go together");
     return 0;
 }
 
@@ -124,8 +140,13 @@ static int pose(fm_face *face, const char *a, const char *b, double t)
     return 0;
 }
 
-static int run(const options *o, fm_face *face, const fm_mesh *mesh, uint32_t vertex_count)
+static int run(const options *o, fm_face *face, const fm_rig *rig, uint32_t vertex_count)
 {
+    fm_rig_info ri = {.struct_size = sizeof ri};
+    fm_rig_report report = {.struct_size = sizeof report};
+    fm_rig_get_info(rig, &ri);
+    fm_rig_get_report(rig, &report);
+    const fm_mesh *mesh = ri.mesh;
     char path[4096];
     canvas c;
     face_view view;
@@ -134,6 +155,8 @@ static int run(const options *o, fm_face *face, const fm_mesh *mesh, uint32_t ve
     canvas_palette(palette);
     float *positions = malloc((size_t)vertex_count * 3 * sizeof(float));
     if (!positions || face_view_init(&view, mesh, o->width, o->height) != 0 ||
+        (report.scale > 0.0f &&
+         face_view_set_axes(&view, report.left, report.up, report.forward) != 0) ||
         canvas_init(&c, o->width, o->height) != 0) {
         free(positions);
         face_view_free(&view);
@@ -188,6 +211,55 @@ static int run(const options *o, fm_face *face, const fm_mesh *mesh, uint32_t ve
     return status;
 }
 
+/* Your own mesh: load it, open what its geometry closes, rig it from its landmarks (the
+ * mesh's own, a landmarks file or a known table), with the built-in expressions. */
+static int rig_own_mesh(const options *o, fm_rig **rig, fm_expressions **expressions)
+{
+    fm_error err;
+    fm_mesh *raw = NULL, *mesh = NULL;
+    if (fm_obj_load(o->mesh, NULL, &raw, &err) != FM_OK) {
+        fprintf(stderr, "fm-demo: %s\n", err.message);
+        return 1;
+    }
+    fm_mesh_info mi = {.struct_size = sizeof mi};
+    fm_mesh_get_info(raw, &mi);
+    fm_mesh_prepare_desc pd;
+    fm_mesh_prepare_desc_default(&pd);
+    if (strcmp(o->landmarks, "mediapipe") == 0) {
+        if (fm_known_landmarks("mediapipe", mi.vertex_count, &pd.landmarks, &pd.landmark_count) !=
+            FM_OK) {
+            fprintf(stderr, "fm-demo: %s has %u vertices; a MediaPipe Face Mesh has 468 or 478\n",
+                    o->mesh, (unsigned)mi.vertex_count);
+            fm_mesh_destroy(raw);
+            return 1;
+        }
+    } else {
+        pd.landmarks_path = o->landmarks;
+    }
+    fm_mesh_prepare_info pi = {.struct_size = sizeof pi};
+    fm_result r = fm_mesh_prepare(raw, &pd, &mesh, &pi, &err);
+    fm_mesh_destroy(raw);
+    if (r == FM_OK) {
+        printf("%s: removed %u polygons across the mouth and %u + %u across the eyes\n", o->mesh,
+               (unsigned)pi.mouth_polygons_removed, (unsigned)pi.eye_polygons_removed[0],
+               (unsigned)pi.eye_polygons_removed[1]);
+        r = fm_rig_create_from_landmarks(mesh, NULL, rig, &err); /* the landmarks came along */
+    }
+    fm_mesh_destroy(mesh); /* the rig keeps its own copy */
+    if (r == FM_OK)
+        r = fm_expressions_create(*rig, NULL, expressions, &err);
+    if (r != FM_OK) {
+        fprintf(stderr, "fm-demo: %s\n", err.message);
+        fm_rig_destroy(*rig);
+        *rig = NULL;
+        return 1;
+    }
+    fm_rig_report report = {.struct_size = sizeof report};
+    fm_rig_get_report(*rig, &report);
+    printf("%s", report.text);
+    return 0;
+}
+
 int main(int argc, char **argv)
 {
     options o;
@@ -202,15 +274,23 @@ int main(int argc, char **argv)
     fm_face_desc fd;
     fm_face_desc_default(&fd); /* no rig: the face builds and owns the default one */
     fd.detail = o.detail;
+    fm_rig *own_rig = NULL;
+    fm_expressions *own_expressions = NULL;
+    if (o.mesh) {
+        if (rig_own_mesh(&o, &own_rig, &own_expressions) != 0)
+            return 1;
+        fd.rig = own_rig;
+        fd.expressions = own_expressions;
+    }
     fm_face *face;
     if (fm_face_create(&fd, &face, &err) != FM_OK) {
         fprintf(stderr, "fm-demo: %s\n", err.message);
+        fm_expressions_destroy(own_expressions);
+        fm_rig_destroy(own_rig);
         return 1;
     }
     fm_face_info info = {.struct_size = sizeof info};
-    fm_rig_info rig = {.struct_size = sizeof rig};
     fm_face_get_info(face, &info);
-    fm_rig_get_info(info.rig, &rig);
     for (int i = 0; i < o.step_count; i++) {
         uint32_t index;
         if (fm_expressions_find(info.expressions, o.steps[i], &index) != FM_OK) {
@@ -227,8 +307,10 @@ int main(int argc, char **argv)
             goto done;
         }
     }
-    status = run(&o, face, rig.mesh, info.vertex_count);
+    status = run(&o, face, info.rig, info.vertex_count);
 done:
-    fm_face_destroy(face); /* and with it the rig and expressions it built */
+    fm_face_destroy(face); /* and with it the rig and expressions it built, if it built them */
+    fm_expressions_destroy(own_expressions);
+    fm_rig_destroy(own_rig);
     return status;
 }

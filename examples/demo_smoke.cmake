@@ -1,6 +1,8 @@
 # Runs fm-demo on a small frame and checks what it says it wrote: a GIF89a and one PNG per step.
+# ARGS (a list) may add options, such as --mesh and --landmarks for a mesh of your own.
 file(REMOVE_RECURSE "${OUT}")
-execute_process(COMMAND "${DEMO}" --size 160x90 --fps 5 --expressions neutral,smile,kiss "${OUT}"
+execute_process(COMMAND "${DEMO}" --size 160x90 --fps 5 --expressions neutral,smile,kiss ${ARGS}
+                        "${OUT}"
                 RESULT_VARIABLE status OUTPUT_VARIABLE said ERROR_VARIABLE complaint)
 if(NOT status EQUAL 0)
   message(FATAL_ERROR "fm-demo failed (${status}): ${complaint}")

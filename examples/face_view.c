@@ -8,7 +8,7 @@
 
 #define THREE_QUARTER_YAW 0.62 /* radians: about 35 degrees */
 #define MAX_CORNERS 16
-#define DEPTH_SLACK 0.0012f /* metres: an edge on the surface must not hide itself */
+#define DEPTH_SLACK 0.006 /* of the face's height: an edge on the surface must not hide itself */
 
 /* Lips orange, eyeballs cyan, brows red, the rest white. */
 static void colour_vertices(face_view *v)
@@ -55,12 +55,52 @@ int face_view_init(face_view *v, const fm_mesh *mesh, int width, int height)
         return -1;
     }
     colour_vertices(v);
-    const float *lo = info.bounds_min, *hi = info.bounds_max;
-    for (int i = 0; i < 3; i++)
-        v->centre[i] = 0.5f * (lo[i] + hi[i]);
+    static const float x[3] = {1, 0, 0}, y[3] = {0, 1, 0}, z[3] = {0, 0, 1};
+    if (face_view_set_axes(v, x, y, z) != 0) {
+        face_view_free(v);
+        return -1;
+    }
+    return 0;
+}
+
+static double dot3(const float *a, const float *b)
+{
+    return (double)a[0] * b[0] + (double)a[1] * b[1] + (double)a[2] * b[2];
+}
+
+int face_view_set_axes(face_view *v, const float left[3], const float up[3],
+                       const float forward[3])
+{
+    if (!v || !v->mesh || !left || !up || !forward)
+        return -1;
+    float *rest = malloc((size_t)v->vertices * 3 * sizeof(float) + 1);
+    if (!rest || fm_mesh_get_positions(v->mesh, rest, 12) != FM_OK) {
+        free(rest);
+        return -1;
+    }
+    /* The rest pose's box along the axes; its centre back in mesh coordinates. */
+    const float *axes[3] = {left, up, forward};
+    double lo[3] = {HUGE_VAL, HUGE_VAL, HUGE_VAL}, hi[3] = {-HUGE_VAL, -HUGE_VAL, -HUGE_VAL};
+    for (uint32_t i = 0; i < v->vertices; i++)
+        for (int k = 0; k < 3; k++) {
+            double t = dot3(rest + 3 * (size_t)i, axes[k]);
+            lo[k] = t < lo[k] ? t : lo[k];
+            hi[k] = t > hi[k] ? t : hi[k];
+        }
+    free(rest);
+    if (v->vertices == 0 || !(hi[0] > lo[0]) || !(hi[1] > lo[1]))
+        return -1;
+    for (int i = 0; i < 3; i++) {
+        v->centre[i] = 0.0f;
+        for (int k = 0; k < 3; k++)
+            v->centre[i] += (float)(0.5 * (lo[k] + hi[k]) * axes[k][i]);
+        for (int k = 0; k < 3; k++)
+            v->axis[k][i] = axes[k][i];
+    }
     /* Fit the face's height, with room for an open jaw, into the frame. */
-    double fit_h = 0.80 * height / (hi[1] - lo[1]), fit_w = 0.40 * width / (hi[0] - lo[0]);
+    double fit_h = 0.80 * v->height / (hi[1] - lo[1]), fit_w = 0.40 * v->width / (hi[0] - lo[0]);
     v->scale = (float)(fit_h < fit_w ? fit_h : fit_w);
+    v->slack = (float)(DEPTH_SLACK * (hi[1] - lo[1]));
     return 0;
 }
 
@@ -82,7 +122,8 @@ static void project(const face_view *v, const float *positions, double yaw, int 
     for (uint32_t i = 0; i < v->vertices; i++) {
         const float *p = positions + 3 * i;
         float *q = v->screen + 3 * i;
-        double x = p[0] - v->centre[0], y = p[1] - v->centre[1], z = p[2] - v->centre[2];
+        const float d[3] = {p[0] - v->centre[0], p[1] - v->centre[1], p[2] - v->centre[2]};
+        double x = dot3(d, v->axis[0]), y = dot3(d, v->axis[1]), z = dot3(d, v->axis[2]);
         q[0] = (float)(x0 + 0.5 * w + (x * c + z * sn) * v->scale);
         q[1] = (float)(0.5 * h - y * v->scale);
         q[2] = (float)(-x * sn + z * c);
@@ -167,7 +208,7 @@ static void draw_view(canvas *c, const face_view *v, const float *positions, dou
                     if (px < 0 || py < 0 || px >= c->width || py >= c->height)
                         continue;
                     double z = a[2] + tm * (b[2] - a[2]);
-                    if (z < depth[(size_t)py * c->width + px] - DEPTH_SLACK)
+                    if (z < depth[(size_t)py * c->width + px] - v->slack)
                         continue;
                     canvas_line(c, (float)(a[0] + t0 * (b[0] - a[0])),
                                 (float)(a[1] + t0 * (b[1] - a[1])),

@@ -23,6 +23,8 @@ typedef struct face_view {
     float *screen;                 /* the frame projected into the view being drawn, xyz packed */
     float *depth;                  /* width * height, larger is nearer */
     float centre[3], scale;        /* the rest pose's box centre; pixels per mesh unit */
+    float axis[3][3];              /* the face's right-to-left, up and forward directions */
+    float slack;                   /* depth, mesh units: an edge on the surface is not hidden */
 } face_view;
 
 /* Prepares drawing posed forms of `mesh` into width x height canvases (1..CANVAS_MAX_SIZE each):
@@ -31,6 +33,12 @@ typedef struct face_view {
  * frame (80% of its height, or 40% of its width per view). Returns 0, or -1 on bad arguments or
  * out of memory (then *v is zeroed and needs no face_view_free). */
 int face_view_init(face_view *v, const fm_mesh *mesh, int width, int height);
+
+/* Sees the face along its own axes (fm_rig_report's left, up and forward unit vectors) instead
+ * of the mesh's x, y and z, so that a mesh in any orientation and unit is drawn from its front,
+ * and fits it again. Returns 0, or -1 on bad arguments (the view is then unchanged). */
+int face_view_set_axes(face_view *v, const float left[3], const float up[3],
+                       const float forward[3]);
 
 /* Frees what the view holds and zeroes *v; safe on a zeroed view, NULL, or twice. */
 void face_view_free(face_view *v);
