@@ -5,8 +5,8 @@
  * closed by geometry) and rigs it from its landmarks; then moves the face through a sequence of
  * expressions with smooth transitions, and draws every frame as a wire frame seen from the
  * front and from three-quarters (face_view.c, shared with fm-say), along the face's own axes.
- * Writes an animated GIF and one PNG key frame per expression, with no library but
- * libfacemuscle, and prints what it wrote.
+ * Writes an animated GIF, one PNG key frame per expression and landmarks.png (the rest pose
+ * with the landmarks as red dots), with no library but libfacemuscle, and prints what it wrote.
  *
  * usage: fm-demo [options] [output-folder]
  *   -o DIR            output folder (default: fm-demo-out)
@@ -140,6 +140,40 @@ static int pose(fm_face *face, const char *a, const char *b, double t)
     return 0;
 }
 
+/* landmarks.png: the rest pose with the face's landmarks as red dots, to check them by eye. */
+static int write_landmarks(const options *o, fm_face *face, face_view *view, canvas *c,
+                           float *positions, const unsigned char *palette)
+{
+    fm_face_info info = {.struct_size = sizeof info};
+    fm_rig_info ri = {.struct_size = sizeof ri};
+    fm_mesh_info mi = {.struct_size = sizeof mi};
+    fm_face_get_info(face, &info);
+    fm_rig_get_info(info.rig, &ri);
+    fm_mesh_get_info(ri.mesh, &mi);
+    uint32_t *marks = malloc(sizeof *marks * (mi.landmark_count ? mi.landmark_count : 1));
+    if (!marks) {
+        fprintf(stderr, "fm-demo: out of memory\n");
+        return 1;
+    }
+    for (uint32_t k = 0; k < mi.landmark_count; k++) {
+        fm_landmark_desc l;
+        fm_mesh_get_landmark(ri.mesh, k, &l);
+        marks[k] = l.vertex;
+    }
+    char path[4096];
+    snprintf(path, sizeof path, "%s/landmarks.png", o->folder);
+    fm_face_reset(face);
+    int status = fm_face_evaluate(face, positions, 12) != FM_OK || face_view_draw(view, c, positions) ||
+                 face_view_mark(view, c, positions, marks, mi.landmark_count, CANVAS_INK_RED) ||
+                 png_write(path, c, palette);
+    free(marks);
+    if (status)
+        fprintf(stderr, "fm-demo: cannot write %s\n", path);
+    else
+        printf("wrote %s (%u landmarks)\n", path, (unsigned)mi.landmark_count);
+    return status;
+}
+
 static int run(const options *o, fm_face *face, const fm_rig *rig, uint32_t vertex_count)
 {
     fm_rig_info ri = {.struct_size = sizeof ri};
@@ -161,6 +195,12 @@ static int run(const options *o, fm_face *face, const fm_rig *rig, uint32_t vert
         free(positions);
         face_view_free(&view);
         fprintf(stderr, "fm-demo: cannot allocate a %dx%d frame\n", o->width, o->height);
+        return 1;
+    }
+    if (write_landmarks(o, face, &view, &c, positions, palette) != 0) {
+        canvas_free(&c);
+        face_view_free(&view);
+        free(positions);
         return 1;
     }
     snprintf(path, sizeof path, "%s/fm-demo.gif", o->folder);

@@ -11,7 +11,7 @@ file(READ "${OUT}/fm-demo.gif" gif LIMIT 6 HEX)
 if(NOT gif STREQUAL "474946383961") # GIF89a
   message(FATAL_ERROR "fm-demo.gif does not start with GIF89a")
 endif()
-foreach(key key-01-neutral key-02-smile key-03-kiss)
+foreach(key landmarks key-01-neutral key-02-smile key-03-kiss)
   file(READ "${OUT}/${key}.png" png LIMIT 8 HEX)
   if(NOT png STREQUAL "89504e470d0a1a0a")
     message(FATAL_ERROR "${key}.png is not a PNG")

@@ -168,10 +168,10 @@ static int faces_viewer(float (*q)[3], uint32_t n)
 }
 
 /* Draws the mesh's edges in one view with hidden lines removed: the polygons that face the
- * viewer fill a depth buffer first, then each edge is drawn in short pieces, each only where
- * nothing lies in front of it. */
+ * viewer fill a depth buffer first, then (when `edges`) each edge is drawn in short pieces, each
+ * only where nothing lies in front of it. */
 static void draw_view(canvas *c, const face_view *v, const float *positions, double yaw, int x0,
-                      int w)
+                      int w, int edges)
 {
     const uint32_t *indices = v->indices;
     float *depth = v->depth;
@@ -179,7 +179,7 @@ static void draw_view(canvas *c, const face_view *v, const float *positions, dou
         depth[i] = -HUGE_VALF;
     project(v, positions, yaw, x0, w, c->height);
     float q[MAX_CORNERS][3];
-    for (int pass = 0; pass < 2; pass++) {
+    for (int pass = 0; pass < 1 + (edges != 0); pass++) {
         for (uint32_t f = 0; f < v->polygons; f++) {
             uint32_t first = v->polygon_first[f], n = v->polygon_first[f + 1] - first;
             if (n > MAX_CORNERS)
@@ -220,13 +220,40 @@ static void draw_view(canvas *c, const face_view *v, const float *positions, dou
     }
 }
 
+int face_view_mark(face_view *v, canvas *c, const float *positions, const uint32_t *vertices,
+                   uint32_t count, int ink)
+{
+    if (!v || !v->mesh || !c || !positions || (!vertices && count) || c->width != v->width ||
+        c->height != v->height)
+        return -1;
+    for (uint32_t k = 0; k < count; k++)
+        if (vertices[k] >= v->vertices)
+            return -1;
+    int half = c->width / 2;
+    const double yaws[2] = {0.0, THREE_QUARTER_YAW};
+    const int x0[2] = {0, half}, w[2] = {half, c->width - half};
+    for (int view = 0; view < 2; view++) {
+        /* The view's depth buffer again, then the dots that are not behind the surface. */
+        draw_view(c, v, positions, yaws[view], x0[view], w[view], 0);
+        for (uint32_t k = 0; k < count; k++) {
+            const float *q = v->screen + 3 * (size_t)vertices[k];
+            int px = (int)floor(q[0]), py = (int)floor(q[1]);
+            if (px < 0 || py < 0 || px >= c->width || py >= c->height ||
+                q[2] < v->depth[(size_t)py * c->width + px] - v->slack)
+                continue;
+            canvas_dot(c, q[0], q[1], 0.006f * (float)c->height + 1.5f, ink);
+        }
+    }
+    return 0;
+}
+
 int face_view_draw(face_view *v, canvas *c, const float *positions)
 {
     if (!v || !v->mesh || !c || !positions || c->width != v->width || c->height != v->height)
         return -1;
     canvas_clear(c);
     int half = c->width / 2;
-    draw_view(c, v, positions, 0.0, 0, half);
-    draw_view(c, v, positions, THREE_QUARTER_YAW, half, c->width - half);
+    draw_view(c, v, positions, 0.0, 0, half, 1);
+    draw_view(c, v, positions, THREE_QUARTER_YAW, half, c->width - half, 1);
     return 0;
 }

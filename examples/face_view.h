@@ -49,4 +49,10 @@ void face_view_free(face_view *v);
  * view's size. */
 int face_view_draw(face_view *v, canvas *c, const float *positions);
 
+/* After face_view_draw with the same positions: a dot of `ink` at each of the `count` vertices
+ * in both views, over the wire frame where nothing lies in front of it. Returns 0, or -1 on bad
+ * arguments (a vertex out of range). */
+int face_view_mark(face_view *v, canvas *c, const float *positions, const uint32_t *vertices,
+                   uint32_t count, int ink);
+
 #endif
