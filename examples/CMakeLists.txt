@@ -9,7 +9,7 @@ target_compile_options(fm-geoface PRIVATE ${FM_WARNINGS})
 
 # The README's first command: the built-in face as a wire-frame animation (GIF and PNG key
 # frames, drawn by face_view.c and written by the dependency-free canvas and image writers).
-add_executable(fm-demo demo.c face_view.c canvas.c image_write.c)
+add_executable(fm-demo demo.c own_mesh.c face_view.c canvas.c image_write.c)
 target_link_libraries(fm-demo PRIVATE facemuscle::facemuscle m)
 target_compile_options(fm-demo PRIVATE ${FM_WARNINGS})
 
@@ -36,7 +36,7 @@ endif()
 find_path(FM_ESPEAK_INCLUDE_DIR espeak-ng/speak_lib.h)
 find_library(FM_ESPEAK_LIBRARY espeak-ng)
 if(FM_ESPEAK_INCLUDE_DIR AND FM_ESPEAK_LIBRARY)
-  add_executable(fm-say say.c face_view.c canvas.c image_write.c)
+  add_executable(fm-say say.c own_mesh.c face_view.c canvas.c image_write.c)
   target_include_directories(fm-say PRIVATE ${FM_ESPEAK_INCLUDE_DIR})
   target_link_libraries(fm-say PRIVATE facemuscle::facemuscle m ${FM_ESPEAK_LIBRARY})
   target_compile_options(fm-say PRIVATE ${FM_WARNINGS})

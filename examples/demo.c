@@ -30,6 +30,7 @@
 #include "canvas.h"
 #include "face_view.h"
 #include "image_write.h"
+#include "own_mesh.h"
 
 #define MAX_STEPS 32
 #define HOLD_SECONDS 0.6
@@ -251,55 +252,6 @@ static int run(const options *o, fm_face *face, const fm_rig *rig, uint32_t vert
     return status;
 }
 
-/* Your own mesh: load it, open what its geometry closes, rig it from its landmarks (the
- * mesh's own, a landmarks file or a known table), with the built-in expressions. */
-static int rig_own_mesh(const options *o, fm_rig **rig, fm_expressions **expressions)
-{
-    fm_error err;
-    fm_mesh *raw = NULL, *mesh = NULL;
-    if (fm_obj_load(o->mesh, NULL, &raw, &err) != FM_OK) {
-        fprintf(stderr, "fm-demo: %s\n", err.message);
-        return 1;
-    }
-    fm_mesh_info mi = {.struct_size = sizeof mi};
-    fm_mesh_get_info(raw, &mi);
-    fm_mesh_prepare_desc pd;
-    fm_mesh_prepare_desc_default(&pd);
-    if (strcmp(o->landmarks, "mediapipe") == 0) {
-        if (fm_known_landmarks("mediapipe", mi.vertex_count, &pd.landmarks, &pd.landmark_count) !=
-            FM_OK) {
-            fprintf(stderr, "fm-demo: %s has %u vertices; a MediaPipe Face Mesh has 468 or 478\n",
-                    o->mesh, (unsigned)mi.vertex_count);
-            fm_mesh_destroy(raw);
-            return 1;
-        }
-    } else {
-        pd.landmarks_path = o->landmarks;
-    }
-    fm_mesh_prepare_info pi = {.struct_size = sizeof pi};
-    fm_result r = fm_mesh_prepare(raw, &pd, &mesh, &pi, &err);
-    fm_mesh_destroy(raw);
-    if (r == FM_OK) {
-        printf("%s: removed %u polygons across the mouth and %u + %u across the eyes\n", o->mesh,
-               (unsigned)pi.mouth_polygons_removed, (unsigned)pi.eye_polygons_removed[0],
-               (unsigned)pi.eye_polygons_removed[1]);
-        r = fm_rig_create_from_landmarks(mesh, NULL, rig, &err); /* the landmarks came along */
-    }
-    fm_mesh_destroy(mesh); /* the rig keeps its own copy */
-    if (r == FM_OK)
-        r = fm_expressions_create(*rig, NULL, expressions, &err);
-    if (r != FM_OK) {
-        fprintf(stderr, "fm-demo: %s\n", err.message);
-        fm_rig_destroy(*rig);
-        *rig = NULL;
-        return 1;
-    }
-    fm_rig_report report = {.struct_size = sizeof report};
-    fm_rig_get_report(*rig, &report);
-    printf("%s", report.text);
-    return 0;
-}
-
 int main(int argc, char **argv)
 {
     options o;
@@ -317,7 +269,7 @@ int main(int argc, char **argv)
     fm_rig *own_rig = NULL;
     fm_expressions *own_expressions = NULL;
     if (o.mesh) {
-        if (rig_own_mesh(&o, &own_rig, &own_expressions) != 0)
+        if (own_mesh_rig("fm-demo", o.mesh, o.landmarks, &own_rig, &own_expressions, NULL) != 0)
             return 1;
         fd.rig = own_rig;
         fd.expressions = own_expressions;

@@ -16,6 +16,7 @@
  *   --size WxH             frame size in pixels, each 64..4096 (default: 640x360)
  *   --expression N[=W]     an expression held while talking, weight 0..1 (default: none)
  *   --detail N             detail of the built-in face, 1..3 (default: 2)
+ *   --mesh FILE            your own face mesh (OBJ) instead, with --landmarks FILE|mediapipe
  *   --no-video             write the frames but do not run ffmpeg
  * The output folder defaults to fm-say. Exit status: 0 on success, 1 on a failure, 2 on bad
  * usage. */
@@ -40,6 +41,7 @@
 #include "canvas.h"
 #include "face_view.h"
 #include "image_write.h"
+#include "own_mesh.h"
 
 extern char **environ;
 
@@ -58,6 +60,7 @@ typedef struct options {
     char expression[128]; /* "" for none */
     float expression_weight;
     uint32_t detail;
+    const char *mesh, *landmarks; /* your own mesh, or NULL */
     int video;
 } options;
 
@@ -74,6 +77,8 @@ static const char HELP[] =
     "  --expression N[=W]    an expression held while talking, e.g. smile=0.6; the weight is\n"
     "                        0..1 (default 1); default: none\n"
     "  --detail N            detail of the built-in face, 1..3 (default: 2)\n"
+    "  --mesh FILE           your own face mesh (Wavefront OBJ) instead of the built-in face\n"
+    "  --landmarks L         its landmarks: a JSON file, or \"mediapipe\" for a MediaPipe mesh\n"
     "  --no-video            do not run ffmpeg (the frames are still written)\n"
     "  -h, --help            show this and exit\n"
     "Put -- before a text that starts with '-'.\n";
@@ -148,7 +153,8 @@ static int parse_options(int argc, char **argv, options *o)
         }
         int known = strcmp(name, "--voice") == 0 || strcmp(name, "--rate") == 0 ||
                     strcmp(name, "--fps") == 0 || strcmp(name, "--size") == 0 ||
-                    strcmp(name, "--expression") == 0 || strcmp(name, "--detail") == 0;
+                    strcmp(name, "--expression") == 0 || strcmp(name, "--detail") == 0 ||
+                    strcmp(name, "--mesh") == 0 || strcmp(name, "--landmarks") == 0;
         if (!known)
             return usage("unknown option", a);
         if (!value) {
@@ -165,6 +171,10 @@ static int parse_options(int argc, char **argv, options *o)
         } else if (strcmp(name, "--fps") == 0) {
             if ((o->fps = parse_int(value, 1, 120)) < 0)
                 return usage("--fps wants 1..120", value);
+        } else if (strcmp(name, "--mesh") == 0) {
+            o->mesh = value;
+        } else if (strcmp(name, "--landmarks") == 0) {
+            o->landmarks = value;
         } else if (strcmp(name, "--detail") == 0) {
             int d = parse_int(value, 1, 3);
             if (d < 0)
@@ -202,6 +212,8 @@ static int parse_options(int argc, char **argv, options *o)
         return usage("no text to speak", NULL);
     if (o->text[0] == '\0')
         return usage("the text to speak is empty", NULL);
+    if ((o->mesh != NULL) != (o->landmarks != NULL))
+        return usage("--mesh and --landmarks go together", o->mesh ? o->mesh : o->landmarks);
     return 0;
 }
 
@@ -742,11 +754,15 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
     canvas_palette(palette);
     fm_face_info info = {.struct_size = sizeof info};
     fm_rig_info rig = {.struct_size = sizeof rig};
+    fm_rig_report report = {.struct_size = sizeof report};
     fm_face_get_info(face, &info);
     fm_rig_get_info(info.rig, &rig);
+    fm_rig_get_report(info.rig, &report);
     float *positions = malloc((size_t)info.vertex_count * 3 * sizeof(float));
     int status = 0;
     if (!positions || face_view_init(&view, rig.mesh, o->width, o->height) != 0 ||
+        (report.scale > 0.0f &&
+         face_view_set_axes(&view, report.left, report.up, report.forward) != 0) ||
         canvas_init(&c, o->width, o->height) != 0) {
         fprintf(stderr, "fm-say: cannot allocate a %dx%d frame\n", o->width, o->height);
         status = 1;
@@ -802,6 +818,9 @@ int main(int argc, char **argv)
     fm_track_desc_default(&td);
     fm_face *face = NULL;
     fm_track *track = NULL;
+    fm_rig *own_rig = NULL; /* your own mesh's, with its expressions and visemes */
+    fm_expressions *own_expressions = NULL;
+    fm_phonemes *own_phonemes = NULL;
     fm_face_info info = {.struct_size = sizeof info};
     speech s;
     segments sg;
@@ -810,11 +829,19 @@ int main(int argc, char **argv)
     memset(&sg, 0, sizeof sg);
     memset(&tm, 0, sizeof tm);
     char path[PATH_SIZE];
+    if (o.mesh) {
+        if (own_mesh_rig("fm-say", o.mesh, o.landmarks, &own_rig, &own_expressions,
+                         &own_phonemes) != 0)
+            return 1;
+        fd.rig = own_rig;
+        fd.expressions = own_expressions;
+    }
     if (fm_face_create(&fd, &face, &err) == FM_OK) {
         fm_face_get_info(face, &info);
         td.expressions = info.expressions; /* keys could hold or blend expressions over speech */
     }
-    if (!face || fm_track_create(info.phonemes, &td, &track, &err) != FM_OK) {
+    const fm_phonemes *visemes = own_phonemes ? own_phonemes : info.phonemes;
+    if (!face || fm_track_create(visemes, &td, &track, &err) != FM_OK) {
         fprintf(stderr, "fm-say: %s\n", err.message);
         status = 1;
         goto done;
@@ -851,7 +878,7 @@ int main(int argc, char **argv)
     uint32_t read_back = 0;
     if (build_track(&s, duration, track, &sg) != 0 ||
         join_path(path, o.folder, "phonemes.tsv") != 0 || write_tsv(path, &o, &sg) != 0 ||
-        check_tsv(path, info.phonemes, &sg, &read_back) != 0)
+        check_tsv(path, visemes, &sg, &read_back) != 0)
         goto done;
     printf("wrote %s (%zu phonemes; fm_track_load reads it back as %u, the same)\n", path, sg.count,
            read_back);
@@ -898,5 +925,8 @@ done:
     speech_free(&s);
     fm_track_destroy(track); /* before the face: it refers to the face's visemes */
     fm_face_destroy(face);
+    fm_phonemes_destroy(own_phonemes);
+    fm_expressions_destroy(own_expressions);
+    fm_rig_destroy(own_rig);
     return status;
 }
