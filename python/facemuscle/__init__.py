@@ -10,9 +10,12 @@ shortest path:
     face.set_expression("smile", 0.7)
     positions = face.evaluate()          # (N, 3) float32, or array('f') without numpy
 
-and face.mesh.save_obj("smile.obj", positions) writes it out. Plain data are properties
-(mesh.landmarks, rig.action_unit_names, face.rig, track.end_time, ...); actions and lookups
-are methods (evaluate, set_expression, add_phoneme, save_obj, find, ...).
+and face.mesh.save_obj("smile.obj", positions) writes it out. A head mesh of your own rigs
+from its landmarks: Rig.from_landmarks(mesh), after mesh.prepare() when its mouth or eyes are
+closed by geometry (known_landmarks() gives MediaPipe's); rig.save() and Rig.load() keep it.
+Plain data are properties (mesh.landmarks, rig.action_unit_names, face.rig, track.end_time,
+...); actions and lookups are methods (evaluate, set_expression, add_phoneme, save_obj, find,
+...).
 
 Importing finds the shared library (FACEMUSCLE_LIBRARY, beside the package, the build tree,
 the system) and checks its version (0.4.x: before 1.0 every minor release may change the ABI);
@@ -25,9 +28,9 @@ from .errors import (Result, result_string, Error, InvalidArgumentError, OutOfMe
                      FileError, ParseError, NoVerticesError, IndexRangeError, DegenerateError,
                      NotFiniteError, BadStrideError, NotFoundError, DuplicateNameError,
                      RangeError, TooLargeError, MisalignedError, ClosedError, ERROR_CLASSES)
-from .mesh import Mesh, VertexGroup, BUILTIN_FACE_VERTICES
+from .mesh import Mesh, VertexGroup, PrepareInfo, BUILTIN_FACE_VERTICES, known_landmarks
 from .muscles import Muscle, Muscles, MuscleKind, Side, CombineMode
-from .rig import ActionUnit, Rig
+from .rig import ActionUnit, Rig, RigReport
 from .expressions import Expression, Expressions
 from .speech import (Phonemes, Track, TrackFormat, TimedPhoneme, PHONEME_COUNT, PHONEME_SIL,
                      VISEME_COUNT, phoneme_name, phoneme_ipa, phoneme_viseme, viseme_name,
@@ -48,9 +51,10 @@ __all__ = [
     "IndexRangeError", "InvalidArgumentError", "LibraryNotFoundError", "LibraryVersionError",
     "Mesh", "MisalignedError", "Muscle", "MuscleKind", "Muscles", "NoVerticesError",
     "NotFiniteError", "NotFoundError", "OutOfMemoryError", "PHONEME_COUNT", "PHONEME_SIL",
-    "ParseError", "Phonemes", "RangeError", "Result", "Rig", "Side", "TimedPhoneme",
-    "TooLargeError", "Track", "TrackFormat", "VISEME_COUNT", "VertexGroup", "find_phoneme",
-    "find_viseme", "library_path", "library_version", "numpy_available", "phoneme_from_espeak",
-    "phoneme_from_rhubarb", "phoneme_ipa", "phoneme_name", "phoneme_viseme", "phonemes",
-    "result_string", "speech", "version_number", "viseme_name", "visemes", "waters",
+    "ParseError", "Phonemes", "PrepareInfo", "RangeError", "Result", "Rig", "RigReport", "Side",
+    "TimedPhoneme", "TooLargeError", "Track", "TrackFormat", "VISEME_COUNT", "VertexGroup",
+    "find_phoneme", "find_viseme", "known_landmarks", "library_path", "library_version",
+    "numpy_available", "phoneme_from_espeak", "phoneme_from_rhubarb", "phoneme_ipa",
+    "phoneme_name", "phoneme_viseme", "phonemes", "result_string", "speech", "version_number",
+    "viseme_name", "visemes", "waters",
 ]

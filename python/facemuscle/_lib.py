@@ -340,6 +340,23 @@ class fm_mesh_info(_Sized):
                 ("polygon_first", uint32_p), ("corner_uvs", float_p)]
 
 
+class fm_mesh_prepare_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("flags", c_uint32),
+                ("landmarks", POINTER(fm_landmark_desc)), ("landmark_count", c_uint32),
+                ("reserved", c_uint32), ("landmarks_path", c_char_p),
+                ("allocator", allocator_p)]
+
+
+# fm_mesh_prepare_desc.flags
+FM_PREPARE_MOUTH = 1 << 0
+FM_PREPARE_EYES = 1 << 1
+
+
+class fm_mesh_prepare_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("mouth_polygons_removed", c_uint32),
+                ("eye_polygons_removed", c_uint32 * 2)]
+
+
 class fm_obj_read_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("allocator", allocator_p)]
 
@@ -352,7 +369,8 @@ fm_write_fn = CFUNCTYPE(c_int32, c_void_p, c_void_p, c_size_t)
 class fm_muscle_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("kind", c_int32), ("name", c_char_p),
                 ("flags", c_uint32), ("origin", _vec3), ("target", _vec3), ("radius", c_float),
-                ("gain", _vec3), ("fall_start", c_float), ("fall_end", c_float),
+                ("gain", _vec3), ("gain_axes", c_float * 9), ("fall_start", c_float),
+                ("fall_end", c_float),
                 ("zone_degrees", c_float), ("pivot", _vec3), ("axis", _vec3),
                 ("angle_per_unit", c_float), ("weight_group", c_char_p), ("box_min", _vec3),
                 ("box_max", _vec3), ("min_activation", c_float), ("max_activation", c_float),
@@ -406,10 +424,28 @@ class fm_default_rig_desc(_Sized):
                 ("allocator", allocator_p)]
 
 
+# fm_landmark_rig_desc.flags: a warning of the rig's report fails the call
+FM_LANDMARK_RIG_STRICT = 1 << 0
+
+
+class fm_landmark_rig_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("mode", c_int32),
+                ("landmarks", POINTER(fm_landmark_desc)), ("landmark_count", c_uint32),
+                ("flags", c_uint32), ("landmarks_path", c_char_p), ("allocator", allocator_p)]
+
+
 class fm_rig_info(_Sized):
     _fields_ = [("struct_size", c_uint32), ("action_unit_count", c_uint32),
                 ("muscle_count", c_uint32), ("vertex_count", c_uint32), ("mesh", mesh_p),
                 ("muscles", muscles_p)]
+
+
+class fm_rig_report(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("warning_count", c_uint32),
+                ("landmarks_inferred", c_uint32), ("groups_inferred", c_uint32),
+                ("origin", _vec3), ("left", _vec3), ("up", _vec3), ("forward", _vec3),
+                ("scale", c_float), ("lid_closed_gap", c_float * 2), ("lip_rest_gap", c_float),
+                ("text", c_char_p)]
 
 
 # expressions
@@ -468,6 +504,14 @@ class fm_track_info(_Sized):
                 ("expressions", expressions_p), ("end_time", c_double)]
 
 
+# rig files
+
+
+class fm_rig_file_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("flags", c_uint32), ("mesh_path", c_char_p),
+                ("allocator", allocator_p)]
+
+
 # faces
 
 
@@ -485,12 +529,13 @@ class fm_face_info(_Sized):
 
 # Every mirrored struct, in header order (the layout test walks this).
 STRUCTS = (fm_error, fm_allocator, fm_vertex_group_desc, fm_landmark_desc, fm_mesh_desc,
-           fm_mesh_info, fm_obj_read_desc, fm_muscle_desc, fm_muscles_desc, fm_muscles_info,
-           fm_waters_desc, fm_activation_table_info, fm_builtin_face_desc, fm_action_unit_desc,
-           fm_rig_desc, fm_default_rig_desc, fm_rig_info, fm_expression_desc,
-           fm_expressions_desc, fm_expressions_info, fm_viseme_desc, fm_phonemes_desc,
-           fm_phonemes_info, fm_track_desc, fm_timed_phoneme, fm_track_info, fm_face_desc,
-           fm_face_info)
+           fm_mesh_info, fm_mesh_prepare_desc, fm_mesh_prepare_info, fm_obj_read_desc,
+           fm_muscle_desc, fm_muscles_desc, fm_muscles_info, fm_waters_desc,
+           fm_activation_table_info, fm_builtin_face_desc, fm_action_unit_desc, fm_rig_desc,
+           fm_default_rig_desc, fm_landmark_rig_desc, fm_rig_info, fm_rig_report,
+           fm_expression_desc, fm_expressions_desc, fm_expressions_info, fm_viseme_desc,
+           fm_phonemes_desc, fm_phonemes_info, fm_track_desc, fm_timed_phoneme, fm_track_info,
+           fm_rig_file_desc, fm_face_desc, fm_face_info)
 
 _err_p = POINTER(fm_error)
 _u32 = c_uint32
@@ -522,6 +567,12 @@ FUNCTIONS = (
     ("fm_mesh_find_group", fm_result, (mesh_p, _str, uint32_p)),
     ("fm_mesh_get_landmark", fm_result, (mesh_p, _u32, POINTER(fm_landmark_desc))),
     ("fm_mesh_find_landmark", fm_result, (mesh_p, _str, uint32_p)),
+    # your own mesh: landmark tables, preparation
+    ("fm_known_landmarks", fm_result, (_str, _u32, POINTER(POINTER(fm_landmark_desc)),
+                                       uint32_p)),
+    ("fm_mesh_prepare_desc_default", None, (POINTER(fm_mesh_prepare_desc),)),
+    ("fm_mesh_prepare", fm_result, (mesh_p, POINTER(fm_mesh_prepare_desc), POINTER(mesh_p),
+                                    POINTER(fm_mesh_prepare_info), _err_p)),
     # Wavefront OBJ
     ("fm_obj_read_desc_default", None, (POINTER(fm_obj_read_desc),)),
     ("fm_obj_load", fm_result, (_str, POINTER(fm_obj_read_desc), POINTER(mesh_p), _err_p)),
@@ -565,8 +616,12 @@ FUNCTIONS = (
     ("fm_rig_create", fm_result, (POINTER(fm_rig_desc), POINTER(rig_p), _err_p)),
     ("fm_default_rig_desc_default", None, (POINTER(fm_default_rig_desc),)),
     ("fm_rig_create_default", fm_result, (POINTER(fm_default_rig_desc), POINTER(rig_p), _err_p)),
+    ("fm_landmark_rig_desc_default", None, (POINTER(fm_landmark_rig_desc),)),
+    ("fm_rig_create_from_landmarks", fm_result, (mesh_p, POINTER(fm_landmark_rig_desc),
+                                                 POINTER(rig_p), _err_p)),
     ("fm_rig_destroy", None, (rig_p,)),
     ("fm_rig_get_info", fm_result, (rig_p, POINTER(fm_rig_info))),
+    ("fm_rig_get_report", fm_result, (rig_p, POINTER(fm_rig_report))),
     ("fm_rig_find_action_unit", fm_result, (rig_p, _str, uint32_p)),
     ("fm_rig_find_action_unit_number", fm_result, (rig_p, _u32, _i32, uint32_p)),
     ("fm_rig_get_action_unit", fm_result, (rig_p, _u32, POINTER(fm_action_unit_desc))),
@@ -613,6 +668,17 @@ FUNCTIONS = (
     ("fm_track_evaluate_expressions", fm_result, (track_p, _f64, float_p, _u32)),
     ("fm_track_load", fm_result, (track_p, _str, _i32, _err_p)),
     ("fm_track_parse", fm_result, (track_p, _str, c_size_t, _str, _i32, _err_p)),
+    # rig files
+    ("fm_rig_file_desc_default", None, (POINTER(fm_rig_file_desc),)),
+    ("fm_rig_write", fm_result, (rig_p, expressions_p, phonemes_p, POINTER(fm_rig_file_desc),
+                                 fm_write_fn, c_void_p, _err_p)),
+    ("fm_rig_save", fm_result, (rig_p, expressions_p, phonemes_p, POINTER(fm_rig_file_desc),
+                                _str, _err_p)),
+    ("fm_rig_load", fm_result, (_str, POINTER(fm_rig_file_desc), POINTER(rig_p),
+                                POINTER(expressions_p), POINTER(phonemes_p), _err_p)),
+    ("fm_rig_parse", fm_result, (_str, c_size_t, _str, POINTER(fm_rig_file_desc),
+                                 POINTER(rig_p), POINTER(expressions_p), POINTER(phonemes_p),
+                                 _err_p)),
     # faces
     ("fm_face_desc_default", None, (POINTER(fm_face_desc),)),
     ("fm_face_create", fm_result, (POINTER(fm_face_desc), POINTER(face_p), _err_p)),

@@ -3,15 +3,17 @@
 import array
 import collections
 import ctypes
+import os
 from collections.abc import Mapping
-from ctypes import byref, c_float, c_uint32
+from ctypes import POINTER, byref, c_float, c_uint32
 
 from . import _buffers
 from ._handle import Handle, get_info
 from ._lib import (lib, mesh_p, fm_mesh_desc, fm_mesh_info, fm_vertex_group_desc,
-                   fm_landmark_desc, fm_builtin_face_desc, fm_write_fn, default_desc, encode,
-                   decode, path_bytes)
-from .errors import check, new_error, real, u32, index_or_name, InvalidArgumentError
+                   fm_landmark_desc, fm_builtin_face_desc, fm_mesh_prepare_desc,
+                   fm_mesh_prepare_info, FM_PREPARE_MOUTH, FM_PREPARE_EYES, fm_write_fn,
+                   default_desc, encode, decode, path_bytes)
+from .errors import check, new_error, real, u32, index_or_name, InvalidArgumentError, Result
 from .errors import index as _index_of
 
 BUILTIN_FACE_VERTICES = {1: 636, 2: 1108, 3: 1552}
@@ -19,6 +21,41 @@ BUILTIN_FACE_VERTICES = {1: 636, 2: 1108, 3: 1552}
 VertexGroup = collections.namedtuple("VertexGroup", "vertices weights")
 VertexGroup.__doc__ = """A vertex group as the mesh holds it: its vertices ascending and their
 weights (1.0 where none were given), both lists."""
+
+PrepareInfo = collections.namedtuple("PrepareInfo",
+                                     "mouth_polygons_removed eye_polygons_removed")
+PrepareInfo.__doc__ = """What Mesh.prepare() did: how many polygons bridging the lips it
+removed, and (left, right) how many inside each eye's lid contour."""
+
+
+def known_landmarks(topology, vertex_count):
+    """The landmark table the library ships for a well-known mesh topology, as {name: vertex}:
+    known_landmarks("mediapipe", 468) (or 478 with the iris points, which then give
+    eye_centre_l/_r). NotFoundError for a topology or vertex count it does not know."""
+    data = encode(topology, "topology")
+    count = u32(vertex_count, "vertex_count")
+    table, n = POINTER(fm_landmark_desc)(), c_uint32()
+    check(lib.fm_known_landmarks(data, count, byref(table), byref(n)),
+          function="fm_known_landmarks", detail="%r with %d vertices" % (topology, count))
+    return {decode(table[k].name): table[k].vertex for k in range(n.value)}
+
+
+def landmark_arguments(landmarks):
+    """(fm_landmark_desc array or None, count, landmarks file path bytes or None) for the
+    `landmarks` argument of Mesh.prepare() and Rig.from_landmarks(): None, a mapping of
+    name to vertex, or the path of a landmarks JSON file ({"landmarks": {name: vertex}})."""
+    if landmarks is None:
+        return None, 0, None
+    if isinstance(landmarks, (str, bytes, os.PathLike)):
+        return None, 0, path_bytes(landmarks)
+    if not isinstance(landmarks, Mapping):
+        raise TypeError("landmarks must be a mapping of name to vertex or the path of a "
+                        "landmarks file, not %s" % type(landmarks).__name__)
+    table = (fm_landmark_desc * max(len(landmarks), 1))()
+    for k, (name, vertex) in enumerate(landmarks.items()):
+        table[k].name = encode(name, "landmark name")
+        table[k].vertex = u32(vertex, "landmarks[%r]" % (name,))
+    return (table if landmarks else None), len(landmarks), None
 
 
 def _vertex_count(ptr):
@@ -166,6 +203,40 @@ class Mesh(Handle):
         label = None if name is None else encode(name)
         return cls._made(lambda out, err: lib.fm_obj_parse(data, len(data), label, None, out,
                                                            err))
+
+    def prepare(self, landmarks=None, mouth=True, eyes=True):
+        """A copy of the mesh made ready for rigging, and what was done, as
+        (Mesh, PrepareInfo): polygons that close the mouth (across the lip line, from one
+        mouth corner through the lip mids to the other) are removed when `mouth`, those
+        inside the lid contours when `eyes`, as scans and the MediaPipe mesh have them.
+        Vertex ids stay as they are (vertex i of the copy is vertex i of this mesh, with its
+        groups); the copy's landmarks are this mesh's merged with `landmarks` (a mapping of
+        name to vertex, or the path of a landmarks JSON file), which add or replace by name.
+        A mesh with open lips and eyes comes back with nothing removed.
+        NotFoundError names a landmark the preparation needs; a bad landmarks file raises
+        FileError or ParseError (with line and column), a landmark's vertex past the end
+        IndexRangeError."""
+        if not isinstance(mouth, bool) or not isinstance(eyes, bool):
+            raise TypeError("mouth and eyes must be True or False")
+        if not (mouth or eyes):
+            raise InvalidArgumentError("Mesh.prepare: nothing to do (mouth and eyes are both "
+                                       "False)", Result.INVALID_ARG)
+        table, count, path = landmark_arguments(landmarks)
+        d = default_desc(fm_mesh_prepare_desc, lib.fm_mesh_prepare_desc_default)
+        d.flags = (FM_PREPARE_MOUTH if mouth else 0) | (FM_PREPARE_EYES if eyes else 0)
+        d.landmarks, d.landmark_count, d.landmarks_path = table, count, path
+        info = fm_mesh_prepare_info()
+
+        def make(mesh_ptr):
+            out, err = mesh_p(), new_error()
+            check(lib.fm_mesh_prepare(mesh_ptr, byref(d), byref(out), byref(info), byref(err)),
+                  err)
+            return out
+        # The copy references nothing: this mesh is held for the call only.
+        with self._use() as ptr:
+            prepared = Mesh._new(lambda: make(ptr), lib.fm_mesh_destroy)
+        return prepared, PrepareInfo(info.mouth_polygons_removed,
+                                     tuple(info.eye_polygons_removed))
 
     # ---- plain data ----
 

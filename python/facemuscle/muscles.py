@@ -44,7 +44,8 @@ class CombineMode(enum.IntEnum):
 _VECTORS = ("origin", "target", "gain", "pivot", "axis")
 _SCALARS = ("radius", "fall_start", "fall_end", "zone_degrees", "angle_per_unit",
             "side_plane_x")
-_FIELDS = ("kind", "name", "origin", "target", "radius", "gain", "fall_start", "fall_end",
+_FIELDS = ("kind", "name", "origin", "target", "radius", "gain", "gain_axes", "fall_start",
+           "fall_end",
            "zone_degrees", "pivot", "axis", "angle_per_unit", "weight_group", "box",
            "activation_range", "side", "side_plane_x")
 
@@ -57,12 +58,25 @@ def _vec3(value, what):
         raise TypeError("%s must be three numbers, not %r" % (what, value)) from None
 
 
+def _axes(value, what):
+    """Three rows of three numbers (gain_axes) as a tuple of three 3-tuples."""
+    try:
+        rows = tuple(value)
+    except TypeError:
+        rows = ()
+    if len(rows) != 3:
+        raise TypeError("%s must be three rows of three numbers, not %r" % (what, value))
+    return tuple(_vec3(r, what) for r in rows)
+
+
 class Muscle:
     """One muscle's parameters, as fm_muscle_desc holds them.
 
     Muscle(kind, name, **fields): fields not given take the library's defaults (radius 1,
-    gain (1, 1, 1), axis (1, 0, 0), fall_end 1, zone_degrees 45, activation range (0, 1),
-    everything else 0). Fields: origin, target, radius, gain, fall_start, fall_end,
+    gain (1, 1, 1), gain_axes the identity rows, axis (1, 0, 0), fall_end 1, zone_degrees 45,
+    activation range (0, 1), everything else 0). Fields: origin, target, radius, gain,
+    gain_axes (a sphincter's three orthonormal directions along which gain's three factors
+    act: ((1, 0, 0), (0, 1, 0), (0, 0, 1)) by default), fall_start, fall_end,
     zone_degrees, pivot, axis, angle_per_unit, weight_group (a vertex group name or None),
     box (None for the box of the muscle's reach, or ((xmin, ymin, zmin), (xmax, ymax, zmax))),
     activation_range ((min, max)), side (Side) and side_plane_x. docs/manual.md section 2
@@ -120,6 +134,8 @@ class Muscle:
         self.name = decode(d.name)
         for f in _VECTORS:
             setattr(self, f, tuple(getattr(d, f)))
+        axes = tuple(d.gain_axes)
+        self.gain_axes = (axes[0:3], axes[3:6], axes[6:9])
         for f in _SCALARS:
             setattr(self, f, getattr(d, f))
         self.weight_group = decode(d.weight_group)
@@ -140,6 +156,7 @@ class Muscle:
         d.name = encode(self.name, "muscle name")
         for f in _VECTORS:
             setattr(d, f, _vec3(getattr(self, f), f))
+        d.gain_axes = sum(_axes(self.gain_axes, "muscle %r gain_axes" % (self.name,)), ())
         for f in _SCALARS:
             setattr(d, f, real(getattr(self, f), "muscle %r %s" % (self.name, f)))
         d.weight_group = None if self.weight_group is None else encode(self.weight_group)

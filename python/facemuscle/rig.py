@@ -1,14 +1,34 @@
-"""Rigs: a muscle layer with its action units (FACS numbering where one fits)."""
+"""Rigs: a muscle layer with its action units (FACS numbering where one fits); rigs placed
+from a face's landmarks, and rig files."""
 
+import collections
+import ctypes
+import os
 from collections.abc import Mapping
 from ctypes import byref, c_char_p, c_float, c_uint32
 
 from ._handle import Handle, expect, get_info
-from ._lib import (lib, rig_p, fm_rig_desc, fm_default_rig_desc, fm_rig_info,
-                   fm_action_unit_desc, default_desc, encode, decode)
+from ._lib import (lib, rig_p, expressions_p, phonemes_p, fm_rig_desc, fm_default_rig_desc,
+                   fm_rig_info, fm_action_unit_desc, fm_landmark_rig_desc, fm_rig_report,
+                   fm_rig_file_desc, FM_LANDMARK_RIG_STRICT, fm_write_fn, default_desc, encode,
+                   decode, path_bytes)
 from .errors import check, new_error, i32, u32, index_or_name, real, InvalidArgumentError
-from .mesh import Mesh
+from .mesh import Mesh, landmark_arguments
 from .muscles import CombineMode, Muscles, Side
+
+RigReport = collections.namedtuple(
+    "RigReport", "origin left up forward scale lid_closed_gap lip_rest_gap landmarks_inferred "
+                 "groups_inferred warnings text")
+RigReport.__doc__ = """What rigging from landmarks found (Rig.report), copied out of the rig.
+
+origin, left, up, forward: the face frame, (x, y, z) each: the point between the eye centres
+and the unit vectors towards the subject's left, up the face and out of it; scale: the
+distance between the eye centres, in mesh units; lid_closed_gap: (left, right) lid gap at AU45
+1 over the rest gap (0 closed, -1 no lid geometry); lip_rest_gap: the widest gap between the
+lips at rest over scale; landmarks_inferred and groups_inferred: how many landmarks and vertex
+groups the rig placed itself; warnings: the lines of text starting with "warning: "; text: the
+whole report, one finding a line. A rig built with Rig(muscles, action_units) has every number
+0 and text ""."""
 
 
 class ActionUnit:
@@ -46,8 +66,10 @@ class Rig(Handle):
     (on any number of threads) can share one.
 
     Rig(muscles, action_units) builds one over your own Muscles from a sequence of ActionUnit;
-    Rig.default() builds the built-in face with its 27 muscles and the FACS action units.
-    A rig keeps its muscle layer (and so its mesh) alive."""
+    Rig.default() builds the built-in face with its 27 muscles and the FACS action units;
+    Rig.from_landmarks(mesh) places those muscles and units on any face mesh; Rig.load() and
+    Rig.parse() read a rig file (save() and to_json() write one). A rig keeps its muscle
+    layer (and so its mesh) alive; the last four own theirs."""
 
     def __init__(self, muscles, action_units):
         expect(muscles, Muscles, "muscles")
@@ -98,6 +120,92 @@ class Rig(Handle):
         return self
 
     @classmethod
+    def from_landmarks(cls, mesh, landmarks=None, mode=CombineMode.ADDITIVE, strict=False):
+        """Rigs any face mesh from its landmarks: the default rig's muscles and action units,
+        placed in the face's own frame (any position, orientation and unit; left and right
+        from the landmark names), with the vertex groups the muscles need inferred from the
+        landmarks and the surface (a group the mesh has is used as it is), so the built-in
+        expressions and the default visemes play on it.
+
+        landmarks add to or replace the mesh's own by name: a mapping of name to vertex
+        (known_landmarks() gives them for MediaPipe meshes), or the path of a landmarks JSON
+        file. strict: a warning of the report fails the call (RangeError). The rig keeps a
+        copy of the mesh with the inferred groups (rig.mesh), so `mesh` may be closed
+        afterwards; rig.report says what was given, inferred and found.
+        NotFoundError names a required landmark that is missing, IndexRangeError one past the
+        mesh's vertices, RangeError landmarks that cannot be a face; FileError or ParseError
+        for a bad landmarks file."""
+        expect(mesh, Mesh, "mesh")
+        if not isinstance(strict, bool):
+            raise TypeError("strict must be True or False, not %s" % type(strict).__name__)
+        table, count, path = landmark_arguments(landmarks)
+        d = default_desc(fm_landmark_rig_desc, lib.fm_landmark_rig_desc_default)
+        d.mode = i32(mode, "mode", InvalidArgumentError)
+        d.landmarks, d.landmark_count, d.landmarks_path = table, count, path
+        d.flags = FM_LANDMARK_RIG_STRICT if strict else 0
+
+        def make():
+            out, err = rig_p(), new_error()
+            # The rig copies the mesh: it is held for the call only.
+            with mesh._use() as mesh_ptr:
+                check(lib.fm_rig_create_from_landmarks(mesh_ptr, byref(d), byref(out),
+                                                       byref(err)), err)
+            return out
+        self = cls._new(make, lib.fm_rig_destroy)
+        self._muscles = None  # owned by the rig, as the default rig's
+        return self
+
+    @classmethod
+    def load(cls, path):
+        """Reads a rig file (docs/formats.md): (rig, expressions, phonemes), the rig owning
+        its mesh and muscle layer, the file's Expressions (the built-in set when it has
+        none) and its Phonemes (the default visemes when it has none); both keep the rig
+        alive. Errors carry the file's path, line and column (ParseError.line, .column) and
+        the member at fault; FileError when the file (or the OBJ it names) cannot be read."""
+        data = path_bytes(path)
+        return cls._read(lambda rig, expressions, phonemes, err: lib.fm_rig_load(
+            data, None, rig, expressions, phonemes, err))
+
+    @classmethod
+    def parse(cls, text, name=None):
+        """As load(), from rig file text (str or bytes); `name` stands for the path in error
+        messages, and a mesh path in the text is read relative to the current directory."""
+        data = text.encode("utf-8") if isinstance(text, str) else bytes(text)
+        label = None if name is None else encode(name)
+        return cls._read(lambda rig, expressions, phonemes, err: lib.fm_rig_parse(
+            data, len(data), label, None, rig, expressions, phonemes, err))
+
+    @classmethod
+    def _read(cls, read):
+        """(Rig, Expressions, Phonemes) from read(rig, expressions, phonemes, err), a call
+        that makes the three C objects."""
+        from .expressions import Expressions
+        from .speech import Phonemes
+        rig_out, expressions_out, phonemes_out = rig_p(), expressions_p(), phonemes_p()
+        err = new_error()
+        check(read(byref(rig_out), byref(expressions_out), byref(phonemes_out), byref(err)),
+              err)
+        pending = [(phonemes_out, lib.fm_phonemes_destroy),
+                   (expressions_out, lib.fm_expressions_destroy), (rig_out, lib.fm_rig_destroy)]
+        try:
+            rig = cls._new(lambda: rig_out, lib.fm_rig_destroy)
+            pending.pop()
+            rig._muscles = None  # owned by the rig
+            expressions = Expressions._new(lambda rig_ptr: expressions_out,
+                                           lib.fm_expressions_destroy, _rig=rig)
+            pending.pop()
+            phonemes = Phonemes._new(lambda rig_ptr: phonemes_out, lib.fm_phonemes_destroy,
+                                     _rig=rig)
+            pending.pop()
+        except BaseException:
+            # Not yet owned by a wrapper: destroyed here, the visemes and expressions first
+            # (a wrapper made already frees its own, after these, when it is collected).
+            for ptr, destroy in pending:
+                destroy(ptr)
+            raise
+        return rig, expressions, phonemes
+
+    @classmethod
     def _part_of(cls, owner, rig_of):
         """A wrapper of a rig another object owns and built as the default rig (a ready
         face's): rig_of(owner pointer) gives it. The wrapper keeps the owner alive."""
@@ -124,6 +232,21 @@ class Rig(Handle):
             return self.muscles.mesh
         return self._borrowed("mesh", lambda: Mesh._new(lambda rig_ptr: _rig_info(rig_ptr).mesh,
                                                         None, _rig=self))
+
+    @property
+    def report(self):
+        """What rigging from landmarks found, as a RigReport: the face frame, the scale, how
+        well the lids close, the landmarks and groups inferred, the warnings and the whole
+        text. Rig.default() has one too (it is rigged from the built-in face's landmarks)."""
+        with self._use() as ptr:
+            r = fm_rig_report()
+            check(lib.fm_rig_get_report(ptr, byref(r)), function="fm_rig_get_report")
+            text = decode(r.text) or ""
+        return RigReport(tuple(r.origin), tuple(r.left), tuple(r.up), tuple(r.forward),
+                         r.scale, tuple(r.lid_closed_gap), r.lip_rest_gap,
+                         r.landmarks_inferred, r.groups_inferred,
+                         [line for line in text.splitlines() if line.startswith("warning: ")],
+                         text)
 
     @property
     def action_unit_count(self):
@@ -164,6 +287,53 @@ class Rig(Handle):
         return "<facemuscle.Rig %d muscles, %d action units>" % (info.muscle_count,
                                                                info.action_unit_count)
 
+    # ---- rig files ----
+
+    def save(self, path, expressions=None, phonemes=None, mesh_path=None):
+        """Writes the rig, with `expressions` and `phonemes` (over this rig) when given, as a
+        rig file at `path`; Rig.load() of it gives the same frames bit for bit. The mesh goes
+        inline, or with `mesh_path` as a reference to that OBJ file (relative to the rig
+        file), which you write yourself: rig.mesh.save_obj(). The file is replaced only once
+        all of it is written."""
+        data = path_bytes(path)
+        self._write(expressions, phonemes, mesh_path,
+                    lambda ptrs, desc, err: lib.fm_rig_save(*ptrs, desc, data, err))
+
+    def to_json(self, expressions=None, phonemes=None, mesh_path=None):
+        """The rig file text save() would write, as a str."""
+        chunks = []
+
+        def sink(user, data, size):
+            try:
+                chunks.append(ctypes.string_at(data, size))
+                return 0
+            except BaseException:  # an exception must not unwind through C
+                return 1
+
+        callback = fm_write_fn(sink)
+        self._write(expressions, phonemes, mesh_path,
+                    lambda ptrs, desc, err: lib.fm_rig_write(*ptrs, desc, callback, None, err))
+        return b"".join(chunks).decode("utf-8")
+
+    def _write(self, expressions, phonemes, mesh_path, write):
+        """Runs write((rig, expressions, phonemes pointers), desc, err) while holding each."""
+        from .expressions import Expressions
+        from .speech import Phonemes
+        if expressions is not None:
+            expect(expressions, Expressions, "expressions")
+        if phonemes is not None:
+            expect(phonemes, Phonemes, "phonemes")
+        d = default_desc(fm_rig_file_desc, lib.fm_rig_file_desc_default)
+        if mesh_path is not None:
+            if not isinstance(mesh_path, (str, os.PathLike)):
+                raise TypeError("mesh_path must be a str or os.PathLike, not %s"
+                                % type(mesh_path).__name__)
+            d.mesh_path = encode(os.fspath(mesh_path), "mesh_path")
+        err = new_error()
+        with self._use() as ptr, _held(expressions) as expressions_ptr, \
+                _held(phonemes) as phonemes_ptr:
+            check(write((ptr, expressions_ptr, phonemes_ptr), byref(d), byref(err)), err)
+
     def find_action_unit(self, name):
         """The index of the action unit called `name` ("AU12L"); NotFoundError if none."""
         return self._find(lib.fm_rig_find_action_unit, name)
@@ -190,6 +360,21 @@ class Rig(Handle):
             i = index_or_name(_rig_info(ptr).action_unit_count, key, self.find_action_unit,
                               "action unit")
             return _action_unit(_action_unit_desc(ptr, i))
+
+
+class _Nothing:
+    """`with _held(None) as ptr:` gives NULL."""
+
+    def __enter__(self):
+        return None
+
+    def __exit__(self, *exc):
+        return False
+
+
+def _held(handle):
+    """A handle's resource for the duration of a call, or NULL for None."""
+    return _Nothing() if handle is None else handle._use()
 
 
 def _rig_info(ptr):

@@ -412,7 +412,8 @@ class BindingsTest(unittest.TestCase):
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
     def test_every_header_function_is_bound_in_header_order(self):
         header = header_functions()
-        self.assertEqual(len(header), 102)  # API 0.4 (0.3 had 101, 0.2 99, 0.1 124)
+        # API 0.4 (113 since rigging from landmarks and rig files; 0.3 had 101, 0.2 99, 0.1 124)
+        self.assertEqual(len(header), 113)
         self.assertEqual([n for n, _, _ in _lib.FUNCTIONS], list(header))
 
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
@@ -446,15 +447,18 @@ class BindingsTest(unittest.TestCase):
                  (_lib.fm_muscle_desc, _lib.lib.fm_muscle_desc_default, (1,)),
                  (_lib.fm_muscles_desc, _lib.lib.fm_muscles_desc_default, ()),
                  (_lib.fm_waters_desc, _lib.lib.fm_waters_desc_default, ()),
+                 (_lib.fm_mesh_prepare_desc, _lib.lib.fm_mesh_prepare_desc_default, ()),
                  (_lib.fm_builtin_face_desc, _lib.lib.fm_builtin_face_desc_default, ()),
                  (_lib.fm_action_unit_desc, _lib.lib.fm_action_unit_desc_default, ()),
                  (_lib.fm_rig_desc, _lib.lib.fm_rig_desc_default, ()),
                  (_lib.fm_default_rig_desc, _lib.lib.fm_default_rig_desc_default, ()),
+                 (_lib.fm_landmark_rig_desc, _lib.lib.fm_landmark_rig_desc_default, ()),
                  (_lib.fm_expression_desc, _lib.lib.fm_expression_desc_default, ()),
                  (_lib.fm_expressions_desc, _lib.lib.fm_expressions_desc_default, ()),
                  (_lib.fm_viseme_desc, _lib.lib.fm_viseme_desc_default, ()),
                  (_lib.fm_phonemes_desc, _lib.lib.fm_phonemes_desc_default, ()),
                  (_lib.fm_track_desc, _lib.lib.fm_track_desc_default, ()),
+                 (_lib.fm_rig_file_desc, _lib.lib.fm_rig_file_desc_default, ()),
                  (_lib.fm_face_desc, _lib.lib.fm_face_desc_default, ())]
         for struct, init, args in descs:
             with self.subTest(struct=struct.__name__):
@@ -483,6 +487,15 @@ class BindingsTest(unittest.TestCase):
         self.assertFalse(ed.expressions)
         wd = _lib.default_desc(_lib.fm_waters_desc, _lib.lib.fm_waters_desc_default)
         self.assertEqual(wd.mode, 2)  # FM_COMBINE_SEQUENTIAL, as geoface evaluates
+        self.assertEqual(tuple(m.gain_axes), (1, 0, 0, 0, 1, 0, 0, 0, 1))
+        pd = _lib.default_desc(_lib.fm_mesh_prepare_desc, _lib.lib.fm_mesh_prepare_desc_default)
+        self.assertEqual(pd.flags, _lib.FM_PREPARE_MOUTH | _lib.FM_PREPARE_EYES)
+        self.assertEqual((pd.landmark_count, pd.reserved, pd.landmarks_path), (0, 0, None))
+        ld = _lib.default_desc(_lib.fm_landmark_rig_desc, _lib.lib.fm_landmark_rig_desc_default)
+        self.assertEqual((ld.mode, ld.landmark_count, ld.flags, ld.landmarks_path),
+                         (1, 0, 0, None))
+        fdesc = _lib.default_desc(_lib.fm_rig_file_desc, _lib.lib.fm_rig_file_desc_default)
+        self.assertEqual((fdesc.flags, fdesc.mesh_path), (0, None))
         fd = _lib.default_desc(_lib.fm_face_desc, _lib.lib.fm_face_desc_default)
         self.assertEqual((bool(fd.rig), bool(fd.expressions), fd.detail, fd.reserved),
                          (False, False, 0, 0))
@@ -605,6 +618,8 @@ class InfoStructTest(unittest.TestCase):
         queries = [(_lib.fm_mesh_info, _lib.lib.fm_mesh_get_info, rig.mesh, 636),
                    (_lib.fm_muscles_info, _lib.lib.fm_muscles_get_info, rig.muscles, 27),
                    (_lib.fm_rig_info, _lib.lib.fm_rig_get_info, rig, len(rig)),
+                   (_lib.fm_rig_report, _lib.lib.fm_rig_get_report, rig,
+                    len(rig.report.warnings)),
                    (_lib.fm_expressions_info, _lib.lib.fm_expressions_get_info,
                     face.expressions, 12),
                    (_lib.fm_track_info, _lib.lib.fm_track_get_info, track, 0),

@@ -121,6 +121,57 @@ class LinearMuscleTest(unittest.TestCase):
                 self.assertGreater(p[i][2], 0.0)
 
 
+class SphincterAxesTest(unittest.TestCase):
+    """gain_axes turn a sphincter's per-axis gains: gain[k] acts along row k."""
+
+    CENTRE = (2.0, 0.5, 0.0)
+
+    def setUp(self):
+        self.mesh, self.positions = strip_mesh()
+
+    def posed(self, **fields):
+        muscle = fm.Muscle.sphincter("ring", self.CENTRE, 3.0, (1.0, 0.0, 0.0), **fields)
+        return rows(fm.Muscles(self.mesh, [muscle]).evaluate([1.0]))
+
+    def test_the_default_axes_are_the_identity(self):
+        m = fm.Muscle.sphincter("ring", self.CENTRE, 3.0, (1, 1, 1))
+        self.assertEqual(m.gain_axes, ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)))
+        self.assertEqual(fm.Muscle.linear("l", (0, 0, 0), (0, 0, 1), 1).gain_axes, m.gain_axes)
+
+    def test_the_gain_acts_along_its_axis(self):
+        for axes, moving in ((None, 0), (((0, 1, 0), (-1, 0, 0), (0, 0, 1)), 1)):
+            fields = {} if axes is None else {"gain_axes": axes}
+            for i, (p, q) in enumerate(zip(self.posed(**fields), self.positions)):
+                w = linear_falloff(math.dist(q, self.CENTRE), 3.0)
+                with self.subTest(axes=axes, vertex=i):
+                    for c in range(3):
+                        want = q[c] + (w * (self.CENTRE[c] - q[c]) if c == moving else 0.0)
+                        self.assertAlmostEqual(p[c], want, delta=TOLERANCE)
+
+    def test_axes_round_trip_through_the_layer(self):
+        c, s = math.cos(0.3), math.sin(0.3)
+        axes = ((c, s, 0.0), (-s, c, 0.0), (0.0, 0.0, 1.0))
+        muscles = fm.Muscles(self.mesh, [fm.Muscle.sphincter("ring", self.CENTRE, 3.0,
+                                                             (1, 0.5, 0), gain_axes=axes)])
+        got = muscles.get("ring").gain_axes
+        self.assertEqual(len(got), 3)
+        for row, want in zip(got, axes):
+            self.assertEqual(len(row), 3)
+            for a, b in zip(row, want):
+                self.assertAlmostEqual(a, b, delta=1e-7)
+        self.assertEqual(fm.Muscles(self.mesh, list(muscles)).get(0), muscles.get(0))
+
+    def test_bad_axes(self):
+        with self.assertRaises(fm.RangeError) as cm:
+            self.posed(gain_axes=((1, 0, 0), (1, 0, 0), (0, 0, 1)))  # not orthonormal
+        self.assertIn("ring", str(cm.exception))
+        for bad in ((1, 0, 0), ((1, 0, 0), (0, 1, 0)), ((1, 0), (0, 1), (0, 0)), 5,
+                    (("a", 0, 0), (0, 1, 0), (0, 0, 1))):
+            with self.subTest(bad=bad):
+                with self.assertRaises(TypeError):
+                    self.posed(gain_axes=bad)
+
+
 class CustomRigTest(unittest.TestCase):
     def setUp(self):
         self.mesh, self.positions = strip_mesh()

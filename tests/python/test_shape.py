@@ -19,7 +19,7 @@ PROPERTIES = {
              "indices polygons corner_uvs group_names groups landmarks",
     fm.Muscles: "mesh mode muscle_count pair_count names kernel",
     fm.Rig: "mesh muscles action_unit_count muscle_count vertex_count action_unit_names "
-            "action_units",
+            "action_units report",
     fm.Expressions: "rig expression_count names",
     fm.Phonemes: "rig lookahead action_unit_count shapes owned_muscles",
     fm.Track: "phonemes expressions phoneme_count key_count end_time timed_phonemes",
@@ -29,9 +29,9 @@ PROPERTIES = {
 }
 
 METHODS = {
-    fm.Mesh: "positions normals polygon group find_group landmark save_obj obj_text",
+    fm.Mesh: "positions normals polygon group find_group landmark prepare save_obj obj_text",
     fm.Muscles: "find get influence_count evaluate evaluate_range",
-    fm.Rig: "find_action_unit find_action_unit_number action_unit",
+    fm.Rig: "find_action_unit find_action_unit_number action_unit save to_json",
     fm.Expressions: "add find get",
     fm.Phonemes: "viseme owns_muscle",
     fm.Track: "add_phoneme add_expression_key clear forget_before load parse evaluate "
@@ -44,17 +44,17 @@ METHODS = {
 
 CONSTRUCTORS = {
     fm.Mesh: "builtin load_obj parse_obj",
-    fm.Rig: "default",
+    fm.Rig: "default from_landmarks load parse",
     fm.Expressions: "default",
     fm.Face: "default",
     fm.Track: "from_file",
 }
 
-# Methods callable without arguments: each one acts (resets, clears, evaluates) or fills an
-# optional output buffer or file, so none is a getter that should be a property.
+# Methods callable without arguments: each one acts (resets, clears, evaluates, makes a new
+# mesh) or fills an optional output buffer or file, or writes text whose options it takes, so
+# none is a getter that should be a property.
 NO_ARGUMENT_METHODS = {"reset", "clear", "clear_speech", "evaluate", "evaluate_normals",
-                      "positions", "normals",
-                       "obj_text"}
+                       "positions", "normals", "obj_text", "prepare", "to_json"}
 
 # Every Handle has these two, from the base class.
 COMMON = {"close", "closed"}
@@ -131,6 +131,7 @@ class PropertiesReadTest(unittest.TestCase):
         self.assertIn("jaw", face.mesh.groups)
         self.assertEqual(len(face.mesh.bounds), 2)
         self.assertEqual((table.names, table.row_count, table.width), (["Smile"], 1, 1))
+        self.assertIsInstance(face.rig.report, fm.RigReport)
 
 
 if __name__ == "__main__":
