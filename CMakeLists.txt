@@ -41,7 +41,7 @@ endif()
 # compiled position independent with only the header's symbols visible; both the shared and the
 # static library are made from these objects.
 set(FM_LAYERS common mesh muscle rig speech face geoface io)
-set(FM_LAYER_common_SOURCES alloc.c block.c error.c json.c names.c text.c version.c)
+set(FM_LAYER_common_SOURCES alloc.c block.c error.c json.c names.c save_file.c text.c version.c)
 set(FM_LAYER_common_BELOW)
 set(FM_LAYER_mesh_SOURCES builtin_face.c io_obj.c known_landmarks.c landmark_file.c mesh.c prepare.c)
 set(FM_LAYER_mesh_BELOW common)

@@ -668,6 +668,139 @@ static void mediapipe_face_gets_a_jaw_lips_and_closing_lids(void **state)
     fm_mesh_destroy(mesh);
 }
 
+/* The seal's displacement of vertex v at activation 1 of the muscle (origin, pull, radius) with
+ * mask weight w: the linear muscle's formula, in double. */
+static void seal_move(const fm_mesh *mesh, const fm__lip_seal *s, const double pull[3], double w,
+                      uint32_t v, double out[3])
+{
+    double p[3] = {mesh->x[v], mesh->y[v], mesh->z[v]};
+    double c = cos(0.5 * 3.14159265358979323846 * dist3(p, s->origin) / s->radius);
+    for (int i = 0; i < 3; i++)
+        out[i] = w * c * c * pull[i];
+}
+
+static const double ZERO[3] = {0.0, 0.0, 0.0};
+
+static void mediapipe_lips_apart_get_the_seal_groups(void **state)
+{
+    (void)state;
+    FM_REQUIRE_FACEDATA();
+    fm__face_landmarks lm;
+    fm__face_frame frame;
+    fm__group_list list;
+    fm__report report;
+    fm_mesh *mesh = mediapipe_open(&lm, &frame);
+    uint32_t n = mesh->vertex_count;
+    infer(mesh, &frame, &lm, &list, &report);
+    const fm__lip_seal *s = &list.seal;
+    assert_true(s->valid);
+    print_message("MediaPipe: lips %.4f eye distances apart at rest; seal radius %.3f, pull "
+                  "%.4f eye distances\n",
+                  s->rest_gap, s->radius / frame.scale, dist3(s->pull_upper, ZERO) / frame.scale);
+    assert_above(s->rest_gap, 0.05);
+    assert_non_null(strstr(report.text, "lips apart at rest"));
+    /* The pulls are opposite, the upper one down the face and the lower one up. */
+    double up = 0.0;
+    for (int i = 0; i < 3; i++) {
+        assert_near(s->pull_upper[i] + s->pull_lower[i], 0.0, 0.0);
+        up += s->pull_upper[i] * frame.axis[1][i];
+    }
+    assert_below(up, 0.0);
+    /* The origin between the lip mids. */
+    double mids[3];
+    midpoint(lm.at[FM__LM_LIP_UPPER_MID], lm.at[FM__LM_LIP_LOWER_MID], mids);
+    assert_below(dist3(mids, s->origin), 1e-9 * frame.scale);
+    double *w[2], *lip = malloc(n * sizeof *lip);
+    w[0] = malloc(2 * n * sizeof *w[0]);
+    assert_non_null(lip);
+    assert_non_null(w[0]);
+    w[1] = w[0] + n;
+    assert_true(dense(&list, "lip_seal_upper", n, w[0]));
+    assert_true(dense(&list, "lip_seal_lower", n, w[1]));
+    /* Weights in [0, 1], reaching 1; only on the lip's own group, within the radius. */
+    double largest = 0.0;
+    for (int k = 0; k < 2; k++) {
+        assert_true(dense(&list, k ? "lips_lower" : "lips_upper", n, lip));
+        uint32_t members = 0;
+        for (uint32_t v = 0; v < n; v++) {
+            assert_true(w[k][v] >= 0.0 && w[k][v] <= 1.0);
+            largest = fmax(largest, w[k][v]);
+            if (w[k][v] > 0.0) {
+                members++;
+                assert_above(lip[v], 0.0);
+                double p[3] = {mesh->x[v], mesh->y[v], mesh->z[v]};
+                assert_below(dist3(p, s->origin), s->radius);
+            }
+        }
+        assert_above(members, 10);
+    }
+    assert_near(largest, 1.0, 1e-6);
+    assert_float_exact(w[0][14], 0.0);
+    assert_float_exact(w[1][13], 0.0);
+    assert_float_exact(w[0][291], 0.0); /* the mouth corners stay */
+    assert_float_exact(w[1][61], 0.0);
+    /* At activation 1 the lip mids (partners at l = 0) meet along the pull: what is left of
+     * their gap is its part across the pull, the same on both sides of the mouth. */
+    double a[3], b[3], gap[3], len = 0.0, along = 0.0;
+    seal_move(mesh, s, s->pull_upper, w[0][13], 13, a);
+    seal_move(mesh, s, s->pull_lower, w[1][14], 14, b);
+    double p13[3] = {mesh->x[13], mesh->y[13], mesh->z[13]};
+    double p14[3] = {mesh->x[14], mesh->y[14], mesh->z[14]};
+    for (int i = 0; i < 3; i++) {
+        gap[i] = (p14[i] + b[i]) - (p13[i] + a[i]);
+        len += s->pull_upper[i] * s->pull_upper[i];
+    }
+    for (int i = 0; i < 3; i++)
+        along += gap[i] * s->pull_upper[i] / sqrt(len);
+    print_message("lip mids at activation 1: %.2e eye distances apart along the pull, %.4f "
+                  "across (rest %.4f)\n",
+                  along / frame.scale, dist3(gap, ZERO) / frame.scale,
+                  dist3(p13, p14) / frame.scale);
+    assert_below(fabs(along), 1e-6 * frame.scale);
+    assert_below(dist3(gap, ZERO), 0.12 * dist3(p13, p14));
+    /* and each lip goes half way */
+    assert_near(dist3(a, ZERO), dist3(b, ZERO), 1e-6 * frame.scale);
+    /* Mirror pairs (MediaPipe's 312 / 82 upper, 317 / 87 lower) get the same weights. */
+    assert_near(w[0][312], w[0][82], 1e-5);
+    assert_near(w[1][317], w[1][87], 1e-5);
+    free(w[0]);
+    free(lip);
+    fm__group_list_free(heap(), &list);
+
+    /* A seal group the mesh has is kept: only the other one is inferred, and the seal stays. */
+    static const uint32_t OWN_V[1] = {13};
+    static const float OWN_W[1] = {0.5f};
+    fm_vertex_group_desc own = {"lip_seal_upper", OWN_V, OWN_W, 1};
+    fm_mesh *painted_mesh = bare_copy_with(mesh, NULL, NULL, NULL, 0, &own, 1);
+    infer(painted_mesh, &frame, &lm, &list, &report);
+    assert_true(list.seal.valid);
+    double *x = malloc(n * sizeof *x);
+    assert_non_null(x);
+    assert_false(dense(&list, "lip_seal_upper", n, x));
+    assert_true(dense(&list, "lip_seal_lower", n, x));
+    free(x);
+    fm__group_list_free(heap(), &list);
+    fm_mesh_destroy(painted_mesh);
+    fm_mesh_destroy(mesh);
+}
+
+static void lips_touching_at_rest_get_no_seal(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        builtin_case c;
+        builtin_open(&c, detail);
+        assert_false(c.list.seal.valid);
+        double *w = malloc(c.n * sizeof *w);
+        assert_non_null(w);
+        assert_false(dense(&c.list, "lip_seal_upper", c.n, w));
+        assert_false(dense(&c.list, "lip_seal_lower", c.n, w));
+        assert_null(strstr(c.report.text, "lips apart"));
+        free(w);
+        builtin_close(&c);
+    }
+}
+
 /* The best of ten runs, in milliseconds (the best: other work on the machine only adds). */
 static double best_ms(const fm_mesh *mesh, const fm__face_frame *frame,
                       const fm__face_landmarks *lm)
@@ -829,6 +962,8 @@ int main(void)
         cmocka_unit_test(report_names_every_inferred_group_with_its_size),
         cmocka_unit_test(inferred_groups_follow_any_move_turn_and_scale),
         cmocka_unit_test(mediapipe_face_gets_a_jaw_lips_and_closing_lids),
+        cmocka_unit_test(mediapipe_lips_apart_get_the_seal_groups),
+        cmocka_unit_test(lips_touching_at_rest_get_no_seal),
         cmocka_unit_test(inference_takes_well_under_10_ms),
         cmocka_unit_test(an_eye_without_lid_geometry_gets_no_lid_and_a_warning),
         cmocka_unit_test(every_failed_allocation_fails_cleanly),

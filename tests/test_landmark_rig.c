@@ -142,6 +142,12 @@ static float *pose(const fm_rig *rig, const char *unit, float value)
     return out;
 }
 
+static int has_muscle(const fm_rig *rig, const char *name)
+{
+    uint32_t m;
+    return fm_muscles_find(fm_test_rig_info(rig).muscles, name, &m) == FM_OK;
+}
+
 static double eye_distance(const fm_mesh *mesh)
 {
     float *rest = fm_test_positions(mesh);
@@ -166,6 +172,10 @@ static void the_default_rig_is_the_builtin_face_rigged_from_its_landmarks(void *
         assert_int_equal(a.muscle_count, b.muscle_count);
         assert_int_equal(a.action_unit_count, b.action_unit_count);
         assert_int_equal(a.action_unit_count, 56);
+        /* Its lips touch at rest: no lip seal. */
+        assert_int_equal(a.muscle_count, 27);
+        assert_false(has_muscle(own, "lip_seal_upper"));
+        assert_false(has_muscle(own, "lip_seal_lower"));
         for (uint32_t u = 0; u < a.action_unit_count; u++) {
             fm_action_unit_desc ud;
             fm_action_unit_desc_default(&ud);
@@ -186,6 +196,7 @@ static void the_default_rig_is_the_builtin_face_rigged_from_its_landmarks(void *
         assert_near(r.lid_closed_gap[0], 0.0, 0.02);
         assert_near(r.lid_closed_gap[1], 0.0, 0.02);
         assert_non_null(strstr(r.text, "frame: "));
+        assert_null(strstr(r.text, "lips apart"));
         print_message("detail %u: scale %.5f m, lids closed to %.2f%% / %.2f%%, %u groups "
                       "inferred\n",
                       (unsigned)detail, (double)r.scale, 100.0 * r.lid_closed_gap[0],
@@ -419,6 +430,207 @@ static void the_mediapipe_face_smiles_opens_and_blinks(void **state)
     mediapipe_close(&mp);
 }
 
+/* ---- lips apart at rest: the lip seal ------------------------------------------------------ */
+
+/* The positions of the rig with the given muscles at the given values (every other input 0). */
+static float *pose_muscles(const fm_rig *rig, const char *const *names, const float *values,
+                           size_t count)
+{
+    fm_face *face = fm_test_face(rig, NULL, NULL);
+    fm_face_info info = fm_test_face_info(face);
+    fm_error err;
+    for (size_t k = 0; k < count; k++)
+        if (fm_face_set_muscle(face, names[k], values[k], &err) != FM_OK)
+            fail_msg("%s", err.message);
+    float *out = malloc(12 * (size_t)info.vertex_count);
+    assert_non_null(out);
+    assert_int_equal(fm_face_evaluate(face, out, 12), FM_OK);
+    fm_face_destroy(face);
+    return out;
+}
+
+/* "Bob, maybe my mom bought a big pink balloon by Pam" in ARPAbet, with durations a
+ * synthesizer gives at a normal rate (consonants 60-100 ms, vowels 70-150 ms): 14 bilabials,
+ * among them pairs (M B) and ones before rounded and open vowels. */
+typedef struct spoken {
+    const char *phoneme;
+    double duration;
+} spoken;
+
+static const spoken BILABIAL_SENTENCE[] = {
+    {"sil", 0.20}, {"B", 0.07},  {"AA", 0.14}, {"B", 0.08},  {"M", 0.07},  {"EY", 0.13},
+    {"B", 0.07},   {"IY", 0.10}, {"M", 0.07},  {"AY", 0.15}, {"M", 0.07},  {"AA", 0.14},
+    {"M", 0.08},   {"B", 0.06},  {"AO", 0.15}, {"T", 0.06},  {"AH", 0.07}, {"B", 0.06},
+    {"IH", 0.09},  {"G", 0.07},  {"P", 0.08},  {"IH", 0.09}, {"NG", 0.07}, {"K", 0.07},
+    {"B", 0.06},   {"AH", 0.07}, {"L", 0.07},  {"UW", 0.15}, {"N", 0.08},  {"B", 0.07},
+    {"AY", 0.14},  {"P", 0.09},  {"AE", 0.14}, {"M", 0.10},  {"sil", 0.30},
+};
+
+static int is_bilabial(const char *p)
+{
+    return !strcmp(p, "P") || !strcmp(p, "B") || !strcmp(p, "M");
+}
+
+/* The sentence spoken on the rig's face (default visemes): the widest lip-mid gap over it at
+ * 100 Hz, and the largest gap at a bilabial's centre, in eye distances; *bilabials counts them. */
+static void speak_bilabials(const mediapipe *mp, double *widest, double *worst, int *bilabials)
+{
+    fm_error err;
+    fm_phonemes *ph = NULL;
+    fm_track *track = NULL;
+    if (fm_phonemes_create(mp->rig, NULL, &ph, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    if (fm_track_create(ph, NULL, &track, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    double t = 0.0, centre[COUNT_OF(BILABIAL_SENTENCE)];
+    for (size_t i = 0; i < COUNT_OF(BILABIAL_SENTENCE); i++) {
+        uint32_t id;
+        assert_int_equal(fm_phoneme_find(BILABIAL_SENTENCE[i].phoneme, &id, NULL, NULL), FM_OK);
+        double end = t + BILABIAL_SENTENCE[i].duration;
+        if (fm_track_add_phoneme(track, t, end, id, 1.0f, &err) != FM_OK)
+            fail_msg("%s", err.message);
+        centre[i] = 0.5 * (t + end);
+        t = end;
+    }
+    fm_face *face = fm_test_face(mp->rig, NULL, NULL);
+    fm_face_info info = fm_test_face_info(face);
+    float *p = malloc(12 * (size_t)info.vertex_count);
+    assert_non_null(p);
+    *widest = 0.0;
+    for (int step = 0; step <= (int)(t * 100.0); step++) {
+        if (fm_face_set_track(face, track, 0.01 * step, &err) != FM_OK)
+            fail_msg("%s", err.message);
+        assert_int_equal(fm_face_evaluate(face, p, 12), FM_OK);
+        double g = gap(p, mp->lip_upper, mp->lip_lower) / mp->scale;
+        *widest = g > *widest ? g : *widest;
+    }
+    *worst = 0.0;
+    *bilabials = 0;
+    for (size_t i = 0; i < COUNT_OF(BILABIAL_SENTENCE); i++) {
+        if (!is_bilabial(BILABIAL_SENTENCE[i].phoneme))
+            continue;
+        if (fm_face_set_track(face, track, centre[i], &err) != FM_OK)
+            fail_msg("%s", err.message);
+        assert_int_equal(fm_face_evaluate(face, p, 12), FM_OK);
+        double g = gap(p, mp->lip_upper, mp->lip_lower) / mp->scale;
+        print_message("  %-2s at %.3f s: gap %.4f eye distances\n", BILABIAL_SENTENCE[i].phoneme,
+                      centre[i], g);
+        *worst = g > *worst ? g : *worst;
+        (*bilabials)++;
+    }
+    free(p);
+    fm_face_destroy(face);
+    fm_track_destroy(track);
+    fm_phonemes_destroy(ph);
+}
+
+static void lips_apart_at_rest_close_at_every_bilabial(void **state)
+{
+    (void)state;
+    mediapipe mp;
+    if (!mediapipe_open(&mp)) {
+        print_message("skipped: no reference face data\n");
+        skip();
+    }
+    /* Apart at rest: the seal's two muscles, reported; 27 others as on the built-in face. */
+    assert_above(mp.report.lip_rest_gap, 0.02);
+    assert_true(has_muscle(mp.rig, "lip_seal_upper"));
+    assert_true(has_muscle(mp.rig, "lip_seal_lower"));
+    assert_int_equal(fm_test_rig_info(mp.rig).muscle_count, 29);
+    assert_non_null(strstr(mp.report.text, "lips apart at rest"));
+    float *rest = pose(mp.rig, NULL, 0.0f);
+    double rest_gap = gap(rest, mp.lip_upper, mp.lip_lower) / mp.scale;
+    /* AU24 at 0.5 (PP) and at 1, and AU23 at 1, shut the lip mids. What the seal leaves is
+     * the gap's part across its pull (MediaPipe's gaps turn by 10 degrees along the mouth):
+     * 6.6%, 5.5% and 7.3% of the rest gap, 0.3 to 0.5 mm on a face 63 mm between the eyes. */
+    static const struct {
+        const char *unit;
+        float value;
+    } CLOSING[] = {{"AU24", 0.5f}, {"AU24", 1.0f}, {"AU23", 1.0f}};
+    for (size_t k = 0; k < COUNT_OF(CLOSING); k++) {
+        float *p = pose(mp.rig, CLOSING[k].unit, CLOSING[k].value);
+        double g = gap(p, mp.lip_upper, mp.lip_lower) / mp.scale;
+        print_message("%s %.1f: lip mids %.4f eye distances apart, %.1f%% of rest (%.4f)\n",
+                      CLOSING[k].unit, (double)CLOSING[k].value, g, 100.0 * g / rest_gap,
+                      rest_gap);
+        assert_below(g, 0.1 * rest_gap);
+        free(p);
+    }
+    /* The seal alone moves the lips only: nothing above the nose tip, nothing beyond the
+     * mouth corners along the face's left axis. */
+    static const char *const SEAL[2] = {"lip_seal_upper", "lip_seal_lower"};
+    static const float ONE[2] = {1.0f, 1.0f};
+    float *sealed = pose_muscles(mp.rig, SEAL, ONE, 2);
+    uint32_t nose = fm_test_landmark(mp.mesh, "nose_tip");
+    const float *corner_l = rest + 3 * (size_t)mp.corner[0];
+    const float *corner_r = rest + 3 * (size_t)mp.corner[1];
+    double moved_max = 0.0;
+    uint32_t moved = 0;
+    double width = along(&mp, corner_r, corner_l, 0);
+    for (uint32_t v = 0; v < fm_test_rig_info(mp.rig).vertex_count; v++) {
+        const float *a = rest + 3 * (size_t)v, *b = sealed + 3 * (size_t)v;
+        double m0 = (double)b[0] - a[0], m1 = (double)b[1] - a[1], m2 = (double)b[2] - a[2];
+        double d = sqrt(m0 * m0 + m1 * m1 + m2 * m2) / mp.scale;
+        if (d == 0.0)
+            continue;
+        moved++;
+        moved_max = d > moved_max ? d : moved_max;
+        assert_below(along(&mp, rest + 3 * (size_t)nose, a, 1), 0.0);
+        double l = along(&mp, corner_r, a, 0);
+        assert_true(l >= 0.0 && l <= width);
+    }
+    print_message("the seal moves %u vertices, at most %.4f eye distances (half the rest gap "
+                  "%.4f)\n",
+                  (unsigned)moved, moved_max, 0.5 * rest_gap);
+    assert_above(moved, 20);
+    assert_at_most(moved_max, 0.5 * mp.report.lip_rest_gap + 0.01);
+    free(sealed);
+    free(rest);
+    /* Speech: every bilabial centre shut, against the widest the sentence opens. */
+    double widest, worst;
+    int bilabials;
+    speak_bilabials(&mp, &widest, &worst, &bilabials);
+    print_message("speech: %d bilabials, worst gap %.4f = %.2f%% of the widest %.4f eye "
+                  "distances\n",
+                  bilabials, worst, 100.0 * worst / widest, widest);
+    assert_int_equal(bilabials, 14);
+    assert_above(widest, 0.1);
+    assert_below(worst, 0.05 * widest);
+    mediapipe_close(&mp);
+}
+
+/* The seal on a moved, turned and scaled MediaPipe face: the same muscles, and every action
+ * unit (the sealing ones among them) the transformed original's. */
+static void the_seal_follows_a_moved_turned_scaled_face(void **state)
+{
+    (void)state;
+    mediapipe mp;
+    if (!mediapipe_open(&mp)) {
+        print_message("skipped: no reference face data\n");
+        skip();
+    }
+    static const double scales[] = {1e-2, 3.7, 400.0};
+    double worst = 0.0;
+    for (size_t k = 0; k < COUNT_OF(scales); k++) {
+        similarity m = random_similarity(scales[k], 10.0, mp.scale);
+        fm_mesh *moved = transformed_copy(mp.mesh, &m, 0);
+        fm_rig *rig = rig_from(moved, NULL);
+        fm_rig_report r = report_of(rig);
+        assert_int_equal(fm_test_rig_info(rig).muscle_count, 29);
+        assert_true(has_muscle(rig, "lip_seal_upper"));
+        assert_near(r.lip_rest_gap, mp.report.lip_rest_gap, 1e-5);
+        double e = largest_error(mp.rig, rig, &m, mp.scale * scales[k]);
+        worst = e > worst ? e : worst;
+        fm_rig_destroy(rig);
+        fm_mesh_destroy(moved);
+    }
+    print_message("MediaPipe, sealed: every action unit within %.3g eye distances of the "
+                  "transformed original\n",
+                  worst);
+    assert_below(worst, 1e-4);
+    mediapipe_close(&mp);
+}
+
 /* ---- failures ------------------------------------------------------------------------------ */
 
 /* The built-in face's landmarks as an array, to edit. */
@@ -526,6 +738,40 @@ static void bad_landmarks_and_arguments_fail_cleanly(void **state)
     fm_mesh_destroy(face);
 }
 
+static void an_eye_without_lid_geometry_is_reported_not_refused(void **state)
+{
+    (void)state;
+    /* The built-in face without its groups, told that the left lid's upper and lower mids are
+     * one vertex: no lid to close there. The rig still builds, with every action unit; the
+     * left lid stays still, the right one closes; the report warns; STRICT refuses. */
+    fm_mesh *face = fm_test_builtin_face(1);
+    fm_mesh *bare = transformed_copy(face, &(similarity){{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}},
+                                                         1.0,
+                                                         {0, 0, 0}},
+                                     0);
+    fm_landmark_desc shut = {"eyelid_lower_mid_l", fm_test_landmark(face, "eyelid_upper_mid_l")};
+    fm_landmark_rig_desc d;
+    fm_landmark_rig_desc_default(&d);
+    d.landmarks = &shut;
+    d.landmark_count = 1;
+    fm_rig *rig = rig_from(bare, &d);
+    fm_rig_report r = report_of(rig);
+    assert_int_equal(fm_test_rig_info(rig).action_unit_count, 56);
+    assert_float_exact(r.lid_closed_gap[0], -1.0);
+    assert_below(r.lid_closed_gap[1], 0.10);
+    assert_true(r.warning_count >= 1);
+    assert_non_null(strstr(r.text, "warning: eye_l has no lid geometry"));
+    float *rest = pose(rig, NULL, 0.0f), *blink = pose(rig, "AU45L", 1.0f);
+    assert_memory_equal(rest, blink, 12 * (size_t)fm_test_rig_info(rig).vertex_count);
+    free(rest);
+    free(blink);
+    fm_rig_destroy(rig);
+    d.flags = FM_LANDMARK_RIG_STRICT;
+    expect_failure(bare, &d, FM_ERR_RANGE, "no lid geometry");
+    fm_mesh_destroy(bare);
+    fm_mesh_destroy(face);
+}
+
 static fm_result make_rig(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
 {
     fm_landmark_rig_desc d;
@@ -556,6 +802,9 @@ int main(void)
         cmocka_unit_test(a_rig_made_otherwise_reports_nothing),
         cmocka_unit_test(a_moved_turned_scaled_face_gets_the_moved_turned_scaled_rig),
         cmocka_unit_test(the_mediapipe_face_smiles_opens_and_blinks),
+        cmocka_unit_test(lips_apart_at_rest_close_at_every_bilabial),
+        cmocka_unit_test(the_seal_follows_a_moved_turned_scaled_face),
+        cmocka_unit_test(an_eye_without_lid_geometry_is_reported_not_refused),
         cmocka_unit_test(bad_landmarks_and_arguments_fail_cleanly),
         cmocka_unit_test(every_allocation_failure_is_clean),
     };

@@ -148,7 +148,7 @@ fm_result fm__info_write(void *dst, const void *src, size_t src_size)
     return FM_OK;
 }
 
-fm_result fm__fail_from(fm_error *err, fm_result code, const char *where, const fm_error *inner)
+const char *fm__inner_reason(const fm_error *inner)
 {
     const char *why = inner->message;
     if (strncmp(why, "fm_", 3) == 0) {
@@ -158,7 +158,12 @@ fm_result fm__fail_from(fm_error *err, fm_result code, const char *where, const 
         if (p[0] == ':' && p[1] == ' ')
             why = p + 2;
     }
-    return fm__fail(err, code, "%s: %s", where, why);
+    return why;
+}
+
+fm_result fm__fail_from(fm_error *err, fm_result code, const char *where, const fm_error *inner)
+{
+    return fm__fail(err, code, "%s: %s", where, fm__inner_reason(inner));
 }
 
 void fm__ok(fm_error *err)

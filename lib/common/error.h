@@ -58,6 +58,9 @@ fm_result fm__fail_where(fm_error *err, const char *where, fm_result code, const
  * or a file's name). Returns code. */
 fm_result fm__fail_from(fm_error *err, fm_result code, const char *where, const fm_error *inner);
 
+/* The inner message fm__fail_from passes on: without its leading "fm_name: ", if it has one. */
+const char *fm__inner_reason(const fm_error *inner);
+
 /* Marks err (may be NULL) as success. */
 void fm__ok(fm_error *err);
 

@@ -5,17 +5,12 @@
  * landmarks, muscles, action units, expressions, visemes), so member order is free; every
  * error, also one of the create functions a part goes through, is reported at its place in the
  * file. Everything read lives in one scratch arena, freed before the call returns. */
-#include <errno.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#if !defined(_WIN32)
-#include <sys/stat.h>
-#include <unistd.h>
-#endif
 
 #include "error.h"
 #include "expression.h"
@@ -23,6 +18,7 @@
 #include "mesh.h"
 #include "muscle.h"
 #include "rig.h"
+#include "save_file.h"
 #include "text.h"
 #include "viseme.h"
 
@@ -176,135 +172,88 @@ static void axis_to_write(const float u[3], float out[3])
 }
 
 /* ---------------------------------------------------------------------------------------------
- * Writer: text gathered in a buffer on the stack, handed to the sink when full. */
-
-#define OUT_SIZE 4096
-#define OUT_PIECE 64 /* room guaranteed before appending one number */
-
-typedef struct rig_out {
-    fm_write_fn write;
-    void *user;
-    size_t used;
-    int failed;
-    char buf[OUT_SIZE];
-} rig_out;
-
-static void out_flush(rig_out *o)
-{
-    if (!o->failed && o->used > 0 && o->write(o->user, o->buf, o->used) != 0)
-        o->failed = 1;
-    o->used = 0;
-}
-
-static void out_char(rig_out *o, char c)
-{
-    if (OUT_SIZE - o->used < OUT_PIECE)
-        out_flush(o);
-    o->buf[o->used++] = c;
-}
-
-static void out_text(rig_out *o, const char *s)
-{
-    for (; *s; s++)
-        out_char(o, *s);
-}
-
-static void out_float(rig_out *o, float value)
-{
-    if (OUT_SIZE - o->used < OUT_PIECE)
-        out_flush(o);
-    int n = fm__format_float(o->buf + o->used, OUT_SIZE - o->used, value);
-    if (n > 0)
-        o->used += (size_t)n;
-}
-
-static void out_uint(rig_out *o, uint64_t value)
-{
-    char digits[24];
-    snprintf(digits, sizeof digits, "%llu", (unsigned long long)value);
-    out_text(o, digits);
-}
+ * Writer: text gathered in an fm__out on the stack, handed to the sink when full. */
 
 /* A JSON string: quotes, backslashes and control bytes escaped, other bytes as they are. */
-static void out_string(rig_out *o, const char *s)
+static void out_string(fm__out *o, const char *s)
 {
-    out_char(o, '"');
+    fm__out_char(o, '"');
     for (; *s; s++) {
         unsigned char c = (unsigned char)*s;
         if (c == '"' || c == '\\') {
-            out_char(o, '\\');
-            out_char(o, (char)c);
+            fm__out_char(o, '\\');
+            fm__out_char(o, (char)c);
         } else if (c < 0x20) {
             char esc[8];
             snprintf(esc, sizeof esc, "\\u%04x", (unsigned)c);
-            out_text(o, esc);
+            fm__out_text(o, esc);
         } else {
-            out_char(o, (char)c);
+            fm__out_char(o, (char)c);
         }
     }
-    out_char(o, '"');
+    fm__out_char(o, '"');
 }
 
 /* `indent"key": ` */
-static void out_key(rig_out *o, const char *indent, const char *key)
+static void out_key(fm__out *o, const char *indent, const char *key)
 {
-    out_text(o, indent);
+    fm__out_text(o, indent);
     out_string(o, key);
-    out_text(o, ": ");
+    fm__out_text(o, ": ");
 }
 
-static void out_vector(rig_out *o, const float *v, int n)
+static void out_vector(fm__out *o, const float *v, int n)
 {
-    out_char(o, '[');
+    fm__out_char(o, '[');
     for (int i = 0; i < n; i++) {
         if (i)
-            out_text(o, ", ");
-        out_float(o, v[i]);
+            fm__out_text(o, ", ");
+        fm__out_float(o, v[i]);
     }
-    out_char(o, ']');
+    fm__out_char(o, ']');
 }
 
 /* Before element i of an array written over several lines: the comma, and a line break with
  * `indent` when the element starts a line (the first always does). */
-static void out_element(rig_out *o, size_t i, int starts_line, const char *indent)
+static void out_element(fm__out *o, size_t i, int starts_line, const char *indent)
 {
     if (i > 0)
-        out_char(o, ',');
+        fm__out_char(o, ',');
     if (i == 0 || starts_line) {
-        out_char(o, '\n');
-        out_text(o, indent);
+        fm__out_char(o, '\n');
+        fm__out_text(o, indent);
     } else {
-        out_char(o, ' ');
+        fm__out_char(o, ' ');
     }
 }
 
 /* The closing bracket of such an array, on a line of its own unless it is empty. */
-static void out_close(rig_out *o, size_t n, const char *indent, char bracket)
+static void out_close(fm__out *o, size_t n, const char *indent, char bracket)
 {
     if (n > 0) {
-        out_char(o, '\n');
-        out_text(o, indent);
+        fm__out_char(o, '\n');
+        fm__out_text(o, indent);
     }
-    out_char(o, bracket);
+    fm__out_char(o, bracket);
 }
 
-static void write_mesh(const fm_mesh *m, const char *mesh_path, rig_out *o)
+static void write_mesh(const fm_mesh *m, const char *mesh_path, fm__out *o)
 {
     out_key(o, "  ", "mesh");
     if (mesh_path) {
-        out_text(o, "{\"obj\": ");
+        fm__out_text(o, "{\"obj\": ");
         out_string(o, mesh_path);
-        out_text(o, "},\n");
+        fm__out_text(o, "},\n");
         return;
     }
-    out_text(o, "{\n");
+    fm__out_text(o, "{\n");
     out_key(o, "    ", "positions");
-    out_char(o, '[');
+    fm__out_char(o, '[');
     for (uint32_t v = 0; v < m->vertex_count && !o->failed; v++) {
         const float xyz[3] = {m->x[v], m->y[v], m->z[v]};
         for (int c = 0; c < 3; c++) {
             out_element(o, 3 * (size_t)v + (size_t)c, c == 0, "      ");
-            out_float(o, xyz[c]);
+            fm__out_float(o, xyz[c]);
         }
     }
     out_close(o, (size_t)m->vertex_count * 3, "    ", ']');
@@ -312,94 +261,94 @@ static void write_mesh(const fm_mesh *m, const char *mesh_path, rig_out *o)
     for (uint32_t p = 0; p < m->polygon_count; p++)
         triangles &= m->polygon_first[p + 1] - m->polygon_first[p] == 3;
     if (!triangles) {
-        out_text(o, ",\n");
+        fm__out_text(o, ",\n");
         out_key(o, "    ", "polygon_sizes");
-        out_char(o, '[');
+        fm__out_char(o, '[');
         for (uint32_t p = 0; p < m->polygon_count && !o->failed; p++) {
             out_element(o, p, p % 32 == 0, "      ");
-            out_uint(o, m->polygon_first[p + 1] - m->polygon_first[p]);
+            fm__out_uint(o, m->polygon_first[p + 1] - m->polygon_first[p]);
         }
         out_close(o, m->polygon_count, "    ", ']');
     }
     if (m->polygon_count > 0) {
-        out_text(o, ",\n");
+        fm__out_text(o, ",\n");
         out_key(o, "    ", "indices");
-        out_char(o, '[');
+        fm__out_char(o, '[');
         for (uint32_t p = 0; p < m->polygon_count && !o->failed; p++)
             for (uint32_t k = m->polygon_first[p]; k < m->polygon_first[p + 1]; k++) {
                 out_element(o, k, k == m->polygon_first[p], "      ");
-                out_uint(o, m->indices[k]);
+                fm__out_uint(o, m->indices[k]);
             }
         out_close(o, m->index_count, "    ", ']');
     }
     if (m->corner_uvs) {
-        out_text(o, ",\n");
+        fm__out_text(o, ",\n");
         out_key(o, "    ", "corner_uvs");
-        out_char(o, '[');
+        fm__out_char(o, '[');
         for (uint32_t p = 0; p < m->polygon_count && !o->failed; p++)
             for (uint32_t k = m->polygon_first[p]; k < m->polygon_first[p + 1]; k++)
                 for (int c = 0; c < 2; c++) {
                     out_element(o, 2 * (size_t)k + (size_t)c, c == 0 && k == m->polygon_first[p],
                                 "      ");
-                    out_float(o, m->corner_uvs[2 * (size_t)k + (size_t)c]);
+                    fm__out_float(o, m->corner_uvs[2 * (size_t)k + (size_t)c]);
                 }
         out_close(o, 2 * (size_t)m->index_count, "    ", ']');
     }
-    out_text(o, "\n  },\n");
+    fm__out_text(o, "\n  },\n");
 }
 
-static void write_groups(const fm_mesh *m, rig_out *o)
+static void write_groups(const fm_mesh *m, fm__out *o)
 {
     out_key(o, "  ", "groups");
-    out_char(o, '{');
+    fm__out_char(o, '{');
     for (uint32_t g = 0; g < m->group_count && !o->failed; g++) {
         const fm__group *grp = &m->groups[g];
-        out_text(o, g ? ",\n" : "\n");
+        fm__out_text(o, g ? ",\n" : "\n");
         out_key(o, "    ", grp->name);
-        out_text(o, "{\n");
+        fm__out_text(o, "{\n");
         out_key(o, "      ", "vertices");
-        out_char(o, '[');
+        fm__out_char(o, '[');
         for (uint32_t k = 0; k < grp->count; k++) {
             out_element(o, k, k % 16 == 0, "        ");
-            out_uint(o, grp->vertices[k]);
+            fm__out_uint(o, grp->vertices[k]);
         }
         out_close(o, grp->count, "      ", ']');
         int all_one = 1;
         for (uint32_t k = 0; k < grp->count; k++)
             all_one &= grp->weights[k] == 1.0f;
         if (!all_one) {
-            out_text(o, ",\n");
+            fm__out_text(o, ",\n");
             out_key(o, "      ", "weights");
-            out_char(o, '[');
+            fm__out_char(o, '[');
             for (uint32_t k = 0; k < grp->count; k++) {
                 out_element(o, k, k % 8 == 0, "        ");
-                out_float(o, grp->weights[k]);
+                fm__out_float(o, grp->weights[k]);
             }
             out_close(o, grp->count, "      ", ']');
         }
-        out_text(o, "\n    }");
+        fm__out_text(o, "\n    }");
     }
     out_close(o, m->group_count, "  ", '}');
-    out_text(o, ",\n");
+    fm__out_text(o, ",\n");
     out_key(o, "  ", "landmarks");
-    out_char(o, '{');
+    fm__out_char(o, '{');
     for (uint32_t l = 0; l < m->landmark_count; l++) {
-        out_text(o, l ? ",\n" : "\n");
+        fm__out_text(o, l ? ",\n" : "\n");
         out_key(o, "    ", m->landmarks[l].name);
-        out_uint(o, m->landmarks[l].vertex);
+        fm__out_uint(o, m->landmarks[l].vertex);
     }
     out_close(o, m->landmark_count, "  ", '}');
-    out_text(o, ",\n");
+    fm__out_text(o, ",\n");
 }
 
-static void write_muscle(const fm_muscles *layer, uint32_t i, rig_out *o)
+static void write_muscle(const fm_muscles *layer, uint32_t i, fm__out *o)
 {
     fm_muscle_desc d;
     fm_muscle_desc_default(&d, FM_MUSCLE_LINEAR);
     fm_muscles_get_muscle(layer, i, &d, NULL);
     unsigned bit = 1u << d.kind;
     int box = box_was_given(&layer->muscles[i], &d);
-    out_text(o, "    {");
+    fm__out_text(o, "    {");
     int first = 1;
     for (size_t f = 0; f < MUSCLE_MEMBER_COUNT; f++) {
         const muscle_member *mm = &MUSCLE_MEMBERS[f];
@@ -410,14 +359,14 @@ static void write_muscle(const fm_muscles *layer, uint32_t i, rig_out *o)
             (v && (v == d.box_min || v == d.box_max) && !box) ||
             (v == d.gain_axes && is_identity_axes(d.gain_axes)))
             continue;
-        out_text(o, first ? "\n" : ",\n");
+        fm__out_text(o, first ? "\n" : ",\n");
         first = 0;
         out_key(o, "      ", mm->name);
         switch (mm->type) {
         case M_NAME: out_string(o, d.name); break;
         case M_KIND: out_string(o, KIND_NAMES[d.kind]); break;
         case M_GROUP: out_string(o, d.weight_group); break;
-        case M_BOX: out_text(o, "true"); break;
+        case M_BOX: fm__out_text(o, "true"); break;
         case M_SIDE: out_string(o, SIDE_NAMES[d.side]); break;
         default:
             if (v == d.axis) {
@@ -425,120 +374,132 @@ static void write_muscle(const fm_muscles *layer, uint32_t i, rig_out *o)
                 axis_to_write(d.axis, w);
                 out_vector(o, w, 3);
             } else if (mm->n == 1) {
-                out_float(o, *v);
+                fm__out_float(o, *v);
             } else {
                 out_vector(o, v, mm->n);
             }
         }
     }
-    out_text(o, "\n    }");
+    fm__out_text(o, "\n    }");
 }
 
-static void write_action_units(const fm_rig *rig, rig_out *o)
+static void write_action_units(const fm_rig *rig, fm__out *o)
 {
     out_key(o, "  ", "action_units");
-    out_char(o, '[');
+    fm__out_char(o, '[');
     for (uint32_t a = 0; a < rig->action_unit_count && !o->failed; a++) {
         const fm__action_unit *u = &rig->action_units[a];
-        out_text(o, a ? ",\n    {" : "\n    {");
+        fm__out_text(o, a ? ",\n    {" : "\n    {");
         out_key(o, "", "name");
         out_string(o, u->name);
-        out_text(o, ", ");
+        fm__out_text(o, ", ");
         out_key(o, "", "number");
-        out_uint(o, u->number);
-        out_text(o, ", ");
+        fm__out_uint(o, u->number);
+        fm__out_text(o, ", ");
         out_key(o, "", "side");
         out_string(o, SIDE_NAMES[u->side]);
         if (u->description[0]) {
-            out_text(o, ", ");
+            fm__out_text(o, ", ");
             out_key(o, "", "description");
             out_string(o, u->description);
         }
-        out_text(o, ", ");
+        fm__out_text(o, ", ");
         out_key(o, "", "channels");
-        out_char(o, '{');
+        fm__out_char(o, '{');
         for (uint32_t c = 0; c < u->channel_count; c++) {
             if (c)
-                out_text(o, ", ");
+                fm__out_text(o, ", ");
             out_key(o, "", u->muscle_names[c]);
-            out_float(o, u->weights[c]);
+            fm__out_float(o, u->weights[c]);
         }
-        out_text(o, "}}");
+        fm__out_text(o, "}}");
     }
     out_close(o, rig->action_unit_count, "  ", ']');
 }
 
 /* `indent"name": {"AU": value, ...}` */
-static void write_unit_values(rig_out *o, const char *name, const char *const *units,
+static void write_unit_values(fm__out *o, const char *name, const char *const *units,
                               const float *values, uint32_t count)
 {
     out_key(o, "    ", name);
-    out_char(o, '{');
+    fm__out_char(o, '{');
     for (uint32_t k = 0; k < count; k++) {
         if (k)
-            out_text(o, ", ");
+            fm__out_text(o, ", ");
         out_key(o, "", units[k]);
-        out_float(o, values[k]);
+        fm__out_float(o, values[k]);
     }
-    out_char(o, '}');
+    fm__out_char(o, '}');
 }
 
 static void write_body(const fm_rig *rig, const fm_expressions *ex, const fm_phonemes *ph,
-                       const char *mesh_path, rig_out *o)
+                       const char *mesh_path, fm__out *o)
 {
     const fm_muscles *layer = rig->muscles;
-    out_text(o, "{\n");
+    fm__out_text(o, "{\n");
     out_key(o, "  ", "format");
     out_string(o, RIG_FORMAT);
-    out_text(o, ",\n");
+    fm__out_text(o, ",\n");
     out_key(o, "  ", "version");
-    out_uint(o, RIG_VERSION);
-    out_text(o, ",\n");
+    fm__out_uint(o, RIG_VERSION);
+    fm__out_text(o, ",\n");
     out_key(o, "  ", "generator");
     out_string(o, "libfacemuscle " FM_VERSION_STRING);
-    out_text(o, ",\n");
+    fm__out_text(o, ",\n");
     out_key(o, "  ", "mode");
     out_string(o, MODE_NAMES[layer->mode]);
-    out_text(o, ",\n");
+    fm__out_text(o, ",\n");
     write_mesh(rig->mesh, mesh_path, o);
     write_groups(rig->mesh, o);
     out_key(o, "  ", "muscles");
-    out_char(o, '[');
+    fm__out_char(o, '[');
     for (uint32_t i = 0; i < layer->count && !o->failed; i++) {
         if (i)
-            out_char(o, ',');
-        out_char(o, '\n');
+            fm__out_char(o, ',');
+        fm__out_char(o, '\n');
         write_muscle(layer, i, o);
     }
     out_close(o, layer->count, "  ", ']');
-    out_text(o, ",\n");
+    fm__out_text(o, ",\n");
     write_action_units(rig, o);
     if (ex) {
-        out_text(o, ",\n");
+        fm__out_text(o, ",\n");
         out_key(o, "  ", "expressions");
-        out_char(o, '{');
+        fm__out_char(o, '{');
         for (uint32_t e = 0; e < ex->count && !o->failed; e++) {
             const fm__expression *x = ex->items[e];
-            out_text(o, e ? ",\n" : "\n");
+            fm__out_text(o, e ? ",\n" : "\n");
             write_unit_values(o, x->name, x->unit_names, x->values, x->count);
         }
         out_close(o, ex->count, "  ", '}');
     }
     if (ph) {
-        out_text(o, ",\n");
+        fm__out_text(o, ",\n");
         out_key(o, "  ", "visemes");
-        out_char(o, '{');
+        fm__out_char(o, '{');
         for (uint32_t v = 0; v < FM_VISEME_COUNT && !o->failed; v++) {
             fm_viseme_desc vd;
             fm_viseme_desc_default(&vd);
             fm_phonemes_get_viseme(ph, v, &vd);
-            out_text(o, v ? ",\n" : "\n");
+            fm__out_text(o, v ? ",\n" : "\n");
             write_unit_values(o, vd.name, vd.action_units, vd.values, vd.count);
         }
         out_close(o, FM_VISEME_COUNT, "  ", '}');
     }
-    out_text(o, "\n}\n");
-    out_flush(o);
+    fm__out_text(o, "\n}\n");
+    fm__out_flush(o);
+}
+
+/* The caller's desc (may be NULL) into d, as the writers and the readers take it. */
+static fm_result read_desc(const char *fn, const fm_rig_file_desc *desc, fm_rig_file_desc *d,
+                           fm_error *err)
+{
+    fm_rig_file_desc_default(d);
+    fm_result r = fm__desc_read(err, fn, "desc", d, sizeof *d, desc);
+    if (r == FM_OK && d->flags != 0)
+        r = fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->flags must be 0 (got 0x%x)", fn,
+                     (unsigned)d->flags);
+    return r;
 }
 
 /* Everything fm_rig_write and fm_rig_save check before either writes a byte. */
@@ -546,13 +507,9 @@ static fm_result check_write(const char *fn, const fm_rig *rig, const fm_express
                              const fm_phonemes *ph, const fm_rig_file_desc *desc,
                              fm_rig_file_desc *d, fm_error *err)
 {
-    fm_rig_file_desc_default(d);
-    fm_result r = fm__desc_read(err, fn, "desc", d, sizeof *d, desc);
+    fm_result r = read_desc(fn, desc, d, err);
     if (r != FM_OK)
         return r;
-    if (d->flags != 0)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->flags must be 0 (got 0x%x)", fn,
-                        (unsigned)d->flags);
     if (d->mesh_path && !d->mesh_path[0])
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->mesh_path is empty (NULL: inline)", fn);
     if (!rig)
@@ -562,6 +519,17 @@ static fm_result check_write(const char *fn, const fm_rig *rig, const fm_express
     if (ph && ph->rig != rig)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: the visemes are over another rig", fn);
     return FM_OK;
+}
+
+/* The whole text through write; 1 when a call of it failed. */
+static int write_all(const fm_rig *rig, const fm_expressions *expressions,
+                     const fm_phonemes *phonemes, const char *mesh_path, fm_write_fn write,
+                     void *user)
+{
+    fm__out o;
+    fm__out_init(&o, write, user);
+    write_body(rig, expressions, phonemes, mesh_path, &o);
+    return o.failed;
 }
 
 fm_result fm_rig_write(const fm_rig *rig, const fm_expressions *expressions,
@@ -575,65 +543,10 @@ fm_result fm_rig_write(const fm_rig *rig, const fm_expressions *expressions,
         return r;
     if (!write)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: write must not be NULL", fn);
-    rig_out o;
-    o.write = write;
-    o.user = user;
-    o.used = 0;
-    o.failed = 0;
-    write_body(rig, expressions, phonemes, d.mesh_path, &o);
-    if (o.failed)
+    if (write_all(rig, expressions, phonemes, d.mesh_path, write, user))
         return fm__fail(err, FM_ERR_IO, "%s: the write callback reported an error", fn);
     fm__ok(err);
     return FM_OK;
-}
-
-typedef struct file_sink {
-    FILE *file;
-    int error; /* errno of the first failed write */
-} file_sink;
-
-static int32_t write_to_file(void *user, const void *data, size_t size)
-{
-    file_sink *sink = user;
-    errno = 0;
-    if (fwrite(data, 1, size, sink->file) == size)
-        return 0;
-    sink->error = errno;
-    return 1;
-}
-
-/* Opens where the text goes, as fm_obj_save does (its helper is private to the mesh layer): a
- * regular file (or a new one) is written under a temporary name beside it and renamed over it
- * at the end, so a failed save leaves any earlier file as it was; a device or pipe is written
- * in place. */
-static FILE *open_target(const char *path, char *temp, size_t temp_size)
-{
-    temp[0] = '\0';
-#if defined(_WIN32)
-    (void)temp_size;
-    return fopen(path, "wb");
-#else
-    struct stat st;
-    int exists = lstat(path, &st) == 0;
-    if (exists && !S_ISREG(st.st_mode))
-        return fopen(path, "wb");
-    if ((size_t)snprintf(temp, temp_size, "%s.XXXXXX", path) >= temp_size) {
-        temp[0] = '\0';
-        return fopen(path, "wb");
-    }
-    int fd = mkstemp(temp);
-    if (fd < 0) {
-        temp[0] = '\0';
-        return fopen(path, "wb");
-    }
-    FILE *f = fchmod(fd, exists ? (st.st_mode & 0777) : 0644) == 0 ? fdopen(fd, "wb") : NULL;
-    if (!f) {
-        close(fd);
-        remove(temp);
-        temp[0] = '\0';
-    }
-    return f;
-#endif
 }
 
 fm_result fm_rig_save(const fm_rig *rig, const fm_expressions *expressions,
@@ -647,35 +560,12 @@ fm_result fm_rig_save(const fm_rig *rig, const fm_expressions *expressions,
         return r;
     if (!path)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: path must not be NULL", fn);
-    char temp[PATH_BYTES], reason[128];
-    file_sink sink = {NULL, 0};
-    sink.file = open_target(path, temp, sizeof temp);
-    if (!sink.file)
-        return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path,
-                        fm__errno_text(errno, reason, sizeof reason));
-    rig_out o;
-    o.write = write_to_file;
-    o.user = &sink;
-    o.used = 0;
-    o.failed = 0;
-    write_body(rig, expressions, phonemes, d.mesh_path, &o);
-    errno = 0;
-    int closed = fclose(sink.file);
-    if (!o.failed && closed != 0)
-        sink.error = errno;
-    if (!o.failed && closed == 0 && temp[0] && rename(temp, path) != 0) {
-        sink.error = errno;
-        closed = -1;
-    }
-    if (o.failed || closed != 0)
-        r = fm__fail(err, FM_ERR_IO, "%s: write failed: %s", path,
-                     sink.error ? fm__errno_text(sink.error, reason, sizeof reason)
-                                : "unknown error");
-    if (r != FM_OK && temp[0])
-        remove(temp);
-    if (r == FM_OK)
-        fm__ok(err);
-    return r;
+    fm__save s;
+    r = fm__save_begin(&s, path, err);
+    if (r != FM_OK)
+        return r;
+    int failed = write_all(rig, expressions, phonemes, d.mesh_path, fm__save_write, &s);
+    return fm__save_end(&s, failed, err);
 }
 
 /* ---------------------------------------------------------------------------------------------
@@ -759,11 +649,7 @@ typedef struct reader {
     /* the mesh */
     fm_mesh *obj_mesh; /* the OBJ file's mesh, when the file names one */
     slot mesh[MESH_COUNT];
-    uint32_t vertex_count, polygon_count, index_count;
-    float *positions;
-    uint32_t *polygon_sizes; /* NULL: triangles */
-    uint32_t *indices;
-    const float *corner_uvs;
+    fm_mesh_desc geometry; /* as read; the groups and landmarks join it when it is built */
     fm_vertex_group_desc *groups;
     pos *group_at;
     uint32_t group_count;
@@ -811,15 +697,7 @@ static fm_result no_memory(reader *r)
 static fm_result fail_inner(reader *r, fm_result code, pos at, const char *prefix,
                             const fm_error *inner)
 {
-    const char *why = inner->message;
-    if (strncmp(why, "fm_", 3) == 0) {
-        const char *p = why + 3;
-        while ((*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || *p == '_')
-            p++;
-        if (p[0] == ':' && p[1] == ' ')
-            why = p + 2;
-    }
-    return fail_at(r, code, at, "%s%s", prefix, why);
+    return fail_at(r, code, at, "%s%s", prefix, fm__inner_reason(inner));
 }
 
 /* count * elem zeroed bytes of the arena, or NULL. */
@@ -959,14 +837,18 @@ static fm_result walk_object(reader *r, fm__text *t, int depth, const char *cons
     return FM_OK;
 }
 
-/* A member name that is data (a group's, a muscle's): non-empty and short enough. */
-static fm_result read_key(reader *r, fm__text *t, char *buf, pos *at)
+/* A member name that is data (a group's, a landmark's, ...): non-empty and short enough;
+ * *name receives a copy in the arena. */
+static fm_result read_key(reader *r, fm__text *t, const char **name, pos *at)
 {
+    char buf[NAME_BYTES];
     *at = here(t);
-    fm_result res = fm__json_member(t, buf, NAME_BYTES, r->err);
+    fm_result res = fm__json_member(t, buf, sizeof buf, r->err);
     if (res == FM_OK && !buf[0])
         return fail_at(r, FM_ERR_PARSE, *at, "expected a name of 1 to %u bytes",
                        (unsigned)NAME_BYTES - 1);
+    if (res == FM_OK && !(*name = take_string(r, buf)))
+        return no_memory(r);
     return res;
 }
 
@@ -991,6 +873,21 @@ static void next_in_list(fm__text *t, char close)
 {
     if (!fm__json_eat(t, ','))
         fm__json_eat(t, close);
+}
+
+/* open_list for the top-level member `top`, which the file gives, into *t: at most max entries,
+ * else FM_ERR_TOO_LARGE naming them `what`. */
+static fm_result open_top(reader *r, int top, char open, size_t max, const char *what, fm__text *t,
+                          size_t *count)
+{
+    *t = r->tops[top].value;
+    fm_result res = open_list(r, t, open, 1, count);
+    if (res != FM_OK || *count <= max)
+        return res;
+    pos at = slot_pos(&r->tops[top]);
+    if (max == UINT32_MAX)
+        return fail_at(r, FM_ERR_TOO_LARGE, at, "too many %s", what);
+    return fail_at(r, FM_ERR_TOO_LARGE, at, "%zu %s (at most %zu)", *count, what, max);
 }
 
 static fm_result read_string(reader *r, fm__text *t, char *buf, size_t size, const char **out)
@@ -1130,18 +1027,11 @@ static fm_result read_obj_mesh(reader *r)
     if (res != FM_OK)
         return fail_at(r, res, at, "cannot read the mesh: %s", e.message);
     const fm_mesh *m = r->obj_mesh;
-    r->vertex_count = m->vertex_count;
-    r->polygon_count = m->polygon_count;
-    r->index_count = m->index_count;
-    r->positions = take(r, (size_t)m->vertex_count * 3, sizeof *r->positions);
-    r->polygon_sizes = take(r, (size_t)m->polygon_count + 1, sizeof *r->polygon_sizes);
-    if (!r->positions || !r->polygon_sizes)
+    float *positions = take(r, (size_t)m->vertex_count * 3, sizeof *positions);
+    uint32_t *sizes = take(r, (size_t)m->polygon_count + 1, sizeof *sizes);
+    if (!positions || !sizes)
         return no_memory(r);
-    fm_mesh_get_positions(m, r->positions, 12);
-    for (uint32_t p = 0; p < m->polygon_count; p++)
-        r->polygon_sizes[p] = m->polygon_first[p + 1] - m->polygon_first[p];
-    r->indices = m->indices;
-    r->corner_uvs = m->corner_uvs;
+    fm__mesh_describe(m, positions, sizes, &r->geometry);
     return FM_OK;
 }
 
@@ -1154,15 +1044,18 @@ static fm_result read_inline_mesh(reader *r)
     fm__text t = s[MESH_POSITIONS].value;
     pos at = here(&t);
     size_t count;
-    fm_result res = read_floats(r, &t, &r->positions, &count);
+    float *positions;
+    fm_result res = read_floats(r, &t, &positions, &count);
     if (res != FM_OK)
         return res;
+    fm_mesh_desc *g = &r->geometry;
+    g->positions = positions;
     if (count % 3 != 0)
         return fail_at(r, FM_ERR_PARSE, at,
                        "mesh.positions has %zu numbers, not x, y, z for each vertex", count);
     if (count / 3 > UINT32_MAX - FM_PAD_FLOATS)
         return fail_at(r, FM_ERR_TOO_LARGE, at, "mesh.positions has too many vertices");
-    r->vertex_count = (uint32_t)(count / 3);
+    g->vertex_count = (uint32_t)(count / 3);
 
     uint64_t corners = 0;
     if (s[MESH_POLYGON_SIZES].have) {
@@ -1173,10 +1066,11 @@ static fm_result read_inline_mesh(reader *r)
         if (count > UINT32_MAX - 1)
             return fail_at(r, FM_ERR_TOO_LARGE, slot_pos(&s[MESH_POLYGON_SIZES]),
                            "too many polygons");
-        r->polygon_count = (uint32_t)count;
-        r->polygon_sizes = take(r, count + 1, sizeof *r->polygon_sizes);
-        if (!r->polygon_sizes)
+        g->polygon_count = (uint32_t)count;
+        uint32_t *sizes = take(r, count + 1, sizeof *sizes);
+        if (!sizes)
             return no_memory(r);
+        g->polygon_sizes = sizes;
         for (size_t p = 0; p < count; p++) {
             pos el = here(&t);
             uint64_t v;
@@ -1188,7 +1082,7 @@ static fm_result read_inline_mesh(reader *r)
                                "mesh.polygon_sizes[%zu] is %llu: a polygon has at least 3 "
                                "corners",
                                p, (unsigned long long)v);
-            r->polygon_sizes[p] = (uint32_t)v;
+            sizes[p] = (uint32_t)v;
             corners += v;
             next_in_list(&t, ']');
         }
@@ -1200,20 +1094,20 @@ static fm_result read_inline_mesh(reader *r)
         t = s[MESH_INDICES].value;
         at = here(&t);
         uint32_t *indices;
-        res = read_indices(r, &t, r->vertex_count, "mesh.indices", &indices, &count);
+        res = read_indices(r, &t, g->vertex_count, "mesh.indices", &indices, &count);
         if (res != FM_OK)
             return res;
         if (count > UINT32_MAX)
             return fail_at(r, FM_ERR_TOO_LARGE, at, "mesh.indices has too many entries");
-        r->indices = indices;
-        r->index_count = (uint32_t)count;
+        g->indices = indices;
+        g->index_count = (uint32_t)count;
         if (!s[MESH_POLYGON_SIZES].have) {
             if (count % 3 != 0)
                 return fail_at(r, FM_ERR_PARSE, at,
                                "mesh.indices has %zu entries, not 3 for each triangle (without "
                                "polygon_sizes every polygon is a triangle)",
                                count);
-            r->polygon_count = (uint32_t)(count / 3);
+            g->polygon_count = (uint32_t)(count / 3);
         } else if (corners != count) {
             return fail_at(r, FM_ERR_PARSE, at,
                            "mesh.indices has %zu entries, but mesh.polygon_sizes adds up to "
@@ -1228,12 +1122,12 @@ static fm_result read_inline_mesh(reader *r)
         res = read_floats(r, &t, &uvs, &count);
         if (res != FM_OK)
             return res;
-        if (count != 2 * (size_t)r->index_count)
+        if (count != 2 * (size_t)g->index_count)
             return fail_at(r, FM_ERR_PARSE, at,
                            "mesh.corner_uvs has %zu numbers, but the %u corners need %llu (u, v "
                            "each)",
-                           count, (unsigned)r->index_count, 2ull * r->index_count);
-        r->corner_uvs = uvs;
+                           count, (unsigned)g->index_count, 2ull * g->index_count);
+        g->corner_uvs = uvs;
     }
     return FM_OK;
 }
@@ -1242,27 +1136,23 @@ static fm_result read_groups(reader *r)
 {
     if (!r->tops[TOP_GROUPS].have)
         return FM_OK;
-    fm__text t = r->tops[TOP_GROUPS].value;
+    fm__text t;
     size_t count;
-    fm_result res = open_list(r, &t, '{', 1, &count);
+    fm_result res = open_top(r, TOP_GROUPS, '{', UINT32_MAX, "groups", &t, &count);
     if (res != FM_OK)
         return res;
-    if (count > UINT32_MAX)
-        return fail_at(r, FM_ERR_TOO_LARGE, slot_pos(&r->tops[TOP_GROUPS]), "too many groups");
     r->groups = take(r, count, sizeof *r->groups);
     r->group_at = take(r, count, sizeof *r->group_at);
     if (count && (!r->groups || !r->group_at))
         return no_memory(r);
     r->group_count = (uint32_t)count;
     for (size_t g = 0; g < count; g++) {
-        char name[NAME_BYTES], where[NAME_BYTES + 16], s[80];
-        res = read_key(r, &t, name, &r->group_at[g]);
+        char where[NAME_BYTES + 16], s[80];
+        fm_vertex_group_desc *gd = &r->groups[g];
+        res = read_key(r, &t, &gd->name, &r->group_at[g]);
         if (res != FM_OK)
             return res;
-        fm_vertex_group_desc *gd = &r->groups[g];
-        if (!(gd->name = take_string(r, name)))
-            return no_memory(r);
-        shown(s, sizeof s, name);
+        shown(s, sizeof s, gd->name);
         snprintf(where, sizeof where, "groups '%s'", s);
         slot gs[GROUP_COUNT];
         fm__text value = t;
@@ -1277,7 +1167,7 @@ static fm_result read_groups(reader *r)
         fm__text v = gs[GROUP_VERTICES].value;
         uint32_t *vertices;
         size_t n;
-        res = read_indices(r, &v, r->vertex_count, what, &vertices, &n);
+        res = read_indices(r, &v, r->geometry.vertex_count, what, &vertices, &n);
         if (res != FM_OK)
             return res;
         gd->vertices = vertices;
@@ -1316,36 +1206,31 @@ static fm_result read_landmarks(reader *r)
 {
     if (!r->tops[TOP_LANDMARKS].have)
         return FM_OK;
-    fm__text t = r->tops[TOP_LANDMARKS].value;
+    fm__text t;
     size_t count;
-    fm_result res = open_list(r, &t, '{', 1, &count);
+    fm_result res = open_top(r, TOP_LANDMARKS, '{', UINT32_MAX, "landmarks", &t, &count);
     if (res != FM_OK)
         return res;
-    if (count > UINT32_MAX)
-        return fail_at(r, FM_ERR_TOO_LARGE, slot_pos(&r->tops[TOP_LANDMARKS]),
-                       "too many landmarks");
     r->landmarks = take(r, count, sizeof *r->landmarks);
     r->landmark_at = take(r, count, sizeof *r->landmark_at);
     if (count && (!r->landmarks || !r->landmark_at))
         return no_memory(r);
     r->landmark_count = (uint32_t)count;
     for (size_t l = 0; l < count; l++) {
-        char name[NAME_BYTES], s[80];
-        res = read_key(r, &t, name, &r->landmark_at[l]);
+        char s[80];
+        res = read_key(r, &t, &r->landmarks[l].name, &r->landmark_at[l]);
         if (res != FM_OK)
             return res;
-        if (!(r->landmarks[l].name = take_string(r, name)))
-            return no_memory(r);
         pos at = here(&t);
         uint64_t v;
         res = fm__json_uint(&t, UINT32_MAX, &v, r->err);
         if (res != FM_OK)
             return res;
-        shown(s, sizeof s, name);
-        if (v >= r->vertex_count)
+        shown(s, sizeof s, r->landmarks[l].name);
+        if (v >= r->geometry.vertex_count)
             return fail_at(r, FM_ERR_INDEX_RANGE, at,
                            "landmarks '%s' is vertex %llu, but the mesh has %u vertices", s,
-                           (unsigned long long)v, (unsigned)r->vertex_count);
+                           (unsigned long long)v, (unsigned)r->geometry.vertex_count);
         r->landmarks[l].vertex = (uint32_t)v;
         next_in_list(&t, '}');
     }
@@ -1394,10 +1279,10 @@ static pos mesh_fault(reader *r, const fm_error *e)
     if ((i = indexed_in(why, "landmarks[")) < r->landmark_count)
         return r->landmark_at[i];
     unsigned long p;
-    if (!r->obj_mesh && sscanf(why, "polygon %lu", &p) == 1 && p < r->polygon_count) {
+    if (!r->obj_mesh && sscanf(why, "polygon %lu", &p) == 1 && p < r->geometry.polygon_count) {
         size_t first = 0;
         for (unsigned long q = 0; q < p; q++)
-            first += r->polygon_sizes ? r->polygon_sizes[q] : 3;
+            first += r->geometry.polygon_sizes ? r->geometry.polygon_sizes[q] : 3;
         fm__text t = r->mesh[MESH_INDICES].value;
         fm_error ignored;
         if (fm__json_element(&t, first, 2, &ignored) == FM_OK)
@@ -1428,16 +1313,7 @@ static fm_result build_mesh(reader *r, fm_mesh **out)
             memcpy(groups + group_count, r->groups, r->group_count * sizeof *groups);
         group_count += r->group_count;
     }
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = r->vertex_count;
-    md.positions = r->positions;
-    md.position_stride = 12;
-    md.polygon_count = r->polygon_count;
-    md.polygon_sizes = r->polygon_sizes;
-    md.indices = r->indices;
-    md.index_count = r->index_count;
-    md.corner_uvs = r->corner_uvs;
+    fm_mesh_desc md = r->geometry;
     md.groups = groups;
     md.group_count = group_count;
     md.landmarks = r->landmarks;
@@ -1558,14 +1434,11 @@ static fm_result read_muscles(reader *r)
     }
     if (!r->tops[TOP_MUSCLES].have)
         return FM_OK;
-    fm__text t = r->tops[TOP_MUSCLES].value;
+    fm__text t;
     size_t count;
-    fm_result res = open_list(r, &t, '[', 1, &count);
+    fm_result res = open_top(r, TOP_MUSCLES, '[', FM__MUSCLES_MAX, "muscles", &t, &count);
     if (res != FM_OK)
         return res;
-    if (count > FM__MUSCLES_MAX)
-        return fail_at(r, FM_ERR_TOO_LARGE, slot_pos(&r->tops[TOP_MUSCLES]),
-                       "%zu muscles (at most %u)", count, FM__MUSCLES_MAX);
     r->muscle_count = (uint32_t)count;
     r->muscles = take(r, count, sizeof *r->muscles);
     r->muscle_at = take(r, count, sizeof *r->muscle_at);
@@ -1617,13 +1490,10 @@ static fm_result read_weights(reader *r, fm__text *t, int depth, const char ***n
         return no_memory(r);
     *count = (uint32_t)n;
     for (size_t k = 0; k < n; k++) {
-        char name[NAME_BYTES];
         pos at;
-        res = read_key(r, t, name, &at);
+        res = read_key(r, t, &(*names)[k], &at);
         if (res != FM_OK)
             return res;
-        if (!((*names)[k] = take_string(r, name)))
-            return no_memory(r);
         res = fm__json_float(t, &(*values)[k], r->err);
         if (res != FM_OK)
             return res;
@@ -1636,14 +1506,11 @@ static fm_result read_action_units(reader *r)
 {
     if (!r->tops[TOP_ACTION_UNITS].have)
         return FM_OK;
-    fm__text t = r->tops[TOP_ACTION_UNITS].value;
+    fm__text t;
     size_t count;
-    fm_result res = open_list(r, &t, '[', 1, &count);
+    fm_result res = open_top(r, TOP_ACTION_UNITS, '[', 4096, "action units", &t, &count);
     if (res != FM_OK)
         return res;
-    if (count > 4096)
-        return fail_at(r, FM_ERR_TOO_LARGE, slot_pos(&r->tops[TOP_ACTION_UNITS]),
-                       "%zu action units (at most 4096)", count);
     r->unit_count = (uint32_t)count;
     r->units = take(r, count, sizeof *r->units);
     r->unit_at = take(r, count, sizeof *r->unit_at);
@@ -1718,26 +1585,20 @@ static fm_result build_rig(reader *r, fm_mesh *mesh, fm_muscles *layer, fm_rig *
 /* An object of name -> {AU: value} sets (expressions or visemes). */
 static fm_result read_unit_sets(reader *r, int top, unit_set **out, uint32_t *count)
 {
-    fm__text t = r->tops[top].value;
+    fm__text t;
     size_t n;
-    fm_result res = open_list(r, &t, '{', 1, &n);
+    fm_result res = open_top(r, top, '{', 4096, TOP_NAMES[top], &t, &n);
     if (res != FM_OK)
         return res;
-    if (n > 4096)
-        return fail_at(r, FM_ERR_TOO_LARGE, slot_pos(&r->tops[top]), "%zu %s (at most 4096)", n,
-                       TOP_NAMES[top]);
     *out = take(r, n, sizeof **out);
     if (n && !*out)
         return no_memory(r);
     *count = (uint32_t)n;
     for (size_t k = 0; k < n; k++) {
         unit_set *u = &(*out)[k];
-        char name[NAME_BYTES];
-        res = read_key(r, &t, name, &u->at);
+        res = read_key(r, &t, &u->name, &u->at);
         if (res != FM_OK)
             return res;
-        if (!(u->name = take_string(r, name)))
-            return no_memory(r);
         res = read_weights(r, &t, 2, &u->units, &u->values, &u->count);
         if (res != FM_OK)
             return res;
@@ -1927,6 +1788,7 @@ static fm_result parse(const char *text, size_t size, const char *name, const ch
     r.given = d->allocator;
     fm__allocator_resolve(d->allocator, &r.a);
     r.err = err;
+    fm_mesh_desc_default(&r.geometry);
     fm__text t;
     fm__text_init(&t, text ? text : "", size, name);
 
@@ -1985,14 +1847,7 @@ static fm_result check_read(const char *fn, const fm_rig_file_desc *desc, fm_rig
         *out_ph = NULL;
     if (!out_rig)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: out_rig must not be NULL", fn);
-    fm_rig_file_desc_default(d);
-    fm_result r = fm__desc_read(err, fn, "desc", d, sizeof *d, desc);
-    if (r != FM_OK)
-        return r;
-    if (d->flags != 0)
-        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->flags must be 0 (got 0x%x)", fn,
-                        (unsigned)d->flags);
-    return FM_OK;
+    return read_desc(fn, desc, d, err);
 }
 
 fm_result fm_rig_parse(const char *text, size_t size, const char *name,

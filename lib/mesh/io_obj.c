@@ -19,18 +19,14 @@
  *    PLY or binary file by mistake says so: a NUL byte anywhere (no OBJ text has one), or a
  *    first line with data (comments and blank lines aside) that starts with a word that is no
  *    OBJ statement. After one OBJ statement, an unknown word is a broken line. */
-#include <errno.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#if !defined(_WIN32)
-#include <sys/stat.h>
-#include <unistd.h>
-#endif
 
 #include "error.h"
 #include "mesh.h"
+#include "save_file.h"
 #include "text.h"
 
 /* ---------------------------------------------------------------------------------------------
@@ -954,64 +950,7 @@ fm_result fm_obj_load(const char *path, const fm_obj_read_desc *desc, fm_mesh **
 }
 
 /* ---------------------------------------------------------------------------------------------
- * Writer: text is gathered in a fixed buffer on the stack and handed to the sink when full. */
-
-#define OBJ_OUT_SIZE 4096
-#define OBJ_OUT_PIECE 64 /* room guaranteed before appending one number */
-
-typedef struct obj_out {
-    fm_write_fn write;
-    void *user;
-    size_t used;
-    int failed;
-    char buf[OBJ_OUT_SIZE];
-} obj_out;
-
-static void out_flush(obj_out *o)
-{
-    if (!o->failed && o->used > 0 && o->write(o->user, o->buf, o->used) != 0)
-        o->failed = 1;
-    o->used = 0;
-}
-
-static void out_reserve(obj_out *o)
-{
-    if (OBJ_OUT_SIZE - o->used < OBJ_OUT_PIECE)
-        out_flush(o);
-}
-
-static void out_char(obj_out *o, char c)
-{
-    out_reserve(o);
-    o->buf[o->used++] = c;
-}
-
-static void out_float(obj_out *o, float value)
-{
-    out_reserve(o);
-    int n = fm__format_float(o->buf + o->used, OBJ_OUT_SIZE - o->used, value);
-    if (n > 0)
-        o->used += (size_t)n;
-}
-
-static void out_uint(obj_out *o, uint64_t value)
-{
-    char digits[24];
-    size_t n = 0;
-    do {
-        digits[n++] = (char)('0' + value % 10);
-        value /= 10;
-    } while (value);
-    out_reserve(o);
-    while (n > 0)
-        o->buf[o->used++] = digits[--n];
-}
-
-static void out_text(obj_out *o, const char *s)
-{
-    for (; *s; s++)
-        out_char(o, *s);
-}
+ * Writer: text is gathered in an fm__out on the stack and handed to the sink when full. */
 
 /* Checks everything fm_obj_write and fm_obj_save need before either writes a byte. */
 static fm_result check_write(const char *fn, const fm_mesh *mesh, const float *positions,
@@ -1039,46 +978,56 @@ static fm_result check_write(const char *fn, const fm_mesh *mesh, const float *p
     return FM_OK;
 }
 
-static void write_body(const fm_mesh *mesh, const float *positions, uint32_t stride, obj_out *o)
+static void write_body(const fm_mesh *mesh, const float *positions, uint32_t stride, fm__out *o)
 {
     char header[128];
     snprintf(header, sizeof header, "# libfacemuscle %s: %lu vertices, %lu polygons\n",
              FM_VERSION_STRING, (unsigned long)mesh->vertex_count,
              (unsigned long)mesh->polygon_count);
-    out_text(o, header);
+    fm__out_text(o, header);
     for (uint32_t i = 0; i < mesh->vertex_count && !o->failed; i++) {
         float xyz[3] = {mesh->x[i], mesh->y[i], mesh->z[i]};
         if (positions)
             memcpy(xyz, fm__at(positions, stride, i), sizeof xyz);
-        out_text(o, "v");
+        fm__out_text(o, "v");
         for (int c = 0; c < 3; c++) {
-            out_char(o, ' ');
-            out_float(o, xyz[c]);
+            fm__out_char(o, ' ');
+            fm__out_float(o, xyz[c]);
         }
-        out_char(o, '\n');
+        fm__out_char(o, '\n');
     }
     const float *uvs = mesh->corner_uvs;
     for (uint32_t k = 0; uvs && k < mesh->index_count && !o->failed; k++) {
-        out_text(o, "vt ");
-        out_float(o, uvs[2 * (size_t)k]);
-        out_char(o, ' ');
-        out_float(o, uvs[2 * (size_t)k + 1]);
-        out_char(o, '\n');
+        fm__out_text(o, "vt ");
+        fm__out_float(o, uvs[2 * (size_t)k]);
+        fm__out_char(o, ' ');
+        fm__out_float(o, uvs[2 * (size_t)k + 1]);
+        fm__out_char(o, '\n');
     }
     for (uint32_t f = 0; f < mesh->polygon_count && !o->failed; f++) {
-        out_char(o, 'f');
+        fm__out_char(o, 'f');
         for (uint32_t k = mesh->polygon_first[f]; k < mesh->polygon_first[f + 1]; k++) {
-            out_char(o, ' ');
-            out_uint(o, (uint64_t)mesh->indices[k] + 1);
+            fm__out_char(o, ' ');
+            fm__out_uint(o, (uint64_t)mesh->indices[k] + 1);
             if (uvs) {
                 /* One vt per corner, written in corner order. */
-                out_char(o, '/');
-                out_uint(o, (uint64_t)k + 1);
+                fm__out_char(o, '/');
+                fm__out_uint(o, (uint64_t)k + 1);
             }
         }
-        out_char(o, '\n');
+        fm__out_char(o, '\n');
     }
-    out_flush(o);
+    fm__out_flush(o);
+}
+
+/* The whole text through write; 1 when a call of it failed. */
+static int write_all(const fm_mesh *mesh, const float *positions, uint32_t stride,
+                     fm_write_fn write, void *user)
+{
+    fm__out o;
+    fm__out_init(&o, write, user);
+    write_body(mesh, positions, stride, &o);
+    return o.failed;
 }
 
 fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t stride,
@@ -1089,65 +1038,10 @@ fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t str
     fm_result r = check_write("fm_obj_write", mesh, positions, stride, err);
     if (r != FM_OK)
         return r;
-    obj_out o;
-    o.write = write;
-    o.user = user;
-    o.used = 0;
-    o.failed = 0;
-    write_body(mesh, positions, stride, &o);
-    if (o.failed)
+    if (write_all(mesh, positions, stride, write, user))
         return fm__fail(err, FM_ERR_IO, "fm_obj_write: the write callback reported an error");
     fm__ok(err);
     return FM_OK;
-}
-
-typedef struct obj_file_sink {
-    FILE *file;
-    int error; /* errno of the first failed write */
-} obj_file_sink;
-
-static int32_t write_to_file(void *user, const void *data, size_t size)
-{
-    obj_file_sink *sink = user;
-    errno = 0;
-    if (fwrite(data, 1, size, sink->file) == size)
-        return 0;
-    sink->error = errno;
-    return 1;
-}
-
-/* Opens where the text goes. A regular file (or a new one) is written beside its final name and
- * renamed over it at the end, so a failed save leaves any earlier file as it was and no
- * half-written one; anything else (a device, a pipe) is written in place. */
-static FILE *open_target(const char *path, char *temp, size_t temp_size)
-{
-    temp[0] = '\0';
-#if defined(_WIN32)
-    (void)temp_size;
-    return fopen(path, "wb");
-#else
-    struct stat st;
-    int exists = lstat(path, &st) == 0;
-    if (exists && !S_ISREG(st.st_mode)) /* a device, pipe or symbolic link: write through it */
-        return fopen(path, "wb");
-    if ((size_t)snprintf(temp, temp_size, "%s.XXXXXX", path) >= temp_size) {
-        temp[0] = '\0';
-        return fopen(path, "wb");
-    }
-    int fd = mkstemp(temp);
-    if (fd < 0) { /* e.g. a folder we may not create files in, holding a file we may write */
-        temp[0] = '\0';
-        return fopen(path, "wb");
-    }
-    /* mkstemp makes the file private; give it the old file's mode, or the usual one. */
-    FILE *f = fchmod(fd, exists ? (st.st_mode & 0777) : 0644) == 0 ? fdopen(fd, "wb") : NULL;
-    if (!f) {
-        close(fd);
-        remove(temp);
-        temp[0] = '\0';
-    }
-    return f;
-#endif
 }
 
 fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stride,
@@ -1158,26 +1052,9 @@ fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stri
     fm_result r = check_write("fm_obj_save", mesh, positions, stride, err);
     if (r != FM_OK)
         return r;
-    char temp[4096], reason[128];
-    obj_file_sink sink = {NULL, 0};
-    sink.file = open_target(path, temp, sizeof temp);
-    if (!sink.file)
-        return fm__fail(err, FM_ERR_IO, "%s: cannot open for writing: %s", path,
-                        fm__errno_text(errno, reason, sizeof reason));
-    r = fm_obj_write(mesh, positions, stride, write_to_file, &sink, err);
-    errno = 0;
-    int closed = fclose(sink.file);
-    if (r == FM_OK && closed != 0)
-        sink.error = errno;
-    if (r == FM_OK && closed == 0 && temp[0] && rename(temp, path) != 0) {
-        sink.error = errno;
-        closed = -1;
-    }
-    if (r == FM_ERR_IO || (r == FM_OK && closed != 0))
-        r = fm__fail(err, FM_ERR_IO, "%s: write failed: %s", path,
-                     sink.error ? fm__errno_text(sink.error, reason, sizeof reason)
-                                : "unknown error");
-    if (r != FM_OK && temp[0])
-        remove(temp);
-    return r;
+    fm__save s;
+    r = fm__save_begin(&s, path, err);
+    if (r != FM_OK)
+        return r;
+    return fm__save_end(&s, write_all(mesh, positions, stride, fm__save_write, &s), err);
 }

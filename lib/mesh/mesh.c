@@ -32,6 +32,26 @@ void fm_mesh_desc_default(fm_mesh_desc *desc)
     desc->position_stride = 12;
 }
 
+void fm__mesh_describe(const fm_mesh *mesh, float *positions, uint32_t *sizes, fm_mesh_desc *md)
+{
+    for (uint32_t v = 0; v < mesh->vertex_count; v++) {
+        positions[3 * (size_t)v] = mesh->x[v];
+        positions[3 * (size_t)v + 1] = mesh->y[v];
+        positions[3 * (size_t)v + 2] = mesh->z[v];
+    }
+    for (uint32_t p = 0; p < mesh->polygon_count; p++)
+        sizes[p] = mesh->polygon_first[p + 1] - mesh->polygon_first[p];
+    fm_mesh_desc_default(md);
+    md->vertex_count = mesh->vertex_count;
+    md->positions = positions;
+    md->position_stride = 3 * sizeof(float);
+    md->polygon_count = mesh->polygon_count;
+    md->polygon_sizes = sizes;
+    md->indices = mesh->indices;
+    md->index_count = mesh->index_count;
+    md->corner_uvs = mesh->corner_uvs;
+}
+
 int fm__polygon_is_degenerate(const uint32_t *indices, uint32_t n)
 {
     if (n < 3)

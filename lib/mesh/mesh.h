@@ -65,6 +65,13 @@ void fm__mesh_normals(const fm_mesh *mesh, const float *positions, uint32_t posi
 void fm__mesh_copy_rest_normals(const fm_mesh *mesh, uint32_t begin, uint32_t end, float *out,
                                 uint32_t out_stride);
 
+/* Describes the mesh's geometry in *md (fm_mesh_desc_default, then its vertices, polygons,
+ * indices and corner UVs), for creating a changed copy of it: positions (3 floats a vertex) and
+ * sizes (one a polygon) are the caller's scratch arrays, filled here and freed by the caller
+ * after fm_mesh_create; the indices and UVs stay the mesh's. Groups, landmarks and the
+ * allocator are left to the caller. */
+void fm__mesh_describe(const fm_mesh *mesh, float *positions, uint32_t *sizes, fm_mesh_desc *md);
+
 /* 1 when the n corners name fewer than 3 distinct vertices. */
 int fm__polygon_is_degenerate(const uint32_t *indices, uint32_t n);
 

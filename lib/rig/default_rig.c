@@ -84,6 +84,7 @@ static const double JAW_PIVOT_OFFSET[3] = {0.0, 0.23, -1.56};
 #define JAW_ANGLE 0.38f     /* radians, mouth fully open */
 #define ACTIVATION_MAX 1.5f /* headroom for several action units driving one muscle */
 #define EYELID_OPEN (-0.5f) /* the lid raiser can lift the lid half a closure past rest */
+#define STILL_LID_RADIUS 0.05 /* eye distances: the reach of a lid that cannot close */
 
 static void to_float3(const double in[3], float out[3])
 {
@@ -91,8 +92,9 @@ static void to_float3(const double in[3], float out[3])
         out[i] = (float)in[i];
 }
 
-/* Each table row once or twice (paired), and the three rotations beside the table. */
-#define MUSCLE_MAX (2 * MUSCLE_ROWS + 3)
+/* Each table row once or twice (paired), the three rotations beside the table and the two lip
+ * seal muscles. */
+#define MUSCLE_MAX (2 * MUSCLE_ROWS + 5)
 
 /* What the placement reads, and the names it makes (the muscle descriptors point at them). */
 typedef struct fm__placement {
@@ -100,6 +102,7 @@ typedef struct fm__placement {
     const fm__face_frame *frame;
     const fm__face_landmarks *landmarks;
     fm__lid_fit lid[2];
+    fm__lip_seal seal;
     char names[MUSCLE_MAX][FM__NAME_SIZE];
     char masks[MUSCLE_MAX][FM__NAME_SIZE];
     char groups[2][FM__NAME_SIZE];
@@ -186,15 +189,30 @@ static fm_result place_muscles(fm__placement *p, fm_muscle_desc *out, uint32_t *
         snprintf(p->groups[side], FM__NAME_SIZE, "eyelid_upper%s", suffix);
         fm__lid_fit fit = p->lid[side];
         uint32_t g;
-        if (fm_mesh_find_group(p->mesh, p->groups[side], &g) != FM_OK)
-            continue; /* no lid geometry: the report says so */
+        fm_muscle_desc *d = &out[n];
+        snprintf(p->names[n], FM__NAME_SIZE, "eyelid_upper%s", suffix);
+        if (fm_mesh_find_group(p->mesh, p->groups[side], &g) != FM_OK) {
+            /* No lid geometry: a lid that stays still (angle 0, a small falloff at the upper
+             * mid), so that the lid units, expressions and visemes still build; the report
+             * says the lid cannot close. */
+            fm_muscle_desc_default(d, FM_MUSCLE_ROTATION);
+            d->name = p->names[n];
+            const double *mid = p->landmarks->at[FM__LM_EYELID_UPPER_MID_L + side];
+            to_float3(mid, d->origin);
+            to_float3(mid, d->pivot);
+            to_float3(p->frame->axis[0], d->axis);
+            d->radius = (float)(STILL_LID_RADIUS * p->frame->scale);
+            d->angle_per_unit = 0.0f;
+            d->min_activation = EYELID_OPEN;
+            d->max_activation = 1.0f;
+            n++;
+            continue;
+        }
         if (!fit.valid) {
             fm_result r = fit_painted_lid(p, side, &p->mesh->groups[g], &fit, err, fn);
             if (r != FM_OK)
                 return r;
         }
-        fm_muscle_desc *d = &out[n];
-        snprintf(p->names[n], FM__NAME_SIZE, "eyelid_upper%s", suffix);
         fm_muscle_desc_default(d, FM_MUSCLE_ROTATION);
         d->name = p->names[n];
         to_float3(fit.pivot, d->pivot);
@@ -221,6 +239,24 @@ static fm_result place_muscles(fm__placement *p, fm_muscle_desc *out, uint32_t *
     }
     jaw->angle_per_unit = JAW_ANGLE;
     jaw->weight_group = "jaw";
+    /* Lips apart at rest: two linear muscles that bring them together (infer_groups.h). */
+    static const char *const seal_names[2] = {"lip_seal_upper", "lip_seal_lower"};
+    for (int k = 0; k < 2 && p->seal.valid; k++) {
+        uint32_t g;
+        if (fm_mesh_find_group(p->mesh, seal_names[k], &g) != FM_OK)
+            continue; /* nothing of that lip to move */
+        const double *pull = k ? p->seal.pull_lower : p->seal.pull_upper;
+        fm_muscle_desc *d = &out[n++];
+        fm_muscle_desc_default(d, FM_MUSCLE_LINEAR);
+        d->name = seal_names[k];
+        to_float3(p->seal.origin, d->origin);
+        for (int i = 0; i < 3; i++)
+            d->target[i] = (float)(p->seal.origin[i] + pull[i]);
+        d->radius = (float)p->seal.radius;
+        d->weight_group = seal_names[k];
+        d->min_activation = 0.0f;
+        d->max_activation = 1.0f;
+    }
     *count = n;
     return FM_OK;
 }
@@ -231,6 +267,9 @@ typedef struct channel {
     const char *muscle; /* paired rows: the base name, sided when expanded */
     float weight;
 } channel;
+
+/* Muscles placed only on some meshes: channels to them are dropped where they are not. */
+static const char *const OPTIONAL_MUSCLES[] = {"lip_seal_upper", "lip_seal_lower"};
 
 typedef struct facs_row {
     uint32_t number;
@@ -263,8 +302,21 @@ static const facs_row FACS[] = {
       {"depressor_labii_inferioris_r", 0.35f},
       {"levator_labii_superioris_l", 0.3f},
       {"levator_labii_superioris_r", 0.3f}}},
-    {23, "lip tightener", 0, {{"orbicularis_oris", 0.45f}, {"mentalis", 0.2f}}},
-    {24, "lip pressor", 0, {{"orbicularis_oris", 0.3f}, {"mentalis", 0.5f}}},
+    /* The lip seal (lips apart at rest only) shuts them at AU24 0.5 (PP) and AU23 1. */
+    {23,
+     "lip tightener",
+     0,
+     {{"orbicularis_oris", 0.45f},
+      {"mentalis", 0.2f},
+      {"lip_seal_upper", 1.0f},
+      {"lip_seal_lower", 1.0f}}},
+    {24,
+     "lip pressor",
+     0,
+     {{"orbicularis_oris", 0.3f},
+      {"mentalis", 0.5f},
+      {"lip_seal_upper", 2.0f},
+      {"lip_seal_lower", 2.0f}}},
     {25,
      "lips part",
      0,
@@ -292,9 +344,21 @@ typedef struct facs_units {
     float weights[3 * FACS_ROWS][CHANNELS_MAX];
 } facs_units;
 
-/* Expands the table: a paired row's bilateral form drives both sides' muscles, its L and R
- * forms one side's. */
-static uint32_t expand_facs(facs_units *f)
+/* Whether a channel to `name` is to be dropped: an optional muscle that was not placed. */
+static int missing_optional(const fm_muscle_desc *muscles, uint32_t count, const char *name)
+{
+    int optional = 0;
+    for (size_t i = 0; i < sizeof OPTIONAL_MUSCLES / sizeof OPTIONAL_MUSCLES[0]; i++)
+        optional |= strcmp(OPTIONAL_MUSCLES[i], name) == 0;
+    for (uint32_t i = 0; i < count && optional; i++)
+        if (strcmp(muscles[i].name, name) == 0)
+            return 0;
+    return optional;
+}
+
+/* Expands the table over the placed muscles: a paired row's bilateral form drives both sides'
+ * muscles, its L and R forms one side's; optional channels go only to muscles placed. */
+static uint32_t expand_facs(facs_units *f, const fm_muscle_desc *muscles, uint32_t muscle_count)
 {
     uint32_t n = 0;
     for (size_t i = 0; i < FACS_ROWS; i++) {
@@ -321,6 +385,8 @@ static uint32_t expand_facs(facs_units *f)
                         continue;
                     snprintf(f->muscle_names[n][c], sizeof f->muscle_names[n][c], "%s%s",
                              row->channels[k].muscle, row->paired ? (s ? "_r" : "_l") : "");
+                    if (missing_optional(muscles, muscle_count, f->muscle_names[n][c]))
+                        continue;
                     f->muscles[n][c] = f->muscle_names[n][c];
                     f->weights[n][c] = row->channels[k].weight;
                     c++;
@@ -370,8 +436,9 @@ static fm_result read_default_desc(const fm_default_rig_desc *desc, fm_default_r
 
 fm_result fm__default_rig_build(fm_mesh *mesh, const fm__face_frame *frame,
                                 const fm__face_landmarks *landmarks, const fm__lid_fit lid[2],
-                                int32_t mode, const fm_allocator *allocator, fm_rig **out,
-                                fm_error *err, const char *fn)
+                                const fm__lip_seal *seal, int32_t mode,
+                                const fm_allocator *allocator, fm_rig **out, fm_error *err,
+                                const char *fn)
 {
     fm_allocator a;
     fm__allocator_resolve(allocator, &a);
@@ -389,6 +456,8 @@ fm_result fm__default_rig_build(fm_mesh *mesh, const fm__face_frame *frame,
     s->place.landmarks = landmarks;
     s->place.lid[0] = lid[0];
     s->place.lid[1] = lid[1];
+    if (seal)
+        s->place.seal = *seal;
     fm_muscles *muscles = NULL;
     uint32_t count = 0;
     fm_result r = place_muscles(&s->place, s->muscles, &count, err, fn);
@@ -407,7 +476,7 @@ fm_result fm__default_rig_build(fm_mesh *mesh, const fm__face_frame *frame,
         fm_rig_desc_default(&rd);
         rd.muscles = muscles;
         rd.action_units = s->facs.units;
-        rd.action_unit_count = expand_facs(&s->facs);
+        rd.action_unit_count = expand_facs(&s->facs, s->muscles, count);
         rd.allocator = allocator;
         r = fm__rig_create(&rd, mesh, muscles, out, err, fn);
     }

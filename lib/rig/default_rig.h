@@ -14,11 +14,15 @@
  * skin_l/_r, maxilla_l/_r, jaw_l/_r, skin_but_lid_margins_l/_r, and skin, jaw, eyelid_upper_l/_r
  * where the lids are to move) and builds the rig with the FACS action units. lid[s] is the lid
  * rotation fitted for the inferred eyelid_upper group of side s, or not valid when the group is
- * the mesh's own (then it is fitted from the landmarks here). On success the rig owns mesh. */
+ * the mesh's own (then it is fitted from the landmarks here). When seal is valid (NULL: none),
+ * the lip seal muscles lip_seal_upper/_lower are placed too (masked by the groups of those
+ * names, each where the mesh has it) and driven by AU23 and AU24. On success the rig owns
+ * mesh. */
 fm_result fm__default_rig_build(fm_mesh *mesh, const fm__face_frame *frame,
                                 const fm__face_landmarks *landmarks, const fm__lid_fit lid[2],
-                                int32_t mode, const fm_allocator *allocator, fm_rig **out,
-                                fm_error *err, const char *fn);
+                                const fm__lip_seal *seal, int32_t mode,
+                                const fm_allocator *allocator, fm_rig **out, fm_error *err,
+                                const char *fn);
 
 /* fm_rig_create_from_landmarks with its descriptor read and checked (d): landmarks merged, frame
  * found, groups inferred into a copy of the mesh, muscles placed, the report kept by the rig.

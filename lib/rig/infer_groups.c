@@ -32,6 +32,7 @@
 #define EYEBALL_RADIUS 0.19   /* where the lid's axis is first looked for */
 #define NO_LID_GAP 0.01       /* margins closer than this everywhere: no lid to close */
 #define LID_GAP_WARN 0.1      /* a closed gap past this share of the rest gap is reported */
+#define LIPS_APART 0.02       /* lips further apart than this at rest get the seal muscles */
 /* Looking for a slit's contour, an edge inside the surface costs this many times its length, so
  * that the path keeps to the slit's boundary edges where the mesh has them. */
 #define INTERIOR_EDGE_COST 4.0
@@ -63,7 +64,9 @@ enum {
     G_EYELID_LOWER_R,
     G_LID_FREE,
     G_SIDED, /* skin_l, skin_r, maxilla_l, ... in MASKS order, left then right */
-    G_COUNT = G_SIDED + 8
+    G_LIP_SEAL_UPPER = G_SIDED + 8,
+    G_LIP_SEAL_LOWER,
+    G_COUNT
 };
 
 static const char *const GROUP_NAMES[G_COUNT] = {
@@ -87,6 +90,8 @@ static const char *const GROUP_NAMES[G_COUNT] = {
     "jaw_r",
     "skin_but_lid_margins_l",
     "skin_but_lid_margins_r",
+    "lip_seal_upper",
+    "lip_seal_lower",
 };
 
 /* The masks that get sided forms, in the order of the G_SIDED names. */
@@ -124,6 +129,10 @@ typedef struct infer {
     double *g_lid[2][2];         /* [eye][upper, lower] from each margin's inner vertices */
     double *g_margins;           /* from every margin vertex of both eyes, corners included */
     double *lid_weight[2];       /* per vertex of the upper margin */
+    /* The lip seal, per lip: the slit's side (vertices, and what each needs to meet the other
+     * lip), and each vertex's need. */
+    uint32_t *slit[2], slit_count[2];
+    double *slit_need[2], *seal_need[2];
     float *w[G_COUNT];           /* dense weights */
     unsigned char have[G_COUNT]; /* the mesh has the group */
     unsigned char emit[G_COUNT]; /* the group goes out */
@@ -149,6 +158,9 @@ static void plan_scratch(fm__layout *l, infer *g, uint32_t n, size_t neighbours)
         FM_LAYOUT_TAKE(l, g->lip[k].v, n);
         FM_LAYOUT_TAKE(l, g->g_lip[k], n);
         FM_LAYOUT_TAKE(l, g->lid_weight[k], n);
+        FM_LAYOUT_TAKE(l, g->slit[k], (size_t)n + 2);
+        FM_LAYOUT_TAKE(l, g->slit_need[k], (size_t)n + 2);
+        FM_LAYOUT_TAKE(l, g->seal_need[k], n);
         for (int m = 0; m < 2; m++) {
             FM_LAYOUT_TAKE(l, g->lid[k][m].v, n);
             FM_LAYOUT_TAKE(l, g->g_lid[k][m], n);
@@ -654,6 +666,195 @@ static double jaw_weight(const mouth *m, const double q[3], int below, double f_
     return w;
 }
 
+/* ---- the lip seal -------------------------------------------------------------------------- */
+
+/* Whether the edge a-b is used by one polygon only (0 when there is no such edge). */
+static int boundary_edge(const infer *g, uint32_t a, uint32_t b)
+{
+    for (uint32_t e = g->nb_first[a]; e < g->nb_first[a + 1]; e++)
+        if (g->nb[e] == b)
+            return g->nb_boundary[e];
+    return 0;
+}
+
+/* The run of contour c around its mid along boundary edges, [*first, *last] (indices into
+ * c->v): the lip's side of the mouth's opening. */
+static void opening_run(const infer *g, const contour *c, uint32_t *first, uint32_t *last)
+{
+    uint32_t a = c->mid, b = c->mid;
+    while (a > 0 && boundary_edge(g, c->v[a - 1], c->v[a]))
+        a--;
+    while (b + 1 < c->count && boundary_edge(g, c->v[b], c->v[b + 1]))
+        b++;
+    *first = a;
+    *last = b;
+}
+
+/* Each lip's side of the slit into g->slit: its contour's run along the opening, from one end
+ * of the opening to the other. The contours run on from there to the mouth corners, over
+ * vertices that belong to both lips; where one lip's run stops short of the other's end, that
+ * end is added to it, so that the two sides meet at the opening's ends. Without an opening
+ * along both mids: the whole contours. */
+static void find_slit(infer *g)
+{
+    uint32_t first[2], last[2];
+    for (int k = 0; k < 2; k++)
+        opening_run(g, &g->lip[k], &first[k], &last[k]);
+    int open = first[0] < last[0] && first[1] < last[1];
+    for (int k = 0; k < 2; k++) {
+        const contour *c = &g->lip[k], *o = &g->lip[1 - k];
+        uint32_t a = open ? first[k] : 0, b = open ? last[k] : c->count - 1, n = 0;
+        /* along l, the end nearer the contour's own corner reaches further */
+        double corner = at(g, c->v[0])[0];
+        uint32_t end = o->v[first[1 - k]];
+        if (open && fabs(at(g, end)[0] - corner) < fabs(at(g, c->v[a])[0] - corner))
+            g->slit[k][n++] = end;
+        for (uint32_t i = a; i <= b; i++)
+            g->slit[k][n++] = c->v[i];
+        corner = at(g, c->v[c->count - 1])[0];
+        end = o->v[last[1 - k]];
+        if (open && fabs(at(g, end)[0] - corner) < fabs(at(g, c->v[b])[0] - corner))
+            g->slit[k][n++] = end;
+        g->slit_count[k] = n;
+    }
+}
+
+/* Where the path (count vertices) crosses p's l: segment *seg (path[*seg] to path[*seg + 1])
+ * at fraction *frac, the crossing nearest p where there are several. 0 when it does not
+ * reach p's l. */
+static int same_l(const infer *g, const uint32_t *path, uint32_t count, const double p[3],
+                  uint32_t *seg, double *frac)
+{
+    double best = HUGE_VAL;
+    for (uint32_t j = 0; j + 1 < count; j++) {
+        const double *a = at(g, path[j]), *b = at(g, path[j + 1]);
+        double lo = fmin(a[0], b[0]), hi = fmax(a[0], b[0]);
+        if (p[0] < lo || p[0] > hi)
+            continue;
+        double t = hi > lo ? (p[0] - a[0]) / (b[0] - a[0]) : 0.0, d = 0.0;
+        for (int k = 1; k < 3; k++) { /* l is p's on the crossing */
+            double c = a[k] + t * (b[k] - a[k]) - p[k];
+            d += c * c;
+        }
+        if (d < best) {
+            best = d;
+            *seg = j;
+            *frac = t;
+        }
+    }
+    return best < HUGE_VAL;
+}
+
+/* The gap at vertex i of lip k's slit side: from the upper lip's point to the lower's, one of
+ * them the vertex and the other its partner at the same l on the other side (0 without one). */
+static void slit_gap(const infer *g, int k, uint32_t i, double d[3])
+{
+    const double *p = at(g, g->slit[k][i]);
+    const uint32_t *other = g->slit[1 - k];
+    uint32_t j;
+    double t;
+    d[0] = d[1] = d[2] = 0.0;
+    if (!same_l(g, other, g->slit_count[1 - k], p, &j, &t))
+        return;
+    const double *a = at(g, other[j]), *b = at(g, other[j + 1]);
+    for (int c = 0; c < 3; c++) {
+        double q = a[c] + t * (b[c] - a[c]);
+        d[c] = k == 0 ? q - p[c] : p[c] - q;
+    }
+}
+
+/* The seal's falloff (the linear muscle's, formula.h) in double. */
+static double seal_falloff(double d, double radius)
+{
+    double c = cos(0.5 * FM_PI * d / radius);
+    return d < radius ? c * c : 0.0;
+}
+
+/* The lip seal (infer_groups.h). Each lip vertex needs to move, along the mean gap, by the
+ * share of the local gap that takes its slit side half way to the other's (interpolated along
+ * l from the slit's vertices), times its lip's weight and a fade to 0 at LIP_DEPTH from its
+ * contour. The muscles' pull is the largest need over the falloff, so that the weights, need /
+ * (falloff |pull|), reach 1 and no further. */
+static void infer_seal(infer *g, fm__lip_seal *seal)
+{
+    memset(seal, 0, sizeof *seal);
+    find_slit(g);
+    /* The pull's direction: the mean gap. What it leaves of a gap is the gap's part across
+     * it; on MediaPipe's face the gaps turn by 10 degrees along the mouth, which leaves 9% of
+     * the rest gap at the lip mids. */
+    double dir[3] = {0.0, 0.0, 0.0}, widest = 0.0, d[3];
+    for (int k = 0; k < 2; k++)
+        for (uint32_t i = 0; i < g->slit_count[k]; i++) {
+            slit_gap(g, k, i, d);
+            widest = fmax(widest, sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]));
+            for (int c = 0; c < 3; c++)
+                dir[c] += d[c];
+        }
+    double len = sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+    if (!(widest > LIPS_APART) || !(len > 0.0))
+        return;
+    for (int c = 0; c < 3; c++)
+        dir[c] /= len;
+    for (int k = 0; k < 2; k++)
+        for (uint32_t i = 0; i < g->slit_count[k]; i++) {
+            slit_gap(g, k, i, d);
+            g->slit_need[k][i] = 0.5 * fmax(0.0, d[0] * dir[0] + d[1] * dir[1] + d[2] * dir[2]);
+        }
+    /* The origin: the mouth centre, between the lip mids. */
+    double up[3], low[3], o[3], reach = 0.0;
+    fm__frame_local(g->frame, g->lm->at[FM__LM_LIP_UPPER_MID], up);
+    fm__frame_local(g->frame, g->lm->at[FM__LM_LIP_LOWER_MID], low);
+    for (int c = 0; c < 3; c++)
+        o[c] = 0.5 * (up[c] + low[c]);
+    for (int k = 0; k < 2; k++) {
+        const float *lip = g->w[G_LIPS_UPPER + k];
+        const double *need = g->slit_need[k];
+        for (uint32_t v = 0; v < g->n; v++) {
+            double depth = g->g_lip[k][v] / LIP_DEPTH, t, w = 0.0;
+            uint32_t j;
+            if (lip[v] > 0.0f && depth < 1.0 &&
+                same_l(g, g->slit[k], g->slit_count[k], at(g, v), &j, &t))
+                w = (need[j] + t * (need[j + 1] - need[j])) * lip[v] * (1.0 - smooth01(depth));
+            g->seal_need[k][v] = w;
+            const double *p = at(g, v);
+            if (w > 0.0)
+                reach = fmax(reach, sqrt((p[0] - o[0]) * (p[0] - o[0]) +
+                                         (p[1] - o[1]) * (p[1] - o[1]) +
+                                         (p[2] - o[2]) * (p[2] - o[2])));
+        }
+    }
+    if (!(reach > 0.0))
+        return;
+    /* Twice the reach: the falloff stays above one half over the lips. */
+    double radius = 2.0 * reach, pull = 0.0;
+    for (int pass = 0; pass < 2; pass++)
+        for (int k = 0; k < 2; k++)
+            for (uint32_t v = 0; v < g->n; v++) {
+                double need = g->seal_need[k][v];
+                if (!(need > 0.0))
+                    continue;
+                const double *p = at(g, v);
+                double f = seal_falloff(sqrt((p[0] - o[0]) * (p[0] - o[0]) +
+                                             (p[1] - o[1]) * (p[1] - o[1]) +
+                                             (p[2] - o[2]) * (p[2] - o[2])),
+                                        radius);
+                if (pass == 0)
+                    pull = fmax(pull, need / f);
+                else if (!g->have[G_LIP_SEAL_UPPER + k])
+                    g->w[G_LIP_SEAL_UPPER + k][v] = (float)clamp01(need / (f * pull));
+            }
+    double s = g->frame->scale, world[3];
+    fm__frame_world(g->frame, o, seal->origin);
+    fm__frame_direction(g->frame, dir, world);
+    for (int c = 0; c < 3; c++) {
+        seal->pull_upper[c] = pull * s * world[c];
+        seal->pull_lower[c] = -seal->pull_upper[c];
+    }
+    seal->radius = radius * s;
+    seal->rest_gap = widest;
+    seal->valid = 1;
+}
+
 /* ---- putting it together ------------------------------------------------------------------- */
 
 static const fm__landmark_id CORNERS[6] = {
@@ -986,6 +1187,8 @@ fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
                      fn);
     if (r == FM_OK) {
         infer_lids(&g, out, no_lid);
+        if (!closed)
+            infer_seal(&g, &out->seal);
         if (!g.have[G_LID_FREE])
             infer_lid_free(&g);
         for (int k = 0; k < 4; k++) {
@@ -1005,6 +1208,8 @@ fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
                            k == G_EYELID_LOWER_R;
             if (k == G_EYELID_UPPER_L || k == G_EYELID_UPPER_R)
                 optional = 1, g.emit[k] = !g.have[k] && out->lid[k - G_EYELID_UPPER_L].valid;
+            else if (k == G_LIP_SEAL_UPPER || k == G_LIP_SEAL_LOWER)
+                optional = 1, g.emit[k] = !g.have[k] && out->seal.valid;
             else
                 g.emit[k] = !g.have[k];
             if (optional && members(g.w[k], g.n) == 0)
@@ -1029,6 +1234,11 @@ fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
             fm__report_line(report, "warning: the mouth has no slit between its lip mids "
                                     "(fm_mesh_prepare opens it): the lips are split by the "
                                     "mouth line and cannot part");
+        if (out->seal.valid)
+            fm__report_line(report,
+                            "lips apart at rest (widest gap %.3f eye distances): the muscles "
+                            "lip_seal_upper and lip_seal_lower close them (AU24, AU23)",
+                            out->seal.rest_gap);
         for (int e = 0; e < 2; e++) {
             const char *side = e ? "right" : "left";
             if (no_lid[e])

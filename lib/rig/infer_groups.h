@@ -22,7 +22,8 @@
  *  - skin_but_lid_margins: the skin, fading to 0 on the lid margins and eye corners;
  *  - the sided masks <m>_l and <m>_r for m in skin, maxilla, jaw, skin_but_lid_margins: m
  *    times a smooth step across the mid-plane (0.5 on it), so that the left and right forms of
- *    a paired muscle add up to the mask on the midline. */
+ *    a paired muscle add up to the mask on the midline;
+ *  - lip_seal_upper, lip_seal_lower: only when the lips are apart at rest (see fm__lip_seal). */
 
 /* The rotation that closes one upper lid, for the eyelid_upper_<side> group: about the line
  * through `pivot` along `axis` (mesh coordinates; axis a unit vector), by `closure` radians at
@@ -34,12 +35,27 @@ typedef struct fm__lid_fit {
     double closed_gap; /* predicted gap at closure over the rest gap, 0 .. 1 */
 } fm__lid_fit;
 
+/* Two linear muscles that close lips which are apart at rest: each moves its lip along its pull
+ * (pull_lower = -pull_upper, along the mean gap between the lips), with the cos^2 falloff of
+ * `radius` about `origin` (the mouth centre; mesh coordinates), masked by the group of its name,
+ * whose weights make activation 1 move every point of the lip's slit contour half way to its
+ * partner at the same lateral coordinate on the other lip along the pull, so the two meet but
+ * for the gap's part across the pull (fading over the lip away from the slit). valid is 0 when the lips touch at rest (the widest gap between partners
+ * is at most 2% of the eye distance) or the mouth has no slit; then no lip_seal group is
+ * inferred. The mesh's own lip_seal_upper/_lower groups, if any, are kept (and used as masks). */
+typedef struct fm__lip_seal {
+    int valid;
+    double origin[3], pull_upper[3], pull_lower[3], radius;
+    double rest_gap; /* the widest gap between partners at rest, eye distances */
+} fm__lip_seal;
+
 typedef struct fm__group_list {
     fm_vertex_group_desc *groups; /* count groups, names and arrays inside block */
     uint32_t count;
     void *block;
     size_t block_size;
     fm__lid_fit lid[2]; /* left, right; valid 0 when the mesh has eyelid_upper_<side> already */
+    fm__lip_seal seal;
 } fm__group_list;
 
 /* Infers the groups into *out (one allocation through a; free with fm__group_list_free) and

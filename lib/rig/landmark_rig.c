@@ -39,27 +39,12 @@ static fm_result copy_mesh(const fm_mesh *mesh, const fm__group_list *extra,
     float *positions = (float *)(void *)block;
     fm_vertex_group_desc *group = (fm_vertex_group_desc *)(void *)(block + position_bytes);
     uint32_t *sizes = (uint32_t *)(void *)(block + position_bytes + group_bytes);
-    for (uint32_t v = 0; v < mesh->vertex_count; v++) {
-        positions[3 * (size_t)v] = mesh->x[v];
-        positions[3 * (size_t)v + 1] = mesh->y[v];
-        positions[3 * (size_t)v + 2] = mesh->z[v];
-    }
-    for (uint32_t p = 0; p < mesh->polygon_count; p++)
-        sizes[p] = mesh->polygon_first[p + 1] - mesh->polygon_first[p];
+    fm_mesh_desc md;
+    fm__mesh_describe(mesh, positions, sizes, &md);
     for (uint32_t g = 0; g < mesh->group_count; g++)
         fm_mesh_get_group(mesh, g, &group[g]);
     for (uint32_t g = 0; g < extra->count; g++)
         group[mesh->group_count + g] = extra->groups[g];
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = mesh->vertex_count;
-    md.positions = positions;
-    md.position_stride = 3 * sizeof(float);
-    md.polygon_count = mesh->polygon_count;
-    md.polygon_sizes = sizes;
-    md.indices = mesh->indices;
-    md.index_count = mesh->index_count;
-    md.corner_uvs = mesh->corner_uvs;
     md.groups = group;
     md.group_count = groups;
     md.landmarks = landmarks->items;
@@ -106,7 +91,10 @@ static fm_result check_rig(const fm_rig *rig, const fm__face_landmarks *lm, fm_r
         snprintf(name, sizeof name, "eyelid_upper%s", suffix);
         uint32_t m, up = lm->vertex[FM__LM_EYELID_UPPER_MID_L + side];
         uint32_t low = lm->vertex[FM__LM_EYELID_LOWER_MID_L + side];
-        if (fm_muscles_find(layer, name, &m) != FM_OK) {
+        fm_muscle_desc lid;
+        fm_muscle_desc_default(&lid, FM_MUSCLE_ROTATION);
+        if (fm_muscles_find(layer, name, &m) != FM_OK ||
+            fm_muscles_get_muscle(layer, m, &lid, NULL) != FM_OK || lid.angle_per_unit == 0.0f) {
             numbers->lid_closed_gap[side] = -1.0f;
             fm__report_line(report,
                             "warning: eye%s has no lid geometry the rig can close: AU43, AU45 "
@@ -183,8 +171,8 @@ fm_result fm__rig_from_landmarks(const fm_mesh *mesh, const fm_landmark_rig_desc
     if (r == FM_OK)
         r = copy_mesh(mesh, &s->groups, &s->list, d->allocator, &copy, err, fn);
     if (r == FM_OK) {
-        r = fm__default_rig_build(copy, &s->frame, &s->landmarks, s->groups.lid, d->mode,
-                                  d->allocator, &rig, err, fn);
+        r = fm__default_rig_build(copy, &s->frame, &s->landmarks, s->groups.lid, &s->groups.seal,
+                                  d->mode, d->allocator, &rig, err, fn);
         if (r != FM_OK)
             fm_mesh_destroy(copy);
     }

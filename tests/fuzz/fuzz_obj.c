@@ -6,26 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-typedef struct buffer {
-    char *data;
-    size_t size, cap;
-} buffer;
-
-static int32_t append(void *user, const void *data, size_t size)
-{
-    buffer *b = user;
-    if (b->size + size > b->cap) {
-        size_t cap = (b->size + size) * 2;
-        char *grown = realloc(b->data, cap);
-        if (!grown)
-            return 1;
-        b->data = grown;
-        b->cap = cap;
-    }
-    memcpy(b->data + b->size, data, size);
-    b->size += size;
-    return 0;
-}
+#include "fuzz_buffer.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
