@@ -68,6 +68,10 @@ static double dot3(const float *a, const float *b)
     return (double)a[0] * b[0] + (double)a[1] * b[1] + (double)a[2] * b[2];
 }
 
+static void project(const face_view *v, const float *positions, double yaw, int x0, int w,
+                    int h);
+static double screen_area(float (*q)[3], uint32_t n);
+
 int face_view_set_axes(face_view *v, const float left[3], const float up[3],
                        const float forward[3])
 {
@@ -87,9 +91,10 @@ int face_view_set_axes(face_view *v, const float left[3], const float up[3],
             lo[k] = t < lo[k] ? t : lo[k];
             hi[k] = t > hi[k] ? t : hi[k];
         }
-    free(rest);
-    if (v->vertices == 0 || !(hi[0] > lo[0]) || !(hi[1] > lo[1]))
+    if (v->vertices == 0 || !(hi[0] > lo[0]) || !(hi[1] > lo[1])) {
+        free(rest);
         return -1;
+    }
     for (int i = 0; i < 3; i++) {
         v->centre[i] = 0.0f;
         for (int k = 0; k < 3; k++)
@@ -101,6 +106,24 @@ int face_view_set_axes(face_view *v, const float left[3], const float up[3],
     double fit_h = 0.80 * v->height / (hi[1] - lo[1]), fit_w = 0.40 * v->width / (hi[0] - lo[0]);
     v->scale = (float)(fit_h < fit_w ? fit_h : fit_w);
     v->slack = (float)(DEPTH_SLACK * (hi[1] - lo[1]));
+    /* The winding: meshes come both ways (OBJ files do not say). Seen from the front at rest,
+     * most of a face's area turns one way; that way faces the viewer. */
+    v->clockwise = 0;
+    if (fm_mesh_get_positions(v->mesh, rest, 12) == FM_OK) {
+        project(v, rest, 0.0, 0, v->width, v->height);
+        double sum = 0.0;
+        float q[MAX_CORNERS][3];
+        for (uint32_t f = 0; f < v->polygons; f++) {
+            uint32_t first = v->polygon_first[f], n = v->polygon_first[f + 1] - first;
+            if (n > MAX_CORNERS)
+                continue;
+            for (uint32_t k = 0; k < n; k++)
+                memcpy(q[k], v->screen + 3 * v->indices[first + k], sizeof q[k]);
+            sum += screen_area(q, n);
+        }
+        v->clockwise = sum > 0.0;
+    }
+    free(rest);
     return 0;
 }
 
@@ -156,15 +179,22 @@ static void fill_depth(float *depth, int width, int height, const float a[3], co
         }
 }
 
-/* Whether the polygon faces the viewer: its signed area in screen space (y down). */
-static int faces_viewer(float (*q)[3], uint32_t n)
+/* The polygon's signed area in screen space (y down): negative when it turns counter-clockwise
+ * as seen, that is faces the viewer for a mesh wound counter-clockwise. */
+static double screen_area(float (*q)[3], uint32_t n)
 {
     double area = 0.0;
     for (uint32_t k = 0; k < n; k++) {
         const float *a = q[k], *b = q[(k + 1) % n];
         area += (double)a[0] * b[1] - (double)b[0] * a[1];
     }
-    return area < 0.0;
+    return area;
+}
+
+/* Whether the polygon faces the viewer, for the mesh's winding. */
+static int faces_viewer(const face_view *v, float (*q)[3], uint32_t n)
+{
+    return v->clockwise ? screen_area(q, n) > 0.0 : screen_area(q, n) < 0.0;
 }
 
 /* Draws the mesh's edges in one view with hidden lines removed: the polygons that face the
@@ -186,7 +216,7 @@ static void draw_view(canvas *c, const face_view *v, const float *positions, dou
                 continue;
             for (uint32_t k = 0; k < n; k++)
                 memcpy(q[k], v->screen + 3 * indices[first + k], sizeof q[k]);
-            if (!faces_viewer(q, n))
+            if (!faces_viewer(v, q, n))
                 continue;
             if (pass == 0) {
                 for (uint32_t k = 1; k + 1 < n; k++)

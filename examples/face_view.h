@@ -25,6 +25,7 @@ typedef struct face_view {
     float centre[3], scale;        /* the rest pose's box centre; pixels per mesh unit */
     float axis[3][3];              /* the face's right-to-left, up and forward directions */
     float slack;                   /* depth, mesh units: an edge on the surface is not hidden */
+    int clockwise;                 /* the mesh's polygons turn clockwise seen from the front */
 } face_view;
 
 /* Prepares drawing posed forms of `mesh` into width x height canvases (1..CANVAS_MAX_SIZE each):
