@@ -494,6 +494,8 @@ static void mediapipe_face_opens_mouth_and_eyes(void **state)
         assert_int_equal(info.mouth_polygons_removed, 18);
         assert_int_equal(info.eye_polygons_removed[0], 14);
         assert_int_equal(info.eye_polygons_removed[1], 14);
+        assert_int_equal(info.vertices_added, 0);
+        assert_null(fm_test_mesh_info(out).vertex_source);
         assert_false(joined(out, 13, 14));
         assert_false(joined(out, 386, 374));
         assert_false(joined(out, 159, 145));
@@ -536,7 +538,11 @@ static void builtin_face_is_open_already(void **state)
         assert_int_equal(info.mouth_polygons_removed, 0);
         assert_int_equal(info.eye_polygons_removed[0], 0);
         assert_int_equal(info.eye_polygons_removed[1], 0);
+        /* Its lips are apart in the topology, though they touch: nothing is cut. */
+        assert_int_equal(info.vertices_added, 0);
         fm_mesh_info a = fm_test_mesh_info(face), b = fm_test_mesh_info(out);
+        assert_int_equal(a.vertex_count, b.vertex_count);
+        assert_null(b.vertex_source);
         assert_int_equal(a.polygon_count, b.polygon_count);
         assert_int_equal(a.group_count, b.group_count);
         assert_int_equal(a.landmark_count, b.landmark_count);
@@ -707,6 +713,592 @@ static void nothing_left_is_degenerate(void **state)
     fm_mesh_destroy(mesh);
 }
 
+/* ---------------------------------------------------------------------------------------------
+ * Cutting a mouth or eye closed as one sheet */
+
+/* The built-in face with its mouth closed as one sheet: each lower lip copy, which coincides
+ * with its upper copy at rest, is welded into it (the polygons rewritten, the copy dropped and
+ * the vertices after it renumbered), and the groups dropped, as a scan has none. weld[v] (3 v
+ * entries, malloc'd) is the welded id of the face's vertex v; *welded how many were dropped. */
+static fm_mesh *weld_builtin_mouth(const fm_mesh *face, uint32_t **weld_out, uint32_t *welded)
+{
+    fm_mesh_info fi = fm_test_mesh_info(face);
+    float *p = fm_test_positions(face);
+    unsigned char *lip = fm_test_lip_classes(face);
+    uint32_t n = fi.vertex_count;
+    uint32_t *into = malloc(n * sizeof *into), *weld = malloc(n * sizeof *weld);
+    assert_true(into && weld);
+    /* A lower lip copy (in lips_lower only) welds into the upper lip copy at its position. */
+    for (uint32_t v = 0; v < n; v++) {
+        into[v] = v;
+        if (lip[v] != 2)
+            continue;
+        for (uint32_t u = 0; u < n; u++)
+            if (lip[u] == 1 && memcmp(p + 3 * u, p + 3 * v, 3 * sizeof(float)) == 0)
+                into[v] = u;
+    }
+    uint32_t next = 0;
+    *welded = 0;
+    for (uint32_t v = 0; v < n; v++)
+        if (into[v] == v)
+            weld[v] = next++;
+        else
+            (*welded)++;
+    for (uint32_t v = 0; v < n; v++)
+        weld[v] = weld[into[v]];
+    float *q = malloc(3 * (size_t)next * sizeof(float));
+    uint32_t *sizes = malloc(fi.polygon_count * sizeof *sizes);
+    uint32_t *idx = malloc(fi.index_count * sizeof *idx);
+    fm_landmark_desc *lm = malloc(fi.landmark_count * sizeof *lm);
+    assert_true(q && sizes && idx && lm);
+    for (uint32_t v = 0; v < n; v++)
+        if (into[v] == v)
+            memcpy(q + 3 * weld[v], p + 3 * v, 3 * sizeof(float));
+    for (uint32_t k = 0; k < fi.polygon_count; k++)
+        sizes[k] = fi.polygon_first[k + 1] - fi.polygon_first[k];
+    for (uint32_t k = 0; k < fi.index_count; k++)
+        idx[k] = weld[fi.indices[k]];
+    for (uint32_t k = 0; k < fi.landmark_count; k++) {
+        assert_int_equal(fm_mesh_get_landmark(face, k, &lm[k]), FM_OK);
+        lm[k].vertex = weld[lm[k].vertex];
+    }
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = next;
+    md.positions = q;
+    md.polygon_count = fi.polygon_count;
+    md.polygon_sizes = sizes;
+    md.indices = idx;
+    md.index_count = fi.index_count;
+    md.corner_uvs = fi.corner_uvs;
+    md.landmarks = lm;
+    md.landmark_count = fi.landmark_count;
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    if (fm_mesh_create(&md, &mesh, &err) != FM_OK)
+        fail_msg("welding: %s", err.message);
+    free(q);
+    free(sizes);
+    free(idx);
+    free(lm);
+    free(p);
+    free(lip);
+    free(into);
+    *weld_out = weld;
+    return mesh;
+}
+
+/* The distance between the midpoints of the eyes' corners: the preparation's unit. */
+static double corner_eye_distance(const fm_mesh *mesh)
+{
+    float *p = fm_test_positions(mesh);
+    static const char *const names[4] = {"eye_inner_l", "eye_outer_l", "eye_inner_r",
+                                         "eye_outer_r"};
+    double e[2][3];
+    for (int s = 0; s < 2; s++)
+        for (int i = 0; i < 3; i++)
+            e[s][i] = 0.5 * (p[3 * fm_test_landmark(mesh, names[2 * s]) + i] +
+                             p[3 * fm_test_landmark(mesh, names[2 * s + 1]) + i]);
+    free(p);
+    double d0 = e[0][0] - e[1][0], d1 = e[0][1] - e[1][1], d2 = e[0][2] - e[1][2];
+    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+}
+
+static double vertex_gap(const float *p, uint32_t a, uint32_t b)
+{
+    double d0 = (double)p[3 * a] - p[3 * b], d1 = (double)p[3 * a + 1] - p[3 * b + 1];
+    double d2 = (double)p[3 * a + 2] - p[3 * b + 2];
+    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+}
+
+/* The welded built-in face is cut back along exactly the welded line: the cut mesh is the
+ * built-in face but for the vertex names, and it rigs into a mouth that opens. */
+static void one_sheet_mouth_is_cut_along_the_lip_line(void **state)
+{
+    (void)state;
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        fm_mesh *face = fm_test_builtin_face(detail);
+        uint32_t *weld, welded;
+        fm_mesh *sheet = weld_builtin_mouth(face, &weld, &welded);
+        fm_mesh_info fi = fm_test_mesh_info(face), si = fm_test_mesh_info(sheet);
+        assert_above(welded, 4);
+        uint32_t mid = fm_test_landmark(sheet, "lip_upper_mid");
+        assert_int_equal(fm_test_landmark(sheet, "lip_lower_mid"), mid);
+
+        fm_mesh_prepare_info info;
+        memset(&info, 0xff, sizeof info);
+        info.struct_size = (uint32_t)sizeof info;
+        fm_mesh *out = NULL;
+        fm_error err;
+        assert_int_equal(fm_mesh_prepare(sheet, NULL, &out, &info, &err), FM_OK);
+        print_message("detail %u: welded %u lip vertices, the cut added %u\n", (unsigned)detail,
+                      (unsigned)welded, (unsigned)info.vertices_added);
+        /* The line's vertices between the corners are the welded ones. */
+        assert_int_equal(info.vertices_added, welded);
+        assert_int_equal(info.mouth_polygons_removed, 0);
+        assert_int_equal(info.eye_polygons_removed[0] + info.eye_polygons_removed[1], 0);
+        fm_mesh_info oi = fm_test_mesh_info(out);
+        assert_int_equal(oi.vertex_count, si.vertex_count + welded);
+        assert_int_equal(oi.vertex_count, fi.vertex_count);
+        assert_non_null(oi.vertex_source);
+        assert_null(si.vertex_source);
+        /* The map: the input's vertices are themselves; each copy's source is a welded one. */
+        uint32_t *copy_of = malloc(si.vertex_count * sizeof *copy_of);
+        assert_non_null(copy_of);
+        memset(copy_of, 0xff, si.vertex_count * sizeof *copy_of);
+        for (uint32_t v = 0; v < oi.vertex_count; v++) {
+            if (v < si.vertex_count) {
+                assert_int_equal(oi.vertex_source[v], v);
+                continue;
+            }
+            uint32_t src = oi.vertex_source[v];
+            assert_below(src, si.vertex_count);
+            assert_int_equal(copy_of[src], UINT32_MAX); /* one copy each */
+            copy_of[src] = v;
+        }
+        /* The face's vertex o is the cut mesh's rename[o]: a lower lip copy is the copy of the
+         * vertex it was welded into. */
+        uint32_t *rename = malloc(fi.vertex_count * sizeof *rename);
+        assert_non_null(rename);
+        for (uint32_t o = 0; o < fi.vertex_count; o++) {
+            int dropped = 0; /* welded into an earlier vertex */
+            for (uint32_t u = 0; u < o && !dropped; u++)
+                dropped = weld[u] == weld[o];
+            rename[o] = dropped ? copy_of[weld[o]] : weld[o];
+            assert_below(rename[o], oi.vertex_count);
+        }
+        /* The same polygons, corner UVs, positions and rest normals. */
+        assert_int_equal(oi.polygon_count, fi.polygon_count);
+        assert_int_equal(oi.index_count, fi.index_count);
+        for (uint32_t k = 0; k < fi.index_count; k++)
+            assert_int_equal(oi.indices[k], rename[fi.indices[k]]);
+        assert_memory_equal(oi.polygon_first, fi.polygon_first,
+                            (fi.polygon_count + 1) * sizeof(uint32_t));
+        assert_memory_equal(oi.corner_uvs, fi.corner_uvs, 2 * fi.index_count * sizeof(float));
+        float *pf = fm_test_positions(face), *po = fm_test_positions(out);
+        float *nf = malloc(12 * (size_t)fi.vertex_count),
+              *no = malloc(12 * (size_t)fi.vertex_count);
+        assert_true(nf && no);
+        assert_int_equal(fm_mesh_compute_normals(face, NULL, 12, nf, 12), FM_OK);
+        assert_int_equal(fm_mesh_compute_normals(out, NULL, 12, no, 12), FM_OK);
+        for (uint32_t o = 0; o < fi.vertex_count; o++) {
+            assert_memory_equal(po + 3 * rename[o], pf + 3 * o, 3 * sizeof(float));
+            assert_memory_equal(no + 3 * rename[o], nf + 3 * o, 3 * sizeof(float));
+        }
+        /* The lower mid moved to its copy; the upper one stayed. */
+        assert_int_equal(fm_test_landmark(out, "lip_upper_mid"), mid);
+        assert_int_equal(fm_test_landmark(out, "lip_lower_mid"), copy_of[mid]);
+        assert_int_equal(fm_test_landmark(out, "lip_lower_mid"),
+                         rename[fm_test_landmark(face, "lip_lower_mid")]);
+        assert_false(joined(out, mid, copy_of[mid]));
+
+        /* Rigged, the jaw opens the mouth. */
+        fm_rig *rig = NULL;
+        if (fm_rig_create_from_landmarks(out, NULL, &rig, &err) != FM_OK)
+            fail_msg("%s", err.message);
+        fm_face *f = fm_test_face(rig, NULL, NULL);
+        float *open = malloc(12 * (size_t)oi.vertex_count);
+        assert_non_null(open);
+        assert_int_equal(fm_face_set_action_unit(f, "AU26", 1.0f, &err), FM_OK);
+        assert_int_equal(fm_face_evaluate(f, open, 12), FM_OK);
+        double opened = vertex_gap(open, mid, copy_of[mid]) / corner_eye_distance(out);
+        print_message("detail %u: AU26 parts the lip mids by %.3f eye distances\n",
+                      (unsigned)detail, opened);
+        assert_above(opened, 0.20);
+        free(open);
+        fm_face_destroy(f);
+        fm_rig_destroy(rig);
+
+        free(nf);
+        free(no);
+        free(pf);
+        free(po);
+        free(rename);
+        free(copy_of);
+        free(weld);
+        fm_mesh_destroy(out);
+        fm_mesh_destroy(sheet);
+        fm_mesh_destroy(face);
+    }
+}
+
+/* A flat face on a grid of quads split into triangles (the diagonals alternate), spaced 0.5:
+ * columns x = -4 .. 4, rows y = -3 .. 5. The mouth line is the row y = 0 between x = +-1.5,
+ * the eyes' lines the row y = 3 between x = +-1 and +-3. The mouth's mids are one vertex
+ * (0, 0), the right eye's too (-2, 3); the left eye's are neighbours, (2, 3) and (2.5, 3).
+ * Positions go through `turn` (a rotation), then scale and shift. */
+#define GRID_COLS 17u
+#define GRID_ROWS 17u
+static uint32_t grid_at(double x, double y)
+{
+    return (uint32_t)lround((y + 3.0) * 2.0) * GRID_COLS + (uint32_t)lround((x + 4.0) * 2.0);
+}
+
+static fm_mesh *closed_grid_face(double turn[3][3], double scale, double shift)
+{
+    float p[3 * GRID_COLS * GRID_ROWS];
+    for (uint32_t j = 0; j < GRID_ROWS; j++)
+        for (uint32_t i = 0; i < GRID_COLS; i++) {
+            double q[3] = {-4.0 + 0.5 * i, -3.0 + 0.5 * j, 0.0};
+            for (int k = 0; k < 3; k++)
+                p[3 * (j * GRID_COLS + i) + k] =
+                    (float)(scale * (turn[k][0] * q[0] + turn[k][1] * q[1] + turn[k][2] * q[2]) +
+                            shift);
+        }
+    uint32_t idx[6 * (GRID_COLS - 1) * (GRID_ROWS - 1)], k = 0;
+    for (uint32_t j = 0; j + 1 < GRID_ROWS; j++)
+        for (uint32_t i = 0; i + 1 < GRID_COLS; i++) {
+            uint32_t a = j * GRID_COLS + i, b = a + 1, c = a + GRID_COLS, d = c + 1;
+            if ((i + j) % 2) {
+                uint32_t t[6] = {a, b, d, a, d, c};
+                memcpy(idx + k, t, sizeof t);
+            } else {
+                uint32_t t[6] = {a, b, c, b, d, c};
+                memcpy(idx + k, t, sizeof t);
+            }
+            k += 6;
+        }
+    fm_landmark_desc lm[] = {
+        {"mouth_corner_l", grid_at(1.5, 0)},    {"mouth_corner_r", grid_at(-1.5, 0)},
+        {"lip_upper_mid", grid_at(0, 0)},       {"lip_lower_mid", grid_at(0, 0)},
+        {"eye_inner_l", grid_at(1, 3)},         {"eye_outer_l", grid_at(3, 3)},
+        {"eye_inner_r", grid_at(-1, 3)},        {"eye_outer_r", grid_at(-3, 3)},
+        {"eyelid_upper_mid_l", grid_at(2, 3)},  {"eyelid_lower_mid_l", grid_at(2.5, 3)},
+        {"eyelid_upper_mid_r", grid_at(-2, 3)}, {"eyelid_lower_mid_r", grid_at(-2, 3)},
+        {"nose_tip", grid_at(0, 1.5)}};
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = GRID_COLS * GRID_ROWS;
+    md.positions = p;
+    md.polygon_count = k / 3;
+    md.indices = idx;
+    md.index_count = k;
+    md.landmarks = lm;
+    md.landmark_count = COUNT_OF(lm);
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    if (fm_mesh_create(&md, &mesh, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    return mesh;
+}
+
+static double IDENTITY[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+
+static void closed_grid_face_is_cut_along_mouth_and_eyes(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = closed_grid_face(IDENTITY, 1.0, 0.0);
+    fm_mesh_info mi = fm_test_mesh_info(mesh);
+    fm_mesh_prepare_info info;
+    info.struct_size = (uint32_t)sizeof info;
+    fm_mesh *out = NULL;
+    fm_error err;
+    assert_int_equal(fm_mesh_prepare(mesh, NULL, &out, &info, &err), FM_OK);
+    /* Mouth: x = -1 .. 1 (5 vertices), each eye: 3 between its corners. */
+    assert_int_equal(info.vertices_added, 5 + 3 + 3);
+    assert_int_equal(info.mouth_polygons_removed, 0);
+    fm_mesh_info oi = fm_test_mesh_info(out);
+    assert_int_equal(oi.vertex_count, mi.vertex_count + 11);
+    assert_int_equal(oi.polygon_count, mi.polygon_count);
+    float *p = fm_test_positions(out);
+    /* Which vertices were cut, by their place. */
+    int cut[GRID_COLS * GRID_ROWS] = {0};
+    for (uint32_t v = mi.vertex_count; v < oi.vertex_count; v++) {
+        uint32_t src = oi.vertex_source[v];
+        assert_memory_equal(p + 3 * v, p + 3 * src, 3 * sizeof(float));
+        double x = p[3 * src], y = p[3 * src + 1];
+        int on_mouth = y == 0.0 && fabs(x) <= 1.0;
+        int on_eye = y == 3.0 && fabs(x) >= 1.5 && fabs(x) <= 2.5;
+        assert_true(on_mouth || on_eye);
+        cut[src] = 1;
+    }
+    /* Every polygon at a cut vertex takes the copy when it lies below the line, the vertex
+     * itself when above; the others are as they were. */
+    for (uint32_t q = 0; q < oi.polygon_count; q++) {
+        double cy = 0.0;
+        for (uint32_t k = oi.polygon_first[q]; k < oi.polygon_first[q + 1]; k++)
+            cy += p[3 * oi.indices[k] + 1] / 3.0;
+        for (uint32_t k = oi.polygon_first[q]; k < oi.polygon_first[q + 1]; k++) {
+            uint32_t v = oi.indices[k], was = mi.indices[k];
+            double line = p[3 * v + 1];
+            if (v >= mi.vertex_count) {
+                assert_int_equal(oi.vertex_source[v], was);
+                assert_below(cy, line);
+            } else {
+                assert_int_equal(v, was);
+                if (cut[v])
+                    assert_above(cy, line);
+            }
+        }
+    }
+    /* The lower mids are on the copies, the upper ones stayed. */
+    uint32_t low = fm_test_landmark(out, "lip_lower_mid");
+    assert_true(low >= mi.vertex_count && oi.vertex_source[low] == grid_at(0, 0));
+    assert_int_equal(fm_test_landmark(out, "lip_upper_mid"), grid_at(0, 0));
+    low = fm_test_landmark(out, "eyelid_lower_mid_l");
+    assert_true(low >= mi.vertex_count && oi.vertex_source[low] == grid_at(2.5, 3));
+    assert_int_equal(fm_test_landmark(out, "eyelid_upper_mid_l"), grid_at(2, 3));
+    low = fm_test_landmark(out, "eyelid_lower_mid_r");
+    assert_true(low >= mi.vertex_count && oi.vertex_source[low] == grid_at(-2, 3));
+    assert_false(joined(out, grid_at(0, 0), fm_test_landmark(out, "lip_lower_mid")));
+    /* The mouth only, by the flags. */
+    fm_mesh_prepare_desc d;
+    fm_mesh_prepare_desc_default(&d);
+    d.flags = FM_PREPARE_MOUTH;
+    fm_mesh *mouth = NULL;
+    assert_int_equal(fm_mesh_prepare(mesh, &d, &mouth, &info, &err), FM_OK);
+    assert_int_equal(info.vertices_added, 5);
+    assert_int_equal(fm_test_landmark(mouth, "eyelid_lower_mid_l"), grid_at(2.5, 3));
+    /* Cut once, the slits are open: preparing again cuts nothing and gives no map. */
+    fm_mesh *again = NULL;
+    assert_int_equal(fm_mesh_prepare(out, NULL, &again, &info, &err), FM_OK);
+    assert_int_equal(info.vertices_added, 0);
+    assert_int_equal(info.mouth_polygons_removed, 0);
+    assert_null(fm_test_mesh_info(again).vertex_source);
+    assert_memory_equal(fm_test_mesh_info(again).indices, oi.indices,
+                        oi.index_count * sizeof(uint32_t));
+    fm_mesh_destroy(again);
+    fm_mesh_destroy(mouth);
+    free(p);
+    fm_mesh_destroy(out);
+    fm_mesh_destroy(mesh);
+}
+
+/* Turned, scaled and moved, the grid face is cut the same way. */
+static void cut_is_equivariant(void **state)
+{
+    (void)state;
+    fm_mesh *ref_mesh = closed_grid_face(IDENTITY, 1.0, 0.0);
+    fm_mesh *ref = NULL;
+    fm_error err;
+    assert_int_equal(fm_mesh_prepare(ref_mesh, NULL, &ref, NULL, &err), FM_OK);
+    fm_mesh_info ri = fm_test_mesh_info(ref);
+    static const double scales[] = {0.001, 1000.0};
+    for (size_t s = 0; s < COUNT_OF(scales); s++) {
+        /* Looking along +x, turned 37 degrees about it. */
+        double c = cos(37.0 * PI / 180.0), sn = sin(37.0 * PI / 180.0);
+        double turn[3][3] = {{0, -sn, -c}, {0, c, -sn}, {1, 0, 0}};
+        fm_mesh *mesh = closed_grid_face(turn, scales[s], 3.0 * scales[s]);
+        fm_mesh *out = NULL;
+        assert_int_equal(fm_mesh_prepare(mesh, NULL, &out, NULL, &err), FM_OK);
+        fm_mesh_info oi = fm_test_mesh_info(out);
+        assert_int_equal(oi.vertex_count, ri.vertex_count);
+        assert_memory_equal(oi.indices, ri.indices, ri.index_count * sizeof(uint32_t));
+        assert_memory_equal(oi.vertex_source, ri.vertex_source, ri.vertex_count * sizeof(uint32_t));
+        fm_mesh_destroy(out);
+        fm_mesh_destroy(mesh);
+    }
+    fm_mesh_destroy(ref);
+    fm_mesh_destroy(ref_mesh);
+}
+
+/* Groups follow the cut: a copy is in its source's groups with its weight; UVs stay per corner. */
+static void cut_copies_keep_groups_and_uvs(void **state)
+{
+    (void)state;
+    fm_mesh *grid = closed_grid_face(IDENTITY, 1.0, 0.0);
+    fm_mesh_info gi = fm_test_mesh_info(grid);
+    float *p = fm_test_positions(grid);
+    uint32_t *sizes = malloc(gi.polygon_count * sizeof *sizes);
+    float *uv = malloc(2 * gi.index_count * sizeof *uv);
+    uint32_t all[GRID_COLS * GRID_ROWS],
+        lips[3] = {grid_at(-0.5, 0), grid_at(0, 0), grid_at(0.5, 1)};
+    float wall[GRID_COLS * GRID_ROWS], wlips[3] = {0.25f, 0.5f, 0.75f};
+    assert_true(sizes && uv);
+    for (uint32_t k = 0; k < gi.polygon_count; k++)
+        sizes[k] = 3;
+    for (uint32_t k = 0; k < gi.index_count; k++) {
+        uv[2 * k] = (float)k;
+        uv[2 * k + 1] = -(float)k;
+    }
+    for (uint32_t v = 0; v < gi.vertex_count; v++) {
+        all[v] = v;
+        wall[v] = (float)v / (float)gi.vertex_count;
+    }
+    fm_vertex_group_desc groups[] = {
+        {"all", all, wall, gi.vertex_count}, {"some", lips, wlips, 3}, {"none", NULL, NULL, 0}};
+    fm_landmark_desc lm[32];
+    for (uint32_t k = 0; k < gi.landmark_count; k++)
+        assert_int_equal(fm_mesh_get_landmark(grid, k, &lm[k]), FM_OK);
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = gi.vertex_count;
+    md.positions = p;
+    md.polygon_count = gi.polygon_count;
+    md.polygon_sizes = sizes;
+    md.indices = gi.indices;
+    md.index_count = gi.index_count;
+    md.corner_uvs = uv;
+    md.groups = groups;
+    md.group_count = COUNT_OF(groups);
+    md.landmarks = lm;
+    md.landmark_count = gi.landmark_count;
+    fm_mesh *mesh = NULL, *out = NULL;
+    fm_error err;
+    assert_int_equal(fm_mesh_create(&md, &mesh, &err), FM_OK);
+    fm_mesh_prepare_desc d;
+    fm_mesh_prepare_desc_default(&d);
+    d.flags = FM_PREPARE_MOUTH;
+    assert_int_equal(fm_mesh_prepare(mesh, &d, &out, NULL, &err), FM_OK);
+    fm_mesh_info oi = fm_test_mesh_info(out);
+    assert_int_equal(oi.vertex_count, gi.vertex_count + 5);
+    assert_memory_equal(oi.corner_uvs, uv, 2 * gi.index_count * sizeof(float));
+    fm_vertex_group_desc ga = fm_test_group_at(out, 0), gs = fm_test_group_at(out, 1);
+    fm_vertex_group_desc gn = fm_test_group_at(out, 2);
+    assert_int_equal(ga.count, oi.vertex_count);
+    for (uint32_t k = 0; k < ga.count; k++) {
+        assert_int_equal(ga.vertices[k], k);
+        assert_float_exact(ga.weights[k], wall[oi.vertex_source[k]]);
+    }
+    /* (-0.5, 0) and (0, 0) are on the line and were cut; (0.5, 1) is above it. */
+    assert_int_equal(gs.count, 5);
+    for (uint32_t k = 3; k < 5; k++) {
+        assert_above(gs.vertices[k], gi.vertex_count - 1);
+        assert_int_equal(oi.vertex_source[gs.vertices[k]], lips[k - 3]);
+        assert_float_exact(gs.weights[k], wlips[k - 3]);
+    }
+    assert_int_equal(gn.count, 0);
+    fm_mesh_destroy(out);
+    fm_mesh_destroy(mesh);
+    free(uv);
+    free(sizes);
+    free(p);
+    fm_mesh_destroy(grid);
+}
+
+/* The MediaPipe face with its eyes closed as one sheet: each lid contour's lower vertex moves
+ * to the midpoint with its upper partner and is welded into it, which collapses the bridging
+ * triangles (they are dropped). Cut, it must come back as the MediaPipe face with its eyes
+ * prepared: the same polygons, the lower margins being the copies. (Its lips cannot be closed
+ * so: beside each corner one triangle of either lip holds the same vertex outside the slit,
+ * and welding lays the two on one another, a fold no real surface has.) */
+static void mediapipe_closed_as_one_sheet_is_cut_back(void **state)
+{
+    (void)state;
+    FM_REQUIRE_FACEDATA();
+    fm_mesh *mesh = load_mediapipe(0);
+    fm_mesh_info mi = fm_test_mesh_info(mesh);
+    uint32_t n = mi.vertex_count, weld[468];
+    float *p = fm_test_positions(mesh);
+    for (uint32_t v = 0; v < n; v++)
+        weld[v] = v;
+    uint32_t interior = 0;
+    for (int k = 1; k < 3; k++) {
+        const contour *c = &CONTOURS[k];
+        assert_int_equal(c->n_upper, c->n_lower);
+        for (size_t i = 1; i + 1 < c->n_upper; i++, interior++) {
+            uint32_t u = c->upper[i], l = c->lower[i];
+            weld[l] = u;
+            for (int j = 0; j < 3; j++)
+                p[3 * u + j] = p[3 * l + j] = 0.5f * (p[3 * u + j] + p[3 * l + j]);
+        }
+    }
+    uint32_t *sizes = malloc(mi.polygon_count * sizeof *sizes);
+    uint32_t *idx = malloc(mi.index_count * sizeof *idx);
+    assert_true(sizes && idx);
+    uint32_t polygons = 0, corners = 0;
+    for (uint32_t q = 0; q < mi.polygon_count; q++) {
+        uint32_t first = mi.polygon_first[q], m = mi.polygon_first[q + 1] - first;
+        for (uint32_t k = 0; k < m; k++)
+            idx[corners + k] = weld[mi.indices[first + k]];
+        int distinct = 1;
+        for (uint32_t a = 0; a < m; a++)
+            for (uint32_t b = a + 1; b < m; b++)
+                distinct &= idx[corners + a] != idx[corners + b];
+        if (!distinct)
+            continue;
+        sizes[polygons++] = m;
+        corners += m;
+    }
+    assert_int_equal(polygons, mi.polygon_count - 14 - 14);
+    const fm_landmark_desc *table;
+    uint32_t count;
+    assert_int_equal(fm_known_landmarks("mediapipe", n, &table, &count), FM_OK);
+    fm_landmark_desc lm[32];
+    for (uint32_t k = 0; k < count; k++) {
+        lm[k] = table[k];
+        lm[k].vertex = weld[lm[k].vertex];
+    }
+    fm_mesh_desc md;
+    fm_mesh_desc_default(&md);
+    md.vertex_count = n; /* the welded-away vertices stay, loose */
+    md.positions = p;
+    md.polygon_count = polygons;
+    md.polygon_sizes = sizes;
+    md.indices = idx;
+    md.index_count = corners;
+    md.landmarks = lm;
+    md.landmark_count = count;
+    fm_mesh *sheet = NULL, *out = NULL;
+    fm_error err;
+    assert_int_equal(fm_mesh_create(&md, &sheet, &err), FM_OK);
+    fm_mesh_prepare_info info;
+    info.struct_size = (uint32_t)sizeof info;
+    fm_mesh_prepare_desc d;
+    fm_mesh_prepare_desc_default(&d);
+    d.flags = FM_PREPARE_EYES;
+    assert_int_equal(fm_mesh_prepare(sheet, &d, &out, &info, &err), FM_OK);
+    print_message("MediaPipe, eyes closed as one sheet: %u lid vertices welded, %u cut\n",
+                  (unsigned)interior, (unsigned)info.vertices_added);
+    assert_int_equal(info.vertices_added, interior);
+    assert_int_equal(info.mouth_polygons_removed + info.eye_polygons_removed[0] +
+                         info.eye_polygons_removed[1],
+                     0);
+    /* The prepared face's polygons, with each lower contour vertex renamed to its copy. */
+    fm_mesh_prepare_info ref_info;
+    fm_mesh *ref = prepare_mediapipe(mesh, FM_PREPARE_EYES, &ref_info);
+    fm_mesh_info ri = fm_test_mesh_info(ref), oi = fm_test_mesh_info(out);
+    uint32_t rename[468];
+    for (uint32_t v = 0; v < n; v++)
+        rename[v] = v;
+    for (uint32_t v = n; v < oi.vertex_count; v++) {
+        uint32_t src = oi.vertex_source[v], lower = UINT32_MAX;
+        for (uint32_t l = 0; l < n; l++)
+            if (weld[l] == src && l != src)
+                lower = l;
+        assert_int_not_equal(lower, UINT32_MAX);
+        rename[lower] = v;
+    }
+    assert_int_equal(oi.polygon_count, ri.polygon_count);
+    for (uint32_t k = 0; k < ri.index_count; k++)
+        assert_int_equal(oi.indices[k], rename[ri.indices[k]]);
+    assert_int_equal(fm_test_landmark(out, "eyelid_lower_mid_l"), rename[374]);
+    assert_int_equal(fm_test_landmark(out, "eyelid_lower_mid_r"), rename[145]);
+    fm_mesh_destroy(ref);
+    fm_mesh_destroy(out);
+    fm_mesh_destroy(sheet);
+    free(sizes);
+    free(idx);
+    free(p);
+    fm_mesh_destroy(mesh);
+}
+
+static fm_result make_cut(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
+{
+    fm_mesh_prepare_desc d;
+    fm_mesh_prepare_desc_default(&d);
+    d.allocator = allocator;
+    fm_mesh *out = *made;
+    fm_result r = fm_mesh_prepare(ctx, &d, &out, NULL, err);
+    *made = out;
+    return r;
+}
+
+static void cut_survives_every_allocation_failure(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = closed_grid_face(IDENTITY, 1.0, 0.0);
+    fm_test_alloc ta;
+    void *made = NULL;
+    fm_error err;
+    long n = fm_test_fail_each_allocation(&ta, 100, make_cut, mesh, &made, &err);
+    assert_above(n, 10);
+    assert_int_equal(fm_test_mesh_info(made).vertex_count, GRID_COLS * GRID_ROWS + 11);
+    fm_mesh_destroy(made);
+    assert_int_equal(ta.live_blocks, 0);
+    fm_mesh_destroy(mesh);
+}
+
 static fm_result make_prepared(void *ctx, const fm_allocator *allocator, void **made, fm_error *err)
 {
     const char *path = ctx;
@@ -753,6 +1345,12 @@ int main(void)
         cmocka_unit_test(prepare_failures_leave_out_null),
         cmocka_unit_test(nothing_left_is_degenerate),
         cmocka_unit_test(prepare_survives_every_allocation_failure),
+        cmocka_unit_test(one_sheet_mouth_is_cut_along_the_lip_line),
+        cmocka_unit_test(closed_grid_face_is_cut_along_mouth_and_eyes),
+        cmocka_unit_test(cut_is_equivariant),
+        cmocka_unit_test(cut_copies_keep_groups_and_uvs),
+        cmocka_unit_test(mediapipe_closed_as_one_sheet_is_cut_back),
+        cmocka_unit_test(cut_survives_every_allocation_failure),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -244,6 +244,10 @@ typedef struct fm_mesh_info {
     const uint32_t *polygon_first; /* polygon_count + 1 offsets into indices: polygon p has the
                                       corners [polygon_first[p], polygon_first[p + 1]) */
     const float *corner_uvs;       /* u, v per corner (index_count pairs), or NULL: no UVs */
+    /* For a mesh whose mouth or eyes fm_mesh_prepare cut open: vertex_count entries, the input
+     * vertex each vertex copies (vertex i < the input's count is itself, the cut lips' and lids'
+     * copies follow). NULL for every other mesh. */
+    const uint32_t *vertex_source;
 } fm_mesh_info;
 
 /* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
@@ -330,19 +334,29 @@ typedef struct fm_mesh_prepare_info {
     uint32_t struct_size;             /* set by the caller: sizeof(fm_mesh_prepare_info) */
     uint32_t mouth_polygons_removed;  /* polygons bridging the lips */
     uint32_t eye_polygons_removed[2]; /* polygons inside the left, right lid contour */
+    uint32_t vertices_added;          /* copies made where a lip or lid line was cut */
 } fm_mesh_prepare_info;
 
-/* A copy of `mesh` made ready for rigging: polygons that close the mouth (crossing the lip line
- * from one mouth corner through the lip mids to the other) and the eyes (inside the contour of
- * the lid margins) are removed, as scans and the MediaPipe mesh have them. Vertex ids are kept:
- * vertex i of the copy is vertex i of `mesh`, with its groups, and the copy's landmarks are the
- * merged ones. A mesh with open lips and eyes comes back with nothing removed.
+/* A copy of `mesh` made ready for rigging, its mouth and eyes opened:
+ *  - polygons that bridge an open slit (crossing the lip line from one mouth corner through the
+ *    lip mids to the other, or inside the contour of the lid margins) are removed, as scans and
+ *    the MediaPipe mesh have them;
+ *  - a slit closed as one sheet (the lip or lid mids the same vertex, or neighbours along the
+ *    line) is cut along its line, the shortest edge path from corner to corner through the
+ *    mids: each vertex of the line strictly between the corners that has polygons above and
+ *    below it gets a copy, which the polygons below take. The copies are appended (vertex i of
+ *    `mesh` stays vertex i) with their source's position, groups and weights; the lower mid
+ *    landmark (lip_lower_mid, eyelid_lower_mid_<side>) moves to its vertex's copy, and
+ *    fm_mesh_info.vertex_source maps every vertex to the input vertex it copies.
+ * Otherwise vertex ids are kept: vertex i of the copy is vertex i of `mesh`, with its groups,
+ * and the copy's landmarks are the merged ones. A mesh with open lips and eyes comes back with
+ * nothing removed or cut.
  * info may be NULL. Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, flags),
  * FM_ERR_NOT_FOUND (a landmark the preparation needs), FM_ERR_IO / FM_ERR_PARSE (the landmarks
  * file, "path:line:column: ..."), FM_ERR_INDEX_RANGE (a landmark's vertex),
  * FM_ERR_DUPLICATE_NAME (a name twice in one file or in `landmarks`), FM_ERR_DEGENERATE
- * (landmarks that cannot be a face, or nothing left), FM_ERR_TOO_LARGE or FM_ERR_OUT_OF_MEMORY; on failure *out is NULL. Thread-safe. Allocates: the
- * new mesh. */
+ * (landmarks that cannot be a face, or nothing left), FM_ERR_TOO_LARGE or
+ * FM_ERR_OUT_OF_MEMORY; on failure *out is NULL. Thread-safe. Allocates: the new mesh. */
 FM_API fm_result fm_mesh_prepare(const fm_mesh *mesh, const fm_mesh_prepare_desc *desc,
                                  fm_mesh **out, fm_mesh_prepare_info *info, fm_error *err);
 

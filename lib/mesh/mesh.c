@@ -257,7 +257,7 @@ static uint32_t padded_count(uint32_t vertex_count)
 
 /* Takes every array of the mesh described by d. While sizing, m is a scratch struct whose
  * group and landmark arrays do not exist yet, so their members' arrays go to a dummy. */
-static void plan_mesh(fm__layout *l, const fm_mesh_desc *d, fm_mesh *m)
+static void plan_mesh(fm__layout *l, const fm_mesh_desc *d, int with_source, fm_mesh *m)
 {
     uint32_t padded = padded_count(d->vertex_count);
     FM_LAYOUT_TAKE(l, m->x, padded);
@@ -274,6 +274,10 @@ static void plan_mesh(fm__layout *l, const fm_mesh_desc *d, fm_mesh *m)
         m->corner_uvs = NULL;
     FM_LAYOUT_TAKE(l, m->groups, d->group_count);
     FM_LAYOUT_TAKE(l, m->landmarks, d->landmark_count);
+    if (with_source)
+        FM_LAYOUT_TAKE(l, m->vertex_source, d->vertex_count);
+    else
+        m->vertex_source = NULL;
     for (uint32_t g = 0; g < d->group_count; g++) {
         fm__group dummy, *grp = l->block ? &m->groups[g] : &dummy;
         FM_LAYOUT_TAKE(l, grp->vertices, d->groups[g].count);
@@ -287,13 +291,13 @@ static void plan_mesh(fm__layout *l, const fm_mesh_desc *d, fm_mesh *m)
 }
 
 /* Allocates the mesh's block and points every array into it; nothing is copied yet. */
-static fm_result allocate_mesh(const fm_allocator *a, const fm_mesh_desc *d, fm_mesh **out,
-                               fm_error *err)
+static fm_result allocate_mesh(const fm_allocator *a, const fm_mesh_desc *d, int with_source,
+                               fm_mesh **out, fm_error *err)
 {
     fm_mesh scratch;
     fm__layout l = fm__layout_sizing();
     fm__layout_take(&l, 1, sizeof scratch);
-    plan_mesh(&l, d, &scratch);
+    plan_mesh(&l, d, with_source, &scratch);
     if (l.overflow)
         return fm__fail(err, FM_ERR_TOO_LARGE, FN ": the mesh is too large");
     void *block = fm__alloc(a, l.size);
@@ -303,7 +307,7 @@ static fm_result allocate_mesh(const fm_allocator *a, const fm_mesh_desc *d, fm_
     l = fm__layout_over(block);
     fm_mesh *m = fm__layout_take(&l, 1, sizeof *m);
     memset(m, 0, sizeof *m);
-    plan_mesh(&l, d, m);
+    plan_mesh(&l, d, with_source, m);
     m->allocator = *a;
     m->block_size = size;
     *out = m;
@@ -431,6 +435,12 @@ static void copy_landmarks(fm_mesh *m, const fm_mesh_desc *d)
 
 fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error *err)
 {
+    return fm__mesh_create_with_source(desc, NULL, out_mesh, err);
+}
+
+fm_result fm__mesh_create_with_source(const fm_mesh_desc *desc, const uint32_t *source,
+                                      fm_mesh **out_mesh, fm_error *err)
+{
     if (out_mesh)
         *out_mesh = NULL;
     if (!out_mesh)
@@ -450,7 +460,7 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
         r = check_unique_names(&a, &d, err);
     fm_mesh *m = NULL;
     if (r == FM_OK)
-        r = allocate_mesh(&a, &d, &m, err);
+        r = allocate_mesh(&a, &d, source != NULL, &m, err);
     if (r == FM_OK) {
         copy_geometry(m, &d);
         build_adjacency(m);
@@ -464,6 +474,8 @@ fm_result fm_mesh_create(const fm_mesh_desc *desc, fm_mesh **out_mesh, fm_error 
         return r;
     }
     copy_landmarks(m, &d);
+    if (source)
+        memcpy(m->vertex_source, source, (size_t)d.vertex_count * sizeof *source);
     *out_mesh = m;
     fm__ok(err);
     return FM_OK;
@@ -497,6 +509,7 @@ fm_result fm_mesh_get_info(const fm_mesh *mesh, fm_mesh_info *info)
     local.indices = mesh->indices;
     local.polygon_first = mesh->polygon_first;
     local.corner_uvs = mesh->corner_uvs;
+    local.vertex_source = mesh->vertex_source;
     return fm__info_write(info, &local, sizeof local);
 }
 

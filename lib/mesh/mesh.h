@@ -42,7 +42,16 @@ struct fm_mesh {
     fm__landmark *landmarks;
     float bounds_min[3];
     float bounds_max[3];
+    /* The input vertex each vertex copies (vertex_count entries) when fm_mesh_prepare cut the
+     * mesh, else NULL; see fm_mesh_info. */
+    uint32_t *vertex_source;
 };
+
+/* fm_mesh_create that also keeps a copy of `source` (desc->vertex_count entries: the vertex of
+ * the mesh this one was made from that each vertex copies; not checked) as the mesh's
+ * vertex_source. NULL source: exactly fm_mesh_create. Messages are fm_mesh_create's. */
+fm_result fm__mesh_create_with_source(const fm_mesh_desc *desc, const uint32_t *source,
+                                      fm_mesh **out_mesh, fm_error *err);
 
 /* Normals of the vertices list[begin .. end) (list NULL: the vertices begin .. end) of the mesh
  * posed at positions (x, y, z at positions + i * position_stride), written at

@@ -337,7 +337,8 @@ class fm_mesh_info(_Sized):
                 ("polygon_count", c_uint32), ("index_count", c_uint32),
                 ("group_count", c_uint32), ("landmark_count", c_uint32),
                 ("bounds_min", _vec3), ("bounds_max", _vec3), ("indices", uint32_p),
-                ("polygon_first", uint32_p), ("corner_uvs", float_p)]
+                ("polygon_first", uint32_p), ("corner_uvs", float_p),
+                ("vertex_source", uint32_p)]
 
 
 class fm_mesh_prepare_desc(_Sized):
@@ -354,7 +355,7 @@ FM_PREPARE_EYES = 1 << 1
 
 class fm_mesh_prepare_info(_Sized):
     _fields_ = [("struct_size", c_uint32), ("mouth_polygons_removed", c_uint32),
-                ("eye_polygons_removed", c_uint32 * 2)]
+                ("eye_polygons_removed", c_uint32 * 2), ("vertices_added", c_uint32)]
 
 
 class fm_obj_read_desc(_Sized):

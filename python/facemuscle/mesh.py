@@ -22,10 +22,11 @@ VertexGroup = collections.namedtuple("VertexGroup", "vertices weights")
 VertexGroup.__doc__ = """A vertex group as the mesh holds it: its vertices ascending and their
 weights (1.0 where none were given), both lists."""
 
-PrepareInfo = collections.namedtuple("PrepareInfo",
-                                     "mouth_polygons_removed eye_polygons_removed")
+PrepareInfo = collections.namedtuple(
+    "PrepareInfo", "mouth_polygons_removed eye_polygons_removed vertices_added")
 PrepareInfo.__doc__ = """What Mesh.prepare() did: how many polygons bridging the lips it
-removed, and (left, right) how many inside each eye's lid contour."""
+removed, (left, right) how many inside each eye's lid contour, and how many vertex copies it
+made where it cut a mouth or eye closed as one sheet."""
 
 
 def known_landmarks(topology, vertex_count):
@@ -209,10 +210,15 @@ class Mesh(Handle):
         (Mesh, PrepareInfo): polygons that close the mouth (across the lip line, from one
         mouth corner through the lip mids to the other) are removed when `mouth`, those
         inside the lid contours when `eyes`, as scans and the MediaPipe mesh have them.
+        A mouth or eye closed as one sheet (its two mids the same vertex, or neighbours along
+        the line) is cut along its line instead: the line's vertices between the corners get
+        copies, appended after this mesh's vertices, which the polygons below the line take;
+        the lower mid landmark moves to its copy, and the copy's vertex_source says which
+        vertex each one copies.
         Vertex ids stay as they are (vertex i of the copy is vertex i of this mesh, with its
         groups); the copy's landmarks are this mesh's merged with `landmarks` (a mapping of
         name to vertex, or the path of a landmarks JSON file), which add or replace by name.
-        A mesh with open lips and eyes comes back with nothing removed.
+        A mesh with open lips and eyes comes back with nothing removed or cut.
         NotFoundError names a landmark the preparation needs; a bad landmarks file raises
         FileError or ParseError (with line and column), a landmark's vertex past the end
         IndexRangeError."""
@@ -236,7 +242,7 @@ class Mesh(Handle):
         with self._use() as ptr:
             prepared = Mesh._new(lambda: make(ptr), lib.fm_mesh_destroy)
         return prepared, PrepareInfo(info.mouth_polygons_removed,
-                                     tuple(info.eye_polygons_removed))
+                                     tuple(info.eye_polygons_removed), info.vertices_added)
 
     # ---- plain data ----
 
@@ -303,6 +309,17 @@ class Mesh(Handle):
             if not info.corner_uvs:
                 return None
             return _buffers.floats_from_pointer(info.corner_uvs, info.index_count, 2)
+
+    @property
+    def vertex_source(self):
+        """For a mesh whose mouth or eyes prepare() cut open: a list with, for every vertex,
+        the vertex of the mesh it was prepared from that it copies (vertex i is itself for the
+        first vertices, the copies follow). None for every other mesh."""
+        with self._use() as ptr:
+            info = get_info(fm_mesh_info, lib.fm_mesh_get_info, ptr)
+            if not info.vertex_source:
+                return None
+            return list(info.vertex_source[:info.vertex_count])
 
     @property
     def group_names(self):

@@ -362,13 +362,49 @@ class PrepareTest(unittest.TestCase):
         prepared, info = mesh.prepare()
         self.assertIsInstance(prepared, fm.Mesh)
         self.assertIsNot(prepared, mesh)
-        self.assertEqual(info, fm.PrepareInfo(0, (0, 0)))
+        self.assertEqual(info, fm.PrepareInfo(0, (0, 0), 0))
+        self.assertIsNone(prepared.vertex_source)
         self.assertEqual(prepared.polygons, mesh.polygons)
         self.assertEqual(rows(prepared.positions()), rows(mesh.positions()))
         self.assertEqual(prepared.landmarks, mesh.landmarks)
         self.assertEqual(prepared.groups, mesh.groups)
         mesh.close()  # the copy references nothing
         self.assertEqual(prepared.vertex_count, 636)
+
+    def test_a_mouth_and_eyes_closed_as_one_sheet_are_cut(self):
+        # A flat grid, x = -4 .. 4 and y = -3 .. 5 by 0.5: the mouth line is the row y = 0
+        # between x = +-1.5, the eyes' lines the row y = 3 between x = +-1 and +-3.
+        cols, rows_ = 17, 17
+        at = lambda x, y: int(round((y + 3) * 2)) * cols + int(round((x + 4) * 2))
+        positions = [(-4 + 0.5 * i, -3 + 0.5 * j, 0.0) for j in range(rows_) for i in range(cols)]
+        polygons = []
+        for j in range(rows_ - 1):
+            for i in range(cols - 1):
+                a = j * cols + i
+                polygons += [(a, a + 1, a + cols + 1), (a, a + cols + 1, a + cols)]
+        marks = {"mouth_corner_l": at(1.5, 0), "mouth_corner_r": at(-1.5, 0),
+                 "lip_upper_mid": at(0, 0), "lip_lower_mid": at(0, 0),
+                 "eye_inner_l": at(1, 3), "eye_outer_l": at(3, 3), "eye_inner_r": at(-1, 3),
+                 "eye_outer_r": at(-3, 3), "eyelid_upper_mid_l": at(2, 3),
+                 "eyelid_lower_mid_l": at(2, 3), "eyelid_upper_mid_r": at(-2, 3),
+                 "eyelid_lower_mid_r": at(-2.5, 3)}
+        sheet = fm.Mesh(positions, polygons, landmarks=marks)
+        self.assertIsNone(sheet.vertex_source)
+        prepared, info = sheet.prepare()
+        self.assertEqual(info, fm.PrepareInfo(0, (0, 0), 11))
+        n = sheet.vertex_count
+        self.assertEqual(prepared.vertex_count, n + 11)
+        source = prepared.vertex_source
+        self.assertEqual(source[:n], list(range(n)))
+        cut = sorted(source[n:])
+        self.assertEqual(cut, sorted([at(x, 0) for x in (-1, -0.5, 0, 0.5, 1)] +
+                                     [at(s * x, 3) for s in (1, -1) for x in (1.5, 2, 2.5)]))
+        self.assertEqual(prepared.landmark("lip_upper_mid"), at(0, 0))
+        low = prepared.landmark("lip_lower_mid")
+        self.assertGreaterEqual(low, n)
+        self.assertEqual(source[low], at(0, 0))
+        self.assertEqual(source[prepared.landmark("eyelid_lower_mid_r")], at(-2.5, 3))
+        self.assertEqual(len(prepared.polygons), len(polygons))
 
     def test_given_landmarks_are_merged_into_the_copy(self):
         mesh = fm.Mesh.builtin(1)
@@ -401,10 +437,10 @@ class MediaPipeTest(unittest.TestCase):
         self.assertEqual(self.mesh.landmarks, self.landmarks)
         # Preparing again finds nothing more to open.
         again, info = self.mesh.prepare()
-        self.assertEqual(info, fm.PrepareInfo(0, (0, 0)))
+        self.assertEqual(info, fm.PrepareInfo(0, (0, 0), 0))
         self.assertEqual(again.polygons, self.mesh.polygons)
         only_mouth, info = self.raw.prepare(self.landmarks, eyes=False)
-        self.assertEqual(info, fm.PrepareInfo(self.info.mouth_polygons_removed, (0, 0)))
+        self.assertEqual(info, fm.PrepareInfo(self.info.mouth_polygons_removed, (0, 0), 0))
 
     def test_the_report_of_the_mediapipe_rig(self):
         r = self.rig.report

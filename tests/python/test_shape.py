@@ -16,7 +16,7 @@ import facemuscle as fm
 
 PROPERTIES = {
     fm.Mesh: "vertex_count polygon_count index_count group_count landmark_count has_uvs bounds "
-             "indices polygons corner_uvs group_names groups landmarks",
+             "indices polygons corner_uvs vertex_source group_names groups landmarks",
     fm.Muscles: "mesh mode muscle_count pair_count names kernel",
     fm.Rig: "mesh muscles action_unit_count muscle_count vertex_count action_unit_names "
             "action_units report",
