@@ -1,7 +1,9 @@
 /* Group inference (lib/rig/infer_groups.c): on a copy of the built-in face without its groups,
  * the inferred groups against the ones the face paints for itself; the jaw never on the upper
  * lip; the fitted lid rotation laying the upper margin on the lower one; the sided masks; the
- * same weights after any move, turn and scale; the MediaPipe canonical face; the failures. */
+ * same weights after any move, turn and scale; the MediaPipe canonical face; the lid corrective
+ * on Keith Waters' face; the failures. */
+#define FM_EXPERIMENTAL /* fm_waters_load_face */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -10,6 +12,7 @@
 
 #include "fm_test.h"
 
+#include "constants.h"
 #include "face_frame.h"
 #include "infer_groups.h"
 #include "mesh.h"
@@ -365,6 +368,9 @@ static void lid_fit_lays_the_upper_margin_on_the_lower(void **state)
             assert_below(closed, 0.1 * rest_gap);
             assert_below(fit->closed_gap, 0.1);
             assert_near(fit->closed_gap, closed / rest_gap, 0.02);
+            /* one rotation does: no corrective */
+            assert_false(fit->corrected);
+            assert_false(dense(&c.list, side ? "eyelid_fit_r" : "eyelid_fit_l", c.n, w));
         }
         free(w);
         free(rest);
@@ -641,6 +647,8 @@ static void mediapipe_face_gets_a_jaw_lips_and_closing_lids(void **state)
         print_message("eye %d: closure %.3f rad, predicted closed gap %.3f\n", e, fit->closure,
                       fit->closed_gap);
         assert_below(fit->closed_gap, 0.1);
+        assert_false(fit->corrected); /* 2.6%: one rotation is enough */
+        assert_false(dense(&list, e ? "eyelid_fit_r" : "eyelid_fit_l", n, w));
         assert_true(dense(&list, e ? "eyelid_upper_r" : "eyelid_upper_l", n, w));
         assert_float_exact(w[UP_MID[e]], 1.0);
         assert_float_exact(w[LOW_MID[e]], 0.0);
@@ -781,6 +789,147 @@ static void mediapipe_lips_apart_get_the_seal_groups(void **state)
     free(x);
     fm__group_list_free(heap(), &list);
     fm_mesh_destroy(painted_mesh);
+    fm_mesh_destroy(mesh);
+}
+
+/* ---- the lid corrective: Keith Waters' face ------------------------------------------------ */
+
+/* Waters' geoface face (+x is the subject's left) and its landmarks. */
+static const fm_landmark_desc WATERS[] = {
+    {"mouth_corner_l", 18},      {"mouth_corner_r", 17},      {"lip_upper_mid", 175},
+    {"lip_lower_mid", 0},        {"nose_tip", 224},           {"chin", 31},
+    {"eye_inner_l", 455},        {"eye_inner_r", 452},        {"eye_outer_l", 467},
+    {"eye_outer_r", 466},        {"eyelid_upper_mid_l", 461}, {"eyelid_upper_mid_r", 460},
+    {"eyelid_lower_mid_l", 473}, {"eyelid_lower_mid_r", 472},
+};
+
+/* Its lid margins, [eye][upper, lower], corner to corner (the shortest edge paths through the
+ * mids). */
+static const uint32_t WATERS_MARGIN[2][2][8] = {
+    {{455, 454, 457, 459, 461, 463, 465, 467}, {455, 477, 475, 473, 471, 469, 467}},
+    {{452, 453, 456, 458, 460, 462, 464, 466}, {452, 476, 474, 472, 470, 468, 466}},
+};
+#define WATERS_UPPER 8u
+#define WATERS_LOWER 7u
+
+/* The distance from p to the polyline through the points q[0 .. count). */
+static double to_polyline(const double p[3], double (*q)[3], uint32_t count)
+{
+    double best = HUGE_VAL;
+    for (uint32_t j = 0; j + 1 < count; j++) {
+        double ab[3], ap[3], aa = 0.0, t = 0.0, d = 0.0;
+        for (int i = 0; i < 3; i++) {
+            ab[i] = q[j + 1][i] - q[j][i];
+            ap[i] = p[i] - q[j][i];
+            aa += ab[i] * ab[i];
+            t += ab[i] * ap[i];
+        }
+        t = fmin(1.0, fmax(0.0, aa > 0.0 ? t / aa : 0.0));
+        for (int i = 0; i < 3; i++)
+            d += (ap[i] - t * ab[i]) * (ap[i] - t * ab[i]);
+        best = fmin(best, sqrt(d));
+    }
+    return best;
+}
+
+static void waters_lids_get_a_corrective_that_closes_them(void **state)
+{
+    (void)state;
+    FM_REQUIRE_FACEDATA();
+    fm_mesh *raw = NULL;
+    fm_error err;
+    if (fm_waters_load_face(fm_test_facedata(0, "waters/faceline.dat"),
+                            fm_test_facedata(1, "waters/index.dat"), NULL, &raw, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    fm_mesh *mesh = bare_copy(raw, NULL, NULL, WATERS, COUNT_OF(WATERS));
+    fm_mesh_destroy(raw);
+    fm__face_landmarks lm;
+    fm__face_frame frame;
+    fm__group_list list;
+    fm__report report;
+    gather(mesh, &lm);
+    landmark_frame(&lm, &frame);
+    infer(mesh, &frame, &lm, &list, &report);
+    uint32_t n = mesh->vertex_count;
+    double *up = malloc(n * sizeof *up), *fix = malloc(n * sizeof *fix);
+    double *low = malloc(n * sizeof *low);
+    assert_non_null(up);
+    assert_non_null(fix);
+    assert_non_null(low);
+    for (int e = 0; e < 2; e++) {
+        const fm__lid_fit *fit = &list.lid[e];
+        const char *side = e ? "_r" : "_l";
+        char name[32];
+        assert_true(fit->valid);
+        assert_true(fit->corrected);
+        snprintf(name, sizeof name, "eyelid_upper%s", side);
+        assert_true(dense(&list, name, n, up));
+        snprintf(name, sizeof name, "eyelid_fit%s", side);
+        assert_true(dense(&list, name, n, fix));
+        snprintf(name, sizeof name, "eyelid_lower%s", side);
+        assert_true(dense(&list, name, n, low));
+        /* The corrective's weights: in [0, 1], reaching 1, none on the lower lid; its origin
+         * on the rotation's axis. */
+        double top = 0.0;
+        for (uint32_t v = 0; v < n; v++) {
+            assert_true(fix[v] >= 0.0 && fix[v] <= 1.0);
+            top = fmax(top, fix[v]);
+            if (fix[v] > 0.0)
+                assert_float_exact(low[v], 0.0);
+        }
+        assert_near(top, 1.0, 1e-6);
+        double o[3] = {fit->fit_origin[0] - fit->pivot[0], fit->fit_origin[1] - fit->pivot[1],
+                       fit->fit_origin[2] - fit->pivot[2]};
+        double along = o[0] * fit->axis[0] + o[1] * fit->axis[1] + o[2] * fit->axis[2];
+        double off[3] = {o[0] - along * fit->axis[0], o[1] - along * fit->axis[1],
+                         o[2] - along * fit->axis[2]};
+        assert_below(sqrt(off[0] * off[0] + off[1] * off[1] + off[2] * off[2]),
+                     1e-9 * frame.scale);
+        /* The rotation by its weights, then the pull by its falloff and weights (as the muscles
+         * do at activation 1), lay every upper margin vertex on the lower margin. */
+        double lower[WATERS_LOWER][3], widest = 0.0, alone = 0.0, worst = 0.0;
+        for (uint32_t j = 0; j < WATERS_LOWER; j++) {
+            uint32_t v = WATERS_MARGIN[e][1][j];
+            lower[j][0] = mesh->x[v];
+            lower[j][1] = mesh->y[v];
+            lower[j][2] = mesh->z[v];
+        }
+        for (uint32_t i = 1; i + 1 < WATERS_UPPER; i++) {
+            uint32_t v = WATERS_MARGIN[e][0][i];
+            double p[3] = {mesh->x[v], mesh->y[v], mesh->z[v]}, r[3], d[3];
+            rotate(fit->pivot, fit->axis, up[v] * fit->closure, p, r);
+            alone = fmax(alone, to_polyline(r, lower, WATERS_LOWER));
+            for (int k = 0; k < 3; k++)
+                d[k] = p[k] - fit->fit_origin[k];
+            double dist = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+            double c = cos(0.5 * FM_PI * dist / fit->fit_radius), fall = c * c * fix[v];
+            assert_below(dist, fit->fit_radius);
+            for (int k = 0; k < 3; k++)
+                r[k] += fall * fit->fit_pull[k];
+            widest = fmax(widest, to_polyline(p, lower, WATERS_LOWER));
+            worst = fmax(worst, to_polyline(r, lower, WATERS_LOWER));
+        }
+        print_message("eye %d: one rotation leaves %.1f%% of the rest gap; refitted, the "
+                      "rotation alone %.1f%%, with the pull %.2f%% (predicted %.2f%%); pull "
+                      "%.3f eye distances\n",
+                      e, 100.0 * fit->closed_gap, 100.0 * alone / widest,
+                      100.0 * worst / widest, 100.0 * fit->corrected_gap,
+                      sqrt(fit->fit_pull[0] * fit->fit_pull[0] +
+                           fit->fit_pull[1] * fit->fit_pull[1] +
+                           fit->fit_pull[2] * fit->fit_pull[2]) /
+                          frame.scale);
+        assert_above(fit->closed_gap, 0.3);
+        assert_below(fit->corrected_gap, 0.01);
+        assert_below(worst, 0.01 * widest);
+        assert_above(alone, 0.1 * widest); /* the pull is needed */
+    }
+    assert_non_null(strstr(report.text, "corrective muscle eyelid_fit_l"));
+    assert_non_null(strstr(report.text, "corrective muscle eyelid_fit_r"));
+    assert_null(strstr(report.text, "warning"));
+    free(up);
+    free(fix);
+    free(low);
+    fm__group_list_free(heap(), &list);
     fm_mesh_destroy(mesh);
 }
 
@@ -964,6 +1113,7 @@ int main(void)
         cmocka_unit_test(mediapipe_face_gets_a_jaw_lips_and_closing_lids),
         cmocka_unit_test(mediapipe_lips_apart_get_the_seal_groups),
         cmocka_unit_test(lips_touching_at_rest_get_no_seal),
+        cmocka_unit_test(waters_lids_get_a_corrective_that_closes_them),
         cmocka_unit_test(inference_takes_well_under_10_ms),
         cmocka_unit_test(an_eye_without_lid_geometry_gets_no_lid_and_a_warning),
         cmocka_unit_test(every_failed_allocation_fails_cleanly),

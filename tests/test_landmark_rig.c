@@ -1,7 +1,8 @@
 /* Rigs from landmarks (lib/rig/landmark_rig.c, face_frame.c, default_rig.c): the default rig is
  * the built-in face rigged from its own landmarks; a face moved, turned and scaled gives the
  * moved, turned and scaled rig (every action unit within 1e-4 of the eye distance); the report;
- * the MediaPipe face rigged with one call smiles, opens its jaw and closes its lids; bad
+ * the MediaPipe face rigged with one call smiles, opens its jaw and closes its lids; Keith
+ * Waters' face, whose lids one rotation cannot close, closes them with the lid correctives; bad
  * landmarks and arguments fail cleanly, leaking nothing. */
 #define FM_EXPERIMENTAL
 
@@ -631,6 +632,274 @@ static void the_seal_follows_a_moved_turned_scaled_face(void **state)
     mediapipe_close(&mp);
 }
 
+/* ---- Waters' face: lids one rotation cannot close ------------------------------------------ */
+
+/* Keith Waters' geoface face (FM_FACEDATA_DIR/waters), with its landmarks (+x is the
+ * subject's left). Its upper lid margins lie nearer the eye than the lower ones: one rotation
+ * about any axis along l leaves 36% of the rest gap, so each lid gets its corrective. */
+static const fm_landmark_desc WATERS_LANDMARKS[] = {
+    {"mouth_corner_l", 18},      {"mouth_corner_r", 17},      {"lip_upper_mid", 175},
+    {"lip_lower_mid", 0},        {"nose_tip", 224},           {"chin", 31},
+    {"eye_inner_l", 455},        {"eye_inner_r", 452},        {"eye_outer_l", 467},
+    {"eye_outer_r", 466},        {"eyelid_upper_mid_l", 461}, {"eyelid_upper_mid_r", 460},
+    {"eyelid_lower_mid_l", 473}, {"eyelid_lower_mid_r", 472},
+};
+
+static fm_mesh *waters_open(void)
+{
+    if (!fm_test_have_facedata())
+        return NULL;
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    if (fm_waters_load_face(fm_test_facedata(0, "waters/faceline.dat"),
+                            fm_test_facedata(1, "waters/index.dat"), NULL, &mesh,
+                            &err) != FM_OK)
+        fail_msg("%s", err.message);
+    assert_int_equal(fm_test_mesh_info(mesh).vertex_count, 478);
+    return mesh;
+}
+
+static fm_rig *waters_rig(const fm_mesh *mesh, int32_t mode)
+{
+    fm_landmark_rig_desc d;
+    fm_landmark_rig_desc_default(&d);
+    d.landmarks = WATERS_LANDMARKS;
+    d.landmark_count = COUNT_OF(WATERS_LANDMARKS);
+    d.mode = mode;
+    return rig_from(mesh, &d);
+}
+
+/* Waters' lid margins, corner to corner through the mid: [eye][upper, lower] (the mesh's
+ * shortest edge paths; each consecutive pair is checked to be an edge). */
+typedef struct margin {
+    uint32_t v[8], count;
+} margin;
+
+static const margin WATERS_MARGINS[2][2] = {
+    {{{455, 454, 457, 459, 461, 463, 465, 467}, 8}, {{455, 477, 475, 473, 471, 469, 467}, 7}},
+    {{{452, 453, 456, 458, 460, 462, 464, 466}, 8}, {{452, 476, 474, 472, 470, 468, 466}, 7}},
+};
+
+static int is_edge(const fm_mesh *mesh, uint32_t a, uint32_t b)
+{
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    for (uint32_t p = 0; p < info.polygon_count; p++) {
+        uint32_t first = info.polygon_first[p], k = info.polygon_first[p + 1] - first;
+        for (uint32_t i = 0; i < k; i++) {
+            uint32_t x = info.indices[first + i], y = info.indices[first + (i + 1) % k];
+            if ((x == a && y == b) || (x == b && y == a))
+                return 1;
+        }
+    }
+    return 0;
+}
+
+/* The distance from point p to the polyline of margin m, in positions pos. */
+static double to_margin(const float *pos, const float p[3], const margin *m)
+{
+    double best = HUGE_VAL;
+    for (uint32_t j = 0; j + 1 < m->count; j++) {
+        const float *a = pos + 3 * (size_t)m->v[j], *b = pos + 3 * (size_t)m->v[j + 1];
+        double ab[3], ap[3], aa = 0.0, t = 0.0, d = 0.0;
+        for (int i = 0; i < 3; i++) {
+            ab[i] = (double)b[i] - a[i];
+            ap[i] = (double)p[i] - a[i];
+            aa += ab[i] * ab[i];
+            t += ab[i] * ap[i];
+        }
+        t = aa > 0.0 ? t / aa : 0.0;
+        t = t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t);
+        for (int i = 0; i < 3; i++)
+            d += (ap[i] - t * ab[i]) * (ap[i] - t * ab[i]);
+        best = sqrt(d) < best ? sqrt(d) : best;
+    }
+    return best;
+}
+
+/* Eye s's lid in pose p: the widest gap between an upper margin vertex and the lower margin
+ * over the widest at rest, and the same at the upper mid over its rest gap. */
+typedef struct lid_gap {
+    double worst, mid;
+} lid_gap;
+
+static lid_gap lid_closure(const fm_mesh *mesh, const float *rest, const float *p, int s)
+{
+    const margin *up = &WATERS_MARGINS[s][0], *low = &WATERS_MARGINS[s][1];
+    for (int k = 0; k < 2; k++)
+        for (uint32_t j = 0; j + 1 < WATERS_MARGINS[s][k].count; j++)
+            assert_true(is_edge(mesh, WATERS_MARGINS[s][k].v[j], WATERS_MARGINS[s][k].v[j + 1]));
+    assert_int_equal(up->v[0], WATERS_LANDMARKS[6 + s].vertex); /* eye_inner */
+    assert_int_equal(up->v[up->count - 1], WATERS_LANDMARKS[8 + s].vertex); /* eye_outer */
+    uint32_t um = WATERS_LANDMARKS[10 + s].vertex;
+    double widest = 0.0, worst = 0.0;
+    for (uint32_t i = 1; i + 1 < up->count; i++) {
+        const float *r = rest + 3 * (size_t)up->v[i], *q = p + 3 * (size_t)up->v[i];
+        double at_rest = to_margin(rest, r, low), closed = to_margin(p, q, low);
+        widest = at_rest > widest ? at_rest : widest;
+        worst = closed > worst ? closed : worst;
+    }
+    lid_gap g = {worst / widest, to_margin(p, p + 3 * (size_t)um, low) /
+                                     to_margin(rest, rest + 3 * (size_t)um, low)};
+    return g;
+}
+
+static void waters_face_closes_its_lids_smiles_and_opens(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = waters_open();
+    if (!mesh) {
+        print_message("skipped: no reference face data\n");
+        skip();
+    }
+    static const char *const MODES[2] = {"additive", "sequential"};
+    for (int mode = 0; mode < 2; mode++) {
+        fm_rig *rig = waters_rig(mesh, mode ? FM_COMBINE_SEQUENTIAL : FM_COMBINE_ADDITIVE);
+        fm_rig_report r = report_of(rig);
+        for (const char *line = r.text; mode == 0 && *line; line += strcspn(line, "\n") + 1) {
+            int len = (int)strcspn(line, "\n");
+            if (strstr(line, "lid") && (const char *)strstr(line, "lid") < line + len)
+                print_message("Waters' report: %.*s\n", len, line);
+            if (!line[len])
+                break;
+        }
+        /* The correctives are there and reported; nothing is left to warn about the lids. */
+        assert_true(has_muscle(rig, "eyelid_fit_l"));
+        assert_true(has_muscle(rig, "eyelid_fit_r"));
+        assert_non_null(strstr(r.text, "corrective muscle eyelid_fit_l"));
+        assert_non_null(strstr(r.text, "corrective muscle eyelid_fit_r"));
+        for (const char *w = strstr(r.text, "warning: "); w; w = strstr(w + 1, "warning: ")) {
+            size_t len = strcspn(w, "\n");
+            char line[512];
+            snprintf(line, sizeof line, "%.*s", (int)len, w);
+            if (strstr(line, "lid") || strstr(line, "eye"))
+                fail_msg("a warning about the lids is left: %s", line);
+        }
+        float *rest = pose(rig, NULL, 0.0f);
+        const fm_mesh *rigged = fm_test_rig_info(rig).mesh;
+        /* AU45 lays every upper margin vertex on the lower margin; AU45 0.5 half way. */
+        float *blink = pose(rig, "AU45", 1.0f), *half = pose(rig, "AU45", 0.5f);
+        for (int s = 0; s < 2; s++) {
+            lid_gap closed = lid_closure(rigged, rest, blink, s);
+            lid_gap middle = lid_closure(rigged, rest, half, s);
+            print_message("%s: AU45 lid %s: widest margin gap %.2f%%, at the mid %.2f%% of "
+                          "rest (AU45 0.5: %.1f%%, %.1f%%); report %.2f%%\n",
+                          MODES[mode], s ? "r" : "l", 100.0 * closed.worst, 100.0 * closed.mid,
+                          100.0 * middle.worst, 100.0 * middle.mid,
+                          100.0 * r.lid_closed_gap[s]);
+            assert_below(closed.worst, 0.10);
+            assert_below(closed.mid, 0.10);
+            assert_below(r.lid_closed_gap[s], 0.10);
+            assert_true(middle.mid > 0.2 && middle.mid < 0.8);
+        }
+        /* The lid raiser turns the lid alone: the corrective never acts below 0. */
+        static const char *const LIDS[2] = {"eyelid_upper_l", "eyelid_upper_r"};
+        static const float RAISED[2] = {-0.35f, -0.35f};
+        float *raise = pose(rig, "AU5", 1.0f), *turned = pose_muscles(rig, LIDS, RAISED, 2);
+        size_t bytes = 12 * (size_t)fm_test_rig_info(rig).vertex_count;
+        assert_memory_equal(raise, turned, bytes);
+        fm_rig_info info = fm_test_rig_info(rig);
+        float *activations = calloc(info.muscle_count, sizeof(float)), *below = malloc(bytes);
+        uint32_t fit;
+        assert_non_null(activations);
+        assert_non_null(below);
+        assert_int_equal(fm_muscles_find(info.muscles, "eyelid_fit_l", &fit), FM_OK);
+        activations[fit] = -1.0f; /* the layer clamps it to its range, [0, 1] */
+        assert_int_equal(fm_muscles_evaluate(info.muscles, activations, info.muscle_count, below,
+                                             12),
+                         FM_OK);
+        assert_memory_equal(below, rest, bytes);
+        free(activations);
+        /* The lid tightener drives it with the rotation's share. */
+        static const char *const TIGHT[3] = {"orbicularis_oculi_l", "eyelid_upper_l",
+                                             "eyelid_fit_l"};
+        static const float SHARE[3] = {0.5f, 0.25f, 0.25f};
+        float *au7 = pose(rig, "AU7L", 1.0f), *shares = pose_muscles(rig, TIGHT, SHARE, 3);
+        assert_memory_equal(au7, shares, bytes);
+        free(au7);
+        free(shares);
+        free(below);
+        free(raise);
+        free(turned);
+        free(blink);
+        free(half);
+        free(rest);
+        fm_rig_destroy(rig);
+    }
+    /* The rest of the face still works: a smile lifts both corners, AU26 opens the mouth. */
+    fm_rig *rig = waters_rig(mesh, FM_COMBINE_ADDITIVE);
+    mediapipe w; /* the frame and landmarks, as for the MediaPipe face */
+    memset(&w, 0, sizeof w);
+    w.report = report_of(rig);
+    w.scale = w.report.scale;
+    float *rest = pose(rig, NULL, 0.0f);
+    fm_expressions *set = NULL;
+    fm_error err;
+    if (fm_expressions_create(rig, NULL, &set, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    fm_face *face = fm_test_face(rig, set, NULL);
+    float *smile = malloc(12 * (size_t)fm_test_face_info(face).vertex_count);
+    assert_non_null(smile);
+    assert_int_equal(fm_face_set_expression(face, "smile", 1.0f, &err), FM_OK);
+    assert_int_equal(fm_face_evaluate(face, smile, 12), FM_OK);
+    for (int s = 0; s < 2; s++) {
+        uint32_t corner = WATERS_LANDMARKS[s].vertex;
+        double up = along(&w, rest + 3 * (size_t)corner, smile + 3 * (size_t)corner, 1);
+        print_message("Waters, smile: mouth corner %s up %.3f eye distances\n", s ? "r" : "l",
+                      up);
+        assert_above(up, 0.04);
+    }
+    float *open = pose(rig, "AU26", 1.0f);
+    uint32_t lip_up = WATERS_LANDMARKS[2].vertex, lip_low = WATERS_LANDMARKS[3].vertex;
+    double opened = (gap(open, lip_up, lip_low) - gap(rest, lip_up, lip_low)) / w.scale;
+    print_message("Waters, AU26: the lip mids part by %.3f eye distances more than at rest\n",
+                  opened);
+    assert_above(opened, 0.20);
+    free(open);
+    free(smile);
+    free(rest);
+    fm_face_destroy(face);
+    fm_expressions_destroy(set);
+    fm_rig_destroy(rig);
+    fm_mesh_destroy(mesh);
+}
+
+/* The correctives on a moved, turned and scaled Waters face: the same muscles, every action
+ * unit (the lid ones among them) the transformed original's. */
+static void the_lid_corrective_follows_a_moved_turned_scaled_face(void **state)
+{
+    (void)state;
+    fm_mesh *mesh = waters_open();
+    if (!mesh) {
+        print_message("skipped: no reference face data\n");
+        skip();
+    }
+    fm_rig *original = waters_rig(mesh, FM_COMBINE_ADDITIVE);
+    double eyes = report_of(original).scale, worst = 0.0;
+    static const double scales[] = {1e-2, 0.37, 400.0};
+    for (size_t k = 0; k < COUNT_OF(scales); k++) {
+        similarity m = random_similarity(scales[k], 10.0, eyes);
+        fm_mesh *moved = transformed_copy(mesh, &m, 0);
+        fm_rig *rig = waters_rig(moved, FM_COMBINE_ADDITIVE);
+        fm_rig_report r = report_of(rig);
+        assert_int_equal(fm_test_rig_info(rig).muscle_count,
+                         fm_test_rig_info(original).muscle_count);
+        assert_true(has_muscle(rig, "eyelid_fit_l"));
+        assert_true(has_muscle(rig, "eyelid_fit_r"));
+        for (int s = 0; s < 2; s++)
+            assert_near(r.lid_closed_gap[s], report_of(original).lid_closed_gap[s], 1e-4);
+        double e = largest_error(original, rig, &m, eyes * scales[k]);
+        worst = e > worst ? e : worst;
+        fm_rig_destroy(rig);
+        fm_mesh_destroy(moved);
+    }
+    print_message("Waters, corrected lids: every action unit within %.3g eye distances of the "
+                  "transformed original\n",
+                  worst);
+    assert_below(worst, 1e-4);
+    fm_rig_destroy(original);
+    fm_mesh_destroy(mesh);
+}
+
 /* ---- failures ------------------------------------------------------------------------------ */
 
 /* The built-in face's landmarks as an array, to edit. */
@@ -804,6 +1073,8 @@ int main(void)
         cmocka_unit_test(the_mediapipe_face_smiles_opens_and_blinks),
         cmocka_unit_test(lips_apart_at_rest_close_at_every_bilabial),
         cmocka_unit_test(the_seal_follows_a_moved_turned_scaled_face),
+        cmocka_unit_test(waters_face_closes_its_lids_smiles_and_opens),
+        cmocka_unit_test(the_lid_corrective_follows_a_moved_turned_scaled_face),
         cmocka_unit_test(an_eye_without_lid_geometry_is_reported_not_refused),
         cmocka_unit_test(bad_landmarks_and_arguments_fail_cleanly),
         cmocka_unit_test(every_allocation_failure_is_clean),

@@ -92,9 +92,9 @@ static void to_float3(const double in[3], float out[3])
         out[i] = (float)in[i];
 }
 
-/* Each table row once or twice (paired), the three rotations beside the table and the two lip
- * seal muscles. */
-#define MUSCLE_MAX (2 * MUSCLE_ROWS + 5)
+/* Each table row once or twice (paired), the three rotations beside the table, the two lip
+ * seal muscles and the two lid correctives. */
+#define MUSCLE_MAX (2 * MUSCLE_ROWS + 7)
 
 /* What the placement reads, and the names it makes (the muscle descriptors point at them). */
 typedef struct fm__placement {
@@ -257,6 +257,27 @@ static fm_result place_muscles(fm__placement *p, fm_muscle_desc *out, uint32_t *
         d->min_activation = 0.0f;
         d->max_activation = 1.0f;
     }
+    /* Lids one rotation cannot close: a linear muscle each, added to the rotation at the same
+     * activation (infer_groups.h). Never below 0: the lid raiser (AU5) turns the lid alone. */
+    for (int side = 0; side < 2; side++) {
+        const fm__lid_fit *fit = &p->lid[side];
+        uint32_t g;
+        snprintf(p->names[n], FM__NAME_SIZE, "eyelid_fit%s", side ? "_r" : "_l");
+        if (!fit->valid || !fit->corrected ||
+            fm_mesh_find_group(p->mesh, p->names[n], &g) != FM_OK)
+            continue;
+        fm_muscle_desc *d = &out[n];
+        fm_muscle_desc_default(d, FM_MUSCLE_LINEAR);
+        d->name = p->names[n];
+        to_float3(fit->fit_origin, d->origin);
+        for (int i = 0; i < 3; i++)
+            d->target[i] = (float)(fit->fit_origin[i] + fit->fit_pull[i]);
+        d->radius = (float)fit->fit_radius;
+        d->weight_group = p->names[n];
+        d->min_activation = 0.0f;
+        d->max_activation = 1.0f;
+        n++;
+    }
     *count = n;
     return FM_OK;
 }
@@ -269,7 +290,8 @@ typedef struct channel {
 } channel;
 
 /* Muscles placed only on some meshes: channels to them are dropped where they are not. */
-static const char *const OPTIONAL_MUSCLES[] = {"lip_seal_upper", "lip_seal_lower"};
+static const char *const OPTIONAL_MUSCLES[] = {"lip_seal_upper", "lip_seal_lower", "eyelid_fit_l",
+                                               "eyelid_fit_r"};
 
 typedef struct facs_row {
     uint32_t number;
@@ -284,7 +306,11 @@ static const facs_row FACS[] = {
     {4, "brow lowerer", 1, {{"corrugator", 1.0f}}},
     {5, "upper lid raiser", 1, {{"eyelid_upper", -0.35f}}},
     {6, "cheek raiser", 1, {{"orbicularis_oculi", 0.7f}, {"zygomatic_major", 0.15f}}},
-    {7, "lid tightener", 1, {{"orbicularis_oculi", 0.5f}, {"eyelid_upper", 0.25f}}},
+    /* eyelid_fit (lids one rotation cannot close only) follows the lid rotation's weight. */
+    {7,
+     "lid tightener",
+     1,
+     {{"orbicularis_oculi", 0.5f}, {"eyelid_upper", 0.25f}, {"eyelid_fit", 0.25f}}},
     {9, "nose wrinkler", 1, {{"levator_labii_alaeque_nasi", 1.0f}, {"corrugator", 0.2f}}},
     {10, "upper lip raiser", 1, {{"levator_labii_superioris", 1.0f}}},
     {12, "lip corner puller", 1, {{"zygomatic_major", 1.0f}}},
@@ -326,9 +352,9 @@ static const facs_row FACS[] = {
       {"levator_labii_superioris_r", 0.25f}}},
     {26, "jaw drop", 0, {{"jaw", 0.5f}}},
     {27, "mouth stretch", 0, {{"jaw", 1.0f}}},
-    {43, "eyes closed", 1, {{"eyelid_upper", 1.0f}}},
-    {45, "blink", 1, {{"eyelid_upper", 1.0f}}},
-    {46, "wink", 1, {{"eyelid_upper", 1.0f}}},
+    {43, "eyes closed", 1, {{"eyelid_upper", 1.0f}, {"eyelid_fit", 1.0f}}},
+    {45, "blink", 1, {{"eyelid_upper", 1.0f}, {"eyelid_fit", 1.0f}}},
+    {46, "wink", 1, {{"eyelid_upper", 1.0f}, {"eyelid_fit", 1.0f}}},
 };
 
 #define FACS_ROWS (sizeof FACS / sizeof FACS[0])

@@ -16,8 +16,10 @@
  * rotation fitted for the inferred eyelid_upper group of side s, or not valid when the group is
  * the mesh's own (then it is fitted from the landmarks here). When seal is valid (NULL: none),
  * the lip seal muscles lip_seal_upper/_lower are placed too (masked by the groups of those
- * names, each where the mesh has it) and driven by AU23 and AU24. On success the rig owns
- * mesh. */
+ * names, each where the mesh has it) and driven by AU23 and AU24. Where lid[s] is corrected,
+ * the linear muscle eyelid_fit_<side> is placed (masked by its group, where the mesh has it)
+ * and driven with the lid rotation by AU7, AU43, AU45 and AU46 (not AU5). On success the rig
+ * owns mesh. */
 fm_result fm__default_rig_build(fm_mesh *mesh, const fm__face_frame *frame,
                                 const fm__face_landmarks *landmarks, const fm__lid_fit lid[2],
                                 const fm__lip_seal *seal, int32_t mode,

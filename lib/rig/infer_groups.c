@@ -32,6 +32,7 @@
 #define EYEBALL_RADIUS 0.19   /* where the lid's axis is first looked for */
 #define NO_LID_GAP 0.01       /* margins closer than this everywhere: no lid to close */
 #define LID_GAP_WARN 0.1      /* a closed gap past this share of the rest gap is reported */
+#define LID_FIT_GAP 0.05      /* a rotation leaving more than this gets the lid's corrective */
 #define LIPS_APART 0.02       /* lips further apart than this at rest get the seal muscles */
 /* Looking for a slit's contour, an edge inside the surface costs this many times its length, so
  * that the path keeps to the slit's boundary edges where the mesh has them. */
@@ -47,6 +48,18 @@ static double smooth01(double t)
 }
 
 static double clamp01(double t) { return t < 0.0 ? 0.0 : (t > 1.0 ? 1.0 : t); }
+
+/* A linear muscle's falloff (formula.h) in double. */
+static double falloff(double d, double radius)
+{
+    double c = cos(0.5 * FM_PI * d / radius);
+    return d < radius ? c * c : 0.0;
+}
+
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 /* ---- the groups ---------------------------------------------------------------------------- */
 
@@ -66,6 +79,8 @@ enum {
     G_SIDED, /* skin_l, skin_r, maxilla_l, ... in MASKS order, left then right */
     G_LIP_SEAL_UPPER = G_SIDED + 8,
     G_LIP_SEAL_LOWER,
+    G_EYELID_FIT_L,
+    G_EYELID_FIT_R,
     G_COUNT
 };
 
@@ -92,6 +107,8 @@ static const char *const GROUP_NAMES[G_COUNT] = {
     "skin_but_lid_margins_r",
     "lip_seal_upper",
     "lip_seal_lower",
+    "eyelid_fit_l",
+    "eyelid_fit_r",
 };
 
 /* The masks that get sided forms, in the order of the G_SIDED names. */
@@ -129,6 +146,9 @@ typedef struct infer {
     double *g_lid[2][2];         /* [eye][upper, lower] from each margin's inner vertices */
     double *g_margins;           /* from every margin vertex of both eyes, corners included */
     double *lid_weight[2];       /* per vertex of the upper margin */
+    double *fit_need[2];         /* per upper margin vertex: the corrective's pull on it */
+    double *partner;             /* 3 per upper margin vertex: its lower partner (refit_lid) */
+    double lid_rest_gap[2];      /* the widest gap between the margins at rest */
     /* The lip seal, per lip: the slit's side (vertices, and what each needs to meet the other
      * lip), and each vertex's need. */
     uint32_t *slit[2], slit_count[2];
@@ -158,6 +178,9 @@ static void plan_scratch(fm__layout *l, infer *g, uint32_t n, size_t neighbours)
         FM_LAYOUT_TAKE(l, g->lip[k].v, n);
         FM_LAYOUT_TAKE(l, g->g_lip[k], n);
         FM_LAYOUT_TAKE(l, g->lid_weight[k], n);
+        FM_LAYOUT_TAKE(l, g->fit_need[k], n);
+        if (k == 0)
+            FM_LAYOUT_TAKE(l, g->partner, 3 * (size_t)n);
         FM_LAYOUT_TAKE(l, g->slit[k], (size_t)n + 2);
         FM_LAYOUT_TAKE(l, g->slit_need[k], (size_t)n + 2);
         FM_LAYOUT_TAKE(l, g->seal_need[k], n);
@@ -417,8 +440,10 @@ static void distance_from(infer *g, const contour *from, const contour *other, i
 
 /* The point of the lower margin that the upper margin's vertex p can reach by a turn about the
  * left axis: the point of the lower path at the same l (the one nearest p when the path crosses
- * that l more than once), else the lower vertex nearest p. */
-static void lid_partner(const infer *g, const double p[3], const contour *low, double out[3])
+ * that l more than once), else the lower vertex nearest p. With `where`, the point as the
+ * vertices low->v[where[0]] and [where[1]] and the fraction *frac of the way between them. */
+static void lid_partner_at(const infer *g, const double p[3], const contour *low, double out[3],
+                           uint32_t where[2], double *frac)
 {
     double best = HUGE_VAL;
     for (uint32_t j = 0; j + 1 < low->count; j++) {
@@ -434,6 +459,11 @@ static void lid_partner(const infer *g, const double p[3], const contour *low, d
         if (d < best) {
             best = d;
             memcpy(out, c, sizeof c);
+            if (where) {
+                where[0] = j;
+                where[1] = j + 1;
+                *frac = t;
+            }
         }
     }
     if (best < HUGE_VAL)
@@ -445,8 +475,17 @@ static void lid_partner(const infer *g, const double p[3], const contour *low, d
         if (d < best) {
             best = d;
             memcpy(out, a, 3 * sizeof *out);
+            if (where) {
+                where[0] = where[1] = j;
+                *frac = 0.0;
+            }
         }
     }
+}
+
+static void lid_partner(const infer *g, const double p[3], const contour *low, double out[3])
+{
+    lid_partner_at(g, p, low, out, NULL, NULL);
 }
 
 /* The angle (about +l, so that a positive one turns the point down in front) that takes (u, f)
@@ -493,6 +532,18 @@ static double lid_cost(const infer *g, const contour *up, const contour *low, co
     return cost;
 }
 
+/* The lid axis's starting centre (u, f): u between the corners, an eyeball's radius (12 mm of
+ * 63) behind the lid mids. Not the centre the two mids alone give: that one is as loose along f
+ * as the fit, and float rounding would move it. */
+static void lid_start(const infer *g, int e, double c[2])
+{
+    const contour *up = &g->lid[e][0], *low = &g->lid[e][1];
+    const double *inner = at(g, up->v[0]), *outer = at(g, up->v[up->count - 1]);
+    const double *um = at(g, up->v[up->mid]), *lm = at(g, low->v[low->mid]);
+    c[0] = 0.5 * (inner[1] + outer[1]);
+    c[1] = 0.5 * (um[2] + lm[2]) - EYEBALL_RADIUS;
+}
+
 /* Fits the rotation that closes the upper lid of eye `e` (design section 4): the axis along l
  * through a centre in the eye's (u, f) plane at equal distance from each upper margin vertex
  * and its lower partner (Gauss-Newton from the centre the lid mids give), then each upper margin
@@ -517,12 +568,9 @@ static int fit_lid(infer *g, int e, const fm__face_frame *frame, fm__lid_fit *fi
     }
     if (!(rest_gap >= NO_LID_GAP))
         return 0;
-    /* The starting centre: u between the corners, an eyeball's radius (12 mm of 63) behind
-     * the lid mids. Not the centre the two mids alone give: that one is as loose along f as
-     * the fit below, and float rounding would move it. */
-    const double *inner = at(g, up->v[0]), *outer = at(g, up->v[n - 1]);
-    const double *um = at(g, up->v[up->mid]), *lm = at(g, low->v[low->mid]);
-    double c[2] = {0.5 * (inner[1] + outer[1]), 0.5 * (um[2] + lm[2]) - EYEBALL_RADIUS};
+    const double *um = at(g, up->v[up->mid]);
+    double c[2];
+    lid_start(g, e, c);
     /* Levenberg-Marquardt on r_i = |p_i - C| - |q_i - C|. The pairs' bisectors all but meet in
      * the lid's axis but are nearly parallel (the margins lie in front of it), so the sum is
      * stiff across them and nearly flat along them: a pull of weight `hold` back to the start
@@ -562,8 +610,12 @@ static int fit_lid(infer *g, int e, const fm__face_frame *frame, fm__lid_fit *fi
         if (len < 1e-13 || damping > 1e6)
             break;
     }
-    double mid_partner[3];
-    lid_partner(g, um, low, mid_partner);
+    double mid_partner[3], frac = 0.0;
+    uint32_t where[2] = {0, 0};
+    lid_partner_at(g, um, low, mid_partner, where, &frac);
+    fit->mid_partner[0] = low->v[where[0]];
+    fit->mid_partner[1] = low->v[where[1]];
+    fit->mid_partner_frac = frac;
     double closure = lid_angle(c, um, mid_partner);
     if (!(closure > 1e-3) || !isfinite(c[0]) || !isfinite(c[1]))
         return 0;
@@ -582,6 +634,7 @@ static int fit_lid(infer *g, int e, const fm__face_frame *frame, fm__lid_fit *fi
                           (rf - q[2]) * (rf - q[2]));
         worst = fmax(worst, gap);
     }
+    g->lid_rest_gap[e] = rest_gap;
     double pivot[3] = {um[0], c[0], c[1]};
     fm__frame_world(frame, pivot, fit->pivot);
     memcpy(fit->axis, frame->axis[0], sizeof fit->axis);
@@ -591,12 +644,12 @@ static int fit_lid(infer *g, int e, const fm__face_frame *frame, fm__lid_fit *fi
     return 1;
 }
 
-/* The upper lid weight at frame point p, before the fade: the margin's weights interpolated
- * along l (the segment whose point at p's l is nearest p), 0 beyond the corners. */
-static double lid_profile(const infer *g, int e, const double p[3])
+/* An upper lid value at frame point p, before the fade: the margin's `weight` (one per margin
+ * vertex) interpolated along l (the segment whose point at p's l is nearest p), 0 beyond the
+ * corners. */
+static double lid_profile(const infer *g, int e, const double *weight, const double p[3])
 {
     const contour *up = &g->lid[e][0];
-    const double *weight = g->lid_weight[e];
     double best = HUGE_VAL, w = 0.0;
     for (uint32_t j = 0; j + 1 < up->count; j++) {
         const double *a = at(g, up->v[j]), *b = at(g, up->v[j + 1]);
@@ -620,6 +673,201 @@ static double lid_fade(double t)
 {
     t = clamp01(t);
     return (1.0 - t) * (1.0 - t * t);
+}
+
+/* ---- the lid's corrective ------------------------------------------------------------------ */
+
+/* Where one rotation cannot lay the upper margin on the lower one, the rotation and a linear
+ * pull together can: for a centre c of the axis and a pull direction u (both in the (u, f)
+ * plane, the axis along l), each upper margin vertex p turns by its own angle onto the point of
+ * its circle about c that the line from its partner q back along u meets, x = q - n u with the
+ * least n >= 0 (the rotation does what it can, the pull the rest); where the line misses the
+ * circle, to the circle's point nearest the line. The closure is the largest angle, each
+ * vertex's weight its angle over it. */
+typedef struct lid_move {
+    double worst; /* the widest gap left, eye distances */
+    double pull;  /* the largest n */
+    double closure;
+} lid_move;
+
+#define LID_TURN_MAX (0.75 * FM_PI) /* no margin vertex turns further than this */
+#define FIT_DIRECTIONS 720          /* pull directions tried, a half degree apart */
+#define FIT_PULL_COST 0.1           /* the pull's weight against the gap in the choice */
+
+/* The move of margin vertex p onto partner q about centre c with pull u: its angle *t, its
+ * pull *n, and the gap left (the l offset included). */
+static double lid_vertex_move(const double c[2], const double u[2], const double p[3],
+                              const double q[3], double *t, double *n)
+{
+    double pu = p[1] - c[0], pf = p[2] - c[1], rho = sqrt(pu * pu + pf * pf);
+    double a[2] = {q[1] - c[0], q[2] - c[1]}, b = a[0] * u[0] + a[1] * u[1];
+    double disc = b * b - (a[0] * a[0] + a[1] * a[1]) + rho * rho, gap = 0.0, x[2];
+    *n = -1.0;
+    if (disc >= 0.0) {
+        double root = sqrt(disc);
+        *n = b - root >= 0.0 ? b - root : b + root;
+    }
+    if (*n < 0.0) { /* the line misses the circle on the ray: its nearest point */
+        *n = fmax(0.0, b);
+        x[0] = a[0] - *n * u[0];
+        x[1] = a[1] - *n * u[1];
+        gap = fabs(sqrt(x[0] * x[0] + x[1] * x[1]) - rho);
+    } else {
+        x[0] = a[0] - *n * u[0];
+        x[1] = a[1] - *n * u[1];
+    }
+    double angle = atan2(pu, pf) - atan2(x[0], x[1]);
+    if (angle > FM_PI)
+        angle -= 2.0 * FM_PI;
+    if (angle < -FM_PI)
+        angle += 2.0 * FM_PI;
+    if (angle < 0.0 || angle > LID_TURN_MAX) { /* the lid turns down, and not over the eye */
+        angle = angle < 0.0 ? 0.0 : LID_TURN_MAX;
+        double ru = c[0] + pu * cos(angle) - pf * sin(angle);
+        double rf = c[1] + pu * sin(angle) + pf * cos(angle);
+        double d[2] = {q[1] - ru, q[2] - rf};
+        *n = fmax(0.0, d[0] * u[0] + d[1] * u[1]);
+        double e[2] = {d[0] - *n * u[0], d[1] - *n * u[1]};
+        gap = sqrt(e[0] * e[0] + e[1] * e[1]);
+    }
+    *t = angle;
+    return sqrt(gap * gap + (q[0] - p[0]) * (q[0] - p[0]));
+}
+
+/* The move of eye e's whole upper margin about c with pull direction at `angle` in the (u, f)
+ * plane, onto the partners in g->partner; with t and need, each inner vertex's angle and pull. */
+static lid_move lid_margin_move(const infer *g, int e, const double c[2], double angle, double *t,
+                                double *need)
+{
+    const contour *up = &g->lid[e][0];
+    double u[2] = {cos(angle), sin(angle)};
+    lid_move m = {0.0, 0.0, 0.0};
+    for (uint32_t i = 1; i + 1 < up->count; i++) {
+        const double *p = at(g, up->v[i]), *q = &g->partner[3 * (size_t)i];
+        double ti, ni;
+        m.worst = fmax(m.worst, lid_vertex_move(c, u, p, q, &ti, &ni));
+        m.pull = fmax(m.pull, ni);
+        m.closure = fmax(m.closure, ti);
+        if (t) {
+            t[i] = ti;
+            need[i] = ni;
+        }
+    }
+    return m;
+}
+
+static double lid_move_cost(const lid_move *m) { return m->worst + FIT_PULL_COST * m->pull; }
+
+/* Refits eye e's lid with its corrective (infer_groups.h): the centre the rotation was fitted
+ * about or the starting one, and the pull direction, that leave the least gap (and, at nearly
+ * equal gaps, need the least pull), by a search over directions refined by golden sections.
+ * Replaces the rotation's pivot, closure and margin weights, and sets the corrective's needs
+ * (g->fit_need); the pull's length and falloff follow from the group (lid_corrective_group).
+ * Leaves the fit as it was when this closes the lid no better. */
+static void refit_lid(infer *g, int e, fm__lid_fit *fit)
+{
+    const contour *up = &g->lid[e][0];
+    uint32_t n = up->count;
+    double centres[2][2], pivot[3];
+    fm__frame_local(g->frame, fit->pivot, pivot);
+    centres[0][0] = pivot[1];
+    centres[0][1] = pivot[2];
+    lid_start(g, e, centres[1]);
+    for (uint32_t i = 1; i + 1 < n; i++)
+        lid_partner(g, at(g, up->v[i]), &g->lid[e][1], &g->partner[3 * (size_t)i]);
+    double best_cost = HUGE_VAL, best_angle = 0.0;
+    int best_centre = 0;
+    for (int k = 0; k < 2; k++) {
+        for (int j = 0; j < FIT_DIRECTIONS; j++) {
+            double angle = 2.0 * FM_PI * j / FIT_DIRECTIONS;
+            lid_move m = lid_margin_move(g, e, centres[k], angle, NULL, NULL);
+            if (m.closure > 1e-3 && lid_move_cost(&m) < best_cost) {
+                best_cost = lid_move_cost(&m);
+                best_angle = angle;
+                best_centre = k;
+            }
+        }
+    }
+    if (best_cost == HUGE_VAL)
+        return;
+    /* Golden sections over the step either side of the best direction. */
+    const double *c = centres[best_centre];
+    double lo = best_angle - 2.0 * FM_PI / FIT_DIRECTIONS;
+    double hi = best_angle + 2.0 * FM_PI / FIT_DIRECTIONS, r = 0.5 * (sqrt(5.0) - 1.0);
+    for (int iter = 0; iter < 40; iter++) {
+        double a = hi - r * (hi - lo), b = lo + r * (hi - lo);
+        lid_move ma = lid_margin_move(g, e, c, a, NULL, NULL);
+        lid_move mb = lid_margin_move(g, e, c, b, NULL, NULL);
+        if (lid_move_cost(&ma) <= lid_move_cost(&mb))
+            hi = b;
+        else
+            lo = a;
+    }
+    double angle = 0.5 * (lo + hi), *t = g->dist; /* dist: free scratch here */
+    lid_move m = lid_margin_move(g, e, c, angle, t, g->fit_need[e]);
+    if (lid_move_cost(&m) > best_cost) {
+        angle = best_angle;
+        m = lid_margin_move(g, e, c, angle, t, g->fit_need[e]);
+    }
+    double rest_gap = g->lid_rest_gap[e];
+    if (!(m.closure > 1e-3) || !(m.worst < fit->closed_gap * rest_gap) || !(m.pull > 0.0))
+        return;
+    double *weight = g->lid_weight[e], *need = g->fit_need[e];
+    weight[0] = weight[n - 1] = need[0] = need[n - 1] = 0.0;
+    for (uint32_t i = 1; i + 1 < n; i++)
+        weight[i] = clamp01(t[i] / m.closure);
+    double axis_point[3] = {pivot[0], c[0], c[1]}, dir[3] = {0.0, cos(angle), sin(angle)};
+    fm__frame_world(g->frame, axis_point, fit->pivot);
+    fit->closure = m.closure;
+    fm__frame_direction(g->frame, dir, fit->fit_pull); /* unit for now */
+    fit->corrected_gap = m.worst / rest_gap;
+    fit->corrected = 1;
+}
+
+/* The group eyelid_fit_<side> of a refitted lid and its muscle's origin, pull and radius: the
+ * margin vertices' needs, the lid weights' rule (profile along l, fade above the margin) with
+ * the needs for weights, over the falloff about the origin (on the rotation's axis) times the
+ * largest need over the falloff, so that activation 1 moves each vertex by its need. */
+static void lid_corrective_group(infer *g, int e, fm__lid_fit *fit)
+{
+    const contour *up = &g->lid[e][0];
+    const double *need = g->fit_need[e];
+    double *want = g->dist, o[3], reach = 0.0; /* dist: free scratch here */
+    fm__frame_local(g->frame, fit->pivot, o);
+    for (uint32_t v = 0; v < g->n; v++) {
+        double gu = g->g_lid[e][0][v];
+        want[v] = 0.0;
+        if (g->w[G_SKIN][v] > 0.0f && gu < LID_FADE && gu < g->g_lid[e][1][v])
+            want[v] = lid_profile(g, e, need, at(g, v)) * lid_fade(gu / LID_FADE);
+    }
+    for (uint32_t i = 0; i < up->count; i++)
+        want[up->v[i]] = need[i];
+    for (uint32_t v = 0; v < g->n; v++)
+        if (want[v] > 0.0) {
+            const double *p = at(g, v);
+            double r[3] = {p[0] - o[0], p[1] - o[1], p[2] - o[2]};
+            reach = fmax(reach, sqrt(dot3(r, r)));
+        }
+    /* Twice the reach: the falloff stays above one half over the lid. */
+    double radius = 2.0 * reach, pull = 0.0;
+    float *w = g->w[G_EYELID_FIT_L + e];
+    for (int pass = 0; pass < 2; pass++)
+        for (uint32_t v = 0; v < g->n; v++) {
+            if (!(want[v] > 0.0))
+                continue;
+            const double *p = at(g, v);
+            double r[3] = {p[0] - o[0], p[1] - o[1], p[2] - o[2]};
+            double f = falloff(sqrt(dot3(r, r)), radius);
+            if (pass == 0)
+                pull = fmax(pull, want[v] / f);
+            else if (!g->have[G_EYELID_FIT_L + e])
+                w[v] = (float)clamp01(want[v] / (f * pull));
+        }
+    double s = g->frame->scale;
+    memcpy(fit->fit_origin, fit->pivot, sizeof fit->fit_origin);
+    for (int k = 0; k < 3; k++)
+        fit->fit_pull[k] *= pull * s;
+    fit->fit_radius = radius * s;
 }
 
 /* ---- the mouth ----------------------------------------------------------------------------- */
@@ -763,13 +1011,6 @@ static void slit_gap(const infer *g, int k, uint32_t i, double d[3])
     }
 }
 
-/* The seal's falloff (the linear muscle's, formula.h) in double. */
-static double seal_falloff(double d, double radius)
-{
-    double c = cos(0.5 * FM_PI * d / radius);
-    return d < radius ? c * c : 0.0;
-}
-
 /* The lip seal (infer_groups.h). Each lip vertex needs to move, along the mean gap, by the
  * share of the local gap that takes its slit side half way to the other's (interpolated along
  * l from the slit's vertices), times its lip's weight and a fade to 0 at LIP_DEPTH from its
@@ -834,7 +1075,7 @@ static void infer_seal(infer *g, fm__lip_seal *seal)
                 if (!(need > 0.0))
                     continue;
                 const double *p = at(g, v);
-                double f = seal_falloff(sqrt((p[0] - o[0]) * (p[0] - o[0]) +
+                double f = falloff(sqrt((p[0] - o[0]) * (p[0] - o[0]) +
                                              (p[1] - o[1]) * (p[1] - o[1]) +
                                              (p[2] - o[2]) * (p[2] - o[2])),
                                         radius);
@@ -1007,15 +1248,20 @@ static void infer_lids(infer *g, fm__group_list *out, int no_lid[2])
         no_lid[e] = 0;
         if (!g->have[G_EYELID_UPPER_L + e]) {
             no_lid[e] = !fit_lid(g, e, g->frame, &out->lid[e]);
+            if (!no_lid[e] && out->lid[e].closed_gap > LID_FIT_GAP)
+                refit_lid(g, e, &out->lid[e]);
             float *w = g->w[G_EYELID_UPPER_L + e];
             for (uint32_t v = 0; v < g->n && !no_lid[e]; v++) {
                 double gu = g->g_lid[e][0][v];
                 if (g->w[G_SKIN][v] > 0.0f && gu < LID_FADE && gu < g->g_lid[e][1][v])
-                    w[v] = (float)clamp01(lid_profile(g, e, at(g, v)) * lid_fade(gu / LID_FADE));
+                    w[v] = (float)clamp01(lid_profile(g, e, g->lid_weight[e], at(g, v)) *
+                                         lid_fade(gu / LID_FADE));
             }
             /* the margin exactly as fitted */
             for (uint32_t i = 0; i < up->count && !no_lid[e]; i++)
                 w[up->v[i]] = (float)g->lid_weight[e][i];
+            if (!no_lid[e] && out->lid[e].corrected)
+                lid_corrective_group(g, e, &out->lid[e]);
         }
         if (!g->have[G_EYELID_LOWER_L + e] && low->count >= 3) {
             double l0 = at(g, low->v[0])[0], l1 = at(g, low->v[low->count - 1])[0];
@@ -1210,6 +1456,8 @@ fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
                 optional = 1, g.emit[k] = !g.have[k] && out->lid[k - G_EYELID_UPPER_L].valid;
             else if (k == G_LIP_SEAL_UPPER || k == G_LIP_SEAL_LOWER)
                 optional = 1, g.emit[k] = !g.have[k] && out->seal.valid;
+            else if (k == G_EYELID_FIT_L || k == G_EYELID_FIT_R)
+                optional = 1, g.emit[k] = !g.have[k] && out->lid[k - G_EYELID_FIT_L].corrected;
             else
                 g.emit[k] = !g.have[k];
             if (optional && members(g.w[k], g.n) == 0)
@@ -1247,11 +1495,23 @@ fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
                                 "margin apart from eye_inner to eye_outer): its lid will not "
                                 "close",
                                 side);
-            else if (out->lid[e].valid && out->lid[e].closed_gap >= LID_GAP_WARN)
+            if (no_lid[e] || !out->lid[e].valid)
+                continue;
+            const fm__lid_fit *fit = &out->lid[e];
+            if (fit->corrected)
                 fm__report_line(report,
-                                "warning: one rotation closes the %s upper lid only to %.0f%% "
-                                "of its rest gap",
-                                side, 100.0 * out->lid[e].closed_gap);
+                                "one rotation closes the %s upper lid only to %.1f%% of its "
+                                "rest gap: turned with the corrective muscle eyelid_fit%s "
+                                "(AU7, AU43, AU45, AU46) it closes to %.1f%%",
+                                side, 100.0 * fit->closed_gap, e ? "_r" : "_l",
+                                100.0 * fit->corrected_gap);
+            double left = fit->corrected ? fit->corrected_gap : fit->closed_gap;
+            const char *what = fit->corrected ? "one rotation with its corrective" : "one rotation";
+            if (left >= LID_GAP_WARN)
+                fm__report_line(report,
+                                "warning: %s closes the %s upper lid only to %.0f%% of its "
+                                "rest gap",
+                                what, side, 100.0 * left);
         }
     }
     fm__free(a, scratch, scratch_size);

@@ -23,16 +23,37 @@
  *  - the sided masks <m>_l and <m>_r for m in skin, maxilla, jaw, skin_but_lid_margins: m
  *    times a smooth step across the mid-plane (0.5 on it), so that the left and right forms of
  *    a paired muscle add up to the mask on the midline;
- *  - lip_seal_upper, lip_seal_lower: only when the lips are apart at rest (see fm__lip_seal). */
+ *  - lip_seal_upper, lip_seal_lower: only when the lips are apart at rest (see fm__lip_seal);
+ *  - eyelid_fit_l/_r: only where one rotation cannot close an inferred lid (see fm__lid_fit). */
 
 /* The rotation that closes one upper lid, for the eyelid_upper_<side> group: about the line
  * through `pivot` along `axis` (mesh coordinates; axis a unit vector), by `closure` radians at
- * weight 1 (the sign turns the lid down). valid is 0 when the mesh has no lid geometry there. */
+ * weight 1 (the sign turns the lid down). valid is 0 when the mesh has no lid geometry there.
+ *
+ * Where the rotation leaves more than 5% of the rest gap on some upper margin vertex (the two
+ * margins are not at one distance from any axis), the lid is refitted with a corrective and
+ * `corrected` is 1: a linear muscle, added to the rotation at the same activation, and the
+ * rotation (pivot, closure and margin weights replaced) together move each margin vertex onto
+ * its lower partner: the vertex turns onto the point of its circle that the line back from its
+ * partner along the pull meets, and the pull does the rest. The axis's centre (the fitted one
+ * or an eyeball's radius behind the lid mids) and the pull direction are those that leave the
+ * least gap. The muscle pulls from `fit_origin` (on the rotation's axis, so that turning a point
+ * keeps its falloff) along `fit_pull`, with the cos^2 falloff of `fit_radius`, masked by the
+ * group eyelid_fit_<side>, whose weights fade above the margin as the lid weights do. The mesh's
+ * own eyelid_fit_<side> group, if any, is kept and used as the mask. */
 typedef struct fm__lid_fit {
     int valid;
     double pivot[3], axis[3];
     double closure;
-    double closed_gap; /* predicted gap at closure over the rest gap, 0 .. 1 */
+    double closed_gap; /* the first rotation's predicted gap at closure over the rest gap */
+    int corrected;
+    double fit_origin[3], fit_pull[3], fit_radius;
+    double corrected_gap; /* predicted gap with the corrective, over the rest gap */
+    /* The upper mid's partner on the lower margin: mid_partner_frac of the way from vertex
+     * mid_partner[0] to [1]. A lid with a corrective is closed on it (their mids need not face
+     * each other). */
+    uint32_t mid_partner[2];
+    double mid_partner_frac;
 } fm__lid_fit;
 
 /* Two linear muscles that close lips which are apart at rest: each moves its lip along its pull

@@ -62,9 +62,19 @@ static double distance(const float *a, const float *b)
     return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
 }
 
+/* The point fraction t of the way from p to r. */
+static void between(const float p[3], const float r[3], double t, float out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = (float)(p[i] + t * (r[i] - p[i]));
+}
+
 /* The findings that need the built rig: muscles that move nothing, and how far each lid
- * closes at AU45 (the upper lid muscle at 1), measured between the lid mids. */
-static fm_result check_rig(const fm_rig *rig, const fm__face_landmarks *lm, fm_rig_report *numbers,
+ * closes at AU45 (the upper lid muscle and its corrective, if any, at 1), measured between the
+ * lid mids; for a lid with a corrective, from the upper mid to its partner on the lower margin
+ * (infer_groups.h), since such a mesh's mids need not face each other. */
+static fm_result check_rig(const fm_rig *rig, const fm__face_landmarks *lm,
+                           const fm__lid_fit lid_fit[2], fm_rig_report *numbers,
                            fm__report *report, const fm_allocator *a, fm_error *err,
                            const char *fn)
 {
@@ -102,23 +112,45 @@ static fm_result check_rig(const fm_rig *rig, const fm__face_landmarks *lm, fm_r
                             suffix);
             continue;
         }
+        uint32_t fit = UINT32_MAX;
+        snprintf(name, sizeof name, "eyelid_fit%s", suffix);
+        if (fm_muscles_find(layer, name, &fit) != FM_OK)
+            fit = UINT32_MAX;
         activations[m] = 1.0f;
+        if (fit != UINT32_MAX)
+            activations[fit] = 1.0f;
         fm_muscles_evaluate(layer, activations, n, pose, 3 * sizeof(float));
         activations[m] = 0.0f;
+        if (fit != UINT32_MAX)
+            activations[fit] = 0.0f;
         const fm_mesh *mesh = rig->mesh;
         float rest_up[3] = {mesh->x[up], mesh->y[up], mesh->z[up]};
         float rest_low[3] = {mesh->x[low], mesh->y[low], mesh->z[low]};
+        float closed_low[3];
+        memcpy(closed_low, pose + 3 * (size_t)low, sizeof closed_low);
+        const fm__lid_fit *f = &lid_fit[side];
+        int partner = fit != UINT32_MAX && f->valid && f->corrected;
+        if (partner) {
+            uint32_t v0 = f->mid_partner[0], v1 = f->mid_partner[1];
+            float p0[3] = {mesh->x[v0], mesh->y[v0], mesh->z[v0]};
+            float p1[3] = {mesh->x[v1], mesh->y[v1], mesh->z[v1]};
+            between(p0, p1, f->mid_partner_frac, rest_low);
+            between(pose + 3 * (size_t)v0, pose + 3 * (size_t)v1, f->mid_partner_frac, closed_low);
+        }
         double rest_gap = distance(rest_up, rest_low);
-        double gap = distance(pose + 3 * (size_t)up, pose + 3 * (size_t)low);
+        double gap = distance(pose + 3 * (size_t)up, closed_low);
         float ratio = rest_gap > 0.0 ? (float)(gap / rest_gap) : 0.0f;
         numbers->lid_closed_gap[side] = ratio;
-        fm__report_line(report, "lid%s: at AU45 the gap between the lid mids is %.1f%% of rest",
-                        suffix, 100.0 * ratio);
+        fm__report_line(report, "lid%s: at AU45 the gap between the %s is %.1f%% of rest", suffix,
+                        partner ? "upper lid mid and the lower margin below it" : "lid mids",
+                        100.0 * ratio);
         if (ratio > 0.1f)
             fm__report_line(report,
-                            "warning: lid%s closes only to %.0f%% of its rest gap: one rotation "
-                            "cannot lay this mesh's upper lid onto the lower one",
-                            suffix, 100.0 * ratio);
+                            "warning: lid%s closes only to %.0f%% of its rest gap: %s cannot "
+                            "lay this mesh's upper lid onto the lower one",
+                            suffix, 100.0 * ratio,
+                            fit != UINT32_MAX ? "one rotation with its corrective"
+                                              : "one rotation");
     }
     fm__free(a, pose, bytes);
     fm__free(a, activations, sizeof(float) * (n ? n : 1));
@@ -195,7 +227,7 @@ fm_result fm__rig_from_landmarks(const fm_mesh *mesh, const fm_landmark_rig_desc
         for (int id = 0; id < FM__LM_COUNT; id++)
             n->landmarks_inferred += !s->landmarks.given[id];
         n->groups_inferred = s->groups.count;
-        r = check_rig(rig, &s->landmarks, n, &s->report, &a, err, fn);
+        r = check_rig(rig, &s->landmarks, s->groups.lid, n, &s->report, &a, err, fn);
     }
     if (r == FM_OK && (d->flags & FM_LANDMARK_RIG_STRICT) && s->report.warnings > 0) {
         const char *w = strstr(s->report.text, "warning: ");
