@@ -466,3 +466,209 @@ int32_t fm_test_owns(const fm_phonemes *phonemes, uint32_t muscle)
     assert_int_equal(fm_phonemes_owns_muscle(phonemes, muscle, &owned), FM_OK);
     return owned;
 }
+
+float *fm_test_evaluate(const fm_face *face)
+{
+    float *p = malloc(12 * (size_t)fm_test_face_info(face).vertex_count);
+    assert_non_null(p);
+    assert_int_equal(fm_face_evaluate(face, p, 12), FM_OK);
+    return p;
+}
+
+float *fm_test_pose(const fm_rig *rig, const char *unit, float value)
+{
+    fm_face *face = fm_test_face(rig, NULL, NULL);
+    fm_error err;
+    if (unit && fm_face_set_action_unit(face, unit, value, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    float *p = fm_test_evaluate(face);
+    fm_face_destroy(face);
+    return p;
+}
+
+fm_rig *fm_test_landmark_rig(const fm_mesh *mesh, const fm_landmark_rig_desc *desc)
+{
+    fm_rig *rig = NULL;
+    fm_error err;
+    if (fm_rig_create_from_landmarks(mesh, desc, &rig, &err) != FM_OK)
+        fail_msg("fm_rig_create_from_landmarks: %s", err.message);
+    return rig;
+}
+
+/* ---- copies of meshes ---------------------------------------------------------------------- */
+
+double fm_test_distance(const float *pos, uint32_t a, uint32_t b)
+{
+    double d0 = (double)pos[3 * (size_t)a] - pos[3 * (size_t)b];
+    double d1 = (double)pos[3 * (size_t)a + 1] - pos[3 * (size_t)b + 1];
+    double d2 = (double)pos[3 * (size_t)a + 2] - pos[3 * (size_t)b + 2];
+    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+}
+
+fm_landmark_desc *fm_test_landmarks(const fm_mesh *mesh, uint32_t *count)
+{
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    fm_landmark_desc *l = malloc(sizeof *l * (info.landmark_count + 1)); /* never malloc(0) */
+    assert_non_null(l);
+    for (uint32_t i = 0; i < info.landmark_count; i++)
+        assert_int_equal(fm_mesh_get_landmark(mesh, i, &l[i]), FM_OK);
+    *count = info.landmark_count;
+    return l;
+}
+
+void fm_test_mesh_copy_open(fm_test_mesh_copy *c, const fm_mesh *mesh)
+{
+    fm_mesh_info info = fm_test_mesh_info(mesh);
+    uint32_t landmarks;
+    c->positions = fm_test_positions(mesh);
+    c->polygon_sizes = malloc(sizeof(uint32_t) * (info.polygon_count + 1));
+    c->indices = malloc(sizeof(uint32_t) * (info.index_count + 1));
+    c->groups = malloc(sizeof *c->groups * (info.group_count + 1));
+    c->landmarks = fm_test_landmarks(mesh, &landmarks);
+    assert_non_null(c->polygon_sizes);
+    assert_non_null(c->indices);
+    assert_non_null(c->groups);
+    for (uint32_t p = 0; p < info.polygon_count; p++)
+        c->polygon_sizes[p] = info.polygon_first[p + 1] - info.polygon_first[p];
+    if (info.index_count)
+        memcpy(c->indices, info.indices, sizeof(uint32_t) * info.index_count);
+    for (uint32_t g = 0; g < info.group_count; g++)
+        c->groups[g] = fm_test_group_at(mesh, g);
+    fm_mesh_desc_default(&c->desc);
+    c->desc.vertex_count = info.vertex_count;
+    c->desc.positions = c->positions;
+    c->desc.polygon_count = info.polygon_count;
+    c->desc.polygon_sizes = c->polygon_sizes;
+    c->desc.indices = c->indices;
+    c->desc.index_count = info.index_count;
+    c->desc.corner_uvs = info.corner_uvs;
+    c->desc.groups = c->groups;
+    c->desc.group_count = info.group_count;
+    c->desc.landmarks = c->landmarks;
+    c->desc.landmark_count = landmarks;
+}
+
+fm_mesh *fm_test_mesh_copy_create(const fm_test_mesh_copy *c)
+{
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    if (fm_mesh_create(&c->desc, &mesh, &err) != FM_OK)
+        fail_msg("fm_mesh_create: %s", err.message);
+    return mesh;
+}
+
+void fm_test_mesh_copy_close(fm_test_mesh_copy *c)
+{
+    free(c->positions);
+    free(c->polygon_sizes);
+    free(c->indices);
+    free(c->groups);
+    free(c->landmarks);
+}
+
+/* ---- moving, turning and scaling ----------------------------------------------------------- */
+
+uint32_t fm_test_random_bits(uint32_t *state)
+{
+    *state = *state * 1664525u + 1013904223u;
+    return *state >> 8;
+}
+
+double fm_test_random(uint32_t *state) { return (double)fm_test_random_bits(state) / 16777216.0; }
+
+fm_test_similarity fm_test_identity(void)
+{
+    fm_test_similarity m = {{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}, 1.0, {0, 0, 0}};
+    return m;
+}
+
+void fm_test_random_rotation(uint32_t *state, double r[3][3])
+{
+    /* A point of the unit 4-ball (the rest of the cube rejected), normalised: every rotation
+     * is as likely. */
+    double q[4], n;
+    do {
+        n = 0.0;
+        for (int k = 0; k < 4; k++) {
+            q[k] = fm_test_random(state) * 2.0 - 1.0;
+            n += q[k] * q[k];
+        }
+    } while (n < 0.01 || n > 1.0);
+    n = sqrt(n);
+    double w = q[0] / n, x = q[1] / n, y = q[2] / n, z = q[3] / n;
+    const double m[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
+                            {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
+                            {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}};
+    memcpy(r, m, sizeof m);
+}
+
+fm_test_similarity fm_test_random_similarity(uint32_t *state, double scale, double reach,
+                                             double unit)
+{
+    fm_test_similarity m;
+    fm_test_random_rotation(state, m.r);
+    m.s = scale;
+    for (int i = 0; i < 3; i++)
+        m.t[i] = (fm_test_random(state) * 2.0 - 1.0) * reach * unit * scale;
+    return m;
+}
+
+void fm_test_apply(const fm_test_similarity *m, const float p[3], double out[3])
+{
+    for (int i = 0; i < 3; i++)
+        out[i] = m->s * (m->r[i][0] * p[0] + m->r[i][1] * p[1] + m->r[i][2] * p[2]) + m->t[i];
+}
+
+fm_mesh *fm_test_transformed_copy(const fm_mesh *mesh, const fm_test_similarity *m, int keep_groups)
+{
+    fm_test_mesh_copy c;
+    fm_test_mesh_copy_open(&c, mesh);
+    for (uint32_t v = 0; v < c.desc.vertex_count; v++) {
+        float *p = c.positions + 3 * (size_t)v;
+        double q[3];
+        fm_test_apply(m, p, q);
+        for (int i = 0; i < 3; i++)
+            p[i] = (float)q[i];
+    }
+    if (!keep_groups) {
+        c.desc.groups = NULL;
+        c.desc.group_count = 0;
+    }
+    fm_mesh *out = fm_test_mesh_copy_create(&c);
+    fm_test_mesh_copy_close(&c);
+    return out;
+}
+
+/* ---- the MediaPipe face -------------------------------------------------------------------- */
+
+fm_mesh *fm_test_mediapipe(int iris)
+{
+    const char *path = fm_test_facedata(0, iris ? "mediapipe/face_model_with_iris.obj"
+                                                : "mediapipe/canonical_face_model.obj");
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    if (fm_obj_load(path, NULL, &mesh, &err) != FM_OK)
+        fail_msg("cannot load %s: %s", path, err.message);
+    return mesh;
+}
+
+fm_mesh *fm_test_prepare_mediapipe(const fm_mesh *mesh, uint32_t flags, fm_mesh_prepare_info *info)
+{
+    const fm_landmark_desc *table;
+    uint32_t count;
+    assert_int_equal(
+        fm_known_landmarks("mediapipe", fm_test_mesh_info(mesh).vertex_count, &table, &count),
+        FM_OK);
+    fm_mesh_prepare_desc d;
+    fm_mesh_prepare_desc_default(&d);
+    d.flags = flags;
+    d.landmarks = table;
+    d.landmark_count = count;
+    fm_mesh *out = NULL;
+    fm_error err;
+    info->struct_size = (uint32_t)sizeof *info;
+    if (fm_mesh_prepare(mesh, &d, &out, info, &err) != FM_OK)
+        fail_msg("fm_mesh_prepare: %s", err.message);
+    assert_int_equal(err.code, FM_OK);
+    return out;
+}

@@ -143,6 +143,75 @@ double fm_test_mirror_error(const float *a, const float *b, const uint32_t *map,
 uint32_t fm_test_lid_margins(const fm_mesh *mesh, const float *rest, int side, uint32_t *upper,
                              uint32_t *lower, uint32_t max);
 
+/* The distance between vertices a and b of packed xyz positions. */
+double fm_test_distance(const float *pos, uint32_t a, uint32_t b);
+
+/* The mesh's landmarks as an array (malloc'd, to edit), their count in *count. */
+fm_landmark_desc *fm_test_landmarks(const fm_mesh *mesh, uint32_t *count);
+
+/* A copy of a mesh, to change before it is made: desc describes the mesh as it is (positions,
+ * polygons, UVs, groups, landmarks) through the malloc'd arrays below, each sized for the mesh
+ * and free to rewrite in place, and the mesh's own corner UVs (valid while it lives). */
+typedef struct fm_test_mesh_copy {
+    fm_mesh_desc desc;
+    float *positions;        /* 3 per vertex */
+    uint32_t *polygon_sizes; /* one per polygon */
+    uint32_t *indices;       /* the polygons' corners */
+    fm_vertex_group_desc *groups;
+    fm_landmark_desc *landmarks;
+} fm_test_mesh_copy;
+
+/* Fills c from mesh; fails the test if out of memory. */
+void fm_test_mesh_copy_open(fm_test_mesh_copy *c, const fm_mesh *mesh);
+
+/* The mesh c->desc describes; fails the test (printing the message) if it cannot be made. */
+fm_mesh *fm_test_mesh_copy_create(const fm_test_mesh_copy *c);
+
+/* Frees the arrays of c. */
+void fm_test_mesh_copy_close(fm_test_mesh_copy *c);
+
+/* ---- moving, turning and scaling ----------------------------------------------------------- */
+
+/* The next number of a linear congruential generator at *state (the same sequence on every
+ * platform, unlike rand_r): 24 random bits, or a double in [0, 1). */
+uint32_t fm_test_random_bits(uint32_t *state);
+double fm_test_random(uint32_t *state);
+
+/* A similarity transform p -> s R p + t (r: the rows of R). */
+typedef struct fm_test_similarity {
+    double r[3][3], s, t[3];
+} fm_test_similarity;
+
+/* The identity transform. */
+fm_test_similarity fm_test_identity(void);
+
+/* A random rotation (rows of r), drawn from *state: every rotation is as likely. */
+void fm_test_random_rotation(uint32_t *state, double r[3][3]);
+
+/* A random rotation, the scale `scale` and a random translation of up to `reach` times unit
+ * times scale along each axis (unit: the mesh's size, such as its eye distance). */
+fm_test_similarity fm_test_random_similarity(uint32_t *state, double scale, double reach,
+                                             double unit);
+
+/* m applied to the point p. */
+void fm_test_apply(const fm_test_similarity *m, const float p[3], double out[3]);
+
+/* A copy of mesh with every vertex under m, keeping its polygons, UVs, landmarks and (if
+ * keep_groups) groups; fails the test if it cannot be made. */
+fm_mesh *fm_test_transformed_copy(const fm_mesh *mesh, const fm_test_similarity *m,
+                                  int keep_groups);
+
+/* ---- the MediaPipe face (FM_FACEDATA_DIR/mediapipe) ---------------------------------------- */
+
+/* The MediaPipe canonical face (468 vertices) or the one with irises (478), as its OBJ file has
+ * it: no landmarks, mouth and eyes closed by polygons. Fails the test if it cannot be read. */
+fm_mesh *fm_test_mediapipe(int iris);
+
+/* fm_mesh_prepare of mesh with MediaPipe's known landmarks for its vertex count and `flags`
+ * (FM_PREPARE_*; 0: both), filling *info; fails the test on an error, or if err is not cleared
+ * on success. */
+fm_mesh *fm_test_prepare_mediapipe(const fm_mesh *mesh, uint32_t flags, fm_mesh_prepare_info *info);
+
 /* ---- rigs and faces ------------------------------------------------------------------------ */
 
 /* The default rig at `detail` in `mode`; fails the test (printing the message) if it cannot be
@@ -158,9 +227,21 @@ fm_action_unit_desc fm_test_action_unit(const char *name, const char *const *mus
 fm_expression_desc fm_test_expression(const char *name, const char *const *units,
                                       const float *values, uint32_t count);
 
+/* fm_rig_create_from_landmarks of mesh with desc (may be NULL); fails the test (printing the
+ * message) if it cannot be made. */
+fm_rig *fm_test_landmark_rig(const fm_mesh *mesh, const fm_landmark_rig_desc *desc);
+
 /* A face over rig with the expression set (may be NULL), allocated through allocator (may be
  * NULL); fails the test (printing the message) if it cannot be made. */
 fm_face *fm_test_face(const fm_rig *rig, const fm_expressions *set, const fm_allocator *allocator);
+
+/* The face's positions (malloc'd, packed xyz) from fm_face_evaluate; fails the test on an
+ * error. */
+float *fm_test_evaluate(const fm_face *face);
+
+/* The positions (malloc'd) of a face over rig with action unit `unit` at value and every other
+ * input 0; unit NULL: the rest pose. Fails the test on an error. */
+float *fm_test_pose(const fm_rig *rig, const char *unit, float value);
 
 /* fm_phonemes_owns_muscle's answer for a muscle in range (the test fails on an error). */
 int32_t fm_test_owns(const fm_phonemes *phonemes, uint32_t muscle);

@@ -45,46 +45,30 @@ static fm_mesh *bare_copy_with(const fm_mesh *mesh, const float *xyz, const unsi
                                const fm_landmark_desc *landmarks, uint32_t landmark_count,
                                const fm_vertex_group_desc *groups, uint32_t group_count)
 {
-    uint32_t n = mesh->vertex_count, pc = mesh->polygon_count;
-    float *own = fm_test_positions(mesh);
-    uint32_t *sizes = malloc(pc * sizeof *sizes), *indices = malloc(mesh->index_count * 4);
-    fm_landmark_desc *lms = malloc((mesh->landmark_count + 1) * sizeof *lms);
-    assert_non_null(sizes);
-    assert_non_null(indices);
-    assert_non_null(lms);
+    fm_test_mesh_copy c;
+    fm_test_mesh_copy_open(&c, mesh);
     uint32_t kept = 0, at = 0;
-    for (uint32_t p = 0; p < pc; p++) {
+    for (uint32_t p = 0; p < mesh->polygon_count; p++) {
         if (drop && drop[p])
             continue;
         uint32_t first = mesh->polygon_first[p], k = mesh->polygon_first[p + 1] - first;
-        sizes[kept++] = k;
-        memcpy(indices + at, mesh->indices + first, k * sizeof *indices);
+        c.polygon_sizes[kept++] = k;
+        memcpy(c.indices + at, mesh->indices + first, k * sizeof *c.indices);
         at += k;
     }
-    for (uint32_t i = 0; i < mesh->landmark_count; i++) {
-        assert_int_equal(fm_mesh_get_landmark(mesh, i, &lms[i]), FM_OK);
+    if (xyz)
+        c.desc.positions = xyz;
+    c.desc.polygon_count = kept;
+    c.desc.index_count = at;
+    c.desc.corner_uvs = NULL;
+    if (landmarks) {
+        c.desc.landmarks = landmarks;
+        c.desc.landmark_count = landmark_count;
     }
-    fm_mesh_desc d;
-    fm_mesh_desc_default(&d);
-    d.vertex_count = n;
-    d.positions = xyz ? xyz : own;
-    d.polygon_count = kept;
-    d.polygon_sizes = sizes;
-    d.indices = indices;
-    d.index_count = at;
-    d.landmarks = landmarks ? landmarks : lms;
-    d.landmark_count = landmarks ? landmark_count : mesh->landmark_count;
-    d.groups = groups;
-    d.group_count = group_count;
-    fm_mesh *out = NULL;
-    fm_error err;
-    fm_result r = fm_mesh_create(&d, &out, &err);
-    if (r != FM_OK)
-        fail_msg("bare copy: %s", err.message);
-    free(own);
-    free(sizes);
-    free(indices);
-    free(lms);
+    c.desc.groups = groups;
+    c.desc.group_count = group_count;
+    fm_mesh *out = fm_test_mesh_copy_create(&c);
+    fm_test_mesh_copy_close(&c);
     return out;
 }
 
@@ -223,11 +207,12 @@ typedef struct builtin_case {
     fm__face_frame frame;
     fm__group_list list;
     fm__report report;
-    uint32_t n;
+    uint32_t detail, n;
 } builtin_case;
 
 static void builtin_open(builtin_case *c, uint32_t detail)
 {
+    c->detail = detail;
     c->face = fm_test_builtin_face(detail);
     c->bare = bare_copy(c->face, NULL, NULL, NULL, 0);
     c->n = c->face->vertex_count;
@@ -241,6 +226,17 @@ static void builtin_close(builtin_case *c)
     fm__group_list_free(heap(), &c->list);
     fm_mesh_destroy(c->bare);
     fm_mesh_destroy(c->face);
+}
+
+/* Runs check on the built-in face at each of details 1, 2 and 3. */
+static void at_details_1_to_3(void (*check)(builtin_case *c))
+{
+    for (uint32_t detail = 1; detail <= 3; detail++) {
+        builtin_case c;
+        builtin_open(&c, detail);
+        check(&c);
+        builtin_close(&c);
+    }
 }
 
 /* ---- the built-in face --------------------------------------------------------------------- */
@@ -266,60 +262,60 @@ static const struct {
     {"skin_but_lid_margins", 0.03},
 };
 
+static void inferred_groups_agree_with_the_painted_ones_at(builtin_case *c)
+{
+    double *w = malloc(c->n * sizeof *w);
+    assert_non_null(w);
+    print_message("detail %u, %u vertices: mean |inferred - painted| (max, vertices differing "
+                  "by > 0.05)\n",
+                  (unsigned)c->detail, (unsigned)c->n);
+    for (size_t k = 0; k < COUNT_OF(PAINTED); k++) {
+        assert_true(dense(&c->list, PAINTED[k].name, c->n, w));
+        double sum = 0.0, worst = 0.0;
+        uint32_t off = 0;
+        for (uint32_t v = 0; v < c->n; v++) {
+            double d = fabs(w[v] - painted(c->face, PAINTED[k].name, v));
+            sum += d;
+            worst = fmax(worst, d);
+            off += d > 0.05;
+        }
+        print_message("  %-22s %.4f (%.3f, %u)\n", PAINTED[k].name, sum / c->n, worst,
+                      (unsigned)off);
+        assert_at_most(sum / c->n, PAINTED[k].mean);
+    }
+    free(w);
+}
+
 static void inferred_groups_agree_with_the_painted_ones(void **state)
 {
     (void)state;
-    double *w = malloc(1600 * sizeof *w);
-    assert_non_null(w);
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        builtin_case c;
-        builtin_open(&c, detail);
-        print_message("detail %u, %u vertices: mean |inferred - painted| (max, vertices differing "
-                      "by > 0.05)\n",
-                      (unsigned)detail, (unsigned)c.n);
-        for (size_t k = 0; k < COUNT_OF(PAINTED); k++) {
-            assert_true(dense(&c.list, PAINTED[k].name, c.n, w));
-            double sum = 0.0, worst = 0.0;
-            uint32_t off = 0;
-            for (uint32_t v = 0; v < c.n; v++) {
-                double d = fabs(w[v] - painted(c.face, PAINTED[k].name, v));
-                sum += d;
-                worst = fmax(worst, d);
-                off += d > 0.05;
-            }
-            print_message("  %-22s %.4f (%.3f, %u)\n", PAINTED[k].name, sum / c.n, worst,
-                          (unsigned)off);
-            assert_at_most(sum / c.n, PAINTED[k].mean);
+    at_details_1_to_3(inferred_groups_agree_with_the_painted_ones_at);
+}
+
+static void jaw_spares_the_upper_lip_and_holds_the_chin_at(builtin_case *c)
+{
+    double *jaw = malloc(c->n * sizeof *jaw);
+    assert_non_null(jaw);
+    assert_true(dense(&c->list, "jaw", c->n, jaw));
+    uint32_t upper = 0;
+    for (uint32_t v = 0; v < c->n; v++)
+        if (painted(c->face, "lips_upper", v) > 0.0 && painted(c->face, "lips_lower", v) == 0.0) {
+            assert_float_exact(jaw[v], 0.0);
+            upper++;
         }
-        builtin_close(&c);
-    }
-    free(w);
+    assert_above(upper, 10);
+    assert_float_exact(jaw[fm_test_landmark(c->face, "chin")], 1.0);
+    assert_float_exact(jaw[fm_test_landmark(c->face, "lip_lower_mid")], 1.0);
+    assert_float_exact(jaw[fm_test_landmark(c->face, "lip_upper_mid")], 0.0);
+    assert_near(jaw[fm_test_landmark(c->face, "mouth_corner_l")], 0.5, 1e-6);
+    assert_float_exact(jaw[fm_test_landmark(c->face, "forehead")], 0.0);
+    free(jaw);
 }
 
 static void jaw_spares_the_upper_lip_and_holds_the_chin(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        builtin_case c;
-        builtin_open(&c, detail);
-        double *jaw = malloc(c.n * sizeof *jaw);
-        assert_non_null(jaw);
-        assert_true(dense(&c.list, "jaw", c.n, jaw));
-        uint32_t upper = 0;
-        for (uint32_t v = 0; v < c.n; v++)
-            if (painted(c.face, "lips_upper", v) > 0.0 && painted(c.face, "lips_lower", v) == 0.0) {
-                assert_float_exact(jaw[v], 0.0);
-                upper++;
-            }
-        assert_above(upper, 10);
-        assert_float_exact(jaw[fm_test_landmark(c.face, "chin")], 1.0);
-        assert_float_exact(jaw[fm_test_landmark(c.face, "lip_lower_mid")], 1.0);
-        assert_float_exact(jaw[fm_test_landmark(c.face, "lip_upper_mid")], 0.0);
-        assert_near(jaw[fm_test_landmark(c.face, "mouth_corner_l")], 0.5, 1e-6);
-        assert_float_exact(jaw[fm_test_landmark(c.face, "forehead")], 0.0);
-        free(jaw);
-        builtin_close(&c);
-    }
+    at_details_1_to_3(jaw_spares_the_upper_lip_and_holds_the_chin_at);
 }
 
 /* p turned by angle about the line through pivot along the unit axis (Rodrigues). */
@@ -334,48 +330,48 @@ static void rotate(const double pivot[3], const double k[3], double angle, const
         out[i] = pivot[i] + v[i] * c + x[i] * s + k[i] * kv * (1.0 - c);
 }
 
+static void lid_fit_lays_the_upper_margin_on_the_lower_at(builtin_case *c)
+{
+    float *rest = fm_test_positions(c->face);
+    double *w = malloc(c->n * sizeof *w);
+    assert_non_null(w);
+    for (int side = 0; side < 2; side++) {
+        const fm__lid_fit *fit = &c->list.lid[side];
+        assert_true(fit->valid);
+        /* The built-in's lids turn about the x axis; the centre's depth is loose (any
+         * nearby one closes the lid), so the closure is near, not at, alpha0 + beta0. */
+        assert_near(fit->axis[0], 1.0, 1e-12);
+        assert_between(fit->closure, 0.6, 1.0);
+        assert_true(dense(&c->list, side ? "eyelid_upper_r" : "eyelid_upper_l", c->n, w));
+        uint32_t up[64], low[64];
+        uint32_t pairs = fm_test_lid_margins(c->face, rest, side, up, low, 64);
+        assert_above(pairs, 2);
+        double rest_gap = 0.0, closed = 0.0;
+        for (uint32_t i = 0; i < pairs; i++) {
+            double p[3] = {rest[3 * up[i]], rest[3 * up[i] + 1], rest[3 * up[i] + 2]};
+            double q[3] = {rest[3 * low[i]], rest[3 * low[i] + 1], rest[3 * low[i] + 2]}, r[3];
+            rotate(fit->pivot, fit->axis, w[up[i]] * fit->closure, p, r);
+            rest_gap = fmax(rest_gap, dist3(p, q));
+            closed = fmax(closed, dist3(r, q));
+        }
+        print_message("detail %u eye %d: closure %.4f rad, closed gap %.2e of rest (fit says "
+                      "%.2e)\n",
+                      (unsigned)c->detail, side, fit->closure, closed / rest_gap, fit->closed_gap);
+        assert_below(closed, 0.1 * rest_gap);
+        assert_below(fit->closed_gap, 0.1);
+        assert_near(fit->closed_gap, closed / rest_gap, 0.02);
+        /* one rotation does: no corrective */
+        assert_false(fit->corrected);
+        assert_false(dense(&c->list, side ? "eyelid_fit_r" : "eyelid_fit_l", c->n, w));
+    }
+    free(w);
+    free(rest);
+}
+
 static void lid_fit_lays_the_upper_margin_on_the_lower(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        builtin_case c;
-        builtin_open(&c, detail);
-        float *rest = fm_test_positions(c.face);
-        double *w = malloc(c.n * sizeof *w);
-        assert_non_null(w);
-        for (int side = 0; side < 2; side++) {
-            const fm__lid_fit *fit = &c.list.lid[side];
-            assert_true(fit->valid);
-            /* The built-in's lids turn about the x axis; the centre's depth is loose (any
-             * nearby one closes the lid), so the closure is near, not at, alpha0 + beta0. */
-            assert_near(fit->axis[0], 1.0, 1e-12);
-            assert_between(fit->closure, 0.6, 1.0);
-            assert_true(dense(&c.list, side ? "eyelid_upper_r" : "eyelid_upper_l", c.n, w));
-            uint32_t up[64], low[64];
-            uint32_t pairs = fm_test_lid_margins(c.face, rest, side, up, low, 64);
-            assert_above(pairs, 2);
-            double rest_gap = 0.0, closed = 0.0;
-            for (uint32_t i = 0; i < pairs; i++) {
-                double p[3] = {rest[3 * up[i]], rest[3 * up[i] + 1], rest[3 * up[i] + 2]};
-                double q[3] = {rest[3 * low[i]], rest[3 * low[i] + 1], rest[3 * low[i] + 2]}, r[3];
-                rotate(fit->pivot, fit->axis, w[up[i]] * fit->closure, p, r);
-                rest_gap = fmax(rest_gap, dist3(p, q));
-                closed = fmax(closed, dist3(r, q));
-            }
-            print_message("detail %u eye %d: closure %.4f rad, closed gap %.2e of rest (fit says "
-                          "%.2e)\n",
-                          (unsigned)detail, side, fit->closure, closed / rest_gap, fit->closed_gap);
-            assert_below(closed, 0.1 * rest_gap);
-            assert_below(fit->closed_gap, 0.1);
-            assert_near(fit->closed_gap, closed / rest_gap, 0.02);
-            /* one rotation does: no corrective */
-            assert_false(fit->corrected);
-            assert_false(dense(&c.list, side ? "eyelid_fit_r" : "eyelid_fit_l", c.n, w));
-        }
-        free(w);
-        free(rest);
-        builtin_close(&c);
-    }
+    at_details_1_to_3(lid_fit_lays_the_upper_margin_on_the_lower_at);
 }
 
 static void sided_masks_add_up_to_the_mask_and_split_at_the_mid_plane(void **state)
@@ -452,55 +448,30 @@ static void report_names_every_inferred_group_with_its_size(void **state)
 
 /* ---- equivariance -------------------------------------------------------------------------- */
 
-/* A rotation from a random unit quaternion (rows of m). */
-static void random_rotation(unsigned *seed, double m[3][3])
-{
-    double q[4], len = 0.0;
-    for (int i = 0; i < 4; i++) {
-        q[i] = (double)rand_r(seed) / RAND_MAX - 0.5;
-        len += q[i] * q[i];
-    }
-    len = sqrt(len);
-    double w = q[0] / len, x = q[1] / len, y = q[2] / len, z = q[3] / len;
-    double r[3][3] = {{1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)},
-                      {2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)},
-                      {2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)}};
-    memcpy(m, r, sizeof r);
-}
-
 static void inferred_groups_follow_any_move_turn_and_scale(void **state)
 {
     (void)state;
     builtin_case c;
     builtin_open(&c, 2);
-    float *rest = fm_test_positions(c.face), *moved = malloc(3 * c.n * sizeof *moved);
     double *a = malloc(2 * c.n * sizeof *a), *b = a + c.n;
-    assert_non_null(moved);
     assert_non_null(a);
     static const double SCALES[3] = {1e-3, 1.0, 1e3};
-    unsigned seed = 11;
+    uint32_t seed = 11;
     double worst = 0.0, worst_lid = 0.0;
     for (int s = 0; s < 3; s++) {
         for (int turn = 0; turn < 3; turn++) {
-            double R[3][3], t[3];
-            random_rotation(&seed, R);
-            for (int i = 0; i < 3; i++) /* a few eye distances away */
-                t[i] = SCALES[s] * 0.064 * (2.0 * rand_r(&seed) / RAND_MAX - 1.0) * 3.0;
-            for (uint32_t v = 0; v < c.n; v++)
-                for (int i = 0; i < 3; i++)
-                    moved[3 * v + i] =
-                        (float)(SCALES[s] * (R[i][0] * rest[3 * v] + R[i][1] * rest[3 * v + 1] +
-                                             R[i][2] * rest[3 * v + 2]) +
-                                t[i]);
-            fm_mesh *mesh = bare_copy(c.face, moved, NULL, NULL, 0);
+            /* a few eye distances away */
+            fm_test_similarity m = fm_test_random_similarity(&seed, SCALES[s], 3.0, 0.064);
+            fm_mesh *mesh = fm_test_transformed_copy(c.bare, &m, 0);
             fm__face_landmarks lm;
             fm__face_frame frame;
             fm__group_list list;
             fm__report report;
             gather(mesh, &lm);
-            const double axes[3][3] = {{R[0][0], R[1][0], R[2][0]},
-                                       {R[0][1], R[1][1], R[2][1]},
-                                       {R[0][2], R[1][2], R[2][2]}};
+            /* the face's axes turned: the columns of the rotation */
+            const double axes[3][3] = {{m.r[0][0], m.r[1][0], m.r[2][0]},
+                                       {m.r[0][1], m.r[1][1], m.r[2][1]},
+                                       {m.r[0][2], m.r[1][2], m.r[2][2]}};
             eye_frame(&lm, axes, &frame);
             infer(mesh, &frame, &lm, &list, &report);
             assert_int_equal(list.count, c.list.count);
@@ -528,8 +499,6 @@ static void inferred_groups_follow_any_move_turn_and_scale(void **state)
     assert_below(worst, 1e-5);
     assert_below(worst_lid, 1e-5);
     free(a);
-    free(moved);
-    free(rest);
     builtin_close(&c);
 }
 
@@ -578,11 +547,7 @@ static int listed(const uint32_t *list, size_t count, uint32_t v)
  * contours; fm_mesh_prepare's job, done by hand here), its landmarks and frame. */
 static fm_mesh *mediapipe_open(fm__face_landmarks *lm, fm__face_frame *frame)
 {
-    fm_mesh *raw = NULL;
-    fm_error err;
-    if (fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL, &raw, &err) !=
-        FM_OK)
-        fail_msg("%s", err.message);
+    fm_mesh *raw = fm_test_mediapipe(0);
     unsigned char *drop = calloc(raw->polygon_count, 1);
     assert_non_null(drop);
     uint32_t dropped = 0;
@@ -933,21 +898,21 @@ static void waters_lids_get_a_corrective_that_closes_them(void **state)
     fm_mesh_destroy(mesh);
 }
 
+static void lips_touching_at_rest_get_no_seal_at(builtin_case *c)
+{
+    assert_false(c->list.seal.valid);
+    double *w = malloc(c->n * sizeof *w);
+    assert_non_null(w);
+    assert_false(dense(&c->list, "lip_seal_upper", c->n, w));
+    assert_false(dense(&c->list, "lip_seal_lower", c->n, w));
+    assert_null(strstr(c->report.text, "lips apart"));
+    free(w);
+}
+
 static void lips_touching_at_rest_get_no_seal(void **state)
 {
     (void)state;
-    for (uint32_t detail = 1; detail <= 3; detail++) {
-        builtin_case c;
-        builtin_open(&c, detail);
-        assert_false(c.list.seal.valid);
-        double *w = malloc(c.n * sizeof *w);
-        assert_non_null(w);
-        assert_false(dense(&c.list, "lip_seal_upper", c.n, w));
-        assert_false(dense(&c.list, "lip_seal_lower", c.n, w));
-        assert_null(strstr(c.report.text, "lips apart"));
-        free(w);
-        builtin_close(&c);
-    }
+    at_details_1_to_3(lips_touching_at_rest_get_no_seal_at);
 }
 
 /* The best of ten runs, in milliseconds (the best: other work on the machine only adds). */

@@ -21,103 +21,8 @@
 
 /* ---- helpers ------------------------------------------------------------------------------- */
 
+/* The random transforms' generator (fm_test_random). */
 static uint32_t rng_state = 2024u;
-static double rng_unit(void)
-{
-    rng_state = rng_state * 1664525u + 1013904223u;
-    return (double)(rng_state >> 8) / 16777216.0;
-}
-
-/* A similarity transform p -> s R p + t. */
-typedef struct similarity {
-    double r[3][3], s, t[3];
-} similarity;
-
-static void apply(const similarity *m, const float p[3], double out[3])
-{
-    for (int i = 0; i < 3; i++)
-        out[i] = m->s * (m->r[i][0] * p[0] + m->r[i][1] * p[1] + m->r[i][2] * p[2]) + m->t[i];
-}
-
-/* A random rotation (from a random unit quaternion), scale and translation of up to `reach`
- * eye distances. */
-static similarity random_similarity(double scale, double reach, double eye_distance)
-{
-    double q[4], n = 0.0;
-    for (int k = 0; k < 4; k++) {
-        q[k] = rng_unit() * 2.0 - 1.0;
-        n += q[k] * q[k];
-    }
-    n = sqrt(n);
-    double w = q[0] / n, x = q[1] / n, y = q[2] / n, z = q[3] / n;
-    similarity m = {{{1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)},
-                     {2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)},
-                     {2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)}},
-                    scale,
-                    {0, 0, 0}};
-    for (int i = 0; i < 3; i++)
-        m.t[i] = (rng_unit() * 2.0 - 1.0) * reach * eye_distance * scale;
-    return m;
-}
-
-/* A copy of `mesh` under m, keeping its polygons, landmarks and (if keep_groups) groups. */
-static fm_mesh *transformed_copy(const fm_mesh *mesh, const similarity *m, int keep_groups)
-{
-    fm_mesh_info info = fm_test_mesh_info(mesh);
-    float *rest = fm_test_positions(mesh);
-    float *pos = malloc(12 * (size_t)info.vertex_count);
-    uint32_t *sizes = malloc(sizeof(uint32_t) * info.polygon_count);
-    fm_vertex_group_desc *groups = malloc(sizeof *groups * (info.group_count + 1));
-    fm_landmark_desc *landmarks = malloc(sizeof *landmarks * (info.landmark_count + 1));
-    assert_non_null(pos);
-    assert_non_null(sizes);
-    assert_non_null(groups);
-    assert_non_null(landmarks);
-    for (uint32_t v = 0; v < info.vertex_count; v++) {
-        double p[3];
-        apply(m, rest + 3 * (size_t)v, p);
-        for (int i = 0; i < 3; i++)
-            pos[3 * (size_t)v + i] = (float)p[i];
-    }
-    for (uint32_t p = 0; p < info.polygon_count; p++)
-        sizes[p] = info.polygon_first[p + 1] - info.polygon_first[p];
-    for (uint32_t g = 0; g < info.group_count; g++)
-        groups[g] = fm_test_group_at(mesh, g);
-    for (uint32_t l = 0; l < info.landmark_count; l++)
-        assert_int_equal(fm_mesh_get_landmark(mesh, l, &landmarks[l]), FM_OK);
-    fm_mesh_desc d;
-    fm_mesh_desc_default(&d);
-    d.vertex_count = info.vertex_count;
-    d.positions = pos;
-    d.polygon_count = info.polygon_count;
-    d.polygon_sizes = sizes;
-    d.indices = info.indices;
-    d.index_count = info.index_count;
-    d.corner_uvs = info.corner_uvs;
-    d.groups = keep_groups ? groups : NULL;
-    d.group_count = keep_groups ? info.group_count : 0;
-    d.landmarks = landmarks;
-    d.landmark_count = info.landmark_count;
-    fm_mesh *out = NULL;
-    fm_error err;
-    if (fm_mesh_create(&d, &out, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    free(rest);
-    free(pos);
-    free(sizes);
-    free(groups);
-    free(landmarks);
-    return out;
-}
-
-static fm_rig *rig_from(const fm_mesh *mesh, const fm_landmark_rig_desc *desc)
-{
-    fm_rig *rig = NULL;
-    fm_error err;
-    if (fm_rig_create_from_landmarks(mesh, desc, &rig, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    return rig;
-}
 
 static fm_rig_report report_of(const fm_rig *rig)
 {
@@ -128,19 +33,19 @@ static fm_rig_report report_of(const fm_rig *rig)
     return r;
 }
 
-/* The positions of the rig at action unit `unit` = value (every other input 0). */
-static float *pose(const fm_rig *rig, const char *unit, float value)
+/* The positions of the rig under the built-in expression "smile" at 1 (malloc'd). */
+static float *smile_of(const fm_rig *rig)
 {
-    fm_face *face = fm_test_face(rig, NULL, NULL);
-    fm_face_info info = fm_test_face_info(face);
+    fm_expressions *set = NULL;
     fm_error err;
-    if (unit && fm_face_set_action_unit(face, unit, value, &err) != FM_OK)
+    if (fm_expressions_create(rig, NULL, &set, &err) != FM_OK)
         fail_msg("%s", err.message);
-    float *out = malloc(12 * (size_t)info.vertex_count);
-    assert_non_null(out);
-    assert_int_equal(fm_face_evaluate(face, out, 12), FM_OK);
+    fm_face *face = fm_test_face(rig, set, NULL);
+    assert_int_equal(fm_face_set_expression(face, "smile", 1.0f, &err), FM_OK);
+    float *p = fm_test_evaluate(face);
     fm_face_destroy(face);
-    return out;
+    fm_expressions_destroy(set);
+    return p;
 }
 
 static int has_muscle(const fm_rig *rig, const char *name)
@@ -152,11 +57,10 @@ static int has_muscle(const fm_rig *rig, const char *name)
 static double eye_distance(const fm_mesh *mesh)
 {
     float *rest = fm_test_positions(mesh);
-    uint32_t l = fm_test_landmark(mesh, "eye_centre_l"), r = fm_test_landmark(mesh, "eye_centre_r");
-    double d0 = rest[3 * l] - rest[3 * r], d1 = rest[3 * l + 1] - rest[3 * r + 1];
-    double d2 = rest[3 * l + 2] - rest[3 * r + 2];
+    double d = fm_test_distance(rest, fm_test_landmark(mesh, "eye_centre_l"),
+                                fm_test_landmark(mesh, "eye_centre_r"));
     free(rest);
-    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
+    return d;
 }
 
 /* ---- the default rig is the built-in face rigged from its landmarks ----------------------- */
@@ -167,7 +71,7 @@ static void the_default_rig_is_the_builtin_face_rigged_from_its_landmarks(void *
     for (uint32_t detail = 1; detail <= 3; detail++) {
         fm_rig *def = fm_test_default_rig(detail, FM_COMBINE_ADDITIVE);
         fm_mesh *face = fm_test_builtin_face(detail);
-        fm_rig *own = rig_from(face, NULL);
+        fm_rig *own = fm_test_landmark_rig(face, NULL);
         fm_mesh_destroy(face); /* the rig keeps a copy */
         fm_rig_info a = fm_test_rig_info(def), b = fm_test_rig_info(own);
         assert_int_equal(a.muscle_count, b.muscle_count);
@@ -181,7 +85,7 @@ static void the_default_rig_is_the_builtin_face_rigged_from_its_landmarks(void *
             fm_action_unit_desc ud;
             fm_action_unit_desc_default(&ud);
             assert_int_equal(fm_rig_get_action_unit(def, u, &ud), FM_OK);
-            float *pa = pose(def, ud.name, 1.0f), *pb = pose(own, ud.name, 1.0f);
+            float *pa = fm_test_pose(def, ud.name, 1.0f), *pb = fm_test_pose(own, ud.name, 1.0f);
             assert_memory_equal(pa, pb, 12 * (size_t)a.vertex_count);
             free(pa);
             free(pb);
@@ -227,8 +131,8 @@ static void a_rig_made_otherwise_reports_nothing(void **state)
 /* ---- equivariance -------------------------------------------------------------------------- */
 
 /* Every action unit at 1 on the face under m against the original's frame under m. */
-static double largest_error(const fm_rig *original, const fm_rig *moved, const similarity *m,
-                            double unit)
+static double largest_error(const fm_rig *original, const fm_rig *moved,
+                            const fm_test_similarity *m, double unit)
 {
     fm_rig_info info = fm_test_rig_info(original);
     double worst = 0.0;
@@ -236,10 +140,10 @@ static double largest_error(const fm_rig *original, const fm_rig *moved, const s
         fm_action_unit_desc ud;
         fm_action_unit_desc_default(&ud);
         assert_int_equal(fm_rig_get_action_unit(original, u, &ud), FM_OK);
-        float *a = pose(original, ud.name, 1.0f), *b = pose(moved, ud.name, 1.0f);
+        float *a = fm_test_pose(original, ud.name, 1.0f), *b = fm_test_pose(moved, ud.name, 1.0f);
         for (uint32_t v = 0; v < info.vertex_count; v++) {
             double want[3];
-            apply(m, a + 3 * (size_t)v, want);
+            fm_test_apply(m, a + 3 * (size_t)v, want);
             for (int i = 0; i < 3; i++) {
                 double e = fabs(want[i] - b[3 * (size_t)v + i]) / unit;
                 worst = e > worst ? e : worst;
@@ -257,18 +161,16 @@ static void a_moved_turned_scaled_face_gets_the_moved_turned_scaled_rig(void **s
     static const double scales[] = {1e-3, 0.037, 1.0, 250.0, 1e3};
     fm_mesh *face = fm_test_builtin_face(1);
     double eyes = eye_distance(face);
+    const fm_test_similarity identity = fm_test_identity();
     for (int keep = 1; keep >= 0; keep--) {
         /* With the face's painted groups, and with every group inferred. */
-        fm_mesh *base = transformed_copy(face, &(similarity){{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}},
-                                                              1.0,
-                                                              {0, 0, 0}},
-                                         keep);
-        fm_rig *original = rig_from(base, NULL);
+        fm_mesh *base = fm_test_transformed_copy(face, &identity, keep);
+        fm_rig *original = fm_test_landmark_rig(base, NULL);
         double worst = 0.0;
         for (size_t k = 0; k < COUNT_OF(scales); k++) {
-            similarity m = random_similarity(scales[k], 30.0, eyes);
-            fm_mesh *moved = transformed_copy(base, &m, keep);
-            fm_rig *rig = rig_from(moved, NULL);
+            fm_test_similarity m = fm_test_random_similarity(&rng_state, scales[k], 30.0, eyes);
+            fm_mesh *moved = fm_test_transformed_copy(base, &m, keep);
+            fm_rig *rig = fm_test_landmark_rig(moved, NULL);
             fm_rig_report r = report_of(rig);
             assert_near(r.scale / (eyes * scales[k]), 1.0, 1e-5);
             double e = largest_error(original, rig, &m, eyes * scales[k]);
@@ -302,23 +204,11 @@ static int mediapipe_open(mediapipe *mp)
     memset(mp, 0, sizeof *mp);
     if (!fm_test_have_facedata())
         return 0;
-    fm_mesh *raw = NULL;
-    fm_error err;
-    if (fm_obj_load(fm_test_facedata(0, "mediapipe/canonical_face_model.obj"), NULL, &raw,
-                    &err) != FM_OK)
-        fail_msg("%s", err.message);
-    const fm_landmark_desc *table = NULL;
-    uint32_t count = 0;
-    assert_int_equal(fm_known_landmarks("mediapipe", 468, &table, &count), FM_OK);
-    fm_mesh_prepare_desc pd;
-    fm_mesh_prepare_desc_default(&pd);
-    pd.landmarks = table;
-    pd.landmark_count = count;
-    fm_mesh_prepare_info pi = {.struct_size = sizeof pi};
-    if (fm_mesh_prepare(raw, &pd, &mp->mesh, &pi, &err) != FM_OK)
-        fail_msg("%s", err.message);
+    fm_mesh *raw = fm_test_mediapipe(0);
+    fm_mesh_prepare_info pi;
+    mp->mesh = fm_test_prepare_mediapipe(raw, 0, &pi);
     fm_mesh_destroy(raw);
-    mp->rig = rig_from(mp->mesh, NULL); /* the prepared mesh carries the landmarks */
+    mp->rig = fm_test_landmark_rig(mp->mesh, NULL); /* the prepared mesh carries the landmarks */
     mp->report = report_of(mp->rig);
     mp->scale = mp->report.scale;
     mp->corner[0] = fm_test_landmark(mp->mesh, "mouth_corner_l");
@@ -353,13 +243,6 @@ static double along(const mediapipe *mp, const float *a, const float *b, int axi
     return s / mp->scale;
 }
 
-static double gap(const float *p, uint32_t a, uint32_t b)
-{
-    double d0 = (double)p[3 * a] - p[3 * b], d1 = (double)p[3 * a + 1] - p[3 * b + 1];
-    double d2 = (double)p[3 * a + 2] - p[3 * b + 2];
-    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-}
-
 static void the_mediapipe_face_smiles_opens_and_blinks(void **state)
 {
     (void)state;
@@ -368,17 +251,8 @@ static void the_mediapipe_face_smiles_opens_and_blinks(void **state)
         print_message("skipped: no reference face data\n");
         skip();
     }
-    float *rest = pose(mp.rig, NULL, 0.0f);
-    fm_expressions *set = NULL;
-    fm_error err;
-    if (fm_expressions_create(mp.rig, NULL, &set, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    fm_face *face = fm_test_face(mp.rig, set, NULL);
-    fm_face_info info = fm_test_face_info(face);
-    float *smile = malloc(12 * (size_t)info.vertex_count);
-    assert_non_null(smile);
-    assert_int_equal(fm_face_set_expression(face, "smile", 1.0f, &err), FM_OK);
-    assert_int_equal(fm_face_evaluate(face, smile, 12), FM_OK);
+    float *rest = fm_test_pose(mp.rig, NULL, 0.0f), *smile = smile_of(mp.rig);
+    fm_rig_info info = fm_test_rig_info(mp.rig);
     for (int s = 0; s < 2; s++) {
         const float *a = rest + 3 * (size_t)mp.corner[s], *b = smile + 3 * (size_t)mp.corner[s];
         double up = along(&mp, a, b, 1), out = along(&mp, a, b, 0) * (s ? -1.0 : 1.0);
@@ -387,22 +261,23 @@ static void the_mediapipe_face_smiles_opens_and_blinks(void **state)
         assert_above(up, 0.04);
         assert_above(out, 0.0);
     }
-    float *open = pose(mp.rig, "AU26", 1.0f);
-    double opened = gap(open, mp.lip_upper, mp.lip_lower) - gap(rest, mp.lip_upper, mp.lip_lower);
+    float *open = fm_test_pose(mp.rig, "AU26", 1.0f);
+    double opened = fm_test_distance(open, mp.lip_upper, mp.lip_lower) -
+                    fm_test_distance(rest, mp.lip_upper, mp.lip_lower);
     print_message("AU26: the lip mids part by %.3f eye distances more than at rest\n",
                   opened / mp.scale);
     assert_above(opened / mp.scale, 0.20);
-    float *blink = pose(mp.rig, "AU45", 1.0f);
+    float *blink = fm_test_pose(mp.rig, "AU45", 1.0f);
     for (int s = 0; s < 2; s++) {
-        double ratio = gap(blink, mp.lid_upper[s], mp.lid_lower[s]) /
-                       gap(rest, mp.lid_upper[s], mp.lid_lower[s]);
+        double ratio = fm_test_distance(blink, mp.lid_upper[s], mp.lid_lower[s]) /
+                       fm_test_distance(rest, mp.lid_upper[s], mp.lid_lower[s]);
         print_message("AU45: lid %s gap %.1f%% of rest\n", s ? "r" : "l", 100.0 * ratio);
         assert_below(ratio, 0.10);
     }
     /* A mouth unit moves nothing above the eyes by more than 0.5% of the eye distance. */
     static const char *const mouth_units[] = {"AU12", "AU15", "AU16", "AU20", "AU25", "AU26"};
     for (size_t k = 0; k < COUNT_OF(mouth_units); k++) {
-        float *p = pose(mp.rig, mouth_units[k], 1.0f);
+        float *p = fm_test_pose(mp.rig, mouth_units[k], 1.0f);
         double worst = 0.0;
         for (uint32_t v = 0; v < info.vertex_count; v++) {
             double origin_up = 0.0;
@@ -426,8 +301,6 @@ static void the_mediapipe_face_smiles_opens_and_blinks(void **state)
     free(blink);
     free(smile);
     free(rest);
-    fm_face_destroy(face);
-    fm_expressions_destroy(set);
     mediapipe_close(&mp);
 }
 
@@ -438,14 +311,11 @@ static float *pose_muscles(const fm_rig *rig, const char *const *names, const fl
                            size_t count)
 {
     fm_face *face = fm_test_face(rig, NULL, NULL);
-    fm_face_info info = fm_test_face_info(face);
     fm_error err;
     for (size_t k = 0; k < count; k++)
         if (fm_face_set_muscle(face, names[k], values[k], &err) != FM_OK)
             fail_msg("%s", err.message);
-    float *out = malloc(12 * (size_t)info.vertex_count);
-    assert_non_null(out);
-    assert_int_equal(fm_face_evaluate(face, out, 12), FM_OK);
+    float *out = fm_test_evaluate(face);
     fm_face_destroy(face);
     return out;
 }
@@ -502,7 +372,7 @@ static void speak_bilabials(const mediapipe *mp, double *widest, double *worst, 
         if (fm_face_set_track(face, track, 0.01 * step, &err) != FM_OK)
             fail_msg("%s", err.message);
         assert_int_equal(fm_face_evaluate(face, p, 12), FM_OK);
-        double g = gap(p, mp->lip_upper, mp->lip_lower) / mp->scale;
+        double g = fm_test_distance(p, mp->lip_upper, mp->lip_lower) / mp->scale;
         *widest = g > *widest ? g : *widest;
     }
     *worst = 0.0;
@@ -513,7 +383,7 @@ static void speak_bilabials(const mediapipe *mp, double *widest, double *worst, 
         if (fm_face_set_track(face, track, centre[i], &err) != FM_OK)
             fail_msg("%s", err.message);
         assert_int_equal(fm_face_evaluate(face, p, 12), FM_OK);
-        double g = gap(p, mp->lip_upper, mp->lip_lower) / mp->scale;
+        double g = fm_test_distance(p, mp->lip_upper, mp->lip_lower) / mp->scale;
         print_message("  %-2s at %.3f s: gap %.4f eye distances\n", BILABIAL_SENTENCE[i].phoneme,
                       centre[i], g);
         *worst = g > *worst ? g : *worst;
@@ -539,8 +409,8 @@ static void lips_apart_at_rest_close_at_every_bilabial(void **state)
     assert_true(has_muscle(mp.rig, "lip_seal_lower"));
     assert_int_equal(fm_test_rig_info(mp.rig).muscle_count, 29);
     assert_non_null(strstr(mp.report.text, "lips apart at rest"));
-    float *rest = pose(mp.rig, NULL, 0.0f);
-    double rest_gap = gap(rest, mp.lip_upper, mp.lip_lower) / mp.scale;
+    float *rest = fm_test_pose(mp.rig, NULL, 0.0f);
+    double rest_gap = fm_test_distance(rest, mp.lip_upper, mp.lip_lower) / mp.scale;
     /* AU24 at 0.5 (PP) and at 1, and AU23 at 1, shut the lip mids. What the seal leaves is
      * the gap's part across its pull (MediaPipe's gaps turn by 10 degrees along the mouth):
      * 6.6%, 5.5% and 7.3% of the rest gap, 0.3 to 0.5 mm on a face 63 mm between the eyes. */
@@ -549,8 +419,8 @@ static void lips_apart_at_rest_close_at_every_bilabial(void **state)
         float value;
     } CLOSING[] = {{"AU24", 0.5f}, {"AU24", 1.0f}, {"AU23", 1.0f}};
     for (size_t k = 0; k < COUNT_OF(CLOSING); k++) {
-        float *p = pose(mp.rig, CLOSING[k].unit, CLOSING[k].value);
-        double g = gap(p, mp.lip_upper, mp.lip_lower) / mp.scale;
+        float *p = fm_test_pose(mp.rig, CLOSING[k].unit, CLOSING[k].value);
+        double g = fm_test_distance(p, mp.lip_upper, mp.lip_lower) / mp.scale;
         print_message("%s %.1f: lip mids %.4f eye distances apart, %.1f%% of rest (%.4f)\n",
                       CLOSING[k].unit, (double)CLOSING[k].value, g, 100.0 * g / rest_gap,
                       rest_gap);
@@ -613,9 +483,9 @@ static void the_seal_follows_a_moved_turned_scaled_face(void **state)
     static const double scales[] = {1e-2, 3.7, 400.0};
     double worst = 0.0;
     for (size_t k = 0; k < COUNT_OF(scales); k++) {
-        similarity m = random_similarity(scales[k], 10.0, mp.scale);
-        fm_mesh *moved = transformed_copy(mp.mesh, &m, 0);
-        fm_rig *rig = rig_from(moved, NULL);
+        fm_test_similarity m = fm_test_random_similarity(&rng_state, scales[k], 10.0, mp.scale);
+        fm_mesh *moved = fm_test_transformed_copy(mp.mesh, &m, 0);
+        fm_rig *rig = fm_test_landmark_rig(moved, NULL);
         fm_rig_report r = report_of(rig);
         assert_int_equal(fm_test_rig_info(rig).muscle_count, 29);
         assert_true(has_muscle(rig, "lip_seal_upper"));
@@ -666,7 +536,7 @@ static fm_rig *waters_rig(const fm_mesh *mesh, int32_t mode)
     d.landmarks = WATERS_LANDMARKS;
     d.landmark_count = COUNT_OF(WATERS_LANDMARKS);
     d.mode = mode;
-    return rig_from(mesh, &d);
+    return fm_test_landmark_rig(mesh, &d);
 }
 
 /* Waters' lid margins, corner to corner through the mid: [eye][upper, lower] (the mesh's
@@ -774,10 +644,10 @@ static void waters_face_closes_its_lids_smiles_and_opens(void **state)
             if (strstr(line, "lid") || strstr(line, "eye"))
                 fail_msg("a warning about the lids is left: %s", line);
         }
-        float *rest = pose(rig, NULL, 0.0f);
+        float *rest = fm_test_pose(rig, NULL, 0.0f);
         const fm_mesh *rigged = fm_test_rig_info(rig).mesh;
         /* AU45 lays every upper margin vertex on the lower margin; AU45 0.5 half way. */
-        float *blink = pose(rig, "AU45", 1.0f), *half = pose(rig, "AU45", 0.5f);
+        float *blink = fm_test_pose(rig, "AU45", 1.0f), *half = fm_test_pose(rig, "AU45", 0.5f);
         for (int s = 0; s < 2; s++) {
             lid_gap closed = lid_closure(rigged, rest, blink, s);
             lid_gap middle = lid_closure(rigged, rest, half, s);
@@ -794,7 +664,7 @@ static void waters_face_closes_its_lids_smiles_and_opens(void **state)
         /* The lid raiser turns the lid alone: the corrective never acts below 0. */
         static const char *const LIDS[2] = {"eyelid_upper_l", "eyelid_upper_r"};
         static const float RAISED[2] = {-0.35f, -0.35f};
-        float *raise = pose(rig, "AU5", 1.0f), *turned = pose_muscles(rig, LIDS, RAISED, 2);
+        float *raise = fm_test_pose(rig, "AU5", 1.0f), *turned = pose_muscles(rig, LIDS, RAISED, 2);
         size_t bytes = 12 * (size_t)fm_test_rig_info(rig).vertex_count;
         assert_memory_equal(raise, turned, bytes);
         fm_rig_info info = fm_test_rig_info(rig);
@@ -813,7 +683,7 @@ static void waters_face_closes_its_lids_smiles_and_opens(void **state)
         static const char *const TIGHT[3] = {"orbicularis_oculi_l", "eyelid_upper_l",
                                              "eyelid_fit_l"};
         static const float SHARE[3] = {0.5f, 0.25f, 0.25f};
-        float *au7 = pose(rig, "AU7L", 1.0f), *shares = pose_muscles(rig, TIGHT, SHARE, 3);
+        float *au7 = fm_test_pose(rig, "AU7L", 1.0f), *shares = pose_muscles(rig, TIGHT, SHARE, 3);
         assert_memory_equal(au7, shares, bytes);
         free(au7);
         free(shares);
@@ -831,16 +701,7 @@ static void waters_face_closes_its_lids_smiles_and_opens(void **state)
     memset(&w, 0, sizeof w);
     w.report = report_of(rig);
     w.scale = w.report.scale;
-    float *rest = pose(rig, NULL, 0.0f);
-    fm_expressions *set = NULL;
-    fm_error err;
-    if (fm_expressions_create(rig, NULL, &set, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    fm_face *face = fm_test_face(rig, set, NULL);
-    float *smile = malloc(12 * (size_t)fm_test_face_info(face).vertex_count);
-    assert_non_null(smile);
-    assert_int_equal(fm_face_set_expression(face, "smile", 1.0f, &err), FM_OK);
-    assert_int_equal(fm_face_evaluate(face, smile, 12), FM_OK);
+    float *rest = fm_test_pose(rig, NULL, 0.0f), *smile = smile_of(rig);
     for (int s = 0; s < 2; s++) {
         uint32_t corner = WATERS_LANDMARKS[s].vertex;
         double up = along(&w, rest + 3 * (size_t)corner, smile + 3 * (size_t)corner, 1);
@@ -848,17 +709,17 @@ static void waters_face_closes_its_lids_smiles_and_opens(void **state)
                       up);
         assert_above(up, 0.04);
     }
-    float *open = pose(rig, "AU26", 1.0f);
+    float *open = fm_test_pose(rig, "AU26", 1.0f);
     uint32_t lip_up = WATERS_LANDMARKS[2].vertex, lip_low = WATERS_LANDMARKS[3].vertex;
-    double opened = (gap(open, lip_up, lip_low) - gap(rest, lip_up, lip_low)) / w.scale;
+    double opened =
+        (fm_test_distance(open, lip_up, lip_low) - fm_test_distance(rest, lip_up, lip_low)) /
+        w.scale;
     print_message("Waters, AU26: the lip mids part by %.3f eye distances more than at rest\n",
                   opened);
     assert_above(opened, 0.20);
     free(open);
     free(smile);
     free(rest);
-    fm_face_destroy(face);
-    fm_expressions_destroy(set);
     fm_rig_destroy(rig);
     fm_mesh_destroy(mesh);
 }
@@ -877,8 +738,8 @@ static void the_lid_corrective_follows_a_moved_turned_scaled_face(void **state)
     double eyes = report_of(original).scale, worst = 0.0;
     static const double scales[] = {1e-2, 0.37, 400.0};
     for (size_t k = 0; k < COUNT_OF(scales); k++) {
-        similarity m = random_similarity(scales[k], 10.0, eyes);
-        fm_mesh *moved = transformed_copy(mesh, &m, 0);
+        fm_test_similarity m = fm_test_random_similarity(&rng_state, scales[k], 10.0, eyes);
+        fm_mesh *moved = fm_test_transformed_copy(mesh, &m, 0);
         fm_rig *rig = waters_rig(moved, FM_COMBINE_ADDITIVE);
         fm_rig_report r = report_of(rig);
         assert_int_equal(fm_test_rig_info(rig).muscle_count,
@@ -902,18 +763,6 @@ static void the_lid_corrective_follows_a_moved_turned_scaled_face(void **state)
 
 /* ---- failures ------------------------------------------------------------------------------ */
 
-/* The built-in face's landmarks as an array, to edit. */
-static fm_landmark_desc *landmarks_of(const fm_mesh *mesh, uint32_t *count)
-{
-    fm_mesh_info info = fm_test_mesh_info(mesh);
-    fm_landmark_desc *l = malloc(sizeof *l * info.landmark_count);
-    assert_non_null(l);
-    for (uint32_t i = 0; i < info.landmark_count; i++)
-        assert_int_equal(fm_mesh_get_landmark(mesh, i, &l[i]), FM_OK);
-    *count = info.landmark_count;
-    return l;
-}
-
 static void expect_failure(const fm_mesh *mesh, const fm_landmark_rig_desc *d, fm_result code,
                            const char *text)
 {
@@ -934,12 +783,8 @@ static void bad_landmarks_and_arguments_fail_cleanly(void **state)
 {
     (void)state;
     fm_mesh *face = fm_test_builtin_face(1);
-    fm_mesh *bare = transformed_copy(face, &(similarity){{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}},
-                                                         1.0,
-                                                         {0, 0, 0}},
-                                     1);
     uint32_t n;
-    fm_landmark_desc *l = landmarks_of(face, &n);
+    fm_landmark_desc *l = fm_test_landmarks(face, &n);
     fm_landmark_rig_desc d;
     fm_landmark_rig_desc_default(&d);
 
@@ -958,7 +803,7 @@ static void bad_landmarks_and_arguments_fail_cleanly(void **state)
     d.landmark_count = n;
     expect_failure(face, &d, FM_ERR_RANGE, "swapped");
     free(l);
-    l = landmarks_of(face, &n);
+    l = fm_test_landmarks(face, &n);
 
     /* A landmark past the mesh. */
     fm_landmark_desc bad = {"chin", 1u << 30};
@@ -1003,7 +848,6 @@ static void bad_landmarks_and_arguments_fail_cleanly(void **state)
 
     free(l);
     fm_mesh_destroy(grid);
-    fm_mesh_destroy(bare);
     fm_mesh_destroy(face);
 }
 
@@ -1014,23 +858,21 @@ static void an_eye_without_lid_geometry_is_reported_not_refused(void **state)
      * one vertex: no lid to close there. The rig still builds, with every action unit; the
      * left lid stays still, the right one closes; the report warns; STRICT refuses. */
     fm_mesh *face = fm_test_builtin_face(1);
-    fm_mesh *bare = transformed_copy(face, &(similarity){{{1, 0, 0}, {0, 1, 0}, {0, 0, 1}},
-                                                         1.0,
-                                                         {0, 0, 0}},
-                                     0);
+    const fm_test_similarity identity = fm_test_identity();
+    fm_mesh *bare = fm_test_transformed_copy(face, &identity, 0);
     fm_landmark_desc shut = {"eyelid_lower_mid_l", fm_test_landmark(face, "eyelid_upper_mid_l")};
     fm_landmark_rig_desc d;
     fm_landmark_rig_desc_default(&d);
     d.landmarks = &shut;
     d.landmark_count = 1;
-    fm_rig *rig = rig_from(bare, &d);
+    fm_rig *rig = fm_test_landmark_rig(bare, &d);
     fm_rig_report r = report_of(rig);
     assert_int_equal(fm_test_rig_info(rig).action_unit_count, 56);
     assert_float_exact(r.lid_closed_gap[0], -1.0);
     assert_below(r.lid_closed_gap[1], 0.10);
     assert_true(r.warning_count >= 1);
     assert_non_null(strstr(r.text, "warning: eye_l has no lid geometry"));
-    float *rest = pose(rig, NULL, 0.0f), *blink = pose(rig, "AU45L", 1.0f);
+    float *rest = fm_test_pose(rig, NULL, 0.0f), *blink = fm_test_pose(rig, "AU45L", 1.0f);
     assert_memory_equal(rest, blink, 12 * (size_t)fm_test_rig_info(rig).vertex_count);
     free(rest);
     free(blink);

@@ -327,32 +327,17 @@ static void sphincter_with_one_gain_on_a_diagonal_axis_pulls_only_along_it(void 
     assert_near(out[2], 0.0, TOL);
 }
 
-/* A random rotation matrix (row-major), from a random unit quaternion. */
-static void random_rotation(uint64_t *seed, double r[9])
+/* A random rotation matrix (row-major). */
+static void random_rotation(uint32_t *seed, double r[9])
 {
-    double q[4], n = 0.0;
-    do {
-        n = 0.0;
-        for (int i = 0; i < 4; i++) {
-            *seed = *seed * 6364136223846793005ull + 1442695040888963407ull;
-            q[i] = (double)(*seed >> 11) / 9007199254740992.0 * 2.0 - 1.0;
-            n += q[i] * q[i];
-        }
-    } while (n < 0.01 || n > 1.0);
-    for (int i = 0; i < 4; i++)
-        q[i] /= sqrt(n);
-    double w = q[0], x = q[1], y = q[2], z = q[3];
-    const double m[9] = {
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
-        2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
+    double m[3][3];
+    fm_test_random_rotation(seed, m);
     memcpy(r, m, sizeof m);
 }
 
-static double random_in(uint64_t *seed, double lo, double hi)
+static double random_in(uint32_t *seed, double lo, double hi)
 {
-    *seed = *seed * 6364136223846793005ull + 1442695040888963407ull;
-    return lo + (hi - lo) * (double)(*seed >> 11) / 9007199254740992.0;
+    return lo + (hi - lo) * fm_test_random(seed);
 }
 
 /* r v for a 3-vector (r row-major). */
@@ -372,7 +357,7 @@ static void sphincter_displacement_turns_with_the_mesh_and_its_axes(void **state
      * floats of magnitude below 1, rounded to their grid (6e-8 apart) when turned and when
      * displaced, so the displacements agree to about 1e-7, not to the bit: within 1e-6 of the
      * largest, which the wide radius and Pd away from Po keep above 0.3. */
-    uint64_t seed = 11;
+    uint32_t seed = 11;
     double worst = 0.0;
     for (int round = 0; round < 20; round++) {
         double rot[9], base[9];
@@ -466,6 +451,27 @@ static void sphincter_gain_axes_are_checked_only_for_sphincters(void **state)
     fm_mesh_destroy(mesh);
 }
 
+/* A layer of the two muscles ms over mesh is refused with `code` (in the result and the error),
+ * making nothing, with `where` and `says` in the message; case k is named when it is not. */
+static void expect_pair_refused(const fm_mesh *mesh, const fm_muscle_desc ms[2], fm_result code,
+                                const char *where, const char *says, size_t k)
+{
+    fm_muscles_desc d;
+    fm_muscles_desc_default(&d);
+    d.muscles = ms;
+    d.muscle_count = 2;
+    fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
+    fm_error err;
+    fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
+    if (r != code || !strstr(err.message, where) || !strstr(err.message, says))
+        print_message("case %zu: got %d '%s'\n", k, (int)r, err.message);
+    assert_int_equal(r, code);
+    assert_int_equal(err.code, code);
+    assert_null(layer);
+    assert_non_null(strstr(err.message, where));
+    assert_non_null(strstr(err.message, says));
+}
+
 static void sphincter_with_bad_gain_axes_is_refused_naming_the_row(void **state)
 {
     (void)state;
@@ -507,19 +513,7 @@ static void sphincter_with_bad_gain_axes_is_refused_naming_the_row(void **state)
         }
         if (k == 4)
             ms[1].gain_axes[7] = INFINITY;
-        fm_muscles_desc d;
-        fm_muscles_desc_default(&d);
-        d.muscles = ms;
-        d.muscle_count = 2;
-        fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
-        fm_error err;
-        fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
-        if (r != code || !strstr(err.message, message))
-            print_message("case %zu: got %d '%s'\n", k, (int)r, err.message);
-        assert_int_equal(r, code);
-        assert_null(layer);
-        assert_non_null(strstr(err.message, "fm_muscles_create: muscles[1] 'ring': "));
-        assert_non_null(strstr(err.message, message));
+        expect_pair_refused(mesh, ms, code, "fm_muscles_create: muscles[1] 'ring': ", message, k);
     }
     fm_mesh_destroy(mesh);
 }
@@ -1100,21 +1094,7 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
         ms[1] = linear(2.0f);
         ms[1].name = "second";
         cases[c].fn(&ms[1]);
-        fm_muscles_desc d;
-        fm_muscles_desc_default(&d);
-        d.muscles = ms;
-        d.muscle_count = 2;
-        fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
-        fm_error err;
-        fm_result r = fm_muscles_create(mesh, &d, &layer, &err);
-        if (r != cases[c].code || !strstr(err.message, cases[c].says) ||
-            !strstr(err.message, "muscles[1]"))
-            print_message("case %zu: got %d '%s'\n", c, (int)r, err.message);
-        assert_int_equal(r, cases[c].code);
-        assert_int_equal(err.code, cases[c].code);
-        assert_null(layer);
-        assert_non_null(strstr(err.message, cases[c].says));
-        assert_non_null(strstr(err.message, "muscles[1]"));
+        expect_pair_refused(mesh, ms, cases[c].code, "muscles[1]", cases[c].says, c);
     }
     fm_mesh_destroy(mesh);
 }
@@ -1132,16 +1112,7 @@ static void layer_rejects_muscles_that_together_could_leave_the_float_range(void
     ms[0].target[1] = ms[1].target[1] = 2e38f;
     fm_muscles_destroy(fm_test_layer(mesh, &ms[0], 1, FM_COMBINE_ADDITIVE));
     fm_muscles_destroy(fm_test_layer(mesh, &ms[1], 1, FM_COMBINE_ADDITIVE));
-    fm_muscles_desc d;
-    fm_muscles_desc_default(&d);
-    d.muscles = ms;
-    d.muscle_count = 2;
-    fm_muscles *layer = (fm_muscles *)(uintptr_t)1;
-    fm_error err;
-    assert_int_equal(fm_muscles_create(mesh, &d, &layer, &err), FM_ERR_RANGE);
-    assert_int_equal(err.code, FM_ERR_RANGE);
-    assert_null(layer);
-    assert_non_null(strstr(err.message, "together"));
+    expect_pair_refused(mesh, ms, FM_ERR_RANGE, "fm_muscles_create: ", "together", 0);
     fm_mesh_destroy(mesh);
 }
 

@@ -136,11 +136,7 @@ static void normals_raise_no_invalid_operation(void **state)
 /* ---- the built-in face ---------------------------------------------------------------------- */
 
 static uint32_t rng_state = 12345u;
-static uint32_t rng(void)
-{
-    rng_state = rng_state * 1664525u + 1013904223u;
-    return rng_state >> 8;
-}
+static uint32_t rng(void) { return fm_test_random_bits(&rng_state); }
 static float rng_unit(void) { return (float)(rng() & 0xffff) / 65535.0f; }
 
 /* Random positions near the rest pose, so that no normal is the rest one. */
@@ -235,62 +231,69 @@ static void check_face(const fm_face *face, const fm_mesh *mesh, uint32_t n, con
     free(got);
 }
 
-static void the_incremental_form_equals_the_whole_bit_for_bit(void **state)
+/* Runs check on a fixture with the default expressions at details 1 and 2, in either mode. */
+static void at_details_1_and_2(void (*check)(fm_test_fixture *f))
 {
-    (void)state;
-    static const char *const expressions[] = {"neutral", "smile", "happiness", "horror",
-                                              "surprise", "kiss", "anger", "disgust"};
     const int32_t modes[2] = {FM_COMBINE_ADDITIVE, FM_COMBINE_SEQUENTIAL};
     for (int mi = 0; mi < 2; mi++)
         for (uint32_t detail = 1; detail <= 2; detail++) {
-            fm_rig *rig = fm_test_default_rig(detail, modes[mi]);
-            fm_expressions *set = NULL;
-            fm_error err;
-            if (fm_expressions_create(rig, NULL, &set, &err) != FM_OK)
-                fail_msg("%s", err.message);
-            fm_face *face = fm_test_face(rig, set, NULL);
-            fm_face_info info = fm_test_face_info(face);
-            uint32_t n = info.vertex_count;
-            check_face(face, info.mesh, n, "rest");
-            for (size_t e = 0; e < COUNT_OF(expressions); e++) {
-                fm_face_reset(face);
-                if (fm_face_set_expression(face, expressions[e], 1.0f, &err) != FM_OK)
-                    fail_msg("%s", err.message);
-                check_face(face, info.mesh, n, expressions[e]);
-            }
-            /* Random activations: a few muscles at a time, then all of them. */
-            float *values = malloc(sizeof(float) * info.muscle_count);
-            assert_non_null(values);
-            const fm_muscles *layer = fm_test_rig_info(rig).muscles;
-            for (int trial = 0; trial < 12; trial++) {
-                /* The first four trials move one muscle only: the rest normals plus that
-                 * muscle's list, not the whole computation. */
-                uint32_t only = rng() % info.muscle_count;
-                for (uint32_t i = 0; i < info.muscle_count; i++) {
-                    fm_muscle_desc md;
-                    fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
-                    assert_int_equal(fm_muscles_get_muscle(layer, i, &md, NULL), FM_OK);
-                    int on = trial < 4 ? i == only : trial == 11 || rng() % 8 == 0;
-                    float lo = md.min_activation, hi = md.max_activation;
-                    values[i] = on ? lo + (hi - lo) * rng_unit() : 0.0f;
-                    if (values[i] < lo || values[i] > hi)
-                        values[i] = 0.0f;
-                    if (on && trial < 4 && values[i] == 0.0f)
-                        values[i] = hi != 0.0f ? hi : lo;
-                }
-                fm_face_reset(face);
-                if (fm_face_set_muscles(face, values, info.muscle_count, &err) != FM_OK)
-                    fail_msg("%s", err.message);
-                check_face(face, info.mesh, n, "random activations");
-            }
-            print_message("mode %d detail %u: %u expressions and 12 random activations equal "
-                          "the whole computation\n",
-                          (int)modes[mi], (unsigned)detail, (unsigned)COUNT_OF(expressions));
-            free(values);
-            fm_face_destroy(face);
-            fm_expressions_destroy(set);
-            fm_rig_destroy(rig);
+            fm_test_fixture f;
+            fm_test_fixture_open(&f, detail, modes[mi], FM_TEST_EXPRESSIONS);
+            check(&f);
+            fm_test_fixture_close(&f);
         }
+}
+
+static void the_incremental_form_equals_the_whole_bit_for_bit_at(fm_test_fixture *f)
+{
+    static const char *const expressions[] = {"neutral",  "smile", "happiness", "horror",
+                                              "surprise", "kiss",  "anger",     "disgust"};
+    fm_face *face = f->face;
+    fm_face_info info = fm_test_face_info(face);
+    fm_error err;
+    uint32_t n = info.vertex_count;
+    check_face(face, info.mesh, n, "rest");
+    for (size_t e = 0; e < COUNT_OF(expressions); e++) {
+        fm_face_reset(face);
+        if (fm_face_set_expression(face, expressions[e], 1.0f, &err) != FM_OK)
+            fail_msg("%s", err.message);
+        check_face(face, info.mesh, n, expressions[e]);
+    }
+    /* Random activations: a few muscles at a time, then all of them. */
+    float *values = malloc(sizeof(float) * info.muscle_count);
+    assert_non_null(values);
+    const fm_muscles *layer = f->layer;
+    for (int trial = 0; trial < 12; trial++) {
+        /* The first four trials move one muscle only: the rest normals plus that
+         * muscle's list, not the whole computation. */
+        uint32_t only = rng() % info.muscle_count;
+        for (uint32_t i = 0; i < info.muscle_count; i++) {
+            fm_muscle_desc md;
+            fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
+            assert_int_equal(fm_muscles_get_muscle(layer, i, &md, NULL), FM_OK);
+            int on = trial < 4 ? i == only : trial == 11 || rng() % 8 == 0;
+            float lo = md.min_activation, hi = md.max_activation;
+            values[i] = on ? lo + (hi - lo) * rng_unit() : 0.0f;
+            if (values[i] < lo || values[i] > hi)
+                values[i] = 0.0f;
+            if (on && trial < 4 && values[i] == 0.0f)
+                values[i] = hi != 0.0f ? hi : lo;
+        }
+        fm_face_reset(face);
+        if (fm_face_set_muscles(face, values, info.muscle_count, &err) != FM_OK)
+            fail_msg("%s", err.message);
+        check_face(face, info.mesh, n, "random activations");
+    }
+    print_message("mode %d detail %u: %u expressions and 12 random activations equal "
+                  "the whole computation\n",
+                  (int)f->mode, (unsigned)f->detail, (unsigned)COUNT_OF(expressions));
+    free(values);
+}
+
+static void the_incremental_form_equals_the_whole_bit_for_bit(void **state)
+{
+    (void)state;
+    at_details_1_and_2(the_incremental_form_equals_the_whole_bit_for_bit_at);
 }
 
 /* One frame of fm_face_update_normals into the interleaved buffer vb (position at bytes 0..11,
@@ -316,70 +319,63 @@ static void check_update(const fm_face *face, uint32_t n, float *previous, float
     free(want);
 }
 
+static void frame_after_frame_updates_equal_the_whole_bit_for_bit_at(fm_test_fixture *f)
+{
+    fm_face *face = f->face;
+    fm_face_info info = fm_test_face_info(face);
+    fm_error err;
+    uint32_t n = info.vertex_count, m = info.muscle_count;
+    float *vb = malloc(32 * (size_t)n), *previous = calloc(m, sizeof(float));
+    float *values = calloc(m, sizeof(float));
+    assert_non_null(vb);
+    assert_non_null(previous);
+    assert_non_null(values);
+    /* The buffer starts at rest, previous at zeros. */
+    assert_int_equal(fm_face_evaluate_normals(face, vb, 32, vb + 4, 32), FM_OK);
+    const fm_muscles *layer = f->layer;
+    uint32_t small = 0;
+    for (int step = 0; step < 48; step++) {
+        /* Change no muscle, one, two, or a quarter of them; then and again at step 24
+         * the buffer's normals come from the separate functions instead. */
+        uint32_t changes = step % 4 == 0 ? 0 : step % 4 == 3 ? m / 4 : (uint32_t)step % 4;
+        small += changes == 1;
+        for (uint32_t c = 0; c < changes; c++) {
+            uint32_t i = rng() % m;
+            fm_muscle_desc md;
+            fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
+            assert_int_equal(fm_muscles_get_muscle(layer, i, &md, NULL), FM_OK);
+            float lo = md.min_activation > 0.0f ? md.min_activation : 0.0f;
+            float hi = md.max_activation;
+            values[i] = rng() % 5 == 0 ? 0.0f : lo + (hi - lo) * rng_unit();
+        }
+        if (fm_face_set_muscles(face, values, m, &err) != FM_OK)
+            fail_msg("%s", err.message);
+        if (step == 24 || step == 25)
+            assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, &err), FM_OK);
+        check_update(face, n, previous, vb, "a frame after a frame");
+        if (step == 24) {
+            assert_int_equal(fm_face_evaluate(face, vb, 32), FM_OK);
+            assert_int_equal(fm_mesh_compute_normals(info.mesh, vb, 32, vb + 4, 32), FM_OK);
+        }
+    }
+    /* Nothing changed since previous: no normal is computed, so planted bits stay. */
+    for (uint32_t i = 0; i < n; i++)
+        memset(vb + 8 * i + 4, 0xee, 12);
+    assert_int_equal(fm_face_update_normals(face, previous, m, vb, 32, vb + 4, 32), FM_OK);
+    for (uint32_t i = 0; i < n; i++)
+        assert_int_equal(fm_test_bits(vb[8 * i + 4]), 0xeeeeeeeeu);
+    print_message("mode %d detail %u: 48 frames (%u moving one muscle) updated in place "
+                  "equal the whole computation\n",
+                  (int)f->mode, (unsigned)f->detail, (unsigned)small);
+    free(values);
+    free(previous);
+    free(vb);
+}
+
 static void frame_after_frame_updates_equal_the_whole_bit_for_bit(void **state)
 {
     (void)state;
-    const int32_t modes[2] = {FM_COMBINE_ADDITIVE, FM_COMBINE_SEQUENTIAL};
-    for (int mi = 0; mi < 2; mi++)
-        for (uint32_t detail = 1; detail <= 2; detail++) {
-            fm_rig *rig = fm_test_default_rig(detail, modes[mi]);
-            fm_expressions *set = NULL;
-            fm_error err;
-            if (fm_expressions_create(rig, NULL, &set, &err) != FM_OK)
-                fail_msg("%s", err.message);
-            fm_face *face = fm_test_face(rig, set, NULL);
-            fm_face_info info = fm_test_face_info(face);
-            uint32_t n = info.vertex_count, m = info.muscle_count;
-            float *vb = malloc(32 * (size_t)n), *previous = calloc(m, sizeof(float));
-            float *values = calloc(m, sizeof(float));
-            assert_non_null(vb);
-            assert_non_null(previous);
-            assert_non_null(values);
-            /* The buffer starts at rest, previous at zeros. */
-            assert_int_equal(fm_face_evaluate_normals(face, vb, 32, vb + 4, 32), FM_OK);
-            const fm_muscles *layer = fm_test_rig_info(rig).muscles;
-            uint32_t small = 0;
-            for (int step = 0; step < 48; step++) {
-                /* Change no muscle, one, two, or a quarter of them; then and again at step 24
-                 * the buffer's normals come from the separate functions instead. */
-                uint32_t changes = step % 4 == 0 ? 0 : step % 4 == 3 ? m / 4 : (uint32_t)step % 4;
-                small += changes == 1;
-                for (uint32_t c = 0; c < changes; c++) {
-                    uint32_t i = rng() % m;
-                    fm_muscle_desc md;
-                    fm_muscle_desc_default(&md, FM_MUSCLE_LINEAR);
-                    assert_int_equal(fm_muscles_get_muscle(layer, i, &md, NULL), FM_OK);
-                    float lo = md.min_activation > 0.0f ? md.min_activation : 0.0f;
-                    float hi = md.max_activation;
-                    values[i] = rng() % 5 == 0 ? 0.0f : lo + (hi - lo) * rng_unit();
-                }
-                if (fm_face_set_muscles(face, values, m, &err) != FM_OK)
-                    fail_msg("%s", err.message);
-                if (step == 24 || step == 25)
-                    assert_int_equal(fm_face_set_expression(face, "smile", 0.5f, &err), FM_OK);
-                check_update(face, n, previous, vb, "a frame after a frame");
-                if (step == 24) {
-                    assert_int_equal(fm_face_evaluate(face, vb, 32), FM_OK);
-                    assert_int_equal(fm_mesh_compute_normals(info.mesh, vb, 32, vb + 4, 32),
-                                     FM_OK);
-                }
-            }
-            /* Nothing changed since previous: no normal is computed, so planted bits stay. */
-            for (uint32_t i = 0; i < n; i++)
-                memset(vb + 8 * i + 4, 0xee, 12);
-            assert_int_equal(fm_face_update_normals(face, previous, m, vb, 32, vb + 4, 32), FM_OK);
-            for (uint32_t i = 0; i < n; i++)
-                assert_int_equal(fm_test_bits(vb[8 * i + 4]), 0xeeeeeeeeu);
-            print_message("mode %d detail %u: 48 frames (%u moving one muscle) updated in place "
-                          "equal the whole computation\n",
-                          (int)modes[mi], (unsigned)detail, (unsigned)small);
-            free(values);
-            free(previous);
-            free(vb);
-            fm_face_destroy(face);
-            fm_expressions_destroy(set);
-            fm_rig_destroy(rig);
-        }
+    at_details_1_and_2(frame_after_frame_updates_equal_the_whole_bit_for_bit_at);
 }
 
 static void a_speaking_face_equals_the_whole_bit_for_bit(void **state)

@@ -19,39 +19,6 @@ static uint32_t table_vertex(const fm_landmark_desc *t, uint32_t n, const char *
     return UINT32_MAX;
 }
 
-/* The MediaPipe canonical face (468) or the one with irises (478), without landmarks. */
-static fm_mesh *load_mediapipe(int iris)
-{
-    const char *path = fm_test_facedata(0, iris ? "mediapipe/face_model_with_iris.obj"
-                                                : "mediapipe/canonical_face_model.obj");
-    fm_mesh *mesh = NULL;
-    fm_error err;
-    if (fm_obj_load(path, NULL, &mesh, &err) != FM_OK)
-        fail_msg("cannot load %s: %s", path, err.message);
-    return mesh;
-}
-
-/* fm_mesh_prepare with the MediaPipe table of the mesh's vertex count and `flags`. */
-static fm_mesh *prepare_mediapipe(const fm_mesh *mesh, uint32_t flags, fm_mesh_prepare_info *info)
-{
-    fm_mesh_info mi = fm_test_mesh_info(mesh);
-    const fm_landmark_desc *table;
-    uint32_t count;
-    assert_int_equal(fm_known_landmarks("mediapipe", mi.vertex_count, &table, &count), FM_OK);
-    fm_mesh_prepare_desc d;
-    fm_mesh_prepare_desc_default(&d);
-    d.flags = flags;
-    d.landmarks = table;
-    d.landmark_count = count;
-    fm_mesh *out = NULL;
-    fm_error err;
-    info->struct_size = (uint32_t)sizeof *info;
-    if (fm_mesh_prepare(mesh, &d, &out, info, &err) != FM_OK)
-        fail_msg("fm_mesh_prepare failed: %s", err.message);
-    assert_int_equal(err.code, FM_OK);
-    return out;
-}
-
 static int in_list(uint32_t v, const uint32_t *list, size_t n)
 {
     for (size_t k = 0; k < n; k++)
@@ -242,7 +209,7 @@ static void mediapipe_ids_sit_where_their_names_say(void **state)
 {
     (void)state;
     FM_REQUIRE_FACEDATA();
-    fm_mesh *mesh = load_mediapipe(1);
+    fm_mesh *mesh = fm_test_mediapipe(1);
     float *p = fm_test_positions(mesh);
     const fm_landmark_desc *t;
     uint32_t n;
@@ -479,9 +446,9 @@ static void mediapipe_face_opens_mouth_and_eyes(void **state)
     (void)state;
     FM_REQUIRE_FACEDATA();
     for (int iris = 0; iris < 2; iris++) {
-        fm_mesh *mesh = load_mediapipe(iris);
+        fm_mesh *mesh = fm_test_mediapipe(iris);
         fm_mesh_prepare_info info;
-        fm_mesh *out = prepare_mediapipe(mesh, 0, &info);
+        fm_mesh *out = fm_test_prepare_mediapipe(mesh, 0, &info);
         print_message("MediaPipe %s: removed mouth %u, eyes %u %u\n", iris ? "478" : "468",
                       (unsigned)info.mouth_polygons_removed, (unsigned)info.eye_polygons_removed[0],
                       (unsigned)info.eye_polygons_removed[1]);
@@ -505,17 +472,17 @@ static void mediapipe_face_opens_mouth_and_eyes(void **state)
         assert_int_equal(fm_test_mesh_info(out).landmark_count, iris ? 22 : 20);
         fm_mesh_destroy(out);
         /* Flags choose the parts. */
-        out = prepare_mediapipe(mesh, FM_PREPARE_MOUTH, &info);
+        out = fm_test_prepare_mediapipe(mesh, FM_PREPARE_MOUTH, &info);
         assert_int_equal(info.mouth_polygons_removed, 18);
         assert_int_equal(info.eye_polygons_removed[0] + info.eye_polygons_removed[1], 0);
         assert_true(joined(out, 386, 374));
         fm_mesh_destroy(out);
-        out = prepare_mediapipe(mesh, FM_PREPARE_EYES, &info);
+        out = fm_test_prepare_mediapipe(mesh, FM_PREPARE_EYES, &info);
         assert_int_equal(info.mouth_polygons_removed, 0);
         assert_int_equal(info.eye_polygons_removed[0], 14);
         assert_true(joined(out, 13, 14));
         /* Preparing again finds nothing left to open. */
-        fm_mesh *again = prepare_mediapipe(out, 0, &info);
+        fm_mesh *again = fm_test_prepare_mediapipe(out, 0, &info);
         assert_int_equal(info.mouth_polygons_removed, 18);
         assert_int_equal(info.eye_polygons_removed[0] + info.eye_polygons_removed[1], 0);
         fm_mesh_destroy(again);
@@ -564,48 +531,18 @@ static void prepare_is_equivariant(void **state)
 {
     (void)state;
     FM_REQUIRE_FACEDATA();
-    fm_mesh *mesh = load_mediapipe(0);
-    fm_mesh_info mi = fm_test_mesh_info(mesh);
-    float *p = fm_test_positions(mesh);
+    fm_mesh *mesh = fm_test_mediapipe(0);
     fm_mesh_prepare_info info0;
-    fm_mesh *ref = prepare_mediapipe(mesh, 0, &info0);
+    fm_mesh *ref = fm_test_prepare_mediapipe(mesh, 0, &info0);
     fm_mesh_info ri = fm_test_mesh_info(ref);
     static const double scales[] = {0.001, 37.0, 1000.0};
+    uint32_t seed = 7;
     for (size_t s = 0; s < COUNT_OF(scales); s++) {
-        /* A rotation about the axis (1, 2, 3)/|.| by 1 + s radians (Rodrigues). */
-        double ax[3] = {1, 2, 3}, n = sqrt(14.0), th = 1.0 + (double)s;
-        for (int k = 0; k < 3; k++)
-            ax[k] /= n;
-        double c = cos(th), sn = sin(th), R[3][3];
-        for (int i = 0; i < 3; i++)
-            for (int j = 0; j < 3; j++)
-                R[i][j] = (i == j ? c : 0.0) + (1 - c) * ax[i] * ax[j];
-        R[0][1] -= sn * ax[2], R[0][2] += sn * ax[1], R[1][0] += sn * ax[2];
-        R[1][2] -= sn * ax[0], R[2][0] -= sn * ax[1], R[2][1] += sn * ax[0];
-        float *q = malloc((size_t)mi.vertex_count * 3 * sizeof(float));
-        assert_non_null(q);
-        for (uint32_t v = 0; v < mi.vertex_count; v++)
-            for (int i = 0; i < 3; i++)
-                q[3 * v + i] = (float)(scales[s] * (R[i][0] * p[3 * v] + R[i][1] * p[3 * v + 1] +
-                                                    R[i][2] * p[3 * v + 2]) +
-                                       scales[s] * (5.0 + 3.0 * i));
-        uint32_t *sizes = malloc(mi.polygon_count * sizeof(uint32_t));
-        assert_non_null(sizes);
-        for (uint32_t k = 0; k < mi.polygon_count; k++)
-            sizes[k] = mi.polygon_first[k + 1] - mi.polygon_first[k];
-        fm_mesh_desc md;
-        fm_mesh_desc_default(&md);
-        md.vertex_count = mi.vertex_count;
-        md.positions = q;
-        md.polygon_count = mi.polygon_count;
-        md.polygon_sizes = sizes;
-        md.indices = mi.indices;
-        md.index_count = mi.index_count;
-        fm_mesh *moved = NULL;
-        fm_error err;
-        assert_int_equal(fm_mesh_create(&md, &moved, &err), FM_OK);
+        /* Turned at random and moved up to 10 units of the face's own size. */
+        fm_test_similarity m = fm_test_random_similarity(&seed, scales[s], 10.0, 1.0);
+        fm_mesh *moved = fm_test_transformed_copy(mesh, &m, 1);
         fm_mesh_prepare_info info;
-        fm_mesh *out = prepare_mediapipe(moved, 0, &info);
+        fm_mesh *out = fm_test_prepare_mediapipe(moved, 0, &info);
         assert_int_equal(info.mouth_polygons_removed, info0.mouth_polygons_removed);
         assert_int_equal(info.eye_polygons_removed[0], info0.eye_polygons_removed[0]);
         assert_int_equal(info.eye_polygons_removed[1], info0.eye_polygons_removed[1]);
@@ -614,11 +551,8 @@ static void prepare_is_equivariant(void **state)
         assert_memory_equal(oi.indices, ri.indices, ri.index_count * sizeof(uint32_t));
         fm_mesh_destroy(out);
         fm_mesh_destroy(moved);
-        free(sizes);
-        free(q);
     }
     fm_mesh_destroy(ref);
-    free(p);
     fm_mesh_destroy(mesh);
 }
 
@@ -746,41 +680,21 @@ static fm_mesh *weld_builtin_mouth(const fm_mesh *face, uint32_t **weld_out, uin
             (*welded)++;
     for (uint32_t v = 0; v < n; v++)
         weld[v] = weld[into[v]];
-    float *q = malloc(3 * (size_t)next * sizeof(float));
-    uint32_t *sizes = malloc(fi.polygon_count * sizeof *sizes);
-    uint32_t *idx = malloc(fi.index_count * sizeof *idx);
-    fm_landmark_desc *lm = malloc(fi.landmark_count * sizeof *lm);
-    assert_true(q && sizes && idx && lm);
+    /* The kept vertices at their welded ids; the polygons and landmarks renamed. */
+    fm_test_mesh_copy c;
+    fm_test_mesh_copy_open(&c, face);
     for (uint32_t v = 0; v < n; v++)
         if (into[v] == v)
-            memcpy(q + 3 * weld[v], p + 3 * v, 3 * sizeof(float));
-    for (uint32_t k = 0; k < fi.polygon_count; k++)
-        sizes[k] = fi.polygon_first[k + 1] - fi.polygon_first[k];
+            memcpy(c.positions + 3 * weld[v], p + 3 * v, 3 * sizeof(float));
     for (uint32_t k = 0; k < fi.index_count; k++)
-        idx[k] = weld[fi.indices[k]];
-    for (uint32_t k = 0; k < fi.landmark_count; k++) {
-        assert_int_equal(fm_mesh_get_landmark(face, k, &lm[k]), FM_OK);
-        lm[k].vertex = weld[lm[k].vertex];
-    }
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = next;
-    md.positions = q;
-    md.polygon_count = fi.polygon_count;
-    md.polygon_sizes = sizes;
-    md.indices = idx;
-    md.index_count = fi.index_count;
-    md.corner_uvs = fi.corner_uvs;
-    md.landmarks = lm;
-    md.landmark_count = fi.landmark_count;
-    fm_mesh *mesh = NULL;
-    fm_error err;
-    if (fm_mesh_create(&md, &mesh, &err) != FM_OK)
-        fail_msg("welding: %s", err.message);
-    free(q);
-    free(sizes);
-    free(idx);
-    free(lm);
+        c.indices[k] = weld[fi.indices[k]];
+    for (uint32_t k = 0; k < c.desc.landmark_count; k++)
+        c.landmarks[k].vertex = weld[c.landmarks[k].vertex];
+    c.desc.vertex_count = next;
+    c.desc.groups = NULL;
+    c.desc.group_count = 0;
+    fm_mesh *mesh = fm_test_mesh_copy_create(&c);
+    fm_test_mesh_copy_close(&c);
     free(p);
     free(lip);
     free(into);
@@ -801,13 +715,6 @@ static double corner_eye_distance(const fm_mesh *mesh)
                              p[3 * fm_test_landmark(mesh, names[2 * s + 1]) + i]);
     free(p);
     double d0 = e[0][0] - e[1][0], d1 = e[0][1] - e[1][1], d2 = e[0][2] - e[1][2];
-    return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
-}
-
-static double vertex_gap(const float *p, uint32_t a, uint32_t b)
-{
-    double d0 = (double)p[3 * a] - p[3 * b], d1 = (double)p[3 * a + 1] - p[3 * b + 1];
-    double d2 = (double)p[3 * a + 2] - p[3 * b + 2];
     return sqrt(d0 * d0 + d1 * d1 + d2 * d2);
 }
 
@@ -893,20 +800,13 @@ static void one_sheet_mouth_is_cut_along_the_lip_line(void **state)
         assert_false(joined(out, mid, copy_of[mid]));
 
         /* Rigged, the jaw opens the mouth. */
-        fm_rig *rig = NULL;
-        if (fm_rig_create_from_landmarks(out, NULL, &rig, &err) != FM_OK)
-            fail_msg("%s", err.message);
-        fm_face *f = fm_test_face(rig, NULL, NULL);
-        float *open = malloc(12 * (size_t)oi.vertex_count);
-        assert_non_null(open);
-        assert_int_equal(fm_face_set_action_unit(f, "AU26", 1.0f, &err), FM_OK);
-        assert_int_equal(fm_face_evaluate(f, open, 12), FM_OK);
-        double opened = vertex_gap(open, mid, copy_of[mid]) / corner_eye_distance(out);
+        fm_rig *rig = fm_test_landmark_rig(out, NULL);
+        float *open = fm_test_pose(rig, "AU26", 1.0f);
+        double opened = fm_test_distance(open, mid, copy_of[mid]) / corner_eye_distance(out);
         print_message("detail %u: AU26 parts the lip mids by %.3f eye distances\n",
                       (unsigned)detail, opened);
         assert_above(opened, 0.20);
         free(open);
-        fm_face_destroy(f);
         fm_rig_destroy(rig);
 
         free(nf);
@@ -1098,15 +998,11 @@ static void cut_copies_keep_groups_and_uvs(void **state)
     (void)state;
     fm_mesh *grid = closed_grid_face(IDENTITY, 1.0, 0.0);
     fm_mesh_info gi = fm_test_mesh_info(grid);
-    float *p = fm_test_positions(grid);
-    uint32_t *sizes = malloc(gi.polygon_count * sizeof *sizes);
     float *uv = malloc(2 * gi.index_count * sizeof *uv);
     uint32_t all[GRID_COLS * GRID_ROWS],
         lips[3] = {grid_at(-0.5, 0), grid_at(0, 0), grid_at(0.5, 1)};
     float wall[GRID_COLS * GRID_ROWS], wlips[3] = {0.25f, 0.5f, 0.75f};
-    assert_true(sizes && uv);
-    for (uint32_t k = 0; k < gi.polygon_count; k++)
-        sizes[k] = 3;
+    assert_non_null(uv);
     for (uint32_t k = 0; k < gi.index_count; k++) {
         uv[2 * k] = (float)k;
         uv[2 * k + 1] = -(float)k;
@@ -1117,25 +1013,14 @@ static void cut_copies_keep_groups_and_uvs(void **state)
     }
     fm_vertex_group_desc groups[] = {
         {"all", all, wall, gi.vertex_count}, {"some", lips, wlips, 3}, {"none", NULL, NULL, 0}};
-    fm_landmark_desc lm[32];
-    for (uint32_t k = 0; k < gi.landmark_count; k++)
-        assert_int_equal(fm_mesh_get_landmark(grid, k, &lm[k]), FM_OK);
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = gi.vertex_count;
-    md.positions = p;
-    md.polygon_count = gi.polygon_count;
-    md.polygon_sizes = sizes;
-    md.indices = gi.indices;
-    md.index_count = gi.index_count;
-    md.corner_uvs = uv;
-    md.groups = groups;
-    md.group_count = COUNT_OF(groups);
-    md.landmarks = lm;
-    md.landmark_count = gi.landmark_count;
-    fm_mesh *mesh = NULL, *out = NULL;
+    fm_test_mesh_copy c;
+    fm_test_mesh_copy_open(&c, grid);
+    c.desc.corner_uvs = uv;
+    c.desc.groups = groups;
+    c.desc.group_count = COUNT_OF(groups);
+    fm_mesh *mesh = fm_test_mesh_copy_create(&c), *out = NULL;
+    fm_test_mesh_copy_close(&c);
     fm_error err;
-    assert_int_equal(fm_mesh_create(&md, &mesh, &err), FM_OK);
     fm_mesh_prepare_desc d;
     fm_mesh_prepare_desc_default(&d);
     d.flags = FM_PREPARE_MOUTH;
@@ -1161,8 +1046,6 @@ static void cut_copies_keep_groups_and_uvs(void **state)
     fm_mesh_destroy(out);
     fm_mesh_destroy(mesh);
     free(uv);
-    free(sizes);
-    free(p);
     fm_mesh_destroy(grid);
 }
 
@@ -1176,10 +1059,13 @@ static void mediapipe_closed_as_one_sheet_is_cut_back(void **state)
 {
     (void)state;
     FM_REQUIRE_FACEDATA();
-    fm_mesh *mesh = load_mediapipe(0);
+    fm_mesh *mesh = fm_test_mediapipe(0);
     fm_mesh_info mi = fm_test_mesh_info(mesh);
     uint32_t n = mi.vertex_count, weld[468];
-    float *p = fm_test_positions(mesh);
+    fm_test_mesh_copy sheet_desc;
+    fm_test_mesh_copy_open(&sheet_desc, mesh);
+    float *p = sheet_desc.positions;
+    uint32_t *sizes = sheet_desc.polygon_sizes, *idx = sheet_desc.indices;
     for (uint32_t v = 0; v < n; v++)
         weld[v] = v;
     uint32_t interior = 0;
@@ -1193,9 +1079,6 @@ static void mediapipe_closed_as_one_sheet_is_cut_back(void **state)
                 p[3 * u + j] = p[3 * l + j] = 0.5f * (p[3 * u + j] + p[3 * l + j]);
         }
     }
-    uint32_t *sizes = malloc(mi.polygon_count * sizeof *sizes);
-    uint32_t *idx = malloc(mi.index_count * sizeof *idx);
-    assert_true(sizes && idx);
     uint32_t polygons = 0, corners = 0;
     for (uint32_t q = 0; q < mi.polygon_count; q++) {
         uint32_t first = mi.polygon_first[q], m = mi.polygon_first[q + 1] - first;
@@ -1219,19 +1102,15 @@ static void mediapipe_closed_as_one_sheet_is_cut_back(void **state)
         lm[k] = table[k];
         lm[k].vertex = weld[lm[k].vertex];
     }
-    fm_mesh_desc md;
-    fm_mesh_desc_default(&md);
-    md.vertex_count = n; /* the welded-away vertices stay, loose */
-    md.positions = p;
-    md.polygon_count = polygons;
-    md.polygon_sizes = sizes;
-    md.indices = idx;
-    md.index_count = corners;
-    md.landmarks = lm;
-    md.landmark_count = count;
-    fm_mesh *sheet = NULL, *out = NULL;
+    /* The welded-away vertices stay, loose; the UVs went with the dropped polygons. */
+    sheet_desc.desc.polygon_count = polygons;
+    sheet_desc.desc.index_count = corners;
+    sheet_desc.desc.corner_uvs = NULL;
+    sheet_desc.desc.landmarks = lm;
+    sheet_desc.desc.landmark_count = count;
+    fm_mesh *sheet = fm_test_mesh_copy_create(&sheet_desc), *out = NULL;
+    fm_test_mesh_copy_close(&sheet_desc);
     fm_error err;
-    assert_int_equal(fm_mesh_create(&md, &sheet, &err), FM_OK);
     fm_mesh_prepare_info info;
     info.struct_size = (uint32_t)sizeof info;
     fm_mesh_prepare_desc d;
@@ -1246,7 +1125,7 @@ static void mediapipe_closed_as_one_sheet_is_cut_back(void **state)
                      0);
     /* The prepared face's polygons, with each lower contour vertex renamed to its copy. */
     fm_mesh_prepare_info ref_info;
-    fm_mesh *ref = prepare_mediapipe(mesh, FM_PREPARE_EYES, &ref_info);
+    fm_mesh *ref = fm_test_prepare_mediapipe(mesh, FM_PREPARE_EYES, &ref_info);
     fm_mesh_info ri = fm_test_mesh_info(ref), oi = fm_test_mesh_info(out);
     uint32_t rename[468];
     for (uint32_t v = 0; v < n; v++)
@@ -1267,9 +1146,6 @@ static void mediapipe_closed_as_one_sheet_is_cut_back(void **state)
     fm_mesh_destroy(ref);
     fm_mesh_destroy(out);
     fm_mesh_destroy(sheet);
-    free(sizes);
-    free(idx);
-    free(p);
     fm_mesh_destroy(mesh);
 }
 

@@ -72,6 +72,17 @@ static void close_loaded(loaded *l)
     fm_rig_destroy(l->rig);
 }
 
+/* The default rig at `detail` in `mode`, with the built-in expressions and default visemes. */
+static loaded default_loaded(uint32_t detail, int32_t mode)
+{
+    loaded l = {fm_test_default_rig(detail, mode), NULL, NULL};
+    fm_error err;
+    if (fm_expressions_create(l.rig, NULL, &l.ex, &err) != FM_OK ||
+        fm_phonemes_create(l.rig, NULL, &l.ph, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    return l;
+}
+
 /* The activations a set of action unit values gives on rig (as a face mixes them: the sum of
  * value * weight, clamped to each muscle's range). */
 static void activations_of(const fm_rig *rig, const char *const *units, const float *values,
@@ -187,15 +198,24 @@ static void round_trip(const loaded *a, loaded *b)
     free(text);
 }
 
+/* Saves a at path (with d, which may be NULL) and loads it back, with expressions and visemes;
+ * checks that the loaded rig is the same. */
+static loaded save_and_load(const loaded *a, const fm_rig_file_desc *d, const char *path)
+{
+    loaded b;
+    fm_error err;
+    if (fm_rig_save(a->rig, a->ex, a->ph, d, path, &err) != FM_OK ||
+        fm_rig_load(path, NULL, &b.rig, &b.ex, &b.ph, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    expect_same_rig(a, &b);
+    return b;
+}
+
 /* ---- the default rig --------------------------------------------------------------------- */
 
 static void default_rig_in(int32_t mode)
 {
-    loaded a = {fm_test_default_rig(2, mode), NULL, NULL}, b;
-    fm_error err;
-    if (fm_expressions_create(a.rig, NULL, &a.ex, &err) != FM_OK ||
-        fm_phonemes_create(a.rig, NULL, &a.ph, &err) != FM_OK)
-        fail_msg("%s", err.message);
+    loaded a = default_loaded(2, mode), b;
     round_trip(&a, &b);
     /* The loaded mesh keeps every group and landmark of the built-in face. */
     fm_mesh_info ma = fm_test_mesh_info(fm_test_rig_info(a.rig).mesh);
@@ -225,16 +245,12 @@ static void default_rig_round_trips_bit_for_bit_sequential(void **state)
 static void missing_expressions_and_visemes_are_the_defaults(void **state)
 {
     (void)state;
-    loaded a = {fm_test_default_rig(1, FM_COMBINE_ADDITIVE), NULL, NULL};
+    loaded a = default_loaded(1, FM_COMBINE_ADDITIVE);
     size_t size;
     char *text = write_text(a.rig, NULL, NULL, NULL, &size);
     assert_null(strstr(text, "\"expressions\""));
     assert_null(strstr(text, "\"visemes\""));
     loaded b = parse_ok(text, size, 1, 1);
-    fm_error err;
-    if (fm_expressions_create(a.rig, NULL, &a.ex, &err) != FM_OK ||
-        fm_phonemes_create(a.rig, NULL, &a.ph, &err) != FM_OK)
-        fail_msg("%s", err.message);
     expect_same_rig(&a, &b);
     free(text);
     close_loaded(&b);
@@ -515,18 +531,10 @@ static void writer_gives_each_kind_its_own_fields(void **state)
 static void save_and_load_through_a_file(void **state)
 {
     (void)state;
-    loaded a = {fm_test_default_rig(1, FM_COMBINE_ADDITIVE), NULL, NULL}, b;
-    fm_error err;
-    if (fm_expressions_create(a.rig, NULL, &a.ex, &err) != FM_OK ||
-        fm_phonemes_create(a.rig, NULL, &a.ph, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    const char *path = FM_TEST_OUT_DIR "/rig_file_default.json";
-    if (fm_rig_save(a.rig, a.ex, a.ph, NULL, path, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    if (fm_rig_load(path, NULL, &b.rig, &b.ex, &b.ph, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    expect_same_rig(&a, &b);
+    loaded a = default_loaded(1, FM_COMBINE_ADDITIVE);
+    loaded b = save_and_load(&a, NULL, FM_TEST_OUT_DIR "/rig_file_default.json");
     close_loaded(&b);
+    fm_error err;
 
     /* A save into a folder that does not exist fails and leaves nothing. */
     assert_int_equal(
@@ -552,13 +560,7 @@ static void mesh_in_an_obj_file_beside(void **state)
     fm_rig_file_desc d;
     fm_rig_file_desc_default(&d);
     d.mesh_path = "rig_file_kinds.obj";
-    const char *path = FM_TEST_OUT_DIR "/rig_file_kinds.json";
-    if (fm_rig_save(k.l.rig, k.l.ex, k.l.ph, &d, path, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    loaded b;
-    if (fm_rig_load(path, NULL, &b.rig, &b.ex, &b.ph, &err) != FM_OK)
-        fail_msg("%s", err.message);
-    expect_same_rig(&k.l, &b);
+    loaded b = save_and_load(&k.l, &d, FM_TEST_OUT_DIR "/rig_file_kinds.json");
     expect_same_muscles(k.l.rig, b.rig);
     uint32_t v;
     assert_int_equal(fm_mesh_find_landmark(fm_test_rig_info(b.rig).mesh, "centre", &v), FM_OK);
@@ -775,29 +777,27 @@ static void bad_arguments_are_refused(void **state)
     assert_non_null(strstr(err.message, "<memory>:1:1: "));
 
     loaded a = parse_ok(BASE, sizeof BASE - 1, 0, 0);
-    fm_rig *other = fm_test_default_rig(1, FM_COMBINE_ADDITIVE);
-    fm_expressions *ex;
-    fm_phonemes *ph;
-    assert_int_equal(fm_expressions_create(other, NULL, &ex, &err), FM_OK);
-    assert_int_equal(fm_phonemes_create(other, NULL, &ph, &err), FM_OK);
+    loaded other = default_loaded(1, FM_COMBINE_ADDITIVE);
     sink s = {NULL, 0, 0, -1};
     assert_int_equal(fm_rig_write(NULL, NULL, NULL, NULL, to_sink, &s, &err), FM_ERR_INVALID_ARG);
-    assert_int_equal(fm_rig_write(a.rig, ex, NULL, NULL, to_sink, &s, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_write(a.rig, other.ex, NULL, NULL, to_sink, &s, &err),
+                     FM_ERR_INVALID_ARG);
     assert_non_null(strstr(err.message, "another rig"));
-    assert_int_equal(fm_rig_write(a.rig, NULL, ph, NULL, to_sink, &s, &err), FM_ERR_INVALID_ARG);
+    assert_int_equal(fm_rig_write(a.rig, NULL, other.ph, NULL, to_sink, &s, &err),
+                     FM_ERR_INVALID_ARG);
     assert_int_equal(fm_rig_write(a.rig, NULL, NULL, NULL, NULL, &s, &err), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_rig_write(a.rig, NULL, NULL, &d, to_sink, &s, &err), FM_ERR_INVALID_ARG);
     assert_int_equal(fm_rig_save(a.rig, NULL, NULL, NULL, NULL, &err), FM_ERR_INVALID_ARG);
     assert_int_equal(s.size, 0);
     /* A sink that fails part way: FM_ERR_IO. */
     sink failing = {NULL, 0, 0, 0};
-    assert_int_equal(fm_rig_write(other, ex, ph, NULL, to_sink, &failing, &err), FM_ERR_IO);
+    assert_int_equal(fm_rig_write(other.rig, other.ex, other.ph, NULL, to_sink, &failing, &err),
+                     FM_ERR_IO);
     failing.fail_after = 3;
-    assert_int_equal(fm_rig_write(other, ex, ph, NULL, to_sink, &failing, &err), FM_ERR_IO);
+    assert_int_equal(fm_rig_write(other.rig, other.ex, other.ph, NULL, to_sink, &failing, &err),
+                     FM_ERR_IO);
     free(failing.data);
-    fm_phonemes_destroy(ph);
-    fm_expressions_destroy(ex);
-    fm_rig_destroy(other);
+    close_loaded(&other);
     close_loaded(&a);
 }
 

@@ -769,6 +769,23 @@ def decode(data):
     return None if data is None else data.decode("utf-8", "replace")
 
 
+def written_text(write):
+    """The text one of the library's writers gives, as a str: write(sink) calls it with `sink`,
+    an fm_write_fn (its user pointer unused) that collects every chunk."""
+    chunks = []
+
+    def collect(user, data, size):
+        try:
+            chunks.append(ctypes.string_at(data, size))
+            return 0
+        except BaseException:  # an exception must not unwind through C
+            return 1
+
+    sink = fm_write_fn(collect)  # alive until write returns
+    write(sink)
+    return b"".join(chunks).decode("utf-8")
+
+
 def path_bytes(path):
     """A filesystem path (str, bytes or os.PathLike) as the bytes fopen() wants."""
     data = os.fsencode(path)

@@ -11,8 +11,8 @@ from . import _buffers
 from ._handle import Handle, get_info
 from ._lib import (lib, mesh_p, fm_mesh_desc, fm_mesh_info, fm_vertex_group_desc,
                    fm_landmark_desc, fm_builtin_face_desc, fm_mesh_prepare_desc,
-                   fm_mesh_prepare_info, FM_PREPARE_MOUTH, FM_PREPARE_EYES, fm_write_fn,
-                   default_desc, encode, decode, path_bytes)
+                   fm_mesh_prepare_info, FM_PREPARE_MOUTH, FM_PREPARE_EYES, default_desc,
+                   encode, decode, path_bytes, written_text)
 from .errors import check, new_error, real, u32, index_or_name, InvalidArgumentError, Result
 from .errors import index as _index_of
 
@@ -418,31 +418,23 @@ class Mesh(Handle):
         its polygons and UVs. Numbers read back as the same floats; groups and landmarks are
         not written. The file is replaced only once all of it is written."""
         data = path_bytes(path)
-        with self._use() as ptr:
-            pos = None
-            if positions is not None:
-                pos = _buffers.input_rows(positions, _vertex_count(ptr), 3, stride)
-            err = new_error()
-            check(lib.fm_obj_save(ptr, pos.address if pos else None, pos.stride if pos else 12,
-                                  data, byref(err)), err)
+        self._write_obj(positions, stride, lambda ptr, pos, pos_stride, err:
+                        lib.fm_obj_save(ptr, pos, pos_stride, data, err))
 
     def obj_text(self, positions=None, stride=None):
         """The OBJ text save_obj() would write, as a str."""
-        chunks = []
+        def write(sink):
+            self._write_obj(positions, stride, lambda ptr, pos, pos_stride, err:
+                            lib.fm_obj_write(ptr, pos, pos_stride, sink, None, err))
+        return written_text(write)
 
-        def sink(user, data, size):
-            try:
-                chunks.append(ctypes.string_at(data, size))
-                return 0
-            except BaseException:  # an exception must not unwind through C
-                return 1
-
-        callback = fm_write_fn(sink)
+    def _write_obj(self, positions, stride, write):
+        """Runs write(mesh pointer, positions address or None, their stride, err) while
+        holding the mesh."""
         with self._use() as ptr:
             pos = None
             if positions is not None:
                 pos = _buffers.input_rows(positions, _vertex_count(ptr), 3, stride)
             err = new_error()
-            check(lib.fm_obj_write(ptr, pos.address if pos else None, pos.stride if pos else 12,
-                                   callback, None, byref(err)), err)
-        return b"".join(chunks).decode("utf-8")
+            check(write(ptr, pos.address if pos else None, pos.stride if pos else 12, byref(err)),
+                  err)

@@ -2,7 +2,6 @@
 from a face's landmarks, and rig files."""
 
 import collections
-import ctypes
 import os
 from collections.abc import Mapping
 from ctypes import byref, c_char_p, c_float, c_uint32
@@ -10,8 +9,8 @@ from ctypes import byref, c_char_p, c_float, c_uint32
 from ._handle import Handle, expect, get_info
 from ._lib import (lib, rig_p, expressions_p, phonemes_p, fm_rig_desc, fm_default_rig_desc,
                    fm_rig_info, fm_action_unit_desc, fm_landmark_rig_desc, fm_rig_report,
-                   fm_rig_file_desc, FM_LANDMARK_RIG_STRICT, fm_write_fn, default_desc, encode,
-                   decode, path_bytes)
+                   fm_rig_file_desc, FM_LANDMARK_RIG_STRICT, default_desc, encode, decode,
+                   path_bytes, written_text)
 from .errors import check, new_error, i32, u32, index_or_name, real, InvalidArgumentError
 from .mesh import Mesh, landmark_arguments
 from .muscles import CombineMode, Muscles, Side
@@ -301,19 +300,10 @@ class Rig(Handle):
 
     def to_json(self, expressions=None, phonemes=None, mesh_path=None):
         """The rig file text save() would write, as a str."""
-        chunks = []
-
-        def sink(user, data, size):
-            try:
-                chunks.append(ctypes.string_at(data, size))
-                return 0
-            except BaseException:  # an exception must not unwind through C
-                return 1
-
-        callback = fm_write_fn(sink)
-        self._write(expressions, phonemes, mesh_path,
-                    lambda ptrs, desc, err: lib.fm_rig_write(*ptrs, desc, callback, None, err))
-        return b"".join(chunks).decode("utf-8")
+        def write(sink):
+            self._write(expressions, phonemes, mesh_path, lambda ptrs, desc, err:
+                        lib.fm_rig_write(*ptrs, desc, sink, None, err))
+        return written_text(write)
 
     def _write(self, expressions, phonemes, mesh_path, write):
         """Runs write((rig, expressions, phonemes pointers), desc, err) while holding each."""

@@ -2,6 +2,8 @@
 
 import math
 import os
+import tempfile
+import unittest
 
 import facemuscle as fm
 
@@ -60,3 +62,22 @@ def strip_mesh():
 def linear_falloff(d, radius):
     """w(d) of docs/manual.md section 2.1: (1 + cos(pi d / R)) / 2 inside R, else 0."""
     return (1.0 + math.cos(math.pi * d / radius)) / 2.0 if d < radius else 0.0
+
+
+class FolderTestCase(unittest.TestCase):
+    """A test case with a temporary folder of its own, self.tmp, removed after each test."""
+
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory()
+        self.addCleanup(self.tmp.cleanup)
+
+    def path(self, name):
+        """The path of `name` in the folder."""
+        return os.path.join(self.tmp.name, name)
+
+    def write(self, name, text):
+        """Writes text as the file `name` in the folder; returns its path."""
+        path = self.path(name)
+        with open(path, "w") as f:
+            f.write(text)
+        return path

@@ -4,12 +4,11 @@ import array
 import ctypes
 import math
 import os
-import tempfile
 import unittest
 
 import facemuscle as fm
 
-from _support import TEST_DATA, numpy, requires_numpy, rows, strip_mesh
+from _support import TEST_DATA, FolderTestCase, numpy, requires_numpy, rows, strip_mesh
 
 # Two triangles making the unit square in z = 0, and a third vertex row for groups.
 SQUARE = [(0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 1.0, 0.0), (0.0, 1.0, 0.0)]
@@ -134,16 +133,13 @@ class BuiltinFaceTest(unittest.TestCase):
             self.assertEqual(a.indices, b.indices)
 
 
-class ObjTest(unittest.TestCase):
-    def setUp(self):
-        self.tmp = tempfile.TemporaryDirectory()
-        self.addCleanup(self.tmp.cleanup)
+class ObjTest(FolderTestCase):
 
     def test_obj_save_load_round_trip_is_bit_exact(self):
         with fm.Rig.default(detail=1) as rig, fm.Face(rig, fm.Expressions.default(rig)) as face:
             face.set_expression("surprise", 0.8)
             posed = face.evaluate()
-            path = os.path.join(self.tmp.name, "surprise.obj")
+            path = self.path("surprise.obj")
             rig.mesh.save_obj(path, posed)
             with fm.Mesh.load_obj(path) as back:
                 self.assertEqual(back.vertex_count, rig.mesh.vertex_count)
@@ -153,14 +149,14 @@ class ObjTest(unittest.TestCase):
 
     def test_save_without_positions_writes_the_rest_pose(self):
         mesh, positions = strip_mesh()
-        path = os.path.join(self.tmp.name, "strip.obj")
+        path = self.path("strip.obj")
         mesh.save_obj(path)
         with fm.Mesh.load_obj(path) as back:
             self.assertEqual(rows(back.positions()), positions)
 
     def test_obj_text_is_what_save_writes(self):
         mesh, _ = strip_mesh()
-        path = os.path.join(self.tmp.name, "strip.obj")
+        path = self.path("strip.obj")
         mesh.save_obj(path)
         with open(path, encoding="utf-8") as f:
             self.assertEqual(mesh.obj_text(), f.read())
@@ -178,7 +174,7 @@ class ObjTest(unittest.TestCase):
         mesh, positions = strip_mesh()
         bad = list(positions)
         bad[3] = (math.inf, 0.0, 0.0)
-        path = os.path.join(self.tmp.name, "bad.obj")
+        path = self.path("bad.obj")
         with self.assertRaises(fm.NotFiniteError):
             mesh.save_obj(path, bad)
         self.assertFalse(os.path.exists(path))

@@ -10,7 +10,7 @@ import unittest
 
 import facemuscle as fm
 
-from _support import FACEDATA, rows
+from _support import FACEDATA, FolderTestCase, rows
 
 MEDIAPIPE = os.path.join(FACEDATA, "mediapipe")
 CANONICAL = os.path.join(MEDIAPIPE, "canonical_face_model.obj")
@@ -267,21 +267,14 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(cm.exception.code, fm.Result.RANGE)
 
 
-class LandmarkErrorsTest(unittest.TestCase):
+class LandmarkErrorsTest(FolderTestCase):
     def setUp(self):
+        super().setUp()
         self.mesh = fm.Mesh.builtin(1)
-        self.tmp = tempfile.TemporaryDirectory()
-        self.addCleanup(self.tmp.cleanup)
 
     def bare(self):
         """The built-in face without its landmarks (and groups)."""
         return fm.Mesh(rows(self.mesh.positions()), self.mesh.polygons)
-
-    def write(self, name, text):
-        path = os.path.join(self.tmp.name, name)
-        with open(path, "w") as f:
-            f.write(text)
-        return path
 
     def test_a_missing_required_landmark_is_named(self):
         marks = self.mesh.landmarks
@@ -313,7 +306,7 @@ class LandmarkErrorsTest(unittest.TestCase):
         self.assertTrue(str(cm.exception).startswith("fm_rig_create_from_landmarks: "))
 
     def test_landmarks_files_report_their_errors(self):
-        missing = os.path.join(self.tmp.name, "missing.json")
+        missing = self.path("missing.json")
         with self.assertRaises(fm.FileError) as cm:
             fm.Rig.from_landmarks(self.mesh, missing)
         self.assertIsInstance(cm.exception, OSError)
@@ -495,14 +488,7 @@ class MediaPipeTest(unittest.TestCase):
         self.assertAlmostEqual(r.scale, norm(sub(*eyes)), places=4)
 
 
-class RigFileTest(unittest.TestCase):
-    def setUp(self):
-        self.tmp = tempfile.TemporaryDirectory()
-        self.addCleanup(self.tmp.cleanup)
-
-    def path(self, name):
-        return os.path.join(self.tmp.name, name)
-
+class RigFileTest(FolderTestCase):
     def assertSameFrames(self, a, b, expressions_a=None, expressions_b=None):
         """Every action unit (and expression, when given) poses both rigs bit for bit alike."""
         self.assertEqual(a.action_unit_names, b.action_unit_names)

@@ -1,12 +1,11 @@
 """geoface's data files: the small face in tests/data, and the real data when it is present."""
 
 import os
-import tempfile
 import unittest
 
 import facemuscle as fm
 
-from _support import FACEDATA, TEST_DATA, rows
+from _support import FACEDATA, TEST_DATA, FolderTestCase, rows
 
 WATERS = os.path.join(FACEDATA, "waters")
 
@@ -25,17 +24,7 @@ zyg_l -0.5
 """
 
 
-class SmallWatersTest(unittest.TestCase):
-    def setUp(self):
-        self.tmp = tempfile.TemporaryDirectory()
-        self.addCleanup(self.tmp.cleanup)
-
-    def write(self, name, text):
-        path = os.path.join(self.tmp.name, name)
-        with open(path, "w") as f:
-            f.write(text)
-        return path
-
+class SmallWatersTest(FolderTestCase):
     def test_small_half_face_is_mirrored_and_welded(self):
         mesh = fm.waters.load_face(os.path.join(TEST_DATA, "waters_small_faceline.dat"),
                                    os.path.join(TEST_DATA, "waters_small_index.dat"))
