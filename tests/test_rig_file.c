@@ -203,6 +203,7 @@ static void round_trip(const loaded *a, loaded *b)
 static loaded save_and_load(const loaded *a, const fm_rig_file_desc *d, const char *path)
 {
     loaded b;
+    memset(&b, 0, sizeof b);
     fm_error err;
     if (fm_rig_save(a->rig, a->ex, a->ph, d, path, &err) != FM_OK ||
         fm_rig_load(path, NULL, &b.rig, &b.ex, &b.ph, &err) != FM_OK)
