@@ -35,13 +35,18 @@ if(FM_SANITIZE)
   add_compile_options(-fsanitize=${FM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${FM_SANITIZE})
 endif()
+if(FM_COVERAGE)
+  # Build it as Debug, so that every line and branch counted is one in the source.
+  add_compile_options(--coverage)
+  add_link_options(--coverage)
+endif()
 
 # lib/ has one folder per layer (lib/README.md). Each folder is an object library whose include
 # path lists only itself and the layers below it, so an upward include fails to compile. All are
 # compiled position independent with only the header's symbols visible; both the shared and the
 # static library are made from these objects.
 set(FM_LAYERS common mesh muscle rig speech face geoface io)
-set(FM_LAYER_common_SOURCES alloc.c block.c error.c json.c names.c save_file.c text.c version.c)
+set(FM_LAYER_common_SOURCES alloc.c block.c error.c json.c names.c save_file.c text.c utf8.c version.c)
 set(FM_LAYER_common_BELOW)
 set(FM_LAYER_mesh_SOURCES builtin_face.c io_obj.c known_landmarks.c landmark_file.c mesh.c prepare.c)
 set(FM_LAYER_mesh_BELOW common)

@@ -31,7 +31,7 @@ find_package(Threads REQUIRED)
 foreach(t test_common test_text test_mesh test_muscle test_kernel test_kernel_dispatch test_io_obj test_io_waters test_builtin_face
     test_rig test_expression test_face test_phoneme
     test_track test_io_track test_normals test_prepare test_infer_groups test_landmark_rig
-    test_rig_file)
+    test_rig_file test_save_file test_input_limits test_utf8_rules test_alloc_failures)
   fm_add_test(${t})
 endforeach()
 

@@ -25,7 +25,7 @@ static void *counting_alloc(void *user, size_t size, size_t alignment)
 {
     fm_test_alloc *t = user;
     t->calls++;
-    if (t->fail_at != 0 && t->calls == t->fail_at)
+    if (t->fail_at != 0 && (t->calls == t->fail_at || (t->persistent && t->calls > t->fail_at)))
         return NULL;
     void *p = NULL;
     if (posix_memalign(&p, alignment < sizeof(void *) ? sizeof(void *) : alignment, size) != 0)
@@ -43,7 +43,7 @@ static void counting_free(void *user, void *ptr, size_t size)
     free(ptr);
 }
 
-void fm_test_alloc_init(fm_test_alloc *t, long fail_at)
+void fm_test_alloc_init_mode(fm_test_alloc *t, long fail_at, int mode)
 {
     t->hooks.user = t;
     t->hooks.alloc = counting_alloc;
@@ -52,6 +52,12 @@ void fm_test_alloc_init(fm_test_alloc *t, long fail_at)
     t->calls = 0;
     t->live_blocks = 0;
     t->live_bytes = 0;
+    t->persistent = mode == FM_TEST_FAIL_FROM;
+}
+
+void fm_test_alloc_init(fm_test_alloc *t, long fail_at)
+{
+    fm_test_alloc_init_mode(t, fail_at, FM_TEST_FAIL_ONCE);
 }
 
 fm_mesh *fm_test_grid(uint32_t n, float step)
@@ -373,20 +379,32 @@ void fm_test_at_details_1_to_3(int32_t mode, int expressions, void (*check)(fm_t
 long fm_test_fail_each_allocation(fm_test_alloc *ta, long most, fm_test_make_fn make, void *ctx,
                                   void **made, fm_error *err)
 {
+    return fm_test_fail_each_allocation_mode(ta, FM_TEST_FAIL_ONCE, most, make, ctx, made, err);
+}
+
+long fm_test_fail_each_allocation_mode(fm_test_alloc *ta, int mode, long most,
+                                       fm_test_make_fn make, void *ctx, void **made,
+                                       fm_error *err)
+{
     long n;
     for (n = 1;; n++) {
-        fm_test_alloc_init(ta, n);
+        fm_test_alloc_init_mode(ta, n, mode);
         *made = (void *)(uintptr_t)0x1;
         fm_result r = make(ctx, &ta->hooks, made, err);
         if (r == FM_OK)
             break;
-        assert_int_equal(r, FM_ERR_OUT_OF_MEMORY);
-        if (err)
-            assert_int_equal(err->code, FM_ERR_OUT_OF_MEMORY);
-        assert_null(*made);
-        assert_int_equal(ta->live_blocks, 0);
-        assert_true(ta->live_bytes == 0);
-        assert_true(n < most);
+        /* Each check names the attempt, so that a failure can be replayed alone. */
+        const char *how = mode == FM_TEST_FAIL_FROM ? "every allocation from" : "allocation";
+        if (r != FM_ERR_OUT_OF_MEMORY || (err && err->code != FM_ERR_OUT_OF_MEMORY))
+            fail_msg("%s %ld failing: returned %d (%s), err->code %d, expected out of memory",
+                     how, n, (int)r, err ? err->message : "", err ? (int)err->code : 0);
+        if (*made)
+            fail_msg("%s %ld failing: the output is %p, expected NULL", how, n, *made);
+        if (ta->live_blocks != 0 || ta->live_bytes != 0)
+            fail_msg("%s %ld failing: %ld blocks (%lld bytes) leaked", how, n, ta->live_blocks,
+                     ta->live_bytes);
+        if (n >= most)
+            fail_msg("%s %ld failing: still no success after %ld attempts", how, n, most);
     }
     assert_non_null(*made);
     return n;

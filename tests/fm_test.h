@@ -77,17 +77,27 @@ const char *fm_test_facedata(int slot, const char *relative);
         }                                                                                          \
     } while (0)
 
-/* An allocator that fails the n-th allocation (counting from 1; 0 never fails) and counts
- * live blocks and bytes, for leak and failure-injection tests. */
+/* How fm_test_alloc fails from its fail_at-th call on: FM_TEST_FAIL_ONCE fails that call only
+ * (later ones succeed, as after a passing shortage); FM_TEST_FAIL_FROM fails it and every later
+ * one (memory stays short, SQLite's persistent mode), so no later allocation can paper over
+ * an error path that went on after the first failure. */
+enum { FM_TEST_FAIL_ONCE = 0, FM_TEST_FAIL_FROM = 1 };
+
+/* An allocator that fails the n-th allocation (counting from 1; 0 never fails), or with
+ * persistent set every allocation from the n-th on, and counts live blocks and bytes, for
+ * leak and failure-injection tests. */
 typedef struct fm_test_alloc {
     fm_allocator hooks;
     long fail_at;
     long calls;
     long live_blocks;
     long long live_bytes;
+    int persistent; /* FM_TEST_FAIL_ONCE or FM_TEST_FAIL_FROM */
 } fm_test_alloc;
 
+/* Counters at 0, failing the fail_at-th call only (fm_test_alloc_init) or in `mode`. */
 void fm_test_alloc_init(fm_test_alloc *t, long fail_at);
+void fm_test_alloc_init_mode(fm_test_alloc *t, long fail_at, int mode);
 
 /* A small triangle fan grid mesh in the z = 0 plane: (n+1) x (n+1) vertices spaced `step`
  * apart, centred on the origin, 2 n n triangles. */
@@ -300,5 +310,11 @@ typedef fm_result (*fm_test_make_fn)(void *ctx, const fm_allocator *allocator, v
  * blocks it holds. */
 long fm_test_fail_each_allocation(fm_test_alloc *ta, long most, fm_test_make_fn make, void *ctx,
                                   void **made, fm_error *err);
+
+/* fm_test_fail_each_allocation in `mode` (FM_TEST_FAIL_ONCE: the n-th call fails;
+ * FM_TEST_FAIL_FROM: every call from the n-th on fails), with the same checks. */
+long fm_test_fail_each_allocation_mode(fm_test_alloc *ta, int mode, long most,
+                                       fm_test_make_fn make, void *ctx, void **made,
+                                       fm_error *err);
 
 #endif

@@ -300,8 +300,8 @@ static void landmarks_file_errors_name_the_position(void **state)
                       "expected a vertex index (an integer >= 0), found '\"'");
     expect_file_error("lm_empty_name.json", "{\"landmarks\": {\"\": 1}}", FM_ERR_PARSE, 1, 16,
                       "landmark name is empty");
-    expect_file_error("lm_utf8.json", "{\"landmarks\": {\"a\xff\": 1}}", FM_ERR_PARSE, 1, 16,
-                      "landmark name is not valid UTF-8");
+    expect_file_error("lm_utf8.json", "{\"landmarks\": {\"a\xff\": 1}}", FM_ERR_PARSE, 1, 18,
+                      "expected UTF-8 text, found byte 0xff");
     expect_file_error("lm_long.json",
                       "{\"landmarks\": "
                       "{\"aaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaaa\": 1}}",

@@ -370,9 +370,13 @@ FM_API fm_result fm_mesh_prepare(const fm_mesh *mesh, const fm_mesh_prepare_desc
  * library computes its own). UVs are kept per corner when every face gives them.
  * Vertices that no face uses are kept. */
 
+/* max_file_bytes: the largest file fm_obj_load reads; 0 means the default, 256 MiB. A larger
+ * file fails with FM_ERR_TOO_LARGE before it is read; a path that is not a regular file (a
+ * directory, FIFO, socket or device) fails with FM_ERR_IO. fm_obj_parse ignores it. */
 typedef struct fm_obj_read_desc {
     uint32_t struct_size;          /* sizeof(fm_obj_read_desc) */
     const fm_allocator *allocator; /* optional; becomes the mesh's allocator */
+    uint64_t max_file_bytes;       /* 0: the default limit, 256 MiB */
 } fm_obj_read_desc;
 
 FM_API void fm_obj_read_desc_default(fm_obj_read_desc *desc);
@@ -401,9 +405,16 @@ typedef int32_t (*fm_write_fn)(void *user, const void *data, size_t size);
  * (a position) or FM_ERR_IO. Thread-safe. Allocates: never. */
 FM_API fm_result fm_obj_write(const fm_mesh *mesh, const float *positions, uint32_t stride,
                               fm_write_fn write, void *user, fm_error *err);
-/* The same into a file at `path`. A regular file is written under a temporary name beside it
- * and renamed over `path` only once all of it is written, so a failed save leaves no partial
- * file and any earlier file unchanged. */
+/* The same into a file at `path`, all or nothing. The text goes to a new file beside the target
+ * ("target.XXXXXX", made as fopen makes files: 0666 less the umask), which is synced to disk
+ * and renamed over the target, and the folder is synced; an existing file's permission bits
+ * (and owner, where allowed) are kept. The target is `path` with its symbolic links followed:
+ * a link stays a link and leads to the new file; a dangling link gets the file it names. A
+ * failed save returns FM_ERR_IO ("path: ...: why") with any earlier file exactly as it was and
+ * no temporary file left; when no temporary file can be made beside the target (no room for its
+ * name in PATH_MAX or NAME_MAX, a folder that takes no new file) the save fails before
+ * anything is written. A device or a pipe is written in place (a pipe nobody reads fails at
+ * once). Thread-safe. Allocates: nothing through the allocators (the C library's FILE aside). */
 FM_API fm_result fm_obj_save(const fm_mesh *mesh, const float *positions, uint32_t stride,
                              const char *path, fm_error *err);
 
@@ -1141,12 +1152,17 @@ FM_API fm_result fm_track_parse(fm_track *track, const char *text, size_t size, 
  * groups, landmarks, every muscle with every parameter, action units, expressions and visemes.
  * Saving then loading gives the same frames bit for bit. */
 
+/* max_file_bytes (reading): the largest file fm_rig_load reads, for the rig file and the OBJ
+ * file it names (fm_rig_parse: that OBJ file); 0 means the default, 256 MiB. A larger file
+ * fails with FM_ERR_TOO_LARGE before it is read; a path that is not a regular file (a
+ * directory, FIFO, socket or device) fails with FM_ERR_IO. */
 typedef struct fm_rig_file_desc {
     uint32_t struct_size;          /* sizeof(fm_rig_file_desc) */
     uint32_t flags;                /* 0 */
     const char *mesh_path;         /* writing: refer to this OBJ file (relative to the rig file)
                                       instead of writing the mesh inline; NULL: inline */
     const fm_allocator *allocator; /* reading: optional; copied */
+    uint64_t max_file_bytes;       /* reading: 0: the default limit, 256 MiB */
 } fm_rig_file_desc;
 
 /* Fills *desc with defaults (struct_size set, mesh inline). Thread-safe. */
@@ -1158,7 +1174,9 @@ FM_API void fm_rig_file_desc_default(fm_rig_file_desc *desc);
 FM_API fm_result fm_rig_write(const fm_rig *rig, const fm_expressions *expressions,
                               const fm_phonemes *phonemes, const fm_rig_file_desc *desc,
                               fm_write_fn write, void *user, fm_error *err);
-/* The same into a file, all or nothing (as fm_obj_save). */
+/* The same into a file at `path`, all or nothing, by fm_obj_save's rules: a synced temporary
+ * file beside the target renamed over it, symbolic links followed, the old file's mode kept,
+ * FM_ERR_IO with any earlier file as it was when anything fails. */
 FM_API fm_result fm_rig_save(const fm_rig *rig, const fm_expressions *expressions,
                              const fm_phonemes *phonemes, const fm_rig_file_desc *desc,
                              const char *path, fm_error *err);

@@ -4,6 +4,7 @@
 
 #include "error.h"
 #include "json.h"
+#include "utf8.h"
 
 static int at_end(const fm__text *t) { return t->pos >= t->size; }
 
@@ -142,6 +143,17 @@ fm_result fm__json_string(fm__text *t, char *buf, size_t size, fm_error *err)
         }
         if (c < 0x20)
             return fm__json_expected(t, "a string character (control bytes must be escaped)", err);
+        if (c >= 0x80) {
+            /* Checked in skipped strings too: the text rule holds for the whole file. */
+            size_t len = fm__utf8_char(t->data + t->pos, t->size - t->pos);
+            if (len == 0)
+                return fm__utf8_fail(t, t->pos, err);
+            for (size_t k = 0; k < len; k++)
+                if (!put_byte(buf, size, &n, t->data[t->pos + k]))
+                    return fm__json_expected(t, "a shorter string", err);
+            t->pos += len;
+            continue;
+        }
         if (c != '\\') {
             if (!put_byte(buf, size, &n, (char)c))
                 return fm__json_expected(t, "a shorter string", err);
@@ -165,13 +177,15 @@ fm_result fm__json_string(fm__text *t, char *buf, size_t size, fm_error *err)
         unsigned long cp;
         if (!read_hex4(t, &cp))
             return expected_at(t, escape, "four hex digits after \\u", err);
+        /* A lone surrogate is no character: refused as an ill-formed byte is. */
+        static const char low_half[] = "the low half of a surrogate pair (not a lone high one)";
         if (cp >= 0xd800 && cp < 0xdc00) {
             unsigned long low;
             if (t->size - t->pos < 2 || t->data[t->pos] != '\\' || t->data[t->pos + 1] != 'u')
-                return expected_at(t, escape, "the low half of a surrogate pair", err);
+                return expected_at(t, escape, low_half, err);
             t->pos += 2;
             if (!read_hex4(t, &low) || low < 0xdc00 || low >= 0xe000)
-                return expected_at(t, escape, "the low half of a surrogate pair", err);
+                return expected_at(t, escape, low_half, err);
             cp = 0x10000 + ((cp - 0xd800) << 10) + (low - 0xdc00);
         } else if (cp >= 0xdc00 && cp < 0xe000) {
             return expected_at(t, escape, "a code point (not a lone low surrogate)", err);
@@ -235,9 +249,11 @@ fm_result fm__json_number(fm__text *t, double *out, fm_error *err)
     }
     /* The span alone, so that the text reader sees the number end where JSON's does. */
     fm__text span;
-    fm__text_init(&span, d + p, q - p, t->name);
+    fm__text_span(t, p, q, &span);
     double v;
-    if (!fm__text_double(&span, &v))
+    int ok = fm__text_double(&span, &v);
+    fm__text_span_done(t, &span);
+    if (!ok)
         return fm__json_expected(t, "a finite number", err);
     t->pos = q;
     *out = v;
@@ -326,9 +342,12 @@ fm_result fm__json_float(fm__text *t, float *out, fm_error *err)
     if (r != FM_OK)
         return r;
     fm__text span;
-    fm__text_init(&span, t->data + t->pos, probe.pos - t->pos, t->name);
+    fm__text_span(&probe, t->pos, probe.pos, &span);
     float v;
-    if (!fm__text_float(&span, &v)) {
+    int ok = fm__text_float(&span, &v);
+    fm__text_span_done(&probe, &span);
+    fm__text_span_done(t, &probe);
+    if (!ok) {
         char text[48];
         number_text(t, t->pos, probe.pos, text, sizeof text);
         return fm__fail_at(err, FM_ERR_NOT_FINITE, t->name, t->line, fm__text_column(t),

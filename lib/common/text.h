@@ -14,15 +14,38 @@ typedef struct fm__text {
     size_t line_start; /* offset of the current line's first byte */
     uint32_t line;     /* 1-based */
     const char *name;  /* the path, for messages */
+    /* The locale's decimal point, found once per cursor (finding it formats a number): state
+     * 0 not yet, 1 it is '.', 2 it is `point`. A zeroed cursor is valid. */
+    uint8_t point_state;
+    char point[15];
 } fm__text;
 
+/* The largest file a loader reads unless told otherwise (max_file_bytes 0): 256 MiB. */
+#define FM_TEXT_FILE_BYTES_DEFAULT ((uint64_t)256 << 20)
+
 /* Reads the whole file into a new NUL-terminated buffer of *out_size + 1 bytes (free it with
- * fm__free(a, buffer, *out_size + 1)). Returns FM_OK, FM_ERR_IO or FM_ERR_OUT_OF_MEMORY with err
- * filled in. */
+ * fm__free(a, buffer, *out_size + 1)), needing no more memory than that. Only a regular file
+ * of at most FM_TEXT_FILE_BYTES_DEFAULT bytes is read: a directory, FIFO, socket or device is
+ * refused before it is opened for reading, a larger file from its size (and one that grows
+ * past the limit while read). Returns FM_OK, FM_ERR_IO ("path: is a directory", "path: not a
+ * regular file (a FIFO)", "path: cannot open: <reason>", "path: read error: <reason>"),
+ * FM_ERR_TOO_LARGE ("path: N bytes, larger than the limit of M bytes") or
+ * FM_ERR_OUT_OF_MEMORY, with err filled in and *out NULL on failure. */
 fm_result fm__text_read_file(const fm_allocator *a, const char *path, char **out, size_t *out_size,
                              fm_error *err);
 
+/* The same with a limit of max_bytes (0: the default), the caller's max_file_bytes, which the
+ * message of a file too large names. */
+fm_result fm__text_read_file_limited(const fm_allocator *a, const char *path, uint64_t max_bytes,
+                                     char **out, size_t *out_size, fm_error *err);
+
 void fm__text_init(fm__text *t, const char *data, size_t size, const char *name);
+
+/* A cursor over bytes [begin, end) of t's text that shares t's decimal-point cache
+ * (fm__text_span), and the cache handed back to t afterwards (fm__text_span_done), so that
+ * reading many short spans finds the locale's decimal point once. */
+void fm__text_span(const fm__text *t, size_t begin, size_t end, fm__text *span);
+void fm__text_span_done(fm__text *t, const fm__text *span);
 
 /* 1-based column of the cursor. */
 uint32_t fm__text_column(const fm__text *t);

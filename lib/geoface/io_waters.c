@@ -15,6 +15,7 @@
 #include "muscle.h"
 #include "names.h"
 #include "text.h"
+#include "utf8.h"
 
 /* geoface marks a triangle line of index.dat with this first index. */
 #define WATERS_TRIANGLE_MARK 1000
@@ -35,7 +36,7 @@ static fm_result expected_v(const fm__text *t, fm_error *err, fm_result code, co
     fm__text_skip_blanks(&at);
     char what[256], found[64];
     vsnprintf(what, sizeof what, fmt, ap);
-    fm__text_describe(&at, found, sizeof found);
+    fm__utf8_describe(&at, found, sizeof found);
     return fm__fail_at(err, code, t->name, at.line, fm__text_column(&at), "expected %s, found %s",
                        what, found);
 }
@@ -203,14 +204,10 @@ static fm_result read_name(fm__text *t, fm_error *err, size_t *out_at, size_t *o
 /* The most bytes of a name a message shows. */
 #define SHOWN_NAME_MAX 40u
 
-/* A name as messages show it: at most SHOWN_NAME_MAX bytes, anything but printable ASCII as
- * '?'. */
+/* A name as messages show it: at most SHOWN_NAME_MAX bytes, quoted by fm__utf8_quote. */
 static const char *printable(char *buf, size_t size, const char *s, size_t n)
 {
-    size_t k = 0;
-    for (; k < n && k < SHOWN_NAME_MAX && k + 1 < size; k++)
-        buf[k] = (s[k] >= 0x20 && s[k] <= 0x7e) ? s[k] : '?';
-    buf[k] = '\0';
+    fm__utf8_quote(buf, size < SHOWN_NAME_MAX + 1 ? size : SHOWN_NAME_MAX + 1, s, n);
     return buf;
 }
 
@@ -465,7 +462,9 @@ fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
     r = fm__text_read_file(&a, faceline_path, &text, &size, err);
     if (r == FM_OK) {
         fm__text_init(&t, text, size, faceline_path);
-        r = parse_faceline(&t, &a, &h, err);
+        r = fm__utf8_text_begin(&t, err);
+        if (r == FM_OK)
+            r = parse_faceline(&t, &a, &h, err);
         fm__free(&a, text, size + 1);
         text = NULL;
     }
@@ -473,7 +472,9 @@ fm_result fm_waters_load_face(const char *faceline_path, const char *index_path,
         r = fm__text_read_file(&a, index_path, &text, &size, err);
     if (r == FM_OK) {
         fm__text_init(&t, text, size, index_path);
-        r = parse_index(&t, &a, &h, err);
+        r = fm__utf8_text_begin(&t, err);
+        if (r == FM_OK)
+            r = parse_index(&t, &a, &h, err);
         fm__free(&a, text, size + 1);
     }
     if (r == FM_OK)
@@ -556,7 +557,8 @@ static fm_result open_counted(const fm_allocator *a, const char *path, const cha
     if (r != FM_OK)
         return r;
     fm__text_init(t, *text, *size, path);
-    return read_count(t, err, what, 0, FM_ERR_PARSE, UINT32_MAX, count);
+    r = fm__utf8_text_begin(t, err);
+    return r != FM_OK ? r : read_count(t, err, what, 0, FM_ERR_PARSE, UINT32_MAX, count);
 }
 
 /* The parsed descriptors and where each came from, in one block. */
@@ -628,6 +630,8 @@ fm_result fm_waters_load_muscles(const fm_mesh *mesh, const char *path, const fm
     uint32_t m;
     r = fm__muscles_create(mesh, &md, out, &inner, fn, &m);
     if (r != FM_OK) {
+        /* The message may hold a name, control bytes and all: quoted in place (never grows). */
+        fm__utf8_quote(inner.message, sizeof inner.message, inner.message, strlen(inner.message));
         /* Point at the name line of the muscle at fault, when the failure is about one. */
         if (m < count)
             fm__fail_at(err, r, path, src[m].line, src[m].column, "%s", inner.message);

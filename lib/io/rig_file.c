@@ -20,6 +20,7 @@
 #include "rig.h"
 #include "save_file.h"
 #include "text.h"
+#include "utf8.h"
 #include "viseme.h"
 
 #define RIG_FORMAT "facemuscle-rig"
@@ -641,6 +642,7 @@ typedef struct reader {
     const char *name;          /* the file's, for messages */
     const char *dir;           /* where a relative mesh path starts ("" : the current directory) */
     const fm_allocator *given; /* the caller's allocator (may be NULL), for what is built */
+    uint64_t max_file_bytes;   /* the caller's, for the OBJ file of the mesh */
     fm_allocator a;
     fm_error *err;
     chunk *chunks;
@@ -680,10 +682,8 @@ static fm_result fail_at(reader *r, fm_result code, pos at, const char *fmt, ...
     vsnprintf(why, sizeof why, fmt, ap);
     va_end(ap);
     /* Names from the file, also inside the messages of the create functions, may hold any
-     * byte an escape can give: a message stays one printable line. */
-    for (char *c = why; *c; c++)
-        if ((unsigned char)*c < 0x20 || *c == 0x7f)
-            *c = '?';
+     * byte an escape can give: a message stays one printable line (quoted in place). */
+    fm__utf8_quote(why, sizeof why, why, strlen(why));
     return fm__fail_at(r->err, code, r->name, at.line, at.column, "%s", why);
 }
 
@@ -755,13 +755,10 @@ static pos slot_pos(slot *s)
     return here(&t);
 }
 
-/* n bytes of s made safe for a message: control bytes become '?'. */
+/* The NUL-terminated s quoted for a message (fm__utf8_quote), cut to size bytes. */
 static void shown(char *dst, size_t size, const char *s)
 {
-    size_t k = 0;
-    for (; s[k] && k + 1 < size; k++)
-        dst[k] = (unsigned char)s[k] < 0x20 || s[k] == 0x7f ? '?' : s[k];
-    dst[k] = '\0';
+    fm__utf8_quote(dst, size, s, strlen(s));
 }
 
 /* "name1, name2, ..." of the names whose kinds include `bit` (kinds NULL: all). */
@@ -1022,6 +1019,7 @@ static fm_result read_obj_mesh(reader *r)
     fm_obj_read_desc od;
     fm_obj_read_desc_default(&od);
     od.allocator = r->given;
+    od.max_file_bytes = r->max_file_bytes;
     fm_error e;
     res = fm_obj_load(path, &od, &r->obj_mesh, &e);
     if (res != FM_OK)
@@ -1786,11 +1784,13 @@ static fm_result parse(const char *text, size_t size, const char *name, const ch
     r.name = name;
     r.dir = dir;
     r.given = d->allocator;
+    r.max_file_bytes = d->max_file_bytes;
     fm__allocator_resolve(d->allocator, &r.a);
     r.err = err;
     fm_mesh_desc_default(&r.geometry);
     fm__text t;
     fm__text_init(&t, text ? text : "", size, name);
+    fm__text_skip_bom(&t); /* the rest of the text rule is the JSON reader's */
 
     fm_mesh *mesh = NULL;
     fm_muscles *layer = NULL;
@@ -1894,7 +1894,7 @@ fm_result fm_rig_load(const char *path, const fm_rig_file_desc *desc, fm_rig **o
     fm__allocator_resolve(d.allocator, &a);
     char *text;
     size_t size;
-    r = fm__text_read_file(&a, path, &text, &size, err);
+    r = fm__text_read_file_limited(&a, path, d.max_file_bytes, &text, &size, err);
     if (r != FM_OK)
         return r;
     r = parse(text, size, path, dir, &d, out_rig, out_expressions, out_phonemes, fn, err);

@@ -28,6 +28,7 @@
 #include "mesh.h"
 #include "save_file.h"
 #include "text.h"
+#include "utf8.h"
 
 /* ---------------------------------------------------------------------------------------------
  * A growable array whose memory comes from the fm_allocator (which has no realloc). */
@@ -199,7 +200,7 @@ static int peek(const fm__text *line)
     return line->pos < line->size ? (unsigned char)line->data[line->pos] : -1;
 }
 
-/* "found ..." text. The line cursor ends at a comment or line break, which fm__text_describe
+/* "found ..." text. The line cursor ends at a comment or line break, which fm__utf8_describe
  * would take for the end of the file, so the ends are told apart here. */
 static void describe(const obj_parser *p, const fm__text *line, char *buf, size_t size)
 {
@@ -208,7 +209,7 @@ static void describe(const obj_parser *p, const fm__text *line, char *buf, size_
     if (c.pos >= c.size)
         snprintf(buf, size, "%s", c.pos >= p->t.size ? "end of file" : "end of line");
     else
-        fm__text_describe(&c, buf, size);
+        fm__utf8_describe(&c, buf, size);
 }
 
 /* As describe, but says so when the cursor is on a blank, which is where a face corner that
@@ -883,11 +884,16 @@ static fm_result parse_text(const char *text, size_t size, const char *name, con
 {
     obj_parser p;
     parser_init(&p, text, size, name, a, err);
+    fm__text_skip_bom(&p.t);
     fm_result r = check_no_nul(&p);
     while (r == FM_OK && !fm__text_at_end(&p.t)) {
         fm__text line = p.t;
         line.size = content_end(&p.t);
         r = parse_line(&p, &line);
+        /* The text rule covers the whole line, comment included; checked after the statement,
+         * so that a binary file is still told apart by its first line. */
+        if (r == FM_OK)
+            r = fm__utf8_check_line(&p.t, err);
         p.t.pos = line.size;
         fm__text_next_line(&p.t);
     }
@@ -941,7 +947,7 @@ fm_result fm_obj_load(const char *path, const fm_obj_read_desc *desc, fm_mesh **
     fm__allocator_resolve(d.allocator, &a);
     char *text;
     size_t size;
-    r = fm__text_read_file(&a, path, &text, &size, err);
+    r = fm__text_read_file_limited(&a, path, d.max_file_bytes, &text, &size, err);
     if (r != FM_OK)
         return r;
     r = parse_text(text, size, path, &a, out_mesh, err);

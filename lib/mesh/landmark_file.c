@@ -9,44 +9,10 @@
 #include "json.h"
 #include "landmark_file.h"
 #include "text.h"
+#include "utf8.h"
 
 /* Names longer than this many bytes are refused: no landmark needs one, and messages stay short. */
 #define NAME_MAX_BYTES 63
-
-/* 1 when the n bytes are well-formed UTF-8 (no overlong forms, surrogates or code points past
- * U+10FFFF). */
-static int valid_utf8(const unsigned char *s, size_t n)
-{
-    size_t i = 0;
-    while (i < n) {
-        unsigned c = s[i];
-        size_t len;
-        unsigned long cp, min;
-        if (c < 0x80) {
-            i++;
-            continue;
-        } else if ((c & 0xe0) == 0xc0) {
-            len = 2, cp = c & 0x1f, min = 0x80;
-        } else if ((c & 0xf0) == 0xe0) {
-            len = 3, cp = c & 0x0f, min = 0x800;
-        } else if ((c & 0xf8) == 0xf0) {
-            len = 4, cp = c & 0x07, min = 0x10000;
-        } else {
-            return 0;
-        }
-        if (n - i < len)
-            return 0;
-        for (size_t k = 1; k < len; k++) {
-            if ((s[i + k] & 0xc0) != 0x80)
-                return 0;
-            cp = (cp << 6) | (s[i + k] & 0x3f);
-        }
-        if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp < 0xe000))
-            return 0;
-        i += len;
-    }
-    return 1;
-}
 
 /* What is wrong with a landmark name, or NULL when it is fine. */
 static const char *name_problem(const char *name)
@@ -56,7 +22,7 @@ static const char *name_problem(const char *name)
         return "is empty";
     if (n > NAME_MAX_BYTES)
         return "is longer than 63 bytes";
-    if (!valid_utf8((const unsigned char *)name, n))
+    if (!fm__utf8_valid(name, n))
         return "is not valid UTF-8";
     return NULL;
 }
@@ -215,6 +181,7 @@ static fm_result read_file(const fm_mesh *mesh, const char *path, const fm_alloc
     if (r == FM_OK) {
         fm__text t;
         fm__text_init(&t, text, size, path);
+        fm__text_skip_bom(&t); /* the rest of the text rule is the JSON reader's */
         r = parse_file(&t, mesh, fl, err);
     }
     fm__free(a, text, size + 1);

@@ -129,6 +129,17 @@ static fm_result check_polygons(const fm_mesh_desc *d, fm_error *err)
                             FN ": polygon %u has %u corners, expected at least 3", (unsigned)p,
                             (unsigned)n);
         corners += n;
+        /* Stop at the first polygon past index_count: a polygon_count far too large would
+         * otherwise be walked to its end (4.3e9 polygons for UINT32_MAX). */
+        if (corners > d->index_count)
+            return fm__fail(err, FM_ERR_INVALID_ARG,
+                            FN ": polygon %u ends at corner %llu, past index_count %u "
+                               "(polygon_count is %u)%s",
+                            (unsigned)p, (unsigned long long)corners, (unsigned)d->index_count,
+                            (unsigned)d->polygon_count,
+                            d->polygon_sizes ? ""
+                                             : " (polygon_sizes is NULL, so every polygon is a "
+                                               "triangle)");
     }
     if (corners != d->index_count)
         return fm__fail(err, FM_ERR_INVALID_ARG,

@@ -7,6 +7,7 @@
 #include "json.h"
 #include "text.h"
 #include "track.h"
+#include "utf8.h"
 
 /* The longest phoneme or shape name read; longer ones are reported as unknown. */
 #define NAME_MAX_BYTES 32
@@ -17,7 +18,7 @@ static fm_result expected(const fm__text *t, const char *what, fm_error *err)
     fm__text at = *t;
     fm__text_skip_blanks(&at);
     char found[64];
-    fm__text_describe(&at, found, sizeof found);
+    fm__utf8_describe(&at, found, sizeof found);
     return fm__fail_at(err, FM_ERR_PARSE, t->name, at.line, fm__text_column(&at),
                        "expected %s, found %s", what, found);
 }
@@ -41,8 +42,8 @@ static fm_result add_at(fm_track *track, double start, double end, uint32_t phon
  * the end follows. */
 static int read_number(fm__text *t, double *out) { return fm__text_double(t, out); }
 
-/* A phoneme or shape name as read: the text to look up, and the same made safe for a message
- * (control bytes shown as '?'). A name with a NUL in it, or too long for the buffer, is not
+/* A phoneme or shape name as read: the text to look up, and the same quoted for a message
+ * (fm__utf8_quote). A name with a NUL in it, or too long for the buffer, is not
  * `whole` and matches nothing. */
 typedef struct word {
     char text[NAME_MAX_BYTES];
@@ -50,12 +51,10 @@ typedef struct word {
     int whole;
 } word;
 
-/* n bytes of src made safe for a message into dst (n + 1 bytes): control bytes become '?'. */
+/* n bytes of src quoted for a message into dst (n + 1 bytes; the quote never grows). */
 static void make_shown(char *dst, const char *src, size_t n)
 {
-    for (size_t k = 0; k < n; k++)
-        dst[k] = (unsigned char)src[k] < 0x20 || src[k] == 0x7f ? '?' : src[k];
-    dst[n] = '\0';
+    fm__utf8_quote(dst, n + 1, src, n);
 }
 
 /* The next blank-separated word; 0 when there is none. */
@@ -290,6 +289,9 @@ static fm_result parse(fm_track *track, const char *text, size_t size, const cha
 {
     fm__text t;
     fm__text_init(&t, text ? text : "", size, name ? name : "<memory>");
+    fm_result checked = fm__utf8_text_begin(&t, err); /* the text rule, before anything is read */
+    if (checked != FM_OK)
+        return checked;
     uint32_t before = track->count;
     double floor = track->floor;
     int has_floor = track->has_floor;

@@ -359,7 +359,8 @@ class fm_mesh_prepare_info(_Sized):
 
 
 class fm_obj_read_desc(_Sized):
-    _fields_ = [("struct_size", c_uint32), ("allocator", allocator_p)]
+    _fields_ = [("struct_size", c_uint32), ("allocator", allocator_p),
+                ("max_file_bytes", c_uint64)]
 
 
 fm_write_fn = CFUNCTYPE(c_int32, c_void_p, c_void_p, c_size_t)
@@ -510,7 +511,7 @@ class fm_track_info(_Sized):
 
 class fm_rig_file_desc(_Sized):
     _fields_ = [("struct_size", c_uint32), ("flags", c_uint32), ("mesh_path", c_char_p),
-                ("allocator", allocator_p)]
+                ("allocator", allocator_p), ("max_file_bytes", c_uint64)]
 
 
 # faces
