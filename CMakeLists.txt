@@ -9,7 +9,8 @@ option(FM_BUILD_TESTS "Build the tests and benchmarks" ${PROJECT_IS_TOP_LEVEL})
 option(FM_BUILD_EXAMPLES "Build the examples" ${PROJECT_IS_TOP_LEVEL})
 option(FM_WERROR "Treat compiler warnings as errors" ${PROJECT_IS_TOP_LEVEL})
 option(FM_BUILD_FUZZERS "Build the libFuzzer targets (clang only)" OFF)
-set(FM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+set(FM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined or thread")
+option(FM_COVERAGE "Instrument for line and branch coverage (gcov, read by gcovr)" OFF)
 
 set(CMAKE_C_STANDARD 99)
 set(CMAKE_C_STANDARD_REQUIRED ON)
@@ -36,8 +37,9 @@ if(FM_SANITIZE)
   add_link_options(-fsanitize=${FM_SANITIZE})
 endif()
 if(FM_COVERAGE)
-  # Build it as Debug, so that every line and branch counted is one in the source.
-  add_compile_options(--coverage)
+  # Build it as Debug, so that every line and branch counted is one in the source. Atomic
+  # counters: the threaded tests would otherwise race on them (gcov then reads negative counts).
+  add_compile_options(--coverage -fprofile-update=atomic)
   add_link_options(--coverage)
 endif()
 

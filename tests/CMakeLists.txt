@@ -31,7 +31,7 @@ find_package(Threads REQUIRED)
 foreach(t test_common test_text test_mesh test_muscle test_kernel test_kernel_dispatch test_io_obj test_io_waters test_builtin_face
     test_rig test_expression test_face test_phoneme
     test_track test_io_track test_normals test_prepare test_infer_groups test_landmark_rig
-    test_rig_file test_save_file test_input_limits test_utf8_rules test_alloc_failures)
+    test_rig_file test_save_file test_input_limits test_utf8_rules test_alloc_failures test_threads)
   fm_add_test(${t})
 endforeach()
 
@@ -108,9 +108,13 @@ target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA
 target_sources(bench_crowd PRIVATE bench/crowd.c)
 target_sources(bench_evaluate PRIVATE bench/crowd.c)
 
-# Fuzz targets for the loaders: programs that run until stopped, never part of ctest.
+# Fuzz targets (tests/fuzz): one per parser and per create function that takes caller data.
+set(FM_FUZZ_TARGETS fuzz_obj fuzz_waters fuzz_track fuzz_rig fuzz_landmarks fuzz_names
+    fuzz_mesh_desc fuzz_muscles_desc fuzz_rig_desc)
+# With FM_BUILD_FUZZERS (clang), libFuzzer programs that run until stopped (.ci/run gives each a
+# short pass).
 if(FM_BUILD_FUZZERS)
-  foreach(f fuzz_obj fuzz_waters fuzz_track fuzz_rig)
+  foreach(f ${FM_FUZZ_TARGETS})
     add_executable(${f} fuzz/${f}.c)
     target_compile_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined ${FM_WARNINGS})
     target_link_options(${f} PRIVATE -fsanitize=fuzzer,address,undefined)
@@ -118,6 +122,25 @@ if(FM_BUILD_FUZZERS)
     target_compile_definitions(${f} PRIVATE _POSIX_C_SOURCE=200809L)
   endforeach()
 endif()
+
+# Every build replays each target's committed corpus (tests/fuzz/corpus/<target>) with every
+# allocation failure point of every input: through tests/fuzz/replay.c where there is no
+# libFuzzer, through the fuzzer itself (-runs=0) in a fuzzer build.
+foreach(f ${FM_FUZZ_TARGETS})
+  string(REGEX REPLACE "^fuzz_" "" fm_fuzz_short ${f})
+  set(fm_fuzz_corpus ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${f})
+  if(FM_BUILD_FUZZERS)
+    add_test(NAME fuzz_replay_${fm_fuzz_short} COMMAND ${f} -runs=0 ${fm_fuzz_corpus})
+    set_tests_properties(fuzz_replay_${fm_fuzz_short} PROPERTIES
+      ENVIRONMENT FM_FUZZ_EVERY_FAILURE=1)
+  else()
+    add_executable(${f}_replay fuzz/${f}.c fuzz/replay.c)
+    target_link_libraries(${f}_replay PRIVATE facemuscle_static m)
+    target_compile_options(${f}_replay PRIVATE ${FM_WARNINGS})
+    target_compile_definitions(${f}_replay PRIVATE _POSIX_C_SOURCE=200809L)
+    add_test(NAME fuzz_replay_${fm_fuzz_short} COMMAND ${f}_replay ${fm_fuzz_corpus})
+  endif()
+endforeach()
 
 # The Python package's unittest suite, against this build's shared library (found through
 # FACEMUSCLE_LIBRARY, so the build folder may have any name). Not in sanitizer or fuzzer

@@ -1,24 +1,25 @@
 /* libFuzzer target for the OBJ reader: any bytes must either load or fail with a message, and
- * whatever loads must write and read back to the same geometry. Build with
- * -DFM_BUILD_FUZZERS=ON using clang, then run build/tests/fuzz/fuzz_obj [corpus folder]. */
+ * whatever loads must write and read back to the same geometry. Every input is also read with
+ * an allocation failing (fuzz_alloc.h). Build with -DFM_BUILD_FUZZERS=ON using clang, then run
+ * build/tests/fuzz_obj [corpus folder]. */
 #include <facemuscle/facemuscle.h>
 
 #include <stdlib.h>
 #include <string.h>
 
+#include "fuzz_alloc.h"
 #include "fuzz_buffer.h"
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+typedef struct input {
+    const uint8_t *data;
+    size_t size;
+} input;
 
-int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+/* The mesh written as OBJ must read back to the same polygons and the same floats. */
+static void check_round_trip(const fm_mesh *mesh)
 {
-    fm_mesh *mesh = NULL, *again = NULL;
+    fm_mesh *again = NULL;
     fm_error err;
-    if (fm_obj_parse((const char *)data, size, "fuzz.obj", NULL, &mesh, &err) != FM_OK) {
-        if (mesh || err.message[0] == '\0')
-            abort(); /* a failure must return no mesh and say why */
-        return 0;
-    }
     buffer out = {NULL, 0, 0};
     if (fm_obj_write(mesh, NULL, 12, append, &out, &err) != FM_OK ||
         fm_obj_parse(out.data, out.size, "again.obj", NULL, &again, &err) != FM_OK)
@@ -44,6 +45,33 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     free(b);
     free(out.data);
     fm_mesh_destroy(again);
+}
+
+static fm_result run(void *user, const fm_allocator *a, int first)
+{
+    const input *in = user;
+    fm_obj_read_desc desc;
+    fm_obj_read_desc_default(&desc);
+    desc.allocator = a;
+    fm_mesh *mesh = NULL;
+    fm_error err;
+    fm_result r = fm_obj_parse((const char *)in->data, in->size, "fuzz.obj", &desc, &mesh, &err);
+    if (r != FM_OK) {
+        if (mesh || err.code != r || err.message[0] == '\0' || !fuzz_printable(err.message))
+            abort(); /* a failure must return no mesh and say why */
+        return r;
+    }
+    if (first)
+        check_round_trip(mesh);
     fm_mesh_destroy(mesh);
+    return r;
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    input in = {data, size};
+    fuzz_twice(data, size, run, &in);
     return 0;
 }
