@@ -11,6 +11,7 @@
 
 #include "error.h"
 #include "text.h"
+#include "utf8.h"
 
 /* A heap copy of the first n bytes of s with nothing after them, so that AddressSanitizer
  * reports any read past the cursor's size. Free with free(). */
@@ -551,7 +552,7 @@ static void expect_description(const char *s, size_t size, size_t pos, const cha
     t.pos = pos;
     char buf[64];
     memset(buf, 'x', sizeof buf);
-    fm__text_describe(&t, buf, sizeof buf);
+    fm__utf8_describe(&t, buf, sizeof buf);
     assert_string_equal(buf, want);
     assert_int_equal(t.pos, pos); /* the cursor does not move */
 }
@@ -574,10 +575,10 @@ static void text_describe_names_what_is_at_the_cursor(void **state)
 static void text_describe_replaces_unprintable_bytes(void **state)
 {
     (void)state;
-    /* A control byte, DEL, and the two bytes of a UTF-8 e-acute. */
+    /* A control byte, DEL, a UTF-8 e-acute (well formed: shown as it is) and a stray byte. */
     const char s[] = "a\x01"
-                     "b\x7f\xc3\xa9 z";
-    expect_description(s, sizeof s - 1, 0, "\"a?b???\"");
+                     "b\x7f\xc3\xa9\xff z";
+    expect_description(s, sizeof s - 1, 0, "\"a?b?\xc3\xa9?\"");
     const char esc[] = "\x1b[31m";
     expect_description(esc, sizeof esc - 1, 0, "\"?[31m\"");
 }
@@ -589,7 +590,7 @@ static void text_describe_truncates_to_the_buffer(void **state)
     fm__text_init(&t, "abcdef", 6, NULL);
     char buf[8];
     memset(buf, 'x', sizeof buf);
-    fm__text_describe(&t, buf, 4);
+    fm__utf8_describe(&t, buf, 4);
     assert_string_equal(buf, "\"ab");
     assert_int_equal(buf[4], 'x');
 }
@@ -662,12 +663,12 @@ static void text_cursor_never_reads_past_size(void **state)
     p = exact_copy("abcdef", 3);
     fm__text_init(&t, p, 3, NULL);
     char buf[64];
-    fm__text_describe(&t, buf, sizeof buf);
+    fm__utf8_describe(&t, buf, sizeof buf);
     assert_string_equal(buf, "\"abc\"");
     free(p);
     p = exact_copy("abcdefghijklmnopqrstuvwxyz", 25);
     fm__text_init(&t, p, 25, NULL);
-    fm__text_describe(&t, buf, sizeof buf);
+    fm__utf8_describe(&t, buf, sizeof buf);
     assert_string_equal(buf, "\"abcdefghijklmnopqrstuvwx...\"");
     free(p);
 }

@@ -420,31 +420,6 @@ int fm__text_int(fm__text *t, long long *out)
     return 1;
 }
 
-void fm__text_describe(const fm__text *t, char *buf, size_t size)
-{
-    fm__text c = *t;
-    fm__text_skip_blanks(&c);
-    if (fm__text_at_end(&c)) {
-        snprintf(buf, size, "end of file");
-        return;
-    }
-    if (fm__text_at_eol(&c)) {
-        snprintf(buf, size, "end of line");
-        return;
-    }
-    const char *start;
-    size_t len = fm__text_token(&c, &start);
-    /* Copied byte by byte: a NUL or any byte that is not printable ASCII is shown as '?', so
-     * messages stay plain text and show the whole token. */
-    char shown[32];
-    size_t k = 0;
-    for (; k < len && k < 24; k++)
-        shown[k] =
-            (unsigned char)start[k] < 0x20 || (unsigned char)start[k] > 0x7e ? '?' : start[k];
-    shown[k] = '\0';
-    snprintf(buf, size, "\"%s%s\"", shown, len > 24 ? "..." : "");
-}
-
 int fm__format_float(char *buf, size_t size, float value)
 {
     char tmp[64];

@@ -86,10 +86,6 @@ int fm__text_double(fm__text *t, double *out);
 /* A decimal integer ([sign] digits) that fits int64; as fm__text_float. */
 int fm__text_int(fm__text *t, long long *out);
 
-/* Writes a short quoted description of what is at the cursor, for "found ..." in messages:
- * "\"abc\"", "end of line" or "end of file". */
-void fm__text_describe(const fm__text *t, char *buf, size_t size);
-
 /* Formats a float with 9 significant digits and '.' as the decimal point whatever the locale,
  * so that fm__text_float reads back the same float. buf should hold 32 bytes; returns the
  * length of the text, as snprintf does. */

@@ -24,8 +24,8 @@ int fm__utf8_valid(const char *s, size_t n);
  * character is never cut). */
 size_t fm__utf8_quote(char *dst, size_t size, const char *s, size_t n);
 
-/* fm__text_describe with the quote above: "\"abc\"" (24 bytes at most, then "..."), "end of
- * line" or "end of file", for "found ..." in messages. */
+/* What is at the cursor, for "found ..." in messages, with the quote above: "\"abc\"" (24
+ * bytes at most, then "..."), "end of line" or "end of file". The cursor does not move. */
 void fm__utf8_describe(const fm__text *t, char *buf, size_t size);
 
 /* Moves a cursor at the start of its text past a UTF-8 byte order mark (EF BB BF), if there

@@ -709,7 +709,7 @@ static const char *const UNSUPPORTED[] = {
     "maplib", "shadow_obj", "trace_obj", "ctech",    "stech",    "call", "csh",
 };
 
-/* How many bytes of a word a message quotes, as fm__text_describe does. */
+/* How many bytes of a word a message quotes, as fm__utf8_describe does. */
 #define OBJ_QUOTE_MAX 24
 
 /* The text is not OBJ: its first line with data starts with word[0..n), at `at`. The quote
