@@ -224,6 +224,12 @@ typedef struct outcome {
 
 static outcome save_in_child(const saver *sv, const char *path, const conditions *c)
 {
+    if (getenv("FM_TEST_NO_THREADS")) {
+        /* Under user-mode emulation (the AArch64 tier's qemu-user) a forked child, like a
+         * thread, never finishes here: these cases skip there. */
+        print_message("skipped: FM_TEST_NO_THREADS is set (a child process under emulation)\n");
+        skip();
+    }
     int fds[2];
     assert_int_equal(pipe(fds), 0);
     fflush(NULL);
