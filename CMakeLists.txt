@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.21)
-project(facemuscle VERSION 0.5.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
+project(facemuscle VERSION 0.6.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
         LANGUAGES C)
 
 include(GNUInstallDirs)
@@ -82,7 +82,7 @@ set_source_files_properties(lib/muscle/kernel.c PROPERTIES
   COMPILE_DEFINITIONS "${fm_muscle_kernels}")
 set(FM_LAYER_muscle_BELOW common mesh)
 set(FM_LAYER_rig_SOURCES arkit.c default_expressions.c default_rig.c expression.c face_frame.c infer_groups.c
-  landmark_rig.c rig.c rig_report.c)
+  landmark_rig.c rig.c rig_report.c similarity.c box_qp.c solve.c)
 set(FM_LAYER_rig_BELOW common mesh muscle)
 set(FM_LAYER_speech_SOURCES coarticulation.c io_live_link.c io_track.c phoneme.c track.c viseme.c)
 set(FM_LAYER_speech_BELOW common mesh muscle rig)

@@ -74,7 +74,7 @@
 #include <stdint.h>
 
 #define FM_VERSION_MAJOR 0
-#define FM_VERSION_MINOR 5
+#define FM_VERSION_MINOR 6
 #define FM_VERSION_PATCH 0
 /* major * 10000 + minor * 100 + patch */
 #define FM_VERSION_NUMBER (FM_VERSION_MAJOR * 10000 + FM_VERSION_MINOR * 100 + FM_VERSION_PATCH)
@@ -874,6 +874,120 @@ FM_API fm_result fm_arkit_get_shape(uint32_t index, fm_arkit_shape *out);
 /* By name, Apple's ("eyeBlinkLeft") or with its first letter capitalised, as Live Link Face
  * writes it ("EyeBlinkLeft"): FM_OK and the index, FM_ERR_NOT_FOUND or FM_ERR_INVALID_ARG. */
 FM_API fm_result fm_arkit_find_shape(const char *name, uint32_t *out_index);
+
+/* ---------------------------------------------------------------------------------------------
+ * Solving: the values that best reproduce given positions of some vertices (a capture frame, a
+ * sculpted pose, the shape of an ARKit blend shape), over a rig's muscles, its action units or
+ * ARKit's 52 shapes. docs/manual.md ("Solving") gives the method and its measured fit.
+ *
+ * The unknowns x are the space's values (FM_SOLVE_*), mapped to muscle activations as a face
+ * maps them (a muscle receives the sum of value times weight over the action units that drive
+ * it, clamped to its range). The solver minimises
+ *
+ *     E(x) = sum_i w_i |p_i(x) - t_i|^2 + S (regularization |x|^2 + 2 sparsity sum_c |x_c|)
+ *
+ * over lower <= x <= upper, where p_i(x) is target vertex i's position (as fm_muscles_evaluate
+ * gives it), t_i its target and w_i its weight. S is the rig's own scale of motion: the mean,
+ * over the unknowns that move a target, of sum_i w_i |dp_i/dx_c|^2 at rest, so that the two
+ * factors are unit-free: at regularization 1e-4 a value of 1 costs 1e-4 of what a typical
+ * unknown's full motion costs. Sparsity prefers few values to many small ones (AU12 over AU12L
+ * with AU12R). Displacement and shape muscles are linear in their activation in additive mode,
+ * so without rotations the minimum is found exactly in one step (a box-constrained quadratic,
+ * solved by coordinate descent); rotations (jaw, lids) are linearised at the current values and
+ * the step repeated (Gauss-Newton, with the step halved when it does not lower E). */
+
+typedef struct fm_solver fm_solver;
+
+typedef enum fm_solve_space {
+    FM_SOLVE_ACTION_UNITS = 0, /* one value per action unit of the rig, in [0, 1] */
+    FM_SOLVE_MUSCLES = 1,      /* one per muscle of the layer, in its activation range */
+    FM_SOLVE_ARKIT = 2         /* ARKit's 52 weights in Apple's order, in [0, 1]; a shape the
+                                  rig cannot make has no motion and solves to 0 */
+} fm_solve_space;
+
+enum {
+    /* The targets are in a frame of their own (a tracker's camera, another unit): a similarity
+     * (rotation, translation, uniform scale) from the rig's frame to theirs is found with the
+     * values, by turns (Horn's closed form for the pose, then a solver step), and reported.
+     * Needs 3 or more target vertices not on one line. */
+    FM_SOLVE_ALIGN = 1u << 0
+};
+
+typedef struct fm_solver_desc {
+    uint32_t struct_size;     /* sizeof(fm_solver_desc) */
+    int32_t space;            /* fm_solve_space; default FM_SOLVE_ACTION_UNITS */
+    uint32_t flags;           /* FM_SOLVE_* */
+    uint32_t vertex_count;    /* target vertices; 0: every vertex of the rig's mesh, in order */
+    float regularization;     /* >= 0; prefers small values (see above); default 1e-4 */
+    float sparsity;           /* >= 0; prefers few values (see above); default 1e-4 */
+    uint32_t max_iterations;  /* linearisations per solve, at most 1000; 0: 30 */
+    float tolerance;          /* in [0, 1): iterations stop once a step lowers E by less than
+                                 this share of E; 0: 1e-6 */
+    const uint32_t *vertices; /* vertex_count distinct vertex ids, the order of the targets */
+    const float *weights;     /* optional: vertex_count weights, finite and >= 0; NULL: all 1 */
+    const float *lower;       /* optional: a lower bound per unknown; NULL: the space's */
+    const float *upper;       /* optional: an upper bound per unknown; NULL: the space's */
+    const fm_allocator *allocator; /* optional; copied */
+} fm_solver_desc;
+
+/* Fills *desc with defaults (struct_size set, action units, every vertex, weights 1, the
+ * space's bounds, regularization and sparsity 1e-4, max_iterations and tolerance 0 (30 and
+ * 1e-6), no allocator). Thread-safe. */
+FM_API void fm_solver_desc_default(fm_solver_desc *desc);
+
+/* Builds a solver over `rig` (referenced: it must outlive the solver), with the part of each
+ * muscle's motion that does not depend on the values computed once here.
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, space, flags, vertices NULL with a
+ * count, a vertex given twice, lower above upper), FM_ERR_INDEX_RANGE (a vertex id),
+ * FM_ERR_NOT_FINITE (a weight, bound or factor), FM_ERR_RANGE (a negative weight or factor, no
+ * weight above 0, max_iterations above 1000, tolerance outside [0, 1), FM_SOLVE_ALIGN with
+ * fewer than 3 vertices),
+ * FM_ERR_UNSUPPORTED (a rig in sequential mode: its muscles are not separable), FM_ERR_TOO_LARGE
+ * (over 1024 muscles or unknowns) or FM_ERR_OUT_OF_MEMORY; the message names the element. On
+ * failure *out is NULL. Thread-safe. Allocates: the solver, with every buffer a solve uses. */
+FM_API fm_result fm_solver_create(const fm_rig *rig, const fm_solver_desc *desc, fm_solver **out,
+                                  fm_error *err);
+
+FM_API void fm_solver_destroy(fm_solver *solver);
+
+typedef struct fm_solver_info {
+    uint32_t struct_size;   /* set by the caller: sizeof(fm_solver_info) */
+    int32_t space;          /* fm_solve_space */
+    uint32_t unknown_count; /* the values a solve writes: action units, muscles or 52 */
+    uint32_t vertex_count;  /* target vertices a solve reads */
+    uint32_t flags;
+} fm_solver_info;
+
+/* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
+FM_API fm_result fm_solver_get_info(const fm_solver *solver, fm_solver_info *info);
+
+/* What one solve found. Errors are distances in the rig's mesh units (with FM_SOLVE_ALIGN,
+ * after the targets are brought into the rig's frame by the inverse of the pose). */
+typedef struct fm_solve_report {
+    uint32_t struct_size;  /* set by the caller: sizeof(fm_solve_report) */
+    uint32_t iterations;   /* linearisations made */
+    float rms_error;       /* sqrt(sum w_i |p_i - t_i|^2 / sum w_i) at the solution */
+    float max_error;       /* the largest |p_i - t_i| over targets of weight above 0 */
+    float rest_rms_error;  /* rms_error of the rest pose (all values 0): what there was to fit */
+    float scale;           /* the pose: target = scale * rotation * p + translation; with */
+    float rotation[9];     /* FM_SOLVE_ALIGN as found, else 1, the identity and 0. rotation */
+    float translation[3];  /* is row-major and proper (determinant +1) */
+} fm_solve_report;
+
+/* Solves for one set of targets.
+ * targets, stride: vertex_count x, y, z floats (in the order of desc->vertices), target j at
+ *   (const char *)targets + j * stride.
+ * initial: optional starting values (count of them, clamped to the bounds), e.g. the previous
+ *   frame's result when solving a sequence; NULL starts from 0. It may be `out`.
+ * out: receives count values (count = fm_solver_info.unknown_count).
+ * report: optional (NULL or with struct_size set).
+ * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, wrong count), FM_ERR_BAD_STRIDE,
+ * FM_ERR_MISALIGNED or FM_ERR_NOT_FINITE (a target or initial value), with nothing written.
+ * A solve works in the solver's own buffers: one thread at a time per solver (create one per
+ * thread; they may share the rig). Allocates: never. */
+FM_API fm_result fm_solver_solve(fm_solver *solver, const float *targets, uint32_t stride,
+                                 const float *initial, float *out, uint32_t count,
+                                 fm_solve_report *report);
 
 /* ---------------------------------------------------------------------------------------------
  * Expressions: named, weighted sets of a rig's action units (smile, frown, ...). */

@@ -288,6 +288,8 @@ static void open_inputs(bad_fixture *f)
     in->gltf_desc.allocator = a;
     fm_gltf_read_desc_default(&in->gltf_read_desc);
     in->gltf_read_desc.allocator = a;
+    fm_solver_desc_default(&in->solver_desc);
+    in->solver_desc.allocator = a;
 }
 
 static void open_outputs(bad_fixture *f)
@@ -310,6 +312,8 @@ static void open_outputs(bad_fixture *f)
     SIZED(expression);
     SIZED(viseme);
     SIZED(arkit_shape);
+    SIZED(solver_info);
+    SIZED(solve_report);
 #undef SIZED
 }
 
@@ -376,6 +380,10 @@ static void fixture_open(bad_fixture *f)
     wd.allocator = a;
     check(fm_waters_load_expressions(f->table_path, 1, &wd, &f->table, &err), &err,
           "the activation table");
+    fm_solver_desc sd;
+    fm_solver_desc_default(&sd);
+    sd.allocator = a;
+    check(fm_solver_create(f->rig, &sd, &f->solver, &err), &err, "the solver");
     if (!rig_text) {
         check(fm_rig_write(f->rig, NULL, NULL, NULL, grow_sink, NULL, &err), &err, "the rig file");
         write_file(f->rig_path, rig_text);
@@ -399,6 +407,7 @@ static void fixture_open(bad_fixture *f)
 
 static int fixture_close(bad_fixture *f)
 {
+    fm_solver_destroy(f->solver);
     fm_face_destroy(f->face);
     fm_track_destroy(f->track);
     fm_phonemes_destroy(f->phonemes);

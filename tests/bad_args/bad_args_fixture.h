@@ -34,6 +34,8 @@ typedef struct bad_outputs {
     fm_face_info face_info;
     fm_activation_table_info table_info;
     fm_mesh_prepare_info prepare_info;
+    fm_solver_info solver_info;
+    fm_solve_report solve_report;
     /* Descriptors filled by queries and by the _default functions. */
     fm_mesh_desc mesh_desc;
     fm_mesh_prepare_desc prepare_desc;
@@ -59,6 +61,7 @@ typedef struct bad_outputs {
     fm_arkit_shape arkit_shape;
     fm_gltf_desc gltf_desc;
     fm_gltf_read_desc gltf_read_desc;
+    fm_solver_desc solver_desc;
     /* Single values and pointers into objects. */
     uint32_t index, count;
     int32_t owned;
@@ -115,6 +118,7 @@ typedef struct bad_inputs {
     fm_face_desc face_desc;
     fm_gltf_desc gltf_desc;
     fm_gltf_read_desc gltf_read_desc;
+    fm_solver_desc solver_desc;
     float rest[BAD_MAX_FLOATS];           /* the mesh's rest positions, packed */
     float zeros[BAD_MAX_CHANNELS];        /* activations, unit values, weights: all 0 */
     float activations[BAD_MAX_CHANNELS];  /* the face's own, as fm_face_get_activations */
@@ -133,6 +137,7 @@ typedef struct bad_fixture {
     fm_track *track;
     fm_face *face;
     fm_activation_table *table;
+    fm_solver *solver; /* over the rig's action units, every vertex */
     uint32_t vertex_count, muscle_count, unit_count, expression_count;
     fm_error err;
     bad_inputs in;
