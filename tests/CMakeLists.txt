@@ -32,7 +32,7 @@ foreach(t test_common test_text test_mesh test_muscle test_kernel test_kernel_di
     test_rig test_expression test_face test_phoneme
     test_track test_io_track test_normals test_prepare test_infer_groups test_landmark_rig
     test_rig_file test_save_file test_input_limits test_utf8_rules test_alloc_failures test_threads
-    test_shape test_arkit test_live_link test_gltf_write test_gltf_read)
+    test_shape test_arkit test_live_link test_gltf_write test_gltf_read test_solve)
   fm_add_test(${t})
 endforeach()
 
@@ -123,13 +123,14 @@ set(fm_bench_native)
 if(FM_BENCH_HAS_MARCH_NATIVE AND NOT CMAKE_CROSSCOMPILING)
   set(fm_bench_native -march=native)
 endif()
-foreach(b bench_speech bench_evaluate bench_crowd)
+foreach(b bench_speech bench_evaluate bench_crowd bench_solve)
   add_executable(${b} bench/${b}.c)
   target_link_libraries(${b} PRIVATE facemuscle_static m Threads::Threads)
   target_compile_options(${b} PRIVATE ${FM_WARNINGS} ${fm_bench_native})
   target_compile_definitions(${b} PRIVATE _POSIX_C_SOURCE=200809L)
 endforeach()
 target_compile_definitions(bench_evaluate PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}")
+target_compile_definitions(bench_solve PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}")
 # The crowd case is timed by bench_crowd alone and as a case of bench_evaluate.
 target_sources(bench_crowd PRIVATE bench/crowd.c)
 target_sources(bench_evaluate PRIVATE bench/crowd.c)

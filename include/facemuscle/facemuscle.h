@@ -78,7 +78,7 @@
 #define FM_VERSION_PATCH 0
 /* major * 10000 + minor * 100 + patch */
 #define FM_VERSION_NUMBER (FM_VERSION_MAJOR * 10000 + FM_VERSION_MINOR * 100 + FM_VERSION_PATCH)
-#define FM_VERSION_STRING "0.5.0"
+#define FM_VERSION_STRING "0.6.0"
 
 /* FM_API marks the exported functions. Define it before including this header to override it
  * (an amalgamated or custom build); by default it exports from the shared library's own build
@@ -887,14 +887,16 @@ FM_API fm_result fm_arkit_find_shape(const char *name, uint32_t *out_index);
  *     E(x) = sum_i w_i |p_i(x) - t_i|^2 + S (regularization |x|^2 + 2 sparsity sum_c |x_c|)
  *
  * over lower <= x <= upper, where p_i(x) is target vertex i's position (as fm_muscles_evaluate
- * gives it), t_i its target and w_i its weight. S is the rig's own scale of motion: the mean,
+ * gives it), t_i its target and w_i its weight. S is the rig's own scale of motion: the median,
  * over the unknowns that move a target, of sum_i w_i |dp_i/dx_c|^2 at rest, so that the two
  * factors are unit-free: at regularization 1e-4 a value of 1 costs 1e-4 of what a typical
- * unknown's full motion costs. Sparsity prefers few values to many small ones (AU12 over AU12L
- * with AU12R). Displacement and shape muscles are linear in their activation in additive mode,
- * so without rotations the minimum is found exactly in one step (a box-constrained quadratic,
- * solved by coordinate descent); rotations (jaw, lids) are linearised at the current values and
- * the step repeated (Gauss-Newton, with the step halved when it does not lower E). */
+ * unknown's full motion costs (a unit of much smaller motion than the median shrinks more).
+ * Sparsity prefers few values to many small ones (AU12 over AU12L with AU12R). Displacement and
+ * shape muscles are linear in their activation in additive mode, so while no rotation turns the
+ * first step finds the minimum exactly (a box-constrained quadratic, solved by an active-set
+ * method); rotations (jaw, lids) are linearised at the current values and the step repeated
+ * (Gauss-Newton, with the step halved when it does not lower E). Unknowns of identical motion
+ * (on the default rig AU43, AU45 and AU46 move the same lid) share a value between them. */
 
 typedef struct fm_solver fm_solver;
 
@@ -909,7 +911,7 @@ enum {
     /* The targets are in a frame of their own (a tracker's camera, another unit): a similarity
      * (rotation, translation, uniform scale) from the rig's frame to theirs is found with the
      * values, by turns (Horn's closed form for the pose, then a solver step), and reported.
-     * Needs 3 or more target vertices not on one line. */
+     * Needs 3 or more target vertices; on one line they leave the turn about it unknown. */
     FM_SOLVE_ALIGN = 1u << 0
 };
 
@@ -936,10 +938,11 @@ typedef struct fm_solver_desc {
 FM_API void fm_solver_desc_default(fm_solver_desc *desc);
 
 /* Builds a solver over `rig` (referenced: it must outlive the solver), with the part of each
- * muscle's motion that does not depend on the values computed once here.
+ * muscle's motion that does not depend on the values computed once here. desc may be NULL for
+ * the defaults.
  * Returns FM_OK, or FM_ERR_INVALID_ARG (NULL, struct_size, space, flags, vertices NULL with a
  * count, a vertex given twice, lower above upper), FM_ERR_INDEX_RANGE (a vertex id),
- * FM_ERR_NOT_FINITE (a weight, bound or factor), FM_ERR_RANGE (a negative weight or factor, no
+ * FM_ERR_NOT_FINITE (a weight, bound, factor or the tolerance), FM_ERR_RANGE (a negative weight or factor, no
  * weight above 0, max_iterations above 1000, tolerance outside [0, 1), FM_SOLVE_ALIGN with
  * fewer than 3 vertices),
  * FM_ERR_UNSUPPORTED (a rig in sequential mode: its muscles are not separable), FM_ERR_TOO_LARGE

@@ -10,6 +10,7 @@
  * and hands the quadratic model to the box-and-L1 solver (box_qp.h). */
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "arkit.h"
@@ -69,7 +70,6 @@ struct fm_solver {
     float *activations; /* m: B x, before the muscles clamp it */
     float *positions;   /* v x 3 */
     double *scatter;    /* v x 3, all 0 between uses */
-    uint8_t *active;    /* m: the activation is inside the muscle's range */
     double *gram;       /* m x m */
     double *gradient;   /* m */
     double *gram_map;   /* m x n: G B */
@@ -188,7 +188,6 @@ static void plan(fm__layout *l, const solver_sizes *z, fm_solver *s)
     FM_LAYOUT_TAKE(l, s->activations, z->m);
     FM_LAYOUT_TAKE(l, s->positions, (size_t)3 * z->v);
     FM_LAYOUT_TAKE(l, s->scatter, (size_t)3 * z->v);
-    FM_LAYOUT_TAKE(l, s->active, z->m);
     FM_LAYOUT_TAKE(l, s->gram, mm);
     FM_LAYOUT_TAKE(l, s->gradient, z->m);
     FM_LAYOUT_TAKE(l, s->gram_map, (size_t)z->m * z->n);
@@ -342,8 +341,10 @@ static void find_overlaps(fm_solver *s)
     s->overlap_first[s->rotation_count] = count;
 }
 
-/* G at the current activations: the static part, the rotations' rows, and no row or column
- * for a muscle clamped at the end of its range. */
+/* G at the current activations: the static part and the rotations' rows. A muscle clamped
+ * at the end of its range keeps its columns: its motion is flat beyond the end, but a model
+ * that said so would let the step move its unknowns freely, and moving back inside the range
+ * is not free (the penalties make that the way the step goes). */
 static void current_gram(fm_solver *s)
 {
     uint32_t m = s->m;
@@ -359,15 +360,6 @@ static void current_gram(fm_solver *s)
         }
         scatter_muscle(s, a, r, 1);
     }
-    for (uint32_t i = 0; i < m; i++) {
-        const fm__muscle *mu = muscle_of(s, i);
-        float a = s->activations[i];
-        s->active[i] = s->driven[i] && a >= mu->min_activation && a <= mu->max_activation;
-    }
-    for (uint32_t a = 0; a < m; a++)
-        for (uint32_t b = 0; b < m; b++)
-            if (!s->active[a] || !s->active[b])
-                s->gram[(size_t)a * m + b] = 0.0;
 }
 
 /* A = B'GB into s->h (n x n), through s->gram_map = GB. */
@@ -451,7 +443,7 @@ static void build_model(fm_solver *s, const double *x)
     map_gram(s);
     for (uint32_t i = 0; i < m; i++) {
         s->gradient[i] = 0.0;
-        if (!s->active[i])
+        if (!s->driven[i])
             continue;
         const fm__muscle *mu = muscle_of(s, i);
         uint32_t r = mu->kind == FM_MUSCLE_ROTATION ? rotation_index(s, i) : NONE;
@@ -480,38 +472,58 @@ static void build_model(fm_solver *s, const double *x)
         s->h[(size_t)c * n + c] += s->scale * (s->regularization + RIDGE);
 }
 
-/* Whether the model can differ from E near the last evaluation: a rotation is driven, or a
- * muscle's activation is past the end of its range. */
-static int nonlinear(const fm_solver *s)
+/* Whether the model of the last step could differ from E: a rotation turned before or after
+ * it (`turned`: before), or a muscle's activation is past the end of its range. */
+static int nonlinear(const fm_solver *s, int turned)
 {
-    if (s->rotation_count > 0)
+    if (turned)
         return 1;
     for (uint32_t i = 0; i < s->m; i++) {
         const fm__muscle *mu = muscle_of(s, i);
         float a = s->activations[i];
-        if (s->driven[i] && (a < mu->min_activation || a > mu->max_activation))
+        if (!s->driven[i])
+            continue;
+        if (a < mu->min_activation || a > mu->max_activation)
+            return 1;
+        if (mu->kind == FM_MUSCLE_ROTATION && a != 0.0f)
             return 1;
     }
     return 0;
 }
 
-/* S: the mean diagonal of B'GB at rest over the unknowns that move a target (1 when none
- * does: then every value solves to 0 whatever S is). */
+/* Whether a driven rotation turns at the last evaluation. */
+static int turning(const fm_solver *s)
+{
+    for (uint32_t r = 0; r < s->rotation_count; r++)
+        if (s->activations[s->rotations[r]] != 0.0f)
+            return 1;
+    return 0;
+}
+
+static int compare_doubles(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* S: the median diagonal of B'GB at rest over the unknowns that move a target (1 when none
+ * does: then every value solves to 0 whatever S is). The median, not the mean, so that the
+ * jaw's large motion does not make the penalties heavy for the small units (the nose's). */
 static double motion_scale(fm_solver *s)
 {
     memset(s->activations, 0, s->m * sizeof(float));
     current_gram(s);
     map_gram(s);
-    double sum = 0.0;
     uint32_t moving = 0;
     for (uint32_t c = 0; c < s->n; c++) {
         double d = s->h[(size_t)c * s->n + c];
-        if (d > 0.0) {
-            sum += d;
-            moving++;
-        }
+        if (d > 0.0)
+            s->x[moving++] = d; /* x is free until a solve */
     }
-    return moving ? sum / moving : 1.0;
+    if (!moving)
+        return 1.0;
+    qsort(s->x, moving, sizeof *s->x, compare_doubles);
+    return moving % 2 ? s->x[moving / 2] : 0.5 * (s->x[moving / 2 - 1] + s->x[moving / 2]);
 }
 
 /* ---- creating ------------------------------------------------------------------------------- */
@@ -528,7 +540,7 @@ static fm_result check_desc(const fm_rig *rig, const fm_solver_desc *d, uint32_t
                         "depends on the others'; solving needs an additive rig",
                         fn);
     if (rig->muscle_count > SOLVE_MAX || n > SOLVE_MAX)
-        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: %u muscles and %u unknowns (at most %u each)",
+        return fm__fail(err, FM_ERR_TOO_LARGE, "%s: muscles %u and unknowns %u (at most %u each)",
                         fn, (unsigned)rig->muscle_count, (unsigned)n, SOLVE_MAX);
     if (d->vertex_count > 0 && !d->vertices)
         return fm__fail(err, FM_ERR_INVALID_ARG, "%s: desc->vertices is NULL with %u vertices",
@@ -573,9 +585,12 @@ static fm_result check_desc(const fm_rig *rig, const fm_solver_desc *d, uint32_t
     if (d->weights && !(total > 0.0))
         return fm__fail(err, FM_ERR_RANGE, "%s: desc->weights are all 0", fn);
     for (uint32_t c = 0; c < n; c++) {
-        if ((d->lower && !isfinite(d->lower[c])) || (d->upper && !isfinite(d->upper[c])))
-            return fm__fail(err, FM_ERR_NOT_FINITE, "%s: the bound of unknown %u is not finite",
-                            fn, (unsigned)c);
+        if (d->lower && !isfinite(d->lower[c]))
+            return fm__fail(err, FM_ERR_NOT_FINITE, "%s: desc->lower[%u] is not finite", fn,
+                            (unsigned)c);
+        if (d->upper && !isfinite(d->upper[c]))
+            return fm__fail(err, FM_ERR_NOT_FINITE, "%s: desc->upper[%u] is not finite", fn,
+                            (unsigned)c);
     }
     return FM_OK;
 }
@@ -839,14 +854,18 @@ fm_result fm_solver_solve(fm_solver *solver, const float *targets, uint32_t stri
 
     double e = energy(s, s->x);
     uint32_t iterations = 0;
-    while (iterations < s->max_iterations && e > 0.0) {
+    /* Alternating pose and values shrinks E by a steady share a turn, so that a relative stop
+     * would not fire on targets the rig reaches exactly: below this floor E is rounding. */
+    double floor = 1e-14 * rest_fit;
+    while (iterations < s->max_iterations && e > floor) {
         double before = e;
+        int turned = turning(s);
         e = step(s, e);
         iterations++;
         if (s->flags & FM_SOLVE_ALIGN) {
             align(s);
             e = energy(s, s->x);
-        } else if (!nonlinear(s)) {
+        } else if (!nonlinear(s, turned)) {
             break; /* the model was E itself: its minimiser is the answer */
         }
         if (before - e <= s->tolerance * before)
