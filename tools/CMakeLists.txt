@@ -6,7 +6,7 @@
 set(fm_examples ${PROJECT_SOURCE_DIR}/examples)
 add_executable(facemuscle-tool
   facemuscle.c face_source.c output.c picture.c file_kind.c landmarks.c emit.c
-  info.c render.c animate.c rig.c say.c check.c bake.c
+  info.c render.c animate.c rig.c say.c check.c bake.c solve.c
   ${fm_examples}/face_view.c ${fm_examples}/canvas.c ${fm_examples}/image_write.c
   ${fm_examples}/cli.c)
 set_target_properties(facemuscle-tool PROPERTIES OUTPUT_NAME facemuscle)

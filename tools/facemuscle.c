@@ -21,6 +21,7 @@ static const char HELP[] =
     "  say \"TEXT\"       espeak-ng speaks the text and the face talks (frames, WAV, MP4)\n"
     "  check FILE       validate a rig, track, landmarks or mesh file; list every problem\n"
     "  bake             bake the face into a glTF 2.0 file (mesh, morph targets, animation)\n"
+    "  solve FRAMES     solve a landmark track for action units, muscles or ARKit weights\n"
     "  help SUBCOMMAND  the help of a subcommand (as SUBCOMMAND --help)\n"
     "\n"
     "Every subcommand takes --quiet (errors only) and -o for its output ('-': stdout); '-'\n"
@@ -40,6 +41,7 @@ static const subcommand SUBCOMMANDS[] = {
     {"say", tool_say, TOOL_HELP_SAY},
     {"check", tool_check, TOOL_HELP_CHECK},
     {"bake", tool_bake, TOOL_HELP_BAKE},
+    {"solve", tool_solve, TOOL_HELP_SOLVE},
 };
 #define SUBCOMMAND_COUNT (sizeof SUBCOMMANDS / sizeof SUBCOMMANDS[0])
 

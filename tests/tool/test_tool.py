@@ -6,6 +6,7 @@ that need it skip when it is absent). Exit status 77 when there is no program to
 """
 
 import json
+import math
 import os
 import shutil
 import struct
@@ -18,7 +19,7 @@ TOOL = os.environ.get("FACEMUSCLE_TOOL", "")
 ESPEAK = os.environ.get("FACEMUSCLE_TOOL_ESPEAK") == "1"
 MEDIAPIPE = os.environ.get("FACEMUSCLE_MEDIAPIPE", "")
 HAVE_MEDIAPIPE = bool(MEDIAPIPE) and os.path.isfile(MEDIAPIPE)
-SUBCOMMANDS = ["info", "render", "animate", "rig", "say", "check", "bake"]
+SUBCOMMANDS = ["info", "render", "animate", "rig", "say", "check", "bake", "solve"]
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -70,6 +71,43 @@ def glb_json(data):
     size, kind = struct.unpack("<I4s", data[12:20])
     assert kind == b"JSON", "the first chunk is %r" % kind
     return json.loads(data[20:20 + size])
+
+
+def glb_chunks(data):
+    """The JSON and the binary chunk of a GLB."""
+    gltf = glb_json(data)
+    at = 20 + struct.unpack("<I", data[12:16])[0]
+    size, kind = struct.unpack("<I4s", data[at:at + 8])
+    assert kind == b"BIN\0", "the second chunk is %r" % kind
+    return gltf, data[at + 8:at + 8 + size]
+
+
+def glb_vec3s(gltf, binary, index):
+    """The float VEC3 values of accessor `index`, sparse accessors applied as glTF 2.0 says."""
+    acc = gltf["accessors"][index]
+    assert (acc["componentType"], acc["type"]) == (5126, "VEC3")
+
+    def view(v, offset=0):
+        bv = gltf["bufferViews"][v]
+        return bv.get("byteOffset", 0) + offset
+
+    count = acc["count"]
+    if "bufferView" in acc:
+        start = view(acc["bufferView"], acc.get("byteOffset", 0))
+        flat = list(struct.unpack_from("<%df" % (3 * count), binary, start))
+    else:
+        flat = [0.0] * (3 * count)
+    sparse = acc.get("sparse")
+    if sparse:
+        n, ind, val = sparse["count"], sparse["indices"], sparse["values"]
+        code = {5121: "B", 5123: "H", 5125: "I"}[ind["componentType"]]
+        ids = struct.unpack_from("<%d%s" % (n, code), binary,
+                                 view(ind["bufferView"], ind.get("byteOffset", 0)))
+        values = struct.unpack_from("<%df" % (3 * n), binary,
+                                    view(val["bufferView"], val.get("byteOffset", 0)))
+        for k, i in enumerate(ids):
+            flat[3 * i:3 * i + 3] = values[3 * k:3 * k + 3]
+    return [tuple(flat[3 * i:3 * i + 3]) for i in range(count)]
 
 
 class ToolTest(unittest.TestCase):
@@ -507,6 +545,207 @@ class BakeTest(ToolTest):
         rig = self.rig_file()
         gltf = self.bake("--rig", rig, "--targets", "arkit,muscles")
         self.assertEqual(gltf["meshes"][0]["extras"]["targetNames"][:52], ARKIT)
+
+
+def rotation(axis, degrees):
+    """The row-major matrix of a rotation about `axis` (Rodrigues' formula)."""
+    n = math.sqrt(sum(a * a for a in axis))
+    x, y, z = (a / n for a in axis)
+    c, s = math.cos(math.radians(degrees)), math.sin(math.radians(degrees))
+    t = 1 - c
+    return [[c + x * x * t, x * y * t - z * s, x * z * t + y * s],
+            [y * x * t + z * s, c + y * y * t, y * z * t - x * s],
+            [z * x * t - y * s, z * y * t + x * s, c + z * z * t]]
+
+
+def transform(points, matrix, scale, shift):
+    return [tuple(scale * sum(matrix[r][k] * p[k] for k in range(3)) + shift[r]
+                  for r in range(3)) for p in points]
+
+
+def read_csv(path):
+    with open(path, encoding="utf-8") as f:
+        rows = [line.rstrip("\n").split(",") for line in f]
+    return rows[0], [[float(v) for v in row] for row in rows[1:]]
+
+
+class SolveTest(ToolTest):
+    # The built-in face at detail 1 (636 vertices) keeps each run quick; bake gives its rest
+    # positions and action unit motions (the first 636 glTF vertices are the mesh's, in order).
+    def face(self):
+        glb = self.path("face.glb")
+        status, _, err = run("bake", "--detail", "1", "--no-normals", "-q", "-o", glb)
+        self.assertEqual(status, 0, err)
+        with open(glb, "rb") as f:
+            gltf, binary = glb_chunks(f.read())
+        prim = gltf["meshes"][0]["primitives"][0]
+        rest = glb_vec3s(gltf, binary, prim["attributes"]["POSITION"])[:636]
+        names = gltf["meshes"][0]["extras"]["targetNames"]
+        deltas = {n: glb_vec3s(gltf, binary, t["POSITION"])[:636]
+                  for n, t in zip(names, prim["targets"])}
+        return rest, names, deltas
+
+    def frames(self, name, frames, header=True):
+        """A frames file: a header, then per (time, points) a row time,x,y,z,..."""
+        lines = []
+        if header:
+            lines.append("time," + ",".join("x%d,y%d,z%d" % (i, i, i)
+                                            for i in range(len(frames[0][1]))))
+        for t, points in frames:
+            lines.append(",".join(["%.9g" % t] + ["%.9g" % c for p in points for c in p]))
+        return self.path(name, "\n".join(lines) + "\n")
+
+    def solve(self, *args):
+        out = self.path("out.csv")
+        status, stdout, err = run("solve", "--detail", "1", *args, "-o", out)
+        self.assertEqual(status, 0, err)
+        self.assertEqual(stdout, b"")
+        return read_csv(out), err
+
+    def test_rest_frames_solve_to_zeros_with_a_column_per_action_unit(self):
+        rest, names, _ = self.face()
+        path = self.frames("rest.csv", [(0.0, rest), (0.1, rest), (0.25, rest)])
+        (header, rows), err = self.solve(path)
+        # The columns: the time, the rig's action units in its order (bake's AU targets are
+        # the same list), the fit error.
+        self.assertEqual(header, ["time"] + names + ["rms_error"])
+        self.assertEqual([r[0] for r in rows], [0.0, 0.1, 0.25])
+        self.assertTrue(all(len(r) == len(header) for r in rows))
+        # The rest pose is the exact minimum (any value adds motion and cost): 0 to print
+        # precision, with an error of float rounding only (the face is 0.21 high).
+        for r in rows:
+            self.assertLess(max(abs(v) for v in r[1:-1]), 1e-5, r)
+            self.assertLess(r[-1], 1e-6)
+        self.assertRegex(err, r"3 frames, 56 action units: rms error over the eye distance "
+                              r"median [0-9.e+-]+, worst [0-9.e+-]+; [0-9.]+ ms a frame")
+
+    def test_a_posed_frame_solves_back_to_its_action_unit(self):
+        rest, _, deltas = self.face()
+        # AU12 is displacement muscles only: linear in additive mode, so rest + 0.6 x its
+        # motion is the face at AU12 0.6, reached by AU12 or by AU12L with AU12R.
+        posed = [tuple(p[k] + 0.6 * d[k] for k in range(3)) for p, d in zip(rest, deltas["AU12"])]
+        (header, rows), _ = self.solve(self.frames("posed.csv", [(0.0, posed)]), "-q")
+        row = dict(zip(header, rows[0]))
+        value = row["AU12"] + 0.5 * (row["AU12L"] + row["AU12R"])
+        # The regularisation (1e-4 of a unit's motion per unit value squared) shrinks the
+        # value by about that share; 0.02 leaves room for the sparsity term too.
+        self.assertAlmostEqual(value, 0.6, delta=0.02)
+        rest_rms = math.sqrt(sum(0.36 * sum(c * c for c in d) for d in deltas["AU12"]) / 636)
+        self.assertLess(row["rms_error"], 0.05 * rest_rms)
+
+    def test_align_undoes_a_rotated_scaled_image_space_copy(self):
+        rest, _, _ = self.face()
+        # MediaPipe-like targets: turned upside down (y down) and 20 degrees off, 3000 times
+        # larger, moved, then normalised by a 640x480 image (x / 640, y / 480, z / 640).
+        turn = rotation((1.0, 0.3, -0.2), 180.0)
+        tilt = rotation((0.2, 1.0, 0.4), 20.0)
+        matrix = [[sum(turn[r][k] * tilt[k][c] for k in range(3)) for c in range(3)]
+                  for r in range(3)]
+        frames = []
+        for n, (scale, shift) in enumerate([(3000.0, (320.0, 240.0, 0.0)),
+                                            (2500.0, (300.0, 260.0, 40.0))]):
+            moved = transform(rest, matrix, scale, shift)
+            frames.append((n / 30.0, [(x / 640.0, y / 480.0, z / 640.0) for x, y, z in moved]))
+        path = self.frames("image.csv", frames, header=False)
+        (header, rows), _ = self.solve(path, "--align", "--image", "640x480", "-q")
+        # The pose is undone exactly (Horn's closed form), leaving float rounding of targets
+        # printed to 9 digits: values 0 within 1e-4, errors under 1e-5 of the 0.21 face.
+        for r in rows:
+            self.assertLess(max(abs(v) for v in r[1:-1]), 1e-4, r)
+            self.assertLess(r[-1], 2e-6)
+        # Without --align the same targets fit nothing: the error is that of the pose.
+        (_, unaligned), _ = self.solve(path, "--image", "640x480", "-q")
+        self.assertGreater(unaligned[0][-1], 10.0)
+
+    def test_arkit_live_link_output_plays_on_a_face(self):
+        rest, _, _ = self.face()
+        path = self.frames("rest.csv", [(1.0, rest), (1.1, rest), (1.5, rest)])
+        (header, rows), _ = self.solve(path, "--space", "arkit", "-q")
+        self.assertEqual(header, ["time"] + ARKIT + ["rms_error"])
+        out = self.path("face.live.csv")
+        status, _, err = run("solve", "--detail", "1", "--space", "arkit", "--format",
+                             "live-link", path, "-o", out, "-q")
+        self.assertEqual((status, err), (0, ""))
+        with open(out, encoding="utf-8") as f:
+            lines = f.read().splitlines()
+        self.assertEqual(lines[0].split(","), ["Timecode", "BlendShapeCount"] +
+                         [n[0].upper() + n[1:] for n in ARKIT])
+        self.assertEqual(len(lines), 4)
+        self.assertEqual([l.split(",")[1] for l in lines[1:]], ["52"] * 3)
+        # The library's Live Link reader takes it as a track: bake animates a face over it,
+        # from the first frame (time 0) to the last, 0.5 s later.
+        glb = self.path("played.glb")
+        status, _, err = run("bake", "--detail", "1", "--targets", "arkit", "--track", out,
+                             "-q", "-o", glb)
+        self.assertEqual(status, 0, err)
+        with open(glb, "rb") as f:
+            gltf = glb_json(f.read())
+        sampler = gltf["animations"][0]["samplers"][0]
+        self.assertAlmostEqual(gltf["accessors"][sampler["input"]]["max"][0], 0.5, places=3)
+
+    def test_mediapipe_landmarks_on_the_mediapipe_rig(self):
+        rig = self.rig_file()
+        with open(MEDIAPIPE, encoding="utf-8") as f:
+            points = [tuple(float(v) for v in line.split()[1:4])
+                      for line in f if line.startswith("v ")]
+        self.assertEqual(len(points), 468)
+        ids = self.path("ids.txt", "# the landmark ids\n0-99\n" + "\n".join(
+            str(i) for i in range(100, 468)) + "\n")
+        moved = transform(points, rotation((0.0, 0.0, 1.0), 180.0), 0.01, (0.5, 0.5, 0.0))
+        path = self.frames("mp.csv", [(0.0, moved), (0.033, moved)])
+        out = self.path("mp.out.csv")
+        status, _, err = run("solve", "--rig", rig, "--vertices", ids, "--align",
+                             path, "-o", out)
+        self.assertEqual(status, 0, err)
+        header, rows = read_csv(out)
+        self.assertEqual(len(header), 1 + 56 + 1)
+        for r in rows:
+            self.assertLess(max(abs(v) for v in r[1:-1]), 1e-4, r)
+        self.assertIn("2 frames", err)
+
+    def test_malformed_frames_fail_at_their_place_and_write_nothing(self):
+        rest, _, _ = self.face()
+        good = self.frames("good.csv", [(0.0, rest), (0.1, rest)])
+        with open(good, encoding="utf-8") as f:
+            lines = f.read().splitlines()
+        row = lines[2]
+        short = row[:row.rindex(",")]  # the last z gone: found at the end of the line
+        cases = [
+            ("short.csv", lines[:2] + [short], "%d:" % 3 + "%d: error: expected z of target "
+             "635" % (len(short) + 1)),
+            ("long.csv", lines[:2] + [row + ",7"], "3:%d: error: expected the end of the row" %
+             (len(row) + 2)),
+            ("word.csv", lines[:2] + ["0.1,abc" + row[row.index(",", 2):]],
+             "3:5: error: expected a number (x of target 0), found \"abc\""),
+            ("order.csv", lines[:2] + ["0" + row[3:]], "3:1: error: time 0 is not after"),
+            ("empty.csv", [], "1:1: error: no frames"),
+        ]
+        out = self.path("out.csv")
+        for name, text, where in cases:
+            path = self.path(name, "\n".join(text) + "\n" if text else "")
+            status, stdout, err = run("solve", "--detail", "1", path, "-o", out)
+            self.assertEqual(status, 1, "%s: %s" % (name, err))
+            self.assertIn(path + ":" + where, err, name)
+            self.assertFalse(os.path.exists(out), name)
+        # A subset of vertices sets the width: 3 targets make 10 columns.
+        status, _, err = run("solve", "--detail", "1", "--vertices", "0-2", good, "-o", out)
+        self.assertEqual(status, 1)
+        self.assertIn(good + ":2:", err)
+        self.assertIn("10 columns", err)
+        self.assertFalse(os.path.exists(out))
+
+    def test_bad_usage_gives_2(self):
+        f = self.path("f.csv", "0,0,0,0\n")
+        out = self.path("out.csv")
+        for args in [(), (f,), ("-o", out), (f, "--space", "blend", "-o", out),
+                     (f, "--format", "live-link", "-o", out),
+                     (f, "--format", "json", "--space", "arkit", "-o", out),
+                     (f, "--regularization", "-1", "-o", out), (f, "--sparsity", "x", "-o", out),
+                     (f, "--image", "640", "-o", out), (f, "--vertices", "5-2", "-o", out),
+                     (f, "--vertices", "", "-o", out), (f, f, "-o", out),
+                     (f, "--mesh", "m.obj", "-o", out), (f, "--bogus", "-o", out)]:
+            self.assert_usage("solve", *args)
+        self.assertFalse(os.path.exists(out))
 
 
 class SayTest(ToolTest):
