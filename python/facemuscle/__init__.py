@@ -18,7 +18,7 @@ Plain data are properties (mesh.landmarks, rig.action_unit_names, face.rig, trac
 ...).
 
 Importing finds the shared library (FACEMUSCLE_LIBRARY, beside the package, the build tree,
-the system) and checks its version (0.5.x: before 1.0 every minor release may change the ABI);
+the system) and checks its version (0.6.x: before 1.0 every minor release may change the ABI);
 see library_path and library_version.
 """
 
@@ -39,6 +39,7 @@ from .speech import (Phonemes, Track, TrackFormat, TimedPhoneme, PHONEME_COUNT, 
                      phoneme_from_rhubarb)
 from . import speech
 from .face import Face
+from .solve import Solver, SolveResult, SolveSpace
 from . import arkit
 from .arkit import ARKIT_SHAPE_COUNT, ArkitShape, arkit_shapes, find_arkit_shape
 from . import gltf
@@ -46,7 +47,7 @@ from . import waters
 from .waters import ActivationTable
 from ._buffers import numpy_available
 
-__version__ = "0.5.0"
+__version__ = "0.6.0"
 
 __all__ = [
     "ARKIT_SHAPE_COUNT", "ActionUnit", "ActivationTable", "ArkitShape", "BadStrideError",
@@ -57,6 +58,7 @@ __all__ = [
     "Mesh", "MisalignedError", "Muscle", "MuscleKind", "Muscles", "NoVerticesError",
     "NotFiniteError", "NotFoundError", "OutOfMemoryError", "PHONEME_COUNT", "PHONEME_SIL",
     "ParseError", "Phonemes", "PrepareInfo", "RangeError", "Result", "Rig", "RigReport", "Side",
+    "SolveResult", "SolveSpace", "Solver",
     "TimedPhoneme", "TooLargeError", "Track", "TrackFormat", "UnsupportedError", "VISEME_COUNT", "VertexGroup",
     "arkit", "arkit_shapes", "find_arkit_shape", "find_phoneme", "find_viseme", "gltf",
     "known_landmarks", "library_path", "library_version",

@@ -12,11 +12,11 @@ import os
 from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_double, c_float, c_int32,
                     c_size_t, c_uint32, c_uint64, c_void_p)
 
-# The C API this package was written against: 0.5. While the major version is 0, each minor
+# The C API this package was written against: 0.6. While the major version is 0, each minor
 # release may change the ABI (the header says so, and the SONAME carries the minor), so the
 # minor must match exactly; from 1.0 on, any minor at least this one would do.
 EXPECTED_MAJOR = 0
-EXPECTED_MINOR = 5
+EXPECTED_MINOR = 6
 
 ENV_VARIABLE = "FACEMUSCLE_LIBRARY"
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
@@ -24,7 +24,7 @@ _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 # (which the public header says; a copy of the package elsewhere has no such grandparent).
 _REPOSITORY_DIR = os.path.dirname(os.path.dirname(_PACKAGE_DIR))
 _REPOSITORY_MARK = os.path.join("include", "facemuscle", "facemuscle.h")
-# The SONAME first (libfacemuscle.so.0.5 while the major is 0), then the link name.
+# The SONAME first (libfacemuscle.so.0.6 while the major is 0), then the link name.
 _SONAME = ("libfacemuscle.so.%d.%d" % (EXPECTED_MAJOR, EXPECTED_MINOR) if EXPECTED_MAJOR == 0
            else "libfacemuscle.so.%d" % EXPECTED_MAJOR)
 _NAMES = (_SONAME, "libfacemuscle.so")
@@ -203,7 +203,7 @@ def _load():
 
 
 def version_wanted():
-    """What this package needs, as its messages say it: "0.5.x" while the major is 0."""
+    """What this package needs, as its messages say it: "0.6.x" while the major is 0."""
     if EXPECTED_MAJOR == 0:
         return "%d.%d.x" % (EXPECTED_MAJOR, EXPECTED_MINOR)
     return "%d.x with x >= %d" % (EXPECTED_MAJOR, EXPECTED_MINOR)
@@ -269,6 +269,10 @@ class fm_face(_Opaque):
     pass
 
 
+class fm_solver(_Opaque):
+    pass
+
+
 mesh_p = POINTER(fm_mesh)
 muscles_p = POINTER(fm_muscles)
 table_p = POINTER(fm_activation_table)
@@ -277,6 +281,7 @@ expressions_p = POINTER(fm_expressions)
 phonemes_p = POINTER(fm_phonemes)
 track_p = POINTER(fm_track)
 face_p = POINTER(fm_face)
+solver_p = POINTER(fm_solver)
 float_p = POINTER(c_float)
 uint32_p = POINTER(c_uint32)
 int32_p = POINTER(c_int32)
@@ -463,6 +468,31 @@ class fm_arkit_shape(_Sized):
                 ("terms", POINTER(fm_arkit_term))]
 
 
+# solving
+
+# fm_solver_desc.flags: find a similarity from the rig's frame to the targets' with the values
+FM_SOLVE_ALIGN = 1 << 0
+
+
+class fm_solver_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("space", c_int32), ("flags", c_uint32),
+                ("vertex_count", c_uint32), ("regularization", c_float),
+                ("sparsity", c_float), ("max_iterations", c_uint32), ("tolerance", c_float),
+                ("vertices", uint32_p), ("weights", float_p), ("lower", float_p),
+                ("upper", float_p), ("allocator", allocator_p)]
+
+
+class fm_solver_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("space", c_int32), ("unknown_count", c_uint32),
+                ("vertex_count", c_uint32), ("flags", c_uint32)]
+
+
+class fm_solve_report(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("iterations", c_uint32), ("rms_error", c_float),
+                ("max_error", c_float), ("rest_rms_error", c_float), ("scale", c_float),
+                ("rotation", c_float * 9), ("translation", _vec3)]
+
+
 # expressions
 
 
@@ -564,7 +594,8 @@ STRUCTS = (fm_error, fm_allocator, fm_vertex_group_desc, fm_landmark_desc, fm_me
            fm_muscle_desc, fm_muscles_desc, fm_muscles_info, fm_waters_desc,
            fm_activation_table_info, fm_builtin_face_desc, fm_action_unit_desc, fm_rig_desc,
            fm_default_rig_desc, fm_landmark_rig_desc, fm_rig_info, fm_rig_report,
-           fm_arkit_term, fm_arkit_shape, fm_expression_desc, fm_expressions_desc,
+           fm_arkit_term, fm_arkit_shape, fm_solver_desc, fm_solver_info, fm_solve_report,
+           fm_expression_desc, fm_expressions_desc,
            fm_expressions_info, fm_viseme_desc, fm_phonemes_desc, fm_phonemes_info,
            fm_track_desc, fm_timed_phoneme, fm_track_info,
            fm_rig_file_desc, fm_gltf_desc, fm_gltf_read_desc, fm_face_desc, fm_face_info)
@@ -660,6 +691,14 @@ FUNCTIONS = (
     # ARKit's blend shapes
     ("fm_arkit_get_shape", fm_result, (_u32, POINTER(fm_arkit_shape))),
     ("fm_arkit_find_shape", fm_result, (_str, uint32_p)),
+    # solving
+    ("fm_solver_desc_default", None, (POINTER(fm_solver_desc),)),
+    ("fm_solver_create", fm_result, (rig_p, POINTER(fm_solver_desc), POINTER(solver_p),
+                                     _err_p)),
+    ("fm_solver_destroy", None, (solver_p,)),
+    ("fm_solver_get_info", fm_result, (solver_p, POINTER(fm_solver_info))),
+    ("fm_solver_solve", fm_result, (solver_p, _buf, _u32, float_p, float_p, _u32,
+                                    POINTER(fm_solve_report))),
     # expressions
     ("fm_expression_desc_default", None, (POINTER(fm_expression_desc),)),
     ("fm_expressions_desc_default", None, (POINTER(fm_expressions_desc),)),

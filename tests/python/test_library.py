@@ -28,11 +28,11 @@ class VersionTest(unittest.TestCase):
         n = _lib.lib.fm_version_number()
         self.assertEqual(fm.version_number, n)
         self.assertEqual((n // 10000, n // 100 % 100), (fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR))
-        self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (0, 5))
+        self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (0, 6))
         self.assertEqual(fm.library_version, "%d.%d.%d" % (n // 10000, n // 100 % 100, n % 100))
 
     def test_package_version_is_the_api_it_binds(self):
-        self.assertEqual(fm.__version__, "0.5.0")
+        self.assertEqual(fm.__version__, "0.6.0")
         self.assertEqual(fm.__version__.split(".")[:2],
                          [str(fm.EXPECTED_MAJOR), str(fm.EXPECTED_MINOR)])
 
@@ -44,13 +44,13 @@ class VersionTest(unittest.TestCase):
         minor = int(re.search(r"#define FM_VERSION_MINOR (\d+)", text).group(1))
         self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (major, minor))
 
-    def test_check_version_accepts_any_patch_of_0_5(self):
-        self.assertEqual(_lib.check_version(500), (0, 5, 0))
-        self.assertEqual(_lib.check_version(507), (0, 5, 7))
+    def test_check_version_accepts_any_patch_of_0_6(self):
+        self.assertEqual(_lib.check_version(600), (0, 6, 0))
+        self.assertEqual(_lib.check_version(607), (0, 6, 7))
 
     def test_check_version_rejects_every_other_minor_while_the_major_is_0(self):
-        # 0.4.0 and 0.6.0: before 1.0 a minor release may change the ABI, either way.
-        for number in (400, 600, 9900, 10500, 0, 5):
+        # 0.5.0 and 0.7.0: before 1.0 a minor release may change the ABI, either way.
+        for number in (500, 700, 9900, 10600, 0, 6):
             with self.subTest(number=number):
                 with self.assertRaises(fm.LibraryVersionError) as cm:
                     _lib.check_version(number, "libfm.so")
@@ -59,11 +59,11 @@ class VersionTest(unittest.TestCase):
                                                                 number // 100 % 100,
                                                                 number % 100),
                               str(cm.exception))
-                self.assertIn("this package needs 0.5.x", str(cm.exception))
+                self.assertIn("this package needs 0.6.x", str(cm.exception))
 
     def test_import_fails_cleanly_on_a_library_of_another_minor_or_major_version(self):
-        # A CDLL whose fm_version_number says 0.6.0 (or 1.0.0); the rest is the real library.
-        for number, text in ((600, "is version 0.6.0"), (10000, "is version 1.0.0")):
+        # A CDLL whose fm_version_number says 0.7.0 (or 1.0.0); the rest is the real library.
+        for number, text in ((700, "is version 0.7.0"), (10000, "is version 1.0.0")):
             code = "\n".join([
                 "import ctypes",
                 "real = ctypes.CDLL",
@@ -108,7 +108,7 @@ class LookupTest(unittest.TestCase):
             open(os.path.join(root, "include", "facemuscle", "facemuscle.h"), "w").close()
         return dest
 
-    def copy_library(self, folder, name="libfacemuscle.so.0.5", mtime=None):
+    def copy_library(self, folder, name="libfacemuscle.so.0.6", mtime=None):
         os.makedirs(folder, exist_ok=True)
         path = os.path.join(folder, name)
         shutil.copy(self.real, path)
@@ -148,7 +148,7 @@ class LookupTest(unittest.TestCase):
         package = self.copy_package(self.tmp)
         build = os.path.join(self.tmp, "build")
         self.copy_library(build, "libfacemuscle.so")
-        soname = self.copy_library(build, "libfacemuscle.so.0.5")
+        soname = self.copy_library(build, "libfacemuscle.so.0.6")
         r = self.find(package)
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(r.stdout.strip(), soname)
@@ -235,7 +235,7 @@ class LookupTest(unittest.TestCase):
         # build-bad's "libfacemuscle" is the C library (newer than the good one: tried first).
         bad = os.path.join(self.tmp, "build-bad")
         os.makedirs(bad)
-        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.5"))
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.6"))
         self.assertGreater(os.path.getmtime(libc), 1000000000)
         good = self.copy_library(os.path.join(self.tmp, "build-good"), mtime=1000000000)
         r = self.find(package)
@@ -250,11 +250,11 @@ class LookupTest(unittest.TestCase):
         package = self.copy_package(self.tmp)
         bad = os.path.join(self.tmp, "build-bad")
         os.makedirs(bad)
-        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.5"))
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.6"))
         r = self.find(package, LD_LIBRARY_PATH=None)
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("LibraryVersionError", r.stderr)
-        bad_lib = os.path.join(bad, "libfacemuscle.so.0.5")
+        bad_lib = os.path.join(bad, "libfacemuscle.so.0.6")
         self.assertIn("build tree: %s (%s lacks" % (bad_lib, bad_lib), r.stderr)
 
 
@@ -412,8 +412,8 @@ class BindingsTest(unittest.TestCase):
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
     def test_every_header_function_is_bound_in_header_order(self):
         header = header_functions()
-        # API 0.5 (124 since ARKit and glTF; 0.4 had 113, 0.3 101, 0.2 99, 0.1 124)
-        self.assertEqual(len(header), 124)
+        # API 0.6 (129 with the solver; 0.5 had 124 with ARKit and glTF, 0.4 113, 0.3 101, 0.2 99, 0.1 124)
+        self.assertEqual(len(header), 129)
         self.assertEqual([n for n, _, _ in _lib.FUNCTIONS], list(header))
 
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
@@ -459,7 +459,8 @@ class BindingsTest(unittest.TestCase):
                  (_lib.fm_phonemes_desc, _lib.lib.fm_phonemes_desc_default, ()),
                  (_lib.fm_track_desc, _lib.lib.fm_track_desc_default, ()),
                  (_lib.fm_rig_file_desc, _lib.lib.fm_rig_file_desc_default, ()),
-                 (_lib.fm_face_desc, _lib.lib.fm_face_desc_default, ())]
+                 (_lib.fm_face_desc, _lib.lib.fm_face_desc_default, ()),
+                 (_lib.fm_solver_desc, _lib.lib.fm_solver_desc_default, ())]
         for struct, init, args in descs:
             with self.subTest(struct=struct.__name__):
                 self.assertEqual(_lib.library_struct_size(struct, init, *args),

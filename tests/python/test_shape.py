@@ -27,12 +27,14 @@ PROPERTIES = {
     fm.Face: "rig expressions phonemes mesh vertex_count muscle_count action_unit_count "
              "expression_count activations",
     fm.ActivationTable: "row_count width names",
+    fm.Solver: "rig space align unknown_count vertex_count names",
 }
 
 METHODS = {
     fm.Mesh: "positions normals polygon group find_group landmark prepare save_obj obj_text",
     fm.Muscles: "find get influence_count evaluate evaluate_range",
     fm.Rig: "find_action_unit find_action_unit_number action_unit save to_json",
+    fm.Solver: "solve",
     fm.Expressions: "add find get",
     fm.Phonemes: "viseme owns_muscle",
     fm.Track: "add_phoneme add_expression_key clear forget_before load parse evaluate "
@@ -121,7 +123,8 @@ class PropertiesReadTest(unittest.TestCase):
         self.addCleanup(table.close)
         objects = {fm.Face: face, fm.Rig: face.rig, fm.Mesh: face.mesh,
                    fm.Muscles: face.rig.muscles, fm.Expressions: face.expressions,
-                   fm.Phonemes: face.phonemes, fm.Track: track, fm.ActivationTable: table}
+                   fm.Phonemes: face.phonemes, fm.Track: track, fm.ActivationTable: table,
+                   fm.Solver: fm.Solver(face.rig)}
         self.assertEqual(set(objects), set(PROPERTIES))
         for cls, obj in objects.items():
             for name in names(PROPERTIES[cls]):
