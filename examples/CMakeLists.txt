@@ -63,6 +63,13 @@ target_compile_options(fm-cxx PRIVATE ${FM_CXX_WARNINGS})
 add_executable(fm-bake bake.c)
 target_link_libraries(fm-bake PRIVATE facemuscle::facemuscle)
 target_compile_options(fm-bake PRIVATE ${FM_WARNINGS})
+# --say (an animation from a line of text) speaks through espeak-ng, as fm-say does.
+if(FM_ESPEAK_INCLUDE_DIR AND FM_ESPEAK_LIBRARY)
+  target_sources(fm-bake PRIVATE speak.c cli.c)
+  target_include_directories(fm-bake PRIVATE ${FM_ESPEAK_INCLUDE_DIR})
+  target_link_libraries(fm-bake PRIVATE m ${FM_ESPEAK_LIBRARY})
+  target_compile_definitions(fm-bake PRIVATE FM_BAKE_SPEAK)
+endif()
 
 # An engine's frame loop: one shared rig, many faces, worker threads, a counting allocator.
 find_package(Threads REQUIRED)

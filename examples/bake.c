@@ -10,6 +10,9 @@
  *                      lids as joints of a skin, the other muscles as morph targets)
  *   --track FILE       an animation from a track file, sampled as a face plays it
  *   --track-format F   tsv (default), rhubarb-tsv, rhubarb-json or live-link
+ *   --say TEXT         an animation of the face speaking TEXT, through espeak-ng as fm-say
+ *                      speaks it (when built with espeak-ng); --wav FILE keeps its audio, to
+ *                      play beside the animation, --voice V chooses the voice
  *   --fps N            samples per second of the animation, 1..1000 (default 30)
  *   --no-normals       no normals and no normal deltas
  *   --name NAME        the mesh's and node's name (default "face")
@@ -17,9 +20,14 @@
  * Exit status: 0 on success, 1 on a failure, 2 on bad usage. */
 #include <facemuscle/facemuscle.h>
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#ifdef FM_BAKE_SPEAK
+#include "speak.h"
+#endif
 
 static int usage(const char *why)
 {
@@ -27,7 +35,8 @@ static int usage(const char *why)
             "fm-bake: %s\n"
             "usage: fm-bake [--rig FILE] [--detail N] [--targets au,visemes,expressions,"
             "arkit,muscles]\n"
-            "               [--form morphs|joints] [--track FILE [--track-format F]] "
+            "               [--form morphs|joints] [--track FILE [--track-format F]]\n"
+            "               [--say TEXT [--voice V] [--wav FILE]] "
             "[--fps N]\n"
             "               [--no-normals] [--name NAME] OUT.glb|OUT.gltf\n",
             why);
@@ -76,9 +85,41 @@ static int32_t parse_track_format(const char *s)
     return FM_TRACK_FORMAT_NONE;
 }
 
+#ifdef FM_BAKE_SPEAK
+/* The track of the face speaking `text`: espeak-ng's phoneme events, as fm-say builds them,
+ * and its audio in wav_path when given. 0, or 1 after a message. */
+static int speak_track(const char *text, const char *voice, const char *wav_path,
+                       const fm_expressions *expressions, const fm_phonemes *phonemes,
+                       fm_track **out)
+{
+    speech s;
+    segments sg;
+    memset(&s, 0, sizeof s);
+    memset(&sg, 0, sizeof sg);
+    fm_error err;
+    fm_track_desc td;
+    fm_track_desc_default(&td);
+    td.expressions = expressions;
+    int status = speak_synthesize("fm-bake", voice, 0, text, &s);
+    if (status == 0 && fm_track_create(phonemes, &td, out, &err) != FM_OK) {
+        fprintf(stderr, "fm-bake: %s\n", err.message);
+        status = 1;
+    }
+    double duration = s.rate > 0 ? fmax((double)s.sample_count / s.rate, s.end_time) : 0.0;
+    if (status == 0)
+        status = speak_build_track("fm-bake", &s, duration, *out, &sg) != 0;
+    if (status == 0 && wav_path)
+        status = speak_write_wav("fm-bake", wav_path, &s) != 0;
+    free(sg.items);
+    speech_free(&s);
+    return status ? 1 : 0;
+}
+#endif
+
 int main(int argc, char **argv)
 {
     const char *rig_path = NULL, *track_path = NULL, *out = NULL, *name = NULL;
+    const char *text = NULL, *voice = "en", *wav_path = NULL;
     int detail = 2, track_format = FM_TRACK_FORMAT_TSV, normals = 1;
     uint32_t targets = FM_GLTF_TARGETS_ACTION_UNITS;
     int32_t form = FM_GLTF_FORM_MORPHS;
@@ -118,6 +159,12 @@ int main(int argc, char **argv)
                 return usage("--form takes morphs or joints");
         } else if (strcmp(a, "--track") == 0) {
             track_path = v;
+        } else if (strcmp(a, "--say") == 0) {
+            text = v;
+        } else if (strcmp(a, "--voice") == 0) {
+            voice = v;
+        } else if (strcmp(a, "--wav") == 0) {
+            wav_path = v;
         } else if (strcmp(a, "--track-format") == 0) {
             track_format = parse_track_format(v);
             if (track_format == FM_TRACK_FORMAT_NONE)
@@ -134,6 +181,17 @@ int main(int argc, char **argv)
     }
     if (!out)
         return usage("give the output file");
+    if (text && track_path)
+        return usage("give --track or --say, not both");
+    if (wav_path && !text)
+        return usage("--wav needs --say");
+#ifndef FM_BAKE_SPEAK
+    if (text) {
+        fprintf(stderr, "fm-bake: --say needs espeak-ng, and this fm-bake was built without it "
+                        "(apt-get install libespeak-ng-dev, then build again)\n");
+        return 1;
+    }
+#endif
 
     fm_error err;
     fm_rig *rig = NULL;
@@ -161,6 +219,10 @@ int main(int argc, char **argv)
             fm_track_load(track, track_path, track_format, &err) != FM_OK)
             goto fail;
     }
+#ifdef FM_BAKE_SPEAK
+    if (text && speak_track(text, voice, wav_path, expressions, phonemes, &track) != 0)
+        goto done;
+#endif
     fm_gltf_desc gd;
     fm_gltf_desc_default(&gd);
     gd.targets = targets;
