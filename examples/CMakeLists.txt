@@ -69,6 +69,11 @@ if(FM_ESPEAK_INCLUDE_DIR AND FM_ESPEAK_LIBRARY)
   target_include_directories(fm-bake PRIVATE ${FM_ESPEAK_INCLUDE_DIR})
   target_link_libraries(fm-bake PRIVATE m ${FM_ESPEAK_LIBRARY})
   target_compile_definitions(fm-bake PRIVATE FM_BAKE_SPEAK)
+  if(FM_BUILD_TESTS)
+    add_test(NAME fm_bake_say
+      COMMAND ${CMAKE_COMMAND} -DBAKE=$<TARGET_FILE:fm-bake> -DOUT=${CMAKE_CURRENT_BINARY_DIR}/bake-say
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/bake_say_smoke.cmake)
+  endif()
 endif()
 
 # An engine's frame loop: one shared rig, many faces, worker threads, a counting allocator.
