@@ -36,6 +36,8 @@ typedef struct world {
     size_t cube_size;
     char *track_tsv, *rhubarb_tsv, *rhubarb_json; /* tests/data track files */
     size_t track_tsv_size, rhubarb_tsv_size, rhubarb_json_size;
+    unsigned char *glb; /* fm_gltf_write of rig: its action units as morph targets */
+    size_t glb_size;
     int facedata;
     fm_mesh *mediapipe;          /* the canonical MediaPipe face (facedata) */
     fm_mesh *mediapipe_prepared; /* opened with its known landmarks (facedata) */
@@ -163,6 +165,13 @@ static int group_setup(void **state)
     fprintf(f, "}}\n");
     assert_int_equal(fclose(f), 0);
 
+    memset(&b, 0, sizeof b);
+    assert_int_equal(fm_gltf_write(W.rig, NULL, bytes_sink, &b, &err), FM_OK);
+    W.glb = b.data;
+    W.glb_size = b.size;
+    if (fm_gltf_save(W.rig, NULL, OUT("rig.glb"), &err) != FM_OK)
+        fail_msg("%s", err.message);
+
     W.cube_text = read_whole(DATA("obj_cube_groups.obj"), &W.cube_size);
     W.track_tsv = read_whole(DATA("track_bob.tsv"), &W.track_tsv_size);
     W.rhubarb_tsv = read_whole(DATA("rhubarb_bob.tsv"), &W.rhubarb_tsv_size);
@@ -187,6 +196,7 @@ static int group_teardown(void **state)
     fm_mesh_destroy(W.geoface);
     fm_mesh_destroy(W.mediapipe_prepared);
     fm_mesh_destroy(W.mediapipe);
+    free(W.glb);
     free(W.rhubarb_json);
     free(W.rhubarb_tsv);
     free(W.track_tsv);
@@ -684,6 +694,89 @@ static fm_result make_waters_expressions(void *ctx, const fm_allocator *allocato
 
 static void destroy_table(void *made) { fm_activation_table_destroy(made); }
 
+/* A solver over the rig: its action units at every vertex, or ARKit's 52 with the pose. */
+static fm_result make_solver(int32_t space, uint32_t flags, const fm_allocator *allocator,
+                             void **made, fm_error *err)
+{
+    fm_solver_desc d;
+    fm_solver_desc_default(&d);
+    d.space = space;
+    d.flags = flags;
+    d.allocator = allocator;
+    fm_solver *solver = *made;
+    fm_result r = fm_solver_create(W.rig, &d, &solver, err);
+    *made = solver;
+    return r;
+}
+static fm_result make_solver_units(void *ctx, const fm_allocator *a, void **made, fm_error *err)
+{
+    (void)ctx;
+    return make_solver(FM_SOLVE_ACTION_UNITS, 0, a, made, err);
+}
+static fm_result make_solver_arkit(void *ctx, const fm_allocator *a, void **made, fm_error *err)
+{
+    (void)ctx;
+    return make_solver(FM_SOLVE_ARKIT, FM_SOLVE_ALIGN, a, made, err);
+}
+static void destroy_solver(void *made) { fm_solver_destroy(made); }
+
+/* A glTF file's mesh and, when asked for, its morph targets as shape muscles: both are made by
+ * one call, so the pair is what the row makes (the pair itself is the test's, not counted). */
+typedef struct gltf_pair {
+    fm_mesh *mesh;
+    fm_muscles *shapes;
+} gltf_pair;
+static fm_result make_gltf(int from_file, int shapes, const fm_allocator *allocator, void **made,
+                           fm_error *err)
+{
+    gltf_pair *pair = calloc(1, sizeof *pair);
+    assert_non_null(pair);
+    fm_gltf_read_desc d;
+    fm_gltf_read_desc_default(&d);
+    d.allocator = allocator;
+    fm_muscles **out_shapes = shapes ? &pair->shapes : NULL;
+    fm_result r = from_file
+                      ? fm_gltf_load(OUT("rig.glb"), &d, &pair->mesh, out_shapes, err)
+                      : fm_gltf_parse(W.glb, W.glb_size, "rig.glb", &d, &pair->mesh, out_shapes,
+                                      err);
+    if (r != FM_OK) {
+        if (pair->mesh || pair->shapes)
+            fail_msg("fm_gltf_%s failed (%d) but gave objects", from_file ? "load" : "parse",
+                     (int)r);
+        free(pair);
+        pair = NULL;
+    }
+    *made = pair;
+    return r;
+}
+static fm_result make_gltf_parse_mesh(void *ctx, const fm_allocator *a, void **made,
+                                      fm_error *err)
+{
+    (void)ctx;
+    return make_gltf(0, 0, a, made, err);
+}
+static fm_result make_gltf_parse_shapes(void *ctx, const fm_allocator *a, void **made,
+                                        fm_error *err)
+{
+    (void)ctx;
+    return make_gltf(0, 1, a, made, err);
+}
+static fm_result make_gltf_load_shapes(void *ctx, const fm_allocator *a, void **made,
+                                       fm_error *err)
+{
+    (void)ctx;
+    return make_gltf(1, 1, a, made, err);
+}
+static void destroy_gltf(void *made)
+{
+    gltf_pair *pair = made;
+    if (!pair)
+        return;
+    fm_muscles_destroy(pair->shapes); /* the layer references the mesh: it goes first */
+    fm_mesh_destroy(pair->mesh);
+    free(pair);
+}
+
 /* ---- changes of an object ---- */
 
 /* A set over the rig with the built-in expressions, through `allocator`. */
@@ -776,6 +869,16 @@ static fm_result parse_rhubarb_json(void *object, fm_error *err)
 {
     return fm_track_parse(object, W.rhubarb_json, W.rhubarb_json_size, "bob.json",
                           FM_TRACK_FORMAT_RHUBARB_JSON, err);
+}
+
+/* A Live Link Face recording of two frames, two shapes and a head rotation column. */
+static fm_result parse_live_link(void *object, fm_error *err)
+{
+    static const char csv[] = "Timecode,BlendShapeCount,EyeBlinkLeft,JawOpen,HeadYaw\n"
+                              "00:00:01:00.000,3,0.25,0.5,0.1\n"
+                              "00:00:01:12.500,3,0.75,0.125,0.2\n";
+    return fm_track_parse(object, csv, sizeof csv - 1, "take.csv", FM_TRACK_FORMAT_LIVE_LINK_CSV,
+                          err);
 }
 
 static fm_result load_track_tsv(void *object, fm_error *err)
@@ -1049,6 +1152,15 @@ static row ROWS[] = {
             destroy_layer),
     MAKE_FD("fm_waters_load_expressions", "geoface's expression-macros.dat", 100,
             make_waters_expressions, destroy_table),
+    MAKE("fm_solver_create", "the rig's action units, every vertex", 100, make_solver_units,
+         destroy_solver),
+    MAKE("fm_solver_create", "ARKit's 52 with the pose", 100, make_solver_arkit, destroy_solver),
+    MAKE("fm_gltf_parse", "the rig's GLB, the mesh only", 200, make_gltf_parse_mesh,
+         destroy_gltf),
+    MAKE("fm_gltf_parse", "the rig's GLB, mesh and morph targets", 500, make_gltf_parse_shapes,
+         destroy_gltf),
+    MAKE("fm_gltf_load", "the rig's GLB file, mesh and morph targets", 500,
+         make_gltf_load_shapes, destroy_gltf),
     CHANGE("fm_expressions_add", "a new expression to the built-in set", 100, open_set,
            add_expression, digest_set, close_set),
     CHANGE("fm_track_add_phoneme", "past the capacity", 100, open_track, add_phoneme, digest_track,
@@ -1069,6 +1181,8 @@ static row ROWS[] = {
                       digest_track, close_track),
     CHANGE_KEEPS_ROOM("fm_track_load", "tests/data/rhubarb_bob.json", 100, open_track,
                       load_rhubarb_json, digest_track, close_track),
+    CHANGE_KEEPS_ROOM("fm_track_parse", "Live Link Face CSV", 100, open_track, parse_live_link,
+                      digest_track, close_track),
     CHANGE("fm_face_set_expression", "one added to the set after the face was made", 100,
            open_grown_face, set_new_expression, digest_face, close_grown_face),
     CHANGE("fm_face_set_expressions", "all, one added after the face was made", 100,

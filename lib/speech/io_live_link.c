@@ -95,7 +95,8 @@ static fm_result read_header(fm__text *t, const fm_allocator *a, unsigned char *
         columns += t->data[i] == ',';
     unsigned char *map = fm__alloc(a, columns);
     if (!map)
-        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "out of memory for %zu header columns", columns);
+        return fm__fail(err, FM_ERR_OUT_OF_MEMORY, "%s: out of memory for %zu header columns",
+                        t->name, columns);
     fm_result r = FM_OK;
     uint64_t seen = 0; /* a bit per shape that has a column */
     for (size_t c = 0; c < columns && r == FM_OK; c++) {
