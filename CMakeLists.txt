@@ -90,7 +90,7 @@ set(FM_LAYER_face_SOURCES face.c)
 set(FM_LAYER_face_BELOW common mesh muscle rig speech)
 set(FM_LAYER_geoface_SOURCES activation_table.c io_waters.c)
 set(FM_LAYER_geoface_BELOW common mesh muscle)
-set(FM_LAYER_io_SOURCES gltf_read.c gltf_write.c rig_file.c)
+set(FM_LAYER_io_SOURCES audio.c gltf_read.c gltf_write.c resample.c rig_file.c)
 set(FM_LAYER_io_BELOW common mesh muscle rig speech face)
 
 # No contraction of a * b + c into one rounding anywhere in the library: the fast kernels and

@@ -1333,6 +1333,77 @@ FM_API fm_result fm_track_parse(fm_track *track, const char *text, size_t size, 
                                 int32_t format, fm_error *err);
 
 /* ---------------------------------------------------------------------------------------------
+ * Audio: a WAV file read into mono float samples at a chosen rate, so that recorded speech can
+ * be listened to (lip sync) and played beside the face; docs/formats.md "WAV audio" has the
+ * details. The library only reads the file; recognising its phonemes is left to an optional
+ * program (fm-sync), so the core depends on nothing.
+ *
+ * RIFF/WAVE with a fmt chunk of format 1 (integer PCM: 8-bit unsigned, 16, 24 or 32-bit
+ * signed), 3 (IEEE float: 32 or 64-bit) or 0xFFFE (WAVE_FORMAT_EXTENSIBLE with either of those
+ * sub-formats); 1 to 8 channels, averaged to one; any sample rate from 1 Hz to 768 kHz,
+ * resampled to desc->sample_rate when that differs (a windowed-sinc low-pass, so that speech
+ * at 44.1 kHz read at 16 kHz does not alias). Chunks other than fmt and data are skipped; an
+ * odd-sized chunk's pad byte is honoured; a data chunk whose size runs past the file (a
+ * recording cut short) is an error, unless the size is 0 or 0xFFFFFFFF (a stream written
+ * before its length was known), where the data is read to the end of the file. Messages read
+ * "path: byte N: ..." with the offset of the field at fault. */
+
+typedef struct fm_audio fm_audio;
+
+typedef enum fm_audio_encoding {
+    FM_AUDIO_PCM = 1,  /* integer samples */
+    FM_AUDIO_FLOAT = 3 /* IEEE floating point samples */
+} fm_audio_encoding;
+
+typedef struct fm_audio_desc {
+    uint32_t struct_size;          /* sizeof(fm_audio_desc) */
+    uint32_t sample_rate;          /* of the samples given back, 1000 to 192000; 0: the file's */
+    uint64_t max_file_bytes;       /* fm_audio_load only; 0: the default limit, 1 GiB */
+    const fm_allocator *allocator; /* optional; copied */
+} fm_audio_desc;
+
+/* Fills *desc with defaults (struct_size set, the file's rate, the default limit, no
+ * allocator). Thread-safe. */
+FM_API void fm_audio_desc_default(fm_audio_desc *desc);
+
+/* Reads a WAV file. desc may be NULL for defaults.
+ * Returns FM_OK, FM_ERR_INVALID_ARG (NULL, struct_size, a sample_rate outside its range),
+ * FM_ERR_IO (as every loader: not a regular file, cannot open, read error), FM_ERR_PARSE (not
+ * RIFF/WAVE, no fmt or data chunk, a chunk past the end of the file, a fmt chunk too short,
+ * block alignment not channels x bytes per sample), FM_ERR_UNSUPPORTED (a format, sample size
+ * or container the library does not read, named: "format 0x0055 (MPEG Layer 3) is not
+ * supported", big-endian RIFX, 64-bit RF64), FM_ERR_RANGE (0 or over 8 channels, a sample rate
+ * of 0 or above 768 kHz), FM_ERR_NOT_FINITE (a float sample that is NaN or infinite, or a
+ * 64-bit one too large for a float), FM_ERR_TOO_LARGE (past max_file_bytes, or over
+ * 2^31 samples after resampling) or FM_ERR_OUT_OF_MEMORY. An empty data chunk gives an audio of
+ * 0 samples. On failure *out is NULL. Thread-safe. Allocates: the audio, one block. */
+FM_API fm_result fm_audio_load(const char *path, const fm_audio_desc *desc, fm_audio **out,
+                               fm_error *err);
+
+/* The same from `size` bytes in memory; `name` is used in messages (NULL: "<memory>"). */
+FM_API fm_result fm_audio_parse(const void *data, size_t size, const char *name,
+                                const fm_audio_desc *desc, fm_audio **out, fm_error *err);
+
+FM_API void fm_audio_destroy(fm_audio *audio);
+
+typedef struct fm_audio_info {
+    uint32_t struct_size;      /* set by the caller: sizeof(fm_audio_info) */
+    uint32_t sample_rate;      /* of `samples` */
+    uint32_t sample_count;     /* mono samples */
+    uint32_t source_rate;      /* the file's */
+    uint32_t source_channels;  /* the file's, averaged into one */
+    uint32_t source_bits;      /* bits per sample in the file: 8, 16, 24, 32 or 64 */
+    int32_t source_encoding;   /* fm_audio_encoding */
+    uint32_t reserved;         /* 0 */
+    double duration;           /* sample_count / sample_rate, seconds */
+    const float *samples;      /* sample_count samples in [-1, 1] for PCM (floats as stored),
+                                  valid while the audio lives */
+} fm_audio_info;
+
+/* Fills *info (set info->struct_size first). A query: FM_OK or FM_ERR_INVALID_ARG. */
+FM_API fm_result fm_audio_get_info(const fm_audio *audio, fm_audio_info *info);
+
+/* ---------------------------------------------------------------------------------------------
  * Rig files: a rig with its expressions and visemes in versioned, human-readable JSON
  * (docs/formats.md): the mesh (inline, or the path of an OBJ file beside the rig file), vertex
  * groups, landmarks, every muscle with every parameter, action units, expressions and visemes.

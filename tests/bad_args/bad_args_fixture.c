@@ -92,7 +92,12 @@ static int32_t grow_sink(void *user, const void *data, size_t size)
 static void name_files(bad_fixture *f)
 {
     static char rig[1024], muscle[1024], table[1024], obj_save[1024], rig_save[1024];
-    static char gltf_save[1024], gltf[1024];
+    static char gltf_save[1024], gltf[1024], wav[1024];
+    /* RIFF/WAVE, fmt: PCM, 1 channel, 8000 Hz, 16000 bytes/s, align 2, 16 bits; data: 4. */
+    static const unsigned char wav_bytes[] = {
+        'R', 'I', 'F', 'F', 44, 0, 0, 0, 'W', 'A', 'V', 'E', 'f', 'm', 't', ' ', 16, 0, 0, 0,
+        1, 0, 1, 0, 0x40, 0x1f, 0, 0, 0x80, 0x3e, 0, 0, 2, 0, 16, 0, 'd', 'a', 't', 'a', 8, 0,
+        0, 0, 0, 0, 0, 0x40, 0, 0xc0, 0xff, 0x7f};
     static int written;
     f->obj_path = FM_TEST_DATA_DIR "/obj_cube_groups.obj";
     f->track_path = FM_TEST_DATA_DIR "/track_bob.tsv";
@@ -105,7 +110,13 @@ static void name_files(bad_fixture *f)
     f->rig_save_path = out_path(rig_save, sizeof rig_save, "saved_rig.json");
     f->gltf_save_path = out_path(gltf_save, sizeof gltf_save, "saved_face.glb");
     f->gltf_path = out_path(gltf, sizeof gltf, "face.glb");
+    f->wav_path = out_path(wav, sizeof wav, "four.wav");
+    f->wav_data = wav_bytes;
+    f->wav_size = sizeof wav_bytes;
     if (!written) {
+        FILE *w = fopen(f->wav_path, "wb");
+        if (!w || fwrite(wav_bytes, 1, sizeof wav_bytes, w) != sizeof wav_bytes || fclose(w))
+            fail_msg("fixture: cannot write %s", f->wav_path);
         write_file(f->muscle_path, "1\nm\n0 0 1\n0 0 0\n0.1 2 45 1\n");
         write_file(f->table_path, "2\nSmile\nx 1\nFrown\nx -1\n");
         written = 1;
@@ -290,6 +301,8 @@ static void open_inputs(bad_fixture *f)
     in->gltf_read_desc.allocator = a;
     fm_solver_desc_default(&in->solver_desc);
     in->solver_desc.allocator = a;
+    fm_audio_desc_default(&in->audio_desc);
+    in->audio_desc.allocator = a;
 }
 
 static void open_outputs(bad_fixture *f)
@@ -313,6 +326,7 @@ static void open_outputs(bad_fixture *f)
     SIZED(viseme);
     SIZED(arkit_shape);
     SIZED(solver_info);
+    SIZED(audio_info);
     SIZED(solve_report);
 #undef SIZED
 }
@@ -384,6 +398,11 @@ static void fixture_open(bad_fixture *f)
     fm_solver_desc_default(&sd);
     sd.allocator = a;
     check(fm_solver_create(f->rig, &sd, &f->solver, &err), &err, "the solver");
+    fm_audio_desc ad;
+    fm_audio_desc_default(&ad);
+    ad.allocator = a;
+    check(fm_audio_parse(f->wav_data, f->wav_size, "four.wav", &ad, &f->audio, &err), &err,
+          "the audio");
     if (!rig_text) {
         check(fm_rig_write(f->rig, NULL, NULL, NULL, grow_sink, NULL, &err), &err, "the rig file");
         write_file(f->rig_path, rig_text);
@@ -408,6 +427,7 @@ static void fixture_open(bad_fixture *f)
 static int fixture_close(bad_fixture *f)
 {
     fm_solver_destroy(f->solver);
+    fm_audio_destroy(f->audio);
     fm_face_destroy(f->face);
     fm_track_destroy(f->track);
     fm_phonemes_destroy(f->phonemes);

@@ -36,6 +36,7 @@ typedef struct bad_outputs {
     fm_mesh_prepare_info prepare_info;
     fm_solver_info solver_info;
     fm_solve_report solve_report;
+    fm_audio_info audio_info;
     /* Descriptors filled by queries and by the _default functions. */
     fm_mesh_desc mesh_desc;
     fm_mesh_prepare_desc prepare_desc;
@@ -62,6 +63,7 @@ typedef struct bad_outputs {
     fm_gltf_desc gltf_desc;
     fm_gltf_read_desc gltf_read_desc;
     fm_solver_desc solver_desc;
+    fm_audio_desc audio_desc;
     /* Single values and pointers into objects. */
     uint32_t index, count;
     int32_t owned;
@@ -119,6 +121,7 @@ typedef struct bad_inputs {
     fm_gltf_desc gltf_desc;
     fm_gltf_read_desc gltf_read_desc;
     fm_solver_desc solver_desc;
+    fm_audio_desc audio_desc;
     float rest[BAD_MAX_FLOATS];           /* the mesh's rest positions, packed */
     float zeros[BAD_MAX_CHANNELS];        /* activations, unit values, weights: all 0 */
     float activations[BAD_MAX_CHANNELS];  /* the face's own, as fm_face_get_activations */
@@ -138,6 +141,7 @@ typedef struct bad_fixture {
     fm_face *face;
     fm_activation_table *table;
     fm_solver *solver; /* over the rig's action units, every vertex */
+    fm_audio *audio;   /* read from wav_data */
     uint32_t vertex_count, muscle_count, unit_count, expression_count;
     fm_error err;
     bad_inputs in;
@@ -150,6 +154,9 @@ typedef struct bad_fixture {
     size_t obj_text_size, track_text_size, rig_text_size;
     const unsigned char *gltf_data; /* the fixture rig's GLB, also written to gltf_path */
     size_t gltf_size;
+    const unsigned char *wav_data; /* four 16-bit samples at 8 kHz, also written to wav_path */
+    size_t wav_size;
+    const char *wav_path;
     /* Kept by bad_before for bad_after. */
     bad_outputs *out_before;
     unsigned char *state_before, *state_after;
