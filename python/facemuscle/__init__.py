@@ -40,6 +40,7 @@ from .speech import (Phonemes, Track, TrackFormat, TimedPhoneme, PHONEME_COUNT, 
 from . import speech
 from .face import Face
 from .solve import Solver, SolveResult, SolveSpace
+from .audio import Audio, AudioEncoding
 from . import arkit
 from .arkit import ARKIT_SHAPE_COUNT, ArkitShape, arkit_shapes, find_arkit_shape
 from . import gltf
@@ -50,7 +51,8 @@ from ._buffers import numpy_available
 __version__ = "0.6.0"
 
 __all__ = [
-    "ARKIT_SHAPE_COUNT", "ActionUnit", "ActivationTable", "ArkitShape", "BadStrideError",
+    "ARKIT_SHAPE_COUNT", "ActionUnit", "ActivationTable", "ArkitShape", "Audio",
+    "AudioEncoding", "BadStrideError",
     "BUILTIN_FACE_VERTICES", "ClosedError",
     "CombineMode", "DegenerateError", "DuplicateNameError", "ERROR_CLASSES", "EXPECTED_MAJOR",
     "EXPECTED_MINOR", "Error", "Expression", "Expressions", "Face", "FileError",

@@ -273,6 +273,10 @@ class fm_solver(_Opaque):
     pass
 
 
+class fm_audio(_Opaque):
+    pass
+
+
 mesh_p = POINTER(fm_mesh)
 muscles_p = POINTER(fm_muscles)
 table_p = POINTER(fm_activation_table)
@@ -282,6 +286,7 @@ phonemes_p = POINTER(fm_phonemes)
 track_p = POINTER(fm_track)
 face_p = POINTER(fm_face)
 solver_p = POINTER(fm_solver)
+audio_p = POINTER(fm_audio)
 float_p = POINTER(c_float)
 uint32_p = POINTER(c_uint32)
 int32_p = POINTER(c_int32)
@@ -550,6 +555,22 @@ class fm_track_info(_Sized):
                 ("expressions", expressions_p), ("end_time", c_double)]
 
 
+# audio
+
+
+class fm_audio_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("sample_rate", c_uint32),
+                ("max_file_bytes", c_uint64), ("allocator", allocator_p)]
+
+
+class fm_audio_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("sample_rate", c_uint32),
+                ("sample_count", c_uint32), ("source_rate", c_uint32),
+                ("source_channels", c_uint32), ("source_bits", c_uint32),
+                ("source_encoding", c_int32), ("reserved", c_uint32), ("duration", c_double),
+                ("samples", float_p)]
+
+
 # rig files
 
 
@@ -597,7 +618,7 @@ STRUCTS = (fm_error, fm_allocator, fm_vertex_group_desc, fm_landmark_desc, fm_me
            fm_arkit_term, fm_arkit_shape, fm_solver_desc, fm_solver_info, fm_solve_report,
            fm_expression_desc, fm_expressions_desc,
            fm_expressions_info, fm_viseme_desc, fm_phonemes_desc, fm_phonemes_info,
-           fm_track_desc, fm_timed_phoneme, fm_track_info,
+           fm_track_desc, fm_timed_phoneme, fm_track_info, fm_audio_desc, fm_audio_info,
            fm_rig_file_desc, fm_gltf_desc, fm_gltf_read_desc, fm_face_desc, fm_face_info)
 
 _err_p = POINTER(fm_error)
@@ -744,6 +765,13 @@ FUNCTIONS = (
     ("fm_track_evaluate_arkit", fm_result, (track_p, _f64, float_p, _u32)),
     ("fm_track_load", fm_result, (track_p, _str, _i32, _err_p)),
     ("fm_track_parse", fm_result, (track_p, _str, c_size_t, _str, _i32, _err_p)),
+    # audio
+    ("fm_audio_desc_default", None, (POINTER(fm_audio_desc),)),
+    ("fm_audio_load", fm_result, (_str, POINTER(fm_audio_desc), POINTER(audio_p), _err_p)),
+    ("fm_audio_parse", fm_result, (c_void_p, c_size_t, _str, POINTER(fm_audio_desc),
+                                   POINTER(audio_p), _err_p)),
+    ("fm_audio_destroy", None, (audio_p,)),
+    ("fm_audio_get_info", fm_result, (audio_p, POINTER(fm_audio_info))),
     # rig files
     ("fm_rig_file_desc_default", None, (POINTER(fm_rig_file_desc),)),
     ("fm_rig_write", fm_result, (rig_p, expressions_p, phonemes_p, POINTER(fm_rig_file_desc),

@@ -412,8 +412,8 @@ class BindingsTest(unittest.TestCase):
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
     def test_every_header_function_is_bound_in_header_order(self):
         header = header_functions()
-        # API 0.6 (129 with the solver; 0.5 had 124 with ARKit and glTF, 0.4 113, 0.3 101, 0.2 99, 0.1 124)
-        self.assertEqual(len(header), 129)
+        # API 0.6 (134 with the solver and audio; 0.5 had 124 with ARKit and glTF, 0.4 113, 0.3 101, 0.2 99, 0.1 124)
+        self.assertEqual(len(header), 134)
         self.assertEqual([n for n, _, _ in _lib.FUNCTIONS], list(header))
 
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
@@ -460,7 +460,8 @@ class BindingsTest(unittest.TestCase):
                  (_lib.fm_track_desc, _lib.lib.fm_track_desc_default, ()),
                  (_lib.fm_rig_file_desc, _lib.lib.fm_rig_file_desc_default, ()),
                  (_lib.fm_face_desc, _lib.lib.fm_face_desc_default, ()),
-                 (_lib.fm_solver_desc, _lib.lib.fm_solver_desc_default, ())]
+                 (_lib.fm_solver_desc, _lib.lib.fm_solver_desc_default, ()),
+                 (_lib.fm_audio_desc, _lib.lib.fm_audio_desc_default, ())]
         for struct, init, args in descs:
             with self.subTest(struct=struct.__name__):
                 self.assertEqual(_lib.library_struct_size(struct, init, *args),

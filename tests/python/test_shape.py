@@ -28,6 +28,8 @@ PROPERTIES = {
              "expression_count activations",
     fm.ActivationTable: "row_count width names",
     fm.Solver: "rig space align unknown_count vertex_count names",
+    fm.Audio: "sample_rate sample_count duration source_rate source_channels source_bits "
+              "source_encoding samples",
 }
 
 METHODS = {
@@ -43,7 +45,12 @@ METHODS = {
              "set_muscles set_arkit reset set_speech clear_speech set_track evaluate "
              "evaluate_range evaluate_normals update_normals",
     fm.ActivationTable: "find row",
+    fm.Audio: "",
 }
+
+# RIFF/WAVE: 16-bit PCM, one channel at 8 kHz, four samples.
+WAV_FOUR_SAMPLES = (b"RIFF,\0\0\0WAVEfmt \x10\0\0\0\x01\0\x01\0\x40\x1f\0\0\x80\x3e\0\0"
+                    b"\x02\0\x10\0data\x08\0\0\0\0\0\0\x40\0\xc0\xff\x7f")
 
 CONSTRUCTORS = {
     fm.Mesh: "builtin load_obj parse_obj",
@@ -51,6 +58,7 @@ CONSTRUCTORS = {
     fm.Expressions: "default",
     fm.Face: "default",
     fm.Track: "from_file",
+    fm.Audio: "load parse",
 }
 
 # Methods callable without arguments: each one acts (resets, clears, evaluates, makes a new
@@ -124,7 +132,8 @@ class PropertiesReadTest(unittest.TestCase):
         objects = {fm.Face: face, fm.Rig: face.rig, fm.Mesh: face.mesh,
                    fm.Muscles: face.rig.muscles, fm.Expressions: face.expressions,
                    fm.Phonemes: face.phonemes, fm.Track: track, fm.ActivationTable: table,
-                   fm.Solver: fm.Solver(face.rig)}
+                   fm.Solver: fm.Solver(face.rig),
+                   fm.Audio: fm.Audio.parse(WAV_FOUR_SAMPLES)}
         self.assertEqual(set(objects), set(PROPERTIES))
         for cls, obj in objects.items():
             for name in names(PROPERTIES[cls]):
