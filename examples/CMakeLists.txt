@@ -52,6 +52,77 @@ else()
   message(STATUS "libespeak-ng not found: fm-say is not built (apt-get install libespeak-ng-dev)")
 endif()
 
+# Lip sync from recorded speech: PocketSphinx listens to a WAV (with its transcript, or
+# without) and the face talks (fm-sync); fm-sync-bench measures that against espeak-ng's own
+# phoneme times. Optional: built only when PocketSphinx is found (libpocketsphinx-dev and
+# pocketsphinx-en-us); the library itself never uses it. With espeak-ng too, fm-sync spells the
+# words the dictionary lacks, and fm-sync-bench needs it for its ground truth.
+find_package(PkgConfig QUIET)
+if(PKG_CONFIG_FOUND)
+  pkg_check_modules(FM_POCKETSPHINX QUIET pocketsphinx)
+endif()
+if(FM_POCKETSPHINX_FOUND)
+  pkg_get_variable(FM_POCKETSPHINX_MODELDIR pocketsphinx modeldir)
+  # listen.c writes its files all or nothing through cli.c, which fm-sync and fm-sync-bench
+  # get from here.
+  add_library(fm_listen STATIC listen.c cli.c)
+  target_include_directories(fm_listen SYSTEM PUBLIC ${FM_POCKETSPHINX_INCLUDE_DIRS})
+  target_include_directories(fm_listen PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(fm_listen PUBLIC facemuscle::facemuscle ${FM_POCKETSPHINX_LINK_LIBRARIES})
+  target_compile_definitions(fm_listen PRIVATE
+    LISTEN_MODEL_DIR="${FM_POCKETSPHINX_MODELDIR}/en-us")
+  target_compile_options(fm_listen PRIVATE ${FM_WARNINGS})
+  add_executable(fm-sync sync.c own_mesh.c face_view.c canvas.c image_write.c)
+  target_link_libraries(fm-sync PRIVATE fm_listen m)
+  target_compile_options(fm-sync PRIVATE ${FM_WARNINGS})
+  if(FM_BUILD_TESTS)
+    # A sentence espeak-ng speaks (when there) into a WAV: fm-sync listens with and without
+    # the transcript and must write every output; bad usage and a file that is no WAV fail.
+    # fm-say makes the WAV.
+    find_program(FM_FFMPEG ffmpeg)
+    set(fm_sync_say)
+    if(TARGET fm-say)
+      set(fm_sync_say $<TARGET_FILE:fm-say>)
+    endif()
+    add_test(NAME fm_sync_smoke
+      COMMAND ${CMAKE_COMMAND} -DSYNC=$<TARGET_FILE:fm-sync> -DSAY=${fm_sync_say}
+              -DOUT=${CMAKE_CURRENT_BINARY_DIR}/sync-smoke -DFFMPEG=${FM_FFMPEG}
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/sync_smoke.cmake)
+    set_tests_properties(fm_sync_smoke PROPERTIES SKIP_REGULAR_EXPRESSION "SKIP: ")
+  endif()
+  if(FM_ESPEAK_INCLUDE_DIR AND FM_ESPEAK_LIBRARY)
+    target_sources(fm_listen PRIVATE speak.c)
+    target_include_directories(fm_listen PUBLIC ${FM_ESPEAK_INCLUDE_DIR})
+    target_link_libraries(fm_listen PUBLIC ${FM_ESPEAK_LIBRARY})
+    target_compile_definitions(fm_listen PUBLIC LISTEN_ESPEAK)
+    add_executable(fm-sync-bench sync_bench.c)
+    target_include_directories(fm-sync-bench PRIVATE ${FM_ESPEAK_INCLUDE_DIR})
+    target_link_libraries(fm-sync-bench PRIVATE fm_listen m)
+    target_compile_options(fm-sync-bench PRIVATE ${FM_WARNINGS})
+    if(FM_BUILD_TESTS)
+      # The listener on speech with a known answer (tests/test_listen.c), a cmocka suite.
+      find_path(CMOCKA_INCLUDE_DIR cmocka.h)
+      find_library(CMOCKA_LIBRARY cmocka)
+      add_executable(test_listen ${PROJECT_SOURCE_DIR}/tests/test_listen.c
+                                 ${PROJECT_SOURCE_DIR}/tests/fm_test.c)
+      target_include_directories(test_listen PRIVATE ${PROJECT_SOURCE_DIR}/tests
+                                                     ${CMOCKA_INCLUDE_DIR})
+      target_link_libraries(test_listen PRIVATE fm_listen ${CMOCKA_LIBRARY} m)
+      target_compile_options(test_listen PRIVATE ${FM_WARNINGS})
+      target_compile_definitions(test_listen PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}"
+        _POSIX_C_SOURCE=200809L)
+      add_test(NAME test_listen COMMAND test_listen)
+      # The benchmark's metrics on the truth against itself and a shifted copy (no listening).
+      add_test(NAME fm_sync_bench_metrics COMMAND fm-sync-bench --check-metrics)
+    endif()
+  else()
+    message(STATUS "libespeak-ng not found: test_listen is skipped, fm-sync-bench not built")
+  endif()
+else()
+  message(STATUS "PocketSphinx not found: fm-sync and test_listen are not built "
+                 "(apt-get install libpocketsphinx-dev pocketsphinx-en-us)")
+endif()
+
 # libfacemuscle from C++17: the C header used directly, with RAII wrappers of the example's own.
 enable_language(CXX)
 add_executable(fm-cxx cxx_face.cpp)

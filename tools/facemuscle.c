@@ -19,6 +19,7 @@ static const char HELP[] =
     "  animate          an expression sequence or a phoneme track as GIF or MP4\n"
     "  rig MESH         rig a face mesh of your own from its landmarks; save the rig file\n"
     "  say \"TEXT\"       espeak-ng speaks the text and the face talks (frames, WAV, MP4)\n"
+    "  sync WAV         lip sync from recorded speech: phoneme and Rhubarb tracks, frames, MP4\n"
     "  check FILE       validate a rig, track, landmarks or mesh file; list every problem\n"
     "  bake             bake the face into a glTF 2.0 file (mesh, morph targets, animation)\n"
     "  solve FRAMES     solve a landmark track for action units, muscles or ARKit weights\n"
@@ -39,6 +40,7 @@ static const subcommand SUBCOMMANDS[] = {
     {"animate", tool_animate, TOOL_HELP_ANIMATE},
     {"rig", tool_rig, TOOL_HELP_RIG},
     {"say", tool_say, TOOL_HELP_SAY},
+    {"sync", tool_sync, TOOL_HELP_SYNC},
     {"check", tool_check, TOOL_HELP_CHECK},
     {"bake", tool_bake, TOOL_HELP_BAKE},
     {"solve", tool_solve, TOOL_HELP_SOLVE},

@@ -242,12 +242,13 @@ int tool_render(int argc, char **argv);
 int tool_animate(int argc, char **argv);
 int tool_rig(int argc, char **argv);
 int tool_say(int argc, char **argv);
+int tool_sync(int argc, char **argv);
 int tool_check(int argc, char **argv);
 int tool_bake(int argc, char **argv);
 int tool_solve(int argc, char **argv);
 
 extern const char TOOL_HELP_INFO[], TOOL_HELP_RENDER[], TOOL_HELP_ANIMATE[], TOOL_HELP_RIG[],
-    TOOL_HELP_SAY[], TOOL_HELP_CHECK[], TOOL_HELP_BAKE[], TOOL_HELP_SOLVE[];
+    TOOL_HELP_SAY[], TOOL_HELP_SYNC[], TOOL_HELP_CHECK[], TOOL_HELP_BAKE[], TOOL_HELP_SOLVE[];
 
 /* Prints argv[1..] help if it is -h/--help: returns 1 when it did. */
 int tool_wants_help(int argc, char **argv, const char *help);

@@ -1,7 +1,7 @@
 """End-to-end tests of the facemuscle command-line tool, driven through subprocess.
 
 The program is FACEMUSCLE_TOOL (ctest sets it); FACEMUSCLE_TOOL_ESPEAK is 1 when it was built
-with espeak-ng, and FACEMUSCLE_MEDIAPIPE the MediaPipe face mesh of the reference data (the tests
+with espeak-ng, FACEMUSCLE_TOOL_LISTEN 1 when it was built with PocketSphinx, and FACEMUSCLE_MEDIAPIPE the MediaPipe face mesh of the reference data (the tests
 that need it skip when it is absent). Exit status 77 when there is no program to test.
 """
 
@@ -17,9 +17,10 @@ import unittest
 
 TOOL = os.environ.get("FACEMUSCLE_TOOL", "")
 ESPEAK = os.environ.get("FACEMUSCLE_TOOL_ESPEAK") == "1"
+LISTEN = os.environ.get("FACEMUSCLE_TOOL_LISTEN") == "1"
 MEDIAPIPE = os.environ.get("FACEMUSCLE_MEDIAPIPE", "")
 HAVE_MEDIAPIPE = bool(MEDIAPIPE) and os.path.isfile(MEDIAPIPE)
-SUBCOMMANDS = ["info", "render", "animate", "rig", "say", "check", "bake", "solve"]
+SUBCOMMANDS = ["info", "render", "animate", "rig", "say", "sync", "check", "bake", "solve"]
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -150,9 +151,6 @@ class GeneralTest(ToolTest):
         self.assertEqual(status, 0)
         for sub in SUBCOMMANDS:
             self.assertIn("\n  %s " % sub, out.decode())
-        for later in ("sync",):  # a later issue's subcommand: not there yet
-            self.assertNotIn("\n  %s " % later, out.decode())
-            self.assert_usage(later)
 
     def test_every_subcommand_has_help_both_ways(self):
         for sub in SUBCOMMANDS:
@@ -769,6 +767,85 @@ class SayTest(ToolTest):
         self.assertIn("%d frames" % len(frames), err)
         with open(os.path.join(out, frames[0]), "rb") as f:
             self.assertEqual(png_size(f.read()), (96, 64))
+
+
+class SyncTest(ToolTest):
+    SENTENCE = "Maybe my brother will bring a map."
+
+    def speech(self):
+        """A WAV of the sentence, spoken by `say` (espeak-ng)."""
+        if not ESPEAK:
+            self.skipTest("built without espeak-ng: no speech to listen to")
+        out = os.path.join(self.dir, "say")
+        status, _, err = run("say", "--no-video", "--fps", "5", "--size", "32x32", "-q",
+                             self.SENTENCE, "-o", out)
+        self.assertEqual(status, 0, err)
+        return os.path.join(out, "speech.wav")
+
+    def read_cues(self, folder):
+        with open(os.path.join(folder, "rhubarb.tsv"), encoding="utf-8") as f:
+            tsv = [l.rstrip("\n").split("\t") for l in f]
+        with open(os.path.join(folder, "rhubarb.json"), encoding="utf-8") as f:
+            cues = json.load(f)
+        return tsv, cues
+
+    def test_sync_aligns_to_the_transcript_and_writes_every_track(self):
+        wav = self.speech()
+        out = os.path.join(self.dir, "sync")
+        status, _, err = run("sync", wav, "--text", self.SENTENCE, "--fps", "10",
+                             "--size", "96x64", "-o", out)
+        if not LISTEN:
+            self.assertEqual(status, 1)
+            self.assertIn("without PocketSphinx", err)
+            return
+        self.assertEqual(status, 0, err)
+        with open(os.path.join(out, "phonemes.tsv"), encoding="utf-8") as f:
+            rows = [l.split("\t") for l in f if l[:1].isdigit()]
+        phonemes = [r[2].strip() for r in rows]
+        # CMUdict: maybe M EY B IY, my M AY, ..., map M AE P.
+        self.assertEqual(phonemes[:4], ["M", "EY", "B", "IY"])
+        self.assertEqual(phonemes[-3:], ["M", "AE", "P"])
+        starts = [float(r[0]) for r in rows]
+        self.assertEqual(starts, sorted(starts))
+        tsv, cues = self.read_cues(out)
+        self.assertEqual((tsv[0][0], tsv[-1][1]), ("0.00", "X"))
+        self.assertIn(["A"], [c[1:] for c in tsv])  # the lips close for M, B and P
+        self.assertEqual(cues["metadata"]["soundFile"], wav)
+        self.assertEqual([c["value"] for c in cues["mouthCues"]], [c[1] for c in tsv])
+        for a, b in zip(cues["mouthCues"], cues["mouthCues"][1:]):
+            self.assertEqual(a["end"], b["start"])
+        frames = [n for n in os.listdir(out) if n.startswith("frame-")]
+        self.assertGreater(len(frames), 10)
+        self.assertIn("%d frames" % len(frames), err)
+        with open(os.path.join(out, sorted(frames)[0]), "rb") as f:
+            self.assertEqual(png_size(f.read()), (96, 64))
+
+    def test_sync_recognises_and_streams_without_a_transcript(self):
+        wav = self.speech()
+        if not LISTEN:
+            self.skipTest("built without PocketSphinx")
+        for extra in ([], ["--stream"]):
+            out = os.path.join(self.dir, "sync" + "".join(extra))
+            status, _, err = run("sync", wav, "--no-video", "-o", out, *extra)
+            self.assertEqual(status, 0, err)
+            with open(os.path.join(out, "phonemes.tsv"), encoding="utf-8") as f:
+                self.assertGreater(sum(1 for l in f if l[:1].isdigit()), 5)
+            self.assertFalse([n for n in os.listdir(out) if n.startswith("frame-")])
+            if extra:
+                self.assertIn("latency", err)
+
+    def test_sync_refuses_bad_usage_and_files_that_are_not_wav(self):
+        wav = self.path("speech.wav", "RIFF? no, text")
+        out = os.path.join(self.dir, "out")
+        for args in [(), (wav,), (wav, wav, "-o", out), (wav, "--fps", "0", "-o", out),
+                     (wav, "--text", "a", "--dialog", "d.txt", "-o", out),
+                     (wav, "--stream", "--text", "a", "-o", out), (wav, "-o", "-"),
+                     (wav, "--bogus", "-o", out)]:
+            self.assert_usage("sync", *args)
+        status, _, err = run("sync", wav, "-o", out)
+        self.assertEqual(status, 1)
+        self.assertIn("speech.wav" if LISTEN else "without PocketSphinx", err)
+        self.assertFalse(os.path.exists(os.path.join(out, "phonemes.tsv")))
 
 
 if __name__ == "__main__":
