@@ -819,7 +819,7 @@ int listen_rhubarb_cues(const char *program, const listen_phones *p, listen_cues
         if (out->items[out->count - 1].shape == 'X')
             out->items[out->count - 1].shape = '-'; /* keep it apart from the final X */
         failed |= push_cue(out, end, 'X');
-        if (out->items[out->count - 2].shape == '-')
+        if (out->count >= 2 && out->items[out->count - 2].shape == '-')
             out->items[out->count - 2].shape = 'X';
     }
     if (failed) {

@@ -301,7 +301,7 @@ static fm_result read_wav(const wav_reader *r, const fm_audio_desc *desc, const 
         id_text(d + 8, id);
         return fail_at(r, FM_ERR_PARSE, 8, "a RIFF file of form \"%s\", not \"WAVE\"", id);
     }
-    wav_format f;
+    wav_format f = {0};
     size_t data_at = 0, data_len = 0;
     fm_result res = find_chunks(r, &f, &data_at, &data_len);
     if (res != FM_OK)
