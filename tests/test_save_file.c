@@ -14,6 +14,7 @@
 #include <string.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/statvfs.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -561,6 +562,59 @@ static void a_full_device_fails_with_the_reason_and_a_link_to_it_stays(void **st
     remove_tree(dir);
 }
 
+/* A file system that fills up part way through the save: FM_TEST_SMALL_FS names a folder on
+ * one made for the purpose (CI mounts a 256 KiB tmpfs there); without it the case skips. The
+ * folder is filled until fewer bytes are free than the save needs, so the temporary file's
+ * writes run out of room after its first blocks. */
+static void a_file_system_that_fills_up_keeps_the_old_file_and_no_temporary(void **state)
+{
+    const saver *sv = *state;
+    const char *root = getenv("FM_TEST_SMALL_FS");
+    if (!root || !*root) {
+        print_message("skipped: FM_TEST_SMALL_FS names no small file system to fill\n");
+        skip();
+    }
+    char dir[1024], path[1100], filler[1100];
+    snprintf(dir, sizeof dir, "%s/save_%s", root, sv->name);
+    remove_tree(dir);
+    if (mkdir(dir, 0755) != 0)
+        fail_msg("cannot make %s: %s", dir, strerror(errno));
+    snprintf(path, sizeof path, "%s/out.txt", dir);
+    snprintf(filler, sizeof filler, "%s/filler", dir);
+    write_file(path, OLD_TEXT);
+    size_t size;
+    free(expected_text(sv, &size));
+    struct statvfs fs;
+    assert_int_equal(statvfs(dir, &fs), 0);
+    unsigned long long room = (unsigned long long)fs.f_bavail * fs.f_frsize;
+    unsigned long long keep = 2 * (unsigned long long)fs.f_frsize; /* a block or two for it */
+    if (room < keep + 4096 || size <= keep) {
+        remove_tree(dir);
+        fail_msg("%s: %llu bytes free, too few to fill, or the save (%zu bytes) fits", root,
+                 room, size);
+    }
+    FILE *f = fopen(filler, "wb");
+    assert_non_null(f);
+    static const char block[4096];
+    for (unsigned long long left = room - keep; left > 0;) {
+        size_t n = left < sizeof block ? (size_t)left : sizeof block;
+        if (fwrite(block, 1, n, f) != n)
+            break;
+        left -= n;
+    }
+    fclose(f); /* a short last write is fine: the point is a nearly full file system */
+    fm_error err;
+    fm_result r = save(sv, path, &err);
+    remove(filler);
+    assert_int_equal(r, FM_ERR_IO);
+    char want[1200];
+    snprintf(want, sizeof want, "%s: write failed: %s", path, strerror(ENOSPC));
+    assert_string_equal(err.message, want);
+    assert_file_is(path, OLD_TEXT, strlen(OLD_TEXT));
+    assert_int_equal(entries(dir), 1); /* out.txt: no temporary left beside it */
+    remove_tree(dir);
+}
+
 static void a_pipe_nobody_reads_fails_at_once_instead_of_waiting(void **state)
 {
     const saver *sv = *state;
@@ -593,6 +647,7 @@ int main(void)
         BOTH(a_dangling_link_gets_the_file_it_names_created),
         BOTH(an_old_file_keeps_its_mode_and_a_new_one_gets_0666_less_the_umask),
         BOTH(a_full_device_fails_with_the_reason_and_a_link_to_it_stays),
+        BOTH(a_file_system_that_fills_up_keeps_the_old_file_and_no_temporary),
         BOTH(a_pipe_nobody_reads_fails_at_once_instead_of_waiting),
     };
     return _cmocka_run_group_tests("test_save_file", tests, COUNT_OF(tests), group_setup,
