@@ -793,8 +793,12 @@ static double step(fm_solver *s, double e)
     fm__box_qp_solve(&qp, s->x_step);
     double beta = 1.0;
     for (int tries = 0; tries <= BACKTRACKS; tries++, beta *= 0.5) {
-        for (uint32_t c = 0; c < n; c++)
-            s->x_try[c] = s->x[c] + beta * (s->x_step[c] - s->x[c]);
+        for (uint32_t c = 0; c < n; c++) {
+            /* Between two points within the bounds, but x + (step - x) need not round back
+             * onto a bound it reaches: hence the clamp. */
+            double v = s->x[c] + beta * (s->x_step[c] - s->x[c]);
+            s->x_try[c] = v < s->lower[c] ? s->lower[c] : v > s->upper[c] ? s->upper[c] : v;
+        }
         evaluate(s, s->x_try);
         double e_try = energy(s, s->x_try);
         if (e_try <= e) {
