@@ -65,17 +65,6 @@ void fm__free(const fm_allocator *a, void *ptr, size_t size)
         a->free(a->user, ptr, size ? size : 1);
 }
 
-char *fm__strdup(const fm_allocator *a, const char *s, size_t *out_size)
-{
-    size_t n = strlen(s) + 1;
-    char *copy = fm__alloc(a, n);
-    if (copy)
-        memcpy(copy, s, n);
-    if (out_size)
-        *out_size = n;
-    return copy;
-}
-
 int fm__mul_size(size_t count, size_t size, size_t *out)
 {
     if (size != 0 && count > SIZE_MAX / size)

@@ -17,8 +17,6 @@ void *fm__alloc(const fm_allocator *a, size_t size);
 void *fm__calloc(const fm_allocator *a, size_t count, size_t size);
 /* ptr may be NULL; size is what was asked for. */
 void fm__free(const fm_allocator *a, void *ptr, size_t size);
-/* A copy of the NUL-terminated s, or NULL. *out_size receives the allocation size. */
-char *fm__strdup(const fm_allocator *a, const char *s, size_t *out_size);
 
 /* count * size without overflow: returns 0 and sets *out, or returns -1. */
 int fm__mul_size(size_t count, size_t size, size_t *out);

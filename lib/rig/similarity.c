@@ -124,14 +124,6 @@ void fm__similarity_fit(const double *p, const double *q, const float *w, uint32
         out->translation[k] = cq[k] - out->scale * rc[k];
 }
 
-void fm__similarity_apply(const fm__similarity *s, const double p[3], double q[3])
-{
-    for (int k = 0; k < 3; k++)
-        q[k] = s->scale * (s->rotation[3 * k] * p[0] + s->rotation[3 * k + 1] * p[1] +
-                           s->rotation[3 * k + 2] * p[2]) +
-               s->translation[k];
-}
-
 void fm__similarity_invert(const fm__similarity *s, const double q[3], double p[3])
 {
     double d[3] = {q[0] - s->translation[0], q[1] - s->translation[1],

@@ -20,8 +20,7 @@ typedef struct fm__similarity {
 void fm__similarity_fit(const double *p, const double *q, const float *w, uint32_t n,
                         fm__similarity *out);
 
-/* q = scale R p + translation, and its inverse p = R' (q - translation) / scale. */
-void fm__similarity_apply(const fm__similarity *s, const double p[3], double q[3]);
+/* p = R' (q - translation) / scale: the inverse of q = scale R p + translation. */
 void fm__similarity_invert(const fm__similarity *s, const double q[3], double p[3]);
 
 #endif
