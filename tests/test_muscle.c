@@ -1092,6 +1092,26 @@ static void bad_huge_move(fm_muscle_desc *d)
     d->target[1] = 3e38f; /* (Pd - Po) t with t up to 2 overflows */
     d->max_activation = 2.0f;
 }
+/* A sphincter whose point of attraction is at a vertex moves it by 0, but its formula takes
+ * activation x gain first: -3.75 x -1.7e38 overflows to infinity, and infinity x 0 is NaN. */
+static void bad_huge_sphincter_gain(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_SPHINCTER;
+    d->target[0] = d->target[1] = d->target[2] = 0.0f;
+    d->radius = 2.7e-20f;
+    d->gain[0] = -1.7e38f;
+    d->min_activation = d->max_activation = -3.75f;
+}
+/* A Waters muscle's activation is divided by the cosine of its zone, tiny near 90 degrees. */
+static void bad_waters_activation_over_zone(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_WATERS;
+    d->target[0] = 1.0f; /* the tail, apart from the head at the origin */
+    d->fall_start = 0.0f;
+    d->fall_end = 1e-30f;
+    d->zone_degrees = 89.99999f;
+    d->max_activation = 3e38f;
+}
 static void bad_axis(fm_muscle_desc *d)
 {
     d->kind = FM_MUSCLE_ROTATION;
@@ -1155,6 +1175,8 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
         {bad_waters_tiny, FM_ERR_RANGE, "too close"},
         {bad_huge_angle, FM_ERR_RANGE, "overflows"},
         {bad_huge_move, FM_ERR_RANGE, "farther than a float"},
+        {bad_huge_sphincter_gain, FM_ERR_RANGE, "gain 1.7e+38 times activation 3.75 overflows"},
+        {bad_waters_activation_over_zone, FM_ERR_RANGE, "over the cosine of the zone"},
         {bad_axis, FM_ERR_RANGE, "axis"},
         {bad_group, FM_ERR_NOT_FOUND, "no_such_group"},
         {bad_kind_after_last, FM_ERR_INVALID_ARG, "kind"},

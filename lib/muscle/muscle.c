@@ -424,6 +424,19 @@ static fm_result check_prepared(const fm__muscle *m, double bound, const checker
     if (m->kind == FM_MUSCLE_ROTATION && !(t * fabs(m->angle_per_unit) < FLT_MAX))
         return CHECK_FAIL(c, FM_ERR_RANGE, "angle_per_unit %g times activation %g overflows",
                           (double)m->angle_per_unit, t);
+    /* The formulas scale by the activation before they meet the (possibly tiny) distance, so
+     * these products must fit a float even where the motion itself is small. */
+    if (m->kind == FM_MUSCLE_SPHINCTER) {
+        double k = fmax(fabs(m->gain[0]), fmax(fabs(m->gain[1]), fabs(m->gain[2])));
+        if (m->gain_turned)
+            k *= 1.0 + 1e-3;
+        if (!(k * t < FLT_MAX))
+            return CHECK_FAIL(c, FM_ERR_RANGE, "gain %g times activation %g overflows", k, t);
+    }
+    if (m->kind == FM_MUSCLE_WATERS && !(t / m->cos_zone < FLT_MAX))
+        return CHECK_FAIL(c, FM_ERR_RANGE,
+                          "activation %g over the cosine of the zone (%g) overflows", t,
+                          (double)m->cos_zone);
     if (!(bound < FLT_MAX))
         return CHECK_FAIL(c, FM_ERR_RANGE,
                           "it can move a point farther than a float can hold (parameters or "
