@@ -1102,6 +1102,18 @@ static void bad_huge_sphincter_gain(fm_muscle_desc *d)
     d->gain[0] = -1.7e38f;
     d->min_activation = d->max_activation = -3.75f;
 }
+/* The same gain over an activation range below 1: every motion it makes fits a float, but its
+ * motion at activation 1, which the layer computes when it is built, does not. */
+static void bad_huge_sphincter_at_one(fm_muscle_desc *d)
+{
+    d->kind = FM_MUSCLE_SPHINCTER;
+    d->target[0] = 0.40625f;
+    d->target[1] = 2.8125f;
+    d->target[2] = -2.5f;
+    d->gain[2] = 1.7e38f;
+    d->min_activation = 0.0625f;
+    d->max_activation = 0.09375f;
+}
 /* A Waters muscle's activation is divided by the cosine of its zone, tiny near 90 degrees. */
 static void bad_waters_activation_over_zone(fm_muscle_desc *d)
 {
@@ -1177,6 +1189,7 @@ static void layer_rejects_each_bad_muscle_with_its_code(void **state)
         {bad_huge_move, FM_ERR_RANGE, "farther than a float"},
         {bad_huge_sphincter_gain, FM_ERR_RANGE, "gain 1.7e+38 times activation 3.75 overflows"},
         {bad_waters_activation_over_zone, FM_ERR_RANGE, "over the cosine of the zone"},
+        {bad_huge_sphincter_at_one, FM_ERR_RANGE, "at activation 1"},
         {bad_axis, FM_ERR_RANGE, "axis"},
         {bad_group, FM_ERR_NOT_FOUND, "no_such_group"},
         {bad_kind_after_last, FM_ERR_INVALID_ARG, "kind"},

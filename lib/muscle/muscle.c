@@ -441,6 +441,13 @@ static fm_result check_prepared(const fm__muscle *m, double bound, const checker
         return CHECK_FAIL(c, FM_ERR_RANGE,
                           "it can move a point farther than a float can hold (parameters or "
                           "activation range too large)");
+    /* Building the layer computes each muscle's motion at activation 1 (additive layers keep
+     * and scale it), so that motion must fit a float too, even when the activation range
+     * never reaches 1. */
+    if (m->kind != FM_MUSCLE_ROTATION && t > 0.0 && t < 1.0 && !(bound / t < FLT_MAX))
+        return CHECK_FAIL(c, FM_ERR_RANGE,
+                          "at activation 1 it would move a point farther than a float can hold "
+                          "(its parameters are too large)");
     return FM_OK;
 }
 
