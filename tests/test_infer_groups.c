@@ -241,9 +241,11 @@ static void at_details_1_to_3(void (*check)(builtin_case *c))
 
 /* ---- the built-in face --------------------------------------------------------------------- */
 
-/* The painted groups, and how near the inferred ones must come (mean |difference| over all
- * vertices). The formulas are the painted ones in eye distances, so the surface-distance
- * bands (lip rows, lid fade) are the only source of difference. */
+/* The painted groups, and how near the inferred ones must come (mean |difference| over the
+ * face's sheet, the painted skin). The formulas are the painted ones in eye distances, so the
+ * surface-distance bands (lip rows, lid fade) are the only source of difference. Off the sheet
+ * the two differ by design: the back of the head is joined to the face, so inference counts it
+ * as skin, where the painted skin is the face alone (the muscles reach no further). */
 static const struct {
     const char *name;
     double mean;
@@ -266,22 +268,26 @@ static void inferred_groups_agree_with_the_painted_ones_at(builtin_case *c)
 {
     double *w = malloc(c->n * sizeof *w);
     assert_non_null(w);
-    print_message("detail %u, %u vertices: mean |inferred - painted| (max, vertices differing "
-                  "by > 0.05)\n",
+    print_message("detail %u, %u vertices: mean |inferred - painted| over the face and eyes "
+                  "(max, vertices differing by > 0.05)\n",
                   (unsigned)c->detail, (unsigned)c->n);
     for (size_t k = 0; k < COUNT_OF(PAINTED); k++) {
         assert_true(dense(&c->list, PAINTED[k].name, c->n, w));
         double sum = 0.0, worst = 0.0;
-        uint32_t off = 0;
+        uint32_t off = 0, sheet = 0;
         for (uint32_t v = 0; v < c->n; v++) {
+            if (painted(c->face, "skin", v) <= 0.0 && painted(c->face, "eyeball_l", v) <= 0.0 &&
+                painted(c->face, "eyeball_r", v) <= 0.0)
+                continue;
+            sheet++;
             double d = fabs(w[v] - painted(c->face, PAINTED[k].name, v));
             sum += d;
             worst = fmax(worst, d);
             off += d > 0.05;
         }
-        print_message("  %-22s %.4f (%.3f, %u)\n", PAINTED[k].name, sum / c->n, worst,
+        print_message("  %-22s %.4f (%.3f, %u)\n", PAINTED[k].name, sum / sheet, worst,
                       (unsigned)off);
-        assert_at_most(sum / c->n, PAINTED[k].mean);
+        assert_at_most(sum / sheet, PAINTED[k].mean);
     }
     free(w);
 }

@@ -16,6 +16,12 @@
  *   surface on itself, so turning the upper margin by alpha(x) + beta(x) lays it exactly on the
  *   lower one: the lid weights are (alpha(x) + beta(x)) / (alpha0 + beta0), so one rotation by
  *   alpha0 + beta0 closes the whole lid.
+ * Behind the skin, in this order in the vertex list: the two eyeballs (spheres whose front pole
+ * is the pupil), the upper and lower teeth (closed bands along a dental arch), the tongue (a
+ * closed mound on the floor of the mouth), the mouth cavity (a pouch open toward the lips, its
+ * inside facing the viewer) and the back of the head (the skin's outer boundary lofted back into
+ * a rounded skull and down into a neck, so the head is closed behind, then a socket ring
+ * behind each eye).
  * Every value is computed from |x| and given the side's sign at the end, so the face is an exact
  * mirror image of itself. */
 #include <math.h>
@@ -51,7 +57,23 @@
 #define LID_BETA0 0.34  /* below: the lower margin */
 #define LID_TOP 0.85    /* latitude where the upper lid meets the brow */
 #define LID_BOTTOM (-0.95)
-#define EYEBALL_SCALE 0.955
+#define EYEBALL_SCALE 0.955 /* the pupil lies on the lid surface shrunk by this */
+/* The eyeball: a sphere whose front pole is the pupil. The pupil sits only 0.56 mm inside the
+ * lid surface (LID_B = 12.5 mm about its axis), and the lower lid's polygons, chords across
+ * 0.6 rad of it, come 0.56 mm further in: the radius is the largest that keeps those polygons
+ * outside the sphere by 1.5% of its radius (what two gaze rotations added together may stray)
+ * and the lid surface and the skin's vertices by more than 3%. */
+#define EYEBALL_RADIUS 0.0105
+#define PUPIL_RADIUS 0.0020
+#define IRIS_RADIUS 0.0060
+/* So small a sphere leaves the corners of the opening (out to EYE_HALF_WIDTH) uncovered: behind
+ * each eye a socket, a flat ring from inside the eyeball's silhouette out beyond the lids, closes
+ * the way into the head there. It lies SOCKET_BEHIND behind the eyeball's centre, where the
+ * sphere is narrower than the ring's inner edge even through its polygons. */
+#define SOCKET_BEHIND 0.0030
+#define SOCKET_INNER 0.0090
+#define SOCKET_OUTER_X 0.0240
+#define SOCKET_OUTER_Y 0.0140
 
 #define MOUTH_HALF_WIDTH 0.025
 
@@ -62,8 +84,61 @@
 #define EYE_UV_V_LEFT 0.85
 #define EYE_UV_V_RIGHT 0.6
 #define EYE_UV_RADIUS 0.09
+#define PART_UV_U0 0.82 /* the other parts: strips below the eyes' discs, u in [0.82, 0.98] */
+#define PART_UV_U1 0.98
 #define CHIN_ROUND 0.016  /* how far the outline rises at the sides of the chin */
 #define CROWN_ROUND 0.018 /* and falls at the sides of the forehead */
+
+/* Teeth: each row a band along the arch z = z_front - TEETH_ARCH_CURVE * x^2, out to
+ * |x| = TEETH_HALF_WIDTH, with a cross-section of four corners (labial and lingual at the gum,
+ * labial and lingual at the biting edge). The upper edge lies just below the mouth line, the
+ * lower one just behind and below it. */
+#define TEETH_HALF_WIDTH 0.028
+#define TEETH_ARCH_CURVE 26.0
+#define TEETH_UPPER_Z 0.0125 /* labial face at the middle */
+#define TEETH_UPPER_EDGE (Y_MOUTH - 0.0030)
+#define TEETH_UPPER_GUM (Y_MOUTH + 0.0095)
+#define TEETH_LOWER_Z (TEETH_UPPER_Z - 0.0030)
+#define TEETH_LOWER_EDGE (Y_MOUTH - 0.0035)
+#define TEETH_LOWER_GUM (Y_MOUTH - 0.0135)
+#define TEETH_DEPTH 0.0070      /* labial to lingual at the gum */
+#define TEETH_EDGE_DEPTH 0.0018 /* at the biting edge */
+
+/* Tongue: a mound on the floor of the mouth, its tip just behind the lower incisors. */
+#define TONGUE_FLOOR (Y_MOUTH - 0.0140)
+#define TONGUE_HEIGHT 0.0100
+#define TONGUE_TIP_Z (-0.0010)
+#define TONGUE_LENGTH 0.0480
+#define TONGUE_HALF_WIDTH 0.0190
+#define TONGUE_TIP_ROUND 0.0080 /* how far the sides of the tip lie behind its middle */
+
+/* Mouth cavity: a pouch whose rim, a rounded rectangle about the mouth, lies CAVITY_GAP behind
+ * the skin, and whose rings shrink back to a pole deep behind, low (the throat), so that the
+ * palate slopes down over the tongue. */
+#define CAVITY_HALF_WIDTH 0.040
+#define CAVITY_TOP (Y_MOUTH + 0.016)
+#define CAVITY_BOTTOM (Y_MOUTH - 0.026)
+#define CAVITY_SQUARENESS 0.6 /* exponent of the rim's superellipse (1: an ellipse) */
+#define CAVITY_GAP 0.0035
+#define CAVITY_BACK_Z (-0.085)
+#define CAVITY_POLE_Y (Y_MOUTH - 0.012)
+#define CAVITY_JAW_BAND 0.024 /* width of the jaw weights' ramp between the maxilla and jaw */
+
+/* Back of the head: a skull, a jaw and a neck blended into one surface that every ray from
+ * HEAD_CENTRE crosses once. Each boundary vertex of the skin turns, seen from that centre, along
+ * a great circle toward the pole direction (back and a little up), and the rings lie where
+ * those rays meet the surface. */
+#define HEAD_CENTRE_Y (-0.045)
+#define HEAD_CENTRE_Z (-0.100)
+#define HEAD_POLE_UP 0.15   /* radians above the horizontal, toward the back */
+#define HEAD_BLEND 0.012    /* how far the parts' surfaces round into each other */
+#define NAPE_BLEND 0.030    /* and how much further the neck into the skull behind */
+#define SKULL_BELOW 0.080   /* depth of the skull below its centre */
+#define MERIDIAN_SAMPLES 48 /* steps at which a meridian's length is measured */
+#define RING_SPREAD 0.45    /* how much closer the rings lie near the face than halfway */
+#define RING_SMOOTHING 24   /* passes of smoothing along each ring */
+#define HEAD_FADE 0.50      /* share of each meridian over which it leaves the skin's edge */
+#define HEAD_JAW_RINGS 2.5  /* rings over which the jaw weights fade behind the chin */
 
 /* Detail levels: intervals of the grid between knots. Rows: chin-mouth, mouth-nose base,
  * nose base-eye, eye-brow, brow-top. Columns (each half): centre-eye inner corner, eye inner
@@ -74,18 +149,25 @@ typedef struct detail {
     int cols[4];
     int lid_up, lid_down;
     int eyeball_segments;
+    int eyeball_back_rings;            /* rings behind the equator */
+    int teeth_stations;                /* stations along each half of a row of teeth */
+    int tongue_rows, tongue_cols;      /* along (tip to root) and across each half */
+    int cavity_rings, cavity_segments; /* rings from the rim back; segments a multiple of 4 */
+    int head_rings;
 } detail;
 
 #define DETAIL_LEVELS 3
 #define DEFAULT_DETAIL 2 /* what detail 0 gives */
 
 static const detail DETAILS[DETAIL_LEVELS] = {
-    {{5, 3, 6, 4, 6}, {3, 1, 3, 3}, 2, 1, 12},
-    {{7, 4, 8, 5, 8}, {4, 2, 4, 4}, 2, 1, 16},
-    {{9, 5, 9, 6, 9}, {5, 2, 5, 5}, 3, 1, 20},
+    {{5, 3, 6, 4, 6}, {3, 1, 3, 3}, 2, 1, 12, 3, 6, 5, 4, 4, 24, 6},
+    {{7, 4, 8, 5, 8}, {4, 2, 4, 4}, 2, 1, 16, 4, 8, 6, 5, 5, 32, 8},
+    {{9, 5, 9, 6, 9}, {5, 2, 5, 5}, 3, 1, 20, 5, 10, 7, 6, 6, 40, 10},
 };
 
 /* ---- small math -------------------------------------------------------------------------- */
+
+static int iabs(int i) { return i < 0 ? -i : i; }
 
 static double smooth01(double t)
 {
@@ -306,6 +388,14 @@ enum {
     G_EYEBALL,
     G_EYEBALL_R,
     G_LID_FREE,
+    G_TEETH_UPPER,
+    G_TEETH_LOWER,
+    G_TONGUE,
+    G_MOUTH_CAVITY,
+    G_HEAD_BACK,
+    G_JAW_BONE,
+    G_EYE_SOCKET, /* _l, then _r at +1 */
+    G_EYE_SOCKET_R,
     G_COUNT
 };
 
@@ -329,6 +419,14 @@ static const char *const GROUP_NAMES[G_COUNT] = {
     "eyeball_l",
     "eyeball_r",
     "skin_but_lid_margins",
+    "teeth_upper",
+    "teeth_lower",
+    "tongue",
+    "mouth_cavity",
+    "head_back",
+    "jaw_bone",
+    "eye_socket_l",
+    "eye_socket_r",
 };
 
 enum {
@@ -354,6 +452,9 @@ enum {
     L_NOSE_BRIDGE,
     L_CHIN,
     L_FOREHEAD,
+    L_TEETH_UPPER_MID,
+    L_TEETH_LOWER_MID,
+    L_TONGUE_TIP,
     L_COUNT
 };
 
@@ -365,7 +466,8 @@ static const char *const LANDMARK_NAMES[L_COUNT] = {
     "brow_inner_l",       "brow_inner_r",       "brow_outer_l",
     "brow_outer_r",       "lip_upper_mid",      "lip_lower_mid",
     "nose_tip",           "nose_bridge",        "chin",
-    "forehead",
+    "forehead",           "teeth_upper_mid",    "teeth_lower_mid",
+    "tongue_tip",
 };
 
 /* The generator's working arrays, one allocation (plan_builder). */
@@ -375,6 +477,7 @@ typedef struct builder {
     float *uv;               /* per vertex; every corner of a vertex shares it */
     float *corner_uvs;       /* per corner, for the mesh */
     uint32_t *upper, *lower; /* per grid point: its vertex, or a split one's upper/lower copy */
+    uint32_t *loop;          /* the skin's outer boundary, in order */
     uint32_t polygon_count, index_count;
     uint32_t *sizes, *indices;
     uint32_t *members[G_COUNT];
@@ -455,49 +558,456 @@ static double lid_weight(const detail *d, double dx, int k)
     return eye_profile(dx) * (1.0 - k / (d->lid_up + 1.5));
 }
 
-/* Adds the eyeball cap of one eye: a pupil vertex, two round rings (pupil and iris edge) and two
- * rings out to the rim, on the lid surface shrunk to EYEBALL_SCALE. Returns the pupil vertex. */
-static uint32_t add_eyeball(builder *b, const face_grid *g, double sign, int segments, int group)
+/* Adds the eyeball of one eye, a sphere of EYEBALL_RADIUS: the pupil (its front pole, on the lid
+ * surface shrunk to EYEBALL_SCALE), rings at the pupil's and the iris's edge, rings out to the
+ * equator and behind it, and the back pole. In texture space the front half is the eye's disc,
+ * rings evenly spaced out to the equator on its rim; the back half lies on the rim. Returns the
+ * pupil vertex. */
+static uint32_t add_eyeball(builder *b, const face_grid *g, const detail *d, double sign, int group)
 {
-    const double ae = LID_A * EYEBALL_SCALE, be = LID_B * EYEBALL_SCALE;
-    const double round_r[2] = {0.0020, 0.0060}, rim_angle[2] = {0.95, 1.30};
-    /* Texture space: each eye a disc beside the skin's rectangle, rings evenly spaced. */
+    const int segments = d->eyeball_segments, back = d->eyeball_back_rings;
+    const int rings = 4 + back; /* pupil, iris, two to the equator, then behind it */
+    const double front_z = g->lid_cz + LID_B * EYEBALL_SCALE;
+    const double cz = front_z - EYEBALL_RADIUS;
     const double uv_u = EYE_UV_U, uv_v = sign > 0.0 ? EYE_UV_V_LEFT : EYE_UV_V_RIGHT;
-    uint32_t centre = add_vertex(b, sign * EYE_X, Y_EYE, g->lid_cz + be, uv_u, uv_v);
-    add_member(b, group, centre, 1.0);
+    const double iris = asin(IRIS_RADIUS / EYEBALL_RADIUS), equator = 0.5 * FM_PI;
+    uint32_t pupil = add_vertex(b, sign * EYE_X, Y_EYE, front_z, uv_u, uv_v);
+    add_member(b, group, pupil, 1.0);
     uint32_t first = b->vertex_count;
-    for (int ring = 0; ring < 4; ring++) {
+    for (int ring = 0; ring < rings; ring++) {
+        double theta, r; /* polar angle from the front, radius in texture space */
+        if (ring == 0) {
+            theta = asin(PUPIL_RADIUS / EYEBALL_RADIUS);
+            r = 0.25 * EYE_UV_RADIUS;
+        } else if (ring == 1) {
+            theta = iris;
+            r = 0.5 * EYE_UV_RADIUS;
+        } else if (ring < 4) {
+            theta = iris + (equator - iris) * (ring - 1) / 2.0;
+            r = EYE_UV_RADIUS * (0.5 + 0.25 * (ring - 1));
+        } else {
+            theta = equator + equator * (ring - 3) / (back + 1.0);
+            r = EYE_UV_RADIUS;
+        }
         for (int s = 0; s < segments; s++) {
             double phi = 2.0 * FM_PI * s / segments;
-            double ex, ey, ez;
-            if (ring < 2) {
-                ex = round_r[ring] * cos(phi);
-                ey = round_r[ring] * sin(phi);
-                ez = sqrt(be * be * (1.0 - (ex / ae) * (ex / ae)) - ey * ey);
-            } else {
-                double th = rim_angle[ring - 2];
-                ex = ae * sin(th) * cos(phi);
-                ey = be * sin(th) * sin(phi);
-                ez = be * cos(th);
-            }
-            double r = EYE_UV_RADIUS * (ring + 1) / 4.0;
-            uint32_t v = add_vertex(b, sign * (EYE_X + ex), Y_EYE + ey, g->lid_cz + ez,
-                                    uv_u + sign * r * cos(phi), uv_v + r * sin(phi));
+            double ex = EYEBALL_RADIUS * sin(theta) * cos(phi);
+            double ey = EYEBALL_RADIUS * sin(theta) * sin(phi);
+            uint32_t v =
+                add_vertex(b, sign * (EYE_X + ex), Y_EYE + ey, cz + EYEBALL_RADIUS * cos(theta),
+                           uv_u + sign * r * cos(phi), uv_v + r * sin(phi));
             add_member(b, group, v, 1.0);
         }
     }
+    uint32_t pole =
+        add_vertex(b, sign * EYE_X, Y_EYE, cz - EYEBALL_RADIUS, uv_u + sign * EYE_UV_RADIUS, uv_v);
+    add_member(b, group, pole, 1.0);
+    /* Outward: counter-clockwise seen from outside (the mirror image for the right eye). */
     int flip = sign < 0.0;
     for (int s = 0; s < segments; s++) {
         uint32_t a = first + (uint32_t)s, c = first + (uint32_t)((s + 1) % segments);
-        const uint32_t fan[3] = {centre, a, c};
+        const uint32_t fan[3] = {pupil, a, c};
         add_polygon(b, 3, fan, flip);
-        for (uint32_t ring = 0; ring < 3; ring++) {
+        for (uint32_t ring = 0; ring + 1 < (uint32_t)rings; ring++) {
             uint32_t in0 = a + ring * (uint32_t)segments, in1 = c + ring * (uint32_t)segments;
             const uint32_t quad[4] = {in0, in0 + (uint32_t)segments, in1 + (uint32_t)segments, in1};
             add_polygon(b, 4, quad, flip);
         }
+        uint32_t last = (uint32_t)(rings - 1) * (uint32_t)segments;
+        const uint32_t cap[3] = {a + last, pole, c + last};
+        add_polygon(b, 3, cap, flip);
     }
-    return centre;
+    return pupil;
+}
+
+/* Adds one row of teeth: a closed band of 2 * teeth_stations + 1 cross-sections along the arch,
+ * four corners each (0 labial at the gum, 1 labial at the edge, 2 lingual at the edge, 3
+ * lingual at the gum), capped at both ends. Returns the middle of the labial biting edge. */
+static uint32_t add_teeth(builder *b, const detail *d, int lower)
+{
+    const int n = d->teeth_stations;
+    const double z_front = lower ? TEETH_LOWER_Z : TEETH_UPPER_Z;
+    const double edge = lower ? TEETH_LOWER_EDGE : TEETH_UPPER_EDGE;
+    const double gum = lower ? TEETH_LOWER_GUM : TEETH_UPPER_GUM;
+    /* inward offsets from the labial face, and heights, of the four corners */
+    const double depth[4] = {0.0, 0.0004, 0.0004 + TEETH_EDGE_DEPTH, TEETH_DEPTH};
+    const double height[4] = {gum, edge, edge, gum};
+    const double v0 = lower ? 0.37 : 0.42;
+    const int group = lower ? G_TEETH_LOWER : G_TEETH_UPPER;
+    uint32_t first = b->vertex_count;
+    for (int s = -n; s <= n; s++) {
+        double sign = s < 0 ? -1.0 : 1.0, x = TEETH_HALF_WIDTH * iabs(s) / n;
+        double z = z_front - TEETH_ARCH_CURVE * x * x;
+        double nx = 2.0 * TEETH_ARCH_CURVE * x, nz = 1.0, len = hypot(nx, nz);
+        for (int c = 0; c < 4; c++) {
+            double u = PART_UV_U0 + (PART_UV_U1 - PART_UV_U0) * (s + n) / (2.0 * n);
+            uint32_t v = add_vertex(b, sign * (x - depth[c] * nx / len), height[c],
+                                    z - depth[c] * nz / len, u, v0 + 0.01 * c);
+            add_member(b, group, v, 1.0);
+            add_member(b, G_JAW_BONE, v, lower ? 1.0 : 0.0);
+        }
+    }
+    /* The section runs down the front for the upper row and up it for the lower one. */
+    int flip = lower;
+    for (int s = 0; s < 2 * n; s++) {
+        uint32_t at = first + 4 * (uint32_t)s;
+        for (uint32_t c = 0; c < 4; c++) {
+            uint32_t c1 = (c + 1) % 4;
+            const uint32_t quad[4] = {at + c, at + c1, at + 4 + c1, at + 4 + c};
+            add_polygon(b, 4, quad, flip);
+        }
+    }
+    uint32_t last = first + 4 * (uint32_t)(2 * n);
+    const uint32_t cap_l[4] = {last, last + 1, last + 2, last + 3};
+    const uint32_t cap_r[4] = {first + 3, first + 2, first + 1, first};
+    add_polygon(b, 4, cap_l, flip);
+    add_polygon(b, 4, cap_r, flip);
+    return first + 4 * (uint32_t)n + 1;
+}
+
+/* Height profile of the tongue along it, w from the tip (0) to the root (1): rising steeply
+ * behind the tip. */
+static double tongue_profile(double w) { return pow(sin(FM_PI * w), 0.6); }
+
+/* Adds the tongue: a top sheet over a grid (rows from the tip back, columns across), whose rim
+ * lies on the floor of the mouth, and a bottom sheet under its interior, sharing the rim.
+ * Returns the tip: the middle of the first row behind the rim. */
+static uint32_t add_tongue(builder *b, const detail *d)
+{
+    const int rows = d->tongue_rows, half = d->tongue_cols, cols = 2 * half + 1;
+    uint32_t first = b->vertex_count, tip = 0;
+    for (int sheet = 0; sheet < 2; sheet++) {
+        for (int j = 0; j <= rows; j++) {
+            for (int i = -half; i <= half; i++) {
+                int rim = j == 0 || j == rows || iabs(i) == half;
+                if (sheet == 1 && rim)
+                    continue;
+                double w = pow((double)j / rows, 1.6), u = (double)iabs(i) / half;
+                double sign = i < 0 ? -1.0 : 1.0;
+                double hw = TONGUE_HALF_WIDTH * (0.6 + 0.4 * smooth01(w / 0.35));
+                double z = TONGUE_TIP_Z - w * TONGUE_LENGTH - TONGUE_TIP_ROUND * u * u * (1.0 - w);
+                double rise = sqrt(1.0 - u * u) * tongue_profile(w);
+                double y = TONGUE_FLOOR + (sheet ? -0.35 : 1.0) * TONGUE_HEIGHT * rise;
+                uint32_t v =
+                    add_vertex(b, sign * u * hw, y, z,
+                               PART_UV_U0 + (PART_UV_U1 - PART_UV_U0) * (i + half) / (2.0 * half),
+                               0.26 + 0.10 * j / rows);
+                add_member(b, G_TONGUE, v, 1.0);
+                add_member(b, G_JAW_BONE, v, 1.0);
+                if (sheet == 0 && j == 1 && i == 0)
+                    tip = v;
+            }
+        }
+    }
+    /* Vertex of grid point (i + half, j) on a sheet: the bottom's interior follows the top. */
+    const uint32_t top = first, bottom = first + (uint32_t)(cols * (rows + 1));
+#define TONGUE_AT(sheet, i, j)                                                                     \
+    ((sheet) && (j) > 0 && (j) < rows && (i) > 0 && (i) < cols - 1                                 \
+         ? bottom + (uint32_t)(((j)-1) * (cols - 2) + (i)-1)                                       \
+         : top + (uint32_t)((j)*cols + (i)))
+    for (int sheet = 0; sheet < 2; sheet++)
+        for (int j = 0; j < rows; j++)
+            for (int i = 0; i + 1 < cols; i++) {
+                const uint32_t quad[4] = {TONGUE_AT(sheet, i, j), TONGUE_AT(sheet, i + 1, j),
+                                          TONGUE_AT(sheet, i + 1, j + 1),
+                                          TONGUE_AT(sheet, i, j + 1)};
+                add_polygon(b, 4, quad, sheet); /* the top faces up, the bottom down */
+            }
+#undef TONGUE_AT
+    return tip;
+}
+
+/* How much a vertex of the mouth cavity at (|x|, y), psi of the way from the rim to the pole
+ * (0 .. pi / 2), follows the jaw: like the skin's weights beside the mouth (a line from the
+ * mouth corner up toward the ear), but a smooth ramp across the mouth line too, since the pouch
+ * has no slit. Toward the pole, where the rings crowd together, it rises to 1: the throat goes
+ * with the jaw, as the tongue on its floor does. */
+static double cavity_jaw_weight(double x, double y, double psi)
+{
+    double sx = x > MOUTH_HALF_WIDTH ? x - MOUTH_HALF_WIDTH : 0.0;
+    double w = smooth01(0.5 + (Y_MOUTH + 0.45 * sx - y) / (CAVITY_JAW_BAND + 0.45 * sx));
+    double back = sin(psi) * sin(psi);
+    return w + (1.0 - w) * back;
+}
+
+/* Adds the mouth cavity: rings from the rim (a superellipse about the mouth, CAVITY_GAP behind
+ * the skin) shrinking back to a pole, wound so that their front faces into the pouch. */
+static void add_cavity(builder *b, const detail *d)
+{
+    const int rings = d->cavity_rings, m_count = d->cavity_segments;
+    const double yc = 0.5 * (CAVITY_TOP + CAVITY_BOTTOM), ry = 0.5 * (CAVITY_TOP - CAVITY_BOTTOM);
+    uint32_t first = b->vertex_count;
+    for (int k = 0; k < rings; k++) {
+        /* closer together toward the pole, so its fan is small */
+        double psi = 0.5 * FM_PI * pow((double)k / rings, 0.7);
+        for (int m = 0; m < m_count; m++) {
+            /* The angle about the mouth from the +x side, computed on the +x half (the index
+             * of its mirror image) so the two halves mirror exactly. */
+            int right = 4 * m > m_count && 4 * m < 3 * m_count;
+            int canon = right ? (m_count / 2 - m + m_count) % m_count : m;
+            double gamma = 2.0 * FM_PI * canon / m_count;
+            double c = 4 * canon == m_count || 4 * canon == 3 * m_count ? 0.0 : fabs(cos(gamma));
+            double s = canon == 0 ? 0.0 : sin(gamma);
+            double x = CAVITY_HALF_WIDTH * pow(c, CAVITY_SQUARENESS);
+            double y = yc + (s < 0.0 ? -ry : ry) * pow(fabs(s), CAVITY_SQUARENESS);
+            double z = skin_depth(x, y, x / half_width(y)) - CAVITY_GAP;
+            x *= cos(psi);
+            y = CAVITY_POLE_Y + (y - CAVITY_POLE_Y) * cos(psi);
+            z += (CAVITY_BACK_Z - z) * sin(psi);
+            uint32_t v = add_vertex(b, right ? -x : x, y, z,
+                                    PART_UV_U0 + (PART_UV_U1 - PART_UV_U0) * m / m_count,
+                                    0.14 + 0.10 * k / rings);
+            add_member(b, G_MOUTH_CAVITY, v, 1.0);
+            add_member(b, G_JAW_BONE, v, cavity_jaw_weight(x, y, psi));
+        }
+    }
+    uint32_t pole =
+        add_vertex(b, 0.0, CAVITY_POLE_Y, CAVITY_BACK_Z, 0.5 * (PART_UV_U0 + PART_UV_U1), 0.24);
+    add_member(b, G_MOUTH_CAVITY, pole, 1.0);
+    add_member(b, G_JAW_BONE, pole, 1.0);
+    for (int k = 0; k < rings; k++)
+        for (int m = 0; m < m_count; m++) {
+            uint32_t a = first + (uint32_t)(k * m_count + m);
+            uint32_t c = first + (uint32_t)(k * m_count + (m + 1) % m_count);
+            if (k + 1 < rings) {
+                const uint32_t quad[4] = {a, c, c + (uint32_t)m_count, a + (uint32_t)m_count};
+                add_polygon(b, 4, quad, 0);
+            } else {
+                const uint32_t fan[3] = {a, c, pole};
+                add_polygon(b, 3, fan, 0);
+            }
+        }
+}
+
+/* Adds the socket behind one eye: a ring of eyeball_segments vertices just inside the eyeball's
+ * silhouette and one on an ellipse beyond the lids, facing the viewer. Part of the head's shell
+ * (head_back) and its own group eye_socket_<side>. */
+static void add_socket(builder *b, const face_grid *g, const detail *d, double sign)
+{
+    const int segments = d->eyeball_segments;
+    const double z = g->lid_cz + LID_B * EYEBALL_SCALE - EYEBALL_RADIUS - SOCKET_BEHIND;
+    uint32_t first = b->vertex_count;
+    for (int ring = 0; ring < 2; ring++)
+        for (int s = 0; s < segments; s++) {
+            double phi = 2.0 * FM_PI * s / segments;
+            double rx = ring ? SOCKET_OUTER_X : SOCKET_INNER;
+            double ry = ring ? SOCKET_OUTER_Y : SOCKET_INNER;
+            double r = (ring ? 0.05 : 0.05 * SOCKET_INNER / SOCKET_OUTER_X);
+            uint32_t v =
+                add_vertex(b, sign * (EYE_X + rx * cos(phi)), Y_EYE + ry * sin(phi), z,
+                           0.5 * (PART_UV_U0 + PART_UV_U1) + r * cos(phi), 0.065 + r * sin(phi));
+            add_member(b, G_HEAD_BACK, v, 1.0);
+            add_member(b, G_EYE_SOCKET + (sign < 0.0), v, 1.0);
+        }
+    int flip = sign < 0.0;
+    for (int s = 0; s < segments; s++) {
+        uint32_t a = first + (uint32_t)s, c = first + (uint32_t)((s + 1) % segments);
+        const uint32_t quad[4] = {a, a + (uint32_t)segments, c + (uint32_t)segments, c};
+        add_polygon(b, 4, quad, flip);
+    }
+}
+
+/* The skin's outer boundary as one loop: the chin row from the right ear to the left, up the
+ * left ear column, the top row back to the right, down the right ear column. Returns its
+ * length. */
+static int boundary_loop(const face_grid *g, const uint32_t *upper, uint32_t *loop)
+{
+    int n = 0;
+    for (int col = 0; col < g->cols; col++)
+        loop[n++] = upper[col];
+    for (int row = 1; row < g->rows; row++)
+        loop[n++] = upper[row * g->cols + g->cols - 1];
+    for (int col = g->cols - 2; col >= 0; col--)
+        loop[n++] = upper[(g->rows - 1) * g->cols + col];
+    for (int row = g->rows - 2; row > 0; row--)
+        loop[n++] = upper[row * g->cols];
+    return n;
+}
+
+/* Roughly the distance outside a superellipsoid of centre c, semi-axes r and exponent 3 or 4
+ * (negative inside). */
+static double blob(const double p[3], const double c[3], const double r[3], int exponent)
+{
+    double s = 0.0, rmin = fmin(r[0], fmin(r[1], r[2]));
+    for (int i = 0; i < 3; i++) {
+        double a = fabs(p[i] - c[i]) / r[i];
+        s += exponent == 3 ? a * a * a : (a * a) * (a * a);
+    }
+    return ((exponent == 3 ? cbrt(s) : sqrt(sqrt(s))) - 1.0) * rmin;
+}
+
+/* The smaller of a and b, rounded over a width w: a union that leaves no crease. */
+static double blend_min(double a, double b, double w)
+{
+    double h = 0.5 + 0.5 * (b - a) / w;
+    h = h < 0.0 ? 0.0 : (h > 1.0 ? 1.0 : h);
+    return b + (a - b) * h - w * h * (1.0 - h);
+}
+
+/* The head's shape, negative inside: a boxy skull, widest a little behind the ears and fuller
+ * above its centre than below, so the back of the head bulges over the neck; the jaw, flat
+ * underneath and narrowing toward the chin; a neck, an upright rounded cylinder set back under
+ * the jaw. */
+static double head_shape(const double p[3])
+{
+    static const double skull_c[3] = {0.0, -0.005, -0.105}, skull_r[3] = {0.077, 0.105, 0.095};
+    static const double jaw_c[3] = {0.0, -0.082, -0.055}, jaw_r[3] = {0.064, 0.042, 0.058};
+    static const double neck_c[3] = {0.0, -0.110, -0.104}, neck_r[3] = {0.057, 0.106, 0.058};
+    double skull_q[3] = {p[0], p[1], p[2]};
+    if (p[1] < skull_c[1]) /* the skull's lower half is shallower: it ends above the nape */
+        skull_q[1] = skull_c[1] + (p[1] - skull_c[1]) * (skull_r[1] / SKULL_BELOW);
+    double skull = blob(skull_q, skull_c, skull_r, 3);
+    double jaw_q[3] = {p[0], p[1], p[2]};
+    jaw_q[0] *= jaw_r[0] / (0.026 + (jaw_r[0] - 0.026) * smooth01(-p[2] / 0.085));
+    double jaw = blob(jaw_q, jaw_c, jaw_r, 4);
+    double dx = p[0] / neck_r[0], dz = (p[2] - neck_c[2]) / neck_r[2];
+    double dy = (p[1] - neck_c[1]) / neck_r[1];
+    double across = dx * dx + dz * dz;
+    double neck = (sqrt(sqrt(across * across + (dy * dy) * (dy * dy))) - 1.0) * neck_r[0];
+    /* the throat meets the jaw in a firm angle, the nape the skull in a broad curve */
+    double nape = HEAD_BLEND + NAPE_BLEND * smooth01((-p[2] - 0.090) / 0.060);
+    return blend_min(blend_min(skull, jaw, HEAD_BLEND), neck, nape);
+}
+
+/* How far from HEAD_CENTRE along the unit direction d the head's surface lies. */
+static double head_radius(const double d[3])
+{
+    double lo = 0.0, hi = 0.4;
+    for (int i = 0; i < 36; i++) { /* to 0.4 m / 2^36, well under a float's step */
+        double mid = 0.5 * (lo + hi);
+        const double p[3] = {mid * d[0], HEAD_CENTRE_Y + mid * d[1], HEAD_CENTRE_Z + mid * d[2]};
+        if (head_shape(p) < 0.0)
+            lo = mid;
+        else
+            hi = mid;
+    }
+    return 0.5 * (lo + hi);
+}
+
+/* A meridian of the back of the head: from the skin's edge vertex, at the unit direction d0
+ * from HEAD_CENTRE (x made positive: sign is the side's) and offset0 outside the head's surface,
+ * along the great circle an angle long to the pole direction. */
+typedef struct meridian {
+    double d0[3], pole[3], offset0, angle, sign;
+} meridian;
+
+static void meridian_start(meridian *m, const float *edge, const double pole[3])
+{
+    double x = fabs((double)edge[0]), y = edge[1] - HEAD_CENTRE_Y, z = edge[2] - HEAD_CENTRE_Z;
+    double r0 = sqrt(x * x + y * y + z * z);
+    m->d0[0] = x / r0, m->d0[1] = y / r0, m->d0[2] = z / r0;
+    memcpy(m->pole, pole, sizeof m->pole);
+    double cosa = m->d0[0] * pole[0] + m->d0[1] * pole[1] + m->d0[2] * pole[2];
+    m->angle = acos(cosa < -1.0 ? -1.0 : (cosa > 1.0 ? 1.0 : cosa));
+    m->offset0 = r0 - head_radius(m->d0);
+    m->sign = edge[0] < 0.0f ? -1.0 : 1.0;
+}
+
+/* The meridian's point a share t of the way by angle (x positive): on the head's surface but
+ * for the offset, which fades out so that the meridian leaves the skin's edge smoothly. */
+static void meridian_point(const meridian *m, double t, double out[3])
+{
+    double w0 = sin((1.0 - t) * m->angle) / sin(m->angle), w1 = sin(t * m->angle) / sin(m->angle);
+    double dir[3];
+    for (int c = 0; c < 3; c++)
+        dir[c] = w0 * m->d0[c] + w1 * m->pole[c];
+    double r = head_radius(dir) + m->offset0 * (1.0 - smooth01(t / HEAD_FADE));
+    out[0] = r * dir[0];
+    out[1] = HEAD_CENTRE_Y + r * dir[1];
+    out[2] = HEAD_CENTRE_Z + r * dir[2];
+}
+
+/* Adds the back of the head: from each boundary vertex of the skin a meridian of directions
+ * turns along the great circle toward the pole direction; its points lie on the head's surface,
+ * but for the first ones, which leave the skin's edge smoothly. The rings step along each
+ * meridian by its length, closer near the face, so the short turn under the chin gets its
+ * share of rings. The jaw weights of the chin and jaw fade out over the first rings. */
+static void add_head_back(builder *b, const detail *d, const uint32_t *loop, int n)
+{
+    const int rings = d->head_rings;
+    const double pole_dir[3] = {0.0, sin(HEAD_POLE_UP), -cos(HEAD_POLE_UP)};
+    uint32_t first = b->vertex_count;
+    /* The vertices ring by ring, placed below meridian by meridian. */
+    for (int k = 1; k <= rings; k++)
+        for (int i = 0; i < n; i++) {
+            const float *p = b->xyz + 3 * loop[i];
+            uint32_t v =
+                add_vertex(b, p[0], p[1], p[2], b->uv[2 * loop[i]], b->uv[2 * loop[i] + 1]);
+            add_member(b, G_HEAD_BACK, v, 1.0);
+            double jaw =
+                jaw_weight(fabs((double)p[0]), p[1]) * (1.0 - smooth01(k / HEAD_JAW_RINGS));
+            add_member(b, G_JAW_BONE, v, jaw);
+        }
+    /* Where each ring crosses each meridian, by angle: its share of the meridian's length, kept
+     * for now in the vertex's x. */
+    for (int i = 0; i < n; i++) {
+        meridian m;
+        meridian_start(&m, b->xyz + 3 * loop[i], pole_dir);
+        /* The meridian's length at MERIDIAN_SAMPLES even steps of angle. */
+        double length[MERIDIAN_SAMPLES + 1], prev[3] = {m.d0[0], m.d0[1], m.d0[2]};
+        meridian_point(&m, 0.0, prev);
+        length[0] = 0.0;
+        for (int j = 1; j <= MERIDIAN_SAMPLES; j++) {
+            double q[3];
+            meridian_point(&m, (double)j / MERIDIAN_SAMPLES, q);
+            length[j] = length[j - 1] + sqrt((q[0] - prev[0]) * (q[0] - prev[0]) +
+                                             (q[1] - prev[1]) * (q[1] - prev[1]) +
+                                             (q[2] - prev[2]) * (q[2] - prev[2]));
+            memcpy(prev, q, sizeof prev);
+        }
+        int j = 0;
+        for (int k = 1; k <= rings; k++) {
+            double f = (double)k / (rings + 1);
+            double want =
+                length[MERIDIAN_SAMPLES] * f * (1.0 - RING_SPREAD * (1.0 - f) * (1.0 - f));
+            while (j + 1 < MERIDIAN_SAMPLES && length[j + 1] < want)
+                j++;
+            double t = (j + (want - length[j]) / (length[j + 1] - length[j])) / MERIDIAN_SAMPLES;
+            b->xyz[3 * (first + (uint32_t)((k - 1) * n + i))] = (float)t;
+        }
+    }
+    /* Meridians of quite different lengths meet at the loop's corners: smoothing the shares along
+     * each ring keeps the rings from zigzagging there. (a + c) + 2b is the same for the mirror
+     * image, so the head stays an exact mirror image of itself. */
+    for (int k = 1; k <= rings; k++) {
+        float *ring = b->xyz + 3 * (first + (uint32_t)((k - 1) * n));
+        for (int pass = 0; pass < RING_SMOOTHING; pass++) {
+            for (int i = 0; i < n; i++)
+                ring[3 * i + 1] = ring[3 * i];
+            for (int i = 0; i < n; i++) {
+                float a = ring[3 * ((i + n - 1) % n) + 1], c = ring[3 * ((i + 1) % n) + 1];
+                ring[3 * i] = 0.25f * ((a + c) + 2.0f * ring[3 * i + 1]);
+            }
+        }
+        for (int i = 0; i < n; i++) {
+            meridian m;
+            meridian_start(&m, b->xyz + 3 * loop[i], pole_dir);
+            double q[3];
+            meridian_point(&m, ring[3 * i], q);
+            ring[3 * i + 0] = (float)(m.sign * q[0]);
+            ring[3 * i + 1] = (float)q[1];
+            ring[3 * i + 2] = (float)q[2];
+        }
+    }
+    double rp = head_radius(pole_dir);
+    uint32_t pole = add_vertex(b, 0.0, HEAD_CENTRE_Y + rp * pole_dir[1],
+                               HEAD_CENTRE_Z + rp * pole_dir[2], 0.5 * SKIN_UV_WIDTH, 1.0);
+    add_member(b, G_HEAD_BACK, pole, 1.0);
+    for (int k = 0; k <= rings; k++)
+        for (int i = 0; i < n; i++) {
+            int i1 = (i + 1) % n;
+            /* ring 0 is the skin's own boundary */
+            uint32_t a = k == 0 ? loop[i] : first + (uint32_t)((k - 1) * n + i);
+            uint32_t c = k == 0 ? loop[i1] : first + (uint32_t)((k - 1) * n + i1);
+            if (k < rings) {
+                uint32_t a1 = first + (uint32_t)(k * n + i), c1 = first + (uint32_t)(k * n + i1);
+                const uint32_t quad[4] = {a, a1, c1, c};
+                add_polygon(b, 4, quad, 0);
+            } else {
+                const uint32_t fan[3] = {a, pole, c};
+                add_polygon(b, 3, fan, 0);
+            }
+        }
 }
 
 /* Which grid vertices exist twice: the interior of the mouth row and of each eye's row. */
@@ -536,6 +1046,7 @@ static void classify(builder *b, const face_grid *g, const detail *d, uint32_t v
     else
         jaw = jaw_weight(x, y);
     add_member(b, G_JAW, v, jaw);
+    add_member(b, G_JAW_BONE, v, jaw);
     add_member(b, G_MAXILLA, v, 1.0 - jaw);
     if (in_mouth && ((m == 0 && copy != 1) || m == 1))
         add_member(b, G_LIPS_UPPER, v, 1.0);
@@ -608,8 +1119,7 @@ static void build(builder *b, const face_grid *g, const detail *d)
     for (int side = 0; side < 2; side++) {
         double sign = side ? -1.0 : 1.0;
         int dir = side ? -1 : 1, c = g->centre;
-        b->landmark[L_EYE_CENTRE + side] =
-            add_eyeball(b, g, sign, d->eyeball_segments, G_EYEBALL + side);
+        b->landmark[L_EYE_CENTRE + side] = add_eyeball(b, g, d, sign, G_EYEBALL + side);
         int mouth = g->row_mouth * g->cols, eye = g->row_eye * g->cols;
         b->landmark[L_MOUTH_CORNER + side] = upper[mouth + c + dir * g->col_mouth];
         b->landmark[L_EYE_INNER + side] = upper[eye + c + dir * g->col_eye_inner];
@@ -645,6 +1155,14 @@ static void build(builder *b, const face_grid *g, const detail *d)
     b->landmark[L_CHIN] = upper[chin * g->cols + c];
     b->landmark[L_NOSE_BRIDGE] = upper[bridge * g->cols + c];
     b->landmark[L_FOREHEAD] = upper[top * g->cols + c];
+    /* The parts behind the skin, after the eyeballs. */
+    b->landmark[L_TEETH_UPPER_MID] = add_teeth(b, d, 0);
+    b->landmark[L_TEETH_LOWER_MID] = add_teeth(b, d, 1);
+    b->landmark[L_TONGUE_TIP] = add_tongue(b, d);
+    add_cavity(b, d);
+    add_head_back(b, d, b->loop, boundary_loop(g, upper, b->loop));
+    add_socket(b, g, d, 1.0);
+    add_socket(b, g, d, -1.0);
 }
 
 void fm_builtin_face_desc_default(fm_builtin_face_desc *desc)
@@ -660,14 +1178,22 @@ void fm_builtin_face_desc_default(fm_builtin_face_desc *desc)
 static void plan_builder(fm__layout *l, builder *b, const face_grid *g, const detail *d)
 {
     size_t grid = (size_t)g->rows * (size_t)g->cols;
-    size_t eyeball = 1 + 4 * (size_t)d->eyeball_segments;
-    size_t vertices = 2 * grid + 2 * eyeball;
-    size_t polygons = grid + 2 * 4 * (size_t)d->eyeball_segments;
+    size_t loop = 2 * (size_t)(g->rows + g->cols);
+    size_t eye_rings = 4 + (size_t)d->eyeball_back_rings;
+    size_t eyeball = 2 + eye_rings * (size_t)d->eyeball_segments;
+    size_t teeth = 4 * (2 * (size_t)d->teeth_stations + 1);
+    size_t tongue = 2 * (2 * (size_t)d->tongue_cols + 1) * ((size_t)d->tongue_rows + 1);
+    size_t cavity = 1 + (size_t)d->cavity_rings * (size_t)d->cavity_segments;
+    size_t head = 1 + (size_t)d->head_rings * loop + 4 * (size_t)d->eyeball_segments;
+    size_t vertices = 2 * grid + 2 * eyeball + 2 * teeth + tongue + cavity + head;
+    size_t polygons = grid + 2 * (eye_rings + 1) * (size_t)d->eyeball_segments + 2 * teeth +
+                      tongue + cavity + ((size_t)d->head_rings + 1) * loop;
     FM_LAYOUT_TAKE(l, b->xyz, 3 * vertices);
     FM_LAYOUT_TAKE(l, b->uv, 2 * vertices);
     FM_LAYOUT_TAKE(l, b->corner_uvs, 2 * 4 * polygons);
     FM_LAYOUT_TAKE(l, b->upper, grid);
     FM_LAYOUT_TAKE(l, b->lower, grid);
+    FM_LAYOUT_TAKE(l, b->loop, loop);
     FM_LAYOUT_TAKE(l, b->sizes, polygons);
     FM_LAYOUT_TAKE(l, b->indices, 4 * polygons);
     for (int i = 0; i < G_COUNT; i++) {
