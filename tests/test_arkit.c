@@ -32,13 +32,11 @@ static const char *const APPLE[52] = {
     "cheekSquintRight",  "noseSneerLeft",      "noseSneerRight",
     "tongueOut"};
 
-/* The shapes docs/manual.md ("ARKit") lists as moving nothing on the default rig: no gaze, no
- * jaw thrust or sideways jaw, no sideways lips, no lip suck, no cheek puff, no tongue. */
+/* The shapes docs/manual.md ("ARKit") lists as moving nothing on the default rig: no jaw
+ * thrust or sideways jaw, no sideways lips, no lip suck, no cheek puff. */
 static const char *const NOT_ON_DEFAULT_RIG[] = {
-    "eyeLookDownLeft", "eyeLookInLeft",   "eyeLookOutLeft", "eyeLookUpLeft",  "eyeLookDownRight",
-    "eyeLookInRight",  "eyeLookOutRight", "eyeLookUpRight", "jawForward",     "jawLeft",
-    "jawRight",        "mouthLeft",       "mouthRight",     "mouthRollLower", "mouthRollUpper",
-    "mouthShrugUpper", "cheekPuff",       "tongueOut"};
+    "jawForward",     "jawLeft",        "jawRight",        "mouthLeft", "mouthRight",
+    "mouthRollLower", "mouthRollUpper", "mouthShrugUpper", "cheekPuff"};
 
 static int listed(const char *name, const char *const *list, size_t n)
 {
@@ -112,9 +110,7 @@ static void every_term_is_an_action_unit_name_the_default_rig_has_or_is_document
     (void)state;
     fm_rig *rig;
     assert_int_equal(fm_rig_create_default(NULL, &rig, NULL), FM_OK);
-    static const char *const LACKED[] = {"AU19",  "AU28",  "AU29",  "AU30L", "AU30R",
-                                         "AU34",  "AU61L", "AU61R", "AU62L", "AU62R",
-                                         "AU63L", "AU63R", "AU64L", "AU64R"};
+    static const char *const LACKED[] = {"AU28", "AU29", "AU30L", "AU30R", "AU34"};
     for (uint32_t i = 0; i < 52; i++) {
         fm_arkit_shape s = shape_at(i);
         assert_true(s.term_count <= 2);

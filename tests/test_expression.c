@@ -1209,8 +1209,8 @@ static void rejected_inputs_leave_the_face_unchanged(void **state)
         CHECK(fm_face_set_action_units(f.face, v, nu, &err), codes[k]);
         v[nu - 1] = 0.25f;
     }
-    /* Muscles: 2.0 is above every maximum (1.5), -0.6 below every minimum (-0.5). */
-    const float bad_m[3] = {2.0f, -0.6f, NAN};
+    /* Muscles: 2.0 is above every maximum (1.5), -1.1 below every minimum (-1, the gaze). */
+    const float bad_m[3] = {2.0f, -1.1f, NAN};
     for (int k = 0; k < 3; k++) {
         v[f.muscles - 1] = bad_m[k];
         CHECK(fm_face_set_muscles(f.face, v, f.muscles, &err), codes[k]);

@@ -594,7 +594,7 @@ static void successful_calls_clear_the_error(void **state)
     dirty(&err);
     assert_int_equal(fm_face_set_muscle(face, "jaw", 0.5f, &err), FM_OK);
     assert_clear(&err);
-    float values[64] = {0};
+    float values[128] = {0};
     uint32_t units = fm_test_rig_info(rig).action_unit_count;
     assert_in_range(units, 1, COUNT_OF(values));
     dirty(&err);
@@ -729,7 +729,7 @@ static void the_ready_face_holds_the_default_rig_expressions_and_visemes(void **
     open_ready(&r);
     fm_rig_info rig = fm_test_rig_info(r.info.rig);
     assert_int_equal(r.info.vertex_count, fm_test_mesh_info(rig.mesh).vertex_count);
-    assert_int_equal(r.info.vertex_count, 1108); /* the built-in face at detail 2 */
+    assert_int_equal(r.info.vertex_count, 2682); /* the built-in face at detail 2 */
     assert_int_equal(r.info.muscle_count, rig.muscle_count);
     assert_int_equal(r.info.action_unit_count, rig.action_unit_count);
     assert_int_equal(fm_test_muscles_info(rig.muscles).mode, FM_COMBINE_ADDITIVE);
@@ -851,7 +851,7 @@ static void the_ready_face_frees_everything_it_built_and_fails_cleanly(void **st
     void *made = NULL;
     assert_int_equal(make_ready_face((void *)&detail, &ta.hooks, &made, NULL), FM_OK);
     assert_true(ta.live_blocks > 4); /* the face, rig, mesh, layer, expressions, visemes */
-    assert_int_equal(fm_test_face_info(made).vertex_count, 636);
+    assert_int_equal(fm_test_face_info(made).vertex_count, 1570);
     fm_face_destroy(made);
     assert_int_equal(ta.live_blocks, 0);
     assert_int_equal(ta.live_bytes, 0);
@@ -884,7 +884,7 @@ static void fields_past_a_truncated_struct_size_take_their_defaults(void **state
     if (fm_face_create(&d, &face, &err) != FM_OK)
         fail_msg("%s", err.message);
     assert_int_equal(ta.calls, 0);
-    assert_int_equal(fm_test_face_info(face).vertex_count, 636);
+    assert_int_equal(fm_test_face_info(face).vertex_count, 1570);
     fm_face_destroy(face);
     /* Ending before `expressions`: a face over the rig without them. */
     fm_test_fixture f;

@@ -601,9 +601,17 @@ static void arkit_targets(void **state)
     assert_int_equal(target_index(&g, "tongueOut"), 51);
     const jnode *prim = jat(jget(jat(jget(g.root, "meshes"), 0), "primitives"), 0);
     size_t n, c;
-    double *dp = read_accessor(&g, jint(jat(jget(prim, "targets"), 51), "POSITION", -1), &n, &c);
+    /* cheekPuff (46): the rig has no AU34, so its target moves nothing; tongueOut (51) moves
+     * the tongue. */
+    double *dp = read_accessor(&g, jint(jat(jget(prim, "targets"), 46), "POSITION", -1), &n, &c);
     for (size_t i = 0; i < 3 * n; i++)
-        assert_float_exact(dp[i], 0.0); /* no tongue: moves nothing */
+        assert_float_exact(dp[i], 0.0);
+    free(dp);
+    dp = read_accessor(&g, jint(jat(jget(prim, "targets"), 51), "POSITION", -1), &n, &c);
+    double moved = 0.0;
+    for (size_t i = 0; i < 3 * n; i++)
+        moved = fmax(moved, fabs(dp[i]));
+    assert_above(moved, 0.005);
     free(dp);
     gltf_free(&g);
 }
@@ -1175,7 +1183,7 @@ static void skin_layout(void **state)
         assert_int_equal(fm_muscles_get_muscle(ri.muscles, m, &md, NULL), FM_OK);
         rotations += md.kind == FM_MUSCLE_ROTATION;
     }
-    assert_int_equal(rotations, 3); /* the jaw and two upper lids */
+    assert_int_equal(rotations, 7); /* the jaw, two upper lids and four gaze rotations */
     assert_int_equal(target_count(&g), ri.muscle_count - rotations);
     const jnode *skin = jat(jget(g.root, "skins"), 0), *joints = jget(skin, "joints");
     assert_int_equal(joints->count, 1 + 8 * rotations);

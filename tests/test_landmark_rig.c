@@ -76,9 +76,9 @@ static void the_default_rig_is_the_builtin_face_rigged_from_its_landmarks(void *
         fm_rig_info a = fm_test_rig_info(def), b = fm_test_rig_info(own);
         assert_int_equal(a.muscle_count, b.muscle_count);
         assert_int_equal(a.action_unit_count, b.action_unit_count);
-        assert_int_equal(a.action_unit_count, 56);
+        assert_int_equal(a.action_unit_count, 70);
         /* Its lips touch at rest: no lip seal. */
-        assert_int_equal(a.muscle_count, 27);
+        assert_int_equal(a.muscle_count, 33);
         assert_false(has_muscle(own, "lip_seal_upper"));
         assert_false(has_muscle(own, "lip_seal_lower"));
         for (uint32_t u = 0; u < a.action_unit_count; u++) {
@@ -867,7 +867,9 @@ static void an_eye_without_lid_geometry_is_reported_not_refused(void **state)
     d.landmark_count = 1;
     fm_rig *rig = fm_test_landmark_rig(bare, &d);
     fm_rig_report r = report_of(rig);
-    assert_int_equal(fm_test_rig_info(rig).action_unit_count, 56);
+    /* Every unit but the tongue's two: without groups the mesh has no tongue (its eyeballs
+     * are found, loose parts by the eyes). */
+    assert_int_equal(fm_test_rig_info(rig).action_unit_count, 68);
     assert_float_exact(r.lid_closed_gap[0], -1.0);
     assert_below(r.lid_closed_gap[1], 0.10);
     assert_true(r.warning_count >= 1);

@@ -42,12 +42,21 @@ static const char *const MUSCLES[] = {
     "jaw",
     "eyelid_upper_l",
     "eyelid_upper_r",
+    "eye_yaw_l",
+    "eye_yaw_r",
+    "eye_pitch_l",
+    "eye_pitch_r",
+    "tongue_raise",
+    "tongue_out",
 };
 
-static const uint32_t FACS[] = {1,  2,  4,  5,  6,  7,  9,  10, 12, 14, 15, 16,
-                                17, 18, 20, 22, 23, 24, 25, 26, 27, 43, 45, 46};
+static const uint32_t FACS[] = {1,  2,  4,  5,  6,  7,  9,  10, 12, 14, 15, 16, 17, 18,
+                                20, 22, 23, 24, 25, 26, 27, 43, 45, 46, 61, 62, 63, 64, 19};
+/* Units with no FACS number: the tongue raiser. */
+#define UNNUMBERED 1
 /* The action units on paired muscles, which come in L and R forms too (manual 9.3). */
-static const uint32_t SIDED[] = {1, 2, 4, 5, 6, 7, 9, 10, 12, 14, 15, 16, 20, 43, 45, 46};
+static const uint32_t SIDED[] = {1,  2,  4,  5,  6,  7,  9,  10, 12, 14,
+                                 15, 16, 20, 43, 45, 46, 61, 62, 63, 64};
 
 /* The manual's table of action units (section 9.3): muscle and activation at value 1. */
 typedef struct channel {
@@ -105,6 +114,20 @@ static const documented_unit DOCUMENTED[] = {
     {"AU43", {{"eyelid_upper_l", 1}, {"eyelid_upper_r", 1}}},
     {"AU45", {{"eyelid_upper_l", 1}, {"eyelid_upper_r", 1}}},
     {"AU46", {{"eyelid_upper_l", 1}, {"eyelid_upper_r", 1}}},
+    {"AU61", {{"eye_yaw_l", 1}, {"eye_yaw_r", 1}}},
+    {"AU62", {{"eye_yaw_l", -1}, {"eye_yaw_r", -1}}},
+    {"AU63",
+     {{"eye_pitch_l", 1},
+      {"eye_pitch_r", 1},
+      {"eyelid_upper_l", -0.15f},
+      {"eyelid_upper_r", -0.15f}}},
+    {"AU64",
+     {{"eye_pitch_l", -1},
+      {"eye_pitch_r", -1},
+      {"eyelid_upper_l", 0.3f},
+      {"eyelid_upper_r", 0.3f}}},
+    {"AU19", {{"tongue_out", 1}}},
+    {"tongue_up", {{"tongue_raise", 1}}},
 };
 
 /* ---- helpers ------------------------------------------------------------------------------ */
@@ -181,8 +204,8 @@ static void default_rig_has_the_named_muscles(void **state)
     const fm_muscles *layer = layer_of(rig);
     assert_non_null(layer);
     fm_muscles_info info = fm_test_muscles_info(layer);
-    assert_int_equal(info.muscle_count, 27); /* manual 9.2 */
-    assert_int_equal(fm_test_rig_info(rig).muscle_count, 27);
+    assert_int_equal(info.muscle_count, 33); /* manual 9.2 */
+    assert_int_equal(fm_test_rig_info(rig).muscle_count, 33);
     for (size_t i = 0; i < COUNT_OF(MUSCLES); i++) {
         uint32_t m;
         if (fm_muscles_find(layer, MUSCLES[i], &m) != FM_OK)
@@ -326,13 +349,18 @@ static void sided_action_units_are_found_by_name_and_by_number_and_side(void **s
 static void every_action_unit_is_found_at_its_own_index(void **state)
 {
     (void)state;
-    /* Names are unique and say number and side: AU<n>, AU<n>L, AU<n>R. */
+    /* Names are unique and say number and side: AU<n>, AU<n>L, AU<n>R; the one unit FACS
+     * does not number is tongue_up. */
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     uint32_t count = unit_count(rig);
-    assert_int_equal(count, COUNT_OF(FACS) + 2 * COUNT_OF(SIDED));
+    assert_int_equal(count, COUNT_OF(FACS) + 2 * COUNT_OF(SIDED) + UNNUMBERED);
     for (uint32_t i = 0; i < count; i++) {
         fm_action_unit_desc d = unit_at(rig, i);
         assert_int_equal(find_unit(rig, d.name), i);
+        if (d.number == 0) {
+            assert_string_equal(d.name, "tongue_up");
+            continue;
+        }
         uint32_t j = UINT32_MAX;
         assert_int_equal(fm_rig_find_action_unit_number(rig, d.number, d.side, &j), FM_OK);
         assert_int_equal(j, i);
@@ -504,7 +532,9 @@ static void no_midline_vertex_moves_more_than_its_neighbours_at(fm_test_fixture 
     double worst = 0.0;
     for (uint32_t a = 0; a < unit_count(f->rig); a++) {
         fm_action_unit_desc d = unit_at(f->rig, a);
-        if (d.side != FM_SIDE_BOTH)
+        /* Sideways gaze turns both eyes one way: AU61 and AU62 are each other's mirror image
+         * (test_face_parts.c). */
+        if (d.side != FM_SIDE_BOTH || d.number == 61 || d.number == 62)
             continue;
         pose(f, d.name, 1.0f);
         for (uint32_t p = 0; p < mi.polygon_count; p++)
@@ -537,6 +567,9 @@ static void left_and_right_forms_are_mirror_images_at(fm_test_fixture *f)
     float *left = malloc(sizeof(float) * 3 * f->n);
     assert_non_null(left);
     for (size_t k = 0; k < COUNT_OF(SIDED); k++) {
+        /* AU61L (the left eye turns left) mirrors AU62R: test_face_parts.c */
+        if (SIDED[k] == 61 || SIDED[k] == 62)
+            continue;
         char l[16], r[16];
         snprintf(l, sizeof l, "AU%uL", (unsigned)SIDED[k]);
         snprintf(r, sizeof r, "AU%uR", (unsigned)SIDED[k]);
@@ -563,7 +596,9 @@ static void bilateral_action_units_keep_the_face_symmetric_at(fm_test_fixture *f
 {
     for (uint32_t a = 0; a < unit_count(f->rig); a++) {
         fm_action_unit_desc d = unit_at(f->rig, a);
-        if (d.side != FM_SIDE_BOTH)
+        /* Sideways gaze turns both eyes one way: AU61 and AU62 are each other's mirror image
+         * (test_face_parts.c). */
+        if (d.side != FM_SIDE_BOTH || d.number == 61 || d.number == 62)
             continue;
         const float values[2] = {0.5f, 1.0f};
         for (int k = 0; k < 2; k++) {
@@ -1200,7 +1235,7 @@ static void default_rig_create_fails_cleanly_when_allocation_fails(void **state)
      * mesh), the rig's scratch, the muscle layer (4) and the rig (2) make 9, so success comes
      * at the 10th attempt. A part built with malloc instead would make it come sooner. */
     assert_true(n >= 10);
-    assert_int_equal(unit_count(rig), COUNT_OF(FACS) + 2 * COUNT_OF(SIDED));
+    assert_int_equal(unit_count(rig), COUNT_OF(FACS) + 2 * COUNT_OF(SIDED) + UNNUMBERED);
     fm_rig_destroy(rig);
     assert_int_equal(ta.live_blocks, 0);
     assert_int_equal(ta.live_bytes, 0);
@@ -1273,16 +1308,23 @@ static void default_muscles_use_the_documented_masks_and_constants(void **state)
         {"frontalis_outer_l", "skin_but_lid_margins_l"},
         {"corrugator_l", "skin_but_lid_margins_l"},
         {"orbicularis_oculi_l", "skin_but_lid_margins_l"},
-        {"jaw", "jaw"},
+        {"jaw", "jaw_bone"},
         {"eyelid_upper_l", "eyelid_upper_l"},
+        {"eye_yaw_l", "eyeball_l"},
+        {"eye_pitch_r", "eyeball_r"},
+        {"tongue_raise", "tongue"},
+        {"tongue_out", "tongue"},
     };
     fm_rig *rig = fm_test_default_rig(0, FM_COMBINE_ADDITIVE);
     for (size_t k = 0; k < COUNT_OF(masks); k++) {
         fm_muscle_desc d = built(rig, masks[k].muscle);
         assert_string_equal(d.weight_group, masks[k].mask);
         if (d.kind != FM_MUSCLE_ROTATION) {
+            /* The face's muscles have headroom for several units; the tongue's reach their
+             * place at 1. */
+            int tongue = strncmp(masks[k].muscle, "tongue", 6) == 0;
             assert_float_exact(d.min_activation, 0.0f);
-            assert_float_exact(d.max_activation, 1.5f);
+            assert_float_exact(d.max_activation, tongue ? 1.0f : 1.5f);
         }
     }
     fm_muscle_desc d = built(rig, "orbicularis_oculi_l");
@@ -1384,7 +1426,7 @@ static void default_rig_with_a_null_desc_is_the_one_of_the_default_desc(void **s
     assert_int_equal(ia.action_unit_count, ib.action_unit_count);
     assert_int_equal(ia.muscle_count, ib.muscle_count);
     assert_int_equal(ia.vertex_count, ib.vertex_count);
-    assert_int_equal(ia.vertex_count, 1108); /* detail 0 is detail 2 */
+    assert_int_equal(ia.vertex_count, 2682); /* detail 0 is detail 2 */
     assert_int_equal(fm_test_muscles_info(ia.muscles).mode, FM_COMBINE_ADDITIVE);
     float *pa = fm_test_positions(ia.mesh), *pb = fm_test_positions(ib.mesh);
     assert_memory_equal(pa, pb, sizeof(float) * 3 * ia.vertex_count);
@@ -1451,7 +1493,7 @@ static void default_rig_desc_truncated_before_mode_is_additive(void **state)
     fm_error err;
     assert_int_equal(fm_rig_create_default(&d, &rig, &err), FM_OK);
     fm_rig_info info = fm_test_rig_info(rig);
-    assert_int_equal(info.vertex_count, 636); /* detail 1, inside struct_size, was read */
+    assert_int_equal(info.vertex_count, 1570); /* detail 1, inside struct_size, was read */
     assert_int_equal(fm_test_muscles_info(info.muscles).mode, FM_COMBINE_ADDITIVE);
     fm_rig_destroy(rig);
 }
@@ -1575,8 +1617,8 @@ static void rig_info_writes_no_byte_past_its_struct_size(void **state)
     assert_memory_equal((unsigned char *)&info + past, untouched, sizeof info - past);
     /* The whole struct: every field. */
     assert_int_equal(full.struct_size, sizeof full);
-    assert_int_equal(full.muscle_count, 27);
-    assert_int_equal(full.vertex_count, 636);
+    assert_int_equal(full.muscle_count, 33);
+    assert_int_equal(full.vertex_count, 1570);
     assert_ptr_equal(full.muscles, layer_of(rig));
     assert_ptr_equal(fm_test_muscles_info(full.muscles).mesh, full.mesh);
     info.struct_size = 3;

@@ -1036,8 +1036,8 @@ static void the_model_constants_are_the_manuals(void **state)
     (void)state;
     /* docs/manual.md section 10.3, written out here: a change to the model must change both. */
     static const float table[FM__CLASS_COUNT][FM__ART_COUNT] = {
-        {1, 1, 1, 1, 1, 1},   {20, 20, 1, 2, 20, 1},    {20, 20, 2, 2, 20, 1},
-        {3, 3, 30, 10, 3, 1}, {3, 2, 0.3f, 0.3f, 1, 1}, {10, 6, 10, 10, 3, 3},
+        {1, 1, 1, 1, 1, 1, 1},    {20, 20, 1, 2, 20, 1, 1},       {20, 20, 2, 2, 20, 1, 1},
+        {3, 3, 30, 10, 3, 1, 2},  {3, 2, 0.3f, 0.3f, 1, 1, 8},   {10, 6, 10, 10, 3, 3, 2},
     };
     static const double reach[FM__CLASS_COUNT] = {0.05, 0.06, 0.06, 0.10, 0.05, 0.08};
     for (int k = 0; k < FM__CLASS_COUNT; k++) {
@@ -1064,9 +1064,13 @@ static void the_model_constants_are_the_manuals(void **state)
         {26, FM__ART_JAW},    {27, FM__ART_JAW},    {23, FM__ART_LIPS},   {24, FM__ART_LIPS},
         {25, FM__ART_LIPS},   {28, FM__ART_LIPS},   {18, FM__ART_ROUND},  {22, FM__ART_ROUND},
         {12, FM__ART_SPREAD}, {14, FM__ART_SPREAD}, {20, FM__ART_SPREAD}, {10, FM__ART_RAISE},
-        {16, FM__ART_RAISE},  {17, FM__ART_RAISE},  {1, FM__ART_OTHER},   {0, FM__ART_OTHER}};
+        {16, FM__ART_RAISE},  {17, FM__ART_RAISE},  {1, FM__ART_OTHER},   {0, FM__ART_OTHER},
+        {19, FM__ART_TONGUE}};
     for (size_t i = 0; i < COUNT_OF(arts); i++)
-        assert_int_equal(fm__articulator_of(arts[i].number), arts[i].art);
+        assert_int_equal(fm__articulator_of(arts[i].number, "AU"), arts[i].art);
+    /* FACS numbers no tongue raiser: the default rig's is known by its name. */
+    assert_int_equal(fm__articulator_of(0, "tongue_up"), FM__ART_TONGUE);
+    assert_int_equal(fm__articulator_of(0, NULL), FM__ART_OTHER);
 }
 
 static void the_s_of_sue_is_rounded_and_that_of_see_spread(void **state)

@@ -92,9 +92,20 @@ static void to_float3(const double in[3], float out[3])
         out[i] = (float)in[i];
 }
 
+/* Gaze: each eyeball turns about its centre, sideways about the up axis and up or down about
+ * the left one, within limits of about a human's comfortable range. */
+#define GAZE_SIDEWAYS 0.6108652f /* 35 degrees */
+#define GAZE_UP_DOWN 0.5235988f  /* 30 degrees */
+/* The tongue, placed from its tip (in eye distances): raising it lays the tip on the ridge
+ * behind the upper teeth; putting it out brings the tip past the lower lip. */
+#define TONGUE_REACH 0.45         /* radius of the two tongue muscles */
+#define TONGUE_RIDGE_UP 0.06      /* the ridge: this far above the upper incisal edge ... */
+#define TONGUE_RIDGE_BACK 0.10    /* ... and this far behind it */
+#define TONGUE_OUT_PAST_LIP 0.08  /* the tip out this far in front of the lower lip */
+
 /* Each table row once or twice (paired), the three rotations beside the table, the two lip
- * seal muscles and the two lid correctives. */
-#define MUSCLE_MAX (2 * MUSCLE_ROWS + 7)
+ * seal muscles, the two lid correctives, four gaze rotations and two tongue muscles. */
+#define MUSCLE_MAX (2 * MUSCLE_ROWS + 13)
 
 /* What the placement reads, and the names it makes (the muscle descriptors point at them). */
 typedef struct fm__placement {
@@ -177,6 +188,138 @@ static fm_result fit_painted_lid(const fm__placement *p, int side, const fm__gro
     return FM_OK;
 }
 
+/* Solves the n x n system a x = b in place (Gaussian elimination, partial pivoting). Returns 0
+ * when the matrix is singular to working precision. */
+static int solve_small(double *a, double *b, int n)
+{
+    for (int c = 0; c < n; c++) {
+        int best = c;
+        for (int r = c + 1; r < n; r++)
+            if (fabs(a[r * n + c]) > fabs(a[best * n + c]))
+                best = r;
+        if (!(fabs(a[best * n + c]) > 1e-12))
+            return 0;
+        for (int k = 0; k < n; k++) {
+            double t = a[c * n + k];
+            a[c * n + k] = a[best * n + k];
+            a[best * n + k] = t;
+        }
+        double t = b[c];
+        b[c] = b[best];
+        b[best] = t;
+        for (int r = c + 1; r < n; r++) {
+            double f = a[r * n + c] / a[c * n + c];
+            for (int k = c; k < n; k++)
+                a[r * n + k] -= f * a[c * n + k];
+            b[r] -= f * b[c];
+        }
+    }
+    for (int c = n - 1; c >= 0; c--) {
+        for (int k = c + 1; k < n; k++)
+            b[c] -= a[c * n + k] * b[k];
+        b[c] /= a[c * n + c];
+    }
+    return 1;
+}
+
+/* The centre of the sphere nearest to a group's rest vertices, in frame units about the frame's
+ * origin (least squares of |q|^2 = 2 c.q + k, linear in c and k): a whole eyeball or a cap of
+ * one gives its centre. Returns 0 for fewer than four vertices or ones on a plane. */
+static int fit_sphere(const fm__placement *p, const fm__group *group, double centre[3])
+{
+    double a[16] = {0}, b[4] = {0};
+    for (uint32_t i = 0; i < group->count; i++) {
+        uint32_t v = group->vertices[i];
+        double w[3] = {p->mesh->x[v], p->mesh->y[v], p->mesh->z[v]}, q[3];
+        fm__frame_local(p->frame, w, q);
+        double row[4] = {2.0 * q[0], 2.0 * q[1], 2.0 * q[2], 1.0};
+        double rhs = q[0] * q[0] + q[1] * q[1] + q[2] * q[2];
+        for (int r = 0; r < 4; r++) {
+            for (int c = 0; c < 4; c++)
+                a[4 * r + c] += row[r] * row[c];
+            b[r] += row[r] * rhs;
+        }
+    }
+    if (group->count < 4 || !solve_small(a, b, 4))
+        return 0;
+    double r2 = b[3] + b[0] * b[0] + b[1] * b[1] + b[2] * b[2];
+    if (!(r2 > 1e-6)) /* a radius under 0.1% of the eye distance: points, not a ball */
+        return 0;
+    fm__frame_world(p->frame, b, centre);
+    return 1;
+}
+
+/* The gaze rotations of one eye, where the mesh has its eyeball: eye_yaw (positive turns the
+ * eye to the subject's left) and eye_pitch (positive turns it up) about the ball's centre. */
+static uint32_t place_gaze(fm__placement *p, int side, fm_muscle_desc *out, uint32_t n)
+{
+    const char *suffix = side ? "_r" : "_l";
+    char *group = p->masks[n];
+    snprintf(group, FM__NAME_SIZE, "eyeball%s", suffix);
+    uint32_t g;
+    double centre[3];
+    if (fm_mesh_find_group(p->mesh, group, &g) != FM_OK ||
+        !fit_sphere(p, &p->mesh->groups[g], centre))
+        return 0;
+    for (int k = 0; k < 2; k++) {
+        fm_muscle_desc *d = &out[n + (uint32_t)k];
+        char *name = p->names[n + (uint32_t)k];
+        snprintf(name, FM__NAME_SIZE, "%s%s", k ? "eye_pitch" : "eye_yaw", suffix);
+        fm_muscle_desc_default(d, FM_MUSCLE_ROTATION);
+        d->name = name;
+        to_float3(centre, d->pivot);
+        to_float3(centre, d->origin);
+        /* Turning about up moves forward toward left; about -left (= right) it moves up. */
+        double sign = k ? -1.0 : 1.0;
+        for (int i = 0; i < 3; i++)
+            d->axis[i] = (float)(sign * p->frame->axis[k ? 0 : 1][i]);
+        d->angle_per_unit = k ? GAZE_UP_DOWN : GAZE_SIDEWAYS;
+        d->weight_group = group;
+        d->min_activation = -1.0f;
+        d->max_activation = 1.0f;
+    }
+    return 2;
+}
+
+/* The tongue's two muscles, where the mesh has a tongue group and a tongue_tip landmark. */
+static uint32_t place_tongue(fm__placement *p, fm_muscle_desc *out, uint32_t n)
+{
+    uint32_t g, tip, teeth;
+    if (fm_mesh_find_group(p->mesh, "tongue", &g) != FM_OK ||
+        fm_mesh_find_landmark(p->mesh, "tongue_tip", &tip) != FM_OK)
+        return 0;
+    double at[3] = {p->mesh->x[tip], p->mesh->y[tip], p->mesh->z[tip]};
+    double q_tip[3], q_lip[3], q_ridge[3], target[2][3];
+    fm__frame_local(p->frame, at, q_tip);
+    fm__frame_local(p->frame, p->landmarks->at[FM__LM_LIP_LOWER_MID], q_lip);
+    if (fm_mesh_find_landmark(p->mesh, "teeth_upper_mid", &teeth) == FM_OK) {
+        double edge[3] = {p->mesh->x[teeth], p->mesh->y[teeth], p->mesh->z[teeth]};
+        fm__frame_local(p->frame, edge, q_ridge);
+    } else { /* no teeth: the ridge is above the tip, at the mouth line */
+        fm__frame_local(p->frame, p->landmarks->at[FM__LM_LIP_UPPER_MID], q_ridge);
+        q_ridge[2] = q_tip[2] + TONGUE_RIDGE_BACK;
+    }
+    q_ridge[1] += TONGUE_RIDGE_UP;
+    q_ridge[2] -= TONGUE_RIDGE_BACK;
+    q_ridge[0] = q_tip[0];
+    double q_out[3] = {q_tip[0], 0.5 * (q_tip[1] + q_lip[1]), q_lip[2] + TONGUE_OUT_PAST_LIP};
+    fm__frame_world(p->frame, q_ridge, target[0]);
+    fm__frame_world(p->frame, q_out, target[1]);
+    static const char *const names[2] = {"tongue_raise", "tongue_out"};
+    for (int k = 0; k < 2; k++) {
+        fm_muscle_desc *d = &out[n + (uint32_t)k];
+        fm_muscle_desc_default(d, FM_MUSCLE_LINEAR);
+        d->name = names[k];
+        to_float3(at, d->origin);
+        to_float3(target[k], d->target);
+        d->radius = (float)(TONGUE_REACH * p->frame->scale);
+        d->weight_group = "tongue";
+        d->min_activation = 0.0f;
+        d->max_activation = 1.0f;
+    }
+    return 2;
+}
+
 static fm_result place_muscles(fm__placement *p, fm_muscle_desc *out, uint32_t *count,
                                fm_error *err, const char *fn)
 {
@@ -238,7 +381,9 @@ static fm_result place_muscles(fm__placement *p, fm_muscle_desc *out, uint32_t *
         jaw->axis[i] = (float)p->frame->axis[0][i];
     }
     jaw->angle_per_unit = JAW_ANGLE;
-    jaw->weight_group = "jaw";
+    /* jaw_bone: the jaw's weights with the parts inside that move with it (teeth, tongue). */
+    uint32_t bone;
+    jaw->weight_group = fm_mesh_find_group(p->mesh, "jaw_bone", &bone) == FM_OK ? "jaw_bone" : "jaw";
     /* Lips apart at rest: two linear muscles that bring them together (infer_groups.h). */
     static const char *const seal_names[2] = {"lip_seal_upper", "lip_seal_lower"};
     for (int k = 0; k < 2 && p->seal.valid; k++) {
@@ -278,6 +423,9 @@ static fm_result place_muscles(fm__placement *p, fm_muscle_desc *out, uint32_t *
         d->max_activation = 1.0f;
         n++;
     }
+    for (int side = 0; side < 2; side++)
+        n += place_gaze(p, side, out, n);
+    n += place_tongue(p, out, n);
     *count = n;
     return FM_OK;
 }
@@ -290,8 +438,9 @@ typedef struct channel {
 } channel;
 
 /* Muscles placed only on some meshes: channels to them are dropped where they are not. */
-static const char *const OPTIONAL_MUSCLES[] = {"lip_seal_upper", "lip_seal_lower", "eyelid_fit_l",
-                                               "eyelid_fit_r"};
+static const char *const OPTIONAL_MUSCLES[] = {
+    "lip_seal_upper", "lip_seal_lower", "eyelid_fit_l", "eyelid_fit_r", "eye_yaw_l",
+    "eye_yaw_r",      "eye_pitch_l",    "eye_pitch_r",  "tongue_raise", "tongue_out"};
 
 typedef struct facs_row {
     uint32_t number;
@@ -299,6 +448,9 @@ typedef struct facs_row {
     int paired; /* gives AU<n>, AU<n>L and AU<n>R */
     channel channels[6];
 } facs_row;
+
+/* The one unit without a FACS number (FACS has none for raising the tongue) is named so. */
+#define TONGUE_UP_NAME "tongue_up"
 
 static const facs_row FACS[] = {
     {1, "inner brow raiser", 1, {{"frontalis_inner", 1.0f}}},
@@ -355,6 +507,17 @@ static const facs_row FACS[] = {
     {43, "eyes closed", 1, {{"eyelid_upper", 1.0f}, {"eyelid_fit", 1.0f}}},
     {45, "blink", 1, {{"eyelid_upper", 1.0f}, {"eyelid_fit", 1.0f}}},
     {46, "wink", 1, {{"eyelid_upper", 1.0f}, {"eyelid_fit", 1.0f}}},
+    /* Gaze (rigs without eyeballs have no such units), with one-eyed forms as ARKit's
+     * eyeLook shapes need (AU61L: the left eye turns left). The upper lid follows vertical
+     * gaze: up by 0.15 of a closure, down by 0.3. */
+    {61, "eyes turn left", 1, {{"eye_yaw", 1.0f}}},
+    {62, "eyes turn right", 1, {{"eye_yaw", -1.0f}}},
+    {63, "eyes up", 1, {{"eye_pitch", 1.0f}, {"eyelid_upper", -0.15f}}},
+    {64, "eyes down", 1, {{"eye_pitch", -1.0f}, {"eyelid_upper", 0.3f}, {"eyelid_fit", 0.3f}}},
+    /* The tongue (rigs of a mesh with one): AU19 shows it; the tongue raiser (no FACS number)
+     * lays its tip behind the upper teeth, for T, D, N, L and TH. */
+    {19, "tongue show", 0, {{"tongue_out", 1.0f}}},
+    {0, "tongue raiser", 0, {{"tongue_raise", 1.0f}}},
 };
 
 #define FACS_ROWS (sizeof FACS / sizeof FACS[0])
@@ -389,13 +552,16 @@ static uint32_t expand_facs(facs_units *f, const fm_muscle_desc *muscles, uint32
     uint32_t n = 0;
     for (size_t i = 0; i < FACS_ROWS; i++) {
         const facs_row *row = &FACS[i];
-        for (int form = 0; form <= 2 * row->paired; form++, n++) {
+        for (int form = 0; form <= 2 * row->paired; form++) {
             static const char *const letter[3] = {"", "L", "R"}, *const word[3] = {"", " (left)",
                                                                                    " (right)"};
             fm_action_unit_desc *u = &f->units[n];
             fm_action_unit_desc_default(u);
-            snprintf(f->names[n], sizeof f->names[n], "AU%u%s", (unsigned)row->number,
-                     letter[form]);
+            if (row->number == 0)
+                snprintf(f->names[n], sizeof f->names[n], "%s", TONGUE_UP_NAME);
+            else
+                snprintf(f->names[n], sizeof f->names[n], "AU%u%s", (unsigned)row->number,
+                         letter[form]);
             snprintf(f->descriptions[n], sizeof f->descriptions[n], "%s%s", row->description,
                      word[form]);
             u->name = f->names[n];
@@ -403,6 +569,7 @@ static uint32_t expand_facs(facs_units *f, const fm_muscle_desc *muscles, uint32
             u->number = row->number;
             u->side = form == 0 ? FM_SIDE_BOTH : (form == 1 ? FM_SIDE_LEFT : FM_SIDE_RIGHT);
             uint32_t c = 0;
+            int principal = 1; /* the row's first muscle is placed (for its form's sides) */
             for (size_t k = 0; k < ROW_CHANNELS && row->channels[k].muscle; k++) {
                 for (int s = 0; s < 2; s++) {
                     if (row->paired && form != 0 && form != s + 1)
@@ -411,8 +578,10 @@ static uint32_t expand_facs(facs_units *f, const fm_muscle_desc *muscles, uint32
                         continue;
                     snprintf(f->muscle_names[n][c], sizeof f->muscle_names[n][c], "%s%s",
                              row->channels[k].muscle, row->paired ? (s ? "_r" : "_l") : "");
-                    if (missing_optional(muscles, muscle_count, f->muscle_names[n][c]))
+                    if (missing_optional(muscles, muscle_count, f->muscle_names[n][c])) {
+                        principal &= k != 0;
                         continue;
+                    }
                     f->muscles[n][c] = f->muscle_names[n][c];
                     f->weights[n][c] = row->channels[k].weight;
                     c++;
@@ -421,6 +590,10 @@ static uint32_t expand_facs(facs_units *f, const fm_muscle_desc *muscles, uint32
             u->muscles = f->muscles[n];
             u->weights = f->weights[n];
             u->channel_count = c;
+            /* A unit whose own muscle was not placed (gaze without eyeballs, the tongue's without
+             * a tongue) is not in this rig, even where it also moves a lid. */
+            if (c > 0 && principal)
+                n++;
         }
     }
     return n;

@@ -81,6 +81,9 @@ enum {
     G_LIP_SEAL_LOWER,
     G_EYELID_FIT_L,
     G_EYELID_FIT_R,
+    G_JAW_BONE,    /* the jaw rotation's weights: jaw, with the parts inside that follow it */
+    G_TEETH_LOWER, /* read only, never inferred: what jaw_bone adds to the jaw */
+    G_TONGUE,
     G_COUNT
 };
 
@@ -109,6 +112,9 @@ static const char *const GROUP_NAMES[G_COUNT] = {
     "lip_seal_lower",
     "eyelid_fit_l",
     "eyelid_fit_r",
+    "jaw_bone",
+    "teeth_lower",
+    "tongue",
 };
 
 /* The masks that get sided forms, in the order of the G_SIDED names. */
@@ -1449,6 +1455,12 @@ fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
                 }
             }
         }
+        /* A mesh with lower teeth or a tongue of its own: they turn with the jaw. */
+        int inside = g.have[G_TEETH_LOWER] || g.have[G_TONGUE];
+        if (!g.have[G_JAW_BONE] && inside)
+            for (uint32_t v = 0; v < g.n; v++)
+                g.w[G_JAW_BONE][v] =
+                    fmaxf(g.w[G_JAW][v], fmaxf(g.w[G_TEETH_LOWER][v], g.w[G_TONGUE][v]));
         for (int k = 0; k < G_COUNT; k++) {
             int optional = k == G_EYEBALL_L || k == G_EYEBALL_R || k == G_EYELID_LOWER_L ||
                            k == G_EYELID_LOWER_R;
@@ -1458,6 +1470,10 @@ fm_result fm__infer_groups(const fm_mesh *mesh, const fm__face_frame *frame,
                 optional = 1, g.emit[k] = !g.have[k] && out->seal.valid;
             else if (k == G_EYELID_FIT_L || k == G_EYELID_FIT_R)
                 optional = 1, g.emit[k] = !g.have[k] && out->lid[k - G_EYELID_FIT_L].corrected;
+            else if (k == G_JAW_BONE)
+                optional = 1, g.emit[k] = !g.have[k] && inside;
+            else if (k == G_TEETH_LOWER || k == G_TONGUE)
+                g.emit[k] = 0;
             else
                 g.emit[k] = !g.have[k];
             if (optional && members(g.w[k], g.n) == 0)

@@ -24,7 +24,9 @@
  *    times a smooth step across the mid-plane (0.5 on it), so that the left and right forms of
  *    a paired muscle add up to the mask on the midline;
  *  - lip_seal_upper, lip_seal_lower: only when the lips are apart at rest (see fm__lip_seal);
- *  - eyelid_fit_l/_r: only where one rotation cannot close an inferred lid (see fm__lid_fit). */
+ *  - eyelid_fit_l/_r: only where one rotation cannot close an inferred lid (see fm__lid_fit);
+ *  - jaw_bone: only for a mesh with its own teeth_lower or tongue group: the larger of jaw and
+ *    those two, so that the jaw rotation turns the teeth and tongue with the chin. */
 
 /* The rotation that closes one upper lid, for the eyelid_upper_<side> group: about the line
  * through `pivot` along `axis` (mesh coordinates; axis a unit vector), by `closure` radians at

@@ -1,13 +1,17 @@
 /* The coarticulation model's parameters and shapes (see coarticulation.h and docs/manual.md
  * section 10.3). */
 #include <math.h>
+#include <string.h>
 
 #include "coarticulation.h"
 #include "constants.h"
 
-fm__articulator fm__articulator_of(uint32_t facs_number)
+fm__articulator fm__articulator_of(uint32_t facs_number, const char *name)
 {
+    if (facs_number == 0 && name && strcmp(name, "tongue_up") == 0)
+        return FM__ART_TONGUE;
     switch (facs_number) {
+    case 19: return FM__ART_TONGUE;
     case 26:
     case 27: return FM__ART_JAW;
     case 23:
@@ -26,18 +30,20 @@ fm__articulator fm__articulator_of(uint32_t facs_number)
     }
 }
 
-/* Rows: classes; columns: jaw, lips, round, spread, raise, other.
+/* Rows: classes; columns: jaw, lips, round, spread, raise, other, tongue.
  * Lip consonants outweigh vowels on the articulators they need (and are critical on them,
  * see fm__critical); rounded consonants own rounding (the lips round early for "w" and "sh");
  * lingual consonants leave the lips to their neighbours (the "s" of "sue" is rounded, that of
- * "see" spread); vowels own the jaw against the lingual consonants. */
+ * "see" spread); vowels own the jaw against the lingual consonants, which own the tongue
+ * (strongly, but not critically: a tip that had to reach the ridge at every T would jump
+ * faster than the jaw may). */
 static const float DOMINANCE[FM__CLASS_COUNT][FM__ART_COUNT] = {
-    /* silence     */ {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f},
-    /* bilabial    */ {20.0f, 20.0f, 1.0f, 2.0f, 20.0f, 1.0f},
-    /* labiodental */ {20.0f, 20.0f, 2.0f, 2.0f, 20.0f, 1.0f},
-    /* rounded     */ {3.0f, 3.0f, 30.0f, 10.0f, 3.0f, 1.0f},
-    /* lingual     */ {3.0f, 2.0f, 0.3f, 0.3f, 1.0f, 1.0f},
-    /* vowel       */ {10.0f, 6.0f, 10.0f, 10.0f, 3.0f, 3.0f},
+    /* silence     */ {1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f, 1.0f},
+    /* bilabial    */ {20.0f, 20.0f, 1.0f, 2.0f, 20.0f, 1.0f, 1.0f},
+    /* labiodental */ {20.0f, 20.0f, 2.0f, 2.0f, 20.0f, 1.0f, 1.0f},
+    /* rounded     */ {3.0f, 3.0f, 30.0f, 10.0f, 3.0f, 1.0f, 2.0f},
+    /* lingual     */ {3.0f, 2.0f, 0.3f, 0.3f, 1.0f, 1.0f, 8.0f},
+    /* vowel       */ {10.0f, 6.0f, 10.0f, 10.0f, 3.0f, 3.0f, 2.0f},
 };
 
 int fm__critical(fm__phoneme_class kind, fm__articulator art)

@@ -10,7 +10,8 @@
 
 #include "phoneme.h"
 
-/* The articulators a speech action unit belongs to, decided by its FACS number. */
+/* The articulators a speech action unit belongs to, decided by its FACS number (and, for the
+ * tongue raiser, which FACS does not number, by its name "tongue_up"). */
 typedef enum fm__articulator {
     FM__ART_JAW,    /* AU26, AU27 */
     FM__ART_LIPS,   /* opening and closing: AU23, AU24, AU25, AU28 */
@@ -18,10 +19,11 @@ typedef enum fm__articulator {
     FM__ART_SPREAD, /* AU12, AU14, AU20 */
     FM__ART_RAISE,  /* one lip up or down: AU10, AU16, AU17 */
     FM__ART_OTHER,
+    FM__ART_TONGUE, /* AU19, tongue_up */
     FM__ART_COUNT
 } fm__articulator;
 
-fm__articulator fm__articulator_of(uint32_t facs_number);
+fm__articulator fm__articulator_of(uint32_t facs_number, const char *name);
 
 /* The dominance of a segment's class over one articulator at the segment's centre. */
 float fm__dominance(fm__phoneme_class kind, fm__articulator art);

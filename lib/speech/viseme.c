@@ -25,17 +25,18 @@ typedef struct default_shape {
 /* In viseme order. Jaw opening (AU26) follows vowel openness, aa > oh > E > ih; lips part
  * (AU25) for every open shape; PP presses the closed lips; FF lifts the upper lip off the
  * lower one, which stays on the lip line where the upper teeth are; rounding is AU18 (pucker)
- * with AU22 (funnel); spreading is AU20. */
+ * with AU22 (funnel); spreading is AU20. The tongue's tip rises to the ridge behind the upper
+ * teeth for T, D (DD), N, L (nn) and TH, where it also shows between the teeth (AU19). */
 static const default_shape DEFAULT_SHAPES[FM_VISEME_COUNT] = {
     /* sil */ {{{NULL, 0}}},
     /* PP  */ {{{"AU24", 0.5f}}},
     /* FF  */ {{{"AU10", 0.6f}}},
-    /* TH  */ {{{"AU25", 0.35f}, {"AU26", 0.2f}}},
-    /* DD  */ {{{"AU25", 0.3f}, {"AU26", 0.2f}}},
+    /* TH  */ {{{"AU25", 0.35f}, {"AU26", 0.2f}, {"AU19", 0.3f}, {"tongue_up", 0.3f}}},
+    /* DD  */ {{{"AU25", 0.3f}, {"AU26", 0.2f}, {"tongue_up", 1.0f}}},
     /* kk  */ {{{"AU25", 0.3f}, {"AU26", 0.25f}}},
     /* CH  */ {{{"AU22", 0.6f}, {"AU25", 0.3f}, {"AU26", 0.15f}}},
     /* SS  */ {{{"AU20", 0.35f}, {"AU25", 0.35f}, {"AU26", 0.08f}}},
-    /* nn  */ {{{"AU25", 0.3f}, {"AU26", 0.2f}}},
+    /* nn  */ {{{"AU25", 0.3f}, {"AU26", 0.2f}, {"tongue_up", 0.9f}}},
     /* RR  */ {{{"AU18", 0.35f}, {"AU22", 0.35f}, {"AU25", 0.2f}, {"AU26", 0.15f}}},
     /* aa  */ {{{"AU25", 0.6f}, {"AU26", 1.0f}}},
     /* E   */ {{{"AU20", 0.3f}, {"AU25", 0.5f}, {"AU26", 0.6f}}},
@@ -103,6 +104,12 @@ static fm_result read_given(const fm_phonemes_desc *desc, fm_viseme_desc *given,
     return FM_OK;
 }
 
+/* The default shapes' tongue units, which only rigs of a mesh with a tongue have. */
+static int tongue_unit(const char *name)
+{
+    return strcmp(name, "AU19") == 0 || strcmp(name, "tongue_up") == 0;
+}
+
 /* Writes viseme v's shape, given (d) or default (d NULL), into dense[] (one value per rig
  * action unit). */
 static fm_result resolve_shape(const fm_rig *rig, const fm_viseme_desc *d, uint32_t v, float *dense,
@@ -123,6 +130,9 @@ static fm_result resolve_shape(const fm_rig *rig, const fm_viseme_desc *d, uint3
     } else {
         for (const unit_value *u = DEFAULT_SHAPES[v].units; count < DEFAULT_UNITS_MAX && u->unit;
              u++) {
+            uint32_t found;
+            if (tongue_unit(u->unit) && fm_rig_find_action_unit(rig, u->unit, &found) != FM_OK)
+                continue; /* a rig of a mesh without a tongue */
             names[count] = u->unit;
             values[count++] = u->value;
         }
@@ -175,7 +185,7 @@ static void fill(fm_phonemes *ph, const fm_rig *rig, const float *dense)
             continue;
         const fm__action_unit *u = &rig->action_units[a_i];
         ph->units[k] = a_i;
-        ph->articulators[k] = (uint8_t)fm__articulator_of(u->number);
+        ph->articulators[k] = (uint8_t)fm__articulator_of(u->number, u->name);
         for (uint32_t c = 0; c < u->channel_count; c++)
             if (u->weights[c] != 0.0f)
                 ph->owned[u->muscles[c]] = 1;

@@ -462,7 +462,12 @@ int main(int argc, char **argv)
     const char *dir = argv[1];
     fm_error err;
     fm_rig *rig = NULL;
-    CHECK(fm_rig_create_default(NULL, &rig, &err), "fm_rig_create_default", &err);
+    /* Detail 1: the whole head at its smallest, so that the readback in pure Python stays
+     * quick; every part and muscle of the other details is there. */
+    fm_default_rig_desc rd;
+    fm_default_rig_desc_default(&rd);
+    rd.detail = 1;
+    CHECK(fm_rig_create_default(&rd, &rig, &err), "fm_rig_create_default", &err);
     fm_rig_info ri;
     QUERY_INIT(ri);
     fm_rig_get_info(rig, &ri);

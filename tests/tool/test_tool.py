@@ -523,11 +523,12 @@ class BakeTest(ToolTest):
         self.assertEqual(status, 0, err)
         info = json.loads(stdout)
         self.assertEqual((info["kind"], info["container"]), ("glTF 2.0 file", "GLB"))
-        self.assertEqual(info["mesh"]["vertices"], 636)
+        self.assertEqual(info["mesh"]["vertices"], 1570)
         self.assertEqual(info["morph_targets"], 52)
         self.assertEqual(list(info["targets"]), ARKIT)
         self.assertGreater(info["targets"]["jawOpen"], 0)
-        self.assertEqual(info["targets"]["tongueOut"], 0)  # a shape the rig cannot make
+        self.assertGreater(info["targets"]["tongueOut"], 0)  # the tongue shows
+        self.assertEqual(info["targets"]["cheekPuff"], 0)  # a shape the rig cannot make
         with open(glb, "rb") as f:
             data = f.read()
         cut = self.path("cut.glb")
@@ -568,8 +569,8 @@ def read_csv(path):
 
 
 class SolveTest(ToolTest):
-    # The built-in face at detail 1 (636 vertices) keeps each run quick; bake gives its rest
-    # positions and action unit motions (the first 636 glTF vertices are the mesh's, in order).
+    # The built-in face at detail 1 (1570 vertices) keeps each run quick; bake gives its rest
+    # positions and action unit motions (the first 1570 glTF vertices are the mesh's, in order).
     def face(self):
         glb = self.path("face.glb")
         status, _, err = run("bake", "--detail", "1", "--no-normals", "-q", "-o", glb)
@@ -577,9 +578,9 @@ class SolveTest(ToolTest):
         with open(glb, "rb") as f:
             gltf, binary = glb_chunks(f.read())
         prim = gltf["meshes"][0]["primitives"][0]
-        rest = glb_vec3s(gltf, binary, prim["attributes"]["POSITION"])[:636]
+        rest = glb_vec3s(gltf, binary, prim["attributes"]["POSITION"])[:1570]
         names = gltf["meshes"][0]["extras"]["targetNames"]
-        deltas = {n: glb_vec3s(gltf, binary, t["POSITION"])[:636]
+        deltas = {n: glb_vec3s(gltf, binary, t["POSITION"])[:1570]
                   for n, t in zip(names, prim["targets"])}
         return rest, names, deltas
 
@@ -614,7 +615,7 @@ class SolveTest(ToolTest):
         for r in rows:
             self.assertLess(max(abs(v) for v in r[1:-1]), 1e-5, r)
             self.assertLess(r[-1], 1e-6)
-        self.assertRegex(err, r"3 frames, 56 action units: rms error over the eye distance "
+        self.assertRegex(err, r"3 frames, 70 action units: rms error over the eye distance "
                               r"median [0-9.e+-]+, worst [0-9.e+-]+; [0-9.]+ ms a frame")
 
     def test_a_posed_frame_solves_back_to_its_action_unit(self):
@@ -628,7 +629,7 @@ class SolveTest(ToolTest):
         # The regularisation (1e-4 of a unit's motion per unit value squared) shrinks the
         # value by about that share; 0.02 leaves room for the sparsity term too.
         self.assertAlmostEqual(value, 0.6, delta=0.02)
-        rest_rms = math.sqrt(sum(0.36 * sum(c * c for c in d) for d in deltas["AU12"]) / 636)
+        rest_rms = math.sqrt(sum(0.36 * sum(c * c for c in d) for d in deltas["AU12"]) / 1570)
         self.assertLess(row["rms_error"], 0.05 * rest_rms)
 
     def test_align_undoes_a_rotated_scaled_image_space_copy(self):
@@ -696,6 +697,7 @@ class SolveTest(ToolTest):
                              path, "-o", out)
         self.assertEqual(status, 0, err)
         header, rows = read_csv(out)
+        # the MediaPipe mesh has no eyeballs or tongue: 56 units
         self.assertEqual(len(header), 1 + 56 + 1)
         for r in rows:
             self.assertLess(max(abs(v) for v in r[1:-1]), 1e-4, r)
@@ -710,7 +712,7 @@ class SolveTest(ToolTest):
         short = row[:row.rindex(",")]  # the last z gone: found at the end of the line
         cases = [
             ("short.csv", lines[:2] + [short], "%d:" % 3 + "%d: error: expected z of target "
-             "635" % (len(short) + 1)),
+             "1569" % (len(short) + 1)),
             ("long.csv", lines[:2] + [row + ",7"], "3:%d: error: expected the end of the row" %
              (len(row) + 2)),
             ("word.csv", lines[:2] + ["0.1,abc" + row[row.index(",", 2):]],
