@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.21)
-project(facemuscle VERSION 0.6.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
+project(facemuscle VERSION 0.7.0 DESCRIPTION "Pseudo-muscle facial animation for polygon meshes"
         LANGUAGES C)
 
 include(GNUInstallDirs)
@@ -86,7 +86,7 @@ set(FM_LAYER_rig_SOURCES arkit.c default_expressions.c default_rig.c expression.
 set(FM_LAYER_rig_BELOW common mesh muscle)
 set(FM_LAYER_speech_SOURCES coarticulation.c io_live_link.c io_track.c phoneme.c track.c viseme.c)
 set(FM_LAYER_speech_BELOW common mesh muscle rig)
-set(FM_LAYER_face_SOURCES face.c)
+set(FM_LAYER_face_SOURCES face.c idle.c)
 set(FM_LAYER_face_BELOW common mesh muscle rig speech)
 set(FM_LAYER_geoface_SOURCES activation_table.c io_waters.c)
 set(FM_LAYER_geoface_BELOW common mesh muscle)

@@ -32,7 +32,7 @@ foreach(t test_common test_text test_mesh test_muscle test_kernel test_kernel_di
     test_rig test_expression test_face test_phoneme
     test_track test_io_track test_normals test_prepare test_infer_groups test_landmark_rig
     test_rig_file test_save_file test_input_limits test_utf8_rules test_alloc_failures test_threads
-    test_shape test_arkit test_live_link test_gltf_write test_gltf_read test_solve test_audio)
+    test_shape test_arkit test_live_link test_gltf_write test_gltf_read test_solve test_audio test_idle test_face_parts)
   fm_add_test(${t})
 endforeach()
 
@@ -138,7 +138,7 @@ target_sources(bench_evaluate PRIVATE bench/crowd.c)
 # Fuzz targets (tests/fuzz): one per parser and per create function that takes caller data.
 set(FM_FUZZ_TARGETS fuzz_obj fuzz_waters fuzz_track fuzz_rig fuzz_landmarks fuzz_names
     fuzz_mesh_desc fuzz_muscles_desc fuzz_rig_desc fuzz_solver_desc fuzz_gltf fuzz_live_link
-    fuzz_wav)
+    fuzz_wav fuzz_idle_desc)
 # With FM_BUILD_FUZZERS (clang), libFuzzer programs that run until stopped (.ci/run gives each a
 # short pass).
 if(FM_BUILD_FUZZERS)

@@ -46,6 +46,9 @@ struct fm_face {
     float *arkit_weights;
     uint32_t arkit_use_count;
     arkit_use *arkit_uses;
+    /* Idle motion input: its unit values at the time last set (all 0 without one). */
+    const fm_idle *idle;
+    float *idle_units;
     /* Expression weights live apart: the set may grow after the face was made. */
     uint32_t weight_capacity;
     float *expression_weights;
@@ -127,6 +130,7 @@ static fm_face *plan(fm__layout *l, fm_face *scratch, uint32_t muscles, uint32_t
     FM_LAYOUT_TAKE_PACKED(l, face->unit_totals, units);
     FM_LAYOUT_TAKE_PACKED(l, face->speech_units, units);
     FM_LAYOUT_TAKE_PACKED(l, face->speech_muscles, muscles);
+    FM_LAYOUT_TAKE_PACKED(l, face->idle_units, units);
     FM_LAYOUT_TAKE_PACKED(l, face->arkit_weights, FM_ARKIT_SHAPE_COUNT);
     FM_LAYOUT_TAKE_PACKED(l, face->arkit_uses, arkit_uses);
     return face;
@@ -296,6 +300,14 @@ static void mix_speech(fm_face *face)
         }
 }
 
+/* The lid closers (AU43, AU45, AU46 and their sided forms) take the larger of the idle motion
+ * and the other inputs, so that a blink never adds to a closed eye. */
+static int lid_closer(const fm_face *face, uint32_t unit)
+{
+    uint32_t number = face->rig->action_units[unit].number;
+    return number == 43 || number == 45 || number == 46;
+}
+
 /* Recomputes the activations from the inputs: the mixing rule of the header, in one place. */
 static void resolve(fm_face *face)
 {
@@ -316,6 +328,13 @@ static void resolve(fm_face *face)
         if (w != 0.0f)
             face->unit_totals[t->unit] += w * t->value;
     }
+    if (face->idle)
+        for (uint32_t a = 0; a < face->unit_count; a++) {
+            float v = face->idle_units[a];
+            if (v != 0.0f)
+                face->unit_totals[a] = lid_closer(face, a) ? fmaxf(face->unit_totals[a], v)
+                                                           : face->unit_totals[a] + v;
+        }
     memcpy(face->activations, face->muscle_values, face->muscle_count * sizeof(float));
     for (uint32_t a = 0; a < face->unit_count; a++) {
         float v = face->unit_totals[a];
@@ -342,6 +361,8 @@ void fm_face_reset(fm_face *face)
     face->speech = NULL;
     face->presence = 0.0f;
     memset(face->speech_units, 0, face->unit_count * sizeof(float));
+    face->idle = NULL;
+    memset(face->idle_units, 0, face->unit_count * sizeof(float));
     resolve(face);
 }
 
@@ -595,6 +616,182 @@ fm_result fm_face_set_track(fm_face *face, const fm_track *track, double time, f
         fm_track_evaluate_arkit(track, time, face->arkit_weights, FM_ARKIT_SHAPE_COUNT);
     face->speech = track->phonemes;
     resolve(face);
+    fm__ok(err);
+    return FM_OK;
+}
+
+fm_result fm_face_set_idle(fm_face *face, const fm_idle *idle, double time, fm_error *err)
+{
+    static const char fn[] = "fm_face_set_idle";
+    if (!face)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
+    if (!idle) {
+        face->idle = NULL;
+        memset(face->idle_units, 0, face->unit_count * sizeof(float));
+        resolve(face);
+        fm__ok(err);
+        return FM_OK;
+    }
+    fm_idle_info info = {sizeof info, 0, 0, 0, 0.0, NULL};
+    fm_idle_get_info(idle, &info);
+    if (info.rig != face->rig)
+        return fm__fail(err, FM_ERR_INVALID_ARG,
+                        "%s: the idle generator is over another rig than the face's", fn);
+    if (!isfinite(time))
+        return fm__fail(err, FM_ERR_NOT_FINITE, "%s: time is not finite", fn);
+    fm_idle_evaluate(idle, time, face->idle_units, face->unit_count);
+    face->idle = idle;
+    resolve(face);
+    fm__ok(err);
+    return FM_OK;
+}
+
+/* ---- gaze ---------------------------------------------------------------------------------- */
+
+/* One eye's gaze rotations: the indices of its eye_yaw and eye_pitch muscles and their
+ * rotations as built (pivot, unit axes, radians per unit, activation ranges). */
+typedef struct eye {
+    uint32_t muscle[2];
+    double pivot[3], axis[2][3], per_unit[2], lo[2], hi[2];
+} eye;
+
+static int find_eye(const fm_face *face, int side, eye *e)
+{
+    static const char *const names[2][2] = {{"eye_yaw_l", "eye_pitch_l"},
+                                            {"eye_yaw_r", "eye_pitch_r"}};
+    for (int k = 0; k < 2; k++) {
+        fm_muscle_desc d;
+        fm_muscle_desc_default(&d, FM_MUSCLE_ROTATION);
+        if (fm_muscles_find(face->rig->muscles, names[side][k], &e->muscle[k]) != FM_OK ||
+            fm_muscles_get_muscle(face->rig->muscles, e->muscle[k], &d, NULL) != FM_OK ||
+            d.kind != FM_MUSCLE_ROTATION || d.angle_per_unit == 0.0f)
+            return 0;
+        for (int i = 0; i < 3; i++) {
+            e->axis[k][i] = d.axis[i];
+            if (k == 0)
+                e->pivot[i] = d.pivot[i];
+        }
+        e->per_unit[k] = d.angle_per_unit;
+        e->lo[k] = d.min_activation;
+        e->hi[k] = d.max_activation;
+    }
+    return 1;
+}
+
+static void cross3(const double a[3], const double b[3], double out[3])
+{
+    out[0] = a[1] * b[2] - a[2] * b[1];
+    out[1] = a[2] * b[0] - a[0] * b[2];
+    out[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static double dot3(const double a[3], const double b[3])
+{
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+/* The unit vector f turned about the unit axis a by angle t (Rodrigues), minus f: the
+ * displacement a rotation muscle gives the point f about its pivot. */
+static void turn_offset(const double f[3], const double a[3], double t, double out[3])
+{
+    double c = cos(t), s = sin(t), axf[3];
+    cross3(a, f, axf);
+    double k = dot3(a, f) * (1.0 - c);
+    for (int i = 0; i < 3; i++)
+        out[i] = f[i] * c + axf[i] * s + a[i] * k - f[i];
+}
+
+/* Where the eye looks with angles t[2]: its forward point (unit length from the pivot) moved by
+ * both rotations, their displacements added as the additive layer adds them. */
+static void gaze_of(const eye *e, const double forward[3], const double t[2], double out[3])
+{
+    double d0[3], d1[3];
+    turn_offset(forward, e->axis[0], t[0], d0);
+    turn_offset(forward, e->axis[1], t[1], d1);
+    for (int i = 0; i < 3; i++)
+        out[i] = forward[i] + d0[i] + d1[i];
+}
+
+/* The two angles (sideways about axis[0], then about axis[1]) of a direction, in the eye's
+ * own frame: forward, side = axis[0] x forward, up = axis[1] x forward. */
+static void angles_of(const double v[3], const double forward[3], const double side[3],
+                      const double up[3], double out[2])
+{
+    double f = dot3(v, forward), s = dot3(v, side), u = dot3(v, up);
+    out[0] = atan2(s, f);
+    out[1] = atan2(u, sqrt(f * f + s * s));
+}
+
+/* Angles that make the eye look along `want` (a unit vector), by fixed-point steps on the
+ * angle error: the two rotations nearly commute for gaze angles, so a few steps settle it. */
+static void aim(const eye *e, const double forward[3], const double want[3], double t[2])
+{
+    double side[3], up[3], goal[2], got[2], v[3];
+    cross3(e->axis[0], forward, side);
+    cross3(e->axis[1], forward, up);
+    angles_of(want, forward, side, up, goal);
+    t[0] = goal[0];
+    t[1] = goal[1];
+    for (int step = 0; step < 30; step++) {
+        gaze_of(e, forward, t, v);
+        angles_of(v, forward, side, up, got);
+        double d0 = goal[0] - got[0], d1 = goal[1] - got[1];
+        t[0] += d0;
+        t[1] += d1;
+        if (fabs(d0) + fabs(d1) < 1e-12)
+            break;
+    }
+}
+
+fm_result fm_face_look_at(fm_face *face, const float *target, int32_t *out_reached,
+                          fm_error *err)
+{
+    static const char fn[] = "fm_face_look_at";
+    if (out_reached)
+        *out_reached = 0;
+    if (!face)
+        return fm__fail(err, FM_ERR_INVALID_ARG, "%s: face must not be NULL", fn);
+    eye eyes[2];
+    if (!find_eye(face, 0, &eyes[0]) || !find_eye(face, 1, &eyes[1]))
+        return fm__fail(err, FM_ERR_UNSUPPORTED,
+                        "%s: the rig has no gaze rotations (eye_yaw_l/_r, eye_pitch_l/_r)", fn);
+    if (target && !(isfinite(target[0]) && isfinite(target[1]) && isfinite(target[2])))
+        return fm__fail(err, FM_ERR_NOT_FINITE, "%s: target is not finite", fn);
+    float values[2][2] = {{0.0f, 0.0f}, {0.0f, 0.0f}};
+    int32_t reached = 1;
+    for (int side = 0; side < 2 && target; side++) {
+        const eye *e = &eyes[side];
+        /* At rest the eye looks along the normal of its two axes' plane, to the face's front. */
+        double forward[3], want[3];
+        cross3(e->axis[0], e->axis[1], forward);
+        double len = sqrt(dot3(forward, forward)), dist = 0.0;
+        for (int i = 0; i < 3; i++) {
+            forward[i] /= len;
+            want[i] = (double)target[i] - e->pivot[i];
+            dist += want[i] * want[i];
+        }
+        dist = sqrt(dist);
+        if (!(dist > 1e-9 * (1.0 + fabs(e->pivot[0]) + fabs(e->pivot[1]) + fabs(e->pivot[2]))))
+            return fm__fail(err, FM_ERR_RANGE, "%s: the target is at the %s eye's pivot", fn,
+                            side ? "right" : "left");
+        for (int i = 0; i < 3; i++)
+            want[i] /= dist;
+        double t[2];
+        aim(e, forward, want, t);
+        for (int k = 0; k < 2; k++) {
+            double v = t[k] / e->per_unit[k];
+            if (v < e->lo[k] || v > e->hi[k] || !isfinite(v))
+                reached = 0;
+            v = !isfinite(v) ? 0.0 : (v < e->lo[k] ? e->lo[k] : (v > e->hi[k] ? e->hi[k] : v));
+            values[side][k] = (float)v;
+        }
+    }
+    for (int side = 0; side < 2; side++)
+        for (int k = 0; k < 2; k++)
+            face->muscle_values[eyes[side].muscle[k]] = values[side][k];
+    resolve(face);
+    if (out_reached)
+        *out_reached = reached;
     fm__ok(err);
     return FM_OK;
 }

@@ -303,6 +303,11 @@ static void open_inputs(bad_fixture *f)
     in->solver_desc.allocator = a;
     fm_audio_desc_default(&in->audio_desc);
     in->audio_desc.allocator = a;
+    fm_idle_desc_default(&in->idle_desc);
+    in->idle_desc.allocator = a;
+    const float ahead[3] = {0.02f, 0.01f, 0.5f}, broken[3] = {0.0f, NAN, 0.5f};
+    memcpy(in->look_target, ahead, sizeof ahead);
+    memcpy(in->nan_target, broken, sizeof broken);
 }
 
 static void open_outputs(bad_fixture *f)
@@ -327,6 +332,7 @@ static void open_outputs(bad_fixture *f)
     SIZED(arkit_shape);
     SIZED(solver_info);
     SIZED(audio_info);
+    SIZED(idle_info);
     SIZED(solve_report);
 #undef SIZED
 }
@@ -398,6 +404,11 @@ static void fixture_open(bad_fixture *f)
     fm_solver_desc_default(&sd);
     sd.allocator = a;
     check(fm_solver_create(f->rig, &sd, &f->solver, &err), &err, "the solver");
+    fm_idle_desc id;
+    fm_idle_desc_default(&id);
+    id.seed = 1;
+    id.allocator = a;
+    check(fm_idle_create(f->rig, &id, &f->idle, &err), &err, "the idle generator");
     fm_audio_desc ad;
     fm_audio_desc_default(&ad);
     ad.allocator = a;
@@ -428,6 +439,7 @@ static int fixture_close(bad_fixture *f)
 {
     fm_solver_destroy(f->solver);
     fm_audio_destroy(f->audio);
+    fm_idle_destroy(f->idle);
     fm_face_destroy(f->face);
     fm_track_destroy(f->track);
     fm_phonemes_destroy(f->phonemes);

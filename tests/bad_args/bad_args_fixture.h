@@ -37,6 +37,8 @@ typedef struct bad_outputs {
     fm_solver_info solver_info;
     fm_solve_report solve_report;
     fm_audio_info audio_info;
+    fm_idle_info idle_info;
+    fm_idle_blink idle_blink;
     /* Descriptors filled by queries and by the _default functions. */
     fm_mesh_desc mesh_desc;
     fm_mesh_prepare_desc prepare_desc;
@@ -64,9 +66,11 @@ typedef struct bad_outputs {
     fm_gltf_read_desc gltf_read_desc;
     fm_solver_desc solver_desc;
     fm_audio_desc audio_desc;
+    fm_idle_desc idle_desc;
     /* Single values and pointers into objects. */
     uint32_t index, count;
     int32_t owned;
+    int32_t reached;
     float weight, presence;
     const char *name;
     const float *values;
@@ -122,6 +126,8 @@ typedef struct bad_inputs {
     fm_gltf_read_desc gltf_read_desc;
     fm_solver_desc solver_desc;
     fm_audio_desc audio_desc;
+    fm_idle_desc idle_desc;
+    float look_target[3], nan_target[3]; /* a point ahead of the face, and one with a NaN */
     float rest[BAD_MAX_FLOATS];           /* the mesh's rest positions, packed */
     float zeros[BAD_MAX_CHANNELS];        /* activations, unit values, weights: all 0 */
     float activations[BAD_MAX_CHANNELS];  /* the face's own, as fm_face_get_activations */
@@ -142,6 +148,7 @@ typedef struct bad_fixture {
     fm_activation_table *table;
     fm_solver *solver; /* over the rig's action units, every vertex */
     fm_audio *audio;   /* read from wav_data */
+    fm_idle *idle;     /* over the rig, seed 1 */
     uint32_t vertex_count, muscle_count, unit_count, expression_count;
     fm_error err;
     bad_inputs in;
