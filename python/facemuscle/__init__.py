@@ -2,8 +2,8 @@
 
 The layers of the C library, one module each: mesh (Mesh, OBJ files), muscles (Muscle,
 Muscles), rig (ActionUnit, Rig), expressions (Expression, Expressions), speech (the phoneme
-and viseme vocabulary, Phonemes, Track), face (Face) and waters (geoface's data files). The
-shortest path:
+and viseme vocabulary, Phonemes, Track), idle (Idle: blinks, gaze, brows, breath), face (Face)
+and waters (geoface's data files). The shortest path:
 
     import facemuscle as fm
     face = fm.Face()                     # the ready face: built-in face, rig, expressions
@@ -18,7 +18,7 @@ Plain data are properties (mesh.landmarks, rig.action_unit_names, face.rig, trac
 ...).
 
 Importing finds the shared library (FACEMUSCLE_LIBRARY, beside the package, the build tree,
-the system) and checks its version (0.6.x: before 1.0 every minor release may change the ABI);
+the system) and checks its version (0.7.x: before 1.0 every minor release may change the ABI);
 see library_path and library_version.
 """
 
@@ -38,6 +38,7 @@ from .speech import (Phonemes, Track, TrackFormat, TimedPhoneme, PHONEME_COUNT, 
                      phonemes, visemes, find_phoneme, find_viseme, phoneme_from_espeak,
                      phoneme_from_rhubarb)
 from . import speech
+from .idle import Idle, IdleBlink, IdleFlags
 from .face import Face
 from .solve import Solver, SolveResult, SolveSpace
 from .audio import Audio, AudioEncoding
@@ -48,7 +49,7 @@ from . import waters
 from .waters import ActivationTable
 from ._buffers import numpy_available
 
-__version__ = "0.6.0"
+__version__ = "0.7.0"
 
 __all__ = [
     "ARKIT_SHAPE_COUNT", "ActionUnit", "ActivationTable", "ArkitShape", "Audio",
@@ -56,12 +57,14 @@ __all__ = [
     "BUILTIN_FACE_VERTICES", "ClosedError",
     "CombineMode", "DegenerateError", "DuplicateNameError", "ERROR_CLASSES", "EXPECTED_MAJOR",
     "EXPECTED_MINOR", "Error", "Expression", "Expressions", "Face", "FileError",
-    "IndexRangeError", "InvalidArgumentError", "LibraryNotFoundError", "LibraryVersionError",
+    "Idle", "IdleBlink", "IdleFlags", "IndexRangeError", "InvalidArgumentError",
+    "LibraryNotFoundError", "LibraryVersionError",
     "Mesh", "MisalignedError", "Muscle", "MuscleKind", "Muscles", "NoVerticesError",
     "NotFiniteError", "NotFoundError", "OutOfMemoryError", "PHONEME_COUNT", "PHONEME_SIL",
     "ParseError", "Phonemes", "PrepareInfo", "RangeError", "Result", "Rig", "RigReport", "Side",
     "SolveResult", "SolveSpace", "Solver",
-    "TimedPhoneme", "TooLargeError", "Track", "TrackFormat", "UnsupportedError", "VISEME_COUNT", "VertexGroup",
+    "TimedPhoneme", "TooLargeError", "Track", "TrackFormat", "UnsupportedError", "VISEME_COUNT",
+    "VertexGroup",
     "arkit", "arkit_shapes", "find_arkit_shape", "find_phoneme", "find_viseme", "gltf",
     "known_landmarks", "library_path", "library_version",
     "numpy_available", "phoneme_from_espeak", "phoneme_from_rhubarb", "phoneme_ipa",

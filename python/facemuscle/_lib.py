@@ -9,14 +9,14 @@ import ctypes
 import ctypes.util
 import glob
 import os
-from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_double, c_float, c_int32,
-                    c_size_t, c_uint32, c_uint64, c_void_p)
+from ctypes import (CFUNCTYPE, POINTER, Structure, c_char, c_char_p, c_double, c_float,
+                    c_int32, c_size_t, c_uint32, c_uint64, c_void_p)
 
-# The C API this package was written against: 0.6. While the major version is 0, each minor
+# The C API this package was written against: 0.7. While the major version is 0, each minor
 # release may change the ABI (the header says so, and the SONAME carries the minor), so the
 # minor must match exactly; from 1.0 on, any minor at least this one would do.
 EXPECTED_MAJOR = 0
-EXPECTED_MINOR = 6
+EXPECTED_MINOR = 7
 
 ENV_VARIABLE = "FACEMUSCLE_LIBRARY"
 _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
@@ -24,7 +24,7 @@ _PACKAGE_DIR = os.path.dirname(os.path.abspath(__file__))
 # (which the public header says; a copy of the package elsewhere has no such grandparent).
 _REPOSITORY_DIR = os.path.dirname(os.path.dirname(_PACKAGE_DIR))
 _REPOSITORY_MARK = os.path.join("include", "facemuscle", "facemuscle.h")
-# The SONAME first (libfacemuscle.so.0.6 while the major is 0), then the link name.
+# The SONAME first (libfacemuscle.so.0.7 while the major is 0), then the link name.
 _SONAME = ("libfacemuscle.so.%d.%d" % (EXPECTED_MAJOR, EXPECTED_MINOR) if EXPECTED_MAJOR == 0
            else "libfacemuscle.so.%d" % EXPECTED_MAJOR)
 _NAMES = (_SONAME, "libfacemuscle.so")
@@ -203,7 +203,7 @@ def _load():
 
 
 def version_wanted():
-    """What this package needs, as its messages say it: "0.6.x" while the major is 0."""
+    """What this package needs, as its messages say it: "0.7.x" while the major is 0."""
     if EXPECTED_MAJOR == 0:
         return "%d.%d.x" % (EXPECTED_MAJOR, EXPECTED_MINOR)
     return "%d.x with x >= %d" % (EXPECTED_MAJOR, EXPECTED_MINOR)
@@ -277,6 +277,10 @@ class fm_audio(_Opaque):
     pass
 
 
+class fm_idle(_Opaque):
+    pass
+
+
 mesh_p = POINTER(fm_mesh)
 muscles_p = POINTER(fm_muscles)
 table_p = POINTER(fm_activation_table)
@@ -287,6 +291,7 @@ track_p = POINTER(fm_track)
 face_p = POINTER(fm_face)
 solver_p = POINTER(fm_solver)
 audio_p = POINTER(fm_audio)
+idle_p = POINTER(fm_idle)
 float_p = POINTER(c_float)
 uint32_p = POINTER(c_uint32)
 int32_p = POINTER(c_int32)
@@ -594,6 +599,36 @@ class fm_gltf_read_desc(_Sized):
                 ("flags", c_uint32), ("max_file_bytes", c_uint64), ("allocator", allocator_p)]
 
 
+# idle motion
+
+# fm_idle_desc.flags: leave out a part of the motion
+FM_IDLE_NO_BLINKS = 1 << 0
+FM_IDLE_NO_GAZE = 1 << 1
+FM_IDLE_NO_BROWS = 1 << 2
+FM_IDLE_NO_BREATH = 1 << 3
+
+
+class fm_idle_desc(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("seed", c_uint32), ("flags", c_uint32),
+                ("reserved", c_uint32), ("blink_interval_min", c_float),
+                ("blink_interval_max", c_float), ("blink_duration_min", c_float),
+                ("blink_duration_max", c_float), ("half_blink_share", c_float),
+                ("gaze_range", c_float), ("brow_amplitude", c_float),
+                ("breath_amplitude", c_float), ("breath_period", c_float),
+                ("duration", c_double), ("allocator", allocator_p)]
+
+
+class fm_idle_blink(Structure):
+    _fields_ = [("start", c_double), ("duration", c_double), ("depth", c_float),
+                ("reserved", c_uint32)]
+
+
+class fm_idle_info(_Sized):
+    _fields_ = [("struct_size", c_uint32), ("blink_count", c_uint32),
+                ("fixation_count", c_uint32), ("reserved", c_uint32), ("duration", c_double),
+                ("rig", rig_p)]
+
+
 # faces
 
 
@@ -619,7 +654,8 @@ STRUCTS = (fm_error, fm_allocator, fm_vertex_group_desc, fm_landmark_desc, fm_me
            fm_expression_desc, fm_expressions_desc,
            fm_expressions_info, fm_viseme_desc, fm_phonemes_desc, fm_phonemes_info,
            fm_track_desc, fm_timed_phoneme, fm_track_info, fm_audio_desc, fm_audio_info,
-           fm_rig_file_desc, fm_gltf_desc, fm_gltf_read_desc, fm_face_desc, fm_face_info)
+           fm_rig_file_desc, fm_gltf_desc, fm_gltf_read_desc, fm_idle_desc, fm_idle_blink,
+           fm_idle_info, fm_face_desc, fm_face_info)
 
 _err_p = POINTER(fm_error)
 _u32 = c_uint32
@@ -793,6 +829,13 @@ FUNCTIONS = (
                                  POINTER(muscles_p), _err_p)),
     ("fm_gltf_parse", fm_result, (c_void_p, c_size_t, _str, POINTER(fm_gltf_read_desc),
                                   POINTER(mesh_p), POINTER(muscles_p), _err_p)),
+    # idle motion
+    ("fm_idle_desc_default", None, (POINTER(fm_idle_desc),)),
+    ("fm_idle_create", fm_result, (rig_p, POINTER(fm_idle_desc), POINTER(idle_p), _err_p)),
+    ("fm_idle_destroy", None, (idle_p,)),
+    ("fm_idle_evaluate", fm_result, (idle_p, _f64, float_p, _u32)),
+    ("fm_idle_get_info", fm_result, (idle_p, POINTER(fm_idle_info))),
+    ("fm_idle_get_blink", fm_result, (idle_p, _u32, POINTER(fm_idle_blink))),
     # faces
     ("fm_face_desc_default", None, (POINTER(fm_face_desc),)),
     ("fm_face_create", fm_result, (POINTER(fm_face_desc), POINTER(face_p), _err_p)),
@@ -807,6 +850,8 @@ FUNCTIONS = (
     ("fm_face_set_muscles", fm_result, (face_p, float_p, _u32, _err_p)),
     ("fm_face_set_arkit", fm_result, (face_p, float_p, _u32, _err_p)),
     ("fm_face_set_track", fm_result, (face_p, track_p, _f64, _err_p)),
+    ("fm_face_set_idle", fm_result, (face_p, idle_p, _f64, _err_p)),
+    ("fm_face_look_at", fm_result, (face_p, float_p, POINTER(c_int32), _err_p)),
     ("fm_face_set_speech", fm_result, (face_p, phonemes_p, float_p, _u32, _f32, _err_p)),
     ("fm_face_get_activations", fm_result, (face_p, float_p, _u32)),
     ("fm_face_evaluate", fm_result, (face_p, _buf, _u32)),

@@ -1,6 +1,6 @@
 """Faces: one animated face over a rig, holding only its inputs and their activations."""
 
-from ctypes import byref
+from ctypes import byref, c_float, c_int32
 
 from . import _buffers
 from . import arkit as _arkit
@@ -8,7 +8,8 @@ from ._handle import Handle, address, expect, get_info
 from ._lib import lib, face_p, fm_face_desc, fm_face_info, default_desc, encode
 from .errors import check, new_error, real, u32, InvalidArgumentError
 from .expressions import Expressions
-from .muscles import _check_range
+from .idle import Idle
+from .muscles import _check_range, _vec3
 from .rig import Rig
 from .speech import Phonemes, Track
 
@@ -39,6 +40,9 @@ class Face(Handle):
     the viseme table owns, by the speech presence, and leaves every other muscle (a smile's
     cheeks, the brows) to the other inputs; see set_speech(). The face keeps the viseme table
     alive while its speech input references it.
+
+    Idle motion: set_idle(idle, t) adds an Idle's blinks, gaze, brows and breath at time t;
+    look_at(point) turns the eyes towards a point (the rig's gaze muscles).
 
     Threads: the setters and reset() must not run while anything else uses the face;
     evaluate() and evaluate_range() may run on several threads at once while no one changes
@@ -207,11 +211,12 @@ class Face(Handle):
         del keep
 
     def reset(self):
-        """Sets every input to 0 and clears the speech input: the rest pose."""
+        """Sets every input to 0 and clears the speech and idle inputs: the rest pose."""
         res = self._use()
         with res as ptr:
             lib.fm_face_reset(ptr)
             res.hold("speech", None)
+            res.hold("idle", None)
 
     # ---- speech ----
 
@@ -266,6 +271,59 @@ class Face(Handle):
         with res as ptr, track._use() as track_ptr:
             check(lib.fm_face_set_track(ptr, track_ptr, time, byref(err)), err)
             self._hold_speech(res, ptr, track._parent_res["_phonemes"])
+
+    # ---- idle motion and gaze ----
+
+    def set_idle(self, idle, time):
+        """Sets the idle input: the values of `idle` (an Idle over the face's rig) at `time`
+        seconds, so a frame loop calls it with each frame's time. Each unit the motion drives
+        gets its idle value added to what the expressions and the unit's own value give,
+        except the lid closers (AU43, AU45, AU46 and their sided forms), which take the larger
+        of the two: a blink never deepens a closed eye or a wink you set. Speech keeps the
+        mouth while it talks and never takes the lids. idle None clears the input (as
+        clear_idle()). InvalidArgumentError (an Idle over another rig), NotFiniteError (the
+        time), with the face unchanged.
+
+        The face keeps `idle` alive until its idle input is cleared or replaced. An Idle over
+        a ready face's own rig (Idle(face.rig)) in turn keeps that face alive, so call
+        clear_idle() or reset() before dropping such a face, as for speech."""
+        if idle is None:
+            self.clear_idle()
+            return
+        expect(idle, Idle, "idle")
+        time = real(time, "time")
+        err = new_error()
+        res, held = self._use(), idle._use()
+        with res as ptr, held as idle_ptr:
+            check(lib.fm_face_set_idle(ptr, idle_ptr, time, byref(err)), err)
+            res.hold("idle", held)
+
+    def clear_idle(self):
+        """Removes the idle input: the face is again what its other inputs say."""
+        err = new_error()
+        res = self._use()
+        with res as ptr:
+            check(lib.fm_face_set_idle(ptr, None, 0.0, byref(err)), err)
+            res.hold("idle", None)
+
+    def look_at(self, target):
+        """Points both eyes at `target`, a point (x, y, z: any sequence of three numbers or a
+        numpy array) in the mesh's frame, the rest positions' space; None looks straight ahead.
+        It sets the face's own values of the gaze muscles (eye_yaw_l/_r, eye_pitch_l/_r of the
+        default and landmark rigs), so gaze units and idle saccades add to it, and clamps them
+        to the muscles' ranges (35 degrees to either side, 30 up and down on the default rig).
+        Returns True when both eyes reach the target, False when one met a limit (the eyes
+        then turn as far as they can). UnsupportedError (a rig without those muscles),
+        NotFiniteError, RangeError (a target at an eye's pivot), with the face unchanged."""
+        point = None
+        if target is not None:
+            if isinstance(target, (str, bytes)):
+                raise TypeError("target must be three numbers, not %s" % type(target).__name__)
+            point = (c_float * 3)(*_vec3(target, "target"))
+        reached, err = c_int32(), new_error()
+        with self._use() as ptr:
+            check(lib.fm_face_look_at(ptr, point, byref(reached), byref(err)), err)
+        return bool(reached.value)
 
     def _hold_speech(self, res, ptr, speech):
         """Keeps the viseme table the C face now references (`speech`, its resource) alive

@@ -16,7 +16,7 @@ from ._lib import (lib, mesh_p, fm_mesh_desc, fm_mesh_info, fm_vertex_group_desc
 from .errors import check, new_error, real, u32, index_or_name, InvalidArgumentError, Result
 from .errors import index as _index_of
 
-BUILTIN_FACE_VERTICES = {1: 636, 2: 1108, 3: 1552}
+BUILTIN_FACE_VERTICES = {1: 1570, 2: 2682, 3: 3854}
 
 VertexGroup = collections.namedtuple("VertexGroup", "vertices weights")
 VertexGroup.__doc__ = """A vertex group as the mesh holds it: its vertices ascending and their
@@ -185,7 +185,7 @@ class Mesh(Handle):
     @classmethod
     def builtin(cls, detail=0):
         """The library's procedural face (metres, +Y up, +Z toward the viewer), with its
-        vertex groups and landmarks. detail 1, 2 or 3 (636, 1108 or 1552 vertices); 0 means 2."""
+        vertex groups and landmarks. detail 1, 2 or 3 (1570, 2682 or 3854 vertices); 0 means 2."""
         d = default_desc(fm_builtin_face_desc, lib.fm_builtin_face_desc_default)
         d.detail = u32(detail, "detail", InvalidArgumentError)
         return cls._made(lambda out, err: lib.fm_builtin_face_create(byref(d), out, err))

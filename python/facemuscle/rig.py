@@ -65,7 +65,7 @@ class Rig(Handle):
     (on any number of threads) can share one.
 
     Rig(muscles, action_units) builds one over your own Muscles from a sequence of ActionUnit;
-    Rig.default() builds the built-in face with its 27 muscles and the FACS action units;
+    Rig.default() builds the built-in face with its 33 muscles and the FACS action units;
     Rig.from_landmarks(mesh) places those muscles and units on any face mesh; Rig.load() and
     Rig.parse() read a rig file (save() and to_json() write one). A rig keeps its muscle
     layer (and so its mesh) alive; the last four own theirs."""

@@ -228,9 +228,9 @@ class CountMessagesTest(unittest.TestCase):
                          lambda: muscles.evaluate_range([0.1], 0, 1)):
                 with self.assertRaises(fm.InvalidArgumentError) as cm:
                     call()
-                self.assertIn("count is 1, the layer has 27 muscles", str(cm.exception))
+                self.assertIn("count is 1, the layer has 33 muscles", str(cm.exception))
             with self.assertRaises(fm.NotFiniteError) as cm:
-                muscles.evaluate([float("nan")] * 27)
+                muscles.evaluate([float("nan")] * 33)
             self.assertNotIn("count is", str(cm.exception))
 
 

@@ -23,9 +23,9 @@ class SaveExpressionExampleTest(unittest.TestCase):
             path = os.path.join(tmp, "kiss.obj")
             r = self.run_example(path, "kiss", "--detail", "1")
             self.assertEqual(r.returncode, 0, r.stderr)
-            self.assertIn("wrote %s: 636 vertices" % path, r.stdout)
+            self.assertIn("wrote %s: 1570 vertices" % path, r.stdout)
             with fm.Mesh.load_obj(path) as mesh:
-                self.assertEqual(mesh.vertex_count, 636)
+                self.assertEqual(mesh.vertex_count, 1570)
                 saved = rows(mesh.positions())
         with fm.Rig.default(detail=1) as rig, fm.Face(rig, fm.Expressions(rig)) as f:
             f.set_expression("kiss", 1.0)

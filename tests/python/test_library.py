@@ -28,11 +28,11 @@ class VersionTest(unittest.TestCase):
         n = _lib.lib.fm_version_number()
         self.assertEqual(fm.version_number, n)
         self.assertEqual((n // 10000, n // 100 % 100), (fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR))
-        self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (0, 6))
+        self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (0, 7))
         self.assertEqual(fm.library_version, "%d.%d.%d" % (n // 10000, n // 100 % 100, n % 100))
 
     def test_package_version_is_the_api_it_binds(self):
-        self.assertEqual(fm.__version__, "0.6.0")
+        self.assertEqual(fm.__version__, "0.7.0")
         self.assertEqual(fm.__version__.split(".")[:2],
                          [str(fm.EXPECTED_MAJOR), str(fm.EXPECTED_MINOR)])
 
@@ -44,13 +44,13 @@ class VersionTest(unittest.TestCase):
         minor = int(re.search(r"#define FM_VERSION_MINOR (\d+)", text).group(1))
         self.assertEqual((fm.EXPECTED_MAJOR, fm.EXPECTED_MINOR), (major, minor))
 
-    def test_check_version_accepts_any_patch_of_0_6(self):
-        self.assertEqual(_lib.check_version(600), (0, 6, 0))
-        self.assertEqual(_lib.check_version(607), (0, 6, 7))
+    def test_check_version_accepts_any_patch_of_0_7(self):
+        self.assertEqual(_lib.check_version(700), (0, 7, 0))
+        self.assertEqual(_lib.check_version(707), (0, 7, 7))
 
     def test_check_version_rejects_every_other_minor_while_the_major_is_0(self):
-        # 0.5.0 and 0.7.0: before 1.0 a minor release may change the ABI, either way.
-        for number in (500, 700, 9900, 10600, 0, 6):
+        # 0.6.0 and 0.8.0: before 1.0 a minor release may change the ABI, either way.
+        for number in (600, 800, 9900, 10700, 0, 7):
             with self.subTest(number=number):
                 with self.assertRaises(fm.LibraryVersionError) as cm:
                     _lib.check_version(number, "libfm.so")
@@ -59,11 +59,11 @@ class VersionTest(unittest.TestCase):
                                                                 number // 100 % 100,
                                                                 number % 100),
                               str(cm.exception))
-                self.assertIn("this package needs 0.6.x", str(cm.exception))
+                self.assertIn("this package needs 0.7.x", str(cm.exception))
 
     def test_import_fails_cleanly_on_a_library_of_another_minor_or_major_version(self):
-        # A CDLL whose fm_version_number says 0.7.0 (or 1.0.0); the rest is the real library.
-        for number, text in ((700, "is version 0.7.0"), (10000, "is version 1.0.0")):
+        # A CDLL whose fm_version_number says 0.8.0 (or 1.0.0); the rest is the real library.
+        for number, text in ((800, "is version 0.8.0"), (10000, "is version 1.0.0")):
             code = "\n".join([
                 "import ctypes",
                 "real = ctypes.CDLL",
@@ -108,7 +108,7 @@ class LookupTest(unittest.TestCase):
             open(os.path.join(root, "include", "facemuscle", "facemuscle.h"), "w").close()
         return dest
 
-    def copy_library(self, folder, name="libfacemuscle.so.0.6", mtime=None):
+    def copy_library(self, folder, name="libfacemuscle.so.0.7", mtime=None):
         os.makedirs(folder, exist_ok=True)
         path = os.path.join(folder, name)
         shutil.copy(self.real, path)
@@ -148,7 +148,7 @@ class LookupTest(unittest.TestCase):
         package = self.copy_package(self.tmp)
         build = os.path.join(self.tmp, "build")
         self.copy_library(build, "libfacemuscle.so")
-        soname = self.copy_library(build, "libfacemuscle.so.0.6")
+        soname = self.copy_library(build, "libfacemuscle.so.0.7")
         r = self.find(package)
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(r.stdout.strip(), soname)
@@ -235,7 +235,7 @@ class LookupTest(unittest.TestCase):
         # build-bad's "libfacemuscle" is the C library (newer than the good one: tried first).
         bad = os.path.join(self.tmp, "build-bad")
         os.makedirs(bad)
-        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.6"))
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.7"))
         self.assertGreater(os.path.getmtime(libc), 1000000000)
         good = self.copy_library(os.path.join(self.tmp, "build-good"), mtime=1000000000)
         r = self.find(package)
@@ -250,11 +250,11 @@ class LookupTest(unittest.TestCase):
         package = self.copy_package(self.tmp)
         bad = os.path.join(self.tmp, "build-bad")
         os.makedirs(bad)
-        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.6"))
+        os.symlink(libc, os.path.join(bad, "libfacemuscle.so.0.7"))
         r = self.find(package, LD_LIBRARY_PATH=None)
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("LibraryVersionError", r.stderr)
-        bad_lib = os.path.join(bad, "libfacemuscle.so.0.6")
+        bad_lib = os.path.join(bad, "libfacemuscle.so.0.7")
         self.assertIn("build tree: %s (%s lacks" % (bad_lib, bad_lib), r.stderr)
 
 
@@ -351,19 +351,26 @@ def header_structs():
             if not decl:
                 continue
             pointer = re.search(r"\(\s*\*\s*(\w+)\s*\)", decl)  # a function pointer field
-            fields.append(pointer.group(1) if pointer else
-                          re.search(r"(\w+)\s*(\[[^\]]*\])?$", decl).group(1))
+            if pointer:
+                fields.append(pointer.group(1))
+                continue
+            # "float a, b;" declares two fields: the first part carries the type.
+            for part in decl.split(","):
+                fields.append(re.search(r"(\w+)\s*(\[[^\]]*\])?$", part.strip()).group(1))
         structs[name] = fields
     return structs
 
 
 SCALARS = {"uint32_t": ctypes.c_uint32, "int32_t": ctypes.c_int32, "uint64_t": ctypes.c_uint64,
+           "int": ctypes.c_int,
            "fm_result": ctypes.c_int32, "float": ctypes.c_float, "double": ctypes.c_double,
            "size_t": ctypes.c_size_t}
 
 
 def split_declaration(decl, named):
-    """(base type, pointer depth) of a C declaration; `named`: it ends in a name to drop."""
+    """(base type, pointer depth) of a C declaration; `named`: it ends in a name to drop. An
+    array parameter (const float target[3]) is the pointer C passes."""
+    decl = re.sub(r"(\w+)\s*\[[^\]]*\]$", r"* \1", decl.strip())
     tokens = re.findall(r"\w+|\*", decl)
     tokens = [t for t in tokens if t != "const"]
     if named:
@@ -412,8 +419,9 @@ class BindingsTest(unittest.TestCase):
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
     def test_every_header_function_is_bound_in_header_order(self):
         header = header_functions()
-        # API 0.6 (134 with the solver and audio; 0.5 had 124 with ARKit and glTF, 0.4 113, 0.3 101, 0.2 99, 0.1 124)
-        self.assertEqual(len(header), 134)
+        # API 0.7 (142 with idle motion and look-at; 0.6 had 134 with the solver and audio,
+        # 0.5 124 with ARKit and glTF, 0.4 113, 0.3 101, 0.2 99, 0.1 124)
+        self.assertEqual(len(header), 142)
         self.assertEqual([n for n, _, _ in _lib.FUNCTIONS], list(header))
 
     @unittest.skipUnless(os.path.isfile(HEADER), "the public header is not beside the package")
@@ -461,7 +469,8 @@ class BindingsTest(unittest.TestCase):
                  (_lib.fm_rig_file_desc, _lib.lib.fm_rig_file_desc_default, ()),
                  (_lib.fm_face_desc, _lib.lib.fm_face_desc_default, ()),
                  (_lib.fm_solver_desc, _lib.lib.fm_solver_desc_default, ()),
-                 (_lib.fm_audio_desc, _lib.lib.fm_audio_desc_default, ())]
+                 (_lib.fm_audio_desc, _lib.lib.fm_audio_desc_default, ()),
+                 (_lib.fm_idle_desc, _lib.lib.fm_idle_desc_default, ())]
         for struct, init, args in descs:
             with self.subTest(struct=struct.__name__):
                 self.assertEqual(_lib.library_struct_size(struct, init, *args),
@@ -501,6 +510,17 @@ class BindingsTest(unittest.TestCase):
         fd = _lib.default_desc(_lib.fm_face_desc, _lib.lib.fm_face_desc_default)
         self.assertEqual((bool(fd.rig), bool(fd.expressions), fd.detail, fd.reserved),
                          (False, False, 0, 0))
+        # The header's idle defaults; float32 fields compared as float32 values.
+        idle = _lib.default_desc(_lib.fm_idle_desc, _lib.lib.fm_idle_desc_default)
+        f32 = lambda x: ctypes.c_float(x).value  # noqa: E731
+        self.assertEqual((idle.seed, idle.flags, idle.reserved), (0, 0, 0))
+        self.assertEqual((idle.blink_interval_min, idle.blink_interval_max,
+                          idle.blink_duration_min, idle.blink_duration_max,
+                          idle.half_blink_share, idle.gaze_range, idle.brow_amplitude,
+                          idle.breath_amplitude, idle.breath_period, idle.duration),
+                         tuple(map(f32, (2, 10, 0.1, 0.4, 0.2, 0.25, 0.06, 0.03, 4.5))) +
+                         (600.0,))
+        self.assertFalse(idle.allocator)
 
     def test_new_sized_structs_carry_their_own_size(self):
         for struct in _lib.STRUCTS:
@@ -524,6 +544,12 @@ class BindingsTest(unittest.TestCase):
         enum = dict(re.findall(r"FM_TRACK_FORMAT_(\w+) = (\d+)", text))
         self.assertEqual({k: int(v) for k, v in enum.items() if k != "NONE"},
                          {f.name: int(f) for f in fm.TrackFormat})
+        for name in ("NO_BLINKS", "NO_GAZE", "NO_BROWS", "NO_BREATH"):
+            with self.subTest(name=name):
+                m = re.search(r"#define FM_IDLE_%s (\d+)u?\b" % name, text)
+                self.assertIsNotNone(m)
+                self.assertEqual(int(m.group(1)), getattr(_lib, "FM_IDLE_" + name))
+                self.assertEqual(int(m.group(1)), fm.IdleFlags[name])
         for prefix, cls in (("FM_MUSCLE_", fm.MuscleKind), ("FM_SIDE_", fm.Side),
                             ("FM_COMBINE_", fm.CombineMode)):
             with self.subTest(enum=cls.__name__):
@@ -617,15 +643,22 @@ class InfoStructTest(unittest.TestCase):
         rig = face.rig
         track = fm.Track(face.phonemes, face.expressions)
         self.addCleanup(track.close)
-        queries = [(_lib.fm_mesh_info, _lib.lib.fm_mesh_get_info, rig.mesh, 636),
-                   (_lib.fm_muscles_info, _lib.lib.fm_muscles_get_info, rig.muscles, 27),
+        idle = fm.Idle(rig)
+        self.addCleanup(idle.close)
+        # The first counts as the wrappers report them (the built-in face's size is its own).
+        queries = [(_lib.fm_mesh_info, _lib.lib.fm_mesh_get_info, rig.mesh,
+                    rig.mesh.vertex_count),
+                   (_lib.fm_muscles_info, _lib.lib.fm_muscles_get_info, rig.muscles,
+                    len(rig.muscles.names)),
                    (_lib.fm_rig_info, _lib.lib.fm_rig_get_info, rig, len(rig)),
                    (_lib.fm_rig_report, _lib.lib.fm_rig_get_report, rig,
                     len(rig.report.warnings)),
                    (_lib.fm_expressions_info, _lib.lib.fm_expressions_get_info,
                     face.expressions, 12),
                    (_lib.fm_track_info, _lib.lib.fm_track_get_info, track, 0),
-                   (_lib.fm_face_info, _lib.lib.fm_face_get_info, face, 636)]
+                   (_lib.fm_idle_info, _lib.lib.fm_idle_get_info, idle, len(idle.blinks)),
+                   (_lib.fm_face_info, _lib.lib.fm_face_get_info, face, len(face.evaluate())
+                    // (1 if fm.numpy_available() else 3))]
         for struct, query, obj, first in queries:
             with self.subTest(struct=struct.__name__):
                 size = ctypes.sizeof(struct)

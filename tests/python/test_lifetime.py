@@ -27,7 +27,7 @@ class CloseTest(unittest.TestCase):
         with fm.Rig.default(detail=1) as rig:
             self.assertFalse(rig.closed)
             with fm.Face(rig) as face:
-                self.assertEqual(face.vertex_count, 636)
+                self.assertEqual(face.vertex_count, 1570)
             self.assertTrue(face.closed)
         self.assertTrue(rig.closed)
 
@@ -117,7 +117,7 @@ class ParentsTest(unittest.TestCase):
         del rig
         gc.collect()
         self.assertIsNotNone(resource.ptr)
-        self.assertEqual(mesh.vertex_count, 636)
+        self.assertEqual(mesh.vertex_count, 1570)
         del mesh
         gc.collect()
         self.assertIsNone(resource.ptr)  # the rig held no reference to its own mesh wrapper
@@ -145,7 +145,7 @@ class ReadyFaceLifetimeTest(unittest.TestCase):
             face.evaluate()
         gc.collect()
         self.assertIsNotNone(resource.ptr)  # the rig wrapper still reads the face's rig
-        self.assertEqual(rig.mesh.vertex_count, 636)
+        self.assertEqual(rig.mesh.vertex_count, 1570)
         self.assertEqual(phonemes.action_unit_count, len(rig))
         del rig, phonemes
         gc.collect()
@@ -188,7 +188,7 @@ class ClosedParentWrapperTest(unittest.TestCase):
         rig = fm.Rig.default(detail=1)
         face = fm.Face(rig, fm.Expressions.default(rig))
         rig.close()
-        self.assertEqual(face.mesh.vertex_count, 636)
+        self.assertEqual(face.mesh.vertex_count, 1570)
         self.assertFalse(face.rig.closed)
         self.assertEqual(face.rig.action_unit_count, len(face.rig.action_unit_names))
         self.assertIs(face.rig, face.rig)  # one wrapper while it is held
@@ -231,9 +231,9 @@ class ClosedParentWrapperTest(unittest.TestCase):
         rig.close()
         expressions.close()
         phonemes.close()
-        self.assertEqual(phonemes_rig_units(track), 56)
+        self.assertEqual(phonemes_rig_units(track), 70)
         self.assertEqual(track.expressions.expression_count, 12)
-        self.assertEqual(track.expressions.rig.mesh.vertex_count, 636)
+        self.assertEqual(track.expressions.rig.mesh.vertex_count, 1570)
         track.close()
 
     def test_other_wrappers_of_a_closed_parent_hold_the_c_object_only_while_held(self):

@@ -109,7 +109,7 @@ def rows_of(values, width):
 
 class BuiltinFaceTest(unittest.TestCase):
     def test_builtin_face_vertex_counts_per_detail(self):
-        for detail, count in ((1, 636), (2, 1108), (3, 1552), (0, 1108)):
+        for detail, count in ((1, 1570), (2, 2682), (3, 3854), (0, 2682)):
             with self.subTest(detail=detail), fm.Mesh.builtin(detail) as mesh:
                 self.assertEqual(mesh.vertex_count, count)
         with self.assertRaises(fm.InvalidArgumentError):

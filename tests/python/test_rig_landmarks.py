@@ -125,7 +125,7 @@ class BuiltinFaceTest(unittest.TestCase):
                 self.assertEqual(rig.action_unit_names, default.action_unit_names)
                 self.assertEqual(rig.action_units, default.action_units)
                 self.assertEqual(list(rig.muscles), list(default.muscles))
-                self.assertEqual(len(rig.action_unit_names), 56)
+                self.assertEqual(len(rig.action_unit_names), 70)
                 self.assertEqual(poses(rig), poses(default))
                 self.assertEqual(rig.report, default.report)
 
@@ -252,6 +252,7 @@ class ReportTest(unittest.TestCase):
         builtin = fm.Mesh.builtin(1)
         groups = {name: dict(zip(g.vertices, g.weights)) for name, g in builtin.groups.items()}
         groups["jaw"] = {}  # a user group overrides the inferred one: here, with nothing
+        groups["jaw_bone"] = {}  # and the jaw turns the group of that name when there is one
         mesh = fm.Mesh(rows(builtin.positions()), builtin.polygons, groups=groups,
                        landmarks=builtin.landmarks)
         r = fm.Rig.from_landmarks(mesh).report
@@ -362,7 +363,7 @@ class PrepareTest(unittest.TestCase):
         self.assertEqual(prepared.landmarks, mesh.landmarks)
         self.assertEqual(prepared.groups, mesh.groups)
         mesh.close()  # the copy references nothing
-        self.assertEqual(prepared.vertex_count, 636)
+        self.assertEqual(prepared.vertex_count, 1570)
 
     def test_a_mouth_and_eyes_closed_as_one_sheet_are_cut(self):
         # A flat grid, x = -4 .. 4 and y = -3 .. 5 by 0.5: the mouth line is the row y = 0
@@ -588,11 +589,11 @@ class RigFileTest(FolderTestCase):
         face = fm.Face(again, expressions)
         face.set_expression("smile", 1.0)
         face.evaluate()
-        self.assertEqual(phonemes.rig.vertex_count, 636)
+        self.assertEqual(phonemes.rig.vertex_count, 1570)
         # Any order of closing is safe.
         expressions.close()
         again.close()
-        self.assertEqual(len(face.evaluate()), 636 if fm.numpy_available() else 3 * 636)
+        self.assertEqual(len(face.evaluate()), 1570 if fm.numpy_available() else 3 * 1570)
         face.close()
         phonemes.close()
 
@@ -625,7 +626,7 @@ class RigFileTest(FolderTestCase):
         self.assertTrue(str(cm.exception).startswith("<memory>:"), str(cm.exception))
         # Members starting with x- are the user's own.
         extended = lines[0] + '  "x-note": "mine",\n' + "".join(lines[1:])
-        self.assertEqual(fm.Rig.parse(extended)[0].muscle_count, 27)
+        self.assertEqual(fm.Rig.parse(extended)[0].muscle_count, 33)
 
     def test_rig_file_errors(self):
         missing = self.path("missing.json")

@@ -30,6 +30,7 @@ PROPERTIES = {
     fm.Solver: "rig space align unknown_count vertex_count names",
     fm.Audio: "sample_rate sample_count duration source_rate source_channels source_bits "
               "source_encoding samples",
+    fm.Idle: "rig seed flags duration action_unit_count blinks fixation_count",
 }
 
 METHODS = {
@@ -42,10 +43,12 @@ METHODS = {
     fm.Track: "add_phoneme add_expression_key clear forget_before load parse evaluate "
               "evaluate_expressions add_arkit_frame evaluate_arkit",
     fm.Face: "set_expression set_action_unit set_muscle set_expressions set_action_units "
-             "set_muscles set_arkit reset set_speech clear_speech set_track evaluate "
+             "set_muscles set_arkit reset set_speech clear_speech set_track set_idle "
+             "clear_idle look_at evaluate "
              "evaluate_range evaluate_normals update_normals",
     fm.ActivationTable: "find row",
     fm.Audio: "",
+    fm.Idle: "evaluate",
 }
 
 # RIFF/WAVE: 16-bit PCM, one channel at 8 kHz, four samples.
@@ -64,7 +67,8 @@ CONSTRUCTORS = {
 # Methods callable without arguments: each one acts (resets, clears, evaluates, makes a new
 # mesh) or fills an optional output buffer or file, or writes text whose options it takes, so
 # none is a getter that should be a property.
-NO_ARGUMENT_METHODS = {"reset", "clear", "clear_speech", "evaluate", "evaluate_normals",
+NO_ARGUMENT_METHODS = {"reset", "clear", "clear_speech", "clear_idle", "evaluate",
+                       "evaluate_normals",
                        "positions", "normals", "obj_text", "prepare", "to_json"}
 
 # Every Handle has these two, from the base class.
@@ -133,7 +137,8 @@ class PropertiesReadTest(unittest.TestCase):
                    fm.Muscles: face.rig.muscles, fm.Expressions: face.expressions,
                    fm.Phonemes: face.phonemes, fm.Track: track, fm.ActivationTable: table,
                    fm.Solver: fm.Solver(face.rig),
-                   fm.Audio: fm.Audio.parse(WAV_FOUR_SAMPLES)}
+                   fm.Audio: fm.Audio.parse(WAV_FOUR_SAMPLES), fm.Idle: fm.Idle(face.rig)}
+        self.addCleanup(objects[fm.Idle].close)
         self.assertEqual(set(objects), set(PROPERTIES))
         for cls, obj in objects.items():
             for name in names(PROPERTIES[cls]):

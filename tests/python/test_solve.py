@@ -65,7 +65,7 @@ def similarity(points, scale, rotation, translation):
 class RigTestCase(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
-        cls.rig = fm.Rig.default()  # detail 2: 1108 vertices
+        cls.rig = fm.Rig.default()  # detail 2: 2682 vertices
         cls.rest = rows(cls.rig.mesh.positions())
 
     @classmethod
