@@ -7,9 +7,10 @@ add_executable(fm-geoface geoface.c)
 target_link_libraries(fm-geoface PRIVATE facemuscle::facemuscle)
 target_compile_options(fm-geoface PRIVATE ${FM_WARNINGS})
 
-# The README's first command: the built-in face as a wire-frame animation (GIF and PNG key
-# frames, drawn by face_view.c and written by the dependency-free canvas and image writers).
-add_executable(fm-demo demo.c own_mesh.c face_view.c canvas.c image_write.c)
+# The README's first command: the built-in face as a shaded animation (GIF and PNG key frames,
+# drawn by the software renderer render.c, or as wire frames by face_view.c with --wire, and
+# written by the dependency-free image writers).
+add_executable(fm-demo demo.c own_mesh.c render.c face_view.c canvas.c image_write.c)
 target_link_libraries(fm-demo PRIVATE facemuscle::facemuscle m)
 target_compile_options(fm-demo PRIVATE ${FM_WARNINGS})
 
@@ -28,6 +29,20 @@ if(FM_BUILD_TESTS)
               "-DARGS=--mesh;${fm_mediapipe};--landmarks;mediapipe"
               -P ${CMAKE_CURRENT_SOURCE_DIR}/demo_smoke.cmake)
   endif()
+  # The renderer on the built-in face (tests/test_render.c, a cmocka suite): coverage, colour
+  # ranges, a smile's changes, determinism, bad arguments, and no background through an open
+  # mouth.
+  find_path(CMOCKA_INCLUDE_DIR cmocka.h)
+  find_library(CMOCKA_LIBRARY cmocka)
+  add_executable(test_render ${PROJECT_SOURCE_DIR}/tests/test_render.c
+                             ${PROJECT_SOURCE_DIR}/tests/fm_test.c render.c image_write.c canvas.c)
+  target_include_directories(test_render PRIVATE ${PROJECT_SOURCE_DIR}/tests
+                                                 ${CMAKE_CURRENT_SOURCE_DIR} ${CMOCKA_INCLUDE_DIR})
+  target_link_libraries(test_render PRIVATE facemuscle::facemuscle ${CMOCKA_LIBRARY} m)
+  target_compile_options(test_render PRIVATE ${FM_WARNINGS})
+  target_compile_definitions(test_render PRIVATE FM_FACEDATA_DIR="${FM_FACEDATA_DIR}"
+    _POSIX_C_SOURCE=200809L)
+  add_test(NAME test_render COMMAND test_render)
 endif()
 
 # Text in, talking face out: espeak-ng speaks, its phoneme events become a track that drives the
@@ -36,7 +51,8 @@ endif()
 find_path(FM_ESPEAK_INCLUDE_DIR espeak-ng/speak_lib.h)
 find_library(FM_ESPEAK_LIBRARY espeak-ng)
 if(FM_ESPEAK_INCLUDE_DIR AND FM_ESPEAK_LIBRARY)
-  add_executable(fm-say say.c speak.c cli.c own_mesh.c face_view.c canvas.c image_write.c)
+  add_executable(fm-say say.c speak.c cli.c own_mesh.c render.c face_view.c canvas.c
+                        image_write.c)
   target_include_directories(fm-say PRIVATE ${FM_ESPEAK_INCLUDE_DIR})
   target_link_libraries(fm-say PRIVATE facemuscle::facemuscle m ${FM_ESPEAK_LIBRARY})
   target_compile_options(fm-say PRIVATE ${FM_WARNINGS})
@@ -72,7 +88,7 @@ if(FM_POCKETSPHINX_FOUND)
   target_compile_definitions(fm_listen PRIVATE
     LISTEN_MODEL_DIR="${FM_POCKETSPHINX_MODELDIR}/en-us")
   target_compile_options(fm_listen PRIVATE ${FM_WARNINGS})
-  add_executable(fm-sync sync.c own_mesh.c face_view.c canvas.c image_write.c)
+  add_executable(fm-sync sync.c own_mesh.c render.c face_view.c canvas.c image_write.c)
   target_link_libraries(fm-sync PRIVATE fm_listen m)
   target_compile_options(fm-sync PRIVATE ${FM_WARNINGS})
   if(FM_BUILD_TESTS)

@@ -71,6 +71,7 @@ static void buffer_byte(buffer *b, unsigned char v)
 #define MIN_MATCH 3
 #define MAX_MATCH 258
 #define MAX_CHAIN 128  /* candidates tried per position: bounds the time on repetitive input */
+#define RGB_CHAIN 16   /* fewer for filtered RGB rows: long chains of small values, little gain */
 #define LAZY_LENGTH 32 /* matches shorter than this are worth checking one byte later */
 #define STORED_MAX 65535
 
@@ -169,7 +170,7 @@ static void insert(matcher *m, size_t pos)
 }
 
 /* Longest earlier match for the bytes at pos (0 if shorter than MIN_MATCH); sets *distance. */
-static size_t longest_match(const matcher *m, size_t pos, size_t *distance)
+static size_t longest_match(const matcher *m, size_t pos, size_t *distance, int max_chain)
 {
     size_t limit = m->size - pos, best = 0;
     if (limit > MAX_MATCH)
@@ -178,7 +179,7 @@ static size_t longest_match(const matcher *m, size_t pos, size_t *distance)
         return 0;
     const unsigned char *a = m->data + pos;
     uint32_t candidate = m->head[hash3(a)];
-    for (int chain = 0; candidate && chain < MAX_CHAIN; chain++) {
+    for (int chain = 0; candidate && chain < max_chain; chain++) {
         size_t q = candidate - 1;
         if (q >= pos || pos - q > WINDOW)
             break;
@@ -203,7 +204,7 @@ static size_t longest_match(const matcher *m, size_t pos, size_t *distance)
 }
 
 /* One final block with the fixed codes. Returns 0, or -1 out of memory. */
-static int deflate_fixed(const unsigned char *data, size_t size, buffer *out)
+static int deflate_fixed(const unsigned char *data, size_t size, buffer *out, int max_chain)
 {
     matcher m = {data, size, calloc((size_t)1 << HASH_BITS, sizeof(uint32_t)),
                  calloc(WINDOW, sizeof(uint32_t))};
@@ -217,10 +218,10 @@ static int deflate_fixed(const unsigned char *data, size_t size, buffer *out)
     put_bits(&w, 1, 2); /* BTYPE 01: fixed Huffman */
     size_t pos = 0;
     while (pos < size && !out->failed) {
-        size_t distance = 0, length = longest_match(&m, pos, &distance);
+        size_t distance = 0, length = longest_match(&m, pos, &distance, max_chain);
         insert(&m, pos);
         if (length && length < LAZY_LENGTH && pos + 1 < size) {
-            size_t distance2 = 0, length2 = longest_match(&m, pos + 1, &distance2);
+            size_t distance2 = 0, length2 = longest_match(&m, pos + 1, &distance2, max_chain);
             if (length2 > length) { /* a literal now buys a longer match next */
                 put_symbol(&w, data[pos]);
                 pos++;
@@ -278,11 +279,11 @@ static uint32_t adler32(const unsigned char *p, size_t n)
 }
 
 /* A zlib stream (RFC 1950) of data. Returns 0, or -1 out of memory. */
-static int zlib_compress(const unsigned char *data, size_t size, buffer *out)
+static int zlib_compress(const unsigned char *data, size_t size, buffer *out, int max_chain)
 {
     buffer_byte(out, 0x78); /* deflate, 32 KiB window */
     buffer_byte(out, 0x5E); /* check bits for 0x78, "fast" level */
-    if (deflate_fixed(data, size, out) != 0)
+    if (deflate_fixed(data, size, out, max_chain) != 0)
         return -1;
     size_t stored = size + 5 * (size / STORED_MAX + 1);
     if (out->size - 2 > stored) {
@@ -333,21 +334,23 @@ static int write_chunk(FILE *f, const uint32_t table[256], const char *type,
     return 0;
 }
 
-static int png_file(FILE *f, const canvas *c, const unsigned char palette[768], const buffer *idat)
+/* The whole file: signature, header, the palette for indexed images, data, end. */
+static int png_file(FILE *f, int width, int height, int colour_type,
+                    const unsigned char palette[768], const buffer *idat)
 {
     static const unsigned char signature[8] = {137, 80, 78, 71, 13, 10, 26, 10};
     uint32_t table[256];
     crc_table_init(table);
     unsigned char ihdr[13];
-    put_be32(ihdr, (uint32_t)c->width);
-    put_be32(ihdr + 4, (uint32_t)c->height);
-    ihdr[8] = 8;  /* bit depth */
-    ihdr[9] = 3;  /* colour type: indexed */
-    ihdr[10] = 0; /* deflate */
-    ihdr[11] = 0; /* adaptive filtering */
-    ihdr[12] = 0; /* no interlace */
+    put_be32(ihdr, (uint32_t)width);
+    put_be32(ihdr + 4, (uint32_t)height);
+    ihdr[8] = 8;                          /* bit depth */
+    ihdr[9] = (unsigned char)colour_type; /* 3: indexed, 2: RGB */
+    ihdr[10] = 0;                         /* deflate */
+    ihdr[11] = 0;                         /* adaptive filtering */
+    ihdr[12] = 0;                         /* no interlace */
     if (fwrite(signature, 1, 8, f) != 8 || write_chunk(f, table, "IHDR", ihdr, 13) != 0 ||
-        write_chunk(f, table, "PLTE", palette, 768) != 0)
+        (palette && write_chunk(f, table, "PLTE", palette, 768) != 0))
         return -1;
     for (size_t pos = 0; pos < idat->size; pos += IDAT_MAX) {
         size_t n = idat->size - pos > IDAT_MAX ? IDAT_MAX : idat->size - pos;
@@ -355,6 +358,23 @@ static int png_file(FILE *f, const canvas *c, const unsigned char palette[768], 
             return -1;
     }
     return write_chunk(f, table, "IEND", NULL, 0);
+}
+
+/* Compresses the filtered rows and writes the file all or nothing. */
+static int png_finish(const char *path, int width, int height, int colour_type,
+                      const unsigned char palette[768], const unsigned char *raw, size_t size)
+{
+    buffer idat = {NULL, 0, 0, 0};
+    int ok = zlib_compress(raw, size, &idat, colour_type == 2 ? RGB_CHAIN : MAX_CHAIN) == 0;
+    char *temp = ok ? copy_string(path, ".tmp") : NULL;
+    FILE *f = temp ? fopen(temp, "wb") : NULL;
+    int result = -1;
+    if (f)
+        result = finish_file(f, temp, path,
+                             png_file(f, width, height, colour_type, palette, &idat) == 0);
+    free(temp);
+    free(idat.data);
+    return result;
 }
 
 static int canvas_valid(const canvas *c)
@@ -382,16 +402,67 @@ int png_write(const char *path, const canvas *c, const unsigned char palette[768
         memcpy(raw + (size_t)y * row + 1, c->pixels + (size_t)y * (size_t)c->width,
                (size_t)c->width);
     }
-    buffer idat = {NULL, 0, 0, 0};
-    int ok = zlib_compress(raw, size, &idat) == 0;
+    int result = png_finish(path, c->width, c->height, 3, palette, raw, size);
     free(raw);
-    char *temp = ok ? copy_string(path, ".tmp") : NULL;
-    FILE *f = temp ? fopen(temp, "wb") : NULL;
+    return result;
+}
+
+static int paeth(int a, int b, int c)
+{
+    int p = a + b - c, pa = abs(p - a), pb = abs(p - b), pc = abs(p - c);
+    return pa <= pb && pa <= pc ? a : pb <= pc ? b : c;
+}
+
+/* One row filtered by type (0 none, 1 sub, 2 up, 3 average, 4 Paeth) into out; prior is the
+ * row above (zeros for the first). Returns the sum of the outputs as signed bytes' sizes, the
+ * usual guess at which filter compresses best. */
+static unsigned long filter_row(int type, const unsigned char *row, const unsigned char *prior,
+                                size_t n, unsigned char *out)
+{
+    unsigned long cost = 0;
+    for (size_t i = 0; i < n; i++) {
+        int a = i >= 3 ? row[i - 3] : 0, b = prior[i], c = i >= 3 ? prior[i - 3] : 0;
+        int predicted = type == 1   ? a
+                        : type == 2 ? b
+                        : type == 3 ? (a + b) / 2
+                        : type == 4 ? paeth(a, b, c)
+                                    : 0;
+        unsigned char v = (unsigned char)(row[i] - predicted);
+        out[i] = v;
+        cost += v < 128 ? v : 256u - v;
+    }
+    return cost;
+}
+
+int png_write_rgb(const char *path, int width, int height, const unsigned char *rgb)
+{
+    if (!path || !*path || !rgb || width < 1 || height < 1 || width > CANVAS_MAX_SIZE ||
+        height > CANVAS_MAX_SIZE)
+        return -1;
+    size_t n = (size_t)width * 3, row = n + 1, size = row * (size_t)height;
+    unsigned char *raw = malloc(size), *zeros = calloc(n, 1), *trial = malloc(n);
     int result = -1;
-    if (f)
-        result = finish_file(f, temp, path, png_file(f, c, palette, &idat) == 0);
-    free(temp);
-    free(idat.data);
+    if (raw && zeros && trial) {
+        /* Each row by the filter whose output looks smallest (shaded images are smooth). */
+        for (int y = 0; y < height; y++) {
+            const unsigned char *line = rgb + (size_t)y * n;
+            const unsigned char *prior = y > 0 ? line - n : zeros;
+            unsigned char *out = raw + (size_t)y * row;
+            unsigned long best = (unsigned long)-1;
+            for (int type = 0; type < 5; type++) {
+                unsigned long cost = filter_row(type, line, prior, n, trial);
+                if (cost < best) {
+                    best = cost;
+                    out[0] = (unsigned char)type;
+                    memcpy(out + 1, trial, n);
+                }
+            }
+        }
+        result = png_finish(path, width, height, 2, NULL, raw, size);
+    }
+    free(raw);
+    free(zeros);
+    free(trial);
     return result;
 }
 
@@ -423,6 +494,12 @@ struct gif_writer {
     int bit_count;
     unsigned char block[255]; /* image data goes out in sub-blocks of at most 255 bytes */
     int block_size;
+    /* RGB frames (gif_open_rgb): the palette comes from the first frame, so the header waits
+     * for it; frames are mapped to it through a lazily filled table of nearest entries. */
+    int rgb, loop_forever, header_written;
+    unsigned char palette[768];
+    uint16_t *nearest;      /* RGB_CELLS entries, RGB_UNKNOWN until looked up */
+    unsigned char *indexed; /* the RGB frame as indices, width * height */
 };
 
 static void gif_bytes(gif_writer *g, const void *data, size_t n)
@@ -521,6 +598,8 @@ static int lzw_encode(gif_writer *g, const unsigned char *data, size_t n, buffer
 
 static void gif_free(gif_writer *g)
 {
+    free(g->nearest);
+    free(g->indexed);
     free(g->path);
     free(g->temp);
     free(g->shown);
@@ -530,17 +609,12 @@ static void gif_free(gif_writer *g)
     free(g);
 }
 
-gif_writer *gif_open(const char *path, int width, int height, const unsigned char palette[768],
-                     int loop_forever)
+/* The writer with its buffers and its temporary file open; nothing written yet. */
+static gif_writer *gif_start(const char *path, int width, int height)
 {
     if (!path || !*path || width < 1 || width > CANVAS_MAX_SIZE || height < 1 ||
         height > CANVAS_MAX_SIZE)
         return NULL;
-    unsigned char default_palette[768];
-    if (!palette) {
-        canvas_palette(default_palette);
-        palette = default_palette;
-    }
     gif_writer *g = calloc(1, sizeof *g);
     if (!g)
         return NULL;
@@ -555,11 +629,17 @@ gif_writer *gif_open(const char *path, int width, int height, const unsigned cha
         gif_free(g);
         return NULL;
     }
-    /* Header, logical screen with a 256-entry global colour table (flags 0xF7), background 0. */
+    return g;
+}
+
+/* Header, logical screen with a 256-entry global colour table (flags 0xF7), background 0, and
+ * the looping extension. Returns 0, or -1 on an I/O error. */
+static int gif_header(gif_writer *g, const unsigned char palette[768], int loop_forever)
+{
     unsigned char screen[3] = {0xF7, 0, 0};
     gif_bytes(g, "GIF89a", 6);
-    gif_le16(g, (unsigned)width);
-    gif_le16(g, (unsigned)height);
+    gif_le16(g, (unsigned)g->width);
+    gif_le16(g, (unsigned)g->height);
     gif_bytes(g, screen, 3);
     gif_bytes(g, palette, 768);
     if (loop_forever) { /* application extension: loop count 0 = forever */
@@ -567,12 +647,241 @@ gif_writer *gif_open(const char *path, int width, int height, const unsigned cha
             0x21, 0xFF, 11, 'N', 'E', 'T', 'S', 'C', 'A', 'P', 'E', '2', '.', '0', 3, 1, 0, 0, 0};
         gif_bytes(g, netscape, sizeof netscape);
     }
-    if (g->failed) {
+    g->header_written = 1;
+    return g->failed ? -1 : 0;
+}
+
+gif_writer *gif_open(const char *path, int width, int height, const unsigned char palette[768],
+                     int loop_forever)
+{
+    unsigned char default_palette[768];
+    if (!palette) {
+        canvas_palette(default_palette);
+        palette = default_palette;
+    }
+    gif_writer *g = gif_start(path, width, height);
+    if (g && gif_header(g, palette, loop_forever) != 0) {
         finish_file(g->file, g->temp, g->path, 0);
         gif_free(g);
         return NULL;
     }
     return g;
+}
+
+static int add_frame(gif_writer *g, const canvas *c, int delay_centiseconds);
+
+/* ---- RGB frames: a palette by median cut of the first frame, ordered dithering ---- */
+
+#define RGB_CUT_COLOURS 191 /* from the first frame; then a 4 x 4 x 4 cube; 255 stays unused */
+#define RGB_CUBE_FIRST 191
+#define RGB_SPARE 255
+#define RGB_BITS 6 /* the nearest-entry table's resolution per channel */
+#define RGB_CELLS (1 << (3 * RGB_BITS))
+#define RGB_UNKNOWN 0xFFFFu
+#define RGB_DITHER 6.0 /* levels: the dither's full swing, about the palette's spacing on skin */
+
+/* A histogram bin of 5 bits per channel: its pixel count and sums, for the median cut. */
+typedef struct colour_bin {
+    uint32_t count;
+    uint64_t sum[3];
+    unsigned char key[3]; /* the bin's 5-bit channels */
+} colour_bin;
+
+/* Sorts bins[0, n) by one channel's key (counting sort: keys are 0..31), through temp. */
+static void sort_bins(colour_bin *bins, size_t n, int axis, colour_bin *temp)
+{
+    size_t start[33] = {0};
+    for (size_t i = 0; i < n; i++)
+        start[bins[i].key[axis] + 1]++;
+    for (int k = 0; k < 32; k++)
+        start[k + 1] += start[k];
+    for (size_t i = 0; i < n; i++)
+        temp[start[bins[i].key[axis]]++] = bins[i];
+    memcpy(bins, temp, n * sizeof *bins);
+}
+
+typedef struct colour_box {
+    size_t first, count; /* bins */
+    uint64_t pixels;
+    int axis, range; /* the longest channel and its extent in bin keys */
+} colour_box;
+
+static void measure_box(const colour_bin *bins, colour_box *b)
+{
+    int lo[3] = {31, 31, 31}, hi[3] = {0, 0, 0};
+    b->pixels = 0;
+    for (size_t i = b->first; i < b->first + b->count; i++) {
+        for (int k = 0; k < 3; k++) {
+            lo[k] = bins[i].key[k] < lo[k] ? bins[i].key[k] : lo[k];
+            hi[k] = bins[i].key[k] > hi[k] ? bins[i].key[k] : hi[k];
+        }
+        b->pixels += bins[i].count;
+    }
+    b->axis = 0;
+    for (int k = 1; k < 3; k++)
+        if (hi[k] - lo[k] > hi[b->axis] - lo[b->axis])
+            b->axis = k;
+    b->range = hi[b->axis] - lo[b->axis];
+}
+
+/* The palette for an RGB frame: median cut of its colours into RGB_CUT_COLOURS entries (each the
+ * mean of its box), then a coarse cube for colours that later frames bring. Returns 0 or -1 out
+ * of memory. */
+static int build_palette(const unsigned char *rgb, size_t pixels, unsigned char palette[768])
+{
+    colour_bin *bins = calloc(32768, sizeof *bins), *temp = malloc(32768 * sizeof *temp);
+    colour_box boxes[RGB_CUT_COLOURS];
+    if (!bins || !temp) {
+        free(bins);
+        free(temp);
+        return -1;
+    }
+    for (size_t i = 0; i < pixels; i++) {
+        const unsigned char *p = rgb + 3 * i;
+        colour_bin *b = &bins[(p[0] >> 3) << 10 | (p[1] >> 3) << 5 | (p[2] >> 3)];
+        b->count++;
+        for (int k = 0; k < 3; k++)
+            b->sum[k] += p[k];
+    }
+    size_t used = 0;
+    for (size_t i = 0; i < 32768; i++)
+        if (bins[i].count) {
+            bins[used] = bins[i];
+            bins[used].key[0] = (unsigned char)(i >> 10);
+            bins[used].key[1] = (unsigned char)((i >> 5) & 31);
+            bins[used].key[2] = (unsigned char)(i & 31);
+            used++;
+        }
+    int box_count = 1;
+    boxes[0].first = 0;
+    boxes[0].count = used;
+    measure_box(bins, &boxes[0]);
+    /* Split the box with the most pixels times extent at its pixels' median. */
+    while (box_count < RGB_CUT_COLOURS) {
+        int best = -1;
+        double score = 0.0;
+        for (int i = 0; i < box_count; i++) {
+            double s = (double)boxes[i].pixels * boxes[i].range;
+            if (boxes[i].count > 1 && boxes[i].range > 0 && s > score) {
+                score = s;
+                best = i;
+            }
+        }
+        if (best < 0)
+            break;
+        colour_box *b = &boxes[best];
+        sort_bins(bins + b->first, b->count, b->axis, temp);
+        uint64_t half = b->pixels / 2, seen = 0;
+        size_t cut = 0;
+        while (cut < b->count - 1 && seen + bins[b->first + cut].count <= half)
+            seen += bins[b->first + cut++].count;
+        if (cut == 0)
+            cut = 1;
+        colour_box *n = &boxes[box_count++];
+        n->first = b->first + cut;
+        n->count = b->count - cut;
+        b->count = cut;
+        measure_box(bins, b);
+        measure_box(bins, n);
+    }
+    memset(palette, 0, 768);
+    for (int i = 0; i < box_count && used > 0; i++) {
+        uint64_t sum[3] = {0, 0, 0}, count = 0;
+        for (size_t k = boxes[i].first; k < boxes[i].first + boxes[i].count; k++) {
+            for (int c = 0; c < 3; c++)
+                sum[c] += bins[k].sum[c];
+            count += bins[k].count;
+        }
+        for (int c = 0; c < 3; c++)
+            palette[3 * i + c] = (unsigned char)((sum[c] + count / 2) / count);
+    }
+    /* Unused cut entries repeat the first so that nearest-entry search never lands on black
+     * by accident. */
+    for (int i = box_count; i < RGB_CUT_COLOURS; i++)
+        memcpy(palette + 3 * i, palette, 3);
+    for (int i = 0; i < 64; i++) {
+        palette[3 * (RGB_CUBE_FIRST + i) + 0] = (unsigned char)(85 * (i >> 4));
+        palette[3 * (RGB_CUBE_FIRST + i) + 1] = (unsigned char)(85 * ((i >> 2) & 3));
+        palette[3 * (RGB_CUBE_FIRST + i) + 2] = (unsigned char)(85 * (i & 3));
+    }
+    free(bins);
+    free(temp);
+    return 0;
+}
+
+static unsigned nearest_entry(gif_writer *g, int r, int gr, int b)
+{
+    unsigned cell = (unsigned)(r >> (8 - RGB_BITS)) << (2 * RGB_BITS) |
+                    (unsigned)(gr >> (8 - RGB_BITS)) << RGB_BITS | (unsigned)(b >> (8 - RGB_BITS));
+    if (g->nearest[cell] != RGB_UNKNOWN)
+        return g->nearest[cell];
+    /* The entry nearest the cell's centre. */
+    int half = 1 << (7 - RGB_BITS);
+    int c[3] = {(r >> (8 - RGB_BITS) << (8 - RGB_BITS)) + half,
+                (gr >> (8 - RGB_BITS) << (8 - RGB_BITS)) + half,
+                (b >> (8 - RGB_BITS) << (8 - RGB_BITS)) + half};
+    long best = -1;
+    unsigned index = 0;
+    for (unsigned i = 0; i < RGB_SPARE; i++) {
+        const unsigned char *p = g->palette + 3 * i;
+        long d0 = p[0] - c[0], d1 = p[1] - c[1], d2 = p[2] - c[2];
+        long d = 3 * d0 * d0 + 4 * d1 * d1 + 2 * d2 * d2; /* green weighs most to the eye */
+        if (best < 0 || d < best) {
+            best = d;
+            index = i;
+        }
+    }
+    g->nearest[cell] = (uint16_t)index;
+    return index;
+}
+
+gif_writer *gif_open_rgb(const char *path, int width, int height, int loop_forever)
+{
+    gif_writer *g = gif_start(path, width, height);
+    if (!g)
+        return NULL;
+    g->rgb = 1;
+    g->loop_forever = loop_forever;
+    g->nearest = malloc(sizeof *g->nearest * RGB_CELLS);
+    g->indexed = malloc((size_t)width * (size_t)height);
+    if (!g->nearest || !g->indexed) {
+        finish_file(g->file, g->temp, g->path, 0);
+        gif_free(g);
+        return NULL;
+    }
+    for (size_t i = 0; i < RGB_CELLS; i++)
+        g->nearest[i] = RGB_UNKNOWN;
+    return g;
+}
+
+int gif_add_frame_rgb(gif_writer *g, const unsigned char *rgb, int delay_centiseconds)
+{
+    if (!g || g->failed || !g->rgb || !rgb || delay_centiseconds < 0 || delay_centiseconds > 65535)
+        return -1;
+    size_t pixels = (size_t)g->width * (size_t)g->height;
+    if (!g->header_written) {
+        if (build_palette(rgb, pixels, g->palette) != 0 ||
+            gif_header(g, g->palette, g->loop_forever) != 0) {
+            g->failed = 1;
+            return -1;
+        }
+    }
+    /* Ordered (4 x 4 Bayer) dithering: the same colour at the same place always maps to the
+     * same index, so what did not change stays out of the next frame's rectangle. */
+    static const unsigned char bayer[16] = {0, 8, 2, 10, 12, 4, 14, 6, 3, 11, 1, 9, 15, 7, 13, 5};
+    for (int y = 0; y < g->height; y++)
+        for (int x = 0; x < g->width; x++) {
+            size_t i = (size_t)y * (size_t)g->width + (size_t)x;
+            double offset = RGB_DITHER * ((bayer[(y & 3) * 4 + (x & 3)] + 0.5) / 16.0 - 0.5);
+            int c[3];
+            for (int k = 0; k < 3; k++) {
+                int v = (int)(rgb[3 * i + (size_t)k] + offset + 0.5);
+                c[k] = v < 0 ? 0 : v > 255 ? 255 : v;
+            }
+            g->indexed[i] = (unsigned char)nearest_entry(g, c[0], c[1], c[2]);
+        }
+    canvas c = {g->width, g->height, g->indexed};
+    return add_frame(g, &c, delay_centiseconds);
 }
 
 /* Inclusive bounds of the pixels that differ between a and b; returns 0 if none do. */
@@ -609,6 +918,15 @@ static int changed_rect(const unsigned char *a, const unsigned char *b, int widt
 }
 
 int gif_add_frame(gif_writer *g, const canvas *c, int delay_centiseconds)
+{
+    if (!g || g->rgb)
+        return -1;
+    return add_frame(g, c, delay_centiseconds);
+}
+
+/* Appends an indexed frame (gif_add_frame, and gif_add_frame_rgb once it has mapped its
+ * pixels). */
+static int add_frame(gif_writer *g, const canvas *c, int delay_centiseconds)
 {
     if (!g || g->failed || !c || !c->pixels || c->width != g->width || c->height != g->height ||
         delay_centiseconds < 0 || delay_centiseconds > 65535)

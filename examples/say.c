@@ -5,8 +5,9 @@
  * library's ARPAbet set, as a timed phoneme track (phonemes.tsv, the library's TSV track
  * format, read back with fm_track_load to check it). Then drives the ready face (the built-in
  * face with its rig, expressions and visemes, made in one call) with that track, optionally
- * holding an expression while it talks, and draws one wire-frame PNG per video frame (front
- * and three-quarter views, drawn by face_view.c as fm-demo draws them). When ffmpeg is on
+ * holding an expression while it talks, and draws one PNG per video frame (front and
+ * three-quarter views, shaded by render.c as fm-demo draws them, or wire frames by face_view.c
+ * with --wire). When ffmpeg is on
  * PATH, it joins the frames and the audio into say.mp4. Prints what it wrote and where the
  * time went.
  *
@@ -19,6 +20,8 @@
  *   --detail N             detail of the built-in face, 1..3 (default: 2)
  *   --mesh FILE            your own face mesh (OBJ) instead, with --landmarks FILE|mediapipe
  *   --no-video             write the frames but do not run ffmpeg
+ *   --wire                 wire frames instead of shaded pictures
+ *   --no-idle              no idle motion (blinks, glances, breath) while it talks
  * The output folder defaults to fm-say. Exit status: 0 on success, 1 on a failure, 2 on bad
  * usage. */
 #define _POSIX_C_SOURCE 200809L
@@ -41,6 +44,7 @@
 #include "face_view.h"
 #include "image_write.h"
 #include "own_mesh.h"
+#include "render.h"
 #include "speak.h"
 
 #define REST_SECONDS 0.2 /* frames after the audio ends, so the face comes to rest */
@@ -58,13 +62,14 @@ typedef struct options {
     uint32_t detail;
     const char *mesh, *landmarks; /* your own mesh, or NULL */
     int video;
+    int wire, idle;
 } options;
 
 static const char HELP[] =
     "usage: fm-say [options] \"text to speak\" [output-folder]\n"
     "Speaks the text with espeak-ng and animates the built-in face to it: writes speech.wav,\n"
-    "phonemes.tsv (the timed phonemes), frame-00001.png ... (front and three-quarter wire\n"
-    "frames) and, when ffmpeg is on PATH, say.mp4 with the audio, into the output folder\n"
+    "phonemes.tsv (the timed phonemes), frame-00001.png ... (front and three-quarter views,\n"
+    "shaded) and, when ffmpeg is on PATH, say.mp4 with the audio, into the output folder\n"
     "(default: fm-say).\n"
     "  --voice NAME          espeak-ng voice (default: en-us)\n"
     "  --rate WPM            speaking rate in words per minute, 80..450 (default: the voice's)\n"
@@ -76,6 +81,8 @@ static const char HELP[] =
     "  --mesh FILE           your own face mesh (Wavefront OBJ) instead of the built-in face\n"
     "  --landmarks L         its landmarks: a JSON file, or \"mediapipe\" for a MediaPipe mesh\n"
     "  --no-video            do not run ffmpeg (the frames are still written)\n"
+    "  --wire                wire frames instead of shaded pictures\n"
+    "  --no-idle             no idle motion (blinks, glances, breath; seed 1) while it talks\n"
     "  -h, --help            show this and exit\n"
     "Put -- before a text that starts with '-'.\n";
 
@@ -98,6 +105,7 @@ static int parse_options(int argc, char **argv, options *o)
     o->height = 360;
     o->detail = 2;
     o->video = 1;
+    o->idle = 1;
     int positional = 0, options_done = 0;
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
@@ -121,6 +129,14 @@ static int parse_options(int argc, char **argv, options *o)
         }
         if (strcmp(a, "--no-video") == 0) {
             o->video = 0;
+            continue;
+        }
+        if (strcmp(a, "--wire") == 0) {
+            o->wire = 1;
+            continue;
+        }
+        if (strcmp(a, "--no-idle") == 0) {
+            o->idle = 0;
             continue;
         }
         /* The options with a value: "--fps 25" or "--fps=25". */
@@ -230,8 +246,11 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
 {
     canvas c;
     face_view view;
+    renderer *shaded = NULL;
+    render_image image;
     memset(&c, 0, sizeof c);
     memset(&view, 0, sizeof view);
+    memset(&image, 0, sizeof image);
     unsigned char palette[768];
     canvas_palette(palette);
     fm_face_info info = {.struct_size = sizeof info};
@@ -241,11 +260,33 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
     fm_rig_get_info(info.rig, &rig);
     fm_rig_get_report(info.rig, &report);
     float *positions = malloc((size_t)info.vertex_count * 3 * sizeof(float));
-    int status = 0;
-    if (!positions || face_view_init(&view, rig.mesh, o->width, o->height) != 0 ||
-        (report.scale > 0.0f &&
-         face_view_set_axes(&view, report.left, report.up, report.forward) != 0) ||
-        canvas_init(&c, o->width, o->height) != 0) {
+    float *normals = malloc((size_t)info.vertex_count * 3 * sizeof(float));
+    int status = 0, have_axes = report.scale > 0.0f;
+    int ready = positions && normals;
+    fm_idle *idle = NULL;
+    if (ready && o->idle) {
+        fm_idle_desc id;
+        fm_idle_desc_default(&id);
+        id.seed = 1;
+        fm_error err;
+        if (fm_idle_create(info.rig, &id, &idle, &err) != FM_OK) {
+            fprintf(stderr, "fm-say: %s\n", err.message);
+            free(positions);
+            free(normals);
+            return 1;
+        }
+    }
+    if (ready && o->wire)
+        ready = face_view_init(&view, rig.mesh, o->width, o->height) == 0 &&
+                (!have_axes ||
+                 face_view_set_axes(&view, report.left, report.up, report.forward) == 0) &&
+                canvas_init(&c, o->width, o->height) == 0;
+    else if (ready)
+        ready = (shaded = renderer_create(rig.mesh, o->width, o->height)) != NULL &&
+                (!have_axes ||
+                 renderer_set_axes(shaded, report.left, report.up, report.forward) == 0) &&
+                render_image_init(&image, o->width, o->height) == 0;
+    if (!ready) {
         fprintf(stderr, "fm-say: cannot allocate a %dx%d frame\n", o->width, o->height);
         status = 1;
     }
@@ -254,19 +295,26 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
         double t0 = now_seconds();
         fm_error err;
         fm_result r = fm_face_set_track(face, track, (double)i / o->fps, &err);
-        if (r != FM_OK || (r = fm_face_evaluate(face, positions, 12)) != FM_OK) {
+        if (r == FM_OK && idle)
+            r = fm_face_set_idle(face, idle, (double)i / o->fps, &err);
+        if (r != FM_OK ||
+            (r = fm_face_evaluate_normals(face, positions, 12, normals, 12)) != FM_OK) {
             fprintf(stderr, "fm-say: frame %d: %s\n", i + 1,
                     err.message[0] ? err.message : fm_result_string(r));
             status = 1;
             break;
         }
         double t1 = now_seconds();
-        face_view_draw(&view, &c, positions);
+        if (o->wire)
+            face_view_draw(&view, &c, positions);
+        else
+            renderer_draw(shaded, &image, positions, normals);
         double t2 = now_seconds();
         snprintf(name, sizeof name, "frame-%05d.png", i + 1);
         if (speak_join_path("fm-say", path, o->folder, name) != 0) {
             status = 1;
-        } else if (png_write(path, &c, palette) != 0) {
+        } else if ((o->wire ? png_write(path, &c, palette)
+                            : png_write_rgb(path, image.width, image.height, image.rgb)) != 0) {
             fprintf(stderr, "fm-say: cannot write %s\n", path);
             status = 1;
         }
@@ -282,7 +330,12 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
     }
     canvas_free(&c);
     face_view_free(&view);
+    renderer_destroy(shaded);
+    render_image_free(&image);
     free(positions);
+    free(normals);
+    fm_face_set_idle(face, NULL, 0.0, NULL); /* the face referenced it */
+    fm_idle_destroy(idle);
     return status;
 }
 

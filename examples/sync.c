@@ -9,12 +9,13 @@
  *   phonemes.tsv   the library's TSV track format (read back with fm_track_load to check it);
  *   rhubarb.tsv    Rhubarb Lip Sync's TSV output (mouth shapes A-H and X), and
  *   rhubarb.json   its JSON output, so that a Rhubarb pipeline can switch (both read back);
- * and, unless --no-video, one wire-frame PNG per frame of the built-in face talking to the
- * track and, when ffmpeg is on PATH, sync.mp4 with the audio. Prints what it found and where
+ * and, unless --no-video, one PNG per frame of the built-in face talking to the track
+ * (shaded by render.c, or with --wire a wire frame by face_view.c) and, when ffmpeg is on PATH,
+ * sync.mp4 with the audio. Prints what it found and where
  * the time went.
  *
  * usage: fm-sync speech.wav [--text "transcript" | --dialog file.txt] [-o folder] [--fps N]
- *                [--size WxH] [--no-video] [--stream]
+ *                [--size WxH] [--no-video] [--wire] [--stream]
  * The output folder defaults to fm-sync. Exit status: 0 on success, 1 on a failure, 2 on bad
  * usage. */
 #define _POSIX_C_SOURCE 200809L
@@ -35,23 +36,24 @@
 #include "face_view.h"
 #include "image_write.h"
 #include "listen.h"
+#include "render.h"
 
 #define PROGRAM "fm-sync"
-#define REST_SECONDS 0.2      /* frames after the audio ends, so the face comes to rest */
-#define STREAM_CHUNK 1600     /* samples fed at a time with --stream: 100 ms */
+#define REST_SECONDS 0.2  /* frames after the audio ends, so the face comes to rest */
+#define STREAM_CHUNK 1600 /* samples fed at a time with --stream: 100 ms */
 
 typedef struct options {
     const char *wav;
     const char *text, *dialog; /* the transcript, or the file holding it; NULL for none */
     const char *folder;
-    int fps, width, height, video, stream;
+    int fps, width, height, video, stream, wire;
 } options;
 
 static const char HELP[] =
     "usage: fm-sync [options] speech.wav\n"
     "Listens to recorded speech with PocketSphinx and animates the built-in face to it: writes\n"
     "phonemes.tsv (the timed phonemes), rhubarb.tsv and rhubarb.json (Rhubarb Lip Sync's\n"
-    "formats), frame-00001.png ... (front and three-quarter wire frames) and, when ffmpeg is\n"
+    "formats), frame-00001.png ... (front and three-quarter views, shaded) and, when ffmpeg is\n"
     "on PATH, sync.mp4 with the audio, into the output folder (default: fm-sync).\n"
     "  --text \"TRANSCRIPT\"   what is said: its phonemes are aligned to the audio (better)\n"
     "  --dialog FILE         the transcript from a text file\n"
@@ -61,6 +63,7 @@ static const char HELP[] =
     "  --fps N               video frames per second, 1..120 (default: 30)\n"
     "  --size WxH            frame size in pixels, each 64..4096 (default: 640x360)\n"
     "  --no-video            write no frames and no video (the tracks only)\n"
+    "  --wire                wire frames instead of shaded pictures\n"
     "  -h, --help            show this and exit\n"
     "The WAV may be mono or stereo, 8 to 32-bit PCM or float, at any sample rate.\n";
 
@@ -103,6 +106,10 @@ static int parse_options(int argc, char **argv, options *o)
         }
         if (strcmp(a, "--stream") == 0) {
             o->stream = 1;
+            continue;
+        }
+        if (strcmp(a, "--wire") == 0) {
+            o->wire = 1;
             continue;
         }
         /* The options with a value: "--fps 25" or "--fps=25". */
@@ -222,18 +229,32 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
 {
     canvas c;
     face_view view;
+    renderer *shaded = NULL;
+    render_image image;
     memset(&c, 0, sizeof c);
     memset(&view, 0, sizeof view);
+    memset(&image, 0, sizeof image);
     unsigned char palette[768];
     canvas_palette(palette);
     fm_face_info info = {.struct_size = sizeof info};
     fm_rig_info rig = {.struct_size = sizeof rig};
     fm_face_get_info(face, &info);
     fm_rig_get_info(info.rig, &rig);
+    fm_rig_report report = {.struct_size = sizeof report};
+    fm_rig_get_report(info.rig, &report);
     float *positions = malloc((size_t)info.vertex_count * 3 * sizeof(float));
+    float *normals = malloc((size_t)info.vertex_count * 3 * sizeof(float));
     int status = 0;
-    if (!positions || face_view_init(&view, rig.mesh, o->width, o->height) != 0 ||
-        canvas_init(&c, o->width, o->height) != 0) {
+    int ready = positions && normals;
+    if (ready && o->wire)
+        ready = face_view_init(&view, rig.mesh, o->width, o->height) == 0 &&
+                canvas_init(&c, o->width, o->height) == 0;
+    else if (ready)
+        ready = (shaded = renderer_create(rig.mesh, o->width, o->height)) != NULL &&
+                (!(report.scale > 0.0f) ||
+                 renderer_set_axes(shaded, report.left, report.up, report.forward) == 0) &&
+                render_image_init(&image, o->width, o->height) == 0;
+    if (!ready) {
         fprintf(stderr, PROGRAM ": cannot allocate a %dx%d frame\n", o->width, o->height);
         status = 1;
     }
@@ -241,17 +262,22 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
     for (int i = 0; i < frames && status == 0; i++) {
         fm_error err;
         fm_result r = fm_face_set_track(face, track, (double)i / o->fps, &err);
-        if (r != FM_OK || (r = fm_face_evaluate(face, positions, 12)) != FM_OK) {
+        if (r != FM_OK ||
+            (r = fm_face_evaluate_normals(face, positions, 12, normals, 12)) != FM_OK) {
             fprintf(stderr, PROGRAM ": frame %d: %s\n", i + 1,
                     r != FM_OK && err.message[0] ? err.message : fm_result_string(r));
             status = 1;
             break;
         }
-        face_view_draw(&view, &c, positions);
+        if (o->wire)
+            face_view_draw(&view, &c, positions);
+        else
+            renderer_draw(shaded, &image, positions, normals);
         snprintf(name, sizeof name, "frame-%05d.png", i + 1);
         if (join(path, o->folder, name) != 0) {
             status = 1;
-        } else if (png_write(path, &c, palette) != 0) {
+        } else if ((o->wire ? png_write(path, &c, palette)
+                            : png_write_rgb(path, image.width, image.height, image.rgb)) != 0) {
             fprintf(stderr, PROGRAM ": cannot write %s\n", path);
             status = 1;
         }
@@ -263,7 +289,10 @@ static int render(const options *o, fm_face *face, const fm_track *track, int fr
     }
     canvas_free(&c);
     face_view_free(&view);
+    renderer_destroy(shaded);
+    render_image_free(&image);
     free(positions);
+    free(normals);
     return status;
 }
 
