@@ -326,7 +326,7 @@ static fm_mesh *kinds_mesh(void)
 static void kinds_open(kinds_rig *k, int32_t mode)
 {
     k->mesh = kinds_mesh();
-    fm_muscle_desc m[7];
+    fm_muscle_desc m[8];
     fm_muscle_desc_default(&m[0], FM_MUSCLE_LINEAR);
     m[0].name = "linear_masked";
     m[0].origin[0] = -0.3f;
@@ -388,18 +388,29 @@ static void kinds_open(kinds_rig *k, int32_t mode)
     m[6].target[2] = 0.2f;
     m[6].radius = 0.25f;
     m[6].side = FM_SIDE_RIGHT;
-    k->layer = fm_test_layer(k->mesh, m, 7, mode);
+    /* A shape over vertices of both rows of 16 (its lists wrap at 16 and 3 a line). */
+    static const uint32_t shape_v[18] = {1,  2,  3,  4,  5,  6,  7,  8,  10,
+                                         11, 12, 13, 14, 15, 16, 17, 19, 20};
+    static float shape_o[54];
+    for (int i = 0; i < 54; i++)
+        shape_o[i] = 0.01f * (float)(i % 7) - 0.02f;
+    fm_muscle_desc_default(&m[7], FM_MUSCLE_SHAPE);
+    m[7].name = "shape\\back";
+    m[7].shape_vertices = shape_v;
+    m[7].shape_offsets = shape_o;
+    m[7].shape_count = 18;
+    k->layer = fm_test_layer(k->mesh, m, 8, mode);
 
-    const char *all[7] = {m[0].name, m[1].name, m[2].name, m[3].name,
-                          m[4].name, m[5].name, m[6].name};
-    const float w_all[7] = {1.0f, 0.5f, 0.75f, 2.0f, 1.0f, 0.3f, -0.5f};
+    const char *all[8] = {m[0].name, m[1].name, m[2].name, m[3].name,
+                          m[4].name, m[5].name, m[6].name, m[7].name};
+    const float w_all[8] = {1.0f, 0.5f, 0.75f, 2.0f, 1.0f, 0.3f, -0.5f, 0.8f};
     const float w_one[1] = {1.0f};
-    fm_action_unit_desc units[8];
-    units[0] = fm_test_action_unit("all", all, w_all, 7);
+    fm_action_unit_desc units[9];
+    units[0] = fm_test_action_unit("all", all, w_all, 8);
     units[0].number = 99;
     units[0].description = "every muscle, \"at once\"";
-    for (int i = 0; i < 7; i++) {
-        static const char *names[7] = {"U0", "U1", "U2", "U3", "U4", "U5", "U6"};
+    for (int i = 0; i < 8; i++) {
+        static const char *names[8] = {"U0", "U1", "U2", "U3", "U4", "U5", "U6", "U7"};
         units[i + 1] = fm_test_action_unit(names[i], &all[i], w_one, 1);
         units[i + 1].side = i % 3;
     }
@@ -407,7 +418,7 @@ static void kinds_open(kinds_rig *k, int32_t mode)
     fm_rig_desc_default(&rd);
     rd.muscles = k->layer;
     rd.action_units = units;
-    rd.action_unit_count = 8;
+    rd.action_unit_count = 9;
     fm_error err;
     if (fm_rig_create(&rd, &k->l.rig, &err) != FM_OK)
         fail_msg("%s", err.message);
@@ -467,6 +478,16 @@ static void expect_same_muscles(const fm_rig *a, const fm_rig *b)
         assert_true((x.weight_group == NULL) == (y.weight_group == NULL));
         if (x.weight_group)
             assert_string_equal(x.weight_group, y.weight_group);
+        /* A shape's lists by value: the pointers are each rig's own. */
+        assert_int_equal(x.shape_count, y.shape_count);
+        if (x.shape_count) {
+            assert_memory_equal(x.shape_vertices, y.shape_vertices,
+                                x.shape_count * sizeof *x.shape_vertices);
+            assert_memory_equal(x.shape_offsets, y.shape_offsets,
+                                3 * x.shape_count * sizeof *x.shape_offsets);
+        }
+        x.shape_vertices = y.shape_vertices = NULL;
+        x.shape_offsets = y.shape_offsets = NULL;
         x.name = y.name = NULL;
         x.weight_group = y.weight_group = NULL;
         if (memcmp(&x, &y, sizeof x) != 0)
@@ -516,6 +537,8 @@ static void writer_gives_each_kind_its_own_fields(void **state)
     assert_non_null(strstr(text, "\"box\": true"));
     assert_non_null(strstr(text, "\"side\": \"left\""));
     assert_non_null(strstr(text, "\"linear \\\"quoted\\\"\\u0009name\""));
+    assert_non_null(strstr(text, "\"kind\": \"shape\""));
+    assert_non_null(strstr(text, "\"shape\\\\back\""));
     /* One box only (rotation_boxed's); one gain_axes only (the sphincter's). */
     const char *box = strstr(text, "\"box\"");
     assert_null(strstr(box + 1, "\"box\""));
@@ -596,14 +619,19 @@ static const char BASE[] =
     " ]\n"
     "}\n";
 
-/* BASE with its first `from` replaced by `to`, in a static buffer. */
+/* BASE with its first `from` replaced by `to` (from NULL: `to` alone), in a static buffer. */
 static const char *base_with(const char *from, const char *to)
 {
-    static char buf[4096];
+    static char buf[65536];
+    if (!from) {
+        snprintf(buf, sizeof buf, "%s", to);
+        return buf;
+    }
     const char *at = strstr(BASE, from);
     if (!at)
         fail_msg("'%s' is not in the base file", from);
-    snprintf(buf, sizeof buf, "%.*s%s%s", (int)(at - BASE), BASE, to, at + strlen(from));
+    int n = snprintf(buf, sizeof buf, "%.*s%s%s", (int)(at - BASE), BASE, to, at + strlen(from));
+    assert_true(n > 0 && (size_t)n < sizeof buf);
     return buf;
 }
 
@@ -623,24 +651,51 @@ static void place_of(const char *text, const char *marker, uint32_t *line, uint3
     *column = (uint32_t)(at - line_start) + 1;
 }
 
+/* a then b into dst (size bytes), which must hold them. */
+static void join(char *dst, size_t size, const char *a, const char *b)
+{
+    size_t na = strlen(a), nb = strlen(b);
+    assert_true(na + nb < size);
+    memcpy(dst, a, na);
+    memcpy(dst + na, b, nb + 1);
+}
+
+/* Parsing size bytes of text fails with code at line:column, with `words` in the message, with
+ * no output and nothing left allocated; what it said is in *err. */
+static void expect_failure_at(const char *text, size_t size, fm_result code, uint32_t line,
+                              uint32_t column, const char *words, fm_error *err)
+{
+    fm_test_alloc ta;
+    fm_test_alloc_init(&ta, 0);
+    fm_rig_file_desc d;
+    fm_rig_file_desc_default(&d);
+    d.allocator = &ta.hooks;
+    fm_rig *rig = (fm_rig *)(uintptr_t)1;
+    fm_phonemes *ph = (fm_phonemes *)(uintptr_t)1;
+    fm_result r = fm_rig_parse(text, size, "rig.json", &d, &rig, NULL, &ph, err);
+    char where[64];
+    snprintf(where, sizeof where, "rig.json:%u:%u: ", (unsigned)line, (unsigned)column);
+    if (r != code || strncmp(err->message, where, strlen(where)) != 0 ||
+        !strstr(err->message, words))
+        fail_msg("expected %s at %s with \"%s\", got %s: %s", fm_result_string(code), where, words,
+                 fm_result_string(r), err->message);
+    assert_int_equal(err->code, code);
+    assert_int_equal(err->line, line);
+    assert_int_equal(err->column, column);
+    assert_null(rig);
+    assert_null(ph);
+    if (ta.live_blocks != 0 || ta.live_bytes != 0)
+        fail_msg("%s: %ld blocks (%lld bytes) left allocated", err->message, ta.live_blocks,
+                 ta.live_bytes);
+}
+
 /* Parsing text fails with code, at the place of `marker`, with `words` in the message. */
 static void expect_failure(const char *text, fm_result code, const char *marker, const char *words)
 {
     uint32_t line, column;
     place_of(text, marker, &line, &column);
-    fm_rig *rig = (fm_rig *)(uintptr_t)1;
-    fm_phonemes *ph = (fm_phonemes *)(uintptr_t)1;
     fm_error err;
-    fm_result r = fm_rig_parse(text, strlen(text), "rig.json", NULL, &rig, NULL, &ph, &err);
-    char where[64];
-    snprintf(where, sizeof where, "rig.json:%u:%u: ", (unsigned)line, (unsigned)column);
-    if (r != code || strncmp(err.message, where, strlen(where)) != 0 || !strstr(err.message, words))
-        fail_msg("expected %s at %s with \"%s\", got %s: %s", fm_result_string(code), where, words,
-                 fm_result_string(r), err.message);
-    assert_int_equal(err.line, line);
-    assert_int_equal(err.column, column);
-    assert_null(rig);
-    assert_null(ph);
+    expect_failure_at(text, strlen(text), code, line, column, words, &err);
 }
 
 static void the_base_file_reads(void **state)
@@ -689,73 +744,693 @@ static void truncated_file_fails_at_its_end(void **state)
     assert_null(rig);
 }
 
+/* One malformed file: BASE with `from` replaced by `to` (from NULL: `to` is the file), the code
+ * it fails with, what the message's line:column points at (the first `marker` in the file) and
+ * words the message holds. */
+typedef struct bad_file {
+    const char *from, *to;
+    fm_result code;
+    const char *marker, *words;
+} bad_file;
+
+/* Pieces of BASE the cases replace. */
+#define LINEAR                                                                                     \
+    "\"kind\": \"linear\", \"origin\": [0, 0, 0], \"target\": [1, 0, 0],\n   \"radius\": 2"
+#define MESH                                                                                       \
+    " \"mesh\": {\"positions\": [0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0],\n"                           \
+    "          \"indices\": [0, 1, 2, 2, 1, 3]},\n"
+#define GROUPS "{\"g\": {\"vertices\": [0, 1], \"weights\": [1, 0.5]}}"
+#define UNITS " \"action_units\": [\n  {\"name\": \"AU1\", \"channels\": {\"m\": 1}}\n ]"
+#define END " ]\n}"
+#define AT_M "{\"name\": \"m\""    /* the muscle's '{' */
+#define AT_AU "{\"name\": \"AU1\"" /* the action unit's '{' */
+#define TRIANGLES "\"indices\": [0, 1, 2, 2, 1, 3]"
+
+static const bad_file BAD_FILES[] = {
+    /* the top level */
+    {"{\"format\"", "[{\"format\"", FM_ERR_PARSE, "[", "expected an object"},
+    {NULL, "", FM_ERR_PARSE, "", "expected an object ('{'), found end of file"},
+    {NULL, "{}", FM_ERR_PARSE, "{", "not a rig file: it has no \"format\""},
+    {"{\"format\"", "{format", FM_ERR_PARSE, "format", "expected"},
+    {"\"format\": \"facemuscle-rig\",", "", FM_ERR_PARSE, "{", "not a rig file"},
+    {"\"facemuscle-rig\"", "\"facemuscle-mesh\"", FM_ERR_PARSE, "\"facemuscle-mesh\"",
+     "not a rig file: expected \"format\": \"facemuscle-rig\""},
+    {"\"facemuscle-rig\"", "7", FM_ERR_PARSE, "7,", "not a rig file"},
+    {"\"facemuscle-rig\"",
+     "\"facemuscle-rig and much more than the sixty-four bytes it is read into\"", FM_ERR_PARSE,
+     "\"facemuscle-rig and", "not a rig file"},
+    {"\"version\": 1,", "", FM_ERR_PARSE, "{", "no \"version\" member"},
+    {"\"version\": 1", "\"version\": 2", FM_ERR_PARSE, "2,",
+     "format version 2 is newer than this library reads (1)"},
+    /* A newer file's unknown members do not hide that it is newer. */
+    {"\"version\": 1,", "\"version\": 2, \"tendons\": [],", FM_ERR_PARSE, "2,",
+     "format version 2 is newer"},
+    {"\"version\": 1", "\"version\": 0", FM_ERR_PARSE, "0,", "format version 0 does not exist"},
+    {"\"version\": 1", "\"version\": -1", FM_ERR_PARSE, "-1",
+     "expected a whole number from 0 to 4294967295, found -1"},
+    {"\"version\": 1", "\"version\": 1.5", FM_ERR_PARSE, "1.5", "found 1.5"},
+    {"\"version\": 1", "\"version\": 4294967296", FM_ERR_PARSE, "4294967296", "found 4294967296"},
+    {"\"version\": 1", "\"version\": \"1\"", FM_ERR_PARSE, "\"1\"", "expected a number"},
+    {"\"version\": 1,", "\"version\": 1, \"version\": 1,", FM_ERR_PARSE, "\"version\": 1,\n",
+     "member 'version' is given twice in the file"},
+    {"\"version\": 1,", "\"version\": 1", FM_ERR_PARSE, "\"mesh\"", "expected ',' or '}'"},
+    {"\"version\": 1,", "\"version\": 1, \"muscle\": [],", FM_ERR_PARSE, "\"muscle\"",
+     "unknown member 'muscle' in the file (known: format, version, generator, mode, mesh"},
+    {"\"version\": 1,", "\"version\": 1, \"generator\": 5,", FM_ERR_PARSE, "5,", "expected"},
+    {"\"version\": 1,", "\"version\": 1, \"mode\": \"parallel\",", FM_ERR_PARSE, "\"parallel\"",
+     "unknown mode 'parallel' (known: additive, sequential)"},
+    {"\"version\": 1,", "\"version\": 1, \"mode\": 1,", FM_ERR_PARSE, "1,\n", "expected"},
+    {"\"groups\": {", "\"groups\": {}, \"groups\": {", FM_ERR_PARSE, "\"groups\": {\"g\"",
+     "member 'groups' is given twice in the file"},
+    {" ]\n}\n", " ]\n}\n[]", FM_ERR_PARSE, "[]", "the end of the file after the rig's object"},
+    {MESH, "", FM_ERR_PARSE, "{", "the file has no \"mesh\" member"},
+
+    /* the mesh */
+    {"\"mesh\": {\"positions\"", "\"mesh\": {\"normals\": [], \"positions\"", FM_ERR_PARSE,
+     "\"normals\"",
+     "unknown member 'normals' in mesh (known: obj, positions, polygon_sizes, indices, corner_uvs"},
+    {"\"mesh\": {\"positions\"", "\"mesh\": [], \"x-mesh\": {\"positions\"", FM_ERR_PARSE, "[],",
+     "expected an object"},
+    {"\"positions\": [0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0],\n          ", "", FM_ERR_PARSE,
+     "{\"indices\"", "the mesh needs \"positions\" (or \"obj\": a path)"},
+    {"1, 1, 0]", "1, 1]", FM_ERR_PARSE, "[0, 0, 0, 1",
+     "mesh.positions has 11 numbers, not x, y, z for each vertex"},
+    {"[0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0]", "{}", FM_ERR_PARSE, "{}", "expected an array"},
+    {"[0, 0, 0, 1,", "[0, \"0\", 0, 1,", FM_ERR_PARSE, "\"0\"", "expected a number"},
+    {"0, 1, 1, 0]", "0, 1, 1e39]", FM_ERR_NOT_FINITE, "1e39", "within the float range"},
+    {"[0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0]", "[]", FM_ERR_INDEX_RANGE, "0, 1, 2, 2",
+     "mesh.indices[0] is vertex 0, but the mesh has 0 vertices"},
+    {NULL, "{\"format\": \"facemuscle-rig\", \"version\": 1, \"mesh\": {\"positions\": []}}",
+     FM_ERR_NO_VERTICES, "{\"positions\"", "mesh: the mesh has no vertices"},
+    {"[0, 1, 2, 2, 1, 3]", "[0, 1, 2, 2, 2, 3]", FM_ERR_DEGENERATE, "2, 2, 3",
+     "mesh: polygon 1 has fewer than 3"},
+    {"[0, 1, 2, 2, 1, 3]", "[0, 1, 2, 2, 1, 4]", FM_ERR_INDEX_RANGE, "4]",
+     "mesh.indices[5] is vertex 4, but the mesh has 4 vertices"},
+    {"[0, 1, 2, 2, 1, 3]", "[0, 1, -2, 2, 1, 3]", FM_ERR_PARSE, "-2", "found -2"},
+    {"[0, 1, 2, 2, 1, 3]", "[0, 1, 2, 2, 1]", FM_ERR_PARSE, "[0, 1, 2, 2, 1]",
+     "not 3 for each triangle"},
+    {"[0, 1, 2, 2, 1, 3]", "[0, 1, 2, 2, 1, 3], \"indices\": []", FM_ERR_PARSE, "\"indices\": []",
+     "member 'indices' is given twice in mesh"},
+    {TRIANGLES, "\"polygon_sizes\": [3, 2], " TRIANGLES, FM_ERR_DEGENERATE, "2], \"indices\"",
+     "mesh.polygon_sizes[1] is 2: a polygon has at least 3 corners"},
+    {TRIANGLES, "\"polygon_sizes\": [3, 3]", FM_ERR_PARSE, "\"polygon_sizes\"",
+     "mesh.polygon_sizes needs mesh.indices"},
+    {TRIANGLES, "\"polygon_sizes\": [4, 3], " TRIANGLES, FM_ERR_PARSE, "[0, 1, 2, 2, 1, 3]",
+     "mesh.indices has 6 entries, but mesh.polygon_sizes adds up to 7 corners"},
+    {TRIANGLES, "\"polygon_sizes\": [3, 3.5], " TRIANGLES, FM_ERR_PARSE, "3.5", "found 3.5"},
+    {TRIANGLES, "\"polygon_sizes\": 3, " TRIANGLES, FM_ERR_PARSE, "3, \"indices\"",
+     "expected an array"},
+    /* A polygon after one of 4 corners is found at its first index. */
+    {TRIANGLES, "\"polygon_sizes\": [4, 3], \"indices\": [0, 1, 3, 2, 1, 1, 3]", FM_ERR_DEGENERATE,
+     "1, 1, 3]", "mesh: polygon 1 has fewer than 3 distinct"},
+    {TRIANGLES, TRIANGLES ", \"corner_uvs\": [0, 0]", FM_ERR_PARSE, "[0, 0]",
+     "mesh.corner_uvs has 2 numbers, but the 6 corners need 12 (u, v each)"},
+    {TRIANGLES, TRIANGLES ", \"corner_uvs\": [0, 0, 1, 0, 0, 1, 0, 1, 1, 0, 1, 1e39]",
+     FM_ERR_NOT_FINITE, "1e39", "within the float range"},
+    {"\"mesh\": {\"positions\"", "\"mesh\": {\"obj\": \"a.obj\", \"positions\"", FM_ERR_PARSE,
+     "\"positions\"", "a mesh given by \"obj\" has no inline 'positions'"},
+    {MESH, " \"mesh\": {\"obj\": 5},\n", FM_ERR_PARSE, "5}", "expected a string"},
+    {MESH, " \"mesh\": {\"obj\": \"\"},\n", FM_ERR_PARSE, "\"\"}", "the mesh path is empty"},
+    {MESH, " \"mesh\": {\"obj\": \"rig_file_no_such_mesh.obj\"},\n", FM_ERR_IO,
+     "\"rig_file_no_such_mesh.obj\"", "cannot read the mesh: rig_file_no_such_mesh.obj"},
+
+    /* groups and landmarks */
+    {GROUPS, "[]", FM_ERR_PARSE, "[]", "expected an object"},
+    {GROUPS, "{\"g\": [0, 1]}", FM_ERR_PARSE, "[0, 1]}", "expected an object"},
+    {"{\"g\":", "{\"\":", FM_ERR_PARSE, "\"\":", "expected a name of 1 to 1023 bytes"},
+    {"{\"vertices\": [0, 1], \"weights\": [1, 0.5]}", "{\"weights\": [1, 0.5]}", FM_ERR_PARSE,
+     "{\"weights\"", "groups 'g' needs \"vertices\""},
+    {"\"weights\"", "\"weight\"", FM_ERR_PARSE, "\"weight\"",
+     "unknown member 'weight' in groups 'g' (known: vertices, weights"},
+    {"\"vertices\": [0, 1],", "\"vertices\": [0, 1], \"vertices\": [1],", FM_ERR_PARSE,
+     "\"vertices\": [1]", "member 'vertices' is given twice in groups 'g'"},
+    {"[0, 1], \"weights\"", "[0, 7], \"weights\"", FM_ERR_INDEX_RANGE, "7]",
+     "groups 'g' vertices[1] is vertex 7, but the mesh has 4 vertices"},
+    {"[0, 1], \"weights\"", "[0, -1], \"weights\"", FM_ERR_PARSE, "-1]", "found -1"},
+    {"[0, 1], \"weights\"", "[1, 1], \"weights\"", FM_ERR_INVALID_ARG, "\"g\"",
+     "group 'g' lists vertex 1 twice"},
+    {"[1, 0.5]", "[1]", FM_ERR_PARSE, "[1]", "groups 'g' has 1 weights for its 2 vertices"},
+    {"[1, 0.5]", "[1, 1.5]", FM_ERR_RANGE, "1.5", "groups 'g' weights[1] must be in [0, 1]"},
+    {"[1, 0.5]", "[1, -0.25]", FM_ERR_RANGE, "-0.25", "must be in [0, 1] (got -0.25)"},
+    {"[1, 0.5]", "[1, \"half\"]", FM_ERR_PARSE, "\"half\"", "expected a number"},
+    {"[1, 0.5]", "7", FM_ERR_PARSE, "7}", "expected an array"},
+    /* The second of two groups of one name, at its name. */
+    {GROUPS, "{\"g\": {\"vertices\": [0]}, \"g\": {\"vertices\": [1]}}", FM_ERR_DUPLICATE_NAME,
+     "\"g\": {\"vertices\": [1]", "mesh: groups[0] and groups[1] are both named 'g'"},
+    {"\"groups\": {", "\"landmarks\": {\"chin\": 9}, \"groups\": {", FM_ERR_INDEX_RANGE, "9}",
+     "landmarks 'chin' is vertex 9, but the mesh has 4 vertices"},
+    {"\"groups\": {", "\"landmarks\": {\"chin\": \"9\"}, \"groups\": {", FM_ERR_PARSE, "\"9\"",
+     "expected a number"},
+    {"\"groups\": {", "\"landmarks\": {\"a\": 0, \"a\": 1}, \"groups\": {", FM_ERR_DUPLICATE_NAME,
+     "\"a\": 1", "mesh: landmarks[0] and landmarks[1] are both named 'a'"},
+    {"\"groups\": {", "\"landmarks\": [0], \"groups\": {", FM_ERR_PARSE, "[0], \"groups\"",
+     "expected an object"},
+    {"\"groups\": {", "\"landmarks\": {\"\": 0}, \"groups\": {", FM_ERR_PARSE, "\"\": 0",
+     "expected a name of 1 to 1023 bytes"},
+
+    /* muscles: the members every kind has */
+    {" \"muscles\": [\n", " \"muscles\": 3, \"x-m\": [\n", FM_ERR_PARSE, "3,", "expected an array"},
+    {"  {\"name\": \"m\"", "  7, {\"name\": \"m\"", FM_ERR_PARSE, "7,", "expected an object"},
+    {"{\"name\": \"m\", ", "{", FM_ERR_PARSE, "{\"kind\"", "muscles[0] needs a \"name\""},
+    {"\"kind\": \"linear\", ", "", FM_ERR_PARSE, AT_M, "muscles[0] 'm' needs a \"kind\""},
+    {"\"linear\"", "\"spring\"", FM_ERR_PARSE, "\"spring\"",
+     "unknown muscle kind 'spring' in muscles[0] 'm' (known: linear, pinch, sphincter, waters, "
+     "rotation, shape)"},
+    {"\"linear\"", "1", FM_ERR_PARSE, "1, \"origin\"", "expected a string"},
+    {AT_M, "{\"name\": [\"m\"]", FM_ERR_PARSE, "[\"m\"]", "expected a string"},
+    {"\"radius\": 2", "\"radius\": \"big\"", FM_ERR_PARSE, "\"big\"", "expected a number"},
+    {"\"radius\": 2", "\"radius\": NaN", FM_ERR_PARSE, "NaN", "expected a number"},
+    {"\"radius\": 2", "\"radius\": 1e39", FM_ERR_NOT_FINITE, "1e39", "within the float range"},
+    {"\"radius\": 2", "\"radius\": -1", FM_ERR_RANGE, AT_M, "muscles[0] 'm': radius must be > 0"},
+    {"\"radius\": 2", "\"radious\": 2", FM_ERR_PARSE, "\"radious\"",
+     "unknown member 'radious' in muscles[0] 'm' (known: name, kind, origin"},
+    {"\"radius\": 2", "\"radius\": 2, \"ra\\u0001d\": 2", FM_ERR_PARSE, "\"ra\\u0001d\"",
+     "unknown member 'ra?d' in muscles[0] 'm'"},
+    {"\"radius\": 2", "\"radius\": 2, \"\": 1", FM_ERR_PARSE, "\"\": 1",
+     "expected a member name of 1 to 1023 bytes in muscles[0] 'm'"},
+    {"\"radius\": 2", "\"radius\": 2, \"radius\": 3", FM_ERR_PARSE, "\"radius\": 3",
+     "member 'radius' is given twice in muscles[0]"},
+    {"\"radius\": 2", "\"radius\": 2, \"gain\": [1, 1, 1]", FM_ERR_PARSE, "\"gain\"",
+     "'gain' in muscles[0] 'm', a linear muscle"},
+    {"\"origin\": [0, 0, 0]", "\"origin\": [0, 0]", FM_ERR_PARSE, "[0, 0]",
+     "muscles[0] 'm' origin needs 3 numbers (got 2)"},
+    {"\"origin\": [0, 0, 0]", "\"origin\": [0, \"0\", 0]", FM_ERR_PARSE, "\"0\"",
+     "expected a number"},
+    {"\"origin\": [0, 0, 0]", "\"origin\": 0", FM_ERR_PARSE, "0, \"target\"", "expected an array"},
+    {"\"target\": [1, 0, 0]", "\"target\": [1, 0, 0, 0]", FM_ERR_PARSE, "[1, 0, 0, 0]",
+     "muscles[0] 'm' target needs 3 numbers (got 4)"},
+    {"\"radius\": 2", "\"radius\": 2, \"weight_group\": \"jaw\"", FM_ERR_NOT_FOUND, "\"jaw\"",
+     "muscles[0] 'm': the mesh has no vertex group 'jaw'"},
+    {"\"radius\": 2", "\"radius\": 2, \"weight_group\": 5", FM_ERR_PARSE, "5}",
+     "expected a string"},
+    {"\"radius\": 2", "\"radius\": 2, \"side\": \"middle\"", FM_ERR_PARSE, "\"middle\"",
+     "unknown side 'middle' in muscles[0] 'm' (known: both, left, right)"},
+    {"\"radius\": 2", "\"radius\": 2, \"side_plane_x\": \"0\"", FM_ERR_PARSE, "\"0\"",
+     "expected a number"},
+    {"\"radius\": 2", "\"radius\": 2, \"min_activation\": 1, \"max_activation\": 0", FM_ERR_RANGE,
+     AT_M, "muscles[0] 'm': "},
+    {"\"radius\": 2", "\"radius\": 2, \"box\": 1", FM_ERR_PARSE, "1}", "expected"},
+    {"\"radius\": 2", "\"radius\": 2, \"box_min\": [0, 0, 0]", FM_ERR_PARSE, "\"box_min\"",
+     "muscles[0] 'm': box_min is given, but \"box\" is not true"},
+    {"\"radius\": 2", "\"radius\": 2, \"box\": false, \"box_max\": [1, 1, 1]", FM_ERR_PARSE,
+     "\"box_max\"", "muscles[0] 'm': box_max is given, but \"box\" is not true"},
+    {"\"radius\": 2", "\"radius\": 2, \"box\": true, \"box_min\": [0, 0, 0]", FM_ERR_PARSE,
+     "\"box\"", "muscles[0] 'm': \"box\": true needs box_min and box_max"},
+    {"\"radius\": 2", "\"radius\": 2, \"box\": true, \"box_max\": [0, 0, 0]", FM_ERR_PARSE,
+     "\"box\"", "muscles[0] 'm': \"box\": true needs box_min and box_max"},
+    {"\"radius\": 2",
+     "\"radius\": 2, \"box\": true, \"box_min\": [1, 1, 1], \"box_max\": [0, 0, 0]", FM_ERR_RANGE,
+     AT_M, "muscles[0] 'm': "},
+    {AT_M, "{\"name\": \"\"", FM_ERR_INVALID_ARG, "{\"name\": \"\"", "muscles[0]"},
+    /* The second of two muscles of one name, at its '{'. */
+    {"   \"radius\": 2}\n",
+     "   \"radius\": 2},\n  {\"name\": \"m\", \"kind\": \"pinch\", \"radius\": 1}\n",
+     FM_ERR_DUPLICATE_NAME, "{\"name\": \"m\", \"kind\": \"pinch\"",
+     "muscles[0] and muscles[1] are both named 'm'"},
+
+    /* muscles: each kind's own members */
+    {LINEAR, "\"kind\": \"pinch\", \"radius\": 0", FM_ERR_RANGE, AT_M,
+     "muscles[0] 'm': radius must be > 0"},
+    {LINEAR, "\"kind\": \"pinch\", \"radius\": 1, \"gain\": [1, 1, 1]", FM_ERR_PARSE, "\"gain\"",
+     "'gain' in muscles[0] 'm', a pinch muscle (known: name, kind, origin, target, radius, "
+     "weight_group"},
+    {LINEAR, "\"kind\": \"sphincter\", \"radius\": 1, \"gain\": [1, 1]", FM_ERR_PARSE, "[1, 1]",
+     "muscles[0] 'm' gain needs 3 numbers (got 2)"},
+    {LINEAR, "\"kind\": \"sphincter\", \"radius\": 1, \"gain_axes\": [1, 0, 0, 0, 1, 0, 0, 0]",
+     FM_ERR_PARSE, "[1, 0, 0, 0, 1", "gain_axes needs 9 numbers (got 8)"},
+    {LINEAR, "\"kind\": \"sphincter\", \"radius\": 1, \"fall_end\": 1", FM_ERR_PARSE,
+     "\"fall_end\"", "'fall_end' in muscles[0] 'm', a sphincter muscle"},
+    {LINEAR, "\"kind\": \"waters\", \"radius\": 1", FM_ERR_PARSE, "\"radius\"",
+     "'radius' in muscles[0] 'm', a waters muscle"},
+    {LINEAR, "\"kind\": \"waters\", \"zone_degrees\": \"wide\"", FM_ERR_PARSE, "\"wide\"",
+     "expected a number"},
+    {LINEAR, "\"kind\": \"waters\", \"target\": [1, 0, 0], \"fall_start\": 0.5, \"fall_end\": 0.25",
+     FM_ERR_RANGE, AT_M, "muscles[0] 'm': "},
+    {LINEAR, "\"kind\": \"rotation\", \"radius\": 1, \"target\": [1, 0, 0]", FM_ERR_PARSE,
+     "\"target\"", "'target' in muscles[0] 'm', a rotation muscle"},
+    {LINEAR, "\"kind\": \"rotation\", \"radius\": 1, \"pivot\": [0, 0]", FM_ERR_PARSE, "[0, 0]",
+     "muscles[0] 'm' pivot needs 3 numbers (got 2)"},
+    {LINEAR, "\"kind\": \"rotation\", \"radius\": 1, \"angle_per_unit\": 1e39", FM_ERR_NOT_FINITE,
+     "1e39", "within the float range"},
+    {LINEAR, "\"kind\": \"rotation\", \"radius\": 1, \"axis\": [0, 0, 0]", FM_ERR_RANGE, AT_M,
+     "muscles[0] 'm': axis must not be zero"},
+    {LINEAR, "\"kind\": \"shape\", \"origin\": [0, 0, 0]", FM_ERR_PARSE, "\"origin\"",
+     "'origin' in muscles[0] 'm', a shape muscle"},
+    {LINEAR, "\"kind\": \"shape\", \"shape_vertices\": [0, 1]", FM_ERR_PARSE, "\"shape_vertices\"",
+     "muscles[0] 'm': shape_vertices and shape_offsets go together"},
+    {LINEAR, "\"kind\": \"shape\", \"shape_offsets\": [0, 0, 0]", FM_ERR_PARSE, "\"shape_offsets\"",
+     "muscles[0] 'm': shape_vertices and shape_offsets go together"},
+    {LINEAR, "\"kind\": \"shape\", \"shape_vertices\": [0, 1], \"shape_offsets\": [0, 0, 0]",
+     FM_ERR_PARSE, "\"shape_offsets\"",
+     "muscles[0] 'm': shape_offsets needs 3 numbers a vertex, 6 for 2 vertices (got 3)"},
+    {LINEAR, "\"kind\": \"shape\", \"shape_vertices\": 0, \"shape_offsets\": []", FM_ERR_PARSE,
+     "0, \"shape_offsets\"", "expected an array"},
+    {LINEAR, "\"kind\": \"shape\", \"shape_vertices\": [4294967296], \"shape_offsets\": [0, 0, 0]",
+     FM_ERR_PARSE, "4294967296", "found 4294967296"},
+    {LINEAR, "\"kind\": \"shape\", \"shape_vertices\": [0], \"shape_offsets\": [0, 0, 1e39]",
+     FM_ERR_NOT_FINITE, "1e39", "within the float range"},
+    {LINEAR,
+     "\"kind\": \"shape\", \"shape_vertices\": [0, 9], \"shape_offsets\": [0, 0, 0, 0, 0, 0]",
+     FM_ERR_INDEX_RANGE, AT_M, "muscles[0] 'm': "},
+    {LINEAR,
+     "\"kind\": \"shape\", \"shape_vertices\": [1, 1], \"shape_offsets\": [0, 0, 0, 0, 0, 0]",
+     FM_ERR_INDEX_RANGE, AT_M, "muscles[0] 'm': shape_vertices[0] and shape_vertices[1] are both"},
+
+    /* action units */
+    {UNITS, " \"action_units\": 5", FM_ERR_PARSE, "5\n}", "expected an array"},
+    {"  {\"name\": \"AU1\"", "  3, {\"name\": \"AU1\"", FM_ERR_PARSE, "3, {", "expected an object"},
+    {"{\"name\": \"AU1\", ", "{", FM_ERR_PARSE, "{\"channels\"",
+     "action_units[0] needs a \"name\""},
+    {"\"AU1\"", "\"\"", FM_ERR_INVALID_ARG, "{\"name\": \"\"", "needs a non-empty name"},
+    {"\"AU1\"", "1", FM_ERR_PARSE, "1, \"channels\"", "expected a string"},
+    {"\"channels\"", "\"number\": -1, \"channels\"", FM_ERR_PARSE, "-1", "found -1"},
+    {"\"channels\"", "\"number\": 4294967296, \"channels\"", FM_ERR_PARSE, "4294967296",
+     "expected a whole number from 0 to 4294967295"},
+    {"\"channels\"", "\"number\": \"12\", \"channels\"", FM_ERR_PARSE, "\"12\"",
+     "expected a number"},
+    {"\"channels\"", "\"side\": \"top\", \"channels\"", FM_ERR_PARSE, "\"top\"",
+     "unknown side 'top' in action_units[0] (known: both, left, right)"},
+    {"\"channels\"", "\"description\": 5, \"channels\"", FM_ERR_PARSE, "5,", "expected a string"},
+    {"\"channels\"", "\"chanels\": {}, \"channels\"", FM_ERR_PARSE, "\"chanels\"",
+     "unknown member 'chanels' in action_units[0] (known: name, number, side, description, "
+     "channels"},
+    {"\"channels\"", "\"name\": \"AU2\", \"channels\"", FM_ERR_PARSE, "\"name\": \"AU2\"",
+     "member 'name' is given twice in action_units[0]"},
+    {"{\"m\": 1}", "[\"m\"]", FM_ERR_PARSE, "[\"m\"]", "expected an object"},
+    {"{\"m\": 1}", "{\"m\": \"1\"}", FM_ERR_PARSE, "\"1\"", "expected a number"},
+    {"{\"m\": 1}", "{\"\": 1}", FM_ERR_PARSE, "\"\": 1", "expected a name of 1 to 1023 bytes"},
+    {"{\"m\": 1}", "{\"nope\": 1}", FM_ERR_NOT_FOUND, AT_AU,
+     "action_units[0] 'AU1': the layer has no muscle 'nope'"},
+    {"{\"m\": 1}", "{\"m\": 1, \"m\": 0.5}", FM_ERR_DUPLICATE_NAME, AT_AU,
+     "action_units[0] 'AU1': muscle 'm' is listed twice"},
+    {"{\"m\": 1}", "{}", FM_ERR_INVALID_ARG, AT_AU, "needs muscles and weights"},
+    {", \"channels\": {\"m\": 1}", "", FM_ERR_INVALID_ARG, AT_AU, "needs muscles and weights"},
+    {"{\"m\": 1}", "{\"m\": 1e30}", FM_ERR_RANGE, AT_AU, "the weight of 'm' must be within"},
+    /* The second of two units of one name, at its '{'. */
+    {"{\"m\": 1}}\n", "{\"m\": 1}},\n  {\"name\": \"AU1\", \"channels\": {\"m\": 2}}\n",
+     FM_ERR_DUPLICATE_NAME, "{\"name\": \"AU1\", \"channels\": {\"m\": 2}",
+     "action_units[0] and [1] are both named 'AU1'"},
+
+    /* expressions and visemes */
+    {END, " ],\n \"expressions\": []\n}", FM_ERR_PARSE, "[]\n}", "expected an object"},
+    {END, " ],\n \"expressions\": {\"smile\": 1}\n}", FM_ERR_PARSE, "1}\n}", "expected an object"},
+    {END, " ],\n \"expressions\": {\"\": {}}\n}", FM_ERR_PARSE, "\"\": {}",
+     "expected a name of 1 to 1023 bytes"},
+    {END, " ],\n \"expressions\": {\"smile\": {\"AU1\": \"1\"}}\n}", FM_ERR_PARSE, "\"1\"",
+     "expected a number"},
+    {END, " ],\n \"expressions\": {\"smile\": {\"AU1\": 1e39}}\n}", FM_ERR_NOT_FINITE, "1e39",
+     "within the float range"},
+    {END, " ],\n \"expressions\": {\"smile\": {\"AU12\": 1}}\n}", FM_ERR_NOT_FOUND, "\"smile\"",
+     "expressions 'smile': the rig has no action unit 'AU12'"},
+    {END, " ],\n \"expressions\": {\"smile\": {}, \"smile\": {\"AU1\": 1}}\n}",
+     FM_ERR_DUPLICATE_NAME, "\"smile\": {\"AU1\"", "'smile'"},
+    {END, " ],\n \"expressions\": {\"smile\": {\"AU1\": 1, \"AU1\": 0.5}}\n}",
+     FM_ERR_DUPLICATE_NAME, "\"smile\"", "expressions 'smile'"},
+    {END, " ],\n \"visemes\": [\"PP\"]\n}", FM_ERR_PARSE, "[\"PP\"]", "expected an object"},
+    {END, " ],\n \"visemes\": {\"PQ\": {}}\n}", FM_ERR_PARSE, "\"PQ\"",
+     "unknown viseme 'PQ' (known: sil, PP,"},
+    {END, " ],\n \"visemes\": {\"PP\": {}, \"PP\": {}}\n}", FM_ERR_PARSE, "\"PP\": {}}",
+     "viseme 'PP' is given twice"},
+    {END, " ],\n \"visemes\": {\"PP\": {\"AU1\": 2}}\n}", FM_ERR_RANGE, "\"PP\"", "viseme 'PP'"},
+    {END, " ],\n \"visemes\": {\"PP\": {\"AU9\": 1}}\n}", FM_ERR_NOT_FOUND, "\"PP\"",
+     "viseme 'PP'"},
+    /* Visemes left out take the default ones, which need the default rig's units. */
+    {END, " ],\n \"visemes\": {\"PP\": {\"AU1\": 0.5}}\n}", FM_ERR_NOT_FOUND, "{\"PP\"", "viseme"},
+    {END, END, FM_ERR_NOT_FOUND, "{",
+     "the file has no visemes, and the default ones do not fit its rig"},
+
+    /* the text rules: UTF-8 throughout, ignored members too; no lone surrogate, no NUL */
+    {AT_M, "{\"name\": \"m\xE9\"", FM_ERR_PARSE, "\xE9", "expected UTF-8 text, found byte 0xe9"},
+    {"\"radius\": 2", "\"radius\": 2, \"x-note\": \"caf\xE9\"", FM_ERR_PARSE, "\xE9",
+     "expected UTF-8 text, found byte 0xe9"},
+    {"\"radius\": 2", "\"radius\": 2, \"x-note\": [\"caf\xE9\"]", FM_ERR_PARSE, "\xE9",
+     "expected UTF-8 text, found byte 0xe9"},
+    {"{\"g\":", "{\"g\xC0\xAF\":", FM_ERR_PARSE, "\xC0", "found byte 0xc0"},
+    {"{\"g\":", "{\"g\xED\xA0\x80\":", FM_ERR_PARSE, "\xED", "found byte 0xed"},
+    {"\"AU1\"", "\"AU\xF4\x90\x80\x80\"", FM_ERR_PARSE, "\xF4", "found byte 0xf4"},
+    {"\"AU1\"", "\"AU\xE2\x82\"", FM_ERR_PARSE, "\xE2", "found byte 0xe2"},
+    {"\"version\": 1,", "\"version\": 1, \xC3\xA9", FM_ERR_PARSE, "\xC3", "expected"},
+    {AT_M, "{\"name\": \"m\\ud800\"", FM_ERR_PARSE, "\\ud800",
+     "the low half of a surrogate pair (not a lone high one)"},
+    {AT_M, "{\"name\": \"m\\ud800\\u0041\"", FM_ERR_PARSE, "\\ud800",
+     "the low half of a surrogate pair"},
+    {AT_M, "{\"name\": \"m\\udc00\"", FM_ERR_PARSE, "\\udc00",
+     "a code point (not a lone low surrogate)"},
+    {AT_M, "{\"name\": \"m\\u0000\"", FM_ERR_PARSE, "\\u0000", "a character other than NUL"},
+    {AT_M, "{\"name\": \"m\\x\"", FM_ERR_PARSE, "\\x", "an escape"},
+    {AT_M, "{\"name\": \"m\tn\"", FM_ERR_PARSE, "\tn", "control bytes must be escaped"},
+};
+
 static void malformed_files_say_what_and_where(void **state)
 {
     (void)state;
-    const char *t;
-    t = base_with("\"radius\": 2", "\"radius\": \"big\"");
-    expect_failure(t, FM_ERR_PARSE, "\"big\"", "expected a number");
-    t = base_with("\"radius\": 2", "\"radious\": 2");
-    expect_failure(t, FM_ERR_PARSE, "\"radious\"",
-                   "unknown member 'radious' in muscles[0] 'm' (known: name, kind, origin");
-    t = base_with("\"radius\": 2", "\"radius\": 2, \"gain\": [1, 1, 1]");
-    expect_failure(t, FM_ERR_PARSE, "\"gain\"", "'gain' in muscles[0] 'm', a linear muscle");
-    t = base_with("\"version\": 1,", "\"version\": 1, \"muscle\": [],");
-    expect_failure(t, FM_ERR_PARSE, "\"muscle\"", "unknown member 'muscle' in the file");
-    t = base_with("\"linear\"", "\"spring\"");
-    expect_failure(t, FM_ERR_PARSE, "\"spring\"",
-                   "unknown muscle kind 'spring' in muscles[0] 'm' (known: linear, pinch, "
-                   "sphincter, waters, rotation, shape)");
-    t = base_with("\"radius\": 2", "\"radius\": 2, \"weight_group\": \"jaw\"");
-    expect_failure(t, FM_ERR_NOT_FOUND, "\"jaw\"",
-                   "muscles[0] 'm': the mesh has no vertex group 'jaw'");
-    t = base_with("\"version\": 1", "\"version\": 2");
-    expect_failure(t, FM_ERR_PARSE, "2,", "format version 2 is newer than this library reads (1)");
-    /* A newer file's unknown members do not hide that it is newer. */
-    t = base_with("\"version\": 1,", "\"version\": 2, \"tendons\": [],");
-    expect_failure(t, FM_ERR_PARSE, "2,", "format version 2 is newer");
-    t = base_with("\"version\": 1,", "");
-    expect_failure(t, FM_ERR_PARSE, "{", "no \"version\" member");
-    t = base_with("\"format\": \"facemuscle-rig\",", "");
-    expect_failure(t, FM_ERR_PARSE, "{", "not a rig file");
-    t = base_with("\"radius\": 2", "\"radius\": NaN");
-    expect_failure(t, FM_ERR_PARSE, "NaN", "expected a number");
-    t = base_with("\"radius\": 2", "\"radius\": 1e39");
-    expect_failure(t, FM_ERR_NOT_FINITE, "1e39", "within the float range");
-    t = base_with("\"radius\": 2", "\"radius\": -1");
-    expect_failure(t, FM_ERR_RANGE, "{\"name\": \"m\"", "muscles[0] 'm': radius must be > 0");
-    t = base_with("{\"m\": 1}", "{\"nope\": 1}");
-    expect_failure(t, FM_ERR_NOT_FOUND, "{\"name\": \"AU1\"",
-                   "action_units[0] 'AU1': the layer has no muscle 'nope'");
-    t = base_with("[0, 1], \"weights\"", "[0, 7], \"weights\"");
-    expect_failure(t, FM_ERR_INDEX_RANGE, "7]", "groups 'g' vertices[1] is vertex 7");
-    t = base_with("[0, 1], \"weights\"", "[1, 1], \"weights\"");
-    expect_failure(t, FM_ERR_INVALID_ARG, "\"g\"", "group 'g' lists vertex 1 twice");
-    t = base_with("[1, 0.5]", "[1, 1.5]");
-    expect_failure(t, FM_ERR_RANGE, "1.5", "weights[1] must be in [0, 1]");
-    t = base_with("[0, 1, 2, 2, 1, 3]", "[0, 1, 2, 2, 2, 3]");
-    expect_failure(t, FM_ERR_DEGENERATE, "2, 2, 3", "mesh: polygon 1 has fewer than 3");
-    t = base_with("[0, 1, 2, 2, 1, 3]", "[0, 1, 2, 2, 1, 4]");
-    expect_failure(t, FM_ERR_INDEX_RANGE, "4]", "mesh.indices[5] is vertex 4");
-    t = base_with("[0, 1, 2, 2, 1, 3]", "[0, 1, 2, 2, 1]");
-    expect_failure(t, FM_ERR_PARSE, "[0, 1, 2, 2, 1]", "not 3 for each triangle");
-    t = base_with("\"radius\": 2", "\"radius\": 2, \"box_min\": [0, 0, 0]");
-    expect_failure(t, FM_ERR_PARSE, "\"box_min\"", "\"box\" is not true");
-    t = base_with("\"radius\": 2", "\"radius\": 2, \"radius\": 3");
-    expect_failure(t, FM_ERR_PARSE, "\"radius\": 3", "given twice");
-    t = base_with("\"origin\": [0, 0, 0]", "\"origin\": [0, 0]");
-    expect_failure(t, FM_ERR_PARSE, "[0, 0]", "origin needs 3 numbers");
-    t = base_with(" ]\n}", " ],\n \"expressions\": {\"smile\": {\"AU12\": 1}}\n}");
-    expect_failure(t, FM_ERR_NOT_FOUND, "\"smile\"",
-                   "expressions 'smile': the rig has no action unit 'AU12'");
-    t = base_with(" ]\n}", " ],\n \"visemes\": {\"PQ\": {}}\n}");
-    expect_failure(t, FM_ERR_PARSE, "\"PQ\"", "unknown viseme 'PQ' (known: sil, PP,");
-    t = base_with(" ]\n}", " ],\n \"visemes\": {\"PP\": {\"AU1\": 2}}\n}");
-    expect_failure(t, FM_ERR_RANGE, "\"PP\"", "viseme 'PP'");
-    t = base_with("{\"format\"", "[{\"format\"");
-    expect_failure(t, FM_ERR_PARSE, "[", "expected an object");
-    t = base_with("\"mesh\": {\"positions\"", "\"mesh\": {\"obj\": \"a.obj\", \"positions\"");
-    expect_failure(t, FM_ERR_PARSE, "\"positions\"", "a mesh given by \"obj\" has no inline");
+    for (size_t i = 0; i < sizeof BAD_FILES / sizeof BAD_FILES[0]; i++) {
+        const bad_file *c = &BAD_FILES[i];
+        const char *text = base_with(c->from, c->to);
+        expect_failure(text, c->code, c->marker, c->words);
+    }
+    /* Visemes the file gives are checked also when the caller does not ask for them. */
+    const char *t = base_with(END, " ],\n \"visemes\": {\"PP\": {\"AU9\": 1}}\n}");
+    fm_rig *rig;
+    fm_error err;
+    assert_int_equal(fm_rig_parse(t, strlen(t), "rig.json", NULL, &rig, NULL, NULL, &err),
+                     FM_ERR_NOT_FOUND);
+    assert_null(rig);
+}
+
+/* Names are 1 to 1023 bytes: 1023 read, 1024 fail where they stop fitting (a string value),
+ * or as a name of no length (a member name). */
+static void names_are_at_most_1023_bytes(void **state)
+{
+    (void)state;
+    char name[1025], to[1200];
+    memset(name, 'a', 1023);
+    name[1023] = '\0';
+    snprintf(to, sizeof to, "\"%s\"", name);
+    const char *t = base_with("\"AU1\"", to);
+    loaded l = parse_ok(t, strlen(t), 0, 0);
+    close_loaded(&l);
+    snprintf(to, sizeof to, "{\"%s\":", name);
+    t = base_with("{\"g\":", to);
+    l = parse_ok(t, strlen(t), 0, 0);
+    close_loaded(&l);
+
+    /* One byte more ('b', so that the place is found). */
+    snprintf(to, sizeof to, "{\"name\": \"%sb\"", name);
+    expect_failure(base_with(AT_M, to), FM_ERR_PARSE, "b\"", "expected a shorter string");
+    snprintf(to, sizeof to, "\"%sb\"", name);
+    expect_failure(base_with("\"AU1\"", to), FM_ERR_PARSE, "b\"", "expected a shorter string");
+    snprintf(to, sizeof to, "{\"%sb\":", name);
+    expect_failure(base_with("{\"g\":", to), FM_ERR_PARSE, "\"aaa",
+                   "expected a name of 1 to 1023 bytes");
+    snprintf(to, sizeof to, "{\"m\": 1, \"%sb\": 1}", name);
+    expect_failure(base_with("{\"m\": 1}", to), FM_ERR_PARSE, "\"aaa",
+                   "expected a name of 1 to 1023 bytes");
+    /* A member name of a fixed form, an x- one too. */
+    snprintf(to, sizeof to, "\"radius\": 2, \"%sb\": 1", name);
+    expect_failure(base_with("\"radius\": 2", to), FM_ERR_PARSE, "\"aaa",
+                   "a member name of 1 to 1023 bytes");
+    /* At the top level, only once the version is known to be readable. */
+    snprintf(to, sizeof to, "\"version\": 2, \"%sb\": 1,", name);
+    expect_failure(base_with("\"version\": 1,", to), FM_ERR_PARSE, "2,",
+                   "format version 2 is newer");
+    snprintf(to, sizeof to, "\"version\": 1, \"%sb\": 1,", name);
+    expect_failure(base_with("\"version\": 1,", to), FM_ERR_PARSE, "\"aaa",
+                   "expected a member name of 1 to 1023 bytes in the file");
+    name[0] = 'x';
+    name[1] = '-';
+    snprintf(to, sizeof to, "\"radius\": 2, \"%sb\": 1", name);
+    expect_failure(base_with("\"radius\": 2", to), FM_ERR_PARSE, "\"x-aa",
+                   "a member name of 1 to 1023 bytes");
+}
+
+/* n copies of `item` joined by ", ", between open and close, into buf. */
+static void repeat(char *buf, size_t size, const char *open, const char *item, int n,
+                   const char *close)
+{
+    size_t used = (size_t)snprintf(buf, size, "%s", open);
+    for (int i = 0; i < n; i++)
+        used += (size_t)snprintf(buf + used, size - used, i ? ", %s" : "%s", item);
+    used += (size_t)snprintf(buf + used, size - used, "%s", close);
+    assert_true(used < size);
+}
+
+/* More muscles, action units or expressions than a rig takes fail at their list, before any is
+ * read; so does nesting deeper than the JSON reader goes. */
+static void too_many_and_too_deep(void **state)
+{
+    (void)state;
+    static char to[40000];
+    repeat(to, sizeof to, " \"muscles\": [", "{}", 4097, "], \"x-m\": [\n");
+    expect_failure(base_with(" \"muscles\": [\n", to), FM_ERR_TOO_LARGE, "[{}",
+                   "4097 muscles (at most 4096)");
+    repeat(to, sizeof to, " \"action_units\": [", "{}", 4097, "]");
+    expect_failure(base_with(UNITS, to), FM_ERR_TOO_LARGE, "[{}",
+                   "4097 action units (at most 4096)");
+    /* The count comes first: the names need not even differ. */
+    repeat(to, sizeof to, " ],\n \"expressions\": {", "\"e\": {}", 4097, "}\n}");
+    expect_failure(base_with(END, to), FM_ERR_TOO_LARGE, "{\"e\"",
+                   "4097 expressions (at most 4096)");
+
+    /* The top object, the muscles, a muscle and 61 arrays are 64 levels; the 62nd array is
+     * one too many, found where its bracket is (the first of the last nine). */
+    char deep[200];
+    repeat(deep, sizeof deep, "\"radius\": 2, \"x-deep\": ", "", 0, "");
+    size_t n = strlen(deep);
+    for (int i = 0; i < 70; i++)
+        deep[n++] = '[';
+    for (int i = 0; i < 70; i++)
+        deep[n++] = ']';
+    deep[n] = '\0';
+    expect_failure(base_with("\"radius\": 2", deep), FM_ERR_PARSE, "[[[[[[[[[]",
+                   "less deeply nested values");
+    deep[strlen("\"radius\": 2, \"x-deep\": ") + 61] = '\0'; /* 61 opened */
+    char ok[400];
+    snprintf(ok, sizeof ok, "%s%.61s", deep,
+             "]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]]");
+    const char *t = base_with("\"radius\": 2", ok);
+    loaded l = parse_ok(t, strlen(t), 0, 0);
+    close_loaded(&l);
+}
+
+/* A leading UTF-8 byte order mark is skipped, and line 1's columns count from after it; one
+ * anywhere else is text that is no JSON. */
+static void a_byte_order_mark_is_skipped(void **state)
+{
+    (void)state;
+    static char text[sizeof BASE + 64];
+    snprintf(text, sizeof text, "\xEF\xBB\xBF%s", BASE);
+    loaded l = parse_ok(text, strlen(text), 0, 0);
+    close_loaded(&l);
+    const char *bad = base_with("\"version\": 1", "\"version\": 2");
+    uint32_t line, column;
+    place_of(bad, "2,", &line, &column); /* in the text without the mark */
+    join(text, sizeof text, "\xEF\xBB\xBF", bad);
+    fm_error err;
+    expect_failure_at(text, strlen(text), FM_ERR_PARSE, line, column, "format version 2", &err);
+    /* A second mark, or one after white space, is not skipped. */
+    snprintf(text, sizeof text, "\xEF\xBB\xBF\xEF\xBB\xBF%s", BASE);
+    expect_failure_at(text, strlen(text), FM_ERR_PARSE, 1, 1, "expected an object", &err);
+    snprintf(text, sizeof text, " \xEF\xBB\xBF%s", BASE);
+    expect_failure_at(text, strlen(text), FM_ERR_PARSE, 1, 2, "expected an object", &err);
+    /* Well-formed characters are names, escaped (a surrogate pair among them) or not. */
+    char named[sizeof text];
+    join(named, sizeof named, "", base_with(AT_M, "{\"name\": \"m\xC3\xA9\xF0\x9F\x98\x80\""));
+    const char *channel = strstr(named, "{\"m\": 1}");
+    assert_non_null(channel);
+    snprintf(text, sizeof text, "%.*s{\"m\\u00e9\\ud83d\\ude00\": 1}%s", (int)(channel - named),
+             named, channel + strlen("{\"m\": 1}"));
+    l = parse_ok(text, strlen(text), 0, 0);
+    uint32_t m;
+    assert_int_equal(
+        fm_muscles_find(fm_test_rig_info(l.rig).muscles, "m\xC3\xA9\xF0\x9F\x98\x80", &m), FM_OK);
+    close_loaded(&l);
+}
+
+/* Writes size bytes of text to path. */
+static void put_file(const char *path, const char *text)
+{
+    FILE *f = fopen(path, "wb");
+    assert_non_null(f);
+    assert_int_equal(fwrite(text, 1, strlen(text), f), strlen(text));
+    assert_int_equal(fclose(f), 0);
+}
+
+/* Loading text saved at path (with d, which may be NULL) fails with code at the place of
+ * `marker`, with `words` in the message and no rig. */
+static void expect_load_failure(const char *path, const char *text, const fm_rig_file_desc *d,
+                                fm_result code, const char *marker, const char *words)
+{
+    put_file(path, text);
+    uint32_t line, column;
+    place_of(text, marker, &line, &column);
+    char where[64];
+    snprintf(where, sizeof where, ":%u:%u: ", (unsigned)line, (unsigned)column);
+    fm_rig *rig = (fm_rig *)(uintptr_t)1;
+    fm_error err;
+    fm_result r = fm_rig_load(path, d, &rig, NULL, NULL, &err);
+    const char *after_path =
+        strncmp(err.message, path, strlen(path)) == 0 ? err.message + strlen(path) : err.message;
+    if (r != code || strncmp(after_path, where, strlen(where)) != 0 || !strstr(err.message, words))
+        fail_msg("expected %s at %s with \"%s\", got %s: %s", fm_result_string(code), where, words,
+                 fm_result_string(r), err.message);
+    assert_null(rig);
+}
+
+/* A rig file naming an OBJ file: an absolute path, a path too long, an OBJ past the size limit;
+ * the OBJ's own groups stay, but those the rig file gives again. */
+#define OBJ_TEXT "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\ng h\nf 1 2 3\ng g\nf 3 2 4\n"
+static void mesh_paths_of_a_rig_file(void **state)
+{
+    (void)state;
+    put_file(FM_TEST_OUT_DIR "/rig_file_groups.obj", OBJ_TEXT);
+    char text[8192];
+    /* The file's group g (vertices 0 and 1) replaces the OBJ's g (1, 2 and 3); h stays. */
+    join(text, sizeof text, "",
+         base_with(MESH, " \"mesh\": {\"obj\": \"rig_file_groups.obj\"},\n"));
+    put_file(FM_TEST_OUT_DIR "/rig_file_groups.json", text);
+    loaded l = {NULL, NULL, NULL};
+    fm_error err;
+    if (fm_rig_load(FM_TEST_OUT_DIR "/rig_file_groups.json", NULL, &l.rig, NULL, NULL, &err) !=
+        FM_OK)
+        fail_msg("%s", err.message);
+    const fm_mesh *mesh = fm_test_rig_info(l.rig).mesh;
+    fm_mesh_info mi = fm_test_mesh_info(mesh);
+    assert_int_equal(mi.group_count, 2);
+    uint32_t g;
+    assert_int_equal(fm_mesh_find_group(mesh, "g", &g), FM_OK);
+    fm_vertex_group_desc gd = fm_test_group_at(mesh, g);
+    assert_int_equal(gd.count, 2);
+    assert_int_equal(fm_mesh_find_group(mesh, "h", &g), FM_OK);
+    assert_int_equal(fm_test_group_at(mesh, g).count, 3);
+    close_loaded(&l);
+
+    /* An absolute path is taken as it is. */
+    join(text, sizeof text, "",
+         base_with(MESH, " \"mesh\": {\"obj\": \"" FM_TEST_OUT_DIR "/rig_file_groups.obj\"},\n"));
+    put_file(FM_TEST_OUT_DIR "/rig_file_absolute.json", text);
+    if (fm_rig_load(FM_TEST_OUT_DIR "/rig_file_absolute.json", NULL, &l.rig, NULL, NULL, &err) !=
+        FM_OK)
+        fail_msg("%s", err.message);
+    close_loaded(&l);
+
+    /* Two groups of one name over an OBJ with groups of its own: the second, at its name
+     * (the OBJ's h comes first in the mesh's list, so the file's indices are not the mesh's). */
+    join(text, sizeof text, "",
+         base_with(MESH " \"groups\": " GROUPS,
+                   " \"mesh\": {\"obj\": \"rig_file_groups.obj\"},\n"
+                   " \"groups\": {\"g\": {\"vertices\": [0]}, \"g\": {\"vertices\": [1]},\n"
+                   "   \"q\": {\"vertices\": [1]}}"));
+    expect_load_failure(FM_TEST_OUT_DIR "/rig_file_twice.json", text, NULL, FM_ERR_DUPLICATE_NAME,
+                        "\"g\": {\"vertices\": [1]", "groups[1] and groups[2] are both named 'g'");
+
+    /* The OBJ file is held to max_file_bytes too: the rig file fits, the OBJ does not. */
+    static char big_obj[1024];
+    snprintf(big_obj, sizeof big_obj, "%s# %0500d\n", OBJ_TEXT, 0);
+    put_file(FM_TEST_OUT_DIR "/rig_file_big.obj", big_obj);
+    fm_rig_file_desc d;
+    fm_rig_file_desc_default(&d);
+    d.max_file_bytes = strlen(big_obj) - 1;
+    snprintf(text, sizeof text,
+             "{\"format\": \"facemuscle-rig\", \"version\": 1,\n"
+             " \"mesh\": {\"obj\": \"rig_file_big.obj\"}}");
+    assert_true(strlen(text) <= d.max_file_bytes);
+    expect_load_failure(FM_TEST_OUT_DIR "/rig_file_small.json", text, &d, FM_ERR_TOO_LARGE,
+                        "\"rig_file_big.obj\"", "cannot read the mesh: ");
+    d.max_file_bytes = strlen(big_obj);
+    if (fm_rig_load(FM_TEST_OUT_DIR "/rig_file_small.json", &d, &l.rig, NULL, NULL, &err) != FM_OK)
+        fail_msg("%s", err.message);
+    close_loaded(&l);
+    /* And the rig file itself. */
+    d.max_file_bytes = strlen(text) - 1;
+    assert_int_equal(
+        fm_rig_load(FM_TEST_OUT_DIR "/rig_file_small.json", &d, &l.rig, NULL, NULL, &err),
+        FM_ERR_TOO_LARGE);
+    assert_null(l.rig);
+
+    /* A mesh path that, joined to the rig file's folder, passes 4095 bytes. */
+    static char long_path[4200], long_text[4400];
+    memset(long_path, 'p', 4090);
+    long_path[4090] = '\0';
+    snprintf(long_text, sizeof long_text,
+             "{\"format\": \"facemuscle-rig\", \"version\": 1,\n \"mesh\": {\"obj\": \"%s\"}}",
+             long_path);
+    expect_load_failure(FM_TEST_OUT_DIR "/rig_file_long.json", long_text, NULL, FM_ERR_TOO_LARGE,
+                        "\"ppp", "the mesh path is too long");
+}
+
+/* The files themselves: a folder, a path too long for its folder, a bad desc. */
+static void loading_and_saving_refuse_what_they_cannot_do(void **state)
+{
+    (void)state;
+    fm_rig *rig = (fm_rig *)(uintptr_t)1;
+    fm_error err;
+    assert_int_equal(fm_rig_load(FM_TEST_OUT_DIR, NULL, &rig, NULL, NULL, &err), FM_ERR_IO);
+    assert_null(rig);
+    assert_non_null(strstr(err.message, "is a directory"));
+    static char long_path[5000];
+    memset(long_path, 'd', sizeof long_path - 6);
+    memcpy(long_path + sizeof long_path - 6, "/x.js", 6);
+    assert_int_equal(fm_rig_load(long_path, NULL, &rig, NULL, NULL, &err), FM_ERR_TOO_LARGE);
+    assert_non_null(strstr(err.message, "fm_rig_load: the path is too long"));
+    fm_rig_file_desc d;
+    fm_rig_file_desc_default(&d);
+    d.flags = 1;
+    rig = (fm_rig *)(uintptr_t)1;
+    assert_int_equal(
+        fm_rig_load(FM_TEST_OUT_DIR "/rig_file_groups.json", &d, &rig, NULL, NULL, &err),
+        FM_ERR_INVALID_ARG);
+    assert_null(rig);
+    assert_non_null(strstr(err.message, "fm_rig_load: desc->flags must be 0"));
+
+    loaded a = parse_ok(BASE, sizeof BASE - 1, 0, 0);
+    remove(FM_TEST_OUT_DIR "/rig_file_flags.json");
+    assert_int_equal(
+        fm_rig_save(a.rig, NULL, NULL, &d, FM_TEST_OUT_DIR "/rig_file_flags.json", &err),
+        FM_ERR_INVALID_ARG);
+    assert_null(fopen(FM_TEST_OUT_DIR "/rig_file_flags.json", "rb"));
+    fm_rig_file_desc_default(&d);
+    d.mesh_path = "";
+    sink s = {NULL, 0, 0, -1};
+    assert_int_equal(fm_rig_write(a.rig, NULL, NULL, &d, to_sink, &s, &err), FM_ERR_INVALID_ARG);
+    assert_non_null(strstr(err.message, "fm_rig_write: desc->mesh_path is empty"));
+    assert_int_equal(s.size, 0);
+    fm_rig_file_desc_default(NULL); /* does nothing */
+    close_loaded(&a);
+}
+
+/* A mesh of triangles without UVs, and one of loose points, round trip too. */
+static void triangles_and_points_round_trip(void **state)
+{
+    (void)state;
+    loaded a = parse_ok(BASE, sizeof BASE - 1, 0, 0), b;
+    round_trip(&a, &b);
+    close_loaded(&b);
+    close_loaded(&a);
+    const char *points =
+        "{\"format\": \"facemuscle-rig\", \"version\": 1, \"mode\": \"sequential\","
+        " \"mesh\": {\"positions\": [0, 0, 0, 1, 0, 0]},"
+        " \"muscles\": [{\"name\": \"m\", \"kind\": \"linear\", \"radius\": 2,"
+        " \"target\": [1, 0, 0]}],"
+        " \"action_units\": [{\"name\": \"AU1\", \"channels\": {\"m\": 1}}]}";
+    a = parse_ok(points, strlen(points), 0, 0);
+    round_trip(&a, &b);
+    assert_int_equal(fm_test_mesh_info(fm_test_rig_info(b.rig).mesh).polygon_count, 0);
+    close_loaded(&b);
+    close_loaded(&a);
+}
+
+typedef struct counting_sink {
+    int calls, fail_at; /* fail_at: the call that fails (from 1), 0: none */
+} counting_sink;
+
+static int32_t count_calls(void *user, const void *data, size_t size)
+{
+    (void)data;
+    (void)size;
+    counting_sink *c = user;
+    return ++c->calls == c->fail_at;
+}
+
+/* A write callback that fails at its n-th call, for every n the text takes: FM_ERR_IO, and no
+ * call after the failed one. */
+static void a_write_failing_at_any_call_fails_the_write(void **state)
+{
+    (void)state;
+    kinds_rig k;
+    kinds_open(&k, FM_COMBINE_ADDITIVE);
+    counting_sink all = {0, 0};
+    fm_error err;
+    assert_int_equal(fm_rig_write(k.l.rig, k.l.ex, k.l.ph, NULL, count_calls, &all, &err), FM_OK);
+    assert_true(all.calls >= 3); /* the text is several times the 4 KiB buffer */
+    for (int n = 1; n <= all.calls; n++) {
+        counting_sink c = {0, n};
+        assert_int_equal(fm_rig_write(k.l.rig, k.l.ex, k.l.ph, NULL, count_calls, &c, &err),
+                         FM_ERR_IO);
+        assert_int_equal(c.calls, n);
+        assert_non_null(strstr(err.message, "fm_rig_write: the write callback reported an error"));
+    }
+    kinds_close(&k);
 }
 
 static void bad_arguments_are_refused(void **state)
@@ -840,6 +1515,21 @@ static void allocation_failures_leave_nothing(void **state)
     fm_error err;
     fm_test_fail_each_allocation(&ta, 64, make_parsed, &c, &made, &err);
     fm_rig_destroy(made);
+    /* Memory that stays short, over every part a file can give: the first failure is the one
+     * reported, and nothing is left. */
+    fm_test_fail_each_allocation_mode(&ta, FM_TEST_FAIL_FROM, 64, make_parsed, &c, &made, &err);
+    fm_rig_destroy(made);
+    kinds_rig k;
+    kinds_open(&k, FM_COMBINE_SEQUENTIAL);
+    size_t size;
+    char *all = write_text(k.l.rig, k.l.ex, k.l.ph, NULL, &size);
+    parse_ctx kc = {all, size};
+    for (int mode = FM_TEST_FAIL_ONCE; mode <= FM_TEST_FAIL_FROM; mode++) {
+        fm_test_fail_each_allocation_mode(&ta, mode, 256, make_parsed, &kc, &made, &err);
+        fm_rig_destroy(made);
+    }
+    free(all);
+    kinds_close(&k);
 }
 
 int main(void)
@@ -856,6 +1546,13 @@ int main(void)
         cmocka_unit_test(the_base_file_reads),
         cmocka_unit_test(truncated_file_fails_at_its_end),
         cmocka_unit_test(malformed_files_say_what_and_where),
+        cmocka_unit_test(names_are_at_most_1023_bytes),
+        cmocka_unit_test(too_many_and_too_deep),
+        cmocka_unit_test(a_byte_order_mark_is_skipped),
+        cmocka_unit_test(mesh_paths_of_a_rig_file),
+        cmocka_unit_test(loading_and_saving_refuse_what_they_cannot_do),
+        cmocka_unit_test(triangles_and_points_round_trip),
+        cmocka_unit_test(a_write_failing_at_any_call_fails_the_write),
         cmocka_unit_test(bad_arguments_are_refused),
         cmocka_unit_test(allocation_failures_leave_nothing),
     };

@@ -680,6 +680,7 @@ typedef struct reader {
     fm_vertex_group_desc *groups;
     pos *group_at;
     uint32_t group_count;
+    uint32_t group_base; /* the mesh's index of groups[0]: the OBJ's own groups come first */
     fm_landmark_desc *landmarks;
     pos *landmark_at;
     uint32_t landmark_count;
@@ -799,6 +800,9 @@ static void known_list(char *buf, size_t size, const char *const *names, size_t 
 
 static fm_result unknown(reader *r, pos at, const char *name, const char *where, const char *known)
 {
+    if (!name[0]) /* "", or a name too long to read (fm__json_member gives it as "") */
+        return fail_at(r, FM_ERR_PARSE, at, "expected a member name of 1 to %u bytes in %s",
+                       (unsigned)NAME_BYTES - 1, where);
     char s[80];
     shown(s, sizeof s, name);
     return fail_at(r, FM_ERR_PARSE, at,
@@ -1297,8 +1301,8 @@ static pos mesh_fault(reader *r, const fm_error *e)
     for (i = 0; i < r->landmark_count; i++)
         if (names_item(why, "landmark '", r->landmarks[i].name))
             return r->landmark_at[i];
-    if ((i = indexed_in(why, "groups[")) < r->group_count)
-        return r->group_at[i];
+    if ((i = indexed_in(why, "groups[")) >= r->group_base && i - r->group_base < r->group_count)
+        return r->group_at[i - r->group_base];
     if ((i = indexed_in(why, "landmarks[")) < r->landmark_count)
         return r->landmark_at[i];
     unsigned long p;
@@ -1332,6 +1336,7 @@ static fm_result build_mesh(reader *r, fm_mesh **out)
             if (k == r->group_count)
                 fm_mesh_get_group(m, g, &groups[group_count++]);
         }
+        r->group_base = group_count;
         if (r->group_count)
             memcpy(groups + group_count, r->groups, r->group_count * sizeof *groups);
         group_count += r->group_count;
