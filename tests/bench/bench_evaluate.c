@@ -4,7 +4,7 @@
  * Three cases, each in both combine modes:
  *  - waters: Keith Waters' geoface face (478 vertices once mirrored) with its 18 muscles at the
  *    Happiness row of expression-macros.dat, when the reference data folder is present;
- *  - builtin: the built-in face (1108 vertices) and its default rig of 27 muscles at the
+ *  - builtin: the built-in face (2682 vertices) and its default rig of 33 muscles at the
  *    happiness expression, strides 12 and 32;
  *  - synthetic: a 250 x 200 grid (exactly 50,000 vertices) under 64 muscles of mixed kinds,
  *    at fixed non-zero activations, with output strides 12 (packed xyz) and 32 (xyz in an
